@@ -1,0 +1,33 @@
+"""Elementwise math for plain floats or numpy arrays.
+
+The controllers are written once against an `Ops` namespace so the same code runs on plain
+Python floats (fastest for one run: numpy's per-call overhead dominates 3-state models) and on
+numpy arrays (one array element per scenario, for batches).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+
+def _clip_float(x: float, lo: float, hi: float) -> float:
+    return lo if x < lo else hi if x > hi else x
+
+
+@dataclass(frozen=True)
+class Ops:
+    """The few elementwise functions the controllers need."""
+
+    name: str
+    sin: Callable[[Any], Any]
+    cos: Callable[[Any], Any]
+    clip: Callable[[Any, float, float], Any]
+
+
+FLOAT_OPS = Ops("float", math.sin, math.cos, _clip_float)
+ARRAY_OPS = Ops("array", np.sin, np.cos, np.clip)
