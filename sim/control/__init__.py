@@ -13,7 +13,6 @@ __all__ = [
     "Ops",
     "ShapedReference",
     "SlidingModeGains",
-    "Ops",
     "sat",
     "signed_power",
 ]

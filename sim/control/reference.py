@@ -15,9 +15,7 @@ from sim.control.ops import FLOAT_OPS, Ops
 
 def _zoh_prefilter(omega: float, dt: float) -> tuple[np.ndarray, np.ndarray]:
     """Exact zero-order-hold discretisation of the prefilter (x = [r_d, ṙ_d, r̈_d])."""
-    a = np.array(
-        [[0.0, 1.0, 0.0], [0.0, 0.0, 1.0], [-(omega**3), -3.0 * omega**2, -3.0 * omega]]
-    )
+    a = np.array([[0.0, 1.0, 0.0], [0.0, 0.0, 1.0], [-(omega**3), -3.0 * omega**2, -3.0 * omega]])
     b = np.array([0.0, 0.0, omega**3])
     aug = np.zeros((4, 4))
     aug[:3, :3] = a * dt

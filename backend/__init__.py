@@ -1,0 +1,1 @@
+"""uvms-console real-time backend (FastAPI + viser); filled by the backend issue."""

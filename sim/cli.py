@@ -1,0 +1,115 @@
+"""`uvms` command line: run the paper study and scenario files.
+
+uvms paper --out DIR        ASMC and NDO-ASMC on the paper scenario: CSV, figures, metrics
+uvms paper --json           the metrics JSON on stdout, nothing written
+uvms run SCENARIO --controller asmc|ndo-asmc --out DIR
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from collections.abc import Sequence
+from pathlib import Path
+
+from sim.reduced.figures import write_figures
+from sim.reduced.metrics import paper_claims, reduced_metrics
+from sim.reduced.simulate import COLUMNS, CONTROLLERS, ReducedRun, run_reduced
+from sim.scenario import ReducedScenario, ScenarioError, load_scenario
+from sim.timeseries import write_csv
+
+
+def _run_reduced(sc: ReducedScenario, controllers: Sequence[str]) -> dict[str, ReducedRun]:
+    return {c: run_reduced(sc, c) for c in controllers}
+
+
+def _write_outputs(runs: dict[str, ReducedRun], out: Path) -> dict[str, dict]:
+    out.mkdir(parents=True, exist_ok=True)
+    metrics = {name: reduced_metrics(run) for name, run in runs.items()}
+    for name, run in runs.items():
+        write_csv(out / f"{name}.csv", run.data, COLUMNS)
+    write_figures(runs, out)
+    (out / "metrics.json").write_text(json.dumps(metrics, indent=2) + "\n", encoding="utf-8")
+    return metrics
+
+
+def _print_summary(metrics: dict[str, dict], out: Path | None) -> None:
+    keys = (
+        "max_abs_depth_error_window_m",
+        "rms_depth_error_window_m",
+        "overshoot_m",
+        "time_to_hold_s",
+        "max_abs_pitch_deg",
+        "observer_error_2s_after_onset_Nm",
+    )
+    names = list(metrics)
+    print(f"{'metric':36s}" + "".join(f"{n:>14s}" for n in names))
+    for k in keys:
+        cells = "".join(
+            f"{'-':>14s}" if metrics[n][k] is None else f"{metrics[n][k]:14.4f}" for n in names
+        )
+        print(f"{k:36s}{cells}")
+    if set(names) >= {"asmc", "ndo-asmc"}:
+        print()
+        for claim, ok in paper_claims(metrics).items():
+            print(f"  [{'ok' if ok else 'NOT MET'}] {claim}")
+    if out is not None:
+        print(f"\nwrote CSV, PNG figures and metrics.json to {out.resolve()}")
+
+
+def cmd_paper(args: argparse.Namespace) -> int:
+    sc = load_scenario(args.scenario)
+    return _finish(sc, CONTROLLERS, args)
+
+
+def cmd_run(args: argparse.Namespace) -> int:
+    sc = load_scenario(args.scenario)
+    return _finish(sc, [args.controller], args)
+
+
+def _finish(sc: ReducedScenario, controllers: Sequence[str], args: argparse.Namespace) -> int:
+    runs = _run_reduced(sc, controllers)
+    if args.json:
+        metrics = {name: reduced_metrics(run) for name, run in runs.items()}
+        json.dump(metrics, sys.stdout, indent=2)
+        sys.stdout.write("\n")
+        return 0
+    out = Path(args.out)
+    metrics = _write_outputs(runs, out)
+    _print_summary(metrics, out)
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="uvms", description=__doc__.split("\n")[0])
+    sub = p.add_subparsers(dest="command", required=True)
+
+    pp = sub.add_parser("paper", help="reproduce the paper's simulation study (Figs 5-8)")
+    pp.add_argument("--scenario", default="paper", help="scenario file or shipped name")
+    g = pp.add_mutually_exclusive_group()
+    g.add_argument("--out", default="out/paper", help="output folder (default out/paper)")
+    g.add_argument("--json", action="store_true", help="print metrics JSON only, write nothing")
+    pp.set_defaults(func=cmd_paper)
+
+    pr = sub.add_parser("run", help="run a scenario file with one controller")
+    pr.add_argument("scenario", help="scenario TOML file or shipped scenario name")
+    pr.add_argument("--controller", required=True, choices=CONTROLLERS)
+    g = pr.add_mutually_exclusive_group(required=True)
+    g.add_argument("--out", help="output folder")
+    g.add_argument("--json", action="store_true", help="print metrics JSON only, write nothing")
+    pr.set_defaults(func=cmd_run)
+    return p
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    try:
+        return args.func(args)
+    except ScenarioError as exc:
+        print(f"uvms: scenario error:\n{exc}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,140 @@
+"""Fixed-step closed-loop simulation of a reduced scenario.
+
+Physics and control share one rate (1 kHz in the paper study). Each step: the controller sees
+the state at t, returns τ held over the step; controller, observer and reference states advance
+once (explicit Euler); the plant advances by one RK4 step with k(t) evaluated inside the step.
+Same scenario, same numbers, bit for bit: nothing here is random.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from sim.control.ops import ARRAY_OPS, FLOAT_OPS, Ops
+from sim.control.reference import ShapedReference
+from sim.control.smc import SlidingModeGains
+from sim.expr import compile_time_function
+from sim.reduced.controller import BacksteppingGains, ReducedDepthController
+from sim.reduced.model import ReducedModel, rk4_step
+from sim.scenario import ReducedScenario
+
+CONTROLLERS = ("asmc", "ndo-asmc")
+COLUMNS = (
+    "t_s",
+    "z_m",
+    "z_ref_m",
+    "theta_rad",
+    "q_rad_s",
+    "tau_Nm",
+    "k_Nm",
+    "k_hat_Nm",
+    "j_hat_Nm",
+)
+
+
+@dataclass
+class ReducedRun:
+    """Time series of one run; every array has one entry per control step (batch: per column)."""
+
+    controller: str
+    scenario: ReducedScenario
+    data: dict[str, np.ndarray]
+    sigma: np.ndarray
+    s3: np.ndarray
+
+    def __getitem__(self, key: str) -> np.ndarray:
+        return self.data[key]
+
+
+def model_of(sc: ReducedScenario) -> ReducedModel:
+    m = sc.model
+    return ReducedModel(m.u, m.Iyy, m.M_qdot, m.M_uq, m.M_qq, m.x_G, m.z_G, m.W)
+
+
+def disturbance_of(sc: ReducedScenario) -> Callable[[float], float]:
+    """k(t) in N·m: the scenario's expression inside [t_on, t_off], zero outside."""
+    f = compile_time_function(sc.disturbance.expression)
+    t_on, t_off = sc.disturbance.t_on, sc.disturbance.t_off
+
+    def k(t: float) -> float:
+        return f(t) if t_on <= t <= t_off else 0.0
+
+    return k
+
+
+def controller_of(
+    sc: ReducedScenario, controller: str, ops: Ops = FLOAT_OPS
+) -> ReducedDepthController:
+    if controller not in CONTROLLERS:
+        raise ValueError(
+            f"unknown controller {controller!r}; choose one of {', '.join(CONTROLLERS)}"
+        )
+    g = sc.gains
+    smc = SlidingModeGains(g.m1, g.m2, g.a, g.b, g.lam, g.eta_plus_gamma, g.Delta, g.Delta_sigma)
+    observer = (g.f1, g.f2, g.f3) if controller == "ndo-asmc" else None
+    return ReducedDepthController(
+        model_of(sc), BacksteppingGains(g.k1, g.k2), smc, observer, sc.actuator.tau_max, ops
+    )
+
+
+def run_reduced(sc: ReducedScenario, controller: str, batch: int | None = None) -> ReducedRun:
+    """Run one scenario with 'asmc' or 'ndo-asmc'.
+
+    With `batch=B` the same loop runs on numpy arrays of B copies (initial depths spread by
+    ±0.5 m so the copies differ); used to measure vectorised throughput.
+    """
+    ops = FLOAT_OPS if batch is None else ARRAY_OPS
+    model = model_of(sc)
+    ctrl = controller_of(sc, controller, ops)
+    k_of_t = disturbance_of(sc)
+    dt = sc.simulation.dt
+    n = round(sc.simulation.duration * sc.simulation.rate_hz)
+    inertia = model.inertia
+
+    z: Any = sc.initial.z
+    theta: Any = sc.initial.theta
+    q: Any = sc.initial.q
+    ref0: Any = sc.reference.initial
+    if batch is not None:
+        spread = np.linspace(-0.5, 0.5, batch) if batch > 1 else np.zeros(1)
+        z = z + spread
+        theta = np.full(batch, theta)
+        q = np.full(batch, q)
+        ref0 = np.full(batch, ref0)
+    ref = ShapedReference(ref0, sc.reference.ramp_rate, sc.reference.prefilter_omega, dt, ops)
+    ref.target = ref0 * 0.0 + sc.reference.target
+    ctrl.start(z, theta, q)
+
+    shape = (n,) if batch is None else (n, batch)
+    cols = {c: np.zeros(shape) for c in COLUMNS[1:]}
+    t_col = np.arange(n) * dt
+    sigma = np.zeros(shape)
+    s3 = np.zeros(shape)
+    z_c, zr_c, th_c, q_c = cols["z_m"], cols["z_ref_m"], cols["theta_rad"], cols["q_rad_s"]
+    tau_c, k_c, kh_c, jh_c = cols["tau_Nm"], cols["k_Nm"], cols["k_hat_Nm"], cols["j_hat_Nm"]
+    core = ctrl.core
+
+    for i in range(n):
+        t = i * dt
+        outputs = ref.outputs()
+        j_hat = core.j_hat  # the Ĵ this step's control uses (update advances it)
+        tau = ctrl.update(z, theta, q, outputs, dt)
+        z_c[i] = z
+        zr_c[i] = outputs[0]
+        th_c[i] = theta
+        q_c[i] = q
+        tau_c[i] = tau
+        k_c[i] = k_of_t(t)
+        kh_c[i] = ctrl.k_hat * inertia
+        jh_c[i] = j_hat * inertia
+        sigma[i] = core.sigma
+        s3[i] = ctrl.S[2]
+        ref.advance()
+        z, theta, q = rk4_step(z, theta, q, tau, k_of_t, t, dt, model, ops)
+
+    data = {"t_s": t_col if batch is None else np.repeat(t_col[:, None], batch, 1), **cols}
+    return ReducedRun(controller, sc, data, sigma, s3)

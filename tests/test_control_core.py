@@ -1,0 +1,102 @@
+"""sat, the fractional reaching term, the prefilter and the ASMC core in isolation."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from sim.control import (
+    ARRAY_OPS,
+    AdaptiveSlidingMode,
+    DisturbanceObserver,
+    ShapedReference,
+    SlidingModeGains,
+    sat,
+    signed_power,
+)
+
+G = SlidingModeGains()
+
+
+def test_sat_at_zero_boundary_and_outside():
+    d = 0.05
+    assert sat(0.0, d) == 0.0
+    assert sat(d, d) == pytest.approx(1.0)
+    assert sat(-d, d) == pytest.approx(-1.0)
+    assert sat(d / 2, d) == pytest.approx(0.5)
+    assert sat(10.0, d) == 1.0 and sat(-10.0, d) == -1.0
+    # continuous at the boundary layer edge
+    eps = 1e-12
+    assert abs(sat(d + eps, d) - sat(d - eps, d)) < 1e-9
+
+
+def test_sat_float_and_array_agree():
+    s = np.linspace(-0.2, 0.2, 101)
+    assert np.allclose(sat(s, 0.05, ARRAY_OPS), [sat(float(x), 0.05) for x in s])
+
+
+def test_signed_power_zero_odd_and_boundary_value():
+    assert signed_power(0.0, G) == 0.0
+    for s in (1e-9, 0.01, 0.05, 0.3):
+        assert signed_power(-s, G) == pytest.approx(-signed_power(s, G))
+    at_edge = G.m1 * G.Delta**G.a + G.m2 * G.Delta**G.b
+    assert signed_power(G.Delta, G) == pytest.approx(at_edge)
+    # outside the layer sat = 1, so the term is the plain fractional power law
+    assert signed_power(0.5, G) == pytest.approx(G.m1 * 0.5**G.a + G.m2 * 0.5**G.b)
+    # finite and continuous through zero (no NaN from a negative base to a fractional power)
+    xs = np.linspace(-1e-6, 1e-6, 11)
+    vals = signed_power(xs, G, ARRAY_OPS)
+    assert np.all(np.isfinite(vals)) and np.max(np.abs(vals)) < 1e-6
+
+
+def test_control_law_cancels_model_and_sliding_dynamics():
+    """With τ from (44), σ̇ = K − K̂ − Ĵ − (η+γ)sat(σ/Δσ): check the algebra at one step."""
+    core = AdaptiveSlidingMode(G, tau_max=1e9)
+    core.reset(integral=0.02, j_hat=0.3)
+    S, F, b, ad, kh = 0.01, -1.2, 0.4, 0.5, 0.7
+    tau = core.update(S, F, b, ad, kh, dt=1e-3)
+    sdot = F + b * tau - ad + 0.0  # Ṡ without K
+    sigma_dot = sdot + signed_power(S, G)
+    expected = -0.7 - 0.3 - G.eta_plus_gamma * sat(S + 0.02, G.Delta_sigma)
+    assert sigma_dot == pytest.approx(expected)
+    assert core.j_hat == pytest.approx(0.3 + 1e-3 * G.lam * (S + 0.02))
+
+
+def test_control_is_saturated():
+    core = AdaptiveSlidingMode(G, tau_max=30.0)
+    assert core.update(5.0, 100.0, 0.4, 0.0, 0.0, 1e-3) == -30.0
+    assert core.tau_unsat < -30.0
+
+
+def test_observer_rejects_nonpositive_gains():
+    with pytest.raises(ValueError, match="positive"):
+        DisturbanceObserver((1.0, 0.0, 1.0))
+
+
+def test_reference_respects_ramp_and_derivatives_are_consistent():
+    dt = 1e-3
+    ref = ShapedReference(0.0, rate=2.0, omega=1.5, dt=dt)
+    ref.target = 30.0
+    out = []
+    for _ in range(30000):
+        out.append(ref.outputs())
+        ref.advance()
+    r = np.array(out)
+    assert np.max(r[:, 1]) <= 2.0 + 1e-9  # the prefilter never exceeds the ramp rate
+    assert np.min(r[:, 0]) >= -1e-12 and np.max(r[:, 0]) <= 30.0 + 1e-9  # no overshoot
+    assert r[-1, 0] == pytest.approx(30.0, abs=1e-6)
+    for k in range(3):  # each derivative matches the numerical derivative of the one before
+        num = np.gradient(r[:, k], dt)
+        assert np.max(np.abs(num[5:-5] - r[5:-5, k + 1])) < 2e-2 * max(
+            1.0, np.max(np.abs(r[:, k + 1]))
+        )
+
+
+def test_reference_from_rest_at_target_stays_put():
+    ref = ShapedReference(5.0, rate=1.0, omega=1.0, dt=0.01)
+    for _ in range(100):
+        ref.advance()
+    assert ref.outputs() == pytest.approx((5.0, 0.0, 0.0, 0.0))
+    assert math.isfinite(ref.jerk)
