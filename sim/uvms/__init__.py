@@ -1,0 +1,1 @@
+"""Full underwater vehicle-manipulator system (UVMS): parameters, robot description, plant."""

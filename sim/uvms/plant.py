@@ -1,0 +1,537 @@
+"""Coupled rigid-multibody plant of the full UVMS (vehicle + 4-joint arm) in water.
+
+The robot is the generated URDF (:mod:`sim.uvms.robot`) on a Pinocchio free-flyer:
+
+- configuration q (nq = 11): NED position of the CB (m), body-to-NED quaternion [x, y, z, w],
+  four joint angles (rad);
+- velocity v (nv = 10): body linear velocity [u, v, w] (m/s) and body angular velocity
+  [p, q, r] (rad/s) — Fossen's ν, Pinocchio's free-flyer velocity in the local frame — then the
+  four joint rates (rad/s).
+
+World frame NED (z down): ``model.gravity`` = [0, 0, +g]. Equations of motion (Fossen, with the
+relative velocity ν_r = ν − ν_c and the current given in NED):
+
+    (M_RB(q) + M_A + Σ J_cᵀ A J_c) v̇ = τ_thrust + τ_joints + τ_ext − nle(q, v)
+        − C_A(ν_r) ν_r + M_A ν̇_c + τ_D(ν_r) + g_B(q) + Q_arm(q, v)
+
+M_RB and nle (Coriolis, centrifugal and gravity of every mass) come from Pinocchio's CRBA and
+nonLinearEffects; M_A = −diag(X_u̇ .. N_ṙ) is added to the base 6x6 block; the terms of
+:mod:`sim.uvms.hydro` give C_A, τ_D (linear + quadratic damping), the buoyancy g_B(q) of the
+body and of each arm link, and Q_arm (the links' cross-flow drag and added-mass bias forces,
+with their added inertia Σ J_cᵀ A J_c in the mass matrix).
+
+Integration (measured, see ``benchmarks/bench_plant_dynamics.py``): semi-implicit (symplectic)
+Euler, one dynamics evaluation per step: v ← v + dt v̇(q, v); q ← integrate(q, dt v) (Pinocchio's
+exponential map on SE(3) for the quaternion). Measured on this machine, one evaluation costs
+about 30 µs (dominated by Python/numpy call overhead, not by Pinocchio, which takes ~3 µs), so
+RK2 costs ~2x and RK4 ~4x per step, and only the single-evaluation scheme leaves room for the
+thrusters and controllers within the closed-loop budget of 50 µs per 1 kHz step. At 1 kHz the
+fastest dynamics in the model (the arm's free pendulum modes, damping time constants of a
+fraction of a second) are well resolved: the symplectic scheme keeps the energy error bounded
+(0.1 % test over 10 s) and halving the step changes a 60 s hover trajectory by much less than
+a millimetre (tests/test_plant_physics.py).
+
+Each joint carries the motors' reflected rotor inertia ``robot.JOINT_ARMATURE`` on the diagonal
+of the mass matrix (Pinocchio's armature). The plant does not enforce joint position limits (the URDF records them); joint torques are
+clipped to ``arm.effort_limit`` unless ``PlantOptions.clip_joint_torque`` is False.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+import pinocchio as pin
+
+from sim.uvms import hydro
+from sim.uvms.params import UVMSParams, load_params
+from sim.uvms.robot import JOINT_ARMATURE, arm_bodies, build_urdf
+
+ARM_JOINT_IDS = (2, 3, 4, 5)
+"""Pinocchio joint ids of base_yaw, shoulder_pitch, elbow_pitch, wrist_roll."""
+
+
+@dataclass(frozen=True)
+class PlantOptions:
+    """Switches for the physics terms (all on by default).
+
+    ``gravity``: weight of all bodies. ``buoyancy``: buoyancy of the body and the arm links.
+    ``damping``: every dissipative term (vehicle linear + quadratic damping and the links'
+    cross-flow drag). ``added_mass``: every added-mass term (vehicle M_A, C_A, M_A ν̇_c and the
+    links' added mass). ``arm_hydrodynamics``: the links' drag and added mass (buoyancy of the
+    links stays with ``buoyancy``). ``water``: False removes all fluid effects (buoyancy,
+    damping, added mass, arm hydrodynamics): a rigid multibody in vacuum.
+    ``clip_joint_torque``: saturate joint torques at ``arm.effort_limit``.
+    """
+
+    gravity: bool = True
+    buoyancy: bool = True
+    damping: bool = True
+    added_mass: bool = True
+    arm_hydrodynamics: bool = True
+    water: bool = True
+    clip_joint_torque: bool = True
+
+    @property
+    def use_buoyancy(self) -> bool:
+        return self.water and self.buoyancy
+
+    @property
+    def use_damping(self) -> bool:
+        return self.water and self.damping
+
+    @property
+    def use_added_mass(self) -> bool:
+        return self.water and self.added_mass
+
+    @property
+    def use_arm_drag(self) -> bool:
+        return self.water and self.arm_hydrodynamics and self.damping
+
+    @property
+    def use_arm_added_mass(self) -> bool:
+        return self.water and self.arm_hydrodynamics and self.added_mass
+
+
+@dataclass
+class HydroReport:
+    """Fluid and hydrostatic forces applied in the last dynamics evaluation.
+
+    ``vehicle_damping`` τ_D and ``vehicle_added_mass`` (−C_A(ν_r)ν_r + M_A ν̇_c): body-frame
+    wrenches [X, Y, Z, K, M, N] (N, N m) at the CB, as 6-sequences (lists on the hot path).
+    The arm bodies' drag wrenches are in ``UVMSPlant.drag.force_local`` (joint frames).
+    """
+
+    vehicle_damping: list[float] = field(default_factory=lambda: [0.0] * 6)
+    vehicle_added_mass: list[float] = field(default_factory=lambda: [0.0] * 6)
+
+
+class UVMSPlant:
+    """The coupled vehicle-manipulator plant. See the module docstring for states and model.
+
+    ``UVMSPlant(params=None, options=PlantOptions(), rho=None)``: ``rho`` overrides
+    ``environment.rho_water`` (kg/m³; pool scenarios use 1000).
+    """
+
+    def __init__(
+        self,
+        params: UVMSParams | None = None,
+        options: PlantOptions | None = None,
+        rho: float | None = None,
+    ) -> None:
+        self.params = params if params is not None else load_params()
+        self.options = options if options is not None else PlantOptions()
+        p = self.params
+        self.g = p.environment.g
+        self.rho = float(rho) if rho is not None else p.environment.rho_water
+        opt = self.options
+
+        self.urdf = build_urdf(p)
+        model = pin.buildModelFromXML(self.urdf, pin.JointModelFreeFlyer())
+        model.gravity = pin.Motion(
+            np.array([0.0, 0.0, self.g if opt.gravity else 0.0]), np.zeros(3)
+        )
+        model.armature = np.concatenate([np.zeros(6), np.full(4, JOINT_ARMATURE)])
+        self.model = model
+        """Rigid-body model (gravity per options): gravity, energy, momentum."""
+        self.data = model.createData()
+        self._edata = model.createData()  # for energy/momentum/coupling queries
+        self.nq, self.nv = model.nq, model.nv
+
+        bodies = arm_bodies(p)
+        self.bodies = bodies
+        body_joint = {b.link: model.frames[model.getFrameId(b.link)].parentJoint for b in bodies}
+        self.body_joint = body_joint
+
+        # hydrostatics: buoyancy scaled by rho relative to the reference density
+        rho_scale = self.rho / p.environment.rho_water
+        self.body_buoyancy = p.vehicle.body_buoyancy * rho_scale
+        self.arm_buoyancy = p.vehicle.arm_buoyancy * rho_scale
+        self.r_B = np.array(p.vehicle.r_B, dtype=float)
+        self.bmodel = hydro.buoyancy_model(
+            model, self.g, self.body_buoyancy, self.r_B, bodies, body_joint, self.arm_buoyancy
+        )
+        self.bdata = self.bmodel.createData()
+
+        # dynamics model: rigid inertias + the arm bodies' added inertia, no gravity
+        dmodel = model.copy()
+        dmodel.gravity = pin.Motion.Zero()
+        self.amodel = hydro.added_mass_model(model, bodies, body_joint, self.rho)
+        self.adata = self.amodel.createData()
+        if opt.use_arm_added_mass:
+            for j in range(dmodel.njoints):
+                dmodel.inertias[j] = dmodel.inertias[j] + self.amodel.inertias[j]
+        self.dmodel = dmodel
+        self.ddata = dmodel.createData()
+        self._cdata = dmodel.createData()
+
+        # weight and buoyancy in one model when possible (one Pinocchio call per step)
+        self.hmodel = hydro.hydrostatic_model(
+            model, self.bmodel, opt.gravity, opt.use_buoyancy, self.g
+        )
+        self.hdata = self.hmodel.createData() if self.hmodel is not None else None
+        self._hydrostatics = opt.gravity or opt.use_buoyancy
+
+        # vehicle constants (Fossen)
+        self.M_A_diag = -p.vehicle.added_mass.as_array()
+        self.M_A = np.diag(self.M_A_diag)
+        self.D_lin = p.vehicle.linear_damping.as_array()
+        self.D_quad = p.vehicle.quadratic_damping.as_array()
+        self._ma = self.M_A_diag.tolist()
+        self._dl = self.D_lin.tolist()
+        self._dq = self.D_quad.tolist()
+        self._base_diag = np.arange(6) * (self.nv + 1)  # flat indices of the base block diagonal
+
+        self.drag = hydro.LinkDrag(
+            dmodel, self.ddata, bodies, body_joint, self.rho, p.arm.drag_coefficient
+        )
+        self._no_fext = pin.StdVec_Force()
+        for _ in range(dmodel.njoints):
+            self._no_fext.append(pin.Force.Zero())
+        self.effort_limit = np.array(p.arm.effort_limit, dtype=float)
+
+        self._R = self.ddata.oMi[1].rotation  # view, body -> NED
+        self._M6 = self.ddata.M[:6, :6]  # view on the base block of the mass matrix
+        self._lim = self.effort_limit.tolist()
+        self._clip = opt.clip_joint_torque
+        self._arm_drag = opt.use_arm_drag
+        self._arm_added_mass = opt.use_arm_added_mass
+        self._veh_added_mass = opt.use_added_mass
+        self._veh_damping = opt.use_damping
+        self._rhs = np.zeros(self.nv)
+        self._rhs6 = self._rhs[:6]
+        self._rhs4 = self._rhs[6:]
+        self._zero3 = np.zeros(3)
+        self._zero10 = np.zeros(self.nv)
+        self._last_current = (None, None)
+        self.hydro_last = HydroReport()
+        self.last_joint_torque = np.zeros(4)
+        """Joint torques actually applied in the last step (after clipping), N m."""
+
+        self.q = pin.neutral(model)
+        self.v = np.zeros(self.nv)
+        self.vdot = np.zeros(self.nv)
+        """Generalised acceleration of the last step (v̇), SI."""
+        self.t = 0.0
+
+    # ----------------------------------------------------------------------------------------
+    # state
+    # ----------------------------------------------------------------------------------------
+
+    def reset(
+        self,
+        position_ned=(0.0, 0.0, 0.0),
+        rpy=(0.0, 0.0, 0.0),
+        joint_angles=(0.0, 0.0, 0.0, 0.0),
+        nu=None,
+        joint_rates=None,
+    ) -> None:
+        """Set the state: CB position (m, NED), roll/pitch/yaw (rad, ZYX), joint angles (rad),
+        body velocity ν (6, m/s and rad/s) and joint rates (rad/s); time back to 0."""
+        q = np.zeros(self.nq)
+        q[:3] = position_ned
+        R = pin.rpy.rpyToMatrix(*[float(a) for a in rpy])
+        q[3:7] = pin.Quaternion(R).coeffs()
+        q[7:] = joint_angles
+        self.q = q
+        v = np.zeros(self.nv)
+        if nu is not None:
+            v[:6] = nu
+        if joint_rates is not None:
+            v[6:] = joint_rates
+        self.v = v
+        self.vdot = np.zeros(self.nv)
+        self.t = 0.0
+
+    @property
+    def position_ned(self) -> np.ndarray:
+        """CB position in NED, m."""
+        return self.q[:3].copy()
+
+    @property
+    def depth(self) -> float:
+        """Depth of the CB (NED z), m."""
+        return float(self.q[2])
+
+    @property
+    def rotation(self) -> np.ndarray:
+        """Body-to-NED rotation matrix."""
+        return pin.Quaternion(self.q[3:7]).toRotationMatrix()
+
+    @property
+    def rpy(self) -> np.ndarray:
+        """[roll φ, pitch θ, yaw ψ] (rad), ZYX convention (R = Rz(ψ) Ry(θ) Rx(φ))."""
+        return pin.rpy.matrixToRpy(self.rotation)
+
+    @property
+    def nu(self) -> np.ndarray:
+        """Body velocity ν = [u, v, w, p, q, r] (m/s, rad/s)."""
+        return self.v[:6].copy()
+
+    @property
+    def joint_angles(self) -> np.ndarray:
+        """Arm joint angles, rad."""
+        return self.q[7:].copy()
+
+    @property
+    def joint_rates(self) -> np.ndarray:
+        """Arm joint rates, rad/s."""
+        return self.v[6:].copy()
+
+    # ----------------------------------------------------------------------------------------
+    # dynamics
+    # ----------------------------------------------------------------------------------------
+
+    def _assemble(self, q, v, v_c, a_c) -> None:
+        """Fill ddata.M with the total mass matrix and self._rhs with every state-dependent
+        generalised force (hydrostatics, fluid forces, Coriolis), for (q, v).
+
+        ``v_c``/``a_c``: current velocity/acceleration in NED, or None when zero.
+        """
+        dmodel, ddata = self.dmodel, self.ddata
+        opt = self.options
+        rep = self.hydro_last
+        pin.crba(dmodel, ddata, q)
+        if self._arm_drag:
+            pin.forwardKinematics(dmodel, ddata, q, v)
+            fext = self.drag.compute(v_c)
+        else:
+            fext = self._no_fext
+            if v_c is not None:
+                pin.forwardKinematics(dmodel, ddata, q)
+        # C(q, v) v of the rigid + added inertias, minus Σ Jᵀ f_drag
+        tau_b = pin.rnea(dmodel, ddata, q, v, self._zero10, fext)
+        rhs = self._rhs
+        if self.hmodel is not None:
+            # weight − buoyancy: rhs = −(tau_b + g(q) − g_B(q))
+            np.add(tau_b, pin.computeGeneralizedGravity(self.hmodel, self.hdata, q), out=rhs)
+            np.negative(rhs, out=rhs)
+        else:
+            np.negative(tau_b, out=rhs)
+            if opt.gravity:
+                rhs -= pin.computeGeneralizedGravity(self.model, self.data, q)
+            if opt.use_buoyancy:
+                rhs += pin.computeGeneralizedGravity(self.bmodel, self.bdata, q)
+        if a_c is not None and self._arm_added_mass:
+            self.amodel.gravity = pin.Motion(np.asarray(a_c, float), np.zeros(3))
+            rhs -= pin.computeGeneralizedGravity(self.amodel, self.adata, q)
+        # vehicle body terms in the body frame (scalar fast path, Fossen)
+        if not (self._veh_added_mass or self._veh_damping):
+            return
+        u, vv, w, p, qq, r = v[:6].tolist()
+        if v_c is not None:
+            nuc = (self._R.T @ v_c).tolist()
+            u -= nuc[0]
+            vv -= nuc[1]
+            w -= nuc[2]
+        if self._veh_added_mass:
+            np.add(self._M6, self.M_A, out=self._M6)
+            # −C_A(ν_r) ν_r, h = M_A ν_r
+            m0, m1, m2, m3, m4, m5 = self._ma
+            h0, h1, h2, h3, h4, h5 = m0 * u, m1 * vv, m2 * w, m3 * p, m4 * qq, m5 * r
+            tau_v = [
+                r * h1 - qq * h2,
+                p * h2 - r * h0,
+                qq * h0 - p * h1,
+                w * h1 - vv * h2 + r * h4 - qq * h5,
+                u * h2 - w * h0 + p * h5 - r * h3,
+                vv * h0 - u * h1 + qq * h3 - p * h4,
+            ]
+            if v_c is not None:
+                mac = hydro.current_acceleration_term(
+                    self.M_A_diag,
+                    v[3:6],
+                    np.array(nuc),
+                    self._R,
+                    self._zero3 if a_c is None else a_c,
+                ).tolist()
+                tau_v = [x + y for x, y in zip(tau_v, mac, strict=True)]
+            rep.vehicle_added_mass = tau_v
+        else:
+            tau_v = [0.0] * 6
+        if self._veh_damping:
+            d0, d1, d2, d3, d4, d5 = self._dl
+            e0, e1, e2, e3, e4, e5 = self._dq
+            td = [
+                (d0 + e0 * abs(u)) * u,
+                (d1 + e1 * abs(vv)) * vv,
+                (d2 + e2 * abs(w)) * w,
+                (d3 + e3 * abs(p)) * p,
+                (d4 + e4 * abs(qq)) * qq,
+                (d5 + e5 * abs(r)) * r,
+            ]
+            rep.vehicle_damping = td
+            tau_v = [x + y for x, y in zip(tau_v, td, strict=True)]
+        self._rhs6 += tau_v
+
+    def accelerations(
+        self,
+        q: np.ndarray,
+        v: np.ndarray,
+        wrench_body=None,
+        joint_torque=None,
+        current_ned=None,
+        external_wrench_body=None,
+        current_accel_ned=None,
+    ) -> np.ndarray:
+        """Generalised acceleration v̇ (10,) at (q, v) for the given inputs (see :meth:`step`).
+        Returns a new array."""
+        v_c = None
+        if current_ned is not None:
+            v_c = np.asarray(current_ned, dtype=float)
+            if not v_c.any():
+                v_c = None
+        a_c = None
+        if current_accel_ned is not None:
+            a_c = np.asarray(current_accel_ned, dtype=float)
+            if not a_c.any():
+                a_c = None
+        if a_c is not None and v_c is None:
+            v_c = self._zero3
+        self._last_current = (v_c, a_c)
+        self._assemble(q, v, v_c, a_c)
+        if wrench_body is not None:
+            self._rhs6 += wrench_body
+        if external_wrench_body is not None:
+            self._rhs6 += external_wrench_body
+        if joint_torque is not None:
+            if self._clip:
+                lim = self._lim
+                tj = [min(max(x, -lim[i]), lim[i]) for i, x in enumerate(joint_torque)]
+            else:
+                tj = joint_torque
+            self._rhs4 += tj
+            self.last_joint_torque = tj
+        pin.cholesky.decompose(self.dmodel, self.ddata)
+        return pin.cholesky.solve(self.dmodel, self.ddata, self._rhs)
+
+    def step(
+        self,
+        dt: float,
+        wrench_body=None,
+        joint_torque=None,
+        current_ned=None,
+        external_wrench_body=None,
+        current_accel_ned=None,
+    ) -> None:
+        """Advance the state by ``dt`` (s) with semi-implicit Euler.
+
+        ``wrench_body`` (6,): thrust wrench [X, Y, Z, K, M, N] at the body origin, body frame
+        (N, N m). ``joint_torque`` (4,): arm motor torques (N m). ``current_ned`` (3,): water
+        current velocity in NED (m/s); ``current_accel_ned`` (3,) its acceleration (m/s²).
+        ``external_wrench_body`` (6,): any other wrench at the body origin, body frame.
+        """
+        vdot = self.accelerations(
+            self.q,
+            self.v,
+            wrench_body,
+            joint_torque,
+            current_ned,
+            external_wrench_body,
+            current_accel_ned,
+        )
+        self.vdot = vdot
+        v = self.v
+        v += dt * vdot
+        self.q = pin.integrate(self.model, self.q, dt * v)
+        self.t += dt
+
+    # ----------------------------------------------------------------------------------------
+    # diagnostics (not on the hot path)
+    # ----------------------------------------------------------------------------------------
+
+    def mass_matrix(self, q: np.ndarray | None = None) -> np.ndarray:
+        """Total generalised inertia (10x10, SI) at q (default: the current state): rigid body
+        + vehicle added mass M_A (base block) + the arm bodies' added inertia. Symmetric
+        positive definite. Uses its own Pinocchio data."""
+        q = self.q if q is None else np.asarray(q, dtype=float)
+        M = pin.crba(self.dmodel, self._cdata, q).copy()
+        if self.options.use_added_mass:
+            M[:6, :6] += self.M_A
+        return M
+
+    def kinetic_energy(self) -> float:
+        """½ vᵀ M_total(q) v (J): rigid body plus added-mass (fluid) kinetic energy."""
+        M = self.mass_matrix(self.q)
+        return 0.5 * float(self.v @ M @ self.v)
+
+    def potential_energy(self) -> float:
+        """Gravitational plus buoyancy potential (J), zero with all bodies at z = 0 (NED):
+        −Σ m_i g z_i + Σ B_i z_i, with the switched-off terms left out."""
+        e = 0.0
+        if self.options.gravity:
+            e += pin.computePotentialEnergy(self.model, self._edata, self.q)
+        if self.options.use_buoyancy:
+            e -= pin.computePotentialEnergy(self.bmodel, self.bdata, self.q)
+        return float(e)
+
+    def energy(self) -> float:
+        """Total mechanical energy (J): kinetic (with added mass) + potential. Conserved when
+        damping, thrust and joint torques are off and there is no current."""
+        return self.kinetic_energy() + self.potential_energy()
+
+    def momentum_world(self) -> np.ndarray:
+        """Total rigid-body momentum of vehicle + arm, NED: [linear (kg m/s), angular about
+        the NED origin (kg m²/s)]. The fluid's momentum is not included."""
+        d = self._edata
+        h = pin.computeCentroidalMomentum(self.model, d, self.q, self.v)
+        c = d.com[0]
+        lin = h.linear.copy()
+        return np.concatenate([lin, h.angular + np.cross(c, lin)])
+
+    def buoyancy_wrench_body(self) -> np.ndarray:
+        """Buoyancy of the vehicle body alone at r_B, body-frame wrench (N, N m)."""
+        return hydro.buoyancy_wrench_body(self.body_buoyancy, self.r_B, self.rotation)
+
+    @property
+    def hydro_wrench_last(self) -> np.ndarray:
+        """Hydrodynamic wrench on the vehicle body in the last step (body frame, N, N m):
+        damping + added-mass Coriolis/current terms. Buoyancy: :meth:`buoyancy_wrench_body`;
+        the arm's fluid forces: ``hydro_last`` and :meth:`coupling_wrench_on_vehicle`."""
+        return np.asarray(self.hydro_last.vehicle_damping, float) + np.asarray(
+            self.hydro_last.vehicle_added_mass, float
+        )
+
+    def coupling_wrench_on_vehicle(self) -> np.ndarray:
+        """Wrench (body frame, at the CB, [X, Y, Z, K, M, N] in N and N m) that the moving arm
+        (links 1-4) exerts on the vehicle through the base_yaw joint, at the current state and
+        the last step's acceleration.
+
+        RNEA of the dynamics model (rigid + added inertia) with the last v̇, and as external
+        forces the links' drag, weight and buoyancy, gives the reaction f₂ transmitted to the
+        arm through joint 2; the arm pushes on the vehicle with −f₂.
+        """
+        dm, cd = self.dmodel, self._cdata
+        q, v, a = self.q, self.v, self.vdot
+        opt = self.options
+        v_c, _ = self._last_current
+        fext = pin.StdVec_Force()
+        for _ in range(dm.njoints):
+            fext.append(pin.Force.Zero())
+        pin.forwardKinematics(dm, cd, q, v)
+        vol = np.array([b.volume for b in self.bodies])
+        Bk = self.arm_buoyancy * vol / vol.sum()
+        geo = hydro._geometry_in_joint(dm, self.bodies, self.body_joint)
+        if opt.use_arm_drag:
+            pin.forwardKinematics(dm, self.ddata, q, v)
+            self.drag.compute(v_c)
+        for k, b in enumerate(self.bodies):
+            j = self.body_joint[b.link]
+            if j not in ARM_JOINT_IDS:
+                continue
+            R = cd.oMi[j].rotation
+            c = geo[k][0]
+            fz = 0.0
+            if opt.gravity:
+                fz += b.mass * self.g
+            if opt.use_buoyancy:
+                fz -= Bk[k]
+            f = R.T @ np.array([0.0, 0.0, fz])
+            # gravity acts at the rigid CoM of the link, which is its centroid here
+            w = np.concatenate([f, np.cross(c, f)])
+            if opt.use_arm_drag:
+                w += self.drag.force_local[k]
+            fext[j] = pin.Force(w)
+        pin.rnea(dm, cd, q, v, a, fext)
+        j2 = ARM_JOINT_IDS[0]
+        return -cd.liMi[j2].act(cd.f[j2]).vector.copy()
