@@ -227,6 +227,24 @@ def test_coupling_wrench_matches_vehicle_newton_euler(params):
     np.testing.assert_allclose(plant.coupling_wrench_on_vehicle(), expected, atol=1e-9)
 
 
+def test_uniform_current_is_galilean(params):
+    """Without gravity and buoyancy, a UVMS moving with a uniform current at any attitude feels
+    no fluid force; at rest it is carried up to the current's speed."""
+    plant = UVMSPlant(params, PlantOptions(gravity=False, buoyancy=False))
+    current = np.array([0.3, -0.2, 0.1])
+    plant.reset((0.0, 0.0, 5.0), (0.2, -0.3, 1.0), (0.3, -0.5, 0.8, 0.2))
+    nu = np.concatenate([plant.rotation.T @ current, np.zeros(3)])
+    a = plant.accelerations(plant.q, np.concatenate([nu, np.zeros(4)]), current_ned=current)
+    assert np.abs(a).max() < 1e-12
+    plant.reset((0.0, 0.0, 5.0), (0.0, 0.0, 0.0), (0.0, -0.5, 0.8, 0.0))
+    for _ in range(60_000):
+        tau = -5.0 * (plant.joint_angles - [0.0, -0.5, 0.8, 0.0]) - 0.5 * plant.joint_rates
+        plant.step(DT, joint_torque=tau, current_ned=current)
+    v_ned = plant.rotation @ plant.nu[:3]
+    print(f"velocity after 60 s in a {current} m/s current: {v_ned}")
+    np.testing.assert_allclose(v_ned, current, atol=2e-3)
+
+
 def _hover_run(params, dt: float, T: float = 60.0) -> np.ndarray:
     plant = UVMSPlant(params)
     plant.reset((0.0, 0.0, 5.0), (0.0, 0.0, 0.0), (0.0, -0.3, 0.6, 0.0))

@@ -20,20 +20,28 @@ nonLinearEffects; M_A = −diag(X_u̇ .. N_ṙ) is added to the base 6x6 block; 
 body and of each arm link, and Q_arm (the links' cross-flow drag and added-mass bias forces,
 with their added inertia Σ J_cᵀ A J_c in the mass matrix).
 
-Integration (measured, see ``benchmarks/bench_plant_dynamics.py``): semi-implicit (symplectic)
-Euler, one dynamics evaluation per step: v ← v + dt v̇(q, v); q ← integrate(q, dt v) (Pinocchio's
-exponential map on SE(3) for the quaternion). Measured on this machine, one evaluation costs
-about 30 µs (dominated by Python/numpy call overhead, not by Pinocchio, which takes ~3 µs), so
-RK2 costs ~2x and RK4 ~4x per step, and only the single-evaluation scheme leaves room for the
-thrusters and controllers within the closed-loop budget of 50 µs per 1 kHz step. At 1 kHz the
-fastest dynamics in the model (the arm's free pendulum modes, damping time constants of a
-fraction of a second) are well resolved: the symplectic scheme keeps the energy error bounded
-(0.1 % test over 10 s) and halving the step changes a 60 s hover trajectory by much less than
-a millimetre (tests/test_plant_physics.py).
+Integration, chosen by measurement (``benchmarks/bench_plant_dynamics.py``): semi-implicit
+(symplectic) Euler with one dynamics evaluation per step, v ← v + dt v̇(q, v), then
+q ← integrate(q, dt v) (Pinocchio's exponential map, which keeps the quaternion unit). Measured
+on the development machine: 22-25 µs per step in still water, 29 µs in a current (Pinocchio's
+own calls are ~5 µs of that; the rest is Python/numpy call overhead, so RK2 costs 52 µs and RK4
+105 µs per step: two and four evaluations). Over 10 s of a driven hover with the arm on a PD,
+the Euler step at 1 ms stays within 1.8e-4 (m, rad) of an RK4 reference at 0.25 ms, RK2/RK4 at
+1 ms within 7e-5: not worth 2-4x the cost in a closed loop budgeted at 50 µs per 1 kHz step.
+The symplectic scheme keeps the energy error bounded (0.04 % of the kinetic energy over 10 s
+without damping), conserves momentum to O(dt) (exactly in continuous time), and halving the step
+changes a 60 s hover by 0.3 mm (tests/test_plant_physics.py).
+
+Per step: ``crba`` and ``rnea`` on a "dynamics model" (rigid inertias plus the arm bodies'
+added inertia, no gravity; RNEA with v̇ = 0 and the links' drag as external forces gives the
+Coriolis/centrifugal terms minus Σ Jᵀ f_drag), one generalised-gravity call on a "hydrostatic
+model" (weight minus buoyancy as point masses), the vehicle's Fossen terms in scalar Python,
+and Pinocchio's sparse Cholesky of the total mass matrix.
 
 Each joint carries the motors' reflected rotor inertia ``robot.JOINT_ARMATURE`` on the diagonal
-of the mass matrix (Pinocchio's armature). The plant does not enforce joint position limits (the URDF records them); joint torques are
-clipped to ``arm.effort_limit`` unless ``PlantOptions.clip_joint_torque`` is False.
+of the mass matrix (Pinocchio's armature). The plant does not enforce joint position limits (the
+URDF records them); joint torques are clipped to ``arm.effort_limit`` unless
+``PlantOptions.clip_joint_torque`` is False.
 """
 
 from __future__ import annotations
@@ -192,7 +200,7 @@ class UVMSPlant:
 
         self._R = self.ddata.oMi[1].rotation  # view, body -> NED
         self._M6 = self.ddata.M[:6, :6]  # view on the base block of the mass matrix
-        self._lim = self.effort_limit.tolist()
+        self._neg_lim = -self.effort_limit
         self._clip = opt.clip_joint_torque
         self._arm_drag = opt.use_arm_drag
         self._arm_added_mass = opt.use_arm_added_mass
@@ -338,14 +346,17 @@ class UVMSPlant:
                 vv * h0 - u * h1 + qq * h3 - p * h4,
             ]
             if v_c is not None:
-                mac = hydro.current_acceleration_term(
-                    self.M_A_diag,
-                    v[3:6],
-                    np.array(nuc),
-                    self._R,
-                    self._zero3 if a_c is None else a_c,
-                ).tolist()
-                tau_v = [x + y for x, y in zip(tau_v, mac, strict=True)]
+                # + M_A ν̇_c, ν̇_c = −ω × ν_c + Rᵀ v̇_c (hydro.current_acceleration_term)
+                c0, c1, c2 = nuc
+                a0 = -(qq * c2 - r * c1)
+                a1 = -(r * c0 - p * c2)
+                a2 = -(p * c1 - qq * c0)
+                if a_c is not None:
+                    b0, b1, b2 = (self._R.T @ a_c).tolist()
+                    a0, a1, a2 = a0 + b0, a1 + b1, a2 + b2
+                tau_v[0] += m0 * a0
+                tau_v[1] += m1 * a1
+                tau_v[2] += m2 * a2
             rep.vehicle_added_mass = tau_v
         else:
             tau_v = [0.0] * 6
@@ -396,8 +407,7 @@ class UVMSPlant:
             self._rhs6 += external_wrench_body
         if joint_torque is not None:
             if self._clip:
-                lim = self._lim
-                tj = [min(max(x, -lim[i]), lim[i]) for i, x in enumerate(joint_torque)]
+                tj = np.minimum(np.maximum(joint_torque, self._neg_lim), self.effort_limit)
             else:
                 tj = joint_torque
             self._rhs4 += tj
