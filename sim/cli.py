@@ -13,10 +13,11 @@ import sys
 from collections.abc import Sequence
 from pathlib import Path
 
+from sim.control.channel import MODES
 from sim.reduced.figures import write_figures
 from sim.reduced.metrics import paper_claims, reduced_metrics
 from sim.reduced.simulate import COLUMNS, CONTROLLERS, ReducedRun, run_reduced
-from sim.scenario import ReducedScenario, ScenarioError, load_scenario
+from sim.scenario import SCENARIO_DIR, ReducedScenario, ScenarioError, load_scenario
 from sim.timeseries import write_csv
 
 
@@ -65,7 +66,52 @@ def cmd_paper(args: argparse.Namespace) -> int:
 
 def cmd_run(args: argparse.Namespace) -> int:
     sc = load_scenario(args.scenario)
-    return _finish(sc, [args.controller], args)
+    if isinstance(sc, ReducedScenario):
+        if args.controller not in CONTROLLERS:
+            print(
+                f"uvms: the reduced model runs {' or '.join(CONTROLLERS)}, not {args.controller}",
+                file=sys.stderr,
+            )
+            return 2
+        return _finish(sc, [args.controller], args)
+    from sim.uvms.report import run_one
+
+    out = None if args.json else Path(args.out)
+    metrics, _ = run_one(sc, args.controller, out)
+    doc = {args.controller: metrics}
+    if args.json:
+        json.dump(doc, sys.stdout, indent=2)
+        sys.stdout.write("\n")
+        return 0
+    (out / "metrics.json").write_text(json.dumps(doc, indent=2) + "\n", encoding="utf-8")
+    print(json.dumps(doc, indent=2))
+    print(
+        f"\nwrote {args.controller}.csv, figures in {args.controller}/ and metrics.json to "
+        f"{out.resolve()}"
+    )
+    return 0
+
+
+def cmd_compare(args: argparse.Namespace) -> int:
+    sc = load_scenario(args.scenario)
+    if isinstance(sc, ReducedScenario):
+        return _finish(sc, CONTROLLERS, args)
+    from sim.uvms.report import compare
+
+    out = Path(args.out)
+    compare(sc, out)
+    print((out / "comparison.md").read_text(encoding="utf-8"))
+    print(
+        f"wrote comparison.md, comparison.json, overlays and per-controller CSVs to {out.resolve()}"
+    )
+    return 0
+
+
+def cmd_scenarios(args: argparse.Namespace) -> int:
+    for path in sorted(SCENARIO_DIR.glob("*.toml")):
+        sc = load_scenario(path)
+        print(f"{path.stem:14s} {sc.kind:8s} {sc.description}")
+    return 0
 
 
 def _finish(sc: ReducedScenario, controllers: Sequence[str], args: argparse.Namespace) -> int:
@@ -94,11 +140,19 @@ def build_parser() -> argparse.ArgumentParser:
 
     pr = sub.add_parser("run", help="run a scenario file with one controller")
     pr.add_argument("scenario", help="scenario TOML file or shipped scenario name")
-    pr.add_argument("--controller", required=True, choices=CONTROLLERS)
+    pr.add_argument("--controller", required=True, choices=MODES)
     g = pr.add_mutually_exclusive_group(required=True)
     g.add_argument("--out", help="output folder")
     g.add_argument("--json", action="store_true", help="print metrics JSON only, write nothing")
     pr.set_defaults(func=cmd_run)
+
+    pc = sub.add_parser("compare", help="run every controller on the same disturbance realisation")
+    pc.add_argument("scenario", help="scenario TOML file or shipped scenario name")
+    pc.add_argument("--out", required=True, help="output folder")
+    pc.set_defaults(func=cmd_compare, json=False)
+
+    ps = sub.add_parser("scenarios", help="list the shipped scenarios")
+    ps.set_defaults(func=cmd_scenarios)
     return p
 
 
@@ -108,6 +162,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         return args.func(args)
     except ScenarioError as exc:
         print(f"uvms: scenario error:\n{exc}", file=sys.stderr)
+        return 2
+    except ValueError as exc:
+        print(f"uvms: {exc}", file=sys.stderr)
         return 2
 
 

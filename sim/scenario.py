@@ -11,20 +11,12 @@ from importlib import resources
 from pathlib import Path
 from typing import Annotated, Any, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
+from pydantic import ConfigDict, Field, ValidationError, field_validator, model_validator
 
 from sim.expr import ExpressionError, compile_time_function
+from sim.schema import NonPositive, Positive, Strict
 
 SCENARIO_DIR = Path(str(resources.files("sim") / "scenarios"))
-
-Positive = Annotated[float, Field(gt=0)]
-NonPositive = Annotated[float, Field(le=0)]
-
-
-class Strict(BaseModel):
-    """Base for scenario sections: unknown keys and non-finite numbers are errors."""
-
-    model_config = ConfigDict(extra="forbid", allow_inf_nan=False, frozen=True)
 
 
 class ReducedModelSection(Strict):
@@ -137,7 +129,7 @@ class ReducedScenario(Strict):
         return self
 
 
-Scenario = ReducedScenario
+Scenario = ReducedScenario  # | UVMSScenario, see parse_scenario
 
 
 class ScenarioError(ValueError):
@@ -161,7 +153,9 @@ def _format_errors(path: str, exc: ValidationError) -> str:
 def parse_scenario(data: dict[str, Any], source: str = "<scenario>") -> Scenario:
     """Validate an already-parsed TOML document."""
     kind = data.get("kind")
-    kinds = {"reduced": ReducedScenario}
+    from sim.uvms.config import UVMSScenario  # the full plant imports heavier modules
+
+    kinds: dict[str, type[Strict]] = {"reduced": ReducedScenario, "uvms": UVMSScenario}
     if kind not in kinds:
         raise ScenarioError(f"{source}: key 'kind': must be one of {sorted(kinds)} (got {kind!r})")
     try:

@@ -7,7 +7,7 @@
   <material name="jaw"><color rgba="0.6 0.6 0.65 1"/></material>
   <link name="base_link">
     <inertial>
-      <origin xyz="0 0 0.05" rpy="0 0 0"/>
+      <origin xyz="-0.0272091031 0 0.0385030137" rpy="0 0 0"/>
       <mass value="17.29"/>
       <inertia ixx="1" ixy="0" ixz="0" iyy="2" iyz="0" izz="2.2"/>
     </inertial>

@@ -184,6 +184,12 @@ class Arm(_Strict):
     effort_limit: list[float] = Field(min_length=4, max_length=4, description="N m per joint")
     velocity_limit: float = Field(gt=0, description="joint speed limit, rad/s")
     jaw_stroke: float = Field(ge=0, description="jaw opening stroke, m")
+    trim_joint_angles_deg: list[float] = Field(
+        default_factory=lambda: [0.0, 0.0, 135.0, 0.0],
+        min_length=4,
+        max_length=4,
+        description="arm pose the vehicle is trimmed in (stowed), deg",
+    )
 
     @field_validator("joint_axes")
     @classmethod

@@ -53,7 +53,7 @@ import pinocchio as pin
 
 from sim.uvms import hydro
 from sim.uvms.params import UVMSParams, load_params
-from sim.uvms.robot import JOINT_ARMATURE, arm_bodies, build_urdf
+from sim.uvms.robot import JOINT_ARMATURE, arm_bodies, build_urdf, trim
 
 ARM_JOINT_IDS = (2, 3, 4, 5)
 """Pinocchio joint ids of base_yaw, shoulder_pitch, elbow_pitch, wrist_roll."""
@@ -155,7 +155,7 @@ class UVMSPlant:
         rho_scale = self.rho / p.environment.rho_water
         self.body_buoyancy = p.vehicle.body_buoyancy * rho_scale
         self.arm_buoyancy = p.vehicle.arm_buoyancy * rho_scale
-        self.r_B = np.array(p.vehicle.r_B, dtype=float)
+        self.r_B = np.array(trim(p).body_cb, dtype=float)  # the body's own CB (robot.trim)
         self.bmodel = hydro.buoyancy_model(
             model, self.g, self.body_buoyancy, self.r_B, bodies, body_joint, self.arm_buoyancy
         )

@@ -8,7 +8,12 @@ Frames (all URDF frames are NED-like body frames): x forward, y starboard, z dow
 ``base_link`` is the vehicle's centre of buoyancy (CB).
 
 Vehicle body (``base_link``): a box of BODY_SIZE = 0.45 x 0.34 x 0.25 m centred on the CB, of
-mass ``vehicle.mass - vehicle.arm_mass`` at ``r_G`` with principal inertia ``inertia`` about CG.
+mass ``vehicle.mass - vehicle.arm_mass`` with principal inertia ``inertia`` about its CG.
+
+Trim: the paper's Table 2 gives CG and CB of the whole UVMS (r_G, r_B). The body is ballasted
+(:func:`trim`) so that with the arm in ``arm.trim_joint_angles_deg`` (stowed) the whole UVMS has
+its CG at r_G and its CB at r_B: the body's own CG and CB sit slightly aft and above to balance
+the arm's weight and buoyancy at the bow. The vehicle then hovers level with the arm stowed.
 
 Arm (alpha5-like, mounted under the bow at ``arm.mount_position``). Every joint frame is parallel
 to the body frame at zero angles, so the joint axes are simply the body axes at the zero pose:
@@ -178,9 +183,48 @@ def _link(body: ArmBody, material: str) -> str:
     )
 
 
+@dataclass(frozen=True)
+class Trim:
+    """Where the vehicle body's own CG and CB sit (body frame, m) for the whole UVMS to have
+    its CG at r_G and CB at r_B with the arm in the trim pose."""
+
+    body_cg: tuple[float, float, float]
+    body_cb: tuple[float, float, float]
+
+
+def trim(params: UVMSParams) -> Trim:
+    """Body CG = (m r_G − Σ mᵢ cᵢ)/m_body, body CB = (B r_B − Σ Bᵢ cᵢ)/B_body, with the arm
+    bodies' centroids cᵢ at the trim pose and the arm buoyancy split by volume."""
+    import pinocchio as pin  # local: robot.py stays importable without Pinocchio for the URDF
+
+    veh = params.vehicle
+    model = pin.buildModelFromXML(_build_urdf(params, veh.r_G))
+    data = model.createData()
+    q = np.radians(np.asarray(params.arm.trim_joint_angles_deg, dtype=float))
+    pin.forwardKinematics(model, data, q)
+    pin.updateFramePlacements(model, data)
+    bodies = arm_bodies(params)
+    vol = sum(b.volume for b in bodies)
+    m_moment = np.zeros(3)
+    b_moment = np.zeros(3)
+    for b in bodies:
+        c = data.oMf[model.getFrameId(b.link)].act(b.centroid)
+        m_moment += b.mass * c
+        b_moment += veh.arm_buoyancy * b.volume / vol * c
+    m_arm = sum(b.mass for b in bodies)
+    m_body = veh.body_mass
+    cg = ((m_body + m_arm) * np.array(veh.r_G) - m_moment) / m_body
+    cb = (veh.buoyancy * np.array(veh.r_B) - b_moment) / veh.body_buoyancy
+    return Trim(tuple(float(x) for x in cg), tuple(float(x) for x in cb))
+
+
 def build_urdf(params: UVMSParams | None = None) -> str:
-    """Return the URDF (as a string) of the reference UVMS described by ``params``."""
+    """Return the URDF (as a string) of the reference UVMS described by ``params``, trimmed."""
     p = params if params is not None else load_params()
+    return _build_urdf(p, trim(p).body_cg)
+
+
+def _build_urdf(p: UVMSParams, body_cg) -> str:
     veh, arm = p.vehicle, p.arm
     bodies = arm_bodies(p)
     sx, sy, sz = BODY_SIZE
@@ -201,7 +245,7 @@ def build_urdf(params: UVMSParams | None = None) -> str:
     )
     out.append(
         '  <link name="base_link">\n'
-        + _inertial(veh.body_mass, veh.r_G, veh.inertia)
+        + _inertial(veh.body_mass, body_cg, veh.inertia)
         + f'    <visual>\n{box}      <material name="hull"/>\n    </visual>\n'
         + f"    <collision>\n{box}    </collision>\n"
         + "  </link>\n"

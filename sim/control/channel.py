@@ -1,0 +1,169 @@
+"""Hover channels (NOTES.md section 4): depth (heave) and heading (yaw), each a second-order
+chain ẋ₁ = x₂, ẋ₂ = F(x) + bτ + K, with PID, ASMC or NDO-ASMC switchable while running.
+
+    S₁ = x₁ − r_d (wrapped for heading),  α₁ = −k₁S₁ + ṙ_d,  S₂ = x₂ − α₁,
+    α̇₁ = −k₁(x₂ − ṙ_d) + r̈_d,  then the shared ASMC core on S₂ and the shared NDO.
+
+The channel supplies F and b from the model it was designed on and sees only measured or
+estimated states. Switching is bumpless: the incoming controller is initialised from the state
+so that its first output equals the last applied τ.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+from sim.control.observer import DisturbanceObserver
+from sim.control.pid import PID, PIDGains
+from sim.control.smc import AdaptiveSlidingMode, SlidingModeGains, sat, signed_power
+
+MODES = ("pid", "asmc", "ndo-asmc")
+
+
+def wrap_angle(a: float) -> float:
+    """Wrap to (−π, π]."""
+    w = math.fmod(a + math.pi, 2.0 * math.pi)
+    if w <= 0.0:
+        w += 2.0 * math.pi
+    return w - math.pi
+
+
+@dataclass(frozen=True)
+class ChannelModel:
+    """What a channel controller knows of its plant: the control effectiveness b (1/kg for
+    heave, 1/(kg·m²) for yaw) and whether x₁ is an angle. F(x) is computed by the caller from
+    the measured states each step (it may need more than x₁, x₂, e.g. roll and pitch)."""
+
+    name: str
+    b: float
+    angular: bool = False
+
+
+@dataclass(frozen=True)
+class ChannelGains:
+    k1: float
+    smc: SlidingModeGains
+    f1: float
+    f2: float
+    pid: PIDGains
+
+
+@dataclass
+class ChannelOutput:
+    """One control step's internals, for telemetry."""
+
+    tau: float = 0.0
+    error: float = 0.0
+    sigma: float = 0.0
+    s2: float = 0.0
+    j_hat: float = 0.0
+    k_hat: float = 0.0
+    saturated: bool = False
+    extras: dict[str, float] = field(default_factory=dict)
+
+
+class ChannelController:
+    """One hover channel with the three controllers; one ASMC core, one observer, one PID."""
+
+    def __init__(
+        self, model: ChannelModel, gains: ChannelGains, tau_max: float, mode: str = "ndo-asmc"
+    ) -> None:
+        if mode not in MODES:
+            raise ValueError(f"unknown controller {mode!r}; choose one of {', '.join(MODES)}")
+        self.model = model
+        self.gains = gains
+        self.tau_max = tau_max
+        self.mode = mode
+        self.core = AdaptiveSlidingMode(gains.smc, tau_max)
+        self.observer = DisturbanceObserver((gains.f1, gains.f2))
+        self.pid = PID(gains.pid, tau_max)
+        self.tau_prev = 0.0
+        self._x1_unwrapped: float | None = None
+        self._x1_last = 0.0
+        self._started = False
+        self.out = ChannelOutput()
+
+    def _unwrap(self, x1: float) -> float:
+        """Continuous x₁ for the observer's p(x) (heading must not jump by 2π)."""
+        if not self.model.angular:
+            return x1
+        if self._x1_unwrapped is None:
+            self._x1_unwrapped = x1
+        else:
+            self._x1_unwrapped += wrap_angle(x1 - self._x1_last)
+        self._x1_last = x1
+        return self._x1_unwrapped
+
+    def _errors(self, x1: float, x2: float, rd: float, rd1: float) -> tuple[float, float]:
+        e = x1 - rd
+        if self.model.angular:
+            e = wrap_angle(e)
+        return e, x2 - rd1
+
+    def set_mode(
+        self, mode: str, x1: float, x2: float, ref: tuple[float, float, float], F: float
+    ) -> None:
+        """Switch controller while running, bumpless from the last applied τ."""
+        if mode not in MODES:
+            raise ValueError(f"unknown controller {mode!r}; choose one of {', '.join(MODES)}")
+        if mode == self.mode:
+            return
+        self.mode = mode
+        if self._started:
+            self._initialise(x1, x2, ref, F)
+
+    def _initialise(self, x1: float, x2: float, ref: tuple[float, float, float], F: float) -> None:
+        """Make the active controller's first output equal τ_prev (the observer keeps running)."""
+        rd, rd1, rd2 = ref
+        e, e_dot = self._errors(x1, x2, rd, rd1)
+        g, m = self.gains, self.model
+        self.pid.reset_bumpless(-e, -e_dot, self.tau_prev)
+        # ASMC: σ's integral to zero, Ĵ such that (44) reproduces the last τ
+        k_used = (
+            self.observer.estimate((self._unwrap_peek(x1), x2)) if self.mode == "ndo-asmc" else 0.0
+        )
+        alpha1_dot = -g.k1 * e_dot + rd2
+        s2 = x2 - (-g.k1 * e + rd1)
+        phi = signed_power(s2, g.smc)
+        sw = g.smc.eta_plus_gamma * sat(s2, g.smc.Delta_sigma)
+        j_hat = -m.b * self.tau_prev - F - k_used + alpha1_dot - phi - sw
+        self.core.reset(integral=0.0, j_hat=j_hat)
+
+    def _unwrap_peek(self, x1: float) -> float:
+        if not self.model.angular or self._x1_unwrapped is None:
+            return x1
+        return self._x1_unwrapped + wrap_angle(x1 - self._x1_last)
+
+    def update(
+        self, x1: float, x2: float, ref: tuple[float, float, float], F: float, dt: float
+    ) -> float:
+        """τ for this control step (held until the next); advances the active controller.
+
+        x₁, x₂: measured/estimated states; ref = (r_d, ṙ_d, r̈_d); F: the channel model's drift
+        at the measured state; returns the saturated τ (N or N·m)."""
+        xu = self._unwrap(x1)
+        if not self._started:
+            self._started = True
+            self.observer.reset_to((xu, x2), 0.0)
+            self._initialise(x1, x2, ref, F)
+        rd, rd1, rd2 = ref
+        e, e_dot = self._errors(x1, x2, rd, rd1)
+        g, m, out = self.gains, self.model, self.out
+        k_hat = self.observer.estimate((xu, x2))
+        if self.mode == "pid":
+            tau = self.pid.update(-e, -e_dot, dt)
+            out.sigma = out.s2 = 0.0
+        else:
+            alpha1 = -g.k1 * e + rd1
+            alpha1_dot = -g.k1 * e_dot + rd2
+            s2 = x2 - alpha1
+            k_used = k_hat if self.mode == "ndo-asmc" else 0.0
+            tau = self.core.update(s2, F, m.b, alpha1_dot, k_used, dt)
+            out.sigma, out.s2 = self.core.sigma, s2
+        # the observer always runs (so NDO-ASMC can take over with a converged estimate)
+        self.observer.advance((xu, x2), (x2,), F, m.b, tau, dt)
+        out.tau, out.error, out.j_hat, out.k_hat = tau, e, self.core.j_hat, k_hat
+        out.saturated = abs(tau) >= self.tau_max
+        self.tau_prev = tau
+        return tau

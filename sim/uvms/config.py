@@ -1,0 +1,159 @@
+"""Typed model of a full-UVMS scenario file (`kind = "uvms"`): initial state, setpoints and
+their schedule, controller gains, arm moves, disturbances, sensors and run length.
+
+Every number a run uses is visible in the scenario file or in the reference vehicle
+(`sim/data/uvms.toml`); defaults here are the paper's gains plus NOTES.md's open choices.
+"""
+
+from __future__ import annotations
+
+from typing import Annotated, Literal
+
+from pydantic import ConfigDict, Field, model_validator
+
+from sim.control.channel import MODES
+from sim.schema import NonNegative, Positive, Strict
+from sim.uvms.disturbance_specs import DisturbanceSpec
+
+Mode = Literal["pid", "asmc", "ndo-asmc"]
+Depth = Annotated[float, Field(ge=0.0, le=300.0, description="m below the surface")]
+HeadingDeg = Annotated[float, Field(ge=-360.0, le=360.0, description="deg, NED (0 = north)")]
+Surge = Annotated[float, Field(ge=-1.0, le=2.0, description="m/s")]
+JointsDeg = tuple[float, float, float, float]
+
+assert set(MODES) == {"pid", "asmc", "ndo-asmc"}
+
+
+class ChannelSection(Strict):
+    """One hover channel: backstepping k₁, the ASMC core, the NDO, PID and reference shaping."""
+
+    model_config = ConfigDict(
+        extra="forbid", allow_inf_nan=False, frozen=True, populate_by_name=True
+    )
+
+    k1: Positive = 1.5
+    m1: Positive = 2.1
+    m2: Positive = 2.1
+    a: Positive = 0.6
+    b: Positive = 1.2
+    lam: Positive = Field(0.1, alias="lambda")
+    f1: Positive = 1.0
+    f2: Positive = 1.0
+    eta_plus_gamma: Positive = 0.3
+    Delta: Positive = 0.2
+    Delta_sigma: Positive = 0.2
+    tau_max: Positive = Field(description="channel actuator share, N or N m")
+    ramp_rate: Positive = Field(description="reference rate limit, m/s or deg/s")
+    prefilter_omega: Positive = 1.5
+    pid_omega: Positive | None = Field(
+        None, description="PID pole-placement bandwidth, rad/s (default: k1, the SMC bandwidth)"
+    )
+
+
+class RollSection(Strict):
+    kp: NonNegative = 10.0  # N m/rad
+    kd: NonNegative = 3.0  # N m s/rad
+
+
+class ControlSection(Strict):
+    rate_hz: Positive = 100.0
+    depth_mode: Mode = "ndo-asmc"
+    heading_mode: Mode = "ndo-asmc"
+    depth: ChannelSection = ChannelSection(tau_max=55.0, ramp_rate=0.3)
+    heading: ChannelSection = ChannelSection(tau_max=5.0, ramp_rate=20.0)
+    roll: RollSection = RollSection()
+
+
+class ArmSection(Strict):
+    """Joint-space back-stepping ASMC: α = q̇_d − k(q − q_d), S = q̇ − α, core on S."""
+
+    model_config = ConfigDict(
+        extra="forbid", allow_inf_nan=False, frozen=True, populate_by_name=True
+    )
+
+    k: Positive = 4.0  # 1/s
+    m1: Positive = 2.0
+    m2: Positive = 2.0
+    a: Positive = 0.6
+    b: Positive = 1.2
+    lam: Positive = Field(0.5, alias="lambda")
+    eta_plus_gamma: Positive = 0.5
+    Delta: Positive = 0.1
+    Delta_sigma: Positive = 0.1
+    prefilter_omega: Positive = 3.0
+    presets: dict[str, JointsDeg] = Field(
+        default_factory=lambda: {
+            # zero pose: arm straight forward under the bow; positive pitch raises (robot.py)
+            "stow": (0.0, 0.0, 135.0, 0.0),
+            "reach": (0.0, -30.0, -20.0, 0.0),
+            "grasp": (0.0, -60.0, -30.0, 90.0),
+        }
+    )
+
+
+class InitialSection(Strict):
+    depth: Depth = 0.0
+    heading_deg: HeadingDeg = 0.0
+    joints_deg: JointsDeg | str = "stow"
+    surge: Surge = 0.0
+
+
+class SetpointSection(Strict):
+    depth: Depth
+    heading_deg: HeadingDeg = 0.0
+    surge: Surge = 0.0
+
+
+class ScheduledEvent(Strict):
+    """Something the operator does at time t: new setpoints, an arm target or preset."""
+
+    t: NonNegative
+    depth: Depth | None = None
+    heading_deg: HeadingDeg | None = None
+    surge: Surge | None = None
+    arm: JointsDeg | str | None = None
+
+
+class SensorSection(Strict):
+    noise: bool = True
+
+
+class UVMSSimulationSection(Strict):
+    duration: Positive
+    rate_hz: Positive = 1000.0
+    record_rate_hz: Positive = 100.0
+    settle_time: NonNegative = Field(10.0, description="statistics start here, s")
+
+
+class UVMSScenario(Strict):
+    """A full-plant scenario: `uvms run/compare` and the console load these."""
+
+    kind: Literal["uvms"]
+    name: str
+    description: str = ""
+    sources: str = Field("", description="where the disturbance magnitudes come from")
+    seed: Annotated[int, Field(ge=0)] = 0
+    rho_water: Positive | None = Field(None, description="kg/m^3; default: reference vehicle's")
+    initial: InitialSection = InitialSection()
+    setpoints: SetpointSection
+    schedule: list[ScheduledEvent] = Field(default_factory=list)
+    control: ControlSection = ControlSection()
+    arm: ArmSection = ArmSection()
+    disturbances: list[DisturbanceSpec] = Field(default_factory=list)
+    sensors: SensorSection = SensorSection()
+    simulation: UVMSSimulationSection
+
+    @model_validator(mode="after")
+    def _consistent(self) -> UVMSScenario:
+        presets = self.arm.presets
+        for where, value in [("initial.joints_deg", self.initial.joints_deg)] + [
+            (f"schedule[{i}].arm", e.arm) for i, e in enumerate(self.schedule)
+        ]:
+            if isinstance(value, str) and value not in presets:
+                raise ValueError(f"{where}: unknown arm preset {value!r}; have {sorted(presets)}")
+        if self.simulation.rate_hz % self.control.rate_hz:
+            raise ValueError("control.rate_hz must divide simulation.rate_hz")
+        ids = [d.id for d in self.disturbances if d.id is not None]
+        if len(ids) != len(set(ids)):
+            raise ValueError("disturbance ids must be unique")
+        return self

@@ -1,0 +1,155 @@
+"""Typed descriptions of every disturbance kind: one definition for scenario files and for the
+backend's request bodies. `build(spec)` turns a validated spec into the simulation object.
+
+Ranges are generous but physical for a 19 kg ROV (forces up to 500 N, moments up to 200 N·m,
+water speeds up to 5 m/s); anything outside is rejected with the field named.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Annotated, Literal
+
+from pydantic import Field, field_validator, model_validator
+
+from sim.expr import ExpressionError, compile_time_function
+from sim.schema import NonNegative, Positive, Strict
+from sim.uvms.disturbances import (
+    Disturbance,
+    GaussMarkovCurrent,
+    Pulse,
+    Step,
+    TimeFunctionLoad,
+    WaterJet,
+    WaveForce,
+)
+
+Axis = Literal["X", "Y", "Z", "K", "M", "N"]
+Frame = Literal["body", "ned"]
+Load = Annotated[float, Field(ge=-500.0, le=500.0, description="N (X, Y, Z) or N·m (K, M, N)")]
+Speed = Annotated[float, Field(ge=-5.0, le=5.0, description="m/s")]
+Vec3 = tuple[float, float, float]
+
+
+class _Spec(Strict):
+    id: str | None = Field(None, min_length=1, max_length=64, pattern=r"^[A-Za-z0-9_.-]+$")
+    t_on: NonNegative = Field(0.0, description="start, s of sim time")
+    t_off: NonNegative | None = Field(None, description="end, s (none: open-ended)")
+
+    @model_validator(mode="after")
+    def _window(self):
+        if self.t_off is not None and self.t_off < self.t_on:
+            raise ValueError(f"t_off ({self.t_off}) must not be before t_on ({self.t_on})")
+        return self
+
+    def kwargs(self) -> dict:
+        d = self.model_dump(exclude={"kind"})
+        d["t_off"] = math.inf if self.t_off is None else self.t_off
+        return d
+
+
+class TimeFunctionSpec(_Spec):
+    """The paper's k(t): an expression of t on one axis, e.g. "5*sin(0.1*t) + 6*cos(0.3*t)"."""
+
+    kind: Literal["time_function"]
+    expression: str = Field(max_length=200)
+    axis: Axis = "M"
+    frame: Frame = "body"
+
+    @field_validator("expression")
+    @classmethod
+    def _valid(cls, v: str) -> str:
+        try:
+            f = compile_time_function(v)
+            for t in (1.0, 10.0, 100.0):
+                if abs(f(t)) > 500.0:
+                    raise ValueError(f"{v!r} exceeds 500 (N or N·m) at t = {t} s")
+        except ExpressionError as exc:
+            raise ValueError(str(exc)) from None
+        except (ArithmeticError, TypeError) as exc:
+            raise ValueError(f"{v!r} cannot be evaluated: {exc}") from None
+        return v
+
+
+class StepSpec(_Spec):
+    """A constant force or moment from t_on to t_off."""
+
+    kind: Literal["step"]
+    axis: Axis
+    magnitude: Load
+    frame: Frame = "body"
+
+
+class PulseSpec(_Spec):
+    """A burst (water-cannon hit): smooth rise and fall, optionally repeating every `period`."""
+
+    kind: Literal["pulse"]
+    axis: Axis
+    magnitude: Load
+    duration: Annotated[float, Field(gt=0, le=600)]
+    rise_time: Annotated[float, Field(ge=0, le=60)] = 0.2
+    period: Annotated[float, Field(gt=0, le=3600)] | None = None
+    frame: Frame = "body"
+
+
+class WaveSpec(_Spec):
+    """Second-order wave load, eq (12), per axis; gains in N or N·m."""
+
+    kind: Literal["wave"]
+    axes: list[Axis] = Field(default_factory=lambda: ["X", "Y", "Z"], min_length=1, max_length=6)
+    gain: Annotated[float, Field(ge=0, le=200)] = 10.0
+    damping: Annotated[float, Field(gt=0, le=1)] = 0.1
+    omega_e: Annotated[float, Field(gt=0, le=10)] = 0.8
+    drift_std: Annotated[float, Field(ge=0, le=100)] = 0.0
+    drift_time_constant: Positive = 60.0
+    frame: Frame = "ned"
+
+
+class CurrentSpec(_Spec):
+    """Ocean current, eq (13)-(14): first-order Gauss–Markov velocity in NED."""
+
+    kind: Literal["current"]
+    mean: tuple[Speed, Speed, Speed] = (0.0, 0.0, 0.0)
+    mu: Annotated[float, Field(gt=0, le=10)] = 0.05
+    sigma: Annotated[float, Field(ge=0, le=2)] = 0.02
+    max_speed: Annotated[float, Field(gt=0, le=5)] = 1.5
+    start_stationary: bool = False
+
+
+class WaterJetSpec(_Spec):
+    """A water cannon as a local current of `speed` m/s along NED `direction`, in bursts."""
+
+    kind: Literal["water_jet"]
+    direction: Vec3
+    speed: Annotated[float, Field(ge=0, le=5)]
+    duration: Annotated[float, Field(gt=0, le=600)]
+    rise_time: Annotated[float, Field(ge=0, le=60)] = 0.2
+    period: Annotated[float, Field(gt=0, le=3600)] | None = None
+    jitter: Annotated[float, Field(ge=0, le=1)] = 0.0
+
+    @field_validator("direction")
+    @classmethod
+    def _nonzero(cls, v: Vec3) -> Vec3:
+        if math.hypot(*v) == 0.0:
+            raise ValueError("direction must be a non-zero vector")
+        return v
+
+
+DisturbanceSpec = Annotated[
+    TimeFunctionSpec | StepSpec | PulseSpec | WaveSpec | CurrentSpec | WaterJetSpec,
+    Field(discriminator="kind"),
+]
+
+_CLASSES: dict[str, type[Disturbance]] = {
+    "time_function": TimeFunctionLoad,
+    "step": Step,
+    "pulse": Pulse,
+    "wave": WaveForce,
+    "current": GaussMarkovCurrent,
+    "water_jet": WaterJet,
+}
+
+
+def build(spec: _Spec) -> Disturbance:
+    """The simulation object for a validated spec (its random stream comes from the set)."""
+    return _CLASSES[spec.kind](**spec.kwargs())  # type: ignore[attr-defined]

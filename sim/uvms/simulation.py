@@ -1,0 +1,310 @@
+"""The closed loop of the full UVMS: one object that the CLI and the real-time engine step.
+
+Per physics step (1 kHz): scheduled operator events; disturbances advance and give the current
+and any explicit wrench; at each control step (100 Hz by default) the sensors are read, the
+heave filter, hover controller and arm controller run, and their outputs are held (zero-order
+hold); the thrusters lag toward their commands; the plant advances.
+
+Data flows one way: commands → controllers → plant → measurements → telemetry. Controllers see
+only sensor outputs and estimates. Same scenario and seed, same numbers.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterable
+
+import numpy as np
+from pydantic import TypeAdapter
+
+from sim.control.channel import ChannelGains, wrap_angle
+from sim.control.pid import pole_placement_gains
+from sim.control.smc import SlidingModeGains
+from sim.uvms.arm_control import ArmController
+from sim.uvms.config import ChannelSection, ScheduledEvent, UVMSScenario
+from sim.uvms.disturbance_specs import DisturbanceSpec, build
+from sim.uvms.disturbances import DisturbanceSet
+from sim.uvms.estimator import HeaveKalmanFilter
+from sim.uvms.hover import ChannelSetup, HoverController, HoverSetup, surge_thrust
+from sim.uvms.params import UVMSParams, load_params
+from sim.uvms.plant import UVMSPlant
+from sim.uvms.sensors import Measurements, SensorSuite
+from sim.uvms.thrusters import Allocator, ThrusterBank
+
+DEG = math.pi / 180.0
+CHANNELS = ("depth", "heading")
+_SPEC = TypeAdapter(DisturbanceSpec)
+
+RECORD_COLUMNS: tuple[str, ...] = (
+    "t_s",
+    "depth_m", "depth_ref_m", "depth_setpoint_m", "depth_meas_m", "depth_hat_m",
+    "w_mps", "w_hat_mps",
+    "heading_deg", "heading_ref_deg", "heading_setpoint_deg", "heading_meas_deg",
+    "roll_deg", "pitch_deg", "r_dps",
+    "north_m", "east_m", "u_mps", "v_mps", "surge_setpoint_mps",
+    "depth_error_m", "heading_error_deg",
+    "tau_x_N", "tau_z_N", "tau_k_Nm", "tau_n_Nm",
+    "sigma_depth", "sigma_heading",
+    "j_hat_depth_N", "j_hat_heading_Nm",
+    "k_hat_depth_N", "k_true_depth_N", "k_hat_heading_Nm", "k_true_heading_Nm",
+    "thrust_cmd_1_N", "thrust_cmd_2_N", "thrust_cmd_3_N", "thrust_cmd_4_N",
+    "thrust_1_N", "thrust_2_N", "thrust_3_N", "thrust_4_N",
+    "sat_1", "sat_2", "sat_3", "sat_4",
+    "joint_1_deg", "joint_2_deg", "joint_3_deg", "joint_4_deg",
+    "joint_rate_1_dps", "joint_rate_2_dps", "joint_rate_3_dps", "joint_rate_4_dps",
+    "joint_target_1_deg", "joint_target_2_deg", "joint_target_3_deg", "joint_target_4_deg",
+    "joint_torque_1_Nm", "joint_torque_2_Nm", "joint_torque_3_Nm", "joint_torque_4_Nm",
+    "coupling_X_N", "coupling_Y_N", "coupling_Z_N",
+    "coupling_K_Nm", "coupling_M_Nm", "coupling_N_Nm",
+    "dist_X_N", "dist_Y_N", "dist_Z_N", "dist_K_Nm", "dist_M_Nm", "dist_N_Nm",
+    "current_n_mps", "current_e_mps", "current_d_mps",
+)  # fmt: skip
+
+
+def channel_gains(section: ChannelSection, b: float, d: float, angular: bool) -> ChannelSetup:
+    """Gains of one hover channel; PID by pole placement at the SMC bandwidth (pid.py)."""
+    smc = SlidingModeGains(
+        section.m1, section.m2, section.a, section.b, section.lam,
+        section.eta_plus_gamma, section.Delta, section.Delta_sigma,
+    )  # fmt: skip
+    omega = section.pid_omega if section.pid_omega is not None else section.k1
+    gains = ChannelGains(section.k1, smc, section.f1, section.f2, pole_placement_gains(b, d, omega))
+    rate = section.ramp_rate * (DEG if angular else 1.0)
+    return ChannelSetup(gains, section.tau_max, rate, section.prefilter_omega)
+
+
+class UVMSSimulation:
+    """Plant + thrusters + sensors + estimator + hover and arm control + disturbances."""
+
+    def __init__(
+        self,
+        scenario: UVMSScenario,
+        depth_mode: str | None = None,
+        heading_mode: str | None = None,
+        params: UVMSParams | None = None,
+    ) -> None:
+        self.scenario = sc = scenario
+        self.params = p = params if params is not None else load_params()
+        raw = p.model_dump()
+        self.dt = 1.0 / sc.simulation.rate_hz
+        self.control_every = round(sc.simulation.rate_hz / sc.control.rate_hz)
+        self.control_dt = self.dt * self.control_every
+        rho = sc.rho_water if sc.rho_water is not None else p.environment.rho_water
+        self.rho = rho
+
+        self.plant = UVMSPlant(p, rho=rho)
+        self.presets = {k: np.radians(v) for k, v in sc.arm.presets.items()}
+        q_arm0 = self._joints(sc.initial.joints_deg)
+        self.plant.reset(
+            position_ned=(0.0, 0.0, sc.initial.depth),
+            rpy=(0.0, 0.0, sc.initial.heading_deg * DEG),
+            joint_angles=q_arm0,
+            nu=(sc.initial.surge, 0, 0, 0, 0, 0),
+        )
+        self.disturbances = DisturbanceSet(sc.seed, [build(s) for s in sc.disturbances])
+        self.sensors = SensorSuite.from_params(raw["sensors"], seed=sc.seed, noise=sc.sensors.noise)
+        self.allocator = Allocator.from_params(raw["thrusters"])
+        self.bank = ThrusterBank.from_params(raw["thrusters"])
+
+        scale = rho / p.environment.rho_water
+        v = p.vehicle
+        self.estimator = HeaveKalmanFilter(
+            mass=v.mass, Z_wdot=v.added_mass.Z_wdot, Z_w=v.linear_damping.Z_w,
+            Z_ww=v.quadratic_damping.Z_ww, weight=p.weight, buoyancy=v.buoyancy * scale,
+            depth_noise_std=max(p.sensors.depth_noise_std, 1e-4), z0=sc.initial.depth,
+        )  # fmt: skip
+        m_eff = v.mass - v.added_mass.Z_wdot
+        i_eff = v.inertia[2] - v.added_mass.N_rdot
+        setup = HoverSetup(
+            depth=channel_gains(sc.control.depth, 1 / m_eff, -v.linear_damping.Z_w / m_eff, False),
+            heading=channel_gains(
+                sc.control.heading, 1 / i_eff, -v.linear_damping.N_r / i_eff, True
+            ),
+            roll_kp=sc.control.roll.kp,
+            roll_kd=sc.control.roll.kd,
+        )
+        self.hover = HoverController(
+            p, setup, self.allocator, self.estimator, self.control_dt,
+            depth_mode=depth_mode or sc.control.depth_mode,
+            heading_mode=heading_mode or sc.control.heading_mode,
+            depth0=sc.initial.depth, heading0=sc.initial.heading_deg * DEG, rho=rho,
+        )  # fmt: skip
+        self.hover.set_depth(sc.setpoints.depth)
+        self.hover.set_heading(sc.setpoints.heading_deg * DEG)
+        self.hover.surge_setpoint = sc.setpoints.surge
+        self.arm = ArmController(
+            self.plant.model, self.plant.bmodel, self.plant.effort_limit, p.arm.velocity_limit,
+            sc.arm, self.control_dt, q_arm0,
+        )  # fmt: skip
+        # start the thrusters at their hover trim so a run does not begin with a lag transient
+        self.bank.reset(self.allocator.allocate([surge_thrust(p, sc.initial.surge), 0, 0, 0, 0, 0]))
+
+        self._schedule = sorted(sc.schedule, key=lambda e: e.t)
+        self._next_event = 0
+        self.k = 0
+        self.t = 0.0
+        self.meas: Measurements | None = None
+        self.joint_torque = np.zeros(4)
+        self.current = np.zeros(3)
+        self.ext_wrench = np.zeros(6)
+        self.k_true = [0.0, 0.0]
+
+    # commands ----------------------------------------------------------------------------
+    def _joints(self, joints: Iterable[float] | str) -> np.ndarray:
+        if isinstance(joints, str):
+            if joints not in self.presets:
+                raise ValueError(f"unknown arm preset {joints!r}; have {sorted(self.presets)}")
+            return self.presets[joints].copy()
+        return np.radians(np.asarray(list(joints), dtype=float))
+
+    def set_setpoints(
+        self,
+        depth: float | None = None,
+        heading_deg: float | None = None,
+        surge: float | None = None,
+    ) -> None:
+        if depth is not None:
+            self.hover.set_depth(depth)
+        if heading_deg is not None:
+            self.hover.set_heading(heading_deg * DEG)
+        if surge is not None:
+            self.hover.surge_setpoint = float(surge)
+
+    def set_mode(self, channel: str, mode: str) -> None:
+        """Switch a channel's controller (bumpless). Before the first control step the mode is
+        simply set."""
+        if channel not in CHANNELS:
+            raise ValueError(f"unknown channel {channel!r}; choose {' or '.join(CHANNELS)}")
+        if self.meas is None:
+            ctrl = self.hover.depth if channel == "depth" else self.hover.heading
+            ctrl.set_mode(mode, 0.0, 0.0, (0.0, 0.0, 0.0), 0.0)
+        else:
+            self.hover.set_mode(channel, mode, self.meas)
+
+    def modes(self) -> dict[str, str]:
+        return {"depth": self.hover.depth.mode, "heading": self.hover.heading.mode}
+
+    def set_arm_target(self, joints: Iterable[float] | str) -> None:
+        """Joint targets in degrees, or a preset name; clipped to the joint position limits."""
+        q = self._joints(joints)
+        lo = self.plant.model.lowerPositionLimit[7:]
+        hi = self.plant.model.upperPositionLimit[7:]
+        self.arm.set_target(np.clip(q, lo, hi))
+
+    def add_disturbance(self, spec: dict | object) -> str:
+        """Add a disturbance from a spec (a validated model or a plain dict); returns its id."""
+        if isinstance(spec, dict):
+            spec = _SPEC.validate_python(spec)
+        return self.disturbances.add(build(spec))
+
+    def remove_disturbance(self, id: str) -> None:
+        self.disturbances.remove(id)
+
+    def _apply(self, e: ScheduledEvent) -> None:
+        self.set_setpoints(e.depth, e.heading_deg, e.surge)
+        if e.arm is not None:
+            self.set_arm_target(e.arm)
+
+    # stepping ----------------------------------------------------------------------------
+    def _control(self) -> None:
+        plant, hover = self.plant, self.hover
+        rpy = plant.rpy
+        omega = plant.v[3:6]
+        self.meas = meas = self.sensors.measure(self.t, plant.q[2], rpy, omega)
+        # the true lumped disturbance of each channel, from the plant's truth: what the channel
+        # model leaves out, K = ẋ₂ − F(true state) − b τ_applied, with the thrust actually
+        # applied in the last step (so thruster lag is not counted as disturbance)
+        w, r = plant.v[2], plant.v[5]
+        applied = self.bank.wrench
+        heave, yaw = hover.heave, hover.yaw
+        self.k_true[0] = plant.vdot[2] - heave.drift(w, rpy[0], rpy[1]) - heave.b * applied[2]
+        self.k_true[1] = plant.vdot[5] - yaw.drift(r) - yaw.b * applied[5]
+        self.thrust_command = hover.update(meas)
+        # the arm controller knows the joints (encoders) and the vehicle's measured rotation
+        q_meas = plant.q
+        v_meas = plant.v.copy()
+        v_meas[:3] = (0.0, 0.0, hover.w_hat)
+        v_meas[3:6] = meas.omega
+        self.joint_torque = self.arm.update(q_meas, v_meas)
+
+    def _disturb(self) -> None:
+        """Disturbances at the control rate, held in between: the slowest of them (waves,
+        currents) are far below 100 Hz, every process is discretised exactly for any step,
+        and it keeps them off the 1 kHz path (they cost as much as the plant otherwise)."""
+        dist = self.disturbances
+        if len(dist):
+            dist.advance(self.t, self.control_dt)
+            self.current = dist.current_ned(self.t)
+            self.ext_wrench = dist.wrench_body(self.t, self.plant.rotation)
+        elif self.current.any() or self.ext_wrench.any():
+            self.current = np.zeros(3)
+            self.ext_wrench = np.zeros(6)
+
+    def step(self) -> None:
+        """Advance one physics step."""
+        sched = self._schedule
+        while self._next_event < len(sched) and sched[self._next_event].t <= self.t + 1e-12:
+            self._apply(sched[self._next_event])
+            self._next_event += 1
+        if self.k % self.control_every == 0:
+            self._disturb()
+            self._control()
+        wrench = self.bank.step(self.thrust_command, self.dt)
+        self.plant.step(self.dt, wrench, self.joint_torque, self.current, self.ext_wrench)
+        self.k += 1
+        self.t = self.k * self.dt
+
+    def run_for(self, seconds: float) -> None:
+        for _ in range(round(seconds / self.dt)):
+            self.step()
+
+    # telemetry ---------------------------------------------------------------------------
+    def record_row(self) -> list[float]:
+        """The values of RECORD_COLUMNS at the current state (SI, angles in degrees)."""
+        plant, hover = self.plant, self.hover
+        meas = self.meas
+        rpy = plant.rpy
+        q, v = plant.q, plant.v
+        dref = hover.depth_ref.x0
+        href = wrap_angle(hover.heading_ref.x0)
+        heading = rpy[2]
+        d, h = hover.depth.out, hover.heading.out
+        m_eff, i_eff = hover.heave.m_eff, hover.yaw.i_eff
+        cmd = hover.thrust_command
+        sat = hover.allocator.saturated
+        wr = hover.wrench
+        coupling = plant.coupling_wrench_on_vehicle() if self.k else np.zeros(6)
+        return [
+            self.t,
+            q[2], dref, hover.depth_ref.target, meas.depth if meas else q[2],
+            self.estimator.state[0], v[2], hover.w_hat,
+            heading / DEG, href / DEG, hover.heading_setpoint / DEG,
+            (meas.rpy[2] if meas else heading) / DEG,
+            rpy[0] / DEG, rpy[1] / DEG, v[5] / DEG,
+            q[0], q[1], v[0], v[1], hover.surge_setpoint,
+            q[2] - dref, wrap_angle(heading - href) / DEG,
+            wr[0], wr[2], wr[3], wr[5],
+            d.sigma, h.sigma,
+            d.j_hat * m_eff, h.j_hat * i_eff,
+            d.k_hat * m_eff, self.k_true[0] * m_eff, h.k_hat * i_eff, self.k_true[1] * i_eff,
+            *cmd, *self.bank.thrust, *(float(s) for s in sat),
+            *(q[7:] / DEG), *(v[6:] / DEG), *(self.arm.target / DEG), *self.joint_torque,
+            *coupling,
+            *self.ext_wrench, *self.current,
+        ]  # fmt: skip
+
+
+def simulate(
+    scenario: UVMSScenario, depth_mode: str | None = None, heading_mode: str | None = None
+) -> dict[str, np.ndarray]:
+    """Run a scenario to its end; recorded columns at `record_rate_hz` (first row at t = 0)."""
+    sim = UVMSSimulation(scenario, depth_mode, heading_mode)
+    n_steps = round(scenario.simulation.duration / sim.dt)
+    every = max(1, round(scenario.simulation.rate_hz / scenario.simulation.record_rate_hz))
+    rows = []
+    for k in range(n_steps):
+        sim.step()
+        if (k + 1) % every == 0:
+            rows.append(sim.record_row())
+    table = np.array(rows, dtype=float)
+    return {name: table[:, i] for i, name in enumerate(RECORD_COLUMNS)}
