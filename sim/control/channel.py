@@ -81,6 +81,8 @@ class ChannelController:
         self.tau_prev = 0.0
         self._x1_unwrapped: float | None = None
         self._x1_last = 0.0
+        self._xu_last = 0.0  # last x₁ in the observer's (unwrapped) coordinate
+        self._x2_last = 0.0
         self._started = False
         self.out = ChannelOutput()
 
@@ -130,6 +132,20 @@ class ChannelController:
         j_hat = -m.b * self.tau_prev - F - k_used + alpha1_dot - phi - sw
         self.core.reset(integral=0.0, j_hat=j_hat)
 
+    def set_gains(self, gains: ChannelGains, tau_max: float) -> None:
+        """New gains while running; the integrator states σ-integral, Ĵ and m are kept."""
+        self.gains = gains
+        self.tau_max = tau_max
+        self.core.gains = gains.smc
+        self.core.tau_max = tau_max
+        self.pid.gains = gains.pid
+        self.pid.tau_max = tau_max
+        if gains.f1 != self.observer.f[0] or gains.f2 != self.observer.f[1]:
+            x = (self._xu_last, self._x2_last)
+            k_hat = self.observer.estimate(x)
+            self.observer.f = (gains.f1, gains.f2)
+            self.observer.reset_to(x, k_hat)
+
     def _unwrap_peek(self, x1: float) -> float:
         if not self.model.angular or self._x1_unwrapped is None:
             return x1
@@ -143,6 +159,7 @@ class ChannelController:
         x₁, x₂: measured/estimated states; ref = (r_d, ṙ_d, r̈_d); F: the channel model's drift
         at the measured state; returns the saturated τ (N or N·m)."""
         xu = self._unwrap(x1)
+        self._xu_last, self._x2_last = xu, x2
         if not self._started:
             self._started = True
             self.observer.reset_to((xu, x2), 0.0)

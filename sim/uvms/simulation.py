@@ -139,6 +139,10 @@ class UVMSSimulation:
         # start the thrusters at their hover trim so a run does not begin with a lag transient
         self.bank.reset(self.allocator.allocate([surge_thrust(p, sc.initial.surge), 0, 0, 0, 0, 0]))
 
+        self.gains: dict[str, ChannelSection] = {
+            "depth": sc.control.depth,
+            "heading": sc.control.heading,
+        }
         self._schedule = sorted(sc.schedule, key=lambda e: e.t)
         self._next_event = 0
         self.k = 0
@@ -199,6 +203,33 @@ class UVMSSimulation:
 
     def remove_disturbance(self, id: str) -> None:
         self.disturbances.remove(id)
+
+    def clear_disturbances(self) -> None:
+        for item in list(self.disturbances):
+            self.disturbances.remove(item.id)
+
+    def set_gains(self, channel: str, section: ChannelSection) -> None:
+        """Replace a channel's gains while running (states are kept; bumpless as far as the
+        new gains allow)."""
+        if channel not in CHANNELS:
+            raise ValueError(f"unknown channel {channel!r}; choose {' or '.join(CHANNELS)}")
+        v = self.params.vehicle
+        if channel == "depth":
+            m_eff = v.mass - v.added_mass.Z_wdot
+            setup = channel_gains(section, 1 / m_eff, -v.linear_damping.Z_w / m_eff, False)
+            ctrl, ref = self.hover.depth, self.hover.depth_ref
+        else:
+            i_eff = v.inertia[2] - v.added_mass.N_rdot
+            setup = channel_gains(section, 1 / i_eff, -v.linear_damping.N_r / i_eff, True)
+            ctrl, ref = self.hover.heading, self.hover.heading_ref
+        ctrl.set_gains(setup.gains, setup.tau_max)
+        ref.rate = setup.ramp_rate
+        self.gains[channel] = section
+
+    def pose(self) -> tuple[np.ndarray, np.ndarray]:
+        """(position NED m, quaternion [x, y, z, w]) of the body and the joint angles (rad)."""
+        q = self.plant.q
+        return q[:7].copy(), q[7:].copy()
 
     def _apply(self, e: ScheduledEvent) -> None:
         self.set_setpoints(e.depth, e.heading_deg, e.surge)
