@@ -3,6 +3,7 @@
 uvms paper --out DIR        ASMC and NDO-ASMC on the paper scenario: CSV, figures, metrics
 uvms paper --json           the metrics JSON on stdout, nothing written
 uvms run SCENARIO --controller asmc|ndo-asmc --out DIR
+uvms serve                  the real-time console: API, dashboard, telemetry, 3D view
 """
 
 from __future__ import annotations
@@ -114,6 +115,12 @@ def cmd_scenarios(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_serve(args: argparse.Namespace) -> int:
+    from backend.server import serve, settings_from_args
+
+    return serve(settings_from_args(args), args.log_level)
+
+
 def _finish(sc: ReducedScenario, controllers: Sequence[str], args: argparse.Namespace) -> int:
     runs = _run_reduced(sc, controllers)
     if args.json:
@@ -153,6 +160,12 @@ def build_parser() -> argparse.ArgumentParser:
 
     ps = sub.add_parser("scenarios", help="list the shipped scenarios")
     ps.set_defaults(func=cmd_scenarios)
+
+    from backend.server import add_arguments
+
+    pv = sub.add_parser("serve", help="run the real-time console (API, dashboard, 3D view)")
+    add_arguments(pv)
+    pv.set_defaults(func=cmd_serve)
     return p
 
 

@@ -1,0 +1,81 @@
+"""`uvms serve`: run the API, dashboard and telemetry with uvicorn (and the 3D view)."""
+
+from __future__ import annotations
+
+import argparse
+import logging
+import sys
+from collections.abc import Sequence
+
+from backend.settings import Settings
+
+
+def urls(settings: Settings) -> dict[str, str | None]:
+    base = f"http://{settings.host}:{settings.port}"
+    view = None if settings.viewer_port == 0 else (
+        f"http://{settings.viewer_host}:{settings.viewer_port}"
+    )  # fmt: skip
+    return {
+        "dashboard": f"{base}/",
+        "api_docs": f"{base}/api/docs",
+        "telemetry": f"ws://{settings.host}:{settings.port}/ws/telemetry",
+        "view_3d": view,
+    }
+
+
+def serve(settings: Settings, log_level: str = "info") -> int:
+    """Print the URLs and serve until interrupted."""
+    import uvicorn
+
+    from backend.app import create_app
+
+    logging.basicConfig(level=logging.INFO, format="%(levelname)s %(name)s: %(message)s")
+    app = create_app(settings)
+    u = urls(settings)
+    print(f"uvms-console: scenario {settings.scenario}, telemetry {settings.telemetry_hz:g} Hz")
+    print(f"  dashboard  {u['dashboard']}")
+    print(f"  API docs   {u['api_docs']}")
+    print(f"  telemetry  {u['telemetry']}")
+    print(f"  3D view    {u['view_3d'] or 'disabled (viewer port 0)'}", flush=True)
+    config = uvicorn.Config(app, host=settings.host, port=settings.port, log_level=log_level)
+    uvicorn.Server(config).run()
+    return 0
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--host", help="API host (UVMS_HOST, default 127.0.0.1)")
+    p.add_argument("--port", type=int, help="API port (UVMS_PORT, default 8000)")
+    p.add_argument("--viewer-host", help="3D view host (UVMS_VIEWER_HOST)")
+    p.add_argument("--viewer-port", type=int, help="3D view port, 0 = off (UVMS_VIEWER_PORT)")
+    p.add_argument("--telemetry-hz", type=float, help="telemetry rate (UVMS_TELEMETRY_HZ)")
+    p.add_argument("--scenario", help="uvms scenario to load (UVMS_SCENARIO)")
+    p.add_argument("--paused", action="store_true", default=None, help="start paused")
+    p.add_argument("--log-level", default="info", help="uvicorn log level")
+
+
+def settings_from_args(args: argparse.Namespace) -> Settings:
+    return Settings.from_env(
+        host=args.host,
+        port=args.port,
+        viewer_host=args.viewer_host,
+        viewer_port=args.viewer_port,
+        telemetry_hz=args.telemetry_hz,
+        scenario=args.scenario,
+        start_paused=args.paused,
+    )
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    p = argparse.ArgumentParser(prog="uvms serve", description=__doc__)
+    add_arguments(p)
+    args = p.parse_args(argv)
+    try:
+        settings = settings_from_args(args)
+    except ValueError as exc:
+        print(f"uvms serve: {exc}", file=sys.stderr)
+        return 2
+    return serve(settings, args.log_level)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

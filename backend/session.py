@@ -1,0 +1,443 @@
+"""A session: the plant(s) of the loaded scenario, the operator state, command application and
+the event log. Compare mode runs three copies in lockstep, one per controller.
+
+Only the physics thread calls the mutating methods (the engine routes every command through its
+queue); the event log has its own lock because rejections are logged from web threads.
+"""
+
+from __future__ import annotations
+
+import math
+import threading
+import time
+from collections import deque
+from dataclasses import dataclass
+from functools import cache
+from typing import Any
+
+import numpy as np
+
+from sim.control.channel import MODES
+from sim.scenario import SCENARIO_DIR, load_scenario
+from sim.uvms.config import ChannelSection, UVMSScenario
+from sim.uvms.simulation import CHANNELS, DEG, RECORD_COLUMNS, UVMSSimulation
+
+COMPARE_MODES: tuple[str, ...] = MODES  # pid, asmc, ndo-asmc
+SETPOINT_RANGES = {
+    "depth": {"min": 0.0, "max": 300.0, "unit": "m"},
+    "heading_deg": {"min": -360.0, "max": 360.0, "unit": "deg"},
+    "surge": {"min": -1.0, "max": 2.0, "unit": "m/s"},
+}
+
+
+class CommandError(Exception):
+    """A command that cannot apply: HTTP status, error code and a one-line message."""
+
+    def __init__(self, status: int, error: str, message: str) -> None:
+        super().__init__(message)
+        self.status, self.error, self.message = status, error, message
+
+
+@cache
+def uvms_scenarios() -> dict[str, str]:
+    """Shipped `uvms` scenarios: name → description."""
+    out = {}
+    for path in sorted(SCENARIO_DIR.glob("*.toml")):
+        sc = load_scenario(path)
+        if isinstance(sc, UVMSScenario):
+            out[path.stem] = sc.description
+    return out
+
+
+def _finite_or_none(x: float) -> float | None:
+    return None if math.isinf(x) else float(x)
+
+
+@dataclass(frozen=True, slots=True)
+class PlantView:
+    """What the 3D view draws of one plant (SI; angles in rad unless named _deg)."""
+
+    label: str
+    position_ned: tuple[float, float, float]
+    quaternion_xyzw: tuple[float, float, float, float]
+    joint_angles: tuple[float, float, float, float]
+    thrust_actual: tuple[float, float, float, float]  # N, per thruster
+    disturbance_force_body: tuple[float, float, float]  # N: explicit + current-induced drag
+    current_ned: tuple[float, float, float]  # water velocity, m/s
+    k_hat_depth_N: float
+    k_true_depth_N: float
+    k_hat_heading_Nm: float
+    k_true_heading_Nm: float
+    depth_setpoint: float
+    heading_setpoint_deg: float
+
+    # the names backend/viewer.py reads
+    @property
+    def thrust(self) -> tuple[float, float, float, float]:
+        return self.thrust_actual
+
+    @property
+    def estimate_force_body(self) -> tuple[float, float, float]:
+        """The heave observer's force estimate along body z (≈ NED down at small tilt)."""
+        return (0.0, 0.0, self.k_hat_depth_N)
+
+
+@dataclass(frozen=True, slots=True)
+class ViewState:
+    """An immutable snapshot for the 3D view, swapped in by the physics thread."""
+
+    sim_time: float
+    compare: bool
+    plants: tuple[PlantView, ...]
+
+
+def _current_drag_body(sim: UVMSSimulation) -> np.ndarray:
+    """The part of the vehicle's damping force due to the current: D(ν_r) − D(ν), body, N."""
+    plant = sim.plant
+    if not sim.current.any():
+        return np.zeros(3)
+    v = plant.v[:3]
+    still = (plant.D_lin[:3] + plant.D_quad[:3] * np.abs(v)) * v
+    return np.asarray(plant.hydro_last.vehicle_damping[:3], float) - still
+
+
+def plant_view(label: str, sim: UVMSSimulation) -> PlantView:
+    base, joints = sim.pose()
+    hover = sim.hover
+    m_eff, i_eff = hover.heave.m_eff, hover.yaw.i_eff
+    return PlantView(
+        label=label,
+        position_ned=tuple(base[:3].tolist()),
+        quaternion_xyzw=tuple(base[3:7].tolist()),
+        joint_angles=tuple(joints.tolist()),
+        thrust_actual=tuple(np.asarray(sim.bank.thrust, float).tolist()),
+        disturbance_force_body=tuple((sim.ext_wrench[:3] + _current_drag_body(sim)).tolist()),
+        current_ned=tuple(sim.current.tolist()),
+        k_hat_depth_N=float(hover.depth.out.k_hat * m_eff),
+        k_true_depth_N=float(sim.k_true[0] * m_eff),
+        k_hat_heading_Nm=float(hover.heading.out.k_hat * i_eff),
+        k_true_heading_Nm=float(sim.k_true[1] * i_eff),
+        depth_setpoint=float(hover.depth_ref.target),
+        heading_setpoint_deg=float(hover.heading_setpoint / DEG),
+    )
+
+
+class EventLog:
+    """Applied and rejected commands, numbered; thread-safe, bounded."""
+
+    def __init__(self, maxlen: int = 5000) -> None:
+        self._lock = threading.Lock()
+        self._events: deque[dict[str, Any]] = deque(maxlen=maxlen)
+        self._seq = 0
+
+    def next_seq(self) -> int:
+        with self._lock:
+            self._seq += 1
+            return self._seq
+
+    def append(self, event: dict[str, Any]) -> None:
+        with self._lock:
+            self._events.append(event)
+
+    def since(self, seq: int = 0) -> list[dict[str, Any]]:
+        with self._lock:
+            return [e for e in self._events if e["seq"] > seq]
+
+    @property
+    def last_seq(self) -> int:
+        return self._seq
+
+
+class Session:
+    """The plant(s) and the operator state. Mutators run on the physics thread only."""
+
+    def __init__(self, scenario_name: str) -> None:
+        self.events = EventLog()
+        self.compare = False
+        self.running = True
+        self.time_scale: float | None = 1.0
+        self.version = 0  # bumped whenever the state summary changes
+        self._load(scenario_name)
+
+    # construction ------------------------------------------------------------------------
+    def _load(self, name: str) -> None:
+        if name not in uvms_scenarios():
+            raise CommandError(404, "not_found", f"name: unknown uvms scenario {name!r}")
+        self.scenario_name = name
+        self.scenario: UVMSScenario = load_scenario(name)  # type: ignore[assignment]
+        self._single_modes = self.scenario.control.depth_mode, self.scenario.control.heading_mode
+        self._build([])
+
+    def _build(self, replay: list[tuple[str, Any]]) -> None:
+        """New plant(s) at t = 0, then the operator commands in `replay` applied to each."""
+        sc = self.scenario
+        if self.compare:
+            self.plants = [(m, UVMSSimulation(sc, m, m)) for m in COMPARE_MODES]
+        else:
+            dm, hm = self._single_modes
+            self.plants = [(dm if dm == hm else f"{dm}/{hm}", UVMSSimulation(sc, dm, hm))]
+        self._operator_disturbances: dict[str, Any] = {}
+        for name, arg in replay:
+            getattr(self, f"_replay_{name}")(arg)
+        self.version += 1
+
+    @property
+    def sim(self) -> UVMSSimulation:
+        """The first plant: the reference for the summary."""
+        return self.plants[0][1]
+
+    @property
+    def t(self) -> float:
+        return self.sim.t
+
+    @property
+    def k(self) -> int:
+        return self.sim.k
+
+    def step(self) -> None:
+        for _, sim in self.plants:
+            sim.step()
+
+    # operator state, for restarts ---------------------------------------------------------
+    def _operator_state(self) -> list[tuple[str, Any]]:
+        s = self.sim
+        present = {d.id for d in s.disturbances}
+        removed = [d.id for d in self.scenario.disturbances if d.id and d.id not in present]
+        return [
+            ("setpoints", self.setpoints()),
+            ("arm", s.arm.target.copy()),
+            ("gains", dict(s.gains)),
+            ("removed", removed),
+            ("disturbances", list(self._operator_disturbances.values())),
+        ]
+
+    def _replay_setpoints(self, sp: dict) -> None:
+        for _, sim in self.plants:
+            sim.set_setpoints(sp["depth"], sp["heading_deg"], sp["surge"])
+
+    def _replay_arm(self, q: np.ndarray) -> None:
+        for _, sim in self.plants:
+            sim.arm.set_target(q)
+
+    def _replay_gains(self, gains: dict[str, ChannelSection]) -> None:
+        for ch, section in gains.items():
+            for _, sim in self.plants:
+                sim.set_gains(ch, section)
+
+    def _replay_removed(self, ids: list[str]) -> None:
+        for i in ids:
+            for _, sim in self.plants:
+                sim.remove_disturbance(i)
+
+    def _replay_disturbances(self, specs: list) -> None:
+        for spec in specs:
+            self._add(spec)
+
+    # commands (physics thread) ------------------------------------------------------------
+    def set_running(self, running: bool) -> dict:
+        self.running = running
+        self.version += 1
+        return {"running": running}
+
+    def set_time_scale(self, scale: float | None) -> dict:
+        self.time_scale = scale
+        self.version += 1
+        return {"time_scale": scale}
+
+    def reset(self) -> dict:
+        self._single_modes = self.scenario.control.depth_mode, self.scenario.control.heading_mode
+        self._build([])
+        return {"sim_time": self.t}
+
+    def load(self, name: str) -> dict:
+        self._load(name)
+        return {"scenario": name, "sim_time": self.t}
+
+    def set_compare(self, enabled: bool) -> dict:
+        state = self._operator_state()
+        if enabled and not self.compare:
+            self._single_modes = self.sim.modes()["depth"], self.sim.modes()["heading"]
+        self.compare = enabled
+        self._build(state)
+        return {"compare": enabled, "plants": [label for label, _ in self.plants]}
+
+    def set_setpoints(self, depth=None, heading_deg=None, surge=None) -> dict:
+        for _, sim in self.plants:
+            sim.set_setpoints(depth, heading_deg, surge)
+        self.version += 1
+        return self.setpoints()
+
+    def set_mode(self, channel: str, mode: str) -> dict:
+        if self.compare:
+            raise CommandError(
+                409, "conflict", "mode: controllers are fixed in compare mode (turn it off first)"
+            )
+        self.sim.set_mode(channel, mode)
+        modes = self.sim.modes()
+        self._single_modes = modes["depth"], modes["heading"]
+        dm, hm = self._single_modes
+        self.plants = [(dm if dm == hm else f"{dm}/{hm}", self.sim)]
+        self.version += 1
+        return {"channel": channel, "mode": mode}
+
+    def set_gains(self, channel: str, body: Any) -> dict:
+        section = body.merged(self.sim.gains[channel])
+        for _, sim in self.plants:
+            sim.set_gains(channel, section)
+        return {"channel": channel, "gains": section.model_dump(by_alias=True)}
+
+    def _add(self, spec: Any) -> str:
+        s = self.sim
+        if spec.id is not None and spec.id in s.disturbances:
+            raise CommandError(409, "conflict", f"id: a disturbance {spec.id!r} already exists")
+        id_ = s.add_disturbance(spec)
+        spec = spec.model_copy(update={"id": id_})
+        for _, other in self.plants[1:]:
+            other.add_disturbance(spec)
+        self._operator_disturbances[id_] = spec
+        return id_
+
+    def add_disturbance(self, spec: Any) -> dict:
+        """Add a disturbance whose t_on/t_off count from now."""
+        t = self.t
+        shifted = spec.model_copy(
+            update={"t_on": spec.t_on + t, "t_off": None if spec.t_off is None else spec.t_off + t}
+        )
+        id_ = self._add(shifted)
+        # keep the relative form for restarts (compare on/off start again at t = 0)
+        self._operator_disturbances[id_] = spec.model_copy(update={"id": id_})
+        self.version += 1
+        return {"id": id_, "t_on": shifted.t_on, "t_off": shifted.t_off}
+
+    def remove_disturbance(self, id_: str) -> dict:
+        if id_ not in self.sim.disturbances:
+            have = sorted(d.id for d in self.sim.disturbances)
+            raise CommandError(404, "not_found", f"id: no disturbance {id_!r}; have {have}")
+        for _, sim in self.plants:
+            sim.remove_disturbance(id_)
+        self._operator_disturbances.pop(id_, None)
+        self.version += 1
+        return {"removed": [id_]}
+
+    def clear_disturbances(self) -> dict:
+        ids = [d.id for d in self.sim.disturbances]
+        for _, sim in self.plants:
+            sim.clear_disturbances()
+        self._operator_disturbances.clear()
+        self.version += 1
+        return {"removed": ids}
+
+    def set_arm(self, joints: Any) -> dict:
+        if isinstance(joints, str) and joints not in self.sim.presets:
+            names = ", ".join(sorted(self.sim.presets))
+            raise CommandError(
+                422, "validation_error", f"name: unknown arm preset {joints!r}; choose {names}"
+            )
+        for _, sim in self.plants:
+            sim.set_arm_target(joints)
+        self.version += 1
+        return {"target_deg": (self.sim.arm.target / DEG).tolist()}
+
+    def step_n(self, n: int) -> dict:
+        if self.running:
+            raise CommandError(409, "conflict", "steps: pause the session before stepping")
+        for _ in range(n):
+            self.step()
+        return {"steps": n, "sim_time": self.t}
+
+    # queries -----------------------------------------------------------------------------
+    def setpoints(self) -> dict:
+        h = self.sim.hover
+        return {
+            "depth": float(h.depth_ref.target),
+            "heading_deg": float(h.heading_setpoint / DEG),
+            "surge": float(h.surge_setpoint),
+        }
+
+    def disturbances(self) -> list[dict]:
+        s = self.sim
+        t = s.t
+        return [
+            {
+                "id": d.id,
+                "kind": d.kind,
+                "t_on": d.t_on,
+                "t_off": _finite_or_none(d.t_off),
+                "remaining_s": _finite_or_none(d.remaining(t)),
+                "active": d.is_active(t),
+                "pending": t < d.t_on,
+            }
+            for d in s.disturbances
+        ]
+
+    def controllers(self) -> dict:
+        s = self.sim
+        return {
+            "compare": self.compare,
+            "plants": {label: sim.modes() for label, sim in self.plants},
+            "channels": {
+                ch: {"mode": s.modes()[ch], "gains": s.gains[ch].model_dump(by_alias=True)}
+                for ch in CHANNELS
+            },
+        }
+
+    def arm(self) -> dict:
+        s = self.sim
+        model = s.plant.model
+        return {
+            "joints_deg": (s.plant.q[7:] / DEG).tolist(),
+            "target_deg": (s.arm.target / DEG).tolist(),
+            "torques_Nm": np.asarray(s.joint_torque, float).tolist(),
+            "limits_deg": {
+                "lower": (model.lowerPositionLimit[7:] / DEG).tolist(),
+                "upper": (model.upperPositionLimit[7:] / DEG).tolist(),
+            },
+            "velocity_limit_dps": (np.asarray(s.params.arm.velocity_limit) / DEG).tolist(),
+            "effort_limit_Nm": s.plant.effort_limit.tolist(),
+            "presets": {k: list(v) for k, v in self.scenario.arm.presets.items()},
+        }
+
+    def state(self, telemetry_hz: float) -> dict:
+        sc = self.scenario
+        return {
+            "scenario": self.scenario_name,
+            "running": self.running,
+            "sim_time": self.t,
+            "time_scale": self.time_scale,
+            "compare": self.compare,
+            "plants": [label for label, _ in self.plants],
+            "modes": self.sim.modes(),
+            "plant_modes": {label: sim.modes() for label, sim in self.plants},
+            "setpoints": self.setpoints(),
+            "disturbances": [
+                {k: d[k] for k in ("id", "kind", "remaining_s", "active")}
+                for d in self.disturbances()
+            ],
+            "arm": {"target_deg": (self.sim.arm.target / DEG).tolist()},
+            "telemetry_hz": telemetry_hz,
+            "physics_hz": sc.simulation.rate_hz,
+            "control_hz": sc.control.rate_hz,
+        }
+
+    def rows(self) -> list[tuple[str, dict[str, str], list[float]]]:
+        """(label, modes, record_row) per plant: ~0.3 ms each."""
+        return [(label, sim.modes(), sim.record_row()) for label, sim in self.plants]
+
+    def view(self) -> ViewState:
+        return ViewState(
+            self.t, self.compare, tuple(plant_view(label, sim) for label, sim in self.plants)
+        )
+
+
+def event(seq: int, command: str, ok: bool, sim_time: float, **extra: Any) -> dict[str, Any]:
+    return {
+        "seq": seq,
+        "command": command,
+        "ok": ok,
+        "sim_time": sim_time,
+        "wall_time": time.time(),
+        **extra,
+    }
+
+
+assert RECORD_COLUMNS[0] == "t_s"

@@ -1,0 +1,48 @@
+"""Server settings from environment variables (`UVMS_*`), validated like every other input."""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Mapping
+from typing import Annotated
+
+from pydantic import BaseModel, ConfigDict, Field, ValidationError
+
+Port = Annotated[int, Field(ge=0, le=65535)]
+
+_ENV = {
+    "host": "UVMS_HOST",
+    "port": "UVMS_PORT",
+    "viewer_host": "UVMS_VIEWER_HOST",
+    "viewer_port": "UVMS_VIEWER_PORT",
+    "telemetry_hz": "UVMS_TELEMETRY_HZ",
+    "scenario": "UVMS_SCENARIO",
+}
+
+
+class Settings(BaseModel):
+    """Where to listen and what to run. `viewer_port = 0` disables the 3D view."""
+
+    model_config = ConfigDict(extra="forbid", allow_inf_nan=False, frozen=True)
+
+    host: str = "127.0.0.1"
+    port: Port = 8000
+    viewer_host: str = "127.0.0.1"
+    viewer_port: Port = 8080
+    telemetry_hz: Annotated[float, Field(gt=0, le=1000)] = 50.0
+    scenario: str = "pool-depth"
+    start_paused: bool = False
+
+    @classmethod
+    def from_env(cls, env: Mapping[str, str] | None = None, **overrides: object) -> Settings:
+        """Settings from `env` (default `os.environ`), then explicit overrides (not None)."""
+        env = os.environ if env is None else env
+        data: dict[str, object] = {k: env[v] for k, v in _ENV.items() if env.get(v, "") != ""}
+        data.update({k: v for k, v in overrides.items() if v is not None})
+        try:
+            return cls.model_validate(data)
+        except ValidationError as exc:
+            bad = "; ".join(
+                f"{_ENV.get(str(e['loc'][0]), e['loc'][0])}: {e['msg']}" for e in exc.errors()
+            )
+            raise ValueError(f"bad settings: {bad}") from None
