@@ -1,0 +1,152 @@
+// Shared setup for the browser tests: a real backend (`uvms serve`) on a free port and
+// headless Debian chromium driven by playwright-core. No browser is ever downloaded.
+import { spawn, type ChildProcess } from 'node:child_process';
+import { existsSync, mkdirSync, mkdtempSync, rmSync } from 'node:fs';
+import { createServer } from 'node:net';
+import { tmpdir } from 'node:os';
+import { dirname, join, resolve } from 'node:path';
+import { fileURLToPath } from 'node:url';
+import { chromium, type Browser, type BrowserContext, type Page } from 'playwright-core';
+
+export const CHROMIUM = process.env.UVMS_CHROMIUM ?? '/usr/bin/chromium';
+export const HAVE_CHROMIUM = existsSync(CHROMIUM);
+const here = dirname(fileURLToPath(import.meta.url));
+export const FRONTEND = resolve(here, '..');
+export const REPO = resolve(FRONTEND, '..');
+export const ARTIFACTS = join(FRONTEND, 'test-artifacts');
+
+export async function freePort(): Promise<number> {
+  return new Promise((ok, fail) => {
+    const srv = createServer();
+    srv.unref();
+    srv.on('error', fail);
+    srv.listen(0, '127.0.0.1', () => {
+      const a = srv.address();
+      const port = typeof a === 'object' && a ? a.port : 0;
+      srv.close(() => ok(port));
+    });
+  });
+}
+
+export async function waitFor<T>(what: string, fn: () => Promise<T | undefined | false | null> | T | undefined | false | null, timeoutMs = 60_000, everyMs = 200): Promise<T> {
+  const end = Date.now() + timeoutMs;
+  let lastErr: unknown;
+  for (;;) {
+    try {
+      const v = await fn();
+      if (v) return v as T;
+    } catch (e) {
+      lastErr = e;
+    }
+    if (Date.now() > end) throw new Error(`timed out after ${timeoutMs} ms waiting for ${what}${lastErr ? `: ${String(lastErr)}` : ''}`);
+    await new Promise((r) => setTimeout(r, everyMs));
+  }
+}
+
+export interface Backend {
+  url: string;
+  port: number;
+  proc: ChildProcess;
+  log: () => string;
+  stop: () => Promise<void>;
+}
+
+/** Start `uvms serve` from the repo's .venv (or `python -m sim.cli serve`), wait for /healthz. */
+export async function startBackend(extraEnv: Record<string, string> = {}): Promise<Backend> {
+  if (!existsSync(join(FRONTEND, 'dist', 'index.html')))
+    throw new Error('frontend/dist is missing: run `npm run build` before `npm run e2e`');
+  const port = await freePort();
+  const venvUvms = join(REPO, '.venv', 'bin', 'uvms');
+  const venvPy = join(REPO, '.venv', 'bin', 'python');
+  const [cmd, args] = existsSync(venvUvms)
+    ? [venvUvms, ['serve']]
+    : [existsSync(venvPy) ? venvPy : 'python3', ['-m', 'sim.cli', 'serve']];
+  let out = '';
+  const proc = spawn(cmd, args, {
+    cwd: REPO,
+    env: { ...process.env, UVMS_HOST: '127.0.0.1', UVMS_PORT: String(port), UVMS_VIEWER_PORT: '0', ...extraEnv },
+    stdio: ['ignore', 'pipe', 'pipe'],
+    detached: false,
+  });
+  proc.stdout?.on('data', (d) => (out = (out + d).slice(-20_000)));
+  proc.stderr?.on('data', (d) => (out = (out + d).slice(-20_000)));
+  const url = `http://127.0.0.1:${port}`;
+  let exited = false;
+  proc.on('exit', () => (exited = true));
+  try {
+    await waitFor(
+      'backend /healthz',
+      async () => {
+        if (exited) throw new Error(`backend exited:\n${out}`);
+        const r = await fetch(`${url}/healthz`);
+        return r.ok;
+      },
+      120_000,
+      250,
+    );
+  } catch (e) {
+    proc.kill('SIGKILL');
+    throw new Error(`${(e as Error).message}\n--- backend output ---\n${out}`);
+  }
+  return {
+    url,
+    port,
+    proc,
+    log: () => out,
+    stop: async () => {
+      if (exited) return;
+      proc.kill('SIGTERM');
+      const t = Date.now();
+      while (!exited && Date.now() - t < 10_000) await new Promise((r) => setTimeout(r, 100));
+      if (!exited) proc.kill('SIGKILL');
+    },
+  };
+}
+
+export async function api(b: Backend, method: string, path: string, body?: unknown): Promise<unknown> {
+  const r = await fetch(b.url + path, {
+    method,
+    headers: body === undefined ? {} : { 'Content-Type': 'application/json' },
+    body: body === undefined ? undefined : JSON.stringify(body),
+  });
+  const text = await r.text();
+  if (!r.ok) throw new Error(`${method} ${path}: ${r.status} ${text}`);
+  return text ? JSON.parse(text) : undefined;
+}
+
+export interface BrowserSession {
+  browser: Browser;
+  context: BrowserContext;
+  page: Page;
+  close: () => Promise<void>;
+}
+
+export async function launch(width = 1280, height = 800): Promise<BrowserSession> {
+  const userDataDir = mkdtempSync(join(tmpdir(), 'uvms-e2e-chromium-'));
+  const context = await chromium.launchPersistentContext(userDataDir, {
+    executablePath: CHROMIUM,
+    headless: true,
+    args: [
+      '--headless=new', '--no-sandbox', '--disable-gpu', '--disable-quic', '--no-first-run',
+      '--disable-background-networking', '--disable-component-update', '--disable-sync',
+    ], // prettier-ignore
+    viewport: { width, height },
+    timeout: 120_000,
+  });
+  const page = context.pages()[0] ?? (await context.newPage());
+  page.setDefaultTimeout(60_000);
+  return {
+    browser: context.browser() as Browser,
+    context,
+    page,
+    close: async () => {
+      await context.close().catch(() => undefined);
+      rmSync(userDataDir, { recursive: true, force: true });
+    },
+  };
+}
+
+export function artifact(name: string): string {
+  mkdirSync(ARTIFACTS, { recursive: true });
+  return join(ARTIFACTS, name);
+}

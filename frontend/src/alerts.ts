@@ -1,0 +1,181 @@
+// Operator alerts: conditions raised and cleared from telemetry, one-shot notices, and a
+// bounded history. Pure logic (no DOM) so it is unit-tested.
+
+import type { Frame } from './telemetry';
+
+export type Severity = 'info' | 'warning' | 'critical';
+
+export interface Alert {
+  key: string;
+  severity: Severity;
+  message: string;
+  firstAt: number;
+  lastAt: number;
+  simTime: number;
+  count: number;
+  active: boolean;
+}
+
+export interface AlertLimits {
+  /** |k̂ heave| above this (N) is "observer estimate out of range" */
+  heaveN: number;
+  /** |k̂ yaw| above this (N·m) */
+  yawNm: number;
+  /** a thruster saturated for this long (s of sim time) raises an alert */
+  satHoldS: number;
+}
+export const DEFAULT_LIMITS: AlertLimits = { heaveN: 60, yawNm: 15, satHoldS: 0.2 };
+
+export class AlertManager {
+  readonly history: Alert[] = [];
+  private readonly activeMap = new Map<string, Alert>();
+  private satSince: number[] = [NaN, NaN, NaN, NaN];
+  private lastOverruns = -1;
+  private lastLate = -1;
+  private lastDropped = -1;
+  version = 0;
+
+  constructor(
+    private readonly limits: AlertLimits = DEFAULT_LIMITS,
+    private readonly now: () => number = () => Date.now(),
+    private readonly maxHistory = 200,
+  ) {}
+
+  get active(): Alert[] {
+    const order: Record<Severity, number> = { critical: 0, warning: 1, info: 2 };
+    return [...this.activeMap.values()].sort((a, b) => order[a.severity] - order[b.severity] || b.lastAt - a.lastAt);
+  }
+
+  private push(a: Alert): void {
+    this.history.unshift(a);
+    if (this.history.length > this.maxHistory) this.history.pop();
+  }
+
+  /** Raise (or keep) a condition; returns true when it became active now. */
+  raise(key: string, severity: Severity, message: string, simTime = NaN): boolean {
+    const t = this.now();
+    const a = this.activeMap.get(key);
+    if (a) {
+      a.lastAt = t;
+      if (a.message !== message || a.severity !== severity) {
+        a.message = message;
+        a.severity = severity;
+        this.version++;
+      }
+      return false;
+    }
+    const alert: Alert = { key, severity, message, firstAt: t, lastAt: t, simTime, count: 1, active: true };
+    this.activeMap.set(key, alert);
+    this.push(alert);
+    this.version++;
+    return true;
+  }
+
+  clear(key: string): boolean {
+    const a = this.activeMap.get(key);
+    if (!a) return false;
+    a.active = false;
+    a.lastAt = this.now();
+    this.activeMap.delete(key);
+    this.version++;
+    return true;
+  }
+
+  isActive(key: string): boolean {
+    return this.activeMap.has(key);
+  }
+
+  /** A one-shot event for the history (counted when repeated back to back). */
+  note(severity: Severity, message: string, simTime = NaN): void {
+    const t = this.now();
+    const top = this.history[0];
+    if (top && !top.active && top.message === message && top.severity === severity) {
+      top.count++;
+      top.lastAt = t;
+    } else {
+      this.push({ key: `note-${t}-${this.history.length}`, severity, message, firstAt: t, lastAt: t, simTime, count: 1, active: false });
+    }
+    this.version++;
+  }
+
+  /** Check one telemetry frame. `channel` maps names to indexes in the plants' value arrays. */
+  evaluate(frame: Frame, channel: Map<string, number>): void {
+    const t = frame.sim_time;
+    const sat = [1, 2, 3, 4].map((i) => channel.get(`sat_${i}`));
+    const kh = channel.get('k_hat_depth_N');
+    const ky = channel.get('k_hat_heading_Nm');
+    // thruster saturation: any plant, held for satHoldS
+    for (let i = 0; i < 4; i++) {
+      const idx = sat[i];
+      if (idx === undefined) continue;
+      const labels: string[] = [];
+      for (const p of frame.plants) if (p.values[idx] > 0.5) labels.push(p.label);
+      const key = `sat-${i + 1}`;
+      if (labels.length) {
+        if (!(this.satSince[i] <= t)) this.satSince[i] = t;
+        if (t - this.satSince[i] >= this.limits.satHoldS) {
+          const who = frame.plants.length > 1 ? ` (${labels.join(', ')})` : '';
+          this.raise(key, 'warning', `Thruster ${i + 1} saturated${who}`, t);
+        }
+      } else {
+        this.satSince[i] = NaN;
+        this.clear(key);
+      }
+    }
+    // observer estimate range
+    for (const p of frame.plants) {
+      const problems: string[] = [];
+      let crit = false;
+      if (kh !== undefined) {
+        const v = p.values[kh];
+        if (!Number.isFinite(v)) {
+          crit = true;
+          problems.push('heave k̂ is not finite');
+        } else if (Math.abs(v) > this.limits.heaveN) problems.push(`heave k̂ = ${v.toFixed(1)} N (|k̂| > ${this.limits.heaveN})`);
+      }
+      if (ky !== undefined) {
+        const v = p.values[ky];
+        if (!Number.isFinite(v)) {
+          crit = true;
+          problems.push('yaw k̂ is not finite');
+        } else if (Math.abs(v) > this.limits.yawNm) problems.push(`yaw k̂ = ${v.toFixed(1)} N·m (|k̂| > ${this.limits.yawNm})`);
+      }
+      const key = `observer-${p.label}`;
+      if (problems.length) {
+        const who = frame.plants.length > 1 ? ` [${p.label}]` : '';
+        this.raise(key, crit ? 'critical' : 'warning', `Observer estimate out of range${who}: ${problems.join('; ')}`, t);
+      } else this.clear(key);
+    }
+    // engine health counters
+    const hl = frame.health;
+    if (hl) {
+      if (hl.overruns !== undefined) {
+        if (this.lastOverruns >= 0 && hl.overruns > this.lastOverruns)
+          this.raise('overruns', 'warning', `Engine overruns: ${hl.overruns} (+${hl.overruns - this.lastOverruns})`, t);
+        this.lastOverruns = hl.overruns;
+      }
+      if (hl.late_ticks !== undefined) {
+        if (this.lastLate >= 0 && hl.late_ticks > this.lastLate + 50)
+          this.note('info', `Engine late ticks: ${hl.late_ticks}`, t);
+        if (this.lastLate < 0 || hl.late_ticks > this.lastLate + 50) this.lastLate = hl.late_ticks;
+      }
+      if (hl.dropped_frames !== undefined) {
+        if (this.lastDropped >= 0 && hl.dropped_frames > this.lastDropped)
+          this.raise('dropped', 'info', `Server dropped telemetry frames: ${hl.dropped_frames}`, t);
+        this.lastDropped = hl.dropped_frames;
+      }
+    }
+  }
+
+  /** Overrun/dropped alerts are edge-triggered; let the operator acknowledge them. */
+  acknowledge(key: string): void {
+    this.clear(key);
+  }
+
+  resetCounters(): void {
+    this.lastOverruns = -1;
+    this.lastLate = -1;
+    this.lastDropped = -1;
+    this.satSince = [NaN, NaN, NaN, NaN];
+  }
+}

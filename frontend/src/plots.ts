@@ -1,0 +1,509 @@
+// Live uPlot panels on one shared time axis with a shared cursor (uPlot cursor sync).
+// Data are typed-array views into the TelemetryStore's ring buffers: a redraw copies nothing.
+
+import uPlot from 'uplot';
+import 'uplot/dist/uPlot.min.css';
+import { h } from './dom';
+import type { TelemetryStore } from './ring';
+import { lowerBound } from './ring';
+
+export const MODE_COLORS: Record<string, string> = {
+  pid: '#3ddc84', // green
+  asmc: '#ff9f1c', // orange
+  'ndo-asmc': '#4da3ff', // blue
+};
+export const MODE_NAMES: Record<string, string> = { pid: 'PID', asmc: 'ASMC', 'ndo-asmc': 'NDO-ASMC' };
+export const modeColor = (m: string): string => MODE_COLORS[m] ?? '#c8d0da';
+export const modeName = (m: string): string => MODE_NAMES[m] ?? m;
+
+const PALETTE = ['#e6e6e6', '#f25f5c', '#ffe066', '#b388ff', '#4dd0e1', '#ff80ab'];
+const SETPOINT = '#e6e6e6';
+const AXIS = { stroke: '#9aa4b2', grid: { stroke: '#24303c', width: 1 }, ticks: { stroke: '#3a4654', width: 1 } };
+
+export interface Signal {
+  key: string;
+  label: string;
+  scale?: 'y' | 'y2';
+  dash?: number[];
+  width?: number;
+  /** colour in single-plant mode; default: the controller colour of `modeChannel` */
+  color?: string;
+  /** colour by the controller of this channel (single mode) */
+  modeChannel?: 'depth' | 'heading';
+  /** one series per plant in compare mode (default); false: only plant 0's (setpoints) */
+  perPlant?: boolean;
+  /** hide in compare mode */
+  singleOnly?: boolean;
+}
+
+export interface PlotDef {
+  id: string;
+  title: string;
+  y: string;
+  y2?: string;
+  signals: Signal[];
+  /** horizontal limit lines: value, colour, label */
+  limits?: () => { value: number; color: string; label?: string }[];
+  /** draw saturation marks from these 0/1 channels */
+  satKeys?: string[];
+  height?: number;
+}
+
+export interface Layout {
+  plants: { label: string; modes: { depth: string; heading: string } }[];
+}
+
+export interface Marker {
+  t: number;
+  text: string;
+  color: string;
+}
+
+export interface ViewState {
+  windowS: number;
+  /** follow the newest sample; false: frozen at endT (pause or scroll back) */
+  follow: boolean;
+  endT: number;
+}
+
+interface BuiltSeries {
+  signal: Signal;
+  plant: number;
+  label: string;
+}
+
+interface Panel {
+  def: PlotDef;
+  el: HTMLElement;
+  body: HTMLElement;
+  plot: uPlot | null;
+  series: BuiltSeries[];
+  data: (Float64Array | number[])[];
+  open: boolean;
+}
+
+const JOINT_COLORS = ['#f25f5c', '#ffe066', '#4dd0e1', '#b388ff'];
+const THRUST_COLORS = ['#f25f5c', '#ffe066', '#4dd0e1', '#b388ff'];
+
+export function plotDefs(effort: () => number[], thrustLimits: () => [number, number]): PlotDef[] {
+  return [
+    {
+      id: 'depth',
+      title: 'Depth',
+      y: 'm (down)',
+      y2: 'error m',
+      signals: [
+        { key: 'depth_m', label: 'depth', modeChannel: 'depth', width: 2 },
+        { key: 'depth_setpoint_m', label: 'setpoint', color: SETPOINT, dash: [6, 4], perPlant: false },
+        { key: 'depth_ref_m', label: 'reference', color: '#8a94a3', dash: [2, 3], perPlant: false },
+        { key: 'depth_error_m', label: 'error', scale: 'y2', color: '#f25f5c', dash: [4, 2], width: 1 },
+      ],
+    },
+    {
+      id: 'heading',
+      title: 'Heading',
+      y: 'deg',
+      y2: 'error deg',
+      signals: [
+        { key: 'heading_deg', label: 'heading', modeChannel: 'heading', width: 2 },
+        { key: 'heading_setpoint_deg', label: 'setpoint', color: SETPOINT, dash: [6, 4], perPlant: false },
+        { key: 'heading_ref_deg', label: 'reference', color: '#8a94a3', dash: [2, 3], perPlant: false },
+        { key: 'heading_error_deg', label: 'error', scale: 'y2', color: '#f25f5c', dash: [4, 2], width: 1 },
+      ],
+    },
+    {
+      id: 'attitude',
+      title: 'Pitch and roll',
+      y: 'deg',
+      signals: [
+        { key: 'pitch_deg', label: 'pitch', color: '#4dd0e1', width: 1.5 },
+        { key: 'roll_deg', label: 'roll', color: '#ff80ab', dash: [5, 3], width: 1.5 },
+      ],
+    },
+    {
+      id: 'observer',
+      title: 'Observer: estimate vs true disturbance',
+      y: 'heave N',
+      y2: 'yaw N·m',
+      signals: [
+        { key: 'k_hat_depth_N', label: 'k̂ heave', color: '#4da3ff', width: 2 },
+        { key: 'k_true_depth_N', label: 'k heave (true)', color: '#e6e6e6', dash: [5, 3] },
+        { key: 'k_hat_heading_Nm', label: 'k̂ yaw', scale: 'y2', color: '#ffe066', width: 1.5 },
+        { key: 'k_true_heading_Nm', label: 'k yaw (true)', scale: 'y2', color: '#b0a060', dash: [5, 3] },
+      ],
+    },
+    {
+      id: 'thrusters',
+      title: 'Thrusters: command (dashed) and thrust',
+      y: 'N',
+      signals: [1, 2, 3, 4].flatMap((i): Signal[] => [
+        { key: `thrust_${i}_N`, label: `T${i}`, color: THRUST_COLORS[i - 1], width: 1.5, dash: i > 2 ? [1, 0] : undefined },
+        { key: `thrust_cmd_${i}_N`, label: `T${i} cmd`, color: THRUST_COLORS[i - 1], dash: [4, 3], width: 1, singleOnly: true },
+      ]),
+      satKeys: ['sat_1', 'sat_2', 'sat_3', 'sat_4'],
+      limits: () => {
+        const [fwd, rev] = thrustLimits();
+        return [
+          { value: fwd, color: '#f25f5c', label: `max ${fwd} N` },
+          { value: -rev, color: '#f25f5c', label: `−${rev} N` },
+        ];
+      },
+    },
+    {
+      id: 'joints',
+      title: 'Arm joint angles (target dashed)',
+      y: 'deg',
+      signals: [1, 2, 3, 4].flatMap((i): Signal[] => [
+        { key: `joint_${i}_deg`, label: `q${i}`, color: JOINT_COLORS[i - 1], width: 1.5 },
+        { key: `joint_target_${i}_deg`, label: `q${i} target`, color: JOINT_COLORS[i - 1], dash: [4, 3], width: 1, perPlant: false },
+      ]),
+    },
+    {
+      id: 'torques',
+      title: 'Arm joint torques (effort limits)',
+      y: 'N·m',
+      signals: [1, 2, 3, 4].map((i): Signal => ({ key: `joint_torque_${i}_Nm`, label: `τ${i}`, color: JOINT_COLORS[i - 1], width: 1.5 })),
+      limits: () => {
+        const e = effort();
+        const out: { value: number; color: string; label?: string }[] = [];
+        e.forEach((v, i) => {
+          out.push({ value: v, color: JOINT_COLORS[i % 4], label: i === 0 || v !== e[0] ? `±${v}` : undefined });
+          out.push({ value: -v, color: JOINT_COLORS[i % 4] });
+        });
+        return out;
+      },
+    },
+    {
+      id: 'sigma',
+      title: 'Sliding variable σ',
+      y: 'depth',
+      y2: 'heading',
+      signals: [
+        { key: 'sigma_depth', label: 'σ depth', color: '#4da3ff', width: 1.5 },
+        { key: 'sigma_heading', label: 'σ heading', scale: 'y2', color: '#ffe066', dash: [5, 3], width: 1.5 },
+      ],
+    },
+    {
+      id: 'gain',
+      title: 'Adaptive gain ĵ',
+      y: 'depth N',
+      y2: 'heading N·m',
+      signals: [
+        { key: 'j_hat_depth_N', label: 'ĵ depth', color: '#4da3ff', width: 1.5 },
+        { key: 'j_hat_heading_Nm', label: 'ĵ heading', scale: 'y2', color: '#ffe066', dash: [5, 3], width: 1.5 },
+      ],
+    },
+  ];
+}
+
+/** Channels the plots (and the HUD) need stored. */
+export function plottedChannels(defs: PlotDef[], extra: string[] = []): string[] {
+  const set = new Set<string>(extra);
+  for (const d of defs) {
+    for (const s of d.signals) set.add(s.key);
+    for (const k of d.satKeys ?? []) set.add(k);
+  }
+  set.delete('t_s');
+  return [...set];
+}
+
+const DASHES = [undefined, [6, 3], [2, 2]];
+
+export function buildSeries(def: PlotDef, layout: Layout): BuiltSeries[] {
+  const compare = layout.plants.length > 1;
+  const out: BuiltSeries[] = [];
+  for (const s of def.signals) {
+    if (compare && s.singleOnly) continue;
+    if (!compare || s.perPlant === false) {
+      const mode = s.modeChannel ? layout.plants[0]?.modes[s.modeChannel] : undefined;
+      out.push({ signal: s, plant: 0, label: mode ? `${s.label} (${modeName(mode)})` : s.label });
+    } else {
+      layout.plants.forEach((p, i) => out.push({ signal: s, plant: i, label: `${s.label} ${modeName(p.label)}` }));
+    }
+  }
+  return out;
+}
+
+function seriesColor(b: BuiltSeries, layout: Layout): string {
+  const compare = layout.plants.length > 1;
+  const s = b.signal;
+  if (compare && s.perPlant !== false) return modeColor(layout.plants[b.plant].label);
+  if (s.modeChannel) return modeColor(layout.plants[0]?.modes[s.modeChannel] ?? '');
+  return s.color ?? PALETTE[0];
+}
+
+export class PlotManager {
+  readonly panels: Panel[] = [];
+  readonly view: ViewState = { windowS: 30, follow: true, endT: 0 };
+  markers: Marker[] = [];
+  private layout: Layout = { plants: [] };
+  private layoutKey = '';
+  private x0 = 0;
+  private x1 = 30;
+  private dirty = true;
+  private resize: ResizeObserver;
+  readonly syncKey = 'uvms';
+  private readonly nan: Float64Array;
+
+  constructor(
+    private readonly root: HTMLElement,
+    private readonly store: TelemetryStore,
+    defs: PlotDef[],
+  ) {
+    this.nan = new Float64Array(store.capacity).fill(NaN);
+    this.resize = new ResizeObserver(() => this.fit());
+    for (const def of defs) {
+      const body = h('div', { class: 'plot-body' });
+      const toggle = h('button', { class: 'panel-toggle', title: 'collapse / expand', 'aria-expanded': 'true' }, '▾');
+      const el = h(
+        'section',
+        { class: 'panel plot-panel', 'data-plot': def.id },
+        h('header', {}, toggle, h('h3', {}, def.title)),
+        body,
+      );
+      const panel: Panel = { def, el, body, plot: null, series: [], data: [], open: true };
+      toggle.addEventListener('click', () => {
+        panel.open = !panel.open;
+        el.classList.toggle('collapsed', !panel.open);
+        toggle.textContent = panel.open ? '▾' : '▸';
+        toggle.setAttribute('aria-expanded', String(panel.open));
+        if (panel.open) {
+          this.fit();
+          this.dirty = true;
+        }
+      });
+      root.append(el);
+      this.panels.push(panel);
+      this.resize.observe(body);
+    }
+  }
+
+  setLayout(layout: Layout): void {
+    const key = layout.plants.map((p) => `${p.label}:${p.modes.depth}:${p.modes.heading}`).join('|');
+    if (key === this.layoutKey) return;
+    this.layoutKey = key;
+    this.layout = structuredClone(layout);
+    for (const p of this.panels) this.build(p);
+    this.dirty = true;
+  }
+
+  invalidate(): void {
+    this.dirty = true;
+  }
+
+  addMarker(t: number, text: string, color = '#c8d0da'): void {
+    this.markers.push({ t, text, color });
+    if (this.markers.length > 40) this.markers.shift();
+    this.dirty = true;
+  }
+
+  clearMarkers(): void {
+    this.markers.length = 0;
+  }
+
+  get xRange(): [number, number] {
+    return [this.x0, this.x1];
+  }
+
+  private width(p: Panel): number {
+    return Math.max(200, Math.floor(p.body.clientWidth || this.root.clientWidth / 2 || 600));
+  }
+
+  private build(p: Panel): void {
+    p.plot?.destroy();
+    p.body.textContent = '';
+    const layout = this.layout;
+    p.series = buildSeries(p.def, layout);
+    const hasY2 = p.series.some((s) => s.signal.scale === 'y2');
+    const def = p.def;
+    const limits = def.limits;
+    const opts: uPlot.Options = {
+      width: this.width(p),
+      height: def.height ?? 190,
+      pxAlign: 0,
+      cursor: { sync: { key: this.syncKey, setSeries: false }, drag: { x: false, y: false } },
+      legend: { live: true },
+      scales: {
+        x: { time: false, range: () => [this.x0, this.x1] },
+        y: {
+          range: (_u, lo, hi) => {
+            if (limits) for (const l of limits()) {
+              lo = Math.min(lo, l.value);
+              hi = Math.max(hi, l.value);
+            }
+            if (!Number.isFinite(lo) || !Number.isFinite(hi)) return [-1, 1];
+            const pad = Math.max((hi - lo) * 0.08, 1e-3);
+            return [lo - pad, hi + pad];
+          },
+        },
+        y2: {
+          range: (_u, lo, hi) => {
+            if (!Number.isFinite(lo) || !Number.isFinite(hi)) return [-1, 1];
+            const pad = Math.max((hi - lo) * 0.08, 1e-3);
+            return [lo - pad, hi + pad];
+          },
+        },
+      },
+      axes: [
+        { ...AXIS, label: 't (s)', labelSize: 14, size: 36 },
+        { ...AXIS, label: def.y, labelSize: 14, size: 56 },
+        ...(hasY2 ? [{ ...AXIS, scale: 'y2', side: 1, label: def.y2, labelSize: 14, size: 56, grid: { show: false } }] : []),
+      ],
+      series: [
+        { label: 't', value: (_u: uPlot, v: number | null) => (v == null ? '—' : v.toFixed(2)) },
+        ...p.series.map((b) => ({
+          label: b.label,
+          scale: b.signal.scale ?? 'y',
+          stroke: seriesColor(b, layout),
+          width: b.signal.width ?? 1.5,
+          dash: layout.plants.length > 1 && b.signal.perPlant !== false ? (b.signal.dash ?? DASHES[0]) : b.signal.dash,
+          points: { show: false },
+          spanGaps: false,
+          value: (_u: uPlot, v: number | null) => (v == null ? '—' : Math.abs(v) >= 100 ? v.toFixed(1) : v.toFixed(3)),
+        })),
+      ],
+      hooks: {
+        draw: [(u: uPlot) => this.overlay(u, p)],
+      },
+    };
+    p.data = [new Float64Array(0), ...p.series.map(() => new Float64Array(0))];
+    p.plot = new uPlot(opts, p.data as uPlot.AlignedData, p.body);
+  }
+
+  private overlay(u: uPlot, p: Panel): void {
+    const ctx = u.ctx;
+    const { left, top, width, height } = u.bbox;
+    ctx.save();
+    ctx.beginPath();
+    ctx.rect(left, top, width, height);
+    ctx.clip();
+    const dpr = devicePixelRatio || 1;
+    ctx.font = `${11 * dpr}px system-ui, sans-serif`;
+    // limit lines
+    const limits = p.def.limits?.() ?? [];
+    for (const l of limits) {
+      const y = u.valToPos(l.value, 'y', true);
+      ctx.strokeStyle = l.color;
+      ctx.globalAlpha = 0.55;
+      ctx.setLineDash([8 * dpr, 4 * dpr]);
+      ctx.lineWidth = dpr;
+      ctx.beginPath();
+      ctx.moveTo(left, y);
+      ctx.lineTo(left + width, y);
+      ctx.stroke();
+      if (l.label) {
+        ctx.globalAlpha = 0.9;
+        ctx.fillStyle = l.color;
+        ctx.fillText(l.label, left + 4 * dpr, y - 3 * dpr);
+      }
+    }
+    ctx.setLineDash([]);
+    ctx.globalAlpha = 1;
+    // saturation marks: a red band at the top while a thruster is saturated
+    if (p.def.satKeys && this.store.length) {
+      const [i0, i1] = this.range();
+      const t = this.store.time;
+      const band = 5 * dpr;
+      p.def.satKeys.forEach((key, k) => {
+        if (!this.store.has(key)) return;
+        const ring = this.store.ring(0, key);
+        const y = top + k * (band + dpr);
+        ctx.fillStyle = THRUST_COLORS[k];
+        let runStart = -1;
+        for (let i = i0; i <= i1; i++) {
+          const on = i < i1 && ring.get(i) > 0.5;
+          if (on && runStart < 0) runStart = i;
+          if (!on && runStart >= 0) {
+            const xa = u.valToPos(t.get(runStart), 'x', true);
+            const xb = u.valToPos(t.get(i - 1), 'x', true);
+            ctx.fillRect(xa, y, Math.max(xb - xa, 2 * dpr), band);
+            runStart = -1;
+          }
+        }
+      });
+    }
+    // event markers (controller switches, disturbances, ...)
+    for (const m of this.markers) {
+      if (m.t < this.x0 || m.t > this.x1) continue;
+      const x = u.valToPos(m.t, 'x', true);
+      ctx.strokeStyle = m.color;
+      ctx.globalAlpha = 0.8;
+      ctx.setLineDash([3 * dpr, 3 * dpr]);
+      ctx.beginPath();
+      ctx.moveTo(x, top);
+      ctx.lineTo(x, top + height);
+      ctx.stroke();
+      ctx.setLineDash([]);
+      ctx.fillStyle = m.color;
+      ctx.fillText(m.text, x + 3 * dpr, top + height - 4 * dpr);
+    }
+    ctx.restore();
+  }
+
+  private fit(): void {
+    for (const p of this.panels) {
+      if (!p.plot || !p.open) continue;
+      const w = this.width(p);
+      if (Math.abs(w - p.plot.width) > 1) p.plot.setSize({ width: w, height: p.plot.height });
+    }
+  }
+
+  /** Sample index range of the current view. */
+  private range(): [number, number] {
+    const t = this.store.time;
+    const i0 = Math.max(0, lowerBound(t, this.x0) - 1);
+    let i1 = lowerBound(t, this.x1);
+    if (i1 < t.length) i1++;
+    return [i0, Math.min(i1, t.length)];
+  }
+
+  /** Oldest and newest stored times. */
+  history(): [number, number] {
+    const t = this.store.time;
+    return t.length ? [t.get(0), t.last()] : [0, 0];
+  }
+
+  /** Redraw if anything changed; call once per animation frame. */
+  render(force = false): boolean {
+    if (!this.dirty && !force) return false;
+    this.dirty = false;
+    const [tMin, tMax] = this.history();
+    const w = this.view.windowS;
+    const end = this.view.follow ? tMax : Math.min(Math.max(this.view.endT, tMin), tMax);
+    this.view.endT = end;
+    this.x1 = Math.max(end, tMin + w);
+    this.x0 = this.x1 - w;
+    const [i0, i1] = this.range();
+    const t = this.store.time;
+    for (const p of this.panels) {
+      if (!p.plot || !p.open) continue;
+      p.data[0] = t.view(i0, i1);
+      for (let k = 0; k < p.series.length; k++) {
+        const b = p.series[k];
+        p.data[k + 1] =
+          b.plant < this.store.plantCount && this.store.has(b.signal.key)
+            ? this.store.ring(b.plant, b.signal.key).view(i0, i1)
+            : this.nan.subarray(0, i1 - i0);
+      }
+      p.plot.setData(p.data as uPlot.AlignedData);
+    }
+    return true;
+  }
+
+  /** For the debug hook and tests: series labels and the newest plotted value per series. */
+  describe(): { id: string; open: boolean; series: { label: string; color: string; last: number; points: number }[] }[] {
+    return this.panels.map((p) => ({
+      id: p.def.id,
+      open: p.open,
+      series: p.series.map((b, k) => {
+        const arr = p.data[k + 1] as Float64Array | undefined;
+        return {
+          label: b.label,
+          color: seriesColor(b, this.layout),
+          last: arr && arr.length ? arr[arr.length - 1] : NaN,
+          points: arr ? arr.length : 0,
+        };
+      }),
+    }));
+  }
+}
