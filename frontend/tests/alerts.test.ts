@@ -1,0 +1,75 @@
+import { describe, expect, it } from 'vitest';
+import { AlertManager } from '../src/alerts';
+import type { Frame } from '../src/telemetry';
+
+const CH = ['t_s', 'sat_1', 'sat_2', 'sat_3', 'sat_4', 'k_hat_depth_N', 'k_hat_heading_Nm'];
+const IDX = new Map(CH.map((c, i) => [c, i]));
+function frame(t: number, vals: Partial<Record<string, number>>, health?: Frame['health'], labels = ['ndo-asmc']): Frame {
+  return {
+    seq: 0, sim_time: t, wall_time: 0, running: true, compare: labels.length > 1, time_scale: 1, health, disturbances: [],
+    plants: labels.map((label) => ({ label, modes: { depth: label, heading: label }, values: Float64Array.from(CH, (c) => vals[c] ?? 0) })),
+  }; // prettier-ignore
+}
+
+describe('AlertManager', () => {
+  it('raises thruster saturation only after it is held, and clears it', () => {
+    const a = new AlertManager({ heaveN: 60, yawNm: 15, satHoldS: 0.2 });
+    a.evaluate(frame(1.0, { sat_3: 1 }), IDX);
+    expect(a.isActive('sat-3')).toBe(false);
+    a.evaluate(frame(1.1, { sat_3: 1 }), IDX);
+    expect(a.isActive('sat-3')).toBe(false);
+    a.evaluate(frame(1.25, { sat_3: 1 }), IDX);
+    expect(a.active.map((x) => x.message)).toEqual(['Thruster 3 saturated']);
+    a.evaluate(frame(1.3, {}), IDX);
+    expect(a.isActive('sat-3')).toBe(false);
+    expect(a.history[0]).toMatchObject({ key: 'sat-3', active: false, severity: 'warning' });
+  });
+
+  it('flags the observer estimate out of range, critical when not finite', () => {
+    const a = new AlertManager();
+    a.evaluate(frame(0, { k_hat_depth_N: 75 }), IDX);
+    expect(a.active[0]).toMatchObject({ severity: 'warning' });
+    expect(a.active[0].message).toMatch(/heave k̂ = 75\.0 N/);
+    a.evaluate(frame(0.1, { k_hat_heading_Nm: NaN }), IDX);
+    expect(a.active[0].severity).toBe('critical');
+    a.evaluate(frame(0.2, {}), IDX);
+    expect(a.active).toEqual([]);
+  });
+
+  it('names the plant in compare mode', () => {
+    const a = new AlertManager();
+    a.evaluate(frame(0, { k_hat_depth_N: -100 }, undefined, ['pid', 'asmc', 'ndo-asmc']), IDX);
+    expect(a.active.map((x) => x.key).sort()).toEqual(['observer-asmc', 'observer-ndo-asmc', 'observer-pid']);
+  });
+
+  it('raises on new engine overruns and dropped frames, not on the first reading', () => {
+    const a = new AlertManager();
+    a.evaluate(frame(0, {}, { overruns: 5, dropped_frames: 0 }), IDX);
+    expect(a.active).toEqual([]);
+    a.evaluate(frame(0.02, {}, { overruns: 7, dropped_frames: 2 }), IDX);
+    expect(a.active.map((x) => x.key).sort()).toEqual(['dropped', 'overruns']);
+    expect(a.active.find((x) => x.key === 'overruns')?.message).toMatch(/7 \(\+2\)/);
+    a.acknowledge('overruns');
+    expect(a.isActive('overruns')).toBe(false);
+  });
+
+  it('orders active alerts by severity and folds repeated notes', () => {
+    let now = 0;
+    const a = new AlertManager(undefined, () => ++now);
+    a.raise('x', 'info', 'info one');
+    a.raise('y', 'critical', 'link lost');
+    a.raise('z', 'warning', 'warn');
+    expect(a.active.map((x) => x.severity)).toEqual(['critical', 'warning', 'info']);
+    expect(a.raise('y', 'critical', 'link lost')).toBe(false);
+    a.note('info', 'rejected: depth');
+    a.note('info', 'rejected: depth');
+    expect(a.history[0]).toMatchObject({ message: 'rejected: depth', count: 2 });
+  });
+
+  it('bounds the history', () => {
+    const a = new AlertManager(undefined, Date.now, 10);
+    for (let i = 0; i < 50; i++) a.note('info', `n${i}`);
+    expect(a.history).toHaveLength(10);
+    expect(a.history[0].message).toBe('n49');
+  });
+});

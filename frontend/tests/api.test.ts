@@ -1,0 +1,156 @@
+import { describe, expect, it, vi } from 'vitest';
+import { ApiClient, ApiError, DEFAULT_RANGES, parseArm, parseRange, parseSetpoints, viewerUrlFrom } from '../src/api';
+
+type Call = { url: string; init: RequestInit };
+function mockFetch(status: number, body: unknown, statusText = '') {
+  const calls: Call[] = [];
+  const fn = vi.fn(async (url: string, init?: RequestInit) => {
+    calls.push({ url, init: init ?? {} });
+    const text = typeof body === 'string' ? body : body === undefined ? '' : JSON.stringify(body);
+    return new Response(text, { status, statusText, headers: { 'Content-Type': 'application/json' } });
+  });
+  return { fn, calls };
+}
+const ack = (command: string) => ({ ok: true, seq: 3, command, applied_at_sim_time: 1.5, result: {} });
+
+describe('ApiClient requests', () => {
+  const cases: [string, (a: ApiClient) => Promise<unknown>, string, string, unknown][] = [
+    ['start', (a) => a.start(), 'POST', '/api/start', undefined],
+    ['pause', (a) => a.pause(), 'POST', '/api/pause', undefined],
+    ['reset', (a) => a.reset(), 'POST', '/api/reset', undefined],
+    ['step', (a) => a.step(100), 'POST', '/api/step', { steps: 100 }],
+    ['time scale', (a) => a.setTimeScale(5), 'PUT', '/api/time-scale', { scale: 5 }],
+    ['time scale max', (a) => a.setTimeScale(null), 'PUT', '/api/time-scale', { scale: null }],
+    ['setpoints', (a) => a.setSetpoints({ depth: 2 }), 'PUT', '/api/setpoints', { depth: 2 }],
+    ['controller', (a) => a.setController('depth', 'ndo-asmc'), 'PUT', '/api/controllers/depth', { mode: 'ndo-asmc' }],
+    ['gains', (a) => a.setGains('heading', { k1: 2 }), 'PUT', '/api/controllers/heading/gains', { k1: 2 }],
+    ['add disturbance', (a) => a.addDisturbance({ kind: 'step', axis: 'Z', magnitude: 10 }), 'POST', '/api/disturbances', { kind: 'step', axis: 'Z', magnitude: 10 }],
+    ['remove disturbance', (a) => a.removeDisturbance('jet 1/x'), 'DELETE', '/api/disturbances/jet%201%2Fx', undefined],
+    ['clear disturbances', (a) => a.clearDisturbances(), 'DELETE', '/api/disturbances', undefined],
+    ['arm', (a) => a.setArm([0, 10, 20, 30]), 'PUT', '/api/arm', { joints_deg: [0, 10, 20, 30] }],
+    ['arm preset', (a) => a.armPreset('reach'), 'POST', '/api/arm/preset', { name: 'reach' }],
+    ['scenario', (a) => a.loadScenario('sea'), 'POST', '/api/scenarios/load', { name: 'sea' }],
+    ['compare', (a) => a.setCompare(true), 'PUT', '/api/compare', { enabled: true }],
+  ]; // prettier-ignore
+  for (const [name, call, method, path, body] of cases) {
+    it(`${name}: ${method} ${path}`, async () => {
+      const m = mockFetch(200, ack(name));
+      const a = new ApiClient('http://h:1/', m.fn);
+      const r = (await call(a)) as { ok: boolean; seq: number };
+      expect(r.ok).toBe(true);
+      expect(m.calls).toHaveLength(1);
+      expect(m.calls[0].url).toBe(`http://h:1${path}`);
+      expect(m.calls[0].init.method).toBe(method);
+      if (body === undefined) expect(m.calls[0].init.body).toBeUndefined();
+      else {
+        expect(JSON.parse(String(m.calls[0].init.body))).toEqual(body);
+        expect((m.calls[0].init.headers as Record<string, string>)['Content-Type']).toBe('application/json');
+      }
+    });
+  }
+});
+
+describe('ApiClient errors', () => {
+  it('surfaces the server message of a 422', async () => {
+    const m = mockFetch(422, {
+      ok: false, error: 'validation_error',
+      message: 'depth: Input should be less than or equal to 300 (got 1000.0)',
+      detail: [{ loc: ['body', 'depth'], msg: '...', type: 'less_than_equal' }],
+    }); // prettier-ignore
+    const e = await new ApiClient('', m.fn).setSetpoints({ depth: 1000 }).catch((x) => x);
+    expect(e).toBeInstanceOf(ApiError);
+    expect(e.status).toBe(422);
+    expect(e.error).toBe('validation_error');
+    expect(e.message).toBe('depth: Input should be less than or equal to 300 (got 1000.0)');
+    expect(Array.isArray(e.detail)).toBe(true);
+  });
+
+  it('handles 404 / 409 / 400 bodies', async () => {
+    for (const [status, error] of [[404, 'not_found'], [409, 'conflict'], [400, 'malformed_json']] as const) {
+      const m = mockFetch(status, { ok: false, error, message: `${error} happened` });
+      const e = await new ApiClient('', m.fn).step(1).catch((x) => x);
+      expect(e).toMatchObject({ status, error, message: `${error} happened` });
+    }
+  });
+
+  it('falls back to FastAPI `detail` strings and to the status line', async () => {
+    const a = await new ApiClient('', mockFetch(404, { detail: 'Not Found' }).fn).state().catch((x) => x);
+    expect(a.message).toBe('Not Found');
+    const b = await new ApiClient('', mockFetch(502, '<html>bad gateway</html>', 'Bad Gateway').fn).state().catch((x) => x);
+    expect(b).toMatchObject({ status: 502, message: 'HTTP 502 Bad Gateway' });
+  });
+
+  it('turns network failures into ApiError(0)', async () => {
+    const fn = vi.fn(async () => {
+      throw new TypeError('Failed to fetch');
+    });
+    const e = await new ApiClient('', fn).pause().catch((x) => x);
+    expect(e).toBeInstanceOf(ApiError);
+    expect(e.status).toBe(0);
+    expect(e.message).toMatch(/Failed to fetch/);
+  });
+
+  it('treats an ok:false body as a rejection even with 200', async () => {
+    const e = await new ApiClient('', mockFetch(200, { ok: false, error: 'x', message: 'nope' }).fn).start().catch((x) => x);
+    expect(e.message).toBe('nope');
+  });
+});
+
+describe('response shapes', () => {
+  it('parses setpoints with ranges in several spellings', () => {
+    const a = parseSetpoints({
+      depth: 1, heading_deg: 10, surge: 0.5,
+      ranges: { depth: { min: 0, max: 300, unit: 'm' }, heading_deg: [-360, 360], surge: { ge: -1, le: 2 } },
+    }); // prettier-ignore
+    expect(a.setpoints).toEqual({ depth: 1, heading_deg: 10, surge: 0.5 });
+    expect(a.ranges).toEqual(DEFAULT_RANGES);
+    const b = parseSetpoints({ setpoints: { depth: 3 }, limits: { depth: [1, 50] } });
+    expect(b.setpoints.depth).toBe(3);
+    expect(b.ranges.depth).toEqual([1, 50]);
+    expect(b.ranges.surge).toEqual([-1, 2]);
+    expect(parseRange('x')).toBeUndefined();
+  });
+
+  it('parses GET /api/arm as the backend sends it', () => {
+    const arm = parseArm({
+      joints_deg: [0, 1, 134.9, 0], target_deg: [0, 0, 135, 0], torques_Nm: [0, -0.1, -0.06, 0],
+      limits_deg: { lower: [-90, -90, -143.2, -180], upper: [90, 90, 143.2, 180] },
+      velocity_limit_dps: 28.6, effort_limit_Nm: [9, 9, 9, 5],
+      presets: { stow: [0, 0, 135, 0], reach: [0, -30, -20, 0], grasp: [0, -60, -30, 90] },
+    }); // prettier-ignore
+    expect(arm.angles_deg).toEqual([0, 1, 134.9, 0]);
+    expect(arm.upper_deg).toEqual([90, 90, 143.2, 180]);
+    expect(arm.lower_deg[3]).toBe(-180);
+    expect(arm.effort_Nm).toEqual([9, 9, 9, 5]);
+    expect(Object.keys(arm.presets)).toEqual(['stow', 'reach', 'grasp']);
+  });
+
+  it('reads radian URDF-style limits and keeps defaults for what is missing', () => {
+    const arm = parseArm({ limits: { lower: [-Math.PI / 2], upper: [Math.PI / 2] } });
+    expect(arm.lower_deg[0]).toBeCloseTo(-90);
+    expect(arm.upper_deg[0]).toBeCloseTo(90);
+    expect(arm.effort_Nm).toEqual([9, 9, 9, 5]);
+    expect(parseArm(null).presets.stow).toEqual([0, 0, 135, 0]);
+  });
+
+  it('lists disturbances from an object or an array', async () => {
+    const list = [{ id: 'a', kind: 'step', remaining_s: null, active: true }];
+    expect(await new ApiClient('', mockFetch(200, { disturbances: list }).fn).disturbances()).toEqual(list);
+    expect(await new ApiClient('', mockFetch(200, list).fn).disturbances()).toEqual(list);
+  });
+
+  it('lists scenarios', async () => {
+    const m = mockFetch(200, { current: 'pool-depth', scenarios: [{ name: 'sea', description: 'waves' }] });
+    expect(await new ApiClient('', m.fn).scenarios()).toEqual([{ name: 'sea', description: 'waves' }]);
+  });
+
+  it('finds a viewer URL, and treats a missing /api/viewer as unknown', async () => {
+    expect(viewerUrlFrom({ viewer_url: 'http://x:8080' })).toBe('http://x:8080');
+    expect(viewerUrlFrom({ viewer: { url: 'http://y:1' } })).toBe('http://y:1');
+    expect(viewerUrlFrom({ viewer_url: null })).toBeNull();
+    expect(viewerUrlFrom({ enabled: false })).toBeNull();
+    expect(viewerUrlFrom({})).toBeUndefined();
+    expect(await new ApiClient('', mockFetch(404, { detail: 'Not Found' }).fn).viewer()).toBeUndefined();
+    expect(await new ApiClient('', mockFetch(200, { url: 'http://z:2' }).fn).viewer()).toBe('http://z:2');
+  });
+});
