@@ -98,6 +98,8 @@ def test_plant_vehicle_terms_match_hydro_functions(params):
     d = hydro.damping_wrench(
         params.vehicle.linear_damping.as_array(), params.vehicle.quadratic_damping.as_array(), nu
     )
+    lift = params.vehicle.lift
+    d = d + hydro.lift_wrench(lift.M_uw, lift.N_uv, nu)
     np.testing.assert_allclose(plant.hydro_last.vehicle_damping, d, atol=1e-12)
 
 

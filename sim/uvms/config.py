@@ -71,15 +71,18 @@ class ArmSection(Strict):
         extra="forbid", allow_inf_nan=False, frozen=True, populate_by_name=True
     )
 
-    k: Positive = 4.0  # 1/s
-    m1: Positive = 2.0
-    m2: Positive = 2.0
+    rate_hz: Positive = Field(500.0, description="servo rate of the sliding-mode loop, Hz")
+    k: Positive = 5.0  # 1/s, position error surface
+    m1: Positive = 2.1  # the paper's reaching gains, in rad/s² per (rad/s)^a
+    m2: Positive = 2.1
     a: Positive = 0.6
     b: Positive = 1.2
-    lam: Positive = Field(0.5, alias="lambda")
-    eta_plus_gamma: Positive = 0.5
-    Delta: Positive = 0.1
-    Delta_sigma: Positive = 0.1
+    # the sliding loop inside the boundary layer: σ̈ = −λσ − ((η+γ)/Δσ) σ̇, chosen critically
+    # damped at 30 rad/s (λ = 30², (η+γ)/Δσ = 60 1/s), a tenth of the 500 Hz servo rate
+    lam: Positive = Field(900.0, alias="lambda")
+    eta_plus_gamma: Positive = 3.0
+    Delta: Positive = 0.05
+    Delta_sigma: Positive = 0.05
     prefilter_omega: Positive = 3.0
     presets: dict[str, JointsDeg] = Field(
         default_factory=lambda: {
@@ -153,6 +156,8 @@ class UVMSScenario(Strict):
                 raise ValueError(f"{where}: unknown arm preset {value!r}; have {sorted(presets)}")
         if self.simulation.rate_hz % self.control.rate_hz:
             raise ValueError("control.rate_hz must divide simulation.rate_hz")
+        if self.simulation.rate_hz % self.arm.rate_hz:
+            raise ValueError("arm.rate_hz must divide simulation.rate_hz")
         ids = [d.id for d in self.disturbances if d.id is not None]
         if len(ids) != len(set(ids)):
             raise ValueError("disturbance ids must be unique")

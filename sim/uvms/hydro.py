@@ -100,6 +100,15 @@ def damping_wrench(d_lin: np.ndarray, d_quad: np.ndarray, nu_r: np.ndarray) -> n
     return (d_lin + d_quad * np.abs(nu_r)) * nu_r
 
 
+def lift_wrench(M_uw: float, N_uv: float, nu_r: np.ndarray) -> np.ndarray:
+    """Viscous cross-flow lift moments of the frame (N m): M = M_uw u_r w_r, N = N_uv u_r v_r
+    (``params.Lift``; the plant's hot path inlines the same two products)."""
+    out = np.zeros(6)
+    out[4] = M_uw * nu_r[0] * nu_r[2]
+    out[5] = N_uv * nu_r[0] * nu_r[1]
+    return out
+
+
 def current_acceleration_term(
     m_a_diag: np.ndarray, omega: np.ndarray, nu_c1: np.ndarray, R: np.ndarray, a_c_ned: np.ndarray
 ) -> np.ndarray:

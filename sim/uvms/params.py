@@ -90,6 +90,14 @@ class QuadraticDamping(_Strict):
         return np.array([self.X_uu, self.Y_vv, self.Z_ww, self.K_pp, self.M_qq, self.N_rr])
 
 
+class Lift(_Strict):
+    """Viscous cross-flow lift moments of the open frame, N m s²/m²: M = M_uw u w, N = N_uv u v
+    (paper eq (20) carries the M_uw u w term). Zero unless the file gives them."""
+
+    M_uw: float = 0.0
+    N_uv: float = 0.0
+
+
 class Vehicle(_Strict):
     """The vehicle; ``mass`` and ``buoyancy`` are of the whole UVMS, arm included."""
 
@@ -105,6 +113,7 @@ class Vehicle(_Strict):
     added_mass: AddedMass
     linear_damping: LinearDamping
     quadratic_damping: QuadraticDamping
+    lift: Lift = Lift()
 
     @field_validator("inertia")
     @classmethod

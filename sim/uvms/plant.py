@@ -188,6 +188,8 @@ class UVMSPlant:
         self._ma = self.M_A_diag.tolist()
         self._dl = self.D_lin.tolist()
         self._dq = self.D_quad.tolist()
+        self._lift_M_uw = p.vehicle.lift.M_uw
+        self._lift_N_uv = p.vehicle.lift.N_uv
         self._base_diag = np.arange(6) * (self.nv + 1)  # flat indices of the base block diagonal
 
         self.drag = hydro.LinkDrag(
@@ -371,6 +373,9 @@ class UVMSPlant:
                 (d4 + e4 * abs(qq)) * qq,
                 (d5 + e5 * abs(r)) * r,
             ]
+            # viscous cross-flow lift moments (params.Lift): M_uw u_r w_r, N_uv u_r v_r
+            td[4] += self._lift_M_uw * u * w
+            td[5] += self._lift_N_uv * u * vv
             rep.vehicle_damping = td
             tau_v = [x + y for x, y in zip(tau_v, td, strict=True)]
         self._rhs6 += tau_v

@@ -57,6 +57,7 @@ RECORD_COLUMNS: tuple[str, ...] = (
     "coupling_X_N", "coupling_Y_N", "coupling_Z_N",
     "coupling_K_Nm", "coupling_M_Nm", "coupling_N_Nm",
     "dist_X_N", "dist_Y_N", "dist_Z_N", "dist_K_Nm", "dist_M_Nm", "dist_N_Nm",
+    "dist_n_N", "dist_e_N", "dist_d_N",
     "current_n_mps", "current_e_mps", "current_d_mps",
 )  # fmt: skip
 
@@ -134,8 +135,9 @@ class UVMSSimulation:
         self.hover.surge_setpoint = sc.setpoints.surge
         self.arm = ArmController(
             self.plant.model, self.plant.bmodel, self.plant.effort_limit, p.arm.velocity_limit,
-            sc.arm, self.control_dt, q_arm0,
+            sc.arm, 1.0 / sc.arm.rate_hz, q_arm0,
         )  # fmt: skip
+        self.arm_every = round(sc.simulation.rate_hz / sc.arm.rate_hz)
         # start the thrusters at their hover trim so a run does not begin with a lag transient
         self.bank.reset(self.allocator.allocate([surge_thrust(p, sc.initial.surge), 0, 0, 0, 0, 0]))
 
@@ -151,6 +153,7 @@ class UVMSSimulation:
         self.joint_torque = np.zeros(4)
         self.current = np.zeros(3)
         self.ext_wrench = np.zeros(6)
+        self.ext_force_ned = np.zeros(3)
         self.k_true = [0.0, 0.0]
 
     # commands ----------------------------------------------------------------------------
@@ -251,12 +254,11 @@ class UVMSSimulation:
         self.k_true[0] = plant.vdot[2] - heave.drift(w, rpy[0], rpy[1]) - heave.b * applied[2]
         self.k_true[1] = plant.vdot[5] - yaw.drift(r) - yaw.b * applied[5]
         self.thrust_command = hover.update(meas)
-        # the arm controller knows the joints (encoders) and the vehicle's measured rotation
-        q_meas = plant.q
+        # the arm's model terms: it knows the joints (encoders) and the measured rotation
         v_meas = plant.v.copy()
         v_meas[:3] = (0.0, 0.0, hover.w_hat)
         v_meas[3:6] = meas.omega
-        self.joint_torque = self.arm.update(q_meas, v_meas)
+        self.arm.update_model(plant.q, v_meas)
 
     def _disturb(self) -> None:
         """Disturbances at the control rate, held in between: the slowest of them (waves,
@@ -265,11 +267,14 @@ class UVMSSimulation:
         dist = self.disturbances
         if len(dist):
             dist.advance(self.t, self.control_dt)
+            R = self.plant.rotation
             self.current = dist.current_ned(self.t)
-            self.ext_wrench = dist.wrench_body(self.t, self.plant.rotation)
+            self.ext_wrench = dist.wrench_body(self.t, R)
+            self.ext_force_ned = R @ self.ext_wrench[:3]
         elif self.current.any() or self.ext_wrench.any():
             self.current = np.zeros(3)
             self.ext_wrench = np.zeros(6)
+            self.ext_force_ned = np.zeros(3)
 
     def step(self) -> None:
         """Advance one physics step."""
@@ -280,6 +285,8 @@ class UVMSSimulation:
         if self.k % self.control_every == 0:
             self._disturb()
             self._control()
+        if self.k % self.arm_every == 0:
+            self.joint_torque = self.arm.update(self.plant.q[7:], self.plant.v[6:])
         wrench = self.bank.step(self.thrust_command, self.dt)
         self.plant.step(self.dt, wrench, self.joint_torque, self.current, self.ext_wrench)
         self.k += 1
@@ -321,7 +328,7 @@ class UVMSSimulation:
             *cmd, *self.bank.thrust, *(float(s) for s in sat),
             *(q[7:] / DEG), *(v[6:] / DEG), *(self.arm.target / DEG), *self.joint_torque,
             *coupling,
-            *self.ext_wrench, *self.current,
+            *self.ext_wrench, *self.ext_force_ned, *self.current,
         ]  # fmt: skip
 
 
