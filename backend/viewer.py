@@ -1,0 +1,751 @@
+"""3D view of the console: a viser server in the backend process, fed with :class:`ViewFrame`s.
+
+The engine builds a :class:`ViewFrame` (one :class:`PlantView` per plant: 1, or 3 in compare
+mode) from its own state; :class:`Viewer` polls ``get_frame()`` from its own daemon thread at
+``rate_hz`` and moves the scene. Nothing here runs in the physics thread, and importing this
+module does not import viser (the engine only needs the two dataclasses).
+
+Scene structure (viser's world is z-up; ours is NED, z down)::
+
+    /ned                      fixed frame, 180° about x: (n, e, d) -> viewer (n, -e, -d)
+      /surface                translucent water surface at d = 0 (box, 0.02 m thick)
+      /seabed                 grid at max(20 m, 5 m below the deepest setpoint/vehicle)
+      /depth_setpoint         translucent plane at the depth setpoint, follows the vehicles
+      /plant{i}               per-plant group; offset in east by (i - (n-1)/2) * 1.5 m
+        /track                vehicle position (NED), no rotation
+          /body               vehicle attitude (body-to-NED quaternion)
+            /visual/...       the URDF (viser.extras.ViserUrdf on yourdfpy); tinted with the
+                              controller colour in compare mode; joint angles: see PlantNodes
+            /thrust           4 arrows, one per thruster, from its position along its
+                              direction (negative thrust points backwards), THRUST_SCALE m/N
+            /forces           2 arrows from above the hull: true disturbance force (red) and
+                              the observer's estimate (magenta), body frame, FORCE_SCALE m/N
+          /heading            0.2 m above the vehicle, yawed to the heading setpoint
+            /arrow            arrow along the setpoint heading (vehicle colour)
+            /tag              label: controller name and depth
+        /trail                line segments of the last TRAIL_SECONDS of positions (sampled
+                              every TRAIL_SAMPLE_DT of sim time), colour fading with age
+
+Everything under ``/ned`` is in NED coordinates. Scene nodes are created once per plant slot
+and then only moved (``.position``/``.wxyz``/``.points``/``.visible``); values are quantised
+(0.1 mm, 1e-4 rad, 1 mm for arrows) and compared with the last one sent, so that unchanged
+values cost no message, and one frame's messages go out as one viser ``atomic()`` group.
+Switching between 1 and 3 plants (or a change of label) removes or creates whole
+``/ned/plant{i}`` subtrees. Sim time and a colour legend are a markdown panel in the GUI.
+
+In compare mode the three vehicles are drawn side by side, 1.5 m apart in east (the
+``PlantView`` positions are not changed; the offset is only where they are drawn).
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import threading
+import time
+from collections import deque
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+if TYPE_CHECKING:  # viser is imported lazily: the engine imports this module for the dataclasses
+    import viser
+
+log = logging.getLogger(__name__)
+
+NED_ROOT_WXYZ = (0.0, 1.0, 0.0, 0.0)
+"""Orientation of the NED root frame in viser's z-up world: 180° about x."""
+
+COMPARE_SPACING_E = 1.5
+"""Compare mode: drawn east offset between neighbouring vehicles, m."""
+
+TRAIL_SECONDS = 20.0
+"""Trail length, s of sim time."""
+
+TRAIL_SAMPLE_DT = 0.1
+"""Trail sampling interval, s of sim time."""
+
+THRUST_SCALE = 0.01
+"""Thrust arrow length per newton, m/N (36 N full forward thrust -> 0.36 m)."""
+
+FORCE_SCALE = 0.01
+"""Disturbance/estimate arrow length per newton, m/N."""
+
+FORCE_ARROW_MAX = 3.0
+"""Force arrows are clipped to this length, m."""
+
+MIN_ARROW_FORCE = 0.2
+"""Arrows of smaller forces (N) are hidden (viser draws a zero-length arrow's head)."""
+
+SEABED_MIN_DEPTH = 20.0
+"""The seabed grid is at least this deep, m; lower when a setpoint or vehicle goes deeper."""
+
+HEADING_ARROW_LENGTH = 1.2
+"""Length of the heading-setpoint arrow, m."""
+
+PLANT_COLORS: dict[str, tuple[int, int, int]] = {
+    "pid": (40, 170, 70),
+    "asmc": (240, 140, 20),
+    "ndo-asmc": (40, 110, 230),
+}
+"""Colour per controller label (RGB 0-255); other labels ("main") use DEFAULT_COLOR."""
+
+DEFAULT_COLOR = (240, 165, 25)
+THRUST_COLOR = (250, 220, 40)
+DISTURBANCE_COLOR = (220, 40, 40)
+ESTIMATE_COLOR = (200, 60, 220)
+TRAIL_FADE_TO = np.array([235.0, 238.0, 242.0])
+"""Trail colours fade towards this (about viser's light background)."""
+
+_DIST_START = (0.0, -0.04, -0.2)
+_EST_START = (0.0, 0.04, -0.2)
+"""Body-frame start points of the force arrows: just above the hull, side by side."""
+
+_SURFACE_SIZE = 80.0
+_SEABED_SIZE = 120.0
+_SETPOINT_PLANE_SIZE = 6.0
+_SNAP = 10.0  # the surface and seabed follow the vehicles in steps of this, m
+
+
+@dataclass(frozen=True)
+class PlantView:
+    """What the view needs of one plant at one instant (NED, SI units)."""
+
+    label: str  # "pid" | "asmc" | "ndo-asmc" or "main"
+    position_ned: tuple[float, float, float]  # m
+    quaternion_xyzw: tuple[float, float, float, float]  # body-to-NED
+    joint_angles: tuple[float, float, float, float]  # rad
+    thrust: tuple[float, float, float, float]  # N, actual thrust per thruster
+    disturbance_force_body: tuple[float, float, float]  # N, true disturbance force (body)
+    estimate_force_body: tuple[float, float, float]  # N, observer's estimate (body)
+    depth_setpoint: float  # m
+    heading_setpoint_deg: float
+
+
+@dataclass(frozen=True)
+class ViewFrame:
+    """One frame for the view: sim time and 1 plant, or 3 in compare mode."""
+
+    sim_time: float
+    plants: tuple[PlantView, ...]
+
+
+# --------------------------------------------------------------------------- plain math
+
+
+def ned_to_viewer(p: tuple[float, float, float]) -> tuple[float, float, float]:
+    """Viewer (z-up world) coordinates of an NED point: (n, e, d) -> (n, -e, -d)."""
+    return (float(p[0]), -float(p[1]), -float(p[2]))
+
+
+def quat_xyzw_to_wxyz(q: tuple[float, float, float, float]) -> tuple[float, float, float, float]:
+    """Normalised wxyz from xyzw; identity if the input is zero or not finite."""
+    x, y, z, w = (float(c) for c in q)
+    n = math.sqrt(x * x + y * y + z * z + w * w)
+    if not (n > 1e-12 and math.isfinite(n)):
+        return (1.0, 0.0, 0.0, 0.0)
+    return (w / n, x / n, y / n, z / n)
+
+
+def yaw_wxyz(heading_deg: float) -> tuple[float, float, float, float]:
+    """Rotation about NED z (down) by the heading: 0 = north, positive clockwise from above."""
+    h = 0.5 * math.radians(float(heading_deg))
+    return (math.cos(h), 0.0, 0.0, math.sin(h))
+
+
+def plant_color(label: str) -> tuple[int, int, int]:
+    """Display colour of a plant label."""
+    return PLANT_COLORS.get(label, DEFAULT_COLOR)
+
+
+def _finite(values) -> bool:
+    return all(math.isfinite(v) for v in values)
+
+
+def _thruster_geometry() -> tuple[np.ndarray, np.ndarray]:
+    """(4, 3) positions and unit directions of the thrusters, body frame, from uvms.toml."""
+    from sim.uvms.params import load_params
+
+    th = load_params().thrusters
+    return th.positions.copy(), th.directions.copy()
+
+
+def _default_urdf_path() -> Path:
+    from sim.uvms.robot import URDF_PATH
+
+    return URDF_PATH
+
+
+# --------------------------------------------------------------------------- scene pieces
+
+
+class _Arrows:
+    """One arrows node (several arrows) whose points are only sent when they change.
+
+    ``set(rows)`` takes one ``(start, end)`` per arrow, or None for an arrow to hide: viser has
+    no per-arrow visibility and draws a zero-length arrow's head, so a hidden arrow collapses
+    onto ``hide_at`` (the body origin, inside the opaque hull). Coordinates are rounded to
+    ``ARROW_RESOLUTION`` so that imperceptible changes send nothing.
+    """
+
+    def __init__(self, scene: Any, name: str, colors, n: int, radius: float) -> None:
+        self._n = n
+        self._last: tuple | None = None
+        colors = np.asarray(colors, dtype=np.uint8)
+        if colors.ndim == 2:
+            assert colors.shape == (n, 3)
+        self.handle = scene.add_arrows(
+            name,
+            np.zeros((n, 2, 3), dtype=np.float32),
+            colors,
+            shaft_radius=radius,
+            head_radius=2.5 * radius,
+            head_length=min(0.04, 5 * radius),
+        )
+
+    def set(self, rows) -> None:
+        r = ARROW_RESOLUTION
+        key = tuple(
+            _HIDDEN
+            if row is None
+            else tuple(round(c / r) for c in row[0]) + tuple(round(c / r) for c in row[1])
+            for row in rows
+        )
+        if key == self._last:
+            return
+        self._last = key
+        self.handle.points = np.array(key, dtype=np.float32).reshape(self._n, 2, 3) * r
+
+    @property
+    def points(self) -> np.ndarray:
+        """The (n, 2, 3) points last sent."""
+        return np.asarray(self.handle.points)
+
+
+_HIDDEN = (0, 0, 0, 0, 0, 0)
+ARROW_RESOLUTION = 0.001
+"""Arrow end points are sent in steps of this, m."""
+POSE_RESOLUTION = 1e-4
+"""Positions are sent in steps of this (m), quaternions and joint angles of this (rad-ish)."""
+
+
+def _q(values, res: float = POSE_RESOLUTION) -> tuple[float, ...]:
+    return tuple(round(float(v) / res) * res for v in values)
+
+
+def _force_row(start, force, scale: float, max_len: float):
+    fx, fy, fz = (float(c) for c in force)
+    mag = math.sqrt(fx * fx + fy * fy + fz * fz)
+    if not (mag >= MIN_ARROW_FORCE and math.isfinite(mag)):
+        return None
+    k = min(scale, max_len / mag)
+    return (start, (start[0] + k * fx, start[1] + k * fy, start[2] + k * fz))
+
+
+def _quat_mul(a, b) -> tuple[float, float, float, float]:
+    aw, ax, ay, az = a
+    bw, bx, by, bz = b
+    return (
+        aw * bw - ax * bx - ay * by - az * bz,
+        aw * bx + ax * bw + ay * bz - az * by,
+        aw * by - ax * bz + ay * bw + az * bx,
+        aw * bz + ax * by - ay * bx + az * bw,
+    )
+
+
+class _FastJoint:
+    """A revolute joint's frame handle, moved with plain quaternion math (no yourdfpy FK)."""
+
+    __slots__ = ("axis", "handle", "q0")
+
+    def __init__(self, handle: Any, origin: np.ndarray, axis) -> None:
+        import viser.transforms as vtf
+
+        self.handle = handle
+        self.q0 = tuple(float(c) for c in vtf.SO3.from_matrix(origin[:3, :3]).wxyz)
+        a = np.asarray(axis if axis is not None else (1.0, 0.0, 0.0), dtype=float)
+        self.axis = tuple(float(c) for c in a / np.linalg.norm(a))
+
+    def set(self, angle: float) -> None:
+        h = 0.5 * angle
+        s = math.sin(h)
+        ax, ay, az = self.axis
+        self.handle.wxyz = _quat_mul(self.q0, (math.cos(h), s * ax, s * ay, s * az))
+
+
+class PlantNodes:
+    """The scene nodes of one drawn vehicle (slot ``index``); created once, then moved.
+
+    Attributes: the viser handles ``group`` (east offset), ``track`` (vehicle position),
+    ``body`` (vehicle attitude, under ``track``), ``urdf``
+    (the ViserUrdf under ``body``), ``thrust`` and ``forces`` (``_Arrows``: 4 thrusters; true
+    disturbance then estimate), ``heading`` and ``heading_arrow``, ``trail``, ``tag`` (under
+    ``heading``); ``trail_points``: the trail samples (t, n, e, d).
+
+    Joint angles: ViserUrdf's ``update_cfg`` runs yourdfpy's forward kinematics and re-sends
+    every joint frame (~1 ms here); instead the four revolute joints' frames (found by name,
+    as ViserUrdf names them) get ``wxyz = q_origin ⊗ q(axis, angle)`` (their position is the
+    joint origin, set once). If those frames cannot be found (another viser naming scheme),
+    ``update_cfg`` is used.
+    """
+
+    def __init__(
+        self,
+        server: viser.ViserServer,
+        index: int,
+        label: str,
+        tinted: bool,
+        urdf_path: Path,
+        thrusters: tuple[np.ndarray, np.ndarray],
+    ) -> None:
+        import yourdfpy
+        from viser.extras import ViserUrdf
+
+        scene = server.scene
+        self.index = index
+        self.label = label
+        self.tinted = tinted
+        self.color = plant_color(label)
+        self.name = f"/ned/plant{index}"
+        root = self.name
+        self.group = scene.add_frame(root, show_axes=False)
+        self.track = scene.add_frame(f"{root}/track", show_axes=False)
+        self.body = scene.add_frame(f"{root}/track/body", show_axes=False)
+        model = yourdfpy.URDF.load(str(urdf_path), build_scene_graph=True, load_meshes=True)
+        self.urdf = ViserUrdf(
+            server,
+            model,
+            root_node_name=f"{root}/track/body",
+            mesh_color_override=self.color if tinted else None,
+        )
+        self.joint_names = tuple(self.urdf.get_actuated_joint_names())
+        self.urdf.update_cfg(np.zeros(len(self.joint_names)))  # places every joint frame
+        self._fast_joints = self._find_joint_frames(scene, model, f"{root}/track/body/visual")
+        self._positions = [tuple(float(c) for c in r) for r in thrusters[0]]
+        self._directions = [tuple(float(c) for c in d) for d in thrusters[1]]
+        self.thrust = _Arrows(
+            scene, f"{root}/track/body/thrust", THRUST_COLOR, len(self._positions), radius=0.008
+        )
+        self.forces = _Arrows(
+            scene, f"{root}/track/body/forces", [DISTURBANCE_COLOR, ESTIMATE_COLOR], 2, radius=0.012
+        )
+        self.heading = scene.add_frame(
+            f"{root}/track/heading", show_axes=False, position=(0.0, 0.0, -0.2)
+        )
+        self.heading_arrow = scene.add_arrows(
+            f"{root}/track/heading/arrow",
+            np.array([[[0.0, 0.0, 0.0], [HEADING_ARROW_LENGTH, 0.0, 0.0]]], dtype=np.float32),
+            self.color,
+            shaft_radius=0.01,
+            head_radius=0.03,
+            head_length=0.08,
+        )
+        self.tag = scene.add_label(
+            f"{root}/track/heading/tag",
+            label,
+            anchor="bottom-center",
+            font_screen_scale=0.8,
+            position=(0.0, 0.0, -0.3),
+        )
+        self.trail = scene.add_line_segments(
+            f"{root}/trail",
+            np.zeros((1, 2, 3), dtype=np.float32),
+            self.color,
+            thickness=0.02,
+            visible=False,
+        )
+        self.trail_points: deque[tuple[float, float, float, float]] = deque()
+        self._trail_visible = False
+        # last values sent: viser's setters compare with np.allclose (~30 µs a call), a tuple
+        # comparison of quantised values is ~100x cheaper and skips the message too
+        self.pos: tuple[float, float, float] | None = None
+        self._offset: tuple[float, float, float] | None = None
+        self._wxyz: tuple[float, ...] | None = None
+        self._joints: tuple[float, ...] | None = None
+        self._heading_wxyz: tuple[float, ...] | None = None
+        self._tag_text = label
+
+    def _find_joint_frames(self, scene: Any, model: Any, visual_root: str):
+        parents = {j.child: j.parent for j in model.robot.joints}
+        base = model.base_link
+        fast = []
+        for name in self.joint_names:
+            joint = model.joint_map[name]
+            if joint.type not in ("revolute", "continuous") or joint.mimic is not None:
+                return None
+            chain = []
+            link = joint.child
+            while link != base:
+                chain.append(link)
+                link = parents[link]
+            handle = scene.get_handle_by_name(f"{visual_root}/" + "/".join(reversed(chain)))
+            if handle is None:
+                return None
+            fast.append(_FastJoint(handle, joint.origin, joint.axis))
+        return fast
+
+    @property
+    def key(self) -> tuple[int, str, bool]:
+        return (self.index, self.label, self.tinted)
+
+    def remove(self) -> None:
+        """Remove the whole subtree (the URDF's nodes are children of ``body``)."""
+        self.group.remove()
+
+    def clear_trail(self) -> None:
+        self.trail_points.clear()
+        if self._trail_visible:
+            self._trail_visible = False
+            self.trail.visible = False
+
+    def update(self, p: PlantView, offset_e: float, t: float) -> None:
+        offset = (0.0, float(offset_e), 0.0)
+        if offset != self._offset:
+            self._offset = offset
+            self.group.position = offset
+        raw = tuple(float(c) for c in p.position_ned)
+        if not _finite(raw):
+            return  # keep the last pose rather than sending NaNs
+        pos = _q(raw)
+        if pos != self.pos:
+            self.pos = pos  # type: ignore[assignment]
+            self.track.position = pos
+        wxyz = _q(quat_xyzw_to_wxyz(p.quaternion_xyzw), 1e-5)
+        if wxyz != self._wxyz:
+            self._wxyz = wxyz
+            self.body.wxyz = wxyz
+        raw = tuple(float(c) for c in p.joint_angles)
+        joints = _q(raw) if _finite(raw) else self._joints
+        if joints != self._joints and joints is not None:
+            if self._fast_joints is None:
+                self.urdf.update_cfg(np.array(joints))
+            else:
+                old = self._joints
+                for k, joint in enumerate(self._fast_joints):
+                    if old is None or joints[k] != old[k]:
+                        joint.set(joints[k])
+            self._joints = joints
+        hdg = float(p.heading_setpoint_deg)
+        if math.isfinite(hdg):
+            heading_wxyz = yaw_wxyz(round(hdg, 3))
+            if heading_wxyz != self._heading_wxyz:
+                self._heading_wxyz = heading_wxyz
+                self.heading.wxyz = heading_wxyz
+        rows = []
+        for k, (r, d) in enumerate(zip(self._positions, self._directions, strict=True)):
+            thrust = float(p.thrust[k]) if k < len(p.thrust) else 0.0
+            if abs(thrust) >= MIN_ARROW_FORCE and math.isfinite(thrust):
+                L = THRUST_SCALE * thrust  # negative thrust: the arrow points along -d
+                rows.append((r, (r[0] + L * d[0], r[1] + L * d[1], r[2] + L * d[2])))
+            else:
+                rows.append(None)
+        self.thrust.set(rows)
+        self.forces.set(
+            (
+                _force_row(_DIST_START, p.disturbance_force_body, FORCE_SCALE, FORCE_ARROW_MAX),
+                _force_row(_EST_START, p.estimate_force_body, FORCE_SCALE, FORCE_ARROW_MAX),
+            )
+        )
+        self._update_trail(t, pos)
+        text = f"{self.label}  {pos[2]:.2f} m"
+        if text != self._tag_text:
+            self._tag_text = text
+            self.tag.text = text
+
+    def _update_trail(self, t: float, pos: tuple[float, ...]) -> None:
+        pts = self.trail_points
+        if pts and t - pts[-1][0] < TRAIL_SAMPLE_DT - 1e-9:
+            return
+        pts.append((t, pos[0], pos[1], pos[2]))
+        while pts and t - pts[0][0] > TRAIL_SECONDS:
+            pts.popleft()
+        if len(pts) < 2:
+            return
+        arr = np.array(pts, dtype=np.float64)
+        xyz = arr[:, 1:].astype(np.float32)
+        fade = np.clip(1.0 - (t - arr[:, 0]) / TRAIL_SECONDS, 0.0, 1.0)[:, None]
+        rgb = TRAIL_FADE_TO + (np.array(self.color, dtype=np.float64) - TRAIL_FADE_TO) * fade
+        rgb = rgb.astype(np.uint8)
+        self.trail.points = np.stack([xyz[:-1], xyz[1:]], axis=1)
+        self.trail.colors = np.stack([rgb[:-1], rgb[1:]], axis=1)
+        if not self._trail_visible:
+            self._trail_visible = True
+            self.trail.visible = True
+
+
+# --------------------------------------------------------------------------- the viewer
+
+
+class Viewer:
+    """The console's 3D view: a viser server plus a daemon thread that polls ``get_frame()``.
+
+    ``start()`` starts the server (``port`` 0 binds a free port; viser moves to the next port
+    if the requested one is taken, see :attr:`url`) and the update thread; ``stop()`` ends
+    both. ``render_once(frame)`` is one update of the scene (what the thread does each tick);
+    it needs a started viewer. ``get_frame()`` may return None (nothing to draw) or raise (the
+    error is logged and counted in ``stats``; the thread keeps going).
+    """
+
+    def __init__(
+        self,
+        host: str,
+        port: int,
+        get_frame: Callable[[], ViewFrame | None],
+        rate_hz: float = 30.0,
+        urdf_path: Path | None = None,
+    ) -> None:
+        if not (rate_hz > 0 and math.isfinite(rate_hz)):
+            raise ValueError(f"rate_hz must be finite and > 0, got {rate_hz!r}")
+        self._host = host
+        self._port = int(port)
+        self._get_frame = get_frame
+        self._rate_hz = float(rate_hz)
+        self._urdf_path = Path(urdf_path) if urdf_path is not None else _default_urdf_path()
+        self._server: viser.ViserServer | None = None
+        self._thread: threading.Thread | None = None
+        self._stop_event = threading.Event()
+        self._lock = threading.RLock()
+        self._thrusters = _thruster_geometry()
+        self._slots: list[PlantNodes] = []
+        self._last_time: float | None = None
+        self._seabed_depth = SEABED_MIN_DEPTH
+        self._surface_center: tuple[float, float] | None = None
+        self._setpoint_pos: tuple[float, float, float] | None = None
+        self._time_text = ""
+        self._legend_key: tuple[str, ...] | None = None
+        self._camera_set = False
+        self.stats = {"polls": 0, "frames": 0, "errors": 0, "last_render_us": 0.0}
+        """Update-thread counters: polls of get_frame, frames rendered, errors (get_frame or
+        render raised), duration of the last render_once in µs."""
+
+    # ----------------------------------------------------------------- lifecycle
+
+    def start(self) -> None:
+        """Start the viser server, build the static scene and start the update thread."""
+        if self._server is not None:
+            return
+        # the URDF loaders (~0.8 s of imports) are imported here, so that the first frame
+        # does not stall the process while a run is going
+        import viser
+        import viser.extras
+        import yourdfpy  # noqa: F401
+
+        server = viser.ViserServer(host=self._host, port=self._port, verbose=False)
+        self._server = server
+        try:
+            self._build_static_scene(server)
+        except BaseException:
+            server.stop()
+            self._server = None
+            raise
+        self._stop_event.clear()
+        self._thread = threading.Thread(target=self._run, name="uvms-viewer", daemon=True)
+        self._thread.start()
+        log.info("3D view on %s", self.url)
+
+    def stop(self) -> None:
+        """Stop the update thread and the server (idempotent)."""
+        self._stop_event.set()
+        thread, self._thread = self._thread, None
+        if thread is not None:
+            thread.join(timeout=5.0)
+        with self._lock:
+            server, self._server = self._server, None
+            self._slots = []
+            self._last_time = None
+        if server is not None:
+            server.stop()
+
+    @property
+    def url(self) -> str:
+        """http URL of the 3D view (the bound port once started)."""
+        port = self._server.get_port() if self._server is not None else self._port
+        host = self._host
+        if host in ("", "0.0.0.0", "::"):
+            host = "localhost"
+        elif ":" in host:
+            host = f"[{host}]"
+        return f"http://{host}:{port}"
+
+    @property
+    def server(self) -> viser.ViserServer | None:
+        """The viser server (None before start / after stop)."""
+        return self._server
+
+    @property
+    def plant_nodes(self) -> tuple[PlantNodes, ...]:
+        """The drawn vehicles' scene nodes, one per plant of the last rendered frame."""
+        return tuple(self._slots)
+
+    # ----------------------------------------------------------------- scene
+
+    def _build_static_scene(self, server: viser.ViserServer) -> None:
+        scene = server.scene
+        scene.set_up_direction("+z")
+        self.ned = scene.add_frame("/ned", show_axes=False, wxyz=NED_ROOT_WXYZ)
+        self.surface = scene.add_box(
+            "/ned/surface",
+            color=(60, 150, 220),
+            dimensions=(_SURFACE_SIZE, _SURFACE_SIZE, 0.02),
+            opacity=0.25,
+            side="double",
+            cast_shadow=False,
+            receive_shadow=False,
+        )
+        self.seabed = scene.add_grid(
+            "/ned/seabed",
+            width=_SEABED_SIZE,
+            height=_SEABED_SIZE,
+            cell_size=1.0,
+            section_size=10.0,
+            cell_color=(150, 140, 110),
+            section_color=(110, 100, 70),
+            plane_color=(194, 178, 128),
+            plane_opacity=0.6,
+            position=(0.0, 0.0, self._seabed_depth),
+        )
+        self.depth_setpoint = scene.add_box(
+            "/ned/depth_setpoint",
+            color=(80, 220, 200),
+            dimensions=(_SETPOINT_PLANE_SIZE, _SETPOINT_PLANE_SIZE, 0.005),
+            opacity=0.2,
+            side="double",
+            cast_shadow=False,
+            receive_shadow=False,
+            visible=False,
+        )
+        self.time_panel = server.gui.add_markdown("**sim time** –")
+        self.legend = server.gui.add_markdown("")
+        server.initial_camera.position = (-3.0, 3.0, 1.0)
+        server.initial_camera.look_at = (0.0, 0.0, -1.0)
+
+    def render_once(self, frame: ViewFrame) -> None:
+        """Update the scene to ``frame`` (adds/removes vehicles when the plant set changes)."""
+        t0 = time.perf_counter()
+        with self._lock:
+            server = self._server
+            if server is None:
+                raise RuntimeError("Viewer.render_once needs a started viewer (call start())")
+            with server.atomic():
+                self._render(server, frame)
+        self.stats["frames"] += 1
+        self.stats["last_render_us"] = (time.perf_counter() - t0) * 1e6
+
+    def _render(self, server: viser.ViserServer, frame: ViewFrame) -> None:
+        t = float(frame.sim_time)
+        if not math.isfinite(t):
+            return
+        plants = frame.plants
+        self._sync_slots(server, plants)
+        if self._last_time is not None and t < self._last_time - 1e-9:
+            for slot in self._slots:  # reset or compare restart: old trails are void
+                slot.clear_trail()
+        self._last_time = t
+        n = len(plants)
+        drawn: list[tuple[float, float, float]] = []
+        for i, (slot, p) in enumerate(zip(self._slots, plants, strict=True)):
+            offset_e = (i - (n - 1) / 2.0) * COMPARE_SPACING_E
+            slot.update(p, offset_e, t)
+            if slot.pos is not None:
+                drawn.append((slot.pos[0], slot.pos[1] + offset_e, slot.pos[2]))
+        self._update_environment(plants, drawn)
+        text = f"**sim time** {t:.1f} s"
+        if text != self._time_text:
+            self._time_text = text
+            self.time_panel.content = text
+
+    def _sync_slots(self, server: viser.ViserServer, plants: tuple[PlantView, ...]) -> None:
+        tinted = len(plants) > 1
+        wanted = [(i, p.label, tinted) for i, p in enumerate(plants)]
+        if [s.key for s in self._slots] == wanted:
+            return
+        slots: list[PlantNodes] = []
+        for i, key in enumerate(wanted):
+            old = self._slots[i] if i < len(self._slots) else None
+            if old is not None and old.key == key:
+                slots.append(old)
+                continue
+            if old is not None:
+                old.remove()
+            slots.append(PlantNodes(server, i, key[1], tinted, self._urdf_path, self._thrusters))
+        for old in self._slots[len(wanted) :]:
+            old.remove()
+        self._slots = slots
+        self._update_legend(plants)
+
+    def _update_legend(self, plants: tuple[PlantView, ...]) -> None:
+        key = tuple(p.label for p in plants)
+        if key == self._legend_key:
+            return
+        self._legend_key = key
+        lines = []
+        if len(plants) > 1:
+            names = {"pid": "green", "asmc": "orange", "ndo-asmc": "blue"}
+            lines.append(
+                "compare: "
+                + ", ".join(f"{p.label} {names.get(p.label, '')}".strip() for p in plants)
+                + f" ({COMPARE_SPACING_E:g} m apart in east)"
+            )
+        lines.append(
+            "arrows: yellow thrust, red disturbance, magenta estimate, "
+            "vehicle colour heading setpoint"
+        )
+        self.legend.content = "  \n".join(lines)
+
+    def _update_environment(
+        self, plants: tuple[PlantView, ...], drawn: list[tuple[float, float, float]]
+    ) -> None:
+        if not plants or not drawn:
+            return
+        cn = sum(d[0] for d in drawn) / len(drawn)
+        ce = sum(d[1] for d in drawn) / len(drawn)
+        sp = float(plants[0].depth_setpoint)
+        if math.isfinite(sp):
+            sp_pos = (round(cn * 2.0) / 2.0, round(ce * 2.0) / 2.0, round(sp, 3))
+            if sp_pos != self._setpoint_pos:
+                self._setpoint_pos = sp_pos
+                self.depth_setpoint.position = sp_pos
+                self.depth_setpoint.visible = True
+        deepest = max(d[2] for d in drawn)
+        setpoints = [float(p.depth_setpoint) for p in plants if math.isfinite(p.depth_setpoint)]
+        deepest = max([deepest, *setpoints])
+        seabed = max(SEABED_MIN_DEPTH, math.ceil((deepest + 5.0) / 5.0) * 5.0)
+        center = (round(cn / _SNAP) * _SNAP, round(ce / _SNAP) * _SNAP)
+        if seabed != self._seabed_depth or center != self._surface_center:
+            self._seabed_depth = seabed
+            self._surface_center = center
+            self.seabed.position = (center[0], center[1], seabed)
+            self.surface.position = (center[0], center[1], 0.0)
+        if not self._camera_set and self._server is not None:
+            self._camera_set = True
+            vx, vy, vz = ned_to_viewer((cn, ce, drawn[0][2]))
+            self._server.initial_camera.look_at = (vx, vy, vz)
+            self._server.initial_camera.position = (vx - 3.0, vy + 3.0, vz + 2.0)
+
+    # ----------------------------------------------------------------- thread
+
+    def _run(self) -> None:
+        period = 1.0 / self._rate_hz
+        next_t = time.monotonic()
+        failures = 0
+        while not self._stop_event.is_set():
+            self.stats["polls"] += 1
+            try:
+                frame = self._get_frame()
+                if frame is not None:
+                    self.render_once(frame)
+                failures = 0
+            except Exception:
+                self.stats["errors"] += 1
+                failures += 1
+                if failures == 1 or failures % 300 == 0:  # don't flood the log at 30 Hz
+                    log.exception("3D view update failed (%d in a row)", failures)
+            next_t += period
+            delay = next_t - time.monotonic()
+            if delay < 0.0:
+                next_t = time.monotonic()
+                delay = 0.0
+            self._stop_event.wait(delay)
