@@ -29,5 +29,10 @@ class Ops:
     clip: Callable[[Any, float, float], Any]
 
 
+def _clip_array(x: Any, lo: float, hi: float) -> Any:
+    # two ufunc calls: np.clip's Python-level wrapper costs more than the work on small arrays
+    return np.minimum(np.maximum(x, lo), hi)
+
+
 FLOAT_OPS = Ops("float", math.sin, math.cos, _clip_float)
-ARRAY_OPS = Ops("array", np.sin, np.cos, np.clip)
+ARRAY_OPS = Ops("array", np.sin, np.cos, _clip_array)

@@ -17,7 +17,7 @@ leaves out (off-diagonal inertia, the vehicle's acceleration, link drag and adde
 Ĵ and the switching term absorb. Torques are clipped to the effort limits.
 
 Two rates: the model terms (h, g_B, M_jj: Pinocchio calls) are refreshed at the vehicle
-control rate, the sliding-mode loop runs at the servo rate (500 Hz by default). A joint of
+control rate, the sliding-mode loop runs at the servo rate (250 Hz by default). A joint of
 0.02 kg·m² cannot be held stiffly against the drag of 1.5 m/s surge by a 100 Hz loop; arm
 servos run at a few hundred Hz to kHz for that reason.
 """

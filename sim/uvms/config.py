@@ -71,14 +71,14 @@ class ArmSection(Strict):
         extra="forbid", allow_inf_nan=False, frozen=True, populate_by_name=True
     )
 
-    rate_hz: Positive = Field(500.0, description="servo rate of the sliding-mode loop, Hz")
+    rate_hz: Positive = Field(250.0, description="servo rate of the sliding-mode loop, Hz")
     k: Positive = 5.0  # 1/s, position error surface
     m1: Positive = 2.1  # the paper's reaching gains, in rad/s² per (rad/s)^a
     m2: Positive = 2.1
     a: Positive = 0.6
     b: Positive = 1.2
     # the sliding loop inside the boundary layer: σ̈ = −λσ − ((η+γ)/Δσ) σ̇, chosen critically
-    # damped at 30 rad/s (λ = 30², (η+γ)/Δσ = 60 1/s), a tenth of the 500 Hz servo rate
+    # damped at 30 rad/s (λ = 30², (η+γ)/Δσ = 60 1/s), well inside the 250 Hz servo rate
     lam: Positive = Field(900.0, alias="lambda")
     eta_plus_gamma: Positive = 3.0
     Delta: Positive = 0.05
