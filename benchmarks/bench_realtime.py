@@ -92,19 +92,25 @@ def histogram_percentiles(before: dict, after: dict, qs=(50, 99)) -> list[float]
     return out
 
 
+WALL = re.compile(r'"wall_time":([0-9.eE+-]+)')
+P99 = re.compile(r'"tick_p99_us":([0-9.eE+-]+)')
+
+
 async def client(url: str, seconds: float, lat: list[float], win_p99: list[float]) -> int:
+    """Receive for `seconds`; the two numbers needed are cut out of the text (cheaper than a
+    full parse, so 50 clients in one process measure the server rather than themselves)."""
     n = 0
     async with websockets.connect(url, max_size=2**22) as ws:
-        await ws.recv()  # hello
+        json.loads(await ws.recv())  # hello
         end = time.time() + seconds
         while time.time() < end:
             msg = await ws.recv()
             now = time.time()
-            frame = json.loads(msg)
-            if frame.get("type") != "telemetry":
+            m = WALL.search(msg)
+            if m is None or not msg.startswith('{"type":"telemetry"'):
                 continue
-            lat.append(now - frame["wall_time"])
-            win_p99.append(frame["health"]["tick_p99_us"])
+            lat.append(now - float(m.group(1)))
+            win_p99.append(float(P99.search(msg).group(1)))
             n += 1
     return n
 
