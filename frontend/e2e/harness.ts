@@ -52,10 +52,10 @@ export interface Backend {
 }
 
 /** Start `uvms serve` from the repo's .venv (or `python -m sim.cli serve`), wait for /healthz. */
-export async function startBackend(extraEnv: Record<string, string> = {}): Promise<Backend> {
+export async function startBackend(extraEnv: Record<string, string> = {}, fixedPort?: number): Promise<Backend> {
   if (!existsSync(join(FRONTEND, 'dist', 'index.html')))
     throw new Error('frontend/dist is missing: run `npm run build` before `npm run e2e`');
-  const port = await freePort();
+  const port = fixedPort ?? (await freePort());
   const venvUvms = join(REPO, '.venv', 'bin', 'uvms');
   const venvPy = join(REPO, '.venv', 'bin', 'python');
   const [cmd, args] = existsSync(venvUvms)

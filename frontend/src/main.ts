@@ -578,13 +578,25 @@ async function refreshState(): Promise<void> {
   }
 }
 
+let scenarioShown = '';
+/** Show the loaded scenario in the picker (until the operator picks another one). */
+function syncScenarioSelect(): void {
+  const name = session?.scenario;
+  if (!name || scenarioShown === name || document.activeElement === selScenario) return;
+  if (!selScenario.querySelector(`option[value="${CSS.escape(name)}"]`)) return;
+  selScenario.value = name;
+  scenarioShown = name;
+  setText($('#scenario-desc'), selScenario.selectedOptions[0]?.title ?? '');
+}
+
 function onSessionState(st: SessionState): void {
   const prevScenario = session?.scenario;
   session = { ...session, ...st } as SessionState;
   conn.setSessionState(session);
-  if (st.scenario && st.scenario !== prevScenario) {
+  if (st.scenario) {
     setText(el.scenario, st.scenario);
-    if (selScenario.querySelector(`option[value="${CSS.escape(st.scenario)}"]`)) selScenario.value = st.scenario;
+    if (st.scenario !== prevScenario) scenarioShown = '';
+    syncScenarioSelect();
   }
   if (ENCODING === 'binary' || !latestFrame) {
     if (Array.isArray(st.disturbances)) latestDisturbances = st.disturbances;
@@ -602,8 +614,8 @@ async function loadStatic(): Promise<void> {
     const list = await api.scenarios();
     selScenario.textContent = '';
     for (const s of list) selScenario.append(h('option', { value: s.name, title: s.description }, s.name));
-    if (session?.scenario) selScenario.value = session.scenario;
-    setText($('#scenario-desc'), selScenario.selectedOptions[0]?.title ?? '');
+    scenarioShown = '';
+    syncScenarioSelect();
   } catch {
     /* retried on reconnect */
   }
@@ -638,7 +650,19 @@ function setViewer(url: string | null): void {
   }
   viewerPop.classList.remove('disabled');
   viewerPop.setAttribute('href', url);
-  viewerBody.append(h('iframe', { src: url, title: '3D view (viser)', id: 'viewer-frame', loading: 'lazy', allow: 'fullscreen' }));
+  const show = () => {
+    viewerBody.textContent = '';
+    viewerBody.append(h('iframe', { src: url, title: '3D view (viser)', id: 'viewer-frame', allow: 'fullscreen' }));
+  };
+  viewerBody.textContent = '';
+  viewerBody.append(h('div', { class: 'muted' }, `looking for the 3D view at ${url}…`));
+  // An iframe cannot tell "nothing listens there"; probe first (opaque no-cors request).
+  fetch(url, { mode: 'no-cors', cache: 'no-store' }).then(show, () => {
+    viewerBody.textContent = '';
+    const retry = h('button', { class: 'btn small' }, 'retry');
+    retry.addEventListener('click', () => setViewer(url));
+    viewerBody.append(h('div', { class: 'muted viewer-msg' }, `No 3D view at ${url} (the server may run without it). `, retry));
+  });
 }
 
 // ---------------------------------------------------------------- telemetry
@@ -702,7 +726,7 @@ function onFrame(f: Frame): void {
   if (f.time_scale !== undefined) latestTimeScale = f.time_scale;
   if (f.disturbances) latestDisturbances = f.disturbances;
   alerts.evaluate(f, channelIndex);
-  plots.invalidate();
+  if (plots.view.follow || cleared) plots.invalidate(); // a frozen view does not redraw
   hudDirty = true;
 }
 
@@ -826,34 +850,54 @@ function renderHud(): void {
   });
 }
 
-let distKey = '';
+const distRows = new Map<string, { li: HTMLElement; state: HTMLElement; rem: HTMLElement }>();
+const distEmpty = h('li', { class: 'muted empty' }, 'none');
+/** Keyed update: rows (and their remove buttons) stay put while their text changes. */
 function renderDisturbances(): void {
   const list = latestDisturbances;
-  let key = '';
-  for (const d of list) key += `${d.id}:${d.kind}:${d.active}:${d.remaining_s == null ? '∞' : Math.ceil(d.remaining_s)}|`;
-  if (key === distKey) return;
-  distKey = key;
-  distList.textContent = '';
-  if (!list.length) {
-    distList.append(h('li', { class: 'muted empty' }, 'none'));
-    return;
-  }
+  const seen = new Set<string>();
   for (const d of list) {
-    const rm = h('button', { class: 'btn small', 'aria-label': `remove ${d.id}`, 'data-testid': `dist-remove-${d.id}` }, '✕');
-    rm.addEventListener('click', () => command('dist-list', `remove ${d.id}`, () => api.removeDisturbance(d.id)));
-    const remaining = d.remaining_s == null ? 'open-ended' : `${d.remaining_s.toFixed(0)} s left`;
-    distList.append(
-      h(
+    seen.add(d.id);
+    let row = distRows.get(d.id);
+    if (!row) {
+      const rm = h('button', { class: 'btn small', 'aria-label': `remove ${d.id}`, 'data-testid': `dist-remove-${d.id}`, title: 'remove' }, '✕');
+      rm.addEventListener('click', () => command('dist-list', `remove ${d.id}`, () => api.removeDisturbance(d.id)));
+      const state = h('span', { class: 'dist-state' });
+      const rem = h('span', { class: 'dist-rem' });
+      const li = h(
         'li',
-        { class: d.active ? 'active' : 'pending', 'data-dist-id': d.id },
-        h('span', { class: 'dist-id' }, d.id),
-        h('span', { class: 'dist-kind' }, d.kind),
-        h('span', { class: 'dist-state' }, d.active ? 'active' : 'pending'),
-        h('span', { class: 'dist-rem' }, remaining),
+        { 'data-dist-id': d.id },
+        h('span', { class: 'dist-name' }, h('span', { class: 'dist-id', title: d.id }, d.id), h('span', { class: 'dist-kind' }, d.kind)),
+        state,
+        rem,
         rm,
-      ),
-    );
+      );
+      row = { li, state, rem };
+      distRows.set(d.id, row);
+    }
+    const ended = !d.active && d.remaining_s !== null && d.remaining_s <= 0;
+    const st = d.active ? 'active' : ended ? 'ended' : 'pending';
+    row.li.className = st;
+    setText(row.state, st);
+    setText(row.rem, d.remaining_s == null ? (d.active ? 'open-ended' : '—') : `${Math.max(0, d.remaining_s).toFixed(0)} s left`);
   }
+  for (const [id, row] of distRows)
+    if (!seen.has(id)) {
+      row.li.remove();
+      distRows.delete(id);
+    }
+  // keep server order
+  let prev: Element | null = null;
+  for (const d of list) {
+    const li = distRows.get(d.id)!.li;
+    if ((prev ? prev.nextElementSibling : distList.firstElementChild) !== li) {
+      if (prev) prev.after(li);
+      else distList.prepend(li);
+    }
+    prev = li;
+  }
+  if (!list.length && !distEmpty.isConnected) distList.append(distEmpty);
+  else if (list.length && distEmpty.isConnected) distEmpty.remove();
 }
 
 let alertsVersion = -1;

@@ -122,14 +122,20 @@ export function plotDefs(effort: () => number[], thrustLimits: () => [number, nu
     },
     {
       id: 'observer',
-      title: 'Observer: estimate vs true disturbance',
-      y: 'heave N',
-      y2: 'yaw N·m',
+      title: 'Observer, heave: estimate k̂ vs true k',
+      y: 'N',
       signals: [
         { key: 'k_hat_depth_N', label: 'k̂ heave', color: '#4da3ff', width: 2 },
-        { key: 'k_true_depth_N', label: 'k heave (true)', color: '#e6e6e6', dash: [5, 3] },
-        { key: 'k_hat_heading_Nm', label: 'k̂ yaw', scale: 'y2', color: '#ffe066', width: 1.5 },
-        { key: 'k_true_heading_Nm', label: 'k yaw (true)', scale: 'y2', color: '#b0a060', dash: [5, 3] },
+        { key: 'k_true_depth_N', label: 'k heave (true)', color: '#e6e6e6', dash: [6, 4], width: 1.5 },
+      ],
+    },
+    {
+      id: 'observer-yaw',
+      title: 'Observer, yaw: estimate k̂ vs true k',
+      y: 'N·m',
+      signals: [
+        { key: 'k_hat_heading_Nm', label: 'k̂ yaw', color: '#ffe066', width: 2 },
+        { key: 'k_true_heading_Nm', label: 'k yaw (true)', color: '#e6e6e6', dash: [6, 4], width: 1.5 },
       ],
     },
     {
@@ -379,6 +385,8 @@ export class PlotManager {
     ctx.clip();
     const dpr = devicePixelRatio || 1;
     ctx.font = `${11 * dpr}px system-ui, sans-serif`;
+    ctx.textAlign = 'left';
+    ctx.textBaseline = 'alphabetic';
     // limit lines
     const limits = p.def.limits?.() ?? [];
     for (const l of limits) {
