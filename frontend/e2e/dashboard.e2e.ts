@@ -73,7 +73,14 @@ describe.skipIf(!HAVE_CHROMIUM)('dashboard against a real backend', () => {
       return ['depth', 'heading', 'attitude', 'observer', 'observer-yaw', 'thrusters', 'joints', 'torques', 'sigma', 'gain'].every((i) => ids.includes(i)) &&
         plots.every((p) => p.series.length > 0 && p.series[0].points > 5);
     }); // prettier-ignore
-    expect(await page.locator('#link-stats').textContent()).toMatch(/age \d+ ms · \d+ Hz · lost \d+/);
+    // the panels on screen are drawn; the others are drawn when scrolled into view
+    const visible = (await hook(page, (h) => h.plots())).filter((p) => (p as { visible?: boolean }).visible);
+    expect(visible.length).toBeGreaterThan(0);
+    await waitFor('visible panels drawn', async () => (await hook(page, (h) => h.plots())).filter((p) => (p as { visible?: boolean }).visible).every((p) => (p.series[0] as { drawn?: number }).drawn! > 5));
+    await page.locator('[data-plot="gain"]').scrollIntoViewIfNeeded();
+    await waitFor('scrolled-in panel drawn', async () => ((await series(page, 'gain'))[0] as { drawn?: number }).drawn! > 5);
+    await page.evaluate(() => scrollTo(0, 0));
+    expect(await page.locator('#link-stats').textContent()).toMatch(/age \d+ ms · latency -?\d+ ms · \d+ Hz · lost \d+/);
     expect(await page.getByTestId('mode-depth').textContent()).toMatch(/PID|ASMC|NDO-ASMC/);
     await shot(page, '01-connected.png');
   });
@@ -155,6 +162,8 @@ describe.skipIf(!HAVE_CHROMIUM)('dashboard against a real backend', () => {
       for (const c of ['#3ddc84', '#ff9f1c', '#4da3ff']) expect(colors.has(c), `${id} has ${c}`).toBe(true);
     }
     expect(await page.locator('#hud-depth-plants').textContent()).toMatch(/PID .*ASMC .*NDO-ASMC/);
+    // controllers are fixed in compare mode (PUT /api/controllers is a 409 then)
+    expect(await page.getByTestId('mode-depth-pid').isDisabled()).toBe(true);
     // a disturbance in compare mode, for the screenshot
     await page.getByTestId('preset-paper-z').click();
     await waitFor('disturbance active', async () => (await hook(page, (h) => h.disturbances)).some((d) => d.active && d.kind === 'time_function'), 30_000);

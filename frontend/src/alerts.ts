@@ -33,6 +33,7 @@ export class AlertManager {
   private lastOverruns = -1;
   private lastLate = -1;
   private lastDropped = -1;
+  private lastResyncs = -1;
   version = 0;
 
   constructor(
@@ -159,6 +160,11 @@ export class AlertManager {
           this.note('info', `Engine late ticks: ${hl.late_ticks}`, t);
         if (this.lastLate < 0 || hl.late_ticks > this.lastLate + 50) this.lastLate = hl.late_ticks;
       }
+      if (hl.resyncs !== undefined) {
+        if (this.lastResyncs >= 0 && hl.resyncs > this.lastResyncs)
+          this.raise('resyncs', 'warning', `Engine fell more than 1 s behind and re-anchored its clock (${hl.resyncs}×)`, t);
+        this.lastResyncs = hl.resyncs;
+      }
       if (hl.dropped_frames !== undefined) {
         if (this.lastDropped >= 0 && hl.dropped_frames > this.lastDropped)
           this.raise('dropped', 'info', `Server dropped telemetry frames: ${hl.dropped_frames}`, t);
@@ -176,6 +182,7 @@ export class AlertManager {
     this.lastOverruns = -1;
     this.lastLate = -1;
     this.lastDropped = -1;
+    this.lastResyncs = -1;
     this.satSince = [NaN, NaN, NaN, NaN];
   }
 }

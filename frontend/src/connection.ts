@@ -17,6 +17,8 @@ export interface LinkStats {
   serverDropped: number;
   rateHz: number;
   lastFrameAt: number;
+  /** receipt time − the frame's wall_time (ms; same-clock assumption) */
+  latencyMs: number;
   decodeErrors: number;
   lastError: string;
 }
@@ -26,6 +28,8 @@ export interface ConnectionEvents {
   onFrame?(frame: Frame): void;
   onState?(state: SessionState): void;
   onLinkChange?(stats: LinkStats): void;
+  /** `{"type": "error", "message": ...}` from the server (bad rate/encoding, unreadable message) */
+  onServerError?(message: string): void;
 }
 
 export interface BackoffOptions {
@@ -61,6 +65,7 @@ export class TelemetryConnection {
     serverDropped: 0,
     rateHz: 0,
     lastFrameAt: 0,
+    latencyMs: NaN,
     decodeErrors: 0,
     lastError: '',
   };
@@ -82,6 +87,7 @@ export class TelemetryConnection {
     private readonly Ws: WsCtor = WebSocket,
     private readonly backoff: BackoffOptions = DEFAULT_BACKOFF,
     private readonly now: () => number = () => performance.now(),
+    private readonly wallNow: () => number = () => Date.now(),
   ) {}
 
   start(): void {
@@ -171,6 +177,10 @@ export class TelemetryConnection {
         } else if (msg.type === 'telemetry') {
           if (!this.decoder) throw new DecodeError('telemetry before hello');
           this.frame(this.decoder.decodeJson(msg));
+        } else if (msg.type === 'error') {
+          const text = String((msg as { message?: unknown }).message ?? 'telemetry error');
+          this.stats.lastError = text;
+          this.events.onServerError?.(text);
         } else if (msg.type === 'state') {
           const st = msg as unknown as SessionState;
           this.pendingState = st;
@@ -195,6 +205,7 @@ export class TelemetryConnection {
     if (f.health?.dropped_frames !== undefined) s.serverDropped = f.health.dropped_frames;
     const t = this.now();
     s.lastFrameAt = t;
+    if (Number.isFinite(f.wall_time)) s.latencyMs = this.wallNow() - f.wall_time * 1000;
     this.stamps[this.stampHead] = t;
     this.stampHead = (this.stampHead + 1) % this.stamps.length;
     if (this.stampCount < this.stamps.length) this.stampCount++;

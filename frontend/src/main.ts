@@ -451,6 +451,8 @@ function toggleRun(): Promise<unknown> {
 btnReset.addEventListener('click', async () => {
   if (!(await confirmAction('Reset the simulation', 'Back to the scenario’s initial state at sim time 0? The plots restart.', 'Reset'))) return;
   await command('sim', 'reset', () => api.reset(), btnReset);
+  for (const f of spFields) f.dirty = false;
+  void loadSetpoints(); // reset drops the operator's setpoints (docs/api.md)
 });
 btnStep.addEventListener('click', () => command('sim', 'step', () => api.step(100), btnStep));
 selScale.addEventListener('change', () => {
@@ -462,6 +464,8 @@ btnLoad.addEventListener('click', async () => {
   if (!name) return;
   if (!(await confirmAction('Load scenario', `Load “${name}”? This resets the simulation.`, 'Load'))) return;
   await command('sim', `load ${name}`, () => api.loadScenario(name), btnLoad);
+  for (const f of spFields) f.dirty = false;
+  scenarioShown = '';
   void loadSetpoints();
 });
 selScenario.addEventListener('change', () => {
@@ -564,6 +568,8 @@ async function loadSetpoints(): Promise<void> {
   }
 }
 
+/** absolute sim time at which each pending disturbance starts (GET /api/disturbances) */
+const distStarts = new Map<string, number>();
 let stateInFlight = false;
 async function refreshState(): Promise<void> {
   if (stateInFlight) return;
@@ -571,6 +577,10 @@ async function refreshState(): Promise<void> {
   try {
     const st = await api.state();
     onSessionState(st);
+    if ((st.disturbances ?? []).some((d) => !d.active)) {
+      distStarts.clear();
+      for (const d of await api.disturbances()) if (typeof d.t_on === 'number') distStarts.set(d.id, d.t_on);
+    }
   } catch {
     /* shown by the link state */
   } finally {
@@ -747,6 +757,10 @@ const conn = new TelemetryConnection(() => telemetryUrl(location, ENCODING), {
   onFrame,
   onState: onSessionState,
   onLinkChange: onLink,
+  onServerError: (m) => {
+    alerts.note('warning', `Telemetry server: ${m}`);
+    renderAlerts();
+  },
 });
 
 // ---------------------------------------------------------------- rendering
@@ -767,7 +781,7 @@ function renderLink(): void {
   setText(
     el.linkStats,
     s.state === 'open' || s.frames
-      ? `age ${Number.isFinite(age) ? age.toFixed(0) : '—'} ms · ${s.rateHz.toFixed(0)} Hz · lost ${dropped}${s.decodeErrors ? ` · decode errors ${s.decodeErrors}` : ''}`
+      ? `age ${Number.isFinite(age) ? age.toFixed(0) : '—'} ms · latency ${Number.isFinite(s.latencyMs) ? s.latencyMs.toFixed(0) : '—'} ms · ${s.rateHz.toFixed(0)} Hz · lost ${dropped}${s.decodeErrors ? ` · decode errors ${s.decodeErrors}` : ''}`
       : '',
   );
 }
@@ -804,6 +818,8 @@ function renderStatus(): void {
   for (const ch of ['depth', 'heading'] as const) {
     const cur = compare ? '' : ch === 'depth' ? dm : hm;
     document.querySelectorAll<HTMLElement>(`#modes-${ch} .seg-btn`).forEach((b) => {
+      b.toggleAttribute('disabled', compare);
+      b.title = compare ? 'controllers are fixed in compare mode' : '';
       b.classList.toggle('active', b.dataset.mode === cur);
       b.setAttribute('aria-checked', String(b.dataset.mode === cur));
     });
@@ -879,7 +895,13 @@ function renderDisturbances(): void {
     const st = d.active ? 'active' : ended ? 'ended' : 'pending';
     row.li.className = st;
     setText(row.state, st);
-    setText(row.rem, d.remaining_s == null ? (d.active ? 'open-ended' : '—') : `${Math.max(0, d.remaining_s).toFixed(0)} s left`);
+    const startsAt = distStarts.get(d.id);
+    const simNow = latestFrame?.sim_time ?? NaN;
+    let rem: string;
+    if (st === 'pending' && startsAt !== undefined && startsAt > simNow) rem = `starts in ${(startsAt - simNow).toFixed(0)} s`;
+    else if (d.remaining_s == null) rem = d.active ? 'open-ended' : '—';
+    else rem = `${Math.max(0, d.remaining_s).toFixed(0)} s left`;
+    setText(row.rem, rem);
   }
   for (const [id, row] of distRows)
     if (!seen.has(id)) {
@@ -905,7 +927,7 @@ function alertItem(a: Alert, history: boolean): HTMLElement {
   const when = new Date(a.firstAt).toLocaleTimeString();
   const simT = Number.isFinite(a.simTime) ? ` · t=${a.simTime.toFixed(1)} s` : '';
   const ack =
-    !history && (a.key === 'overruns' || a.key === 'dropped')
+    !history && (a.key === 'overruns' || a.key === 'dropped' || a.key === 'resyncs')
       ? h('button', { class: 'btn small', onclick: () => (alerts.acknowledge(a.key), renderAlerts()) }, 'ack')
       : '';
   return h(
@@ -932,8 +954,18 @@ function renderAlerts(): void {
 }
 
 let lastSlow = 0;
+const perf = { renders: 0, renderMsAvg: 0, renderMsMax: 0 };
 function frameLoop(now: number): void {
-  plots?.render();
+  const t0 = performance.now();
+  if (plots?.render()) {
+    // uPlot draws in a microtask queued by setData; ours runs after it
+    queueMicrotask(() => {
+      const dt = performance.now() - t0;
+      perf.renders++;
+      perf.renderMsAvg += (dt - perf.renderMsAvg) * (perf.renders < 20 ? 1 / perf.renders : 0.05);
+      perf.renderMsMax = Math.max(perf.renderMsMax, dt);
+    });
+  }
   if (hudDirty) {
     hudDirty = false;
     renderStatus();
@@ -997,6 +1029,10 @@ const hook = {
   },
   get viewerUrl(): string | null | undefined {
     return viewerUrl;
+  },
+  /** plot redraw cost: count, moving average and max (ms) */
+  get perf() {
+    return { ...perf };
   },
   get bufferedSamples(): number {
     return store?.length ?? 0;

@@ -80,6 +80,8 @@ interface Panel {
   series: BuiltSeries[];
   data: (Float64Array | number[])[];
   open: boolean;
+  /** on screen (IntersectionObserver): off-screen panels are not redrawn */
+  visible: boolean;
 }
 
 const JOINT_COLORS = ['#f25f5c', '#ffe066', '#4dd0e1', '#b388ff'];
@@ -248,6 +250,7 @@ export class PlotManager {
   private x1 = 30;
   private dirty = true;
   private resize: ResizeObserver;
+  private seen: IntersectionObserver;
   readonly syncKey = 'uvms';
   private readonly nan: Float64Array;
 
@@ -258,6 +261,18 @@ export class PlotManager {
   ) {
     this.nan = new Float64Array(store.capacity).fill(NaN);
     this.resize = new ResizeObserver(() => this.fit());
+    this.seen = new IntersectionObserver(
+      (entries) => {
+        for (const e of entries) {
+          const p = this.panels.find((x) => x.el === e.target);
+          if (!p) continue;
+          const was = p.visible;
+          p.visible = e.isIntersecting;
+          if (p.visible && !was) this.dirty = true;
+        }
+      },
+      { rootMargin: '100px' },
+    );
     for (const def of defs) {
       const body = h('div', { class: 'plot-body' });
       const toggle = h('button', { class: 'panel-toggle', title: 'collapse / expand', 'aria-expanded': 'true' }, '▾');
@@ -267,7 +282,7 @@ export class PlotManager {
         h('header', {}, toggle, h('h3', {}, def.title)),
         body,
       );
-      const panel: Panel = { def, el, body, plot: null, series: [], data: [], open: true };
+      const panel: Panel = { def, el, body, plot: null, series: [], data: [], open: true, visible: true };
       toggle.addEventListener('click', () => {
         panel.open = !panel.open;
         el.classList.toggle('collapsed', !panel.open);
@@ -281,6 +296,7 @@ export class PlotManager {
       root.append(el);
       this.panels.push(panel);
       this.resize.observe(body);
+      this.seen.observe(el);
     }
   }
 
@@ -484,7 +500,7 @@ export class PlotManager {
     const [i0, i1] = this.range();
     const t = this.store.time;
     for (const p of this.panels) {
-      if (!p.plot || !p.open) continue;
+      if (!p.plot || !p.open || !p.visible) continue;
       p.data[0] = t.view(i0, i1);
       for (let k = 0; k < p.series.length; k++) {
         const b = p.series[k];
@@ -498,18 +514,31 @@ export class PlotManager {
     return true;
   }
 
-  /** For the debug hook and tests: series labels and the newest plotted value per series. */
-  describe(): { id: string; open: boolean; series: { label: string; color: string; last: number; points: number }[] }[] {
+  /**
+   * For the debug hook and tests: series labels, colours and the newest value in the current
+   * view per series (what the panel shows; off-screen panels are drawn when they scroll in).
+   */
+  describe(): {
+    id: string;
+    open: boolean;
+    visible: boolean;
+    series: { label: string; color: string; last: number; points: number; drawn: number }[];
+  }[] {
+    const [i0, i1] = this.range();
     return this.panels.map((p) => ({
       id: p.def.id,
       open: p.open,
+      visible: p.visible,
       series: p.series.map((b, k) => {
-        const arr = p.data[k + 1] as Float64Array | undefined;
+        const ok = b.plant < this.store.plantCount && this.store.has(b.signal.key);
+        const v = ok ? this.store.ring(b.plant, b.signal.key).view(i0, i1) : undefined;
+        const drawn = p.data[k + 1] as Float64Array | undefined;
         return {
           label: b.label,
           color: seriesColor(b, this.layout),
-          last: arr && arr.length ? arr[arr.length - 1] : NaN,
-          points: arr ? arr.length : 0,
+          last: v && v.length ? v[v.length - 1] : NaN,
+          points: v ? v.length : 0,
+          drawn: drawn ? drawn.length : 0,
         };
       }),
     }));

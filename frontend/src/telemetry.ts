@@ -26,6 +26,7 @@ export interface Health {
   tick_p99_us?: number;
   overruns?: number;
   late_ticks?: number;
+  resyncs?: number;
   real_time_factor?: number;
   clients?: number;
   dropped_frames?: number;

@@ -53,6 +53,13 @@ describe('AlertManager', () => {
     expect(a.isActive('overruns')).toBe(false);
   });
 
+  it('raises when the engine re-anchors its clock (resyncs)', () => {
+    const a = new AlertManager();
+    a.evaluate(frame(0, {}, { resyncs: 0 }), IDX);
+    a.evaluate(frame(1, {}, { resyncs: 1 }), IDX);
+    expect(a.active.map((x) => x.key)).toEqual(['resyncs']);
+  });
+
   it('orders active alerts by severity and folds repeated notes', () => {
     let now = 0;
     const a = new AlertManager(undefined, () => ++now);

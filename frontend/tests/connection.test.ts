@@ -77,6 +77,19 @@ describe('TelemetryConnection', () => {
     expect(c.stats.decodeErrors).toBe(1);
   });
 
+  it('reports server error messages and frame latency', () => {
+    const errors: string[] = [];
+    const c = new TelemetryConnection(() => 'u', { onServerError: (m) => errors.push(m) }, FakeWs as never, DEFAULT_BACKOFF, () => 0, () => 1000_250);
+    c.start();
+    const ws = FakeWs.all[0];
+    ws.recv({ type: 'error', message: 'rate: must be between 1 and 50' });
+    expect(errors).toEqual(['rate: must be between 1 and 50']);
+    expect(c.stats.lastError).toMatch(/rate/);
+    ws.recv(helloMsg);
+    ws.recv({ ...tele(1, 0.02), wall_time: 1000.2 });
+    expect(c.stats.latencyMs).toBeCloseTo(50, 6);
+  });
+
   it('handles binary frames after a binary hello and state messages', () => {
     const got: string[] = [];
     const c = new TelemetryConnection(() => 'u', { onFrame: (f) => got.push(`${f.plants[0].label}:${f.plants[0].values[1]}`), onState: (s) => got.push(`state:${s.scenario}`) }, FakeWs as never);
