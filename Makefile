@@ -1,16 +1,23 @@
 # Two commands on a fresh machine: `make run` (the console) and `make test` (the suite).
-# Both create .venv when it is missing and (re)install the project only when pyproject.toml changed.
+# Both create .venv when it is missing, (re)install the project only when pyproject.toml
+# changed, install the dashboard's npm packages only when its lock file changed, and rebuild
+# the dashboard only when its sources changed.
 
 PYTHON ?= python3.11
+NPM    ?= npm
 VENV   := .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
-OUT    ?= out/paper
+FE     := frontend
+FE_STAMP := $(FE)/node_modules/.installed
+FE_DIST  := $(FE)/dist/index.html
+FE_SRC   := $(shell find $(FE)/src $(FE)/index.html $(FE)/vite.config.ts $(FE)/tsconfig.json -type f 2>/dev/null)
+CHROMIUM ?= /usr/bin/chromium
 
-.PHONY: run test lint paper bench clean
+.PHONY: run test test-python test-frontend lint paper bench chromium clean
 
 $(BIN)/python:
-	@command -v $(PYTHON) >/dev/null 2>&1 || { echo "need $(PYTHON) on PATH"; exit 1; }
+	@command -v $(PYTHON) >/dev/null 2>&1 || { echo "need $(PYTHON) on PATH (make PYTHON=...)"; exit 1; }
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --upgrade pip
 
@@ -18,25 +25,50 @@ $(STAMP): pyproject.toml | $(BIN)/python
 	$(BIN)/python -m pip install --quiet -e '.[dev]'
 	@touch $(STAMP)
 
-## run: set up, then run the console (until the backend lands: the paper study)
-run: $(STAMP)
-	$(BIN)/uvms paper --out $(OUT)
+$(FE_STAMP): $(FE)/package.json $(FE)/package-lock.json
+	cd $(FE) && $(NPM) ci --no-audit --no-fund
+	@touch $(FE_STAMP)
 
-## test: set up, lint, then run the whole test suite
-test: $(STAMP)
+$(FE_DIST): $(FE_STAMP) $(FE_SRC)
+	cd $(FE) && $(NPM) run build
+
+## run: set up, build the dashboard if its sources changed, start the console
+run: $(STAMP) $(FE_DIST)
+	$(BIN)/uvms serve
+
+## test: set up, lint, run the Python suite, the dashboard's unit and browser tests
+test: test-python test-frontend
+
+test-python: $(STAMP)
 	$(BIN)/ruff check .
 	$(BIN)/ruff format --check .
 	$(BIN)/python -m pytest -q
+
+test-frontend: $(STAMP) $(FE_DIST) chromium
+	cd $(FE) && $(NPM) test
+	cd $(FE) && $(NPM) run e2e
+
+## chromium: Debian's chromium for the browser tests (installed when missing and root)
+chromium:
+	@if [ ! -x $(CHROMIUM) ]; then \
+	  if [ "$$(id -u)" = 0 ] && command -v apt-get >/dev/null; then \
+	    apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq chromium >/dev/null; \
+	  else echo "browser tests need Debian's chromium at $(CHROMIUM): sudo apt-get install chromium"; exit 1; fi; \
+	fi
 
 lint: $(STAMP)
 	$(BIN)/ruff check .
 	$(BIN)/ruff format --check .
 
-paper: run
+## paper: the paper's simulation study (Figs 5-8) into out/paper
+paper: $(STAMP)
+	$(BIN)/uvms paper --out out/paper
 
 ## bench: print the benchmark figures
 bench: $(STAMP)
 	$(BIN)/python benchmarks/bench_reduced.py
+	$(BIN)/python benchmarks/bench_plant.py
+	$(BIN)/python benchmarks/bench_realtime.py --seconds 20
 
 clean:
-	rm -rf $(VENV) out .pytest_cache .ruff_cache
+	rm -rf $(VENV) out .pytest_cache .ruff_cache $(FE)/node_modules $(FE)/dist
