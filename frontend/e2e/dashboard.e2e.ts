@@ -259,6 +259,23 @@ describe.skipIf(!HAVE_CHROMIUM)('dashboard against a real backend', () => {
     }
   });
 
+  test('lays out on a large screen', async () => {
+    await page.setViewportSize({ width: 2560, height: 1440 });
+    try {
+      await waitFor('three plot columns', async () => {
+        const widths = await page.$$eval('.plot-panel', (els) => els.map((e) => Math.round(e.getBoundingClientRect().left)));
+        return new Set(widths).size === 3;
+      }, 30_000); // prettier-ignore
+      await waitFor('plots resized', async () => {
+        const w = await page.$eval('[data-plot="depth"] canvas', (c) => c.getBoundingClientRect().width);
+        return w > 600;
+      }, 30_000); // prettier-ignore
+      await shot(page, '10-large-screen.png');
+    } finally {
+      await page.setViewportSize({ width: 1280, height: 800 });
+    }
+  });
+
   test('loses the backend, says so, and reconnects by itself', async () => {
     const port = backend.port;
     await backend.stop();

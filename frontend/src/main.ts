@@ -578,8 +578,9 @@ async function refreshState(): Promise<void> {
     const st = await api.state();
     onSessionState(st);
     if ((st.disturbances ?? []).some((d) => !d.active)) {
+      const list = await api.disturbances();
       distStarts.clear();
-      for (const d of await api.disturbances()) if (typeof d.t_on === 'number') distStarts.set(d.id, d.t_on);
+      for (const d of list) if (typeof d.t_on === 'number') distStarts.set(d.id, d.t_on);
     }
   } catch {
     /* shown by the link state */

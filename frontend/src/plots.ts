@@ -447,7 +447,8 @@ export class PlotManager {
       });
     }
     // event markers (controller switches, disturbances, ...)
-    for (const m of this.markers) {
+    for (let k = 0; k < this.markers.length; k++) {
+      const m = this.markers[k];
       if (m.t < this.x0 || m.t > this.x1) continue;
       const x = u.valToPos(m.t, 'x', true);
       ctx.strokeStyle = m.color;
@@ -459,7 +460,7 @@ export class PlotManager {
       ctx.stroke();
       ctx.setLineDash([]);
       ctx.fillStyle = m.color;
-      ctx.fillText(m.text, x + 3 * dpr, top + height - 4 * dpr);
+      ctx.fillText(m.text, x + 3 * dpr, top + height - (4 + (k % 3) * 13) * dpr); // staggered
     }
     ctx.restore();
   }
