@@ -6,7 +6,6 @@ wrong. Scenario kinds are told apart by the top-level `kind` key.
 
 from __future__ import annotations
 
-import tomllib
 from importlib import resources
 from pathlib import Path
 from typing import Annotated, Any, Literal
@@ -14,7 +13,7 @@ from typing import Annotated, Any, Literal
 from pydantic import ConfigDict, Field, ValidationError, field_validator, model_validator
 
 from sim.expr import ExpressionError, compile_time_function
-from sim.schema import NonPositive, Positive, Strict
+from sim.schema import NonPositive, Positive, Strict, read_toml
 
 SCENARIO_DIR = Path(str(resources.files("sim") / "scenarios"))
 
@@ -182,12 +181,4 @@ def resolve_scenario_path(name_or_path: str | Path) -> Path:
 def load_scenario(name_or_path: str | Path) -> Scenario:
     """Read and validate a scenario file (or a shipped scenario by name)."""
     path = resolve_scenario_path(name_or_path)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except OSError as exc:
-        raise ScenarioError(f"{path}: cannot read: {exc.strerror}") from None
-    try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise ScenarioError(f"{path}: not valid TOML: {exc}") from None
-    return parse_scenario(data, str(path))
+    return parse_scenario(read_toml(path, ScenarioError), str(path))

@@ -29,7 +29,7 @@ import pinocchio as pin
 
 from sim.control.ops import ARRAY_OPS
 from sim.control.reference import ShapedReference
-from sim.control.smc import AdaptiveSlidingMode, SlidingModeGains
+from sim.control.smc import AdaptiveSlidingMode
 from sim.uvms.config import ArmSection
 
 
@@ -53,16 +53,7 @@ class ArmController:
         self.effort_limit = np.asarray(effort_limit, dtype=float)
         self.k = section.k
         self.dt = dt
-        gains = SlidingModeGains(
-            section.m1,
-            section.m2,
-            section.a,
-            section.b,
-            section.lam,
-            section.eta_plus_gamma,
-            section.Delta,
-            section.Delta_sigma,
-        )
+        gains = section.smc_gains()
         self.core = AdaptiveSlidingMode(
             gains, tau_max=np.inf, ops=ARRAY_OPS, integral0=np.zeros(4), j_hat0=np.zeros(4)
         )

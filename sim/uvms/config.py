@@ -12,6 +12,7 @@ from typing import Annotated, Literal
 from pydantic import ConfigDict, Field, model_validator
 
 from sim.control.channel import MODES
+from sim.control.smc import SlidingModeGains
 from sim.schema import NonNegative, Positive, Strict
 from sim.uvms.disturbance_specs import DisturbanceSpec
 
@@ -24,24 +25,35 @@ JointsDeg = tuple[float, float, float, float]
 assert set(MODES) == {"pid", "asmc", "ndo-asmc"}
 
 
-class ChannelSection(Strict):
-    """One hover channel: backstepping k₁, the ASMC core, the NDO, PID and reference shaping."""
+class SlidingModeSection(Strict):
+    """Gains of the shared ASMC core (41)-(44); `lambda` is the adaptation gain λ."""
 
     model_config = ConfigDict(
         extra="forbid", allow_inf_nan=False, frozen=True, populate_by_name=True
     )
 
-    k1: Positive = 1.5
     m1: Positive = 2.1
     m2: Positive = 2.1
     a: Positive = 0.6
     b: Positive = 1.2
     lam: Positive = Field(0.1, alias="lambda")
-    f1: Positive = 1.0
-    f2: Positive = 1.0
     eta_plus_gamma: Positive = 0.3
     Delta: Positive = 0.2
     Delta_sigma: Positive = 0.2
+
+    def smc_gains(self) -> SlidingModeGains:
+        return SlidingModeGains(
+            self.m1, self.m2, self.a, self.b, self.lam,
+            self.eta_plus_gamma, self.Delta, self.Delta_sigma,
+        )  # fmt: skip
+
+
+class ChannelSection(SlidingModeSection):
+    """One hover channel: backstepping k₁, the ASMC core, the NDO, PID and reference shaping."""
+
+    k1: Positive = 1.5
+    f1: Positive = 1.0
+    f2: Positive = 1.0
     tau_max: Positive = Field(description="channel actuator share, N or N m")
     ramp_rate: Positive = Field(description="reference rate limit, m/s or deg/s")
     prefilter_omega: Positive = 1.5
@@ -64,19 +76,13 @@ class ControlSection(Strict):
     roll: RollSection = RollSection()
 
 
-class ArmSection(Strict):
-    """Joint-space back-stepping ASMC: α = q̇_d − k(q − q_d), S = q̇ − α, core on S."""
+class ArmSection(SlidingModeSection):
+    """Joint-space back-stepping ASMC: α = q̇_d − k(q − q_d), S = q̇ − α, core on S.
 
-    model_config = ConfigDict(
-        extra="forbid", allow_inf_nan=False, frozen=True, populate_by_name=True
-    )
+    m₁, m₂ keep the paper's values (rad/s² per (rad/s)^a)."""
 
     rate_hz: Positive = Field(250.0, description="servo rate of the sliding-mode loop, Hz")
     k: Positive = 5.0  # 1/s, position error surface
-    m1: Positive = 2.1  # the paper's reaching gains, in rad/s² per (rad/s)^a
-    m2: Positive = 2.1
-    a: Positive = 0.6
-    b: Positive = 1.2
     # the sliding loop inside the boundary layer: σ̈ = −λσ − ((η+γ)/Δσ) σ̇, chosen critically
     # damped at 30 rad/s (λ = 30², (η+γ)/Δσ = 60 1/s), well inside the 250 Hz servo rate
     lam: Positive = Field(900.0, alias="lambda")

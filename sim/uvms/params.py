@@ -12,12 +12,13 @@ negative numbers; the added-mass matrix is M_A = -diag(X_udot, ..., N_rdot).
 from __future__ import annotations
 
 import math
-import tomllib
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator
+
+from sim.schema import read_toml
 
 DEFAULT_PARAMS_PATH = Path(__file__).resolve().parent.parent / "data" / "uvms.toml"
 """The shipped reference parameters (``sim/data/uvms.toml``)."""
@@ -270,12 +271,4 @@ def load_params(path: str | Path | None = None) -> UVMSParams:
     of each problem, e.g. ``vehicle.added_mass.Z_wdot: Input should be a valid number``.
     """
     p = Path(path) if path is not None else DEFAULT_PARAMS_PATH
-    try:
-        text = p.read_text(encoding="utf-8")
-    except OSError as err:
-        raise ParamsError(f"{p}: cannot read parameter file: {err}") from None
-    try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as err:
-        raise ParamsError(f"{p}: TOML syntax error: {err}") from None
-    return params_from_dict(data, p)
+    return params_from_dict(read_toml(p, ParamsError), p)

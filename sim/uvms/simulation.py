@@ -19,7 +19,6 @@ from pydantic import TypeAdapter
 
 from sim.control.channel import ChannelGains, wrap_angle
 from sim.control.pid import pole_placement_gains
-from sim.control.smc import SlidingModeGains
 from sim.uvms.arm_control import ArmController
 from sim.uvms.config import ChannelSection, ScheduledEvent, UVMSScenario
 from sim.uvms.disturbance_specs import DisturbanceSpec, build
@@ -64,10 +63,7 @@ RECORD_COLUMNS: tuple[str, ...] = (
 
 def channel_gains(section: ChannelSection, b: float, d: float, angular: bool) -> ChannelSetup:
     """Gains of one hover channel; PID by pole placement at the SMC bandwidth (pid.py)."""
-    smc = SlidingModeGains(
-        section.m1, section.m2, section.a, section.b, section.lam,
-        section.eta_plus_gamma, section.Delta, section.Delta_sigma,
-    )  # fmt: skip
+    smc = section.smc_gains()
     omega = section.pid_omega if section.pid_omega is not None else section.k1
     gains = ChannelGains(section.k1, smc, section.f1, section.f2, pole_placement_gains(b, d, omega))
     rate = section.ramp_rate * (DEG if angular else 1.0)
