@@ -182,7 +182,10 @@ def create_app(settings: Settings | None = None, start_engine: bool = True) -> F
     # session -------------------------------------------------------------------------------
     @app.get("/api/state", tags=["session"])
     async def get_state() -> dict:
-        return await engine.query(lambda s: s.state(hz))
+        state = await engine.query(lambda s: s.state(hz))
+        viewer = getattr(app.state, "viewer", None)
+        state["viewer_url"] = viewer.url if viewer is not None else None
+        return state
 
     @app.post("/api/start", tags=["session"], name="start")
     async def start() -> dict:
