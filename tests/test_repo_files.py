@@ -17,13 +17,22 @@ def test_compose_file_parses_and_builds_this_repo():
     for mapping in svc["ports"]:
         host, _, container = mapping.rpartition(":")
         assert host.startswith("127.0.0.1:") and container.isdigit()
+    assert {m.rpartition(":")[2] for m in svc["ports"]} == {"8000", "8080"}
+    assert svc["environment"]["UVMS_SCENARIO"] in {
+        p.stem for p in (ROOT / "sim/scenarios").glob("*.toml")
+    }
 
 
 def test_dockerfile_installs_the_packages_it_copies():
     text = (ROOT / "Dockerfile").read_text()
-    assert text.startswith("# ") and "FROM python:3.11" in text
+    assert text.startswith("# ") and "FROM python:3.11" in text and "FROM node:20" in text
     for pkg in ("sim", "backend"):
         assert f"COPY {pkg} ./{pkg}" in text and (ROOT / pkg).is_dir()
+    # the backend serves frontend/dist from beside its package: editable install, dist copied
+    assert "pip install --no-cache-dir -e ." in text
+    assert "COPY --from=dashboard /app/frontend/dist ./frontend/dist" in text
+    assert (ROOT / "frontend" / "package-lock.json").is_file()
+    assert 'CMD ["uvms", "serve"]' in text
 
 
 def test_readme_opens_with_the_two_commands():
