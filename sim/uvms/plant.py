@@ -201,6 +201,7 @@ class UVMSPlant:
         self.effort_limit = np.array(p.arm.effort_limit, dtype=float)
 
         self._R = self.ddata.oMi[1].rotation  # view, body -> NED
+        self._v_rel = np.zeros(self.nv)
         self._M6 = self.ddata.M[:6, :6]  # view on the base block of the mass matrix
         self._neg_lim = -self.effort_limit
         self._clip = opt.clip_joint_torque
@@ -303,8 +304,17 @@ class UVMSPlant:
         rep = self.hydro_last
         pin.crba(dmodel, ddata, q)
         if self._arm_drag:
-            pin.forwardKinematics(dmodel, ddata, q, v)
-            fext = self.drag.compute(v_c)
+            if v_c is not None:
+                # a uniform current is a translation: the links' velocities relative to the
+                # water are those of the configuration moving with ν − Rᵀv_c
+                R = pin.Quaternion(q[3:7]).toRotationMatrix()
+                v_rel = self._v_rel
+                v_rel[:] = v
+                v_rel[:3] -= R.T @ v_c
+                pin.forwardKinematics(dmodel, ddata, q, v_rel)
+            else:
+                pin.forwardKinematics(dmodel, ddata, q, v)
+            fext = self.drag.compute(None)
         else:
             fext = self._no_fext
             if v_c is not None:
