@@ -202,6 +202,7 @@ class UVMSPlant:
 
         self._R = self.ddata.oMi[1].rotation  # view, body -> NED
         self._v_rel = np.zeros(self.nv)
+        self._coupling_cache = None
         self._M6 = self.ddata.M[:6, :6]  # view on the base block of the mass matrix
         self._neg_lim = -self.effort_limit
         self._clip = opt.clip_joint_torque
@@ -530,13 +531,18 @@ class UVMSPlant:
         q, v, a = self.q, self.v, self.vdot
         opt = self.options
         v_c, _ = self._last_current
-        fext = pin.StdVec_Force()
-        for _ in range(dm.njoints):
-            fext.append(pin.Force.Zero())
+        if self._coupling_cache is None:  # constant geometry, built on first use
+            fx = pin.StdVec_Force()
+            for _ in range(dm.njoints):
+                fx.append(pin.Force.Zero())
+            vol = np.array([b.volume for b in self.bodies])
+            self._coupling_cache = (
+                fx,
+                self.arm_buoyancy * vol / vol.sum(),
+                hydro._geometry_in_joint(dm, self.bodies, self.body_joint),
+            )
+        fext, Bk, geo = self._coupling_cache
         pin.forwardKinematics(dm, cd, q, v)
-        vol = np.array([b.volume for b in self.bodies])
-        Bk = self.arm_buoyancy * vol / vol.sum()
-        geo = hydro._geometry_in_joint(dm, self.bodies, self.body_joint)
         if opt.use_arm_drag:
             pin.forwardKinematics(dm, self.ddata, q, v)
             self.drag.compute(v_c)
@@ -553,7 +559,10 @@ class UVMSPlant:
                 fz -= Bk[k]
             f = R.T @ np.array([0.0, 0.0, fz])
             # gravity acts at the rigid CoM of the link, which is its centroid here
-            w = np.concatenate([f, np.cross(c, f)])
+            f0, f1, f2 = f.tolist()
+            c0, c1, c2 = c.tolist()
+            # [f; c × f] written out: np.cross costs tens of µs on 3-vectors
+            w = np.array([f0, f1, f2, c1 * f2 - c2 * f1, c2 * f0 - c0 * f2, c0 * f1 - c1 * f0])
             if opt.use_arm_drag:
                 w += self.drag.force_local[k]
             fext[j] = pin.Force(w)
