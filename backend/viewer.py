@@ -517,6 +517,7 @@ class Viewer:
         self._time_text = ""
         self._legend_key: tuple[str, ...] | None = None
         self._camera_set = False
+        self._follow: tuple[float, float, float] | None = None
         self.stats = {"polls": 0, "frames": 0, "errors": 0, "last_render_us": 0.0}
         """Update-thread counters: polls of get_frame, frames rendered, errors (get_frame or
         render raised), duration of the last render_once in µs."""
@@ -719,11 +720,17 @@ class Viewer:
             self._surface_center = center
             self.seabed.position = (center[0], center[1], seabed)
             self.surface.position = (center[0], center[1], 0.0)
+        # follow: keep the vehicles' horizontal centre at the viewer's origin (an un-station-
+        # kept vehicle drifts with the current); the trails stay in NED and slide away behind
+        follow = (round(-cn, 3), round(ce, 3), 0.0)
+        if follow != self._follow:
+            self._follow = follow
+            self.ned.position = follow
         if not self._camera_set and self._server is not None:
             self._camera_set = True
-            vx, vy, vz = ned_to_viewer((cn, ce, drawn[0][2]))
-            self._server.initial_camera.look_at = (vx, vy, vz)
-            self._server.initial_camera.position = (vx - 3.0, vy + 3.0, vz + 2.0)
+            vz = -drawn[0][2]
+            self._server.initial_camera.look_at = (0.0, 0.0, vz)
+            self._server.initial_camera.position = (-1.8, 1.8, vz + 1.0)
 
     # ----------------------------------------------------------------- thread
 

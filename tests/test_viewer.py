@@ -181,7 +181,10 @@ def test_ned_mapping_vehicle_5m_below_the_surface(viewer):
     viewer.render_once(ViewFrame(0.0, (plant(pos=(2.0, 3.0, 5.0), depth_sp=5.0),)))
     server = viewer.server
     _, body = world_pose(server, "/ned/plant0/track/body")
-    np.testing.assert_allclose(body, [2.0, -3.0, -5.0], atol=1e-6)  # viser world is z-up
+    # viser world is z-up; the view follows the vehicle, keeping it at the horizontal origin
+    np.testing.assert_allclose(body, [0.0, 0.0, -5.0], atol=1e-6)
+    _, root = world_pose(server, "/ned")
+    np.testing.assert_allclose(root, [-2.0, 3.0, 0.0], atol=1e-6)  # NED (2, 3) → viewer (2, −3)
     _, surface = world_pose(server, "/ned/surface")
     assert surface[2] == pytest.approx(0.0)
     assert surface[2] - body[2] == pytest.approx(5.0)
