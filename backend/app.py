@@ -1,5 +1,5 @@
 """FastAPI app: REST under /api (docs/api.md), the telemetry websocket, health, metrics, the
-static dashboard, and the lifespan that runs the physics thread and the 3D view."""
+static dashboard, and the lifespan that runs the physics process and the 3D view."""
 
 from __future__ import annotations
 
@@ -32,7 +32,7 @@ from backend.commands import (
     TimeScaleBody,
 )
 from backend.engine import Engine
-from backend.session import SETPOINT_RANGES, CommandError, Session, uvms_scenarios
+from backend.session import SETPOINT_RANGES, CommandError, uvms_scenarios
 from backend.settings import Settings
 
 log = logging.getLogger("uvms.app")
@@ -182,96 +182,94 @@ def create_app(settings: Settings | None = None, start_engine: bool = True) -> F
     # session -------------------------------------------------------------------------------
     @app.get("/api/state", tags=["session"])
     async def get_state() -> dict:
-        state = await engine.query(lambda s: s.state(hz))
+        state = await engine.query("state", hz)
         viewer = getattr(app.state, "viewer", None)
         state["viewer_url"] = viewer.url if viewer is not None else None
         return state
 
     @app.post("/api/start", tags=["session"], name="start")
     async def start() -> dict:
-        return await engine.call("start", lambda s: s.set_running(True))
+        return await engine.call("start", "set_running", True)
 
     @app.post("/api/pause", tags=["session"], name="pause")
     async def pause() -> dict:
-        return await engine.call("pause", lambda s: s.set_running(False))
+        return await engine.call("pause", "set_running", False)
 
     @app.post("/api/reset", tags=["session"], name="reset")
     async def reset() -> dict:
-        return await engine.call("reset", Session.reset)
+        return await engine.call("reset", "reset")
 
     @app.post("/api/step", tags=["session"], name="step")
     async def step(body: StepBody) -> dict:
-        return await engine.call("step", lambda s: s.step_n(body.steps), body.model_dump())
+        return await engine.call("step", "step_n", body.steps, params=body.model_dump())
 
     @app.put("/api/time-scale", tags=["session"], name="time_scale")
     async def time_scale(body: TimeScaleBody) -> dict:
         return await engine.call(
-            "time_scale", lambda s: s.set_time_scale(body.scale), body.model_dump()
+            "time_scale", "set_time_scale", body.scale, params=body.model_dump()
         )
 
     # setpoints and controllers -------------------------------------------------------------
     @app.get("/api/setpoints", tags=["control"])
     async def get_setpoints() -> dict:
-        sp = await engine.query(Session.setpoints)
+        sp = await engine.query("setpoints")
         return {**sp, "ranges": SETPOINT_RANGES}
 
     @app.put("/api/setpoints", tags=["control"], name="setpoints")
     async def put_setpoints(body: SetpointsBody) -> dict:
         params = body.model_dump(exclude_none=True)
-        return await engine.call("setpoints", lambda s: s.set_setpoints(**params), params)
+        return await engine.call("setpoints", "set_setpoints", params=params, **params)
 
     @app.get("/api/controllers", tags=["control"])
     async def get_controllers() -> dict:
-        return await engine.query(Session.controllers)
+        return await engine.query("controllers")
 
     @app.put("/api/controllers/{channel}", tags=["control"], name="controller")
     async def put_controller(channel: Channel, body: ModeBody) -> dict:
         params = {"channel": channel, "mode": body.mode}
-        return await engine.call("controller", lambda s: s.set_mode(channel, body.mode), params)
+        return await engine.call("controller", "set_mode", channel, body.mode, params=params)
 
     @app.put("/api/controllers/{channel}/gains", tags=["control"], name="gains")
     async def put_gains(channel: Channel, body: GainsBody) -> dict:
         params = {"channel": channel, **body.model_dump(exclude_unset=True, by_alias=True)}
-        return await engine.call("gains", lambda s: s.set_gains(channel, body), params)
+        return await engine.call("gains", "set_gains", channel, body, params=params)
 
     # disturbances --------------------------------------------------------------------------
     @app.get("/api/disturbances", tags=["disturbances"])
     async def get_disturbances() -> dict:
-        return {"disturbances": await engine.query(Session.disturbances)}
+        return {"disturbances": await engine.query("disturbances")}
 
     @app.post("/api/disturbances", tags=["disturbances"], name="add_disturbance")
     async def add_disturbance(spec: Annotated[DisturbanceSpec, Body()]) -> dict:
         params = spec.model_dump(exclude_none=True)
-        return await engine.call("add_disturbance", lambda s: s.add_disturbance(spec), params)
+        return await engine.call("add_disturbance", "add_disturbance", spec, params=params)
 
     @app.delete("/api/disturbances/{id}", tags=["disturbances"], name="remove_disturbance")
     async def remove_disturbance(id: str) -> dict:
-        return await engine.call(
-            "remove_disturbance", lambda s: s.remove_disturbance(id), {"id": id}
-        )
+        return await engine.call("remove_disturbance", "remove_disturbance", id, params={"id": id})
 
     @app.delete("/api/disturbances", tags=["disturbances"], name="clear_disturbances")
     async def clear_disturbances() -> dict:
-        return await engine.call("clear_disturbances", Session.clear_disturbances)
+        return await engine.call("clear_disturbances", "clear_disturbances")
 
     # arm -----------------------------------------------------------------------------------
     @app.get("/api/arm", tags=["arm"])
     async def get_arm() -> dict:
-        return await engine.query(Session.arm)
+        return await engine.query("arm")
 
     @app.put("/api/arm", tags=["arm"], name="arm")
     async def put_arm(body: ArmTargetBody) -> dict:
         joints = list(body.joints_deg)
-        return await engine.call("arm", lambda s: s.set_arm(joints), {"joints_deg": joints})
+        return await engine.call("arm", "set_arm", joints, params={"joints_deg": joints})
 
     @app.post("/api/arm/preset", tags=["arm"], name="arm_preset")
     async def arm_preset(body: ArmPresetBody) -> dict:
-        return await engine.call("arm_preset", lambda s: s.set_arm(body.name), body.model_dump())
+        return await engine.call("arm_preset", "set_arm", body.name, params=body.model_dump())
 
     # scenarios and compare -----------------------------------------------------------------
     @app.get("/api/scenarios", tags=["scenarios"])
     async def get_scenarios() -> dict:
-        current = engine.session.scenario_name
+        current = await engine.query("scenario_name")
         return {
             "current": current,
             "scenarios": [{"name": n, "description": d} for n, d in uvms_scenarios().items()],
@@ -279,18 +277,16 @@ def create_app(settings: Settings | None = None, start_engine: bool = True) -> F
 
     @app.post("/api/scenarios/load", tags=["scenarios"], name="load_scenario")
     async def load_scenario(body: ScenarioLoadBody) -> dict:
-        return await engine.call("load_scenario", lambda s: s.load(body.name), body.model_dump())
+        return await engine.call("load_scenario", "load", body.name, params=body.model_dump())
 
     @app.put("/api/compare", tags=["scenarios"], name="compare")
     async def put_compare(body: CompareBody) -> dict:
-        return await engine.call(
-            "compare", lambda s: s.set_compare(body.enabled), body.model_dump()
-        )
+        return await engine.call("compare", "set_compare", body.enabled, params=body.model_dump())
 
     # events, clients, health, metrics ------------------------------------------------------
     @app.get("/api/events", tags=["session"])
     async def get_events(since: Annotated[int, Query(ge=0)] = 0) -> dict:
-        ev = engine.session.events
+        ev = engine.events
         return {"last_seq": ev.last_seq, "events": ev.since(since)}
 
     @app.get("/api/clients", tags=["session"])
@@ -304,13 +300,13 @@ def create_app(settings: Settings | None = None, start_engine: bool = True) -> F
 
     @app.get("/healthz", tags=["health"])
     async def healthz() -> dict:
-        s = engine.session
+        s = engine.status
         status = "ok" if engine.alive or not start_engine else "down"
-        return {"status": status, "sim_time": s.t, "running": s.running}
+        return {"status": status, "sim_time": s.sim_time, "running": s.running}
 
     @app.get("/metrics", tags=["health"])
     async def metrics() -> Response:
-        engine.metrics.sim_time.set(engine.session.t)
+        engine.metrics.sim_time.set(engine.status.sim_time)
         return Response(generate_latest(engine.metrics.registry), media_type=CONTENT_TYPE_LATEST)
 
     # telemetry -----------------------------------------------------------------------------
@@ -333,7 +329,7 @@ def create_app(settings: Settings | None = None, start_engine: bool = True) -> F
         try:
             await ws.send_text(telemetry.hello(hz / sub.every, encoding))
             if encoding == "binary":
-                state = await engine.query(lambda s: s.state(hz))
+                state = await engine.query("state", hz)
                 await ws.send_text(telemetry.state_message(state))
             sender = asyncio.create_task(_send_frames(ws, sub))
             receiver = asyncio.create_task(_receive(ws, sub, hz))

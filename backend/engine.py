@@ -1,57 +1,68 @@
-"""The real-time engine: one physics thread runs the session at 1 kHz against the wall clock.
+"""The real-time engine, parent side: starts the physics process and talks to it.
 
-Timing: step k is due at `anchor + (k - k_anchor) * dt / scale` (absolute deadlines, so no
-drift). The thread sleeps until the next deadline, then runs every due step back to back
-(catch-up). A step that starts more than one period after its deadline is counted as *late*;
-one whose work takes longer than its period is an *overrun*. Nothing is skipped: sim time
-only advances by whole steps. If the loop falls more than `MAX_BEHIND_S` behind (a suspended
-process, a debugger, a time scale the CPU cannot reach), it counts a *resync* and re-anchors
-the clock at the current step instead of racing to catch up. Changes of time scale, pause or
-resume, and resets re-anchor the deadlines too. `scale = None` runs steps back to back in ~5 ms
-chunks and yields the GIL (`time.sleep(0)`) between chunks so the web threads stay responsive.
-Starting the engine lowers the interpreter's GIL switch interval to `SWITCH_INTERVAL_S`
-(0.5 ms; env `UVMS_SWITCH_INTERVAL_S`) so that web and 3D-view threads hand the GIL back
-to the physics thread well within one period.
+The physics loop (the `Session` and its plants, the tick timing, command application, the tick
+statistics, and building the telemetry frames and 3D-view snapshots) runs in its own process,
+`backend.physics` (one child per engine, "forkserver" or "spawn" start method, never "fork":
+the parent has threads), so it never shares a GIL with the web server or the 3D view. See
+`backend.physics` for the timing rules and the two channels.
 
-Commands enter through one thread-safe queue and apply at a tick boundary; each is answered
-with the sim time at which it took effect and logged (rejected ones too).
+In this (the parent) process:
 
-Telemetry: the physics thread builds one `Frame` per telemetry period (at time scales up to
-1 every `1/telemetry_hz` of sim time; faster, paused or as fast as possible, every
-`1/telemetry_hz` of wall time) only when someone is subscribed, and hands it to the asyncio
-loop with `call_soon_threadsafe`; the loop fans it out to subscribers, each with a small queue
-that drops its oldest frames. The physics thread never waits on a client.
+* Commands: `submit(name, target, *args)` sends an `Op` (a Session method name and picklable
+  arguments) down the command pipe; the child applies it at a tick boundary and replies with
+  the sim time at which it took effect. A receiver thread resolves the caller's future with the
+  acknowledgement (or the query's result, or a `CommandError`) and writes the event log, which
+  lives here, rejections at the HTTP boundary included.
+* Telemetry: a second receiver thread reads frames from the output pipe and hands each to the
+  asyncio loop (`call_soon_threadsafe`), which fans it out to the subscribers, each with a small
+  queue that drops its oldest frames. The child builds frames only while someone is subscribed.
+* Health and metrics: every ~25 ms the child sends a status message (3D-view snapshot, health
+  numbers, the tick durations since the last one); the parent observes the durations into the
+  Prometheus histogram and advances the counters by what the child reports.
+
+An engine that was never started applies commands in-process to a local session (tests).
 """
 
 from __future__ import annotations
 
 import asyncio
 import concurrent.futures
+import contextlib
+import itertools
 import logging
+import multiprocessing as mp
 import os
-import queue
-import sys
 import threading
 import time
 from collections import deque
 from collections.abc import Callable
-from dataclasses import dataclass
 from typing import Any
 
-import numpy as np
 from prometheus_client import CollectorRegistry, Counter, Gauge, Histogram
 
-from backend.session import CommandError, Session, ViewState, event
+from backend import physics
+from backend.physics import Core, Op, Status
+from backend.session import CommandError, EventLog, ViewState, event, uvms_scenarios
 from backend.telemetry import Frame
 
 log = logging.getLogger("uvms.engine")
 
-MAX_BEHIND_S = 1.0
-FAST_CHUNK_S = 0.005
-VIEW_PERIOD_S = 0.025  # 40 Hz for the 3D view
-HEALTH_WINDOW = 2000  # ticks in the sliding window of tick durations
 SUBSCRIBER_QUEUE = 8
-SWITCH_INTERVAL_S = float(os.environ.get("UVMS_SWITCH_INTERVAL_S", "0.0005"))
+START_TIMEOUT_S = float(os.environ.get("UVMS_ENGINE_START_TIMEOUT_S", "120"))
+_CONTEXT: Any = None
+
+
+def _context() -> Any:
+    """The multiprocessing context: forkserver (the physics module preloaded, so each child
+    starts in milliseconds) where available, else spawn."""
+    global _CONTEXT
+    if _CONTEXT is None:
+        if "forkserver" in mp.get_all_start_methods():
+            _CONTEXT = mp.get_context("forkserver")
+            _CONTEXT.set_forkserver_preload(["backend.physics"])
+        else:  # pragma: no cover - not on Linux
+            _CONTEXT = mp.get_context("spawn")
+    return _CONTEXT
 
 
 class Metrics:
@@ -70,57 +81,11 @@ class Metrics:
         self.dropped = Counter("uvms_dropped_frames", "frames dropped for slow clients", registry=r)
         self.sim_time = Gauge("uvms_sim_time_seconds", "session sim time", registry=r)
         self.frames = Counter("uvms_telemetry_frames", "telemetry frames built", registry=r)
-
-
-class Health:
-    """Tick statistics: a sliding window of durations plus counters (physics thread writes)."""
-
-    def __init__(self, metrics: Metrics) -> None:
-        self.metrics = metrics
-        self._buf = np.zeros(HEALTH_WINDOW)
-        self._n = 0
-        self.overruns = 0
-        self.late_ticks = 0
-        self.resyncs = 0
-        self._pct = (0.0, 0.0)
-        self._pct_wall = 0.0
-        self._rtf: deque[tuple[float, float]] = deque()
-
-    def record(self, duration: float, late: bool, overrun: bool) -> None:
-        self._buf[self._n % HEALTH_WINDOW] = duration
-        self._n += 1
-        self.metrics.tick.observe(duration)
-        if late:
-            self.late_ticks += 1
-            self.metrics.late.inc()
-        if overrun:
-            self.overruns += 1
-            self.metrics.overruns.inc()
-
-    def resync(self) -> None:
-        self.resyncs += 1
-        self.metrics.resyncs.inc()
-
-    def percentiles_us(self, wall: float) -> tuple[float, float]:
-        """(p50, p99) of the window in µs, recomputed at most every 0.2 s."""
-        if wall - self._pct_wall >= 0.2 and self._n:
-            window = self._buf[: min(self._n, HEALTH_WINDOW)]
-            p50, p99 = np.percentile(window, (50, 99))
-            self._pct = (float(p50) * 1e6, float(p99) * 1e6)
-            self._pct_wall = wall
-        return self._pct
-
-    def real_time_factor(self, wall: float, sim_time: float, running: bool) -> float:
-        """Sim seconds per wall second over the last ~1 s."""
-        hist = self._rtf
-        if hist and (sim_time < hist[-1][1] or not running):
-            hist.clear()
-        hist.append((wall, sim_time))
-        while len(hist) > 2 and wall - hist[1][0] >= 1.0:
-            hist.popleft()
-        if not running or len(hist) < 2 or wall - hist[0][0] <= 0:
-            return 0.0
-        return (sim_time - hist[0][1]) / (wall - hist[0][0])
+        self.ipc_dropped = Counter(
+            "uvms_ipc_dropped_messages",
+            "frames or views the physics process dropped (the parent fell behind)",
+            registry=r,
+        )
 
 
 class Subscriber:
@@ -154,258 +119,297 @@ class Subscriber:
         return self.queue.popleft()
 
 
-@dataclass
-class _Command:
-    name: str
-    fn: Callable[[Session], Any]
-    params: Any
-    future: concurrent.futures.Future
-    logged: bool
+def _unavailable() -> CommandError:
+    return CommandError(503, "unavailable", "engine stopped")
 
 
 class Engine:
-    """Owns the session, the physics thread, the command queue and the telemetry fan-out."""
+    """The physics process's handle: command pipe, output pipe, event log, telemetry fan-out."""
 
     def __init__(self, scenario: str, telemetry_hz: float = 50.0, start_paused: bool = False):
-        self.session = Session(scenario)
-        self.session.running = not start_paused
+        if scenario not in uvms_scenarios():
+            raise CommandError(404, "not_found", f"name: unknown uvms scenario {scenario!r}")
+        self.scenario = scenario
         self.telemetry_hz = float(telemetry_hz)
+        self.start_paused = start_paused
         self.metrics = Metrics()
-        self.health = Health(self.metrics)
-        self._queue: queue.SimpleQueue[_Command] = queue.SimpleQueue()
-        self._wake = threading.Event()
-        self._stop = threading.Event()
-        self._thread: threading.Thread | None = None
-        self._inline = threading.Lock()
-        self._loop: asyncio.AbstractEventLoop | None = None
+        self.events = EventLog()
         self.subscribers: set[Subscriber] = set()
         self.dropped_frames = 0
-        self._seq = 0
-        self._last_frame_wall = 0.0
-        self._last_state_wall = 0.0
-        self._last_version = -1
-        self._last_view_wall = 0.0
-        self._view: ViewState = self.session.view()
+        self._loop: asyncio.AbstractEventLoop | None = None
+        self._proc: Any = None
+        self._conn: Any = None
+        self._out: Any = None
+        self._threads: list[threading.Thread] = []
+        self._started = False
+        self._ids = itertools.count(1)
+        self._lock = threading.Lock()  # the command pipe's send side and `_pending`
+        self._pending: dict[int, tuple[Op, Any, concurrent.futures.Future]] = {}
+        self._status = Status(-1, 0.0, 0, not start_paused, 1.0, scenario)
+        self._view: ViewState | None = None
+        self._health: dict[str, Any] = {}
+        self._counted = {"overruns": 0, "late_ticks": 0, "resyncs": 0, "ipc_dropped": 0}
+        self._local: Core | None = None
+        self._inline = threading.Lock()
 
     # lifecycle ---------------------------------------------------------------------------
     @property
-    def dt(self) -> float:
-        return self.session.sim.dt
+    def alive(self) -> bool:
+        return self._proc is not None and self._proc.is_alive() and self._conn is not None
 
     @property
-    def alive(self) -> bool:
-        return self._thread is not None and self._thread.is_alive()
+    def pid(self) -> int | None:
+        return None if self._proc is None else self._proc.pid
 
     def attach_loop(self, loop: asyncio.AbstractEventLoop | None) -> None:
         self._loop = loop
 
     def start(self) -> None:
+        """Start the physics process and wait until it has built its session."""
         if self.alive:
             return
-        # the physics thread must get the GIL back within a fraction of a period: the
-        # interpreter's default hand-over interval (5 ms) would make every tick late
-        if sys.getswitchinterval() > SWITCH_INTERVAL_S:
-            sys.setswitchinterval(SWITCH_INTERVAL_S)
-        self._stop.clear()
-        self._thread = threading.Thread(target=self._run, name="uvms-physics", daemon=True)
-        self._thread.start()
+        ctx = _context()
+        conn, child_conn = ctx.Pipe(duplex=True)
+        out_r, out_w = ctx.Pipe(duplex=False)
+        proc = ctx.Process(
+            target=physics.child_main,
+            args=(
+                child_conn, out_w, self.scenario, self.telemetry_hz, self.start_paused,
+                bool(self.subscribers),
+            ),
+            name="uvms-physics",
+            daemon=True,
+        )  # fmt: skip
+        proc.start()
+        child_conn.close()
+        out_w.close()
+        try:
+            if not conn.poll(START_TIMEOUT_S):
+                raise RuntimeError("the physics process did not start in time")
+            msg = conn.recv()
+        except (EOFError, OSError, RuntimeError):
+            proc.kill()
+            proc.join(5)
+            conn.close()
+            out_r.close()
+            raise
+        if msg[0] == "failed":
+            proc.join(5)
+            conn.close()
+            out_r.close()
+            raise CommandError(msg[1], msg[2], msg[3])
+        _, status, view, health = msg
+        self._set_status(status)
+        self._view, self._health = view, health
+        self._proc, self._conn, self._out, self._started = proc, conn, out_r, True
+        self._threads = [
+            threading.Thread(target=self._replies, name="uvms-engine-replies", daemon=True),
+            threading.Thread(target=self._outputs, name="uvms-engine-frames", daemon=True),
+        ]
+        for t in self._threads:
+            t.start()
 
     def stop(self, timeout: float = 5.0) -> None:
-        self._stop.set()
-        self._wake.set()
-        if self._thread is not None:
-            self._thread.join(timeout)
-            self._thread = None
-        while True:  # answer whatever is still queued
-            try:
-                cmd = self._queue.get_nowait()
-            except queue.Empty:
-                break
-            cmd.future.set_exception(CommandError(503, "unavailable", "engine stopped"))
+        proc, conn = self._proc, self._conn
+        if proc is not None:
+            with self._lock, contextlib.suppress(OSError, ValueError):
+                conn.send(("stop",))
+            proc.join(timeout)
+            if proc.is_alive():
+                proc.terminate()
+                proc.join(timeout)
+            if proc.is_alive():  # pragma: no cover - a child that ignores SIGTERM
+                proc.kill()
+                proc.join(timeout)
+        for t in self._threads:
+            t.join(timeout)
+        self._threads = []
+        with self._lock:
+            self._conn = None
+            if conn is not None:
+                conn.close()
+            if self._out is not None:
+                self._out.close()
+                self._out = None
+        self._fail_pending()
+
+    def _fail_pending(self) -> None:
+        with self._lock:
+            pending, self._pending = self._pending, {}
+        for op, params, fut in pending.values():
+            if op.logged:
+                err = _unavailable()
+                self.reject(op.name, err.status, err.error, err.message, params)
+            if not fut.done():
+                fut.set_exception(_unavailable())
+
+    # cached state of the child ------------------------------------------------------------
+    def _set_status(self, status: Status) -> None:
+        if status.stamp > self._status.stamp:
+            self._status = status
+            self.metrics.sim_time.set(status.sim_time)
+
+    @property
+    def status(self) -> Status:
+        """The newest session summary the child reported (at most ~25 ms old; current as of
+        the latest acknowledged command)."""
+        if not self._started:
+            local = self._local_core()
+            return local.status()
+        return self._status
 
     def latest_view(self) -> ViewState:
         """The newest 3D-view snapshot (an immutable object; safe from any thread)."""
+        if self._view is None:
+            return self._local_core().session.view()
         return self._view
+
+    def health_dict(self, wall: float | None = None) -> dict[str, Any]:
+        if not self._started:
+            health = self._local_core().health_dict(time.time() if wall is None else wall)
+        else:
+            health = dict(self._health)
+        health["clients"] = len(self.subscribers)
+        health["dropped_frames"] = self.dropped_frames
+        return health
+
+    def _local_core(self) -> Core:
+        with self._inline:
+            if self._local is None:
+                self._local = Core(self.scenario, self.telemetry_hz, self.start_paused)
+            return self._local
 
     # commands ----------------------------------------------------------------------------
     def submit(
-        self, name: str, fn: Callable[[Session], Any], params: Any = None, logged: bool = True
+        self,
+        name: str,
+        target: str,
+        *args: Any,
+        params: Any = None,
+        logged: bool = True,
+        **kwargs: Any,
     ) -> concurrent.futures.Future:
-        """Queue `fn(session)` for the next tick boundary. Logged commands resolve to an
-        acknowledgement dict; queries (`logged=False`) to `fn`'s result."""
-        cmd = _Command(name, fn, params, concurrent.futures.Future(), logged)
-        if self.alive:
-            self._queue.put(cmd)
-            self._wake.set()
-        else:  # no physics thread (tests, shutdown): apply now, still one at a time
+        """Queue `session.<target>(*args, **kwargs)` for the next tick boundary (`target`
+        `engine.<op>` for the physics core's own operations; a non-callable attribute is read).
+        Logged commands resolve to an acknowledgement dict; queries (`logged=False`) to the
+        result."""  # fmt: skip
+        op = Op(next(self._ids), name, target, args, kwargs or None, logged)
+        fut: concurrent.futures.Future = concurrent.futures.Future()
+        if not self._started:  # never started (tests): apply here, still one at a time
+            core = self._local_core()
             with self._inline:
-                self._apply(cmd)
-        return cmd.future
+                self._on_reply(core.apply(op), op, params, fut)
+            return fut
+        with self._lock:
+            if self._conn is None:
+                fut.set_exception(_unavailable())
+                return fut
+            self._pending[op.id] = (op, params, fut)
+            try:
+                self._conn.send(op)
+            except (OSError, ValueError):
+                self._pending.pop(op.id, None)
+                fut.set_exception(_unavailable())
+        return fut
 
-    async def call(self, name: str, fn: Callable[[Session], Any], params: Any = None) -> dict:
-        return await asyncio.wrap_future(self.submit(name, fn, params))
+    async def call(
+        self, name: str, target: str, *args: Any, params: Any = None, **kwargs: Any
+    ) -> dict:
+        return await asyncio.wrap_future(self.submit(name, target, *args, params=params, **kwargs))
 
-    async def query(self, fn: Callable[[Session], Any]) -> Any:
-        return await asyncio.wrap_future(self.submit("query", fn, logged=False))
+    async def query(self, target: str, *args: Any, **kwargs: Any) -> Any:
+        return await asyncio.wrap_future(
+            self.submit("query", target, *args, logged=False, **kwargs)
+        )
 
     def reject(self, name: str, status: int, error: str, message: str, params: Any = None):
-        """Log a command rejected before it reached the queue (validation at the boundary)."""
-        ev = self.session.events
+        """Log a rejected command (at the boundary, or by the session)."""
+        ev = self.events
         seq = ev.next_seq()
         ev.append(
             event(
-                seq, name, False, self.session.t, status=status, error=error, message=message,
-                params=params,
+                seq, name, False, self._status.sim_time, status=status, error=error,
+                message=message, params=params,
             )
         )  # fmt: skip
         return seq
 
-    def _apply(self, cmd: _Command) -> None:
-        s = self.session
-        t = s.t
-        try:
-            result = cmd.fn(s)
-        except CommandError as exc:
-            if cmd.logged:
-                self.reject(cmd.name, exc.status, exc.error, exc.message, cmd.params)
-            cmd.future.set_exception(exc)
+    def _on_reply(self, msg: tuple, op: Op, params: Any, fut: concurrent.futures.Future) -> None:
+        _, _, ok, t, wall, payload, *rest = msg
+        if rest:
+            self._set_status(rest[0])
+        if not ok:
+            status, error, message = payload
+            if op.logged:
+                ev = self.events
+                seq = ev.next_seq()
+                ev.append(
+                    event(
+                        seq, op.name, False, t, status=status, error=error, message=message,
+                        params=params, wall_time=wall,
+                    )
+                )  # fmt: skip
+            fut.set_exception(CommandError(status, error, message))
             return
-        except Exception as exc:  # a bug or an input the models let through
-            log.exception("command %s failed", cmd.name)
-            err = CommandError(422, "validation_error", f"{cmd.name}: {exc}")
-            if cmd.logged:
-                self.reject(cmd.name, err.status, err.error, err.message, cmd.params)
-            cmd.future.set_exception(err)
+        if not op.logged:
+            fut.set_result(payload)
             return
-        if not cmd.logged:
-            cmd.future.set_result(result)
-            return
-        seq = s.events.next_seq()
-        ack = {"ok": True, "seq": seq, "command": cmd.name, "applied_at_sim_time": t}
-        ack["result"] = result
-        s.events.append(event(seq, cmd.name, True, t, params=cmd.params, result=result))
-        self._last_view_wall = 0.0  # refresh the view and state soon
-        cmd.future.set_result(ack)
+        ev = self.events
+        seq = ev.next_seq()
+        ack = {"ok": True, "seq": seq, "command": op.name, "applied_at_sim_time": t}
+        ack["result"] = payload
+        ev.append(event(seq, op.name, True, t, params=params, result=payload, wall_time=wall))
+        fut.set_result(ack)
 
-    def _drain(self) -> None:
+    # receiver threads ---------------------------------------------------------------------
+    def _replies(self) -> None:
+        conn = self._conn
         while True:
             try:
-                cmd = self._queue.get_nowait()
-            except queue.Empty:
+                msg = conn.recv()
+            except (EOFError, OSError, ValueError):
+                break
+            with self._lock:
+                entry = self._pending.pop(msg[1], None)
+            if entry is not None:
+                self._on_reply(msg, *entry)
+        with self._lock:
+            self._conn = None
+        self._fail_pending()
+
+    def _outputs(self) -> None:
+        fd = self._out.fileno()
+        m = self.metrics
+        while True:
+            try:
+                msg = physics.read_message(fd)
+            except (EOFError, OSError, ValueError):
                 return
-            self._apply(cmd)
-
-    # physics thread ----------------------------------------------------------------------
-    def _run(self) -> None:
-        s = self.session
-        frame_every = max(1, round(1.0 / (self.dt * self.telemetry_hz)))
-        anchor_wall = time.perf_counter()
-        anchor_k = expect_k = s.k
-        running, scale = s.running, s.time_scale
-        perf = time.perf_counter
-        try:
-            while not self._stop.is_set():
-                self._drain()
-                if s.k != expect_k or s.running != running or s.time_scale != scale:
-                    running, scale = s.running, s.time_scale
-                    anchor_wall, anchor_k, expect_k = perf(), s.k, s.k
-                now = perf()
-                if not running:
-                    self._housekeeping(now, frame_due=True)
-                    self._wake.wait(0.005)
-                    self._wake.clear()
-                    expect_k = s.k
+            if msg[0] == "frame":
+                frame = Frame(*msg[1:])
+                loop = self._loop
+                if loop is None:
                     continue
-                if scale is None:
-                    end = now + FAST_CHUNK_S
-                    while perf() < end and self._queue.empty():
-                        self._tick(None, False, None)
-                    expect_k = s.k
-                    time.sleep(0)
-                    continue
-                period = self.dt / scale
-                deadline = anchor_wall + (s.k - anchor_k) * period
-                if now < deadline:
-                    time.sleep(deadline - now)
-                    continue
-                if now - deadline > MAX_BEHIND_S:
-                    self.health.resync()
-                    anchor_wall, anchor_k = now, s.k
-                    continue
-                paced = frame_every if scale <= 1.0 else None
-                self._tick(period, now - deadline > period, paced)
-                expect_k = s.k
-        except Exception:  # keep the reason; the app reports the engine as down
-            log.exception("physics thread stopped")
-            raise
-
-    def _tick(self, period: float | None, late: bool, frame_every: int | None) -> None:
-        start = time.perf_counter()
-        s = self.session
-        s.step()
-        if frame_every is not None:
-            if s.k % frame_every == 0:
-                self._frame(time.time())
-            self._housekeeping(start, frame_due=False)
-        else:
-            self._housekeeping(start, frame_due=True)
-        dur = time.perf_counter() - start
-        self.health.record(dur, late, period is not None and dur > period)
-
-    def _housekeeping(self, now: float, frame_due: bool) -> None:
-        """Wall-paced work: the 3D-view snapshot, and the telemetry frame when not sim-paced."""
-        if now - self._last_view_wall >= VIEW_PERIOD_S:
-            self._last_view_wall = now
-            self._view = self.session.view()
-        if frame_due and now - self._last_frame_wall >= 1.0 / self.telemetry_hz:
-            self._frame(time.time())
-
-    def _frame(self, wall: float) -> None:
-        self._last_frame_wall = time.perf_counter()
-        s = self.session
-        self.metrics.sim_time.set(s.t)
-        loop = self._loop
-        if loop is None or not self.subscribers:
-            return
-        self._seq += 1
-        state = None
-        if s.version != self._last_version or wall - self._last_state_wall >= 1.0:
-            state = s.state(self.telemetry_hz)
-            self._last_version, self._last_state_wall = s.version, wall
-        frame = Frame(
-            seq=self._seq,
-            sim_time=s.t,
-            wall_time=wall,
-            running=s.running,
-            time_scale=s.time_scale,
-            compare=s.compare,
-            health=self.health_dict(wall),
-            plants=s.rows(),
-            disturbances=[
-                {k: d[k] for k in ("id", "kind", "remaining_s", "active")} for d in s.disturbances()
-            ],
-            state=state,
-        )
-        self.metrics.frames.inc()
-        try:
-            loop.call_soon_threadsafe(self._publish, frame)
-        except RuntimeError:  # loop closed during shutdown
-            self._loop = None
-
-    def health_dict(self, wall: float | None = None) -> dict[str, Any]:
-        wall = time.time() if wall is None else wall
-        h, s = self.health, self.session
-        p50, p99 = h.percentiles_us(wall)
-        return {
-            "tick_p50_us": round(p50, 1),
-            "tick_p99_us": round(p99, 1),
-            "overruns": h.overruns,
-            "late_ticks": h.late_ticks,
-            "resyncs": h.resyncs,
-            "real_time_factor": round(h.real_time_factor(wall, s.t, s.running), 4),
-            "clients": len(self.subscribers),
-            "dropped_frames": self.dropped_frames,
-        }
+                try:
+                    loop.call_soon_threadsafe(self._publish, frame)
+                except RuntimeError:  # loop closed during shutdown
+                    self._loop = None
+                continue
+            _, status, view, health, durations, ipc_dropped = msg
+            self._set_status(status)
+            self._view, self._health = view, health
+            for d in durations:
+                m.tick.observe(d)
+            c = self._counted
+            for key, counter, value in (
+                ("overruns", m.overruns, health["overruns"]),
+                ("late_ticks", m.late, health["late_ticks"]),
+                ("resyncs", m.resyncs, health["resyncs"]),
+                ("ipc_dropped", m.ipc_dropped, ipc_dropped),
+            ):
+                if value > c[key]:
+                    counter.inc(value - c[key])
+                    c[key] = value
 
     # telemetry fan-out (asyncio loop thread) ----------------------------------------------
     def subscribe(self, rate_hz: float, encoding: str) -> Subscriber:
@@ -413,16 +417,29 @@ class Engine:
         sub = Subscriber(every, encoding, self._count_drop)
         self.subscribers.add(sub)
         self.metrics.clients.set(len(self.subscribers))
+        if len(self.subscribers) == 1:
+            self._tell_subscribed(True)
         return sub
 
     def unsubscribe(self, sub: Subscriber) -> None:
+        if sub not in self.subscribers:
+            return
         self.subscribers.discard(sub)
         self.metrics.clients.set(len(self.subscribers))
+        if not self.subscribers:
+            self._tell_subscribed(False)
+
+    def _tell_subscribed(self, on: bool) -> None:
+        if self._started:
+            self.submit("subscribed", "engine.subscribed", on, logged=False)
 
     def _count_drop(self) -> None:
         self.dropped_frames += 1
         self.metrics.dropped.inc()
 
     def _publish(self, frame: Frame) -> None:
+        frame.health["clients"] = len(self.subscribers)
+        frame.health["dropped_frames"] = self.dropped_frames
+        self.metrics.frames.inc()
         for sub in list(self.subscribers):
             sub.offer(frame)

@@ -12,7 +12,7 @@ import pytest
 
 from backend.commands import SetpointsBody
 from backend.engine import SUBSCRIBER_QUEUE, Engine, Subscriber
-from backend.session import CommandError, Session, ViewState
+from backend.session import CommandError, ViewState
 from backend.settings import Settings
 from backend.telemetry import CHANNELS, Frame
 from sim.uvms.disturbance_specs import CurrentSpec, StepSpec
@@ -28,8 +28,17 @@ def wait_for(pred, timeout: float = 20.0, every: float = 0.01) -> None:
         time.sleep(every)
 
 
-def ack(engine: Engine, name: str, fn) -> dict:
-    return engine.submit(name, fn).result(timeout=30)
+def ack(engine: Engine, name: str, target: str, *args, **kwargs) -> dict:
+    return engine.submit(name, target, *args, **kwargs).result(timeout=30)
+
+
+def q(engine: Engine, target: str, *args):
+    """A query answered by the physics process (or the local session)."""
+    return engine.submit("query", target, *args, logged=False).result(timeout=30)
+
+
+def health(engine: Engine) -> dict:
+    return q(engine, "engine.health")
 
 
 @pytest.fixture
@@ -41,57 +50,60 @@ def engine():
 
 
 def test_step_while_paused_is_exact_and_reset_returns_to_zero(engine):
-    t0 = engine.session.t
-    a = ack(engine, "step", lambda s: s.step_n(1234))
+    t0 = q(engine, "t")
+    a = ack(engine, "step", "step_n", 1234)
     assert a["ok"] and a["applied_at_sim_time"] == t0
-    assert engine.session.k == round(t0 * 1000) + 1234
-    assert engine.session.t == pytest.approx(t0 + 1.234, abs=1e-12)
+    assert q(engine, "k") == round(t0 * 1000) + 1234
+    assert q(engine, "t") == pytest.approx(t0 + 1.234, abs=1e-12)
+    assert engine.status.k == q(engine, "k")  # the acknowledgement updated the parent's copy
     time.sleep(0.05)  # paused: time does not move
-    assert engine.session.t == pytest.approx(t0 + 1.234, abs=1e-12)
-    ack(engine, "reset", Session.reset)
-    assert engine.session.t == 0.0 and engine.session.k == 0
+    assert q(engine, "t") == pytest.approx(t0 + 1.234, abs=1e-12)
+    ack(engine, "reset", "reset")
+    assert q(engine, "t") == 0.0 and q(engine, "k") == 0
 
 
 def test_step_while_running_is_rejected_and_logged(engine):
-    ack(engine, "start", lambda s: s.set_running(True))
+    ack(engine, "start", "set_running", True)
     with pytest.raises(CommandError) as exc:
-        ack(engine, "step", lambda s: s.step_n(10))
+        ack(engine, "step", "step_n", 10)
     assert exc.value.status == 409
-    last = engine.session.events.since(0)[-1]
+    last = engine.events.since(0)[-1]
     assert last["command"] == "step" and last["ok"] is False and last["status"] == 409
 
 
 def test_setpoint_change_moves_depth_toward_it(engine):
-    ack(engine, "step", lambda s: s.step_n(3000))
-    depth0 = engine.session.sim.plant.q[2]
+    ack(engine, "step", "step_n", 3000)
+    depth0 = q(engine, "rows")[0][2][COL["depth_m"]]
     body = SetpointsBody(depth=3.0)
-    ack(engine, "setpoints", lambda s: s.set_setpoints(**body.model_dump(exclude_none=True)))
+    ack(engine, "setpoints", "set_setpoints", **body.model_dump(exclude_none=True))
     for _ in range(12):
-        ack(engine, "step", lambda s: s.step_n(1000))
-    depth = engine.session.sim.plant.q[2]
+        ack(engine, "step", "step_n", 1000)
+    depth = q(engine, "rows")[0][2][COL["depth_m"]]
     assert depth0 < 1.3 and depth > 2.5, (depth0, depth)
 
 
 def test_as_fast_as_possible_runs_and_still_takes_commands(engine):
-    ack(engine, "time_scale", lambda s: s.set_time_scale(None))
-    ack(engine, "start", lambda s: s.set_running(True))
-    wait_for(lambda: engine.session.t > 1.0)
-    a = ack(engine, "setpoints", lambda s: s.set_setpoints(depth=2.0))
+    ack(engine, "time_scale", "set_time_scale", None)
+    ack(engine, "start", "set_running", True)
+    wait_for(lambda: q(engine, "t") > 1.0)
+    a = ack(engine, "setpoints", "set_setpoints", depth=2.0)
     assert a["applied_at_sim_time"] > 1.0
-    assert engine.session.setpoints()["depth"] == 2.0
-    assert engine.health.late_ticks == 0 and engine.health.overruns == 0  # not counted here
+    assert q(engine, "setpoints")["depth"] == 2.0
+    h = health(engine)
+    assert h["late_ticks"] == 0 and h["overruns"] == 0  # not counted here
 
 
 def test_compare_mode_shares_the_disturbance_realisation(engine):
-    s = engine.session
-    ack(engine, "setpoints", lambda s: s.set_setpoints(depth=2.0))
-    ack(engine, "compare", lambda s: s.set_compare(True))
-    assert [label for label, _ in s.plants] == ["pid", "asmc", "ndo-asmc"]
-    assert s.t == 0.0 and s.setpoints()["depth"] == 2.0  # restarted with the operator state
-    ack(engine, "add", lambda s: s.add_disturbance(CurrentSpec(kind="current", mean=(0.2, 0, 0))))
-    ack(engine, "add", lambda s: s.add_disturbance(StepSpec(kind="step", axis="Z", magnitude=15)))
-    ack(engine, "step", lambda s: s.step_n(3000))
-    rows = np.array([row for _, _, row in s.rows()])
+    ack(engine, "setpoints", "set_setpoints", depth=2.0)
+    a = ack(engine, "compare", "set_compare", True)
+    assert a["result"]["plants"] == ["pid", "asmc", "ndo-asmc"]
+    # restarted with the operator state
+    assert q(engine, "t") == 0.0 and q(engine, "setpoints")["depth"] == 2.0
+    ack(engine, "add", "add_disturbance", CurrentSpec(kind="current", mean=(0.2, 0, 0)))
+    ack(engine, "add", "add_disturbance", StepSpec(kind="step", axis="Z", magnitude=15))
+    ack(engine, "step", "step_n", 3000)
+    got = q(engine, "rows")
+    rows = np.array([row for _, _, row in got])
     # the inputs in their own frames (a body-frame step, a NED current); their projections
     # into the other frame (e.g. dist_n/e/d) depend on each plant's attitude and may differ
     names = [f"dist_{a}_N" for a in "XYZ"] + [f"dist_{a}_Nm" for a in "KMN"]
@@ -100,13 +112,13 @@ def test_compare_mode_shares_the_disturbance_realisation(engine):
     assert np.abs(rows[:, dist]).max() > 0.1  # the disturbances act
     np.testing.assert_array_equal(rows[0, dist], rows[1, dist])
     np.testing.assert_array_equal(rows[0, dist], rows[2, dist])
-    assert len({(m["depth"], m["heading"]) for _, m, _ in s.rows()}) == 3
+    assert len({(m["depth"], m["heading"]) for _, m, _ in got}) == 3
     depth = rows[:, COL["depth_m"]]
     assert len(set(depth.tolist())) == 3  # different controllers, different responses
     # the operator state survives turning compare off again (restart at t = 0)
-    ack(engine, "compare", lambda s: s.set_compare(False))
-    assert len(s.plants) == 1 and s.t == 0.0
-    assert {d["kind"] for d in s.disturbances()} >= {"current", "step"}
+    a = ack(engine, "compare", "set_compare", False)
+    assert len(a["result"]["plants"]) == 1 and q(engine, "t") == 0.0
+    assert {d["kind"] for d in q(engine, "disturbances")} >= {"current", "step"}
 
 
 def test_subscriber_drops_oldest_and_counts():
@@ -148,23 +160,27 @@ def test_a_client_that_never_reads_loses_frames_not_time():
 
 
 def test_a_blocked_tick_is_caught_up_and_counted_as_late(engine):
-    ack(engine, "start", lambda s: s.set_running(True))
-    wait_for(lambda: engine.session.t > 0.05)
-    ack(engine, "block", lambda s: time.sleep(0.3))  # the physics thread is stuck for 300 ms
-    k_after_block = engine.session.k
+    ack(engine, "start", "set_running", True)
+    wait_for(lambda: q(engine, "t") > 0.05)
+    ack(engine, "block", "engine.stall", 0.3)  # the physics loop is stuck for 300 ms
+    k_after_block = q(engine, "k")
     # catch-up: the ~300 steps that fell due during the block all run, each counted late
-    wait_for(lambda: engine.session.k > k_after_block + 300)
-    assert engine.health.late_ticks >= 250 and engine.health.resyncs == 0
+    wait_for(lambda: q(engine, "k") > k_after_block + 300)
+    h = health(engine)
+    assert h["late_ticks"] >= 250 and h["resyncs"] == 0
+    # the parent's Prometheus counters follow what the physics process reports
+    wait_for(lambda: engine.metrics.late._value.get() >= 250, timeout=5)
     # falling more than 1 s behind re-anchors the clock instead
-    ack(engine, "block", lambda s: time.sleep(1.2))
-    wait_for(lambda: engine.health.resyncs == 1, timeout=5)
+    ack(engine, "block", "engine.stall", 1.2)
+    wait_for(lambda: health(engine)["resyncs"] == 1, timeout=5)
+    wait_for(lambda: engine.metrics.resyncs._value.get() == 1, timeout=5)
 
 
 def test_inline_commands_without_a_thread():
     e = Engine("pool-depth", start_paused=True)
     assert not e.alive
-    a = e.submit("step", lambda s: s.step_n(5)).result(timeout=1)
-    assert a["ok"] and e.session.k == 5
+    a = e.submit("step", "step_n", 5).result(timeout=1)
+    assert a["ok"] and q(e, "k") == 5 and e.status.k == 5
 
 
 def test_latest_view_is_an_immutable_snapshot(engine):
@@ -177,7 +193,7 @@ def test_latest_view_is_an_immutable_snapshot(engine):
     assert np.isclose(np.linalg.norm(p.quaternion_xyzw), 1.0)
     with pytest.raises(AttributeError):
         p.label = "x"  # type: ignore[misc]
-    ack(engine, "compare", lambda s: s.set_compare(True))
+    ack(engine, "compare", "set_compare", True)
     wait_for(lambda: len(engine.latest_view().plants) == 3, timeout=5)
     assert [q.label for q in engine.latest_view().plants] == ["pid", "asmc", "ndo-asmc"]
 

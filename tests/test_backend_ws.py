@@ -197,7 +197,7 @@ def test_a_slow_client_loses_frames_not_the_engines_time(server):
         if line and not line.startswith("#")
     }
     assert metrics["uvms_dropped_frames_total"] > 20
-    assert engine.session.running
+    assert engine.status.running and engine.alive
 
 
 def _get(port: int, path: str) -> str:
