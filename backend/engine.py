@@ -301,15 +301,19 @@ class Engine:
                 self._on_reply(core.apply(op), op, params, fut)
             return fut
         with self._lock:
-            if self._conn is None:
-                fut.set_exception(_unavailable())
-                return fut
-            self._pending[op.id] = (op, params, fut)
-            try:
-                self._conn.send(op)
-            except (OSError, ValueError):
-                self._pending.pop(op.id, None)
-                fut.set_exception(_unavailable())
+            sent = self._conn is not None
+            if sent:
+                self._pending[op.id] = (op, params, fut)
+                try:
+                    self._conn.send(op)
+                except (OSError, ValueError):
+                    self._pending.pop(op.id, None)
+                    sent = False
+        if not sent:  # stopped, or the physics process died
+            err = _unavailable()
+            if logged:
+                self.reject(name, err.status, err.error, err.message, params)
+            fut.set_exception(err)
         return fut
 
     async def call(

@@ -3,8 +3,9 @@
 For each N it reports tick duration p50/p99 (from the /metrics histogram over the run), the
 worst sliding-window p99 seen in the frames, overruns, late ticks and resyncs during the run,
 the frame latency from snapshot (frame `wall_time`) to client receipt p50/p99, the frames per
-client per second, and the server process's CPU use. The 3D view runs too if backend.viewer
-exists (it serves on its own port; nobody connects a browser).
+client per second, and the CPU use of the server and its child processes (the physics
+process). The 3D view runs too if backend.viewer exists (it serves on its own port; nobody
+connects a browser).
 
     .venv/bin/python benchmarks/bench_realtime.py --seconds 20
     .venv/bin/python benchmarks/bench_realtime.py --clients 1,10,50 --seconds 60
@@ -42,15 +43,40 @@ def free_port() -> int:
 
 
 def cpu_seconds(pid: int) -> float:
-    """utime + stime of a process (psutil if installed, else /proc)."""
+    """utime + stime of a process and its descendants (the physics process, the fork server),
+    from psutil if installed, else /proc."""
     try:
         import psutil
 
-        t = psutil.Process(pid).cpu_times()
-        return t.user + t.system
+        procs = [psutil.Process(pid)]
+        procs += procs[0].children(recursive=True)
+        total = 0.0
+        for p in procs:
+            with contextlib.suppress(psutil.Error):
+                t = p.cpu_times()
+                total += t.user + t.system
+        return total
     except ImportError:
+        return sum(_proc_cpu(p) for p in _descendants(pid))
+
+
+def _proc_cpu(pid: int) -> float:
+    try:
         fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
-        return (int(fields[11]) + int(fields[12])) / CLK_TCK
+    except OSError:
+        return 0.0
+    return (int(fields[11]) + int(fields[12])) / CLK_TCK
+
+
+def _descendants(pid: int) -> list[int]:
+    out, todo = [], [pid]
+    while todo:
+        p = todo.pop()
+        out.append(p)
+        for task in Path(f"/proc/{p}/task").glob("*/children"):
+            with contextlib.suppress(OSError):
+                todo += [int(c) for c in task.read_text().split()]
+    return out
 
 
 def get(url: str) -> str:

@@ -5,6 +5,9 @@ and the 3D-view snapshot."""
 from __future__ import annotations
 
 import asyncio
+import os
+import subprocess
+import sys
 import time
 
 import numpy as np
@@ -208,3 +211,56 @@ def test_settings_from_environment():
         Settings.from_env({"UVMS_PORT": "99999"})
     with pytest.raises(ValueError, match="UVMS_TELEMETRY_HZ"):
         Settings.from_env({"UVMS_TELEMETRY_HZ": "nan"})
+
+
+def _gone(pid: int) -> bool:
+    """No such process, or a zombie (nobody may reap it in a container)."""
+    try:
+        with open(f"/proc/{pid}/stat") as f:
+            return f.read().rsplit(")", 1)[1].split()[0] in ("Z", "X")
+    except OSError:
+        return True
+
+
+def test_stop_ends_the_physics_process_and_later_commands_are_unavailable():
+    e = Engine("pool-depth", start_paused=True)
+    e.start()
+    pid = e.pid
+    assert e.alive and pid != os.getpid() and not _gone(pid)
+    e.stop()
+    assert not e.alive
+    wait_for(lambda: _gone(pid), timeout=5)
+    with pytest.raises(CommandError) as exc:
+        e.submit("step", "step_n", 1).result(timeout=5)
+    assert exc.value.status == 503
+    assert e.events.since(0)[-1]["ok"] is False  # logged like any rejection
+
+
+def test_an_unknown_scenario_fails_at_construction():
+    with pytest.raises(CommandError) as exc:
+        Engine("no-such-scenario")
+    assert exc.value.status == 404
+
+
+def test_the_physics_process_exits_when_its_parent_dies():
+    code = (
+        "import os, sys\n"
+        "from backend.engine import Engine\n"
+        "if __name__ == '__main__':\n"
+        "    e = Engine('pool-depth')\n"
+        "    e.start()\n"
+        "    print(e.pid, flush=True)\n"
+        "    sys.stdin.read()\n"
+    )
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join(sys.path)}
+    parent = subprocess.Popen(
+        [sys.executable, "-c", code], stdin=subprocess.PIPE, stdout=subprocess.PIPE, env=env,
+        text=True,
+    )  # fmt: skip
+    try:
+        child = int(parent.stdout.readline())
+        assert not _gone(child)
+    finally:
+        parent.kill()
+        parent.wait(10)
+    wait_for(lambda: _gone(child), timeout=10)
