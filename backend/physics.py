@@ -15,6 +15,13 @@ the clock at the current step instead of racing to catch up. Changes of time sca
 resume, and resets re-anchor the deadlines too. `scale = None` runs steps back to back in ~5 ms
 chunks, checking for commands between steps.
 
+Waiting: the loop sleeps until `SPIN_S` before a deadline and busy-waits the rest, calling
+`sched_yield` so other processes still get the core. On a small VM a step that follows a 1 ms
+sleep costs ~3-5x a warm one (the vCPU idles, caches go cold): with the default `SPIN_S` of one
+period (never sleep at real time) tick p99 stays under 1 ms; `UVMS_PHYSICS_SPIN_S=0` sleeps
+the whole wait (less CPU, slower ticks). The process also asks for a higher priority
+(`UVMS_PHYSICS_NICE`, default -10; ignored without the privilege).
+
 Channels (both created by the parent):
 
 * commands: a duplex `Pipe`. The parent sends `Op`s (a session method or attribute name with
@@ -33,6 +40,7 @@ fork server, which exits when the engine's process does).
 
 from __future__ import annotations
 
+import contextlib
 import logging
 import os
 import pickle
@@ -56,6 +64,10 @@ HEALTH_WINDOW = 2000  # ticks in the sliding window of tick durations
 PARENT_CHECK_S = 0.5
 OUTBOX_LIMIT = 256 * 1024  # bytes waiting for the output pipe before messages are dropped
 LENGTH = struct.Struct("!I")
+# busy-wait this long before each deadline instead of sleeping (env UVMS_PHYSICS_SPIN_S)
+SPIN_S = float(os.environ.get("UVMS_PHYSICS_SPIN_S", "0.001"))
+# the physics process's niceness relative to its parent's, if allowed (env UVMS_PHYSICS_NICE)
+NICE = int(os.environ.get("UVMS_PHYSICS_NICE", "-10"))
 
 
 @dataclass(frozen=True, slots=True)
@@ -269,6 +281,7 @@ class Core:
         anchor_k = expect_k = s.k
         running, scale = s.running, s.time_scale
         next_parent_check = anchor_wall + PARENT_CHECK_S
+        spin = SPIN_S
         self._status_message(anchor_wall)
         while not self._stop:
             self._drain(conn)
@@ -297,7 +310,11 @@ class Core:
             period = self.dt / scale
             deadline = anchor_wall + (s.k - anchor_k) * period
             if now < deadline:
-                time.sleep(deadline - now)
+                if deadline - now > spin:
+                    time.sleep(deadline - now - spin)
+                else:  # the last stretch: busy-wait (the core stays warm), yielding to others
+                    while perf() < deadline:
+                        os.sched_yield()
                 continue
             if now - deadline > MAX_BEHIND_S:
                 self.health.resync()
@@ -412,6 +429,9 @@ def child_main(
     and as a new `os.getppid()` (our parent is the engine's process with "spawn", the fork
     server, which exits with it, with "forkserver")."""
     parent_pid = os.getppid()
+    if NICE:
+        with contextlib.suppress(OSError):  # lowering needs CAP_SYS_NICE; then run as is
+            os.nice(NICE)
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent stops us (Ctrl-C goes to both)
     logging.basicConfig(level=logging.INFO, format="%(levelname)s %(name)s: %(message)s")
     try:
