@@ -300,6 +300,7 @@ class Engine:
             with self._inline:
                 self._on_reply(core.apply(op), op, params, fut)
             return fut
+        bad: CommandError | None = None
         with self._lock:
             sent = self._conn is not None
             if sent:
@@ -309,8 +310,11 @@ class Engine:
                 except (OSError, ValueError):
                     self._pending.pop(op.id, None)
                     sent = False
-        if not sent:  # stopped, or the physics process died
-            err = _unavailable()
+                except Exception as exc:  # arguments that do not pickle
+                    self._pending.pop(op.id, None)
+                    sent, bad = False, CommandError(422, "validation_error", f"{name}: {exc}")
+        if not sent:  # stopped, the physics process died, or the arguments do not pickle
+            err = bad if bad is not None else _unavailable()
             if logged:
                 self.reject(name, err.status, err.error, err.message, params)
             fut.set_exception(err)
@@ -332,7 +336,7 @@ class Engine:
         seq = ev.next_seq()
         ev.append(
             event(
-                seq, name, False, self._status.sim_time, status=status, error=error,
+                seq, name, False, self.status.sim_time, status=status, error=error,
                 message=message, params=params,
             )
         )  # fmt: skip

@@ -333,7 +333,14 @@ class Core:
             if op == ("stop",):
                 self._stop = True
                 return
-            conn.send(self.apply(op))
+            reply = self.apply(op)
+            try:
+                conn.send(reply)
+            except OSError:
+                raise ParentGone from None
+            except Exception as exc:  # a result that does not pickle: a bug, reported as such
+                log.exception("reply to %s does not pickle", op.name)
+                conn.send(reply_for(op, reply[3], False, (500, "internal", f"{op.name}: {exc}")))
 
     def _tick(self, period: float | None, late: bool, frame_every: int | None) -> None:
         start = time.perf_counter()

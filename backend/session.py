@@ -1,8 +1,10 @@
 """A session: the plant(s) of the loaded scenario, the operator state, command application and
 the event log. Compare mode runs three copies in lockstep, one per controller.
 
-Only the physics thread calls the mutating methods (the engine routes every command through its
-queue); the event log has its own lock because rejections are logged from web threads.
+Only the physics loop calls the mutating methods (it runs in its own process, `backend.physics`,
+and the engine routes every command through its pipe). The engine keeps its event log in the
+web process; `EventLog` has a lock because commands and rejections are logged from several
+threads there.
 """
 
 from __future__ import annotations
@@ -84,7 +86,7 @@ class PlantView:
 
 @dataclass(frozen=True, slots=True)
 class ViewState:
-    """An immutable snapshot for the 3D view, swapped in by the physics thread."""
+    """An immutable snapshot for the 3D view, built by the physics loop (picklable)."""
 
     sim_time: float
     compare: bool
@@ -149,7 +151,7 @@ class EventLog:
 
 
 class Session:
-    """The plant(s) and the operator state. Mutators run on the physics thread only."""
+    """The plant(s) and the operator state. Mutators run in the physics loop only."""
 
     def __init__(self, scenario_name: str) -> None:
         self.events = EventLog()
@@ -233,7 +235,7 @@ class Session:
         for spec in specs:
             self._add(spec)
 
-    # commands (physics thread) ------------------------------------------------------------
+    # commands (physics loop) --------------------------------------------------------------
     def set_running(self, running: bool) -> dict:
         self.running = running
         self.version += 1

@@ -1,5 +1,5 @@
-"""Telemetry frames: built once per frame on the physics thread, encoded once per frame (JSON
-text or the binary layout of docs/api.md) on the asyncio loop, then fanned out."""
+"""Telemetry frames: built once per frame in the physics process, encoded once per frame (JSON
+text or the binary layout of docs/api.md) on the web process's asyncio loop, then fanned out."""
 
 from __future__ import annotations
 

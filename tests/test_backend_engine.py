@@ -264,3 +264,10 @@ def test_the_physics_process_exits_when_its_parent_dies():
         parent.kill()
         parent.wait(10)
     wait_for(lambda: _gone(child), timeout=10)
+
+
+def test_arguments_that_do_not_pickle_are_rejected_not_fatal(engine):
+    with pytest.raises(CommandError) as exc:
+        engine.submit("setpoints", "set_setpoints", depth=lambda: 1.0).result(timeout=5)
+    assert exc.value.status == 422 and engine.alive
+    assert ack(engine, "step", "step_n", 3)["ok"]
