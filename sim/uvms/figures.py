@@ -87,16 +87,22 @@ def run_figures(
     paths.append(_save(fig, out / "thrusters.png"))
 
     fig, (a1, a2, a3) = plt.subplots(3, 1, figsize=(9, 8), sharex=True)
+    peak = max(float(np.max(np.abs(d[f"joint_torque_{i}_Nm"]))) for i in range(1, 5))
     for i in range(1, 5):
         (line,) = a1.plot(t, d[f"joint_{i}_deg"], label=f"joint {i}")
         a1.plot(t, d[f"joint_target_{i}_deg"], ":", color=line.get_color())
         (line,) = a2.plot(t, d[f"joint_torque_{i}_Nm"], label=f"joint {i}")
-        a2.axhline(effort_limits[i - 1], color=line.get_color(), lw=0.5, ls="--")
-        a2.axhline(-effort_limits[i - 1], color=line.get_color(), lw=0.5, ls="--")
+        if effort_limits[i - 1] < 3.0 * peak:  # draw the limits only where they are in scale
+            a2.axhline(effort_limits[i - 1], color=line.get_color(), lw=0.5, ls="--")
+            a2.axhline(-effort_limits[i - 1], color=line.get_color(), lw=0.5, ls="--")
     for name in ("K", "M", "N"):
         a3.plot(t, d[f"coupling_{name}_Nm"], label=f"{name} (arm on vehicle)")
     a1.set(ylabel="angle [deg]", title="Manipulator: joint angles (targets dotted)")
-    a2.set(ylabel="torque [N·m]", title="Joint torques (effort limits dashed)")
+    limits = ", ".join(f"{x:g}" for x in effort_limits)
+    a2.set(
+        ylabel="torque [N·m]",
+        title=f"Joint torques (effort limits ±{limits} N·m, dashed when in scale)",
+    )
     a3.set(xlabel="time [s]", ylabel="moment [N·m]", title="Coupling moment on the vehicle")
     _grid(a1, a2, a3)
     paths.append(_save(fig, out / "arm.png"))
