@@ -2,7 +2,7 @@
 
 The engine builds a :class:`ViewFrame` (one :class:`PlantView` per plant: 1, or 3 in compare
 mode) from its own state; :class:`Viewer` polls ``get_frame()`` from its own daemon thread at
-``rate_hz`` and moves the scene. Nothing here runs in the physics thread, and importing this
+``rate_hz`` and moves the scene. Nothing here runs in the physics process, and importing this
 module does not import viser (the engine only needs the two dataclasses).
 
 Scene structure (viser's world is z-up; ours is NED, z down)::
