@@ -73,11 +73,6 @@ def test_added_mass_coriolis_does_no_work(params):
     for _ in range(10):
         nu = rng.normal(size=6)
         assert abs(nu @ hydro.added_mass_coriolis(m, nu)) < 1e-12
-        np.testing.assert_allclose(
-            hydro.added_mass_coriolis(m, nu),
-            hydro._added_mass_coriolis_py(m.tolist(), nu.tolist()),
-            atol=1e-12,
-        )
         d = hydro.damping_wrench(
             params.vehicle.linear_damping.as_array(),
             params.vehicle.quadratic_damping.as_array(),

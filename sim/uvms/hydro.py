@@ -76,20 +76,6 @@ def added_mass_coriolis(m_a_diag: np.ndarray, nu_r: np.ndarray) -> np.ndarray:
     return out
 
 
-def _added_mass_coriolis_py(m: list[float], n: list[float]) -> list[float]:
-    """Scalar fast path of :func:`added_mass_coriolis` on Python lists (same formula)."""
-    u, v, w, p, q, r = n
-    h0, h1, h2, h3, h4, h5 = m[0] * u, m[1] * v, m[2] * w, m[3] * p, m[4] * q, m[5] * r
-    return [
-        q * h2 - r * h1,
-        r * h0 - p * h2,
-        p * h1 - q * h0,
-        v * h2 - w * h1 + q * h5 - r * h4,
-        w * h0 - u * h2 + r * h3 - p * h5,
-        u * h1 - v * h0 + p * h4 - q * h3,
-    ]
-
-
 def damping_wrench(d_lin: np.ndarray, d_quad: np.ndarray, nu_r: np.ndarray) -> np.ndarray:
     """Damping force τ_D = (D_L + D_NL |ν_r|) ν_r (N, N m) on the vehicle.
 
