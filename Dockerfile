@@ -20,6 +20,7 @@ WORKDIR /app
 COPY pyproject.toml README.md ./
 COPY sim ./sim
 COPY backend ./backend
+COPY cli ./cli
 COPY docs ./docs
 RUN pip install --no-cache-dir -e .
 COPY --from=dashboard /app/frontend/dist ./frontend/dist

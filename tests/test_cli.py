@@ -10,7 +10,7 @@ from pathlib import Path
 
 import pytest
 
-from sim.cli import main
+from cli.main import main
 from sim.reduced.simulate import COLUMNS
 from sim.scenario import SCENARIO_DIR
 from sim.timeseries import read_csv
@@ -66,7 +66,7 @@ def test_run_scenario_file_through_console_script(tmp_path):
     scenario.write_text(text)
     out = tmp_path / "out"
     uvms = Path(sys.executable).with_name("uvms")
-    cmd = [str(uvms)] if uvms.exists() else [sys.executable, "-m", "sim.cli"]
+    cmd = [str(uvms)] if uvms.exists() else [sys.executable, "-m", "cli"]
     env = {**os.environ, "MPLBACKEND": "Agg"}
     res = subprocess.run(
         [*cmd, "run", str(scenario), "--controller", "asmc", "--out", str(out)],

@@ -51,7 +51,7 @@ export interface Backend {
   stop: () => Promise<void>;
 }
 
-/** Start `uvms serve` from the repo's .venv (or `python -m sim.cli serve`), wait for /healthz. */
+/** Start `uvms serve` from the repo's .venv (or `python -m cli serve`), wait for /healthz. */
 export async function startBackend(extraEnv: Record<string, string> = {}, fixedPort?: number): Promise<Backend> {
   if (!existsSync(join(FRONTEND, 'dist', 'index.html')))
     throw new Error('frontend/dist is missing: run `npm run build` before `npm run e2e`');
@@ -60,7 +60,7 @@ export async function startBackend(extraEnv: Record<string, string> = {}, fixedP
   const venvPy = join(REPO, '.venv', 'bin', 'python');
   const [cmd, args] = existsSync(venvUvms)
     ? [venvUvms, ['serve']]
-    : [existsSync(venvPy) ? venvPy : 'python3', ['-m', 'sim.cli', 'serve']];
+    : [existsSync(venvPy) ? venvPy : 'python3', ['-m', 'cli', 'serve']];
   let out = '';
   const proc = spawn(cmd, args, {
     cwd: REPO,

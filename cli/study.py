@@ -1,9 +1,10 @@
-"""`uvms` command line: run the paper study and scenario files.
+"""The study subcommands of `uvms`: the paper study and scenario files, on `sim` alone.
 
 uvms paper --out DIR        ASMC and NDO-ASMC on the paper scenario: CSV, figures, metrics
 uvms paper --json           the metrics JSON on stdout, nothing written
-uvms run SCENARIO --controller asmc|ndo-asmc --out DIR
-uvms serve                  the real-time console: API, dashboard, telemetry, 3D view
+uvms run SCENARIO --controller pid|asmc|ndo-asmc --out DIR
+uvms compare SCENARIO --out DIR
+uvms scenarios
 """
 
 from __future__ import annotations
@@ -18,7 +19,7 @@ from sim.control.channel import MODES
 from sim.reduced.figures import write_figures
 from sim.reduced.metrics import paper_claims, reduced_metrics
 from sim.reduced.simulate import COLUMNS, CONTROLLERS, ReducedRun, run_reduced
-from sim.scenario import SCENARIO_DIR, ReducedScenario, ScenarioError, load_scenario
+from sim.scenario import SCENARIO_DIR, ReducedScenario, load_scenario
 from sim.timeseries import write_csv
 
 
@@ -115,12 +116,6 @@ def cmd_scenarios(args: argparse.Namespace) -> int:
     return 0
 
 
-def cmd_serve(args: argparse.Namespace) -> int:
-    from backend.server import serve, settings_from_args
-
-    return serve(settings_from_args(args), args.log_level)
-
-
 def _finish(sc: ReducedScenario, controllers: Sequence[str], args: argparse.Namespace) -> int:
     runs = _run_reduced(sc, controllers)
     if args.json:
@@ -134,10 +129,8 @@ def _finish(sc: ReducedScenario, controllers: Sequence[str], args: argparse.Name
     return 0
 
 
-def build_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="uvms", description=__doc__.split("\n")[0])
-    sub = p.add_subparsers(dest="command", required=True)
-
+def register(sub: argparse._SubParsersAction) -> None:
+    """Add `paper`, `run`, `compare` and `scenarios` to the `uvms` parser."""
     pp = sub.add_parser("paper", help="reproduce the paper's simulation study (Figs 5-8)")
     pp.add_argument("--scenario", default="paper", help="scenario file or shipped name")
     g = pp.add_mutually_exclusive_group()
@@ -160,26 +153,3 @@ def build_parser() -> argparse.ArgumentParser:
 
     ps = sub.add_parser("scenarios", help="list the shipped scenarios")
     ps.set_defaults(func=cmd_scenarios)
-
-    from backend.server import add_arguments
-
-    pv = sub.add_parser("serve", help="run the real-time console (API, dashboard, 3D view)")
-    add_arguments(pv)
-    pv.set_defaults(func=cmd_serve)
-    return p
-
-
-def main(argv: Sequence[str] | None = None) -> int:
-    args = build_parser().parse_args(argv)
-    try:
-        return args.func(args)
-    except ScenarioError as exc:
-        print(f"uvms: scenario error:\n{exc}", file=sys.stderr)
-        return 2
-    except ValueError as exc:
-        print(f"uvms: {exc}", file=sys.stderr)
-        return 2
-
-
-if __name__ == "__main__":
-    sys.exit(main())

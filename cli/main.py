@@ -1,0 +1,40 @@
+"""`uvms` entry point: one parser, each subcommand group registered by its own module.
+
+uvms paper | run | compare | scenarios    studies on `sim` (cli/study.py)
+uvms serve                                the real-time console (cli/serve.py)
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from collections.abc import Sequence
+
+from cli import serve, study
+from sim.scenario import ScenarioError
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(
+        prog="uvms", description="UVMS console and simulator: paper study, scenarios, console"
+    )
+    sub = p.add_subparsers(dest="command", required=True)
+    for module in (study, serve):
+        module.register(sub)
+    return p
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    try:
+        return args.func(args)
+    except ScenarioError as exc:
+        print(f"uvms: scenario error:\n{exc}", file=sys.stderr)
+        return 2
+    except ValueError as exc:
+        print(f"uvms: {exc}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())
