@@ -12,7 +12,7 @@ from typing import Annotated, Any, Literal
 
 from pydantic import ConfigDict, Field, ValidationError, field_validator, model_validator
 
-from sim.expr import ExpressionError, compile_time_function
+from sim.expr import ExpressionError, TimeFunction, compile_time_function
 from sim.schema import NonPositive, Positive, Strict, read_toml
 
 SCENARIO_DIR = Path(str(resources.files("sim") / "scenarios"))
@@ -53,7 +53,7 @@ class TimeLoadSection(Strict):
     @classmethod
     def _valid_expression(cls, v: str) -> str:
         try:
-            compile_time_function(v)
+            TimeFunction(v)
         except ExpressionError as exc:
             raise ValueError(str(exc)) from None
         return v
@@ -62,6 +62,10 @@ class TimeLoadSection(Strict):
     def _ordered(self) -> TimeLoadSection:
         if self.t_off <= self.t_on:
             raise ValueError(f"t_off ({self.t_off}) must be after t_on ({self.t_on})")
+        try:  # defined and bounded over the window (sim.expr's interval enclosure)
+            compile_time_function(self.expression, self.t_on, self.t_off)
+        except ExpressionError as exc:
+            raise ValueError(f"expression: {exc}") from None
         return self
 
 

@@ -57,8 +57,8 @@ def model_of(sc: ReducedScenario) -> ReducedModel:
 
 def disturbance_of(sc: ReducedScenario) -> Callable[[float], float]:
     """k(t) in N·m: the scenario's expression inside [t_on, t_off], zero outside."""
-    f = compile_time_function(sc.disturbance.expression)
     t_on, t_off = sc.disturbance.t_on, sc.disturbance.t_off
+    f = compile_time_function(sc.disturbance.expression, t_on, t_off)
 
     def k(t: float) -> float:
         return f(t) if t_on <= t <= t_off else 0.0

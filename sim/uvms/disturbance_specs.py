@@ -10,7 +10,7 @@ from __future__ import annotations
 import math
 from typing import Annotated, Literal
 
-from pydantic import Field, field_validator, model_validator
+from pydantic import Field, ValidationInfo, field_validator, model_validator
 
 from sim.expr import ExpressionError, compile_time_function
 from sim.schema import NonNegative, Positive, Strict
@@ -26,7 +26,10 @@ from sim.uvms.disturbances import (
 
 Axis = Literal["X", "Y", "Z", "K", "M", "N"]
 Frame = Literal["body", "ned"]
-Load = Annotated[float, Field(ge=-500.0, le=500.0, description="N (X, Y, Z) or N·m (K, M, N)")]
+LOAD_LIMIT = 500.0  # N (X, Y, Z) or N·m (K, M, N): the largest load a request may ask for
+Load = Annotated[
+    float, Field(ge=-LOAD_LIMIT, le=LOAD_LIMIT, description="N (X, Y, Z) or N·m (K, M, N)")
+]
 Speed = Annotated[float, Field(ge=-5.0, le=5.0, description="m/s")]
 Vec3 = tuple[float, float, float]
 
@@ -58,16 +61,17 @@ class TimeFunctionSpec(_Spec):
 
     @field_validator("expression")
     @classmethod
-    def _valid(cls, v: str) -> str:
+    def _valid(cls, v: str, info: ValidationInfo) -> str:
+        """Defined, and within ±LOAD_LIMIT, at every t of the window (an interval enclosure,
+        not samples: `sim.expr`)."""
+        t_on = info.data.get("t_on", 0.0)
+        t_off = info.data.get("t_off")
         try:
-            f = compile_time_function(v)
-            for t in (1.0, 10.0, 100.0):
-                if abs(f(t)) > 500.0:
-                    raise ValueError(f"{v!r} exceeds 500 (N or N·m) at t = {t} s")
+            compile_time_function(
+                v, t_on, math.inf if t_off is None else max(t_off, t_on), LOAD_LIMIT
+            )
         except ExpressionError as exc:
             raise ValueError(str(exc)) from None
-        except (ArithmeticError, TypeError) as exc:
-            raise ValueError(f"{v!r} cannot be evaluated: {exc}") from None
         return v
 
 

@@ -212,7 +212,8 @@ class TimeFunctionLoad(_AxisLoad):
     ) -> None:
         super().__init__(axis, frame, t_on, t_off, id)
         self.expression = expression
-        self._f = compile_time_function(expression)
+        # defined and bounded over the window, or ExpressionError (sim.expr.TimeFunction.bounds)
+        self._f = compile_time_function(expression, t_on, t_off)
 
     def value(self, t: float) -> float:
         return self._f(t)
