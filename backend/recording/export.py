@@ -1,0 +1,334 @@
+"""Exports of a recorded session: CSV, Parquet, MCAP, MATLAB .mat. Each streams chunk by chunk
+from the store (a one-hour session is never in memory twice), over one segment or all, cut to a
+sim-time range `[t_from, t_to]` (seconds of `t_s`, applied within each segment).
+
+Tables (CSV, Parquet, .mat) have one row per plant per control tick and one column per signal
+(`segment`, `plant`, `depth_mode`, `heading_mode`, then `sim.uvms.simulation.RECORD_COLUMNS`,
+whose names carry their units: `_m`, `_deg`, `_N`, ...). CSV and Parquet add two text columns,
+`marker` (the notes of the operator markers) and `event` (`kind: summary` of every other event),
+filled on the first plant's row at or just after each one's time (the last row if later).
+Parquet also carries the session, segments (scenario, parameters, gains, seeds, version) and the
+full event list as JSON in its key-value metadata (`uvms.session`, `uvms.segments`,
+`uvms.events`).
+
+MCAP: one channel per signal group per plant (`/<plant>/<group>`, `jsonschema` schemas from
+`backend.recording.schema`, JSON messages with a `timestamp` {sec, nsec}), `/events` (shaped as
+`foxglove.Log`) and `/markers`, and metadata records `uvms.session` and `uvms.segment.<i>`. Log
+time = the segment's `base_ns` + `t_s` (monotonic over segments, see the store).
+
+.mat: a MATLAB v5 file, one top-level variable per column (`t_s`, `depth_m`, ...; `plant`,
+`depth_mode`, `heading_mode` are 1-based indices into the cell arrays `plant_names` and
+`mode_names`), the structs `markers` and `events` and `metadata`. MAT v5 writes each variable
+whole, so the export makes passes over the chunks, each collecting as many columns as fit in
+`MAT_BUDGET_BYTES` (128 MB: 44 columns of a one-hour single-plant session), and appends them:
+peak memory is about twice that budget, whatever the session's length, and an hour at 100 Hz
+takes two passes.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from collections.abc import Callable, Iterator
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pyarrow as pa
+import pyarrow.csv as pacsv
+import pyarrow.parquet as pq
+
+from backend.recording.schema import MODE_NAMES, SIGNALS
+from backend.recording.store import RecordingError, Segment, Store
+
+FORMATS = ("csv", "parquet", "mcap", "mat")
+SUFFIX = {"csv": ".csv", "parquet": ".parquet", "mcap": ".mcap", "mat": ".mat"}
+MAT_BUDGET_BYTES = 128 * 1024 * 1024
+PARQUET_ROW_GROUP = 100_000
+_MODES = pa.array(MODE_NAMES)
+
+
+@dataclass(frozen=True, slots=True)
+class Selection:
+    """What to export: a session, optionally one segment, a sim-time range."""
+
+    session: str
+    segment: int | None = None
+    t_from: float | None = None
+    t_to: float | None = None
+
+    def __post_init__(self) -> None:
+        for name in ("t_from", "t_to"):
+            v = getattr(self, name)
+            if v is not None and not math.isfinite(v):
+                raise RecordingError(422, f"{name}: must be a finite number of seconds")
+        if self.t_from is not None and self.t_to is not None and self.t_to < self.t_from:
+            raise RecordingError(422, f"to: {self.t_to} is before from {self.t_from}")
+
+
+# shared: batches with their segment's end flagged, and events assigned to rows --------------
+def _batches(store: Store, sel: Selection) -> Iterator[tuple[Segment, pa.RecordBatch, bool]]:
+    """(segment, batch, last batch of its segment) in order."""
+    prev: tuple[Segment, pa.RecordBatch] | None = None
+    for seg, batch in store.batches(sel.session, sel.segment, sel.t_from, sel.t_to):
+        if prev is not None:
+            yield prev[0], prev[1], prev[0].idx != seg.idx
+        prev = (seg, batch)
+    if prev is not None:
+        yield prev[0], prev[1], True
+
+
+class _Annotator:
+    """Places each event on a row: the first plant's first row at or after its time."""
+
+    def __init__(self, events: list[dict[str, Any]]) -> None:
+        self.by_seg: dict[int, list[dict[str, Any]]] = {}
+        for e in events:
+            self.by_seg.setdefault(e["segment"], []).append(e)
+
+    def take(self, seg: int, t_last: float, last: bool) -> list[dict[str, Any]]:
+        """The segment's pending events up to `t_last` (all of them at the segment's end)."""
+        pending = self.by_seg.get(seg, [])
+        n = len(pending) if last else sum(1 for e in pending if e["sim_time"] <= t_last)
+        out, self.by_seg[seg] = pending[:n], pending[n:]
+        return out
+
+    def columns(self, seg: int, batch: pa.RecordBatch, last: bool) -> tuple[pa.Array, pa.Array]:
+        n = batch.num_rows
+        t = batch.column("t_s").to_numpy()
+        first = np.flatnonzero(batch.column("plant").to_numpy() == 0)
+        marker: list[str | None] = [None] * n
+        other: list[str | None] = [None] * n
+        for e in self.take(seg, float(t[-1]), last):
+            k = int(np.searchsorted(t[first], e["sim_time"], "left"))
+            row = int(first[min(k, len(first) - 1)])
+            text = e["summary"] if e["kind"] == "marker" else f"{e['kind']}: {e['summary']}"
+            col = marker if e["kind"] == "marker" else other
+            col[row] = text if col[row] is None else f"{col[row]}; {text}"
+        return pa.array(marker, pa.string()), pa.array(other, pa.string())
+
+
+def _table(seg: Segment, batch: pa.RecordBatch, ann: _Annotator, last: bool) -> pa.Table:
+    """A stored batch as the export table: codes to names, events as text columns."""
+    n = batch.num_rows
+    plants = pa.array(seg.plants)
+    marker, event = ann.columns(seg.idx, batch, last)
+    cols = {
+        "segment": pa.array(np.full(n, seg.idx, dtype=np.int16)),
+        "plant": plants.take(batch.column("plant")),
+        "depth_mode": _MODES.take(batch.column("depth_mode")),
+        "heading_mode": _MODES.take(batch.column("heading_mode")),
+    }
+    cols.update({c: batch.column(c) for c in SIGNALS})
+    cols["marker"], cols["event"] = marker, event
+    return pa.table(cols)
+
+
+def _metadata(store: Store, sel: Selection) -> dict[str, Any]:
+    session = store.session(sel.session)
+    segs = [s.to_dict() for s in store.segments(session["id"])]
+    if sel.segment is not None:
+        segs = [s for s in segs if s["idx"] == sel.segment]
+    return {
+        "session": session,
+        "segments": segs,
+        "range": {"segment": sel.segment, "from": sel.t_from, "to": sel.t_to},
+    }
+
+
+def _events(store: Store, sel: Selection) -> list[dict[str, Any]]:
+    return store.events(sel.session, sel.segment, sel.t_from, sel.t_to)
+
+
+# CSV -----------------------------------------------------------------------------------------
+def export_csv(store: Store, sel: Selection, out: Path) -> int:
+    ann = _Annotator(_events(store, sel))
+    rows = 0
+    writer: pacsv.CSVWriter | None = None
+    with open(out, "wb") as f:
+        for seg, batch, last in _batches(store, sel):
+            table = _table(seg, batch, ann, last)
+            if writer is None:
+                writer = pacsv.CSVWriter(f, table.schema)
+            writer.write_table(table)
+            rows += table.num_rows
+        if writer is None:
+            raise RecordingError(404, "range: no recorded rows in the selection")
+        writer.close()
+    return rows
+
+
+# Parquet -------------------------------------------------------------------------------------
+def export_parquet(store: Store, sel: Selection, out: Path) -> int:
+    ann = _Annotator(events := _events(store, sel))
+    meta = _metadata(store, sel)
+    kv = {
+        "uvms.session": json.dumps(meta["session"]),
+        "uvms.segments": json.dumps(meta["segments"]),
+        "uvms.range": json.dumps(meta["range"]),
+        "uvms.events": json.dumps(events),
+    }
+    writer: pq.ParquetWriter | None = None
+    pending: list[pa.Table] = []
+    rows = pend = 0
+    for seg, batch, last in _batches(store, sel):
+        table = _table(seg, batch, ann, last)
+        if writer is None:
+            schema = table.schema.with_metadata(kv)
+            writer = pq.ParquetWriter(out, schema, compression="zstd")
+        pending.append(table.replace_schema_metadata(kv))
+        pend += table.num_rows
+        if pend >= PARQUET_ROW_GROUP:
+            writer.write_table(pa.concat_tables(pending), row_group_size=pend)
+            rows, pending, pend = rows + pend, [], 0
+    if writer is None:
+        raise RecordingError(404, "range: no recorded rows in the selection")
+    if pending:
+        writer.write_table(pa.concat_tables(pending), row_group_size=pend)
+        rows += pend
+    writer.close()
+    return rows
+
+
+# MCAP ----------------------------------------------------------------------------------------
+def export_mcap(store: Store, sel: Selection, out: Path) -> int:
+    import foxglove
+    from foxglove.mcap import MCAPWriteOptions
+
+    from backend.recording.channels import SessionChannels
+
+    meta = _metadata(store, sel)
+    bases = {s["idx"]: s["base_ns"] for s in meta["segments"]}
+    ann = _Annotator(_events(store, sel))
+    ctx = foxglove.Context()
+    options = MCAPWriteOptions(compression_threads=0, profile="")
+    writer = foxglove.open_mcap(out, allow_overwrite=True, context=ctx, writer_options=options)
+    rows = 0
+    try:
+        writer.write_metadata("uvms.session", _str_dict(meta["session"]))
+        for s in meta["segments"]:
+            writer.write_metadata(f"uvms.segment.{s['idx']}", _str_dict(s))
+        chans = SessionChannels(ctx)
+
+        def events(seg: int, t_last: float, last: bool) -> None:
+            for e in ann.take(seg, t_last, last):
+                chans.log_event(e, bases[seg] + round(e["sim_time"] * 1e9))
+
+        for seg, batch, last in _batches(store, sel):
+            t = batch.column("t_s").to_numpy()
+            events(seg.idx, float(t[-1]), False)
+            values = np.column_stack([batch.column(c).to_numpy() for c in SIGNALS]).tolist()
+            ns = (seg.base_ns + np.round(t * 1e9).astype(np.int64)).tolist()
+            slots = batch.column("plant").to_numpy().tolist()
+            dms = batch.column("depth_mode").to_numpy().tolist()
+            hms = batch.column("heading_mode").to_numpy().tolist()
+            for i, row in enumerate(values):
+                chans.log_tick(seg.idx, ns[i], (seg.plants[slots[i]],), ((dms[i], hms[i]),), (row,))
+            rows += batch.num_rows
+            if last:
+                events(seg.idx, float(t[-1]), True)
+    finally:
+        writer.close()
+    if not rows:
+        raise RecordingError(404, "range: no recorded rows in the selection")
+    return rows
+
+
+def _str_dict(d: dict[str, Any]) -> dict[str, str]:
+    """MCAP metadata values are strings: JSON for anything that is not one."""
+    return {k: v if isinstance(v, str) else json.dumps(v) for k, v in d.items()}
+
+
+# MATLAB --------------------------------------------------------------------------------------
+def export_mat(
+    store: Store, sel: Selection, out: Path, budget_bytes: int = MAT_BUDGET_BYTES
+) -> int:
+    from scipy.io import savemat
+
+    meta = _metadata(store, sel)
+    names: list[str] = []
+    for s in meta["segments"]:
+        names += [p for p in s["plants"] if p not in names]
+    slot_index = {s["idx"]: np.array([names.index(p) + 1 for p in s["plants"]], np.int16)
+                  for s in meta["segments"]}  # fmt: skip
+    n_rows = max(1, store.row_count(sel.session, sel.segment, sel.t_from, sel.t_to))
+    per_pass = max(1, budget_bytes // (8 * n_rows))
+    columns = ["segment", "plant", "depth_mode", "heading_mode", *SIGNALS]
+    rows = 0
+    with open(out, "wb") as f:
+        # savemat on an open file writes the header only at offset 0: later calls append
+        def put(variables: dict[str, Any]) -> None:
+            savemat(f, variables, do_compression=False, oned_as="column")
+
+        for start in range(0, len(columns), per_pass):
+            part = columns[start : start + per_pass]
+            got: dict[str, list[np.ndarray]] = {c: [] for c in part}
+            for seg, batch, _ in _batches(store, sel):
+                for c in part:
+                    if c == "segment":
+                        arr = np.full(batch.num_rows, seg.idx, np.int16)
+                    elif c == "plant":
+                        arr = slot_index[seg.idx][batch.column("plant").to_numpy()]
+                    elif c in ("depth_mode", "heading_mode"):
+                        arr = batch.column(c).to_numpy().astype(np.int8) + 1
+                    else:
+                        arr = batch.column(c).to_numpy()
+                    got[c].append(arr)
+            if not got[part[0]]:
+                raise RecordingError(404, "range: no recorded rows in the selection")
+            for c in part:
+                arr = np.concatenate(got.pop(c))
+                rows = len(arr)
+                put({c: arr})
+                del arr
+        events = _events(store, sel)
+        markers = [e for e in events if e["kind"] == "marker"]
+        others = [e for e in events if e["kind"] != "marker"]
+        put(
+            {
+                "plant_names": np.array(names, dtype=object),
+                "mode_names": np.array(MODE_NAMES, dtype=object),
+                "markers": _mat_struct(markers, {"note": "summary"}),
+                "events": _mat_struct(others, {"kind": "kind", "summary": "summary"}),
+                "metadata": {k: json.dumps(v) for k, v in meta.items()},
+            }
+        )
+    return rows
+
+
+def _mat_struct(events: list[dict[str, Any]], text: dict[str, str]) -> dict[str, Any]:
+    out: dict[str, Any] = {
+        "segment": np.array([e["segment"] for e in events], dtype=np.float64),
+        "t_s": np.array([e["sim_time"] for e in events], dtype=np.float64),
+    }
+    for field, key in text.items():
+        out[field] = np.array([e[key] for e in events], dtype=object)
+    out["data"] = np.array([json.dumps(e["data"]) for e in events], dtype=object)
+    return out
+
+
+EXPORTERS: dict[str, Callable[[Store, Selection, Path], int]] = {
+    "csv": export_csv,
+    "parquet": export_parquet,
+    "mcap": export_mcap,
+    "mat": export_mat,
+}
+
+
+def export(store: Store, fmt: str, sel: Selection, out: Path | str | None = None) -> Path:
+    """Export `sel` to `out` (default `<session id>.<ext>` in the working directory)."""
+    if fmt not in EXPORTERS:
+        raise RecordingError(422, f"format: choose one of {', '.join(FORMATS)} (got {fmt!r})")
+    sid = store.resolve(sel.session)
+    sel = Selection(sid, sel.segment, sel.t_from, sel.t_to)
+    path = Path(out) if out is not None else Path(f"{sid}{SUFFIX[fmt]}")
+    if path.is_dir():
+        path = path / f"{sid}{SUFFIX[fmt]}"
+    tmp = path.with_name(path.name + ".part")
+    try:
+        EXPORTERS[fmt](store, sel, tmp)
+        tmp.replace(path)
+    finally:
+        tmp.unlink(missing_ok=True)
+    return path

@@ -1,0 +1,137 @@
+"""What a recording holds, column by column: one source for the stored layout, the exports'
+column names and the MCAP / Foxglove channels.
+
+A stored row is one plant at one control tick: `plant` (the plant's slot in its segment),
+`depth_mode` and `heading_mode` (codes into `MODES`), then every column of
+`sim.uvms.simulation.RECORD_COLUMNS` as float64 (SI, angles in degrees; each name carries its
+unit, see docs/api.md). Compare mode has three slots per tick, one plant otherwise.
+
+Signal groups split the columns for MCAP and the Foxglove live server (one channel per group
+per plant, `/<slot>/<group>`); `t_s` is in every group's message.
+"""
+
+from __future__ import annotations
+
+import json
+from typing import Any
+
+import pyarrow as pa
+
+from sim.control.channel import MODES
+from sim.uvms.simulation import RECORD_COLUMNS
+
+SIGNALS: tuple[str, ...] = RECORD_COLUMNS  # t_s first
+CODE_COLUMNS: tuple[str, ...] = ("plant", "depth_mode", "heading_mode")  # int8
+MODE_NAMES: tuple[str, ...] = tuple(MODES)
+SINGLE_SLOT = "vehicle"  # the one plant of a segment outside compare mode
+
+ARROW_SCHEMA = pa.schema(
+    [pa.field(c, pa.int8()) for c in CODE_COLUMNS] + [pa.field(c, pa.float64()) for c in SIGNALS]
+)
+
+# group -> the column-name prefixes (or exact names) it takes, in this order of precedence
+_GROUP_RULES: tuple[tuple[str, tuple[str, ...]], ...] = (
+    ("thrusters", ("thrust_", "sat_")),
+    ("arm", ("joint_",)),
+    ("coupling", ("coupling_",)),
+    ("disturbance", ("dist_", "current_")),
+    ("depth", ("depth_", "w_", "tau_z_N", "sigma_depth", "j_hat_depth", "k_hat_depth",
+               "k_true_depth")),
+    ("heading", ("heading_", "r_dps", "tau_n_Nm", "sigma_heading", "j_hat_heading",
+                 "k_hat_heading", "k_true_heading")),
+    ("motion", ("roll_", "pitch_", "north_", "east_", "u_", "v_", "surge_", "tau_x_N",
+                "tau_k_Nm")),
+)  # fmt: skip
+
+
+def _groups() -> dict[str, tuple[str, ...]]:
+    out: dict[str, list[str]] = {g: [] for g, _ in _GROUP_RULES}
+    for col in SIGNALS[1:]:
+        group = next((g for g, pre in _GROUP_RULES if col.startswith(pre)), None)
+        if group is None:
+            raise AssertionError(f"recording: column {col!r} is in no signal group")
+        out[group].append(col)
+    return {g: tuple(cols) for g, cols in out.items()}
+
+
+GROUPS: dict[str, tuple[str, ...]] = _groups()
+
+
+def slot_names(labels: list[str] | tuple[str, ...], compare: bool) -> list[str]:
+    """Stable names of a segment's plants: the controller in compare mode, `vehicle` else (a
+    single plant's label changes with its controller; the mode is in every row)."""
+    return list(labels) if compare else [SINGLE_SLOT] * len(labels)
+
+
+def unit_of(column: str) -> str:
+    """The unit a column's name carries (`_m`, `_deg`, ...); '' for flags and sliding
+    variables."""
+    for suffix, unit in (("_Nm", "N*m"), ("_mps", "m/s"), ("_dps", "deg/s"), ("_deg", "deg"),
+                         ("_N", "N"), ("_m", "m"), ("_s", "s")):  # fmt: skip
+        if column.endswith(suffix):
+            return unit
+    return ""
+
+
+_TIMESTAMP = {
+    "type": "object",
+    "title": "time",
+    "properties": {"sec": {"type": "integer", "minimum": 0}, "nsec": {"type": "integer"}},
+    "required": ["sec", "nsec"],
+}
+
+
+def group_json_schema(group: str) -> dict[str, Any]:
+    """The JSON Schema of one signal group's messages (MCAP `jsonschema` encoding)."""
+    props: dict[str, Any] = {
+        "timestamp": {**_TIMESTAMP, "description": "segment base time + t_s"},
+        "segment": {"type": "integer"},
+        "plant": {"type": "string"},
+        "depth_mode": {"enum": list(MODE_NAMES)},
+        "heading_mode": {"enum": list(MODE_NAMES)},
+        "t_s": {"type": "number", "description": "sim time in the segment, s"},
+    }
+    for col in GROUPS[group]:
+        props[col] = {"type": ["number", "null"], "description": unit_of(col) or "1"}
+    return {
+        "title": f"uvms.{group}",
+        "type": "object",
+        "properties": props,
+        "required": list(props),
+    }
+
+
+EVENT_JSON_SCHEMA: dict[str, Any] = {
+    "title": "foxglove.Log",
+    "description": "An event of the session: command (applied or rejected), disturbance, "
+    "controller switch, alert, marker. Shaped as foxglove.Log so a Log panel shows it.",
+    "type": "object",
+    "properties": {
+        "timestamp": _TIMESTAMP,
+        "level": {"type": "integer", "description": "2 info, 3 warning (rejected command)"},
+        "message": {"type": "string"},
+        "name": {"type": "string", "description": "event kind"},
+        "file": {"type": "string"},
+        "line": {"type": "integer"},
+        "segment": {"type": "integer"},
+        "t_s": {"type": "number"},
+        "data": {"type": "string", "description": "the event as JSON"},
+    },
+    "required": ["timestamp", "level", "message", "name", "segment", "t_s", "data"],
+}
+
+MARKER_JSON_SCHEMA: dict[str, Any] = {
+    "title": "uvms.Marker",
+    "type": "object",
+    "properties": {
+        "timestamp": _TIMESTAMP,
+        "segment": {"type": "integer"},
+        "t_s": {"type": "number"},
+        "note": {"type": "string"},
+    },
+    "required": ["timestamp", "segment", "t_s", "note"],
+}
+
+
+def schema_bytes(schema: dict[str, Any]) -> bytes:
+    return json.dumps(schema, separators=(",", ":")).encode()
