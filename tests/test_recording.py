@@ -1,0 +1,338 @@
+"""Recorded sessions: storage, crash recovery, and every export read back with the format's own
+library (pandas, pyarrow, the mcap reader, scipy.io.loadmat) and compared with the rows fed."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import textwrap
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from backend.recording.export import Selection, export
+from backend.recording.schema import GROUPS, SIGNALS
+from backend.recording.store import RecordingError, Store
+from backend.recording.synthetic import COMPARE_LABELS, write_segment
+from backend.recording.writer import Recorder
+
+REPO = Path(__file__).resolve().parents[1]
+MARKERS_0 = [(1.234, "first marker"), (2.5, "second, with a comma")]
+MARKERS_1 = [(0.75, "in compare")]
+
+
+@pytest.fixture(scope="module")
+def recorded(tmp_path_factory):
+    """A finished session: a single-plant segment (3 s) and a compare segment (2 s)."""
+    root = tmp_path_factory.mktemp("rec")
+    rec = Recorder(root)
+    sid = rec.start_session(name="test run", version="test")
+    seg0 = write_segment(rec, 3.0, markers=MARKERS_0)
+    seg1 = write_segment(rec, 2.0, compare=True, reason="compare", markers=MARKERS_1)
+    rec.close()
+    assert rec.error is None
+    return root, sid, [np.array(seg0), np.array(seg1)]
+
+
+def expected_table(fed: list[np.ndarray], t_from=None, t_to=None) -> np.ndarray:
+    """Rows fed, as the exports order them: segment, tick, plant; cut to the range."""
+    out = []
+    for arr in fed:
+        t = arr[:, 0, 0]
+        keep = np.ones(len(t), bool)
+        if t_from is not None:
+            keep &= t >= t_from
+        if t_to is not None:
+            keep &= t <= t_to
+        out.append(arr[keep].reshape(-1, arr.shape[2]))
+    return np.concatenate(out)
+
+
+def plant_labels(fed: list[np.ndarray]) -> list[str]:
+    out = []
+    for arr, labels in zip(fed, (["vehicle"], list(COMPARE_LABELS)), strict=True):
+        out += labels * arr.shape[0]
+    return out
+
+
+def test_signal_groups_partition_the_recorded_columns():
+    cols = [c for g in GROUPS.values() for c in g]
+    assert sorted(cols) == sorted(SIGNALS[1:])
+    assert len(cols) == len(set(cols))
+
+
+def test_index_lists_the_session_with_its_segments_markers_and_controllers(recorded):
+    root, sid, _ = recorded
+    with Store(root) as st:
+        (s,) = st.sessions()
+        assert s["id"] == sid and s["name"] == "test run" and s["status"] == "complete"
+        assert s["segments"] == 2 and s["markers"] == 3 and s["rows"] == 300 + 200 * 3
+        assert s["controllers"] == ["asmc", "ndo-asmc", "pid"] and s["bytes"] > 0
+        assert st.sessions(controller="pid")[0]["id"] == sid
+        assert st.sessions(scenario="sea") == []
+        assert st.sessions(since=time.time() + 60) == []
+        assert st.resolve("latest") == sid == st.resolve(sid[:12])
+        with pytest.raises(RecordingError, match="no recording"):
+            st.resolve("nope")
+        segs = st.segments(sid)
+        assert [g.reason for g in segs] == ["start", "compare"]
+        assert segs[1].plants == list(COMPARE_LABELS) and segs[0].plants == ["vehicle"]
+        assert segs[1].base_ns > segs[0].base_ns + 2.99e9  # exports' time axis is monotonic
+        kinds = [e["kind"] for e in st.events(sid, segment=0)]
+        assert kinds.count("marker") == 2 and "rejected" in kinds and "command" in kinds
+
+
+def test_csv_round_trips_through_pandas(recorded, tmp_path):
+    import pandas as pd
+
+    root, _, fed = recorded
+    with Store(root) as st:
+        path = export(st, "csv", Selection("latest"), tmp_path / "s.csv")
+    df = pd.read_csv(path)
+    assert list(df.columns[:4]) == ["segment", "plant", "depth_mode", "heading_mode"]
+    np.testing.assert_array_equal(df[list(SIGNALS)].to_numpy(), expected_table(fed))
+    assert df["plant"].tolist() == plant_labels(fed)
+    _check_markers_in_table(df, fed)
+
+
+def _check_markers_in_table(df, fed) -> None:
+    notes = df["marker"].dropna()
+    got = sorted(notes.tolist())
+    assert got == sorted(n for _, n in MARKERS_0 + MARKERS_1)
+    for seg, markers in ((0, MARKERS_0), (1, MARKERS_1)):
+        for t, note in markers:
+            row = df[(df["marker"] == note)].iloc[0]
+            assert row["segment"] == seg and t <= row["t_s"] < t + 0.011
+    assert df["event"].dropna().str.contains("rejected: setpoints").sum() == 2
+
+
+def test_parquet_round_trips_with_its_metadata(recorded, tmp_path):
+    import pyarrow.parquet as pq
+
+    root, sid, fed = recorded
+    with Store(root) as st:
+        path = export(st, "parquet", Selection(sid), tmp_path / "s.parquet")
+    table = pq.read_table(path)
+    got = np.column_stack([table.column(c).to_numpy() for c in SIGNALS])
+    np.testing.assert_array_equal(got, expected_table(fed))
+    meta = table.schema.metadata
+    session = json.loads(meta[b"uvms.session"])
+    segments = json.loads(meta[b"uvms.segments"])
+    events = json.loads(meta[b"uvms.events"])
+    assert session["id"] == sid and session["version"] == "test"
+    assert segments[0]["meta"] == {"scenario": "pool-depth", "seed": 7}
+    assert sum(e["kind"] == "marker" for e in events) == 3
+    _check_markers_in_table(table.to_pandas(), fed)
+
+
+def test_mcap_round_trips_through_the_mcap_reader(recorded, tmp_path):
+    from mcap.reader import make_reader
+
+    root, sid, fed = recorded
+    with Store(root) as st:
+        path = export(st, "mcap", Selection(sid), tmp_path / "s.mcap")
+        segs = st.segments(sid)
+    with open(path, "rb") as f:
+        reader = make_reader(f)
+        summary = reader.get_summary()
+        schemas = {s.id: s for s in summary.schemas.values()}
+        for ch in summary.channels.values():
+            assert ch.message_encoding == "json"
+            assert schemas[ch.schema_id].encoding == "jsonschema"
+        meta = {m.name: m.metadata for m in reader.iter_metadata()}
+        assert meta["uvms.session"]["id"] == sid and "uvms.segment.1" in meta
+        rows: dict[tuple[int, str, float], dict] = {}
+        markers = []
+        times = []
+        for _, ch, msg in reader.iter_messages(log_time_order=False):
+            body = json.loads(msg.data)
+            ts = body["timestamp"]
+            assert ts["sec"] * 1_000_000_000 + ts["nsec"] == msg.log_time
+            if ch.topic == "/markers":
+                markers.append((body["segment"], body["t_s"], body["note"]))
+                continue
+            if ch.topic == "/events":
+                continue
+            plant, group = ch.topic.strip("/").split("/")
+            assert body["plant"] == plant
+            base = segs[body["segment"]].base_ns
+            assert msg.log_time == base + round(body["t_s"] * 1e9)
+            times.append(msg.log_time)
+            key = (body["segment"], plant, body["t_s"])
+            rows.setdefault(key, {}).update({c: body[c] for c in GROUPS[group]})
+    expected = expected_table(fed)
+    labels = plant_labels(fed)
+    segments = [0] * (len(fed[0])) + [1] * (len(fed[1]) * 3)
+    got = np.array(
+        [
+            [t] + [np.nan if (v := rows[(s, p, t)][c]) is None else v for c in SIGNALS[1:]]
+            for s, p, t in zip(segments, labels, expected[:, 0], strict=True)
+        ]
+    )
+    nonfinite = ~np.isfinite(expected)  # JSON null: NaN and inf both read back as NaN
+    np.testing.assert_array_equal(got[~nonfinite], expected[~nonfinite])
+    assert np.isnan(got[nonfinite]).all() and nonfinite.sum() == 4  # 2 per segment
+    assert sorted(markers) == sorted(
+        [(0, t, n) for t, n in MARKERS_0] + [(1, t, n) for t, n in MARKERS_1]
+    )
+
+
+def test_mat_round_trips_through_loadmat(recorded, tmp_path):
+    from scipy.io import loadmat
+
+    root, sid, fed = recorded
+    with Store(root) as st:
+        path = export(st, "mat", Selection(sid), tmp_path / "s.mat")
+    m = loadmat(path, squeeze_me=True)
+    got = np.column_stack([m[c] for c in SIGNALS])
+    np.testing.assert_array_equal(got, expected_table(fed))
+    names = list(m["plant_names"])
+    assert [names[i - 1] for i in m["plant"]] == plant_labels(fed)
+    assert list(m["mode_names"][m["depth_mode"][:3] - 1]) == ["ndo-asmc"] * 3
+    mk = m["markers"]
+    assert sorted(mk["note"].item()) == sorted(n for _, n in MARKERS_0 + MARKERS_1)
+    assert json.loads(str(m["metadata"]["session"].item()))["id"] == sid
+
+
+def test_mat_export_in_several_passes_matches_one_pass(recorded, tmp_path):
+    from scipy.io import loadmat
+
+    from backend.recording.export import export_mat
+
+    root, sid, fed = recorded
+    with Store(root) as st:
+        export_mat(st, Selection(sid), tmp_path / "small.mat", budget_bytes=1)  # 1 column a pass
+    m = loadmat(tmp_path / "small.mat", squeeze_me=True)
+    np.testing.assert_array_equal(np.column_stack([m[c] for c in SIGNALS]), expected_table(fed))
+
+
+@pytest.mark.parametrize("fmt", ["csv", "parquet", "mat"])
+def test_a_time_range_exports_just_that_range(recorded, tmp_path, fmt):
+    import pyarrow.parquet as pq
+    from scipy.io import loadmat
+
+    root, sid, fed = recorded
+    sel = Selection(sid, t_from=0.5, t_to=1.255)
+    with Store(root) as st:
+        path = export(st, fmt, sel, tmp_path / f"r.{fmt}")
+    if fmt == "csv":
+        import pandas as pd
+
+        got = pd.read_csv(path)[list(SIGNALS)].to_numpy()
+    elif fmt == "parquet":
+        t = pq.read_table(path)
+        got = np.column_stack([t.column(c).to_numpy() for c in SIGNALS])
+    else:
+        m = loadmat(path, squeeze_me=True)
+        got = np.column_stack([m[c] for c in SIGNALS])
+    want = expected_table(fed, 0.5, 1.255)
+    assert got[:, 0].min() >= 0.5 and got[:, 0].max() <= 1.255
+    np.testing.assert_array_equal(got, want)
+
+
+def test_a_bad_range_or_format_is_a_clear_error(recorded, tmp_path):
+    root, sid, _ = recorded
+    with Store(root) as st:
+        with pytest.raises(RecordingError, match="before from"):
+            export(st, "csv", Selection(sid, t_from=2.0, t_to=1.0), tmp_path / "x.csv")
+        with pytest.raises(RecordingError, match="format: choose"):
+            export(st, "xlsx", Selection(sid), tmp_path / "x.xlsx")
+        with pytest.raises(RecordingError, match="no recorded rows"):
+            export(st, "parquet", Selection(sid, t_from=100.0), tmp_path / "x.parquet")
+        assert not (tmp_path / "x.parquet").exists()
+
+
+def test_rename_notes_and_delete(tmp_path):
+    rec = Recorder(tmp_path)
+    sid = rec.start_session()
+    write_segment(rec, 0.5)
+    assert rec.sync()
+    with Store(tmp_path) as st:
+        with pytest.raises(RecordingError, match="being recorded"):
+            st.delete(sid)
+        assert st.update(sid, name="dive 3", notes="jets on")["name"] == "dive 3"
+        rec.close()
+        assert st.session(sid)["notes"] == "jets on"
+        st.delete(sid)
+        assert st.sessions() == [] and not (tmp_path / sid).exists()
+
+
+def test_the_live_session_is_readable_while_it_is_written(tmp_path):
+    rec = Recorder(tmp_path, flush_s=0.05)
+    sid = rec.start_session()
+    fed = write_segment(rec, 1.0, nonfinite=False)
+    assert rec.sync()
+    with Store(tmp_path) as st:
+        assert st.session(sid)["status"] == "recording"
+        assert st.recover() == []  # a live writer is not "cut short"
+        rows = sum(b.num_rows for _, b in st.batches(sid))
+        assert rows == len(fed)
+        path = export(st, "parquet", Selection(sid), tmp_path / "live.parquet")
+        assert path.stat().st_size > 0
+    rec.close()
+
+
+WRITER = textwrap.dedent(
+    """
+    import sys, time
+    from backend.recording.synthetic import row_values
+    from backend.recording.writer import Recorder
+    rec = Recorder(sys.argv[1])
+    rec.start_session()
+    rec.begin_segment("pool-depth", ["asmc"], False)
+    start = time.monotonic()
+    k = 0
+    while True:  # 100 Hz of sim time at 1x, until killed
+        t = k / 100.0
+        rec.rows([("asmc", {"depth": "asmc", "heading": "asmc"}, row_values(t, 0))])
+        print(t, flush=True)
+        k += 1
+        time.sleep(max(0.0, start + k / 100.0 - time.monotonic()))
+    """
+)
+
+
+def test_a_writer_killed_with_sigkill_leaves_a_readable_session_missing_under_a_second(
+    tmp_path,
+):
+    env = {**os.environ, "PYTHONPATH": str(REPO)}
+    proc = subprocess.Popen(
+        [sys.executable, "-c", WRITER, str(tmp_path)], stdout=subprocess.PIPE, env=env, text=True
+    )
+    last = 0.0
+    try:
+        for line in proc.stdout:
+            last = float(line)
+            if last >= 2.37:
+                break
+        proc.send_signal(signal.SIGKILL)
+        proc.wait(10)
+        for line in proc.stdout.read().split():  # printed before the kill, not yet read
+            last = float(line)
+    finally:
+        proc.kill()
+    with Store(tmp_path) as st:
+        (s,) = st.sessions()
+        assert s["status"] == "cut_short"
+        t = np.concatenate([b.column("t_s").to_numpy() for _, b in st.batches(s["id"])])
+    assert t[0] == 0.0 and np.all(np.diff(t) > 0)
+    assert last - t[-1] <= 1.0, f"lost {last - t[-1]:.2f} s of {last:.2f} s"
+    np.testing.assert_allclose(np.diff(t), 0.01)  # nothing missing before the cut
+
+
+def test_segment_metadata_from_a_live_session():
+    from backend.recording.meta import segment_meta, software_version
+    from backend.session import Session
+
+    s = Session("pool-depth")
+    meta = segment_meta(s)
+    json.dumps(meta, allow_nan=False)
+    assert meta["seed"] == 7 and meta["scenario"] == "pool-depth"
+    assert set(meta["gains"]) == {"depth", "heading"} and "k1" in meta["gains"]["depth"]
+    assert meta["scenario_config"]["disturbances"][0]["id"] == "jet-horizontal"
+    assert software_version().startswith("uvms-console ")
