@@ -336,3 +336,22 @@ def test_segment_metadata_from_a_live_session():
     assert set(meta["gains"]) == {"depth", "heading"} and "k1" in meta["gains"]["depth"]
     assert meta["scenario_config"]["disturbances"][0]["id"] == "jet-horizontal"
     assert software_version().startswith("uvms-console ")
+
+
+def test_cli_lists_and_exports_the_latest_session(recorded, tmp_path, capsys):
+    import pandas as pd
+
+    from cli.main import main
+
+    root, sid, _ = recorded
+    assert main(["sessions", "--dir", str(root), "--controller", "asmc"]) == 0
+    out = capsys.readouterr().out
+    assert sid in out and "complete" in out and "1 session(s) shown" in out
+    assert main(["sessions", "--dir", str(root), "--scenario", "sea"]) == 0
+    assert sid not in capsys.readouterr().out
+    args = ["export", "latest", "--dir", str(root), "--format", "csv", "--segment", "1"]
+    assert main([*args, "--from", "1", "--out", str(tmp_path)]) == 0
+    df = pd.read_csv(tmp_path / f"{sid}.csv")
+    assert set(df["segment"]) == {1} and df["t_s"].min() == 1.0 and len(df) == 100 * 3
+    assert main(["export", "nope", "--dir", str(root), "--format", "mat"]) == 2
+    assert "no recording 'nope'" in capsys.readouterr().err
