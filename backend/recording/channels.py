@@ -18,6 +18,9 @@ from collections.abc import Callable, Sequence
 from typing import Any
 
 import foxglove
+import numpy as np
+import pyarrow as pa
+import pyarrow.compute as pc
 
 from backend.recording.schema import (
     EVENT_JSON_SCHEMA,
@@ -75,27 +78,71 @@ class SessionChannels:
             ch = self._plant[key] = self._channel(f"/{plant}/{group}", self._schemas[group])
         return ch
 
-    def log_tick(
+    def log_rows(
         self,
         segment: int,
-        ns: int,
+        ns: Sequence[int],
         plants: Sequence[str],
         modes: Sequence[tuple[int, int]],
         rows: Sequence[list[float]],
+        finite: Sequence[bool] | None = None,
     ) -> None:
-        """One control tick: every plant's row (RECORD_COLUMNS order) on its group channels;
-        `modes` are (depth, heading) codes into MODE_NAMES."""
-        sec, nsec = ns // 1_000_000_000, ns % 1_000_000_000
-        for plant, (dm, hm), row in zip(plants, modes, rows, strict=True):
-            head = (sec, nsec, segment, plant, MODE_NAMES[dm], MODE_NAMES[hm], row[0])
-            finite = all(map(math.isfinite, row))
-            for group, (fmt, get) in FORMATS.items():
-                vals = get(row)
-                if finite:
-                    data = (fmt % (head + vals)).encode()
+        """Rows (RECORD_COLUMNS order, one plant each, with its log time, plant name and
+        (depth, heading) mode codes into MODE_NAMES) on their group channels. `finite[i]`:
+        row i has no NaN or infinity (computed here when not given)."""
+        groups = list(FORMATS.items())
+        chans = {p: [self.plant_channel(p, g).log for g, _ in groups] for p in set(plants)}
+        names = MODE_NAMES
+        for i, row in enumerate(rows):
+            t_ns = ns[i]
+            dm, hm = modes[i]
+            plant = plants[i]
+            head = (t_ns // 1_000_000_000, t_ns % 1_000_000_000, segment, plant, names[dm],
+                    names[hm], row[0])  # fmt: skip
+            ok = finite[i] if finite is not None else all(map(math.isfinite, row))
+            for log, (group, (fmt, get)) in zip(chans[plant], groups, strict=True):
+                if ok:
+                    log((fmt % (head + get(row))).encode(), log_time=t_ns)
                 else:
-                    data = _json_message(head, GROUPS[group], vals)
-                self.plant_channel(plant, group).log(data, log_time=ns)
+                    log(_json_message(head, GROUPS[group], get(row)), log_time=t_ns)
+
+    def log_batch(
+        self,
+        segment: int,
+        ns: np.ndarray,
+        plants: pa.Array,
+        depth_mode: pa.Array,
+        heading_mode: pa.Array,
+        columns: dict[str, pa.Array],
+    ) -> None:
+        """Many rows at once (the export): the same messages as `log_rows`, built by Arrow's
+        C++ kernels (its float to text cast is the shortest round-tripping form, as `repr`)."""
+        lit = pa.scalar
+        t_ns = pa.array(ns)
+        sec = pc.cast(pc.divide(t_ns, 1_000_000_000), pa.string())
+        nsec = pc.cast(pc.subtract(t_ns, pc.multiply(pc.divide(t_ns, 1_000_000_000),
+                                                        1_000_000_000)), pa.string())  # fmt: skip
+        head = [lit('{"timestamp":{"sec":'), sec, lit(',"nsec":'), nsec,
+                lit('},"segment":' + str(segment) + ',"plant":"'), plants, lit('","depth_mode":"'),
+                depth_mode, lit('","heading_mode":"'), heading_mode, lit('","t_s":'),
+                _text(columns["t_s"])]  # fmt: skip
+        names = plants.to_pylist()
+        one = names[0] if len(set(names)) == 1 else None
+        times = ns.tolist()
+        for group, cols in GROUPS.items():
+            parts = list(head)
+            for c in cols:
+                parts += [lit(f',"{c}":'), _text(columns[c])]
+            parts.append(lit("}"))
+            msgs = pc.cast(pc.binary_join_element_wise(*parts, ""), pa.binary()).to_pylist()
+            # group by group: each channel's messages stay in time order (MCAP readers merge)
+            if one is not None:
+                log = self.plant_channel(one, group).log
+                for msg, t in zip(msgs, times, strict=True):
+                    log(msg, log_time=t)
+            else:
+                for msg, t, plant in zip(msgs, times, names, strict=True):
+                    self.plant_channel(plant, group).log(msg, log_time=t)
 
     def log_event(self, event: dict[str, Any], ns: int) -> None:
         """A stored event (`Store.events` shape): markers on /markers too."""
@@ -118,3 +165,8 @@ def _json_message(head: tuple, cols: tuple[str, ...], vals: tuple) -> bytes:
                            "t_s": t if math.isfinite(t) else None}  # fmt: skip
     msg.update((c, v if math.isfinite(v) else None) for c, v in zip(cols, vals, strict=True))
     return json.dumps(msg).encode()
+
+
+def _text(values: pa.Array) -> pa.Array:
+    """Floats as JSON number text; NaN and infinities as null."""
+    return pc.if_else(pc.is_finite(values), pc.cast(values, pa.string()), "null")

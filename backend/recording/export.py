@@ -218,13 +218,12 @@ def export_mcap(store: Store, sel: Selection, out: Path) -> int:
         for seg, batch, last in _batches(store, sel):
             t = batch.column("t_s").to_numpy()
             events(seg.idx, float(t[-1]), False)
-            values = np.column_stack([batch.column(c).to_numpy() for c in SIGNALS]).tolist()
-            ns = (seg.base_ns + np.round(t * 1e9).astype(np.int64)).tolist()
-            slots = batch.column("plant").to_numpy().tolist()
-            dms = batch.column("depth_mode").to_numpy().tolist()
-            hms = batch.column("heading_mode").to_numpy().tolist()
-            for i, row in enumerate(values):
-                chans.log_tick(seg.idx, ns[i], (seg.plants[slots[i]],), ((dms[i], hms[i]),), (row,))
+            ns = seg.base_ns + np.round(t * 1e9).astype(np.int64)
+            chans.log_batch(
+                seg.idx, ns, pa.array(seg.plants).take(batch.column("plant")),
+                _MODES.take(batch.column("depth_mode")), _MODES.take(batch.column("heading_mode")),
+                {c: batch.column(c) for c in SIGNALS},
+            )  # fmt: skip
             rows += batch.num_rows
             if last:
                 events(seg.idx, float(t[-1]), True)

@@ -1,0 +1,121 @@
+"""Export figures: time and peak memory to export a generated session (default one hour at
+100 Hz, one plant) to each format, and the recorder's CPU cost while recording at 1x.
+
+    .venv/bin/python benchmarks/bench_export.py [--hours 1] [--live-seconds 10] [--dir D]
+
+Each export runs in its own child process; its peak RSS is the child's VmHWM, printed beside
+that of a child that only imports the same modules and opens the store. Goals
+(issue 11): every format under 10 s and 500 MB peak; recording under 3 % of a core at 1x.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+REPO = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(REPO))
+
+CHILD = """
+import sys, time
+from backend.recording.export import Selection, export
+from backend.recording.store import Store
+root, fmt, out = sys.argv[1:4]
+st = Store(root)
+if fmt != "none":
+    t0 = time.perf_counter()
+    export(st, fmt, Selection("latest"), out)
+    secs = time.perf_counter() - t0
+else:
+    secs = 0.0
+hwm = next(line for line in open("/proc/self/status") if line.startswith("VmHWM"))
+print(secs, int(hwm.split()[1]) / 1024.0)  # s, MB (peak RSS since exec)
+"""
+
+
+def generate(root: Path, hours: float) -> tuple[float, int]:
+    from backend.recording.synthetic import write_segment
+    from backend.recording.writer import Recorder
+
+    t0 = time.perf_counter()
+    rec = Recorder(root)
+    rec.start_session(name="bench")
+    n = len(write_segment(rec, hours * 3600.0, markers=[(60.0, "one minute")]))
+    rec.close()
+    return time.perf_counter() - t0, n
+
+
+def run_child(root: Path, fmt: str, out: Path) -> tuple[float, float]:
+    env = {**os.environ, "PYTHONPATH": str(REPO)}
+    proc = subprocess.Popen(
+        [sys.executable, "-c", CHILD, str(root), fmt, str(out)],
+        stdout=subprocess.PIPE, env=env, text=True,
+    )  # fmt: skip
+    text = proc.stdout.read()
+    if proc.wait():
+        raise SystemExit(f"export {fmt} failed ({proc.returncode})")
+    secs, mb = text.split()
+    return float(secs), float(mb)
+
+
+def live_cost(seconds: float, root: Path) -> tuple[float, float]:
+    """Record `seconds` of one plant at 100 Hz in real time; (caller µs per tick, process CPU
+    % of one core: enqueueing plus the writer thread)."""
+    from backend.recording.synthetic import row_values
+    from backend.recording.writer import Recorder
+
+    rec = Recorder(root)
+    rec.start_session(name="live")
+    rec.begin_segment("pool-depth", ["asmc"], False)
+    rows = [row_values(k / 100.0, 0) for k in range(int(seconds * 100))]
+    modes = {"depth": "asmc", "heading": "asmc"}
+    cpu0, wall0 = time.process_time(), time.perf_counter()
+    enqueue = 0.0
+    for k, row in enumerate(rows):
+        a = time.perf_counter()
+        rec.rows([("asmc", modes, row)])
+        enqueue += time.perf_counter() - a
+        time.sleep(max(0.0, wall0 + (k + 1) / 100.0 - time.perf_counter()))
+    rec.sync()
+    cpu = time.process_time() - cpu0
+    wall = time.perf_counter() - wall0
+    rec.close()
+    return enqueue / len(rows) * 1e6, 100.0 * cpu / wall
+
+
+def main() -> int:
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
+    p.add_argument("--hours", type=float, default=1.0)
+    p.add_argument("--live-seconds", type=float, default=10.0)
+    p.add_argument("--dir", help="work directory (default: a temporary one)")
+    args = p.parse_args()
+    with tempfile.TemporaryDirectory() as tmp:
+        work = Path(args.dir) if args.dir else Path(tmp)
+        root = work / "recordings"
+        gen_s, ticks = generate(root, args.hours)
+        size = sum(f.stat().st_size for f in root.rglob("*") if f.is_file())
+        print(f"generated {ticks} ticks ({args.hours:g} h at 100 Hz, {ticks * 80} values) in "
+              f"{gen_s:.1f} s; stored {size / 1e6:.1f} MB")  # fmt: skip
+        _, base_mb = run_child(root, "none", work / "none")
+        print(f"baseline child (imports, opens the store): {base_mb:.0f} MB peak RSS")
+        print(f"{'format':8} {'time s':>7} {'peak MB':>8} {'file MB':>8}")
+        for fmt in ("csv", "parquet", "mcap", "mat"):
+            out = work / f"bench.{fmt}"
+            secs, mb = run_child(root, fmt, out)
+            print(f"{fmt:8} {secs:7.2f} {mb:8.0f} {out.stat().st_size / 1e6:8.1f}")
+            out.unlink()
+        if args.live_seconds > 0:
+            us, pct = live_cost(args.live_seconds, work / "live")
+            print(f"recording at 1x (one plant, 100 Hz, {args.live_seconds:g} s): "
+                  f"{us:.1f} us per tick to enqueue, {pct:.2f} % of a core in all "
+                  f"(feeder loop + writer thread)")  # fmt: skip
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
