@@ -355,3 +355,25 @@ def test_cli_lists_and_exports_the_latest_session(recorded, tmp_path, capsys):
     assert set(df["segment"]) == {1} and df["t_s"].min() == 1.0 and len(df) == 100 * 3
     assert main(["export", "nope", "--dir", str(root), "--format", "mat"]) == 2
     assert "no recording 'nope'" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("fmt", ["csv", "mat"])
+def test_exports_do_not_depend_on_how_chunks_are_joined(tmp_path, monkeypatch, fmt):
+    """Blocks of 64 rows (chunks joined, segment ends and events across block edges) give the
+    same file as one block per segment."""
+    from backend.recording import export as ex
+
+    root = tmp_path / "rec"
+    rec = Recorder(root)
+    sid = rec.start_session()
+    write_segment(rec, 1.0, markers=MARKERS_0[:1], sync_every=10)
+    write_segment(rec, 0.5, compare=True, markers=MARKERS_1, sync_every=7)
+    rec.close()
+    with Store(root) as st:
+        assert st.db.execute("SELECT COUNT(*) FROM chunks").fetchone()[0] > 15
+        whole = export(st, fmt, Selection(sid), tmp_path / f"whole.{fmt}").read_bytes()
+        monkeypatch.setattr(ex, "BLOCK_ROWS", 64)
+        small = export(st, fmt, Selection(sid), tmp_path / f"small.{fmt}").read_bytes()
+    if fmt == "mat":  # the header carries the creation time
+        whole, small = whole[128:], small[128:]
+    assert whole == small

@@ -46,6 +46,7 @@ FORMATS = ("csv", "parquet", "mcap", "mat")
 SUFFIX = {"csv": ".csv", "parquet": ".parquet", "mcap": ".mcap", "mat": ".mat"}
 MAT_BUDGET_BYTES = 128 * 1024 * 1024
 PARQUET_ROW_GROUP = 100_000
+BLOCK_ROWS = 16_384
 _MODES = pa.array(MODE_NAMES)
 
 
@@ -68,15 +69,34 @@ class Selection:
 
 
 # shared: batches with their segment's end flagged, and events assigned to rows --------------
-def _batches(store: Store, sel: Selection) -> Iterator[tuple[Segment, pa.RecordBatch, bool]]:
-    """(segment, batch, last batch of its segment) in order."""
-    prev: tuple[Segment, pa.RecordBatch] | None = None
-    for seg, batch in store.batches(sel.session, sel.segment, sel.t_from, sel.t_to):
-        if prev is not None:
-            yield prev[0], prev[1], prev[0].idx != seg.idx
-        prev = (seg, batch)
-    if prev is not None:
-        yield prev[0], prev[1], True
+def _batches(
+    store: Store, sel: Selection, min_rows: int | None = None
+) -> Iterator[tuple[Segment, pa.RecordBatch, bool]]:
+    """(segment, batch, last batch of its segment) in order; the stored chunks (half a second
+    each) are joined into blocks of at least `min_rows` rows within a segment, so that the
+    per-call costs of the Arrow kernels and writers are spread over many rows."""
+    min_rows = BLOCK_ROWS if min_rows is None else min_rows
+    block: list[pa.RecordBatch] = []
+    rows = 0
+    seg: Segment | None = None
+
+    def joined() -> pa.RecordBatch:
+        if len(block) == 1:
+            return block[0]
+        return pa.Table.from_batches(block).combine_chunks().to_batches()[0]
+
+    for s, batch in store.batches(sel.session, sel.segment, sel.t_from, sel.t_to):
+        if seg is not None and s.idx != seg.idx:
+            yield seg, joined(), True
+            block, rows = [], 0
+        elif rows >= min_rows:
+            yield seg, joined(), False  # type: ignore[misc]
+            block, rows = [], 0
+        seg = s
+        block.append(batch)
+        rows += batch.num_rows
+    if seg is not None:
+        yield seg, joined(), True
 
 
 class _Annotator:

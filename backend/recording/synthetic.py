@@ -30,8 +30,10 @@ def write_segment(
     scenario: str = "pool-depth",
     markers: Sequence[tuple[float, str]] = (),
     nonfinite: bool = True,
+    sync_every: int = 0,
 ) -> list[list[list[float]]]:
-    """One segment of `seconds` at `rate_hz`; returns the rows fed ([tick][plant][column])."""
+    """One segment of `seconds` at `rate_hz`; returns the rows fed ([tick][plant][column]).
+    `sync_every` > 0: wait for the writer every that many ticks (one stored chunk each)."""
     labels = COMPARE_LABELS if compare else ("ndo-asmc",)
     rec.begin_segment(scenario, labels, compare, reason, {"scenario": scenario, "seed": 7})
     n = round(seconds * rate_hz)
@@ -52,4 +54,6 @@ def write_segment(
             rec.event("command", t, "setpoints", {"depth": 2.0})
             rec.event("rejected", t, "setpoints: depth out of range", {"status": 422})
         fed.append(tick)
+        if sync_every and (k + 1) % sync_every == 0:
+            rec.sync()
     return fed
