@@ -377,3 +377,34 @@ def test_exports_do_not_depend_on_how_chunks_are_joined(tmp_path, monkeypatch, f
     if fmt == "mat":  # the header carries the creation time
         whole, small = whole[128:], small[128:]
     assert whole == small
+
+
+def test_service_switches_recording_marks_and_deletes_in_two_steps(tmp_path):
+    from backend.recording.service import RecordingService
+
+    svc = RecordingService(tmp_path, flush_s=0.05)
+    svc.on_segment("pool-depth", ["asmc"], False, "start", {"seed": 7})
+    with pytest.raises(RecordingError, match="recording: off"):
+        svc.marker("too early")
+    first = svc.start("dive")["session"]
+    modes = {"depth": "asmc", "heading": "asmc"}
+    for k in range(50):
+        svc.on_rows([("asmc", modes, [k / 100.0] + [0.0] * (len(SIGNALS) - 1))])
+    svc.marker("here")
+    svc.on_event("rejected", 0.3, "setpoints: depth out of range", {"status": 422})
+    with pytest.raises(RecordingError, match="being recorded"):
+        svc.delete(first)
+    path = svc.export_file(first, "csv", tmp_path)  # the live session, flushed first
+    assert "here" in path.read_text()
+    svc.stop()
+    assert svc.status()["enabled"] is False
+    (s,) = svc.sessions()
+    assert s["name"] == "dive" and s["markers"] == 1 and s["rows"] == 50
+    assert svc.session(first)["segment_list"][0]["meta"] == {"seed": 7}
+    ask = svc.delete(first)
+    assert ask["deleted"] is False and ask["bytes"] > 0
+    with pytest.raises(RecordingError, match="not a valid token"):
+        svc.delete(first, "guess")
+    assert svc.delete(first, ask["confirm"])["deleted"] is True
+    assert svc.sessions() == []
+    svc.close()

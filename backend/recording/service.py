@@ -1,0 +1,161 @@
+"""The recorder as the web process runs it: on by default, switched on and off over REST, fed
+the physics process's 100 Hz rows and the engine's events, and the place REST reads sessions
+from. Nothing here runs in the physics process.
+
+Feeding: `on_rows(plants)` with one control tick of every plant (label, modes, row);
+`on_segment(...)` when the physics session restarts sim time (reset, scenario load, compare
+on/off), with the segment's metadata (`backend.recording.meta.segment_meta`); `on_event(...)`
+for every logged command, applied or rejected, and every disturbance, controller switch or alert.
+Each is a queue put; the writer thread does the rest.
+
+Deleting a session takes two steps: `delete(id)` without a token answers with a one-time token
+(valid `TOKEN_TTL_S`), `delete(id, token)` deletes. REST maps this to `DELETE
+/api/sessions/{id}` and `DELETE /api/sessions/{id}?confirm=TOKEN`.
+"""
+
+from __future__ import annotations
+
+import secrets
+import threading
+import time
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+from backend.recording.export import Selection, export
+from backend.recording.meta import software_version
+from backend.recording.store import RecordingError, Store
+from backend.recording.writer import FLUSH_S, PlantRows, Recorder
+
+TOKEN_TTL_S = 120.0
+ENV_ENABLED = "UVMS_RECORD"  # "0" starts the server with recording off
+
+
+class RecordingService:
+    def __init__(self, root: Path | str | None = None, flush_s: float = FLUSH_S) -> None:
+        self.recorder = Recorder(root, flush_s)
+        self.root = self.recorder.root
+        self._lock = threading.Lock()
+        self._segment: tuple[str, list[str], bool, dict] | None = None
+        self._tokens: dict[str, tuple[str, float]] = {}
+        self.sim_time = 0.0
+
+    # recording on / off ------------------------------------------------------------------
+    @property
+    def enabled(self) -> bool:
+        return self.recorder.active
+
+    def status(self) -> dict[str, Any]:
+        r = self.recorder
+        return {
+            "enabled": self.enabled,
+            "session": r.session_id if self.enabled else None,
+            "segment": r.segment if self.enabled else None,
+            "rows_written": r.rows_written,
+            "error": r.error,
+            "dir": str(self.root),
+        }
+
+    def start(self, name: str | None = None) -> dict[str, Any]:
+        """Start a new recorded session (the current segment's metadata carries over)."""
+        with self._lock:
+            if self.enabled:
+                return self.status()
+            self.recorder.start_session(name, software_version())
+            if self._segment is not None:
+                scenario, labels, compare, meta = self._segment
+                self.recorder.begin_segment(scenario, labels, compare, "start", meta)
+        return self.status()
+
+    def stop(self) -> dict[str, Any]:
+        with self._lock:
+            self.recorder.close()
+        return self.status()
+
+    def close(self) -> None:
+        self.stop()
+
+    # feeding (web process threads) -------------------------------------------------------
+    def on_segment(
+        self, scenario: str, labels: Sequence[str], compare: bool, reason: str, meta: dict
+    ) -> None:
+        self._segment = (scenario, list(labels), compare, meta)
+        if self.enabled:
+            self.recorder.begin_segment(scenario, labels, compare, reason, meta)
+
+    def on_rows(self, plants: PlantRows) -> None:
+        self.sim_time = float(plants[0][2][0])
+        if self.enabled:
+            self.recorder.rows(plants)
+
+    def on_event(self, kind: str, sim_time: float, summary: str, data: dict | None = None):
+        if self.enabled:
+            self.recorder.event(kind, sim_time, summary, data)
+
+    def marker(self, note: str, sim_time: float | None = None) -> dict[str, Any]:
+        if not self.enabled:
+            raise RecordingError(409, "recording: off; turn it on to drop markers")
+        t = self.sim_time if sim_time is None else sim_time
+        return self.recorder.marker(note, t)
+
+    # sessions ----------------------------------------------------------------------------
+    def store(self) -> Store:
+        """A new read connection (the caller closes it); recovery is the writer's at start."""
+        return Store(self.root, recover=False)
+
+    def sessions(self, **filters: Any) -> list[dict[str, Any]]:
+        with self.store() as st:
+            return st.sessions(**filters)
+
+    def session(self, sid: str) -> dict[str, Any]:
+        with self.store() as st:
+            out = st.session(sid)
+            out["segment_list"] = [s.to_dict() for s in st.segments(out["id"])]
+            out["markers_list"] = st.events(out["id"], kind="marker")
+            return out
+
+    def update(self, sid: str, name: str | None = None, notes: str | None = None) -> dict:
+        with self.store() as st:
+            return st.update(sid, name, notes)
+
+    def events(self, sid: str, kind: str | None = None) -> list[dict[str, Any]]:
+        with self.store() as st:
+            return st.events(st.resolve(sid), kind=kind)
+
+    def delete(self, sid: str, token: str | None = None) -> dict[str, Any]:
+        """Step 1 (no token): a confirmation token. Step 2 (its token): delete."""
+        with self.store() as st:
+            sid = st.resolve(sid)
+            if sid == self.recorder.session_id and self.enabled:
+                raise RecordingError(409, f"session: {sid} is being recorded; stop recording")
+            now = time.monotonic()
+            self._tokens = {k: v for k, v in self._tokens.items() if v[1] > now}
+            if token is None:
+                token = secrets.token_urlsafe(12)
+                self._tokens[token] = (sid, now + TOKEN_TTL_S)
+                info = st.session(sid)
+                return {"deleted": False, "confirm": token, "expires_in_s": TOKEN_TTL_S,
+                        "session": sid, "bytes": info["bytes"], "name": info["name"]}  # fmt: skip
+            held = self._tokens.pop(token, None)
+            if held is None or held[0] != sid:
+                raise RecordingError(
+                    409, "confirm: not a valid token for this session (ask again without it)"
+                )
+            st.delete(sid)
+            return {"deleted": True, "session": sid}
+
+    def export_file(
+        self,
+        sid: str,
+        fmt: str,
+        out_dir: Path,
+        t_from: float | None = None,
+        t_to: float | None = None,
+        segment: int | None = None,
+    ) -> Path:
+        """Export to a file in `out_dir` (the live session: everything queued so far)."""
+        with self.store() as st:
+            sid = st.resolve(sid)
+            if sid == self.recorder.session_id:
+                self.recorder.sync()
+            return export(st, fmt, Selection(sid, segment, t_from, t_to), out_dir)
