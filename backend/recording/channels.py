@@ -137,12 +137,12 @@ class SessionChannels:
             msgs = pc.cast(pc.binary_join_element_wise(*parts, ""), pa.binary()).to_pylist()
             # group by group: each channel's messages stay in time order (MCAP readers merge)
             if one is not None:
-                log = self.plant_channel(one, group).log
+                log = _raw_log(self.plant_channel(one, group))
                 for msg, t in zip(msgs, times, strict=True):
-                    log(msg, log_time=t)
+                    log(msg, t)
             else:
                 for msg, t, plant in zip(msgs, times, names, strict=True):
-                    self.plant_channel(plant, group).log(msg, log_time=t)
+                    _raw_log(self.plant_channel(plant, group))(msg, t)
 
     def log_event(self, event: dict[str, Any], ns: int) -> None:
         """A stored event (`Store.events` shape): markers on /markers too."""
@@ -165,6 +165,16 @@ def _json_message(head: tuple, cols: tuple[str, ...], vals: tuple) -> bytes:
                            "t_s": t if math.isfinite(t) else None}  # fmt: skip
     msg.update((c, v if math.isfinite(v) else None) for c, v in zip(cols, vals, strict=True))
     return json.dumps(msg).encode()
+
+
+def _raw_log(channel: foxglove.Channel) -> Callable[[bytes, int], None]:
+    """`log(bytes, log_time)`: the SDK's native channel when it has one (skips the Python
+    wrapper's type checks, ~40 % of the cost per message for an export's millions), else the
+    public `Channel.log`."""
+    base = getattr(channel, "base", None)
+    if base is not None and callable(getattr(base, "log", None)):
+        return base.log  # (msg, log_time[, sink_id])
+    return lambda msg, t: channel.log(msg, log_time=t)
 
 
 def _text(values: pa.Array) -> pa.Array:

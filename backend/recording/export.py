@@ -47,6 +47,8 @@ SUFFIX = {"csv": ".csv", "parquet": ".parquet", "mcap": ".mcap", "mat": ".mat"}
 MAT_BUDGET_BYTES = 128 * 1024 * 1024
 PARQUET_ROW_GROUP = 100_000
 BLOCK_ROWS = 16_384
+MCAP_CHUNK_BYTES = 4 * 1024 * 1024  # uncompressed bytes per MCAP chunk
+MCAP_BLOCK_ROWS = 4_096  # its messages are Python objects: smaller blocks, lower peak
 _MODES = pa.array(MODE_NAMES)
 
 
@@ -222,7 +224,7 @@ def export_mcap(store: Store, sel: Selection, out: Path) -> int:
     bases = {s["idx"]: s["base_ns"] for s in meta["segments"]}
     ann = _Annotator(_events(store, sel))
     ctx = foxglove.Context()
-    options = MCAPWriteOptions(compression_threads=0, profile="")
+    options = MCAPWriteOptions(compression_threads=0, profile="", chunk_size=MCAP_CHUNK_BYTES)
     writer = foxglove.open_mcap(out, allow_overwrite=True, context=ctx, writer_options=options)
     rows = 0
     try:
@@ -235,7 +237,7 @@ def export_mcap(store: Store, sel: Selection, out: Path) -> int:
             for e in ann.take(seg, t_last, last):
                 chans.log_event(e, bases[seg] + round(e["sim_time"] * 1e9))
 
-        for seg, batch, last in _batches(store, sel):
+        for seg, batch, last in _batches(store, sel, MCAP_BLOCK_ROWS):
             t = batch.column("t_s").to_numpy()
             events(seg.idx, float(t[-1]), False)
             ns = seg.base_ns + np.round(t * 1e9).astype(np.int64)
