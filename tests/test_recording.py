@@ -408,3 +408,14 @@ def test_service_switches_recording_marks_and_deletes_in_two_steps(tmp_path):
     assert svc.delete(first, ask["confirm"])["deleted"] is True
     assert svc.sessions() == []
     svc.close()
+
+
+def test_event_log_entries_become_typed_events():
+    from backend.recording.service import describe
+
+    assert describe({"command": "controller", "ok": True, "params": {"mode": "asmc"}}) == (
+        "controller", 'controller {"mode":"asmc"}')  # fmt: skip
+    assert describe({"command": "add_disturbance", "ok": True})[0] == "disturbance"
+    assert describe({"command": "setpoints", "ok": False, "message": "depth: too deep"}) == (
+        "rejected", "setpoints: depth: too deep")  # fmt: skip
+    assert describe({"command": "reset", "ok": True}) == ("command", "reset")

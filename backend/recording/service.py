@@ -15,6 +15,7 @@ Deleting a session takes two steps: `delete(id)` without a token answers with a 
 
 from __future__ import annotations
 
+import json
 import secrets
 import threading
 import time
@@ -29,6 +30,25 @@ from backend.recording.writer import FLUSH_S, PlantRows, Recorder
 
 TOKEN_TTL_S = 120.0
 ENV_ENABLED = "UVMS_RECORD"  # "0" starts the server with recording off
+
+
+_KINDS = {
+    "controller": "controller",
+    "add_disturbance": "disturbance",
+    "remove_disturbance": "disturbance",
+    "clear_disturbances": "disturbance",
+}
+
+
+def describe(event: dict[str, Any]) -> tuple[str, str]:
+    """(kind, one-line summary) of an event-log entry: rejected commands are `rejected`,
+    controller switches `controller`, disturbance commands `disturbance`, the rest `command`."""
+    name = event.get("command", "?")
+    if not event.get("ok", True):
+        return "rejected", f"{name}: {event.get('message', '')}"[:300]
+    params = event.get("params")
+    text = json.dumps(params, separators=(",", ":"), default=str) if params else ""
+    return _KINDS.get(name, "command"), f"{name} {text}".strip()[:300]
 
 
 class RecordingService:
@@ -91,6 +111,14 @@ class RecordingService:
     def on_event(self, kind: str, sim_time: float, summary: str, data: dict | None = None):
         if self.enabled:
             self.recorder.event(kind, sim_time, summary, data)
+
+    def on_command(self, event: dict[str, Any]) -> None:
+        """One entry of the engine's event log (`seq`, `command`, `ok`, `sim_time`,
+        `wall_time`, and `params`/`result` or `status`/`error`/`message`)."""
+        if not self.enabled:
+            return
+        kind, summary = describe(event)
+        self.recorder.event(kind, event["sim_time"], summary, event, event.get("wall_time"))
 
     def marker(self, note: str, sim_time: float | None = None) -> dict[str, Any]:
         if not self.enabled:
