@@ -144,6 +144,7 @@ def test_mcap_round_trips_through_the_mcap_reader(recorded, tmp_path):
         for ch in summary.channels.values():
             assert ch.message_encoding == "json"
             assert schemas[ch.schema_id].encoding == "jsonschema"
+            _viewer_parses(json.loads(schemas[ch.schema_id].data), ch.topic)
         meta = {m.name: m.metadata for m in reader.iter_metadata()}
         assert meta["uvms.session"]["id"] == sid and "uvms.segment.1" in meta
         rows: dict[tuple[int, str, float], dict] = {}
@@ -180,6 +181,21 @@ def test_mcap_round_trips_through_the_mcap_reader(recorded, tmp_path):
     assert sorted(markers) == sorted(
         [(0, t, n) for t, n in MARKERS_0] + [(1, t, n) for t, n in MARKERS_1]
     )
+
+
+VIEWER_TYPES = {"boolean", "string", "number", "integer", "object", "array"}
+
+
+def _viewer_parses(schema: dict, where: str) -> None:
+    """The JSON Schema subset Foxglove-compatible viewers turn into datatypes: an object whose
+    every property has one plain `type` (a list of types, or none, fails to open)."""
+    assert schema.get("type") == "object", where
+    for name, prop in schema["properties"].items():
+        assert prop.get("type") in VIEWER_TYPES, f"{where}.{name}: type {prop.get('type')!r}"
+        if prop["type"] == "object":
+            _viewer_parses(prop, f"{where}.{name}")
+        if prop["type"] == "array":
+            assert prop["items"].get("type") in VIEWER_TYPES
 
 
 def test_mat_round_trips_through_loadmat(recorded, tmp_path):

@@ -82,17 +82,21 @@ _TIMESTAMP = {
 
 
 def group_json_schema(group: str) -> dict[str, Any]:
-    """The JSON Schema of one signal group's messages (MCAP `jsonschema` encoding)."""
+    """The JSON Schema of one signal group's messages (MCAP `jsonschema` encoding), in the
+    subset Foxglove-compatible viewers parse: every property one `type` of boolean, string,
+    number, integer, object or array."""
     props: dict[str, Any] = {
         "timestamp": {**_TIMESTAMP, "description": "segment base time + t_s"},
         "segment": {"type": "integer"},
         "plant": {"type": "string"},
-        "depth_mode": {"enum": list(MODE_NAMES)},
-        "heading_mode": {"enum": list(MODE_NAMES)},
+        "depth_mode": {"type": "string", "enum": list(MODE_NAMES)},
+        "heading_mode": {"type": "string", "enum": list(MODE_NAMES)},
         "t_s": {"type": "number", "description": "sim time in the segment, s"},
     }
     for col in GROUPS[group]:
-        props[col] = {"type": ["number", "null"], "description": unit_of(col) or "1"}
+        # one plain type per field: Foxglove-compatible viewers reject type lists; a
+        # non-finite value is sent as null all the same
+        props[col] = {"type": "number", "description": (unit_of(col) or "1") + "; null: NaN/inf"}
     return {
         "title": f"uvms.{group}",
         "type": "object",
