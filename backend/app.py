@@ -18,6 +18,7 @@ from fastapi.staticfiles import StaticFiles
 from prometheus_client import CONTENT_TYPE_LATEST, generate_latest
 
 from backend import telemetry
+from backend.capabilities import Capabilities, capabilities
 from backend.commands import (
     ArmPresetBody,
     ArmTargetBody,
@@ -265,6 +266,11 @@ def create_app(settings: Settings | None = None, start_engine: bool = True) -> F
     @app.post("/api/arm/preset", tags=["arm"], name="arm_preset")
     async def arm_preset(body: ArmPresetBody) -> dict:
         return await engine.call("arm_preset", "set_arm", body.name, params=body.model_dump())
+
+    # capabilities --------------------------------------------------------------------------
+    @app.get("/api/capabilities", tags=["session"])
+    async def get_capabilities() -> Capabilities:
+        return capabilities(tuple(uvms_scenarios()))
 
     # scenarios and compare -----------------------------------------------------------------
     @app.get("/api/scenarios", tags=["scenarios"])

@@ -19,6 +19,7 @@ from typing import Any
 
 import numpy as np
 
+from backend.capabilities import setpoint_limits
 from sim.control.channel import MODES
 from sim.scenario import SCENARIO_DIR, load_scenario
 from sim.uvms.config import ChannelSection, UVMSScenario
@@ -26,9 +27,12 @@ from sim.uvms.simulation import CHANNELS, DEG, RECORD_COLUMNS, UVMSSimulation
 
 COMPARE_MODES: tuple[str, ...] = MODES  # pid, asmc, ndo-asmc
 SETPOINT_RANGES = {
-    "depth": {"min": 0.0, "max": 300.0, "unit": "m"},
-    "heading_deg": {"min": -360.0, "max": 360.0, "unit": "deg"},
-    "surge": {"min": -1.0, "max": 2.0, "unit": "m/s"},
+    name: {"min": lo, "max": hi, "unit": unit}
+    for name, (lo, hi), unit in (
+        ("depth", setpoint_limits().depth_m, "m"),
+        ("heading_deg", setpoint_limits().heading_deg, "deg"),
+        ("surge", setpoint_limits().surge_m_s, "m/s"),
+    )
 }
 
 

@@ -47,6 +47,25 @@ def test_state_health_docs_and_index(client):
     assert index.status_code == 200 and "text/html" in index.headers["content-type"]
 
 
+def test_capabilities(client):
+    caps = client.get("/api/capabilities").json()
+    names = [s["name"] for s in client.get("/api/scenarios").json()["scenarios"]]
+    assert caps["scenarios"] == names and "pool-depth" in names
+    assert caps["controller_modes"] == ["pid", "asmc", "ndo-asmc"]
+    assert caps["channels"] == ["depth", "heading"]
+    arm = client.get("/api/arm").json()
+    assert [j["lower_deg"] for j in caps["joints"]] == pytest.approx(arm["limits_deg"]["lower"])
+    assert [j["effort_Nm"] for j in caps["joints"]] == arm["effort_limit_Nm"]
+    assert caps["arm_presets"] == list(arm["presets"])
+    ranges = client.get("/api/setpoints").json()["ranges"]
+    assert caps["setpoint_limits"]["depth_m"] == [ranges["depth"]["min"], ranges["depth"]["max"]]
+    step = next(k for k in caps["disturbance_kinds"] if k["kind"] == "step")
+    magnitude = next(f for f in step["fields"] if f["name"] == "magnitude")
+    too_big = {"kind": "step", "axis": "Z", "magnitude": magnitude["maximum"] + 1}
+    assert client.post("/api/disturbances", json=too_big).status_code == 422
+    assert "/api/capabilities" in client.get("/api/openapi.json").json()["paths"]
+
+
 def test_start_pause_step_reset(client):
     t0 = sim_time(client)
     ack = client.post("/api/step", json={"steps": 250}).json()

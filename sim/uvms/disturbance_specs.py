@@ -26,15 +26,29 @@ from sim.uvms.disturbances import (
 
 Axis = Literal["X", "Y", "Z", "K", "M", "N"]
 Frame = Literal["body", "ned"]
-Load = Annotated[float, Field(ge=-500.0, le=500.0, description="N (X, Y, Z) or N·m (K, M, N)")]
-Speed = Annotated[float, Field(ge=-5.0, le=5.0, description="m/s")]
 Vec3 = tuple[float, float, float]
+
+
+def unit(u: str) -> dict[str, str]:
+    """A field's unit, as `Field(json_schema_extra=unit("m/s"))` (in the JSON schema and in
+    `GET /api/capabilities`)."""
+    return {"unit": u}
+
+
+Load = Annotated[
+    float,
+    Field(ge=-500.0, le=500.0, description="N (X, Y, Z) or N·m (K, M, N)",
+          json_schema_extra=unit("N or N·m")),
+]  # fmt: skip
+Speed = Annotated[float, Field(ge=-5.0, le=5.0, description="m/s", json_schema_extra=unit("m/s"))]
 
 
 class _Spec(Strict):
     id: str | None = Field(None, min_length=1, max_length=64, pattern=r"^[A-Za-z0-9_.-]+$")
-    t_on: NonNegative = Field(0.0, description="start, s of sim time")
-    t_off: NonNegative | None = Field(None, description="end, s (none: open-ended)")
+    t_on: NonNegative = Field(0.0, description="start, s of sim time", json_schema_extra=unit("s"))
+    t_off: NonNegative | None = Field(
+        None, description="end, s (none: open-ended)", json_schema_extra=unit("s")
+    )
 
     @model_validator(mode="after")
     def _window(self):
@@ -52,7 +66,7 @@ class TimeFunctionSpec(_Spec):
     """The paper's k(t): an expression of t on one axis, e.g. "5*sin(0.1*t) + 6*cos(0.3*t)"."""
 
     kind: Literal["time_function"]
-    expression: str = Field(max_length=200)
+    expression: str = Field(max_length=200, description="a function of t (s), in N or N·m")
     axis: Axis = "M"
     frame: Frame = "body"
 
@@ -80,15 +94,25 @@ class StepSpec(_Spec):
     frame: Frame = "body"
 
 
-class PulseSpec(_Spec):
+class _Burst(_Spec):
+    """The burst schedule pulses and water jets share (`disturbances.BurstSchedule`)."""
+
+    duration: float = Field(gt=0, le=600, description="one burst, s", json_schema_extra=unit("s"))
+    rise_time: float = Field(
+        0.2, ge=0, le=60, description="raised-cosine rise and fall, s", json_schema_extra=unit("s")
+    )
+    period: float | None = Field(
+        None, gt=0, le=3600, description="repeat every, s (none: one burst)",
+        json_schema_extra=unit("s"),
+    )  # fmt: skip
+
+
+class PulseSpec(_Burst):
     """A burst (water-cannon hit): smooth rise and fall, optionally repeating every `period`."""
 
     kind: Literal["pulse"]
     axis: Axis
     magnitude: Load
-    duration: Annotated[float, Field(gt=0, le=600)]
-    rise_time: Annotated[float, Field(ge=0, le=60)] = 0.2
-    period: Annotated[float, Field(gt=0, le=3600)] | None = None
     frame: Frame = "body"
 
 
@@ -97,11 +121,19 @@ class WaveSpec(_Spec):
 
     kind: Literal["wave"]
     axes: list[Axis] = Field(default_factory=lambda: ["X", "Y", "Z"], min_length=1, max_length=6)
-    gain: Annotated[float, Field(ge=0, le=200)] = 10.0
-    damping: Annotated[float, Field(gt=0, le=1)] = 0.1
-    omega_e: Annotated[float, Field(gt=0, le=10)] = 0.8
-    drift_std: Annotated[float, Field(ge=0, le=100)] = 0.0
-    drift_time_constant: Positive = 60.0
+    gain: float = Field(
+        10.0, ge=0, le=200, description="N or N·m", json_schema_extra=unit("N or N·m")
+    )
+    damping: float = Field(0.1, gt=0, le=1, description="relative damping ζ")
+    omega_e: float = Field(
+        0.8, gt=0, le=10, description="encounter frequency, rad/s", json_schema_extra=unit("rad/s")
+    )
+    drift_std: float = Field(
+        0.0, ge=0, le=100, description="slow drift, N or N·m", json_schema_extra=unit("N or N·m")
+    )
+    drift_time_constant: Positive = Field(
+        60.0, description="drift time constant, s", json_schema_extra=unit("s")
+    )
     frame: Frame = "ned"
 
 
@@ -109,23 +141,28 @@ class CurrentSpec(_Spec):
     """Ocean current, eq (13)-(14): first-order Gauss–Markov velocity in NED."""
 
     kind: Literal["current"]
-    mean: tuple[Speed, Speed, Speed] = (0.0, 0.0, 0.0)
-    mu: Annotated[float, Field(gt=0, le=10)] = 0.05
-    sigma: Annotated[float, Field(ge=0, le=2)] = 0.02
-    max_speed: Annotated[float, Field(gt=0, le=5)] = 1.5
+    mean: tuple[Speed, Speed, Speed] = Field(
+        (0.0, 0.0, 0.0), description="mean water velocity [n, e, d], m/s"
+    )
+    mu: float = Field(
+        0.05, gt=0, le=10, description="Gauss–Markov rate μ, 1/s", json_schema_extra=unit("1/s")
+    )
+    sigma: float = Field(
+        0.02, ge=0, le=2, description="noise intensity σ, m/s", json_schema_extra=unit("m/s")
+    )
+    max_speed: float = Field(
+        1.5, gt=0, le=5, description="speed bound, m/s", json_schema_extra=unit("m/s")
+    )
     start_stationary: bool = False
 
 
-class WaterJetSpec(_Spec):
+class WaterJetSpec(_Burst):
     """A water cannon as a local current of `speed` m/s along NED `direction`, in bursts."""
 
     kind: Literal["water_jet"]
-    direction: Vec3
-    speed: Annotated[float, Field(ge=0, le=5)]
-    duration: Annotated[float, Field(gt=0, le=600)]
-    rise_time: Annotated[float, Field(ge=0, le=60)] = 0.2
-    period: Annotated[float, Field(gt=0, le=3600)] | None = None
-    jitter: Annotated[float, Field(ge=0, le=1)] = 0.0
+    direction: Vec3 = Field(description="NED direction [n, e, d] (any length but zero)")
+    speed: float = Field(ge=0, le=5, description="jet speed, m/s", json_schema_extra=unit("m/s"))
+    jitter: float = Field(0.0, ge=0, le=1, description="relative burst-to-burst speed spread")
 
     @field_validator("direction")
     @classmethod
