@@ -20,10 +20,14 @@ from prometheus_client import CONTENT_TYPE_LATEST, generate_latest
 from backend import telemetry
 from backend.capabilities import Capabilities, capabilities
 from backend.commands import (
+    AddDisturbanceArgs,
     ArmPresetBody,
     ArmTargetBody,
     Channel,
     CompareBody,
+    ControllerGainsArgs,
+    ControllerModeArgs,
+    DisturbanceIdArgs,
     DisturbanceSpec,
     GainsBody,
     ModeBody,
@@ -127,7 +131,7 @@ def _start_viewer(settings: Settings, engine: Engine) -> Any:
 
 
 # the app -------------------------------------------------------------------------------------
-def create_app(settings: Settings | None = None, start_engine: bool = True) -> FastAPI:
+def create_app(settings: Settings | None = None) -> FastAPI:
     """A new app with its own engine, session and metrics registry."""
     settings = settings if settings is not None else Settings.from_env()
     engine = Engine(settings.scenario, settings.telemetry_hz, settings.start_paused)
@@ -136,8 +140,7 @@ def create_app(settings: Settings | None = None, start_engine: bool = True) -> F
     @asynccontextmanager
     async def lifespan(app: FastAPI):
         engine.attach_loop(asyncio.get_running_loop())
-        if start_engine:
-            engine.start()
+        engine.start()
         app.state.viewer = _start_viewer(settings, engine)
         try:
             yield
@@ -183,89 +186,82 @@ def create_app(settings: Settings | None = None, start_engine: bool = True) -> F
     # session -------------------------------------------------------------------------------
     @app.get("/api/state", tags=["session"])
     async def get_state() -> dict:
-        state = await engine.query("state", hz)
+        state = await engine.call("get_state")
         viewer = getattr(app.state, "viewer", None)
         state["viewer_url"] = viewer.url if viewer is not None else None
         return state
 
     @app.post("/api/start", tags=["session"], name="start")
     async def start() -> dict:
-        return await engine.call("start", "set_running", True)
+        return await engine.call("start")
 
     @app.post("/api/pause", tags=["session"], name="pause")
     async def pause() -> dict:
-        return await engine.call("pause", "set_running", False)
+        return await engine.call("pause")
 
     @app.post("/api/reset", tags=["session"], name="reset")
     async def reset() -> dict:
-        return await engine.call("reset", "reset")
+        return await engine.call("reset")
 
     @app.post("/api/step", tags=["session"], name="step")
     async def step(body: StepBody) -> dict:
-        return await engine.call("step", "step_n", body.steps, params=body.model_dump())
+        return await engine.call("step", body)
 
     @app.put("/api/time-scale", tags=["session"], name="time_scale")
     async def time_scale(body: TimeScaleBody) -> dict:
-        return await engine.call(
-            "time_scale", "set_time_scale", body.scale, params=body.model_dump()
-        )
+        return await engine.call("time_scale", body)
 
     # setpoints and controllers -------------------------------------------------------------
     @app.get("/api/setpoints", tags=["control"])
     async def get_setpoints() -> dict:
-        sp = await engine.query("setpoints")
+        sp = await engine.call("get_setpoints")
         return {**sp, "ranges": SETPOINT_RANGES}
 
     @app.put("/api/setpoints", tags=["control"], name="setpoints")
     async def put_setpoints(body: SetpointsBody) -> dict:
-        params = body.model_dump(exclude_none=True)
-        return await engine.call("setpoints", "set_setpoints", params=params, **params)
+        return await engine.call("setpoints", body)
 
     @app.get("/api/controllers", tags=["control"])
     async def get_controllers() -> dict:
-        return await engine.query("controllers")
+        return await engine.call("get_controllers")
 
     @app.put("/api/controllers/{channel}", tags=["control"], name="controller")
     async def put_controller(channel: Channel, body: ModeBody) -> dict:
-        params = {"channel": channel, "mode": body.mode}
-        return await engine.call("controller", "set_mode", channel, body.mode, params=params)
+        return await engine.call("controller", ControllerModeArgs(channel=channel, mode=body.mode))
 
     @app.put("/api/controllers/{channel}/gains", tags=["control"], name="gains")
     async def put_gains(channel: Channel, body: GainsBody) -> dict:
-        params = {"channel": channel, **body.model_dump(exclude_unset=True, by_alias=True)}
-        return await engine.call("gains", "set_gains", channel, body, params=params)
+        return await engine.call("gains", ControllerGainsArgs(channel=channel, gains=body))
 
     # disturbances --------------------------------------------------------------------------
     @app.get("/api/disturbances", tags=["disturbances"])
     async def get_disturbances() -> dict:
-        return {"disturbances": await engine.query("disturbances")}
+        return {"disturbances": await engine.call("get_disturbances")}
 
     @app.post("/api/disturbances", tags=["disturbances"], name="add_disturbance")
     async def add_disturbance(spec: Annotated[DisturbanceSpec, Body()]) -> dict:
-        params = spec.model_dump(exclude_none=True)
-        return await engine.call("add_disturbance", "add_disturbance", spec, params=params)
+        return await engine.call("add_disturbance", AddDisturbanceArgs(spec=spec))
 
     @app.delete("/api/disturbances/{id}", tags=["disturbances"], name="remove_disturbance")
     async def remove_disturbance(id: str) -> dict:
-        return await engine.call("remove_disturbance", "remove_disturbance", id, params={"id": id})
+        return await engine.call("remove_disturbance", DisturbanceIdArgs(id=id))
 
     @app.delete("/api/disturbances", tags=["disturbances"], name="clear_disturbances")
     async def clear_disturbances() -> dict:
-        return await engine.call("clear_disturbances", "clear_disturbances")
+        return await engine.call("clear_disturbances")
 
     # arm -----------------------------------------------------------------------------------
     @app.get("/api/arm", tags=["arm"])
     async def get_arm() -> dict:
-        return await engine.query("arm")
+        return await engine.call("get_arm")
 
     @app.put("/api/arm", tags=["arm"], name="arm")
     async def put_arm(body: ArmTargetBody) -> dict:
-        joints = list(body.joints_deg)
-        return await engine.call("arm", "set_arm", joints, params={"joints_deg": joints})
+        return await engine.call("arm", body)
 
     @app.post("/api/arm/preset", tags=["arm"], name="arm_preset")
     async def arm_preset(body: ArmPresetBody) -> dict:
-        return await engine.call("arm_preset", "set_arm", body.name, params=body.model_dump())
+        return await engine.call("arm_preset", body)
 
     # capabilities --------------------------------------------------------------------------
     @app.get("/api/capabilities", tags=["session"])
@@ -275,7 +271,7 @@ def create_app(settings: Settings | None = None, start_engine: bool = True) -> F
     # scenarios and compare -----------------------------------------------------------------
     @app.get("/api/scenarios", tags=["scenarios"])
     async def get_scenarios() -> dict:
-        current = await engine.query("scenario_name")
+        current = engine.status.scenario
         return {
             "current": current,
             "scenarios": [{"name": n, "description": d} for n, d in uvms_scenarios().items()],
@@ -283,11 +279,11 @@ def create_app(settings: Settings | None = None, start_engine: bool = True) -> F
 
     @app.post("/api/scenarios/load", tags=["scenarios"], name="load_scenario")
     async def load_scenario(body: ScenarioLoadBody) -> dict:
-        return await engine.call("load_scenario", "load", body.name, params=body.model_dump())
+        return await engine.call("load_scenario", body)
 
     @app.put("/api/compare", tags=["scenarios"], name="compare")
     async def put_compare(body: CompareBody) -> dict:
-        return await engine.call("compare", "set_compare", body.enabled, params=body.model_dump())
+        return await engine.call("compare", body)
 
     # events, clients, health, metrics ------------------------------------------------------
     @app.get("/api/events", tags=["session"])
@@ -307,7 +303,7 @@ def create_app(settings: Settings | None = None, start_engine: bool = True) -> F
     @app.get("/healthz", tags=["health"])
     async def healthz() -> dict:
         s = engine.status
-        status = "ok" if engine.alive or not start_engine else "down"
+        status = "ok" if engine.alive else "down"
         return {"status": status, "sim_time": s.sim_time, "running": s.running}
 
     @app.get("/metrics", tags=["health"])
@@ -335,7 +331,7 @@ def create_app(settings: Settings | None = None, start_engine: bool = True) -> F
         try:
             await ws.send_text(telemetry.hello(hz / sub.every, encoding))
             if encoding == "binary":
-                state = await engine.query("state", hz)
+                state = await engine.call("get_state")
                 await ws.send_text(telemetry.state_message(state))
             sender = asyncio.create_task(_send_frames(ws, sub))
             receiver = asyncio.create_task(_receive(ws, sub, hz))

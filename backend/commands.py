@@ -1,12 +1,24 @@
-"""Request bodies of the REST API: strict pydantic models (unknown fields, NaN and ±inf are
-errors), reusing the simulator's typed fields and disturbance specs where they exist."""
+"""The commands the engine knows, as one explicit table, and their argument models.
+
+`COMMANDS` maps a command's name to the `Session` method that applies it, the pydantic model of
+its arguments and whether it is a query (answered, not logged). A route validates a request
+body into the argument model and calls `engine.call(name, args)`; the physics process looks
+the name up in this table and calls `method(session, **fields of args)`. A name that is not in
+the table, or arguments of another type, never reach the session.
+
+Argument models are strict (unknown fields, NaN and ±inf are errors) and reuse the simulator's
+typed fields and disturbance specs. Most are also the REST request bodies.
+"""
 
 from __future__ import annotations
 
-from typing import Annotated, Literal
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Annotated, Any, Literal
 
 from pydantic import ConfigDict, Field, StrictBool, field_validator
 
+from backend.session import Session, uvms_scenarios
 from sim.schema import Positive, Strict
 from sim.uvms.config import ChannelSection, Depth, HeadingDeg, Mode, Surge
 from sim.uvms.disturbance_specs import DisturbanceSpec
@@ -14,42 +26,39 @@ from sim.uvms.disturbance_specs import DisturbanceSpec
 Channel = Literal["depth", "heading"]
 JointDeg = Annotated[float, Field(ge=-360.0, le=360.0, description="deg")]
 
-__all__ = [
-    "ArmPresetBody",
-    "ArmTargetBody",
-    "Channel",
-    "CompareBody",
-    "DisturbanceSpec",
-    "GainsBody",
-    "ModeBody",
-    "ScenarioLoadBody",
-    "SetpointsBody",
-    "StepBody",
-    "TimeScaleBody",
-]
+
+class Args(Strict):
+    """An argument model: the event log records `log_params()`."""
+
+    def log_params(self) -> dict[str, Any]:
+        return self.model_dump(mode="json", exclude_unset=True, by_alias=True)
+
+    def kwargs(self) -> dict[str, Any]:
+        """The fields as keyword arguments of the session method (values not dumped)."""
+        return {name: getattr(self, name) for name in type(self).model_fields}
 
 
-class StepBody(Strict):
+class StepBody(Args):
     steps: Annotated[int, Field(ge=1, le=10000, description="physics steps (1 ms each)")] = 1
 
 
-class TimeScaleBody(Strict):
+class TimeScaleBody(Args):
     scale: Annotated[float, Field(ge=0.1, le=100.0)] | None = Field(
         description="real-time factor; null = as fast as possible"
     )
 
 
-class SetpointsBody(Strict):
+class SetpointsBody(Args):
     depth: Depth | None = None
     heading_deg: HeadingDeg | None = None
     surge: Surge | None = None
 
 
-class ModeBody(Strict):
+class ModeBody(Args):
     mode: Mode
 
 
-class GainsBody(Strict):
+class GainsBody(Args):
     """Any subset of a hover channel's gains (`ChannelSection`); the rest are kept."""
 
     model_config = ConfigDict(
@@ -78,27 +87,94 @@ class GainsBody(Strict):
         return ChannelSection.model_validate({**section.model_dump(by_alias=True), **update})
 
 
-class ArmTargetBody(Strict):
+class ArmTargetBody(Args):
     joints_deg: tuple[JointDeg, JointDeg, JointDeg, JointDeg]
 
 
-class ArmPresetBody(Strict):
+class ArmPresetBody(Args):
     name: str = Field(min_length=1, max_length=64)
 
 
-class ScenarioLoadBody(Strict):
+class ScenarioLoadBody(Args):
     name: str = Field(min_length=1, max_length=64)
 
     @field_validator("name")
     @classmethod
     def _shipped(cls, v: str) -> str:
-        from backend.session import uvms_scenarios
-
         names = sorted(uvms_scenarios())
         if v not in names:
             raise ValueError(f"unknown scenario {v!r}; choose one of {', '.join(names)}")
         return v
 
 
-class CompareBody(Strict):
+class CompareBody(Args):
     enabled: StrictBool
+
+
+class ControllerModeArgs(Args):
+    channel: Channel
+    mode: Mode
+
+
+class ControllerGainsArgs(Args):
+    channel: Channel
+    gains: GainsBody
+
+    def log_params(self) -> dict[str, Any]:
+        return {"channel": self.channel, **self.gains.log_params()}
+
+
+class AddDisturbanceArgs(Args):
+    spec: DisturbanceSpec
+
+    def log_params(self) -> dict[str, Any]:
+        return self.spec.model_dump(mode="json", exclude_none=True)
+
+
+class DisturbanceIdArgs(Args):
+    id: str = Field(max_length=200)
+
+
+@dataclass(frozen=True, slots=True)
+class CommandSpec:
+    """One command: `method(session, **args.kwargs())` applies it (`args` None: no arguments)."""
+
+    name: str
+    method: Callable[..., Any]
+    args: type[Args] | None = None
+    query: bool = False
+
+
+COMMANDS: dict[str, CommandSpec] = {
+    c.name: c
+    for c in (
+        # session and time
+        CommandSpec("start", Session.start),
+        CommandSpec("pause", Session.pause),
+        CommandSpec("reset", Session.reset),
+        CommandSpec("step", Session.step_n, StepBody),
+        CommandSpec("time_scale", Session.set_time_scale, TimeScaleBody),
+        # setpoints and controllers
+        CommandSpec("setpoints", Session.set_setpoints, SetpointsBody),
+        CommandSpec("controller", Session.set_mode, ControllerModeArgs),
+        CommandSpec("gains", Session.set_gains, ControllerGainsArgs),
+        # disturbances
+        CommandSpec("add_disturbance", Session.add_disturbance, AddDisturbanceArgs),
+        CommandSpec("remove_disturbance", Session.remove_disturbance, DisturbanceIdArgs),
+        CommandSpec("clear_disturbances", Session.clear_disturbances),
+        # arm
+        CommandSpec("arm", Session.set_arm, ArmTargetBody),
+        CommandSpec("arm_preset", Session.set_arm_preset, ArmPresetBody),
+        # scenarios and compare
+        CommandSpec("load_scenario", Session.load, ScenarioLoadBody),
+        CommandSpec("compare", Session.set_compare, CompareBody),
+        # queries
+        CommandSpec("get_state", Session.state, query=True),
+        CommandSpec("get_setpoints", Session.setpoints, query=True),
+        CommandSpec("get_controllers", Session.controllers, query=True),
+        CommandSpec("get_disturbances", Session.disturbances, query=True),
+        CommandSpec("get_arm", Session.arm, query=True),
+        CommandSpec("get_clock", Session.clock, query=True),
+        CommandSpec("get_rows", Session.rows, query=True),
+    )
+}

@@ -8,19 +8,21 @@ the parent has threads), so it never shares a GIL with the web server or the 3D 
 
 In this (the parent) process:
 
-* Commands: `submit(name, target, *args)` sends an `Op` (a Session method name and picklable
-  arguments) down the command pipe; the child applies it at a tick boundary and replies with
-  the sim time at which it took effect. A receiver thread resolves the caller's future with the
-  acknowledgement (or the query's result, or a `CommandError`) and writes the event log, which
-  lives here, rejections at the HTTP boundary included.
-* Telemetry: a second receiver thread reads frames from the output pipe and hands each to the
-  asyncio loop (`call_soon_threadsafe`), which fans it out to the subscribers, each with a small
-  queue that drops its oldest frames. The child builds frames only while someone is subscribed.
-* Health and metrics: every ~25 ms the child sends a status message (3D-view snapshot, health
-  numbers, the tick durations since the last one); the parent observes the durations into the
-  Prometheus histogram and advances the counters by what the child reports.
+* Commands: `submit(name, args)` sends a `messages.Command` (a name from the
+  `backend.commands.COMMANDS` table and its validated argument model) down the command pipe;
+  the child applies it at a tick boundary and replies with the sim time at which it took
+  effect. A receiver thread resolves the caller's future with the acknowledgement (or the
+  query's result, or a `CommandError`) and writes the event log (`backend.events`), which lives
+  here, rejections at the HTTP boundary included.
+* Telemetry: a second receiver thread reads `telemetry.Frame`s from the output pipe and hands
+  each to the asyncio loop (`call_soon_threadsafe`), which fans it out to the subscribers, each
+  with a small queue that drops its oldest frames. The child builds frames only while someone
+  is subscribed.
+* Health and metrics: every ~25 ms the child sends a `messages.Report` (3D-view snapshot,
+  health numbers, the tick durations since the last one); the parent observes the durations
+  into the Prometheus histogram and advances the counters by what the child reports.
 
-An engine that was never started applies commands in-process to a local session (tests).
+Commands to an engine that is not running are 503 `unavailable`.
 """
 
 from __future__ import annotations
@@ -33,17 +35,30 @@ import logging
 import multiprocessing as mp
 import os
 import threading
-import time
 from collections import deque
 from collections.abc import Callable
 from typing import Any
 
 from prometheus_client import CollectorRegistry, Counter, Gauge, Histogram
+from pydantic import BaseModel
 
 from backend import physics
-from backend.physics import Core, Op, Status
-from backend.session import CommandError, EventLog, ViewState, event, uvms_scenarios
+from backend.commands import COMMANDS
+from backend.events import EventLog
+from backend.messages import (
+    Command,
+    Failed,
+    Ready,
+    Reply,
+    Report,
+    Stall,
+    Status,
+    Stop,
+    Subscribe,
+)
+from backend.session import CommandError, uvms_scenarios
 from backend.telemetry import Frame
+from backend.view import ViewState
 
 log = logging.getLogger("uvms.engine")
 
@@ -119,6 +134,14 @@ class Subscriber:
         return self.queue.popleft()
 
 
+def _log_params(args: Any) -> Any:
+    """The arguments as the event log shows them (their repr if they do not serialise)."""
+    try:
+        return args.log_params()
+    except Exception:
+        return repr(args)[:200]
+
+
 def _unavailable() -> CommandError:
     return CommandError(503, "unavailable", "engine stopped")
 
@@ -141,16 +164,13 @@ class Engine:
         self._conn: Any = None
         self._out: Any = None
         self._threads: list[threading.Thread] = []
-        self._started = False
         self._ids = itertools.count(1)
         self._lock = threading.Lock()  # the command pipe's send side and `_pending`
-        self._pending: dict[int, tuple[Op, Any, concurrent.futures.Future]] = {}
+        self._pending: dict[int, tuple[Command, Any, concurrent.futures.Future]] = {}
         self._status = Status(-1, 0.0, 0, not start_paused, 1.0, scenario)
         self._view: ViewState | None = None
         self._health: dict[str, Any] = {}
         self._counted = {"overruns": 0, "late_ticks": 0, "resyncs": 0, "ipc_dropped": 0}
-        self._local: Core | None = None
-        self._inline = threading.Lock()
 
     # lifecycle ---------------------------------------------------------------------------
     @property
@@ -193,15 +213,15 @@ class Engine:
             conn.close()
             out_r.close()
             raise
-        if msg[0] == "failed":
+        if isinstance(msg, Failed):
             proc.join(5)
             conn.close()
             out_r.close()
-            raise CommandError(msg[1], msg[2], msg[3])
-        _, status, view, health = msg
-        self._set_status(status)
-        self._view, self._health = view, health
-        self._proc, self._conn, self._out, self._started = proc, conn, out_r, True
+            raise CommandError(msg.status, msg.error, msg.message)
+        assert isinstance(msg, Ready), type(msg)
+        self._set_status(msg.status)
+        self._view, self._health = msg.view, msg.health
+        self._proc, self._conn, self._out = proc, conn, out_r
         self._threads = [
             threading.Thread(target=self._replies, name="uvms-engine-replies", daemon=True),
             threading.Thread(target=self._outputs, name="uvms-engine-frames", daemon=True),
@@ -213,7 +233,7 @@ class Engine:
         proc, conn = self._proc, self._conn
         if proc is not None:
             with self._lock, contextlib.suppress(OSError, ValueError):
-                conn.send(("stop",))
+                conn.send(Stop())
             proc.join(timeout)
             if proc.is_alive():
                 proc.terminate()
@@ -236,10 +256,10 @@ class Engine:
     def _fail_pending(self) -> None:
         with self._lock:
             pending, self._pending = self._pending, {}
-        for op, params, fut in pending.values():
-            if op.logged:
+        for cmd, params, fut in pending.values():
+            if not COMMANDS[cmd.name].query:
                 err = _unavailable()
-                self.reject(op.name, err.status, err.error, err.message, params)
+                self.reject(cmd.name, err.status, err.error, err.message, params)
             if not fut.done():
                 fut.set_exception(_unavailable())
 
@@ -253,121 +273,95 @@ class Engine:
     def status(self) -> Status:
         """The newest session summary the child reported (at most ~25 ms old; current as of
         the latest acknowledged command)."""
-        if not self._started:
-            local = self._local_core()
-            return local.status()
         return self._status
 
-    def latest_view(self) -> ViewState:
-        """The newest 3D-view snapshot (an immutable object; safe from any thread)."""
-        if self._view is None:
-            return self._local_core().session.view()
+    def latest_view(self) -> ViewState | None:
+        """The newest 3D-view snapshot (an immutable object; safe from any thread), or None
+        before the physics process has started."""
         return self._view
 
-    def health_dict(self, wall: float | None = None) -> dict[str, Any]:
-        if not self._started:
-            health = self._local_core().health_dict(time.time() if wall is None else wall)
-        else:
-            health = dict(self._health)
+    def health_dict(self) -> dict[str, Any]:
+        health = dict(self._health)
         health["clients"] = len(self.subscribers)
         health["dropped_frames"] = self.dropped_frames
         return health
 
-    def _local_core(self) -> Core:
-        with self._inline:
-            if self._local is None:
-                self._local = Core(self.scenario, self.telemetry_hz, self.start_paused)
-            return self._local
-
     # commands ----------------------------------------------------------------------------
-    def submit(
-        self,
-        name: str,
-        target: str,
-        *args: Any,
-        params: Any = None,
-        logged: bool = True,
-        **kwargs: Any,
-    ) -> concurrent.futures.Future:
-        """Queue `session.<target>(*args, **kwargs)` for the next tick boundary (`target`
-        `engine.<op>` for the physics core's own operations; a non-callable attribute is read).
-        Logged commands resolve to an acknowledgement dict; queries (`logged=False`) to the
-        result."""  # fmt: skip
-        op = Op(next(self._ids), name, target, args, kwargs or None, logged)
+    def submit(self, name: str, args: BaseModel | None = None) -> concurrent.futures.Future:
+        """Queue command `name` of the `COMMANDS` table with its argument model for the next
+        tick boundary. Commands resolve to an acknowledgement dict (and are logged), queries
+        to their result. A name not in the table or arguments of the wrong type raise here."""
+        spec = COMMANDS[name]
+        if not (isinstance(args, spec.args) if spec.args is not None else args is None):
+            want = spec.args.__name__ if spec.args is not None else "no arguments"
+            raise TypeError(f"{name} takes {want}, got {type(args).__name__}")
+        cmd = Command(next(self._ids), name, args)
+        params = None if spec.query or args is None else _log_params(args)
         fut: concurrent.futures.Future = concurrent.futures.Future()
-        if not self._started:  # never started (tests): apply here, still one at a time
-            core = self._local_core()
-            with self._inline:
-                self._on_reply(core.apply(op), op, params, fut)
-            return fut
         bad: CommandError | None = None
         with self._lock:
             sent = self._conn is not None
             if sent:
-                self._pending[op.id] = (op, params, fut)
+                self._pending[cmd.id] = (cmd, params, fut)
                 try:
-                    self._conn.send(op)
+                    self._conn.send(cmd)
                 except (OSError, ValueError):
-                    self._pending.pop(op.id, None)
+                    self._pending.pop(cmd.id, None)
                     sent = False
                 except Exception as exc:  # arguments that do not pickle
-                    self._pending.pop(op.id, None)
+                    self._pending.pop(cmd.id, None)
                     sent, bad = False, CommandError(422, "validation_error", f"{name}: {exc}")
-        if not sent:  # stopped, the physics process died, or the arguments do not pickle
+        if not sent:  # not started, stopped, the physics process died, or unpicklable arguments
             err = bad if bad is not None else _unavailable()
-            if logged:
+            if not spec.query:
                 self.reject(name, err.status, err.error, err.message, params)
             fut.set_exception(err)
         return fut
 
-    async def call(
-        self, name: str, target: str, *args: Any, params: Any = None, **kwargs: Any
-    ) -> dict:
-        return await asyncio.wrap_future(self.submit(name, target, *args, params=params, **kwargs))
+    async def call(self, name: str, args: BaseModel | None = None) -> Any:
+        """`submit` awaited: the acknowledgement of a command, the result of a query."""
+        return await asyncio.wrap_future(self.submit(name, args))
 
-    async def query(self, target: str, *args: Any, **kwargs: Any) -> Any:
-        return await asyncio.wrap_future(
-            self.submit("query", target, *args, logged=False, **kwargs)
-        )
+    def stall(self, seconds: float) -> None:
+        """Hold the physics loop for `seconds` (tests: catch-up and the late-tick count)."""
+        self._send(Stall(seconds))
 
-    def reject(self, name: str, status: int, error: str, message: str, params: Any = None):
+    def _send(self, msg: Any) -> None:
+        with self._lock, contextlib.suppress(OSError, ValueError, AttributeError):
+            self._conn.send(msg)
+
+    def reject(self, name: str, status: int, error: str, message: str, params: Any = None) -> int:
         """Log a rejected command (at the boundary, or by the session)."""
-        ev = self.events
-        seq = ev.next_seq()
-        ev.append(
-            event(
-                seq, name, False, self.status.sim_time, status=status, error=error,
-                message=message, params=params,
-            )
+        return self.events.record(
+            name, False, self.status.sim_time, status=status, error=error, message=message,
+            params=params,
         )  # fmt: skip
-        return seq
 
-    def _on_reply(self, msg: tuple, op: Op, params: Any, fut: concurrent.futures.Future) -> None:
-        _, _, ok, t, wall, payload, *rest = msg
-        if rest:
-            self._set_status(rest[0])
-        if not ok:
-            status, error, message = payload
-            if op.logged:
-                ev = self.events
-                seq = ev.next_seq()
-                ev.append(
-                    event(
-                        seq, op.name, False, t, status=status, error=error, message=message,
-                        params=params, wall_time=wall,
-                    )
+    def _on_reply(
+        self, reply: Reply, cmd: Command, params: Any, fut: concurrent.futures.Future
+    ) -> None:
+        if reply.status is not None:
+            self._set_status(reply.status)
+        query = COMMANDS[cmd.name].query
+        if reply.rejection is not None:
+            r = reply.rejection
+            if not query:
+                self.events.record(
+                    cmd.name, False, reply.sim_time, reply.wall_time, status=r.status,
+                    error=r.error, message=r.message, params=params,
                 )  # fmt: skip
-            fut.set_exception(CommandError(status, error, message))
+            fut.set_exception(CommandError(r.status, r.error, r.message))
             return
-        if not op.logged:
-            fut.set_result(payload)
+        if query:
+            fut.set_result(reply.result)
             return
-        ev = self.events
-        seq = ev.next_seq()
-        ack = {"ok": True, "seq": seq, "command": op.name, "applied_at_sim_time": t}
-        ack["result"] = payload
-        ev.append(event(seq, op.name, True, t, params=params, result=payload, wall_time=wall))
-        fut.set_result(ack)
+        seq = self.events.record(
+            cmd.name, True, reply.sim_time, reply.wall_time, params=params, result=reply.result
+        )
+        fut.set_result(
+            {"ok": True, "seq": seq, "command": cmd.name, "applied_at_sim_time": reply.sim_time,
+             "result": reply.result}
+        )  # fmt: skip
 
     # receiver threads ---------------------------------------------------------------------
     def _replies(self) -> None:
@@ -377,8 +371,11 @@ class Engine:
                 msg = conn.recv()
             except (EOFError, OSError, ValueError):
                 break
+            if not isinstance(msg, Reply):
+                log.error("unexpected %s on the command pipe", type(msg).__name__)
+                continue
             with self._lock:
-                entry = self._pending.pop(msg[1], None)
+                entry = self._pending.pop(msg.id, None)
             if entry is not None:
                 self._on_reply(msg, *entry)
         with self._lock:
@@ -393,27 +390,29 @@ class Engine:
                 msg = physics.read_message(fd)
             except (EOFError, OSError, ValueError):
                 return
-            if msg[0] == "frame":
-                frame = Frame(*msg[1:])
+            if isinstance(msg, Frame):
                 loop = self._loop
                 if loop is None:
                     continue
                 try:
-                    loop.call_soon_threadsafe(self._publish, frame)
+                    loop.call_soon_threadsafe(self._publish, msg)
                 except RuntimeError:  # loop closed during shutdown
                     self._loop = None
                 continue
-            _, status, view, health, durations, ipc_dropped = msg
-            self._set_status(status)
-            self._view, self._health = view, health
-            for d in durations:
+            if not isinstance(msg, Report):
+                log.error("unexpected %s on the output pipe", type(msg).__name__)
+                continue
+            health = msg.health
+            self._set_status(msg.status)
+            self._view, self._health = msg.view, health
+            for d in msg.tick_durations:
                 m.tick.observe(d)
             c = self._counted
             for key, counter, value in (
                 ("overruns", m.overruns, health["overruns"]),
                 ("late_ticks", m.late, health["late_ticks"]),
                 ("resyncs", m.resyncs, health["resyncs"]),
-                ("ipc_dropped", m.ipc_dropped, ipc_dropped),
+                ("ipc_dropped", m.ipc_dropped, msg.ipc_dropped),
             ):
                 if value > c[key]:
                     counter.inc(value - c[key])
@@ -438,8 +437,7 @@ class Engine:
             self._tell_subscribed(False)
 
     def _tell_subscribed(self, on: bool) -> None:
-        if self._started:
-            self.submit("subscribed", "engine.subscribed", on, logged=False)
+        self._send(Subscribe(on))
 
     def _count_drop(self) -> None:
         self.dropped_frames += 1

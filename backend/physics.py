@@ -24,16 +24,18 @@ the whole wait (less CPU, slower ticks). The process also asks for a higher prio
 
 Channels (both created by the parent):
 
-* commands: a duplex `Pipe`. The parent sends `Op`s (a session method or attribute name with
-  picklable arguments); the child applies each at a tick boundary and answers with a `reply`
-  tuple carrying the sim time it took effect. `("stop",)` ends the loop.
+* commands: a duplex `Pipe`. The parent sends `messages.Command`s (a name from the
+  `backend.commands.COMMANDS` table and its validated arguments); the child applies each at a
+  tick boundary and answers with a `messages.Reply` carrying the sim time it took effect.
+  `Subscribe`, `Stall` and `Stop` are the loop's own messages.
 * output: a one-way pipe, child → parent, written *non-blocking*: length-prefixed pickles of
-  `("frame", ...)` (one telemetry frame) and `("status", ...)` (every `VIEW_PERIOD_S`: the
-  3D-view snapshot, the health numbers, and the tick durations since the last status for the
-  parent's Prometheus histogram). Whatever the pipe cannot take waits in a small buffer; when
-  that is full, new messages are dropped and counted. The child never waits on the parent.
+  `telemetry.Frame` (one telemetry frame, fanned out as is by the parent) and
+  `messages.Report` (every `VIEW_PERIOD_S`: the 3D-view snapshot, the health numbers, and the
+  tick durations since the last report for the parent's Prometheus histogram). Whatever the
+  pipe cannot take waits in a small buffer; when that is full, new messages are dropped and
+  counted. The child never waits on the parent.
 
-The child exits on `("stop",)`, when the command pipe reaches EOF, when the output pipe breaks,
+The child exits on `Stop`, when the command pipe reaches EOF, when the output pipe breaks,
 or when its parent process is gone (`os.getppid()` changes: with "forkserver" the parent is the
 fork server, which exits when the engine's process does).
 """
@@ -48,12 +50,25 @@ import signal
 import struct
 import time
 from collections import deque
-from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
+from backend.commands import COMMANDS
+from backend.messages import (
+    Command,
+    Failed,
+    Ready,
+    Rejection,
+    Reply,
+    Report,
+    Stall,
+    Status,
+    Stop,
+    Subscribe,
+)
 from backend.session import CommandError, Session
+from backend.telemetry import Frame
 
 log = logging.getLogger("uvms.physics")
 
@@ -68,31 +83,6 @@ LENGTH = struct.Struct("!I")
 SPIN_S = float(os.environ.get("UVMS_PHYSICS_SPIN_S", "0.001"))
 # the physics process's niceness relative to its parent's, if allowed (env UVMS_PHYSICS_NICE)
 NICE = int(os.environ.get("UVMS_PHYSICS_NICE", "-10"))
-
-
-@dataclass(frozen=True, slots=True)
-class Op:
-    """One command or query for the child: `target` is a Session method or attribute, or
-    `engine.<name>` for one of the Core's own operations (`Core.op_<name>`)."""
-
-    id: int
-    name: str
-    target: str
-    args: tuple = ()
-    kwargs: dict | None = None
-    logged: bool = True
-
-
-@dataclass(frozen=True, slots=True)
-class Status:
-    """What the parent caches of the session: newer `stamp` wins."""
-
-    stamp: int
-    sim_time: float
-    k: int
-    running: bool
-    time_scale: float | None
-    scenario: str
 
 
 class ParentGone(Exception):
@@ -160,7 +150,7 @@ class Outbox:
         self._buf = bytearray()
         self.dropped = 0
 
-    def put(self, msg: tuple) -> bool:
+    def put(self, msg: Frame | Report) -> bool:
         if len(self._buf) > OUTBOX_LIMIT:
             self.flush()
             if len(self._buf) > OUTBOX_LIMIT:
@@ -183,7 +173,7 @@ class Outbox:
             del self._buf[:n]
 
 
-def read_message(fd: int) -> tuple:
+def read_message(fd: int) -> Frame | Report:
     """The parent's side of `Outbox`: one message (blocking); EOFError when the child is gone."""
     (n,) = LENGTH.unpack(_read_exact(fd, LENGTH.size))
     return pickle.loads(_read_exact(fd, n))
@@ -199,14 +189,8 @@ def _read_exact(fd: int, n: int) -> bytes:
     return bytes(buf)
 
 
-def reply_for(op: Op, t: float, ok: bool, payload: Any) -> tuple:
-    """("reply", id, ok, applied_at_sim_time, wall_time, result | (status, error, message))."""
-    return ("reply", op.id, ok, t, time.time(), payload)
-
-
 class Core:
-    """The session plus everything the physics loop does with it. Used in the child process,
-    and in-process (without a loop) by an engine that was never started."""
+    """The session plus everything the physics loop does with it (in the child process)."""
 
     def __init__(
         self,
@@ -215,7 +199,7 @@ class Core:
         start_paused: bool = False,
         subscribed: bool = False,
     ) -> None:
-        self.session = Session(scenario)
+        self.session = Session(scenario, telemetry_hz)
         self.session.running = not start_paused
         self.telemetry_hz = float(telemetry_hz)
         self.health = Health()
@@ -234,42 +218,37 @@ class Core:
         return self.session.sim.dt
 
     # commands ----------------------------------------------------------------------------
-    def apply(self, op: Op) -> tuple:
+    def apply(self, cmd: Command) -> Reply:
+        """Apply one command from the table at this step boundary (never raises)."""
         s = self.session
         t = s.t
+        spec = COMMANDS.get(cmd.name)
+        rejection = None
+        if spec is None:
+            rejection = Rejection(404, "not_found", f"no command {cmd.name!r}")
+        elif not (isinstance(cmd.args, spec.args) if spec.args is not None else cmd.args is None):
+            want = spec.args.__name__ if spec.args is not None else "no arguments"
+            got = type(cmd.args).__name__
+            rejection = Rejection(422, "validation_error", f"{cmd.name}: takes {want}, got {got}")
+        if rejection is not None:
+            return Reply(cmd.id, t, time.time(), rejection=rejection)
         try:
-            if op.target.startswith("engine."):
-                attr = getattr(self, "op_" + op.target.removeprefix("engine."))
-            else:
-                attr = getattr(s, op.target)
-            result = attr(*op.args, **(op.kwargs or {})) if callable(attr) else attr
+            result = spec.method(s, **(cmd.args.kwargs() if cmd.args is not None else {}))
         except CommandError as exc:
-            return reply_for(op, t, False, (exc.status, exc.error, exc.message))
+            rejection = Rejection(exc.status, exc.error, exc.message)
+            return Reply(cmd.id, t, time.time(), rejection=rejection)
         except Exception as exc:  # a bug or an input the models let through
-            log.exception("command %s failed", op.name)
-            return reply_for(op, t, False, (422, "validation_error", f"{op.name}: {exc}"))
-        if op.logged:
+            log.exception("command %s failed", cmd.name)
+            rejection = Rejection(422, "validation_error", f"{cmd.name}: {exc}")
+            return Reply(cmd.id, t, time.time(), rejection=rejection)
+        if not spec.query:
             self._last_view_wall = 0.0  # refresh the view and state soon
-        return (*reply_for(op, t, True, result), self.status())
+        return Reply(cmd.id, t, time.time(), result=result, status=self.status())
 
     def status(self) -> Status:
         s = self.session
         self._stamp += 1
         return Status(self._stamp, s.t, s.k, s.running, s.time_scale, s.scenario_name)
-
-    # the Core's own operations (Op target "engine.<name>")
-    def op_subscribed(self, on: bool) -> None:
-        self.subscribed = bool(on)
-
-    def op_health(self) -> dict:
-        return self.health_dict(time.time())
-
-    def op_stall(self, seconds: float) -> None:
-        """Hold the physics loop (tests: a blocked tick must be caught up and counted)."""
-        time.sleep(seconds)
-
-    def op_view(self) -> Any:
-        return self.session.view()
 
     # the loop ----------------------------------------------------------------------------
     def run(self, conn: Any, out: Outbox, parent_pid: int) -> None:
@@ -327,20 +306,31 @@ class Core:
     def _drain(self, conn: Any) -> None:
         while conn.poll():
             try:
-                op = conn.recv()
+                msg = conn.recv()
             except EOFError:
                 raise ParentGone from None
-            if op == ("stop",):
-                self._stop = True
-                return
-            reply = self.apply(op)
-            try:
-                conn.send(reply)
-            except OSError:
-                raise ParentGone from None
-            except Exception as exc:  # a result that does not pickle: a bug, reported as such
-                log.exception("reply to %s does not pickle", op.name)
-                conn.send(reply_for(op, reply[3], False, (500, "internal", f"{op.name}: {exc}")))
+            match msg:
+                case Command():
+                    self._reply(conn, msg, self.apply(msg))
+                case Subscribe(on=on):
+                    self.subscribed = on
+                case Stall(seconds=seconds):
+                    time.sleep(seconds)
+                case Stop():
+                    self._stop = True
+                    return
+                case _:
+                    log.error("unknown message %r from the parent", type(msg).__name__)
+
+    def _reply(self, conn: Any, cmd: Command, reply: Reply) -> None:
+        try:
+            conn.send(reply)
+        except OSError:
+            raise ParentGone from None
+        except Exception as exc:  # a result that does not pickle: a bug, reported as such
+            log.exception("reply to %s does not pickle", cmd.name)
+            rejection = Rejection(500, "internal", f"{cmd.name}: {exc}")
+            conn.send(Reply(cmd.id, reply.sim_time, reply.wall_time, rejection=rejection))
 
     def _tick(self, period: float | None, late: bool, frame_every: int | None) -> None:
         start = time.perf_counter()
@@ -367,15 +357,13 @@ class Core:
     def _status_message(self, now: float) -> None:
         if self.out is None:
             return
-        h = self.health
         self.out.put(
-            (
-                "status",
-                self.status(),
-                self.session.view(),
-                self.health_dict(time.time()),
-                h.take_pending(),
-                self.out.dropped,
+            Report(
+                status=self.status(),
+                view=self.session.view(),
+                health=self.health_dict(time.time()),
+                tick_durations=self.health.take_pending(),
+                ipc_dropped=self.out.dropped,
             )
         )
 
@@ -387,24 +375,23 @@ class Core:
         self._seq += 1
         state = None
         if s.version != self._last_version or wall - self._last_state_wall >= 1.0:
-            state = s.state(self.telemetry_hz)
+            state = s.state()
             self._last_version, self._last_state_wall = s.version, wall
         self.out.put(
-            (
-                "frame",
-                self._seq,
-                s.t,
-                wall,
-                s.running,
-                s.time_scale,
-                s.compare,
-                self.health_dict(wall),
-                s.rows(),
-                [
+            Frame(
+                seq=self._seq,
+                sim_time=s.t,
+                wall_time=wall,
+                running=s.running,
+                time_scale=s.time_scale,
+                compare=s.compare,
+                health=self.health_dict(wall),
+                plants=s.rows(),
+                disturbances=[
                     {k: d[k] for k in ("id", "kind", "remaining_s", "active")}
                     for d in s.disturbances()
                 ],
-                state,
+                state=state,
             )
         )
 
@@ -444,13 +431,13 @@ def child_main(
     try:
         core = Core(scenario, telemetry_hz, start_paused, subscribed)
     except CommandError as exc:
-        conn.send(("failed", exc.status, exc.error, exc.message))
+        conn.send(Failed(exc.status, exc.error, exc.message))
         return
     except Exception as exc:
-        conn.send(("failed", 500, "internal", f"physics process: {exc!r}"))
+        conn.send(Failed(500, "internal", f"physics process: {exc!r}"))
         raise
     out = Outbox(out_conn.fileno())
-    conn.send(("ready", core.status(), core.session.view(), core.health_dict(time.time())))
+    conn.send(Ready(core.status(), core.session.view(), core.health_dict(time.time())))
     try:
         core.run(conn, out, parent_pid)
     except ParentGone:

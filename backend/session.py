@@ -1,25 +1,23 @@
-"""A session: the plant(s) of the loaded scenario, the operator state, command application and
-the event log. Compare mode runs three copies in lockstep, one per controller.
+"""A session: the plant(s) of the loaded scenario, the operator state and the methods that
+apply commands (the `backend.commands.COMMANDS` table names them). Compare mode runs three
+copies in lockstep, one per controller.
 
 Only the physics loop calls the mutating methods (it runs in its own process, `backend.physics`,
-and the engine routes every command through its pipe). The engine keeps its event log in the
-web process; `EventLog` has a lock because commands and rejections are logged from several
-threads there.
+and the engine routes every command through its pipe). The event log is the web process's
+(`backend.events`).
 """
 
 from __future__ import annotations
 
 import math
-import threading
-import time
-from collections import deque
-from dataclasses import dataclass
+from collections.abc import Callable
 from functools import cache
 from typing import Any
 
 import numpy as np
 
 from backend.capabilities import setpoint_limits
+from backend.view import ViewState, plant_view
 from sim.control.channel import MODES
 from sim.scenario import SCENARIO_DIR, load_scenario
 from sim.uvms.config import ChannelSection, UVMSScenario
@@ -59,106 +57,11 @@ def _finite_or_none(x: float) -> float | None:
     return None if math.isinf(x) else float(x)
 
 
-@dataclass(frozen=True, slots=True)
-class PlantView:
-    """What the 3D view draws of one plant (SI; angles in rad unless named _deg)."""
-
-    label: str
-    position_ned: tuple[float, float, float]
-    quaternion_xyzw: tuple[float, float, float, float]
-    joint_angles: tuple[float, float, float, float]
-    thrust_actual: tuple[float, float, float, float]  # N, per thruster
-    disturbance_force_body: tuple[float, float, float]  # N: explicit + current-induced drag
-    current_ned: tuple[float, float, float]  # water velocity, m/s
-    k_hat_depth_N: float
-    k_true_depth_N: float
-    k_hat_heading_Nm: float
-    k_true_heading_Nm: float
-    depth_setpoint: float
-    heading_setpoint_deg: float
-
-    # the names backend/viewer.py reads
-    @property
-    def thrust(self) -> tuple[float, float, float, float]:
-        return self.thrust_actual
-
-    @property
-    def estimate_force_body(self) -> tuple[float, float, float]:
-        """The heave observer's force estimate along body z (≈ NED down at small tilt)."""
-        return (0.0, 0.0, self.k_hat_depth_N)
-
-
-@dataclass(frozen=True, slots=True)
-class ViewState:
-    """An immutable snapshot for the 3D view, built by the physics loop (picklable)."""
-
-    sim_time: float
-    compare: bool
-    plants: tuple[PlantView, ...]
-
-
-def _current_drag_body(sim: UVMSSimulation) -> np.ndarray:
-    """The part of the vehicle's damping force due to the current: D(ν_r) − D(ν), body, N."""
-    plant = sim.plant
-    if not sim.current.any():
-        return np.zeros(3)
-    v = plant.v[:3]
-    still = (plant.D_lin[:3] + plant.D_quad[:3] * np.abs(v)) * v
-    return np.asarray(plant.hydro_last.vehicle_damping[:3], float) - still
-
-
-def plant_view(label: str, sim: UVMSSimulation) -> PlantView:
-    base, joints = sim.pose()
-    hover = sim.hover
-    m_eff, i_eff = hover.heave.m_eff, hover.yaw.i_eff
-    return PlantView(
-        label=label,
-        position_ned=tuple(base[:3].tolist()),
-        quaternion_xyzw=tuple(base[3:7].tolist()),
-        joint_angles=tuple(joints.tolist()),
-        thrust_actual=tuple(np.asarray(sim.bank.thrust, float).tolist()),
-        disturbance_force_body=tuple((sim.ext_wrench[:3] + _current_drag_body(sim)).tolist()),
-        current_ned=tuple(sim.current.tolist()),
-        k_hat_depth_N=float(hover.depth.out.k_hat * m_eff),
-        k_true_depth_N=float(sim.k_true[0] * m_eff),
-        k_hat_heading_Nm=float(hover.heading.out.k_hat * i_eff),
-        k_true_heading_Nm=float(sim.k_true[1] * i_eff),
-        depth_setpoint=float(hover.depth_ref.target),
-        heading_setpoint_deg=float(hover.heading_setpoint / DEG),
-    )
-
-
-class EventLog:
-    """Applied and rejected commands, numbered; thread-safe, bounded."""
-
-    def __init__(self, maxlen: int = 5000) -> None:
-        self._lock = threading.Lock()
-        self._events: deque[dict[str, Any]] = deque(maxlen=maxlen)
-        self._seq = 0
-
-    def next_seq(self) -> int:
-        with self._lock:
-            self._seq += 1
-            return self._seq
-
-    def append(self, event: dict[str, Any]) -> None:
-        with self._lock:
-            self._events.append(event)
-
-    def since(self, seq: int = 0) -> list[dict[str, Any]]:
-        with self._lock:
-            return [e for e in self._events if e["seq"] > seq]
-
-    @property
-    def last_seq(self) -> int:
-        return self._seq
-
-
 class Session:
     """The plant(s) and the operator state. Mutators run in the physics loop only."""
 
-    def __init__(self, scenario_name: str) -> None:
-        self.events = EventLog()
+    def __init__(self, scenario_name: str, telemetry_hz: float = 50.0) -> None:
+        self.telemetry_hz = float(telemetry_hz)
         self.compare = False
         self.running = True
         self.time_scale: float | None = 1.0
@@ -174,7 +77,7 @@ class Session:
         self._single_modes = self.scenario.control.depth_mode, self.scenario.control.heading_mode
         self._build([])
 
-    def _build(self, replay: list[tuple[str, Any]]) -> None:
+    def _build(self, replay: list[tuple[Callable[[Session, Any], None], Any]]) -> None:
         """New plant(s) at t = 0, then the operator commands in `replay` applied to each."""
         sc = self.scenario
         if self.compare:
@@ -183,8 +86,8 @@ class Session:
             dm, hm = self._single_modes
             self.plants = [(dm if dm == hm else f"{dm}/{hm}", UVMSSimulation(sc, dm, hm))]
         self._operator_disturbances: dict[str, Any] = {}
-        for name, arg in replay:
-            getattr(self, f"_replay_{name}")(arg)
+        for apply, arg in replay:
+            apply(self, arg)
         self.version += 1
 
     @property
@@ -205,16 +108,17 @@ class Session:
             sim.step()
 
     # operator state, for restarts ---------------------------------------------------------
-    def _operator_state(self) -> list[tuple[str, Any]]:
+    def _operator_state(self) -> list[tuple[Callable[[Session, Any], None], Any]]:
+        """What the operator changed, as (replay function, argument) in the order to apply."""
         s = self.sim
         present = {d.id for d in s.disturbances}
         removed = [d.id for d in self.scenario.disturbances if d.id and d.id not in present]
         return [
-            ("setpoints", self.setpoints()),
-            ("arm", s.arm.target.copy()),
-            ("gains", dict(s.gains)),
-            ("removed", removed),
-            ("disturbances", list(self._operator_disturbances.values())),
+            (Session._replay_setpoints, self.setpoints()),
+            (Session._replay_arm, s.arm.target.copy()),
+            (Session._replay_gains, dict(s.gains)),
+            (Session._replay_removed, removed),
+            (Session._replay_disturbances, list(self._operator_disturbances.values())),
         ]
 
     def _replay_setpoints(self, sp: dict) -> None:
@@ -240,7 +144,13 @@ class Session:
             self._add(spec)
 
     # commands (physics loop) --------------------------------------------------------------
-    def set_running(self, running: bool) -> dict:
+    def start(self) -> dict:
+        return self._set_running(True)
+
+    def pause(self) -> dict:
+        return self._set_running(False)
+
+    def _set_running(self, running: bool) -> dict:
         self.running = running
         self.version += 1
         return {"running": running}
@@ -286,8 +196,9 @@ class Session:
         self.version += 1
         return {"channel": channel, "mode": mode}
 
-    def set_gains(self, channel: str, body: Any) -> dict:
-        section = body.merged(self.sim.gains[channel])
+    def set_gains(self, channel: str, gains: Any) -> dict:
+        """`gains`: a `backend.commands.GainsBody` (any subset; the rest are kept)."""
+        section = gains.merged(self.sim.gains[channel])
         for _, sim in self.plants:
             sim.set_gains(channel, section)
         return {"channel": channel, "gains": section.model_dump(by_alias=True)}
@@ -315,15 +226,15 @@ class Session:
         self.version += 1
         return {"id": id_, "t_on": shifted.t_on, "t_off": shifted.t_off}
 
-    def remove_disturbance(self, id_: str) -> dict:
-        if id_ not in self.sim.disturbances:
+    def remove_disturbance(self, id: str) -> dict:
+        if id not in self.sim.disturbances:
             have = sorted(d.id for d in self.sim.disturbances)
-            raise CommandError(404, "not_found", f"id: no disturbance {id_!r}; have {have}")
+            raise CommandError(404, "not_found", f"id: no disturbance {id!r}; have {have}")
         for _, sim in self.plants:
-            sim.remove_disturbance(id_)
-        self._operator_disturbances.pop(id_, None)
+            sim.remove_disturbance(id)
+        self._operator_disturbances.pop(id, None)
         self.version += 1
-        return {"removed": [id_]}
+        return {"removed": [id]}
 
     def clear_disturbances(self) -> dict:
         ids = [d.id for d in self.sim.disturbances]
@@ -333,23 +244,30 @@ class Session:
         self.version += 1
         return {"removed": ids}
 
-    def set_arm(self, joints: Any) -> dict:
-        if isinstance(joints, str) and joints not in self.sim.presets:
+    def set_arm(self, joints_deg: Any) -> dict:
+        """Joint targets, deg (clipped to the joint limits by the simulation)."""
+        return self._arm_target(list(joints_deg))
+
+    def set_arm_preset(self, name: str) -> dict:
+        if name not in self.sim.presets:
             names = ", ".join(sorted(self.sim.presets))
             raise CommandError(
-                422, "validation_error", f"name: unknown arm preset {joints!r}; choose {names}"
+                422, "validation_error", f"name: unknown arm preset {name!r}; choose {names}"
             )
+        return self._arm_target(name)
+
+    def _arm_target(self, joints: list[float] | str) -> dict:
         for _, sim in self.plants:
             sim.set_arm_target(joints)
         self.version += 1
         return {"target_deg": (self.sim.arm.target / DEG).tolist()}
 
-    def step_n(self, n: int) -> dict:
+    def step_n(self, steps: int) -> dict:
         if self.running:
             raise CommandError(409, "conflict", "steps: pause the session before stepping")
-        for _ in range(n):
+        for _ in range(steps):
             self.step()
-        return {"steps": n, "sim_time": self.t}
+        return {"steps": steps, "sim_time": self.t}
 
     # queries -----------------------------------------------------------------------------
     def setpoints(self) -> dict:
@@ -403,7 +321,11 @@ class Session:
             "presets": {k: list(v) for k, v in self.scenario.arm.presets.items()},
         }
 
-    def state(self, telemetry_hz: float) -> dict:
+    def clock(self) -> dict:
+        """Sim time (s) and the step count."""
+        return {"sim_time": self.t, "k": self.k}
+
+    def state(self) -> dict:
         sc = self.scenario
         return {
             "scenario": self.scenario_name,
@@ -420,7 +342,7 @@ class Session:
                 for d in self.disturbances()
             ],
             "arm": {"target_deg": (self.sim.arm.target / DEG).tolist()},
-            "telemetry_hz": telemetry_hz,
+            "telemetry_hz": self.telemetry_hz,
             "physics_hz": sc.simulation.rate_hz,
             "control_hz": sc.control.rate_hz,
         }
@@ -430,20 +352,7 @@ class Session:
         return [(label, sim.modes(), sim.record_row()) for label, sim in self.plants]
 
     def view(self) -> ViewState:
-        return ViewState(
-            self.t, self.compare, tuple(plant_view(label, sim) for label, sim in self.plants)
-        )
-
-
-def event(seq: int, command: str, ok: bool, sim_time: float, **extra: Any) -> dict[str, Any]:
-    return {
-        "seq": seq,
-        "command": command,
-        "ok": ok,
-        "sim_time": sim_time,
-        "wall_time": time.time(),
-        **extra,
-    }
+        return ViewState(self.t, tuple(plant_view(label, sim) for label, sim in self.plants))
 
 
 assert RECORD_COLUMNS[0] == "t_s"

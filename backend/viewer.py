@@ -1,9 +1,10 @@
-"""3D view of the console: a viser server in the backend process, fed with :class:`ViewFrame`s.
+"""3D view of the console: a viser server in the web process, fed with `backend.view.ViewState`s.
 
-The engine builds a :class:`ViewFrame` (one :class:`PlantView` per plant: 1, or 3 in compare
-mode) from its own state; :class:`Viewer` polls ``get_frame()`` from its own daemon thread at
-``rate_hz`` and moves the scene. Nothing here runs in the physics process, and importing this
-module does not import viser (the engine only needs the two dataclasses).
+The physics process snapshots a :class:`~backend.view.ViewState` (one
+:class:`~backend.view.PlantView` per plant: 1, or 3 in compare mode); :class:`Viewer` polls
+``get_frame()`` (the engine's newest snapshot) from its own daemon thread at ``rate_hz`` and
+moves the scene. Nothing here runs in the physics process; viser is imported when the viewer
+starts.
 
 Scene structure (viser's world is z-up; ours is NED, z down)::
 
@@ -45,13 +46,14 @@ import threading
 import time
 from collections import deque
 from collections.abc import Callable
-from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-if TYPE_CHECKING:  # viser is imported lazily: the engine imports this module for the dataclasses
+from backend.view import PlantView, ViewState
+
+if TYPE_CHECKING:  # viser is imported lazily, when the viewer starts
     import viser
 
 log = logging.getLogger(__name__)
@@ -108,29 +110,6 @@ _SURFACE_SIZE = 80.0
 _SEABED_SIZE = 120.0
 _SETPOINT_PLANE_SIZE = 6.0
 _SNAP = 10.0  # the surface and seabed follow the vehicles in steps of this, m
-
-
-@dataclass(frozen=True)
-class PlantView:
-    """What the view needs of one plant at one instant (NED, SI units)."""
-
-    label: str  # "pid" | "asmc" | "ndo-asmc" or "main"
-    position_ned: tuple[float, float, float]  # m
-    quaternion_xyzw: tuple[float, float, float, float]  # body-to-NED
-    joint_angles: tuple[float, float, float, float]  # rad
-    thrust: tuple[float, float, float, float]  # N, actual thrust per thruster
-    disturbance_force_body: tuple[float, float, float]  # N, true disturbance force (body)
-    estimate_force_body: tuple[float, float, float]  # N, observer's estimate (body)
-    depth_setpoint: float  # m
-    heading_setpoint_deg: float
-
-
-@dataclass(frozen=True)
-class ViewFrame:
-    """One frame for the view: sim time and 1 plant, or 3 in compare mode."""
-
-    sim_time: float
-    plants: tuple[PlantView, ...]
 
 
 # --------------------------------------------------------------------------- plain math
@@ -493,7 +472,7 @@ class Viewer:
         self,
         host: str,
         port: int,
-        get_frame: Callable[[], ViewFrame | None],
+        get_frame: Callable[[], ViewState | None],
         rate_hz: float = 30.0,
         urdf_path: Path | None = None,
     ) -> None:
@@ -623,7 +602,7 @@ class Viewer:
         server.initial_camera.position = (-3.0, 3.0, 1.0)
         server.initial_camera.look_at = (0.0, 0.0, -1.0)
 
-    def render_once(self, frame: ViewFrame) -> None:
+    def render_once(self, frame: ViewState) -> None:
         """Update the scene to ``frame`` (adds/removes vehicles when the plant set changes)."""
         t0 = time.perf_counter()
         with self._lock:
@@ -635,7 +614,7 @@ class Viewer:
         self.stats["frames"] += 1
         self.stats["last_render_us"] = (time.perf_counter() - t0) * 1e6
 
-    def _render(self, server: viser.ViserServer, frame: ViewFrame) -> None:
+    def _render(self, server: viser.ViserServer, frame: ViewState) -> None:
         t = float(frame.sim_time)
         if not math.isfinite(t):
             return

@@ -13,11 +13,20 @@ import time
 import numpy as np
 import pytest
 
-from backend.commands import SetpointsBody
+from backend.commands import (
+    AddDisturbanceArgs,
+    CompareBody,
+    SetpointsBody,
+    StepBody,
+    TimeScaleBody,
+)
 from backend.engine import SUBSCRIBER_QUEUE, Engine, Subscriber
-from backend.session import CommandError, ViewState
+from backend.messages import Command, Stop
+from backend.physics import Core
+from backend.session import CommandError
 from backend.settings import Settings
 from backend.telemetry import CHANNELS, Frame
+from backend.view import ViewState
 from sim.uvms.disturbance_specs import CurrentSpec, StepSpec
 
 COL = {name: i for i, name in enumerate(CHANNELS)}
@@ -31,17 +40,26 @@ def wait_for(pred, timeout: float = 20.0, every: float = 0.01) -> None:
         time.sleep(every)
 
 
-def ack(engine: Engine, name: str, target: str, *args, **kwargs) -> dict:
-    return engine.submit(name, target, *args, **kwargs).result(timeout=30)
+def ack(engine: Engine, name: str, args=None) -> dict:
+    return engine.submit(name, args).result(timeout=30)
 
 
-def q(engine: Engine, target: str, *args):
-    """A query answered by the physics process (or the local session)."""
-    return engine.submit("query", target, *args, logged=False).result(timeout=30)
+def q(engine: Engine, name: str):
+    """A query answered by the physics process."""
+    return engine.submit(name).result(timeout=30)
+
+
+def t(engine: Engine) -> float:
+    return q(engine, "get_clock")["sim_time"]
+
+
+def k(engine: Engine) -> int:
+    return q(engine, "get_clock")["k"]
 
 
 def health(engine: Engine) -> dict:
-    return q(engine, "engine.health")
+    """The health numbers of the physics process's latest report (~25 ms old at most)."""
+    return engine.health_dict()
 
 
 @pytest.fixture
@@ -53,59 +71,64 @@ def engine():
 
 
 def test_step_while_paused_is_exact_and_reset_returns_to_zero(engine):
-    t0 = q(engine, "t")
-    a = ack(engine, "step", "step_n", 1234)
+    t0 = t(engine)
+    a = ack(engine, "step", StepBody(steps=1234))
     assert a["ok"] and a["applied_at_sim_time"] == t0
-    assert q(engine, "k") == round(t0 * 1000) + 1234
-    assert q(engine, "t") == pytest.approx(t0 + 1.234, abs=1e-12)
-    assert engine.status.k == q(engine, "k")  # the acknowledgement updated the parent's copy
+    assert k(engine) == round(t0 * 1000) + 1234
+    assert t(engine) == pytest.approx(t0 + 1.234, abs=1e-12)
+    assert engine.status.k == k(engine)  # the acknowledgement updated the parent's copy
     time.sleep(0.05)  # paused: time does not move
-    assert q(engine, "t") == pytest.approx(t0 + 1.234, abs=1e-12)
-    ack(engine, "reset", "reset")
-    assert q(engine, "t") == 0.0 and q(engine, "k") == 0
+    assert t(engine) == pytest.approx(t0 + 1.234, abs=1e-12)
+    ack(engine, "reset")
+    assert t(engine) == 0.0 and k(engine) == 0
 
 
 def test_step_while_running_is_rejected_and_logged(engine):
-    ack(engine, "start", "set_running", True)
+    ack(engine, "start")
     with pytest.raises(CommandError) as exc:
-        ack(engine, "step", "step_n", 10)
+        ack(engine, "step", StepBody(steps=10))
     assert exc.value.status == 409
     last = engine.events.since(0)[-1]
     assert last["command"] == "step" and last["ok"] is False and last["status"] == 409
 
 
 def test_setpoint_change_moves_depth_toward_it(engine):
-    ack(engine, "step", "step_n", 3000)
-    depth0 = q(engine, "rows")[0][2][COL["depth_m"]]
+    ack(engine, "step", StepBody(steps=3000))
+    depth0 = q(engine, "get_rows")[0][2][COL["depth_m"]]
     body = SetpointsBody(depth=3.0)
-    ack(engine, "setpoints", "set_setpoints", **body.model_dump(exclude_none=True))
+    ack(engine, "setpoints", body)
     for _ in range(12):
-        ack(engine, "step", "step_n", 1000)
-    depth = q(engine, "rows")[0][2][COL["depth_m"]]
+        ack(engine, "step", StepBody(steps=1000))
+    depth = q(engine, "get_rows")[0][2][COL["depth_m"]]
     assert depth0 < 1.3 and depth > 2.5, (depth0, depth)
 
 
 def test_as_fast_as_possible_runs_and_still_takes_commands(engine):
-    ack(engine, "time_scale", "set_time_scale", None)
-    ack(engine, "start", "set_running", True)
-    wait_for(lambda: q(engine, "t") > 1.0)
-    a = ack(engine, "setpoints", "set_setpoints", depth=2.0)
+    ack(engine, "time_scale", TimeScaleBody(scale=None))
+    ack(engine, "start")
+    wait_for(lambda: t(engine) > 1.0)
+    a = ack(engine, "setpoints", SetpointsBody(depth=2.0))
     assert a["applied_at_sim_time"] > 1.0
-    assert q(engine, "setpoints")["depth"] == 2.0
+    assert q(engine, "get_setpoints")["depth"] == 2.0
     h = health(engine)
     assert h["late_ticks"] == 0 and h["overruns"] == 0  # not counted here
 
 
 def test_compare_mode_shares_the_disturbance_realisation(engine):
-    ack(engine, "setpoints", "set_setpoints", depth=2.0)
-    a = ack(engine, "compare", "set_compare", True)
+    ack(engine, "setpoints", SetpointsBody(depth=2.0))
+    a = ack(engine, "compare", CompareBody(enabled=True))
     assert a["result"]["plants"] == ["pid", "asmc", "ndo-asmc"]
     # restarted with the operator state
-    assert q(engine, "t") == 0.0 and q(engine, "setpoints")["depth"] == 2.0
-    ack(engine, "add", "add_disturbance", CurrentSpec(kind="current", mean=(0.2, 0, 0)))
-    ack(engine, "add", "add_disturbance", StepSpec(kind="step", axis="Z", magnitude=15))
-    ack(engine, "step", "step_n", 3000)
-    got = q(engine, "rows")
+    assert t(engine) == 0.0 and q(engine, "get_setpoints")["depth"] == 2.0
+    current = CurrentSpec(kind="current", mean=(0.2, 0, 0))
+    ack(engine, "add_disturbance", AddDisturbanceArgs(spec=current))
+    ack(
+        engine,
+        "add_disturbance",
+        AddDisturbanceArgs(spec=StepSpec(kind="step", axis="Z", magnitude=15)),
+    )
+    ack(engine, "step", StepBody(steps=3000))
+    got = q(engine, "get_rows")
     rows = np.array([row for _, _, row in got])
     # the inputs in their own frames (a body-frame step, a NED current); their projections
     # into the other frame (e.g. dist_n/e/d) depend on each plant's attitude and may differ
@@ -119,9 +142,9 @@ def test_compare_mode_shares_the_disturbance_realisation(engine):
     depth = rows[:, COL["depth_m"]]
     assert len(set(depth.tolist())) == 3  # different controllers, different responses
     # the operator state survives turning compare off again (restart at t = 0)
-    a = ack(engine, "compare", "set_compare", False)
-    assert len(a["result"]["plants"]) == 1 and q(engine, "t") == 0.0
-    assert {d["kind"] for d in q(engine, "disturbances")} >= {"current", "step"}
+    a = ack(engine, "compare", CompareBody(enabled=False))
+    assert len(a["result"]["plants"]) == 1 and t(engine) == 0.0
+    assert {d["kind"] for d in q(engine, "get_disturbances")} >= {"current", "step"}
 
 
 def test_subscriber_drops_oldest_and_counts():
@@ -163,40 +186,70 @@ def test_a_client_that_never_reads_loses_frames_not_time():
 
 
 def test_a_blocked_tick_is_caught_up_and_counted_as_late(engine):
-    ack(engine, "start", "set_running", True)
-    wait_for(lambda: q(engine, "t") > 0.05)
-    ack(engine, "block", "engine.stall", 0.3)  # the physics loop is stuck for 300 ms
-    k_after_block = q(engine, "k")
+    ack(engine, "start")
+    wait_for(lambda: t(engine) > 0.05)
+    engine.stall(0.3)  # the physics loop is stuck for 300 ms
+    k_after_block = k(engine)
     # catch-up: the ~300 steps that fell due during the block all run, each counted late
-    wait_for(lambda: q(engine, "k") > k_after_block + 300)
-    h = health(engine)
-    assert h["late_ticks"] >= 250 and h["resyncs"] == 0
+    wait_for(lambda: k(engine) > k_after_block + 300)
+    wait_for(lambda: health(engine)["late_ticks"] >= 250, timeout=5)
+    assert health(engine)["resyncs"] == 0
     # the parent's Prometheus counters follow what the physics process reports
     wait_for(lambda: engine.metrics.late._value.get() >= 250, timeout=5)
     # falling more than 1 s behind re-anchors the clock instead
-    ack(engine, "block", "engine.stall", 1.2)
+    engine.stall(1.2)
     wait_for(lambda: health(engine)["resyncs"] == 1, timeout=5)
     wait_for(lambda: engine.metrics.resyncs._value.get() == 1, timeout=5)
 
 
-def test_inline_commands_without_a_thread():
+def test_an_engine_not_started_answers_unavailable_and_logs_it():
     e = Engine("pool-depth", start_paused=True)
-    assert not e.alive
-    a = e.submit("step", "step_n", 5).result(timeout=1)
-    assert a["ok"] and q(e, "k") == 5 and e.status.k == 5
+    assert not e.alive and e.latest_view() is None
+    with pytest.raises(CommandError) as exc:
+        e.submit("step", StepBody(steps=5)).result(timeout=1)
+    assert exc.value.status == 503
+    last = e.events.since(0)[-1]
+    assert last["command"] == "step" and last["params"] == {"steps": 5} and not last["ok"]
+
+
+def test_only_table_commands_with_their_argument_model_are_sent():
+    e = Engine("pool-depth", start_paused=True)
+    with pytest.raises(KeyError):
+        e.submit("step_n")  # a Session method, but not a command name
+    with pytest.raises(TypeError):
+        e.submit("step", SetpointsBody(depth=1.0))
+    with pytest.raises(TypeError):
+        e.submit("reset", StepBody(steps=1))
+    assert e.events.since(0) == []
+
+
+def test_the_physics_side_refuses_names_and_arguments_outside_the_table():
+    core = Core("pool-depth", start_paused=True)
+    k0 = core.session.k
+    for cmd, status in (
+        (Command(1, "_build", None), 404),
+        (Command(2, "step", SetpointsBody(depth=3.0)), 422),
+        (Command(3, "reset", StepBody(steps=5)), 422),
+        (Command(4, "nope", Stop()), 404),  # type: ignore[arg-type]
+    ):
+        reply = core.apply(cmd)
+        assert not reply.ok and reply.rejection.status == status and reply.id == cmd.id
+    assert core.session.k == k0
+    reply = core.apply(Command(5, "step", StepBody(steps=5)))
+    assert reply.ok and reply.result["steps"] == 5 and core.session.k == k0 + 5
 
 
 def test_latest_view_is_an_immutable_snapshot(engine):
     view = engine.latest_view()
-    assert isinstance(view, ViewState) and len(view.plants) == 1 and not view.compare
+    assert isinstance(view, ViewState) and len(view.plants) == 1
     p = view.plants[0]
     assert len(p.position_ned) == 3 and len(p.quaternion_xyzw) == 4
-    assert len(p.joint_angles) == 4 and len(p.thrust_actual) == 4 and p.thrust == p.thrust_actual
+    assert len(p.joint_angles) == 4 and len(p.thrust) == 4
     assert len(p.disturbance_force_body) == 3 and p.depth_setpoint == 1.0
     assert np.isclose(np.linalg.norm(p.quaternion_xyzw), 1.0)
     with pytest.raises(AttributeError):
         p.label = "x"  # type: ignore[misc]
-    ack(engine, "compare", "set_compare", True)
+    ack(engine, "compare", CompareBody(enabled=True))
     wait_for(lambda: len(engine.latest_view().plants) == 3, timeout=5)
     assert [q.label for q in engine.latest_view().plants] == ["pid", "asmc", "ndo-asmc"]
 
@@ -231,7 +284,7 @@ def test_stop_ends_the_physics_process_and_later_commands_are_unavailable():
     assert not e.alive
     wait_for(lambda: _gone(pid), timeout=5)
     with pytest.raises(CommandError) as exc:
-        e.submit("step", "step_n", 1).result(timeout=5)
+        e.submit("step", StepBody(steps=1)).result(timeout=5)
     assert exc.value.status == 503
     assert e.events.since(0)[-1]["ok"] is False  # logged like any rejection
 
@@ -268,6 +321,6 @@ def test_the_physics_process_exits_when_its_parent_dies():
 
 def test_arguments_that_do_not_pickle_are_rejected_not_fatal(engine):
     with pytest.raises(CommandError) as exc:
-        engine.submit("setpoints", "set_setpoints", depth=lambda: 1.0).result(timeout=5)
+        engine.submit("setpoints", SetpointsBody.model_construct(depth=lambda: 1.0)).result(5)
     assert exc.value.status == 422 and engine.alive
-    assert ack(engine, "step", "step_n", 3)["ok"]
+    assert ack(engine, "step", StepBody(steps=3))["ok"]

@@ -11,13 +11,12 @@ import urllib.request
 import numpy as np
 import pytest
 
+from backend.view import PlantView, ViewState
 from backend.viewer import (
     COMPARE_SPACING_E,
     THRUST_SCALE,
     TRAIL_SAMPLE_DT,
-    PlantView,
     Viewer,
-    ViewFrame,
     ned_to_viewer,
     quat_xyzw_to_wxyz,
     yaw_wxyz,
@@ -114,7 +113,7 @@ def test_starts_on_a_free_port_serves_http_and_stops():
     assert not thread.is_alive()
     v.stop()  # idempotent
     with pytest.raises(RuntimeError, match="start"):
-        v.render_once(ViewFrame(0.0, (plant(),)))
+        v.render_once(ViewState(0.0, (plant(),)))
 
 
 def test_port_zero_binds_an_ephemeral_port():
@@ -138,13 +137,13 @@ def test_rejects_bad_rate():
 
 def test_one_three_one_plants_add_and_remove_vehicles(viewer):
     scene = viewer.server.scene
-    viewer.render_once(ViewFrame(0.0, (plant("ndo-asmc"),)))
+    viewer.render_once(ViewState(0.0, (plant("ndo-asmc"),)))
     (single,) = viewer.plant_nodes
     assert single.name == "/ned/plant0" and single.label == "ndo-asmc" and not single.tinted
     assert scene.get_handle_by_name("/ned/plant0/track/body/visual/geometry_0") is not None
     assert scene.get_handle_by_name("/ned/plant1") is None
 
-    viewer.render_once(ViewFrame(0.1, tuple(plant(lb) for lb in COMPARE)))
+    viewer.render_once(ViewState(0.1, tuple(plant(lb) for lb in COMPARE)))
     nodes = viewer.plant_nodes
     assert [n.label for n in nodes] == list(COMPARE)
     assert [n.name for n in nodes] == ["/ned/plant0", "/ned/plant1", "/ned/plant2"]
@@ -162,10 +161,10 @@ def test_one_three_one_plants_add_and_remove_vehicles(viewer):
     assert "compare" in viewer.legend.content
 
     # the same plant set again creates nothing
-    viewer.render_once(ViewFrame(0.2, tuple(plant(lb) for lb in COMPARE)))
+    viewer.render_once(ViewState(0.2, tuple(plant(lb) for lb in COMPARE)))
     assert all(a is b for a, b in zip(viewer.plant_nodes, nodes, strict=True))
 
-    viewer.render_once(ViewFrame(0.3, (plant("main"),)))
+    viewer.render_once(ViewState(0.3, (plant("main"),)))
     (back,) = viewer.plant_nodes
     assert back.label == "main" and not back.tinted
     for name in ("/ned/plant1", "/ned/plant2", "/ned/plant1/track/body/visual/geometry_0"):
@@ -178,7 +177,7 @@ def test_one_three_one_plants_add_and_remove_vehicles(viewer):
 
 
 def test_ned_mapping_vehicle_5m_below_the_surface(viewer):
-    viewer.render_once(ViewFrame(0.0, (plant(pos=(2.0, 3.0, 5.0), depth_sp=5.0),)))
+    viewer.render_once(ViewState(0.0, (plant(pos=(2.0, 3.0, 5.0), depth_sp=5.0),)))
     server = viewer.server
     _, body = world_pose(server, "/ned/plant0/track/body")
     # viser world is z-up; the view follows the vehicle, keeping it at the horizontal origin
@@ -200,7 +199,7 @@ def test_ned_mapping_vehicle_5m_below_the_surface(viewer):
 def test_attitude_heading_and_setpoints_follow(viewer):
     yaw = math.radians(90.0)  # body x points east
     quat = (0.0, 0.0, math.sin(yaw / 2), math.cos(yaw / 2))
-    viewer.render_once(ViewFrame(0.0, (plant(quat=quat, depth_sp=8.0, heading_deg=180.0),)))
+    viewer.render_once(ViewState(0.0, (plant(quat=quat, depth_sp=8.0, heading_deg=180.0),)))
     server = viewer.server
     R, _ = world_pose(server, "/ned/plant0/track/body")
     np.testing.assert_allclose(R @ [1.0, 0.0, 0.0], ned_to_viewer((0.0, 1.0, 0.0)), atol=1e-4)
@@ -210,7 +209,7 @@ def test_attitude_heading_and_setpoints_follow(viewer):
     _, sp = world_pose(server, "/ned/depth_setpoint")
     assert sp[2] == pytest.approx(-8.0)
     # a deep setpoint moves the seabed below it
-    viewer.render_once(ViewFrame(0.1, (plant(depth_sp=60.0),)))
+    viewer.render_once(ViewState(0.1, (plant(depth_sp=60.0),)))
     _, seabed = world_pose(server, "/ned/seabed")
     assert seabed[2] <= -65.0
 
@@ -220,14 +219,14 @@ def test_joint_angles_move_the_urdf_links(viewer):
 
     server = viewer.server
     link4 = "/ned/plant0/track/body/visual/arm_base/link1/link2/link3/link4"
-    viewer.render_once(ViewFrame(0.0, (plant(pos=(0, 0, 0), joints=(0, 0, 0, 0)),)))
+    viewer.render_once(ViewState(0.0, (plant(pos=(0, 0, 0), joints=(0, 0, 0, 0)),)))
     assert viewer.plant_nodes[0]._fast_joints is not None
     _, p0 = world_pose(server, link4)
     # zero pose: arm straight forward, link4 starts at x = 0.30 + 0.151 + 0.15 under the body
     np.testing.assert_allclose(p0, ned_to_viewer((0.601, 0.0, 0.25)), atol=1e-6)
 
     q = (0.4, -0.6, 1.2, 0.7)
-    viewer.render_once(ViewFrame(0.1, (plant(pos=(0, 0, 0), joints=q),)))
+    viewer.render_once(ViewState(0.1, (plant(pos=(0, 0, 0), joints=q),)))
     R1, p1 = world_pose(server, link4)
     assert np.linalg.norm(p1 - p0) > 0.05
     # same as yourdfpy's forward kinematics (what ViserUrdf.update_cfg would draw)
@@ -240,15 +239,15 @@ def test_joint_angles_move_the_urdf_links(viewer):
 
     # the fallback (ViserUrdf.update_cfg) draws the same pose
     viewer.plant_nodes[0]._fast_joints = None
-    viewer.render_once(ViewFrame(0.2, (plant(pos=(0, 0, 0), joints=(0, 0, 0, 0)),)))
-    viewer.render_once(ViewFrame(0.3, (plant(pos=(0, 0, 0), joints=q),)))
+    viewer.render_once(ViewState(0.2, (plant(pos=(0, 0, 0), joints=(0, 0, 0, 0)),)))
+    viewer.render_once(ViewState(0.3, (plant(pos=(0, 0, 0), joints=q),)))
     R2, p2 = world_pose(server, link4)
     np.testing.assert_allclose(p2, p1, atol=1e-3)
     np.testing.assert_allclose(R2, R1, atol=1e-3)
 
 
 def test_thrust_and_force_arrows(viewer):
-    frame = ViewFrame(
+    frame = ViewState(
         0.0,
         (plant(thrust=(20.0, -10.0, 0.0, 5.0), dist=(0.0, 0.0, 50.0), est=(0.0, 0.0, 0.0)),),
     )
@@ -273,7 +272,7 @@ def test_thrust_and_force_arrows(viewer):
 def test_trail_grows_fades_and_resets(viewer):
     for k in range(31):
         t = k * TRAIL_SAMPLE_DT
-        viewer.render_once(ViewFrame(t, (plant(pos=(0.1 * k, 0.0, 1.0)),)))
+        viewer.render_once(ViewState(t, (plant(pos=(0.1 * k, 0.0, 1.0)),)))
     nodes = viewer.plant_nodes[0]
     assert nodes.trail.visible
     pts = np.asarray(nodes.trail.points)
@@ -281,20 +280,20 @@ def test_trail_grows_fades_and_resets(viewer):
     colors = np.asarray(nodes.trail.colors).astype(int)
     assert not np.array_equal(colors[0, 0], colors[-1, 1])  # old end faded
     # time going backwards (reset) clears the trail
-    viewer.render_once(ViewFrame(0.0, (plant(),)))
+    viewer.render_once(ViewState(0.0, (plant(),)))
     assert len(nodes.trail_points) == 1 and not nodes.trail.visible
 
 
 def test_bad_values_keep_the_last_pose(viewer):
     nan, inf = float("nan"), float("inf")
-    viewer.render_once(ViewFrame(0.0, (plant(pos=(1.0, 0.0, 2.0), joints=(0.1, 0, 0, 0)),)))
+    viewer.render_once(ViewState(0.0, (plant(pos=(1.0, 0.0, 2.0), joints=(0.1, 0, 0, 0)),)))
     nodes = viewer.plant_nodes[0]
     wxyz = np.array(nodes._fast_joints[0].handle.wxyz)
-    viewer.render_once(ViewFrame(0.1, (plant(pos=(nan, 0.0, 2.0)),)))
+    viewer.render_once(ViewState(0.1, (plant(pos=(nan, 0.0, 2.0)),)))
     viewer.render_once(
-        ViewFrame(0.2, (plant(pos=(1, 0, 2), joints=(nan, 0, 0, 0), thrust=(inf, nan, 0, 0)),))
+        ViewState(0.2, (plant(pos=(1, 0, 2), joints=(nan, 0, 0, 0), thrust=(inf, nan, 0, 0)),))
     )
-    viewer.render_once(ViewFrame(nan, (plant(pos=(5.0, 0.0, 2.0)),)))
+    viewer.render_once(ViewState(nan, (plant(pos=(5.0, 0.0, 2.0)),)))
     np.testing.assert_allclose(nodes.track.position, [1.0, 0.0, 2.0])
     np.testing.assert_allclose(nodes._fast_joints[0].handle.wxyz, wxyz)
     np.testing.assert_allclose(nodes.thrust.points, 0.0)
@@ -313,7 +312,7 @@ def test_update_thread_polls_and_survives_none_and_errors():
             raise RuntimeError("engine hiccup")
         if k % 3 == 1:
             return None
-        return ViewFrame(0.01 * k, (plant(pos=(0.0, 0.0, 1.0 + 0.01 * k)),))
+        return ViewState(0.01 * k, (plant(pos=(0.0, 0.0, 1.0 + 0.01 * k)),))
 
     v = Viewer("127.0.0.1", _free_port(), get_frame, rate_hz=100.0)
     v.start()
@@ -336,12 +335,12 @@ def test_update_thread_polls_and_survives_none_and_errors():
 def test_render_cost_is_small(viewer):
     """Loose bound (the measured cost is ~0.1-0.4 ms per plant): far below the 33 ms tick."""
     plants = tuple(plant(lb) for lb in COMPARE)
-    viewer.render_once(ViewFrame(0.0, plants))
+    viewer.render_once(ViewState(0.0, plants))
     t0 = time.perf_counter()
     n = 60
     for k in range(1, n + 1):
         t = k / 30.0
-        frame = ViewFrame(
+        frame = ViewState(
             t,
             tuple(
                 plant(

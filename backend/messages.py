@@ -1,0 +1,123 @@
+"""Every message between the web process (`backend.engine`) and the physics process
+(`backend.physics`): typed, frozen, picklable; each side dispatches on the type, never on a
+position in a tuple.
+
+Command pipe (duplex):
+
+* parent → child: `Command` (a name from `backend.commands.COMMANDS` and its validated
+  arguments), `Subscribe` (whether anyone wants telemetry frames), `Stall` (tests: hold the
+  loop), `Stop`.
+* child → parent: first `Ready` or `Failed`, then one `Reply` per `Command`.
+
+Output pipe (child → parent, non-blocking): `telemetry.Frame` (the very type the parent fans
+out to the websocket clients) and `Report` (every ~25 ms: status, 3D-view snapshot, health,
+tick durations for the Prometheus histogram).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+from pydantic import BaseModel
+
+from backend.view import ViewState
+
+
+@dataclass(frozen=True, slots=True)
+class Status:
+    """What the parent caches of the session; a newer `stamp` wins."""
+
+    stamp: int
+    sim_time: float
+    k: int
+    running: bool
+    time_scale: float | None
+    scenario: str
+
+
+# parent → child -----------------------------------------------------------------------------
+@dataclass(frozen=True, slots=True)
+class Command:
+    """Apply `COMMANDS[name]` with `args` (an instance of its argument model, or None)."""
+
+    id: int
+    name: str
+    args: BaseModel | None = None
+
+
+@dataclass(frozen=True, slots=True)
+class Subscribe:
+    """Build telemetry frames (someone is subscribed) or not."""
+
+    on: bool
+
+
+@dataclass(frozen=True, slots=True)
+class Stall:
+    """Hold the physics loop for `seconds` (tests: a blocked tick is caught up and counted)."""
+
+    seconds: float
+
+
+@dataclass(frozen=True, slots=True)
+class Stop:
+    """End the physics loop."""
+
+
+# child → parent, command pipe ---------------------------------------------------------------
+@dataclass(frozen=True, slots=True)
+class Ready:
+    """The session is built; the loop starts."""
+
+    status: Status
+    view: ViewState
+    health: dict[str, Any]
+
+
+@dataclass(frozen=True, slots=True)
+class Failed:
+    """The session could not be built (an HTTP-like status, an error code, one line)."""
+
+    status: int
+    error: str
+    message: str
+
+
+@dataclass(frozen=True, slots=True)
+class Rejection:
+    """Why a command did not apply."""
+
+    status: int
+    error: str
+    message: str
+
+
+@dataclass(frozen=True, slots=True)
+class Reply:
+    """The answer to `Command` `id`: its result, or its rejection; `sim_time` is when it took
+    effect (a step boundary), `status` the session after it (None for queries)."""
+
+    id: int
+    sim_time: float
+    wall_time: float
+    result: Any = None
+    rejection: Rejection | None = None
+    status: Status | None = None
+
+    @property
+    def ok(self) -> bool:
+        return self.rejection is None
+
+
+# child → parent, output pipe ----------------------------------------------------------------
+@dataclass(frozen=True, slots=True)
+class Report:
+    """Periodic: the session summary, the 3D-view snapshot, the health numbers, the tick
+    durations (s) since the last report, and how many output messages the child dropped."""
+
+    status: Status
+    view: ViewState
+    health: dict[str, Any]
+    tick_durations: list[float] = field(default_factory=list)
+    ipc_dropped: int = 0

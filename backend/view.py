@@ -1,0 +1,71 @@
+"""The 3D view's contract: what the physics process snapshots of each plant and the viewer
+draws (`backend.viewer`). One type for both sides; immutable and picklable, so a snapshot
+crosses the process boundary and is read from any thread as is.
+
+Frames and units: NED earth frame, body frame x forward, y starboard, z down; SI (m, N, rad)
+unless a name says otherwise (`_deg`).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+if TYPE_CHECKING:
+    from sim.uvms.simulation import UVMSSimulation
+
+Vec3 = tuple[float, float, float]
+Vec4 = tuple[float, float, float, float]
+
+
+@dataclass(frozen=True, slots=True)
+class PlantView:
+    """One plant at one instant."""
+
+    label: str  # "pid" | "asmc" | "ndo-asmc", or "ndo-asmc/pid" for mixed modes
+    position_ned: Vec3  # m
+    quaternion_xyzw: Vec4  # body-to-NED
+    joint_angles: Vec4  # rad
+    thrust: Vec4  # N, actual thrust per thruster
+    disturbance_force_body: Vec3  # N, true disturbance force: explicit + current-induced drag
+    estimate_force_body: Vec3  # N, the heave observer's estimate along body z
+    depth_setpoint: float  # m
+    heading_setpoint_deg: float  # deg
+
+
+@dataclass(frozen=True, slots=True)
+class ViewState:
+    """One snapshot for the view: sim time and 1 plant, or 3 side by side in compare mode."""
+
+    sim_time: float
+    plants: tuple[PlantView, ...]
+
+
+def _current_drag_body(sim: UVMSSimulation) -> np.ndarray:
+    """The part of the vehicle's damping force due to the current: D(ν_r) − D(ν), body, N."""
+    plant = sim.plant
+    if not sim.current.any():
+        return np.zeros(3)
+    v = plant.v[:3]
+    still = (plant.D_lin[:3] + plant.D_quad[:3] * np.abs(v)) * v
+    return np.asarray(plant.hydro_last.vehicle_damping[:3], float) - still
+
+
+def plant_view(label: str, sim: UVMSSimulation) -> PlantView:
+    """The view of one simulated plant now."""
+    base, joints = sim.pose()
+    hover = sim.hover
+    k_hat_depth_N = float(hover.depth.out.k_hat * hover.heave.m_eff)
+    return PlantView(
+        label=label,
+        position_ned=tuple(base[:3].tolist()),
+        quaternion_xyzw=tuple(base[3:7].tolist()),
+        joint_angles=tuple(joints.tolist()),
+        thrust=tuple(np.asarray(sim.bank.thrust, float).tolist()),
+        disturbance_force_body=tuple((sim.ext_wrench[:3] + _current_drag_body(sim)).tolist()),
+        estimate_force_body=(0.0, 0.0, k_hat_depth_N),
+        depth_setpoint=float(hover.depth_ref.target),
+        heading_setpoint_deg=float(np.degrees(hover.heading_setpoint)),
+    )
