@@ -232,7 +232,7 @@ class Engine:
     def stop(self, timeout: float = 5.0) -> None:
         proc, conn = self._proc, self._conn
         if proc is not None:
-            with self._lock, contextlib.suppress(OSError, ValueError):
+            with self._lock, contextlib.suppress(OSError, ValueError, AttributeError):
                 conn.send(Stop())
             proc.join(timeout)
             if proc.is_alive():
@@ -241,6 +241,7 @@ class Engine:
             if proc.is_alive():  # pragma: no cover - a child that ignores SIGTERM
                 proc.kill()
                 proc.join(timeout)
+        self._proc = None
         for t in self._threads:
             t.join(timeout)
         self._threads = []

@@ -185,6 +185,8 @@ _CLASSES: dict[str, type[Disturbance]] = {
     "current": GaussMarkovCurrent,
     "water_jet": WaterJet,
 }
+KINDS: tuple[str, ...] = tuple(_CLASSES)
+"""Every disturbance kind (the `kind` tags of `DisturbanceSpec`)."""
 
 
 def build(spec: _Spec) -> Disturbance:

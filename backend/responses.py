@@ -1,0 +1,221 @@
+"""Response models of the REST API (docs/api.md): what each endpoint returns, so the OpenAPI
+document types every body and the dashboard's generated types follow it."""
+
+from __future__ import annotations
+
+from typing import Any, Generic, Literal, TypeVar
+
+from pydantic import BaseModel, Field
+
+from sim.uvms.config import ChannelSection
+
+R = TypeVar("R")
+Channel = Literal["depth", "heading"]
+Mode = Literal["pid", "asmc", "ndo-asmc"]
+
+
+class Ack(BaseModel, Generic[R]):
+    """A command applied: its sequence number in the event log and the sim time it took effect
+    (a step boundary)."""
+
+    ok: Literal[True] = True
+    seq: int
+    command: str
+    applied_at_sim_time: float
+    result: R
+
+
+# command results ------------------------------------------------------------------------------
+class Running(BaseModel):
+    running: bool
+
+
+class SimTime(BaseModel):
+    sim_time: float
+
+
+class Stepped(BaseModel):
+    steps: int
+    sim_time: float
+
+
+class TimeScale(BaseModel):
+    time_scale: float | None = Field(description="real-time factor; null = as fast as possible")
+
+
+class Setpoints(BaseModel):
+    depth: float = Field(description="m below the surface")
+    heading_deg: float
+    surge: float = Field(description="m/s")
+
+
+class ModeSet(BaseModel):
+    channel: Channel
+    mode: Mode
+
+
+class GainsSet(BaseModel):
+    channel: Channel
+    gains: ChannelSection
+
+
+class DisturbanceAdded(BaseModel):
+    id: str
+    t_on: float = Field(description="absolute sim time, s")
+    t_off: float | None = Field(description="absolute sim time, s; null = open-ended")
+
+
+class Removed(BaseModel):
+    removed: list[str]
+
+
+class ArmTarget(BaseModel):
+    target_deg: list[float]
+
+
+class ScenarioLoaded(BaseModel):
+    scenario: str
+    sim_time: float
+
+
+class CompareSet(BaseModel):
+    compare: bool
+    plants: list[str]
+
+
+# queries --------------------------------------------------------------------------------------
+class DisturbanceSummary(BaseModel):
+    id: str
+    kind: str
+    remaining_s: float | None = Field(description="s; null = open-ended")
+    active: bool
+
+
+class State(BaseModel):
+    """The session summary (also sent on the telemetry websocket when it changes)."""
+
+    scenario: str
+    running: bool
+    sim_time: float
+    time_scale: float | None
+    compare: bool
+    plants: list[str]
+    modes: dict[Channel, Mode]
+    plant_modes: dict[str, dict[Channel, Mode]]
+    setpoints: Setpoints
+    disturbances: list[DisturbanceSummary]
+    arm: ArmTarget
+    telemetry_hz: float
+    physics_hz: float
+    control_hz: float
+    viewer_url: str | None = Field(None, description="the 3D view, or null when it is off")
+
+
+class Range(BaseModel):
+    min: float
+    max: float
+    unit: str
+
+
+class SetpointsView(Setpoints):
+    ranges: dict[str, Range]
+
+
+class ChannelController(BaseModel):
+    mode: Mode
+    gains: ChannelSection
+
+
+class Controllers(BaseModel):
+    compare: bool
+    plants: dict[str, dict[Channel, Mode]]
+    channels: dict[Channel, ChannelController]
+
+
+class Disturbance(DisturbanceSummary):
+    t_on: float = Field(description="absolute sim time, s")
+    t_off: float | None = Field(description="absolute sim time, s; null = open-ended")
+    pending: bool
+
+
+class Disturbances(BaseModel):
+    disturbances: list[Disturbance]
+
+
+class JointLimits(BaseModel):
+    lower: list[float]
+    upper: list[float]
+
+
+class Arm(BaseModel):
+    joints_deg: list[float]
+    target_deg: list[float]
+    torques_Nm: list[float]
+    limits_deg: JointLimits
+    velocity_limit_dps: float
+    effort_limit_Nm: list[float]
+    presets: dict[str, list[float]]
+
+
+class ScenarioInfo(BaseModel):
+    name: str
+    description: str
+
+
+class Scenarios(BaseModel):
+    current: str
+    scenarios: list[ScenarioInfo]
+
+
+class Event(BaseModel):
+    """One applied or rejected command."""
+
+    seq: int
+    command: str
+    ok: bool
+    sim_time: float
+    wall_time: float
+    params: Any = None
+    result: Any = None
+    status: int | None = None
+    error: str | None = None
+    message: str | None = None
+
+
+class Events(BaseModel):
+    last_seq: int
+    events: list[Event]
+
+
+class Health(BaseModel):
+    """The physics process's health numbers (also in every telemetry frame)."""
+
+    model_config = {"extra": "allow"}
+
+    tick_p50_us: float
+    tick_p99_us: float
+    overruns: int
+    late_ticks: int
+    resyncs: int
+    real_time_factor: float
+    clients: int
+    dropped_frames: int
+
+
+class Client(BaseModel):
+    rate_hz: float
+    encoding: Literal["json", "binary"]
+    sent: int
+    dropped: int
+    queued: int
+
+
+class Clients(BaseModel):
+    clients: list[Client]
+    health: Health
+
+
+class Healthz(BaseModel):
+    status: Literal["ok", "down"]
+    sim_time: float
+    running: bool

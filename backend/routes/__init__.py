@@ -1,0 +1,23 @@
+"""The API's routers, one per resource; `backend.app.create_app` includes them all."""
+
+from backend.routes import (
+    arm,
+    capabilities,
+    control,
+    disturbances,
+    health,
+    scenarios,
+    session,
+    telemetry,
+)
+
+ROUTERS = (
+    session.router,
+    control.router,
+    disturbances.router,
+    arm.router,
+    scenarios.router,
+    capabilities.router,
+    telemetry.router,
+    health.router,
+)

@@ -1,0 +1,51 @@
+"""Setpoints and controllers: follow a setpoint from here to `COMMANDS["setpoints"]`, i.e.
+`Session.set_setpoints`, then `UVMSSimulation.set_setpoints`."""
+
+from __future__ import annotations
+
+from fastapi import APIRouter
+
+from backend.commands import (
+    Channel,
+    ControllerGainsArgs,
+    ControllerModeArgs,
+    GainsBody,
+    ModeBody,
+    SetpointsBody,
+)
+from backend.errors import responses
+from backend.responses import Ack, Controllers, GainsSet, ModeSet, Setpoints, SetpointsView
+from backend.routes.deps import EngineDep
+from backend.session import SETPOINT_RANGES
+
+router = APIRouter(prefix="/api", tags=["control"], responses=responses())
+
+
+@router.get("/setpoints", responses=responses(503))
+async def get_setpoints(engine: EngineDep) -> SetpointsView:
+    return SetpointsView(**await engine.call("get_setpoints"), ranges=SETPOINT_RANGES)
+
+
+@router.put("/setpoints", name="setpoints", responses=responses(400, 413, 422, 503))
+async def put_setpoints(body: SetpointsBody, engine: EngineDep) -> Ack[Setpoints]:
+    """New setpoints (any subset); the shaped references follow."""
+    return await engine.call("setpoints", body)
+
+
+@router.get("/controllers", responses=responses(503))
+async def get_controllers(engine: EngineDep) -> Controllers:
+    return await engine.call("get_controllers")
+
+
+@router.put(
+    "/controllers/{channel}", name="controller", responses=responses(400, 409, 413, 422, 503)
+)
+async def put_controller(channel: Channel, body: ModeBody, engine: EngineDep) -> Ack[ModeSet]:
+    """Switch a channel's controller, bumpless (409 in compare mode)."""
+    return await engine.call("controller", ControllerModeArgs(channel=channel, mode=body.mode))
+
+
+@router.put("/controllers/{channel}/gains", name="gains", responses=responses(400, 413, 422, 503))
+async def put_gains(channel: Channel, body: GainsBody, engine: EngineDep) -> Ack[GainsSet]:
+    """New gains (any subset; the others and the controller states are kept)."""
+    return await engine.call("gains", ControllerGainsArgs(channel=channel, gains=body))

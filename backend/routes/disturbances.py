@@ -1,0 +1,39 @@
+"""Disturbances: list, add (one typed body per kind), remove one, clear."""
+
+from __future__ import annotations
+
+from typing import Annotated
+
+from fastapi import APIRouter, Body, Path
+
+from backend.commands import AddDisturbanceArgs, DisturbanceIdArgs, DisturbanceSpec
+from backend.errors import responses
+from backend.responses import Ack, DisturbanceAdded, Disturbances, Removed
+from backend.routes.deps import EngineDep
+
+router = APIRouter(prefix="/api", tags=["disturbances"], responses=responses())
+
+
+@router.get("/disturbances", responses=responses(503))
+async def get_disturbances(engine: EngineDep) -> Disturbances:
+    return Disturbances(disturbances=await engine.call("get_disturbances"))
+
+
+@router.post("/disturbances", name="add_disturbance", responses=responses(400, 409, 413, 422, 503))
+async def add_disturbance(
+    spec: Annotated[DisturbanceSpec, Body()], engine: EngineDep
+) -> Ack[DisturbanceAdded]:
+    """Add one; `t_on`/`t_off` count from the moment it applies (409: the id exists)."""
+    return await engine.call("add_disturbance", AddDisturbanceArgs(spec=spec))
+
+
+@router.delete("/disturbances/{id}", name="remove_disturbance", responses=responses(404, 422, 503))
+async def remove_disturbance(
+    id: Annotated[str, Path(max_length=200)], engine: EngineDep
+) -> Ack[Removed]:
+    return await engine.call("remove_disturbance", DisturbanceIdArgs(id=id))
+
+
+@router.delete("/disturbances", name="clear_disturbances", responses=responses(503))
+async def clear_disturbances(engine: EngineDep) -> Ack[Removed]:
+    return await engine.call("clear_disturbances")

@@ -1,0 +1,121 @@
+"""Telemetry: the websocket `/ws/telemetry` (docs/api.md) and the list of its clients."""
+
+from __future__ import annotations
+
+import asyncio
+import json
+import math
+from contextlib import suppress
+from typing import Any
+
+from fastapi import APIRouter, WebSocket, WebSocketDisconnect
+
+from backend import telemetry
+from backend.engine import Subscriber
+from backend.errors import responses
+from backend.responses import Client, Clients
+from backend.routes.deps import EngineDep, WsEngineDep
+
+router = APIRouter(tags=["telemetry"], responses=responses())
+
+
+@router.get("/api/clients", responses=responses())
+async def get_clients(engine: EngineDep) -> Clients:
+    """Telemetry subscribers (rate, encoding, frames sent, dropped, queued) and engine health."""
+    hz = engine.telemetry_hz
+    clients = [
+        Client(rate_hz=hz / sub.every, encoding=sub.encoding, sent=sub.sent,
+               dropped=sub.dropped, queued=len(sub.queue))
+        for sub in list(engine.subscribers)
+    ]  # fmt: skip
+    return Clients(clients=clients, health=engine.health_dict())
+
+
+@router.websocket("/ws/telemetry")
+async def telemetry_ws(ws: WebSocket, engine: WsEngineDep) -> None:
+    hz = engine.telemetry_hz
+    await ws.accept()
+    qp = ws.query_params
+    encoding = qp.get("encoding", "json")
+    rate = _rate(qp.get("rate"), hz)
+    if encoding not in ("json", "binary") or rate is None:
+        bad = (
+            "encoding: choose json or binary"
+            if rate is not None
+            else (f"rate: must be a number from 1 to {hz:g} Hz (got {qp.get('rate')!r})")
+        )
+        await ws.send_text(telemetry.dumps({"type": "error", "message": bad}))
+        await ws.close(code=1008)
+        return
+    sub = engine.subscribe(rate, encoding)
+    try:
+        await ws.send_text(telemetry.hello(hz / sub.every, encoding))
+        if encoding == "binary":
+            state = await engine.call("get_state")
+            await ws.send_text(telemetry.state_message(state))
+        sender = asyncio.create_task(_send_frames(ws, sub))
+        receiver = asyncio.create_task(_receive(ws, sub, hz))
+        _, pending = await asyncio.wait({sender, receiver}, return_when=asyncio.FIRST_COMPLETED)
+        for task in pending:
+            task.cancel()
+        for task in pending:
+            with suppress(asyncio.CancelledError, Exception):
+                await task
+    except (WebSocketDisconnect, RuntimeError):
+        pass
+    finally:
+        engine.unsubscribe(sub)
+
+
+def _rate(value: Any, server_hz: float) -> float | None:
+    """A requested rate in 1..server_hz, or None if invalid; missing means the server rate."""
+    if value is None:
+        return server_hz
+    try:
+        rate = float(value)
+    except (TypeError, ValueError):
+        return None
+    if isinstance(value, bool) or not math.isfinite(rate) or not 1.0 <= rate <= server_hz:
+        return None
+    return rate
+
+
+async def _send_frames(ws: WebSocket, sub: Subscriber) -> None:
+    with suppress(WebSocketDisconnect, RuntimeError, OSError):
+        await _send_loop(ws, sub)
+
+
+async def _send_loop(ws: WebSocket, sub: Subscriber) -> None:
+    while True:
+        frame = await sub.next()
+        if sub.encoding == "binary":
+            if sub.pending_state is not None:
+                state, sub.pending_state = sub.pending_state, None
+                await ws.send_text(telemetry.state_message(state))
+            await ws.send_bytes(frame.binary())
+        else:
+            await ws.send_text(frame.json())
+        sub.sent += 1
+
+
+async def _receive(ws: WebSocket, sub: Subscriber, server_hz: float) -> None:
+    """Client messages: `{"type": "subscribe", "rate": R}` changes the decimation."""
+    while True:
+        try:
+            text = await ws.receive_text()
+        except (WebSocketDisconnect, RuntimeError):
+            return
+        try:
+            msg = json.loads(text)
+        except ValueError:
+            msg = None
+        rate = _rate(msg.get("rate"), server_hz) if isinstance(msg, dict) else None
+        if not isinstance(msg, dict) or msg.get("type") != "subscribe" or rate is None:
+            await ws.send_text(
+                telemetry.dumps(
+                    {"type": "error", "message": f"expected {{\"type\": \"subscribe\", "
+                     f"\"rate\": 1..{server_hz:g}}}, got {text[:80]!r}"}
+                )
+            )  # fmt: skip
+            continue
+        sub.every = max(1, round(server_hz / rate))
