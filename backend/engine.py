@@ -58,6 +58,7 @@ from backend.messages import (
 )
 from backend.session import CommandError, uvms_scenarios
 from backend.telemetry import Frame
+from backend.timing import CpuMeter
 from backend.view import ViewState
 
 log = logging.getLogger("uvms.engine")
@@ -101,6 +102,21 @@ class Metrics:
             "frames or views the physics process dropped (the parent fell behind)",
             registry=r,
         )
+        self.frame_interval = Histogram(
+            "uvms_frame_interval_seconds",
+            "wall time between two sim-paced telemetry frames",
+            buckets=(0.005, 0.01, 0.015, 0.018, 0.019, 0.02, 0.021, 0.022, 0.025, 0.03, 0.04,
+                     0.05, 0.1),
+            registry=r,
+        )  # fmt: skip
+        self.late_frames = Counter(
+            "uvms_late_frames", "frames built > 1 frame period after due", registry=r
+        )
+        self.drift = Gauge(
+            "uvms_sim_drift_seconds", "sim time minus scaled wall time since the clock's anchor",
+            registry=r,
+        )  # fmt: skip
+        self.cpu = Gauge("uvms_cpu_percent", "CPU use, % of one core", ["process"], registry=r)
 
 
 class Subscriber:
@@ -170,7 +186,10 @@ class Engine:
         self._status = Status(-1, 0.0, 0, not start_paused, 1.0, scenario)
         self._view: ViewState | None = None
         self._health: dict[str, Any] = {}
-        self._counted = {"overruns": 0, "late_ticks": 0, "resyncs": 0, "ipc_dropped": 0}
+        self._counted = {
+            "overruns": 0, "late_ticks": 0, "resyncs": 0, "late_frames": 0, "ipc_dropped": 0
+        }  # fmt: skip
+        self._cpu = CpuMeter()
 
     # lifecycle ---------------------------------------------------------------------------
     @property
@@ -282,7 +301,9 @@ class Engine:
         return self._view
 
     def health_dict(self) -> dict[str, Any]:
+        """The physics process's latest health numbers, with the web process's own."""
         health = dict(self._health)
+        health["cpu_web_pct"] = round(self._cpu.percent(), 1)
         health["clients"] = len(self.subscribers)
         health["dropped_frames"] = self.dropped_frames
         return health
@@ -408,11 +429,17 @@ class Engine:
             self._view, self._health = msg.view, health
             for d in msg.tick_durations:
                 m.tick.observe(d)
+            for d in msg.frame_intervals:
+                m.frame_interval.observe(d)
+            m.drift.set(health["drift_ms"] * 1e-3)
+            m.cpu.labels("physics").set(health["cpu_physics_pct"])
+            m.cpu.labels("web").set(self._cpu.percent())
             c = self._counted
             for key, counter, value in (
                 ("overruns", m.overruns, health["overruns"]),
                 ("late_ticks", m.late, health["late_ticks"]),
                 ("resyncs", m.resyncs, health["resyncs"]),
+                ("late_frames", m.late_frames, health["late_frames"]),
                 ("ipc_dropped", m.ipc_dropped, msg.ipc_dropped),
             ):
                 if value > c[key]:
@@ -445,6 +472,7 @@ class Engine:
         self.metrics.dropped.inc()
 
     def _publish(self, frame: Frame) -> None:
+        frame.health["cpu_web_pct"] = round(self._cpu.percent(), 1)
         frame.health["clients"] = len(self.subscribers)
         frame.health["dropped_frames"] = self.dropped_frames
         self.metrics.frames.inc()

@@ -114,10 +114,12 @@ class Reply:
 @dataclass(frozen=True, slots=True)
 class Report:
     """Periodic: the session summary, the 3D-view snapshot, the health numbers, the tick
-    durations (s) since the last report, and how many output messages the child dropped."""
+    durations and frame intervals (s) since the last report, and how many output messages
+    the child dropped."""
 
     status: Status
     view: ViewState
     health: dict[str, Any]
     tick_durations: list[float] = field(default_factory=list)
+    frame_intervals: list[float] = field(default_factory=list)
     ipc_dropped: int = 0

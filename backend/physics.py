@@ -1,26 +1,29 @@
-"""The physics process: the session and its plants at 1 kHz against the wall clock.
+"""The physics process: the session and its plants at 1 kHz of sim time against the wall clock.
 
 `backend.engine.Engine` starts one child process (multiprocessing, "forkserver" or "spawn",
 never "fork") that runs `child_main`: a `Core` owns the `Session`, applies commands at tick
 boundaries, keeps the tick statistics and builds the telemetry frames and 3D-view snapshots.
 The child has no other threads, so nothing in it competes with the physics loop for the GIL.
 
-Timing: step k is due at `anchor + (k - k_anchor) * dt / scale` (absolute deadlines, so no
-drift). The loop sleeps until the next deadline, then runs every due step back to back
-(catch-up). A step that starts more than one period after its deadline is counted as *late*;
-one whose work takes longer than its period is an *overrun*. Nothing is skipped: sim time
-only advances by whole steps. If the loop falls more than `MAX_BEHIND_S` behind (a suspended
-process, a debugger, a time scale the CPU cannot reach), it counts a *resync* and re-anchors
-the clock at the current step instead of racing to catch up. Changes of time scale, pause or
-resume, and resets re-anchor the deadlines too. `scale = None` runs steps back to back in ~5 ms
-chunks, checking for commands between steps.
+Timing: absolute deadlines. Step k + 1 is due when the scaled wall clock reaches its sim time,
+at `anchor_wall + (k + 1 - anchor_k) * dt / scale`, so sim time cannot drift from the wall
+clock however long the run. The loop sleeps (in `conn.poll`, so a command wakes it at once)
+until the next telemetry frame or report is due, then runs every step now due back to back in
+one batch and builds the frame at the sim-time boundary it belongs to: at time scales up to 1
+frames are paced by sim time (one per `1/telemetry_hz` of sim time), faster than that, paused
+or as fast as possible (`scale = None`, steps back to back in ~5 ms chunks) by the wall clock.
+Commands apply at the step boundary where the loop is when they arrive (it looks at the pipe
+every `POLL_EVERY` steps of a batch), and their acknowledgement carries that sim time. At 1x
+the loop wakes ~90 times a second (50 frames, 40 reports) instead of spinning through 1000
+deadlines: one plant costs a few % of a core.
 
-Waiting: the loop sleeps until `SPIN_S` before a deadline and busy-waits the rest, calling
-`sched_yield` so other processes still get the core. On a small VM a step that follows a 1 ms
-sleep costs ~3-5x a warm one (the vCPU idles, caches go cold): with the default `SPIN_S` of one
-period (never sleep at real time) tick p99 stays under 1 ms; `UVMS_PHYSICS_SPIN_S=0` sleeps
-the whole wait (less CPU, slower ticks). The process also asks for a higher priority
-(`UVMS_PHYSICS_NICE`, default -10; ignored without the privilege).
+Nothing is skipped: sim time only advances by whole steps. A step that starts more than
+`timing.LATE_STEP_S` after it fell due is *late*; one whose work takes longer than its period is
+an *overrun*; a frame built more than one frame period after it fell due is a *late frame*. If
+the loop falls more than `MAX_BEHIND_S` behind (a suspended process, a debugger, a time scale
+the CPU cannot reach), it counts a *resync* and re-anchors the clock at the current step
+instead of racing to catch up. Changes of time scale, pause or resume, and resets re-anchor the
+deadlines too. `backend.timing` defines the drift, frame-interval and CPU figures reported.
 
 Channels (both created by the parent):
 
@@ -31,7 +34,8 @@ Channels (both created by the parent):
 * output: a one-way pipe, child → parent, written *non-blocking*: length-prefixed pickles of
   `telemetry.Frame` (one telemetry frame, fanned out as is by the parent) and
   `messages.Report` (every `VIEW_PERIOD_S`: the 3D-view snapshot, the health numbers, and the
-  tick durations since the last report for the parent's Prometheus histogram). Whatever the
+  tick durations and frame intervals since the last report for the parent's Prometheus
+  histograms). Whatever the
   pipe cannot take waits in a small buffer; when that is full, new messages are dropped and
   counted. The child never waits on the parent.
 
@@ -42,17 +46,14 @@ fork server, which exits when the engine's process does).
 
 from __future__ import annotations
 
-import contextlib
 import logging
+import math
 import os
 import pickle
 import signal
 import struct
 import time
-from collections import deque
 from typing import Any
-
-import numpy as np
 
 from backend.commands import COMMANDS
 from backend.messages import (
@@ -69,76 +70,21 @@ from backend.messages import (
 )
 from backend.session import CommandError, Session
 from backend.telemetry import Frame
+from backend.timing import LATE_STEP_S, LoopStats
 
 log = logging.getLogger("uvms.physics")
 
 MAX_BEHIND_S = 1.0
 FAST_CHUNK_S = 0.005
-VIEW_PERIOD_S = 0.025  # 40 Hz for the 3D view and the status messages
-HEALTH_WINDOW = 2000  # ticks in the sliding window of tick durations
+VIEW_PERIOD_S = 0.025  # 40 Hz for the 3D view and the reports
 PARENT_CHECK_S = 0.5
+POLL_EVERY = 16  # steps in a batch between two looks at the command pipe
 OUTBOX_LIMIT = 256 * 1024  # bytes waiting for the output pipe before messages are dropped
 LENGTH = struct.Struct("!I")
-# busy-wait this long before each deadline instead of sleeping (env UVMS_PHYSICS_SPIN_S)
-SPIN_S = float(os.environ.get("UVMS_PHYSICS_SPIN_S", "0.001"))
-# the physics process's niceness relative to its parent's, if allowed (env UVMS_PHYSICS_NICE)
-NICE = int(os.environ.get("UVMS_PHYSICS_NICE", "-10"))
 
 
 class ParentGone(Exception):
     pass
-
-
-class Health:
-    """Tick statistics: a sliding window of durations plus counters."""
-
-    def __init__(self) -> None:
-        self._buf = np.zeros(HEALTH_WINDOW)
-        self._n = 0
-        self.overruns = 0
-        self.late_ticks = 0
-        self.resyncs = 0
-        self.pending: list[float] = []  # durations not yet reported to the parent
-        self._pct = (0.0, 0.0)
-        self._pct_wall = 0.0
-        self._rtf: deque[tuple[float, float]] = deque()
-
-    def record(self, duration: float, late: bool, overrun: bool) -> None:
-        self._buf[self._n % HEALTH_WINDOW] = duration
-        self._n += 1
-        self.pending.append(duration)
-        if late:
-            self.late_ticks += 1
-        if overrun:
-            self.overruns += 1
-
-    def resync(self) -> None:
-        self.resyncs += 1
-
-    def take_pending(self) -> list[float]:
-        out, self.pending = self.pending, []
-        return out
-
-    def percentiles_us(self, wall: float) -> tuple[float, float]:
-        """(p50, p99) of the window in µs, recomputed at most every 0.2 s."""
-        if wall - self._pct_wall >= 0.2 and self._n:
-            window = self._buf[: min(self._n, HEALTH_WINDOW)]
-            p50, p99 = np.percentile(window, (50, 99))
-            self._pct = (float(p50) * 1e6, float(p99) * 1e6)
-            self._pct_wall = wall
-        return self._pct
-
-    def real_time_factor(self, wall: float, sim_time: float, running: bool) -> float:
-        """Sim seconds per wall second over the last ~1 s."""
-        hist = self._rtf
-        if hist and (sim_time < hist[-1][1] or not running):
-            hist.clear()
-        hist.append((wall, sim_time))
-        while len(hist) > 2 and wall - hist[1][0] >= 1.0:
-            hist.popleft()
-        if not running or len(hist) < 2 or wall - hist[0][0] <= 0:
-            return 0.0
-        return (sim_time - hist[0][1]) / (wall - hist[0][0])
 
 
 class Outbox:
@@ -202,16 +148,17 @@ class Core:
         self.session = Session(scenario, telemetry_hz)
         self.session.running = not start_paused
         self.telemetry_hz = float(telemetry_hz)
-        self.health = Health()
+        self.stats = LoopStats()
         self.subscribed = subscribed
         self.out: Outbox | None = None
         self._stamp = 0
         self._seq = 0
-        self._last_frame_wall = 0.0
+        self._last_frame_wall = -math.inf  # perf_counter of the last wall-paced frame
         self._last_state_wall = 0.0
         self._last_version = -1
-        self._last_view_wall = 0.0
+        self._last_report = -math.inf
         self._stop = False
+        self._anchor(time.perf_counter())
 
     @property
     def dt(self) -> float:
@@ -242,7 +189,7 @@ class Core:
             rejection = Rejection(422, "validation_error", f"{cmd.name}: {exc}")
             return Reply(cmd.id, t, time.time(), rejection=rejection)
         if not spec.query:
-            self._last_view_wall = 0.0  # refresh the view and state soon
+            self._last_report = -math.inf  # refresh the view and state soon
         return Reply(cmd.id, t, time.time(), result=result, status=self.status())
 
     def status(self) -> Status:
@@ -251,57 +198,105 @@ class Core:
         return Status(self._stamp, s.t, s.k, s.running, s.time_scale, s.scenario_name)
 
     # the loop ----------------------------------------------------------------------------
+    def _anchor(self, now: float) -> None:
+        """Deadlines count from here: step k + 1 is due at
+        `anchor_wall + (k + 1 - anchor_k) * dt / scale` (perf_counter seconds)."""
+        s = self.session
+        self._anchor_wall, self._anchor_k = now, s.k
+        self._anchor_key = (s.k, s.running, s.time_scale)
+        self._frame_every = max(1, round(1.0 / (self.dt * self.telemetry_hz)))
+        self.stats.anchored()
+
     def run(self, conn: Any, out: Outbox, parent_pid: int) -> None:
+        """Until `Stop`: apply commands, run the steps due by the wall clock, send frames and
+        reports, then sleep until the next frame or report is due or a message arrives."""
         self.out = out
         s = self.session
-        frame_every = max(1, round(1.0 / (self.dt * self.telemetry_hz)))
-        perf = time.perf_counter
-        anchor_wall = perf()
-        anchor_k = expect_k = s.k
-        running, scale = s.running, s.time_scale
-        next_parent_check = anchor_wall + PARENT_CHECK_S
-        spin = SPIN_S
-        self._status_message(anchor_wall)
+        clock = time.perf_counter
+        self._anchor(clock())
+        next_parent_check = clock() + PARENT_CHECK_S
+        self._report()
         while not self._stop:
-            self._drain(conn)
-            if self._stop:
-                break
-            if s.k != expect_k or s.running != running or s.time_scale != scale:
-                running, scale = s.running, s.time_scale
-                anchor_wall, anchor_k, expect_k = perf(), s.k, s.k
-            now = perf()
+            now = clock()
             if now >= next_parent_check:
                 next_parent_check = now + PARENT_CHECK_S
                 if os.getppid() != parent_pid:
                     raise ParentGone
+            self._drain(conn)
+            if self._stop:
+                break
+            if (s.k, s.running, s.time_scale) != self._anchor_key:
+                self._anchor(clock())  # a command moved time, paused, resumed or rescaled
             out.flush()
-            if not running:
-                self._housekeeping(now, frame_due=True)
-                conn.poll(0.005)
-                expect_k = s.k
+            if not s.running:
+                wake = self._housekeeping(clock(), wall_frames=True)
+            elif s.time_scale is None:
+                self._run_fast(conn)
+                self._housekeeping(clock(), wall_frames=True)
                 continue
-            if scale is None:
-                end = now + FAST_CHUNK_S
-                while perf() < end and not conn.poll():
-                    self._tick(None, False, None)
-                expect_k = s.k
-                continue
-            period = self.dt / scale
-            deadline = anchor_wall + (s.k - anchor_k) * period
-            if now < deadline:
-                if deadline - now > spin:
-                    time.sleep(deadline - now - spin)
-                else:  # the last stretch: busy-wait (the core stays warm), yielding to others
-                    while perf() < deadline:
-                        os.sched_yield()
-                continue
-            if now - deadline > MAX_BEHIND_S:
-                self.health.resync()
-                anchor_wall, anchor_k = now, s.k
-                continue
-            paced = frame_every if scale <= 1.0 else None
-            self._tick(period, now - deadline > period, paced)
-            expect_k = s.k
+            else:
+                paced = self._run_due(conn)
+                wake = self._housekeeping(clock(), wall_frames=not paced)
+                if paced:  # the next sim-paced frame
+                    fe = self._frame_every
+                    next_frame_k = (s.k // fe + 1) * fe
+                    period = self.dt / s.time_scale
+                    wake = min(wake, self._anchor_wall + (next_frame_k - self._anchor_k) * period)
+            timeout = min(wake, next_parent_check) - clock()
+            if timeout > 0:
+                conn.poll(timeout)  # sleeps; a command wakes it at once
+                self.stats.wakeups += 1
+
+    def _run_due(self, conn: Any) -> bool:
+        """Run every step due by now, back to back; True if frames are sim-paced (scale ≤ 1).
+        Looks at the command pipe every `POLL_EVERY` steps and returns early when a message
+        waits, so commands apply at the next step boundary."""
+        s = self.session
+        stats = self.stats
+        clock = time.perf_counter
+        scale = s.time_scale
+        period = self.dt / scale
+        paced = scale <= 1.0
+        now = clock()
+        target = self._anchor_k + int((now - self._anchor_wall) / period)
+        if (target - s.k) * period > MAX_BEHIND_S:
+            stats.resync()
+            self._anchor(now)
+            return paced
+        fe = self._frame_every
+        frame_period = fe * period
+        n = 0
+        while s.k < target:
+            due = self._anchor_wall + (s.k + 1 - self._anchor_k) * period
+            start = clock()
+            s.step()
+            end = clock()
+            stats.tick(end - start, start - due > LATE_STEP_S, end - start > period)
+            if paced and s.k % fe == 0:
+                stats.frame(end, end - due > frame_period)
+                self._frame(time.time())
+            n += 1
+            if n % POLL_EVERY == 0 and conn.poll():
+                break
+        self._anchor_key = (s.k, s.running, s.time_scale)
+        elapsed_sim = (s.k - self._anchor_k) * self.dt
+        stats.measure_drift(elapsed_sim - (clock() - self._anchor_wall) * scale)
+        return paced
+
+    def _run_fast(self, conn: Any) -> None:
+        """As fast as possible: steps back to back for `FAST_CHUNK_S`, or until a message."""
+        s = self.session
+        clock = time.perf_counter
+        end = clock() + FAST_CHUNK_S
+        n = 0
+        while clock() < end:
+            start = clock()
+            s.step()
+            self.stats.tick(clock() - start, False, False)
+            n += 1
+            if n % POLL_EVERY == 0 and conn.poll():
+                break
+        self._anchor_key = (s.k, s.running, s.time_scale)
 
     def _drain(self, conn: Any) -> None:
         while conn.poll():
@@ -332,43 +327,37 @@ class Core:
             rejection = Rejection(500, "internal", f"{cmd.name}: {exc}")
             conn.send(Reply(cmd.id, reply.sim_time, reply.wall_time, rejection=rejection))
 
-    def _tick(self, period: float | None, late: bool, frame_every: int | None) -> None:
-        start = time.perf_counter()
-        s = self.session
-        s.step()
-        if frame_every is not None:
-            if s.k % frame_every == 0:
+    def _housekeeping(self, now: float, wall_frames: bool) -> float:
+        """Wall-paced work: the report (with the 3D view), and the telemetry frame when frames
+        are not sim-paced (paused, faster than real time). Returns when it is next due."""
+        if now - self._last_report >= VIEW_PERIOD_S:
+            self._last_report = now
+            self._report()
+        wake = self._last_report + VIEW_PERIOD_S
+        if wall_frames:
+            frame_period = 1.0 / self.telemetry_hz
+            if now - self._last_frame_wall >= frame_period:
+                self._last_frame_wall = now
                 self._frame(time.time())
-            self._housekeeping(start, frame_due=False)
-        else:
-            self._housekeeping(start, frame_due=True)
-        dur = time.perf_counter() - start
-        self.health.record(dur, late, period is not None and dur > period)
+            wake = min(wake, self._last_frame_wall + frame_period)
+        return wake
 
-    def _housekeeping(self, now: float, frame_due: bool) -> None:
-        """Wall-paced work: the status message (with the 3D view), and the telemetry frame
-        when not sim-paced."""
-        if now - self._last_view_wall >= VIEW_PERIOD_S:
-            self._last_view_wall = now
-            self._status_message(now)
-        if frame_due and now - self._last_frame_wall >= 1.0 / self.telemetry_hz:
-            self._frame(time.time())
-
-    def _status_message(self, now: float) -> None:
+    def _report(self) -> None:
         if self.out is None:
             return
+        ticks, intervals = self.stats.take_pending()
         self.out.put(
             Report(
                 status=self.status(),
                 view=self.session.view(),
                 health=self.health_dict(time.time()),
-                tick_durations=self.health.take_pending(),
+                tick_durations=ticks,
+                frame_intervals=intervals,
                 ipc_dropped=self.out.dropped,
             )
         )
 
     def _frame(self, wall: float) -> None:
-        self._last_frame_wall = time.perf_counter()
         if not self.subscribed or self.out is None:
             return
         s = self.session
@@ -396,19 +385,9 @@ class Core:
         )
 
     def health_dict(self, wall: float) -> dict[str, Any]:
-        """The health numbers; `clients` and `dropped_frames` are filled in by the parent."""
-        h, s = self.health, self.session
-        p50, p99 = h.percentiles_us(wall)
-        return {
-            "tick_p50_us": round(p50, 1),
-            "tick_p99_us": round(p99, 1),
-            "overruns": h.overruns,
-            "late_ticks": h.late_ticks,
-            "resyncs": h.resyncs,
-            "real_time_factor": round(h.real_time_factor(wall, s.t, s.running), 4),
-            "clients": 0,
-            "dropped_frames": 0,
-        }
+        """The health numbers (`backend.timing`); the parent fills in its own."""
+        s = self.session
+        return self.stats.health(wall, s.t, s.running)
 
 
 def child_main(
@@ -423,9 +402,6 @@ def child_main(
     and as a new `os.getppid()` (our parent is the engine's process with "spawn", the fork
     server, which exits with it, with "forkserver")."""
     parent_pid = os.getppid()
-    if NICE:
-        with contextlib.suppress(OSError):  # lowering needs CAP_SYS_NICE; then run as is
-            os.nice(NICE)
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent stops us (Ctrl-C goes to both)
     logging.basicConfig(level=logging.INFO, format="%(levelname)s %(name)s: %(message)s")
     try:

@@ -188,18 +188,24 @@ class Events(BaseModel):
 
 
 class Health(BaseModel):
-    """The physics process's health numbers (also in every telemetry frame)."""
+    """The real-time loop's health (also in every telemetry frame); see `backend.timing`."""
 
-    model_config = {"extra": "allow"}
-
-    tick_p50_us: float
+    tick_p50_us: float = Field(description="step duration, median of the last 2000 steps")
     tick_p99_us: float
-    overruns: int
-    late_ticks: int
-    resyncs: int
-    real_time_factor: float
+    overruns: int = Field(description="steps whose work took longer than their period")
+    late_ticks: int = Field(description="steps started > 50 ms after they fell due")
+    resyncs: int = Field(description="clock re-anchored after falling > 1 s behind")
+    wakeups: int = Field(description="times the physics loop woke from its sleep")
+    real_time_factor: float = Field(description="sim s per wall s over the last ~1 s")
+    drift_ms: float = Field(description="sim time minus scaled wall time since the anchor, ms")
+    max_drift_ms: float = Field(description="largest |drift| since the anchor, ms")
+    frame_interval_p50_ms: float = Field(description="wall time between sim-paced frames")
+    frame_interval_p99_ms: float
+    late_frames: int = Field(description="frames built > 1 frame period after due")
+    cpu_physics_pct: float = Field(description="physics process, % of one core, last ~1 s")
+    cpu_web_pct: float = Field(description="web process, % of one core, last ~1 s")
     clients: int
-    dropped_frames: int
+    dropped_frames: int = Field(description="frames dropped for slow clients")
 
 
 class Client(BaseModel):

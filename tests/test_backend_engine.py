@@ -26,6 +26,7 @@ from backend.physics import Core
 from backend.session import CommandError
 from backend.settings import Settings
 from backend.telemetry import CHANNELS, Frame
+from backend.timing import LATE_STEP_S
 from backend.view import ViewState
 from sim.uvms.disturbance_specs import CurrentSpec, StepSpec
 
@@ -185,6 +186,32 @@ def test_a_client_that_never_reads_loses_frames_not_time():
     assert frames[-1].health["dropped_frames"] > 0
 
 
+def test_the_loop_sleeps_between_batches_and_tracks_the_wall_clock(engine):
+    """At 1x the loop wakes for frames, reports and commands, not for every step; sim time
+    stays within a few steps of the scaled wall clock (absolute deadlines: no growth)."""
+    ack(engine, "start")
+    wait_for(lambda: engine.status.sim_time > 0.2)
+    h0, t0 = health(engine), engine.status.sim_time
+    wait_for(lambda: engine.status.sim_time > t0 + 2.0, timeout=30)
+    h1, t1 = health(engine), engine.status.sim_time
+    assert h1["wakeups"] - h0["wakeups"] < 200 * (t1 - t0)  # ≈ 90/s: 50 frames + 40 reports
+    # bounded by one batch plus scheduling delay, whatever the machine's load (not a timing
+    # goal: the benchmark measures that)
+    assert h1["resyncs"] == 0 and abs(h1["drift_ms"]) < 1000
+    assert h1["cpu_physics_pct"] > 0 and "cpu_web_pct" in h1
+
+
+def test_commands_apply_at_a_step_boundary_near_their_arrival(engine):
+    ack(engine, "start")
+    wait_for(lambda: engine.status.sim_time > 0.5)
+    before = q(engine, "get_clock")["sim_time"]
+    a = ack(engine, "setpoints", SetpointsBody(depth=1.5))
+    t = a["applied_at_sim_time"]
+    assert t == pytest.approx(round(t * 1000) / 1000, abs=1e-9)  # a whole number of steps
+    # after the last boundary seen, and not held back for long (loose: a loaded machine)
+    assert before <= t < before + 1.0
+
+
 def test_a_blocked_tick_is_caught_up_and_counted_as_late(engine):
     ack(engine, "start")
     wait_for(lambda: t(engine) > 0.05)
@@ -192,10 +219,12 @@ def test_a_blocked_tick_is_caught_up_and_counted_as_late(engine):
     k_after_block = k(engine)
     # catch-up: the ~300 steps that fell due during the block all run, each counted late
     wait_for(lambda: k(engine) > k_after_block + 300)
-    wait_for(lambda: health(engine)["late_ticks"] >= 250, timeout=5)
+    # every step that fell due more than LATE_STEP_S before the loop got to it is late
+    late = round((0.3 - LATE_STEP_S) * 1000) - 10
+    wait_for(lambda: health(engine)["late_ticks"] >= late, timeout=5)
     assert health(engine)["resyncs"] == 0
     # the parent's Prometheus counters follow what the physics process reports
-    wait_for(lambda: engine.metrics.late._value.get() >= 250, timeout=5)
+    wait_for(lambda: engine.metrics.late._value.get() >= late, timeout=5)
     # falling more than 1 s behind re-anchors the clock instead
     engine.stall(1.2)
     wait_for(lambda: health(engine)["resyncs"] == 1, timeout=5)

@@ -1,0 +1,165 @@
+"""What the real-time loop measures of itself, and the CPU meter both processes use.
+
+`LoopStats` lives in the physics process: step (tick) durations, late steps, overruns and
+resyncs; the sim-time drift against the wall clock; the interval between telemetry frames and
+the frames built late. The parent receives the raw tick durations and frame intervals in each
+`messages.Report` for its Prometheus histograms, and the summary numbers (`health`).
+
+Definitions (wall seconds unless named otherwise):
+
+* drift: sim time elapsed since the clock was anchored minus wall time elapsed times the time
+  scale, in s of sim time, measured after each batch of steps (negative: sim time behind).
+  Absolute deadlines keep it bounded: it does not grow with the run's length.
+* frame interval: wall time between two consecutive telemetry frames (sim-paced frames at
+  time scales up to 1 are due every `1/telemetry_hz` of sim time).
+* late frame: a sim-paced frame built more than one frame period after it fell due.
+* late step: a step that starts more than `LATE_STEP_S` after it fell due (the loop runs
+  steps in batches, so each step normally starts up to one batch after its due time).
+"""
+
+from __future__ import annotations
+
+import time
+from collections import deque
+
+import numpy as np
+
+WINDOW = 2000  # samples in each sliding window (2 s of steps at 1 kHz, 40 s of frames)
+LATE_STEP_S = 0.05  # a step this far behind its due time is late (batches are ≤ 25 ms)
+
+
+class Window:
+    """A sliding window of samples with cached percentiles."""
+
+    def __init__(self, size: int = WINDOW) -> None:
+        self._buf = np.zeros(size)
+        self._n = 0
+        self._pct = (0.0, 0.0)
+        self._pct_wall = -1.0
+
+    def add(self, x: float) -> None:
+        self._buf[self._n % len(self._buf)] = x
+        self._n += 1
+
+    def clear(self) -> None:
+        self._n = 0
+
+    def percentiles(self, wall: float) -> tuple[float, float]:
+        """(p50, p99), recomputed at most every 0.2 s of `wall`."""
+        if wall - self._pct_wall >= 0.2:
+            self._pct_wall = wall
+            if self._n:
+                window = self._buf[: min(self._n, len(self._buf))]
+                p50, p99 = np.percentile(window, (50, 99))
+                self._pct = (float(p50), float(p99))
+            else:
+                self._pct = (0.0, 0.0)
+        return self._pct
+
+
+class CpuMeter:
+    """This process's CPU use (all its threads), % of one core, over the last ≥ 1 s."""
+
+    def __init__(self, window_s: float = 1.0) -> None:
+        self.window_s = window_s
+        now = time.perf_counter(), time.process_time()
+        self._mark = now
+        self._pct = 0.0
+
+    def percent(self) -> float:
+        wall, cpu = time.perf_counter(), time.process_time()
+        w0, c0 = self._mark
+        if wall - w0 >= self.window_s:
+            self._pct = 100.0 * (cpu - c0) / (wall - w0)
+            self._mark = (wall, cpu)
+        return self._pct
+
+
+class LoopStats:
+    """The physics loop's own numbers (see the module docstring)."""
+
+    def __init__(self) -> None:
+        self.ticks = Window()
+        self.frame_intervals = Window()
+        self.overruns = 0
+        self.late_ticks = 0
+        self.late_frames = 0
+        self.resyncs = 0
+        self.wakeups = 0  # times the loop woke from its sleep
+        self.drift = 0.0  # s of sim time, latest
+        self.max_drift = 0.0  # s of sim time, largest |drift| since the clock was anchored
+        self.pending_ticks: list[float] = []  # not yet reported to the parent
+        self.pending_intervals: list[float] = []
+        self._last_frame_wall: float | None = None
+        self._rtf: deque[tuple[float, float]] = deque()
+        self.cpu = CpuMeter()
+
+    def tick(self, duration: float, late: bool, overrun: bool) -> None:
+        self.ticks.add(duration)
+        self.pending_ticks.append(duration)
+        self.late_ticks += late
+        self.overruns += overrun
+
+    def frame(self, wall: float, late: bool) -> None:
+        """A sim-paced frame built at `wall` (perf_counter); `late`: > one period past due."""
+        if self._last_frame_wall is not None:
+            interval = wall - self._last_frame_wall
+            self.frame_intervals.add(interval)
+            self.pending_intervals.append(interval)
+        self._last_frame_wall = wall
+        self.late_frames += late
+
+    def measure_drift(self, drift: float) -> None:
+        self.drift = drift
+        self.max_drift = max(self.max_drift, abs(drift))
+
+    def anchored(self) -> None:
+        """The clock was re-anchored (pause, resume, new scale, reset): intervals and drift
+        start again."""
+        self._last_frame_wall = None
+        self.drift = self.max_drift = 0.0
+
+    def resync(self) -> None:
+        self.resyncs += 1
+        self.anchored()
+
+    def take_pending(self) -> tuple[list[float], list[float]]:
+        ticks, self.pending_ticks = self.pending_ticks, []
+        intervals, self.pending_intervals = self.pending_intervals, []
+        return ticks, intervals
+
+    def real_time_factor(self, wall: float, sim_time: float, running: bool) -> float:
+        """Sim seconds per wall second over the last ~1 s."""
+        hist = self._rtf
+        if hist and (sim_time < hist[-1][1] or not running):
+            hist.clear()
+        hist.append((wall, sim_time))
+        while len(hist) > 2 and wall - hist[1][0] >= 1.0:
+            hist.popleft()
+        if not running or len(hist) < 2 or wall - hist[0][0] <= 0:
+            return 0.0
+        return (sim_time - hist[0][1]) / (wall - hist[0][0])
+
+    def health(self, wall: float, sim_time: float, running: bool) -> dict[str, float | int]:
+        """The summary numbers (`clients`, `dropped_frames` and `cpu_web_pct` are the
+        parent's)."""
+        t50, t99 = self.ticks.percentiles(wall)
+        f50, f99 = self.frame_intervals.percentiles(wall)
+        return {
+            "tick_p50_us": round(t50 * 1e6, 1),
+            "tick_p99_us": round(t99 * 1e6, 1),
+            "overruns": self.overruns,
+            "late_ticks": self.late_ticks,
+            "resyncs": self.resyncs,
+            "wakeups": self.wakeups,
+            "real_time_factor": round(self.real_time_factor(wall, sim_time, running), 4),
+            "drift_ms": round(self.drift * 1e3, 3),
+            "max_drift_ms": round(self.max_drift * 1e3, 3),
+            "frame_interval_p50_ms": round(f50 * 1e3, 2),
+            "frame_interval_p99_ms": round(f99 * 1e3, 2),
+            "late_frames": self.late_frames,
+            "cpu_physics_pct": round(self.cpu.percent(), 1),
+            "cpu_web_pct": 0.0,
+            "clients": 0,
+            "dropped_frames": 0,
+        }
