@@ -79,6 +79,7 @@ FAST_CHUNK_S = 0.005
 VIEW_PERIOD_S = 0.025  # 40 Hz for the 3D view and the reports
 PARENT_CHECK_S = 0.5
 POLL_EVERY = 16  # steps in a batch between two looks at the command pipe
+BATCH_LIMIT_S = 0.02  # a batch yields to the frames and reports after this long (catch-up)
 OUTBOX_LIMIT = 256 * 1024  # bytes waiting for the output pipe before messages are dropped
 LENGTH = struct.Struct("!I")
 
@@ -250,7 +251,9 @@ class Core:
     def _run_due(self, conn: Any) -> bool:
         """Run every step due by now, back to back; True if frames are sim-paced (scale ≤ 1).
         Looks at the command pipe every `POLL_EVERY` steps and returns early when a message
-        waits, so commands apply at the next step boundary."""
+        waits, so commands apply at the next step boundary, or when the batch has run for
+        `BATCH_LIMIT_S` (catching up, or a time scale the CPU cannot reach), so frames and
+        reports still go out."""
         s = self.session
         stats = self.stats
         clock = time.perf_counter
@@ -265,6 +268,7 @@ class Core:
             return paced
         fe = self._frame_every
         frame_period = fe * period
+        limit = now + BATCH_LIMIT_S
         n = 0
         while s.k < target:
             due = self._anchor_wall + (s.k + 1 - self._anchor_k) * period
@@ -276,7 +280,7 @@ class Core:
                 stats.frame(end, end - due > frame_period)
                 self._frame(time.time())
             n += 1
-            if n % POLL_EVERY == 0 and conn.poll():
+            if n % POLL_EVERY == 0 and (conn.poll() or end > limit):
                 break
         self._anchor_key = (s.k, s.running, s.time_scale)
         elapsed_sim = (s.k - self._anchor_k) * self.dt
