@@ -9,8 +9,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from sim.angles import wrap_angle
 from sim.uvms.estimator import HeaveKalmanFilter
-from sim.uvms.sensors import DepthSensor, SensorSuite, wrap_angle
+from sim.uvms.sensors import DepthSensor, SensorSuite
 
 PARAMS = tomllib.loads(
     (Path(__file__).resolve().parents[1] / "sim" / "data" / "uvms.toml").read_text()

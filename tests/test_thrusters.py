@@ -9,7 +9,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from sim.uvms.thrusters import AXIS_INDEX, Allocator, ThrusterBank, ThrusterLayout
+from sim.axes import AXIS_INDEX
+from sim.uvms.thrusters import Allocator, ThrusterBank, ThrusterLayout
 
 PARAMS = tomllib.loads(
     (Path(__file__).resolve().parents[1] / "sim" / "data" / "uvms.toml").read_text()

@@ -11,22 +11,14 @@ so that its first output equals the last applied τ.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
 
+from sim.angles import wrap_angle
 from sim.control.observer import DisturbanceObserver
 from sim.control.pid import PID, PIDGains
 from sim.control.smc import AdaptiveSlidingMode, SlidingModeGains, sat, signed_power
 
 MODES = ("pid", "asmc", "ndo-asmc")
-
-
-def wrap_angle(a: float) -> float:
-    """Wrap to (−π, π]."""
-    w = math.fmod(a + math.pi, 2.0 * math.pi)
-    if w <= 0.0:
-        w += 2.0 * math.pi
-    return w - math.pi
 
 
 @dataclass(frozen=True)

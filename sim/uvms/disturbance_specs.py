@@ -12,6 +12,7 @@ from typing import Annotated, Literal
 
 from pydantic import Field, field_validator, model_validator
 
+from sim.axes import Axis, Frame
 from sim.expr import ExpressionError, compile_time_function
 from sim.schema import NonNegative, Positive, Strict
 from sim.uvms.disturbances import (
@@ -24,8 +25,6 @@ from sim.uvms.disturbances import (
     WaveForce,
 )
 
-Axis = Literal["X", "Y", "Z", "K", "M", "N"]
-Frame = Literal["body", "ned"]
 Vec3 = tuple[float, float, float]
 
 

@@ -28,60 +28,20 @@ from typing import Any
 import numpy as np
 import scipy.linalg
 
+from sim.axes import AXES, FRAMES, axis_index
+from sim.checks import nonnegative, number, positive, vector
 from sim.expr import compile_time_function
 
-AXES = ("X", "Y", "Z", "K", "M", "N")
-AXIS_INDEX = {name: i for i, name in enumerate(AXES)}
-FRAMES = ("body", "ned")
 _ZERO6 = np.zeros(6)
 _ZERO3 = np.zeros(3)
 _ZERO6.setflags(write=False)
 _ZERO3.setflags(write=False)
 
 
-def _finite(name: str, value: Any) -> float:
-    try:
-        value = float(value)
-    except (TypeError, ValueError):
-        raise ValueError(f"{name} must be a number, got {value!r}") from None
-    if not math.isfinite(value):
-        raise ValueError(f"{name} must be finite, got {value!r}")
-    return value
-
-
-def _positive(name: str, value: Any) -> float:
-    value = _finite(name, value)
-    if value <= 0.0:
-        raise ValueError(f"{name} must be > 0, got {value!r}")
-    return value
-
-
-def _nonnegative(name: str, value: Any) -> float:
-    value = _finite(name, value)
-    if value < 0.0:
-        raise ValueError(f"{name} must be >= 0, got {value!r}")
-    return value
-
-
-def _axis(axis: str) -> int:
-    if axis not in AXIS_INDEX:
-        raise ValueError(f"axis must be one of {AXES}, got {axis!r}")
-    return AXIS_INDEX[axis]
-
-
 def _frame(frame: str) -> str:
     if frame not in FRAMES:
         raise ValueError(f"frame must be one of {FRAMES}, got {frame!r}")
     return frame
-
-
-def _vector(name: str, value: Any, size: int) -> np.ndarray:
-    v = np.array(value, dtype=float).reshape(-1)
-    if v.size == 1:
-        v = np.full(size, v[0])
-    if v.shape != (size,) or not np.all(np.isfinite(v)):
-        raise ValueError(f"{name} must be a finite scalar or {size}-vector, got {value!r}")
-    return v
 
 
 def generator(seed: int | np.random.SeedSequence | np.random.Generator) -> np.random.Generator:
@@ -113,7 +73,7 @@ class Disturbance:
     def __init__(
         self, t_on: float = 0.0, t_off: float | None = math.inf, id: str | None = None
     ) -> None:
-        self.t_on = _finite("t_on", t_on)
+        self.t_on = number("t_on", t_on)
         t_off = math.inf if t_off is None else float(t_off)
         if math.isnan(t_off) or t_off < self.t_on:
             raise ValueError(f"t_off must be >= t_on = {self.t_on}, got {t_off!r}")
@@ -171,7 +131,7 @@ class _AxisLoad(Disturbance):
     def __init__(self, axis: str, frame: str, t_on: float, t_off: float, id: str | None) -> None:
         super().__init__(t_on, t_off, id)
         self.axis = axis
-        self._index = _axis(axis)
+        self._index = axis_index(axis)
         self.frame = _frame(frame)
         self._w = np.zeros(6)
         self._out = np.zeros(6)
@@ -233,7 +193,7 @@ class Step(_AxisLoad):
         id: str | None = None,
     ) -> None:
         super().__init__(axis, frame, t_on, t_off, id)
-        self.magnitude = _finite("magnitude", magnitude)
+        self.magnitude = number("magnitude", magnitude)
 
     def value(self, t: float) -> float:
         return self.magnitude
@@ -255,15 +215,22 @@ class _BurstSchedule:
     """Bursts of `duration` s starting at t_on, t_on + period, ... (one burst if period is None)."""
 
     def __init__(self, duration: float, rise_time: float, period: float | None) -> None:
-        self.duration = _positive("duration", duration)
-        self.rise_time = _nonnegative("rise_time", rise_time)
+        self.duration = positive("duration", duration)
+        self.rise_time = nonnegative("rise_time", rise_time)
         if 2.0 * self.rise_time > self.duration:
             raise ValueError(f"rise_time {rise_time} must be at most half the duration {duration}")
         if period is not None:
-            period = _positive("period", period)
+            period = positive("period", period)
             if period < self.duration:
                 raise ValueError(f"period {period} must be >= duration {duration}")
         self.period = period
+
+    def end(self, t_on: float, t_off: float) -> float:
+        """The window's end: `t_off`, or the end of the single burst when neither `t_off` nor
+        a period is given."""
+        if self.period is None and math.isinf(t_off):
+            return t_on + self.duration
+        return t_off
 
     def locate(self, t: float, t_on: float) -> tuple[int, float]:
         """(burst index, time since that burst started); index −1 before the first."""
@@ -305,10 +272,9 @@ class Pulse(_AxisLoad):
         id: str | None = None,
     ) -> None:
         super().__init__(axis, frame, t_on, t_off, id)
-        self.magnitude = _finite("magnitude", magnitude)
+        self.magnitude = number("magnitude", magnitude)
         self.schedule = _BurstSchedule(duration, rise_time, period)
-        if period is None and math.isinf(self.t_off):
-            self.t_off = self.t_on + self.schedule.duration
+        self.t_off = self.schedule.end(self.t_on, self.t_off)
 
     def value(self, t: float) -> float:
         return self.magnitude * self.schedule.shape(t, self.t_on)[1]
@@ -353,13 +319,13 @@ class WaveForce(_StochasticMixin, Disturbance):
         if not axes or len(set(axes)) != len(axes):
             raise ValueError(f"axes must be distinct names from {AXES}, got {axes}")
         self.axes = axes
-        self._idx = np.array([_axis(a) for a in axes])
+        self._idx = np.array([axis_index(a) for a in axes])
         m = len(axes)
-        self.gain = _vector("gain", gain, m)
-        self.damping = _vector("damping", damping, m)
-        self.omega_e = _vector("omega_e", omega_e, m)
-        self.drift_std = _vector("drift_std", drift_std, m)
-        self.drift_time_constant = _vector("drift_time_constant", drift_time_constant, m)
+        self.gain = vector("gain", gain, m)
+        self.damping = vector("damping", damping, m)
+        self.omega_e = vector("omega_e", omega_e, m)
+        self.drift_std = vector("drift_std", drift_std, m)
+        self.drift_time_constant = vector("drift_time_constant", drift_time_constant, m)
         if np.any(self.gain < 0) or np.any(self.drift_std < 0):
             raise ValueError("gain and drift_std must be >= 0")
         if np.any(self.damping <= 0) or np.any(self.omega_e <= 0):
@@ -460,14 +426,14 @@ class GaussMarkovCurrent(_StochasticMixin, Disturbance):
         id: str | None = None,
     ) -> None:
         super().__init__(t_on, t_off, id)
-        self.mean = _vector("mean", mean, 3)
-        self.mu = _vector("mu", mu, 3)
-        self.sigma = _vector("sigma", sigma, 3)
+        self.mean = vector("mean", mean, 3)
+        self.mu = vector("mu", mu, 3)
+        self.sigma = vector("sigma", sigma, 3)
         if np.any(self.mu <= 0):
             raise ValueError(f"mu must be > 0 on every axis, got {self.mu.tolist()}")
         if np.any(self.sigma < 0):
             raise ValueError(f"sigma must be >= 0 on every axis, got {self.sigma.tolist()}")
-        self.max_speed = _positive("max_speed", max_speed)
+        self.max_speed = positive("max_speed", max_speed)
         if np.linalg.norm(self.mean) > self.max_speed:
             raise ValueError(f"|mean| {np.linalg.norm(self.mean):.3g} exceeds max_speed")
         self.start_stationary = bool(start_stationary)
@@ -542,16 +508,15 @@ class WaterJet(_StochasticMixin, Disturbance):
         id: str | None = None,
     ) -> None:
         super().__init__(t_on, t_off, id)
-        d = _vector("direction", direction, 3)
+        d = vector("direction", direction, 3)
         norm = float(np.linalg.norm(d))
         if norm == 0.0:
             raise ValueError("direction must be a non-zero 3-vector")
         self.direction = d / norm
-        self.speed = _nonnegative("speed", speed)
+        self.speed = nonnegative("speed", speed)
         self.schedule = _BurstSchedule(duration, rise_time, period)
-        if period is None and math.isinf(self.t_off):
-            self.t_off = self.t_on + self.schedule.duration
-        self.jitter = _nonnegative("jitter", jitter)
+        self.t_off = self.schedule.end(self.t_on, self.t_off)
+        self.jitter = nonnegative("jitter", jitter)
         self.stochastic = self.jitter > 0.0
         self._init_rng(seed)
         self._factors: list[float] = []

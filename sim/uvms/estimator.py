@@ -30,16 +30,7 @@ import math
 from collections.abc import Mapping
 from typing import Any
 
-
-def _finite(name: str, value: Any, minimum: float | None = None, strict: bool = False) -> float:
-    value = float(value)
-    bad = not math.isfinite(value) or (
-        minimum is not None and (value <= minimum if strict else value < minimum)
-    )
-    if bad:
-        op = ">" if strict else ">="
-        raise ValueError(f"{name} must be finite{'' if minimum is None else f' {op} {minimum}'}")
-    return value
+from sim.checks import number as _finite
 
 
 class HeaveKalmanFilter:

@@ -16,19 +16,8 @@ from typing import Any
 
 import numpy as np
 
-TWO_PI = 2.0 * math.pi
-
-
-def wrap_angle(angle: float) -> float:
-    """Wrap to (−π, π]."""
-    return math.pi - (math.pi - angle) % TWO_PI
-
-
-def _check(name: str, value: Any, positive: bool) -> float:
-    value = float(value)
-    if not math.isfinite(value) or value < 0.0 or (positive and value == 0.0):
-        raise ValueError(f"{name} must be finite and {'> 0' if positive else '>= 0'}, got {value}")
-    return value
+from sim.angles import wrap_angle
+from sim.checks import nonnegative, positive
 
 
 def _rng(seed: int | np.random.SeedSequence | np.random.Generator) -> np.random.Generator:
@@ -49,8 +38,8 @@ class _SampledSensor:
         seed: int | np.random.SeedSequence | np.random.Generator = 0,
         noise: bool = True,
     ) -> None:
-        self.rate_hz = _check("rate_hz", rate_hz, positive=True)
-        self.noise_std = _check("noise_std", noise_std, positive=False)
+        self.rate_hz = positive("rate_hz", rate_hz)
+        self.noise_std = nonnegative("noise_std", noise_std)
         self.period = 1.0 / self.rate_hz
         self.noise = bool(noise)
         self.rng = _rng(seed)

@@ -25,15 +25,8 @@ from typing import Any
 
 import numpy as np
 
-AXES = ("X", "Y", "Z", "K", "M", "N")
-AXIS_INDEX = {name: i for i, name in enumerate(AXES)}
-
-
-def _finite_positive(name: str, value: float) -> float:
-    value = float(value)
-    if not math.isfinite(value) or value <= 0.0:
-        raise ValueError(f"{name} must be finite and > 0, got {value!r}")
-    return value
+from sim.axes import AXES, AXIS_INDEX
+from sim.checks import positive
 
 
 class ThrusterLayout:
@@ -118,8 +111,8 @@ class Allocator:
         unknown = [a for a in controlled if a not in AXIS_INDEX]
         if unknown or len(set(controlled)) != len(controlled) or not controlled:
             raise ValueError(f"controlled must be distinct names from {AXES}, got {controlled}")
-        self.max_forward = _finite_positive("max_forward", max_forward)
-        self.max_reverse = _finite_positive("max_reverse", max_reverse)
+        self.max_forward = positive("max_forward", max_forward)
+        self.max_reverse = positive("max_reverse", max_reverse)
         rows = [AXIS_INDEX[a] for a in controlled]
         Bc = B[rows, :]
         if np.linalg.matrix_rank(Bc) < len(rows):
@@ -233,7 +226,7 @@ class ThrusterBank:
         B = np.asarray(B, dtype=float)
         if B.ndim != 2 or B.shape[0] != 6 or not np.all(np.isfinite(B)):
             raise ValueError(f"B must be a finite 6×n matrix, got shape {B.shape}")
-        self.time_constant = _finite_positive("time_constant", time_constant)
+        self.time_constant = positive("time_constant", time_constant)
         self.B = np.ascontiguousarray(B)
         self.n = B.shape[1]
         self.thrust = np.zeros(self.n)
