@@ -191,6 +191,15 @@ def setpoint_limits() -> SetpointLimits:
     )
 
 
+def setpoint_ranges() -> dict[str, dict[str, Any]]:
+    """`GET /api/setpoints`'s `ranges`: per field of the setpoints body, its bounds and unit."""
+    out = {}
+    for name, annotation in (("depth", Depth), ("heading_deg", HeadingDeg), ("surge", Surge)):
+        lo, hi = bounds(annotation)
+        out[name] = {"min": lo, "max": hi, "unit": _unit(_metadata(annotation))}
+    return out
+
+
 @cache
 def capabilities(scenarios: tuple[str, ...]) -> Capabilities:
     """The console's capabilities; `scenarios` are the shipped scenario names."""

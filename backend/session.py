@@ -16,22 +16,11 @@ from typing import Any
 
 import numpy as np
 
-from backend.capabilities import setpoint_limits
 from backend.view import ViewState, plant_view
 from sim.control.channel import MODES
 from sim.scenario import SCENARIO_DIR, load_scenario
 from sim.uvms.config import ChannelSection, UVMSScenario
 from sim.uvms.simulation import CHANNELS, DEG, RECORD_COLUMNS, UVMSSimulation
-
-COMPARE_MODES: tuple[str, ...] = MODES  # pid, asmc, ndo-asmc
-SETPOINT_RANGES = {
-    name: {"min": lo, "max": hi, "unit": unit}
-    for name, (lo, hi), unit in (
-        ("depth", setpoint_limits().depth_m, "m"),
-        ("heading_deg", setpoint_limits().heading_deg, "deg"),
-        ("surge", setpoint_limits().surge_m_s, "m/s"),
-    )
-}
 
 
 class CommandError(Exception):
@@ -81,7 +70,7 @@ class Session:
         """New plant(s) at t = 0, then the operator commands in `replay` applied to each."""
         sc = self.scenario
         if self.compare:
-            self.plants = [(m, UVMSSimulation(sc, m, m)) for m in COMPARE_MODES]
+            self.plants = [(m, UVMSSimulation(sc, m, m)) for m in MODES]
         else:
             dm, hm = self._single_modes
             self.plants = [(dm if dm == hm else f"{dm}/{hm}", UVMSSimulation(sc, dm, hm))]

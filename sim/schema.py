@@ -13,6 +13,12 @@ NonNegative = Annotated[float, Field(ge=0)]
 NonPositive = Annotated[float, Field(le=0)]
 
 
+def unit(u: str) -> dict[str, str]:
+    """A field's unit, as `Field(json_schema_extra=unit("m/s"))`: it shows in the JSON schema
+    and in the backend's `GET /api/capabilities`."""
+    return {"unit": u}
+
+
 class Strict(BaseModel):
     """Unknown keys and non-finite numbers (NaN, ±inf) are errors; instances are immutable."""
 

@@ -332,11 +332,12 @@ def test_update_thread_polls_and_survives_none_and_errors():
     assert calls["n"] == n  # stopped polling
 
 
-def test_render_cost_is_small(viewer):
-    """Loose bound (the measured cost is ~0.1-0.4 ms per plant): far below the 33 ms tick."""
+def test_a_stream_of_compare_frames_moves_every_vehicle(viewer):
+    """60 frames of three moving plants (what the update thread feeds at 30 Hz); the cost per
+    frame is a benchmark figure (bench_realtime runs the view), not a test."""
     plants = tuple(plant(lb) for lb in COMPARE)
     viewer.render_once(ViewState(0.0, plants))
-    t0 = time.perf_counter()
+    frames0 = viewer.stats["frames"]
     n = 60
     for k in range(1, n + 1):
         t = k / 30.0
@@ -355,5 +356,8 @@ def test_render_cost_is_small(viewer):
             ),
         )
         viewer.render_once(frame)
-    per_call = (time.perf_counter() - t0) / n
-    assert per_call < 0.02
+    assert viewer.stats["frames"] == frames0 + n and viewer.stats["errors"] == 0
+    t = n / 30.0
+    for slot in viewer.plant_nodes:
+        assert slot.pos[0] == pytest.approx(0.1 * t, abs=1e-3)
+        assert slot.pos[2] == pytest.approx(1.0 + 0.01 * math.sin(t), abs=1e-3)

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 from fastapi import APIRouter
 
+from backend.capabilities import setpoint_ranges
 from backend.commands import (
     Channel,
     ControllerGainsArgs,
@@ -16,14 +17,13 @@ from backend.commands import (
 from backend.errors import responses
 from backend.responses import Ack, Controllers, GainsSet, ModeSet, Setpoints, SetpointsView
 from backend.routes.deps import EngineDep
-from backend.session import SETPOINT_RANGES
 
 router = APIRouter(prefix="/api", tags=["control"], responses=responses())
 
 
 @router.get("/setpoints", responses=responses(503))
 async def get_setpoints(engine: EngineDep) -> SetpointsView:
-    return SetpointsView(**await engine.call("get_setpoints"), ranges=SETPOINT_RANGES)
+    return SetpointsView(**await engine.call("get_setpoints"), ranges=setpoint_ranges())
 
 
 @router.put("/setpoints", name="setpoints", responses=responses(400, 413, 422, 503))

@@ -13,13 +13,18 @@ from pydantic import ConfigDict, Field, model_validator
 
 from sim.control.channel import MODES
 from sim.control.smc import SlidingModeGains
-from sim.schema import NonNegative, Positive, Strict
+from sim.schema import NonNegative, Positive, Strict, unit
 from sim.uvms.disturbance_specs import DisturbanceSpec
 
 Mode = Literal["pid", "asmc", "ndo-asmc"]
-Depth = Annotated[float, Field(ge=0.0, le=300.0, description="m below the surface")]
-HeadingDeg = Annotated[float, Field(ge=-360.0, le=360.0, description="deg, NED (0 = north)")]
-Surge = Annotated[float, Field(ge=-1.0, le=2.0, description="m/s")]
+Depth = Annotated[
+    float, Field(ge=0.0, le=300.0, description="m below the surface", json_schema_extra=unit("m"))
+]
+HeadingDeg = Annotated[
+    float,
+    Field(ge=-360.0, le=360.0, description="deg, NED (0 = north)", json_schema_extra=unit("deg")),
+]
+Surge = Annotated[float, Field(ge=-1.0, le=2.0, description="m/s", json_schema_extra=unit("m/s"))]
 JointsDeg = tuple[float, float, float, float]
 
 assert set(MODES) == {"pid", "asmc", "ndo-asmc"}

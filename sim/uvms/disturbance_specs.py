@@ -14,7 +14,7 @@ from pydantic import Field, field_validator, model_validator
 
 from sim.axes import Axis, Frame
 from sim.expr import ExpressionError, compile_time_function
-from sim.schema import NonNegative, Positive, Strict
+from sim.schema import NonNegative, Positive, Strict, unit
 from sim.uvms.disturbances import (
     Disturbance,
     GaussMarkovCurrent,
@@ -26,12 +26,6 @@ from sim.uvms.disturbances import (
 )
 
 Vec3 = tuple[float, float, float]
-
-
-def unit(u: str) -> dict[str, str]:
-    """A field's unit, as `Field(json_schema_extra=unit("m/s"))` (in the JSON schema and in
-    `GET /api/capabilities`)."""
-    return {"unit": u}
 
 
 Load = Annotated[
