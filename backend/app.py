@@ -10,8 +10,9 @@ from contextlib import asynccontextmanager, suppress
 from pathlib import Path
 from typing import Any
 
-from fastapi import FastAPI
+from fastapi import FastAPI, HTTPException, Request
 from fastapi.responses import HTMLResponse
+from fastapi.routing import APIRoute
 from fastapi.staticfiles import StaticFiles
 
 from backend import errors
@@ -62,6 +63,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     errors.install(app, set(KINDS))
     for router in ROUTERS:
         app.include_router(router)
+    _api_fallback(app)
     if DIST.is_dir() and (DIST / "index.html").is_file():
         app.mount("/", StaticFiles(directory=DIST, html=True), name="dashboard")
     else:
@@ -71,6 +73,30 @@ def create_app(settings: Settings | None = None) -> FastAPI:
             return HTMLResponse(NOT_BUILT)
 
     return app
+
+
+def _api_fallback(app: FastAPI) -> None:  # after the routers: it matches every /api path
+    """Under /api, a path the API does not have is a 404 and a known path with another method
+    a 405, also when the dashboard's static files are mounted at / (they would answer 404 for
+    both)."""
+
+    @app.api_route(
+        "/api/{rest:path}",
+        methods=["GET", "HEAD", "POST", "PUT", "PATCH", "DELETE", "OPTIONS"],
+        include_in_schema=False,
+    )
+    async def api_fallback(request: Request) -> None:
+        path = request.url.path
+        allowed = sorted(
+            m
+            for router in ROUTERS
+            for r in router.routes
+            if isinstance(r, APIRoute) and r.path_regex.match(path)
+            for m in r.methods
+        )
+        if allowed:
+            raise HTTPException(405, headers={"Allow": ", ".join(allowed)})
+        raise HTTPException(404)
 
 
 def _start_viewer(settings: Settings, engine: Engine) -> Any:

@@ -16,14 +16,16 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Annotated, Any, Literal
 
-from pydantic import ConfigDict, Field, StrictBool, field_validator
+from pydantic import ConfigDict, Field, StrictBool, create_model, field_validator
+from pydantic.fields import FieldInfo
 
 from backend.session import Session, uvms_scenarios
-from sim.schema import Positive, Strict
+from sim.schema import Strict
 from sim.uvms.config import ChannelSection, Depth, HeadingDeg, Mode, Surge
 from sim.uvms.disturbance_specs import DisturbanceSpec
+from sim.uvms.simulation import CHANNELS
 
-Channel = Literal["depth", "heading"]
+Channel = Literal[CHANNELS]  # "depth" | "heading"
 JointDeg = Annotated[float, Field(ge=-360.0, le=360.0, description="deg")]
 
 
@@ -58,33 +60,29 @@ class ModeBody(Args):
     mode: Mode
 
 
-class GainsBody(Args):
-    """Any subset of a hover channel's gains (`ChannelSection`); the rest are kept."""
-
+class _GainsUpdate(Args):
     model_config = ConfigDict(
         extra="forbid", allow_inf_nan=False, frozen=True, populate_by_name=True
     )
-
-    k1: Positive | None = None
-    m1: Positive | None = None
-    m2: Positive | None = None
-    a: Positive | None = None
-    b: Positive | None = None
-    lam: Positive | None = Field(None, alias="lambda")
-    f1: Positive | None = None
-    f2: Positive | None = None
-    eta_plus_gamma: Positive | None = None
-    Delta: Positive | None = None
-    Delta_sigma: Positive | None = None
-    tau_max: Positive | None = None
-    ramp_rate: Positive | None = None
-    prefilter_omega: Positive | None = None
-    pid_omega: Positive | None = None
 
     def merged(self, section: ChannelSection) -> ChannelSection:
         """`section` with the fields given in this body replaced (validated again)."""
         update = self.model_dump(exclude_unset=True, by_alias=True)
         return ChannelSection.model_validate({**section.model_dump(by_alias=True), **update})
+
+
+def _optional(info: FieldInfo) -> tuple[Any, Any]:
+    """A `ChannelSection` field as an optional one, with its constraints, alias and docs."""
+    annotation = Annotated[info.annotation, *info.metadata] if info.metadata else info.annotation
+    return annotation | None, Field(None, alias=info.alias, description=info.description)
+
+
+GainsBody = create_model(
+    "GainsBody",
+    __base__=_GainsUpdate,
+    __doc__="Any subset of a hover channel's gains (`ChannelSection`); the rest are kept.",
+    **{name: _optional(info) for name, info in ChannelSection.model_fields.items()},
+)
 
 
 class ArmTargetBody(Args):

@@ -7,11 +7,10 @@ from typing import Any, Generic, Literal, TypeVar
 
 from pydantic import BaseModel, Field
 
-from sim.uvms.config import ChannelSection
+from backend.commands import Channel
+from sim.uvms.config import ChannelSection, Mode
 
 R = TypeVar("R")
-Channel = Literal["depth", "heading"]
-Mode = Literal["pid", "asmc", "ndo-asmc"]
 
 
 class Ack(BaseModel, Generic[R]):

@@ -31,8 +31,11 @@ def is_error_body(r, status: int, code: str) -> dict:
 def test_unknown_path_and_wrong_method(client):
     doc = is_error_body(client.get("/api/nope"), 404, "not_found")
     assert doc["message"].startswith("/api/nope")
-    is_error_body(client.delete("/api/state"), 405, "method_not_allowed")
+    r = client.delete("/api/state")
+    is_error_body(r, 405, "method_not_allowed")
+    assert "GET" in r.headers["allow"]
     is_error_body(client.get("/api/step"), 405, "method_not_allowed")
+    is_error_body(client.post("/api/disturbances/x/y"), 404, "not_found")
 
 
 def test_a_body_too_large_is_413_declared_or_streamed(client):

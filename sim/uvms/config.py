@@ -16,7 +16,7 @@ from sim.control.smc import SlidingModeGains
 from sim.schema import NonNegative, Positive, Strict, unit
 from sim.uvms.disturbance_specs import DisturbanceSpec
 
-Mode = Literal["pid", "asmc", "ndo-asmc"]
+Mode = Literal[MODES]  # "pid" | "asmc" | "ndo-asmc"
 Depth = Annotated[
     float, Field(ge=0.0, le=300.0, description="m below the surface", json_schema_extra=unit("m"))
 ]
@@ -26,8 +26,6 @@ HeadingDeg = Annotated[
 ]
 Surge = Annotated[float, Field(ge=-1.0, le=2.0, description="m/s", json_schema_extra=unit("m/s"))]
 JointsDeg = tuple[float, float, float, float]
-
-assert set(MODES) == {"pid", "asmc", "ndo-asmc"}
 
 
 class SlidingModeSection(Strict):
