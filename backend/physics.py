@@ -223,37 +223,38 @@ class Core:
                 next_parent_check = now + PARENT_CHECK_S
                 if os.getppid() != parent_pid:
                     raise ParentGone
+            # the steps due by now first, so a command that woke the loop applies at the
+            # boundary of its arrival time
+            if s.running and s.time_scale is not None:
+                self._run_due(conn)
+            elif s.running:
+                self._run_fast(conn)
             self._drain(conn)
             if self._stop:
                 break
             if (s.k, s.running, s.time_scale) != self._anchor_key:
                 self._anchor(clock())  # a command moved time, paused, resumed or rescaled
             out.flush()
-            if not s.running:
-                wake = self._housekeeping(clock(), wall_frames=True)
-            elif s.time_scale is None:
-                self._run_fast(conn)
-                self._housekeeping(clock(), wall_frames=True)
-                continue
-            else:
-                paced = self._run_due(conn)
-                wake = self._housekeeping(clock(), wall_frames=not paced)
-                if paced:  # the next sim-paced frame
-                    fe = self._frame_every
-                    next_frame_k = (s.k // fe + 1) * fe
-                    period = self.dt / s.time_scale
-                    wake = min(wake, self._anchor_wall + (next_frame_k - self._anchor_k) * period)
+            paced = s.running and s.time_scale is not None and s.time_scale <= 1.0
+            wake = self._housekeeping(clock(), wall_frames=not paced)
+            if s.running and s.time_scale is None:
+                continue  # as fast as possible: no sleep
+            if paced:  # the step that reaches the next frame's sim time
+                fe = self._frame_every
+                next_k = (s.k // fe + 1) * fe
+                period = self.dt / s.time_scale
+                wake = min(wake, self._anchor_wall + (next_k - self._anchor_k) * period)
             timeout = min(wake, next_parent_check) - clock()
             if timeout > 0:
                 conn.poll(timeout)  # sleeps; a command wakes it at once
                 self.stats.wakeups += 1
 
-    def _run_due(self, conn: Any) -> bool:
-        """Run every step due by now, back to back; True if frames are sim-paced (scale ≤ 1).
-        Looks at the command pipe every `POLL_EVERY` steps and returns early when a message
-        waits, so commands apply at the next step boundary, or when the batch has run for
-        `BATCH_LIMIT_S` (catching up, or a time scale the CPU cannot reach), so frames and
-        reports still go out."""
+    def _run_due(self, conn: Any) -> None:
+        """Run every step due by now, back to back, and each sim-paced frame (scale ≤ 1) right
+        after the step that reaches its sim time. Every `POLL_EVERY` steps it looks at the
+        command pipe and stops early when a message waits (so commands apply at the next step
+        boundary) or when the batch has run for `BATCH_LIMIT_S` (catching up, or a time scale
+        the CPU cannot reach), so frames and reports still go out."""
         s = self.session
         stats = self.stats
         clock = time.perf_counter
@@ -265,7 +266,7 @@ class Core:
         if (target - s.k) * period > MAX_BEHIND_S:
             stats.resync()
             self._anchor(now)
-            return paced
+            return
         fe = self._frame_every
         frame_period = fe * period
         limit = now + BATCH_LIMIT_S
@@ -285,7 +286,6 @@ class Core:
         self._anchor_key = (s.k, s.running, s.time_scale)
         elapsed_sim = (s.k - self._anchor_k) * self.dt
         stats.measure_drift(elapsed_sim - (clock() - self._anchor_wall) * scale)
-        return paced
 
     def _run_fast(self, conn: Any) -> None:
         """As fast as possible: steps back to back for `FAST_CHUNK_S`, or until a message."""
