@@ -58,7 +58,7 @@ from backend.messages import (
 )
 from backend.session import CommandError, uvms_scenarios
 from backend.telemetry import Frame
-from backend.timing import CpuMeter
+from backend.timing import CpuMeter, LoopStats
 from backend.view import ViewState
 
 log = logging.getLogger("uvms.engine")
@@ -185,7 +185,7 @@ class Engine:
         self._pending: dict[int, tuple[Command, Any, concurrent.futures.Future]] = {}
         self._status = Status(-1, 0.0, 0, not start_paused, 1.0, scenario)
         self._view: ViewState | None = None
-        self._health: dict[str, Any] = {}
+        self._health: dict[str, Any] = LoopStats().health(0.0, 0.0, False)  # until a report
         self._counted = {
             "overruns": 0, "late_ticks": 0, "resyncs": 0, "late_frames": 0, "ipc_dropped": 0
         }  # fmt: skip
