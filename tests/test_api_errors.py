@@ -13,10 +13,8 @@ from backend.settings import Settings
 
 
 @pytest.fixture(scope="module")
-def client():
-    app = create_app(Settings(viewer_port=0, start_paused=True))
-    with TestClient(app) as c:
-        yield c
+def client(paused_client):
+    return paused_client
 
 
 def is_error_body(r, status: int, code: str) -> dict:

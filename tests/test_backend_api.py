@@ -6,19 +6,13 @@ from __future__ import annotations
 import math
 
 import pytest
-from fastapi.testclient import TestClient
-
-from backend.app import create_app
-from backend.settings import Settings
 
 MS = 1e-3
 
 
 @pytest.fixture(scope="module")
-def client():
-    app = create_app(Settings(viewer_port=0, start_paused=True))
-    with TestClient(app) as c:
-        yield c
+def client(paused_client):
+    return paused_client
 
 
 @pytest.fixture(autouse=True)
