@@ -1,154 +1,91 @@
-"""The physics process: the session and its plants at 1 kHz against the wall clock.
+"""The physics process: the session and its plants at 1 kHz of sim time against the wall clock.
 
 `backend.engine.Engine` starts one child process (multiprocessing, "forkserver" or "spawn",
 never "fork") that runs `child_main`: a `Core` owns the `Session`, applies commands at tick
 boundaries, keeps the tick statistics and builds the telemetry frames and 3D-view snapshots.
 The child has no other threads, so nothing in it competes with the physics loop for the GIL.
 
-Timing: step k is due at `anchor + (k - k_anchor) * dt / scale` (absolute deadlines, so no
-drift). The loop sleeps until the next deadline, then runs every due step back to back
-(catch-up). A step that starts more than one period after its deadline is counted as *late*;
-one whose work takes longer than its period is an *overrun*. Nothing is skipped: sim time
-only advances by whole steps. If the loop falls more than `MAX_BEHIND_S` behind (a suspended
-process, a debugger, a time scale the CPU cannot reach), it counts a *resync* and re-anchors
-the clock at the current step instead of racing to catch up. Changes of time scale, pause or
-resume, and resets re-anchor the deadlines too. `scale = None` runs steps back to back in ~5 ms
-chunks, checking for commands between steps.
+Timing: absolute deadlines. Step k + 1 is due when the scaled wall clock reaches its sim time,
+at `anchor_wall + (k + 1 - anchor_k) * dt / scale`, so sim time cannot drift from the wall
+clock however long the run. The loop sleeps (in `conn.poll`, so a command wakes it at once)
+until the next telemetry frame or report is due, then runs every step now due back to back in
+one batch and builds the frame at the sim-time boundary it belongs to: at time scales up to 1
+frames are paced by sim time (one per `1/telemetry_hz` of sim time), faster than that, paused
+or as fast as possible (`scale = None`, steps back to back in ~5 ms chunks) by the wall clock.
+Commands apply at the step boundary where the loop is when they arrive (it looks at the pipe
+every `POLL_EVERY` steps of a batch), and their acknowledgement carries that sim time. At 1x
+the loop wakes ~90 times a second (50 frames, 40 reports) instead of spinning through 1000
+deadlines: one plant costs a few % of a core.
 
-Waiting: the loop sleeps until `SPIN_S` before a deadline and busy-waits the rest, calling
-`sched_yield` so other processes still get the core. On a small VM a step that follows a 1 ms
-sleep costs ~3-5x a warm one (the vCPU idles, caches go cold): with the default `SPIN_S` of one
-period (never sleep at real time) tick p99 stays under 1 ms; `UVMS_PHYSICS_SPIN_S=0` sleeps
-the whole wait (less CPU, slower ticks). The process also asks for a higher priority
-(`UVMS_PHYSICS_NICE`, default -10; ignored without the privilege).
+Nothing is skipped: sim time only advances by whole steps. A step that starts more than
+`timing.LATE_STEP_S` after it fell due is *late*; one whose work takes longer than its period is
+an *overrun*; a frame built more than one frame period after it fell due is a *late frame*. If
+the loop falls more than `MAX_BEHIND_S` behind (a suspended process, a debugger, a time scale
+the CPU cannot reach), it counts a *resync* and re-anchors the clock at the current step
+instead of racing to catch up. Changes of time scale, pause or resume, and resets re-anchor the
+deadlines too. `backend.timing` defines the drift, frame-interval and CPU figures reported.
 
 Channels (both created by the parent):
 
-* commands: a duplex `Pipe`. The parent sends `Op`s (a session method or attribute name with
-  picklable arguments); the child applies each at a tick boundary and answers with a `reply`
-  tuple carrying the sim time it took effect. `("stop",)` ends the loop.
+* commands: a duplex `Pipe`. The parent sends `messages.Command`s (a name from the
+  `backend.commands.COMMANDS` table and its validated arguments); the child applies each at a
+  tick boundary and answers with a `messages.Reply` carrying the sim time it took effect.
+  `Subscribe`, `Stall` and `Stop` are the loop's own messages.
 * output: a one-way pipe, child → parent, written *non-blocking*: length-prefixed pickles of
-  `("frame", ...)` (one telemetry frame) and `("status", ...)` (every `VIEW_PERIOD_S`: the
-  3D-view snapshot, the health numbers, and the tick durations since the last status for the
-  parent's Prometheus histogram). Whatever the pipe cannot take waits in a small buffer; when
-  that is full, new messages are dropped and counted. The child never waits on the parent.
+  `telemetry.Frame` (one telemetry frame, fanned out as is by the parent) and
+  `messages.Report` (every `VIEW_PERIOD_S`: the 3D-view snapshot, the health numbers, and the
+  tick durations and frame intervals since the last report for the parent's Prometheus
+  histograms). Whatever the
+  pipe cannot take waits in a small buffer; when that is full, new messages are dropped and
+  counted. The child never waits on the parent.
 
-The child exits on `("stop",)`, when the command pipe reaches EOF, when the output pipe breaks,
+The child exits on `Stop`, when the command pipe reaches EOF, when the output pipe breaks,
 or when its parent process is gone (`os.getppid()` changes: with "forkserver" the parent is the
 fork server, which exits when the engine's process does).
 """
 
 from __future__ import annotations
 
-import contextlib
 import logging
+import math
 import os
 import pickle
 import signal
 import struct
 import time
-from collections import deque
-from dataclasses import dataclass
 from typing import Any
 
-import numpy as np
-
+from backend.commands import COMMANDS
+from backend.messages import (
+    Command,
+    Failed,
+    Ready,
+    Rejection,
+    Reply,
+    Report,
+    Stall,
+    Status,
+    Stop,
+    Subscribe,
+)
 from backend.session import CommandError, Session
+from backend.telemetry import Frame
+from backend.timing import LATE_STEP_S, LoopStats
 
 log = logging.getLogger("uvms.physics")
 
 MAX_BEHIND_S = 1.0
 FAST_CHUNK_S = 0.005
-VIEW_PERIOD_S = 0.025  # 40 Hz for the 3D view and the status messages
-HEALTH_WINDOW = 2000  # ticks in the sliding window of tick durations
+VIEW_PERIOD_S = 0.025  # 40 Hz for the 3D view and the reports
 PARENT_CHECK_S = 0.5
+POLL_EVERY = 16  # steps in a batch between two looks at the command pipe
+BATCH_LIMIT_S = 0.02  # a batch yields to the frames and reports after this long (catch-up)
 OUTBOX_LIMIT = 256 * 1024  # bytes waiting for the output pipe before messages are dropped
 LENGTH = struct.Struct("!I")
-# busy-wait this long before each deadline instead of sleeping (env UVMS_PHYSICS_SPIN_S)
-SPIN_S = float(os.environ.get("UVMS_PHYSICS_SPIN_S", "0.001"))
-# the physics process's niceness relative to its parent's, if allowed (env UVMS_PHYSICS_NICE)
-NICE = int(os.environ.get("UVMS_PHYSICS_NICE", "-10"))
-
-
-@dataclass(frozen=True, slots=True)
-class Op:
-    """One command or query for the child: `target` is a Session method or attribute, or
-    `engine.<name>` for one of the Core's own operations (`Core.op_<name>`)."""
-
-    id: int
-    name: str
-    target: str
-    args: tuple = ()
-    kwargs: dict | None = None
-    logged: bool = True
-
-
-@dataclass(frozen=True, slots=True)
-class Status:
-    """What the parent caches of the session: newer `stamp` wins."""
-
-    stamp: int
-    sim_time: float
-    k: int
-    running: bool
-    time_scale: float | None
-    scenario: str
 
 
 class ParentGone(Exception):
     pass
-
-
-class Health:
-    """Tick statistics: a sliding window of durations plus counters."""
-
-    def __init__(self) -> None:
-        self._buf = np.zeros(HEALTH_WINDOW)
-        self._n = 0
-        self.overruns = 0
-        self.late_ticks = 0
-        self.resyncs = 0
-        self.pending: list[float] = []  # durations not yet reported to the parent
-        self._pct = (0.0, 0.0)
-        self._pct_wall = 0.0
-        self._rtf: deque[tuple[float, float]] = deque()
-
-    def record(self, duration: float, late: bool, overrun: bool) -> None:
-        self._buf[self._n % HEALTH_WINDOW] = duration
-        self._n += 1
-        self.pending.append(duration)
-        if late:
-            self.late_ticks += 1
-        if overrun:
-            self.overruns += 1
-
-    def resync(self) -> None:
-        self.resyncs += 1
-
-    def take_pending(self) -> list[float]:
-        out, self.pending = self.pending, []
-        return out
-
-    def percentiles_us(self, wall: float) -> tuple[float, float]:
-        """(p50, p99) of the window in µs, recomputed at most every 0.2 s."""
-        if wall - self._pct_wall >= 0.2 and self._n:
-            window = self._buf[: min(self._n, HEALTH_WINDOW)]
-            p50, p99 = np.percentile(window, (50, 99))
-            self._pct = (float(p50) * 1e6, float(p99) * 1e6)
-            self._pct_wall = wall
-        return self._pct
-
-    def real_time_factor(self, wall: float, sim_time: float, running: bool) -> float:
-        """Sim seconds per wall second over the last ~1 s."""
-        hist = self._rtf
-        if hist and (sim_time < hist[-1][1] or not running):
-            hist.clear()
-        hist.append((wall, sim_time))
-        while len(hist) > 2 and wall - hist[1][0] >= 1.0:
-            hist.popleft()
-        if not running or len(hist) < 2 or wall - hist[0][0] <= 0:
-            return 0.0
-        return (sim_time - hist[0][1]) / (wall - hist[0][0])
 
 
 class Outbox:
@@ -160,7 +97,7 @@ class Outbox:
         self._buf = bytearray()
         self.dropped = 0
 
-    def put(self, msg: tuple) -> bool:
+    def put(self, msg: Frame | Report) -> bool:
         if len(self._buf) > OUTBOX_LIMIT:
             self.flush()
             if len(self._buf) > OUTBOX_LIMIT:
@@ -183,7 +120,7 @@ class Outbox:
             del self._buf[:n]
 
 
-def read_message(fd: int) -> tuple:
+def read_message(fd: int) -> Frame | Report:
     """The parent's side of `Outbox`: one message (blocking); EOFError when the child is gone."""
     (n,) = LENGTH.unpack(_read_exact(fd, LENGTH.size))
     return pickle.loads(_read_exact(fd, n))
@@ -199,14 +136,8 @@ def _read_exact(fd: int, n: int) -> bytes:
     return bytes(buf)
 
 
-def reply_for(op: Op, t: float, ok: bool, payload: Any) -> tuple:
-    """("reply", id, ok, applied_at_sim_time, wall_time, result | (status, error, message))."""
-    return ("reply", op.id, ok, t, time.time(), payload)
-
-
 class Core:
-    """The session plus everything the physics loop does with it. Used in the child process,
-    and in-process (without a loop) by an engine that was never started."""
+    """The session plus everything the physics loop does with it (in the child process)."""
 
     def __init__(
         self,
@@ -215,213 +146,252 @@ class Core:
         start_paused: bool = False,
         subscribed: bool = False,
     ) -> None:
-        self.session = Session(scenario)
+        self.session = Session(scenario, telemetry_hz)
         self.session.running = not start_paused
         self.telemetry_hz = float(telemetry_hz)
-        self.health = Health()
+        self.stats = LoopStats()
         self.subscribed = subscribed
         self.out: Outbox | None = None
         self._stamp = 0
         self._seq = 0
-        self._last_frame_wall = 0.0
+        self._last_frame_wall = -math.inf  # perf_counter of the last wall-paced frame
         self._last_state_wall = 0.0
         self._last_version = -1
-        self._last_view_wall = 0.0
+        self._last_report = -math.inf
         self._stop = False
+        self._anchor(time.perf_counter())
 
     @property
     def dt(self) -> float:
         return self.session.sim.dt
 
     # commands ----------------------------------------------------------------------------
-    def apply(self, op: Op) -> tuple:
+    def apply(self, cmd: Command) -> Reply:
+        """Apply one command from the table at this step boundary (never raises)."""
         s = self.session
         t = s.t
+        spec = COMMANDS.get(cmd.name)
+        rejection = None
+        if spec is None:
+            rejection = Rejection(404, "not_found", f"no command {cmd.name!r}")
+        elif not (isinstance(cmd.args, spec.args) if spec.args is not None else cmd.args is None):
+            want = spec.args.__name__ if spec.args is not None else "no arguments"
+            got = type(cmd.args).__name__
+            rejection = Rejection(422, "validation_error", f"{cmd.name}: takes {want}, got {got}")
+        if rejection is not None:
+            return Reply(cmd.id, t, time.time(), rejection=rejection)
         try:
-            if op.target.startswith("engine."):
-                attr = getattr(self, "op_" + op.target.removeprefix("engine."))
-            else:
-                attr = getattr(s, op.target)
-            result = attr(*op.args, **(op.kwargs or {})) if callable(attr) else attr
+            result = spec.method(s, **(cmd.args.kwargs() if cmd.args is not None else {}))
         except CommandError as exc:
-            return reply_for(op, t, False, (exc.status, exc.error, exc.message))
+            rejection = Rejection(exc.status, exc.error, exc.message)
+            return Reply(cmd.id, t, time.time(), rejection=rejection)
         except Exception as exc:  # a bug or an input the models let through
-            log.exception("command %s failed", op.name)
-            return reply_for(op, t, False, (422, "validation_error", f"{op.name}: {exc}"))
-        if op.logged:
-            self._last_view_wall = 0.0  # refresh the view and state soon
-        return (*reply_for(op, t, True, result), self.status())
+            log.exception("command %s failed", cmd.name)
+            rejection = Rejection(422, "validation_error", f"{cmd.name}: {exc}")
+            return Reply(cmd.id, t, time.time(), rejection=rejection)
+        if not spec.query:
+            self._last_report = -math.inf  # refresh the view and state soon
+        return Reply(cmd.id, t, time.time(), result=result, status=self.status())
 
     def status(self) -> Status:
         s = self.session
         self._stamp += 1
         return Status(self._stamp, s.t, s.k, s.running, s.time_scale, s.scenario_name)
 
-    # the Core's own operations (Op target "engine.<name>")
-    def op_subscribed(self, on: bool) -> None:
-        self.subscribed = bool(on)
-
-    def op_health(self) -> dict:
-        return self.health_dict(time.time())
-
-    def op_stall(self, seconds: float) -> None:
-        """Hold the physics loop (tests: a blocked tick must be caught up and counted)."""
-        time.sleep(seconds)
-
-    def op_view(self) -> Any:
-        return self.session.view()
-
     # the loop ----------------------------------------------------------------------------
+    def _anchor(self, now: float) -> None:
+        """Deadlines count from here: step k + 1 is due at
+        `anchor_wall + (k + 1 - anchor_k) * dt / scale` (perf_counter seconds)."""
+        s = self.session
+        self._anchor_wall, self._anchor_k = now, s.k
+        self._anchor_key = (s.k, s.running, s.time_scale)
+        self._frame_every = max(1, round(1.0 / (self.dt * self.telemetry_hz)))
+        self.stats.anchored()
+
     def run(self, conn: Any, out: Outbox, parent_pid: int) -> None:
+        """Until `Stop`: apply commands, run the steps due by the wall clock, send frames and
+        reports, then sleep until the next frame or report is due or a message arrives."""
         self.out = out
         s = self.session
-        frame_every = max(1, round(1.0 / (self.dt * self.telemetry_hz)))
-        perf = time.perf_counter
-        anchor_wall = perf()
-        anchor_k = expect_k = s.k
-        running, scale = s.running, s.time_scale
-        next_parent_check = anchor_wall + PARENT_CHECK_S
-        spin = SPIN_S
-        self._status_message(anchor_wall)
+        clock = time.perf_counter
+        self._anchor(clock())
+        next_parent_check = clock() + PARENT_CHECK_S
+        self._report()
         while not self._stop:
-            self._drain(conn)
-            if self._stop:
-                break
-            if s.k != expect_k or s.running != running or s.time_scale != scale:
-                running, scale = s.running, s.time_scale
-                anchor_wall, anchor_k, expect_k = perf(), s.k, s.k
-            now = perf()
+            now = clock()
             if now >= next_parent_check:
                 next_parent_check = now + PARENT_CHECK_S
                 if os.getppid() != parent_pid:
                     raise ParentGone
+            # the steps due by now first, so a command that woke the loop applies at the
+            # boundary of its arrival time
+            if s.running and s.time_scale is not None:
+                self._run_due(conn)
+            elif s.running:
+                self._run_fast(conn)
+            self._drain(conn)
+            if self._stop:
+                break
+            if (s.k, s.running, s.time_scale) != self._anchor_key:
+                self._anchor(clock())  # a command moved time, paused, resumed or rescaled
             out.flush()
-            if not running:
-                self._housekeeping(now, frame_due=True)
-                conn.poll(0.005)
-                expect_k = s.k
-                continue
-            if scale is None:
-                end = now + FAST_CHUNK_S
-                while perf() < end and not conn.poll():
-                    self._tick(None, False, None)
-                expect_k = s.k
-                continue
-            period = self.dt / scale
-            deadline = anchor_wall + (s.k - anchor_k) * period
-            if now < deadline:
-                if deadline - now > spin:
-                    time.sleep(deadline - now - spin)
-                else:  # the last stretch: busy-wait (the core stays warm), yielding to others
-                    while perf() < deadline:
-                        os.sched_yield()
-                continue
-            if now - deadline > MAX_BEHIND_S:
-                self.health.resync()
-                anchor_wall, anchor_k = now, s.k
-                continue
-            paced = frame_every if scale <= 1.0 else None
-            self._tick(period, now - deadline > period, paced)
-            expect_k = s.k
+            paced = s.running and s.time_scale is not None and s.time_scale <= 1.0
+            wake = self._housekeeping(clock(), wall_frames=not paced)
+            if s.running and s.time_scale is None:
+                continue  # as fast as possible: no sleep
+            if paced:  # the step that reaches the next frame's sim time
+                fe = self._frame_every
+                next_k = (s.k // fe + 1) * fe
+                period = self.dt / s.time_scale
+                wake = min(wake, self._anchor_wall + (next_k - self._anchor_k) * period)
+            timeout = min(wake, next_parent_check) - clock()
+            if timeout > 0:
+                conn.poll(timeout)  # sleeps; a command wakes it at once
+                self.stats.wakeups += 1
+
+    def _run_due(self, conn: Any) -> None:
+        """Run every step due by now, back to back, and each sim-paced frame (scale ≤ 1) right
+        after the step that reaches its sim time. Every `POLL_EVERY` steps it looks at the
+        command pipe and stops early when a message waits (so commands apply at the next step
+        boundary) or when the batch has run for `BATCH_LIMIT_S` (catching up, or a time scale
+        the CPU cannot reach), so frames and reports still go out."""
+        s = self.session
+        stats = self.stats
+        clock = time.perf_counter
+        scale = s.time_scale
+        period = self.dt / scale
+        paced = scale <= 1.0
+        now = clock()
+        target = self._anchor_k + int((now - self._anchor_wall) / period)
+        if (target - s.k) * period > MAX_BEHIND_S:
+            stats.resync()
+            self._anchor(now)
+            return
+        fe = self._frame_every
+        frame_period = fe * period
+        limit = now + BATCH_LIMIT_S
+        n = 0
+        while s.k < target:
+            due = self._anchor_wall + (s.k + 1 - self._anchor_k) * period
+            start = clock()
+            s.step()
+            end = clock()
+            stats.tick(end - start, start - due > LATE_STEP_S, end - start > period)
+            if paced and s.k % fe == 0:
+                stats.frame(end, end - due > frame_period)
+                self._frame(time.time())
+            n += 1
+            if n % POLL_EVERY == 0 and (conn.poll() or end > limit):
+                break
+        self._anchor_key = (s.k, s.running, s.time_scale)
+        elapsed_sim = (s.k - self._anchor_k) * self.dt
+        stats.measure_drift(elapsed_sim - (clock() - self._anchor_wall) * scale)
+
+    def _run_fast(self, conn: Any) -> None:
+        """As fast as possible: steps back to back for `FAST_CHUNK_S`, or until a message."""
+        s = self.session
+        clock = time.perf_counter
+        end = clock() + FAST_CHUNK_S
+        n = 0
+        while clock() < end:
+            start = clock()
+            s.step()
+            self.stats.tick(clock() - start, False, False)
+            n += 1
+            if n % POLL_EVERY == 0 and conn.poll():
+                break
+        self._anchor_key = (s.k, s.running, s.time_scale)
 
     def _drain(self, conn: Any) -> None:
         while conn.poll():
             try:
-                op = conn.recv()
+                msg = conn.recv()
             except EOFError:
                 raise ParentGone from None
-            if op == ("stop",):
-                self._stop = True
-                return
-            reply = self.apply(op)
-            try:
-                conn.send(reply)
-            except OSError:
-                raise ParentGone from None
-            except Exception as exc:  # a result that does not pickle: a bug, reported as such
-                log.exception("reply to %s does not pickle", op.name)
-                conn.send(reply_for(op, reply[3], False, (500, "internal", f"{op.name}: {exc}")))
+            match msg:
+                case Command():
+                    self._reply(conn, msg, self.apply(msg))
+                case Subscribe(on=on):
+                    self.subscribed = on
+                case Stall(seconds=seconds):
+                    time.sleep(seconds)
+                case Stop():
+                    self._stop = True
+                    return
+                case _:
+                    log.error("unknown message %r from the parent", type(msg).__name__)
 
-    def _tick(self, period: float | None, late: bool, frame_every: int | None) -> None:
-        start = time.perf_counter()
-        s = self.session
-        s.step()
-        if frame_every is not None:
-            if s.k % frame_every == 0:
+    def _reply(self, conn: Any, cmd: Command, reply: Reply) -> None:
+        try:
+            conn.send(reply)
+        except OSError:
+            raise ParentGone from None
+        except Exception as exc:  # a result that does not pickle: a bug, reported as such
+            log.exception("reply to %s does not pickle", cmd.name)
+            rejection = Rejection(500, "internal", f"{cmd.name}: {exc}")
+            conn.send(Reply(cmd.id, reply.sim_time, reply.wall_time, rejection=rejection))
+
+    def _housekeeping(self, now: float, wall_frames: bool) -> float:
+        """Wall-paced work: the report (with the 3D view), and the telemetry frame when frames
+        are not sim-paced (paused, faster than real time). Returns when it is next due."""
+        if now - self._last_report >= VIEW_PERIOD_S:
+            self._last_report = now
+            self._report()
+        wake = self._last_report + VIEW_PERIOD_S
+        if wall_frames:
+            frame_period = 1.0 / self.telemetry_hz
+            if now - self._last_frame_wall >= frame_period:
+                self._last_frame_wall = now
                 self._frame(time.time())
-            self._housekeeping(start, frame_due=False)
-        else:
-            self._housekeeping(start, frame_due=True)
-        dur = time.perf_counter() - start
-        self.health.record(dur, late, period is not None and dur > period)
+            wake = min(wake, self._last_frame_wall + frame_period)
+        return wake
 
-    def _housekeeping(self, now: float, frame_due: bool) -> None:
-        """Wall-paced work: the status message (with the 3D view), and the telemetry frame
-        when not sim-paced."""
-        if now - self._last_view_wall >= VIEW_PERIOD_S:
-            self._last_view_wall = now
-            self._status_message(now)
-        if frame_due and now - self._last_frame_wall >= 1.0 / self.telemetry_hz:
-            self._frame(time.time())
-
-    def _status_message(self, now: float) -> None:
+    def _report(self) -> None:
         if self.out is None:
             return
-        h = self.health
+        ticks, intervals = self.stats.take_pending()
         self.out.put(
-            (
-                "status",
-                self.status(),
-                self.session.view(),
-                self.health_dict(time.time()),
-                h.take_pending(),
-                self.out.dropped,
+            Report(
+                status=self.status(),
+                view=self.session.view(),
+                health=self.health_dict(time.time()),
+                tick_durations=ticks,
+                frame_intervals=intervals,
+                ipc_dropped=self.out.dropped,
             )
         )
 
     def _frame(self, wall: float) -> None:
-        self._last_frame_wall = time.perf_counter()
         if not self.subscribed or self.out is None:
             return
         s = self.session
         self._seq += 1
         state = None
         if s.version != self._last_version or wall - self._last_state_wall >= 1.0:
-            state = s.state(self.telemetry_hz)
+            state = s.state()
             self._last_version, self._last_state_wall = s.version, wall
         self.out.put(
-            (
-                "frame",
-                self._seq,
-                s.t,
-                wall,
-                s.running,
-                s.time_scale,
-                s.compare,
-                self.health_dict(wall),
-                s.rows(),
-                [
+            Frame(
+                seq=self._seq,
+                sim_time=s.t,
+                wall_time=wall,
+                running=s.running,
+                time_scale=s.time_scale,
+                compare=s.compare,
+                health=self.health_dict(wall),
+                plants=s.rows(),
+                disturbances=[
                     {k: d[k] for k in ("id", "kind", "remaining_s", "active")}
                     for d in s.disturbances()
                 ],
-                state,
+                state=state,
             )
         )
 
     def health_dict(self, wall: float) -> dict[str, Any]:
-        """The health numbers; `clients` and `dropped_frames` are filled in by the parent."""
-        h, s = self.health, self.session
-        p50, p99 = h.percentiles_us(wall)
-        return {
-            "tick_p50_us": round(p50, 1),
-            "tick_p99_us": round(p99, 1),
-            "overruns": h.overruns,
-            "late_ticks": h.late_ticks,
-            "resyncs": h.resyncs,
-            "real_time_factor": round(h.real_time_factor(wall, s.t, s.running), 4),
-            "clients": 0,
-            "dropped_frames": 0,
-        }
+        """The health numbers (`backend.timing`); the parent fills in its own."""
+        s = self.session
+        return self.stats.health(wall, s.t, s.running)
 
 
 def child_main(
@@ -436,21 +406,18 @@ def child_main(
     and as a new `os.getppid()` (our parent is the engine's process with "spawn", the fork
     server, which exits with it, with "forkserver")."""
     parent_pid = os.getppid()
-    if NICE:
-        with contextlib.suppress(OSError):  # lowering needs CAP_SYS_NICE; then run as is
-            os.nice(NICE)
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent stops us (Ctrl-C goes to both)
     logging.basicConfig(level=logging.INFO, format="%(levelname)s %(name)s: %(message)s")
     try:
         core = Core(scenario, telemetry_hz, start_paused, subscribed)
     except CommandError as exc:
-        conn.send(("failed", exc.status, exc.error, exc.message))
+        conn.send(Failed(exc.status, exc.error, exc.message))
         return
     except Exception as exc:
-        conn.send(("failed", 500, "internal", f"physics process: {exc!r}"))
+        conn.send(Failed(500, "internal", f"physics process: {exc!r}"))
         raise
     out = Outbox(out_conn.fileno())
-    conn.send(("ready", core.status(), core.session.view(), core.health_dict(time.time())))
+    conn.send(Ready(core.status(), core.session.view(), core.health_dict(time.time())))
     try:
         core.run(conn, out, parent_pid)
     except ParentGone:
