@@ -1,5 +1,7 @@
-// Disturbance presets and the custom form's field model (docs/api.md "Disturbance bodies").
+// Disturbance presets (page content: named, ready-made bodies) and the custom form's model,
+// built from the kinds, fields, ranges, units and defaults of GET /api/capabilities.
 import type { DisturbanceBody } from './api';
+import { checkDisturbance, isList, isNumeric, type CapField, type Capabilities, type DisturbanceKind } from './capabilities';
 
 export const PAPER_K = '5*sin(0.1*t) + 6*cos(0.3*t)';
 
@@ -62,104 +64,78 @@ export function isLarge(b: DisturbanceBody): string | null {
   if ((b.kind === 'step' || b.kind === 'pulse') && mag > 50) return `a ${b.kind} of ${mag} N (or N·m)`;
   if (b.kind === 'water_jet' && b.speed > 1.5) return `a ${b.speed} m/s water jet`;
   if (b.kind === 'current') {
-    const s = Math.hypot(...b.mean);
+    const s = Math.hypot(...(b.mean ?? [0, 0, 0]));
     if (s > 0.8) return `a ${s.toFixed(2)} m/s current`;
   }
   if (b.kind === 'wave' && (b.gain ?? 10) > 40) return `waves with gain ${b.gain}`;
   return null;
 }
 
-export type FieldType = 'number' | 'text' | 'axis' | 'axes' | 'frame' | 'vec3' | 'bool';
-export interface Field {
-  name: string;
-  type: FieldType;
-  label: string;
+/** One input of the custom form: the server's description of the field and its starting text. */
+export interface FormField {
+  field: CapField;
   value: string;
-  unit?: string;
 }
 
-const common = (): Field[] => [
-  { name: 'id', type: 'text', label: 'id', value: '' },
-  { name: 't_on', type: 'number', label: 't_on', value: '0', unit: 's from now' },
-  { name: 't_off', type: 'number', label: 't_off', value: '', unit: 's from now, empty = open' },
-];
-
-export const KINDS: Record<string, Field[]> = {
-  time_function: [
-    { name: 'expression', type: 'text', label: 'k(t)', value: PAPER_K },
-    { name: 'axis', type: 'axis', label: 'axis', value: 'Z' },
-    { name: 'frame', type: 'frame', label: 'frame', value: 'body' },
-  ],
-  step: [
-    { name: 'axis', type: 'axis', label: 'axis', value: 'Z' },
-    { name: 'magnitude', type: 'number', label: 'magnitude', value: '20', unit: 'N or N·m' },
-    { name: 'frame', type: 'frame', label: 'frame', value: 'body' },
-  ],
-  pulse: [
-    { name: 'axis', type: 'axis', label: 'axis', value: 'Z' },
-    { name: 'magnitude', type: 'number', label: 'magnitude', value: '30', unit: 'N or N·m' },
-    { name: 'duration', type: 'number', label: 'duration', value: '2', unit: 's' },
-    { name: 'rise_time', type: 'number', label: 'rise time', value: '0.2', unit: 's' },
-    { name: 'period', type: 'number', label: 'period', value: '', unit: 's, empty = once' },
-    { name: 'frame', type: 'frame', label: 'frame', value: 'body' },
-  ],
-  wave: [
-    { name: 'axes', type: 'axes', label: 'axes', value: 'X,Y,Z' },
-    { name: 'gain', type: 'number', label: 'gain', value: '10' },
-    { name: 'damping', type: 'number', label: 'damping', value: '0.1' },
-    { name: 'omega_e', type: 'number', label: 'ω_e', value: '0.8', unit: 'rad/s' },
-    { name: 'drift_std', type: 'number', label: 'drift std', value: '0' },
-    { name: 'drift_time_constant', type: 'number', label: 'drift τ', value: '60', unit: 's' },
-    { name: 'frame', type: 'frame', label: 'frame', value: 'ned' },
-  ],
-  current: [
-    { name: 'mean', type: 'vec3', label: 'mean n,e,d', value: '0.3, 0, 0', unit: 'm/s' },
-    { name: 'mu', type: 'number', label: 'μ', value: '0.05', unit: '1/s' },
-    { name: 'sigma', type: 'number', label: 'σ', value: '0.02' },
-    { name: 'max_speed', type: 'number', label: 'max speed', value: '1.5', unit: 'm/s' },
-    { name: 'start_stationary', type: 'bool', label: 'start stationary', value: 'false' },
-  ],
-  water_jet: [
-    { name: 'direction', type: 'vec3', label: 'direction n,e,d', value: '1, 0, 0' },
-    { name: 'speed', type: 'number', label: 'speed', value: '0.6', unit: 'm/s (0..5)' },
-    { name: 'duration', type: 'number', label: 'duration', value: '5', unit: 's' },
-    { name: 'rise_time', type: 'number', label: 'rise time', value: '0.2', unit: 's' },
-    { name: 'period', type: 'number', label: 'period', value: '', unit: 's, empty = once' },
-    { name: 'jitter', type: 'number', label: 'jitter', value: '0' },
-  ],
+/**
+ * Starting text for required fields the server gives no default for (page content, like the
+ * presets); clamped into the field's range and left out when the field has no such name.
+ */
+const SUGGESTED: Record<string, unknown> = {
+  expression: PAPER_K,
+  axis: 'Z',
+  magnitude: 20,
+  duration: 5,
+  speed: 0.6,
+  direction: [1, 0, 0],
 };
+/** Fields every kind shares go last in the form, after the kind's own. */
+const COMMON = ['id', 't_on', 't_off'];
 
-export function fieldsFor(kind: string): Field[] {
-  return [...(KINDS[kind] ?? []).map((f) => ({ ...f })), ...common()];
+function text(v: unknown): string {
+  if (v === null || v === undefined) return '';
+  if (Array.isArray(v)) return v.join(', ');
+  return String(v);
+}
+
+export function formFields(kind: DisturbanceKind): FormField[] {
+  const own = kind.fields.filter((f) => f.name !== 'kind' && !COMMON.includes(f.name));
+  const common = COMMON.map((n) => kind.fields.find((f) => f.name === n)).filter((f): f is CapField => !!f);
+  return [...own, ...common].map((field) => {
+    let v = field.default;
+    if ((v === null || v === undefined) && field.required && field.name in SUGGESTED) v = SUGGESTED[field.name];
+    if (typeof v === 'number') {
+      if (field.minimum !== null) v = Math.max(field.minimum, v as number);
+      if (field.maximum !== null) v = Math.min(field.maximum, v as number);
+    }
+    if (field.type === 'boolean' && (v === null || v === undefined)) v = false;
+    return { field, value: text(v) };
+  });
 }
 
 /**
  * Body from the form's raw strings. Empty fields are left out (server defaults). Values are
  * not range-checked here: the server validates and its message is shown.
  */
-export function bodyFromForm(kind: string, values: Record<string, string>): DisturbanceBody {
-  const body: Record<string, unknown> = { kind };
-  for (const f of fieldsFor(kind)) {
+export function bodyFromForm(kind: DisturbanceKind, values: Record<string, string>): DisturbanceBody {
+  const body: Record<string, unknown> = { kind: kind.kind };
+  for (const f of kind.fields) {
+    if (f.name === 'kind') continue;
     const raw = (values[f.name] ?? '').trim();
     if (raw === '') continue;
-    switch (f.type) {
-      case 'number':
-        body[f.name] = Number(raw);
-        break;
-      case 'vec3':
-        body[f.name] = raw.split(/[\s,;]+/).filter(Boolean).map(Number);
-        break;
-      case 'axes':
-        body[f.name] = raw.split(/[\s,;]+/).filter(Boolean).map((s) => s.toUpperCase());
-        break;
-      case 'bool':
-        body[f.name] = raw === 'true' || raw === 'on' || raw === '1';
-        break;
-      default:
-        body[f.name] = raw;
-    }
+    if (isList(f)) {
+      const items = raw.split(/[\s,;]+/).filter(Boolean);
+      body[f.name] = f.options ? items.map((x) => x.toUpperCase()) : items.map(Number);
+    } else if (isNumeric(f)) body[f.name] = Number(raw);
+    else if (f.type === 'boolean') body[f.name] = raw === 'true' || raw === 'on' || raw === '1';
+    else body[f.name] = raw;
   }
   return body as unknown as DisturbanceBody;
+}
+
+/** Why a preset cannot be sent to this server (its values against the capability ranges); empty: fine. */
+export function presetProblems(p: Preset, caps: Capabilities): string[] {
+  return checkDisturbance(p.body as unknown as Record<string, unknown>, caps);
 }
 
 export function describeBody(b: DisturbanceBody): string {
@@ -173,7 +149,7 @@ export function describeBody(b: DisturbanceBody): string {
     case 'wave':
       return `waves on ${(b.axes ?? ['X', 'Y', 'Z']).join('')}`;
     case 'current':
-      return `current [${b.mean.join(', ')}] m/s`;
+      return `current [${(b.mean ?? [0, 0, 0]).join(', ')}] m/s`;
     case 'water_jet':
       return `water jet ${b.speed} m/s for ${b.duration} s`;
   }

@@ -34,3 +34,12 @@ export function fmt(v: number | undefined | null, digits = 2): string {
   if (v === undefined || v === null || !Number.isFinite(v)) return '—';
   return v.toFixed(digits);
 }
+
+/** A slot under a control group where a rejected command's message appears. */
+export function errorSlot(name: string): HTMLElement {
+  return h('div', { class: 'cmd-error', 'data-error-for': name, role: 'status', 'aria-live': 'polite' });
+}
+
+export function panel(title: string, id: string, ...children: (Node | string)[]): HTMLElement {
+  return h('section', { class: 'panel ctl-panel', id }, h('header', {}, h('h3', {}, title)), ...children);
+}

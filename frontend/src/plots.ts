@@ -6,15 +6,8 @@ import 'uplot/dist/uPlot.min.css';
 import { h } from './dom';
 import type { TelemetryStore } from './ring';
 import { lowerBound } from './ring';
-
-export const MODE_COLORS: Record<string, string> = {
-  pid: '#3ddc84', // green
-  asmc: '#ff9f1c', // orange
-  'ndo-asmc': '#4da3ff', // blue
-};
-export const MODE_NAMES: Record<string, string> = { pid: 'PID', asmc: 'ASMC', 'ndo-asmc': 'NDO-ASMC' };
-export const modeColor = (m: string): string => MODE_COLORS[m] ?? '#c8d0da';
-export const modeName = (m: string): string => MODE_NAMES[m] ?? m;
+import { modeColor, modeName } from './modes';
+export { MODE_COLORS, MODE_NAMES, modeColor, modeName } from './modes';
 
 const PALETTE = ['#e6e6e6', '#f25f5c', '#ffe066', '#b388ff', '#4dd0e1', '#ff80ab'];
 const SETPOINT = '#e6e6e6';
@@ -87,7 +80,7 @@ interface Panel {
 const JOINT_COLORS = ['#f25f5c', '#ffe066', '#4dd0e1', '#b388ff'];
 const THRUST_COLORS = ['#f25f5c', '#ffe066', '#4dd0e1', '#b388ff'];
 
-export function plotDefs(effort: () => number[], thrustLimits: () => [number, number]): PlotDef[] {
+export function plotDefs(effort: () => number[], thrustLimits: () => [number, number] | null): PlotDef[] {
   return [
     {
       id: 'depth',
@@ -150,7 +143,9 @@ export function plotDefs(effort: () => number[], thrustLimits: () => [number, nu
       ]),
       satKeys: ['sat_1', 'sat_2', 'sat_3', 'sat_4'],
       limits: () => {
-        const [fwd, rev] = thrustLimits();
+        const lim = thrustLimits();
+        if (!lim) return [];
+        const [fwd, rev] = lim;
         return [
           { value: fwd, color: '#f25f5c', label: `max ${fwd} N` },
           { value: -rev, color: '#f25f5c', label: `−${rev} N` },

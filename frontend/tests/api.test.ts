@@ -1,5 +1,6 @@
 import { describe, expect, it, vi } from 'vitest';
-import { ApiClient, ApiError, DEFAULT_RANGES, parseArm, parseRange, parseSetpoints, viewerUrlFrom } from '../src/api';
+import { ApiClient, ApiError, parseArm, parseSetpoints } from '../src/api';
+import caps from './capabilities.fixture.json';
 
 type Call = { url: string; init: RequestInit };
 function mockFetch(status: number, body: unknown, statusText = '') {
@@ -97,18 +98,18 @@ describe('ApiClient errors', () => {
 });
 
 describe('response shapes', () => {
-  it('parses setpoints with ranges in several spellings', () => {
+  it('parses GET /api/setpoints as the backend sends it', () => {
     const a = parseSetpoints({
       depth: 1, heading_deg: 10, surge: 0.5,
-      ranges: { depth: { min: 0, max: 300, unit: 'm' }, heading_deg: [-360, 360], surge: { ge: -1, le: 2 } },
+      ranges: { depth: { min: 0, max: 300, unit: 'm' }, heading_deg: { min: -360, max: 360, unit: 'deg' }, surge: { min: -1, max: 2, unit: 'm/s' } },
     }); // prettier-ignore
     expect(a.setpoints).toEqual({ depth: 1, heading_deg: 10, surge: 0.5 });
-    expect(a.ranges).toEqual(DEFAULT_RANGES);
-    const b = parseSetpoints({ setpoints: { depth: 3 }, limits: { depth: [1, 50] } });
+    expect(a.ranges).toEqual({ depth: [0, 300], heading_deg: [-360, 360], surge: [-1, 2] });
+    // nothing is made up for what the server did not send
+    const b = parseSetpoints({ depth: 3 });
     expect(b.setpoints.depth).toBe(3);
-    expect(b.ranges.depth).toEqual([1, 50]);
-    expect(b.ranges.surge).toEqual([-1, 2]);
-    expect(parseRange('x')).toBeUndefined();
+    expect(Number.isNaN(b.setpoints.surge)).toBe(true);
+    expect(b.ranges).toEqual({});
   });
 
   it('parses GET /api/arm as the backend sends it', () => {
@@ -123,20 +124,12 @@ describe('response shapes', () => {
     expect(arm.lower_deg[3]).toBe(-180);
     expect(arm.effort_Nm).toEqual([9, 9, 9, 5]);
     expect(Object.keys(arm.presets)).toEqual(['stow', 'reach', 'grasp']);
+    expect(parseArm(null)).toMatchObject({ effort_Nm: [], presets: {} });
   });
 
-  it('reads radian URDF-style limits and keeps defaults for what is missing', () => {
-    const arm = parseArm({ limits: { lower: [-Math.PI / 2], upper: [Math.PI / 2] } });
-    expect(arm.lower_deg[0]).toBeCloseTo(-90);
-    expect(arm.upper_deg[0]).toBeCloseTo(90);
-    expect(arm.effort_Nm).toEqual([9, 9, 9, 5]);
-    expect(parseArm(null).presets.stow).toEqual([0, 0, 135, 0]);
-  });
-
-  it('lists disturbances from an object or an array', async () => {
+  it('lists disturbances', async () => {
     const list = [{ id: 'a', kind: 'step', remaining_s: null, active: true }];
     expect(await new ApiClient('', mockFetch(200, { disturbances: list }).fn).disturbances()).toEqual(list);
-    expect(await new ApiClient('', mockFetch(200, list).fn).disturbances()).toEqual(list);
   });
 
   it('lists scenarios', async () => {
@@ -144,13 +137,14 @@ describe('response shapes', () => {
     expect(await new ApiClient('', m.fn).scenarios()).toEqual([{ name: 'sea', description: 'waves' }]);
   });
 
-  it('finds a viewer URL, and treats a missing /api/viewer as unknown', async () => {
-    expect(viewerUrlFrom({ viewer_url: 'http://x:8080' })).toBe('http://x:8080');
-    expect(viewerUrlFrom({ viewer: { url: 'http://y:1' } })).toBe('http://y:1');
-    expect(viewerUrlFrom({ viewer_url: null })).toBeNull();
-    expect(viewerUrlFrom({ enabled: false })).toBeNull();
-    expect(viewerUrlFrom({})).toBeUndefined();
-    expect(await new ApiClient('', mockFetch(404, { detail: 'Not Found' }).fn).viewer()).toBeUndefined();
-    expect(await new ApiClient('', mockFetch(200, { url: 'http://z:2' }).fn).viewer()).toBe('http://z:2');
+  it('reads GET /api/capabilities and refuses a malformed one with a clear message', async () => {
+    const m = mockFetch(200, caps);
+    const c = await new ApiClient('', m.fn).capabilities();
+    expect(m.calls[0].url).toBe('/api/capabilities');
+    expect(c.controller_modes).toEqual(['pid', 'asmc', 'ndo-asmc']);
+    expect(c.thrust_limits_N).toEqual({ forward: 36, reverse: 29 });
+    const bad = await new ApiClient('', mockFetch(200, { ...caps, joints: [{ name: 'q1' }] }).fn).capabilities().catch((x) => x);
+    expect(bad).toBeInstanceOf(ApiError);
+    expect(bad.message).toMatch(/capabilities: joints need/);
   });
 });

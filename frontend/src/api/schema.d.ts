@@ -37,6 +37,23 @@ export interface paths {
         patch?: never;
         trace?: never;
     };
+    "/api/capabilities": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        /** Get Capabilities */
+        get: operations["get_capabilities_api_capabilities_get"];
+        put?: never;
+        post?: never;
+        delete?: never;
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
     "/api/clients": {
         parameters: {
             query?: never;
@@ -382,6 +399,26 @@ export interface components {
                 number
             ];
         };
+        /**
+         * Capabilities
+         * @description `GET /api/capabilities`: the lists and limits a client builds its controls from.
+         */
+        Capabilities: {
+            /** Arm Presets */
+            arm_presets: string[];
+            /** Channels */
+            channels: string[];
+            /** Controller Modes */
+            controller_modes: string[];
+            /** Disturbance Kinds */
+            disturbance_kinds: components["schemas"]["DisturbanceKind"][];
+            /** Joints */
+            joints: components["schemas"]["JointCapability"][];
+            /** Scenarios */
+            scenarios: string[];
+            setpoint_limits: components["schemas"]["SetpointLimits"];
+            thrust_limits_N: components["schemas"]["ThrustLimits"];
+        };
         /** CompareBody */
         CompareBody: {
             /** Enabled */
@@ -401,11 +438,13 @@ export interface components {
             kind: "current";
             /**
              * Max Speed
+             * @description speed bound, m/s
              * @default 1.5
              */
             max_speed?: number;
             /**
              * Mean
+             * @description mean water velocity [n, e, d], m/s
              * @default [
              *       0,
              *       0,
@@ -419,11 +458,13 @@ export interface components {
             ];
             /**
              * Mu
+             * @description Gauss–Markov rate μ, 1/s
              * @default 0.05
              */
             mu?: number;
             /**
              * Sigma
+             * @description noise intensity σ, m/s
              * @default 0.02
              */
             sigma?: number;
@@ -443,6 +484,51 @@ export interface components {
              * @default 0
              */
             t_on?: number;
+        };
+        /** DisturbanceKind */
+        DisturbanceKind: {
+            /** Description */
+            description: string;
+            /** Fields */
+            fields: components["schemas"]["FieldCapability"][];
+            /** Kind */
+            kind: string;
+        };
+        /**
+         * FieldCapability
+         * @description One field of a disturbance body. `length` is null for a scalar; for a vector or a list it
+         *     is [min, max] items (a fixed-length vector has min = max), each item of `type`.
+         */
+        FieldCapability: {
+            /** Default */
+            default: unknown | null;
+            /** Description */
+            description: string | null;
+            /**
+             * Length
+             * @description null for a scalar; [min, max] items for a vector or list
+             */
+            length: [
+                number,
+                number
+            ] | null;
+            /** Maximum */
+            maximum: number | null;
+            /** Minimum */
+            minimum: number | null;
+            /** Name */
+            name: string;
+            /** Options */
+            options: string[] | null;
+            /** Required */
+            required: boolean;
+            /**
+             * Type
+             * @enum {string}
+             */
+            type: "number" | "integer" | "string" | "enum" | "boolean";
+            /** Unit */
+            unit: string | null;
         };
         /**
          * GainsBody
@@ -485,6 +571,17 @@ export interface components {
             /** Detail */
             detail?: components["schemas"]["ValidationError"][];
         };
+        /** JointCapability */
+        JointCapability: {
+            /** Effort Nm */
+            effort_Nm: number;
+            /** Lower Deg */
+            lower_deg: number;
+            /** Name */
+            name: string;
+            /** Upper Deg */
+            upper_deg: number;
+        };
         /** ModeBody */
         ModeBody: {
             /**
@@ -503,7 +600,10 @@ export interface components {
              * @enum {string}
              */
             axis: "X" | "Y" | "Z" | "K" | "M" | "N";
-            /** Duration */
+            /**
+             * Duration
+             * @description one burst, s
+             */
             duration: number;
             /**
              * Frame
@@ -523,10 +623,14 @@ export interface components {
              * @description N (X, Y, Z) or N·m (K, M, N)
              */
             magnitude: number;
-            /** Period */
+            /**
+             * Period
+             * @description repeat every, s (none: one burst)
+             */
             period?: number | null;
             /**
              * Rise Time
+             * @description raised-cosine rise and fall, s
              * @default 0.2
              */
             rise_time?: number;
@@ -546,6 +650,24 @@ export interface components {
         ScenarioLoadBody: {
             /** Name */
             name: string;
+        };
+        /** SetpointLimits */
+        SetpointLimits: {
+            /** Depth M */
+            depth_m: [
+                number,
+                number
+            ];
+            /** Heading Deg */
+            heading_deg: [
+                number,
+                number
+            ];
+            /** Surge M S */
+            surge_m_s: [
+                number,
+                number
+            ];
         };
         /** SetpointsBody */
         SetpointsBody: {
@@ -605,6 +727,19 @@ export interface components {
              */
             t_on?: number;
         };
+        /** ThrustLimits */
+        ThrustLimits: {
+            /**
+             * Forward
+             * @description N, maximum forward thrust of one thruster
+             */
+            forward: number;
+            /**
+             * Reverse
+             * @description N, maximum reverse thrust (magnitude) of one thruster
+             */
+            reverse: number;
+        };
         /**
          * TimeFunctionSpec
          * @description The paper's k(t): an expression of t on one axis, e.g. "5*sin(0.1*t) + 6*cos(0.3*t)".
@@ -616,7 +751,10 @@ export interface components {
              * @enum {string}
              */
             axis?: "X" | "Y" | "Z" | "K" | "M" | "N";
-            /** Expression */
+            /**
+             * Expression
+             * @description a function of t (s), in N or N·m
+             */
             expression: string;
             /**
              * Frame
@@ -669,18 +807,25 @@ export interface components {
          * @description A water cannon as a local current of `speed` m/s along NED `direction`, in bursts.
          */
         WaterJetSpec: {
-            /** Direction */
+            /**
+             * Direction
+             * @description NED direction [n, e, d] (any length but zero)
+             */
             direction: [
                 number,
                 number,
                 number
             ];
-            /** Duration */
+            /**
+             * Duration
+             * @description one burst, s
+             */
             duration: number;
             /** Id */
             id?: string | null;
             /**
              * Jitter
+             * @description relative burst-to-burst speed spread
              * @default 0
              */
             jitter?: number;
@@ -689,14 +834,21 @@ export interface components {
              * @enum {string}
              */
             kind: "water_jet";
-            /** Period */
+            /**
+             * Period
+             * @description repeat every, s (none: one burst)
+             */
             period?: number | null;
             /**
              * Rise Time
+             * @description raised-cosine rise and fall, s
              * @default 0.2
              */
             rise_time?: number;
-            /** Speed */
+            /**
+             * Speed
+             * @description jet speed, m/s
+             */
             speed: number;
             /**
              * T Off
@@ -719,16 +871,19 @@ export interface components {
             axes?: ("X" | "Y" | "Z" | "K" | "M" | "N")[];
             /**
              * Damping
+             * @description relative damping ζ
              * @default 0.1
              */
             damping?: number;
             /**
              * Drift Std
+             * @description slow drift, N or N·m
              * @default 0
              */
             drift_std?: number;
             /**
              * Drift Time Constant
+             * @description drift time constant, s
              * @default 60
              */
             drift_time_constant?: number;
@@ -740,6 +895,7 @@ export interface components {
             frame?: "body" | "ned";
             /**
              * Gain
+             * @description N or N·m
              * @default 10
              */
             gain?: number;
@@ -752,6 +908,7 @@ export interface components {
             kind: "wave";
             /**
              * Omega E
+             * @description encounter frequency, rad/s
              * @default 0.8
              */
             omega_e?: number;
@@ -864,6 +1021,26 @@ export interface operations {
                 };
                 content: {
                     "application/json": components["schemas"]["HTTPValidationError"];
+                };
+            };
+        };
+    };
+    get_capabilities_api_capabilities_get: {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        requestBody?: never;
+        responses: {
+            /** @description Successful Response */
+            200: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["Capabilities"];
                 };
             };
         };

@@ -1,0 +1,67 @@
+// The plot toolbar: time window, freeze/live, and scrolling back through the history.
+
+import { fmt, h, setText } from '../dom';
+import type { Live } from '../live';
+
+export interface PlotsBar {
+  el: HTMLElement;
+  /** refresh the "t ≤ …" label of a frozen view (a few times a second) */
+  tick(): void;
+}
+
+export function plotsBar(live: Live): PlotsBar {
+  const selWindow = h('select', { id: 'plot-window', 'data-testid': 'plot-window' });
+  for (const s of [10, 20, 30, 60, 120]) selWindow.append(h('option', { value: String(s) }, `${s} s`));
+  selWindow.value = String(live.windowS);
+  const btnFreeze = h('button', { class: 'btn', id: 'plot-freeze', 'data-testid': 'plot-freeze' }, 'Freeze plots');
+  const scroll = h('input', { type: 'range', id: 'plot-scroll', min: '0', max: '1000', value: '1000', 'aria-label': 'scroll back' });
+  const label = h('span', { class: 'muted', id: 'plot-scroll-label' }, 'live');
+  const el = h(
+    'div',
+    { class: 'plot-toolbar' },
+    h('label', { for: 'plot-window' }, 'window'),
+    selWindow,
+    btnFreeze,
+    h('label', { for: 'plot-scroll' }, 'scroll back'),
+    scroll,
+    label,
+  );
+
+  const setFrozen = (frozen: boolean) => {
+    const plots = live.plots;
+    if (!plots) return;
+    plots.view.follow = !frozen;
+    if (!frozen) scroll.value = '1000';
+    btnFreeze.textContent = frozen ? 'Live' : 'Freeze plots';
+    btnFreeze.classList.toggle('primary', frozen);
+    setText(label, frozen ? `t ≤ ${fmt(plots.view.endT, 1)} s` : 'live');
+    plots.invalidate();
+  };
+  selWindow.addEventListener('change', () => {
+    live.windowS = Number(selWindow.value);
+    if (!live.plots) return;
+    live.plots.view.windowS = live.windowS;
+    live.plots.invalidate();
+  });
+  btnFreeze.addEventListener('click', () => setFrozen(live.plots?.view.follow ?? false));
+  scroll.addEventListener('input', () => {
+    const plots = live.plots;
+    if (!plots) return;
+    const [t0, t1] = plots.history();
+    const f = Number(scroll.value) / 1000;
+    if (f >= 0.999) return setFrozen(false);
+    plots.view.follow = false;
+    plots.view.endT = Math.max(t0 + Math.min(plots.view.windowS, t1 - t0), t0 + f * (t1 - t0));
+    btnFreeze.textContent = 'Live';
+    btnFreeze.classList.add('primary');
+    setText(label, `t ≤ ${fmt(plots.view.endT, 1)} s`);
+    plots.invalidate();
+  });
+  return {
+    el,
+    tick() {
+      const plots = live.plots;
+      if (plots && !plots.view.follow) setText(label, `t ≤ ${fmt(plots.view.endT, 1)} s`);
+    },
+  };
+}

@@ -1,0 +1,135 @@
+// Setpoints panel: depth, heading and surge with steppers; ranges from the server.
+
+import type { Setpoints } from '../api';
+import { errorSlot, h, panel, setText } from '../dom';
+import { shortcutHint } from '../shortcuts';
+import type { PanelContext } from './context';
+
+interface Field {
+  key: keyof Setpoints;
+  input: HTMLInputElement;
+  range: HTMLElement;
+  step: number;
+  /** typed into and not sent yet: server updates leave it alone */
+  dirty: boolean;
+}
+
+export interface SetpointsPanel {
+  el: HTMLElement;
+  /** one stepper step (clamped to the server's range) and send */
+  nudge(key: keyof Setpoints, dir: -1 | 1): void;
+  /** drop what was typed and show the server's setpoints (now and on the next update) */
+  forget(): void;
+}
+
+const ROWS: [keyof Setpoints, string, string, number][] = [
+  ['depth', 'Depth', 'm', 0.1],
+  ['heading_deg', 'Heading', 'deg', 5],
+  ['surge', 'Surge', 'm/s', 0.05],
+];
+
+export function setpointsPanel(ctx: PanelContext): SetpointsPanel {
+  const { store, api, run } = ctx;
+  const slot = errorSlot('setpoints');
+  const hint = h('div', { class: 'hint' }, shortcutHint([]));
+  const fields = new Map<keyof Setpoints, Field>();
+
+  const sync = (force: boolean) => {
+    const sp = store.state.session?.setpoints;
+    if (!sp) return;
+    for (const f of fields.values()) {
+      if (!force && (f.dirty || document.activeElement === f.input)) continue;
+      const v = sp[f.key];
+      if (typeof v === 'number' && String(v) !== f.input.value) f.input.value = String(Math.round(v * 1000) / 1000);
+    }
+  };
+  const apply = (f: Field) => {
+    const raw = f.input.value.trim();
+    // sent as typed (the server validates and explains); only an empty field is refused here
+    if (raw === '') {
+      slot.textContent = `${f.key}: enter a number`;
+      slot.classList.add('visible');
+      return;
+    }
+    const v = Number(raw);
+    void run(slot, `setpoint ${f.key}`, async () => {
+      const r = await api.setSetpoints({ [f.key]: v });
+      f.dirty = false;
+      const session = store.state.session;
+      if (session) store.set({ session: { ...session, setpoints: { ...session.setpoints, [f.key]: v } } });
+      return r;
+    });
+  };
+  const nudge = (key: keyof Setpoints, dir: -1 | 1) => {
+    const f = fields.get(key)!;
+    const cur = Number(f.input.value);
+    let v = Math.round(((Number.isFinite(cur) ? cur : 0) + dir * f.step) * 1000) / 1000;
+    const r = store.state.ranges[key];
+    if (r) v = Math.min(r[1], Math.max(r[0], v));
+    f.input.value = String(v);
+    apply(f);
+  };
+
+  const rows = ROWS.map(([key, label, unit, step]) => {
+    const input = h('input', {
+      type: 'number', id: `sp-${key}`, 'data-testid': `sp-${key}`, step, inputmode: 'decimal', 'aria-label': label,
+    }); // prettier-ignore
+    const range = h('span', { class: 'range', id: `sp-${key}-range` });
+    const f: Field = { key, input, range, step, dirty: false };
+    fields.set(key, f);
+    const minus = h('button', { class: 'btn stepper', 'aria-label': `${label} minus`, 'data-testid': `sp-${key}-minus` }, '−');
+    const plus = h('button', { class: 'btn stepper', 'aria-label': `${label} plus`, 'data-testid': `sp-${key}-plus` }, '+');
+    const set = h('button', { class: 'btn', 'data-testid': `sp-${key}-apply` }, 'Set');
+    minus.addEventListener('click', () => nudge(key, -1));
+    plus.addEventListener('click', () => nudge(key, +1));
+    set.addEventListener('click', () => apply(f));
+    input.addEventListener('input', () => (f.dirty = true));
+    input.addEventListener('keydown', (e) => {
+      if (e.key === 'Enter') {
+        e.preventDefault();
+        apply(f);
+      } else if (e.key === 'Escape') {
+        f.dirty = false;
+        input.blur();
+        sync(true);
+      }
+    });
+    return h(
+      'div',
+      { class: 'sp-row' },
+      h('label', { for: `sp-${key}` }, label, h('span', { class: 'unit' }, ` ${unit}`)),
+      h('div', { class: 'sp-input' }, minus, input, plus, set),
+      range,
+    );
+  });
+  const el = panel('Setpoints', 'panel-setpoints', ...rows, slot, hint);
+
+  store.subscribe(['ranges'], (s) => {
+    for (const f of fields.values()) {
+      const r = s.ranges[f.key];
+      if (r) {
+        f.input.min = String(r[0]);
+        f.input.max = String(r[1]);
+      } else {
+        f.input.removeAttribute('min');
+        f.input.removeAttribute('max');
+      }
+      setText(f.range, r ? `${r[0]} … ${r[1]}` : '');
+    }
+  });
+  let forceNext = false;
+  store.subscribe(['session'], () => {
+    sync(forceNext);
+    forceNext = false;
+  });
+  store.subscribe(['caps'], (s) => setText(hint, shortcutHint(s.caps?.controller_modes ?? [])));
+  return {
+    el,
+    nudge,
+    forget() {
+      for (const f of fields.values()) f.dirty = false;
+      forceNext = true; // the server's setpoints after a restart replace even a focused field
+      sync(true);
+    },
+  };
+}
