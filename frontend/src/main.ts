@@ -111,8 +111,6 @@ function start(): void {
     }
     requestAnimationFrame(frame);
   };
-  store.set({ ...store.state }); // first render of every panel
-  store.flush();
   conn.start();
   requestAnimationFrame(frame);
   setInterval(() => void sync.refresh(), 2000);

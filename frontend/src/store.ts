@@ -30,10 +30,11 @@ export class Store<S extends object> {
     for (const k of Object.keys(patch) as (keyof S)[]) this.dirty.add(k);
   }
 
-  /** Call `fn` on each flush after one of `keys` changed; returns the unsubscribe function. */
+  /** Call `fn` now and on each flush after one of `keys` changed; returns the unsubscribe function. */
   subscribe(keys: readonly (keyof S)[], fn: Listener<S>): () => void {
     const sub: Sub<S> = { keys: new Set(keys), fn };
     this.subs.push(sub);
+    fn(this.current);
     return () => {
       this.subs = this.subs.filter((s) => s !== sub);
     };

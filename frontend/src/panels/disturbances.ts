@@ -168,6 +168,5 @@ export function disturbancesPanel(ctx: PanelContext): DisturbancesPanel {
     else if (s.disturbances.length && empty.isConnected) empty.remove();
   };
   store.subscribe(['disturbances', 'distStarts', 'simTime'], renderList); // simTime: the "starts in" countdown
-  renderList(store.state);
   return { el, add };
 }

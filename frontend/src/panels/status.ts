@@ -52,6 +52,7 @@ export function statusBar(store: PageStore, alertCount: HTMLElement): StatusBar 
   );
 
   store.subscribe(['simTime', 'running'], (s) => {
+    if (!Number.isFinite(s.simTime)) return; // no frame yet
     setText(simTime, `${s.simTime.toFixed(2)} s`);
     setText(runState, s.running ? 'running' : 'paused');
     runState.className = `pill ${s.running ? 'link-ok' : 'link-stale'}`;
