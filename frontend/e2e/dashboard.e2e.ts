@@ -82,6 +82,14 @@ describe.skipIf(!HAVE_CHROMIUM)('dashboard against a real backend', () => {
     await page.evaluate(() => scrollTo(0, 0));
     expect(await page.locator('#link-stats').textContent()).toMatch(/age \d+ ms · latency -?\d+ ms · \d+ Hz · lost \d+/);
     expect(await page.getByTestId('mode-depth').textContent()).toMatch(/PID|ASMC|NDO-ASMC/);
+    expect(await page.getByTestId('hud-plant').textContent()).toMatch(/PID|ASMC|NDO-ASMC/);
+    // the lists come from GET /api/capabilities: every mode, kind and preset the server offers
+    const caps = (await api(backend, 'GET', '/api/capabilities')) as { controller_modes: string[]; disturbance_kinds: { kind: string }[]; arm_presets: string[] };
+    expect(await page.locator('#modes-depth .seg-btn').evaluateAll((b) => b.map((x) => (x as HTMLElement).dataset.mode))).toEqual(caps.controller_modes);
+    expect(await page.locator('#dist-kind option').evaluateAll((o) => o.map((x) => (x as HTMLOptionElement).value))).toEqual(caps.disturbance_kinds.map((k) => k.kind));
+    expect(await page.locator('[data-testid^="arm-preset-"]').allTextContents()).toEqual(caps.arm_presets);
+    const refused = await page.locator('[data-preset]:disabled').evaluateAll((b) => b.map((x) => `${(x as HTMLElement).dataset.preset}: ${(x as HTMLElement).title}`));
+    expect(refused, 'presets the server would refuse').toEqual([]);
     await shot(page, '01-connected.png');
   });
 
@@ -162,6 +170,14 @@ describe.skipIf(!HAVE_CHROMIUM)('dashboard against a real backend', () => {
       for (const c of ['#3ddc84', '#ff9f1c', '#4da3ff']) expect(colors.has(c), `${id} has ${c}`).toBe(true);
     }
     expect(await page.locator('#hud-depth-plants').textContent()).toMatch(/PID .*ASMC .*NDO-ASMC/);
+    // the big readouts say which plant they show, and the operator picks it
+    await expect.poll(() => page.getByTestId('hud-plant').textContent(), { timeout: 30_000 }).toBe('PID (plant 1 of 3)');
+    await page.getByTestId('hud-plant-ndo-asmc').click();
+    await expect.poll(() => page.getByTestId('hud-plant').textContent(), { timeout: 30_000 }).toBe('NDO-ASMC (plant 3 of 3)');
+    await waitFor('HUD shows plant 3', async () => {
+      const shown = Number(await page.getByTestId('hud-depth').getAttribute('data-value'));
+      return Math.abs(shown - (await latest(page, 'depth_m', 2))) < 0.05;
+    }, 30_000); // prettier-ignore
     // controllers are fixed in compare mode (PUT /api/controllers is a 409 then)
     expect(await page.getByTestId('mode-depth-pid').isDisabled()).toBe(true);
     // a disturbance in compare mode, for the screenshot
@@ -238,7 +254,7 @@ describe.skipIf(!HAVE_CHROMIUM)('dashboard against a real backend', () => {
     await waitFor('reset to t≈0', async () => (await hook(page, (h) => h.simTime)) < 2.5, 60_000, 100);
   });
 
-  test('the arm moves to a preset; torque limits come from GET /api/arm', async () => {
+  test('the arm moves to a preset; joint and torque limits come from the server', async () => {
     const torques = await series(page, 'torques');
     expect(torques.map((s) => s.label)).toEqual(['τ1', 'τ2', 'τ3', 'τ4']);
     expect(await page.getByTestId('arm-q3').getAttribute('max')).toBe('143.2');
