@@ -1,11 +1,10 @@
 // In-page confirmation dialog (not window.confirm, so browser tests can click it).
 import { h } from './dom';
 
-let open: Promise<boolean> | null = null;
-
+/** Ask in the page; resolves false at once while another dialog is open (one at a time). */
 export function confirmAction(title: string, body: string, confirmLabel = 'Confirm', danger = true): Promise<boolean> {
-  if (open) return Promise.resolve(false);
-  open = new Promise<boolean>((resolve) => {
+  if (document.querySelector('.dialog-backdrop')) return Promise.resolve(false);
+  return new Promise<boolean>((resolve) => {
     const ok = h('button', { class: danger ? 'btn danger' : 'btn primary', 'data-testid': 'confirm-ok' }, confirmLabel);
     const cancel = h('button', { class: 'btn', 'data-testid': 'confirm-cancel' }, 'Cancel');
     const box = h(
@@ -19,7 +18,6 @@ export function confirmAction(title: string, body: string, confirmLabel = 'Confi
     const done = (v: boolean) => {
       document.removeEventListener('keydown', onKey, true);
       backdrop.remove();
-      open = null;
       resolve(v);
     };
     const onKey = (e: KeyboardEvent) => {
@@ -42,5 +40,4 @@ export function confirmAction(title: string, body: string, confirmLabel = 'Confi
     document.body.append(backdrop);
     cancel.focus();
   });
-  return open;
 }
