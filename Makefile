@@ -14,7 +14,7 @@ FE_DIST  := $(FE)/dist/index.html
 FE_SRC   := $(shell find $(FE)/src $(FE)/index.html $(FE)/vite.config.ts $(FE)/tsconfig.json -type f 2>/dev/null)
 CHROMIUM ?= /usr/bin/chromium
 
-.PHONY: run test test-python test-frontend lint paper bench chromium clean
+.PHONY: run test test-python test-frontend lint paper bench chromium clean api-types
 
 $(BIN)/python:
 	@command -v $(PYTHON) >/dev/null 2>&1 || { echo "need $(PYTHON) on PATH (make PYTHON=...)"; exit 1; }
@@ -55,6 +55,11 @@ chromium:
 	    apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq chromium >/dev/null; \
 	  else echo "browser tests need Debian's chromium at $(CHROMIUM): sudo apt-get install chromium"; exit 1; fi; \
 	fi
+
+## api-types: after an API change, rewrite docs/openapi.json and the dashboard's generated types
+api-types: $(STAMP) $(FE_STAMP)
+	$(BIN)/uvms openapi
+	cd $(FE) && $(NPM) run gen:api
 
 lint: $(STAMP)
 	$(BIN)/ruff check .

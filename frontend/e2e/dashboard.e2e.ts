@@ -236,6 +236,22 @@ describe.skipIf(!HAVE_CHROMIUM)('dashboard against a real backend', () => {
     await page.locator('[data-dist-id="paper-m-custom"]').waitFor({ state: 'detached' });
   });
 
+  test("every kind's custom form, as the server's defaults fill it, is accepted", async () => {
+    await api(backend, 'DELETE', '/api/disturbances');
+    const kinds = await page.locator('#dist-kind option').evaluateAll((o) => o.map((x) => (x as HTMLOptionElement).value));
+    expect(kinds.length).toBeGreaterThan(0);
+    const err = page.locator('[data-error-for="dist-custom"]');
+    for (const [i, kind] of kinds.entries()) {
+      await page.getByTestId('dist-kind').selectOption(kind);
+      await page.getByTestId('dist-f-id').fill(`form-${i}`);
+      await page.getByTestId('dist-add').click();
+      if (await page.getByTestId('confirm-dialog').isVisible()) await confirmDialog(page);
+      await page.locator(`[data-dist-id="form-${i}"]`).waitFor({ timeout: 30_000 });
+      expect(await err.textContent(), kind).toBe('');
+    }
+    await api(backend, 'DELETE', '/api/disturbances');
+  });
+
   test('clear all and reset ask for confirmation in the page', async () => {
     await page.getByTestId('preset-waves').click();
     await waitFor('waves listed', async () => (await hook(page, (h) => h.disturbances)).some((d) => d.kind === 'wave'), 30_000);
