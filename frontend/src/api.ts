@@ -1,32 +1,41 @@
-// REST client for docs/api.md. Request bodies are the generated OpenAPI types (src/api/schema.d.ts,
-// `npm run gen:api`); responses the document still describes as bare objects are read in the one
-// shape the server sends. Every failure becomes an ApiError whose `message` is the server's
-// one-line `message` (or a plain description when the server sent none).
+// REST client for docs/api.md, typed end to end by the generated OpenAPI types
+// (src/api/schema.d.ts, `npm run gen:api`): each method's path, request body and reply are the
+// document's. Every failure becomes an ApiError whose `message` is the server's one-line
+// `message` (ErrorBody; or a plain description when the server sent none).
 
 import type { components, paths } from './api/schema';
 import { parseCapabilities, type Capabilities } from './capabilities';
-import type { DisturbanceInfo, SessionState } from './telemetry';
 
 type Schemas = components['schemas'];
-export type DisturbanceBody =
-  | Schemas['TimeFunctionSpec']
-  | Schemas['StepSpec']
-  | Schemas['PulseSpec']
-  | Schemas['WaveSpec']
-  | Schemas['CurrentSpec']
-  | Schemas['WaterJetSpec'];
+type Method = 'get' | 'put' | 'post' | 'delete';
+/** The 200 body of `method path` in the OpenAPI document. */
+export type Reply<P extends keyof paths, M extends Method> = paths[P][M] extends {
+  responses: { 200: { content: { 'application/json': infer R } } };
+}
+  ? R
+  : never;
+/** The JSON request body of `method path`, or never when it takes none. */
+export type RequestBody<P extends keyof paths, M extends Method> = paths[P][M] extends {
+  requestBody: { content: { 'application/json': infer B } };
+}
+  ? B
+  : never;
+
+export type DisturbanceBody = RequestBody<'/api/disturbances', 'post'>;
 export type SetpointsBody = Schemas['SetpointsBody'];
 export type GainsBody = Schemas['GainsBody'];
-export type Channel = paths['/api/controllers/{channel}']['put'] extends { parameters: { path: { channel: infer C } } } ? C : never;
+export type Channel = Schemas['ModeSet']['channel'];
 export type Mode = Schemas['ModeBody']['mode'];
-
-export interface Ack<R = unknown> {
-  ok: true;
-  seq: number;
-  command: string;
-  applied_at_sim_time: number | null;
-  result?: R;
-  [k: string]: unknown;
+export type Setpoints = Schemas['Setpoints'];
+export type Arm = Schemas['Arm'];
+export type Scenario = Schemas['ScenarioInfo'];
+export type Disturbance = Schemas['Disturbance'];
+export type SessionState = Schemas['State'];
+export type ErrorBody = Schemas['ErrorBody'];
+export type Range = [number, number];
+export interface SetpointsInfo {
+  setpoints: Setpoints;
+  ranges: Partial<Record<keyof Setpoints, Range>>;
 }
 
 export class ApiError extends Error {
@@ -42,68 +51,16 @@ export class ApiError extends Error {
   }
 }
 
-export interface Setpoints {
-  depth: number;
-  heading_deg: number;
-  surge: number;
-}
-export type Range = [number, number];
-export interface SetpointsInfo {
-  setpoints: Setpoints;
-  ranges: Partial<Record<keyof Setpoints, Range>>;
-}
-
-export interface ArmInfo {
-  angles_deg: number[];
-  target_deg: number[];
-  torques_Nm: number[];
-  lower_deg: number[];
-  upper_deg: number[];
-  effort_Nm: number[];
-  presets: Record<string, number[]>;
-}
-
-export interface Scenario {
-  name: string;
-  description: string;
-}
-
 type FetchLike = (input: string, init?: RequestInit) => Promise<Response>;
 
-const isNum = (x: unknown): x is number => typeof x === 'number' && Number.isFinite(x);
-function nums(x: unknown): number[] {
-  return Array.isArray(x) && x.every(isNum) ? (x as number[]) : [];
-}
-
-/** GET /api/setpoints: `{depth, heading_deg, surge, ranges: {depth: {min, max, unit}, ...}}` */
-export function parseSetpoints(body: unknown): SetpointsInfo {
-  const b = (body ?? {}) as Record<string, unknown>;
-  const rangesIn = (b.ranges ?? {}) as Record<string, { min?: unknown; max?: unknown }>;
+/** GET /api/setpoints with its ranges as [min, max]. */
+export function setpointsInfo(v: Reply<'/api/setpoints', 'get'>): SetpointsInfo {
   const ranges: SetpointsInfo['ranges'] = {};
   for (const k of ['depth', 'heading_deg', 'surge'] as const) {
-    const r = rangesIn[k];
-    if (r && isNum(r.min) && isNum(r.max)) ranges[k] = [r.min, r.max];
+    const r = v.ranges[k];
+    if (r) ranges[k] = [r.min, r.max];
   }
-  const num = (x: unknown) => (isNum(x) ? x : NaN);
-  return { setpoints: { depth: num(b.depth), heading_deg: num(b.heading_deg), surge: num(b.surge) }, ranges };
-}
-
-/** GET /api/arm: `{joints_deg, target_deg, torques_Nm, limits_deg: {lower, upper}, effort_limit_Nm, presets}` */
-export function parseArm(body: unknown): ArmInfo {
-  const b = (body ?? {}) as Record<string, unknown>;
-  const lim = (b.limits_deg ?? {}) as Record<string, unknown>;
-  const presets: Record<string, number[]> = {};
-  if (b.presets && typeof b.presets === 'object')
-    for (const [k, v] of Object.entries(b.presets as Record<string, unknown>)) if (nums(v).length) presets[k] = nums(v);
-  return {
-    angles_deg: nums(b.joints_deg),
-    target_deg: nums(b.target_deg),
-    torques_Nm: nums(b.torques_Nm),
-    lower_deg: nums(lim.lower),
-    upper_deg: nums(lim.upper),
-    effort_Nm: nums(b.effort_limit_Nm),
-    presets,
-  };
+  return { setpoints: { depth: v.depth, heading_deg: v.heading_deg, surge: v.surge }, ranges };
 }
 
 export class ApiClient {
@@ -137,10 +94,9 @@ export class ApiClient {
       }
     }
     if (!res.ok) {
-      const p = (parsed ?? {}) as Record<string, unknown>;
-      let message = typeof p.message === 'string' && p.message ? p.message : '';
-      if (!message && typeof p.detail === 'string') message = p.detail;
-      if (!message) message = `HTTP ${res.status}${res.statusText ? ' ' + res.statusText : ''}`;
+      const p = (parsed ?? {}) as Partial<ErrorBody>;
+      // every API error is an ErrorBody; anything else (a proxy's page) gets the status line
+      const message = typeof p.message === 'string' && p.message ? p.message : `HTTP ${res.status}${res.statusText ? ' ' + res.statusText : ''}`;
       throw new ApiError(res.status, typeof p.error === 'string' ? p.error : `http_${res.status}`, message, p.detail);
     }
     if (parsed === undefined && text) throw new ApiError(res.status, 'bad_response', `unreadable response from ${path}`);
@@ -151,77 +107,82 @@ export class ApiClient {
     return parsed as T;
   }
 
+  /** `method path` typed by the OpenAPI document; `{name}` segments of the path come from `params`. */
+  call<P extends keyof paths, M extends Method>(
+    method: M,
+    path: P,
+    ...[body, params]: RequestBody<P, M> extends never ? [undefined?, Record<string, string>?] : [RequestBody<P, M>, Record<string, string>?]
+  ): Promise<Reply<P, M>> {
+    const url = String(path).replace(/\{(\w+)\}/g, (_, k: string) => encodeURIComponent(params?.[k] ?? ''));
+    return this.request(method.toUpperCase(), url, body);
+  }
+
   async capabilities(): Promise<Capabilities> {
-    const body = await this.request('GET', '/api/capabilities');
+    const body = await this.call('get', '/api/capabilities');
     try {
       return parseCapabilities(body);
     } catch (e) {
       throw new ApiError(200, 'bad_response', (e as Error).message);
     }
   }
-  state(): Promise<SessionState> {
-    return this.request('GET', '/api/state');
+  state() {
+    return this.call('get', '/api/state');
   }
-  start(): Promise<Ack> {
-    return this.request('POST', '/api/start');
+  start() {
+    return this.call('post', '/api/start');
   }
-  pause(): Promise<Ack> {
-    return this.request('POST', '/api/pause');
+  pause() {
+    return this.call('post', '/api/pause');
   }
-  reset(): Promise<Ack> {
-    return this.request('POST', '/api/reset');
+  reset() {
+    return this.call('post', '/api/reset');
   }
-  step(steps: Schemas['StepBody']['steps']): Promise<Ack> {
-    return this.request('POST', '/api/step', { steps } satisfies Schemas['StepBody']);
+  step(steps: number) {
+    return this.call('post', '/api/step', { steps });
   }
-  setTimeScale(scale: Schemas['TimeScaleBody']['scale']): Promise<Ack> {
-    return this.request('PUT', '/api/time-scale', { scale } satisfies Schemas['TimeScaleBody']);
+  setTimeScale(scale: number | null) {
+    return this.call('put', '/api/time-scale', { scale });
   }
   async setpoints(): Promise<SetpointsInfo> {
-    return parseSetpoints(await this.request('GET', '/api/setpoints'));
+    return setpointsInfo(await this.call('get', '/api/setpoints'));
   }
-  setSetpoints(sp: SetpointsBody): Promise<Ack> {
-    return this.request('PUT', '/api/setpoints', sp);
+  setSetpoints(sp: SetpointsBody) {
+    return this.call('put', '/api/setpoints', sp);
   }
-  setController(channel: Channel, mode: string): Promise<Ack> {
-    return this.request('PUT', `/api/controllers/${channel}`, { mode: mode as Mode } satisfies Schemas['ModeBody']);
+  setController(channel: Channel, mode: string) {
+    return this.call('put', '/api/controllers/{channel}', { mode: mode as Mode }, { channel });
   }
-  setGains(channel: Channel, gains: GainsBody): Promise<Ack> {
-    return this.request('PUT', `/api/controllers/${channel}/gains`, gains);
+  setGains(channel: Channel, gains: GainsBody) {
+    return this.call('put', '/api/controllers/{channel}/gains', gains, { channel });
   }
-  /** GET /api/disturbances: `{disturbances: [...]}` */
-  async disturbances(): Promise<DisturbanceInfo[]> {
-    const b = await this.request<{ disturbances?: unknown }>('GET', '/api/disturbances');
-    return Array.isArray(b?.disturbances) ? (b.disturbances as DisturbanceInfo[]) : [];
+  async disturbances(): Promise<Disturbance[]> {
+    return (await this.call('get', '/api/disturbances')).disturbances;
   }
-  addDisturbance(body: DisturbanceBody): Promise<Ack<{ id: string }>> {
-    return this.request('POST', '/api/disturbances', body);
+  addDisturbance(body: DisturbanceBody) {
+    return this.call('post', '/api/disturbances', body);
   }
-  removeDisturbance(id: string): Promise<Ack> {
-    return this.request('DELETE', `/api/disturbances/${encodeURIComponent(id)}`);
+  removeDisturbance(id: string) {
+    return this.call('delete', '/api/disturbances/{id}', undefined, { id });
   }
-  clearDisturbances(): Promise<Ack> {
-    return this.request('DELETE', '/api/disturbances');
+  clearDisturbances() {
+    return this.call('delete', '/api/disturbances');
   }
-  async arm(): Promise<ArmInfo> {
-    return parseArm(await this.request('GET', '/api/arm'));
+  arm(): Promise<Arm> {
+    return this.call('get', '/api/arm');
   }
-  setArm(joints_deg: number[]): Promise<Ack> {
-    return this.request('PUT', '/api/arm', { joints_deg } as Schemas['ArmTargetBody']);
+  setArm(joints_deg: number[]) {
+    return this.call('put', '/api/arm', { joints_deg: joints_deg as RequestBody<'/api/arm', 'put'>['joints_deg'] });
   }
-  armPreset(name: string): Promise<Ack> {
-    return this.request('POST', '/api/arm/preset', { name } satisfies Schemas['ArmPresetBody']);
+  armPreset(name: string) {
+    return this.call('post', '/api/arm/preset', { name });
   }
-  /** GET /api/scenarios: `{current, scenarios: [{name, description}]}` */
   async scenarios(): Promise<Scenario[]> {
-    const b = await this.request<{ scenarios?: unknown }>('GET', '/api/scenarios');
-    const list = Array.isArray(b?.scenarios) ? (b.scenarios as Partial<Scenario>[]) : [];
-    return list.map((s) => ({ name: String(s.name), description: String(s.description ?? '') }));
+    return (await this.call('get', '/api/scenarios')).scenarios;
   }
-  loadScenario(name: string): Promise<Ack> {
-    return this.request('POST', '/api/scenarios/load', { name } satisfies Schemas['ScenarioLoadBody']);
+  loadScenario(name: string) {
+    return this.call('post', '/api/scenarios/load', { name });
   }
-  setCompare(enabled: boolean): Promise<Ack> {
-    return this.request('PUT', '/api/compare', { enabled } satisfies Schemas['CompareBody']);
+  setCompare(enabled: boolean) {
+    return this.call('put', '/api/compare', { enabled });
   }
 }

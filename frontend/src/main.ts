@@ -34,7 +34,7 @@ function start(): void {
 
   // the plots take their limits from the server (joint efforts, thrust limits)
   const defs = plotDefs(
-    () => store.state.caps?.joints.map((j) => j.effort_Nm) ?? store.state.arm?.effort_Nm ?? [],
+    () => store.state.caps?.joints.map((j) => j.effort_Nm) ?? store.state.arm?.effort_limit_Nm ?? [],
     () => {
       const t = store.state.caps?.thrust_limits_N;
       return t ? [t.forward, t.reverse] : null;

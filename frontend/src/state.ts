@@ -2,7 +2,7 @@
 // the operator's view choices all land here; panels render from it and change it through
 // commands to the server or `store.set`.
 
-import type { ArmInfo, Range, Scenario, Setpoints } from './api';
+import type { Arm, Range, Scenario, Setpoints } from './api';
 import type { Capabilities } from './capabilities';
 import { Store } from './store';
 import type { DisturbanceInfo, Hello, Modes, SessionState } from './telemetry';
@@ -19,7 +19,7 @@ export interface PageState {
   session: SessionState | null;
   /** allowed setpoint ranges (capabilities, else GET /api/setpoints) */
   ranges: Partial<Record<keyof Setpoints, Range>>;
-  arm: ArmInfo | null;
+  arm: Arm | null;
   scenarios: Scenario[];
   hello: Hello | null;
   channels: ReadonlyMap<string, number>;

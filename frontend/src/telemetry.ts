@@ -3,6 +3,8 @@
 // channel order. Both decode into the same `Frame` shape, whose per-plant values are
 // Float64Arrays in the hello's channel order (missing channels are NaN).
 
+import type { components } from './api/schema';
+
 export const SCHEMA = 'uvms-telemetry/1';
 export const BINARY_MAGIC = 'UVT1';
 export const BINARY_HEADER_BYTES = 28;
@@ -59,26 +61,8 @@ export interface Frame {
   disturbances: DisturbanceInfo[] | undefined;
 }
 
-/** Body of GET /api/state, also sent as `{"type": "state", ...}` on binary sockets. */
-export interface SessionState {
-  scenario: string;
-  running: boolean;
-  sim_time: number;
-  time_scale: number | null;
-  compare: boolean;
-  plants: string[];
-  modes: Modes;
-  setpoints: { depth: number; heading_deg: number; surge: number };
-  disturbances: DisturbanceInfo[];
-  arm?: { target_deg?: number[] };
-  telemetry_hz?: number;
-  physics_hz?: number;
-  control_hz?: number;
-  viewer_url?: string | null;
-  /** per-plant modes by label (sent by the backend, not in docs/api.md) */
-  plant_modes?: Record<string, Modes>;
-  [k: string]: unknown;
-}
+/** Body of GET /api/state, also sent as `{"type": "state", ...}` on the socket (generated type). */
+export type SessionState = components['schemas']['State'];
 
 export class DecodeError extends Error {}
 
@@ -118,9 +102,10 @@ export class TelemetryDecoder {
   }
 
   /** Remember labels and modes for binary frames (from a `state` message or GET /api/state). */
-  setState(state: Pick<SessionState, 'plants' | 'modes' | 'plant_modes'>): void {
+  setState(state: Partial<Pick<SessionState, 'plants' | 'modes' | 'plant_modes'>>): void {
     if (Array.isArray(state.plants)) this.plantLabels = state.plants.map(String);
-    if (state.plant_modes && typeof state.plant_modes === 'object') this.plantModes = { ...state.plant_modes };
+    if (state.plant_modes && typeof state.plant_modes === 'object')
+      this.plantModes = Object.fromEntries(Object.entries(state.plant_modes).map(([k, m]) => [k, { depth: String(m.depth), heading: String(m.heading) }]));
     if (state.modes) this.modes = { depth: String(state.modes.depth), heading: String(state.modes.heading) };
   }
 

@@ -1,5 +1,5 @@
 import { describe, expect, it, vi } from 'vitest';
-import { ApiClient, ApiError, parseArm, parseSetpoints } from '../src/api';
+import { ApiClient, ApiError, setpointsInfo } from '../src/api';
 import caps from './capabilities.fixture.json';
 
 type Call = { url: string; init: RequestInit };
@@ -74,9 +74,9 @@ describe('ApiClient errors', () => {
     }
   });
 
-  it('falls back to FastAPI `detail` strings and to the status line', async () => {
+  it('falls back to the status line for a body that is not the API error body', async () => {
     const a = await new ApiClient('', mockFetch(404, { detail: 'Not Found' }).fn).state().catch((x) => x);
-    expect(a.message).toBe('Not Found');
+    expect(a.message).toBe('HTTP 404');
     const b = await new ApiClient('', mockFetch(502, '<html>bad gateway</html>', 'Bad Gateway').fn).state().catch((x) => x);
     expect(b).toMatchObject({ status: 502, message: 'HTTP 502 Bad Gateway' });
   });
@@ -98,33 +98,22 @@ describe('ApiClient errors', () => {
 });
 
 describe('response shapes', () => {
-  it('parses GET /api/setpoints as the backend sends it', () => {
-    const a = parseSetpoints({
+  it('reads GET /api/setpoints ranges as [min, max]', async () => {
+    const body = {
       depth: 1, heading_deg: 10, surge: 0.5,
       ranges: { depth: { min: 0, max: 300, unit: 'm' }, heading_deg: { min: -360, max: 360, unit: 'deg' }, surge: { min: -1, max: 2, unit: 'm/s' } },
-    }); // prettier-ignore
+    }; // prettier-ignore
+    const a = await new ApiClient('', mockFetch(200, body).fn).setpoints();
     expect(a.setpoints).toEqual({ depth: 1, heading_deg: 10, surge: 0.5 });
     expect(a.ranges).toEqual({ depth: [0, 300], heading_deg: [-360, 360], surge: [-1, 2] });
-    // nothing is made up for what the server did not send
-    const b = parseSetpoints({ depth: 3 });
-    expect(b.setpoints.depth).toBe(3);
-    expect(Number.isNaN(b.setpoints.surge)).toBe(true);
-    expect(b.ranges).toEqual({});
+    expect(setpointsInfo({ ...body, ranges: {} }).ranges).toEqual({});
   });
 
-  it('parses GET /api/arm as the backend sends it', () => {
-    const arm = parseArm({
-      joints_deg: [0, 1, 134.9, 0], target_deg: [0, 0, 135, 0], torques_Nm: [0, -0.1, -0.06, 0],
-      limits_deg: { lower: [-90, -90, -143.2, -180], upper: [90, 90, 143.2, 180] },
-      velocity_limit_dps: 28.6, effort_limit_Nm: [9, 9, 9, 5],
-      presets: { stow: [0, 0, 135, 0], reach: [0, -30, -20, 0], grasp: [0, -60, -30, 90] },
-    }); // prettier-ignore
-    expect(arm.angles_deg).toEqual([0, 1, 134.9, 0]);
-    expect(arm.upper_deg).toEqual([90, 90, 143.2, 180]);
-    expect(arm.lower_deg[3]).toBe(-180);
-    expect(arm.effort_Nm).toEqual([9, 9, 9, 5]);
-    expect(Object.keys(arm.presets)).toEqual(['stow', 'reach', 'grasp']);
-    expect(parseArm(null)).toMatchObject({ effort_Nm: [], presets: {} });
+  it('puts path parameters into the path, escaped', async () => {
+    const m = mockFetch(200, ack('x'));
+    await new ApiClient('', m.fn).setController('heading', 'pid');
+    await new ApiClient('', m.fn).removeDisturbance('a/b c');
+    expect(m.calls.map((c) => c.url)).toEqual(['/api/controllers/heading', '/api/disturbances/a%2Fb%20c']);
   });
 
   it('lists disturbances', async () => {

@@ -67,7 +67,7 @@ describe('server state into the store', () => {
     expect(t.store.state.caps?.controller_modes).toEqual(['pid', 'asmc', 'ndo-asmc']);
     expect(t.store.state.ranges).toEqual({ depth: [0, 300], heading_deg: [-360, 360], surge: [-1, 2] });
     expect(t.store.state.scenarios).toEqual([{ name: 'sea', description: 'waves' }]);
-    expect(t.store.state.arm?.effort_Nm).toEqual([9, 9, 9, 5]);
+    expect(t.store.state.arm?.effort_limit_Nm).toEqual([9, 9, 9, 5]);
   });
 
   it('says so when the server has no capabilities', async () => {

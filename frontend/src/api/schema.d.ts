@@ -11,7 +11,10 @@ export interface paths {
         };
         /** Get Arm */
         get: operations["get_arm_api_arm_get"];
-        /** Arm */
+        /**
+         * Arm
+         * @description Joint targets, deg (clipped to the limits, followed at most at the velocity limit).
+         */
         put: operations["arm_api_arm_put"];
         post?: never;
         delete?: never;
@@ -44,7 +47,11 @@ export interface paths {
             path?: never;
             cookie?: never;
         };
-        /** Get Capabilities */
+        /**
+         * Get Capabilities
+         * @description Controller modes, channels, disturbance kinds and their fields, thrust, joint and
+         *     setpoint limits, arm presets and scenarios, each from its one source on the server.
+         */
         get: operations["get_capabilities_api_capabilities_get"];
         put?: never;
         post?: never;
@@ -61,7 +68,10 @@ export interface paths {
             path?: never;
             cookie?: never;
         };
-        /** Get Clients */
+        /**
+         * Get Clients
+         * @description Telemetry subscribers (rate, encoding, frames sent, dropped, queued) and engine health.
+         */
         get: operations["get_clients_api_clients_get"];
         put?: never;
         post?: never;
@@ -79,7 +89,10 @@ export interface paths {
             cookie?: never;
         };
         get?: never;
-        /** Compare */
+        /**
+         * Compare
+         * @description Compare mode: three plants (PID, ASMC, NDO-ASMC) in lockstep, restarted at t = 0.
+         */
         put: operations["compare_api_compare_put"];
         post?: never;
         delete?: never;
@@ -113,7 +126,10 @@ export interface paths {
             cookie?: never;
         };
         get?: never;
-        /** Controller */
+        /**
+         * Controller
+         * @description Switch a channel's controller, bumpless (409 in compare mode).
+         */
         put: operations["controller_api_controllers__channel__put"];
         post?: never;
         delete?: never;
@@ -130,7 +146,10 @@ export interface paths {
             cookie?: never;
         };
         get?: never;
-        /** Gains */
+        /**
+         * Gains
+         * @description New gains (any subset; the others and the controller states are kept).
+         */
         put: operations["gains_api_controllers__channel__gains_put"];
         post?: never;
         delete?: never;
@@ -149,7 +168,10 @@ export interface paths {
         /** Get Disturbances */
         get: operations["get_disturbances_api_disturbances_get"];
         put?: never;
-        /** Add Disturbance */
+        /**
+         * Add Disturbance
+         * @description Add one; `t_on`/`t_off` count from the moment it applies (409: the id exists).
+         */
         post: operations["add_disturbance_api_disturbances_post"];
         /** Clear Disturbances */
         delete: operations["clear_disturbances_api_disturbances_delete"];
@@ -182,7 +204,10 @@ export interface paths {
             path?: never;
             cookie?: never;
         };
-        /** Get Events */
+        /**
+         * Get Events
+         * @description Applied and rejected commands after sequence number `since`.
+         */
         get: operations["get_events_api_events_get"];
         put?: never;
         post?: never;
@@ -233,7 +258,10 @@ export interface paths {
             path?: never;
             cookie?: never;
         };
-        /** Get Scenarios */
+        /**
+         * Get Scenarios
+         * @description The shipped `uvms` scenarios and the one loaded.
+         */
         get: operations["get_scenarios_api_scenarios_get"];
         put?: never;
         post?: never;
@@ -252,7 +280,10 @@ export interface paths {
         };
         get?: never;
         put?: never;
-        /** Load Scenario */
+        /**
+         * Load Scenario
+         * @description Load a scenario and reset to its initial state.
+         */
         post: operations["load_scenario_api_scenarios_load_post"];
         delete?: never;
         options?: never;
@@ -269,7 +300,10 @@ export interface paths {
         };
         /** Get Setpoints */
         get: operations["get_setpoints_api_setpoints_get"];
-        /** Setpoints */
+        /**
+         * Setpoints
+         * @description New setpoints (any subset); the shaped references follow.
+         */
         put: operations["setpoints_api_setpoints_put"];
         post?: never;
         delete?: never;
@@ -321,7 +355,10 @@ export interface paths {
         };
         get?: never;
         put?: never;
-        /** Step */
+        /**
+         * Step
+         * @description Advance N physics steps while paused (409 while running).
+         */
         post: operations["step_api_step_post"];
         delete?: never;
         options?: never;
@@ -353,7 +390,10 @@ export interface paths {
             path?: never;
             cookie?: never;
         };
-        /** Healthz */
+        /**
+         * Healthz
+         * @description `ok` while the physics process runs, else `down`.
+         */
         get: operations["healthz_healthz_get"];
         put?: never;
         post?: never;
@@ -370,7 +410,10 @@ export interface paths {
             path?: never;
             cookie?: never;
         };
-        /** Metrics */
+        /**
+         * Metrics
+         * @description Prometheus text: tick durations, overruns, late ticks, clients, dropped frames, ...
+         */
         get: operations["metrics_metrics_get"];
         put?: never;
         post?: never;
@@ -384,10 +427,225 @@ export interface paths {
 export type webhooks = Record<string, never>;
 export interface components {
     schemas: {
+        /** Ack[ArmTarget] */
+        Ack_ArmTarget_: {
+            /** Applied At Sim Time */
+            applied_at_sim_time: number;
+            /** Command */
+            command: string;
+            /**
+             * Ok
+             * @default true
+             * @constant
+             */
+            ok?: true;
+            result: components["schemas"]["ArmTarget"];
+            /** Seq */
+            seq: number;
+        };
+        /** Ack[CompareSet] */
+        Ack_CompareSet_: {
+            /** Applied At Sim Time */
+            applied_at_sim_time: number;
+            /** Command */
+            command: string;
+            /**
+             * Ok
+             * @default true
+             * @constant
+             */
+            ok?: true;
+            result: components["schemas"]["CompareSet"];
+            /** Seq */
+            seq: number;
+        };
+        /** Ack[DisturbanceAdded] */
+        Ack_DisturbanceAdded_: {
+            /** Applied At Sim Time */
+            applied_at_sim_time: number;
+            /** Command */
+            command: string;
+            /**
+             * Ok
+             * @default true
+             * @constant
+             */
+            ok?: true;
+            result: components["schemas"]["DisturbanceAdded"];
+            /** Seq */
+            seq: number;
+        };
+        /** Ack[GainsSet] */
+        Ack_GainsSet_: {
+            /** Applied At Sim Time */
+            applied_at_sim_time: number;
+            /** Command */
+            command: string;
+            /**
+             * Ok
+             * @default true
+             * @constant
+             */
+            ok?: true;
+            result: components["schemas"]["GainsSet"];
+            /** Seq */
+            seq: number;
+        };
+        /** Ack[ModeSet] */
+        Ack_ModeSet_: {
+            /** Applied At Sim Time */
+            applied_at_sim_time: number;
+            /** Command */
+            command: string;
+            /**
+             * Ok
+             * @default true
+             * @constant
+             */
+            ok?: true;
+            result: components["schemas"]["ModeSet"];
+            /** Seq */
+            seq: number;
+        };
+        /** Ack[Removed] */
+        Ack_Removed_: {
+            /** Applied At Sim Time */
+            applied_at_sim_time: number;
+            /** Command */
+            command: string;
+            /**
+             * Ok
+             * @default true
+             * @constant
+             */
+            ok?: true;
+            result: components["schemas"]["Removed"];
+            /** Seq */
+            seq: number;
+        };
+        /** Ack[Running] */
+        Ack_Running_: {
+            /** Applied At Sim Time */
+            applied_at_sim_time: number;
+            /** Command */
+            command: string;
+            /**
+             * Ok
+             * @default true
+             * @constant
+             */
+            ok?: true;
+            result: components["schemas"]["Running"];
+            /** Seq */
+            seq: number;
+        };
+        /** Ack[ScenarioLoaded] */
+        Ack_ScenarioLoaded_: {
+            /** Applied At Sim Time */
+            applied_at_sim_time: number;
+            /** Command */
+            command: string;
+            /**
+             * Ok
+             * @default true
+             * @constant
+             */
+            ok?: true;
+            result: components["schemas"]["ScenarioLoaded"];
+            /** Seq */
+            seq: number;
+        };
+        /** Ack[Setpoints] */
+        Ack_Setpoints_: {
+            /** Applied At Sim Time */
+            applied_at_sim_time: number;
+            /** Command */
+            command: string;
+            /**
+             * Ok
+             * @default true
+             * @constant
+             */
+            ok?: true;
+            result: components["schemas"]["Setpoints"];
+            /** Seq */
+            seq: number;
+        };
+        /** Ack[SimTime] */
+        Ack_SimTime_: {
+            /** Applied At Sim Time */
+            applied_at_sim_time: number;
+            /** Command */
+            command: string;
+            /**
+             * Ok
+             * @default true
+             * @constant
+             */
+            ok?: true;
+            result: components["schemas"]["SimTime"];
+            /** Seq */
+            seq: number;
+        };
+        /** Ack[Stepped] */
+        Ack_Stepped_: {
+            /** Applied At Sim Time */
+            applied_at_sim_time: number;
+            /** Command */
+            command: string;
+            /**
+             * Ok
+             * @default true
+             * @constant
+             */
+            ok?: true;
+            result: components["schemas"]["Stepped"];
+            /** Seq */
+            seq: number;
+        };
+        /** Ack[TimeScale] */
+        Ack_TimeScale_: {
+            /** Applied At Sim Time */
+            applied_at_sim_time: number;
+            /** Command */
+            command: string;
+            /**
+             * Ok
+             * @default true
+             * @constant
+             */
+            ok?: true;
+            result: components["schemas"]["TimeScale"];
+            /** Seq */
+            seq: number;
+        };
+        /** Arm */
+        Arm: {
+            /** Effort Limit Nm */
+            effort_limit_Nm: number[];
+            /** Joints Deg */
+            joints_deg: number[];
+            limits_deg: components["schemas"]["JointLimits"];
+            /** Presets */
+            presets: {
+                [key: string]: number[];
+            };
+            /** Target Deg */
+            target_deg: number[];
+            /** Torques Nm */
+            torques_Nm: number[];
+            /** Velocity Limit Dps */
+            velocity_limit_dps: number;
+        };
         /** ArmPresetBody */
         ArmPresetBody: {
             /** Name */
             name: string;
+        };
+        /** ArmTarget */
+        ArmTarget: {
+            /** Target Deg */
+            target_deg: number[];
         };
         /** ArmTargetBody */
         ArmTargetBody: {
@@ -419,10 +677,144 @@ export interface components {
             setpoint_limits: components["schemas"]["SetpointLimits"];
             thrust_limits_N: components["schemas"]["ThrustLimits"];
         };
+        /** ChannelController */
+        ChannelController: {
+            gains: components["schemas"]["ChannelSection"];
+            /**
+             * Mode
+             * @enum {string}
+             */
+            mode: "pid" | "asmc" | "ndo-asmc";
+        };
+        /**
+         * ChannelSection
+         * @description One hover channel: backstepping k₁, the ASMC core, the NDO, PID and reference shaping.
+         */
+        ChannelSection: {
+            /**
+             * A
+             * @default 0.6
+             */
+            a?: number;
+            /**
+             * B
+             * @default 1.2
+             */
+            b?: number;
+            /**
+             * Delta
+             * @default 0.2
+             */
+            Delta?: number;
+            /**
+             * Delta Sigma
+             * @default 0.2
+             */
+            Delta_sigma?: number;
+            /**
+             * Eta Plus Gamma
+             * @default 0.3
+             */
+            eta_plus_gamma?: number;
+            /**
+             * F1
+             * @default 1
+             */
+            f1?: number;
+            /**
+             * F2
+             * @default 1
+             */
+            f2?: number;
+            /**
+             * K1
+             * @default 1.5
+             */
+            k1?: number;
+            /**
+             * Lambda
+             * @default 0.1
+             */
+            lambda?: number;
+            /**
+             * M1
+             * @default 2.1
+             */
+            m1?: number;
+            /**
+             * M2
+             * @default 2.1
+             */
+            m2?: number;
+            /**
+             * Pid Omega
+             * @description PID pole-placement bandwidth, rad/s (default: k1, the SMC bandwidth)
+             */
+            pid_omega?: number | null;
+            /**
+             * Prefilter Omega
+             * @default 1.5
+             */
+            prefilter_omega?: number;
+            /**
+             * Ramp Rate
+             * @description reference rate limit, m/s or deg/s
+             */
+            ramp_rate: number;
+            /**
+             * Tau Max
+             * @description channel actuator share, N or N m
+             */
+            tau_max: number;
+        };
+        /** Client */
+        Client: {
+            /** Dropped */
+            dropped: number;
+            /**
+             * Encoding
+             * @enum {string}
+             */
+            encoding: "json" | "binary";
+            /** Queued */
+            queued: number;
+            /** Rate Hz */
+            rate_hz: number;
+            /** Sent */
+            sent: number;
+        };
+        /** Clients */
+        Clients: {
+            /** Clients */
+            clients: components["schemas"]["Client"][];
+            health: components["schemas"]["Health"];
+        };
         /** CompareBody */
         CompareBody: {
             /** Enabled */
             enabled: boolean;
+        };
+        /** CompareSet */
+        CompareSet: {
+            /** Compare */
+            compare: boolean;
+            /** Plants */
+            plants: string[];
+        };
+        /** Controllers */
+        Controllers: {
+            /** Channels */
+            channels: {
+                [key: string]: components["schemas"]["ChannelController"];
+            };
+            /** Compare */
+            compare: boolean;
+            /** Plants */
+            plants: {
+                [key: string]: {
+                    [key: string]: "pid" | "asmc" | "ndo-asmc";
+                };
+            };
         };
         /**
          * CurrentSpec
@@ -485,6 +877,47 @@ export interface components {
              */
             t_on?: number;
         };
+        /** Disturbance */
+        Disturbance: {
+            /** Active */
+            active: boolean;
+            /** Id */
+            id: string;
+            /** Kind */
+            kind: string;
+            /** Pending */
+            pending: boolean;
+            /**
+             * Remaining S
+             * @description s; null = open-ended
+             */
+            remaining_s: number | null;
+            /**
+             * T Off
+             * @description absolute sim time, s; null = open-ended
+             */
+            t_off: number | null;
+            /**
+             * T On
+             * @description absolute sim time, s
+             */
+            t_on: number;
+        };
+        /** DisturbanceAdded */
+        DisturbanceAdded: {
+            /** Id */
+            id: string;
+            /**
+             * T Off
+             * @description absolute sim time, s; null = open-ended
+             */
+            t_off: number | null;
+            /**
+             * T On
+             * @description absolute sim time, s
+             */
+            t_on: number;
+        };
         /** DisturbanceKind */
         DisturbanceKind: {
             /** Description */
@@ -493,6 +926,94 @@ export interface components {
             fields: components["schemas"]["FieldCapability"][];
             /** Kind */
             kind: string;
+        };
+        /** Disturbances */
+        Disturbances: {
+            /** Disturbances */
+            disturbances: components["schemas"]["Disturbance"][];
+        };
+        /** DisturbanceSummary */
+        DisturbanceSummary: {
+            /** Active */
+            active: boolean;
+            /** Id */
+            id: string;
+            /** Kind */
+            kind: string;
+            /**
+             * Remaining S
+             * @description s; null = open-ended
+             */
+            remaining_s: number | null;
+        };
+        /**
+         * ErrorBody
+         * @description Every error the API returns.
+         */
+        ErrorBody: {
+            /**
+             * Detail
+             * @description validation errors one by one (400 and 422 only)
+             */
+            detail?: components["schemas"]["ErrorDetail"][] | null;
+            /**
+             * Error
+             * @description a code: conflict, internal, malformed_json, method_not_allowed, not_found, too_large, unavailable, validation_error
+             */
+            error: string;
+            /**
+             * Message
+             * @description one line saying what was wrong, naming the field
+             */
+            message: string;
+            /**
+             * Ok
+             * @description always false
+             * @default false
+             */
+            ok?: boolean;
+        };
+        /** ErrorDetail */
+        ErrorDetail: {
+            /** Loc */
+            loc: (string | number)[];
+            /** Msg */
+            msg: string;
+            /** Type */
+            type: string;
+        };
+        /**
+         * Event
+         * @description One applied or rejected command.
+         */
+        Event: {
+            /** Command */
+            command: string;
+            /** Error */
+            error?: string | null;
+            /** Message */
+            message?: string | null;
+            /** Ok */
+            ok: boolean;
+            /** Params */
+            params?: unknown;
+            /** Result */
+            result?: unknown;
+            /** Seq */
+            seq: number;
+            /** Sim Time */
+            sim_time: number;
+            /** Status */
+            status?: number | null;
+            /** Wall Time */
+            wall_time: number;
+        };
+        /** Events */
+        Events: {
+            /** Events */
+            events: components["schemas"]["Event"][];
+            /** Last Seq */
+            last_seq: number;
         };
         /**
          * FieldCapability
@@ -566,10 +1087,50 @@ export interface components {
             /** Tau Max */
             tau_max?: number | null;
         };
-        /** HTTPValidationError */
-        HTTPValidationError: {
-            /** Detail */
-            detail?: components["schemas"]["ValidationError"][];
+        /** GainsSet */
+        GainsSet: {
+            /**
+             * Channel
+             * @enum {string}
+             */
+            channel: "depth" | "heading";
+            gains: components["schemas"]["ChannelSection"];
+        };
+        /**
+         * Health
+         * @description The physics process's health numbers (also in every telemetry frame).
+         */
+        Health: {
+            /** Clients */
+            clients: number;
+            /** Dropped Frames */
+            dropped_frames: number;
+            /** Late Ticks */
+            late_ticks: number;
+            /** Overruns */
+            overruns: number;
+            /** Real Time Factor */
+            real_time_factor: number;
+            /** Resyncs */
+            resyncs: number;
+            /** Tick P50 Us */
+            tick_p50_us: number;
+            /** Tick P99 Us */
+            tick_p99_us: number;
+        } & {
+            [key: string]: unknown;
+        };
+        /** Healthz */
+        Healthz: {
+            /** Running */
+            running: boolean;
+            /** Sim Time */
+            sim_time: number;
+            /**
+             * Status
+             * @enum {string}
+             */
+            status: "ok" | "down";
         };
         /** JointCapability */
         JointCapability: {
@@ -582,8 +1143,28 @@ export interface components {
             /** Upper Deg */
             upper_deg: number;
         };
+        /** JointLimits */
+        JointLimits: {
+            /** Lower */
+            lower: number[];
+            /** Upper */
+            upper: number[];
+        };
         /** ModeBody */
         ModeBody: {
+            /**
+             * Mode
+             * @enum {string}
+             */
+            mode: "pid" | "asmc" | "ndo-asmc";
+        };
+        /** ModeSet */
+        ModeSet: {
+            /**
+             * Channel
+             * @enum {string}
+             */
+            channel: "depth" | "heading";
             /**
              * Mode
              * @enum {string}
@@ -646,10 +1227,50 @@ export interface components {
              */
             t_on?: number;
         };
+        /** Range */
+        Range: {
+            /** Max */
+            max: number;
+            /** Min */
+            min: number;
+            /** Unit */
+            unit: string;
+        };
+        /** Removed */
+        Removed: {
+            /** Removed */
+            removed: string[];
+        };
+        /** Running */
+        Running: {
+            /** Running */
+            running: boolean;
+        };
+        /** ScenarioInfo */
+        ScenarioInfo: {
+            /** Description */
+            description: string;
+            /** Name */
+            name: string;
+        };
         /** ScenarioLoadBody */
         ScenarioLoadBody: {
             /** Name */
             name: string;
+        };
+        /** ScenarioLoaded */
+        ScenarioLoaded: {
+            /** Scenario */
+            scenario: string;
+            /** Sim Time */
+            sim_time: number;
+        };
+        /** Scenarios */
+        Scenarios: {
+            /** Current */
+            current: string;
+            /** Scenarios */
+            scenarios: components["schemas"]["ScenarioInfo"][];
         };
         /** SetpointLimits */
         SetpointLimits: {
@@ -669,6 +1290,21 @@ export interface components {
                 number
             ];
         };
+        /** Setpoints */
+        Setpoints: {
+            /**
+             * Depth
+             * @description m below the surface
+             */
+            depth: number;
+            /** Heading Deg */
+            heading_deg: number;
+            /**
+             * Surge
+             * @description m/s
+             */
+            surge: number;
+        };
         /** SetpointsBody */
         SetpointsBody: {
             /** Depth */
@@ -678,6 +1314,73 @@ export interface components {
             /** Surge */
             surge?: number | null;
         };
+        /** SetpointsView */
+        SetpointsView: {
+            /**
+             * Depth
+             * @description m below the surface
+             */
+            depth: number;
+            /** Heading Deg */
+            heading_deg: number;
+            /** Ranges */
+            ranges: {
+                [key: string]: components["schemas"]["Range"];
+            };
+            /**
+             * Surge
+             * @description m/s
+             */
+            surge: number;
+        };
+        /** SimTime */
+        SimTime: {
+            /** Sim Time */
+            sim_time: number;
+        };
+        /**
+         * State
+         * @description The session summary (also sent on the telemetry websocket when it changes).
+         */
+        State: {
+            arm: components["schemas"]["ArmTarget"];
+            /** Compare */
+            compare: boolean;
+            /** Control Hz */
+            control_hz: number;
+            /** Disturbances */
+            disturbances: components["schemas"]["DisturbanceSummary"][];
+            /** Modes */
+            modes: {
+                [key: string]: "pid" | "asmc" | "ndo-asmc";
+            };
+            /** Physics Hz */
+            physics_hz: number;
+            /** Plant Modes */
+            plant_modes: {
+                [key: string]: {
+                    [key: string]: "pid" | "asmc" | "ndo-asmc";
+                };
+            };
+            /** Plants */
+            plants: string[];
+            /** Running */
+            running: boolean;
+            /** Scenario */
+            scenario: string;
+            setpoints: components["schemas"]["Setpoints"];
+            /** Sim Time */
+            sim_time: number;
+            /** Telemetry Hz */
+            telemetry_hz: number;
+            /** Time Scale */
+            time_scale: number | null;
+            /**
+             * Viewer Url
+             * @description the 3D view, or null when it is off
+             */
+            viewer_url?: string | null;
+        };
         /** StepBody */
         StepBody: {
             /**
@@ -686,6 +1389,13 @@ export interface components {
              * @default 1
              */
             steps?: number;
+        };
+        /** Stepped */
+        Stepped: {
+            /** Sim Time */
+            sim_time: number;
+            /** Steps */
+            steps: number;
         };
         /**
          * StepSpec
@@ -781,6 +1491,14 @@ export interface components {
              */
             t_on?: number;
         };
+        /** TimeScale */
+        TimeScale: {
+            /**
+             * Time Scale
+             * @description real-time factor; null = as fast as possible
+             */
+            time_scale: number | null;
+        };
         /** TimeScaleBody */
         TimeScaleBody: {
             /**
@@ -788,19 +1506,6 @@ export interface components {
              * @description real-time factor; null = as fast as possible
              */
             scale: number | null;
-        };
-        /** ValidationError */
-        ValidationError: {
-            /** Context */
-            ctx?: Record<string, never>;
-            /** Input */
-            input?: unknown;
-            /** Location */
-            loc: (string | number)[];
-            /** Message */
-            msg: string;
-            /** Error Type */
-            type: string;
         };
         /**
          * WaterJetSpec
@@ -948,9 +1653,25 @@ export interface operations {
                     [name: string]: unknown;
                 };
                 content: {
-                    "application/json": {
-                        [key: string]: unknown;
-                    };
+                    "application/json": components["schemas"]["Arm"];
+                };
+            };
+            /** @description Internal error */
+            500: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorBody"];
+                };
+            };
+            /** @description The physics process is not running */
+            503: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorBody"];
                 };
             };
         };
@@ -974,18 +1695,52 @@ export interface operations {
                     [name: string]: unknown;
                 };
                 content: {
-                    "application/json": {
-                        [key: string]: unknown;
-                    };
+                    "application/json": components["schemas"]["Ack_ArmTarget_"];
                 };
             };
-            /** @description Validation Error */
+            /** @description Malformed JSON body */
+            400: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorBody"];
+                };
+            };
+            /** @description Request body larger than 65536 bytes */
+            413: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorBody"];
+                };
+            };
+            /** @description Validation error: the message names the field */
             422: {
                 headers: {
                     [name: string]: unknown;
                 };
                 content: {
-                    "application/json": components["schemas"]["HTTPValidationError"];
+                    "application/json": components["schemas"]["ErrorBody"];
+                };
+            };
+            /** @description Internal error */
+            500: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorBody"];
+                };
+            };
+            /** @description The physics process is not running */
+            503: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorBody"];
                 };
             };
         };
@@ -1009,18 +1764,52 @@ export interface operations {
                     [name: string]: unknown;
                 };
                 content: {
-                    "application/json": {
-                        [key: string]: unknown;
-                    };
+                    "application/json": components["schemas"]["Ack_ArmTarget_"];
                 };
             };
-            /** @description Validation Error */
+            /** @description Malformed JSON body */
+            400: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorBody"];
+                };
+            };
+            /** @description Request body larger than 65536 bytes */
+            413: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorBody"];
+                };
+            };
+            /** @description Validation error: the message names the field */
             422: {
                 headers: {
                     [name: string]: unknown;
                 };
                 content: {
-                    "application/json": components["schemas"]["HTTPValidationError"];
+                    "application/json": components["schemas"]["ErrorBody"];
+                };
+            };
+            /** @description Internal error */
+            500: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorBody"];
+                };
+            };
+            /** @description The physics process is not running */
+            503: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorBody"];
                 };
             };
         };
@@ -1043,6 +1832,15 @@ export interface operations {
                     "application/json": components["schemas"]["Capabilities"];
                 };
             };
+            /** @description Internal error */
+            500: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorBody"];
+                };
+            };
         };
     };
     get_clients_api_clients_get: {
@@ -1060,9 +1858,16 @@ export interface operations {
                     [name: string]: unknown;
                 };
                 content: {
-                    "application/json": {
-                        [key: string]: unknown;
-                    };
+                    "application/json": components["schemas"]["Clients"];
+                };
+            };
+            /** @description Internal error */
+            500: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorBody"];
                 };
             };
         };
@@ -1086,18 +1891,52 @@ export interface operations {
                     [name: string]: unknown;
                 };
                 content: {
-                    "application/json": {
-                        [key: string]: unknown;
-                    };
+                    "application/json": components["schemas"]["Ack_CompareSet_"];
                 };
             };
-            /** @description Validation Error */
+            /** @description Malformed JSON body */
+            400: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorBody"];
+                };
+            };
+            /** @description Request body larger than 65536 bytes */
+            413: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorBody"];
+                };
+            };
+            /** @description Validation error: the message names the field */
             422: {
                 headers: {
                     [name: string]: unknown;
                 };
                 content: {
-                    "application/json": components["schemas"]["HTTPValidationError"];
+                    "application/json": components["schemas"]["ErrorBody"];
+                };
+            };
+            /** @description Internal error */
+            500: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorBody"];
+                };
+            };
+            /** @description The physics process is not running */
+            503: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorBody"];
                 };
             };
         };
@@ -1117,9 +1956,25 @@ export interface operations {
                     [name: string]: unknown;
                 };
                 content: {
-                    "application/json": {
-                        [key: string]: unknown;
-                    };
+                    "application/json": components["schemas"]["Controllers"];
+                };
+            };
+            /** @description Internal error */
+            500: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorBody"];
+                };
+            };
+            /** @description The physics process is not running */
+            503: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorBody"];
                 };
             };
         };
@@ -1145,18 +2000,61 @@ export interface operations {
                     [name: string]: unknown;
                 };
                 content: {
-                    "application/json": {
-                        [key: string]: unknown;
-                    };
+                    "application/json": components["schemas"]["Ack_ModeSet_"];
                 };
             };
-            /** @description Validation Error */
+            /** @description Malformed JSON body */
+            400: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorBody"];
+                };
+            };
+            /** @description Conflict with the session's state (e.g. stepping while running) */
+            409: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorBody"];
+                };
+            };
+            /** @description Request body larger than 65536 bytes */
+            413: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorBody"];
+                };
+            };
+            /** @description Validation error: the message names the field */
             422: {
                 headers: {
                     [name: string]: unknown;
                 };
                 content: {
-                    "application/json": components["schemas"]["HTTPValidationError"];
+                    "application/json": components["schemas"]["ErrorBody"];
+                };
+            };
+            /** @description Internal error */
+            500: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorBody"];
+                };
+            };
+            /** @description The physics process is not running */
+            503: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorBody"];
                 };
             };
         };
@@ -1182,18 +2080,52 @@ export interface operations {
                     [name: string]: unknown;
                 };
                 content: {
-                    "application/json": {
-                        [key: string]: unknown;
-                    };
+                    "application/json": components["schemas"]["Ack_GainsSet_"];
                 };
             };
-            /** @description Validation Error */
+            /** @description Malformed JSON body */
+            400: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorBody"];
+                };
+            };
+            /** @description Request body larger than 65536 bytes */
+            413: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorBody"];
+                };
+            };
+            /** @description Validation error: the message names the field */
             422: {
                 headers: {
                     [name: string]: unknown;
                 };
                 content: {
-                    "application/json": components["schemas"]["HTTPValidationError"];
+                    "application/json": components["schemas"]["ErrorBody"];
+                };
+            };
+            /** @description Internal error */
+            500: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorBody"];
+                };
+            };
+            /** @description The physics process is not running */
+            503: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorBody"];
                 };
             };
         };
@@ -1213,9 +2145,25 @@ export interface operations {
                     [name: string]: unknown;
                 };
                 content: {
-                    "application/json": {
-                        [key: string]: unknown;
-                    };
+                    "application/json": components["schemas"]["Disturbances"];
+                };
+            };
+            /** @description Internal error */
+            500: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorBody"];
+                };
+            };
+            /** @description The physics process is not running */
+            503: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorBody"];
                 };
             };
         };
@@ -1239,18 +2187,61 @@ export interface operations {
                     [name: string]: unknown;
                 };
                 content: {
-                    "application/json": {
-                        [key: string]: unknown;
-                    };
+                    "application/json": components["schemas"]["Ack_DisturbanceAdded_"];
                 };
             };
-            /** @description Validation Error */
+            /** @description Malformed JSON body */
+            400: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorBody"];
+                };
+            };
+            /** @description Conflict with the session's state (e.g. stepping while running) */
+            409: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorBody"];
+                };
+            };
+            /** @description Request body larger than 65536 bytes */
+            413: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorBody"];
+                };
+            };
+            /** @description Validation error: the message names the field */
             422: {
                 headers: {
                     [name: string]: unknown;
                 };
                 content: {
-                    "application/json": components["schemas"]["HTTPValidationError"];
+                    "application/json": components["schemas"]["ErrorBody"];
+                };
+            };
+            /** @description Internal error */
+            500: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorBody"];
+                };
+            };
+            /** @description The physics process is not running */
+            503: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorBody"];
                 };
             };
         };
@@ -1270,9 +2261,25 @@ export interface operations {
                     [name: string]: unknown;
                 };
                 content: {
-                    "application/json": {
-                        [key: string]: unknown;
-                    };
+                    "application/json": components["schemas"]["Ack_Removed_"];
+                };
+            };
+            /** @description Internal error */
+            500: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorBody"];
+                };
+            };
+            /** @description The physics process is not running */
+            503: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorBody"];
                 };
             };
         };
@@ -1294,18 +2301,43 @@ export interface operations {
                     [name: string]: unknown;
                 };
                 content: {
-                    "application/json": {
-                        [key: string]: unknown;
-                    };
+                    "application/json": components["schemas"]["Ack_Removed_"];
                 };
             };
-            /** @description Validation Error */
+            /** @description Not found (an unknown id or path) */
+            404: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorBody"];
+                };
+            };
+            /** @description Validation error: the message names the field */
             422: {
                 headers: {
                     [name: string]: unknown;
                 };
                 content: {
-                    "application/json": components["schemas"]["HTTPValidationError"];
+                    "application/json": components["schemas"]["ErrorBody"];
+                };
+            };
+            /** @description Internal error */
+            500: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorBody"];
+                };
+            };
+            /** @description The physics process is not running */
+            503: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorBody"];
                 };
             };
         };
@@ -1327,18 +2359,25 @@ export interface operations {
                     [name: string]: unknown;
                 };
                 content: {
-                    "application/json": {
-                        [key: string]: unknown;
-                    };
+                    "application/json": components["schemas"]["Events"];
                 };
             };
-            /** @description Validation Error */
+            /** @description Validation error: the message names the field */
             422: {
                 headers: {
                     [name: string]: unknown;
                 };
                 content: {
-                    "application/json": components["schemas"]["HTTPValidationError"];
+                    "application/json": components["schemas"]["ErrorBody"];
+                };
+            };
+            /** @description Internal error */
+            500: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorBody"];
                 };
             };
         };
@@ -1358,9 +2397,25 @@ export interface operations {
                     [name: string]: unknown;
                 };
                 content: {
-                    "application/json": {
-                        [key: string]: unknown;
-                    };
+                    "application/json": components["schemas"]["Ack_Running_"];
+                };
+            };
+            /** @description Internal error */
+            500: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorBody"];
+                };
+            };
+            /** @description The physics process is not running */
+            503: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorBody"];
                 };
             };
         };
@@ -1380,9 +2435,25 @@ export interface operations {
                     [name: string]: unknown;
                 };
                 content: {
-                    "application/json": {
-                        [key: string]: unknown;
-                    };
+                    "application/json": components["schemas"]["Ack_SimTime_"];
+                };
+            };
+            /** @description Internal error */
+            500: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorBody"];
+                };
+            };
+            /** @description The physics process is not running */
+            503: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorBody"];
                 };
             };
         };
@@ -1402,9 +2473,16 @@ export interface operations {
                     [name: string]: unknown;
                 };
                 content: {
-                    "application/json": {
-                        [key: string]: unknown;
-                    };
+                    "application/json": components["schemas"]["Scenarios"];
+                };
+            };
+            /** @description Internal error */
+            500: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorBody"];
                 };
             };
         };
@@ -1428,18 +2506,52 @@ export interface operations {
                     [name: string]: unknown;
                 };
                 content: {
-                    "application/json": {
-                        [key: string]: unknown;
-                    };
+                    "application/json": components["schemas"]["Ack_ScenarioLoaded_"];
                 };
             };
-            /** @description Validation Error */
+            /** @description Malformed JSON body */
+            400: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorBody"];
+                };
+            };
+            /** @description Request body larger than 65536 bytes */
+            413: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorBody"];
+                };
+            };
+            /** @description Validation error: the message names the field */
             422: {
                 headers: {
                     [name: string]: unknown;
                 };
                 content: {
-                    "application/json": components["schemas"]["HTTPValidationError"];
+                    "application/json": components["schemas"]["ErrorBody"];
+                };
+            };
+            /** @description Internal error */
+            500: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorBody"];
+                };
+            };
+            /** @description The physics process is not running */
+            503: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorBody"];
                 };
             };
         };
@@ -1459,9 +2571,25 @@ export interface operations {
                     [name: string]: unknown;
                 };
                 content: {
-                    "application/json": {
-                        [key: string]: unknown;
-                    };
+                    "application/json": components["schemas"]["SetpointsView"];
+                };
+            };
+            /** @description Internal error */
+            500: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorBody"];
+                };
+            };
+            /** @description The physics process is not running */
+            503: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorBody"];
                 };
             };
         };
@@ -1485,18 +2613,52 @@ export interface operations {
                     [name: string]: unknown;
                 };
                 content: {
-                    "application/json": {
-                        [key: string]: unknown;
-                    };
+                    "application/json": components["schemas"]["Ack_Setpoints_"];
                 };
             };
-            /** @description Validation Error */
+            /** @description Malformed JSON body */
+            400: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorBody"];
+                };
+            };
+            /** @description Request body larger than 65536 bytes */
+            413: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorBody"];
+                };
+            };
+            /** @description Validation error: the message names the field */
             422: {
                 headers: {
                     [name: string]: unknown;
                 };
                 content: {
-                    "application/json": components["schemas"]["HTTPValidationError"];
+                    "application/json": components["schemas"]["ErrorBody"];
+                };
+            };
+            /** @description Internal error */
+            500: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorBody"];
+                };
+            };
+            /** @description The physics process is not running */
+            503: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorBody"];
                 };
             };
         };
@@ -1516,9 +2678,25 @@ export interface operations {
                     [name: string]: unknown;
                 };
                 content: {
-                    "application/json": {
-                        [key: string]: unknown;
-                    };
+                    "application/json": components["schemas"]["Ack_Running_"];
+                };
+            };
+            /** @description Internal error */
+            500: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorBody"];
+                };
+            };
+            /** @description The physics process is not running */
+            503: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorBody"];
                 };
             };
         };
@@ -1538,9 +2716,25 @@ export interface operations {
                     [name: string]: unknown;
                 };
                 content: {
-                    "application/json": {
-                        [key: string]: unknown;
-                    };
+                    "application/json": components["schemas"]["State"];
+                };
+            };
+            /** @description Internal error */
+            500: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorBody"];
+                };
+            };
+            /** @description The physics process is not running */
+            503: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorBody"];
                 };
             };
         };
@@ -1564,18 +2758,61 @@ export interface operations {
                     [name: string]: unknown;
                 };
                 content: {
-                    "application/json": {
-                        [key: string]: unknown;
-                    };
+                    "application/json": components["schemas"]["Ack_Stepped_"];
                 };
             };
-            /** @description Validation Error */
+            /** @description Malformed JSON body */
+            400: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorBody"];
+                };
+            };
+            /** @description Conflict with the session's state (e.g. stepping while running) */
+            409: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorBody"];
+                };
+            };
+            /** @description Request body larger than 65536 bytes */
+            413: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorBody"];
+                };
+            };
+            /** @description Validation error: the message names the field */
             422: {
                 headers: {
                     [name: string]: unknown;
                 };
                 content: {
-                    "application/json": components["schemas"]["HTTPValidationError"];
+                    "application/json": components["schemas"]["ErrorBody"];
+                };
+            };
+            /** @description Internal error */
+            500: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorBody"];
+                };
+            };
+            /** @description The physics process is not running */
+            503: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorBody"];
                 };
             };
         };
@@ -1599,18 +2836,52 @@ export interface operations {
                     [name: string]: unknown;
                 };
                 content: {
-                    "application/json": {
-                        [key: string]: unknown;
-                    };
+                    "application/json": components["schemas"]["Ack_TimeScale_"];
                 };
             };
-            /** @description Validation Error */
+            /** @description Malformed JSON body */
+            400: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorBody"];
+                };
+            };
+            /** @description Request body larger than 65536 bytes */
+            413: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorBody"];
+                };
+            };
+            /** @description Validation error: the message names the field */
             422: {
                 headers: {
                     [name: string]: unknown;
                 };
                 content: {
-                    "application/json": components["schemas"]["HTTPValidationError"];
+                    "application/json": components["schemas"]["ErrorBody"];
+                };
+            };
+            /** @description Internal error */
+            500: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorBody"];
+                };
+            };
+            /** @description The physics process is not running */
+            503: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorBody"];
                 };
             };
         };
@@ -1630,9 +2901,16 @@ export interface operations {
                     [name: string]: unknown;
                 };
                 content: {
-                    "application/json": {
-                        [key: string]: unknown;
-                    };
+                    "application/json": components["schemas"]["Healthz"];
+                };
+            };
+            /** @description Internal error */
+            500: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorBody"];
                 };
             };
         };
@@ -1646,13 +2924,22 @@ export interface operations {
         };
         requestBody?: never;
         responses: {
-            /** @description Successful Response */
+            /** @description Prometheus text */
             200: {
                 headers: {
                     [name: string]: unknown;
                 };
                 content: {
-                    "application/json": unknown;
+                    "text/plain; version=1.0.0; charset=utf-8": unknown;
+                };
+            };
+            /** @description Internal error */
+            500: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorBody"];
                 };
             };
         };
