@@ -23,24 +23,11 @@ export interface Hello {
   encoding: 'json' | 'binary';
 }
 
-export interface Health {
-  tick_p50_us?: number;
-  tick_p99_us?: number;
-  overruns?: number;
-  late_ticks?: number;
-  resyncs?: number;
-  real_time_factor?: number;
-  clients?: number;
-  dropped_frames?: number;
-}
+/** The real-time loop's health, as in GET /healthz's and every JSON frame (generated type). */
+export type Health = Partial<components['schemas']['Health']>;
 
-export interface DisturbanceInfo {
-  id: string;
-  kind: string;
-  remaining_s: number | null;
-  active: boolean;
-  [k: string]: unknown;
-}
+/** A disturbance as frames and the state list it (generated type). */
+export type DisturbanceInfo = components['schemas']['DisturbanceSummary'];
 
 export interface PlantFrame {
   label: string;

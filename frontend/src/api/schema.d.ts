@@ -1098,27 +1098,80 @@ export interface components {
         };
         /**
          * Health
-         * @description The physics process's health numbers (also in every telemetry frame).
+         * @description The real-time loop's health (also in every telemetry frame); see `backend.timing`.
          */
         Health: {
             /** Clients */
             clients: number;
-            /** Dropped Frames */
+            /**
+             * Cpu Physics Pct
+             * @description physics process, % of one core, last ~1 s
+             */
+            cpu_physics_pct: number;
+            /**
+             * Cpu Web Pct
+             * @description web process, % of one core, last ~1 s
+             */
+            cpu_web_pct: number;
+            /**
+             * Drift Ms
+             * @description sim time minus scaled wall time since the anchor, ms
+             */
+            drift_ms: number;
+            /**
+             * Dropped Frames
+             * @description frames dropped for slow clients
+             */
             dropped_frames: number;
-            /** Late Ticks */
+            /**
+             * Frame Interval P50 Ms
+             * @description wall time between sim-paced frames
+             */
+            frame_interval_p50_ms: number;
+            /** Frame Interval P99 Ms */
+            frame_interval_p99_ms: number;
+            /**
+             * Late Frames
+             * @description frames built > 1 frame period after due
+             */
+            late_frames: number;
+            /**
+             * Late Ticks
+             * @description steps started > 50 ms after they fell due
+             */
             late_ticks: number;
-            /** Overruns */
+            /**
+             * Max Drift Ms
+             * @description largest |drift| since the anchor, ms
+             */
+            max_drift_ms: number;
+            /**
+             * Overruns
+             * @description steps whose work took longer than their period
+             */
             overruns: number;
-            /** Real Time Factor */
+            /**
+             * Real Time Factor
+             * @description sim s per wall s over the last ~1 s
+             */
             real_time_factor: number;
-            /** Resyncs */
+            /**
+             * Resyncs
+             * @description clock re-anchored after falling > 1 s behind
+             */
             resyncs: number;
-            /** Tick P50 Us */
+            /**
+             * Tick P50 Us
+             * @description step duration, median of the last 2000 steps
+             */
             tick_p50_us: number;
             /** Tick P99 Us */
             tick_p99_us: number;
-        } & {
-            [key: string]: unknown;
+            /**
+             * Wakeups
+             * @description times the physics loop woke from its sleep
+             */
+            wakeups: number;
         };
         /** Healthz */
         Healthz: {
