@@ -56,10 +56,15 @@ chromium:
 	  else echo "browser tests need Debian's chromium at $(CHROMIUM): sudo apt-get install chromium"; exit 1; fi; \
 	fi
 
-## api-types: after an API change, rewrite docs/openapi.json and the dashboard's generated types
+## api-types: after an API change, rewrite docs/openapi.json, the dashboard's generated types and
+## the capabilities its unit tests use
 api-types: $(STAMP) $(FE_STAMP)
 	$(BIN)/uvms openapi
 	cd $(FE) && $(NPM) run gen:api
+	$(BIN)/python -W ignore -c "import json; from fastapi.testclient import TestClient; \
+	  from backend.app import create_app; from backend.settings import Settings; \
+	  print(json.dumps(TestClient(create_app(Settings(viewer_port=0))).get('/api/capabilities').json(), indent=1))" \
+	  > $(FE)/tests/capabilities.fixture.json
 
 lint: $(STAMP)
 	$(BIN)/ruff check .

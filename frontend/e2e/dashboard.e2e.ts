@@ -5,6 +5,7 @@ import { copyFileSync, mkdirSync, statSync } from 'node:fs';
 import { join } from 'node:path';
 import type { Page } from 'playwright-core';
 import { afterAll, beforeAll, describe, expect, test } from 'vitest';
+import capsFixture from '../tests/capabilities.fixture.json';
 import { api, artifact, FRONTEND, HAVE_CHROMIUM, CHROMIUM, launch, startBackend, waitFor, type Backend, type BrowserSession } from './harness';
 
 if (!HAVE_CHROMIUM)
@@ -85,6 +86,7 @@ describe.skipIf(!HAVE_CHROMIUM)('dashboard against a real backend', () => {
     expect(await page.getByTestId('hud-plant').textContent()).toMatch(/PID|ASMC|NDO-ASMC/);
     // the lists come from GET /api/capabilities: every mode, kind and preset the server offers
     const caps = (await api(backend, 'GET', '/api/capabilities')) as { controller_modes: string[]; disturbance_kinds: { kind: string }[]; arm_presets: string[] };
+    expect(caps, 'the unit tests use the server\'s capabilities: `make api-types` rewrites tests/capabilities.fixture.json').toEqual(capsFixture);
     expect(await page.locator('#modes-depth .seg-btn').evaluateAll((b) => b.map((x) => (x as HTMLElement).dataset.mode))).toEqual(caps.controller_modes);
     expect(await page.locator('#dist-kind option').evaluateAll((o) => o.map((x) => (x as HTMLOptionElement).value))).toEqual(caps.disturbance_kinds.map((k) => k.kind));
     expect(await page.locator('[data-testid^="arm-preset-"]').allTextContents()).toEqual(caps.arm_presets);
