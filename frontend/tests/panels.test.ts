@@ -174,6 +174,27 @@ describe('disturbances panel', () => {
     expect(t.markers).toHaveLength(1);
   });
 
+  it("offers a list of options as checkboxes (a wave's axes) and vectors as n values", async () => {
+    const t = context();
+    document.body.append(disturbancesPanel(t.ctx).el);
+    t.store.set({ caps: caps() });
+    t.store.flush();
+    const kind = $<HTMLSelectElement>('#dist-kind');
+    kind.value = 'wave';
+    kind.dispatchEvent(new Event('change'));
+    const boxes = $$<HTMLInputElement>('[data-testid^="dist-f-axes-"]');
+    expect(boxes.map((b) => [b.value, b.checked])).toEqual([['X', true], ['Y', true], ['Z', true], ['K', false], ['M', false], ['N', false]]);
+    expect($('#dist-fields').textContent).toContain('pick 1 to 6');
+    boxes[1].click();
+    boxes[4].click();
+    $('#dist-add').click();
+    await settle();
+    expect(t.calls[0].body).toMatchObject({ kind: 'wave', axes: ['X', 'Z', 'M'] });
+    kind.value = 'current';
+    kind.dispatchEvent(new Event('change'));
+    expect($('#dist-fields').textContent).toContain('3 × -5 … 5 m/s');
+  });
+
   it('asks before a large one and sends nothing when cancelled', async () => {
     const t = context();
     document.body.append(disturbancesPanel(t.ctx).el);

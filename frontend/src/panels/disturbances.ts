@@ -2,7 +2,7 @@
 // GET /api/capabilities, and the keyed list of active and pending disturbances.
 
 import type { DisturbanceBody } from '../api';
-import { isNumeric, kindOf, rangeText, type CapField } from '../capabilities';
+import { isList, isNumeric, kindOf, rangeText, type CapField } from '../capabilities';
 import { confirmAction } from '../dialog';
 import { bodyFromForm, describeBody, formFields, isLarge, PRESETS, presetProblems } from '../disturbances';
 import { errorSlot, h, setText } from '../dom';
@@ -14,8 +14,25 @@ export interface DisturbancesPanel {
   add(body: DisturbanceBody, label: string, slot: HTMLElement): Promise<void>;
 }
 
-function input(f: CapField, value: string): HTMLInputElement | HTMLSelectElement {
+/** One input per field: a choice, a set of choices (a list of options), or text. */
+function input(f: CapField, value: string): HTMLElement {
   const id = `dist-f-${f.name}`;
+  if (f.options && isList(f)) {
+    // a list of options (a wave's axes): one checkbox each, kept in a hidden input the form reads
+    const hidden = h('input', { type: 'hidden', name: f.name, id, 'data-testid': id });
+    hidden.value = value;
+    const picked = new Set(value.split(/[\s,;]+/).filter(Boolean));
+    const group = h('span', { class: 'check-group', role: 'group', 'aria-label': f.name }, hidden);
+    for (const o of f.options) {
+      const box = h('input', { type: 'checkbox', value: o, 'data-testid': `${id}-${o}` });
+      box.checked = picked.has(o);
+      box.addEventListener('change', () => {
+        hidden.value = [...group.querySelectorAll<HTMLInputElement>('input[type=checkbox]:checked')].map((b) => b.value).join(', ');
+      });
+      group.append(h('label', { class: 'check' }, box, o));
+    }
+    return group;
+  }
   const opts = f.type === 'boolean' ? ['false', 'true'] : f.options && f.type === 'enum' ? f.options : null;
   if (opts) {
     const sel = h('select', { name: f.name, id, 'data-testid': id });
@@ -26,10 +43,20 @@ function input(f: CapField, value: string): HTMLInputElement | HTMLSelectElement
   }
   const el = h('input', {
     type: 'text', name: f.name, id, 'data-testid': id, spellcheck: 'false',
-    inputmode: isNumeric(f) ? 'decimal' : undefined, placeholder: f.required ? 'required' : 'default',
+    inputmode: isNumeric(f) && !isList(f) ? 'decimal' : undefined, placeholder: f.required ? 'required' : 'default',
   }); // prettier-ignore
   el.value = value;
   return el;
+}
+
+/** "-500 … 500 N", "3 × -5 … 5 m/s", "1 to 6 of" */
+export function fieldHint(f: CapField): string {
+  const r = rangeText(f);
+  if (!f.length) return r;
+  const [lo, hi] = f.length;
+  const n = lo === hi ? `${lo}` : `${lo} to ${hi}`;
+  if (f.options) return `pick ${n}`;
+  return r ? `${n} × ${r}` : `${n} values`;
 }
 
 export function disturbancesPanel(ctx: PanelContext): DisturbancesPanel {
@@ -89,9 +116,9 @@ export function disturbancesPanel(ctx: PanelContext): DisturbancesPanel {
     for (const { field: f, value } of formFields(k)) {
       const inp = input(f, value);
       if (f.description) inp.title = f.description;
-      const unit = rangeText(f);
+      const unit = fieldHint(f);
       fieldsBox.append(
-        h('label', { class: 'field', for: inp.id }, h('span', {}, f.name), inp, unit ? h('span', { class: 'unit' }, unit) : ''),
+        h('label', { class: 'field', for: `dist-f-${f.name}` }, h('span', {}, f.name), inp, unit ? h('span', { class: 'unit' }, unit) : ''),
       );
     }
   };
