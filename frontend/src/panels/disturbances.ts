@@ -14,6 +14,12 @@ export interface DisturbancesPanel {
   add(body: DisturbanceBody, label: string, slot: HTMLElement): Promise<void>;
 }
 
+/** Display names for field names (presentation only; the field's description is its tooltip). */
+const LABELS: Record<string, string> = {
+  expression: 'k(t)', omega_e: 'ω_e', drift_std: 'drift std', drift_time_constant: 'drift τ', mu: 'μ', sigma: 'σ',
+}; // prettier-ignore
+export const fieldLabel = (name: string): string => LABELS[name] ?? name.replace(/_/g, ' ');
+
 /** One input per field: a choice, a set of choices (a list of options), or text. */
 function input(f: CapField, value: string): HTMLElement {
   const id = `dist-f-${f.name}`;
@@ -43,7 +49,7 @@ function input(f: CapField, value: string): HTMLElement {
   }
   const el = h('input', {
     type: 'text', name: f.name, id, 'data-testid': id, spellcheck: 'false',
-    inputmode: isNumeric(f) && !isList(f) ? 'decimal' : undefined, placeholder: f.required ? 'required' : 'default',
+    inputmode: isNumeric(f) && !isList(f) ? 'decimal' : undefined, placeholder: f.required ? 'required' : f.default === null ? 'none' : 'default',
   }); // prettier-ignore
   el.value = value;
   return el;
@@ -118,7 +124,7 @@ export function disturbancesPanel(ctx: PanelContext): DisturbancesPanel {
       if (f.description) inp.title = f.description;
       const unit = fieldHint(f);
       fieldsBox.append(
-        h('label', { class: 'field', for: `dist-f-${f.name}` }, h('span', {}, f.name), inp, unit ? h('span', { class: 'unit' }, unit) : ''),
+        h('label', { class: 'field', for: `dist-f-${f.name}` }, h('span', {}, fieldLabel(f.name)), inp, unit ? h('span', { class: 'unit' }, unit) : ''),
       );
     }
   };
