@@ -1078,13 +1078,22 @@ export interface components {
             m1?: number | null;
             /** M2 */
             m2?: number | null;
-            /** Pid Omega */
+            /**
+             * Pid Omega
+             * @description PID pole-placement bandwidth, rad/s (default: k1, the SMC bandwidth)
+             */
             pid_omega?: number | null;
             /** Prefilter Omega */
             prefilter_omega?: number | null;
-            /** Ramp Rate */
+            /**
+             * Ramp Rate
+             * @description reference rate limit, m/s or deg/s
+             */
             ramp_rate?: number | null;
-            /** Tau Max */
+            /**
+             * Tau Max
+             * @description channel actuator share, N or N m
+             */
             tau_max?: number | null;
         };
         /** GainsSet */
