@@ -147,7 +147,7 @@ export function describeBody(b: DisturbanceBody): string {
     case 'pulse':
       return `pulse ${b.magnitude} on ${b.axis ?? '?'} for ${b.duration} s`;
     case 'wave':
-      return `waves on ${(b.axes ?? ['X', 'Y', 'Z']).join('')}`;
+      return b.axes ? `waves on ${b.axes.join('')}` : 'waves';
     case 'current':
       return `current [${(b.mean ?? [0, 0, 0]).join(', ')}] m/s`;
     case 'water_jet':

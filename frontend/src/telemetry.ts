@@ -9,7 +9,6 @@ export const SCHEMA = 'uvms-telemetry/1';
 export const BINARY_MAGIC = 'UVT1';
 export const BINARY_HEADER_BYTES = 28;
 
-export type Mode = 'pid' | 'asmc' | 'ndo-asmc';
 export interface Modes {
   depth: string;
   heading: string;
@@ -158,12 +157,8 @@ export class TelemetryDecoder {
       const values = this.slot(p);
       for (let i = 0; i < nChannels; i++, off += 8) values[i] = dv.getFloat64(off, true);
       const label = this.plantLabels[p] ?? `plant ${p + 1}`;
-      // In compare mode each plant runs one controller on both channels (its label).
-      const modes =
-        this.plantModes[label] ??
-        (nPlants > 1 && (label === 'pid' || label === 'asmc' || label === 'ndo-asmc')
-          ? { depth: label, heading: label }
-          : this.modes);
+      // The state's per-plant modes; in compare mode each plant is named for the controller it runs on both channels.
+      const modes = this.plantModes[label] ?? (nPlants > 1 ? { depth: label, heading: label } : this.modes);
       plants.push({ label, modes, values });
     }
     return {
