@@ -14,7 +14,7 @@ FE_DIST  := $(FE)/dist/index.html
 FE_SRC   := $(shell find $(FE)/src $(FE)/index.html $(FE)/vite.config.ts $(FE)/tsconfig.json -type f 2>/dev/null)
 CHROMIUM ?= /usr/bin/chromium
 
-.PHONY: run test test-python test-frontend lint paper bench chromium clean
+.PHONY: run test test-python test-frontend lint paper bench chromium clean api-types
 
 $(BIN)/python:
 	@command -v $(PYTHON) >/dev/null 2>&1 || { echo "need $(PYTHON) on PATH (make PYTHON=...)"; exit 1; }
@@ -55,6 +55,16 @@ chromium:
 	    apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq chromium >/dev/null; \
 	  else echo "browser tests need Debian's chromium at $(CHROMIUM): sudo apt-get install chromium"; exit 1; fi; \
 	fi
+
+## api-types: after an API change, rewrite docs/openapi.json, the dashboard's generated types and
+## the capabilities its unit tests use
+api-types: $(STAMP) $(FE_STAMP)
+	$(BIN)/uvms openapi
+	cd $(FE) && $(NPM) run gen:api
+	$(BIN)/python -W ignore -c "import json; from fastapi.testclient import TestClient; \
+	  from backend.app import create_app; from backend.settings import Settings; \
+	  print(json.dumps(TestClient(create_app(Settings(viewer_port=0))).get('/api/capabilities').json(), indent=1))" \
+	  > $(FE)/tests/capabilities.fixture.json
 
 lint: $(STAMP)
 	$(BIN)/ruff check .

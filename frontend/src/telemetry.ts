@@ -3,11 +3,12 @@
 // channel order. Both decode into the same `Frame` shape, whose per-plant values are
 // Float64Arrays in the hello's channel order (missing channels are NaN).
 
+import type { components } from './api/schema';
+
 export const SCHEMA = 'uvms-telemetry/1';
 export const BINARY_MAGIC = 'UVT1';
 export const BINARY_HEADER_BYTES = 28;
 
-export type Mode = 'pid' | 'asmc' | 'ndo-asmc';
 export interface Modes {
   depth: string;
   heading: string;
@@ -21,24 +22,11 @@ export interface Hello {
   encoding: 'json' | 'binary';
 }
 
-export interface Health {
-  tick_p50_us?: number;
-  tick_p99_us?: number;
-  overruns?: number;
-  late_ticks?: number;
-  resyncs?: number;
-  real_time_factor?: number;
-  clients?: number;
-  dropped_frames?: number;
-}
+/** The real-time loop's health, as in GET /healthz's and every JSON frame (generated type). */
+export type Health = Partial<components['schemas']['Health']>;
 
-export interface DisturbanceInfo {
-  id: string;
-  kind: string;
-  remaining_s: number | null;
-  active: boolean;
-  [k: string]: unknown;
-}
+/** A disturbance as frames and the state list it (generated type). */
+export type DisturbanceInfo = components['schemas']['DisturbanceSummary'];
 
 export interface PlantFrame {
   label: string;
@@ -59,26 +47,8 @@ export interface Frame {
   disturbances: DisturbanceInfo[] | undefined;
 }
 
-/** Body of GET /api/state, also sent as `{"type": "state", ...}` on binary sockets. */
-export interface SessionState {
-  scenario: string;
-  running: boolean;
-  sim_time: number;
-  time_scale: number | null;
-  compare: boolean;
-  plants: string[];
-  modes: Modes;
-  setpoints: { depth: number; heading_deg: number; surge: number };
-  disturbances: DisturbanceInfo[];
-  arm?: { target_deg?: number[] };
-  telemetry_hz?: number;
-  physics_hz?: number;
-  control_hz?: number;
-  viewer_url?: string | null;
-  /** per-plant modes by label (sent by the backend, not in docs/api.md) */
-  plant_modes?: Record<string, Modes>;
-  [k: string]: unknown;
-}
+/** Body of GET /api/state, also sent as `{"type": "state", ...}` on the socket (generated type). */
+export type SessionState = components['schemas']['State'];
 
 export class DecodeError extends Error {}
 
@@ -118,9 +88,10 @@ export class TelemetryDecoder {
   }
 
   /** Remember labels and modes for binary frames (from a `state` message or GET /api/state). */
-  setState(state: Pick<SessionState, 'plants' | 'modes' | 'plant_modes'>): void {
+  setState(state: Partial<Pick<SessionState, 'plants' | 'modes' | 'plant_modes'>>): void {
     if (Array.isArray(state.plants)) this.plantLabels = state.plants.map(String);
-    if (state.plant_modes && typeof state.plant_modes === 'object') this.plantModes = { ...state.plant_modes };
+    if (state.plant_modes && typeof state.plant_modes === 'object')
+      this.plantModes = Object.fromEntries(Object.entries(state.plant_modes).map(([k, m]) => [k, { depth: String(m.depth), heading: String(m.heading) }]));
     if (state.modes) this.modes = { depth: String(state.modes.depth), heading: String(state.modes.heading) };
   }
 
@@ -186,12 +157,8 @@ export class TelemetryDecoder {
       const values = this.slot(p);
       for (let i = 0; i < nChannels; i++, off += 8) values[i] = dv.getFloat64(off, true);
       const label = this.plantLabels[p] ?? `plant ${p + 1}`;
-      // In compare mode each plant runs one controller on both channels (its label).
-      const modes =
-        this.plantModes[label] ??
-        (nPlants > 1 && (label === 'pid' || label === 'asmc' || label === 'ndo-asmc')
-          ? { depth: label, heading: label }
-          : this.modes);
+      // The state's per-plant modes; in compare mode each plant is named for the controller it runs on both channels.
+      const modes = this.plantModes[label] ?? (nPlants > 1 ? { depth: label, heading: label } : this.modes);
       plants.push({ label, modes, values });
     }
     return {
