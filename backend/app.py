@@ -37,6 +37,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     async def lifespan(app: FastAPI):
         engine: Engine = app.state.engine
         engine.attach_loop(asyncio.get_running_loop())
+        _start_recording(app, settings, engine)
         engine.start()
         app.state.viewer = _start_viewer(settings, engine)
         try:
@@ -47,6 +48,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
                     app.state.viewer.stop()
             engine.stop()
             engine.attach_loop(None)
+            _stop_recording(app)
 
     app = FastAPI(
         title="uvms-console",
@@ -60,6 +62,8 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     app.state.settings = settings
     app.state.engine = Engine(settings.scenario, settings.telemetry_hz, settings.start_paused)
     app.state.viewer = None
+    app.state.recording = None  # backend.recording.service.RecordingService, from startup
+    app.state.foxglove = None
     errors.install(app, set(KINDS))
     for router in ROUTERS:
         app.include_router(router)
@@ -97,6 +101,36 @@ def _api_fallback(app: FastAPI) -> None:  # after the routers: it matches every 
         if allowed:
             raise HTTPException(405, headers={"Allow": ", ".join(allowed)})
         raise HTTPException(404)
+
+
+def _start_recording(app: FastAPI, settings: Settings, engine: Engine) -> None:
+    """The recorder (on unless `settings.record` is off; a session left by a killed server is
+    recovered here, marked cut short) and the Foxglove live server (when its port is set),
+    both fed from the engine: every control tick's rows and every logged command."""
+    from backend.recording.service import RecordingService
+
+    rec = RecordingService(settings.recordings_dir)
+    app.state.recording = rec
+    engine.sinks.append(rec)
+    engine.events.listeners.append(rec.on_command)
+    if settings.foxglove_port:
+        from backend.recording.live import FoxgloveLive
+
+        live = FoxgloveLive(settings.host, settings.foxglove_port)
+        app.state.foxglove = live
+        engine.sinks.append(live)
+        engine.events.listeners.append(live.on_command)
+    if settings.record:
+        rec.start()
+    engine.set_recording(rec.enabled or app.state.foxglove is not None)
+
+
+def _stop_recording(app: FastAPI) -> None:
+    if app.state.recording is not None:
+        app.state.recording.close()
+    if app.state.foxglove is not None:
+        with suppress(Exception):
+            app.state.foxglove.stop()
 
 
 def _start_viewer(settings: Settings, engine: Engine) -> Any:

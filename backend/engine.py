@@ -49,8 +49,12 @@ from backend.messages import (
     Command,
     Failed,
     Ready,
+    Record,
+    Recorded,
     Reply,
     Report,
+    SegmentStart,
+    SessionEvent,
     Stall,
     Status,
     Stop,
@@ -190,6 +194,10 @@ class Engine:
             "overruns": 0, "late_ticks": 0, "resyncs": 0, "late_frames": 0, "ipc_dropped": 0
         }  # fmt: skip
         self._cpu = CpuMeter()
+        # every control tick's rows, segment starts and session events go to these (the
+        # recorder, the Foxglove live server): objects with on_segment, on_rows, on_event
+        self.sinks: list[Any] = []
+        self._record = False
 
     # lifecycle ---------------------------------------------------------------------------
     @property
@@ -214,7 +222,7 @@ class Engine:
             target=physics.child_main,
             args=(
                 child_conn, out_w, self.scenario, self.telemetry_hz, self.start_paused,
-                bool(self.subscribers),
+                bool(self.subscribers), self._record,
             ),
             name="uvms-physics",
             daemon=True,
@@ -348,6 +356,28 @@ class Engine:
         """Hold the physics loop for `seconds` (tests: catch-up and the late-tick count)."""
         self._send(Stall(seconds))
 
+    def set_recording(self, on: bool) -> None:
+        """Ask the physics process for every control tick's rows (for `sinks`), or stop
+        (before `start`: from sim time 0)."""
+        self._record = bool(on)
+        if self._conn is not None:
+            self._send(Record(self._record))
+
+    def _dispatch(self, items: list[Any]) -> None:
+        """Recorded items to every sink, in order; a failing sink is logged, never fatal."""
+        for sink in list(self.sinks):
+            try:
+                for item in items:
+                    if isinstance(item, SegmentStart):
+                        sink.on_segment(item.scenario, item.labels, item.compare, item.reason,
+                                        item.meta)  # fmt: skip
+                    elif isinstance(item, SessionEvent):
+                        sink.on_event(item.kind, item.sim_time, item.summary, item.data)
+                    else:
+                        sink.on_rows(item)
+            except Exception:
+                log.exception("recording sink %s failed", type(sink).__name__)
+
     def _send(self, msg: Any) -> None:
         with self._lock, contextlib.suppress(OSError, ValueError, AttributeError):
             self._conn.send(msg)
@@ -412,6 +442,9 @@ class Engine:
                 msg = physics.read_message(fd)
             except (EOFError, OSError, ValueError):
                 return
+            if isinstance(msg, Recorded):
+                self._dispatch(msg.items)
+                continue
             if isinstance(msg, Frame):
                 loop = self._loop
                 if loop is None:

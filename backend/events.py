@@ -4,10 +4,14 @@ rejections at the HTTP boundary from the asyncio loop) and bounded."""
 
 from __future__ import annotations
 
+import logging
 import threading
 import time
 from collections import deque
+from collections.abc import Callable
 from typing import Any
+
+log = logging.getLogger("uvms.events")
 
 
 class EventLog:
@@ -17,6 +21,7 @@ class EventLog:
         self._lock = threading.Lock()
         self._events: deque[dict[str, Any]] = deque(maxlen=maxlen)
         self._seq = 0
+        self.listeners: list[Callable[[dict[str, Any]], None]] = []  # e.g. the recorder
 
     def record(
         self, command: str, ok: bool, sim_time: float, wall_time: float | None = None, **extra: Any
@@ -25,17 +30,22 @@ class EventLog:
         `status`, `error`, `message` of a rejection."""
         with self._lock:
             self._seq += 1
-            self._events.append(
-                {
-                    "seq": self._seq,
-                    "command": command,
-                    "ok": ok,
-                    "sim_time": sim_time,
-                    "wall_time": time.time() if wall_time is None else wall_time,
-                    **extra,
-                }
-            )
-            return self._seq
+            event = {
+                "seq": self._seq,
+                "command": command,
+                "ok": ok,
+                "sim_time": sim_time,
+                "wall_time": time.time() if wall_time is None else wall_time,
+                **extra,
+            }
+            self._events.append(event)
+            seq = self._seq
+        for listener in list(self.listeners):
+            try:
+                listener(event)
+            except Exception:  # a listener never loses the event for the log
+                log.exception("event listener failed")
+        return seq
 
     def since(self, seq: int = 0) -> list[dict[str, Any]]:
         with self._lock:

@@ -5,13 +5,16 @@ position in a tuple.
 Command pipe (duplex):
 
 * parent → child: `Command` (a name from `backend.commands.COMMANDS` and its validated
-  arguments), `Subscribe` (whether anyone wants telemetry frames), `Stall` (tests: hold the
-  loop), `Stop`.
+  arguments), `Subscribe` (whether anyone wants telemetry frames), `Record` (whether anyone
+  wants every control tick's rows: the recorder, the Foxglove live server), `Stall` (tests:
+  hold the loop), `Stop`.
 * child → parent: first `Ready` or `Failed`, then one `Reply` per `Command`.
 
 Output pipe (child → parent, non-blocking): `telemetry.Frame` (the very type the parent fans
-out to the websocket clients) and `Report` (every ~25 ms: status, 3D-view snapshot, health,
-tick durations for the Prometheus histogram).
+out to the websocket clients), `Report` (every ~25 ms: status, 3D-view snapshot, health,
+tick durations for the Prometheus histogram) and, while recording, `Recorded` (with each
+report: the rows of every control tick since the last one, segment starts and disturbance
+windows opening or closing, in order).
 """
 
 from __future__ import annotations
@@ -49,6 +52,13 @@ class Command:
 @dataclass(frozen=True, slots=True)
 class Subscribe:
     """Build telemetry frames (someone is subscribed) or not."""
+
+    on: bool
+
+
+@dataclass(frozen=True, slots=True)
+class Record:
+    """Keep every control tick's rows of every plant for the parent (`Recorded`), or not."""
 
     on: bool
 
@@ -123,3 +133,35 @@ class Report:
     tick_durations: list[float] = field(default_factory=list)
     frame_intervals: list[float] = field(default_factory=list)
     ipc_dropped: int = 0
+
+
+@dataclass(frozen=True, slots=True)
+class SegmentStart:
+    """Sim time restarted (reset, scenario load, compare on/off) or recording started:
+    `reason` one of start, reset, load_scenario, compare; `meta` from
+    `backend.recording.meta.segment_meta`."""
+
+    reason: str
+    scenario: str
+    labels: tuple[str, ...]
+    compare: bool
+    meta: dict[str, Any]
+
+
+@dataclass(frozen=True, slots=True)
+class SessionEvent:
+    """Something the session did by itself (a scheduled disturbance's window opening or
+    closing), for the recording."""
+
+    kind: str
+    sim_time: float
+    summary: str
+    data: dict[str, Any] = field(default_factory=dict)
+
+
+@dataclass(frozen=True, slots=True)
+class Recorded:
+    """What the recording needs since the last one, in order: `SegmentStart`, `SessionEvent`,
+    or one control tick (a list of (label, modes, RECORD_COLUMNS row) per plant)."""
+
+    items: list[Any]

@@ -60,9 +60,12 @@ from backend.messages import (
     Command,
     Failed,
     Ready,
+    Record,
+    Recorded,
     Rejection,
     Reply,
     Report,
+    SessionEvent,
     Stall,
     Status,
     Stop,
@@ -78,6 +81,7 @@ MAX_BEHIND_S = 1.0
 FAST_CHUNK_S = 0.005
 VIEW_PERIOD_S = 0.025  # 40 Hz for the 3D view and the reports
 PARENT_CHECK_S = 0.5
+RECORD_BACKLOG = 60_000  # recorded items kept while the output pipe is full (~10 min at 1x)
 POLL_EVERY = 16  # steps in a batch between two looks at the command pipe
 BATCH_LIMIT_S = 0.02  # a batch yields to the frames and reports after this long (catch-up)
 OUTBOX_LIMIT = 256 * 1024  # bytes waiting for the output pipe before messages are dropped
@@ -145,6 +149,7 @@ class Core:
         telemetry_hz: float = 50.0,
         start_paused: bool = False,
         subscribed: bool = False,
+        record: bool = False,
     ) -> None:
         self.session = Session(scenario, telemetry_hz)
         self.session.running = not start_paused
@@ -159,6 +164,9 @@ class Core:
         self._last_version = -1
         self._last_report = -math.inf
         self._stop = False
+        self._active: set[str] = set()
+        if record:  # from sim time 0
+            self.set_recording(True)
         self._anchor(time.perf_counter())
 
     @property
@@ -313,6 +321,8 @@ class Core:
                     self._reply(conn, msg, self.apply(msg))
                 case Subscribe(on=on):
                     self.subscribed = on
+                case Record(on=on):
+                    self.set_recording(on)
                 case Stall(seconds=seconds):
                     time.sleep(seconds)
                 case Stop():
@@ -346,9 +356,43 @@ class Core:
             wake = min(wake, self._last_frame_wall + frame_period)
         return wake
 
+    def set_recording(self, on: bool) -> None:
+        """Start (a segment start at the current instant) or stop keeping every control
+        tick's rows."""
+        s = self.session
+        if on and not s.record_rows:
+            s.record_rows = True
+            self._active = self._active_disturbances()
+            s.mark_segment("start")
+        elif not on:
+            s.record_rows = False
+            s.recorded.clear()
+
+    def _active_disturbances(self) -> set[str]:
+        return {d["id"] for d in self.session.disturbances() if d["active"]}
+
+    def _ship_recorded(self) -> None:
+        """The recorded items since the last report (kept for the next one if the pipe is
+        full), and the disturbances whose window opened or closed meanwhile."""
+        s = self.session
+        if not s.record_rows or self.out is None:
+            return
+        active = self._active_disturbances()
+        if active != self._active:
+            for id_ in sorted(active ^ self._active):
+                on = id_ in active
+                s.recorded.append(SessionEvent("disturbance", s.t, f"{id_} {'on' if on else 'off'}",
+                                               {"id": id_, "active": on}))  # fmt: skip
+            self._active = active
+        if s.recorded and self.out.put(Recorded(s.recorded)):
+            s.recorded = []
+        elif len(s.recorded) > RECORD_BACKLOG:  # the parent is gone or stuck: keep the newest
+            del s.recorded[: len(s.recorded) - RECORD_BACKLOG]
+
     def _report(self) -> None:
         if self.out is None:
             return
+        self._ship_recorded()
         ticks, intervals = self.stats.take_pending()
         self.out.put(
             Report(
@@ -401,6 +445,7 @@ def child_main(
     telemetry_hz: float,
     start_paused: bool,
     subscribed: bool,
+    record: bool = False,
 ) -> None:
     """The child process's entry point. The parent's death shows as EOF on the command pipe,
     and as a new `os.getppid()` (our parent is the engine's process with "spawn", the fork
@@ -409,7 +454,7 @@ def child_main(
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent stops us (Ctrl-C goes to both)
     logging.basicConfig(level=logging.INFO, format="%(levelname)s %(name)s: %(message)s")
     try:
-        core = Core(scenario, telemetry_hz, start_paused, subscribed)
+        core = Core(scenario, telemetry_hz, start_paused, subscribed, record)
     except CommandError as exc:
         conn.send(Failed(exc.status, exc.error, exc.message))
         return

@@ -36,7 +36,13 @@ def serve(settings: Settings, log_level: str = "info") -> int:
     print(f"  dashboard  {u['dashboard']}")
     print(f"  API docs   {u['api_docs']}")
     print(f"  telemetry  {u['telemetry']}")
-    print(f"  3D view    {u['view_3d'] or 'disabled (viewer port 0)'}", flush=True)
+    print(f"  3D view    {u['view_3d'] or 'disabled (viewer port 0)'}")
+    fox = settings.foxglove_port
+    print(f"  foxglove   {f'ws://{settings.host}:{fox}' if fox else 'off (--foxglove-port N)'}")
+    from backend.recording.store import recordings_dir
+
+    where = settings.recordings_dir or recordings_dir()
+    print(f"  recording  {'on' if settings.record else 'off'}, into {where}", flush=True)
     config = uvicorn.Config(app, host=settings.host, port=settings.port, log_level=log_level)
     uvicorn.Server(config).run()
     return 0
@@ -50,6 +56,17 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--telemetry-hz", type=float, help="telemetry rate (UVMS_TELEMETRY_HZ)")
     p.add_argument("--scenario", help="uvms scenario to load (UVMS_SCENARIO)")
     p.add_argument("--paused", action="store_true", default=None, help="start paused")
+    p.add_argument(
+        "--no-record",
+        dest="record",
+        action="store_false",
+        default=None,
+        help="start with recording off (UVMS_RECORD=0)",
+    )
+    p.add_argument("--recordings-dir", help="where recordings go (UVMS_RECORDINGS_DIR)")
+    p.add_argument("--foxglove-port", type=int,
+                   help="also serve the Foxglove live protocol on this port, 0 = off "
+                        "(UVMS_FOXGLOVE_PORT)")  # fmt: skip
     p.add_argument("--log-level", default="info", help="uvicorn log level")
 
 
@@ -62,6 +79,9 @@ def settings_from_args(args: argparse.Namespace) -> Settings:
         telemetry_hz=args.telemetry_hz,
         scenario=args.scenario,
         start_paused=args.paused,
+        record=args.record,
+        recordings_dir=args.recordings_dir,
+        foxglove_port=args.foxglove_port,
     )
 
 

@@ -55,19 +55,26 @@ class Session:
         self.running = True
         self.time_scale: float | None = 1.0
         self.version = 0  # bumped whenever the state summary changes
-        self._load(scenario_name)
+        # recording (backend.physics.Core switches it): every control tick's rows, and a
+        # segment start whenever sim time restarts, in order, until the Core takes them
+        self.record_rows = False
+        self.recorded: list[Any] = []
+        self._load(scenario_name, "start")
 
     # construction ------------------------------------------------------------------------
-    def _load(self, name: str) -> None:
+    def _load(self, name: str, reason: str = "load_scenario") -> None:
         if name not in uvms_scenarios():
             raise CommandError(404, "not_found", f"name: unknown uvms scenario {name!r}")
         self.scenario_name = name
         self.scenario: UVMSScenario = load_scenario(name)  # type: ignore[assignment]
         self._single_modes = self.scenario.control.depth_mode, self.scenario.control.heading_mode
-        self._build([])
+        self._build([], reason)
 
-    def _build(self, replay: list[tuple[Callable[[Session, Any], None], Any]]) -> None:
-        """New plant(s) at t = 0, then the operator commands in `replay` applied to each."""
+    def _build(
+        self, replay: list[tuple[Callable[[Session, Any], None], Any]], reason: str = "reset"
+    ) -> None:
+        """New plant(s) at t = 0, then the operator commands in `replay` applied to each; a new
+        recording segment (`reason`: start, reset, load_scenario, compare)."""
         sc = self.scenario
         if self.compare:
             self.plants = [(m, UVMSSimulation(sc, m, m)) for m in MODES]
@@ -78,6 +85,20 @@ class Session:
         for apply, arg in replay:
             apply(self, arg)
         self.version += 1
+        self._record_every = self.sim.control_every
+        if self.record_rows:
+            self.mark_segment(reason)
+
+    def mark_segment(self, reason: str) -> None:
+        """A segment start in the recording, then the rows of this instant."""
+        from backend.messages import SegmentStart
+        from backend.recording.meta import segment_meta
+
+        labels = tuple(label for label, _ in self.plants)
+        self.recorded.append(
+            SegmentStart(reason, self.scenario_name, labels, self.compare, segment_meta(self))
+        )
+        self.recorded.append(self.rows())
 
     @property
     def sim(self) -> UVMSSimulation:
@@ -95,6 +116,8 @@ class Session:
     def step(self) -> None:
         for _, sim in self.plants:
             sim.step()
+        if self.record_rows and self.sim.k % self._record_every == 0:
+            self.recorded.append(self.rows())  # the control rate: ~0.15 ms a plant
 
     # operator state, for restarts ---------------------------------------------------------
     def _operator_state(self) -> list[tuple[Callable[[Session, Any], None], Any]]:
@@ -151,7 +174,7 @@ class Session:
 
     def reset(self) -> dict:
         self._single_modes = self.scenario.control.depth_mode, self.scenario.control.heading_mode
-        self._build([])
+        self._build([], "reset")
         return {"sim_time": self.t}
 
     def load(self, name: str) -> dict:
@@ -163,7 +186,7 @@ class Session:
         if enabled and not self.compare:
             self._single_modes = self.sim.modes()["depth"], self.sim.modes()["heading"]
         self.compare = enabled
-        self._build(state)
+        self._build(state, "compare")
         return {"compare": enabled, "plants": [label for label, _ in self.plants]}
 
     def set_setpoints(self, depth=None, heading_deg=None, surge=None) -> dict:

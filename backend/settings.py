@@ -17,11 +17,17 @@ _ENV = {
     "viewer_port": "UVMS_VIEWER_PORT",
     "telemetry_hz": "UVMS_TELEMETRY_HZ",
     "scenario": "UVMS_SCENARIO",
+    "record": "UVMS_RECORD",
+    "recordings_dir": "UVMS_RECORDINGS_DIR",
+    "foxglove_port": "UVMS_FOXGLOVE_PORT",
 }
 
 
 class Settings(BaseModel):
-    """Where to listen and what to run. `viewer_port = 0` disables the 3D view."""
+    """Where to listen and what to run. `viewer_port = 0` disables the 3D view; `record`
+    (default on) records every session into `recordings_dir` (default: see
+    `backend.recording.store.recordings_dir`); `foxglove_port` > 0 also serves the Foxglove
+    live protocol there (off by default)."""
 
     model_config = ConfigDict(extra="forbid", allow_inf_nan=False, frozen=True)
 
@@ -32,6 +38,9 @@ class Settings(BaseModel):
     telemetry_hz: Annotated[float, Field(gt=0, le=1000)] = 50.0
     scenario: str = "pool-depth"
     start_paused: bool = False
+    record: bool = True
+    recordings_dir: str | None = None
+    foxglove_port: Port = 0
 
     @classmethod
     def from_env(cls, env: Mapping[str, str] | None = None, **overrides: object) -> Settings:

@@ -3,7 +3,19 @@ console app behind a test client, one per test module (its own physics process).
 
 from __future__ import annotations
 
+import atexit
+import os
+import shutil
+import tempfile
+
 import pytest
+
+# Servers started by the tests record (recording is on by default): into a temporary
+# directory, never the user's data directory.
+if "UVMS_RECORDINGS_DIR" not in os.environ:
+    _REC = tempfile.mkdtemp(prefix="uvms-test-recordings-")
+    os.environ["UVMS_RECORDINGS_DIR"] = _REC
+    atexit.register(shutil.rmtree, _REC, True)
 from fastapi.testclient import TestClient
 
 from backend.app import create_app

@@ -399,10 +399,10 @@ def test_service_switches_recording_marks_and_deletes_in_two_steps(tmp_path):
     from backend.recording.service import RecordingService
 
     svc = RecordingService(tmp_path, flush_s=0.05)
-    svc.on_segment("pool-depth", ["asmc"], False, "start", {"seed": 7})
     with pytest.raises(RecordingError, match="recording: off"):
         svc.marker("too early")
     first = svc.start("dive")["session"]
+    svc.on_segment("pool-depth", ["asmc"], False, "start", {"seed": 7})
     modes = {"depth": "asmc", "heading": "asmc"}
     for k in range(50):
         svc.on_rows([("asmc", modes, [k / 100.0] + [0.0] * (len(SIGNALS) - 1))])

@@ -68,5 +68,12 @@ class FoxgloveLive:
                               "kind": kind, "summary": summary, "data": data or {}}  # fmt: skip
         self.channels.log_event(ev, self._base_ns + round(sim_time * 1e9))
 
+    def on_command(self, event: dict[str, Any]) -> None:
+        """An entry of the engine's event log, as the recorder stores it."""
+        from backend.recording.service import describe
+
+        kind, summary = describe(event)
+        self.on_event(kind, event["sim_time"], summary, event)
+
     def stop(self) -> None:
         self.server.stop()

@@ -56,7 +56,6 @@ class RecordingService:
         self.recorder = Recorder(root, flush_s)
         self.root = self.recorder.root
         self._lock = threading.Lock()
-        self._segment: tuple[str, list[str], bool, dict] | None = None
         self._tokens: dict[str, tuple[str, float]] = {}
         self.sim_time = 0.0
 
@@ -77,14 +76,11 @@ class RecordingService:
         }
 
     def start(self, name: str | None = None) -> dict[str, Any]:
-        """Start a new recorded session (the current segment's metadata carries over)."""
+        """Start a new recorded session; its first segment starts with the next `on_segment`
+        (the physics process sends one when asked for rows)."""
         with self._lock:
-            if self.enabled:
-                return self.status()
-            self.recorder.start_session(name, software_version())
-            if self._segment is not None:
-                scenario, labels, compare, meta = self._segment
-                self.recorder.begin_segment(scenario, labels, compare, "start", meta)
+            if not self.enabled:
+                self.recorder.start_session(name, software_version())
         return self.status()
 
     def stop(self) -> dict[str, Any]:
@@ -99,7 +95,6 @@ class RecordingService:
     def on_segment(
         self, scenario: str, labels: Sequence[str], compare: bool, reason: str, meta: dict
     ) -> None:
-        self._segment = (scenario, list(labels), compare, meta)
         if self.enabled:
             self.recorder.begin_segment(scenario, labels, compare, reason, meta)
 

@@ -6,6 +6,7 @@ from backend.routes import (
     control,
     disturbances,
     health,
+    recording,
     scenarios,
     session,
     telemetry,
@@ -20,4 +21,5 @@ ROUTERS = (
     capabilities.router,
     telemetry.router,
     health.router,
+    recording.router,
 )

@@ -64,7 +64,7 @@ export async function startBackend(extraEnv: Record<string, string> = {}, fixedP
   let out = '';
   const proc = spawn(cmd, args, {
     cwd: REPO,
-    env: { ...process.env, UVMS_HOST: '127.0.0.1', UVMS_PORT: String(port), UVMS_VIEWER_PORT: '0', ...extraEnv },
+    env: { ...process.env, UVMS_HOST: '127.0.0.1', UVMS_PORT: String(port), UVMS_VIEWER_PORT: '0', UVMS_RECORDINGS_DIR: mkdtempSync(join(tmpdir(), 'uvms-e2e-rec-')), ...extraEnv },
     stdio: ['ignore', 'pipe', 'pipe'],
     detached: false,
   });

@@ -1,0 +1,156 @@
+"""Recordings: switch recording, drop markers, list / rename / annotate / delete sessions and
+download their exports (docs/recording.md). The recorder runs in this (the web) process:
+`app.state.recording`, a `backend.recording.service.RecordingService`."""
+
+from __future__ import annotations
+
+import asyncio
+import shutil
+import tempfile
+from pathlib import Path
+from typing import Annotated, Any, Literal
+
+from fastapi import APIRouter, Depends, Query, Request
+from fastapi.responses import FileResponse
+from pydantic import BaseModel, ConfigDict, Field
+from starlette.background import BackgroundTask
+
+from backend.errors import CODES, responses
+from backend.recording.export import FORMATS
+from backend.recording.service import RecordingService
+from backend.recording.store import RecordingError
+from backend.routes.deps import EngineDep
+from backend.session import CommandError
+
+router = APIRouter(prefix="/api", tags=["recordings"], responses=responses())
+Format = Literal["csv", "parquet", "mcap", "mat"]
+assert set(FORMATS) == set(Format.__args__)  # one list of formats
+MEDIA = {"csv": "text/csv", "parquet": "application/vnd.apache.parquet",
+         "mcap": "application/octet-stream", "mat": "application/x-matlab-data"}  # fmt: skip
+
+
+def get_recording(request: Request) -> RecordingService:
+    svc = getattr(request.app.state, "recording", None)
+    if svc is None:
+        raise CommandError(503, "unavailable", "recording: the recorder is not running")
+    return svc
+
+
+RecDep = Annotated[RecordingService, Depends(get_recording)]
+
+
+class _Strict(BaseModel):
+    model_config = ConfigDict(extra="forbid", allow_inf_nan=False, frozen=True)
+
+
+class RecordingBody(_Strict):
+    enabled: bool
+    name: str | None = Field(None, min_length=1, max_length=120)
+
+
+class MarkerBody(_Strict):
+    note: str = Field("", max_length=500)
+
+
+class SessionPatch(_Strict):
+    name: str | None = Field(None, min_length=1, max_length=120)
+    notes: str | None = Field(None, max_length=10_000)
+
+
+def _err(exc: RecordingError) -> CommandError:
+    return CommandError(exc.status, CODES.get(exc.status, "error"), exc.message)
+
+
+async def _call(fn: Any, *args: Any, **kwargs: Any) -> Any:
+    """Store calls off the event loop (SQLite and file work)."""
+    try:
+        return await asyncio.to_thread(fn, *args, **kwargs)
+    except RecordingError as exc:
+        raise _err(exc) from None
+
+
+@router.get("/recording")
+async def get_recording_status(rec: RecDep) -> dict:
+    """Whether the server records, the session and segment being written."""
+    return rec.status()
+
+
+@router.put("/recording", name="recording", responses=responses(400, 422))
+async def put_recording(
+    body: RecordingBody, rec: RecDep, engine: EngineDep, request: Request
+) -> dict:
+    """Switch recording on (a new session) or off (the session is closed)."""
+    out = await _call(rec.start, body.name) if body.enabled else await _call(rec.stop)
+    engine.set_recording(rec.enabled or request.app.state.foxglove is not None)
+    return out
+
+
+@router.post("/recording/markers", name="marker", responses=responses(409, 422))
+async def post_marker(body: MarkerBody, rec: RecDep, engine: EngineDep) -> dict:
+    """Drop a marker with a note at the session's current sim time (409 when not
+    recording)."""
+    try:
+        return rec.marker(body.note, engine.status.sim_time)
+    except RecordingError as exc:
+        raise _err(exc) from None
+
+
+@router.get("/sessions")
+async def list_sessions(
+    rec: RecDep,
+    since: float | None = None,
+    until: float | None = None,
+    scenario: str | None = None,
+    controller: str | None = None,
+) -> dict:
+    """Recorded sessions, newest first (filters: start time in Unix s, scenario, controller),
+    with the disk use of each and of all."""
+    rows = await _call(rec.sessions, since=since, until=until, scenario=scenario,
+                       controller=controller)  # fmt: skip
+    total = await asyncio.to_thread(lambda: rec.store().disk_use())
+    return {"sessions": rows, "bytes": total, "dir": str(rec.root)}
+
+
+@router.get("/sessions/{sid}", responses=responses(404, 409))
+async def get_session(sid: str, rec: RecDep) -> dict:
+    """One session (an id, a unique prefix, or `latest`): segments with their metadata,
+    markers."""
+    return await _call(rec.session, sid)
+
+
+@router.patch("/sessions/{sid}", name="edit_session", responses=responses(400, 404, 422))
+async def patch_session(sid: str, body: SessionPatch, rec: RecDep) -> dict:
+    """Rename a session or set its notes."""
+    return await _call(rec.update, sid, body.name, body.notes)
+
+
+@router.get("/sessions/{sid}/events", responses=responses(404))
+async def get_session_events(sid: str, rec: RecDep, kind: str | None = None) -> dict:
+    return {"events": await _call(rec.events, sid, kind)}
+
+
+@router.delete("/sessions/{sid}", name="delete_session", responses=responses(404, 409))
+async def delete_session(sid: str, rec: RecDep, confirm: str | None = None) -> dict:
+    """Two steps: without `confirm` the answer carries a one-time token (valid 2 min); call
+    again with `?confirm=TOKEN` to delete. 409 while the session is being recorded."""
+    return await _call(rec.delete, sid, confirm)
+
+
+@router.get("/sessions/{sid}/export", responses=responses(404, 409, 422))
+async def export_session(
+    sid: str,
+    rec: RecDep,
+    format: Format,
+    t_from: Annotated[float | None, Query(alias="from")] = None,
+    t_to: Annotated[float | None, Query(alias="to")] = None,
+    segment: Annotated[int | None, Query(ge=0)] = None,
+) -> FileResponse:
+    """Download an export (streamed from a temporary file, removed after sending)."""
+    tmp = Path(tempfile.mkdtemp(prefix="uvms-export-"))
+    try:
+        path = await _call(rec.export_file, sid, format, tmp, t_from, t_to, segment)
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
+    return FileResponse(path, media_type=MEDIA[format], filename=path.name,
+                        background=BackgroundTask(shutil.rmtree, tmp, True))  # fmt: skip
