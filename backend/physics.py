@@ -81,6 +81,7 @@ MAX_BEHIND_S = 1.0
 FAST_CHUNK_S = 0.005
 VIEW_PERIOD_S = 0.025  # 40 Hz for the 3D view and the reports
 PARENT_CHECK_S = 0.5
+RECORD_SHIP_S = 0.1  # recorded rows go to the parent this often (with a report)
 RECORD_BACKLOG = 60_000  # recorded items kept while the output pipe is full (~10 min at 1x)
 POLL_EVERY = 16  # steps in a batch between two looks at the command pipe
 BATCH_LIMIT_S = 0.02  # a batch yields to the frames and reports after this long (catch-up)
@@ -165,6 +166,7 @@ class Core:
         self._last_report = -math.inf
         self._stop = False
         self._active: set[str] = set()
+        self._last_ship = -math.inf
         if record:  # from sim time 0
             self.set_recording(True)
         self._anchor(time.perf_counter())
@@ -392,7 +394,10 @@ class Core:
     def _report(self) -> None:
         if self.out is None:
             return
-        self._ship_recorded()
+        now = time.perf_counter()
+        if now - self._last_ship >= RECORD_SHIP_S:  # fewer, larger messages: less pickling
+            self._last_ship = now
+            self._ship_recorded()
         ticks, intervals = self.stats.take_pending()
         self.out.put(
             Report(

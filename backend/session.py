@@ -10,6 +10,7 @@ and the engine routes every command through its pipe). The event log is the web 
 from __future__ import annotations
 
 import math
+from array import array
 from collections.abc import Callable
 from functools import cache
 from typing import Any
@@ -98,7 +99,12 @@ class Session:
         self.recorded.append(
             SegmentStart(reason, self.scenario_name, labels, self.compare, segment_meta(self))
         )
-        self.recorded.append(self.rows())
+        self.recorded.append(self.packed_rows())
+
+    def packed_rows(self) -> list[tuple[str, dict[str, str], array]]:
+        """`rows()` with each row as an `array('d')`: the rows hold numpy scalars, which
+        pickle ~20 times slower than one buffer of doubles."""
+        return [(label, modes, array("d", row)) for label, modes, row in self.rows()]
 
     @property
     def sim(self) -> UVMSSimulation:
@@ -117,7 +123,7 @@ class Session:
         for _, sim in self.plants:
             sim.step()
         if self.record_rows and self.sim.k % self._record_every == 0:
-            self.recorded.append(self.rows())  # the control rate: ~0.15 ms a plant
+            self.recorded.append(self.packed_rows())  # the control rate: ~0.1 ms a plant
 
     # operator state, for restarts ---------------------------------------------------------
     def _operator_state(self) -> list[tuple[Callable[[Session, Any], None], Any]]:

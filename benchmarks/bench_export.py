@@ -1,11 +1,13 @@
 """Export figures: time and peak memory to export a generated session (default one hour at
 100 Hz, one plant) to each format, and the recorder's CPU cost while recording at 1x.
 
-    .venv/bin/python benchmarks/bench_export.py [--hours 1] [--live-seconds 10] [--dir D]
+    .venv/bin/python benchmarks/bench_export.py [--hours 1] [--live-seconds 10]
+        [--physics-seconds 15] [--dir D]
 
 Each export runs in its own child process; its peak RSS is the child's VmHWM, printed beside
 that of a child that only imports the same modules and opens the store. Goals
-(issue 11): every format under 10 s and 500 MB peak; recording under 3 % of a core at 1x.
+(issue 11): every format under 10 s and 500 MB peak; recording under 3 % of a core at 1x on the
+physics process (measured on `uvms serve` with recording off, then on).
 """
 
 from __future__ import annotations
@@ -88,10 +90,55 @@ def live_cost(seconds: float, root: Path) -> tuple[float, float]:
     return enqueue / len(rows) * 1e6, 100.0 * cpu / wall
 
 
+def physics_cost(seconds: float, work: Path) -> dict[bool, float]:
+    """`uvms serve` at 1x (pool-depth, one plant, no client) with recording off and on: the
+    physics process's CPU (its own `cpu_physics_pct`, sampled each second, averaged)."""
+    import socket
+    import statistics
+
+    from backend.client import Console, ConsoleError
+
+    out = {}
+    for record in (False, True):
+        with socket.socket() as sock:
+            sock.bind(("127.0.0.1", 0))
+            port = sock.getsockname()[1]
+        env = {**os.environ, "PYTHONPATH": str(REPO), "UVMS_PORT": str(port),
+               "UVMS_VIEWER_PORT": "0", "UVMS_RECORD": "1" if record else "0",
+               "UVMS_RECORDINGS_DIR": str(work / "serve-recordings")}  # fmt: skip
+        proc = subprocess.Popen(
+            [sys.executable, "-m", "cli", "serve", "--log-level", "warning"], env=env,
+            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+        )  # fmt: skip
+        try:
+            c = Console(f"http://127.0.0.1:{port}", timeout=10)
+            end = time.monotonic() + 120
+            while True:
+                try:
+                    c.health()
+                    break
+                except ConsoleError:
+                    if time.monotonic() > end or proc.poll() is not None:
+                        raise SystemExit("uvms serve did not start") from None
+                    time.sleep(0.3)
+            time.sleep(2.0)  # past the start
+            samples = []
+            for _ in range(int(seconds)):
+                time.sleep(1.0)
+                samples.append(c.request("GET", "/api/clients")["health"]["cpu_physics_pct"])
+            out[record] = statistics.mean(samples)
+        finally:
+            proc.terminate()
+            proc.wait(20)
+    return out
+
+
 def main() -> int:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
     p.add_argument("--hours", type=float, default=1.0)
     p.add_argument("--live-seconds", type=float, default=10.0)
+    p.add_argument("--physics-seconds", type=float, default=15.0,
+                   help="seconds of `uvms serve` at 1x per case (0 = skip)")  # fmt: skip
     p.add_argument("--dir", help="work directory (default: a temporary one)")
     args = p.parse_args()
     with tempfile.TemporaryDirectory() as tmp:
@@ -114,6 +161,11 @@ def main() -> int:
             print(f"recording at 1x (one plant, 100 Hz, {args.live_seconds:g} s): "
                   f"{us:.1f} us per tick to enqueue, {pct:.2f} % of a core in all "
                   f"(feeder loop + writer thread)")  # fmt: skip
+        if args.physics_seconds > 0:
+            cost = physics_cost(args.physics_seconds, work)
+            print(f"physics process at 1x (pool-depth, one plant): {cost[False]:.2f} % of a core "
+                  f"not recording, {cost[True]:.2f} % recording: recording adds "
+                  f"{cost[True] - cost[False]:.2f} % of a core")  # fmt: skip
     return 0
 
 
