@@ -7,6 +7,7 @@ import json
 import struct
 import time
 
+import numpy as np
 import pytest
 
 from backend.recording.export import Selection, export
@@ -90,3 +91,38 @@ def test_a_busy_port_is_a_clear_error():
             FoxgloveLive(port=live.port)
     finally:
         live.stop()
+
+
+def test_uvms_serve_with_a_foxglove_port_publishes_the_live_session(tmp_path):
+    from test_client import _free_port, start_server, stop_server
+    from websockets.sync.client import connect
+
+    port = _free_port()
+    proc, c, _ = start_server(tmp_path, UVMS_FOXGLOVE_PORT=str(port), UVMS_RECORD="0")
+    try:
+        assert c.recording()["enabled"] is False  # the live server works without recording
+        c.start()
+        with connect(f"ws://127.0.0.1:{port}", subprotocols=["foxglove.sdk.v1"]) as ws:
+            chans: dict[str, int] = {}
+            end = time.monotonic() + 20
+            while "/vehicle/depth" not in chans:
+                assert time.monotonic() < end, f"advertised only {sorted(chans)}"
+                msg = ws.recv(timeout=10)
+                if isinstance(msg, str) and json.loads(msg)["op"] == "advertise":
+                    chans.update({ch["topic"]: ch["id"] for ch in json.loads(msg)["channels"]})
+            sub = [{"id": 1, "channelId": chans["/vehicle/depth"]},
+                   {"id": 2, "channelId": chans["/events"]}]  # fmt: skip
+            ws.send(json.dumps({"op": "subscribe", "subscriptions": sub}))
+            c.set_setpoints(depth=1.5)
+            seen: dict[int, list[dict]] = {1: [], 2: []}
+            while len(seen[1]) < 5 or not seen[2]:
+                assert time.monotonic() < end + 20, f"got {[len(v) for v in seen.values()]}"
+                data = ws.recv(timeout=10)
+                if isinstance(data, bytes) and data[0] == 1:
+                    sub_id = struct.unpack_from("<I", data, 1)[0]
+                    seen[sub_id].append(json.loads(data[13:]))
+        t = [m["t_s"] for m in seen[1]]
+        np.testing.assert_allclose(np.diff(t), 0.01, atol=1e-9)  # every control tick, in order
+        assert any(m["message"].startswith("setpoints") for m in seen[2])
+    finally:
+        stop_server(proc)
