@@ -24,6 +24,7 @@ import time
 import urllib.error
 import urllib.parse
 import urllib.request
+from collections.abc import Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Literal
@@ -298,6 +299,30 @@ class Console:
         """Recorded sessions, newest first; filters: since, until (Unix s), scenario,
         controller."""
         return self.request("GET", "/api/sessions", query=filters)["sessions"]
+
+    def replay(
+        self,
+        session: str = "latest",
+        speed: float = 1.0,
+        rate: float | None = None,
+        t_from: float | None = None,
+        t_to: float | None = None,
+        segment: int | None = None,
+    ) -> Iterator[dict[str, Any]]:
+        """A recorded session's messages (hello, telemetry frames, events, end) as the server
+        paces them at `speed` (0.1-10)."""
+        q = {"speed": speed, "rate": rate, "from": t_from, "to": t_to, "segment": segment}
+        q = {k: v for k, v in q.items() if v is not None}
+        url = f"{self.url}/api/sessions/{urllib.parse.quote(session)}/replay?"
+        try:
+            resp = urllib.request.urlopen(url + urllib.parse.urlencode(q), timeout=self.timeout)
+        except urllib.error.HTTPError:
+            self.request("GET", f"/api/sessions/{urllib.parse.quote(session)}/replay", query=q)
+            raise  # pragma: no cover - the request above raised the server's message
+        with resp:
+            for line in resp:
+                if line.strip():
+                    yield json.loads(line)
 
     def export(
         self,

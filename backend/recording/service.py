@@ -167,6 +167,11 @@ class RecordingService:
             st.delete(sid)
             return {"deleted": True, "session": sid}
 
+    def sync_if_live(self, sid: str) -> None:
+        """Everything queued for `sid` on disk, if it is the session being recorded."""
+        if sid == self.recorder.session_id and self.enabled:
+            self.recorder.sync()
+
     def export_file(
         self,
         sid: str,
@@ -179,6 +184,5 @@ class RecordingService:
         """Export to a file in `out_dir` (the live session: everything queued so far)."""
         with self.store() as st:
             sid = st.resolve(sid)
-            if sid == self.recorder.session_id:
-                self.recorder.sync()
+            self.sync_if_live(sid)
             return export(st, fmt, Selection(sid, segment, t_from, t_to), out_dir)

@@ -1,22 +1,26 @@
-"""Recordings: switch recording, drop markers, list / rename / annotate / delete sessions and
-download their exports (docs/recording.md). The recorder runs in this (the web) process:
-`app.state.recording`, a `backend.recording.service.RecordingService`."""
+"""Recordings: switch recording, drop markers, list / rename / annotate / delete sessions,
+download their exports and replay them (docs/recording.md). The recorder runs in this (the
+web) process: `app.state.recording`, a `backend.recording.service.RecordingService`."""
 
 from __future__ import annotations
 
 import asyncio
+import json
 import shutil
 import tempfile
+from collections.abc import AsyncIterator
 from pathlib import Path
 from typing import Annotated, Any, Literal
 
 from fastapi import APIRouter, Depends, Query, Request
-from fastapi.responses import FileResponse
+from fastapi.responses import FileResponse, StreamingResponse
 from pydantic import BaseModel, ConfigDict, Field
 from starlette.background import BackgroundTask
 
 from backend.errors import CODES, responses
-from backend.recording.export import FORMATS
+from backend.recording.export import FORMATS, Selection
+from backend.recording.replay import RATE_MAX_HZ, SPEED_MAX, SPEED_MIN, frames, paced
+from backend.recording.schema import SIGNALS
 from backend.recording.service import RecordingService
 from backend.recording.store import RecordingError
 from backend.routes.deps import EngineDep
@@ -154,3 +158,38 @@ async def export_session(
         raise
     return FileResponse(path, media_type=MEDIA[format], filename=path.name,
                         background=BackgroundTask(shutil.rmtree, tmp, True))  # fmt: skip
+
+
+@router.get("/sessions/{sid}/replay", responses=responses(404, 409, 422))
+async def replay_session(
+    sid: str,
+    rec: RecDep,
+    speed: Annotated[float, Query(ge=SPEED_MIN, le=SPEED_MAX)] = 1.0,
+    rate: Annotated[float, Query(gt=0, le=RATE_MAX_HZ)] = 50.0,
+    t_from: Annotated[float | None, Query(alias="from")] = None,
+    t_to: Annotated[float | None, Query(alias="to")] = None,
+    segment: Annotated[int | None, Query(ge=0)] = None,
+) -> StreamingResponse:
+    """The recorded frames in order at `speed` (0.1-10), as newline-delimited JSON: a
+    `hello`, then `telemetry` frames (the live frames' shape, plus `segment`) and `event`s where
+    they happened, then `end`. The live session keeps running meanwhile."""
+    store = rec.store()
+    try:
+        sel = Selection(store.resolve(sid), segment, t_from, t_to)
+    except RecordingError as exc:
+        store.close()
+        raise _err(exc) from None
+    await asyncio.to_thread(rec.sync_if_live, sel.session)  # the live session: up to now
+    hello = {"type": "hello", "session": sel.session, "channels": list(SIGNALS),
+             "speed": speed, "rate_hz": rate}  # fmt: skip
+
+    async def lines() -> AsyncIterator[bytes]:
+        try:
+            yield (json.dumps(hello) + "\n").encode()
+            async for msg in paced(frames(store, sel, rate), speed):
+                yield (json.dumps(msg) + "\n").encode()
+            yield b'{"type": "end"}\n'
+        finally:
+            store.close()
+
+    return StreamingResponse(lines(), media_type="application/x-ndjson")

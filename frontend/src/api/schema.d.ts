@@ -424,6 +424,28 @@ export interface paths {
         patch?: never;
         trace?: never;
     };
+    "/api/sessions/{sid}/replay": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        /**
+         * Replay Session
+         * @description The recorded frames in order at `speed` (0.1-10), as newline-delimited JSON: a
+         *     `hello`, then `telemetry` frames (the live frames' shape, plus `segment`) and `event`s where
+         *     they happened, then `end`. The live session keeps running meanwhile.
+         */
+        get: operations["replay_session_api_sessions__sid__replay_get"];
+        put?: never;
+        post?: never;
+        delete?: never;
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
     "/api/setpoints": {
         parameters: {
             query?: never;
@@ -3218,6 +3240,70 @@ export interface operations {
                 format: "csv" | "parquet" | "mcap" | "mat";
                 from?: number | null;
                 segment?: number | null;
+                to?: number | null;
+            };
+            header?: never;
+            path: {
+                sid: string;
+            };
+            cookie?: never;
+        };
+        requestBody?: never;
+        responses: {
+            /** @description Successful Response */
+            200: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": unknown;
+                };
+            };
+            /** @description Not found (an unknown id or path) */
+            404: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorBody"];
+                };
+            };
+            /** @description Conflict with the session's state (e.g. stepping while running) */
+            409: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorBody"];
+                };
+            };
+            /** @description Validation error: the message names the field */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorBody"];
+                };
+            };
+            /** @description Internal error */
+            500: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorBody"];
+                };
+            };
+        };
+    };
+    replay_session_api_sessions__sid__replay_get: {
+        parameters: {
+            query?: {
+                from?: number | null;
+                rate?: number;
+                segment?: number | null;
+                speed?: number;
                 to?: number | null;
             };
             header?: never;
