@@ -73,13 +73,13 @@ async def _call(fn: Any, *args: Any, **kwargs: Any) -> Any:
         raise _err(exc) from None
 
 
-@router.get("/recording")
+@router.get("/recording", responses=responses(503))
 async def get_recording_status(rec: RecDep) -> dict:
     """Whether the server records, the session and segment being written."""
     return rec.status()
 
 
-@router.put("/recording", name="recording", responses=responses(400, 422))
+@router.put("/recording", name="recording", responses=responses(400, 413, 422, 503))
 async def put_recording(
     body: RecordingBody, rec: RecDep, engine: EngineDep, request: Request
 ) -> dict:
@@ -89,7 +89,7 @@ async def put_recording(
     return out
 
 
-@router.post("/recording/markers", name="marker", responses=responses(409, 422))
+@router.post("/recording/markers", name="marker", responses=responses(400, 409, 413, 422, 503))
 async def post_marker(body: MarkerBody, rec: RecDep, engine: EngineDep) -> dict:
     """Drop a marker with a note at the session's current sim time (409 when not
     recording)."""
@@ -99,7 +99,7 @@ async def post_marker(body: MarkerBody, rec: RecDep, engine: EngineDep) -> dict:
         raise _err(exc) from None
 
 
-@router.get("/sessions")
+@router.get("/sessions", responses=responses(422, 503))
 async def list_sessions(
     rec: RecDep,
     since: float | None = None,
@@ -115,32 +115,34 @@ async def list_sessions(
     return {"sessions": rows, "bytes": total, "dir": str(rec.root)}
 
 
-@router.get("/sessions/{sid}", responses=responses(404, 409))
+@router.get("/sessions/{sid}", responses=responses(404, 409, 422, 503))
 async def get_session(sid: str, rec: RecDep) -> dict:
     """One session (an id, a unique prefix, or `latest`): segments with their metadata,
     markers."""
     return await _call(rec.session, sid)
 
 
-@router.patch("/sessions/{sid}", name="edit_session", responses=responses(400, 404, 422))
+@router.patch(
+    "/sessions/{sid}", name="edit_session", responses=responses(400, 404, 409, 413, 422, 503)
+)
 async def patch_session(sid: str, body: SessionPatch, rec: RecDep) -> dict:
     """Rename a session or set its notes."""
     return await _call(rec.update, sid, body.name, body.notes)
 
 
-@router.get("/sessions/{sid}/events", responses=responses(404))
+@router.get("/sessions/{sid}/events", responses=responses(404, 409, 422, 503))
 async def get_session_events(sid: str, rec: RecDep, kind: str | None = None) -> dict:
     return {"events": await _call(rec.events, sid, kind)}
 
 
-@router.delete("/sessions/{sid}", name="delete_session", responses=responses(404, 409))
+@router.delete("/sessions/{sid}", name="delete_session", responses=responses(404, 409, 422, 503))
 async def delete_session(sid: str, rec: RecDep, confirm: str | None = None) -> dict:
     """Two steps: without `confirm` the answer carries a one-time token (valid 2 min); call
     again with `?confirm=TOKEN` to delete. 409 while the session is being recorded."""
     return await _call(rec.delete, sid, confirm)
 
 
-@router.get("/sessions/{sid}/export", responses=responses(404, 409, 422))
+@router.get("/sessions/{sid}/export", responses=responses(404, 409, 422, 503))
 async def export_session(
     sid: str,
     rec: RecDep,
@@ -160,7 +162,7 @@ async def export_session(
                         background=BackgroundTask(shutil.rmtree, tmp, True))  # fmt: skip
 
 
-@router.get("/sessions/{sid}/replay", responses=responses(404, 409, 422))
+@router.get("/sessions/{sid}/replay", responses=responses(404, 409, 422, 503))
 async def replay_session(
     sid: str,
     rec: RecDep,
