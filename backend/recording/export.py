@@ -20,9 +20,9 @@ time = the segment's `base_ns` + `t_s` (monotonic over segments, see the store).
 `depth_mode`, `heading_mode` are 1-based indices into the cell arrays `plant_names` and
 `mode_names`), the structs `markers` and `events` and `metadata`. MAT v5 writes each variable
 whole, so the export makes passes over the chunks, each collecting as many columns as fit in
-`MAT_BUDGET_BYTES` (128 MB: 44 columns of a one-hour single-plant session), and appends them:
+`MAT_BUDGET_BYTES` (64 MB: 23 columns of a one-hour single-plant session), and appends them:
 peak memory is about twice that budget, whatever the session's length, and an hour at 100 Hz
-takes two passes.
+takes four passes.
 """
 
 from __future__ import annotations
@@ -44,8 +44,8 @@ from backend.recording.store import RecordingError, Segment, Store
 
 FORMATS = ("csv", "parquet", "mcap", "mat")
 SUFFIX = {"csv": ".csv", "parquet": ".parquet", "mcap": ".mcap", "mat": ".mat"}
-MAT_BUDGET_BYTES = 128 * 1024 * 1024
-PARQUET_ROW_GROUP = 100_000
+MAT_BUDGET_BYTES = 64 * 1024 * 1024
+PARQUET_ROW_GROUP = 50_000
 BLOCK_ROWS = 16_384
 MCAP_CHUNK_BYTES = 4 * 1024 * 1024  # uncompressed bytes per MCAP chunk
 MCAP_BLOCK_ROWS = 4_096  # its messages are Python objects: smaller blocks, lower peak
