@@ -435,3 +435,16 @@ def test_event_log_entries_become_typed_events():
     assert describe({"command": "setpoints", "ok": False, "message": "depth: too deep"}) == (
         "rejected", "setpoints: depth: too deep")  # fmt: skip
     assert describe({"command": "reset", "ok": True}) == ("command", "reset")
+
+
+def test_a_restart_acknowledged_after_its_segment_start_stays_in_the_segment_it_ended(tmp_path):
+    rec = Recorder(tmp_path)
+    sid = rec.start_session()
+    write_segment(rec, 0.5, nonfinite=False)
+    write_segment(rec, 0.2, reason="reset", nonfinite=False)  # the segment start came first
+    rec.event("command", 0.49, "reset", {"command": "reset", "ok": True})
+    rec.event("command", 0.1, "setpoints", {"command": "setpoints", "ok": True})
+    rec.close()
+    with Store(tmp_path) as st:
+        by = {e["summary"]: e["segment"] for e in st.events(sid) if e["kind"] == "command"}
+    assert by["reset"] == 0 and by["setpoints"] == 1

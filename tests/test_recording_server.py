@@ -51,6 +51,8 @@ def test_a_live_session_is_recorded_with_its_events_markers_and_segments(recorde
     assert seg1["t_s"].iloc[0] == 0.0 and seg1["t_s"].iloc[-1] >= 0.7
     notes = df["marker"].dropna().tolist()
     assert notes == ["before the reset", "after the reset"]
+    seg0_events = " ".join(df[df["segment"] == 0]["event"].dropna())
+    assert "command: reset" in seg0_events  # at the end of the segment it ended
     events = " ".join(df["event"].dropna())
     assert "rejected: setpoints" in events and "controller" in events
     assert set(df[df["segment"] == 0]["depth_mode"]) == {"ndo-asmc", "asmc"}

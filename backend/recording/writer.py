@@ -75,9 +75,27 @@ class _Open:
     file: Any
     writer: pa.ipc.RecordBatchStreamWriter
     compare: bool
+    reason: str = "start"
     t_last: float = -math.inf
     rows: list[tuple[int, int, int, Sequence[float]]] = field(default_factory=list)
     modes_seen: set[str] = field(default_factory=set)
+
+
+RESTARTS = {"reset": "reset", "load_scenario": "load_scenario", "compare": "compare"}
+
+
+def _event_segment(open_: _Open | None, item: tuple, current: int) -> int:
+    """The segment an event belongs to. The acknowledgement of a reset, scenario load or
+    compare toggle comes over the command pipe, the segment start it caused over the output
+    pipe: if the segment start came first, the command (stamped with the old segment's sim
+    time, later than anything the new one has reached) belongs to the segment before."""
+    if open_ is None:
+        return max(current, 0)
+    _, kind, sim_time, _, data, _ = item
+    restart = RESTARTS.get(data.get("command", "")) if kind == "command" else None
+    if restart == open_.reason and open_.idx > 0 and sim_time > open_.t_last + 1e-9:
+        return open_.idx - 1
+    return open_.idx
 
 
 class Recorder:
@@ -199,8 +217,7 @@ class Recorder:
                     if tag == "rows":
                         open_ = self._add_rows(sid, db, open_, item[1], events)
                     elif tag == "event":
-                        seg = open_.idx if open_ is not None else max(self.segment, 0)
-                        events.append((sid, seg, *item[1:]))
+                        events.append((sid, _event_segment(open_, item, self.segment), *item[1:]))
                     elif tag == "segment":
                         if open_ is not None:
                             self._flush(sid, db, open_, events)
@@ -263,7 +280,7 @@ class Recorder:
         )  # fmt: skip
         f = open(self.root / sid / name, "wb")  # noqa: SIM115 - kept open for appends
         writer = pa.ipc.new_stream(f, ARROW_SCHEMA, options=_IPC)
-        return _Open(idx, f, writer, compare)
+        return _Open(idx, f, writer, compare, reason)
 
     def _add_rows(
         self,
