@@ -281,6 +281,25 @@ describe.skipIf(!HAVE_CHROMIUM)('dashboard against a real backend', () => {
     expect(await latest(page, 'joint_target_2_deg')).toBeCloseTo(-30, 3);
   });
 
+  test('key M drops a marker with a note into the recorded session; it is in the CSV export', async () => {
+    const note = `e2e marker ${Date.now()}`;
+    const onDialog = (d: import('playwright-core').Dialog) => void d.accept(note);
+    page.on('dialog', onDialog);
+    try {
+      await page.click('body');
+      await page.keyboard.press('m');
+      await waitFor('the marker in the recording', async () => {
+        const r = await fetch(`${backend.url}/api/sessions/latest`);
+        const body = (await r.json()) as { markers_list?: { summary: string }[] };
+        return body.markers_list?.some((m) => m.summary === note);
+      });
+      const csv = await (await fetch(`${backend.url}/api/sessions/latest/export?format=csv`)).text();
+      expect(csv).toContain(note);
+    } finally {
+      page.off('dialog', onDialog);
+    }
+  });
+
   test('binary telemetry works too', async () => {
     const p2 = await browser.context.newPage();
     try {

@@ -94,7 +94,19 @@ function start(): void {
     nudge: setpoints.nudge,
     setModes: (m) => void controllers.setModes(m),
     toggleCompare: controllers.toggleCompare,
+    marker: () => void dropMarker(),
   }, () => store.state.caps?.controller_modes ?? []); // prettier-ignore
+  // key M: a marker with a note in the recorded session (REST), drawn on every plot
+  const markerSlot = h('div');
+  async function dropMarker(): Promise<void> {
+    const note = window.prompt('Marker note (may be empty)', '');
+    if (note === null) return;
+    const r = await ctx.run(markerSlot, 'marker', () => api.call('post', '/api/recording/markers', { note }));
+    if (!r) return;
+    const t = Number((r as Record<string, unknown>).sim_time);
+    ctx.marker(t, note || 'marker', '#d9a400');
+    alerts.note('info', `marker at ${t.toFixed(2)} s${note ? `: ${note}` : ''}`);
+  }
   Object.defineProperty(window, '__uvms', { value: debugHook(store, live, conn, alerts), writable: false, configurable: false });
 
   // one render per animation frame; link statistics and the frozen-plot label a few times a second

@@ -11,13 +11,16 @@ export interface ShortcutActions {
   /** the same controller on every channel */
   setModes(mode: string): void;
   toggleCompare(): void;
+  /** drop a marker (with a note) in the recorded session */
+  marker(): void;
 }
 
 export type Shortcut =
   | { do: 'toggleRun' }
   | { do: 'nudge'; key: keyof Setpoints; dir: -1 | 1 }
   | { do: 'setModes'; mode: string }
-  | { do: 'toggleCompare' };
+  | { do: 'toggleCompare' }
+  | { do: 'marker' };
 
 const NUDGES: Record<string, [keyof Setpoints, -1 | 1]> = {
   w: ['depth', -1], arrowup: ['depth', -1], s: ['depth', 1], arrowdown: ['depth', 1],
@@ -32,12 +35,13 @@ export function shortcutFor(key: string, modes: readonly string[]): Shortcut | n
   if (k in NUDGES) return { do: 'nudge', key: NUDGES[k][0], dir: NUDGES[k][1] };
   if (/^[1-9]$/.test(key) && Number(key) <= modes.length) return { do: 'setModes', mode: modes[Number(key) - 1] };
   if (k === 'c') return { do: 'toggleCompare' };
+  if (k === 'm') return { do: 'marker' };
   return null;
 }
 
 export function shortcutHint(modes: readonly string[]): string {
   const m = modes.length ? ` · ${modes.map((_, i) => i + 1).join('/')} ${modes.map(modeName).join('/')}` : '';
-  return `keys: W/S or ↑/↓ depth ∓0.1 m · A/D or ←/→ heading ∓5° · Q/E surge ∓0.05 · Space pause${m} · C compare`;
+  return `keys: W/S or ↑/↓ depth ∓0.1 m · A/D or ←/→ heading ∓5° · Q/E surge ∓0.05 · Space pause${m} · C compare · M marker`;
 }
 
 function typing(t: EventTarget | null): boolean {

@@ -7,6 +7,8 @@ const MODES = ['pid', 'asmc', 'ndo-asmc'];
 describe('shortcut table', () => {
   it('maps keys to actions', () => {
     expect(shortcutFor(' ', MODES)).toEqual({ do: 'toggleRun' });
+    expect(shortcutFor('m', MODES)).toEqual({ do: 'marker' });
+    expect(shortcutFor('M', MODES)).toEqual({ do: 'marker' });
     expect(shortcutFor('w', MODES)).toEqual({ do: 'nudge', key: 'depth', dir: -1 });
     expect(shortcutFor('S', MODES)).toEqual({ do: 'nudge', key: 'depth', dir: 1 });
     expect(shortcutFor('ArrowUp', MODES)).toEqual({ do: 'nudge', key: 'depth', dir: -1 });
@@ -34,7 +36,7 @@ describe('installShortcuts', () => {
     document.body.innerHTML = '';
   });
   const setup = () => {
-    const actions = { toggleRun: vi.fn(), nudge: vi.fn(), setModes: vi.fn(), toggleCompare: vi.fn() };
+    const actions = { toggleRun: vi.fn(), nudge: vi.fn(), setModes: vi.fn(), toggleCompare: vi.fn(), marker: vi.fn() };
     off = installShortcuts(document, actions, () => MODES);
     return actions;
   };
@@ -54,6 +56,8 @@ describe('installShortcuts', () => {
     expect(a.setModes).toHaveBeenCalledWith('asmc');
     press('C');
     expect(a.toggleCompare).toHaveBeenCalledTimes(1);
+    press('m');
+    expect(a.marker).toHaveBeenCalledTimes(1);
     expect(press('z').defaultPrevented).toBe(false);
   });
   it('does nothing while typing, with a modifier, or with a dialog open', () => {
