@@ -60,6 +60,8 @@ class Session:
         # segment start whenever sim time restarts, in order, until the Core takes them
         self.record_rows = False
         self.recorded: list[Any] = []
+        self._rows_key: tuple = ()
+        self._rows: list[tuple[str, dict[str, str], list[float]]] = []
         self._load(scenario_name, "start")
 
     # construction ------------------------------------------------------------------------
@@ -366,8 +368,14 @@ class Session:
         }
 
     def rows(self) -> list[tuple[str, dict[str, str], list[float]]]:
-        """(label, modes, record_row) per plant: ~0.3 ms each."""
-        return [(label, sim.modes(), sim.record_row()) for label, sim in self.plants]
+        """(label, modes, record_row) per plant: ~0.1-0.3 ms each. Cached for the step and
+        state version it was built at, so a telemetry frame and the recording at the same
+        control tick build it once."""
+        key = (self.sim.k, self.version, id(self.plants))
+        if self._rows_key != key:
+            self._rows = [(label, sim.modes(), sim.record_row()) for label, sim in self.plants]
+            self._rows_key = key
+        return self._rows
 
     def view(self) -> ViewState:
         return ViewState(self.t, tuple(plant_view(label, sim) for label, sim in self.plants))

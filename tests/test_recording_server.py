@@ -37,7 +37,8 @@ def test_a_live_session_is_recorded_with_its_events_markers_and_segments(recorde
     c.marker("before the reset")
     with pytest.raises(ConsoleError):
         c.set_setpoints(depth=1000.0)  # rejected: recorded as such
-    c.set_controller("depth", "asmc")
+    switched = c.set_controller("depth", "asmc")["applied_at_sim_time"]
+    c.wait_sim_time(switched + 0.1)  # some rows under ASMC before the reset
     c.reset()
     c.wait_sim_time(0.8)
     c.marker("after the reset")
