@@ -10,7 +10,7 @@ t = `--onset`, run as fast as the server can (`--scale`, default as fast as poss
 telemetry, and print, over the disturbance window: the RMS and largest depth error (depth minus
 its shaped reference), and the RMS error of the observer's load estimate k_hat against the true
 load k_true (ASMC has no observer: its k_hat stays 0, so its "estimate error" is the load).
-Markers are dropped at the onset and the end when the server records.
+A marker notes each controller's run in the recorded session (when the server records).
 """
 
 from __future__ import annotations
