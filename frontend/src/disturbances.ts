@@ -1,6 +1,7 @@
 // Disturbance presets (page content: named, ready-made bodies) and the custom form's model,
 // built from the kinds, fields, ranges, units and defaults of GET /api/capabilities.
 import type { DisturbanceBody } from './api';
+import { parseNumber } from './numbers';
 import { checkDisturbance, isList, isNumeric, type CapField, type Capabilities, type DisturbanceKind } from './capabilities';
 
 export const PAPER_K = '5*sin(0.1*t) + 6*cos(0.3*t)';
@@ -114,9 +115,18 @@ export function formFields(kind: DisturbanceKind): FormField[] {
 }
 
 /**
- * Body from the form's raw strings. Empty fields are left out (server defaults). Values are
- * not range-checked here: the server validates and its message is shown.
+ * Body from the form's raw strings. Empty fields are left out (server defaults). A number field
+ * that does not read as a number (parseNumber: "abc", "3,5") throws a FormError naming the field;
+ * ranges are not checked here: the server validates and its message is shown.
  */
+export class FormError extends Error {}
+
+function num(raw: string, field: string): number {
+  const r = parseNumber(raw, field);
+  if (!r.ok) throw new FormError(r.message);
+  return r.value;
+}
+
 export function bodyFromForm(kind: DisturbanceKind, values: Record<string, string>): DisturbanceBody {
   const body: Record<string, unknown> = { kind: kind.kind };
   for (const f of kind.fields) {
@@ -125,8 +135,8 @@ export function bodyFromForm(kind: DisturbanceKind, values: Record<string, strin
     if (raw === '') continue;
     if (isList(f)) {
       const items = raw.split(/[\s,;]+/).filter(Boolean);
-      body[f.name] = f.options ? items.map((x) => x.toUpperCase()) : items.map(Number);
-    } else if (isNumeric(f)) body[f.name] = Number(raw);
+      body[f.name] = f.options ? items.map((x) => x.toUpperCase()) : items.map((x) => num(x, f.name));
+    } else if (isNumeric(f)) body[f.name] = num(raw, f.name);
     else if (f.type === 'boolean') body[f.name] = raw === 'true' || raw === 'on' || raw === '1';
     else body[f.name] = raw;
   }

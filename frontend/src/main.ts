@@ -15,6 +15,7 @@ import { armPanel } from './panels/arm';
 import type { PanelContext } from './panels/context';
 import { controllersPanel } from './panels/controllers';
 import { disturbancesPanel } from './panels/disturbances';
+import { helpOverlay } from './panels/help';
 import { hud } from './panels/hud';
 import { plotsBar } from './panels/plotsbar';
 import { sessionPanel } from './panels/session';
@@ -70,7 +71,8 @@ function start(): void {
   });
   const controllers = controllersPanel(ctx);
   const alertsBox = alertsPanel(alerts);
-  const status = statusBar(store, alertsBox.count);
+  const help = helpOverlay(store);
+  const status = statusBar(store, alertsBox.count, help.toggle);
   const bar = plotsBar(live);
   const app = $('#app');
   app.textContent = '';
@@ -88,13 +90,14 @@ function start(): void {
         plotGrid,
       ),
     ),
+    help.el,
   );
   installShortcuts(document, {
     toggleRun: () => void session.toggleRun(),
     nudge: setpoints.nudge,
     setModes: (m) => void controllers.setModes(m),
     toggleCompare: controllers.toggleCompare,
-  }, () => store.state.caps?.controller_modes ?? []); // prettier-ignore
+  }, () => store.state.caps?.controller_modes ?? [], () => store.state.manualControl, () => help.toggle()); // prettier-ignore
   Object.defineProperty(window, '__uvms', { value: debugHook(store, live, conn, alerts), writable: false, configurable: false });
 
   // one render per animation frame; link statistics and the frozen-plot label a few times a second

@@ -1,5 +1,6 @@
 // Keyboard shortcuts: one table from key to action, ignored while typing in a field, with a
-// modifier held or with a dialog open.
+// modifier held or with a dialog open, and off altogether until the operator switches
+// "keyboard control" on (`enabled`). `?` (the help overlay) is not a control and always works.
 
 import type { Setpoints } from './api';
 import { modeName } from './modes';
@@ -46,9 +47,21 @@ function typing(t: EventTarget | null): boolean {
 }
 
 /** Listen on `doc`; returns the function that stops listening. */
-export function installShortcuts(doc: Document, actions: ShortcutActions, modes: () => readonly string[]): () => void {
+export function installShortcuts(
+  doc: Document,
+  actions: ShortcutActions,
+  modes: () => readonly string[],
+  enabled: () => boolean = () => true,
+  help?: () => void,
+): () => void {
   const onKey = (e: KeyboardEvent) => {
     if (e.ctrlKey || e.metaKey || e.altKey || typing(e.target) || doc.querySelector('.dialog-backdrop')) return;
+    if (e.key === '?' && help) {
+      e.preventDefault();
+      help();
+      return;
+    }
+    if (!enabled()) return;
     const s = shortcutFor(e.key, modes());
     if (!s) return;
     e.preventDefault();

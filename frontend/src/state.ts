@@ -39,6 +39,8 @@ export interface PageState {
   viewerUrl: string | null | undefined;
   /** the plant the big readouts show (index into plants) */
   hudPlant: number;
+  /** keyboard shortcuts and gamepad act only while the operator has switched this on (off on load) */
+  manualControl: boolean;
 }
 
 export type PageStore = Store<PageState>;
@@ -63,6 +65,7 @@ export function initialState(): PageState {
     distStarts: {},
     viewerUrl: undefined,
     hudPlant: 0,
+    manualControl: false,
   };
 }
 

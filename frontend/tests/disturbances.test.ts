@@ -1,6 +1,6 @@
 import { describe, expect, it } from 'vitest';
 import { checkDisturbance, kindOf, parseCapabilities, rangeText } from '../src/capabilities';
-import { bodyFromForm, describeBody, formFields, isLarge, PAPER_K, PRESETS, presetProblems } from '../src/disturbances';
+import { bodyFromForm, FormError, describeBody, formFields, isLarge, PAPER_K, PRESETS, presetProblems } from '../src/disturbances';
 import fixture from './capabilities.fixture.json';
 
 const caps = parseCapabilities(fixture);
@@ -56,6 +56,9 @@ describe('custom form from the capabilities', () => {
     expect(rangeText(kind('step').fields.find((f) => f.name === 't_on')!)).toBe('≥ 0 s');
   });
   it('builds typed bodies and leaves empty fields to the server defaults', () => {
+    expect(() => bodyFromForm(kind('time_function'), { expression: 't', axis: 'M', t_on: 'soon' })).toThrow(FormError);
+    expect(() => bodyFromForm(kind('time_function'), { expression: 't', axis: 'M', t_on: 'soon' })).toThrow('t_on: "soon" is not a number');
+    expect(() => bodyFromForm(kind('time_function'), { expression: 't', axis: 'M', t_on: '2,5' })).toThrow(/comma/);
     expect(bodyFromForm(kind('time_function'), { expression: ' 2*t ', axis: 'M', frame: 'body', id: '', t_on: '0', t_off: '' })).toEqual({
       kind: 'time_function', expression: '2*t', axis: 'M', frame: 'body', t_on: 0,
     }); // prettier-ignore
@@ -67,9 +70,9 @@ describe('custom form from the capabilities', () => {
       kind: 'current', mean: [0.1, 0, 0], start_stationary: true,
     }); // prettier-ignore
   });
-  it('does not second-guess the server on bad numbers (NaN goes out and is rejected there)', () => {
-    const b = bodyFromForm(kind('step'), { axis: 'Z', magnitude: 'lots' }) as unknown as { magnitude: number };
-    expect(Number.isNaN(b.magnitude)).toBe(true);
+  it('refuses a number field that does not read as a number, naming it (NaN used to go out as null: "(got None)")', () => {
+    expect(() => bodyFromForm(kind('step'), { axis: 'Z', magnitude: 'lots' })).toThrow('magnitude: "lots" is not a number');
+    expect(() => bodyFromForm(kind('water_jet'), { direction: '1 x 0', speed: '0.6', duration: '8' })).toThrow('direction: "x" is not a number');
   });
   it('describes bodies', () => {
     expect(describeBody({ kind: 'time_function', expression: PAPER_K, axis: 'Z' })).toBe(`${PAPER_K} on Z`);

@@ -71,6 +71,23 @@ describe('installShortcuts', () => {
     press('w');
     expect(a.nudge).toHaveBeenCalledWith('depth', -1);
   });
+  it('acts only while keyboard control is on; ? opens the help either way', () => {
+    const actions = { toggleRun: vi.fn(), nudge: vi.fn(), setModes: vi.fn(), toggleCompare: vi.fn() };
+    let on = false;
+    const help = vi.fn();
+    off = installShortcuts(document, actions, () => MODES, () => on, help);
+    expect(press('3').defaultPrevented).toBe(false);
+    press(' ');
+    press('w');
+    expect(actions.setModes).not.toHaveBeenCalled();
+    expect(actions.toggleRun).not.toHaveBeenCalled();
+    expect(actions.nudge).not.toHaveBeenCalled();
+    press('?');
+    expect(help).toHaveBeenCalledTimes(1);
+    on = true;
+    press('3');
+    expect(actions.setModes).toHaveBeenCalledWith('ndo-asmc');
+  });
   it('stops listening', () => {
     const a = setup();
     off();

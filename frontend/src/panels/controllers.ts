@@ -2,6 +2,7 @@
 // server's controller modes and channels.
 
 import type { Channel } from '../api';
+import { showError } from '../commands';
 import { confirmAction } from '../dialog';
 import { errorSlot, h, panel } from '../dom';
 import { modeColor, modeName } from '../modes';
@@ -51,7 +52,7 @@ export function controllersPanel(ctx: PanelContext): ControllersPanel {
     const text = want
       ? `Run ${names} side by side? The run restarts at sim time 0 from the scenario’s initial state.`
       : 'Back to one plant? The run restarts at sim time 0.';
-    if (!(await confirmAction(want ? 'Compare mode' : 'Leave compare mode', text, want ? 'Compare' : 'Single plant', false))) return;
+    if (!(await confirmAction(want ? 'Compare mode' : 'Leave compare mode', text, want ? 'Compare' : 'Single plant', false))) return showError(slot, '');
     const ack = await run(slot, 'compare mode', () => api.setCompare(want));
     if (ack) chk.checked = want;
   });

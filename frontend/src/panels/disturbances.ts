@@ -4,8 +4,9 @@
 import type { DisturbanceBody } from '../api';
 import { isList, isNumeric, kindOf, rangeText, type CapField } from '../capabilities';
 import { confirmAction } from '../dialog';
-import { bodyFromForm, describeBody, formFields, isLarge, PRESETS, presetProblems } from '../disturbances';
+import { bodyFromForm, FormError, describeBody, formFields, isLarge, PRESETS, presetProblems } from '../disturbances';
 import { errorSlot, h, setText } from '../dom';
+import { showError } from '../commands';
 import type { PageState } from '../state';
 import type { PanelContext } from './context';
 
@@ -100,7 +101,7 @@ export function disturbancesPanel(ctx: PanelContext): DisturbancesPanel {
 
   const add = async (body: DisturbanceBody, label: string, slot: HTMLElement) => {
     const large = isLarge(body);
-    if (large && !(await confirmAction('Large disturbance', `Inject ${large}? (${describeBody(body)})`, 'Inject'))) return;
+    if (large && !(await confirmAction('Large disturbance', `Inject ${large}? (${describeBody(body)})`, 'Inject'))) return showError(slot, ''); // cancelled: an old error no longer applies
     const ack = await run(slot, `disturbance ${label}`, () => api.addDisturbance(body));
     if (!ack) return;
     const id = ack.result?.id ?? label;
@@ -134,10 +135,18 @@ export function disturbancesPanel(ctx: PanelContext): DisturbancesPanel {
     if (!k) return;
     const values: Record<string, string> = {};
     fieldsBox.querySelectorAll<HTMLInputElement | HTMLSelectElement>('[name]').forEach((i) => (values[i.name] = i.value));
-    void add(bodyFromForm(k, values), k.kind, customSlot);
+    let body;
+    try {
+      body = bodyFromForm(k, values);
+    } catch (e) {
+      if (!(e instanceof FormError)) throw e;
+      showError(customSlot, e.message); // refused here: nothing is sent
+      return;
+    }
+    void add(body, k.kind, customSlot);
   });
   btnClear.addEventListener('click', async () => {
-    if (!(await confirmAction('Remove all disturbances', 'Remove every active and pending disturbance?', 'Remove all'))) return;
+    if (!(await confirmAction('Remove all disturbances', 'Remove every active and pending disturbance?', 'Remove all'))) return showError(listSlot, '');
     await run(listSlot, 'clear disturbances', () => api.clearDisturbances());
   });
 

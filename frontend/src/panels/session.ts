@@ -1,5 +1,6 @@
 // Simulation panel: run/pause, step, reset, time scale, scenario picker.
 
+import { showError } from '../commands';
 import { confirmAction } from '../dialog';
 import { $, errorSlot, h, panel, setText } from '../dom';
 import type { PanelContext } from './context';
@@ -42,7 +43,7 @@ export function sessionPanel(ctx: PanelContext, onRestart: () => void): SessionP
   btnRun.addEventListener('click', () => void toggleRun());
   btnStep.addEventListener('click', () => void run(slot, 'step', () => api.step(100), btnStep));
   btnReset.addEventListener('click', async () => {
-    if (!(await confirmAction('Reset the simulation', 'Back to the scenario’s initial state at sim time 0? The plots restart.', 'Reset'))) return;
+    if (!(await confirmAction('Reset the simulation', 'Back to the scenario’s initial state at sim time 0? The plots restart.', 'Reset'))) return showError(slot, '');
     await run(slot, 'reset', () => api.reset(), btnReset);
     onRestart(); // reset drops the operator's setpoints (docs/api.md)
   });
@@ -53,7 +54,7 @@ export function sessionPanel(ctx: PanelContext, onRestart: () => void): SessionP
   btnLoad.addEventListener('click', async () => {
     const name = selScenario.value;
     if (!name) return;
-    if (!(await confirmAction('Load scenario', `Load “${name}”? This resets the simulation.`, 'Load'))) return;
+    if (!(await confirmAction('Load scenario', `Load “${name}”? This resets the simulation.`, 'Load'))) return showError(slot, '');
     await run(slot, `load ${name}`, () => api.loadScenario(name), btnLoad);
     scenarioShown = '';
     onRestart();

@@ -1,7 +1,12 @@
-// Setpoints panel: depth, heading and surge with steppers; ranges from the server.
+// Setpoints panel: depth, heading and surge with steppers; ranges from the server. A typed value
+// is parsed strictly (numbers.ts) before anything is sent, a jump beyond a threshold asks first,
+// and after a refusal or rejection the field shows the server's value again.
 
 import type { Setpoints } from '../api';
+import { showError } from '../commands';
+import { confirmAction } from '../dialog';
 import { errorSlot, h, panel, setText } from '../dom';
+import { JUMP_THRESHOLDS, jumpSize, needsConfirm, parseNumber } from '../numbers';
 import { shortcutHint } from '../shortcuts';
 import type { PanelContext } from './context';
 
@@ -43,36 +48,63 @@ export function setpointsPanel(ctx: PanelContext): SetpointsPanel {
       if (typeof v === 'number' && String(v) !== f.input.value) f.input.value = String(Math.round(v * 1000) / 1000);
     }
   };
-  const apply = (f: Field) => {
-    const raw = f.input.value.trim();
-    // sent as typed (the server validates and explains); only an empty field is refused here
-    if (raw === '') {
-      slot.textContent = `${f.key}: enter a number`;
-      slot.classList.add('visible');
+  const serverValue = (key: keyof Setpoints): number => {
+    const v = (store.state.session?.setpoints as Record<string, unknown> | undefined)?.[key];
+    return typeof v === 'number' ? v : NaN;
+  };
+  /** Show the server's value again (after a refusal, a rejection or Escape). */
+  const revert = (f: Field) => {
+    f.dirty = false;
+    const v = serverValue(f.key);
+    if (Number.isFinite(v)) f.input.value = String(Math.round(v * 1000) / 1000);
+  };
+  const apply = async (f: Field) => {
+    // refused here when it does not read as a number ("3,5" is not 35); the server checks ranges
+    const p = parseNumber(f.input.value, f.key);
+    if (!p.ok) {
+      showError(slot, p.message);
+      f.input.setAttribute('aria-invalid', 'true');
       return;
     }
-    const v = Number(raw);
-    void run(slot, `setpoint ${f.key}`, async () => {
+    f.input.removeAttribute('aria-invalid');
+    const v = p.value;
+    const from = serverValue(f.key);
+    if (needsConfirm(f.key, from, v)) {
+      const unit = ROWS.find((r) => r[0] === f.key)![2];
+      const ok = await confirmAction(
+        'Large setpoint change',
+        `Change ${f.key} from ${from} to ${v} ${unit}? That is a jump of ${jumpSize(f.key, from, v).toFixed(2)} ${unit} (confirmation above ${JUMP_THRESHOLDS[f.key]} ${unit}).`,
+        'Apply',
+      );
+      if (!ok) {
+        showError(slot, '');
+        revert(f);
+        return;
+      }
+    }
+    const ack = await run(slot, `setpoint ${f.key}`, async () => {
       const r = await api.setSetpoints({ [f.key]: v });
       f.dirty = false;
       const session = store.state.session;
       if (session) store.set({ session: { ...session, setpoints: { ...session.setpoints, [f.key]: v } } });
       return r;
     });
+    if (!ack) revert(f); // rejected: the field shows what the server keeps, the message says why
   };
   const nudge = (key: keyof Setpoints, dir: -1 | 1) => {
     const f = fields.get(key)!;
-    const cur = Number(f.input.value);
-    let v = Math.round(((Number.isFinite(cur) ? cur : 0) + dir * f.step) * 1000) / 1000;
+    const typed = parseNumber(f.input.value);
+    const base = typed.ok ? typed.value : serverValue(key);
+    let v = Math.round(((Number.isFinite(base) ? base : 0) + dir * f.step) * 1000) / 1000;
     const r = store.state.ranges[key];
     if (r) v = Math.min(r[1], Math.max(r[0], v));
     f.input.value = String(v);
-    apply(f);
+    void apply(f);
   };
 
   const rows = ROWS.map(([key, label, unit, step]) => {
     const input = h('input', {
-      type: 'number', id: `sp-${key}`, 'data-testid': `sp-${key}`, step, inputmode: 'decimal', 'aria-label': label,
+      type: 'text', id: `sp-${key}`, autocomplete: 'off', spellcheck: 'false', 'data-testid': `sp-${key}`, step, inputmode: 'decimal', 'aria-label': label,
     }); // prettier-ignore
     const range = h('span', { class: 'range', id: `sp-${key}-range` });
     const f: Field = { key, input, range, step, dirty: false };
@@ -82,15 +114,17 @@ export function setpointsPanel(ctx: PanelContext): SetpointsPanel {
     const set = h('button', { class: 'btn', 'data-testid': `sp-${key}-apply` }, 'Set');
     minus.addEventListener('click', () => nudge(key, -1));
     plus.addEventListener('click', () => nudge(key, +1));
-    set.addEventListener('click', () => apply(f));
+    set.addEventListener('click', () => void apply(f));
     input.addEventListener('input', () => (f.dirty = true));
     input.addEventListener('keydown', (e) => {
       if (e.key === 'Enter') {
         e.preventDefault();
-        apply(f);
+        void apply(f);
       } else if (e.key === 'Escape') {
         f.dirty = false;
         input.blur();
+        showError(slot, '');
+        input.removeAttribute('aria-invalid');
         sync(true);
       }
     });

@@ -29,7 +29,7 @@ export function linkView(s: LinkStats, now: number): { label: string; cls: strin
   return { label, cls, state: s.state === 'open' && !stale ? 'connected' : s.state, stats };
 }
 
-export function statusBar(store: PageStore, alertCount: HTMLElement): StatusBar {
+export function statusBar(store: PageStore, alertCount: HTMLElement, help?: () => void): StatusBar {
   const link = h('span', { class: 'pill', id: 'link-state', 'data-testid': 'link-state' }, 'connecting');
   const linkStats = h('span', { class: 'link-stats', id: 'link-stats' });
   const simTime = h('span', { class: 'stat-value', id: 'sim-time', 'data-testid': 'sim-time' }, '—');
@@ -38,6 +38,13 @@ export function statusBar(store: PageStore, alertCount: HTMLElement): StatusBar 
   const rtf = h('span', { class: 'stat-value', id: 'rtf' }, '—');
   const scenario = h('span', { class: 'stat-value', id: 'scenario-name' }, '—');
   const modes = h('div', { class: 'stat', id: 'status-modes' });
+  const keys = h('button', { class: 'pill keys-toggle', id: 'keyboard-toggle', 'data-testid': 'keyboard-toggle', 'aria-pressed': 'false', title: 'keyboard shortcuts and gamepad act only while this is on' }, 'keyboard control: off');
+  keys.addEventListener('click', () => store.set({ manualControl: !store.state.manualControl }));
+  store.subscribe(['manualControl'], (s) => {
+    setText(keys, `keyboard control: ${s.manualControl ? 'ON' : 'off'}`);
+    keys.classList.toggle('on', s.manualControl);
+    keys.setAttribute('aria-pressed', String(s.manualControl));
+  });
   const compareBadge = h('span', { class: 'pill', id: 'compare-state', 'data-testid': 'compare-state' }, 'single');
   const el = h(
     'header',
@@ -48,7 +55,9 @@ export function statusBar(store: PageStore, alertCount: HTMLElement): StatusBar 
     h('div', { class: 'stat' }, h('label', {}, 'scale'), timeScale, h('label', {}, 'RTF'), rtf),
     modes,
     h('div', { class: 'stat' }, h('label', {}, 'scenario'), scenario),
+    h('div', { class: 'stat' }, keys),
     h('div', { class: 'stat' }, alertCount),
+    help ? h('button', { class: 'btn small', id: 'help-button', 'data-testid': 'help-button', title: 'help (?)', onclick: () => help() }, '?') : null,
   );
 
   store.subscribe(['simTime', 'running'], (s) => {
