@@ -24,6 +24,7 @@ import { statusBar } from './panels/status';
 import { viewerPanel } from './panels/viewer';
 import { plotDefs } from './plots';
 import { installShortcuts } from './shortcuts';
+import { staleAge } from './stale';
 import { createPageStore } from './state';
 import { serverSync } from './sync';
 
@@ -110,6 +111,9 @@ function start(): void {
       lastSlow = now;
       conn.measureRate();
       status.renderLink(conn.stats);
+      const age = staleAge(conn.stats, performance.now());
+      const staleMs = age === null ? null : Math.round(age / 100) * 100;
+      if (staleMs !== store.state.staleMs) store.set({ staleMs });
       bar.tick();
     }
     requestAnimationFrame(frame);

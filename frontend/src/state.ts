@@ -41,6 +41,8 @@ export interface PageState {
   hudPlant: number;
   /** keyboard shortcuts and gamepad act only while the operator has switched this on (off on load) */
   manualControl: boolean;
+  /** age (ms, rounded to 0.1 s) of the newest data while it is stale (stale.ts); null: live */
+  staleMs: number | null;
 }
 
 export type PageStore = Store<PageState>;
@@ -66,6 +68,7 @@ export function initialState(): PageState {
     viewerUrl: undefined,
     hudPlant: 0,
     manualControl: false,
+    staleMs: null,
   };
 }
 

@@ -1,8 +1,11 @@
 // The big readouts: depth, heading, pitch and roll of one plant, with that plant named. In
-// compare mode the operator picks the plant the readouts show, and a line under each readout
-// gives every plant's value.
+// compare mode the operator picks the plant the readouts show, a line under each readout gives
+// every plant's value and the one furthest from its setpoint is named ("worst"). When the data
+// is stale (link lost, no frames) the readouts grey out and say how old they are; a depth below
+// zero reads "surfaced".
 
 import { fmt, h, setText } from '../dom';
+import { ageText, depthText } from '../stale';
 import { modeColor, modeName } from '../modes';
 import { isCompare, shownPlant, value, type PageState, type PageStore } from '../state';
 
@@ -22,6 +25,18 @@ export function plantCaption(s: Readonly<PageState>): string {
   return m.modes.depth === m.modes.heading ? modeName(m.modes.depth) : `depth ${modeName(m.modes.depth)} · heading ${modeName(m.modes.heading)}`;
 }
 
+/** The plant furthest from its setpoint on a channel (heading error wrapped), or -1 without data. */
+export function worstPlant(s: Readonly<PageState>, ch: string, sp: string, wrap = false): number {
+  let worst = -1;
+  let big = -1;
+  for (let i = 0; i < s.plants.length; i++) {
+    let e = Math.abs(value(s, i, ch) - value(s, i, sp));
+    if (wrap) e = Math.min(e % 360, 360 - (e % 360));
+    if (Number.isFinite(e) && e > big) [big, worst] = [e, i];
+  }
+  return worst;
+}
+
 export function hud(store: PageStore): HTMLElement {
   const caption = h('span', { class: 'hud-plant-name', id: 'hud-plant', 'data-testid': 'hud-plant' }, '—');
   const picker = h('div', { class: 'seg hud-picker', role: 'radiogroup', 'aria-label': 'plant shown', id: 'hud-picker' });
@@ -34,7 +49,20 @@ export function hud(store: PageStore): HTMLElement {
     el.append(h('div', { class: 'hud-cell' }, h('div', { class: 'hud-label' }, c.label), v, spEl, extra));
     return { ...c, v, spEl, extra };
   });
-  const wrap = h('div', { class: 'hud-box' }, head, el);
+  const staleEl = h('span', { class: 'hud-stale', id: 'hud-stale', 'data-testid': 'hud-stale' }, '');
+  head.append(staleEl);
+  const wrap = h('div', { class: 'hud-box', id: 'hud-box' }, head, el);
+  store.subscribe(['staleMs'], (s) => {
+    const stale = s.staleMs !== null;
+    wrap.classList.toggle('stale', stale);
+    wrap.dataset.stale = String(stale);
+    setText(staleEl, stale ? `${ageText(s.staleMs!)} · link lost, not live` : '');
+  });
+  const show = (c: (typeof CELLS)[number], v: number): string => {
+    if (c.key !== 'depth') return fmt(v, c.digits);
+    const d = depthText(v, c.digits);
+    return d.surfaced ? `${d.text} (${fmt(v, 2)})` : d.text;
+  };
   let pickerKey = '';
 
   const renderPicker = (s: Readonly<PageState>) => {
@@ -70,8 +98,9 @@ export function hud(store: PageStore): HTMLElement {
     const sp = s.session?.setpoints as Record<string, number> | undefined;
     for (const c of cells) {
       const v = value(s, p, c.ch);
-      setText(c.v, fmt(v, c.digits));
+      setText(c.v, c.key === 'depth' ? depthText(v, c.digits).text : fmt(v, c.digits));
       c.v.dataset.value = String(v);
+      c.v.classList.toggle('surfaced', c.key === 'depth' && v < 0);
       if (c.sp) {
         const spv = value(s, p, c.sp);
         const fallback = c.key === 'depth' ? sp?.depth : sp?.heading_deg;
@@ -79,8 +108,11 @@ export function hud(store: PageStore): HTMLElement {
       } else setText(c.spEl, 'setpoint 0 (passive)');
       if (s.plants.length > 1) {
         let line = '';
-        for (let i = 0; i < s.plants.length; i++) line += `${modeName(s.plants[i].label)} ${fmt(value(s, i, c.ch), c.digits)}   `;
+        for (let i = 0; i < s.plants.length; i++) line += `${modeName(s.plants[i].label)} ${show(c, value(s, i, c.ch))}   `;
+        const w = c.sp ? worstPlant(s, c.ch, c.sp, c.key === 'heading') : -1;
+        if (w >= 0) line += `· worst ${modeName(s.plants[w].label)}`;
         setText(c.extra, line.trim());
+        c.extra.dataset.worst = w >= 0 ? s.plants[w].label : '';
       } else setText(c.extra, '');
     }
   });

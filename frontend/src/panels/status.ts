@@ -60,11 +60,15 @@ export function statusBar(store: PageStore, alertCount: HTMLElement, help?: () =
     help ? h('button', { class: 'btn small', id: 'help-button', 'data-testid': 'help-button', title: 'help (?)', onclick: () => help() }, '?') : null,
   );
 
-  store.subscribe(['simTime', 'running'], (s) => {
+  store.subscribe(['simTime', 'running', 'staleMs'], (s) => {
     if (!Number.isFinite(s.simTime)) return; // no frame yet
     setText(simTime, `${s.simTime.toFixed(2)} s`);
-    setText(runState, s.running ? 'running' : 'paused');
-    runState.className = `pill ${s.running ? 'link-ok' : 'link-stale'}`;
+    // without a live link the run state is not known: never a green "running" from old data
+    const stale = s.staleMs !== null;
+    setText(runState, stale ? `unknown (was ${s.running ? 'running' : 'paused'})` : s.running ? 'running' : 'paused');
+    runState.className = `pill ${stale ? 'link-wait stale' : s.running ? 'link-ok' : 'link-stale'}`;
+    runState.dataset.stale = String(stale);
+    simTime.classList.toggle('stale', stale);
   });
   store.subscribe(['timeScale', 'simTime'], (s) => setText(timeScale, s.timeScale === null ? 'max' : s.timeScale === undefined ? '—' : `${s.timeScale}×`));
   store.subscribe(['rtf', 'simTime'], (s) => setText(rtf, s.rtf === undefined ? '—' : s.rtf.toFixed(2)));
