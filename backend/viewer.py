@@ -18,7 +18,8 @@ Scene structure (viser's world is z-up; ours is NED, z down)::
             /visual/...       the URDF (viser.extras.ViserUrdf on yourdfpy); tinted with the
                               controller colour in compare mode; joint angles: see PlantNodes
             /thrust           4 arrows, one per thruster, from its position along its
-                              direction (negative thrust points backwards), THRUST_SCALE m/N
+                              direction (negative thrust points backwards), THRUST_SCALE m/N,
+                              dark (THRUST_COLOR) so that they read on the light hull
             /forces           2 arrows from above the hull: true disturbance force (red) and
                               the observer's estimate (magenta), body frame, FORCE_SCALE m/N
           /heading            0.2 m above the vehicle, yawed to the heading setpoint
@@ -26,6 +27,13 @@ Scene structure (viser's world is z-up; ours is NED, z down)::
             /tag              label: controller name and depth
         /trail                line segments of the last TRAIL_SECONDS of positions (sampled
                               every TRAIL_SAMPLE_DT of sim time), colour fading with age
+
+Camera: ``/ned`` is moved so that the vehicles' centre (north, east *and* depth) stays at the
+viewer's origin, where the camera looks: a vehicle at 10 m is as much in view as one at 1 m.
+The GUI's "follow vehicle" checkbox (on by default) freezes that offset for a free orbit.
+viser's control panel starts minimised (the page embeds the view in a small frame); the legend
+in it gives the arrows' colours and scales. :meth:`Viewer.scene_state` reports where the
+vehicles are drawn and where each connected client's camera is (GET /api/viewer/scene).
 
 Everything under ``/ned`` is in NED coordinates. Scene nodes are created once per plant slot
 and then only moved (``.position``/``.wxyz``/``.points``/``.visible``); values are quantised
@@ -70,11 +78,12 @@ TRAIL_SECONDS = 20.0
 TRAIL_SAMPLE_DT = 0.1
 """Trail sampling interval, s of sim time."""
 
-THRUST_SCALE = 0.01
-"""Thrust arrow length per newton, m/N (36 N full forward thrust -> 0.36 m)."""
+THRUST_SCALE = 0.025
+"""Thrust arrow length per newton, m/N (36 N full forward thrust -> 0.9 m, about the hull's
+length: readable from the default camera distance)."""
 
-FORCE_SCALE = 0.01
-"""Disturbance/estimate arrow length per newton, m/N."""
+FORCE_SCALE = 0.05
+"""Disturbance/estimate arrow length per newton, m/N (the paper's k(t), ~11 N peak -> 0.55 m)."""
 
 FORCE_ARROW_MAX = 3.0
 """Force arrows are clipped to this length, m."""
@@ -96,14 +105,22 @@ PLANT_COLORS: dict[str, tuple[int, int, int]] = {
 """Colour per controller label (RGB 0-255); other labels ("main") use DEFAULT_COLOR."""
 
 DEFAULT_COLOR = (240, 165, 25)
-THRUST_COLOR = (250, 220, 40)
+THRUST_COLOR = (20, 24, 32)
+"""Near-black: contrasts with the light hull, the tinted hulls and the light background."""
 DISTURBANCE_COLOR = (220, 40, 40)
 ESTIMATE_COLOR = (200, 60, 220)
 TRAIL_FADE_TO = np.array([235.0, 238.0, 242.0])
 """Trail colours fade towards this (about viser's light background)."""
 
-_DIST_START = (0.0, -0.04, -0.2)
-_EST_START = (0.0, 0.04, -0.2)
+CAMERA_POSITION = (-1.9, 1.9, 0.9)
+CAMERA_LOOK_AT = (0.0, 0.0, 0.0)
+"""Initial camera of a new client, viewer coordinates: the followed vehicles are at the origin."""
+
+FOLLOW_RESOLUTION = 0.01
+"""The follow offset moves in steps of this, m."""
+
+_DIST_START = (0.0, -0.06, -0.3)
+_EST_START = (0.0, 0.06, -0.3)
 """Body-frame start points of the force arrows: just above the hull, side by side."""
 
 _SURFACE_SIZE = 80.0
@@ -182,7 +199,7 @@ class _Arrows:
             colors,
             shaft_radius=radius,
             head_radius=2.5 * radius,
-            head_length=min(0.04, 5 * radius),
+            head_length=min(0.1, 5 * radius),
         )
 
     def set(self, rows) -> None:
@@ -306,10 +323,10 @@ class PlantNodes:
         self._positions = [tuple(float(c) for c in r) for r in thrusters[0]]
         self._directions = [tuple(float(c) for c in d) for d in thrusters[1]]
         self.thrust = _Arrows(
-            scene, f"{root}/track/body/thrust", THRUST_COLOR, len(self._positions), radius=0.008
+            scene, f"{root}/track/body/thrust", THRUST_COLOR, len(self._positions), radius=0.015
         )
         self.forces = _Arrows(
-            scene, f"{root}/track/body/forces", [DISTURBANCE_COLOR, ESTIMATE_COLOR], 2, radius=0.012
+            scene, f"{root}/track/body/forces", [DISTURBANCE_COLOR, ESTIMATE_COLOR], 2, radius=0.02
         )
         self.heading = scene.add_frame(
             f"{root}/track/heading", show_axes=False, position=(0.0, 0.0, -0.2)
@@ -495,8 +512,9 @@ class Viewer:
         self._setpoint_pos: tuple[float, float, float] | None = None
         self._time_text = ""
         self._legend_key: tuple[str, ...] | None = None
-        self._camera_set = False
         self._follow: tuple[float, float, float] | None = None
+        self.follow_enabled = True
+        """Move /ned to keep the vehicles at the origin (the GUI's "follow vehicle" checkbox)."""
         self.stats = {"polls": 0, "frames": 0, "errors": 0, "last_render_us": 0.0}
         """Update-thread counters: polls of get_frame, frames rendered, errors (get_frame or
         render raised), duration of the last render_once in µs."""
@@ -597,10 +615,27 @@ class Viewer:
             receive_shadow=False,
             visible=False,
         )
+        server.gui.configure_theme(show_logo=False, show_share_button=False)
         self.time_panel = server.gui.add_markdown("**sim time** –")
+        self.follow_box = server.gui.add_checkbox("follow vehicle", initial_value=True)
+
+        @self.follow_box.on_update
+        def _(_event: Any) -> None:
+            self.follow_enabled = bool(self.follow_box.value)
+
+        recenter = server.gui.add_button("reset camera")
+
+        @recenter.on_click
+        def _(event: Any) -> None:
+            if event.client is not None:
+                event.client.camera.position = CAMERA_POSITION
+                event.client.camera.look_at = CAMERA_LOOK_AT
+
         self.legend = server.gui.add_markdown("")
-        server.initial_camera.position = (-3.0, 3.0, 1.0)
-        server.initial_camera.look_at = (0.0, 0.0, -1.0)
+        server.initial_camera.position = CAMERA_POSITION
+        server.initial_camera.look_at = CAMERA_LOOK_AT
+        # the page embeds the view in a small frame: the panel starts minimised (one click opens it)
+        server.gui.main_panel.minimize()
 
     def render_once(self, frame: ViewState) -> None:
         """Update the scene to ``frame`` (adds/removes vehicles when the plant set changes)."""
@@ -670,9 +705,11 @@ class Viewer:
                 + f" ({COMPARE_SPACING_E:g} m apart in east)"
             )
         lines.append(
-            "arrows: yellow thrust, red disturbance, magenta estimate, "
-            "vehicle colour heading setpoint"
+            f"**arrows**: black thrust, 1 m = {1 / THRUST_SCALE:g} N; "
+            f"red disturbance and magenta estimate, 1 m = {1 / FORCE_SCALE:g} N "
+            f"(clipped at {FORCE_ARROW_MAX:g} m); vehicle colour: heading setpoint"
         )
+        lines.append("grid: 1 m cells, 10 m sections; blue plane: the surface")
         self.legend.content = "  \n".join(lines)
 
     def _update_environment(
@@ -699,17 +736,60 @@ class Viewer:
             self._surface_center = center
             self.seabed.position = (center[0], center[1], seabed)
             self.surface.position = (center[0], center[1], 0.0)
-        # follow: keep the vehicles' horizontal centre at the viewer's origin (an un-station-
-        # kept vehicle drifts with the current); the trails stay in NED and slide away behind
-        follow = (round(-cn, 3), round(ce, 3), 0.0)
-        if follow != self._follow:
-            self._follow = follow
-            self.ned.position = follow
-        if not self._camera_set and self._server is not None:
-            self._camera_set = True
-            vz = -drawn[0][2]
-            self._server.initial_camera.look_at = (0.0, 0.0, vz)
-            self._server.initial_camera.position = (-1.8, 1.8, vz + 1.0)
+        # follow: keep the vehicles' centre (north, east and depth) at the viewer's origin, where
+        # the camera looks; the trails stay in NED and slide away behind. Off: a free orbit.
+        if self.follow_enabled:
+            cd = sum(d[2] for d in drawn) / len(drawn)
+            r = FOLLOW_RESOLUTION
+            follow = (round(-cn / r) * r, round(ce / r) * r, round(cd / r) * r)
+            if follow != self._follow:
+                self._follow = follow
+                self.ned.position = follow
+
+    def scene_state(self) -> dict[str, Any]:
+        """Where things are drawn, viewer (z-up) coordinates: the follow offset, each vehicle,
+        the initial camera and every connected client's camera (what a test checks to know a
+        vehicle is in view)."""
+        with self._lock:
+            server = self._server
+            off = self._follow or (0.0, 0.0, 0.0)
+            vehicles = []
+            for slot in self._slots:
+                if slot.pos is None or slot._offset is None:
+                    continue
+                n, e, d = slot.pos[0], slot.pos[1] + slot._offset[1], slot.pos[2]
+                vehicles.append(
+                    {
+                        "label": slot.label,
+                        "ned": [n, e, d],
+                        "viewer": [off[0] + n, off[1] - e, off[2] - d],
+                    }
+                )
+            clients = []
+            if server is not None:
+                for c in server.get_clients().values():
+                    cam = c.camera
+                    try:
+                        entry = {
+                            "id": int(c.client_id),
+                            "position": [float(v) for v in cam.position],
+                            "look_at": [float(v) for v in cam.look_at],
+                            "fov_rad": float(cam.fov),
+                        }
+                    except AssertionError:  # viser: the client has not reported its camera yet
+                        continue
+                    clients.append(entry)
+            return {
+                "follow": self.follow_enabled,
+                "offset": list(off),
+                "vehicles": vehicles,
+                "initial_camera": {
+                    "position": list(CAMERA_POSITION),
+                    "look_at": list(CAMERA_LOOK_AT),
+                },
+                "clients": clients,
+                "arrow_scale_m_per_N": {"thrust": THRUST_SCALE, "force": FORCE_SCALE},
+            }
 
     # ----------------------------------------------------------------- thread
 

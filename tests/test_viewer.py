@@ -14,6 +14,7 @@ import pytest
 from backend.view import PlantView, ViewState
 from backend.viewer import (
     COMPARE_SPACING_E,
+    FORCE_SCALE,
     THRUST_SCALE,
     TRAIL_SAMPLE_DT,
     Viewer,
@@ -180,17 +181,17 @@ def test_ned_mapping_vehicle_5m_below_the_surface(viewer):
     viewer.render_once(ViewState(0.0, (plant(pos=(2.0, 3.0, 5.0), depth_sp=5.0),)))
     server = viewer.server
     _, body = world_pose(server, "/ned/plant0/track/body")
-    # viser world is z-up; the view follows the vehicle, keeping it at the horizontal origin
-    np.testing.assert_allclose(body, [0.0, 0.0, -5.0], atol=1e-6)
+    # viser world is z-up; the view follows the vehicle in all three axes, keeping it at the
+    # origin where the camera looks
+    np.testing.assert_allclose(body, [0.0, 0.0, 0.0], atol=1e-6)
     _, root = world_pose(server, "/ned")
-    np.testing.assert_allclose(root, [-2.0, 3.0, 0.0], atol=1e-6)  # NED (2, 3) → viewer (2, −3)
+    np.testing.assert_allclose(root, [-2.0, 3.0, 5.0], atol=1e-6)  # NED (2, 3, 5) → (2, −3, −5)
     _, surface = world_pose(server, "/ned/surface")
-    assert surface[2] == pytest.approx(0.0)
     assert surface[2] - body[2] == pytest.approx(5.0)
     _, sp = world_pose(server, "/ned/depth_setpoint")
-    assert sp[2] == pytest.approx(-5.0)
+    assert sp[2] == pytest.approx(body[2])
     _, seabed = world_pose(server, "/ned/seabed")
-    assert seabed[2] <= -20.0
+    assert seabed[2] - body[2] <= -15.0
     # body z (down) points down in the viewer at zero attitude
     R, _ = world_pose(server, "/ned/plant0/track/body")
     np.testing.assert_allclose(R @ [0.0, 0.0, 1.0], [0.0, 0.0, -1.0], atol=1e-9)
@@ -207,11 +208,13 @@ def test_attitude_heading_and_setpoints_follow(viewer):
     np.testing.assert_allclose(R @ [1.0, 0.0, 0.0], ned_to_viewer((-1.0, 0.0, 0.0)), atol=1e-4)
     assert t[2] > -1.0  # just above the vehicle
     _, sp = world_pose(server, "/ned/depth_setpoint")
-    assert sp[2] == pytest.approx(-8.0)
+    _, body = world_pose(server, "/ned/plant0/track/body")
+    assert sp[2] - body[2] == pytest.approx(-7.0)  # vehicle at 1 m, setpoint at 8 m
     # a deep setpoint moves the seabed below it
     viewer.render_once(ViewState(0.1, (plant(depth_sp=60.0),)))
     _, seabed = world_pose(server, "/ned/seabed")
-    assert seabed[2] <= -65.0
+    _, body = world_pose(server, "/ned/plant0/track/body")
+    assert seabed[2] - body[2] <= -64.0
 
 
 def test_joint_angles_move_the_urdf_links(viewer):
@@ -265,7 +268,7 @@ def test_thrust_and_force_arrows(viewer):
             pts[k, 1] - pts[k, 0], THRUST_SCALE * thrust * directions[k], atol=2e-3
         )
     forces = nodes.forces.points
-    assert forces[0, 1, 2] - forces[0, 0, 2] == pytest.approx(0.5, abs=2e-3)  # 50 N down
+    assert forces[0, 1, 2] - forces[0, 0, 2] == pytest.approx(FORCE_SCALE * 50, abs=2e-3)  # 50 N
     np.testing.assert_allclose(forces[1], 0.0)  # zero estimate: hidden
 
 
@@ -361,3 +364,38 @@ def test_a_stream_of_compare_frames_moves_every_vehicle(viewer):
     for slot in viewer.plant_nodes:
         assert slot.pos[0] == pytest.approx(0.1 * t, abs=1e-3)
         assert slot.pos[2] == pytest.approx(1.0 + 0.01 * math.sin(t), abs=1e-3)
+
+
+def test_camera_follows_a_vehicle_at_10_m_and_frees_on_demand(viewer):
+    """The followed vehicle is drawn where new cameras look, at any depth; unticking "follow"
+    freezes the view for a free orbit."""
+    from backend.viewer import CAMERA_LOOK_AT, CAMERA_POSITION
+
+    for depth in (1.0, 10.0, 42.0):
+        viewer.render_once(ViewState(depth, (plant(pos=(3.0, -4.0, depth), depth_sp=depth),)))
+        st = viewer.scene_state()
+        (v,) = st["vehicles"]
+        np.testing.assert_allclose(v["ned"], [3.0, -4.0, depth], atol=1e-3)
+        np.testing.assert_allclose(v["viewer"], CAMERA_LOOK_AT, atol=0.02)
+        _, body = world_pose(viewer.server, "/ned/plant0/track/body")
+        np.testing.assert_allclose(body, v["viewer"], atol=0.02)
+        dist = np.linalg.norm(np.subtract(CAMERA_POSITION, v["viewer"]))
+        assert 2.0 < dist < 10.0
+    viewer.follow_enabled = False
+    viewer.render_once(ViewState(50.0, (plant(pos=(3.0, -4.0, 45.0), depth_sp=45.0),)))
+    (v,) = viewer.scene_state()["vehicles"]
+    assert v["viewer"][2] == pytest.approx(-3.0, abs=0.02)  # frozen: it sinks out of the centre
+    viewer.follow_enabled = True
+    viewer.render_once(ViewState(50.1, (plant(pos=(3.0, -4.0, 45.0), depth_sp=45.0),)))
+    (v,) = viewer.scene_state()["vehicles"]
+    np.testing.assert_allclose(v["viewer"], CAMERA_LOOK_AT, atol=0.02)
+
+
+def test_arrows_are_long_enough_to_read_and_the_legend_gives_the_scale(viewer):
+    p = plant(thrust=(36.0, 0.0, 0.0, 0.0), dist=(0.0, 0.0, 10.0))
+    viewer.render_once(ViewState(0.0, (p,)))
+    slot = viewer.plant_nodes[0]
+    pts = slot.thrust.points
+    assert np.linalg.norm(pts[0, 1] - pts[0, 0]) > 0.5  # full thrust: most of a hull length
+    assert np.linalg.norm(slot.forces.points[0, 1] - slot.forces.points[0, 0]) >= 0.4
+    assert "1 m = 40 N" in viewer.legend.content and "1 m = 20 N" in viewer.legend.content

@@ -9,6 +9,7 @@ from backend.routes import (
     scenarios,
     session,
     telemetry,
+    viewer,
 )
 
 ROUTERS = (
@@ -20,4 +21,5 @@ ROUTERS = (
     capabilities.router,
     telemetry.router,
     health.router,
+    viewer.router,
 )

@@ -36,6 +36,11 @@ async function series(page: Page, plot: string) {
 async function shot(page: Page, name: string) {
   await page.screenshot({ path: artifact(name) });
 }
+/** A setpoint jump beyond the page's threshold asks first; confirm when it does. */
+async function confirmIfAsked(page: Page) {
+  await page.waitForTimeout(300);
+  if (await page.getByTestId('confirm-dialog').count()) await confirmDialog(page);
+}
 async function confirmDialog(page: Page) {
   await page.getByTestId('confirm-ok').click();
   await page.getByTestId('confirm-dialog').waitFor({ state: 'detached' });
@@ -95,12 +100,57 @@ describe.skipIf(!HAVE_CHROMIUM)('dashboard against a real backend', () => {
     await shot(page, '01-connected.png');
   });
 
+  test('safe input: "3,5" is refused, a big jump asks first, keys act only with keyboard control on', async () => {
+    const input = page.getByTestId('sp-depth');
+    const err = page.locator('[data-error-for="setpoints"]');
+    const server = async () => ((await api(backend, 'GET', '/api/state')) as { setpoints: { depth: number } }).setpoints.depth;
+    const before = await server();
+    await input.fill('3,5');
+    await input.press('Enter');
+    await expect.poll(() => err.textContent(), { timeout: 10_000 }).toMatch(/comma/);
+    expect(await server()).toBe(before); // nothing was sent: not 35, not 3.5
+    await input.press('Escape');
+    await expect.poll(() => err.textContent(), { timeout: 10_000 }).toBe('');
+    // a jump beyond the threshold (2 m) asks; Cancel leaves the server's value in the field
+    await input.fill(String(before + 5));
+    await input.press('Enter');
+    await page.getByTestId('confirm-dialog').waitFor();
+    expect(await page.getByTestId('confirm-dialog').textContent()).toMatch(/Large setpoint change/);
+    await page.getByTestId('confirm-cancel').click();
+    await page.getByTestId('confirm-dialog').waitFor({ state: 'detached' });
+    expect(await server()).toBe(before);
+    expect(Number(await input.inputValue())).toBeCloseTo(before, 6);
+    // keyboard control: off on load, so W does nothing; on, W is one stepper step up
+    const toggle = page.getByTestId('keyboard-toggle');
+    expect(await toggle.textContent()).toBe('keyboard control: off');
+    await page.evaluate(() => (document.activeElement as HTMLElement | null)?.blur());
+    await page.keyboard.press('w');
+    await page.keyboard.press('3');
+    await page.waitForTimeout(500);
+    expect(await server()).toBe(before);
+    await toggle.click();
+    expect(await toggle.getAttribute('aria-pressed')).toBe('true');
+    await page.evaluate(() => (document.activeElement as HTMLElement | null)?.blur());
+    await page.keyboard.press('s');
+    await waitFor('S nudged the depth setpoint', async () => Math.abs((await server()) - (before + 0.1)) < 1e-9, 10_000);
+    await toggle.click();
+    expect(await toggle.textContent()).toBe('keyboard control: off');
+    // ? opens the help with the units and the API docs link
+    await page.evaluate(() => (document.activeElement as HTMLElement | null)?.blur());
+    await page.keyboard.press('?');
+    await page.getByTestId('help-overlay').waitFor({ state: 'visible' });
+    expect(await page.locator('#help-overlay a[href="/api/docs"]').count()).toBe(1);
+    await page.getByTestId('help-close').click();
+    await shot(page, '01b-safe-input.png');
+  });
+
   test('changing the depth setpoint moves the plotted depth toward it', async () => {
     await api(backend, 'PUT', '/api/time-scale', { scale: 4 });
     const start = await latest(page, 'depth_m');
     const target = start < 2 ? 2.5 : 1.0;
     await page.getByTestId('sp-depth').fill(String(target));
     await page.getByTestId('sp-depth').press('Enter');
+    await confirmIfAsked(page);
     await waitFor('setpoint in telemetry', async () => Math.abs((await latest(page, 'depth_setpoint_m')) - target) < 1e-6, 30_000);
     await waitFor(
       'depth near the new setpoint',
@@ -171,7 +221,9 @@ describe.skipIf(!HAVE_CHROMIUM)('dashboard against a real backend', () => {
       const colors = new Set((await series(page, id)).map((x) => x.color));
       for (const c of ['#3ddc84', '#ff9f1c', '#4da3ff']) expect(colors.has(c), `${id} has ${c}`).toBe(true);
     }
-    expect(await page.locator('#hud-depth-plants').textContent()).toMatch(/PID .*ASMC .*NDO-ASMC/);
+    // every plant's value under each readout, the one furthest from its setpoint named
+    await expect.poll(() => page.locator('#hud-depth-plants').textContent(), { timeout: 10_000 }).toMatch(/^PID .+ ASMC .+ NDO-ASMC .+· worst (PID|ASMC|NDO-ASMC)$/);
+    await expect.poll(() => page.locator('#hud-heading-plants').textContent(), { timeout: 10_000 }).toMatch(/· worst (PID|ASMC|NDO-ASMC)$/);
     // the big readouts say which plant they show, and the operator picks it
     await expect.poll(() => page.getByTestId('hud-plant').textContent(), { timeout: 30_000 }).toBe('PID (plant 1 of 3)');
     await page.getByTestId('hud-plant-ndo-asmc').click();
@@ -205,14 +257,18 @@ describe.skipIf(!HAVE_CHROMIUM)('dashboard against a real backend', () => {
   test('a rejected setpoint shows the server message next to the field', async () => {
     const input = page.getByTestId('sp-depth');
     expect(await input.getAttribute('max')).toBe('300');
-    await input.fill('1000'); // bypasses the input's min/max
+    const kept = ((await api(backend, 'GET', '/api/state')) as { setpoints: { depth: number } }).setpoints.depth;
+    await input.fill('1000');
     await input.press('Enter');
+    await confirmDialog(page); // a jump that large asks first
     const err = page.locator('[data-error-for="setpoints"]');
     await expect.poll(() => err.textContent(), { timeout: 30_000 }).toMatch(/less than or equal to 300/);
     expect(await err.isVisible()).toBe(true);
+    // the field shows what the server keeps, not the rejected value
+    await expect.poll(async () => Number(await input.inputValue()), { timeout: 10_000 }).toBeCloseTo(kept, 6);
     await shot(page, '06-rejected-setpoint.png');
     // a valid command clears it
-    await input.fill('1');
+    await input.fill(String(kept + 0.5));
     await input.press('Enter');
     await expect.poll(() => err.textContent(), { timeout: 30_000 }).toBe('');
   });
@@ -316,10 +372,15 @@ describe.skipIf(!HAVE_CHROMIUM)('dashboard against a real backend', () => {
     await page.locator('#link-state[data-state="reconnecting"]').waitFor({ timeout: 60_000 });
     await expect.poll(() => page.locator('#link-state').textContent(), { timeout: 30_000 }).toMatch(/reconnecting \(attempt \d+/);
     await waitFor('lost-connection alert', async () => (await hook(page, (h) => h.alerts())).some((a) => a.key === 'link' && a.severity === 'critical'));
+    // the numbers grey out and say how old they are; the run state is no longer a green "running"
+    await page.locator('#hud-box.stale').waitFor({ timeout: 10_000 });
+    await expect.poll(() => page.getByTestId('hud-stale').textContent(), { timeout: 10_000 }).toMatch(/^data \d+(\.\d)? s old · link lost/);
+    expect(await page.getByTestId('run-state').textContent()).toMatch(/^unknown \(was (running|paused)\)$/);
     await shot(page, '09-reconnecting.png');
     backend = await startBackend({}, port);
     await page.locator('#link-state[data-state="connected"]').waitFor({ timeout: 90_000 });
     await waitFor('alert cleared', async () => !(await hook(page, (h) => h.alerts())).some((a) => a.key === 'link'));
+    await waitFor('live again', async () => (await page.locator('#hud-box.stale').count()) === 0, 30_000);
     expect(pageErrors).toEqual([]);
   });
 });

@@ -48,7 +48,10 @@ function start(): void {
     onHello(hl) {
       live.onHello(hl);
       alerts.resetCounters();
-      if (alerts.clear('link')) alerts.note('info', 'Reconnected to telemetry');
+      if (alerts.clear('link')) {
+        alerts.note('info', 'Reconnected to telemetry');
+        viewer.reconnect(); // a restarted backend: a new 3D session (its URL comes with the state)
+      }
       void sync.loadStatic();
     },
     onFrame: (f) => live.onFrame(f),
@@ -75,6 +78,7 @@ function start(): void {
   const help = helpOverlay(store);
   const status = statusBar(store, alertsBox.count, help.toggle);
   const bar = plotsBar(live);
+  const viewer = viewerPanel(store);
   const app = $('#app');
   app.textContent = '';
   app.append(
@@ -86,7 +90,7 @@ function start(): void {
       h(
         'main',
         { class: 'main' },
-        h('div', { class: 'top-row' }, h('div', { class: 'hud-wrap' }, hud(store), alertsBox.el), viewerPanel(store)),
+        h('div', { class: 'top-row' }, h('div', { class: 'hud-wrap' }, hud(store), alertsBox.el), viewer.el),
         bar.el,
         plotGrid,
       ),

@@ -43,7 +43,7 @@ describe('alerts panel', () => {
 describe('3D view panel', () => {
   it('says when the server runs without it', () => {
     const store = createPageStore();
-    document.body.append(viewerPanel(store, () => Promise.resolve()));
+    document.body.append(viewerPanel(store, () => Promise.resolve()).el);
     expect($('#viewer-body').textContent).toMatch(/looking for/);
     store.set({ viewerUrl: null });
     store.flush();
@@ -55,7 +55,7 @@ describe('3D view panel', () => {
     const store = createPageStore();
     let up = false;
     const probed: string[] = [];
-    document.body.append(viewerPanel(store, (url) => (probed.push(url), up ? Promise.resolve() : Promise.reject(new Error('refused')))));
+    document.body.append(viewerPanel(store, (url) => (probed.push(url), up ? Promise.resolve() : Promise.reject(new Error('refused')))).el);
     store.set({ viewerUrl: 'http://127.0.0.1:9' });
     store.flush();
     await settle();
@@ -66,6 +66,25 @@ describe('3D view panel', () => {
     await settle();
     expect($<HTMLIFrameElement>('#viewer-frame').getAttribute('src')).toBe('http://127.0.0.1:9');
     expect(probed).toEqual(['http://127.0.0.1:9', 'http://127.0.0.1:9']);
+  });
+
+  it('enlarges in the page and reloads the view after a link loss', async () => {
+    const store = createPageStore();
+    const probed: string[] = [];
+    const v = viewerPanel(store, (url) => (probed.push(url), Promise.resolve()));
+    document.body.append(v.el);
+    store.set({ viewerUrl: 'http://127.0.0.1:9' });
+    store.flush();
+    await settle();
+    const first = $('#viewer-frame');
+    $('#viewer-enlarge').click();
+    expect(v.el.classList.contains('viewer-big')).toBe(true);
+    document.dispatchEvent(new KeyboardEvent('keydown', { key: 'Escape' }));
+    expect(v.el.classList.contains('viewer-big')).toBe(false);
+    v.reconnect();
+    await settle();
+    expect(probed).toHaveLength(2);
+    expect($('#viewer-frame')).not.toBe(first); // a fresh iframe: a fresh viser session
   });
 });
 

@@ -1,4 +1,7 @@
 // The 3D view panel: the server's viser view in an iframe, after probing that something listens.
+// Sized with the layout (CSS), enlargeable in the page ("Enlarge": most of the window, Escape
+// or the button again to go back) and reloaded when the telemetry link comes back after a loss
+// (a restarted backend has a new viser session, maybe on a new port: viewerUrl follows).
 
 import { h } from '../dom';
 import type { PageStore } from '../state';
@@ -6,10 +9,26 @@ import type { PageStore } from '../state';
 type Probe = (url: string) => Promise<unknown>;
 const noCors: Probe = (url) => fetch(url, { mode: 'no-cors', cache: 'no-store' });
 
-export function viewerPanel(store: PageStore, probe: Probe = noCors): HTMLElement {
+export interface ViewerPanel {
+  el: HTMLElement;
+  /** show the view again from scratch (after a link loss: the server may have restarted) */
+  reconnect(): void;
+}
+
+export function viewerPanel(store: PageStore, probe: Probe = noCors): ViewerPanel {
   const body = h('div', { class: 'viewer-body', id: 'viewer-body' }, h('div', { class: 'muted' }, 'looking for the 3D view…'));
   const pop = h('a', { class: 'btn', id: 'viewer-pop', target: '_blank', rel: 'noopener', href: '#' }, 'Pop out ↗');
-  const el = h('section', { class: 'panel', id: 'panel-viewer' }, h('header', {}, h('h3', {}, '3D view'), pop), body);
+  const big = h('button', { class: 'btn small', id: 'viewer-enlarge', 'data-testid': 'viewer-enlarge', 'aria-pressed': 'false' }, 'Enlarge');
+  const el = h('section', { class: 'panel', id: 'panel-viewer' }, h('header', {}, h('h3', {}, '3D view'), h('span', { class: 'viewer-tools' }, big, pop)), body);
+  const setBig = (on: boolean) => {
+    el.classList.toggle('viewer-big', on);
+    big.setAttribute('aria-pressed', String(on));
+    big.textContent = on ? 'Shrink' : 'Enlarge';
+  };
+  big.addEventListener('click', () => setBig(!el.classList.contains('viewer-big')));
+  document.addEventListener('keydown', (e) => {
+    if (e.key === 'Escape' && el.classList.contains('viewer-big')) setBig(false);
+  });
 
   const show = (url: string | null) => {
     body.textContent = '';
@@ -42,5 +61,11 @@ export function viewerPanel(store: PageStore, probe: Probe = noCors): HTMLElemen
     shown = s.viewerUrl;
     show(s.viewerUrl);
   });
-  return el;
+  return {
+    el,
+    reconnect() {
+      if (shown === undefined || shown === null) return;
+      show(shown);
+    },
+  };
 }

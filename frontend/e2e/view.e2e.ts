@@ -1,0 +1,71 @@
+// End-to-end: the 3D view against a real backend with the viser view on, in the `sea` scenario
+// (the vehicle holds 10 m): the camera keeps the vehicle in view, checked from the viewer's
+// scene state (GET /api/viewer/scene: where the vehicle is drawn and where the page's embedded
+// viser client has its camera).
+import type { Page } from 'playwright-core';
+import { afterAll, beforeAll, describe, expect, test } from 'vitest';
+import { api, artifact, freePort, HAVE_CHROMIUM, launch, startBackend, waitFor, type Backend, type BrowserSession } from './harness';
+
+type Vec = [number, number, number];
+interface Scene {
+  follow: boolean;
+  vehicles: { label: string; ned: Vec; viewer: Vec }[];
+  clients: { id: number; position: Vec; look_at: Vec; fov_rad: number }[];
+}
+
+const sub = (a: Vec, b: Vec): Vec => [a[0] - b[0], a[1] - b[1], a[2] - b[2]];
+const norm = (a: Vec) => Math.hypot(...a);
+/** Angle between the camera's view direction and the direction to p, rad. */
+function offAxis(cam: Scene['clients'][number], p: Vec): number {
+  const d = sub(cam.look_at, cam.position);
+  const v = sub(p, cam.position);
+  return Math.acos((d[0] * v[0] + d[1] * v[1] + d[2] * v[2]) / (norm(d) * norm(v)));
+}
+
+describe.skipIf(!HAVE_CHROMIUM)('3D view', () => {
+  let backend: Backend;
+  let browser: BrowserSession;
+  let page: Page;
+
+  beforeAll(async () => {
+    backend = await startBackend({ UVMS_SCENARIO: 'sea', UVMS_VIEWER_PORT: String(await freePort()) });
+    browser = await launch(1280, 720);
+    page = browser.page;
+    await page.goto(`${backend.url}/`);
+  });
+  afterAll(async () => {
+    await browser?.close();
+    await backend?.stop();
+  });
+
+  test('the camera keeps a vehicle at 10 m in view, in the frame the layout gives it', async () => {
+    await page.locator('#viewer-frame').waitFor({ timeout: 60_000 });
+    const scene = await waitFor(
+      'a vehicle near 10 m and the embedded client reporting its camera',
+      async () => {
+        const s = (await api(backend, 'GET', '/api/viewer/scene')) as Scene;
+        return s.vehicles.length === 1 && Math.abs(s.vehicles[0].ned[2] - 10) < 1.5 && s.clients.length > 0 ? s : null;
+      },
+      90_000,
+      500,
+    );
+    expect(scene.follow).toBe(true);
+    const v = scene.vehicles[0].viewer;
+    for (const cam of scene.clients) {
+      const dist = norm(sub(v, cam.position));
+      expect(dist, 'camera distance to the vehicle, m').toBeLessThan(12);
+      expect(offAxis(cam, v), 'vehicle inside the field of view').toBeLessThan(cam.fov_rad / 2);
+    }
+    // the view is sized with the layout (not a fixed 200 px) and above the fold at 1280x720
+    const box = (await page.locator('#viewer-frame').boundingBox())!;
+    expect(box.height).toBeGreaterThanOrEqual(220);
+    expect(box.y + box.height).toBeLessThanOrEqual(720);
+    await page.getByTestId('viewer-enlarge').click();
+    const big = (await page.locator('#viewer-frame').boundingBox())!;
+    expect(big.height).toBeGreaterThan(box.height * 1.5);
+    await page.waitForTimeout(1500);
+    await page.screenshot({ path: artifact('20-view-enlarged.png') });
+    await page.keyboard.press('Escape');
+    await expect.poll(async () => (await page.locator('#viewer-frame').boundingBox())!.height, { timeout: 5000 }).toBeLessThan(big.height);
+  });
+});
