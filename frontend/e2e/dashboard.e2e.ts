@@ -184,6 +184,46 @@ describe.skipIf(!HAVE_CHROMIUM)('dashboard against a real backend', () => {
     await shot(page, '03-ndo-asmc.png');
   });
 
+  test('plots: live legend values, drag to zoom, double-click to reset, chooser kept across a reload', async () => {
+    const depth = page.locator('[data-plot="depth"]');
+    await depth.scrollIntoViewIfNeeded();
+    // the legend shows numbers without hovering
+    await expect.poll(async () => (await depth.locator('.u-legend .u-value').allTextContents()).slice(1, 2).join(), { timeout: 10_000 }).toMatch(/^-?\d+\.\d+$/);
+    expect(await page.locator('[data-plot="error"]').count()).toBe(1); // the error has its own panel
+    expect(await depth.locator('.u-legend').textContent()).not.toMatch(/error/);
+    const before = await hook(page, (h) => (h as unknown as { xRange: [number, number] }).xRange);
+    const over = (await depth.locator('.u-over').boundingBox())!;
+    await page.mouse.move(over.x + over.width * 0.4, over.y + over.height / 2);
+    await page.mouse.down();
+    await page.mouse.move(over.x + over.width * 0.6, over.y + over.height / 2, { steps: 5 });
+    await page.mouse.up();
+    const zoomed = await hook(page, (h) => (h as unknown as { xRange: [number, number] }).xRange);
+    expect(zoomed[1] - zoomed[0]).toBeLessThan(0.35 * (before[1] - before[0]));
+    expect(zoomed[1] - zoomed[0]).toBeGreaterThan(0.1 * (before[1] - before[0]));
+    await page.waitForTimeout(600);
+    const still = await hook(page, (h) => (h as unknown as { xRange: [number, number] }).xRange);
+    expect(still).toEqual(zoomed); // a zoomed view stays put while time runs
+    await depth.locator('.u-over').dblclick();
+    await waitFor('window back', async () => {
+      const r = await hook(page, (h) => (h as unknown as { xRange: [number, number] }).xRange);
+      return Math.abs(r[1] - r[0] - (before[1] - before[0])) < 1e-6 && r[1] > still[1];
+    }, 10_000);
+    // the chooser hides a panel and the browser remembers it
+    await page.evaluate(() => scrollTo(0, 0));
+    await page.getByTestId('plot-chooser').click();
+    await page.getByTestId('plot-choice-sigma').uncheck();
+    expect(await page.locator('[data-plot="sigma"]').isHidden()).toBe(true);
+    await page.reload();
+    await waitFor('connected after reload', () => hook(page, (h) => h.connected));
+    await page.locator('[data-plot="depth"]').waitFor();
+    expect(await page.locator('[data-plot="sigma"]').isHidden()).toBe(true);
+    await page.getByTestId('plot-chooser').click();
+    expect(await page.getByTestId('plot-choice-sigma').isChecked()).toBe(false);
+    await page.getByTestId('plot-choice-sigma').check();
+    await page.getByTestId('plot-chooser').click();
+    expect(await page.locator('[data-plot="sigma"]').isVisible()).toBe(true);
+  });
+
   test("injecting the paper's disturbance lists it and moves the observer trace", async () => {
     await api(backend, 'DELETE', '/api/disturbances');
     const before = await latest(page, 'k_true_depth_N');

@@ -31,7 +31,7 @@ export class Live {
     private readonly store: PageStore,
     private readonly alerts: AlertManager,
     private readonly grid: HTMLElement,
-    private readonly defs: PlotDef[],
+    readonly defs: PlotDef[],
   ) {}
 
   onHello(hl: Hello): void {

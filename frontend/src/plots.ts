@@ -4,6 +4,7 @@
 import uPlot from 'uplot';
 import 'uplot/dist/uPlot.min.css';
 import { h } from './dom';
+import { loadPlotPrefs, savePlotPrefs, toCsv } from './plotprefs';
 import type { TelemetryStore } from './ring';
 import { lowerBound } from './ring';
 import { modeColor, modeName } from './modes';
@@ -40,6 +41,8 @@ export interface PlotDef {
   /** draw saturation marks from these 0/1 channels */
   satKeys?: string[];
   height?: number;
+  /** hover help for the panel's title (the glossary) */
+  help?: string;
 }
 
 export interface Layout {
@@ -85,31 +88,38 @@ export function plotDefs(effort: () => number[], thrustLimits: () => [number, nu
     {
       id: 'depth',
       title: 'Depth',
-      y: 'm (down)',
-      y2: 'error m',
+      y: 'depth m (down)',
       signals: [
         { key: 'depth_m', label: 'depth', modeChannel: 'depth', width: 2 },
         { key: 'depth_setpoint_m', label: 'setpoint', color: SETPOINT, dash: [6, 4], perPlant: false },
         { key: 'depth_ref_m', label: 'reference', color: '#8a94a3', dash: [2, 3], perPlant: false },
-        { key: 'depth_error_m', label: 'error', scale: 'y2', color: '#f25f5c', dash: [4, 2], width: 1 },
       ],
     },
     {
       id: 'heading',
       title: 'Heading',
-      y: 'deg',
-      y2: 'error deg',
+      y: 'heading °',
       signals: [
         { key: 'heading_deg', label: 'heading', modeChannel: 'heading', width: 2 },
         { key: 'heading_setpoint_deg', label: 'setpoint', color: SETPOINT, dash: [6, 4], perPlant: false },
         { key: 'heading_ref_deg', label: 'reference', color: '#8a94a3', dash: [2, 3], perPlant: false },
-        { key: 'heading_error_deg', label: 'error', scale: 'y2', color: '#f25f5c', dash: [4, 2], width: 1 },
+      ],
+    },
+    {
+      id: 'error',
+      title: 'Tracking error e (depth left, heading right)',
+      help: 'e: actual − reference (the shaped setpoint the controllers track). Depth error in m (left axis, solid), heading error in ° (right axis, dashed); one colour per plant in compare mode.',
+      y: 'depth error m',
+      y2: 'heading error °',
+      signals: [
+        { key: 'depth_error_m', label: 'e depth', color: '#4da3ff', width: 1.5 },
+        { key: 'heading_error_deg', label: 'e heading', scale: 'y2', color: '#ffe066', dash: [5, 3], width: 1.5 },
       ],
     },
     {
       id: 'attitude',
       title: 'Pitch and roll',
-      y: 'deg',
+      y: 'angle °',
       signals: [
         { key: 'pitch_deg', label: 'pitch', color: '#4dd0e1', width: 1.5 },
         { key: 'roll_deg', label: 'roll', color: '#ff80ab', dash: [5, 3], width: 1.5 },
@@ -118,7 +128,8 @@ export function plotDefs(effort: () => number[], thrustLimits: () => [number, nu
     {
       id: 'observer',
       title: 'Observer, heave: estimate k̂ vs true k',
-      y: 'N',
+      help: "k̂: the nonlinear disturbance observer's estimate of the heave disturbance K, N; k: the true injected one. NDO-ASMC feeds k̂ forward.",
+      y: 'heave force N',
       signals: [
         { key: 'k_hat_depth_N', label: 'k̂ heave', color: '#4da3ff', width: 2 },
         { key: 'k_true_depth_N', label: 'k heave (true)', color: '#e6e6e6', dash: [6, 4], width: 1.5 },
@@ -127,7 +138,8 @@ export function plotDefs(effort: () => number[], thrustLimits: () => [number, nu
     {
       id: 'observer-yaw',
       title: 'Observer, yaw: estimate k̂ vs true k',
-      y: 'N·m',
+      help: "k̂: the observer's estimate of the yaw disturbance moment, N·m; k: the true injected one.",
+      y: 'yaw moment N·m',
       signals: [
         { key: 'k_hat_heading_Nm', label: 'k̂ yaw', color: '#ffe066', width: 2 },
         { key: 'k_true_heading_Nm', label: 'k yaw (true)', color: '#e6e6e6', dash: [6, 4], width: 1.5 },
@@ -136,7 +148,7 @@ export function plotDefs(effort: () => number[], thrustLimits: () => [number, nu
     {
       id: 'thrusters',
       title: 'Thrusters: command (dashed) and thrust',
-      y: 'N',
+      y: 'thrust N',
       signals: [1, 2, 3, 4].flatMap((i): Signal[] => [
         { key: `thrust_${i}_N`, label: `T${i}`, color: THRUST_COLORS[i - 1], width: 1.5, dash: i > 2 ? [1, 0] : undefined },
         { key: `thrust_cmd_${i}_N`, label: `T${i} cmd`, color: THRUST_COLORS[i - 1], dash: [4, 3], width: 1, singleOnly: true },
@@ -155,7 +167,7 @@ export function plotDefs(effort: () => number[], thrustLimits: () => [number, nu
     {
       id: 'joints',
       title: 'Arm joint angles (target dashed)',
-      y: 'deg',
+      y: 'angle °',
       signals: [1, 2, 3, 4].flatMap((i): Signal[] => [
         { key: `joint_${i}_deg`, label: `q${i}`, color: JOINT_COLORS[i - 1], width: 1.5 },
         { key: `joint_target_${i}_deg`, label: `q${i} target`, color: JOINT_COLORS[i - 1], dash: [4, 3], width: 1, perPlant: false },
@@ -164,7 +176,7 @@ export function plotDefs(effort: () => number[], thrustLimits: () => [number, nu
     {
       id: 'torques',
       title: 'Arm joint torques (effort limits)',
-      y: 'N·m',
+      y: 'torque N·m',
       signals: [1, 2, 3, 4].map((i): Signal => ({ key: `joint_torque_${i}_Nm`, label: `τ${i}`, color: JOINT_COLORS[i - 1], width: 1.5 })),
       limits: () => {
         const e = effort();
@@ -179,8 +191,9 @@ export function plotDefs(effort: () => number[], thrustLimits: () => [number, nu
     {
       id: 'sigma',
       title: 'Sliding variable σ',
-      y: 'depth',
-      y2: 'heading',
+      help: 'σ = S₂ + ∫(m₁|S₂|^a + m₂|S₂|^b) sat(S₂, Δ) dt, S₂ a velocity error: m/s for depth (left), rad/s for heading (right). ASMC drives it to zero.',
+      y: 'σ depth m/s',
+      y2: 'σ heading rad/s',
       signals: [
         { key: 'sigma_depth', label: 'σ depth', color: '#4da3ff', width: 1.5 },
         { key: 'sigma_heading', label: 'σ heading', scale: 'y2', color: '#ffe066', dash: [5, 3], width: 1.5 },
@@ -188,12 +201,13 @@ export function plotDefs(effort: () => number[], thrustLimits: () => [number, nu
     },
     {
       id: 'gain',
-      title: 'Adaptive gain ĵ',
-      y: 'depth N',
-      y2: 'heading N·m',
+      title: 'Adaptive term Ĵ',
+      help: 'Ĵ: the adaptive term of ASMC, dĴ/dt = λσ; N for depth (left), N·m for heading (right).',
+      y: 'Ĵ depth N',
+      y2: 'Ĵ heading N·m',
       signals: [
-        { key: 'j_hat_depth_N', label: 'ĵ depth', color: '#4da3ff', width: 1.5 },
-        { key: 'j_hat_heading_Nm', label: 'ĵ heading', scale: 'y2', color: '#ffe066', dash: [5, 3], width: 1.5 },
+        { key: 'j_hat_depth_N', label: 'Ĵ depth', color: '#4da3ff', width: 1.5 },
+        { key: 'j_hat_heading_Nm', label: 'Ĵ heading', scale: 'y2', color: '#ffe066', dash: [5, 3], width: 1.5 },
       ],
     },
   ];
@@ -211,6 +225,17 @@ export function plottedChannels(defs: PlotDef[], extra: string[] = []): string[]
 }
 
 const DASHES = [undefined, [6, 3], [2, 2]];
+
+function fmtLegend(v: number | null | undefined): string {
+  if (v == null || !Number.isFinite(v)) return '—';
+  return Math.abs(v) >= 100 ? v.toFixed(1) : v.toFixed(3);
+}
+
+function lastFinite(a: ArrayLike<number> | undefined): number {
+  if (!a) return NaN;
+  for (let i = a.length - 1; i >= 0; i--) if (Number.isFinite(a[i])) return a[i];
+  return NaN;
+}
 
 export function buildSeries(def: PlotDef, layout: Layout): BuiltSeries[] {
   const compare = layout.plants.length > 1;
@@ -271,13 +296,19 @@ export class PlotManager {
     for (const def of defs) {
       const body = h('div', { class: 'plot-body' });
       const toggle = h('button', { class: 'panel-toggle', title: 'collapse / expand', 'aria-expanded': 'true' }, '▾');
+      const png = h('button', { class: 'btn small plot-tool', title: 'download this panel as PNG', 'data-testid': `png-${def.id}` }, 'PNG');
+      const csv = h('button', { class: 'btn small plot-tool', title: 'download the visible time range as CSV', 'data-testid': `csv-${def.id}` }, 'CSV');
+      const title = h('h3', { title: def.help ?? '' }, def.title);
       const el = h(
         'section',
         { class: 'panel plot-panel', 'data-plot': def.id },
-        h('header', {}, toggle, h('h3', {}, def.title)),
+        h('header', {}, toggle, title, def.help ? h('span', { class: 'plot-help', title: def.help, 'aria-label': def.help }, 'ⓘ') : '', h('span', { class: 'plot-tools' }, png, csv)),
         body,
       );
       const panel: Panel = { def, el, body, plot: null, series: [], data: [], open: true, visible: true };
+      png.addEventListener('click', () => this.downloadPng(panel));
+      csv.addEventListener('click', () => this.downloadCsv(panel));
+      body.addEventListener('dblclick', () => this.resetZoom());
       toggle.addEventListener('click', () => {
         panel.open = !panel.open;
         el.classList.toggle('collapsed', !panel.open);
@@ -293,6 +324,102 @@ export class PlotManager {
       this.resize.observe(body);
       this.seen.observe(el);
     }
+    this.hidden = new Set(loadPlotPrefs(defs.map((d) => d.id)).hidden);
+    for (const p of this.panels) p.el.hidden = this.hidden.has(p.def.id);
+  }
+
+  /** Panels the operator hid with the plot chooser (kept in localStorage). */
+  private hidden = new Set<string>();
+
+  isShown(id: string): boolean {
+    return !this.hidden.has(id);
+  }
+
+  /** Show or hide a panel (the plot chooser) and remember it in the browser. */
+  setShown(id: string, on: boolean): void {
+    if (on) this.hidden.delete(id);
+    else this.hidden.add(id);
+    savePlotPrefs({ hidden: [...this.hidden] });
+    const p = this.panels.find((x) => x.def.id === id);
+    if (p) p.el.hidden = !on;
+    this.fit();
+    this.dirty = true;
+  }
+
+  /** Window and follow state before a drag-zoom, for double-click to restore. */
+  private beforeZoom: { windowS: number; follow: boolean; endT: number } | null = null;
+
+  /** Zoom every panel to [a, b] s of sim time (drag on a plot); the view freezes there. */
+  zoomTo(a: number, b: number): void {
+    if (!(b - a > 1e-3)) return;
+    if (!this.beforeZoom) this.beforeZoom = { ...this.view };
+    this.view.follow = false;
+    this.view.windowS = b - a;
+    this.view.endT = b;
+    this.dirty = true;
+  }
+
+  /** Back to the window before the zoom (double-click). */
+  resetZoom(): void {
+    if (!this.beforeZoom) return;
+    Object.assign(this.view, this.beforeZoom);
+    this.beforeZoom = null;
+    this.dirty = true;
+  }
+
+  get zoomed(): boolean {
+    return this.beforeZoom !== null;
+  }
+
+  /** The visible range of one panel as CSV text: t and every series. */
+  csv(id: string): string {
+    const p = this.panels.find((x) => x.def.id === id);
+    if (!p) return '';
+    const [i0, i1] = this.range();
+    const cols: ArrayLike<number>[] = [this.store.time.view(i0, i1)];
+    for (const b of p.series)
+      cols.push(b.plant < this.store.plantCount && this.store.has(b.signal.key) ? this.store.ring(b.plant, b.signal.key).view(i0, i1) : this.nan.subarray(0, i1 - i0));
+    return toCsv(['t_s', ...p.series.map((b) => (this.layout.plants.length > 1 ? `${b.signal.key}[${this.layout.plants[b.plant]?.label}]` : b.signal.key))], cols);
+  }
+
+  private save(name: string, href: string): void {
+    const a = h('a', { href, download: name });
+    document.body.append(a);
+    a.click();
+    a.remove();
+  }
+
+  private downloadCsv(p: Panel): void {
+    const url = URL.createObjectURL(new Blob([this.csv(p.def.id)], { type: 'text/csv' }));
+    this.save(`uvms-${p.def.id}-${this.x0.toFixed(1)}-${this.x1.toFixed(1)}s.csv`, url);
+    setTimeout(() => URL.revokeObjectURL(url), 10_000);
+  }
+
+  /** The panel's canvas with its title and legend values painted on, as a PNG. */
+  pngDataUrl(id: string): string {
+    const p = this.panels.find((x) => x.def.id === id);
+    const u = p?.plot;
+    if (!p || !u) return '';
+    const src = u.ctx.canvas;
+    const head = 22 * (devicePixelRatio || 1);
+    const c = document.createElement('canvas');
+    c.width = src.width;
+    c.height = src.height + head;
+    const ctx = c.getContext('2d');
+    if (!ctx) return '';
+    ctx.fillStyle = '#0f141a';
+    ctx.fillRect(0, 0, c.width, c.height);
+    ctx.drawImage(src, 0, head);
+    ctx.fillStyle = '#e6e6e6';
+    ctx.font = `${12 * (devicePixelRatio || 1)}px system-ui, sans-serif`;
+    const legend = p.series.map((b, k) => `${b.label} ${fmtLegend(lastFinite(p.data[k + 1]))}`).join('   ');
+    ctx.fillText(`${p.def.title}  (t ${this.x0.toFixed(1)}…${this.x1.toFixed(1)} s)   ${legend}`, 6, head - 6);
+    return c.toDataURL('image/png');
+  }
+
+  private downloadPng(p: Panel): void {
+    const url = this.pngDataUrl(p.def.id);
+    if (url) this.save(`uvms-${p.def.id}.png`, url);
   }
 
   setLayout(layout: Layout): void {
@@ -338,7 +465,8 @@ export class PlotManager {
       width: this.width(p),
       height: def.height ?? 190,
       pxAlign: 0,
-      cursor: { sync: { key: this.syncKey, setSeries: false }, drag: { x: false, y: false } },
+      // drag on a plot zooms every panel to that time range (setSelect below); double-click resets
+      cursor: { sync: { key: this.syncKey, setSeries: false }, drag: { x: true, y: false, setScale: false } },
       legend: { live: true },
       scales: {
         x: { time: false, range: () => [this.x0, this.x1] },
@@ -376,11 +504,17 @@ export class PlotManager {
           dash: layout.plants.length > 1 && b.signal.perPlant !== false ? (b.signal.dash ?? DASHES[0]) : b.signal.dash,
           points: { show: false },
           spanGaps: false,
-          value: (_u: uPlot, v: number | null) => (v == null ? '—' : Math.abs(v) >= 100 ? v.toFixed(1) : v.toFixed(3)),
+          value: (_u: uPlot, v: number | null) => fmtLegend(v),
         })),
       ],
       hooks: {
         draw: [(u: uPlot) => this.overlay(u, p)],
+        setSelect: [
+          (u: uPlot) => {
+            if (u.select.width > 4) this.zoomTo(u.posToVal(u.select.left, 'x'), u.posToVal(u.select.left + u.select.width, 'x'));
+            u.setSelect({ left: 0, top: 0, width: 0, height: 0 }, false);
+          },
+        ],
       },
     };
     p.data = [new Float64Array(0), ...p.series.map(() => new Float64Array(0))];
@@ -506,6 +640,9 @@ export class PlotManager {
             : this.nan.subarray(0, i1 - i0);
       }
       p.plot.setData(p.data as uPlot.AlignedData);
+      // live legend: the newest values while the pointer is not over a plot (uPlot shows "—")
+      const c = p.plot.cursor;
+      if ((c.left == null || c.left < 0) && i1 > i0) p.plot.setLegend({ idx: i1 - i0 - 1 });
     }
     return true;
   }

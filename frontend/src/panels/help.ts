@@ -13,7 +13,7 @@ export const GLOSSARY: [string, string][] = [
   ['σ', 'sliding variable, σ = S₂ + ∫(m₁|S₂|^a + m₂|S₂|^b) sat(S₂, Δ) dt with S₂ a velocity error: m/s for depth, rad/s for heading'],
   ['Ĵ', 'adaptive term of ASMC, dĴ/dt = λσ (N for depth, N·m for heading)'],
   ['k̂', "the observer's estimate of the disturbance K (N for heave, N·m for yaw); k is the true injected one"],
-  ['e', 'tracking error: actual − setpoint (m, °)'],
+  ['e', 'tracking error: actual − reference, the shaped setpoint the controllers track (m, °)'],
 ];
 
 const UNITS: [string, string][] = [

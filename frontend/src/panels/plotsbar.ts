@@ -2,11 +2,33 @@
 
 import { fmt, h, setText } from '../dom';
 import type { Live } from '../live';
+import { loadPlotPrefs, savePlotPrefs } from '../plotprefs';
 
 export interface PlotsBar {
   el: HTMLElement;
   /** refresh the "t ≤ …" label of a frozen view (a few times a second) */
   tick(): void;
+}
+
+/** The plot chooser: which panels are shown; the choice is kept in the browser. */
+function chooser(live: Live): HTMLElement {
+  const ids = live.defs.map((d) => d.id);
+  const box = h('div', { class: 'plot-chooser-list' });
+  const hidden = new Set(loadPlotPrefs(ids).hidden);
+  for (const d of live.defs) {
+    const cb = h('input', { type: 'checkbox', 'data-plot-choice': d.id, 'data-testid': `plot-choice-${d.id}` });
+    cb.checked = !hidden.has(d.id);
+    cb.addEventListener('change', () => {
+      if (live.plots) live.plots.setShown(d.id, cb.checked);
+      else {
+        if (cb.checked) hidden.delete(d.id);
+        else hidden.add(d.id);
+        savePlotPrefs({ hidden: [...hidden] });
+      }
+    });
+    box.append(h('label', { class: 'plot-choice', title: d.help ?? '' }, cb, ` ${d.title}`));
+  }
+  return h('details', { class: 'plot-chooser', id: 'plot-chooser' }, h('summary', { class: 'btn', 'data-testid': 'plot-chooser' }, 'Plots ▾'), box);
 }
 
 export function plotsBar(live: Live): PlotsBar {
@@ -25,6 +47,8 @@ export function plotsBar(live: Live): PlotsBar {
     h('label', { for: 'plot-scroll' }, 'scroll back'),
     scroll,
     label,
+    chooser(live),
+    h('span', { class: 'muted plot-hint' }, 'drag on a plot to zoom · double-click to reset'),
   );
 
   const setFrozen = (frozen: boolean) => {
