@@ -313,6 +313,40 @@ describe.skipIf(!HAVE_CHROMIUM)('dashboard against a real backend', () => {
     await expect.poll(() => err.textContent(), { timeout: 30_000 }).toBe('');
   });
 
+  test('the event log lists that rejection and filters; the gains panel round-trips', async () => {
+    await page.locator('#panel-events').scrollIntoViewIfNeeded();
+    await page.getByTestId('events-outcome').selectOption('rejected');
+    await expect.poll(() => page.getByTestId('event-list').textContent(), { timeout: 10_000 }).toMatch(/setpoints.*1000.*less than or equal to 300/);
+    expect(await page.locator('#event-list li.ev-ok').count()).toBe(0);
+    await page.getByTestId('events-outcome').selectOption('all');
+    await page.getByTestId('events-filter').fill('compare');
+    await expect.poll(async () => (await page.locator('#event-list li').allTextContents()).every((t) => /compare/.test(t)), { timeout: 10_000 }).toBe(true);
+    expect(await page.locator('#event-list li').count()).toBeGreaterThan(0);
+    await page.getByTestId('events-filter').fill('');
+    expect(await page.locator('#clients-rows tr').count()).toBeGreaterThan(0);
+    // gains: view, edit, refuse a value out of range without sending it, revert to the scenario's
+    type Ctl = { channels: Record<string, { gains: Record<string, number | null> }> };
+    const k1 = async () => ((await api(backend, 'GET', '/api/controllers')) as Ctl).channels.depth.gains.k1;
+    const base = await k1();
+    await page.evaluate(() => scrollTo(0, 0));
+    await page.getByTestId('gains-open').click();
+    await page.getByTestId('gains-channel').selectOption('depth');
+    const field = page.getByTestId('gain-k1');
+    await expect.poll(() => field.inputValue(), { timeout: 10_000 }).toBe(String(base));
+    expect(await page.locator('#gains-grid').textContent()).toMatch(/> 0/);
+    await field.fill(String(base + 0.5));
+    await page.getByTestId('gains-apply').click();
+    await expect.poll(k1, { timeout: 10_000 }).toBeCloseTo(base + 0.5, 9);
+    await field.fill('0');
+    await page.getByTestId('gains-apply').click();
+    await expect.poll(() => page.locator('[data-error-for="gains"]').textContent(), { timeout: 10_000 }).toBe('k1 must be > 0');
+    expect(await k1()).toBeCloseTo(base + 0.5, 9);
+    await page.getByTestId('gains-revert').click();
+    await expect.poll(k1, { timeout: 10_000 }).toBeCloseTo(base, 9);
+    await expect.poll(() => field.inputValue(), { timeout: 10_000 }).toBe(String(base));
+    await page.getByTestId('gains-open').click();
+  });
+
   test('a custom disturbance with a bad expression shows the server message', async () => {
     await page.locator('#dist-custom summary').click();
     await page.getByTestId('dist-kind').selectOption('time_function');

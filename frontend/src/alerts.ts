@@ -5,8 +5,26 @@ import type { Frame } from './telemetry';
 
 export type Severity = 'info' | 'warning' | 'critical';
 
+/**
+ * What an alert is about, in the order the operator should see them: loss of control first
+ * (the observer estimate out of range or not finite, a saturated thruster: the controller no
+ * longer has the authority it assumes; the backend's per-plant loss-of-control alerts, keys
+ * `loc-*`, when the server sends them), then safety (the link), then the rest, engine health last.
+ */
+export type AlertCategory = 'control' | 'safety' | 'other' | 'engine';
+const CATEGORY_RANK: Record<AlertCategory, number> = { control: 0, safety: 1, other: 2, engine: 3 };
+const ENGINE_KEYS = new Set(['overruns', 'resyncs', 'dropped', 'late-ticks']);
+
+export function alertCategory(key: string): AlertCategory {
+  if (key.startsWith('loc-') || key.startsWith('observer-') || key.startsWith('sat-')) return 'control';
+  if (key === 'link' || key.startsWith('safety-') || key.startsWith('failsafe')) return 'safety';
+  if (ENGINE_KEYS.has(key)) return 'engine';
+  return 'other';
+}
+
 export interface Alert {
   key: string;
+  category?: AlertCategory;
   severity: Severity;
   message: string;
   firstAt: number;
@@ -44,7 +62,8 @@ export class AlertManager {
 
   get active(): Alert[] {
     const order: Record<Severity, number> = { critical: 0, warning: 1, info: 2 };
-    return [...this.activeMap.values()].sort((a, b) => order[a.severity] - order[b.severity] || b.lastAt - a.lastAt);
+    const rank = (a: Alert) => CATEGORY_RANK[alertCategory(a.key)];
+    return [...this.activeMap.values()].sort((a, b) => rank(a) - rank(b) || order[a.severity] - order[b.severity] || b.lastAt - a.lastAt);
   }
 
   private push(a: Alert): void {
@@ -59,13 +78,14 @@ export class AlertManager {
     if (a) {
       a.lastAt = t;
       if (a.message !== message || a.severity !== severity) {
+        if (alertCategory(key) === 'engine') a.count++; // a repeated engine warning: one line, counted
         a.message = message;
         a.severity = severity;
         this.version++;
       }
       return false;
     }
-    const alert: Alert = { key, severity, message, firstAt: t, lastAt: t, simTime, count: 1, active: true };
+    const alert: Alert = { key, category: alertCategory(key), severity, message, firstAt: t, lastAt: t, simTime, count: 1, active: true };
     this.activeMap.set(key, alert);
     this.push(alert);
     this.version++;
@@ -86,11 +106,26 @@ export class AlertManager {
     return this.activeMap.has(key);
   }
 
-  /** A one-shot event for the history (counted when repeated back to back). */
-  note(severity: Severity, message: string, simTime = NaN): void {
+  /**
+   * A one-shot event for the history (counted when repeated back to back). With a `group`, a
+   * repeat of the same kind (engine late ticks, whose message carries a growing count) updates
+   * the group's one line wherever it is in the history, and moves it to the top.
+   */
+  note(severity: Severity, message: string, simTime = NaN, group?: string): void {
     const t = this.now();
     const top = this.history[0];
-    if (top && !top.active && top.message === message && top.severity === severity) {
+    const gi = group ? this.history.findIndex((a) => !a.active && a.key === `group-${group}`) : -1;
+    if (gi >= 0) {
+      const [g] = this.history.splice(gi, 1);
+      g.count++;
+      g.lastAt = t;
+      g.message = message;
+      g.severity = severity;
+      g.simTime = simTime;
+      this.history.unshift(g);
+    } else if (group) {
+      this.push({ key: `group-${group}`, category: alertCategory(group), severity, message, firstAt: t, lastAt: t, simTime, count: 1, active: false });
+    } else if (top && !top.active && top.message === message && top.severity === severity) {
       top.count++;
       top.lastAt = t;
     } else {
@@ -157,7 +192,7 @@ export class AlertManager {
       }
       if (hl.late_ticks !== undefined) {
         if (this.lastLate >= 0 && hl.late_ticks > this.lastLate + 50)
-          this.note('info', `Engine late ticks: ${hl.late_ticks}`, t);
+          this.note('info', `Engine late ticks: ${hl.late_ticks}`, t, 'late-ticks');
         if (this.lastLate < 0 || hl.late_ticks > this.lastLate + 50) this.lastLate = hl.late_ticks;
       }
       if (hl.resyncs !== undefined) {

@@ -13,8 +13,11 @@ import { Live } from './live';
 import { alertsPanel } from './panels/alerts';
 import { armPanel } from './panels/arm';
 import type { PanelContext } from './panels/context';
+import { clientsPanel } from './panels/clients';
 import { controllersPanel } from './panels/controllers';
 import { disturbancesPanel } from './panels/disturbances';
+import { eventLogPanel } from './panels/events';
+import { gainsPanel } from './panels/gains';
 import { helpOverlay } from './panels/help';
 import { hud } from './panels/hud';
 import { plotsBar } from './panels/plotsbar';
@@ -51,6 +54,7 @@ function start(): void {
       if (alerts.clear('link')) {
         alerts.note('info', 'Reconnected to telemetry');
         viewer.reconnect(); // a restarted backend: a new 3D session (its URL comes with the state)
+        events.reset();
       }
       void sync.loadStatic();
     },
@@ -69,8 +73,12 @@ function start(): void {
   // panels
   const ctx: PanelContext = { store, api, alerts, run: commander(alerts, () => void sync.refresh()), marker: (t, text, c) => live.marker(t, text, c) };
   const setpoints = setpointsPanel(ctx);
+  const gains = gainsPanel(ctx);
+  const events = eventLogPanel(api);
+  const clients = clientsPanel(api);
   const session = sessionPanel(ctx, () => {
     setpoints.forget();
+    gains.restarted();
     void sync.loadSetpoints();
   });
   const controllers = controllersPanel(ctx);
@@ -86,13 +94,14 @@ function start(): void {
     h(
       'div',
       { class: 'layout' },
-      h('aside', { class: 'controls' }, session.el, setpoints.el, controllers.el, disturbancesPanel(ctx).el, armPanel(ctx).el),
+      h('aside', { class: 'controls' }, session.el, setpoints.el, controllers.el, gains.el, disturbancesPanel(ctx).el, armPanel(ctx).el),
       h(
         'main',
         { class: 'main' },
         h('div', { class: 'top-row' }, h('div', { class: 'hud-wrap' }, hud(store), alertsBox.el), viewer.el),
         bar.el,
         plotGrid,
+        h('div', { class: 'bottom-row' }, events.el, clients.el),
       ),
     ),
     help.el,
@@ -124,8 +133,15 @@ function start(): void {
   };
   conn.start();
   requestAnimationFrame(frame);
-  setInterval(() => void sync.refresh(), 2000);
+  setInterval(() => {
+    void sync.refresh();
+    void events.poll();
+    void clients.poll();
+  }, 2000);
   void sync.refresh();
+  void events.poll();
+  void clients.poll();
+  void gains.load();
 }
 
 start();

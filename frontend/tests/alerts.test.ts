@@ -1,5 +1,5 @@
 import { describe, expect, it } from 'vitest';
-import { AlertManager } from '../src/alerts';
+import { AlertManager, alertCategory } from '../src/alerts';
 import type { Frame } from '../src/telemetry';
 
 const CH = ['t_s', 'sat_1', 'sat_2', 'sat_3', 'sat_4', 'k_hat_depth_N', 'k_hat_heading_Nm'];
@@ -78,5 +78,36 @@ describe('AlertManager', () => {
     for (let i = 0; i < 50; i++) a.note('info', `n${i}`);
     expect(a.history).toHaveLength(10);
     expect(a.history[0].message).toBe('n49');
+  });
+});
+
+describe('alerts that matter first', () => {
+  it('ranks loss of control, then safety, then engine health, whatever the severity', () => {
+    let now = 0;
+    const m = new AlertManager(undefined, () => ++now);
+    m.raise('overruns', 'warning', 'Engine overruns: 3 (+3)');
+    m.raise('link', 'critical', 'Connection lost');
+    m.raise('observer-pid', 'warning', 'Observer estimate out of range');
+    m.raise('loc-asmc', 'critical', 'loss of control (asmc)');
+    expect(m.active.map((a) => a.key)).toEqual(['loc-asmc', 'observer-pid', 'link', 'overruns']);
+    expect(alertCategory('sat-2')).toBe('control');
+    expect(alertCategory('dropped')).toBe('engine');
+  });
+  it('collapses repeated engine warnings into one line with a count', () => {
+    const m = new AlertManager();
+    m.raise('overruns', 'warning', 'Engine overruns: 3 (+3)');
+    m.raise('overruns', 'warning', 'Engine overruns: 5 (+2)');
+    m.raise('overruns', 'warning', 'Engine overruns: 9 (+4)');
+    expect(m.active).toHaveLength(1);
+    expect(m.active[0]).toMatchObject({ message: 'Engine overruns: 9 (+4)', count: 3 });
+    m.note('info', 'Engine late ticks: 60', 1, 'late-ticks');
+    m.note('info', 'Setpoint applied', 2);
+    m.note('info', 'Engine late ticks: 120', 3, 'late-ticks');
+    m.note('info', 'Engine late ticks: 180', 4, 'late-ticks');
+    const late = m.history.filter((a) => a.message.startsWith('Engine late ticks'));
+    expect(late).toHaveLength(1);
+    expect(late[0]).toMatchObject({ message: 'Engine late ticks: 180', count: 3 });
+    expect(m.history[0]).toBe(late[0]); // the newest on top
+    expect(m.history.filter((a) => a.message === 'Setpoint applied')).toHaveLength(1);
   });
 });

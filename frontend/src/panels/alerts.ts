@@ -1,7 +1,7 @@
 // Alerts panel (active list and history) and the alert count in the top bar, drawn from the
 // AlertManager whenever its version moved.
 
-import type { Alert, AlertManager } from '../alerts';
+import { alertCategory, type Alert, type AlertManager } from '../alerts';
 import { h, setText } from '../dom';
 
 export interface AlertsPanel {
@@ -35,8 +35,9 @@ export function alertsPanel(alerts: AlertManager): AlertsPanel {
         : '';
     return h(
       'li',
-      { class: `alert sev-${a.severity}${a.active ? ' on' : ''}`, 'data-alert': a.key },
+      { class: `alert sev-${a.severity}${a.active ? ' on' : ''} cat-${alertCategory(a.key.replace(/^group-/, ''))}`, 'data-alert': a.key, 'data-category': alertCategory(a.key.replace(/^group-/, '')) },
       h('span', { class: 'sev' }, a.severity),
+      h('span', { class: 'cat muted' }, alertCategory(a.key.replace(/^group-/, ''))),
       h('span', { class: 'msg' }, a.message + (a.count > 1 ? ` ×${a.count}` : '')),
       h('span', { class: 'when muted' }, when + simT),
       ack,

@@ -1,0 +1,151 @@
+// Controller gains per channel (GET /api/controllers; PUT /api/controllers/{channel}/gains):
+// view and edit, each field with its allowed range from the server's own OpenAPI document
+// (GainsBody), typed values parsed strictly (numbers.ts), a rejection showing the server's
+// message and the field back at the server's value. "Revert" sends back the gains the page
+// first saw for the loaded scenario (captured after each load or reset and on the first load).
+
+import type { Channel } from '../api';
+import { showError } from '../commands';
+import { errorSlot, h, setText } from '../dom';
+import { parseNumber } from '../numbers';
+import type { PanelContext } from './context';
+
+export interface GainRange {
+  min?: number;
+  exclusiveMin?: number;
+  max?: number;
+  exclusiveMax?: number;
+  description?: string;
+}
+
+/** Ranges of every gain from the OpenAPI document's GainsBody (anyOf [number, null]). */
+export function gainRanges(openapi: unknown): Record<string, GainRange> {
+  const props = (openapi as { components?: { schemas?: { GainsBody?: { properties?: Record<string, unknown> } } } })?.components?.schemas?.GainsBody?.properties ?? {};
+  const out: Record<string, GainRange> = {};
+  for (const [k, raw] of Object.entries(props)) {
+    const p = raw as { anyOf?: Record<string, unknown>[]; description?: string } & Record<string, unknown>;
+    const num = (p.anyOf ?? [p]).find((x) => x.type === 'number' || x.type === 'integer') ?? {};
+    const n = (v: unknown) => (typeof v === 'number' ? v : undefined);
+    out[k] = { min: n(num.minimum), exclusiveMin: n(num.exclusiveMinimum), max: n(num.maximum), exclusiveMax: n(num.exclusiveMaximum), description: p.description };
+  }
+  return out;
+}
+
+export function rangeLabel(r: GainRange | undefined): string {
+  if (!r) return '';
+  const lo = r.min !== undefined ? `≥ ${r.min}` : r.exclusiveMin !== undefined ? `> ${r.exclusiveMin}` : '';
+  const hi = r.max !== undefined ? `≤ ${r.max}` : r.exclusiveMax !== undefined ? `< ${r.exclusiveMax}` : '';
+  return [lo, hi].filter(Boolean).join(', ');
+}
+
+/** Why `v` is outside the range, or '' (the server checks again; this only saves a round trip). */
+export function outOfRange(v: number, r: GainRange | undefined): string {
+  if (!r) return '';
+  if (r.min !== undefined && v < r.min) return `must be ≥ ${r.min}`;
+  if (r.exclusiveMin !== undefined && v <= r.exclusiveMin) return `must be > ${r.exclusiveMin}`;
+  if (r.max !== undefined && v > r.max) return `must be ≤ ${r.max}`;
+  if (r.exclusiveMax !== undefined && v >= r.exclusiveMax) return `must be < ${r.exclusiveMax}`;
+  return '';
+}
+
+type Gains = Record<string, number | null>;
+
+export interface GainsPanel {
+  el: HTMLElement;
+  load(): Promise<void>;
+  /** the scenario was loaded or reset: its gains are the baseline again */
+  restarted(): void;
+}
+
+export function gainsPanel(ctx: PanelContext): GainsPanel {
+  const { api, run } = ctx;
+  const slot = errorSlot('gains');
+  const chSel = h('select', { 'data-testid': 'gains-channel', 'aria-label': 'channel' });
+  const table = h('div', { class: 'gains-grid', id: 'gains-grid' });
+  const btnApply = h('button', { class: 'btn primary', 'data-testid': 'gains-apply' }, 'Apply');
+  const btnRevert = h('button', { class: 'btn', 'data-testid': 'gains-revert', title: "send back the gains this page first saw for the loaded scenario" }, 'Revert to scenario');
+  const el = h(
+    'details',
+    { class: 'panel ctl-panel gains-panel', id: 'panel-gains' },
+    h('summary', { 'data-testid': 'gains-open' }, h('h3', {}, 'Controller gains')),
+    h('div', { class: 'gains-tools' }, chSel, btnApply, btnRevert),
+    table,
+    slot,
+  );
+  let ranges: Record<string, GainRange> = {};
+  let server: Record<string, Gains> = {};
+  let baseline: Record<string, Gains> | null = null;
+  const inputs = new Map<string, HTMLInputElement>();
+
+  const render = () => {
+    const g = server[chSel.value] ?? {};
+    table.textContent = '';
+    inputs.clear();
+    for (const [k, v] of Object.entries(g)) {
+      const r = ranges[k];
+      const inp = h('input', { type: 'text', inputmode: 'decimal', autocomplete: 'off', 'data-gain': k, 'data-testid': `gain-${k}`, 'aria-label': k, value: v === null ? '' : String(v) });
+      inp.placeholder = v === null ? 'default' : '';
+      inputs.set(k, inp);
+      table.append(h('label', { class: 'gain-name', title: r?.description ?? '' }, k), inp, h('span', { class: 'range gain-range' }, rangeLabel(r)));
+    }
+  };
+  const load = async () => {
+    try {
+      const c = (await api.call('get', '/api/controllers')) as { channels: Record<string, { gains: Gains }> };
+      server = Object.fromEntries(Object.entries(c.channels).map(([ch, v]) => [ch, { ...v.gains }]));
+      if (!baseline) baseline = structuredClone(server);
+      if (!chSel.options.length) for (const ch of Object.keys(server)) chSel.append(h('option', { value: ch }, ch));
+      render();
+    } catch (e) {
+      showError(slot, `gains unavailable: ${(e as Error).message}`);
+    }
+  };
+  const send = async (body: Gains) => {
+    const ch = chSel.value as Channel;
+    await run(slot, `gains ${ch}`, () => api.setGains(ch, body as never), btnApply);
+    await load(); // success or rejection: the fields show what the server has
+  };
+  btnApply.addEventListener('click', async () => {
+    const body: Gains = {};
+    for (const [k, inp] of inputs) {
+      const cur = server[chSel.value]?.[k];
+      if (inp.value.trim() === '' && cur === null) continue;
+      const p = parseNumber(inp.value, k);
+      if (!p.ok) return showError(slot, p.message);
+      const why = outOfRange(p.value, ranges[k]);
+      if (why) return showError(slot, `${k} ${why}`);
+      if (p.value !== cur) body[k] = p.value;
+    }
+    if (!Object.keys(body).length) return showError(slot, 'nothing changed');
+    await send(body);
+  });
+  btnRevert.addEventListener('click', async () => {
+    const base = baseline?.[chSel.value];
+    if (!base) return;
+    const body = Object.fromEntries(Object.entries(base).filter(([, v]) => v !== null)) as Gains;
+    await send(body);
+  });
+  chSel.addEventListener('change', () => {
+    showError(slot, '');
+    render();
+  });
+  el.addEventListener('toggle', () => {
+    if ((el as HTMLDetailsElement).open) void load();
+  });
+  void fetch('/api/openapi.json')
+    .then((r) => (r.ok ? r.json() : null))
+    .then((doc) => {
+      ranges = gainRanges(doc);
+      render();
+    })
+    .catch(() => undefined);
+  setText(slot, '');
+  return {
+    el,
+    load,
+    restarted() {
+      baseline = null;
+      void load();
+    },
+  };
+}
