@@ -144,6 +144,51 @@ describe.skipIf(!HAVE_CHROMIUM)('dashboard against a real backend', () => {
     await shot(page, '01b-safe-input.png');
   });
 
+  test('a gamepad (simulated through navigator.getGamepads) pilots only with control on and the deadman held', async () => {
+    const depthSp = async () => ((await api(backend, 'GET', '/api/state')) as { setpoints: { depth: number } }).setpoints.depth;
+    await page.evaluate(() => {
+      const w = window as unknown as { __pad: { axes: number[]; buttons: { pressed: boolean }[]; connected: boolean; id: string } | null };
+      w.__pad = { id: 'simulated', connected: true, axes: [0, 1, 0, 0], buttons: Array.from({ length: 8 }, () => ({ pressed: false })) };
+      Object.defineProperty(navigator, 'getGamepads', { configurable: true, value: () => (w.__pad ? [w.__pad] : []) });
+    });
+    const setPad = (deadman: boolean, present = true) =>
+      page.evaluate(([d, p]) => {
+        const w = window as unknown as { __pad: { buttons: { pressed: boolean }[] } | null; __padKeep?: unknown };
+        if (!p) {
+          w.__padKeep = w.__pad;
+          w.__pad = null;
+          return;
+        }
+        if (!w.__pad) w.__pad = w.__padKeep as typeof w.__pad;
+        w.__pad!.buttons[0] = { pressed: d as boolean };
+      }, [deadman, present] as const);
+    const state = page.getByTestId('pad-state');
+    await expect.poll(() => state.getAttribute('data-state'), { timeout: 10_000 }).toBe('disabled');
+    const before = await depthSp();
+    await setPad(true); // deadman held, stick pulled back: but keyboard control is off
+    await page.waitForTimeout(700);
+    expect(await depthSp()).toBe(before);
+    await page.getByTestId('keyboard-toggle').click();
+    await expect.poll(() => state.getAttribute('data-state'), { timeout: 10_000 }).toBe('piloting');
+    await waitFor('depth setpoint going deeper', async () => (await depthSp()) > before + 0.15, 10_000);
+    await setPad(false); // deadman released: it stops
+    await expect.poll(() => state.getAttribute('data-state'), { timeout: 10_000 }).toBe('connected');
+    await page.waitForTimeout(400);
+    const held = await depthSp();
+    await page.waitForTimeout(800);
+    expect(await depthSp()).toBe(held);
+    await setPad(true);
+    await waitFor('piloting again', async () => (await depthSp()) > held + 0.05, 10_000);
+    await setPad(true, false); // the pad goes away while held
+    await expect.poll(() => state.getAttribute('data-state'), { timeout: 10_000 }).toBe('none');
+    await page.waitForTimeout(400);
+    const gone = await depthSp();
+    await page.waitForTimeout(800);
+    expect(await depthSp()).toBe(gone);
+    await page.getByTestId('keyboard-toggle').click();
+    await api(backend, 'PUT', '/api/setpoints', { depth: before });
+  });
+
   test('changing the depth setpoint moves the plotted depth toward it', async () => {
     await api(backend, 'PUT', '/api/time-scale', { scale: 4 });
     const start = await latest(page, 'depth_m');
@@ -197,8 +242,11 @@ describe.skipIf(!HAVE_CHROMIUM)('dashboard against a real backend', () => {
     await page.mouse.down();
     await page.mouse.move(over.x + over.width * 0.6, over.y + over.height / 2, { steps: 5 });
     await page.mouse.up();
-    const zoomed = await hook(page, (h) => (h as unknown as { xRange: [number, number] }).xRange);
-    expect(zoomed[1] - zoomed[0]).toBeLessThan(0.35 * (before[1] - before[0]));
+    const xr = () => hook(page, (h) => (h as unknown as { xRange: [number, number] }).xRange);
+    const zoomed = await waitFor('zoomed (drawn on the next frame)', async () => {
+      const r = await xr();
+      return r[1] - r[0] < 0.35 * (before[1] - before[0]) ? r : null;
+    }, 10_000); // prettier-ignore
     expect(zoomed[1] - zoomed[0]).toBeGreaterThan(0.1 * (before[1] - before[0]));
     await page.waitForTimeout(600);
     const still = await hook(page, (h) => (h as unknown as { xRange: [number, number] }).xRange);

@@ -63,6 +63,13 @@ export function debugHook(store: PageStore, live: Live, conn: TelemetryConnectio
     get perf() {
       return { ...live.perf };
     },
+    /** the gamepad pilot's state */
+    get pad() {
+      return { ...s().pad };
+    },
+    get manualControl(): boolean {
+      return s().manualControl;
+    },
     get bufferedSamples(): number {
       return live.telemetry?.length ?? 0;
     },

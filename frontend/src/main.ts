@@ -8,6 +8,7 @@ import { ApiClient } from './api';
 import { commander } from './commands';
 import { TelemetryConnection, telemetryUrl } from './connection';
 import { $, h } from './dom';
+import { startGamepadPilot } from './gamepad';
 import { debugHook } from './hook';
 import { Live } from './live';
 import { alertsPanel } from './panels/alerts';
@@ -112,6 +113,21 @@ function start(): void {
     setModes: (m) => void controllers.setModes(m),
     toggleCompare: controllers.toggleCompare,
   }, () => store.state.caps?.controller_modes ?? [], () => store.state.manualControl, () => help.toggle()); // prettier-ignore
+  // gamepad piloting: only with keyboard control on and the deadman held (gamepad.ts)
+  startGamepadPilot({
+    getPads: () => (navigator.getGamepads ? [...navigator.getGamepads()] : []),
+    enabled: () => store.state.manualControl,
+    setpoints: () => {
+      const sp = store.state.session?.setpoints;
+      return sp ? { depth: sp.depth, heading_deg: sp.heading_deg } : null;
+    },
+    ranges: () => ({ depth: store.state.ranges.depth, heading_deg: store.state.ranges.heading_deg }),
+    send: (sp) => ctx.run(setpoints.slot, 'gamepad setpoints', () => api.setSetpoints(sp)),
+    onState: (state, detail) => {
+      const cur = store.state.pad;
+      if (cur.state !== state || cur.detail !== detail) store.set({ pad: { state, detail } });
+    },
+  });
   Object.defineProperty(window, '__uvms', { value: debugHook(store, live, conn, alerts), writable: false, configurable: false });
 
   // one render per animation frame; link statistics and the frozen-plot label a few times a second

@@ -43,6 +43,8 @@ export interface PageState {
   manualControl: boolean;
   /** age (ms, rounded to 0.1 s) of the newest data while it is stale (stale.ts); null: live */
   staleMs: number | null;
+  /** the gamepad pilot (gamepad.ts) */
+  pad: { state: 'none' | 'connected' | 'disabled' | 'piloting'; detail: string };
 }
 
 export type PageStore = Store<PageState>;
@@ -69,6 +71,7 @@ export function initialState(): PageState {
     hudPlant: 0,
     manualControl: false,
     staleMs: null,
+    pad: { state: 'none', detail: 'no gamepad' },
   };
 }
 

@@ -21,6 +21,8 @@ interface Field {
 
 export interface SetpointsPanel {
   el: HTMLElement;
+  /** where this panel's command errors show (the gamepad's too) */
+  slot: HTMLElement;
   /** one stepper step (clamped to the server's range) and send */
   nudge(key: keyof Setpoints, dir: -1 | 1): void;
   /** drop what was typed and show the server's setpoints (now and on the next update) */
@@ -159,6 +161,7 @@ export function setpointsPanel(ctx: PanelContext): SetpointsPanel {
   store.subscribe(['caps'], (s) => setText(hint, shortcutHint(s.caps?.controller_modes ?? [])));
   return {
     el,
+    slot,
     nudge,
     forget() {
       for (const f of fields.values()) f.dirty = false;

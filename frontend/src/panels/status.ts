@@ -45,6 +45,14 @@ export function statusBar(store: PageStore, alertCount: HTMLElement, help?: () =
     keys.classList.toggle('on', s.manualControl);
     keys.setAttribute('aria-pressed', String(s.manualControl));
   });
+  const pad = h('span', { class: 'pill pad-state', id: 'pad-state', 'data-testid': 'pad-state', hidden: true }, '');
+  store.subscribe(['pad'], (s) => {
+    pad.hidden = s.pad.state === 'none';
+    setText(pad, s.pad.state === 'piloting' ? 'gamepad: PILOTING' : `gamepad: ${s.pad.state === 'disabled' ? 'off' : 'ready'}`);
+    pad.title = s.pad.detail;
+    pad.dataset.state = s.pad.state;
+    pad.classList.toggle('on', s.pad.state === 'piloting');
+  });
   const compareBadge = h('span', { class: 'pill', id: 'compare-state', 'data-testid': 'compare-state' }, 'single');
   const el = h(
     'header',
@@ -55,7 +63,7 @@ export function statusBar(store: PageStore, alertCount: HTMLElement, help?: () =
     h('div', { class: 'stat' }, h('label', {}, 'scale'), timeScale, h('label', {}, 'RTF'), rtf),
     modes,
     h('div', { class: 'stat' }, h('label', {}, 'scenario'), scenario),
-    h('div', { class: 'stat' }, keys),
+    h('div', { class: 'stat' }, keys, pad),
     h('div', { class: 'stat' }, alertCount),
     help ? h('button', { class: 'btn small', id: 'help-button', 'data-testid': 'help-button', title: 'help (?)', onclick: () => help() }, '?') : null,
   );
