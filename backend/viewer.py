@@ -617,21 +617,24 @@ class Viewer:
         )
         server.gui.configure_theme(show_logo=False, show_share_button=False)
         self.time_panel = server.gui.add_markdown("**sim time** –")
-        self.follow_box = server.gui.add_checkbox("follow vehicle", initial_value=True)
+        # camera and legend in a folder closed by default: in a small embedded frame viser may
+        # lay its panel out as a bottom sheet, which minimize() alone does not keep small
+        with server.gui.add_folder("camera and legend", expand_by_default=False):
+            self.follow_box = server.gui.add_checkbox("follow vehicle", initial_value=True)
 
-        @self.follow_box.on_update
-        def _(_event: Any) -> None:
-            self.follow_enabled = bool(self.follow_box.value)
+            @self.follow_box.on_update
+            def _(_event: Any) -> None:
+                self.follow_enabled = bool(self.follow_box.value)
 
-        recenter = server.gui.add_button("reset camera")
+            recenter = server.gui.add_button("reset camera")
 
-        @recenter.on_click
-        def _(event: Any) -> None:
-            if event.client is not None:
-                event.client.camera.position = CAMERA_POSITION
-                event.client.camera.look_at = CAMERA_LOOK_AT
+            @recenter.on_click
+            def _(event: Any) -> None:
+                if event.client is not None:
+                    event.client.camera.position = CAMERA_POSITION
+                    event.client.camera.look_at = CAMERA_LOOK_AT
 
-        self.legend = server.gui.add_markdown("")
+            self.legend = server.gui.add_markdown("")
         server.initial_camera.position = CAMERA_POSITION
         server.initial_camera.look_at = CAMERA_LOOK_AT
         # the page embeds the view in a small frame: the panel starts minimised (one click opens it)

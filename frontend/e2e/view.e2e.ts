@@ -60,6 +60,12 @@ describe.skipIf(!HAVE_CHROMIUM)('3D view', () => {
     const box = (await page.locator('#viewer-frame').boundingBox())!;
     expect(box.height).toBeGreaterThanOrEqual(220);
     expect(box.y + box.height).toBeLessThanOrEqual(720);
+    await page.screenshot({ path: artifact('20-layout-1280x720.png') });
+    // above the fold at 1280x720: the readouts, the setpoints, the depth and heading plots
+    for (const sel of ['#hud', '#panel-setpoints', '[data-plot="depth"]', '[data-plot="heading"]']) {
+      const b = (await page.locator(sel).boundingBox())!;
+      expect(b.y + b.height, `${sel} bottom`).toBeLessThanOrEqual(720);
+    }
     await page.getByTestId('viewer-enlarge').click();
     const big = (await page.locator('#viewer-frame').boundingBox())!;
     expect(big.height).toBeGreaterThan(box.height * 1.5);

@@ -302,7 +302,7 @@ export class PlotManager {
       const el = h(
         'section',
         { class: 'panel plot-panel', 'data-plot': def.id },
-        h('header', {}, toggle, title, def.help ? h('span', { class: 'plot-help', title: def.help, 'aria-label': def.help }, 'ⓘ') : '', h('span', { class: 'plot-tools' }, png, csv)),
+        h('header', {}, toggle, title, def.help ? h('span', { class: 'plot-help', title: def.help, 'aria-label': def.help }, '?') : '', h('span', { class: 'plot-tools' }, png, csv)),
         body,
       );
       const panel: Panel = { def, el, body, plot: null, series: [], data: [], open: true, visible: true };
