@@ -11,6 +11,8 @@ import ast
 import math
 from collections.abc import Callable
 
+import numpy as np
+
 FUNCTIONS: dict[str, Callable[[float], float]] = {
     "sin": math.sin,
     "cos": math.cos,
@@ -43,8 +45,8 @@ class ExpressionError(ValueError):
     """The expression is not a valid function of t."""
 
 
-def compile_time_function(text: str) -> Callable[[float], float]:
-    """Validate `text` and return f(t) -> float."""
+def _validated(text: str) -> ast.Expression:
+    """Parse `text` and check every node against the allowed set."""
     try:
         tree = ast.parse(text.strip(), mode="eval")
     except SyntaxError as exc:
@@ -63,7 +65,12 @@ def compile_time_function(text: str) -> Callable[[float], float]:
             or node.keywords
         ):
             raise ExpressionError(f"only one-argument calls of {sorted(FUNCTIONS)} in {text!r}")
-    code = compile(tree, "<expression>", "eval")
+    return tree
+
+
+def compile_time_function(text: str) -> Callable[[float], float]:
+    """Validate `text` and return f(t) -> float."""
+    code = compile(_validated(text), "<expression>", "eval")
     env = {"__builtins__": {}, **FUNCTIONS, **CONSTANTS}
 
     def f(t: float) -> float:
@@ -75,4 +82,30 @@ def compile_time_function(text: str) -> Callable[[float], float]:
         raise ExpressionError(f"{text!r} cannot be evaluated at t = 0: {exc}") from None
     if not math.isfinite(value):
         raise ExpressionError(f"{text!r} is not finite at t = 0")
+    return f
+
+
+ARRAY_FUNCTIONS: dict[str, Callable[[np.ndarray], np.ndarray]] = {
+    "sin": np.sin,
+    "cos": np.cos,
+    "tan": np.tan,
+    "exp": np.exp,
+    "sqrt": np.sqrt,
+    "tanh": np.tanh,
+    "abs": np.abs,
+}
+
+
+def compile_array_function(text: str) -> Callable[[np.ndarray], np.ndarray]:
+    """Validate `text` (as `compile_time_function` does) and return f(t) over a numpy array
+    of times: one vectorised evaluation instead of one Python call per sample (batched runs
+    tabulate k(t) once). Values agree with the scalar function to rounding."""
+    compile_time_function(text)  # the same checks, including finiteness at t = 0
+    code = compile(_validated(text), "<expression>", "eval")
+    env = {"__builtins__": {}, **ARRAY_FUNCTIONS, **CONSTANTS}
+
+    def f(t: np.ndarray) -> np.ndarray:
+        with np.errstate(all="ignore"):
+            return np.asarray(eval(code, env, {"t": t}), dtype=float) + 0.0 * t
+
     return f

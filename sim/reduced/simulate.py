@@ -8,7 +8,7 @@ Same scenario, same numbers, bit for bit: nothing here is random.
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -17,10 +17,10 @@ import numpy as np
 from sim.control.ops import ARRAY_OPS, FLOAT_OPS, Ops
 from sim.control.reference import ShapedReference
 from sim.control.smc import SlidingModeGains
-from sim.expr import compile_time_function
+from sim.expr import compile_array_function, compile_time_function
 from sim.reduced.controller import BacksteppingGains, ReducedDepthController
 from sim.reduced.model import ReducedModel, rk4_step
-from sim.scenario import ReducedScenario
+from sim.scenario import ReducedModelSection, ReducedScenario
 
 CONTROLLERS = ("asmc", "ndo-asmc")
 COLUMNS = (
@@ -67,8 +67,12 @@ def disturbance_of(sc: ReducedScenario) -> Callable[[float], float]:
 
 
 def controller_of(
-    sc: ReducedScenario, controller: str, ops: Ops = FLOAT_OPS
+    sc: ReducedScenario,
+    controller: str,
+    ops: Ops = FLOAT_OPS,
+    model: ReducedModel | None = None,
 ) -> ReducedDepthController:
+    """The controller of a scenario; `model` replaces the scenario's (a batch's stacked model)."""
     if controller not in CONTROLLERS:
         raise ValueError(
             f"unknown controller {controller!r}; choose one of {', '.join(CONTROLLERS)}"
@@ -77,7 +81,12 @@ def controller_of(
     smc = SlidingModeGains(g.m1, g.m2, g.a, g.b, g.lam, g.eta_plus_gamma, g.Delta, g.Delta_sigma)
     observer = (g.f1, g.f2, g.f3) if controller == "ndo-asmc" else None
     return ReducedDepthController(
-        model_of(sc), BacksteppingGains(g.k1, g.k2), smc, observer, sc.actuator.tau_max, ops
+        model if model is not None else model_of(sc),
+        BacksteppingGains(g.k1, g.k2),
+        smc,
+        observer,
+        sc.actuator.tau_max,
+        ops,
     )
 
 
@@ -90,11 +99,6 @@ def run_reduced(sc: ReducedScenario, controller: str, batch: int | None = None) 
     ops = FLOAT_OPS if batch is None else ARRAY_OPS
     model = model_of(sc)
     ctrl = controller_of(sc, controller, ops)
-    k_of_t = disturbance_of(sc)
-    dt = sc.simulation.dt
-    n = round(sc.simulation.duration * sc.simulation.rate_hz)
-    inertia = model.inertia
-
     z: Any = sc.initial.z
     theta: Any = sc.initial.theta
     q: Any = sc.initial.q
@@ -105,13 +109,107 @@ def run_reduced(sc: ReducedScenario, controller: str, batch: int | None = None) 
         theta = np.full(batch, theta)
         q = np.full(batch, q)
         ref0 = np.full(batch, ref0)
+    cols, sigma, s3 = _closed_loop(
+        sc, model, ctrl, disturbance_of(sc), (z, theta, q), ref0, None if batch is None else batch
+    )
+    n = sigma.shape[0]
+    t_col = np.arange(n) * sc.simulation.dt
+    data = {"t_s": t_col if batch is None else np.repeat(t_col[:, None], batch, 1), **cols}
+    return ReducedRun(controller, sc, data, sigma, s3)
+
+
+# the keys a batch may vary from copy to copy; everything else must agree within a batch
+BATCH_VARIES = ("model", "initial", "disturbance")
+
+
+def _stack(sections: Sequence[Any], cls: type) -> Any:
+    """One dataclass of arrays (one element per copy) from per-copy sections of floats."""
+    fields = sections[0].model_dump()
+    return cls(**{k: np.array([getattr(s, k) for s in sections]) for k in fields})
+
+
+def run_reduced_batch(
+    scenarios: Sequence[ReducedScenario],
+    controller: str,
+    plants: Sequence[ReducedModelSection] | None = None,
+) -> list[ReducedRun]:
+    """Run B scenario copies as one vectorised loop; returns one run per copy.
+
+    The copies may differ in `model` (the controller's model), `initial` and `disturbance`;
+    `plants` gives the plant's true model per copy (model error: the plant differs from the
+    model the controller uses; default: the same). Every other key must agree. k(t) of each
+    copy is tabulated once on the half-step grid RK4 samples. Each copy's numbers depend on
+    its own inputs only (every operation is elementwise), so a copy gives the same numbers in
+    any batch. A copy that diverges ends with non-finite states and does not affect the others.
+    """
+    if not scenarios:
+        return []
+    sc0 = scenarios[0]
+    fixed = {k: v for k, v in sc0.model_dump().items() if k not in (*BATCH_VARIES, "name")}
+    for sc in scenarios[1:]:
+        other = {k: v for k, v in sc.model_dump().items() if k not in (*BATCH_VARIES, "name")}
+        if other != fixed:
+            diff = sorted(k for k in fixed if fixed[k] != other.get(k))
+            raise ValueError(f"a batch may vary only {BATCH_VARIES}; copies differ in {diff}")
+    if plants is not None and len(plants) != len(scenarios):
+        raise ValueError("one plant model per scenario copy")
+    b = len(scenarios)
+    ctrl_model = _stack([sc.model for sc in scenarios], ReducedModel)
+    plant_model = _stack(list(plants), ReducedModel) if plants is not None else ctrl_model
+    ctrl = controller_of(sc0, controller, ARRAY_OPS, model=ctrl_model)
+
+    dt = sc0.simulation.dt
+    n = round(sc0.simulation.duration * sc0.simulation.rate_hz)
+    half = 0.5 * dt
+    grid = np.arange(2 * n + 1) * half
+    table = np.empty((2 * n + 1, b))
+    for j, sc in enumerate(scenarios):
+        d = sc.disturbance
+        inside = (grid >= d.t_on) & (grid <= d.t_off)
+        table[:, j] = np.where(inside, compile_array_function(d.expression)(grid), 0.0)
+    inv_half = 1.0 / half
+
+    def k_of_t(t: float) -> np.ndarray:
+        return table[round(t * inv_half)]
+
+    x0 = tuple(np.array([getattr(sc.initial, k) for sc in scenarios]) for k in ("z", "theta", "q"))
+    ref0 = np.full(b, sc0.reference.initial)
+    with np.errstate(all="ignore"):
+        cols, sigma, s3 = _closed_loop(sc0, plant_model, ctrl, k_of_t, x0, ref0, b)
+    t_col = np.arange(n) * dt
+    return [
+        ReducedRun(
+            controller,
+            sc,
+            {"t_s": t_col, **{c: v[:, j] for c, v in cols.items()}},
+            sigma[:, j],
+            s3[:, j],
+        )
+        for j, sc in enumerate(scenarios)
+    ]
+
+
+def _closed_loop(
+    sc: ReducedScenario,
+    model: ReducedModel,
+    ctrl: ReducedDepthController,
+    k_of_t: Callable[[float], Any],
+    x0: tuple[Any, Any, Any],
+    ref0: Any,
+    batch: int | None,
+) -> tuple[dict[str, np.ndarray], np.ndarray, np.ndarray]:
+    """The fixed-step loop (module docstring): `model` is the plant's, `ctrl` holds its own."""
+    ops = ctrl.ops
+    dt = sc.simulation.dt
+    n = round(sc.simulation.duration * sc.simulation.rate_hz)
+    inertia = ctrl.model.inertia
+    z, theta, q = x0
     ref = ShapedReference(ref0, sc.reference.ramp_rate, sc.reference.prefilter_omega, dt, ops)
     ref.target = ref0 * 0.0 + sc.reference.target
     ctrl.start(z, theta, q)
 
     shape = (n,) if batch is None else (n, batch)
     cols = {c: np.zeros(shape) for c in COLUMNS[1:]}
-    t_col = np.arange(n) * dt
     sigma = np.zeros(shape)
     s3 = np.zeros(shape)
     z_c, zr_c, th_c, q_c = cols["z_m"], cols["z_ref_m"], cols["theta_rad"], cols["q_rad_s"]
@@ -135,6 +233,4 @@ def run_reduced(sc: ReducedScenario, controller: str, batch: int | None = None) 
         s3[i] = ctrl.S[2]
         ref.advance()
         z, theta, q = rk4_step(z, theta, q, tau, k_of_t, t, dt, model, ops)
-
-    data = {"t_s": t_col if batch is None else np.repeat(t_col[:, None], batch, 1), **cols}
-    return ReducedRun(controller, sc, data, sigma, s3)
+    return cols, sigma, s3
