@@ -2,6 +2,7 @@
 
 uvms paper | run | compare | scenarios    studies on `sim` (cli/study.py)
 uvms serve                                the real-time console (cli/serve.py)
+uvms campaign | campaigns                 Monte Carlo campaigns on Dask (cli/campaign.py)
 """
 
 from __future__ import annotations
@@ -10,7 +11,7 @@ import argparse
 import sys
 from collections.abc import Sequence
 
-from cli import serve, study
+from cli import campaign, serve, study
 from sim.scenario import ScenarioError
 
 
@@ -19,7 +20,7 @@ def build_parser() -> argparse.ArgumentParser:
         prog="uvms", description="UVMS console and simulator: paper study, scenarios, console"
     )
     sub = p.add_subparsers(dest="command", required=True)
-    for module in (study, serve):
+    for module in (study, serve, campaign):
         module.register(sub)
     return p
 

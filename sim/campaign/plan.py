@@ -1,0 +1,263 @@
+"""A campaign expanded into runs and tasks.
+
+A run is (scenario, controller, seed, grid point): its id names all four, e.g.
+`paper/ndo-asmc/g0/s17`. Its parameters are fixed here, before anything runs: `[set]`, the grid
+point's values and the seed's draws. Each draw comes from its own generator seeded by (seed,
+CRC-32 of the key), so a seed's draws are the same for every controller and grid point (paired
+comparisons) and do not change when other keys are added. For full-plant scenarios the run's
+seed also replaces the scenario's `seed` (disturbance and sensor-noise streams).
+
+Tasks are what Dask schedules: one full-plant run each, or one vectorised batch of up to
+`chunk` seeds of the reduced model (same scenario, grid point and controller).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import itertools
+import json
+import zlib
+from dataclasses import dataclass, field
+from functools import cache
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from pydantic import BaseModel, ValidationError
+
+from sim.campaign.overrides import OverrideError, get_path, set_paths, substitute
+from sim.campaign.spec import Campaign, CampaignError, Draw
+from sim.scenario import (
+    ReducedModelSection,
+    ReducedScenario,
+    ScenarioError,
+    load_scenario,
+)
+
+PLANT = "plant."
+VAR = "var."
+
+
+@dataclass(frozen=True)
+class RunSpec:
+    """Everything one run needs; `error` says why it cannot start (recorded as failed)."""
+
+    run_id: str
+    scenario_name: str
+    kind: str
+    controller: str
+    seed: int
+    grid: int
+    params: dict[str, Any]
+    scenario: Any = None
+    plant: Any = None
+    error: str | None = None
+
+
+@dataclass(frozen=True)
+class Task:
+    task_id: str
+    runs: tuple[RunSpec, ...]
+    keep: tuple[str, ...] = ()
+
+
+@dataclass
+class Plan:
+    campaign: Campaign
+    source: Path
+    campaign_id: str
+    scenarios: dict[str, Any]
+    runs: list[RunSpec] = field(default_factory=list)
+
+    def tasks(self, runs: list[RunSpec] | None = None) -> list[Task]:
+        return make_tasks(self.runs if runs is None else runs, self.campaign)
+
+
+def _controllers_of(kind: str) -> tuple[str, ...]:
+    if kind == "reduced":
+        from sim.reduced.simulate import CONTROLLERS
+
+        return CONTROLLERS
+    from sim.control.channel import MODES
+
+    return tuple(MODES)
+
+
+@cache
+def _nominal_params() -> Any:
+    from sim.uvms.params import load_params
+
+    return load_params()
+
+
+def _plant_doc(sc: Any) -> dict[str, Any]:
+    """The document `plant.` keys address: the reduced model's [model], or uvms.toml."""
+    if isinstance(sc, ReducedScenario):
+        return sc.model.model_dump()
+    return _nominal_params().model_dump()
+
+
+def _validate(cls: type[BaseModel], doc: dict[str, Any], source: str) -> Any:
+    """`cls.model_validate(doc)`; errors name the key, without echoing whole documents."""
+    try:
+        return cls.model_validate(doc)
+    except ValidationError as exc:
+        lines = []
+        for err in exc.errors():
+            loc = ".".join(str(p) for p in err["loc"]) or "(top level)"
+            got = err.get("input")
+            shown = (
+                ""
+                if isinstance(got, dict | list) or err["type"] == "missing"
+                else f" (got {got!r})"
+            )
+            lines.append(f"{source}: key '{loc}': {err['msg']}{shown}")
+        raise ScenarioError("\n".join(lines)) from None
+
+
+def _validate_plant(sc: Any, doc: dict[str, Any], source: str) -> Any:
+    if isinstance(sc, ReducedScenario):
+        return _validate(ReducedModelSection, doc, source)
+    from sim.uvms.params import UVMSParams
+
+    return _validate(UVMSParams, doc, source)
+
+
+def _draw(d: Draw, key: str, seed: int, nominal: float) -> float:
+    rng = np.random.default_rng([seed, zlib.crc32(key.encode())])
+    lo, hi = getattr(d, d.kind)
+    if d.kind == "uniform":
+        return float(rng.uniform(lo, hi))
+    if d.kind == "normal":
+        return float(rng.normal(lo, hi))
+    return float(nominal * rng.uniform(lo, hi))
+
+
+def _resolve(values: dict[str, Any], sc: Any, seed: int | None, source: str) -> tuple[Any, Any]:
+    """(scenario, plant model or None) with `values` applied, both validated again."""
+    variables = {k[len(VAR) :]: v for k, v in values.items() if k.startswith(VAR)}
+    scen = {
+        k: substitute(v, variables, k) for k, v in values.items() if not k.startswith((VAR, PLANT))
+    }
+    if seed is not None and "seed" in type(sc).model_fields:
+        scen["seed"] = seed
+    doc = sc.model_dump(by_alias=True)
+    new = _validate(type(sc), set_paths(doc, scen), source) if scen else sc
+    plant_values = {
+        k[len(PLANT) :]: substitute(v, variables, k)
+        for k, v in values.items()
+        if k.startswith(PLANT)
+    }
+    plant = None
+    if plant_values:
+        plant = _validate_plant(new, set_paths(_plant_doc(new), plant_values), source + " (plant)")
+    return new, plant
+
+
+def _nominal(key: str, sc: Any) -> float:
+    if key.startswith(VAR):
+        return 1.0
+    if key.startswith(PLANT):
+        return get_path(_plant_doc(sc), key[len(PLANT) :])
+    return get_path(sc.model_dump(by_alias=True), key)
+
+
+def _scenario_source(name: str, campaign_path: Path) -> str | Path:
+    p = Path(name)
+    if p.suffix == ".toml" and not p.is_absolute():
+        return campaign_path.parent / p
+    return name
+
+
+def build_plan(campaign: Campaign, source: Path, seeds: int | None = None) -> Plan:
+    """Check every key against every scenario, then expand into runs."""
+    c = campaign
+    scenarios: dict[str, Any] = {}
+    for i, name in enumerate(c.scenarios):
+        try:
+            sc = load_scenario(_scenario_source(name, source))
+        except ScenarioError as exc:
+            raise CampaignError(f"{source}: key 'scenarios[{i}]': {exc}") from None
+        if sc.name in scenarios:
+            raise CampaignError(f"{source}: key 'scenarios': {sc.name!r} appears twice")
+        scenarios[sc.name] = sc
+        have = _controllers_of(sc.kind)
+        for j, ctl in enumerate(c.controllers):
+            if ctl not in have:
+                raise CampaignError(
+                    f"{source}: key 'controllers[{j}]': scenario {sc.name!r} ({sc.kind}) runs "
+                    f"{', '.join(have)}, not {ctl!r}"
+                )
+    # every key must exist in every scenario; [set] with each grid value must validate
+    variables = {k: 1.0 for k in c.draws if k.startswith(VAR)}
+    for sc in scenarios.values():
+        base: dict[str, Any] = {}
+        for section in ("set", "grid", "draws"):
+            for key, value in getattr(c, section).items():
+                try:
+                    nominal = _nominal(key, sc)
+                except OverrideError as exc:
+                    raise CampaignError(
+                        f"{source}: key '{section}.{key}': {exc} (scenario {sc.name})"
+                    ) from None
+                if section == "draws" and (
+                    not isinstance(nominal, int | float) or isinstance(nominal, bool)
+                ):
+                    raise CampaignError(
+                        f"{source}: key 'draws.{key}': not a number in scenario {sc.name}, "
+                        "cannot be drawn"
+                    )
+                base[key] = value[0] if section == "grid" else value
+                if section == "draws":
+                    base[key] = nominal
+        probes = [base] + [{**base, k: v} for k, vals in c.grid.items() for v in vals[1:]]
+        for probe in probes:
+            try:
+                _resolve({**variables, **probe}, sc, None, f"{source}: scenario {sc.name}")
+            except OverrideError as exc:
+                raise CampaignError(f"{source}: {exc} (scenario {sc.name})") from None
+            except ScenarioError as exc:
+                raise CampaignError(
+                    f"{exc}\n(after the campaign's [set], [grid] and nominal [draws] values)"
+                ) from None
+    ident = {
+        "campaign": c.model_dump(mode="json", exclude={"seeds"}),
+        "scenarios": {n: sc.model_dump(mode="json") for n, sc in scenarios.items()},
+    }
+    campaign_id = hashlib.sha256(json.dumps(ident, sort_keys=True).encode()).hexdigest()[:12]
+    plan = Plan(c, source, campaign_id, scenarios)
+    points = [dict(zip(c.grid, vals, strict=True)) for vals in itertools.product(*c.grid.values())]
+    for name, sc in scenarios.items():
+        for gi, point in enumerate(points):
+            for seed in c.seed_list(seeds):
+                drawn = {k: _draw(d, k, seed, _nominal(k, sc)) for k, d in c.draws.items()}
+                params = {**point, **drawn}
+                src = f"{source} run {name}/g{gi}/s{seed}"
+                try:
+                    resolved, plant, error = (*_resolve({**c.set, **params}, sc, seed, src), None)
+                except (ScenarioError, OverrideError) as exc:
+                    resolved, plant, error = None, None, f"invalid parameters: {exc}"
+                for ctl in c.controllers:
+                    plan.runs.append(
+                        RunSpec(
+                            f"{name}/{ctl}/g{gi}/s{seed}", name, sc.kind, ctl, seed, gi,
+                            params, resolved, plant, error,
+                        )
+                    )  # fmt: skip
+    return plan
+
+
+def make_tasks(runs: list[RunSpec], campaign: Campaign) -> list[Task]:
+    keep = tuple(campaign.metrics)
+    tasks: list[Task] = []
+    batches: dict[tuple[str, int, str], list[RunSpec]] = {}
+    for r in runs:
+        if r.kind == "reduced":
+            batches.setdefault((r.scenario_name, r.grid, r.controller), []).append(r)
+        else:
+            tasks.append(Task(r.run_id, (r,), keep))
+    for group in batches.values():
+        for i in range(0, len(group), campaign.chunk):
+            part = tuple(group[i : i + campaign.chunk])
+            tasks.append(Task(f"{part[0].run_id}+{len(part) - 1}", part, keep))
+    return tasks

@@ -1,0 +1,153 @@
+"""A task as a pure function: its runs in, one row per run out (metrics or the failure).
+
+Same task, same rows, on any worker or in this process: nothing here reads the clock except
+`wall_s`, nothing is random but the scenario's seeded streams. A run that raises or diverges
+(non-finite states) is a row with `status = "failed"` and the reason; the task itself never
+raises for a run's sake.
+
+Metrics are every key the scenario's report computes (sim/reduced/metrics.py for the reduced
+model, sim/uvms/metrics.py for the full plant), list-valued ones split per element (`_1`..),
+unless the campaign names the ones to keep.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import time
+from typing import Any
+
+import numpy as np
+
+from sim.campaign.plan import RunSpec, Task
+
+STATE_COLUMNS = {"reduced": ("z_m", "theta_rad", "q_rad_s", "tau_Nm")}
+UVMS_STATE_COLUMNS = ("depth_m", "heading_deg", "pitch_deg", "roll_deg", "w_mps", "u_mps")
+
+
+def base_row(r: RunSpec) -> dict[str, Any]:
+    return {
+        "run_id": r.run_id,
+        "scenario": r.scenario_name,
+        "controller": r.controller,
+        "seed": r.seed,
+        "grid": r.grid,
+        **{k: float(v) if isinstance(v, int) and not isinstance(v, bool) else v
+           for k, v in r.params.items()},
+    }  # fmt: skip
+
+
+def failed_row(r: RunSpec, reason: str, wall: float = 0.0) -> dict[str, Any]:
+    return {**base_row(r), "status": "failed", "reason": reason, "wall_s": wall}
+
+
+def flatten(metrics: dict[str, Any], keep: tuple[str, ...]) -> dict[str, Any]:
+    """Scalars as they are (None stays None), lists as key_1..key_n; `keep` filters."""
+    out: dict[str, Any] = {}
+    for k, v in metrics.items():
+        if isinstance(v, list | tuple):
+            out.update({f"{k}_{i}": float(x) for i, x in enumerate(v, 1)})
+        else:
+            out[k] = None if v is None else float(v)
+    if keep:
+        out = {k: v for k, v in out.items() if k in keep or k.rsplit("_", 1)[0] in keep}
+    return out
+
+
+def _divergence(t: np.ndarray, data: dict[str, np.ndarray], columns: tuple[str, ...]) -> str | None:
+    bad = np.zeros(t.shape, dtype=bool)
+    for c in columns:
+        bad |= ~np.isfinite(data[c])
+    if bad.any():
+        return f"diverged: non-finite state from t = {float(t[np.argmax(bad)]):.3f} s"
+    return None
+
+
+def run_task(task: Task) -> list[dict[str, Any]]:
+    """Run every run of the task; one row each, in the task's order."""
+    if task.runs[0].kind == "reduced":
+        return _reduced_task(task)
+    return [_uvms_run(r, task.keep) for r in task.runs]
+
+
+def _reduced_task(task: Task) -> list[dict[str, Any]]:
+    from sim.reduced.metrics import reduced_metrics
+    from sim.reduced.simulate import BATCH_VARIES, run_reduced_batch
+
+    rows: dict[str, dict[str, Any]] = {}
+    groups: dict[str, list[RunSpec]] = {}
+    for r in task.runs:
+        if r.error is not None:
+            rows[r.run_id] = failed_row(r, r.error)
+            continue
+        fixed = r.scenario.model_dump(mode="json", exclude={*BATCH_VARIES, "name"})
+        groups.setdefault(json.dumps(fixed, sort_keys=True), []).append(r)
+    for group in groups.values():
+        t0 = time.perf_counter()
+        try:
+            plants = [r.plant if r.plant is not None else r.scenario.model for r in group]
+            runs = run_reduced_batch([r.scenario for r in group], group[0].controller, plants)
+        except Exception as exc:  # a bad batch fails its runs, not the campaign
+            wall = (time.perf_counter() - t0) / len(group)
+            for r in group:
+                rows[r.run_id] = failed_row(r, f"{type(exc).__name__}: {exc}", wall)
+            continue
+        wall = (time.perf_counter() - t0) / len(group)
+        for r, run in zip(group, runs, strict=True):
+            why = _divergence(run["t_s"], run.data, STATE_COLUMNS["reduced"])
+            if why is not None:
+                rows[r.run_id] = failed_row(r, why, wall)
+                continue
+            with np.errstate(all="ignore"):
+                m = flatten(reduced_metrics(run), task.keep)
+            rows[r.run_id] = {**base_row(r), "status": "ok", "reason": "", "wall_s": wall, **m}
+    return [rows[r.run_id] for r in task.runs]
+
+
+def simulate_uvms(sc: Any, controller: str, plant_params: Any = None) -> dict[str, np.ndarray]:
+    """`sim.uvms.simulation.simulate` with both channels on `controller`; with `plant_params`
+    the plant is built from them while estimator and controllers keep the nominal vehicle
+    (model error). Without, the same numbers as `simulate` (tests/test_campaign.py)."""
+    from sim.uvms.plant import UVMSPlant
+    from sim.uvms.simulation import RECORD_COLUMNS, UVMSSimulation
+
+    sim = UVMSSimulation(sc, controller, controller)
+    if plant_params is not None:
+        true_plant = UVMSPlant(plant_params, rho=sim.rho)
+        true_plant.q, true_plant.v = sim.plant.q.copy(), sim.plant.v.copy()
+        sim.plant = true_plant
+    n_steps = round(sc.simulation.duration / sim.dt)
+    every = max(1, round(sc.simulation.rate_hz / sc.simulation.record_rate_hz))
+    rows = []
+    for k in range(n_steps):
+        sim.step()
+        if (k + 1) % every == 0:
+            rows.append(sim.record_row())
+    table = np.array(rows, dtype=float)
+    return {name: table[:, i] for i, name in enumerate(RECORD_COLUMNS)}
+
+
+def _uvms_run(r: RunSpec, keep: tuple[str, ...]) -> dict[str, Any]:
+    from sim.uvms.metrics import uvms_metrics
+    from sim.uvms.params import load_params
+
+    if r.error is not None:
+        return failed_row(r, r.error)
+    t0 = time.perf_counter()
+    try:
+        with np.errstate(all="ignore"):
+            data = simulate_uvms(r.scenario, r.controller, r.plant)
+            why = _divergence(data["t_s"], data, UVMS_STATE_COLUMNS)
+            if why is None:
+                limits = list(load_params().arm.effort_limit)
+                m = flatten(uvms_metrics(data, r.scenario.simulation.settle_time, limits), keep)
+    except Exception as exc:  # the plant or a controller raised: record it, go on
+        return failed_row(r, f"{type(exc).__name__}: {exc}", time.perf_counter() - t0)
+    wall = time.perf_counter() - t0
+    if why is not None:
+        return failed_row(r, why, wall)
+    return {**base_row(r), "status": "ok", "reason": "", "wall_s": wall, **m}
+
+
+def is_finite_number(v: Any) -> bool:
+    return isinstance(v, float | int) and not isinstance(v, bool) and math.isfinite(v)

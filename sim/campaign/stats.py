@@ -1,0 +1,97 @@
+"""Statistics of a campaign's rows: per-group description, paired tests, claim fractions.
+
+Every interval is a percentile bootstrap (`n_boot` resamples) from a generator seeded by
+(stats_seed, CRC-32 of what is being estimated): the same rows give the same summary, and one
+group's numbers do not depend on which other groups exist. Paired comparisons use only seeds
+on which both controllers ran and gave a finite value, with scipy's Wilcoxon signed-rank test.
+"""
+
+from __future__ import annotations
+
+import math
+import zlib
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+from scipy.stats import wilcoxon
+
+
+def rng_for(stats_seed: int, label: str) -> np.random.Generator:
+    return np.random.default_rng([stats_seed, zlib.crc32(label.encode())])
+
+
+def bootstrap_ci(
+    x: np.ndarray, rng: np.random.Generator, n_boot: int, level: float = 0.95
+) -> tuple[float, float]:
+    """Percentile bootstrap interval of the mean of `x`."""
+    if x.size == 0:
+        return (math.nan, math.nan)
+    if x.size == 1:
+        return (float(x[0]), float(x[0]))
+    idx = rng.integers(0, x.size, size=(n_boot, x.size))
+    means = x[idx].mean(axis=1)
+    a = (1.0 - level) / 2.0
+    lo, hi = np.quantile(means, [a, 1.0 - a])
+    return (float(lo), float(hi))
+
+
+def finite(values: Sequence[Any]) -> np.ndarray:
+    return np.array(
+        [float(v) for v in values if v is not None and math.isfinite(float(v))], dtype=float
+    )
+
+
+def describe(values: Sequence[Any], rng: np.random.Generator, n_boot: int) -> dict[str, Any]:
+    """n, missing (None/non-finite), mean, median, 5-95 % range and the bootstrap CI of the mean."""
+    x = finite(values)
+    nan = math.nan
+    if x.size == 0:
+        return {"n": 0, "missing": len(values), "mean": nan, "median": nan, "p5": nan,
+                "p95": nan, "ci95": [nan, nan]}  # fmt: skip
+    p5, p95 = np.quantile(x, [0.05, 0.95])
+    return {
+        "n": int(x.size),
+        "missing": len(values) - int(x.size),
+        "mean": float(np.mean(x)),
+        "median": float(np.median(x)),
+        "p5": float(p5),
+        "p95": float(p95),
+        "ci95": list(bootstrap_ci(x, rng, n_boot)),
+    }
+
+
+def paired(a: Sequence[Any], b: Sequence[Any]) -> dict[str, Any]:
+    """Paired comparison of a against b (same seeds, same order): Wilcoxon signed-rank."""
+    pairs = [
+        (float(x), float(y))
+        for x, y in zip(a, b, strict=True)
+        if x is not None and y is not None and math.isfinite(float(x)) and math.isfinite(float(y))
+    ]
+    n = len(pairs)
+    out: dict[str, Any] = {"n": n, "median_diff": math.nan, "fraction_a_lower": math.nan,
+                           "wilcoxon_statistic": None, "p_value": None}  # fmt: skip
+    if n == 0:
+        return out
+    xa, xb = np.array(pairs).T
+    d = xa - xb
+    out["median_diff"] = float(np.median(d))
+    out["fraction_a_lower"] = float(np.mean(d < 0))
+    if n >= 2 and np.any(d != 0):
+        res = wilcoxon(xa, xb)
+        out["wilcoxon_statistic"] = float(res.statistic)
+        out["p_value"] = float(res.pvalue)
+    return out
+
+
+def fraction(holds: Sequence[bool], rng: np.random.Generator, n_boot: int) -> dict[str, Any]:
+    """Fraction of seeds on which a claim holds, with its bootstrap interval."""
+    x = np.array(holds, dtype=float)
+    if x.size == 0:
+        return {"n": 0, "holds": 0, "fraction": math.nan, "ci95": [math.nan, math.nan]}
+    return {
+        "n": int(x.size),
+        "holds": int(x.sum()),
+        "fraction": float(x.mean()),
+        "ci95": list(bootstrap_ci(x, rng, n_boot)),
+    }
