@@ -31,7 +31,7 @@ def _save(fig: plt.Figure, path: Path) -> Path:
     return path
 
 
-def ecdf_figure(rows: list[dict[str, Any]], scenario: str, grid: int, metric: str,
+def ecdf_figure(rows: list[dict[str, Any]], title: str, metric: str,
                 controllers: list[str], path: Path) -> Path:  # fmt: skip
     fig, ax = plt.subplots(figsize=(6, 3.6))
     for ctl in controllers:
@@ -39,7 +39,7 @@ def ecdf_figure(rows: list[dict[str, Any]], scenario: str, grid: int, metric: st
         if x.size:
             y = np.arange(1, x.size + 1) / x.size
             ax.step(x, y, where="post", color=COLORS.get(ctl), label=f"{ctl} (n = {x.size})")
-    ax.set(xlabel=metric, ylabel="fraction of seeds ≤ x", title=f"{scenario} (grid {grid})")
+    ax.set(xlabel=metric, ylabel="fraction of seeds ≤ x", title=title)
     ax.grid(alpha=0.3)
     if ax.get_legend_handles_labels()[0]:
         ax.legend(loc="lower right")
@@ -58,7 +58,8 @@ def write_figures(rows: list[dict[str, Any]], plan: Plan, summary: dict, out: Pa
         cell = [r for r in ok if r["scenario"] == scen and r["grid"] == gi]
         tag = f"{scen}-g{gi}" if c.grid else scen
         for m in metric_names(cell, plan):
-            paths.append(ecdf_figure(cell, scen, gi, m, c.controllers,
+            title = f"{scen}, grid point {gi}" if c.grid else scen
+            paths.append(ecdf_figure(cell, title, m, c.controllers,
                                      fig_dir / f"{_safe(tag)}-{_safe(m)}.png"))  # fmt: skip
         for s in c.scatter:
             fig, ax = plt.subplots(figsize=(6, 3.6))

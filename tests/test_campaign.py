@@ -1,0 +1,333 @@
+"""Campaigns: the file model, overrides, pure runs, statistics, and execution on a real
+LocalCluster (2 worker processes) against the same campaign run serially."""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import signal
+import threading
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from cli.main import main
+from sim.campaign.execute import read_runs, run_campaign
+from sim.campaign.plan import build_plan
+from sim.campaign.runs import simulate_uvms
+from sim.campaign.spec import CAMPAIGN_DIR, CampaignError, load_campaign
+from sim.campaign.stats import bootstrap_ci, describe, paired
+from sim.scenario import load_scenario
+
+# the paper scenario shortened to 4 s at 500 Hz, disturbance drawn per seed, plant model error,
+# and a grid over the depth surface gain k1: 2 controllers x 2 grid points x 6 seeds = 24 runs
+TINY = """
+name = "tiny"
+scenarios = ["paper"]
+controllers = ["asmc", "ndo-asmc"]
+seeds = 6
+chunk = {chunk}
+metrics = ["max_abs_depth_error_window_m", "observer_error_2s_after_onset_Nm", "time_to_hold_s",
+           "disturbance_2s_after_onset_Nm", "max_abs_pitch_deg"]
+[set]
+"simulation.duration" = 4.0
+"simulation.rate_hz" = 500.0
+"disturbance.t_on" = 1.0
+"disturbance.t_off" = 3.0
+"disturbance.expression" = "{{A}}*sin(0.1*t + {{phi}})"
+[draws]
+"var.A" = {{ uniform = [4.0, 6.0] }}
+"var.phi" = {{ uniform = [0.0, 6.28] }}
+"plant.M_qdot" = {{ scale = [0.8, 1.2] }}
+[grid]
+"gains.k1" = [1.5, 2.0]
+[[scatter]]
+x = "plant.M_qdot"
+y = "max_abs_depth_error_window_m"
+"""
+
+# the full plant: pool-depth for 1.5 s, 2 seeds, the plant's heave added mass ±20 %
+POOL = """
+name = "pool-tiny"
+scenarios = ["pool-depth"]
+controllers = ["pid", "ndo-asmc"]
+seeds = 2
+[set]
+"simulation.duration" = 1.5
+"simulation.settle_time" = 0.5
+[draws]
+"plant.vehicle.added_mass.Z_wdot" = { scale = [0.8, 1.2] }
+"disturbances.jet-horizontal.speed" = { uniform = [0.3, 0.9] }
+"""
+
+
+def _write(tmp: Path, name: str, text: str) -> Path:
+    path = tmp / f"{name}.toml"
+    path.write_text(text, encoding="utf-8")
+    return path
+
+
+def _plan(path: Path, seeds: int | None = None):
+    c, p = load_campaign(path)
+    return build_plan(c, p, seeds=seeds)
+
+
+def _rows_without_time(rows):
+    return [{k: v for k, v in r.items() if k != "wall_s"} for r in rows]
+
+
+@pytest.fixture(scope="module")
+def files(tmp_path_factory):
+    d = tmp_path_factory.mktemp("campaign-files")
+    return {
+        "tiny": _write(d, "tiny", TINY.format(chunk=4)),
+        "tiny1": _write(d, "tiny1", TINY.format(chunk=1)),
+        "pool": _write(d, "pool", POOL),
+    }
+
+
+@pytest.fixture(scope="module")
+def serial(files, tmp_path_factory):
+    """The tiny campaigns run serially in this process: the reference rows."""
+    out = {}
+    for name in ("tiny", "pool"):
+        d = tmp_path_factory.mktemp(f"serial-{name}")
+        outcome = run_campaign(_plan(files[name]), d, serial=True, progress=None)
+        assert outcome.done == outcome.planned and not outcome.lost
+        out[name] = (d, read_runs(d))
+    return out
+
+
+@pytest.fixture(scope="module")
+def cluster():
+    from dask.distributed import Client, LocalCluster
+
+    with (
+        LocalCluster(
+            n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1",
+            dashboard_address="127.0.0.1:0",
+        ) as lc,
+        Client(lc) as client,
+    ):  # fmt: skip
+        yield client
+
+
+# -- the file ----------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize(
+    ("edit", "named"),
+    [
+        (("[set]\n", '[set]\n"gains.k9" = 1.0\n'), "gains.k9"),
+        (("seeds = 6", "seedz = 6"), "seedz"),
+        (('controllers = ["asmc", "ndo-asmc"]', 'controllers = ["asmc", "pid"]'), "controllers[1]"),
+        (('"var.A" = { uniform = [4.0, 6.0] }', '"var.A" = { uniform = [6.0, 4.0] }'), "var.A"),
+        (('"gains.k1" = [1.5, 2.0]', '"gains.k1" = [1.5, -2.0]'), "gains.k1"),
+        (('"plant.M_qdot"', '"plant.M_qdotx"'), "plant.M_qdotx"),
+        (('x = "plant.M_qdot"', 'x = "gains.k2"'), "scatter"),
+    ],
+)
+def test_a_bad_campaign_file_names_the_key(tmp_path, edit, named):
+    text = TINY.format(chunk=4).replace(*edit)
+    path = _write(tmp_path, "bad", text)
+    with pytest.raises(CampaignError) as err:
+        _plan(path)
+    assert str(path) in str(err.value) and named in str(err.value)
+
+
+def test_cli_reports_a_bad_campaign_with_its_key(tmp_path, capsys):
+    path = _write(
+        tmp_path, "bad", TINY.format(chunk=4).replace("[set]\n", '[set]\n"gainz.k1" = 1\n')
+    )
+    assert main(["campaign", str(path), "--out", str(tmp_path / "o"), "--workers", "0"]) == 2
+    err = capsys.readouterr().err
+    assert "gainz.k1" in err and str(path) in err
+    assert main(["campaign", "no-such-campaign", "--out", str(tmp_path / "o")]) == 2
+    assert "paper-claims" in capsys.readouterr().err  # the shipped names are listed
+
+
+def test_shipped_campaigns_validate_against_their_scenarios():
+    for path in CAMPAIGN_DIR.glob("*.toml"):
+        plan = _plan(path, seeds=2)
+        assert plan.runs and all(r.error is None for r in plan.runs)
+    plan = _plan(CAMPAIGN_DIR / "paper-claims.toml")
+    assert len(plan.runs) == 2 * 200
+
+
+# -- overrides and draws -----------------------------------------------------------------
+
+
+def test_draws_are_paired_on_the_seed_and_model_error_reaches_only_the_plant(files):
+    plan = _plan(files["tiny"])
+    by = {(r.controller, r.grid, r.seed): r for r in plan.runs}
+    a, n = by[("asmc", 0, 3)], by[("ndo-asmc", 1, 3)]
+    assert a.params["var.A"] == n.params["var.A"]  # same seed: same draws, any controller/grid
+    assert by[("asmc", 0, 4)].params["var.A"] != a.params["var.A"]
+    nominal = load_scenario("paper").model
+    assert a.scenario.model == nominal  # the controller keeps the nominal model
+    assert a.plant.M_qdot == pytest.approx(a.params["plant.M_qdot"])
+    assert 0.8 * 0.5 <= -a.plant.M_qdot <= 1.2 * 0.5 and a.plant.M_qdot != nominal.M_qdot
+    assert f"{a.params['var.A']!r}*sin(0.1*t + " in a.scenario.disturbance.expression
+    assert n.scenario.gains.k1 == 2.0 and a.scenario.gains.k1 == 1.5
+    # adding a draw does not change the others
+    text = TINY.format(chunk=4).replace("[draws]\n", '[draws]\n"var.B" = { normal = [0, 1] }\n')
+    other = _plan(_write(files["tiny"].parent, "more", text))
+    assert other.runs[7].params["var.A"] == plan.runs[7].params["var.A"]
+
+
+def test_full_plant_run_is_simulate_and_plant_params_change_it():
+    from sim.uvms.params import load_params
+    from sim.uvms.simulation import simulate
+
+    base = load_scenario("pool-depth")
+    short = base.simulation.model_copy(update={"duration": 0.5})
+    sc = base.model_copy(update={"simulation": short})
+    ref = simulate(sc, "asmc", "asmc")
+    mine = simulate_uvms(sc, "asmc")
+    assert all(np.array_equal(ref[k], mine[k]) for k in ref)
+    p = load_params()
+    heavy = p.model_copy(
+        update={"vehicle": p.vehicle.model_copy(update={"mass": 1.2 * p.vehicle.mass})}
+    )
+    other = simulate_uvms(sc, "asmc", heavy)
+    assert not np.array_equal(other["depth_m"], ref["depth_m"])
+
+
+# -- statistics --------------------------------------------------------------------------
+
+
+def test_statistics_are_seeded_and_paired():
+    x = np.random.default_rng(0).normal(1.0, 0.2, 40)
+    lo, hi = bootstrap_ci(x, np.random.default_rng(1), 2000)
+    assert lo < x.mean() < hi and hi - lo < 0.2
+    assert (lo, hi) == bootstrap_ci(x, np.random.default_rng(1), 2000)
+    d = describe([*x, None, float("nan")], np.random.default_rng(1), 500)
+    assert d["n"] == 40 and d["missing"] == 2 and d["p5"] < d["median"] < d["p95"]
+    better = paired(list(x - 0.3), list(x + np.random.default_rng(2).normal(0, 0.01, 40)))
+    assert better["fraction_a_lower"] == 1.0 and better["p_value"] < 1e-6
+    same = paired(list(x), list(x))
+    assert same["median_diff"] == 0.0 and same["p_value"] is None
+
+
+# -- execution ---------------------------------------------------------------------------
+
+
+def test_serial_campaign_writes_rows_summary_and_figures(serial):
+    d, rows = serial["tiny"]
+    assert len(rows) == 24 and all(r["status"] == "ok" for r in rows)
+    r = rows[0]
+    assert {
+        "campaign",
+        "campaign_id",
+        "run_id",
+        "seed",
+        "var.A",
+        "plant.M_qdot",
+        "gains.k1",
+        "max_abs_depth_error_window_m",
+        "time_to_hold_s",
+        "wall_s",
+        "version",
+    } <= set(r)
+    assert "max_abs_tau_Nm" not in r  # not in the campaign's `metrics`
+    assert (d / "summary.md").read_text().count("ndo_window_error_at_most_third_of_asmc") == 2
+    figs = {p.name for p in (d / "figures").glob("*.png")}
+    assert "paper-g0-max_abs_depth_error_window_m.png" in figs and "paper-g1-claims.png" in figs
+    assert any("scatter" in f for f in figs)
+    _, pool = serial["pool"]
+    assert len(pool) == 4 and all(r["status"] == "ok" for r in pool)
+    # every metric the full plant's report computes, the list-valued ones split per joint
+    assert {"depth_error_band95_m", "saturation_fraction", "max_abs_joint_torque_Nm_4"} <= set(
+        pool[0]
+    )
+
+
+def test_local_cluster_gives_the_serial_rows_bit_for_bit(serial, cluster, files, tmp_path):
+    for name in ("tiny", "pool"):
+        out = tmp_path / name
+        outcome = run_campaign(_plan(files[name]), out, client=cluster, progress=None)
+        assert outcome.done == outcome.planned and not outcome.lost
+        assert _rows_without_time(read_runs(out)) == _rows_without_time(serial[name][1])
+
+
+def test_resume_skips_finished_runs(files, tmp_path, monkeypatch):
+    import sim.campaign.execute as ex
+
+    def run(name, seeds=None):
+        plan = _plan(files[name], seeds)
+        return run_campaign(plan, tmp_path, serial=True, progress=None, figures=False)
+
+    first = run("tiny", 2)
+    assert first.done == 8 and first.resumed == 0
+    ran: list[str] = []
+    real = ex.run_task
+
+    def counting(task):
+        ran.extend(r.run_id for r in task.runs)
+        return real(task)
+
+    monkeypatch.setattr(ex, "run_task", counting)
+    again = run("tiny", 2)
+    assert again.resumed == 8 and ran == []
+    more = run("tiny", 3)
+    assert more.resumed == 8 and more.done == 12 and len(ran) == 4
+    assert all(r.endswith("/s2") for r in ran)
+    # another campaign in the same directory is refused, nothing lost
+    with pytest.raises(CampaignError, match="use another --out"):
+        run("pool")
+    assert len(read_runs(tmp_path)) == 12
+
+
+def test_a_diverging_run_is_recorded_failed_and_the_campaign_goes_on(tmp_path):
+    text = TINY.format(chunk=4).replace('"gains.k1" = [1.5, 2.0]', '"gains.f3" = [1.0, 1e6]')
+    plan = _plan(_write(tmp_path, "div", text), seeds=2)
+    outcome = run_campaign(plan, tmp_path / "o", serial=True, progress=None, figures=False)
+    rows = {r["run_id"]: r for r in read_runs(tmp_path / "o")}
+    assert outcome.done == 8
+    bad = rows["paper/ndo-asmc/g1/s0"]  # observer gain 1e6 at 500 Hz: explicit Euler unstable
+    assert bad["status"] == "failed" and bad["reason"].startswith("diverged: non-finite state")
+    assert rows["paper/asmc/g1/s0"]["status"] == "ok"  # ASMC has no observer: unaffected
+    assert rows["paper/ndo-asmc/g0/s0"]["status"] == "ok"
+    assert "paper/ndo-asmc/g1/s0" in (tmp_path / "o" / "summary.md").read_text()
+
+
+def test_a_worker_killed_mid_campaign_loses_nothing(serial, cluster, files, tmp_path):
+    out = tmp_path / "killed"
+    result = {}
+    # one seed per task: 24 tasks, so the campaign is still running when the worker dies
+    plan = _plan(files["tiny1"])
+
+    def go():
+        result["o"] = run_campaign(plan, out, client=cluster, progress=None, figures=False)
+
+    runner = threading.Thread(target=go, daemon=True)
+    runner.start()
+    deadline = time.monotonic() + 60
+    while not list((out / "parts").glob("*.parquet")) and time.monotonic() < deadline:
+        time.sleep(0.02)
+    pids = cluster.run(os.getpid)
+    victim = sorted(pids.values())[0]
+    at_kill = len(list((out / "parts").glob("*.parquet")))
+    with contextlib.suppress(ProcessLookupError):
+        os.kill(victim, signal.SIGKILL)
+    runner.join(timeout=120)
+    assert not runner.is_alive()
+    outcome = result["o"]
+    assert outcome.done == outcome.planned == 24 and not outcome.lost
+    parts_before_end = len(list((out / "parts").glob("*.parquet")))
+    assert parts_before_end == 24
+    # the rows are the serial ones (chunking does not change a run's numbers)
+    assert _rows_without_time(read_runs(out))[0]["run_id"] == "paper/asmc/g0/s0"
+    mine = {r["run_id"]: r for r in _rows_without_time(read_runs(out))}
+    ref = {r["run_id"]: r for r in _rows_without_time(serial["tiny"][1])}
+    assert mine.keys() == ref.keys()
+    for k in ref:
+        assert {a: b for a, b in mine[k].items() if a != "campaign_id" and a != "campaign"} == {
+            a: b for a, b in ref[k].items() if a != "campaign_id" and a != "campaign"
+        }
+    assert at_kill < 24  # the worker died mid-campaign
+    # the worker came back (its nanny restarted it) as a new process
+    cluster.wait_for_workers(2, timeout=60)
+    assert victim not in cluster.run(os.getpid).values()
