@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import shutil
 from pathlib import Path
 
 import yaml
@@ -21,6 +22,31 @@ def test_compose_file_parses_and_builds_this_repo():
     assert svc["environment"]["UVMS_SCENARIO"] in {
         p.stem for p in (ROOT / "sim/scenarios").glob("*.toml")
     }
+
+
+def test_compose_dask_pair_runs_this_image_and_points_workers_at_the_scheduler():
+    compose = yaml.safe_load((ROOT / "docker-compose.yml").read_text())
+    services = compose["services"]
+    image = services["uvms"]["image"]
+    sched, worker = services["dask-scheduler"], services["dask-worker"]
+    assert sched["image"] == worker["image"] == image  # workers import the project
+    assert sched["command"][:2] == ["dask", "scheduler"]
+    port = sched["command"][sched["command"].index("--port") + 1]
+    assert f"127.0.0.1:{port}:{port}" in sched["ports"]
+    assert all(m.startswith("127.0.0.1:") for m in sched["ports"])
+    assert worker["command"][:3] == ["dask", "worker", f"tcp://dask-scheduler:{port}"]
+    assert worker["command"][worker["command"].index("--nthreads") + 1] == "1"
+    assert "dask-scheduler" in worker["depends_on"]
+    # the client side: the documented command parses with the CLI as it is
+    from cli.main import build_parser
+
+    args = build_parser().parse_args(
+        ["campaign", "pool", "--out", "out/pool", "--scheduler", f"tcp://dask-scheduler:{port}"]
+    )
+    assert args.scheduler.endswith(f":{port}") and args.func.__name__ == "cmd_campaign"
+    text = (ROOT / "docker-compose.yml").read_text()
+    assert f"--scheduler tcp://dask-scheduler:{port}" in text
+    assert (ROOT / ".venv" / "bin" / "dask").exists() or shutil.which("dask")
 
 
 def test_dockerfile_installs_the_packages_it_copies():
