@@ -331,3 +331,15 @@ def test_a_worker_killed_mid_campaign_loses_nothing(serial, cluster, files, tmp_
     # the worker came back (its nanny restarted it) as a new process
     cluster.wait_for_workers(2, timeout=60)
     assert victim not in cluster.run(os.getpid).values()
+
+
+def test_a_run_the_report_cannot_evaluate_is_recorded_failed(tmp_path):
+    # the observer metric probes 2 s after onset, past the end of this 2.5 s run: IndexError
+    text = TINY.format(chunk=4).replace(
+        '"simulation.duration" = 4.0', '"simulation.duration" = 2.5'
+    )
+    plan = _plan(_write(tmp_path, "short", text), seeds=1)
+    outcome = run_campaign(plan, tmp_path / "o", serial=True, progress=None, figures=False)
+    rows = read_runs(tmp_path / "o")
+    assert outcome.done == 4 and all(r["status"] == "failed" for r in rows)
+    assert all(r["reason"].startswith("metrics: IndexError") for r in rows)

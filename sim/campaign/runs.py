@@ -12,9 +12,11 @@ unless the campaign names the ones to keep.
 
 from __future__ import annotations
 
+import contextlib
 import json
-import math
 import time
+import warnings
+from collections.abc import Iterator
 from typing import Any
 
 import numpy as np
@@ -63,6 +65,14 @@ def _divergence(t: np.ndarray, data: dict[str, np.ndarray], columns: tuple[str, 
     return None
 
 
+@contextlib.contextmanager
+def _quiet() -> Iterator[None]:
+    """No floating-point or numpy warnings: a run's trouble is reported in its row."""
+    with np.errstate(all="ignore"), warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        yield
+
+
 def run_task(task: Task) -> list[dict[str, Any]]:
     """Run every run of the task; one row each, in the task's order."""
     if task.runs[0].kind == "reduced":
@@ -98,8 +108,12 @@ def _reduced_task(task: Task) -> list[dict[str, Any]]:
             if why is not None:
                 rows[r.run_id] = failed_row(r, why, wall)
                 continue
-            with np.errstate(all="ignore"):
-                m = flatten(reduced_metrics(run), task.keep)
+            try:
+                with _quiet():
+                    m = flatten(reduced_metrics(run), task.keep)
+            except Exception as exc:  # the report cannot evaluate this run
+                rows[r.run_id] = failed_row(r, f"metrics: {type(exc).__name__}: {exc}", wall)
+                continue
             rows[r.run_id] = {**base_row(r), "status": "ok", "reason": "", "wall_s": wall, **m}
     return [rows[r.run_id] for r in task.runs]
 
@@ -135,7 +149,7 @@ def _uvms_run(r: RunSpec, keep: tuple[str, ...]) -> dict[str, Any]:
         return failed_row(r, r.error)
     t0 = time.perf_counter()
     try:
-        with np.errstate(all="ignore"):
+        with _quiet():
             data = simulate_uvms(r.scenario, r.controller, r.plant)
             why = _divergence(data["t_s"], data, UVMS_STATE_COLUMNS)
             if why is None:
@@ -148,6 +162,3 @@ def _uvms_run(r: RunSpec, keep: tuple[str, ...]) -> dict[str, Any]:
         return failed_row(r, why, wall)
     return {**base_row(r), "status": "ok", "reason": "", "wall_s": wall, **m}
 
-
-def is_finite_number(v: Any) -> bool:
-    return isinstance(v, float | int) and not isinstance(v, bool) and math.isfinite(v)

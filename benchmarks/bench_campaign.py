@@ -1,0 +1,114 @@
+"""Campaign throughput: the full plant on Dask with 1 and 2 workers, the batched reduced model,
+and Dask's overhead per run.
+
+Prints
+- full plant (pool-depth, one run per task): runs per minute with 1 and 2 local workers and
+  the speed-up (goal on 2 cores: >= 1.7x);
+- reduced model, one vectorised batch: scenario-steps per second (goal: >= 2 M/s), for the
+  loop alone and for a campaign task (loop + divergence check + every metric);
+- Dask overhead per run: campaign wall time with 1 worker minus the runs' own compute time,
+  as % of that compute (goal: < 2 %).
+
+Cluster start-up and each worker's first import are excluded (one warm-up task per worker).
+Run: .venv/bin/python benchmarks/bench_campaign.py [--quick]
+"""
+
+from __future__ import annotations
+
+import argparse
+import tempfile
+import time
+from pathlib import Path
+
+from sim.campaign.execute import dask_client, read_runs, run_campaign
+from sim.campaign.plan import Task, build_plan
+from sim.campaign.runs import run_task
+from sim.campaign.spec import parse_campaign
+from sim.reduced.simulate import run_reduced_batch
+
+FULL = {
+    "name": "bench-full",
+    "scenarios": ["pool-depth"],
+    "controllers": ["ndo-asmc"],
+    "set": {"simulation.settle_time": 1.0},
+}
+REDUCED = {
+    "name": "bench-reduced",
+    "scenarios": ["paper"],
+    "controllers": ["ndo-asmc"],
+    "set": {"disturbance.t_on": 0.5, "disturbance.t_off": 2.5},
+    "draws": {"plant.M_qdot": {"scale": [0.8, 1.2]}},
+}
+
+
+def _plan(doc: dict, seeds: int, duration: float, chunk: int = 32):
+    c = parse_campaign({**doc, "seeds": seeds, "chunk": chunk,
+                        "set": {**doc["set"], "simulation.duration": duration}})  # fmt: skip
+    return build_plan(c, Path("bench.toml"))
+
+
+def _warm(client) -> None:
+    """Import the plant on every worker and run one tiny task there."""
+    warm = _plan(FULL, 1, 0.05).tasks()[0]
+    for addr in client.scheduler_info()["workers"]:
+        client.submit(run_task, warm, workers=[addr], pure=False).result()
+
+
+def full_plant(workers: int, runs: int, duration: float) -> tuple[float, float, float]:
+    """(runs per minute, campaign wall s, summed per-run compute s) on `workers` workers."""
+    plan = _plan(FULL, runs, duration)
+    with dask_client(workers=workers) as client, tempfile.TemporaryDirectory() as d:
+        _warm(client)
+        t0 = time.perf_counter()
+        outcome = run_campaign(plan, Path(d), client=client, progress=None, figures=False)
+        wall = time.perf_counter() - t0
+        rows = read_runs(Path(d))
+    assert outcome.done == runs and outcome.failed == 0, outcome
+    compute = sum(r["wall_s"] for r in rows)
+    return runs / wall * 60.0, wall, compute
+
+
+def reduced(batch: int, duration: float) -> tuple[float, float]:
+    """Scenario-steps per second: (the batched loop, a whole campaign task)."""
+    plan = _plan(REDUCED, batch, duration, chunk=batch)
+    specs = plan.runs
+    n = round(duration * specs[0].scenario.simulation.rate_hz)
+    t0 = time.perf_counter()
+    run_reduced_batch([r.scenario for r in specs], "ndo-asmc", [r.plant for r in specs])
+    loop = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    rows = run_task(Task("bench", tuple(specs)))
+    task = time.perf_counter() - t0
+    assert all(r["status"] == "ok" for r in rows)
+    return n * batch / loop, n * batch / task
+
+
+def main() -> None:
+    p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    p.add_argument("--quick", action="store_true", help="tiny sizes: check that it runs")
+    p.add_argument("--runs", type=int, help="full-plant runs per measurement (default 8)")
+    p.add_argument("--duration", type=float, help="full-plant run length, s (default 20)")
+    p.add_argument("--batch", type=int, help="reduced-model batch size (default 512)")
+    args = p.parse_args()
+    runs = args.runs or (4 if args.quick else 8)
+    duration = args.duration or (1.0 if args.quick else 20.0)
+    batch = args.batch or (32 if args.quick else 512)
+    red_duration = 3.0 if args.quick else 20.0
+
+    print(f"full plant: pool-depth, {runs} runs of {duration:g} s (1 kHz), one per task")
+    rate1, wall1, compute1 = full_plant(1, runs, duration)
+    print(f"  1 worker : {rate1:8.2f} runs/min")
+    rate2, _, _ = full_plant(2, runs, duration)
+    print(f"  2 workers: {rate2:8.2f} runs/min   speed-up {rate2 / rate1:.2f}x (goal >= 1.7x)")
+    overhead = (wall1 - compute1) / compute1 * 100.0
+    print(f"Dask overhead per run (1 worker): {overhead:.2f} % of its compute "
+          f"({(wall1 - compute1) / runs * 1e3:.1f} ms per run; goal < 2 %)")  # fmt: skip
+
+    loop, task = reduced(batch, red_duration)
+    print(f"reduced model, batch of {batch} x {red_duration:g} s at 1 kHz:")
+    print(f"  loop : {loop / 1e6:6.2f} M scenario-steps/s (goal >= 2 M/s)")
+    print(f"  task : {task / 1e6:6.2f} M scenario-steps/s (loop + metrics of every run)")
+
+
+if __name__ == "__main__":
+    main()
