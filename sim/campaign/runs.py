@@ -161,4 +161,3 @@ def _uvms_run(r: RunSpec, keep: tuple[str, ...]) -> dict[str, Any]:
     if why is not None:
         return failed_row(r, why, wall)
     return {**base_row(r), "status": "ok", "reason": "", "wall_s": wall, **m}
-
