@@ -69,6 +69,7 @@ bench: $(STAMP)
 	$(BIN)/python benchmarks/bench_reduced.py
 	$(BIN)/python benchmarks/bench_plant.py
 	$(BIN)/python benchmarks/bench_realtime.py --seconds 20
+	$(BIN)/python benchmarks/bench_campaign.py
 
 clean:
 	rm -rf $(VENV) out .pytest_cache .ruff_cache $(FE)/node_modules $(FE)/dist
