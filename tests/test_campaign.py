@@ -127,6 +127,8 @@ def cluster():
         (('"gains.k1" = [1.5, 2.0]', '"gains.k1" = [1.5, -2.0]'), "gains.k1"),
         (('"plant.M_qdot"', '"plant.M_qdotx"'), "plant.M_qdotx"),
         (('x = "plant.M_qdot"', 'x = "gains.k2"'), "scatter"),
+        (("[set]\n", '[set]\n"seed" = 3\n'), "set.seed"),
+        (("{phi}", "{B}"), "var.B"),
     ],
 )
 def test_a_bad_campaign_file_names_the_key(tmp_path, edit, named):

@@ -189,6 +189,12 @@ def build_plan(campaign: Campaign, source: Path, seeds: int | None = None) -> Pl
                     f"{', '.join(have)}, not {ctl!r}"
                 )
     # every key must exist in every scenario; [set] with each grid value must validate
+    for section in ("set", "grid", "draws"):
+        if "seed" in getattr(c, section):
+            raise CampaignError(
+                f"{source}: key '{section}.seed': the seed is set per run by `seeds` "
+                "(and --seeds); it cannot be overridden"
+            )
     variables = {k: 1.0 for k in c.draws if k.startswith(VAR)}
     for sc in scenarios.values():
         base: dict[str, Any] = {}
