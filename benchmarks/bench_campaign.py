@@ -9,7 +9,8 @@ Prints
 - Dask overhead per run: campaign wall time with 1 worker minus the runs' own compute time,
   as % of that compute (goal: < 2 %).
 
-Cluster start-up and each worker's first import are excluded (one warm-up task per worker).
+Cluster start-up, each worker's first import (one warm-up task per worker) and the summary
+written after the last run are excluded.
 Run: .venv/bin/python benchmarks/bench_campaign.py [--quick]
 """
 
@@ -55,17 +56,17 @@ def _warm(client) -> None:
 
 
 def full_plant(workers: int, runs: int, duration: float) -> tuple[float, float, float]:
-    """(runs per minute, campaign wall s, summed per-run compute s) on `workers` workers."""
+    """(runs per minute, wall s of the run phase, summed per-run compute s) on `workers`
+    workers; the run phase is submission to the last stored result (the summary after it is
+    the same work serially or on Dask)."""
     plan = _plan(FULL, runs, duration)
     with dask_client(workers=workers) as client, tempfile.TemporaryDirectory() as d:
         _warm(client)
-        t0 = time.perf_counter()
         outcome = run_campaign(plan, Path(d), client=client, progress=None, figures=False)
-        wall = time.perf_counter() - t0
         rows = read_runs(Path(d))
     assert outcome.done == runs and outcome.failed == 0, outcome
     compute = sum(r["wall_s"] for r in rows)
-    return runs / wall * 60.0, wall, compute
+    return runs / outcome.run_s * 60.0, outcome.run_s, compute
 
 
 def reduced(batch: int, duration: float) -> tuple[float, float]:

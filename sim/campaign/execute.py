@@ -55,6 +55,7 @@ class Outcome:
     interrupted: bool = False
     lost: list[str] = field(default_factory=list)
     wall_s: float = 0.0
+    run_s: float = 0.0  # of which running the tasks (the rest: set-up, summary, figures)
 
 
 # -- storage ------------------------------------------------------------------------------
@@ -189,7 +190,7 @@ def dask_client(scheduler: str | None = None, workers: int | None = None) -> Ite
             threads_per_worker=1,
             processes=True,
             host="127.0.0.1",
-            dashboard_address=None,
+            dashboard_address=":0",  # any free port: no clash with another cluster's 8787
             silence_logs=logging.ERROR,
         ) as cluster,
         Client(cluster) as client,
@@ -224,6 +225,7 @@ def run_campaign(
         bar.update(rows)
 
     futures: list[Any] = []
+    t_run = time.perf_counter()
     try:
         if serial or not tasks:
             for task in tasks:
@@ -251,6 +253,7 @@ def run_campaign(
             with contextlib.suppress(Exception):
                 f.cancel()
     finally:
+        outcome.run_s = time.perf_counter() - t_run
         bar.show(final=True)
 
     stored = read_parts(out)
