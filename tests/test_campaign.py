@@ -345,3 +345,23 @@ def test_a_run_the_report_cannot_evaluate_is_recorded_failed(tmp_path):
     rows = read_runs(tmp_path / "o")
     assert outcome.done == 4 and all(r["status"] == "failed" for r in rows)
     assert all(r["reason"].startswith("metrics: IndexError") for r in rows)
+
+
+def test_overrides_walk_tables_lists_by_id_or_index_and_never_add_keys():
+    from sim.campaign.overrides import OverrideError, get_path, set_paths, substitute
+
+    doc = {"a": {"b": 1.0}, "items": [{"id": "jet", "v": (1.0, 2.0)}, {"id": "x", "v": 0.0}]}
+    new = set_paths(doc, {"a.b": 2.0, "items.jet.v.1": 5.0, "items.1.v": 3.0})
+    assert new == {
+        "a": {"b": 2.0},
+        "items": [{"id": "jet", "v": [1.0, 5.0]}, {"id": "x", "v": 3.0}],
+    }
+    assert doc["a"]["b"] == 1.0  # a copy: the validated original is untouched
+    assert get_path(new, "items.jet.v.1") == 5.0
+    for bad, msg in (("a.c", "no 'c'"), ("items.nojet.v", "no item with id"),
+                     ("items.5.v", "past the 2 items"), ("a", "table or list"),
+                     ("a.b.c", "inside a value")):  # fmt: skip
+        with pytest.raises(OverrideError, match=msg):
+            set_paths(doc, {bad: 1.0})
+    assert substitute("{A}*sin(t)", {"A": 0.1}, "k") == "0.1*sin(t)"
+    assert substitute(2.0, {}, "k") == 2.0

@@ -4,8 +4,11 @@ spec.py       the campaign file model (TOML, validated; errors name file and key
 overrides.py  dotted-key overrides of a validated model, re-validated after each change
 plan.py       a campaign expanded into runs (ids, seeds, drawn parameters) and tasks
 runs.py       a task as a pure function: runs -> one metrics row per run
-stats.py      bootstrap intervals, Wilcoxon signed-rank, paired comparisons, claims
+stats.py      bootstrap intervals, Wilcoxon signed-rank, paired comparisons, claim fractions
+claims.py     the paper's claims checked on one seed's runs
 figures.py    ECDFs per metric and controller, claim fractions, scatter over a parameter
 summary.py    summary.md / summary.json from the rows
 execute.py    the runs on Dask (a LocalCluster or an existing scheduler) or serially; resume
+
+Nothing here knows of the web; the CLI (cli/campaign.py) is the only caller.
 """
