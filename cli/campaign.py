@@ -54,10 +54,8 @@ def cmd_campaign(args: argparse.Namespace) -> int:
     except CampaignError as exc:
         print(f"uvms: {exc}", file=sys.stderr)
         return 2
-    except (OSError, TimeoutError) as exc:  # no scheduler there, or it went away
-        where = args.scheduler or "the local cluster"
-        print(f"uvms: cannot run on {where}: {exc}; finished runs are kept in {out}",
-              file=sys.stderr)  # fmt: skip
+    except (OSError, TimeoutError) as exc:  # no scheduler there, it went away, or --out
+        print(f"uvms: campaign stopped: {exc}; finished runs are kept in {out}", file=sys.stderr)
         return 2
     for lost in outcome.lost:
         print(f"uvms: task not done (run again to retry): {lost}", file=sys.stderr)

@@ -365,3 +365,30 @@ def test_overrides_walk_tables_lists_by_id_or_index_and_never_add_keys():
             set_paths(doc, {bad: 1.0})
     assert substitute("{A}*sin(t)", {"A": 0.1}, "k") == "0.1*sin(t)"
     assert substitute(2.0, {}, "k") == 2.0
+
+
+def test_a_campaign_without_variations_reproduces_the_paper_study(tmp_path, paper_runs):
+    from sim.reduced.metrics import reduced_metrics
+
+    text = (
+        'name = "nominal"\nscenarios = ["paper"]\ncontrollers = ["asmc", "ndo-asmc"]\nseeds = 1\n'
+    )
+    plan = _plan(_write(tmp_path, "nominal", text))
+    run_campaign(plan, tmp_path / "o", serial=True, progress=None, figures=False)
+    rows = {r["controller"]: r for r in read_runs(tmp_path / "o")}
+    for ctl, run in paper_runs.items():  # `uvms paper`'s runs (plain floats, one at a time)
+        for k, v in reduced_metrics(run).items():
+            assert rows[ctl][k] == pytest.approx(v, rel=1e-9, abs=1e-12), k
+
+
+def test_cli_runs_a_campaign_and_prints_the_claims(files, tmp_path, capsys):
+    out = tmp_path / "cli"
+    assert main(["campaign", str(files["tiny"]), "--out", str(out), "--workers", "0",
+                 "--seeds", "2"]) == 0  # fmt: skip
+    printed = capsys.readouterr().out
+    assert "8 runs (0 failed, 0 from before)" in printed
+    assert "ndo_window_error_at_most_third_of_asmc" in printed
+    assert (out / "runs.parquet").is_file() and (out / "summary.json").is_file()
+    assert main(["campaign", str(files["tiny"]), "--out", str(out), "--workers", "0",
+                 "--seeds", "2"]) == 0  # fmt: skip
+    assert "8 runs (0 failed, 8 from before)" in capsys.readouterr().out
