@@ -276,6 +276,10 @@ def test_resume_skips_finished_runs(files, tmp_path, monkeypatch):
     more = run("tiny", 3)
     assert more.resumed == 8 and more.done == 12 and len(ran) == 4
     assert all(r.endswith("/s2") for r in ran)
+    # other chunking: the same campaign (chunks cannot change a number), nothing to run
+    rechunked = _write(tmp_path, "rechunked", TINY.format(chunk=1))
+    plan = _plan(rechunked, 3)
+    assert run_campaign(plan, tmp_path, serial=True, progress=None, figures=False).resumed == 12
     # another campaign in the same directory is refused, nothing lost
     with pytest.raises(CampaignError, match="use another --out"):
         run("pool")

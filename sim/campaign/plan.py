@@ -227,7 +227,8 @@ def build_plan(campaign: Campaign, source: Path, seeds: int | None = None) -> Pl
                     f"{exc}\n(after the campaign's [set], [grid] and nominal [draws] values)"
                 ) from None
     ident = {
-        "campaign": c.model_dump(mode="json", exclude={"seeds"}),
+        # not the seeds (--seeds may add some) nor the chunking (it cannot change a number)
+        "campaign": c.model_dump(mode="json", exclude={"seeds", "chunk"}),
         "scenarios": {n: sc.model_dump(mode="json") for n, sc in scenarios.items()},
     }
     campaign_id = hashlib.sha256(json.dumps(ident, sort_keys=True).encode()).hexdigest()[:12]
