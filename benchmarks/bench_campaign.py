@@ -11,7 +11,8 @@ Prints
 
 Cluster start-up, each worker's first import (one warm-up task per worker) and the summary
 written after the last run are excluded.
-Run: .venv/bin/python benchmarks/bench_campaign.py [--quick]
+Run: .venv/bin/python benchmarks/bench_campaign.py [--quick] [--runs N] [--duration S]
+     [--batch B ...]
 """
 
 from __future__ import annotations
@@ -89,11 +90,16 @@ def main() -> None:
     p.add_argument("--quick", action="store_true", help="tiny sizes: check that it runs")
     p.add_argument("--runs", type=int, help="full-plant runs per measurement (default 8)")
     p.add_argument("--duration", type=float, help="full-plant run length, s (default 20)")
-    p.add_argument("--batch", type=int, help="reduced-model batch size (default 512)")
+    p.add_argument(
+        "--batch",
+        type=int,
+        nargs="*",
+        help="reduced-model batch sizes (default 100, paper-claims' chunk, and 1000)",
+    )
     args = p.parse_args()
     runs = args.runs or (4 if args.quick else 8)
     duration = args.duration or (1.0 if args.quick else 20.0)
-    batch = args.batch or (32 if args.quick else 512)
+    batches = args.batch or ([32] if args.quick else [100, 1000])
     red_duration = 3.0 if args.quick else 20.0
 
     print(f"full plant: pool-depth, {runs} runs of {duration:g} s (1 kHz), one per task")
@@ -105,10 +111,11 @@ def main() -> None:
     print(f"Dask overhead per run (1 worker): {overhead:.2f} % of its compute "
           f"({(wall1 - compute1) / runs * 1e3:.1f} ms per run; goal < 2 %)")  # fmt: skip
 
-    loop, task = reduced(batch, red_duration)
-    print(f"reduced model, batch of {batch} x {red_duration:g} s at 1 kHz:")
-    print(f"  loop : {loop / 1e6:6.2f} M scenario-steps/s (goal >= 2 M/s)")
-    print(f"  task : {task / 1e6:6.2f} M scenario-steps/s (loop + metrics of every run)")
+    for batch in batches:
+        loop, task = reduced(batch, red_duration)
+        print(f"reduced model, batch of {batch} x {red_duration:g} s at 1 kHz:")
+        print(f"  loop : {loop / 1e6:6.2f} M scenario-steps/s (goal >= 2 M/s)")
+        print(f"  task : {task / 1e6:6.2f} M scenario-steps/s (loop + metrics of every run)")
 
 
 if __name__ == "__main__":
