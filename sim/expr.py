@@ -25,6 +25,8 @@ import ast
 import math
 from collections.abc import Callable
 
+import numpy as np
+
 MAX_LENGTH = 200
 MAX_NODES = 100
 MAX_DEPTH = 24
@@ -39,6 +41,15 @@ FUNCTIONS: dict[str, Callable[[float], float]] = {
     "tanh": math.tanh,
     "abs": abs,
 }
+ARRAY_FUNCTIONS: dict[str, Callable[[np.ndarray], np.ndarray]] = {
+    "sin": np.sin,
+    "cos": np.cos,
+    "tan": np.tan,
+    "exp": np.exp,
+    "sqrt": np.sqrt,
+    "tanh": np.tanh,
+    "abs": np.abs,
+}  # the same names as FUNCTIONS, over arrays of t
 CONSTANTS = {"pi": math.pi, "e": math.e}
 _ALLOWED = (
     ast.Expression,
@@ -178,6 +189,14 @@ class TimeFunction:
         except (ArithmeticError, ValueError, TypeError) as exc:
             raise ExpressionError(f"{self.text!r} cannot be evaluated at t = {t}: {exc}") from None
 
+    def on_array(self, t: np.ndarray) -> np.ndarray:
+        """f over an array of times in one vectorised evaluation (batched runs tabulate k(t)
+        once); values agree with the scalar call to rounding. Inside a window that `bounds`
+        accepted every value is finite."""
+        with np.errstate(all="ignore"):
+            env = {"__builtins__": {}, **ARRAY_FUNCTIONS, **CONSTANTS}
+            return np.asarray(eval(self._code, env, {"t": t}), dtype=float) + 0.0 * t
+
     def bounds(self, t_lo: float, t_hi: float) -> Interval:
         """An interval containing f(t) for every t in [t_lo, t_hi] (`t_hi` may be inf)."""
         if not math.isfinite(t_hi):
@@ -257,3 +276,10 @@ def compile_time_function(
             f"{text!r} can reach {max(-lo, hi):.4g} for {window}, beyond the limit of {limit:g}"
         )
     return f
+
+
+def compile_array_function(
+    text: str, t_on: float = 0.0, t_off: float = math.inf, limit: float | None = None
+) -> Callable[[np.ndarray], np.ndarray]:
+    """Validate `text` as `compile_time_function` does and return f over numpy arrays of t."""
+    return compile_time_function(text, t_on, t_off, limit).on_array
