@@ -27,6 +27,8 @@ class Ops:
     sin: Callable[[Any], Any]
     cos: Callable[[Any], Any]
     clip: Callable[[Any, float, float], Any]
+    where: Callable[[Any, Any, Any], Any]
+    """where(cond, a, b): a where cond holds, else b (elementwise)."""
 
 
 def _clip_array(x: Any, lo: float, hi: float) -> Any:
@@ -34,5 +36,9 @@ def _clip_array(x: Any, lo: float, hi: float) -> Any:
     return np.minimum(np.maximum(x, lo), hi)
 
 
-FLOAT_OPS = Ops("float", math.sin, math.cos, _clip_float)
-ARRAY_OPS = Ops("array", np.sin, np.cos, _clip_array)
+def _where_float(cond: bool, a: float, b: float) -> float:
+    return a if cond else b
+
+
+FLOAT_OPS = Ops("float", math.sin, math.cos, _clip_float, _where_float)
+ARRAY_OPS = Ops("array", np.sin, np.cos, _clip_array, np.where)
