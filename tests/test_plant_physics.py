@@ -21,7 +21,7 @@ def params():
 
 def _moving_start(plant: UVMSPlant) -> None:
     plant.reset(
-        position_ned=(0.0, 0.0, 10.0),
+        position_ned=(0.0, 0.0, 30.0),  # deep: 10 s undamped never reach the surface
         rpy=(0.05, -0.1, 0.3),
         joint_angles=(0.2, -0.4, 0.6, 0.1),
         nu=(0.3, 0.1, -0.1, 0.05, 0.1, -0.1),
@@ -61,7 +61,8 @@ def test_mass_matrix_symmetric_positive_definite(params):
         M = plant.mass_matrix(q)
         np.testing.assert_allclose(M, M.T, atol=1e-12)
         assert np.linalg.eigvalsh(M).min() > 0.0
-    # the vehicle's added mass M_A is exactly the difference in the base block
+    # the vehicle's added mass M_A is exactly the difference in the base block (hull submerged)
+    q[2] = 5.0
     M0 = UVMSPlant(params, PlantOptions(added_mass=False)).mass_matrix(q)
     M1 = UVMSPlant(params, PlantOptions(arm_hydrodynamics=False)).mass_matrix(q)
     np.testing.assert_allclose(M1 - M0, np.pad(params.vehicle.added_mass.matrix(), (0, 4)))

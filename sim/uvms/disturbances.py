@@ -109,6 +109,12 @@ class Disturbance:
     stochastic = False
     applies_wrench = False  # the set skips items whose wrench / current is always zero
     applies_current = False
+    ambient_flow = False
+    """True for a large-scale, pressure-driven current: its acceleration pushes the body
+    (added mass M_A v̇_c and Froude-Krylov ρV v̇_c, plant.py). A water jet is a free jet at
+    ambient pressure hitting the vehicle locally: no pressure gradient accelerates the water
+    around the hull, so only its relative-velocity drag acts (the uniform-flow acceleration
+    terms would carry the vehicle along with the jet and hide it)."""
 
     def __init__(
         self, t_on: float = 0.0, t_off: float | None = math.inf, id: str | None = None
@@ -446,6 +452,7 @@ class GaussMarkovCurrent(_StochasticMixin, Disturbance):
 
     kind = "current"
     applies_current = True
+    ambient_flow = True
 
     def __init__(
         self,
@@ -692,6 +699,15 @@ class DisturbanceSet:
             c = item.current_ned(t)
             part[:] = c
             total += c
+        return total
+
+    def ambient_current_ned(self) -> np.ndarray:
+        """The part of the last `current_ned` sum from ambient (pressure-driven) flows, NED m/s:
+        the current whose acceleration reaches the plant. A new array."""
+        total = np.zeros(3)
+        for item, part in self._flowing:
+            if item.ambient_flow:
+                total += part
         return total
 
     def active(self, t: float) -> list[ActiveItem]:

@@ -12,13 +12,29 @@ World frame NED (z down): ``model.gravity`` = [0, 0, +g]. Equations of motion (F
 relative velocity ν_r = ν − ν_c and the current given in NED):
 
     (M_RB(q) + M_A + Σ J_cᵀ A J_c) v̇ = τ_thrust + τ_joints + τ_ext − nle(q, v)
-        − C_A(ν_r) ν_r + M_A ν̇_c + τ_D(ν_r) + g_B(q) + Q_arm(q, v)
+        − C_A(ν_r) ν_r + M_A ν̇_c + ρV Rᵀv̇_c + τ_D(ν_r) + g_B(q) + Q_arm(q, v)
 
 M_RB and nle (Coriolis, centrifugal and gravity of every mass) come from Pinocchio's CRBA and
 nonLinearEffects; M_A = −diag(X_u̇ .. N_ṙ) is added to the base 6x6 block; the terms of
 :mod:`sim.uvms.hydro` give C_A, τ_D (linear + quadratic damping), the buoyancy g_B(q) of the
 body and of each arm link, and Q_arm (the links' cross-flow drag and added-mass bias forces,
 with their added inertia Σ J_cᵀ A J_c in the mass matrix).
+
+Water density ρ (``rho``): buoyancy, the vehicle's added mass M_A, its linear and quadratic
+damping and lift, and the arm's drag and added mass all scale with ρ/ρ_ref, the tables in
+uvms.toml being at ρ_ref = ``environment.rho_water``.
+
+Free surface: the vehicle body is a box of height h = ``robot.BODY_SIZE[2]`` about the CB. Its
+submerged fraction s = clip((z + h/2)/h, 0, 1) (level attitude; ``submerged``) scales its
+buoyancy, its added mass M_A (and C_A) and its damping, so a vehicle pushed up floats at the
+surface with part of the hull out of the water (depth z < 0) instead of flying on. Left out,
+named: the arm links keep their full buoyancy, drag and added mass (they hang below the hull),
+wave-making and the potential-energy bookkeeping of the fading buoyancy (``potential_energy``
+assumes a submerged hull).
+
+Accelerating current: besides M_A ν̇_c, the Froude-Krylov force of a uniformly accelerating
+current, ρV Rᵀv̇_c, acts on the body (V its displaced volume, B_body/g); the force of a spatial
+gradient of the current is left out (the current is uniform).
 
 Integration, chosen by measurement (``benchmarks/bench_plant_dynamics.py``): semi-implicit
 (symplectic) Euler with one dynamics evaluation per step, v ← v + dt v̇(q, v), then
@@ -53,7 +69,7 @@ import pinocchio as pin
 
 from sim.uvms import hydro
 from sim.uvms.params import UVMSParams, load_params
-from sim.uvms.robot import JOINT_ARMATURE, arm_bodies, build_urdf, trim
+from sim.uvms.robot import BODY_SIZE, JOINT_ARMATURE, arm_bodies, build_urdf, trim
 
 ARM_JOINT_IDS = (2, 3, 4, 5)
 """Pinocchio joint ids of base_yaw, shoulder_pitch, elbow_pitch, wrist_roll."""
@@ -180,16 +196,24 @@ class UVMSPlant:
         self.hdata = self.hmodel.createData() if self.hmodel is not None else None
         self._hydrostatics = opt.gravity or opt.use_buoyancy
 
-        # vehicle constants (Fossen)
-        self.M_A_diag = -p.vehicle.added_mass.as_array()
+        # vehicle constants (Fossen): the tables hold values at environment.rho_water; added
+        # mass, damping and lift all scale with the density like buoyancy does
+        self.rho_scale = rho_scale
+        self.M_A_diag = -p.vehicle.added_mass.as_array() * rho_scale
         self.M_A = np.diag(self.M_A_diag)
-        self.D_lin = p.vehicle.linear_damping.as_array()
-        self.D_quad = p.vehicle.quadratic_damping.as_array()
+        self.D_lin = p.vehicle.linear_damping.as_array() * rho_scale
+        self.D_quad = p.vehicle.quadratic_damping.as_array() * rho_scale
         self._ma = self.M_A_diag.tolist()
         self._dl = self.D_lin.tolist()
         self._dq = self.D_quad.tolist()
-        self._lift_M_uw = p.vehicle.lift.M_uw
-        self._lift_N_uv = p.vehicle.lift.N_uv
+        self._lift_M_uw = p.vehicle.lift.M_uw * rho_scale
+        self._lift_N_uv = p.vehicle.lift.N_uv * rho_scale
+        # free surface: the body is a box of height hull_height about the CB (robot.BODY_SIZE)
+        self.hull_height = float(BODY_SIZE[2])
+        self.submerged = 1.0
+        """Submerged fraction of the vehicle body in the last dynamics evaluation (0..1)."""
+        # Froude-Krylov force of a uniformly accelerating current on the body: ρ V v̇_c
+        self._displaced_mass = self.body_buoyancy / self.g
         self._base_diag = np.arange(6) * (self.nv + 1)  # flat indices of the base block diagonal
 
         self.drag = hydro.LinkDrag(
@@ -336,6 +360,21 @@ class UVMSPlant:
         if a_c is not None and self._arm_added_mass:
             self.amodel.gravity = pin.Motion(np.asarray(a_c, float), np.zeros(3))
             rhs -= pin.computeGeneralizedGravity(self.amodel, self.adata, q)
+        # free surface: the body's buoyancy, added mass and damping scale with its submerged
+        # fraction s (a level box of height h about the CB: s = (z + h/2)/h, clipped to 0..1)
+        h = self.hull_height
+        s_sub = min(1.0, max(0.0, (float(q[2]) + 0.5 * h) / h))
+        self.submerged = s_sub
+        if s_sub < 1.0 and opt.use_buoyancy:
+            R = pin.Quaternion(q[3:7]).toRotationMatrix()
+            self._rhs6 -= (1.0 - s_sub) * hydro.buoyancy_wrench_body(
+                self.body_buoyancy, self.r_B, R
+            )
+        if a_c is not None and opt.use_buoyancy:
+            # Froude-Krylov: the pressure gradient accelerating the water acts on the displaced
+            # volume, ρ V v̇_c (uniform current; a spatial gradient of the current is left out)
+            R = pin.Quaternion(q[3:7]).toRotationMatrix()
+            self._rhs6[:3] += (s_sub * self._displaced_mass) * (R.T @ a_c)
         # vehicle body terms in the body frame (scalar fast path, Fossen)
         if not (self._veh_added_mass or self._veh_damping):
             return
@@ -346,9 +385,13 @@ class UVMSPlant:
             vv -= nuc[1]
             w -= nuc[2]
         if self._veh_added_mass:
-            np.add(self._M6, self.M_A, out=self._M6)
+            if s_sub < 1.0:
+                self._M6 += s_sub * self.M_A
+                m0, m1, m2, m3, m4, m5 = (s_sub * m for m in self._ma)
+            else:
+                np.add(self._M6, self.M_A, out=self._M6)
+                m0, m1, m2, m3, m4, m5 = self._ma
             # −C_A(ν_r) ν_r, h = M_A ν_r
-            m0, m1, m2, m3, m4, m5 = self._ma
             h0, h1, h2, h3, h4, h5 = m0 * u, m1 * vv, m2 * w, m3 * p, m4 * qq, m5 * r
             tau_v = [
                 r * h1 - qq * h2,
@@ -387,6 +430,8 @@ class UVMSPlant:
             # viscous cross-flow lift moments (params.Lift): M_uw u_r w_r, N_uv u_r v_r
             td[4] += self._lift_M_uw * u * w
             td[5] += self._lift_N_uv * u * vv
+            if s_sub < 1.0:
+                td = [s_sub * x for x in td]
             rep.vehicle_damping = td
             tau_v = [x + y for x, y in zip(tau_v, td, strict=True)]
         self._rhs6 += tau_v
@@ -473,8 +518,15 @@ class UVMSPlant:
         q = self.q if q is None else np.asarray(q, dtype=float)
         M = pin.crba(self.dmodel, self._cdata, q).copy()
         if self.options.use_added_mass:
-            M[:6, :6] += self.M_A
+            M[:6, :6] += self.submerged_fraction(q) * self.M_A
         return M
+
+    def submerged_fraction(self, q: np.ndarray | None = None) -> float:
+        """Submerged fraction (0..1) of the vehicle body at q: 1 with the CB deeper than half
+        the hull height, 0 with the whole hull above the surface (NED z < −h/2)."""
+        z = float((self.q if q is None else q)[2])
+        h = self.hull_height
+        return min(1.0, max(0.0, (z + 0.5 * h) / h))
 
     def kinetic_energy(self) -> float:
         """½ vᵀ M_total(q) v (J): rigid body plus added-mass (fluid) kinetic energy."""
