@@ -182,3 +182,15 @@ def load_scenario(name_or_path: str | Path) -> Scenario:
     """Read and validate a scenario file (or a shipped scenario by name)."""
     path = resolve_scenario_path(name_or_path)
     return parse_scenario(read_toml(path, ScenarioError), str(path))
+
+
+def with_seed(scenario: Scenario, seed: int | None) -> Scenario:
+    """The scenario with its random seed replaced (None: unchanged), validated like the file's
+    `seed` (an integer ≥ 0): same scenario + seed, same numbers."""
+    if seed is None:
+        return scenario
+    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
+        raise ScenarioError(f"seed must be an integer >= 0, got {seed!r}")
+    if "seed" not in type(scenario).model_fields:
+        raise ScenarioError(f"scenario {scenario.name!r} has no random seed (it is deterministic)")
+    return scenario.model_copy(update={"seed": seed})

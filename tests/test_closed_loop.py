@@ -87,7 +87,11 @@ def test_limit_cycle_detector_flags_a_chattering_loop():
     )
     sc = sc.model_copy(update={"control": sc.control.model_copy(update={"depth": depth})})
     m = uvms_metrics(simulate(sc, "ndo-asmc", "ndo-asmc"), 10.0, LIMITS)
-    assert m["thrust_variation_N"] > 10.0
+    # with the heave filter predicting on the lagged applied thrust the chatter is smaller
+    # than it was (16 N per record with the commanded thrust) but still flagged twice over:
+    # > 2x the variation of a normal loop (< 1.5 N) and saturating > 5 % of the time
+    assert m["thrust_variation_N"] > 3.0
+    assert m["saturation_fraction"] > 0.05
 
 
 def test_setpoint_change_moves_depth_and_heading():

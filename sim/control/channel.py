@@ -16,7 +16,7 @@ from dataclasses import dataclass, field
 
 from sim.control.observer import DisturbanceObserver
 from sim.control.pid import PID, PIDGains
-from sim.control.smc import AdaptiveSlidingMode, SlidingModeGains, sat, signed_power
+from sim.control.smc import AdaptiveSlidingMode, SlidingModeGains
 
 MODES = ("pid", "asmc", "ndo-asmc")
 
@@ -83,6 +83,7 @@ class ChannelController:
         self._x1_last = 0.0
         self._xu_last = 0.0  # last x₁ in the observer's (unwrapped) coordinate
         self._x2_last = 0.0
+        self._F_last = 0.0
         self._started = False
         self.out = ChannelOutput()
 
@@ -121,15 +122,13 @@ class ChannelController:
         e, e_dot = self._errors(x1, x2, rd, rd1)
         g, m = self.gains, self.model
         self.pid.reset_bumpless(-e, -e_dot, self.tau_prev)
-        # ASMC: σ's integral to zero, Ĵ such that (44) reproduces the last τ
+        # ASMC: σ's integral to zero, Ĵ from the inverse of (44) so that it reproduces the last τ
         k_used = (
             self.observer.estimate((self._unwrap_peek(x1), x2)) if self.mode == "ndo-asmc" else 0.0
         )
         alpha1_dot = -g.k1 * e_dot + rd2
         s2 = x2 - (-g.k1 * e + rd1)
-        phi = signed_power(s2, g.smc)
-        sw = g.smc.eta_plus_gamma * sat(s2, g.smc.Delta_sigma)
-        j_hat = -m.b * self.tau_prev - F - k_used + alpha1_dot - phi - sw
+        j_hat = self.core.j_hat_for(self.tau_prev, s2, F, m.b, alpha1_dot, k_used)
         self.core.reset(integral=0.0, j_hat=j_hat)
 
     def set_gains(self, gains: ChannelGains, tau_max: float) -> None:
@@ -152,18 +151,34 @@ class ChannelController:
         return self._x1_unwrapped + wrap_angle(x1 - self._x1_last)
 
     def update(
-        self, x1: float, x2: float, ref: tuple[float, float, float], F: float, dt: float
+        self,
+        x1: float,
+        x2: float,
+        ref: tuple[float, float, float],
+        F: float,
+        dt: float,
+        tau_applied: float | None = None,
     ) -> float:
         """τ for this control step (held until the next); advances the active controller.
 
         x₁, x₂: measured/estimated states; ref = (r_d, ṙ_d, r̈_d); F: the channel model's drift
-        at the measured state; returns the saturated τ (N or N·m)."""
+        at the measured state; `tau_applied`: the force (N) or moment (N·m) the actuators
+        actually delivered over the last control period, as far as the controller can know it
+        (after allocation, thruster saturation and the thruster lag model); None: the last τ
+        this channel returned. The observer integrates over the last period with it, so a
+        saturated or lagging actuator is not mistaken for a disturbance. Returns the saturated
+        τ (N or N·m)."""
         xu = self._unwrap(x1)
-        self._xu_last, self._x2_last = xu, x2
         if not self._started:
             self._started = True
             self.observer.reset_to((xu, x2), 0.0)
             self._initialise(x1, x2, ref, F)
+        else:
+            # the observer's Euler step over the last period, from the state at its start
+            applied = self.tau_prev if tau_applied is None else tau_applied
+            x_prev = (self._xu_last, self._x2_last)
+            self.observer.advance(x_prev, (self._x2_last,), self._F_last, self.model.b, applied, dt)
+        self._xu_last, self._x2_last, self._F_last = xu, x2, F
         rd, rd1, rd2 = ref
         e, e_dot = self._errors(x1, x2, rd, rd1)
         g, m, out = self.gains, self.model, self.out
@@ -178,8 +193,6 @@ class ChannelController:
             k_used = k_hat if self.mode == "ndo-asmc" else 0.0
             tau = self.core.update(s2, F, m.b, alpha1_dot, k_used, dt)
             out.sigma, out.s2 = self.core.sigma, s2
-        # the observer always runs (so NDO-ASMC can take over with a converged estimate)
-        self.observer.advance((xu, x2), (x2,), F, m.b, tau, dt)
         out.tau, out.error, out.j_hat, out.k_hat = tau, e, self.core.j_hat, k_hat
         out.saturated = abs(tau) >= self.tau_max
         self.tau_prev = tau

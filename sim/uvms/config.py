@@ -14,6 +14,7 @@ from pydantic import ConfigDict, Field, model_validator
 from sim.control.channel import MODES
 from sim.control.smc import SlidingModeGains
 from sim.schema import NonNegative, Positive, Strict
+from sim.uvms.alerts import AlertThresholds
 from sim.uvms.disturbance_specs import DisturbanceSpec
 
 Mode = Literal["pid", "asmc", "ndo-asmc"]
@@ -67,8 +68,19 @@ class RollSection(Strict):
     kd: NonNegative = 3.0  # N m s/rad
 
 
+class ModelErrorSection(Strict):
+    """Deliberate design-model error (sim/uvms/design.py): each design value is the plant's
+    times (1 + error). 0 everywhere: the controllers are designed on the plant itself."""
+
+    heave_mass: Annotated[float, Field(ge=-0.9, le=9.0)] = 0.0
+    yaw_inertia: Annotated[float, Field(ge=-0.9, le=9.0)] = 0.0
+    damping: Annotated[float, Field(ge=-0.9, le=9.0)] = 0.0
+    buoyancy: Annotated[float, Field(ge=-0.5, le=0.5)] = 0.0
+
+
 class ControlSection(Strict):
     rate_hz: Positive = 100.0
+    model_error: ModelErrorSection = ModelErrorSection()
     depth_mode: Mode = "ndo-asmc"
     heading_mode: Mode = "ndo-asmc"
     depth: ChannelSection = ChannelSection(tau_max=55.0, ramp_rate=0.3)
@@ -150,6 +162,7 @@ class UVMSScenario(Strict):
     arm: ArmSection = ArmSection()
     disturbances: list[DisturbanceSpec] = Field(default_factory=list)
     sensors: SensorSection = SensorSection()
+    alerts: AlertThresholds = AlertThresholds()
     simulation: UVMSSimulationSection
 
     @model_validator(mode="after")

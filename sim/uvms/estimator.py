@@ -1,17 +1,20 @@
 """Heave-channel Kalman filter: depth z and heave velocity w from depth samples (NOTES.md §4).
 
-Only depth is measured; w is not. The filter knows the commanded heave force τ_Z and the heave
+Only depth is measured; w is not. The filter knows the heave force τ_Z the thrusters delivered
+(as the controller knows it: allocated, saturated, through its thruster lag model) and the heave
 model of NOTES.md §4 (Fossen's notation, NED, z down):
 
-    ż = w cos θ cos φ                                                          (a)
+    ż = −u sin θ + v cos θ sin φ + w cos θ cos φ                               (a)
     ẇ = (Z_w w + Z_w|w| w|w| + (W − B) cos θ cos φ + τ_Z)/(m − Z_ẇ) + d           (b)
 
 State x = [z, w, d]: d (m/s²) is an optional random-walk disturbance state that absorbs what
 (b) leaves out (thruster lag, coupling, currents, model error); without it x = [z, w].
 
 Approximations, stated:
-- (a) is the third row of ṗ = R(Θ) ν, ż = −u sin θ + v cos θ sin φ + w cos θ cos φ, with the
-  surge and sway terms dropped: in hover u, v ≈ 0, and the residual enters as model error.
+- (a) is the third row of ṗ = R(Θ) ν. No velocity sensor is modelled: the surge and sway
+  speeds u, v are known inputs, the speeds the surge feed-forward holds (the setpoint; v = 0).
+  The pitch-surge term matters: at 1 m/s and the 17° trim of pool-heading, −u sin θ ≈ 0.3 m/s,
+  far more than the heave velocity itself.
 - φ, θ are taken from the attitude sensor as known inputs (not estimated).
 - The nonlinear damping is handled as an EKF: the prediction uses (b) itself (explicit Euler
   for w at the control rate, z advanced exactly for the acceleration held over the step; the
@@ -40,6 +43,11 @@ def _finite(name: str, value: Any, minimum: float | None = None, strict: bool = 
         op = ">" if strict else ">="
         raise ValueError(f"{name} must be finite{'' if minimum is None else f' {op} {minimum}'}")
     return value
+
+
+def _depth_rate(w: float, roll: float, pitch: float, u: float, v: float) -> float:
+    cp = math.cos(pitch)
+    return -u * math.sin(pitch) + v * cp * math.sin(roll) + w * cp * math.cos(roll)
 
 
 class HeaveKalmanFilter:
@@ -139,15 +147,30 @@ class HeaveKalmanFilter:
         """Model (b) without d: ẇ (m/s²) for velocity w, heave force τ_Z, c = cos θ cos φ."""
         return (self.Z_w * w + self.Z_ww * w * abs(w) + self.net_weight * c + tau_z) / self.m_eff
 
-    def predict(self, dt: float, tau_z: float, roll: float = 0.0, pitch: float = 0.0) -> None:
-        """Propagate over dt (s) with the commanded heave force τ_Z (N) and measured φ, θ (rad)."""
+    def depth_rate(
+        self, roll: float = 0.0, pitch: float = 0.0, u: float = 0.0, v: float = 0.0
+    ) -> float:
+        """ż (m/s) of kinematics (a) at the current ŵ, for body speeds u, v (m/s)."""
+        return _depth_rate(self.w, roll, pitch, u, v)
+
+    def predict(
+        self,
+        dt: float,
+        tau_z: float,
+        roll: float = 0.0,
+        pitch: float = 0.0,
+        u: float = 0.0,
+        v: float = 0.0,
+    ) -> None:
+        """Propagate over dt (s) with the heave force τ_Z (N) applied over it, measured φ, θ
+        (rad) and the known body speeds u, v (m/s) of kinematics (a)."""
         if not dt > 0.0:
             raise ValueError(f"dt must be > 0, got {dt!r}")
         c = math.cos(pitch) * math.cos(roll)
         z, w, d = self.z, self.w, self.d
         acc = self.heave_acceleration(w, tau_z, c) + d
         # w: explicit Euler; z: exact for an acceleration held over the step
-        self.z = z + dt * c * (w + 0.5 * dt * acc)
+        self.z = z + dt * (_depth_rate(w, roll, pitch, u, v) + 0.5 * dt * c * acc)
         self.w = w + dt * acc
         # F = ∂(z⁺, w⁺, d⁺)/∂(z, w, d), a = ∂ẇ/∂w, ∂ẇ/∂d = 1 with the bias state
         a = (self.Z_w + 2.0 * self.Z_ww * abs(w)) / self.m_eff

@@ -2,7 +2,11 @@
 or NDO-ASMC, roll held by the vertical pair, surge by a model feed-forward, and allocation.
 
 The controller sees only measurements (depth, attitude, gyro) and the heave Kalman filter's
-velocity estimate, never the plant's true state. It runs at its own rate (100 Hz by default);
+estimates, never the plant's true state. The depth chain is x₁ = ẑ, x₂ = ż (the filter's depth
+rate with the pitch-surge kinematics, estimator.py), F from the heave model at ŵ. It keeps its
+own copy of the thruster lag model: the wrench the thrusters delivered over the last period
+(allocated, saturated, lagged) drives the observers and the heave filter, so saturation and lag
+are not mistaken for disturbances. It runs at its own rate (100 Hz by default);
 the wrench it returns is held until its next update.
 """
 
@@ -15,35 +19,28 @@ import numpy as np
 
 from sim.control.channel import ChannelController, ChannelGains, ChannelModel, wrap_angle
 from sim.control.reference import ShapedReference
+from sim.uvms.design import DesignModel
 from sim.uvms.estimator import HeaveKalmanFilter
-from sim.uvms.params import UVMSParams
 from sim.uvms.sensors import Measurements
-from sim.uvms.thrusters import Allocator
+from sim.uvms.thrusters import Allocator, ThrusterBank
 
 
 @dataclass(frozen=True)
 class HeaveModel:
     """Heave channel of NOTES.md section 4, what the depth controller is designed on.
 
-    F = (Z_w w + Z_w|w| w|w| + (W − B) cos θ cos φ)/(m − Z_ẇ) in m/s², b = 1/(m − Z_ẇ) in 1/kg.
+    F = (Z_w w + Z_w|w| w|w| + (W − B) cos θ cos φ)/m_eff in m/s², b = 1/m_eff in 1/kg, with
+    m_eff and the coefficients from the design model (design.py).
     """
 
-    m_eff: float  # m − Z_ẇ, kg
+    m_eff: float  # kg
     Z_w: float  # N s/m
     Z_ww: float  # N s²/m²
     net_weight: float  # W − B, N (negative: positively buoyant)
 
     @classmethod
-    def from_params(cls, p: UVMSParams, rho: float | None = None) -> HeaveModel:
-        """Buoyancy scaled to the water density `rho` (kg/m³) the vehicle is trimmed for."""
-        v = p.vehicle
-        scale = 1.0 if rho is None else rho / p.environment.rho_water
-        return cls(
-            v.mass - v.added_mass.Z_wdot,
-            v.linear_damping.Z_w,
-            v.quadratic_damping.Z_ww,
-            p.weight - v.buoyancy * scale,
-        )
+    def from_design(cls, d: DesignModel) -> HeaveModel:
+        return cls(d.m_eff, d.Z_w, d.Z_ww, d.net_weight)
 
     @property
     def b(self) -> float:
@@ -56,18 +53,15 @@ class HeaveModel:
 
 @dataclass(frozen=True)
 class YawModel:
-    """Yaw channel: F = (N_r r + N_r|r| r|r|)/(I_zz − N_ṙ) in rad/s², b = 1/(I_zz − N_ṙ)."""
+    """Yaw channel: F = (N_r r + N_r|r| r|r|)/i_eff in rad/s², b = 1/i_eff (design model)."""
 
-    i_eff: float  # I_zz − N_ṙ, kg m²
+    i_eff: float  # kg m²
     N_r: float  # N m s/rad
     N_rr: float  # N m s²/rad²
 
     @classmethod
-    def from_params(cls, p: UVMSParams) -> YawModel:
-        v = p.vehicle
-        return cls(
-            v.inertia[2] - v.added_mass.N_rdot, v.linear_damping.N_r, v.quadratic_damping.N_rr
-        )
+    def from_design(cls, d: DesignModel) -> YawModel:
+        return cls(d.i_eff, d.N_r, d.N_rr)
 
     @property
     def b(self) -> float:
@@ -96,12 +90,11 @@ class HoverSetup:
     surge_feedforward: bool = True
 
 
-def surge_thrust(p: UVMSParams, u: float) -> float:
+def surge_thrust(d: DesignModel, u: float) -> float:
     """X thrust (N) holding surge speed u in still water: −(X_u u + X_u|u| u|u|).
 
     No velocity sensor is modelled, so surge is held open loop on the model's steady state."""
-    v = p.vehicle
-    return -(v.linear_damping.X_u * u + v.quadratic_damping.X_uu * u * abs(u))
+    return -(d.X_u * u + d.X_uu * u * abs(u))
 
 
 class HoverController:
@@ -109,7 +102,7 @@ class HoverController:
 
     def __init__(
         self,
-        params: UVMSParams,
+        design: DesignModel,
         setup: HoverSetup,
         allocator: Allocator,
         estimator: HeaveKalmanFilter,
@@ -118,13 +111,13 @@ class HoverController:
         heading_mode: str = "ndo-asmc",
         depth0: float = 0.0,
         heading0: float = 0.0,
-        rho: float | None = None,
+        thruster_model: ThrusterBank | None = None,
     ) -> None:
-        self.params = params
+        self.design = design
         self.setup = setup
         self.dt = dt
-        self.heave = HeaveModel.from_params(params, rho)
-        self.yaw = YawModel.from_params(params)
+        self.heave = HeaveModel.from_design(design)
+        self.yaw = YawModel.from_design(design)
         self.depth = ChannelController(
             ChannelModel("depth", self.heave.b), setup.depth.gains, setup.depth.tau_max, depth_mode
         )
@@ -142,11 +135,39 @@ class HoverController:
         )
         self.allocator = allocator
         self.estimator = estimator
+        self.thruster_model = thruster_model
+        """The controller's own copy of the thruster lag model (None: no lag known)."""
         self.surge_setpoint = 0.0
         self.wrench = np.zeros(6)
         self.thrust_command = np.zeros(allocator.n)
+        self.applied = np.zeros(6)
+        """Wrench the thrusters delivered over the last control period, as the controller
+        knows it: B × (the lag model's mean thrust for the held, allocated command), N, N·m."""
         self.w_hat = 0.0
-        self._tau_z = 0.0
+        self.z_dot_hat = 0.0
+
+    def reset_thrust(self, thrust: np.ndarray) -> None:
+        """Start the lag model (and the applied-wrench estimate) at these thrusts (N)."""
+        self.thrust_command[:] = thrust
+        if self.thruster_model is not None:
+            self.thruster_model.reset(thrust)
+            self.applied[:] = self.thruster_model.wrench
+        else:
+            self.applied[:] = self.allocator.achieved(thrust)
+
+    def _applied_last_period(self) -> np.ndarray:
+        """Mean wrench over the period that just ended, with the command held over it: per
+        thruster T̄ = T_cmd − (T_cmd − T₀) (τ_T/dt)(1 − e^(−dt/τ_T)) for the first-order lag."""
+        lag = self.thruster_model
+        if lag is None:
+            np.dot(self.allocator.B, self.thrust_command, out=self.applied)
+            return self.applied
+        t0 = lag.thrust.copy()
+        lag.step(self.thrust_command, self.dt)
+        k = lag.time_constant / self.dt * -math.expm1(-self.dt / lag.time_constant)
+        mean = self.thrust_command - (self.thrust_command - t0) * k
+        np.dot(lag.B, mean, out=self.applied)
+        return self.applied
 
     # setpoints ---------------------------------------------------------------------------
     def set_depth(self, depth: float) -> None:
@@ -166,7 +187,8 @@ class HoverController:
         roll, pitch, yaw = meas.rpy
         if channel == "depth":
             F = self.heave.drift(self.w_hat, roll, pitch)
-            self.depth.set_mode(mode, meas.depth, self.w_hat, self.depth_ref.outputs()[:3], F)
+            z_hat = self.estimator.state[0]
+            self.depth.set_mode(mode, z_hat, self.z_dot_hat, self.depth_ref.outputs()[:3], F)
         elif channel == "heading":
             r = meas.omega[2]
             F = self.yaw.drift(r)
@@ -180,22 +202,28 @@ class HoverController:
         dt = self.dt
         roll, pitch, yaw = (float(a) for a in meas.rpy)
         p_rate, _, r = (float(w) for w in meas.omega)
+        applied = self._applied_last_period()
         est = self.estimator
-        est.predict(dt, self._tau_z, roll, pitch)
+        # the filter predicts over the period that ended with the heave force actually applied
+        est.predict(dt, float(applied[2]), roll, pitch, u=self.surge_setpoint)
         if meas.new_depth:
             est.update(meas.depth)
         z_hat, w_hat = est.state[0], est.state[1]
         self.w_hat = w_hat
+        # the depth chain's x₂ is the depth rate ż (pitch-surge kinematics, estimator.py)
+        self.z_dot_hat = z_dot = est.depth_rate(roll, pitch, u=self.surge_setpoint)
 
         zr = self.depth_ref.outputs()
-        tau_z = self.depth.update(z_hat, w_hat, zr[:3], self.heave.drift(w_hat, roll, pitch), dt)
+        tau_z = self.depth.update(
+            z_hat, z_dot, zr[:3], self.heave.drift(w_hat, roll, pitch), dt, float(applied[2])
+        )
         hr = self.heading_ref.outputs()
         tau_n = self.heading.update(
-            yaw, r, (wrap_angle(hr[0]), hr[1], hr[2]), self.yaw.drift(r), dt
+            yaw, r, (wrap_angle(hr[0]), hr[1], hr[2]), self.yaw.drift(r), dt, float(applied[5])
         )
         tau_k = -self.setup.roll_kp * roll - self.setup.roll_kd * p_rate
         tau_x = (
-            surge_thrust(self.params, self.surge_setpoint) if self.setup.surge_feedforward else 0.0
+            surge_thrust(self.design, self.surge_setpoint) if self.setup.surge_feedforward else 0.0
         )
         self.depth_ref.advance()
         self.heading_ref.advance()
@@ -203,5 +231,4 @@ class HoverController:
         w = self.wrench
         w[0], w[2], w[3], w[5] = tau_x, tau_z, tau_k, tau_n
         self.thrust_command[:] = self.allocator.allocate(w)
-        self._tau_z = tau_z
         return self.thrust_command

@@ -38,6 +38,9 @@ def uvms_metrics(
     """Error statistics after `settle_time`, saturation, thrust variation, joint torques.
 
     band95: the half-width of the band around zero that holds 95 % of the samples.
+    saturation_fraction: time share with a thruster at its limit (the allocator's);
+    channel_saturation_fraction_depth/heading: time share with that channel's τ at its own
+    τ_max (the channel clips before the allocator sees the demand).
     thrust_variation_N: mean |ΔT_cmd| between consecutive records, over thrusters; a limit
     cycle shows as a large value together with a high saturation fraction.
     """
@@ -48,6 +51,11 @@ def uvms_metrics(
     out.update(_stats("heading_error", "deg", data["heading_error_deg"][after]))
     sat = np.column_stack([data[f"sat_{i}"] for i in range(1, 5)])[after]
     out["saturation_fraction"] = float(np.mean(np.any(sat > 0.5, axis=1))) if sat.size else 0.0
+    # the channels' own saturation (|τ| at the channel's limit, before allocation)
+    for ch in ("depth", "heading"):
+        out[f"channel_saturation_fraction_{ch}"] = (
+            float(np.mean(data[f"chan_sat_{ch}"][after] > 0.5)) if after.any() else 0.0
+        )
     cmd = np.column_stack([data[f"thrust_cmd_{i}_N"] for i in range(1, 5)])[after]
     out["thrust_variation_N"] = (
         float(np.mean(np.abs(np.diff(cmd, axis=0)))) if len(cmd) > 1 else 0.0

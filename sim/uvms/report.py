@@ -27,6 +27,8 @@ TABLE_ROWS = (
     ("heading_error_max_abs_deg", "max abs heading error [deg]", "{:.3f}"),
     ("heading_error_band95_deg", "95 % heading band ± [deg]", "{:.3f}"),
     ("saturation_fraction", "thruster saturation fraction", "{:.3f}"),
+    ("channel_saturation_fraction_depth", "depth channel saturation fraction", "{:.3f}"),
+    ("channel_saturation_fraction_heading", "heading channel saturation fraction", "{:.3f}"),
     ("thrust_variation_N", "mean abs ΔT per record [N]", "{:.3f}"),
     ("observer_rms_error_depth_N", "observer RMS error, heave [N]", "{:.3f}"),
     ("observer_rms_error_heading_Nm", "observer RMS error, yaw [N·m]", "{:.3f}"),

@@ -7,6 +7,11 @@ hold); the thrusters lag toward their commands; the plant advances.
 
 Data flows one way: commands → controllers → plant → measurements → telemetry. Controllers see
 only sensor outputs and estimates. Same scenario and seed, same numbers.
+
+The controllers, the PID tuning, the heave filter and the surge feed-forward share one design
+model, derived once from the assembled plant (design.py), with the scenario's named
+`control.model_error` on top. An ambient current's acceleration is passed to the plant with the
+current; a loss-of-control monitor (alerts.py) runs at the control rate.
 """
 
 from __future__ import annotations
@@ -19,8 +24,10 @@ from pydantic import TypeAdapter
 
 from sim.control.channel import ChannelGains, wrap_angle
 from sim.control.pid import pole_placement_gains
+from sim.uvms.alerts import ALERTS, AlertThresholds, LossOfControlMonitor
 from sim.uvms.arm_control import ArmController
 from sim.uvms.config import ChannelSection, ScheduledEvent, UVMSScenario
+from sim.uvms.design import DesignModel, ModelError
 from sim.uvms.disturbance_specs import DisturbanceSpec, build
 from sim.uvms.disturbances import DisturbanceSet
 from sim.uvms.estimator import HeaveKalmanFilter
@@ -58,6 +65,8 @@ RECORD_COLUMNS: tuple[str, ...] = (
     "dist_X_N", "dist_Y_N", "dist_Z_N", "dist_K_Nm", "dist_M_Nm", "dist_N_Nm",
     "dist_n_N", "dist_e_N", "dist_d_N",
     "current_n_mps", "current_e_mps", "current_d_mps",
+    "chan_sat_depth", "chan_sat_heading", "submerged_fraction",
+    *(f"alert_{name}" for name in ALERTS),
 )  # fmt: skip
 
 
@@ -103,28 +112,28 @@ class UVMSSimulation:
         self.allocator = Allocator.from_params(raw["thrusters"])
         self.bank = ThrusterBank.from_params(raw["thrusters"])
 
-        scale = rho / p.environment.rho_water
-        v = p.vehicle
+        # the design model, derived once from the assembled UVMS (design.py)
+        me = sc.control.model_error
+        self.design = d = DesignModel.from_plant(
+            self.plant, error=ModelError(me.heave_mass, me.yaw_inertia, me.damping, me.buoyancy)
+        )
         self.estimator = HeaveKalmanFilter(
-            mass=v.mass, Z_wdot=v.added_mass.Z_wdot, Z_w=v.linear_damping.Z_w,
-            Z_ww=v.quadratic_damping.Z_ww, weight=p.weight, buoyancy=v.buoyancy * scale,
-            depth_noise_std=max(p.sensors.depth_noise_std, 1e-4), z0=sc.initial.depth,
+            mass=d.m_eff, Z_wdot=0.0, Z_w=d.Z_w, Z_ww=d.Z_ww, weight=d.weight,
+            buoyancy=d.buoyancy, depth_noise_std=max(p.sensors.depth_noise_std, 1e-4),
+            z0=sc.initial.depth,
         )  # fmt: skip
-        m_eff = v.mass - v.added_mass.Z_wdot
-        i_eff = v.inertia[2] - v.added_mass.N_rdot
         setup = HoverSetup(
-            depth=channel_gains(sc.control.depth, 1 / m_eff, -v.linear_damping.Z_w / m_eff, False),
-            heading=channel_gains(
-                sc.control.heading, 1 / i_eff, -v.linear_damping.N_r / i_eff, True
-            ),
+            depth=self._channel_setup("depth", sc.control.depth),
+            heading=self._channel_setup("heading", sc.control.heading),
             roll_kp=sc.control.roll.kp,
             roll_kd=sc.control.roll.kd,
         )
         self.hover = HoverController(
-            p, setup, self.allocator, self.estimator, self.control_dt,
+            d, setup, self.allocator, self.estimator, self.control_dt,
             depth_mode=depth_mode or sc.control.depth_mode,
             heading_mode=heading_mode or sc.control.heading_mode,
-            depth0=sc.initial.depth, heading0=sc.initial.heading_deg * DEG, rho=rho,
+            depth0=sc.initial.depth, heading0=sc.initial.heading_deg * DEG,
+            thruster_model=ThrusterBank.from_params(raw["thrusters"]),
         )  # fmt: skip
         self.hover.set_depth(sc.setpoints.depth)
         self.hover.set_heading(sc.setpoints.heading_deg * DEG)
@@ -135,7 +144,9 @@ class UVMSSimulation:
         )  # fmt: skip
         self.arm_every = round(sc.simulation.rate_hz / sc.arm.rate_hz)
         # start the thrusters at their hover trim so a run does not begin with a lag transient
-        self.bank.reset(self.allocator.allocate([surge_thrust(p, sc.initial.surge), 0, 0, 0, 0, 0]))
+        trim = self.allocator.allocate([surge_thrust(d, sc.initial.surge), 0, 0, 0, 0, 0]).copy()
+        self.bank.reset(trim)
+        self.hover.reset_thrust(trim)
 
         self.gains: dict[str, ChannelSection] = {
             "depth": sc.control.depth,
@@ -148,9 +159,23 @@ class UVMSSimulation:
         self.meas: Measurements | None = None
         self.joint_torque = np.zeros(4)
         self.current = np.zeros(3)
+        self.current_accel = np.zeros(3)
+        self._ambient_last = np.zeros(3)
         self.ext_wrench = np.zeros(6)
         self.ext_force_ned = np.zeros(3)
         self.k_true = [0.0, 0.0]
+        self.monitor = LossOfControlMonitor(sc.alerts)
+
+    def set_alert_thresholds(self, thresholds: AlertThresholds) -> None:
+        """New loss-of-control limits (the raised alerts carry over, hysteresis applies)."""
+        self.monitor.set_thresholds(thresholds)
+
+    def _channel_setup(self, channel: str, section: ChannelSection) -> ChannelSetup:
+        """Gains of a channel on the design model: b = 1/m_eff, d = −Z_w/m_eff (or yaw's)."""
+        d = self.design
+        if channel == "depth":
+            return channel_gains(section, 1 / d.m_eff, -d.Z_w / d.m_eff, False)
+        return channel_gains(section, 1 / d.i_eff, -d.N_r / d.i_eff, True)
 
     # commands ----------------------------------------------------------------------------
     def _joints(self, joints: Iterable[float] | str) -> np.ndarray:
@@ -212,14 +237,10 @@ class UVMSSimulation:
         new gains allow)."""
         if channel not in CHANNELS:
             raise ValueError(f"unknown channel {channel!r}; choose {' or '.join(CHANNELS)}")
-        v = self.params.vehicle
+        setup = self._channel_setup(channel, section)
         if channel == "depth":
-            m_eff = v.mass - v.added_mass.Z_wdot
-            setup = channel_gains(section, 1 / m_eff, -v.linear_damping.Z_w / m_eff, False)
             ctrl, ref = self.hover.depth, self.hover.depth_ref
         else:
-            i_eff = v.inertia[2] - v.added_mass.N_rdot
-            setup = channel_gains(section, 1 / i_eff, -v.linear_damping.N_r / i_eff, True)
             ctrl, ref = self.hover.heading, self.hover.heading_ref
         ctrl.set_gains(setup.gains, setup.tau_max)
         ref.rate = setup.ramp_rate
@@ -250,6 +271,15 @@ class UVMSSimulation:
         self.k_true[0] = plant.vdot[2] - heave.drift(w, rpy[0], rpy[1]) - heave.b * applied[2]
         self.k_true[1] = plant.vdot[5] - yaw.drift(r) - yaw.b * applied[5]
         self.thrust_command = hover.update(meas)
+        roll_m, pitch_m, yaw_m = meas.rpy
+        self.monitor.update(
+            self.control_dt,
+            hover.estimator.state[0] - hover.depth_ref.x0,
+            wrap_angle(yaw_m - hover.heading_ref.x0) / DEG,
+            pitch_m / DEG,
+            roll_m / DEG,
+            plant.q[2],
+        )
         # the arm's model terms: it knows the joints (encoders) and the measured rotation
         v_meas = plant.v.copy()
         v_meas[:3] = (0.0, 0.0, hover.w_hat)
@@ -265,12 +295,24 @@ class UVMSSimulation:
             dist.advance(self.t, self.control_dt)
             R = self.plant.rotation
             self.current = dist.current_ned(self.t)
+            ambient = dist.ambient_current_ned()
             self.ext_wrench = dist.wrench_body(self.t, R)
             self.ext_force_ned = R @ self.ext_wrench[:3]
-        elif self.current.any() or self.ext_wrench.any():
-            self.current = np.zeros(3)
-            self.ext_wrench = np.zeros(6)
-            self.ext_force_ned = np.zeros(3)
+        else:
+            ambient = np.zeros(3)
+            if self.current.any() or self.ext_wrench.any():
+                self.current = np.zeros(3)
+                self.ext_wrench = np.zeros(6)
+                self.ext_force_ned = np.zeros(3)
+        # the ambient current's acceleration, held with it: the change of the held current over
+        # the control period it is held for, so the impulse (M_A + ρV) Δv_c reaches the plant in
+        # full; none at t = 0 (a scenario starts in its current, not with a jump into it).
+        # Water jets are local free jets (Disturbance.ambient_flow): their drag only.
+        if self.k == 0:
+            self.current_accel = np.zeros(3)
+        else:
+            self.current_accel = (ambient - self._ambient_last) / self.control_dt
+        self._ambient_last = ambient
 
     def step(self) -> None:
         """Advance one physics step."""
@@ -284,7 +326,9 @@ class UVMSSimulation:
         if self.k % self.arm_every == 0:
             self.joint_torque = self.arm.update(self.plant.q[7:], self.plant.v[6:])
         wrench = self.bank.step(self.thrust_command, self.dt)
-        self.plant.step(self.dt, wrench, self.joint_torque, self.current, self.ext_wrench)
+        self.plant.step(
+            self.dt, wrench, self.joint_torque, self.current, self.ext_wrench, self.current_accel
+        )
         self.k += 1
         self.t = self.k * self.dt
 
@@ -325,6 +369,8 @@ class UVMSSimulation:
             *(q[7:] / DEG), *(v[6:] / DEG), *(self.arm.target / DEG), *self.joint_torque,
             *coupling,
             *self.ext_wrench, *self.ext_force_ned, *self.current,
+            float(d.saturated), float(h.saturated), plant.submerged_fraction(),
+            *self.monitor.flags(),
         ]  # fmt: skip
 
 

@@ -1,0 +1,113 @@
+"""Loss-of-control alerts of one plant: depth error, heading error, pitch and roll beyond
+thresholds, and the hull above the surface, each raised and cleared with hysteresis.
+
+An alert is raised when its quantity has been beyond its limit for `raise_after` seconds and
+cleared when it has been back below `clear_fraction` × limit for `clear_after` seconds, so noise
+around a limit does not make it flicker. The monitor sees what the console operator sees: the
+controller's depth estimate and the measured heading, pitch and roll; "surfaced" is the true
+depth of the CB above the surface (z < 0; the plant's state, shown as it is).
+
+Thresholds come from the scenario's `[alerts]` section (defaults in `AlertThresholds`) and can be
+changed while running (`set_thresholds`). Units: m, deg, s.
+"""
+
+from __future__ import annotations
+
+from typing import Annotated
+
+from pydantic import Field
+
+from sim.schema import NonNegative, Strict
+
+ALERTS: tuple[str, ...] = ("depth", "heading", "pitch", "roll", "surfaced")
+"""Alert names, in the order of the telemetry channels `alert_<name>`."""
+
+Limit = Annotated[float, Field(gt=0, le=1000)]
+
+
+class AlertThresholds(Strict):
+    """Limits (m, deg) and hysteresis timing (s) of the loss-of-control alerts; the scenario's
+    `[alerts]` section and the REST body `PUT /api/alerts` use these fields."""
+
+    depth_error_m: Limit = 0.5
+    heading_error_deg: Limit = 15.0
+    pitch_deg: Limit = 30.0
+    roll_deg: Limit = 20.0
+    surfaced_m: Annotated[float, Field(ge=0, le=10)] = Field(
+        0.0, description="raised while the CB is more than this above the surface (z < −this)"
+    )
+    raise_after_s: Annotated[NonNegative, Field(le=60)] = 0.5
+    clear_after_s: Annotated[NonNegative, Field(le=600)] = 2.0
+    clear_fraction: Annotated[float, Field(gt=0, le=1)] = Field(
+        0.8, description="cleared below this fraction of the limit"
+    )
+
+
+class _Hysteresis:
+    """One alert: raised after `raise_after` s beyond the limit, cleared after `clear_after` s
+    below clear_fraction × limit."""
+
+    def __init__(self) -> None:
+        self.active = False
+        self._timer = 0.0
+
+    def update(
+        self, excess: bool, recovered: bool, raise_after: float, clear_after: float, dt: float
+    ) -> bool:
+        if not self.active:
+            self._timer = self._timer + dt if excess else 0.0
+            if excess and self._timer >= raise_after - 1e-12:
+                self.active, self._timer = True, 0.0
+        else:
+            self._timer = self._timer + dt if recovered else 0.0
+            if recovered and self._timer >= clear_after - 1e-12:
+                self.active, self._timer = False, 0.0
+        return self.active
+
+
+class LossOfControlMonitor:
+    """The alerts of one plant; `update` once per control step."""
+
+    def __init__(self, thresholds: AlertThresholds | None = None) -> None:
+        self.thresholds = thresholds if thresholds is not None else AlertThresholds()
+        self._states = {name: _Hysteresis() for name in ALERTS}
+
+    def set_thresholds(self, thresholds: AlertThresholds) -> None:
+        """New limits; the raised/cleared states carry over (and move on at the next update)."""
+        self.thresholds = thresholds
+
+    @property
+    def active(self) -> list[str]:
+        """Names of the raised alerts."""
+        return [name for name, s in self._states.items() if s.active]
+
+    def flags(self) -> list[float]:
+        """1.0/0.0 per alert, in ALERTS order (telemetry channels alert_<name>)."""
+        return [1.0 if self._states[name].active else 0.0 for name in ALERTS]
+
+    def update(
+        self,
+        dt: float,
+        depth_error_m: float,
+        heading_error_deg: float,
+        pitch_deg: float,
+        roll_deg: float,
+        depth_m: float,
+    ) -> list[str]:
+        """Advance by dt (s) with the current errors and attitude; returns the raised alerts."""
+        th = self.thresholds
+        f = th.clear_fraction
+        values = {
+            "depth": (abs(depth_error_m), th.depth_error_m),
+            "heading": (abs(heading_error_deg), th.heading_error_deg),
+            "pitch": (abs(pitch_deg), th.pitch_deg),
+            "roll": (abs(roll_deg), th.roll_deg),
+        }
+        for name, (x, lim) in values.items():
+            self._states[name].update(x > lim, x < f * lim, th.raise_after_s, th.clear_after_s, dt)
+        # surfaced: the CB above z = −surfaced_m; recovered once back below the surface
+        up = -depth_m
+        self._states["surfaced"].update(
+            up > th.surfaced_m, up <= th.surfaced_m, th.raise_after_s, th.clear_after_s, dt
+        )
+        return self.active
