@@ -19,6 +19,7 @@ from prometheus_client import CONTENT_TYPE_LATEST, generate_latest
 
 from backend import telemetry
 from backend.commands import (
+    AlertsBody,
     ArmPresetBody,
     ArmTargetBody,
     Channel,
@@ -233,6 +234,16 @@ def create_app(settings: Settings | None = None, start_engine: bool = True) -> F
     async def put_gains(channel: Channel, body: GainsBody) -> dict:
         params = {"channel": channel, **body.model_dump(exclude_unset=True, by_alias=True)}
         return await engine.call("gains", "set_gains", channel, body, params=params)
+
+    # loss-of-control alerts ----------------------------------------------------------------
+    @app.get("/api/alerts", tags=["control"])
+    async def get_alerts() -> dict:
+        return await engine.query("alerts")
+
+    @app.put("/api/alerts", tags=["control"], name="alerts")
+    async def put_alerts(body: AlertsBody) -> dict:
+        params = body.model_dump(exclude_none=True)
+        return await engine.call("alerts", "set_alerts", body, params=params)
 
     # disturbances --------------------------------------------------------------------------
     @app.get("/api/disturbances", tags=["disturbances"])

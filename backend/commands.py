@@ -5,9 +5,10 @@ from __future__ import annotations
 
 from typing import Annotated, Literal
 
-from pydantic import ConfigDict, Field, StrictBool, field_validator
+from pydantic import ConfigDict, Field, StrictBool, field_validator, model_validator
 
 from sim.schema import Positive, Strict
+from sim.uvms.alerts import AlertThresholds
 from sim.uvms.config import ChannelSection, Depth, HeadingDeg, Mode, Surge
 from sim.uvms.disturbance_specs import DisturbanceSpec
 
@@ -15,6 +16,7 @@ Channel = Literal["depth", "heading"]
 JointDeg = Annotated[float, Field(ge=-360.0, le=360.0, description="deg")]
 
 __all__ = [
+    "AlertsBody",
     "ArmPresetBody",
     "ArmTargetBody",
     "Channel",
@@ -102,3 +104,27 @@ class ScenarioLoadBody(Strict):
 
 class CompareBody(Strict):
     enabled: StrictBool
+
+
+class AlertsBody(Strict):
+    """Any subset of the loss-of-control thresholds (`AlertThresholds`); the rest are kept."""
+
+    depth_error_m: float | None = None
+    heading_error_deg: float | None = None
+    pitch_deg: float | None = None
+    roll_deg: float | None = None
+    surfaced_m: float | None = None
+    raise_after_s: float | None = None
+    clear_after_s: float | None = None
+    clear_fraction: float | None = None
+
+    @model_validator(mode="after")
+    def _valid(self) -> AlertsBody:
+        AlertThresholds.model_validate(self.model_dump(exclude_none=True))  # ranges, one source
+        return self
+
+    def merged(self, current: AlertThresholds) -> AlertThresholds:
+        """`current` with the fields given here replaced (validated again)."""
+        return AlertThresholds.model_validate(
+            {**current.model_dump(), **self.model_dump(exclude_none=True)}
+        )

@@ -209,9 +209,34 @@ class Session:
             ("setpoints", self.setpoints()),
             ("arm", s.arm.target.copy()),
             ("gains", dict(s.gains)),
+            ("alerts", s.monitor.thresholds),
             ("removed", removed),
-            ("disturbances", list(self._operator_disturbances.values())),
+            ("disturbances", self._carried_disturbances()),
         ]
+
+    def _carried_disturbances(self) -> list[Any]:
+        """The operator's disturbances as they stand now, for a restart at t = 0: an ended one
+        is dropped (never replayed), a pending one keeps its delay, an active one goes on for
+        the time it had left (a pulse: its remaining window). Times count from the restart."""
+        t = self.t
+        items = {d.id: d for d in self.sim.disturbances}
+        carried = []
+        for id_, spec in self._operator_disturbances.items():
+            d = items.get(id_)
+            if d is None or t > d.t_off:
+                continue
+            rest = d.t_off - t
+            if t < d.t_on:
+                update = {"t_on": d.t_on - t, "t_off": None if spec.t_off is None else rest}
+            else:
+                update = {"t_on": 0.0, "t_off": None if spec.t_off is None else rest}
+                if spec.kind == "pulse" and spec.period is None:
+                    update["duration"] = rest
+                    update["rise_time"] = min(spec.rise_time, rest / 2)
+            if update.get("duration", 1.0) <= 0.0:
+                continue
+            carried.append(spec.model_copy(update=update))
+        return carried
 
     def _replay_setpoints(self, sp: dict) -> None:
         for _, sim in self.plants:
@@ -225,6 +250,10 @@ class Session:
         for ch, section in gains.items():
             for _, sim in self.plants:
                 sim.set_gains(ch, section)
+
+    def _replay_alerts(self, thresholds: Any) -> None:
+        for _, sim in self.plants:
+            sim.set_alert_thresholds(thresholds)
 
     def _replay_removed(self, ids: list[str]) -> None:
         for i in ids:
@@ -287,6 +316,21 @@ class Session:
         for _, sim in self.plants:
             sim.set_gains(channel, section)
         return {"channel": channel, "gains": section.model_dump(by_alias=True)}
+
+    def set_alerts(self, body: Any) -> dict:
+        """Change some loss-of-control thresholds (the others are kept) on every plant."""
+        thresholds = body.merged(self.sim.monitor.thresholds)
+        for _, sim in self.plants:
+            sim.set_alert_thresholds(thresholds)
+        self.version += 1
+        return self.alerts()
+
+    def alerts(self) -> dict:
+        """Thresholds and, per plant, the raised loss-of-control alerts."""
+        return {
+            "thresholds": self.sim.monitor.thresholds.model_dump(),
+            "active": {label: sim.monitor.active for label, sim in self.plants},
+        }
 
     def _add(self, spec: Any) -> str:
         s = self.sim
@@ -416,6 +460,7 @@ class Session:
                 for d in self.disturbances()
             ],
             "arm": {"target_deg": (self.sim.arm.target / DEG).tolist()},
+            "alerts": {label: sim.monitor.active for label, sim in self.plants},
             "telemetry_hz": telemetry_hz,
             "physics_hz": sc.simulation.rate_hz,
             "control_hz": sc.control.rate_hz,
