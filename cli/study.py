@@ -2,8 +2,8 @@
 
 uvms paper --out DIR        ASMC and NDO-ASMC on the paper scenario: CSV, figures, metrics
 uvms paper --json           the metrics JSON on stdout, nothing written
-uvms run SCENARIO --controller pid|asmc|ndo-asmc --out DIR
-uvms compare SCENARIO --out DIR
+uvms run SCENARIO --controller pid|asmc|ndo-asmc --out DIR [--seed N]
+uvms compare SCENARIO --out DIR [--seed N]
 uvms scenarios
 """
 
@@ -19,7 +19,7 @@ from sim.control.channel import MODES
 from sim.reduced.figures import write_figures
 from sim.reduced.metrics import paper_claims, reduced_metrics
 from sim.reduced.simulate import COLUMNS, CONTROLLERS, ReducedRun, run_reduced
-from sim.scenario import SCENARIO_DIR, ReducedScenario, load_scenario
+from sim.scenario import SCENARIO_DIR, ReducedScenario, ScenarioError, load_scenario, with_seed
 from sim.timeseries import write_csv
 
 
@@ -66,8 +66,16 @@ def cmd_paper(args: argparse.Namespace) -> int:
     return _finish(sc, CONTROLLERS, args)
 
 
-def cmd_run(args: argparse.Namespace) -> int:
+def _load(args: argparse.Namespace):
+    """The scenario of `args`, its seed replaced by --seed when given."""
     sc = load_scenario(args.scenario)
+    if args.seed is not None and isinstance(sc, ReducedScenario):
+        raise ScenarioError(f"--seed: scenario {sc.name!r} is deterministic (no random seed)")
+    return with_seed(sc, args.seed)
+
+
+def cmd_run(args: argparse.Namespace) -> int:
+    sc = _load(args)
     if isinstance(sc, ReducedScenario):
         if args.controller not in CONTROLLERS:
             print(
@@ -95,7 +103,7 @@ def cmd_run(args: argparse.Namespace) -> int:
 
 
 def cmd_compare(args: argparse.Namespace) -> int:
-    sc = load_scenario(args.scenario)
+    sc = _load(args)
     if isinstance(sc, ReducedScenario):
         return _finish(sc, CONTROLLERS, args)
     from sim.uvms.report import compare
@@ -129,6 +137,16 @@ def _finish(sc: ReducedScenario, controllers: Sequence[str], args: argparse.Name
     return 0
 
 
+def _seed(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        value = -1
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"must be an integer >= 0, got {text!r}")
+    return value
+
+
 def register(sub: argparse._SubParsersAction) -> None:
     """Add `paper`, `run`, `compare` and `scenarios` to the `uvms` parser."""
     pp = sub.add_parser("paper", help="reproduce the paper's simulation study (Figs 5-8)")
@@ -144,11 +162,13 @@ def register(sub: argparse._SubParsersAction) -> None:
     g = pr.add_mutually_exclusive_group(required=True)
     g.add_argument("--out", help="output folder")
     g.add_argument("--json", action="store_true", help="print metrics JSON only, write nothing")
+    pr.add_argument("--seed", type=_seed, help="override the scenario's random seed (int >= 0)")
     pr.set_defaults(func=cmd_run)
 
     pc = sub.add_parser("compare", help="run every controller on the same disturbance realisation")
     pc.add_argument("scenario", help="scenario TOML file or shipped scenario name")
     pc.add_argument("--out", required=True, help="output folder")
+    pc.add_argument("--seed", type=_seed, help="override the scenario's random seed (int >= 0)")
     pc.set_defaults(func=cmd_compare, json=False)
 
     ps = sub.add_parser("scenarios", help="list the shipped scenarios")
