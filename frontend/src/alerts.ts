@@ -26,6 +26,14 @@ export interface AlertLimits {
 }
 export const DEFAULT_LIMITS: AlertLimits = { heaveN: 60, yawNm: 15, satHoldS: 0.2 };
 
+/** The backend's loss-of-control alert channels (`alert_<name>`) and what they mean. */
+export const LOSS_OF_CONTROL: ReadonlyArray<readonly [string, string]> = [
+  ['depth', 'depth error'],
+  ['heading', 'heading error'],
+  ['pitch', 'pitch'],
+  ['roll', 'roll'],
+];
+
 export class AlertManager {
   readonly history: Alert[] = [];
   private readonly activeMap = new Map<string, Alert>();
@@ -146,6 +154,26 @@ export class AlertManager {
         const who = frame.plants.length > 1 ? ` [${p.label}]` : '';
         this.raise(key, crit ? 'critical' : 'warning', `Observer estimate out of range${who}: ${problems.join('; ')}`, t);
       } else this.clear(key);
+    }
+    // loss of control, per plant, from the backend's monitor (sim/uvms/alerts.py: thresholds
+    // and hysteresis live there, so this only mirrors its alert_* channels)
+    const labels = new Set(frame.plants.map((p) => p.label));
+    for (const key of [...this.activeMap.keys()])
+      if ((key.startsWith('loc-') || key.startsWith('surfaced-')) && !labels.has(key.slice(key.indexOf('-') + 1))) this.clear(key);
+    const depthIdx = channel.get('depth_m');
+    for (const p of frame.plants) {
+      const who = frame.plants.length > 1 ? ` [${p.label}]` : '';
+      const lost = LOSS_OF_CONTROL.filter(([name]) => {
+        const i = channel.get(`alert_${name}`);
+        return i !== undefined && p.values[i] > 0.5;
+      });
+      if (lost.length) this.raise(`loc-${p.label}`, 'critical', `Loss of control${who}: ${lost.map(([, what]) => what).join(', ')} beyond limits`, t);
+      else this.clear(`loc-${p.label}`);
+      const si = channel.get('alert_surfaced');
+      if (si !== undefined && p.values[si] > 0.5) {
+        const z = depthIdx !== undefined ? p.values[depthIdx] : NaN;
+        this.raise(`surfaced-${p.label}`, 'warning', `Above the surface${who}: depth ${Number.isFinite(z) ? z.toFixed(2) : '?'} m`, t);
+      } else this.clear(`surfaced-${p.label}`);
     }
     // engine health counters
     const hl = frame.health;
