@@ -173,6 +173,20 @@ def test_channel_models_come_from_the_assembled_uvms():
     assert f.buoyancy == pytest.approx(d.buoyancy * 1000 / 1025)
 
 
+def test_scenario_model_error_knob_reaches_every_designed_part():
+    sc = load_scenario("kick")
+    me = sc.control.model_error.model_copy(update={"heave_mass": 0.25, "yaw_inertia": -0.1})
+    sc = sc.model_copy(update={"control": sc.control.model_copy(update={"model_error": me})})
+    exact = DesignModel.from_plant(UVMSSimulation(load_scenario("kick")).plant)
+    sim = UVMSSimulation(sc)
+    assert sim.design.m_eff == pytest.approx(1.25 * exact.m_eff)
+    assert sim.hover.heave.m_eff == sim.design.m_eff == sim.estimator.m_eff
+    assert sim.hover.yaw.i_eff == pytest.approx(0.9 * exact.i_eff)
+    assert sim.hover.depth.model.b == pytest.approx(1 / sim.design.m_eff)
+    # the PID is tuned on it too: k_p = 3ω²/b
+    assert sim.hover.depth.pid.gains.kp == pytest.approx(3 * 1.5**2 * sim.design.m_eff)
+
+
 def test_water_density_scales_added_mass_and_damping_in_the_plant():
     sea, pool = UVMSPlant(rho=1025.0), UVMSPlant(rho=1000.0)
     np.testing.assert_allclose(pool.M_A_diag, sea.M_A_diag * 1000 / 1025)
