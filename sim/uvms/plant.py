@@ -373,8 +373,8 @@ class UVMSPlant:
         if a_c is not None and opt.use_buoyancy:
             # Froude-Krylov: the pressure gradient accelerating the water acts on the displaced
             # volume, ρ V v̇_c (uniform current; a spatial gradient of the current is left out)
-            R = pin.Quaternion(q[3:7]).toRotationMatrix()
-            self._rhs6[:3] += (s_sub * self._displaced_mass) * (R.T @ a_c)
+            # (v_c is set whenever a_c is, so the kinematics above updated self._R)
+            self._rhs6[:3] += (s_sub * self._displaced_mass) * (self._R.T @ a_c)
         # vehicle body terms in the body frame (scalar fast path, Fossen)
         if not (self._veh_added_mass or self._veh_damping):
             return
