@@ -119,26 +119,11 @@ def _reduced_task(task: Task) -> list[dict[str, Any]]:
 
 
 def simulate_uvms(sc: Any, controller: str, plant_params: Any = None) -> dict[str, np.ndarray]:
-    """`sim.uvms.simulation.simulate` with both channels on `controller`; with `plant_params`
-    the plant is built from them while estimator and controllers keep the nominal vehicle
-    (model error). Without, the same numbers as `simulate` (tests/test_campaign.py)."""
-    from sim.uvms.plant import UVMSPlant
-    from sim.uvms.simulation import RECORD_COLUMNS, UVMSSimulation
+    """`sim.uvms.simulation.simulate` with both channels on `controller` and, with
+    `plant_params`, a plant built from them (model error)."""
+    from sim.uvms.simulation import simulate
 
-    sim = UVMSSimulation(sc, controller, controller)
-    if plant_params is not None:
-        true_plant = UVMSPlant(plant_params, rho=sim.rho)
-        true_plant.q, true_plant.v = sim.plant.q.copy(), sim.plant.v.copy()
-        sim.plant = true_plant
-    n_steps = round(sc.simulation.duration / sim.dt)
-    every = max(1, round(sc.simulation.rate_hz / sc.simulation.record_rate_hz))
-    rows = []
-    for k in range(n_steps):
-        sim.step()
-        if (k + 1) % every == 0:
-            rows.append(sim.record_row())
-    table = np.array(rows, dtype=float)
-    return {name: table[:, i] for i, name in enumerate(RECORD_COLUMNS)}
+    return simulate(sc, controller, controller, plant_params)
 
 
 def _uvms_run(r: RunSpec, keep: tuple[str, ...]) -> dict[str, Any]:

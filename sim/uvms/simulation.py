@@ -375,10 +375,21 @@ class UVMSSimulation:
 
 
 def simulate(
-    scenario: UVMSScenario, depth_mode: str | None = None, heading_mode: str | None = None
+    scenario: UVMSScenario,
+    depth_mode: str | None = None,
+    heading_mode: str | None = None,
+    plant_params: UVMSParams | None = None,
 ) -> dict[str, np.ndarray]:
-    """Run a scenario to its end; recorded columns at `record_rate_hz` (first row at t = 0)."""
+    """Run a scenario to its end; recorded columns at `record_rate_hz` (first row at t = 0).
+
+    `plant_params` (a `UVMSParams`) builds the plant from other parameters than the scenario's
+    while the estimator and the controllers keep the nominal vehicle: a model error, as the
+    campaigns' `plant.…` keys draw it."""
     sim = UVMSSimulation(scenario, depth_mode, heading_mode)
+    if plant_params is not None:
+        true_plant = UVMSPlant(plant_params, rho=sim.rho)
+        true_plant.q, true_plant.v = sim.plant.q.copy(), sim.plant.v.copy()
+        sim.plant = true_plant
     n_steps = round(scenario.simulation.duration / sim.dt)
     every = max(1, round(scenario.simulation.rate_hz / scenario.simulation.record_rate_hz))
     rows = []
