@@ -8,6 +8,7 @@ from typing import Any, Generic, Literal, TypeVar
 from pydantic import BaseModel, Field
 
 from backend.commands import Channel
+from sim.uvms.alerts import AlertThresholds
 from sim.uvms.config import ChannelSection, Mode
 
 R = TypeVar("R")
@@ -108,6 +109,9 @@ class State(BaseModel):
     physics_hz: float
     control_hz: float
     viewer_url: str | None = Field(None, description="the 3D view, or null when it is off")
+    alerts: dict[str, list[str]] = Field(
+        description="per plant label, the loss-of-control alerts raised now (GET /api/alerts)"
+    )
 
 
 class Range(BaseModel):
@@ -224,3 +228,11 @@ class Healthz(BaseModel):
     status: Literal["ok", "down"]
     sim_time: float
     running: bool
+
+
+class Alerts(BaseModel):
+    """The loss-of-control thresholds (one set for every plant) and, per plant, the alerts
+    raised now (names from `sim.uvms.alerts.ALERTS`)."""
+
+    thresholds: AlertThresholds
+    active: dict[str, list[str]]

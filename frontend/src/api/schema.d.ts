@@ -2,6 +2,30 @@
 // Do not edit: regenerate after the API changes; `npm run check:api` fails when this is stale.
 
 export interface paths {
+    "/api/alerts": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        /**
+         * Get Alerts
+         * @description Loss-of-control thresholds and the alerts raised now, per plant.
+         */
+        get: operations["get_alerts_api_alerts_get"];
+        /**
+         * Alerts
+         * @description New loss-of-control thresholds (any subset; the others are kept), on every plant.
+         */
+        put: operations["alerts_api_alerts_put"];
+        post?: never;
+        delete?: never;
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
     "/api/arm": {
         parameters: {
             query?: never;
@@ -427,6 +451,22 @@ export interface paths {
 export type webhooks = Record<string, never>;
 export interface components {
     schemas: {
+        /** Ack[Alerts] */
+        Ack_Alerts_: {
+            /** Applied At Sim Time */
+            applied_at_sim_time: number;
+            /** Command */
+            command: string;
+            /**
+             * Ok
+             * @default true
+             * @constant
+             */
+            ok?: true;
+            result: components["schemas"]["Alerts"];
+            /** Seq */
+            seq: number;
+        };
         /** Ack[ArmTarget] */
         Ack_ArmTarget_: {
             /** Applied At Sim Time */
@@ -618,6 +658,89 @@ export interface components {
             result: components["schemas"]["TimeScale"];
             /** Seq */
             seq: number;
+        };
+        /**
+         * Alerts
+         * @description The loss-of-control thresholds (one set for every plant) and, per plant, the alerts
+         *     raised now (names from `sim.uvms.alerts.ALERTS`).
+         */
+        Alerts: {
+            /** Active */
+            active: {
+                [key: string]: string[];
+            };
+            thresholds: components["schemas"]["AlertThresholds"];
+        };
+        /**
+         * AlertsBody
+         * @description Any subset of the loss-of-control thresholds (`AlertThresholds`); the rest are kept.
+         */
+        AlertsBody: {
+            /** Clear After S */
+            clear_after_s?: number | null;
+            /** Clear Fraction */
+            clear_fraction?: number | null;
+            /** Depth Error M */
+            depth_error_m?: number | null;
+            /** Heading Error Deg */
+            heading_error_deg?: number | null;
+            /** Pitch Deg */
+            pitch_deg?: number | null;
+            /** Raise After S */
+            raise_after_s?: number | null;
+            /** Roll Deg */
+            roll_deg?: number | null;
+            /** Surfaced M */
+            surfaced_m?: number | null;
+        };
+        /**
+         * AlertThresholds
+         * @description Limits (m, deg) and hysteresis timing (s) of the loss-of-control alerts; the scenario's
+         *     `[alerts]` section and the REST body `PUT /api/alerts` use these fields.
+         */
+        AlertThresholds: {
+            /**
+             * Clear After S
+             * @default 2
+             */
+            clear_after_s?: number;
+            /**
+             * Clear Fraction
+             * @description cleared below this fraction of the limit
+             * @default 0.8
+             */
+            clear_fraction?: number;
+            /**
+             * Depth Error M
+             * @default 0.5
+             */
+            depth_error_m?: number;
+            /**
+             * Heading Error Deg
+             * @default 15
+             */
+            heading_error_deg?: number;
+            /**
+             * Pitch Deg
+             * @default 30
+             */
+            pitch_deg?: number;
+            /**
+             * Raise After S
+             * @default 0.5
+             */
+            raise_after_s?: number;
+            /**
+             * Roll Deg
+             * @default 20
+             */
+            roll_deg?: number;
+            /**
+             * Surfaced M
+             * @description raised while the CB is more than this above the surface (z < −this)
+             * @default 0
+             */
+            surfaced_m?: number;
         };
         /** Arm */
         Arm: {
@@ -1405,6 +1528,13 @@ export interface components {
          * @description The session summary (also sent on the telemetry websocket when it changes).
          */
         State: {
+            /**
+             * Alerts
+             * @description per plant label, the loss-of-control alerts raised now (GET /api/alerts)
+             */
+            alerts: {
+                [key: string]: string[];
+            };
             arm: components["schemas"]["ArmTarget"];
             /** Compare */
             compare: boolean;
@@ -1700,6 +1830,113 @@ export interface components {
 }
 export type $defs = Record<string, never>;
 export interface operations {
+    get_alerts_api_alerts_get: {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        requestBody?: never;
+        responses: {
+            /** @description Successful Response */
+            200: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["Alerts"];
+                };
+            };
+            /** @description Internal error */
+            500: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorBody"];
+                };
+            };
+            /** @description The physics process is not running */
+            503: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorBody"];
+                };
+            };
+        };
+    };
+    alerts_api_alerts_put: {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        requestBody: {
+            content: {
+                "application/json": components["schemas"]["AlertsBody"];
+            };
+        };
+        responses: {
+            /** @description Successful Response */
+            200: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["Ack_Alerts_"];
+                };
+            };
+            /** @description Malformed JSON body */
+            400: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorBody"];
+                };
+            };
+            /** @description Request body larger than 65536 bytes */
+            413: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorBody"];
+                };
+            };
+            /** @description Validation error: the message names the field */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorBody"];
+                };
+            };
+            /** @description Internal error */
+            500: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorBody"];
+                };
+            };
+            /** @description The physics process is not running */
+            503: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorBody"];
+                };
+            };
+        };
+    };
     get_arm_api_arm_get: {
         parameters: {
             query?: never;
