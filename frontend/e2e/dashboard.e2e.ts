@@ -395,6 +395,29 @@ describe.skipIf(!HAVE_CHROMIUM)('dashboard against a real backend', () => {
     await page.getByTestId('gains-open').click();
   });
 
+  test('loss-of-control alerts come first; their thresholds are edited in the page', async () => {
+    type Th = { thresholds: Record<string, number> };
+    const orig = ((await api(backend, 'GET', '/api/alerts')) as Th).thresholds;
+    await page.getByTestId('thresholds-open').click();
+    const field = page.getByTestId('threshold-depth_error_m');
+    await expect.poll(() => field.inputValue(), { timeout: 10_000 }).toBe(String(orig.depth_error_m));
+    await field.fill('0,05');
+    await page.getByTestId('thresholds-apply').click();
+    await expect.poll(() => page.locator('[data-error-for="thresholds"]').textContent(), { timeout: 10_000 }).toMatch(/comma/);
+    await field.fill('0.02');
+    await page.getByTestId('thresholds-apply').click();
+    await expect.poll(async () => ((await api(backend, 'GET', '/api/alerts')) as Th).thresholds.depth_error_m, { timeout: 10_000 }).toBe(0.02);
+    // a depth step the controller cannot follow within 2 cm: a loss-of-control alert, listed first
+    const sp = ((await api(backend, 'GET', '/api/state')) as { setpoints: { depth: number } }).setpoints.depth;
+    await api(backend, 'PUT', '/api/setpoints', { depth: sp + 1.5 });
+    await waitFor('loss-of-control alert', async () => (await hook(page, (h) => h.alerts())).some((a) => a.key.startsWith('loc-')), 60_000);
+    await expect.poll(() => page.locator('#alerts-active li').first().getAttribute('data-category'), { timeout: 10_000 }).toBe('control');
+    await shot(page, '07b-loss-of-control.png');
+    await api(backend, 'PUT', '/api/alerts', { depth_error_m: orig.depth_error_m });
+    await api(backend, 'PUT', '/api/setpoints', { depth: sp });
+    await page.getByTestId('thresholds-open').click();
+  });
+
   test('a custom disturbance with a bad expression shows the server message', async () => {
     await page.locator('#dist-custom summary').click();
     await page.getByTestId('dist-kind').selectOption('time_function');

@@ -9,14 +9,14 @@ export type Severity = 'info' | 'warning' | 'critical';
  * What an alert is about, in the order the operator should see them: loss of control first
  * (the observer estimate out of range or not finite, a saturated thruster: the controller no
  * longer has the authority it assumes; the backend's per-plant loss-of-control alerts, keys
- * `loc-*`, when the server sends them), then safety (the link), then the rest, engine health last.
+ * `loc-*` and `surfaced-*`), then safety (the link), then the rest, engine health last.
  */
 export type AlertCategory = 'control' | 'safety' | 'other' | 'engine';
 const CATEGORY_RANK: Record<AlertCategory, number> = { control: 0, safety: 1, other: 2, engine: 3 };
 const ENGINE_KEYS = new Set(['overruns', 'resyncs', 'dropped', 'late-ticks']);
 
 export function alertCategory(key: string): AlertCategory {
-  if (key.startsWith('loc-') || key.startsWith('observer-') || key.startsWith('sat-')) return 'control';
+  if (key.startsWith('loc-') || key.startsWith('surfaced-') || key.startsWith('observer-') || key.startsWith('sat-')) return 'control';
   if (key === 'link' || key.startsWith('safety-') || key.startsWith('failsafe')) return 'safety';
   if (ENGINE_KEYS.has(key)) return 'engine';
   return 'other';

@@ -4,6 +4,10 @@
 // Releasing the deadman, unplugging the pad, hiding or leaving the page stops at once: nothing
 // more is sent, and the setpoints stay where the last command put them.
 
+import type { ApiClient } from './api';
+import type { Run } from './commands';
+import type { PageStore } from './state';
+
 export interface PadConfig {
   /** stick deflection below this counts as zero */
   deadzone: number;
@@ -138,4 +142,22 @@ export function startGamepadPilot(deps: GamepadPilotDeps, cfg: PadConfig = PAD_D
       halt();
     },
   };
+}
+
+/** The page's gamepad pilot: the browser's pads, the store's switch and setpoints, the API. */
+export function gamepadPilot(store: PageStore, api: ApiClient, run: Run, slot: HTMLElement) {
+  return startGamepadPilot({
+    getPads: () => (navigator.getGamepads ? [...navigator.getGamepads()] : []),
+    enabled: () => store.state.manualControl,
+    setpoints: () => {
+      const sp = store.state.session?.setpoints;
+      return sp ? { depth: sp.depth, heading_deg: sp.heading_deg } : null;
+    },
+    ranges: () => ({ depth: store.state.ranges.depth, heading_deg: store.state.ranges.heading_deg }),
+    send: (sp) => run(slot, 'gamepad setpoints', () => api.setSetpoints(sp)),
+    onState: (state, detail) => {
+      const cur = store.state.pad;
+      if (cur.state !== state || cur.detail !== detail) store.set({ pad: { state, detail } });
+    },
+  });
 }

@@ -8,7 +8,7 @@ import { ApiClient } from './api';
 import { commander } from './commands';
 import { TelemetryConnection, telemetryUrl } from './connection';
 import { $, h } from './dom';
-import { startGamepadPilot } from './gamepad';
+import { gamepadPilot } from './gamepad';
 import { debugHook } from './hook';
 import { Live } from './live';
 import { alertsPanel } from './panels/alerts';
@@ -25,6 +25,7 @@ import { plotsBar } from './panels/plotsbar';
 import { sessionPanel } from './panels/session';
 import { setpointsPanel } from './panels/setpoints';
 import { statusBar } from './panels/status';
+import { thresholdsPanel } from './panels/thresholds';
 import { viewerPanel } from './panels/viewer';
 import { plotDefs } from './plots';
 import { installShortcuts } from './shortcuts';
@@ -84,6 +85,7 @@ function start(): void {
   });
   const controllers = controllersPanel(ctx);
   const alertsBox = alertsPanel(alerts);
+  alertsBox.el.append(thresholdsPanel(api, ctx.run).el);
   const help = helpOverlay(store);
   const status = statusBar(store, alertsBox.count, help.toggle);
   const bar = plotsBar(live);
@@ -113,21 +115,7 @@ function start(): void {
     setModes: (m) => void controllers.setModes(m),
     toggleCompare: controllers.toggleCompare,
   }, () => store.state.caps?.controller_modes ?? [], () => store.state.manualControl, () => help.toggle()); // prettier-ignore
-  // gamepad piloting: only with keyboard control on and the deadman held (gamepad.ts)
-  startGamepadPilot({
-    getPads: () => (navigator.getGamepads ? [...navigator.getGamepads()] : []),
-    enabled: () => store.state.manualControl,
-    setpoints: () => {
-      const sp = store.state.session?.setpoints;
-      return sp ? { depth: sp.depth, heading_deg: sp.heading_deg } : null;
-    },
-    ranges: () => ({ depth: store.state.ranges.depth, heading_deg: store.state.ranges.heading_deg }),
-    send: (sp) => ctx.run(setpoints.slot, 'gamepad setpoints', () => api.setSetpoints(sp)),
-    onState: (state, detail) => {
-      const cur = store.state.pad;
-      if (cur.state !== state || cur.detail !== detail) store.set({ pad: { state, detail } });
-    },
-  });
+  gamepadPilot(store, api, ctx.run, setpoints.slot);
   Object.defineProperty(window, '__uvms', { value: debugHook(store, live, conn, alerts), writable: false, configurable: false });
 
   // one render per animation frame; link statistics and the frozen-plot label a few times a second
@@ -149,14 +137,9 @@ function start(): void {
   };
   conn.start();
   requestAnimationFrame(frame);
-  setInterval(() => {
-    void sync.refresh();
-    void events.poll();
-    void clients.poll();
-  }, 2000);
-  void sync.refresh();
-  void events.poll();
-  void clients.poll();
+  const poll = () => [sync.refresh(), events.poll(), clients.poll()];
+  setInterval(poll, 2000);
+  poll();
   void gains.load();
 }
 

@@ -35,3 +35,13 @@ describe('event log filter', () => {
     expect(filterEvents(ev, 'setpoints', 'ok').map((e) => e.seq)).toEqual([1]);
   });
 });
+
+describe('alert thresholds ranges', () => {
+  it('come from the AlertsBody schema', async () => {
+    const { schemaRanges } = await import('../src/panels/gains');
+    const r = schemaRanges(openapi, 'AlertsBody');
+    expect(Object.keys(r)).toEqual(expect.arrayContaining(['depth_error_m', 'heading_error_deg', 'surfaced_m', 'raise_after_s', 'clear_fraction']));
+    // the document declares no bounds for these: nothing is refused here, the server decides
+    expect(outOfRange(2000, r.depth_error_m)).toBe('');
+  });
+});

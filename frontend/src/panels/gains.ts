@@ -20,7 +20,13 @@ export interface GainRange {
 
 /** Ranges of every gain from the OpenAPI document's GainsBody (anyOf [number, null]). */
 export function gainRanges(openapi: unknown): Record<string, GainRange> {
-  const props = (openapi as { components?: { schemas?: { GainsBody?: { properties?: Record<string, unknown> } } } })?.components?.schemas?.GainsBody?.properties ?? {};
+  return schemaRanges(openapi, 'GainsBody');
+}
+
+/** Ranges of every numeric property of one request-body schema of the OpenAPI document. */
+export function schemaRanges(openapi: unknown, schema: string): Record<string, GainRange> {
+  const schemas = (openapi as { components?: { schemas?: Record<string, { properties?: Record<string, unknown> }> } })?.components?.schemas;
+  const props = schemas?.[schema]?.properties ?? {};
   const out: Record<string, GainRange> = {};
   for (const [k, raw] of Object.entries(props)) {
     const p = raw as { anyOf?: Record<string, unknown>[]; description?: string } & Record<string, unknown>;

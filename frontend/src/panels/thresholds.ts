@@ -1,0 +1,74 @@
+// The loss-of-control thresholds (GET/PUT /api/alerts): one set for every plant, editable with
+// the ranges of the server's OpenAPI AlertsBody; parsed strictly; after a rejection the fields
+// show what the server keeps and the message says why.
+
+import type { ApiClient } from '../api';
+import type { Run } from '../commands';
+import { showError } from '../commands';
+import { errorSlot, h } from '../dom';
+import { parseNumber } from '../numbers';
+import { outOfRange, rangeLabel, schemaRanges, type GainRange } from './gains';
+
+const UNITS: Record<string, string> = {
+  depth_error_m: 'm', heading_error_deg: '°', pitch_deg: '°', roll_deg: '°', surfaced_m: 'm',
+  raise_after_s: 's', clear_after_s: 's', clear_fraction: '',
+}; // prettier-ignore
+
+export function thresholdsPanel(api: ApiClient, run: Run): { el: HTMLElement; load(): Promise<void> } {
+  const slot = errorSlot('thresholds');
+  const grid = h('div', { class: 'gains-grid', id: 'thresholds-grid' });
+  const apply = h('button', { class: 'btn primary small', 'data-testid': 'thresholds-apply' }, 'Apply');
+  const el = h(
+    'details',
+    { class: 'thresholds', id: 'panel-thresholds' },
+    h('summary', { 'data-testid': 'thresholds-open' }, 'Loss-of-control thresholds'),
+    grid,
+    h('div', { class: 'gains-tools' }, apply),
+    slot,
+  );
+  let ranges: Record<string, GainRange> = {};
+  let server: Record<string, number> = {};
+  const inputs = new Map<string, HTMLInputElement>();
+  const render = () => {
+    grid.textContent = '';
+    inputs.clear();
+    for (const [k, v] of Object.entries(server)) {
+      const inp = h('input', { type: 'text', inputmode: 'decimal', autocomplete: 'off', 'data-testid': `threshold-${k}`, 'aria-label': k, value: String(v) });
+      inputs.set(k, inp);
+      grid.append(h('label', { class: 'gain-name' }, `${k}${UNITS[k] ? ` (${UNITS[k]})` : ''}`), inp, h('span', { class: 'range gain-range' }, rangeLabel(ranges[k])));
+    }
+  };
+  const load = async () => {
+    try {
+      const r = (await api.call('get', '/api/alerts')) as { thresholds: Record<string, number> };
+      server = { ...r.thresholds };
+      render();
+    } catch (e) {
+      showError(slot, `thresholds unavailable: ${(e as Error).message}`);
+    }
+  };
+  apply.addEventListener('click', async () => {
+    const body: Record<string, number> = {};
+    for (const [k, inp] of inputs) {
+      const p = parseNumber(inp.value, k);
+      if (!p.ok) return showError(slot, p.message);
+      const why = outOfRange(p.value, ranges[k]);
+      if (why) return showError(slot, `${k} ${why}`);
+      if (p.value !== server[k]) body[k] = p.value;
+    }
+    if (!Object.keys(body).length) return showError(slot, 'nothing changed');
+    await run(slot, 'alert thresholds', () => api.call('put', '/api/alerts', body), apply);
+    await load();
+  });
+  el.addEventListener('toggle', () => {
+    if ((el as HTMLDetailsElement).open) void load();
+  });
+  void fetch('/api/openapi.json')
+    .then((r) => (r.ok ? r.json() : null))
+    .then((doc) => {
+      ranges = schemaRanges(doc, 'AlertsBody');
+      render();
+    })
+    .catch(() => undefined);
+  return { el, load };
+}
