@@ -261,6 +261,10 @@ describe.skipIf(!HAVE_CHROMIUM)('dashboard against a real backend', () => {
     await page.getByTestId('plot-chooser').click();
     await page.getByTestId('plot-choice-sigma').uncheck();
     expect(await page.locator('[data-plot="sigma"]').isHidden()).toBe(true);
+    // and builds a custom panel over any telemetry channel
+    await page.getByTestId('custom-add').focus();
+    await page.getByTestId('custom-add').selectOption('current_n_mps');
+    await page.locator('[data-plot="custom"]').waitFor();
     await page.reload();
     await waitFor('connected after reload', () => hook(page, (h) => h.connected));
     await page.locator('[data-plot="depth"]').waitFor();
@@ -268,6 +272,12 @@ describe.skipIf(!HAVE_CHROMIUM)('dashboard against a real backend', () => {
     await page.getByTestId('plot-chooser').click();
     expect(await page.getByTestId('plot-choice-sigma').isChecked()).toBe(false);
     await page.getByTestId('plot-choice-sigma').check();
+    await waitFor('custom panel kept and drawn', async () => {
+      const c = (await hook(page, (h) => h.plots())).find((p) => p.id === 'custom');
+      return c && c.series[0]?.label === 'current_n_mps (m/s)' && c.series[0].points > 5;
+    }, 30_000); // prettier-ignore
+    await page.getByTestId('custom-remove-current_n_mps').click();
+    await page.locator('[data-plot="custom"]').waitFor({ state: 'detached' });
     await page.getByTestId('plot-chooser').click();
     expect(await page.locator('[data-plot="sigma"]').isVisible()).toBe(true);
   });

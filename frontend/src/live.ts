@@ -4,7 +4,8 @@
 
 import type { AlertManager } from './alerts';
 import { modeColor, modeName } from './modes';
-import { PlotManager, plottedChannels, type PlotDef } from './plots';
+import { channelUnit, loadCustomChannels, MAX_CUSTOM, saveCustomChannels } from './plotprefs';
+import { customDef, PlotManager, plottedChannels, type PlotDef } from './plots';
 import { TelemetryStore } from './ring';
 import type { PageStore } from './state';
 import type { Frame, Hello } from './telemetry';
@@ -34,15 +35,40 @@ export class Live {
     readonly defs: PlotDef[],
   ) {}
 
-  onHello(hl: Hello): void {
+  /** the custom panel's channels (plot chooser; kept in the browser) */
+  custom: string[] = loadCustomChannels();
+  private lastHello: Hello | null = null;
+
+  /** The panels: the fixed ones, then the custom one when channels are chosen. */
+  allDefs(): PlotDef[] {
+    const avail = this.lastHello ? new Set(this.lastHello.channels) : null;
+    const custom = this.custom.filter((c) => !avail || avail.has(c));
+    return custom.length ? [...this.defs, customDef(custom, channelUnit)] : this.defs;
+  }
+
+  /** The channels the server sends (the last hello's), for the plot chooser. */
+  channelNames(): string[] {
+    return this.lastHello ? [...this.lastHello.channels] : [];
+  }
+
+  /** A new choice of custom channels: kept, and the plots rebuilt (their history restarts). */
+  setCustom(channels: string[]): void {
+    this.custom = channels.slice(0, MAX_CUSTOM);
+    saveCustomChannels(this.custom);
+    if (this.lastHello) this.onHello(this.lastHello, true);
+  }
+
+  onHello(hl: Hello, rebuild = false): void {
+    this.lastHello = hl;
     const channels = new Map(hl.channels.map((c, i) => [c, i]));
-    const wanted = plottedChannels(this.defs, READOUT_CHANNELS).filter((c) => channels.has(c));
+    const defs = this.allDefs();
+    const wanted = plottedChannels(defs, READOUT_CHANNELS).filter((c) => channels.has(c));
     const cap = Math.max(1000, Math.ceil(HISTORY_S * Math.max(1, hl.rate_hz || 50)));
     const t = this.telemetry;
-    if (!t || t.capacity !== cap || t.channels.join() !== wanted.join()) {
+    if (!t || rebuild || t.capacity !== cap || t.channels.join() !== wanted.join()) {
       this.telemetry = new TelemetryStore(wanted, cap, MAX_PLANTS);
       this.grid.textContent = '';
-      this.plots = new PlotManager(this.grid, this.telemetry, this.defs);
+      this.plots = new PlotManager(this.grid, this.telemetry, defs);
       this.plots.view.windowS = this.windowS;
       this.layoutKey = '';
     }

@@ -6,6 +6,38 @@ export const PLOT_PREFS_KEY = 'uvms.plots.v1';
 export interface PlotPrefs {
   /** ids of the panels the operator hid */
   hidden: string[];
+  /** telemetry channels of the "custom" panel, in the order chosen (at most MAX_CUSTOM) */
+  custom?: string[];
+}
+
+export const MAX_CUSTOM = 6;
+
+/** The custom panel's channels kept in the browser (names only: the hello decides what exists). */
+export function loadCustomChannels(storage: StorageLike | null = globalThis.localStorage ?? null): string[] {
+  try {
+    const v = JSON.parse(storage?.getItem(PLOT_PREFS_KEY) ?? '{}') as { custom?: unknown };
+    return Array.isArray(v.custom) ? [...new Set(v.custom.filter((x): x is string => typeof x === 'string' && /^[\w.]+$/.test(x)))].slice(0, MAX_CUSTOM) : [];
+  } catch {
+    return [];
+  }
+}
+
+export function saveCustomChannels(custom: string[], storage: StorageLike | null = globalThis.localStorage ?? null): void {
+  try {
+    const v = JSON.parse(storage?.getItem(PLOT_PREFS_KEY) ?? '{}') as Record<string, unknown>;
+    storage?.setItem(PLOT_PREFS_KEY, JSON.stringify({ ...v, custom: [...new Set(custom)].slice(0, MAX_CUSTOM) }));
+  } catch {
+    /* the choice lasts for this page only */
+  }
+}
+
+/** The unit of a telemetry channel from its name's suffix (docs/api.md), '' for flags and unknowns. */
+export function channelUnit(ch: string): string {
+  const m = /_(m|deg|N|Nm|mps|dps|s)$/.exec(ch);
+  const units: Record<string, string> = { m: 'm', deg: '°', N: 'N', Nm: 'N·m', mps: 'm/s', dps: '°/s', s: 's' };
+  if (m) return units[m[1]];
+  if (ch.startsWith('sigma_')) return ch.endsWith('depth') ? 'm/s' : 'rad/s';
+  return '';
 }
 
 type StorageLike = Pick<Storage, 'getItem' | 'setItem'>;
@@ -24,7 +56,8 @@ export function loadPlotPrefs(ids: readonly string[], storage: StorageLike | nul
 
 export function savePlotPrefs(p: PlotPrefs, storage: StorageLike | null = globalThis.localStorage ?? null): void {
   try {
-    storage?.setItem(PLOT_PREFS_KEY, JSON.stringify({ hidden: [...new Set(p.hidden)] }));
+    const v = JSON.parse(storage?.getItem(PLOT_PREFS_KEY) ?? '{}') as Record<string, unknown>;
+    storage?.setItem(PLOT_PREFS_KEY, JSON.stringify({ ...v, hidden: [...new Set(p.hidden)] }));
   } catch {
     /* private mode or full storage: the choice lasts for this page only */
   }

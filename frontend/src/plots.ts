@@ -213,6 +213,20 @@ export function plotDefs(effort: () => number[], thrustLimits: () => [number, nu
   ];
 }
 
+const CUSTOM_COLORS = ['#4da3ff', '#ffe066', '#f25f5c', '#4dd0e1', '#b388ff', '#ff80ab'];
+
+/** The "custom" panel over channels the operator picked (plot chooser); units from the names. */
+export function customDef(channels: string[], unit: (ch: string) => string): PlotDef {
+  const units = [...new Set(channels.map((c) => unit(c) || '1'))];
+  return {
+    id: 'custom',
+    title: 'Custom: chosen channels',
+    help: 'channels picked in "Plots ▾"; one axis, so pick channels of one unit to compare them',
+    y: units.join(', '),
+    signals: channels.map((key, i) => ({ key, label: `${key}${unit(key) ? ` (${unit(key)})` : ''}`, color: CUSTOM_COLORS[i % CUSTOM_COLORS.length], width: 1.5 })),
+  };
+}
+
 /** Channels the plots (and the HUD) need stored. */
 export function plottedChannels(defs: PlotDef[], extra: string[] = []): string[] {
   const set = new Set<string>(extra);

@@ -92,7 +92,7 @@ describe('plot toolbar', () => {
   const fakeLive = () => {
     let invalidated = 0;
     const plots = { view: { windowS: 30, follow: true, endT: 50 }, history: (): [number, number] => [0, 100], invalidate: () => invalidated++ };
-    return { live: { windowS: 30, plots, defs: [] } as unknown as Live, plots, invalidations: () => invalidated };
+    return { live: { windowS: 30, plots, defs: [], custom: [], channelNames: () => [], setCustom: () => {} } as unknown as Live, plots, invalidations: () => invalidated };
   };
 
   it('sets the window, freezes and goes live again', () => {

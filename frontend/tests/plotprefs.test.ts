@@ -35,3 +35,20 @@ describe('CSV of the visible range', () => {
     expect(csv).toBe('t_s,depth_m[pid],"a,b"\n1,0.5,3\n2,,4\n');
   });
 });
+
+describe('custom panel channels', () => {
+  it('are kept next to the hidden panels, deduplicated, bounded, names only', async () => {
+    const { loadCustomChannels, saveCustomChannels, MAX_CUSTOM, channelUnit } = await import('../src/plotprefs');
+    const s = mem();
+    savePlotPrefs({ hidden: ['sigma'] }, s);
+    saveCustomChannels(['dist_Z_N', 'dist_Z_N', 'coupling_Z_N'], s);
+    expect(loadCustomChannels(s)).toEqual(['dist_Z_N', 'coupling_Z_N']);
+    expect(loadPlotPrefs(IDS, s).hidden).toEqual(['sigma']); // one does not erase the other
+    savePlotPrefs({ hidden: [] }, s);
+    expect(loadCustomChannels(s)).toEqual(['dist_Z_N', 'coupling_Z_N']);
+    saveCustomChannels(Array.from({ length: 10 }, (_, i) => `c${i}_m`), s);
+    expect(loadCustomChannels(s)).toHaveLength(MAX_CUSTOM);
+    expect(loadCustomChannels(mem({ [PLOT_PREFS_KEY]: '{"custom":["ok_m","<script>",7]}' }))).toEqual(['ok_m']);
+    expect([channelUnit('dist_Z_N'), channelUnit('tau_k_Nm'), channelUnit('u_mps'), channelUnit('r_dps'), channelUnit('sat_1'), channelUnit('sigma_heading')]).toEqual(['N', 'N·m', 'm/s', '°/s', '', 'rad/s']);
+  });
+});

@@ -2,7 +2,7 @@
 
 import { fmt, h, setText } from '../dom';
 import type { Live } from '../live';
-import { loadPlotPrefs, savePlotPrefs } from '../plotprefs';
+import { loadPlotPrefs, MAX_CUSTOM, savePlotPrefs } from '../plotprefs';
 
 export interface PlotsBar {
   el: HTMLElement;
@@ -28,6 +28,31 @@ function chooser(live: Live): HTMLElement {
     });
     box.append(h('label', { class: 'plot-choice', title: d.help ?? '' }, cb, ` ${d.title}`));
   }
+  // the custom panel: any telemetry channel the server sends (its hello's list)
+  const add = h('select', { 'data-testid': 'custom-add', 'aria-label': 'add a channel to the custom panel' });
+  const chosen = h('div', { class: 'custom-chosen', 'data-testid': 'custom-chosen' });
+  const renderCustom = () => {
+    chosen.textContent = '';
+    for (const c of live.custom) {
+      const rm = h('button', { class: 'btn small', title: `remove ${c}`, 'data-testid': `custom-remove-${c}` }, '×');
+      rm.addEventListener('click', () => {
+        live.setCustom(live.custom.filter((x) => x !== c));
+        renderCustom();
+      });
+      chosen.append(h('span', { class: 'custom-chip' }, c, rm));
+    }
+    add.textContent = '';
+    add.append(h('option', { value: '' }, live.custom.length >= MAX_CUSTOM ? `at most ${MAX_CUSTOM} channels` : '+ channel…'));
+    for (const c of live.channelNames()) if (c !== 't_s' && !live.custom.includes(c)) add.append(h('option', { value: c }, c));
+    add.disabled = live.custom.length >= MAX_CUSTOM;
+  };
+  add.addEventListener('focus', renderCustom);
+  add.addEventListener('change', () => {
+    if (add.value) live.setCustom([...live.custom, add.value]);
+    renderCustom();
+  });
+  renderCustom();
+  box.append(h('div', { class: 'custom-head' }, 'Custom panel (the plots restart on a change):'), chosen, add);
   return h('details', { class: 'plot-chooser', id: 'plot-chooser' }, h('summary', { class: 'btn', 'data-testid': 'plot-chooser' }, 'Plots ▾'), box);
 }
 
