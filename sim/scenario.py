@@ -167,19 +167,27 @@ def parse_scenario(data: dict[str, Any], source: str = "<scenario>") -> Scenario
         raise ScenarioError(_format_errors(source, exc)) from None
 
 
-def resolve_scenario_path(name_or_path: str | Path) -> Path:
-    """A path to a file, or the name of a scenario shipped with the package."""
+def resolve_shipped(
+    name_or_path: str | Path, folder: Path, what: str, error: type[Exception]
+) -> Path:
+    """A path to a file, or the name of a `what` ("scenario", "campaign") shipped in `folder`;
+    `error` names the shipped ones when neither exists."""
     p = Path(name_or_path)
     if p.suffix == ".toml" or p.exists():
         return p
-    shipped = SCENARIO_DIR / f"{name_or_path}.toml"
+    shipped = folder / f"{name_or_path}.toml"
     if shipped.exists():
         return shipped
-    names = sorted(f.stem for f in SCENARIO_DIR.glob("*.toml"))
-    raise ScenarioError(
-        f"no scenario file or shipped scenario named {str(name_or_path)!r} "
+    names = sorted(f.stem for f in folder.glob("*.toml"))
+    raise error(
+        f"no {what} file or shipped {what} named {str(name_or_path)!r} "
         f"(shipped: {', '.join(names)})"
     )
+
+
+def resolve_scenario_path(name_or_path: str | Path) -> Path:
+    """A path to a file, or the name of a scenario shipped with the package."""
+    return resolve_shipped(name_or_path, SCENARIO_DIR, "scenario", ScenarioError)
 
 
 def load_scenario(name_or_path: str | Path) -> Scenario:

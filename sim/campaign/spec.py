@@ -26,7 +26,7 @@ from typing import Annotated, Any
 
 from pydantic import Field, ValidationError, field_validator, model_validator
 
-from sim.scenario import _format_errors
+from sim.scenario import _format_errors, resolve_shipped
 from sim.schema import Strict, read_toml
 
 CAMPAIGN_DIR = Path(str(resources.files("sim") / "campaigns"))
@@ -138,17 +138,7 @@ def parse_campaign(data: dict[str, Any], source: str = "<campaign>") -> Campaign
 
 def resolve_campaign_path(name_or_path: str | Path) -> Path:
     """A path to a file, or the name of a campaign shipped with the package."""
-    p = Path(name_or_path)
-    if p.suffix == ".toml" or p.exists():
-        return p
-    shipped = CAMPAIGN_DIR / f"{name_or_path}.toml"
-    if shipped.exists():
-        return shipped
-    names = sorted(f.stem for f in CAMPAIGN_DIR.glob("*.toml"))
-    raise CampaignError(
-        f"no campaign file or shipped campaign named {str(name_or_path)!r} "
-        f"(shipped: {', '.join(names)})"
-    )
+    return resolve_shipped(name_or_path, CAMPAIGN_DIR, "campaign", CampaignError)
 
 
 def load_campaign(name_or_path: str | Path) -> tuple[Campaign, Path]:
