@@ -9,6 +9,8 @@ claims.py     the paper's claims checked on one seed's runs
 figures.py    ECDFs per metric and controller, claim fractions, scatter over a parameter
 summary.py    summary.md / summary.json from the rows
 execute.py    the runs on Dask (a LocalCluster or an existing scheduler) or serially; resume
+progress.py   progress.json: state and runs done/failed, for a watcher outside the process
 
-Nothing here knows of the web; the CLI (cli/campaign.py) is the only caller.
+Nothing here knows of the web; the CLI (cli/campaign.py) is the only caller (the console runs
+that CLI in a process of its own).
 """

@@ -8,6 +8,7 @@ Layout of the output directory:
     runs.parquet      every finished run of the plan, in plan order (rewritten at the end)
     summary.md/.json  statistics, paired comparisons, claim fractions (summary.py)
     figures/*.png     ECDFs, claim fractions, scatters (figures.py)
+    progress.json     state (running/finished/stopped/failed), runs done and failed (progress.py)
 
 Resume: runs whose rows are in parts/ are not run again (failed runs included: a run is a
 pure function, it would fail the same way). Dask does the scheduling, the retries and the
@@ -35,6 +36,7 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 
 from sim.campaign.plan import Plan, Task
+from sim.campaign.progress import ProgressFile
 from sim.campaign.runs import run_task
 from sim.campaign.spec import CampaignError
 from sim.campaign.summary import BASE_COLUMNS, build_summary, write_summary
@@ -209,20 +211,48 @@ def run_campaign(
     progress: TextIO | None = sys.stderr,
     figures: bool = True,
 ) -> Outcome:
-    """Run the plan's unfinished runs, then write runs.parquet, the summary and figures."""
+    """Run the plan's unfinished runs, then write runs.parquet, the summary and figures;
+    progress.json says where it stands throughout."""
     t_start = time.perf_counter()
     out = Path(out)
     _claim(out, plan)
+    watch = ProgressFile(out, plan.campaign.name, plan.campaign_id, len(plan.runs))
+    try:
+        outcome = _execute(plan, out, watch, client, scheduler, workers, serial, progress, figures)
+    except BaseException as exc:  # Ctrl-C outside the run loop counts as a stop
+        stopped = isinstance(exc, KeyboardInterrupt)
+        watch.update(state="stopped" if stopped else "failed",
+                     reason=None if stopped else f"{type(exc).__name__}: {exc}")  # fmt: skip
+        raise
+    outcome.wall_s = time.perf_counter() - t_start
+    return outcome
+
+
+def _execute(
+    plan: Plan,
+    out: Path,
+    watch: ProgressFile,
+    client: Any,
+    scheduler: str | None,
+    workers: int | None,
+    serial: bool,
+    progress: TextIO | None,
+    figures: bool,
+) -> Outcome:
     finished = read_parts(out)
     todo = [r for r in plan.runs if r.run_id not in finished]
     outcome = Outcome(out, len(plan.runs), resumed=len(plan.runs) - len(todo))
     tasks = plan.tasks(todo)
     bar = Progress(len(plan.runs), outcome.resumed, progress)
     bar.show()
+    failed_before = sum(finished[r.run_id].get("status") != "ok" for r in plan.runs
+                        if r.run_id in finished)  # fmt: skip
+    watch.update(done=outcome.resumed, failed=failed_before, resumed=outcome.resumed)
 
     def store(task: Task, rows: list[dict[str, Any]]) -> None:
         write_part(out, task, _stamp(rows, plan))
         bar.update(rows)
+        watch.update(done=bar.already + bar.done, failed=failed_before + bar.failed)
 
     futures: list[Any] = []
     t_run = time.perf_counter()
@@ -269,5 +299,6 @@ def run_campaign(
             from sim.campaign.figures import write_figures
 
             write_figures(rows, plan, doc, out)
-    outcome.wall_s = time.perf_counter() - t_start
+    watch.update(state="stopped" if outcome.interrupted else "finished", done=outcome.done,
+                 failed=outcome.failed, lost=len(outcome.lost))  # fmt: skip
     return outcome

@@ -1,0 +1,73 @@
+"""progress.json: where a campaign's run stands, in its output directory, for whoever watches it
+from outside the process (the console lists campaigns from it; a terminal has the bar).
+
+    {"campaign", "campaign_id", "state", "pid", "planned", "done", "failed", "resumed",
+     "lost", "started", "updated", "finished", "reason"}
+
+`state` is `running` (process `pid` is working on it), `finished` (runs.parquet, the summary and
+the figures are written), `stopped` (interrupted; finished runs are kept, running it again
+resumes) or `failed` (the process raised; `reason` says what). `done` and `failed` count runs
+of the plan (resumed ones included); times are ISO 8601 UTC. Each write is atomic (a temporary
+file renamed), so a reader never sees half a file.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from datetime import UTC, datetime
+from pathlib import Path
+from typing import Any
+
+FILE = "progress.json"
+STATES = ("running", "finished", "stopped", "failed")
+
+
+def _now() -> str:
+    return datetime.now(UTC).isoformat(timespec="seconds")
+
+
+class ProgressFile:
+    """The progress.json of one run of a campaign (this process)."""
+
+    def __init__(self, out: Path, campaign: str, campaign_id: str, planned: int) -> None:
+        self.path = Path(out) / FILE
+        self.doc: dict[str, Any] = {
+            "campaign": campaign,
+            "campaign_id": campaign_id,
+            "state": "running",
+            "pid": os.getpid(),
+            "planned": planned,
+            "done": 0,
+            "failed": 0,
+            "resumed": 0,
+            "lost": 0,
+            "started": _now(),
+            "updated": None,
+            "finished": None,
+            "reason": None,
+        }
+
+    def update(self, **fields: Any) -> None:
+        """Set `fields` (keys of the document) and write the file."""
+        unknown = set(fields) - set(self.doc)
+        if unknown:
+            raise KeyError(f"not a progress field: {sorted(unknown)}")
+        if fields.get("state", self.doc["state"]) not in STATES:
+            raise ValueError(f"state must be one of {STATES}")
+        self.doc.update(fields)
+        self.doc["updated"] = _now()
+        if self.doc["state"] != "running" and self.doc["finished"] is None:
+            self.doc["finished"] = self.doc["updated"]
+        tmp = self.path.with_name(f".{FILE}.tmp")
+        tmp.write_text(json.dumps(self.doc, indent=2) + "\n", encoding="utf-8")
+        os.replace(tmp, self.path)
+
+
+def read_progress(out: Path) -> dict[str, Any] | None:
+    """The progress.json of `out`, or None when there is none (or it cannot be read)."""
+    try:
+        doc = json.loads((Path(out) / FILE).read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return None
+    return doc if isinstance(doc, dict) else None
