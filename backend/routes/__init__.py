@@ -2,6 +2,7 @@
 
 from backend.routes import (
     arm,
+    campaigns,
     capabilities,
     control,
     disturbances,
@@ -20,4 +21,5 @@ ROUTERS = (
     capabilities.router,
     telemetry.router,
     health.router,
+    campaigns.router,
 )

@@ -1,0 +1,107 @@
+"""Campaigns: the campaigns of the output directory, their summaries and figures; start a
+shipped campaign, stop a running one (backend/campaigns.py runs them in a process of their own).
+
+The handlers are plain functions: FastAPI runs them in its threadpool, so reading directories
+and building a campaign's plan never hold up the event loop.
+"""
+
+from __future__ import annotations
+
+from typing import Annotated, Any
+
+from fastapi import APIRouter, Depends, Path, Request
+from fastapi.responses import FileResponse
+
+from backend.campaigns import (
+    FIGURE_PATTERN,
+    ID_PATTERN,
+    CampaignDetail,
+    CampaignInfo,
+    Campaigns,
+    CampaignService,
+    CampaignSettings,
+    ShippedCampaigns,
+    StartCampaignBody,
+    shipped,
+)
+from backend.errors import ErrorBody, responses
+
+router = APIRouter(prefix="/api", tags=["campaigns"], responses=responses())
+
+
+def get_campaigns(request: Request) -> CampaignService:
+    """The app's campaign service, made on first use from `UVMS_CAMPAIGN*` (a test may set
+    `app.state.campaigns` first)."""
+    state = request.app.state
+    service = getattr(state, "campaigns", None)
+    if service is None:
+        service = state.campaigns = CampaignService(CampaignSettings.from_env())
+    return service
+
+
+CampaignsDep = Annotated[CampaignService, Depends(get_campaigns)]
+# issue 10 (tokens, roles, lease): the state-changing routes below take the pilot/admin
+# dependency here, e.g. `dependencies=[PilotDep]` on start_campaign and stop_campaign.
+WRITE: list[Any] = []
+CampaignIdPath = Annotated[str, Path(pattern=ID_PATTERN, description="a campaign directory")]
+FigurePath = Annotated[str, Path(pattern=FIGURE_PATTERN, description="a figure's file name")]
+
+
+def _conflict(what: str) -> dict[int | str, dict[str, Any]]:
+    return {409: {"model": ErrorBody, "description": what}}
+
+
+@router.get("/campaigns", responses=responses())
+def list_campaigns(service: CampaignsDep) -> Campaigns:
+    """The campaigns in the output directory (`UVMS_CAMPAIGNS_DIR`), with status and progress."""
+    return service.list()
+
+
+@router.get("/campaigns/shipped", responses=responses())
+def shipped_campaigns(service: CampaignsDep) -> ShippedCampaigns:
+    """The campaigns shipped with the package (sim/campaigns), which the console can start."""
+    return ShippedCampaigns(campaigns=shipped(), workers=service.settings.workers)
+
+
+@router.get("/campaigns/{id}", responses=responses(404, 422))
+def get_campaign(id: CampaignIdPath, service: CampaignsDep) -> CampaignDetail:
+    """One campaign: status, progress, its summary.json (once finished) and its figures."""
+    return service.detail(id)
+
+
+@router.get(
+    "/campaigns/{id}/figures/{name}",
+    response_class=FileResponse,
+    responses={200: {"content": {"image/png": {}}, "description": "the PNG"},
+               **responses(404, 422)},
+)  # fmt: skip
+def get_campaign_figure(
+    id: CampaignIdPath, name: FigurePath, service: CampaignsDep
+) -> FileResponse:
+    """One of the campaign's figures (a name from GET /api/campaigns/{id})."""
+    return FileResponse(service.figure(id, name), media_type="image/png")
+
+
+@router.post(
+    "/campaigns",
+    name="start_campaign",
+    dependencies=WRITE,
+    responses={**responses(400, 413, 422), **_conflict(
+        "That id is running, another campaign is (at most one at a time), or the id holds "
+        "another campaign")},
+)  # fmt: skip
+def start_campaign(body: StartCampaignBody, service: CampaignsDep) -> CampaignInfo:
+    """Start a shipped campaign in a process of its own (Dask workers: `UVMS_CAMPAIGN_WORKERS`,
+    default 1); an id that holds it already resumes it."""
+    return service.start(body)
+
+
+@router.post(
+    "/campaigns/{id}/stop",
+    name="stop_campaign",
+    dependencies=WRITE,
+    responses={**responses(404, 422), **_conflict("The campaign is not running")},
+)
+def stop_campaign(id: CampaignIdPath, service: CampaignsDep) -> CampaignInfo:
+    """Ask a running campaign to stop: what finished is kept, starting it again resumes."""
+    return service.stop(id)
