@@ -40,6 +40,111 @@ export interface paths {
         patch?: never;
         trace?: never;
     };
+    "/api/campaigns": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        /**
+         * List Campaigns
+         * @description The campaigns in the output directory (`UVMS_CAMPAIGNS_DIR`), with status and progress.
+         */
+        get: operations["list_campaigns_api_campaigns_get"];
+        put?: never;
+        /**
+         * Start Campaign
+         * @description Start a shipped campaign in a process of its own (Dask workers: `UVMS_CAMPAIGN_WORKERS`,
+         *     default 1); an id that holds it already resumes it.
+         */
+        post: operations["start_campaign_api_campaigns_post"];
+        delete?: never;
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
+    "/api/campaigns/{id}": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        /**
+         * Get Campaign
+         * @description One campaign: status, progress, its summary.json (once finished) and its figures.
+         */
+        get: operations["get_campaign_api_campaigns__id__get"];
+        put?: never;
+        post?: never;
+        delete?: never;
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
+    "/api/campaigns/{id}/figures/{name}": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        /**
+         * Get Campaign Figure
+         * @description One of the campaign's figures (a name from GET /api/campaigns/{id}).
+         */
+        get: operations["get_campaign_figure_api_campaigns__id__figures__name__get"];
+        put?: never;
+        post?: never;
+        delete?: never;
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
+    "/api/campaigns/{id}/stop": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        get?: never;
+        put?: never;
+        /**
+         * Stop Campaign
+         * @description Ask a running campaign to stop: what finished is kept, starting it again resumes.
+         */
+        post: operations["stop_campaign_api_campaigns__id__stop_post"];
+        delete?: never;
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
+    "/api/campaigns/shipped": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        /**
+         * Shipped Campaigns
+         * @description The campaigns shipped with the package (sim/campaigns), which the console can start.
+         */
+        get: operations["shipped_campaigns_api_campaigns_shipped_get"];
+        put?: never;
+        post?: never;
+        delete?: never;
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
     "/api/capabilities": {
         parameters: {
             query?: never;
@@ -657,6 +762,140 @@ export interface components {
                 number
             ];
         };
+        /** CampaignDetail */
+        CampaignDetail: {
+            /**
+             * Campaign
+             * @description the campaign's name (null: not known yet)
+             */
+            campaign: string | null;
+            /** Campaign Id */
+            campaign_id: string | null;
+            /**
+             * Done
+             * @description runs finished (failed ones included)
+             */
+            done: number;
+            /** Failed */
+            failed: number;
+            /**
+             * Figures
+             * @description names for GET /api/campaigns/{id}/figures/{name}
+             */
+            figures: string[];
+            /**
+             * Finished
+             * @description ISO 8601 UTC
+             */
+            finished: string | null;
+            /**
+             * Id
+             * @description the directory's name
+             */
+            id: string;
+            /**
+             * Lost
+             * @description tasks Dask gave up on (running it again retries them)
+             */
+            lost: number;
+            /**
+             * Planned
+             * @description runs of the plan (null: not known yet)
+             */
+            planned: number | null;
+            /**
+             * Reason
+             * @description why it failed
+             */
+            reason: string | null;
+            /**
+             * Started
+             * @description ISO 8601 UTC
+             */
+            started: string | null;
+            /**
+             * Status
+             * @enum {string}
+             */
+            status: "running" | "finished" | "stopped" | "failed";
+            /**
+             * Stopping
+             * @description asked to stop, still running
+             */
+            stopping: boolean;
+            /** @description summary.json; null until it is written */
+            summary: components["schemas"]["Summary"] | null;
+        };
+        /**
+         * CampaignInfo
+         * @description One campaign directory.
+         */
+        CampaignInfo: {
+            /**
+             * Campaign
+             * @description the campaign's name (null: not known yet)
+             */
+            campaign: string | null;
+            /** Campaign Id */
+            campaign_id: string | null;
+            /**
+             * Done
+             * @description runs finished (failed ones included)
+             */
+            done: number;
+            /** Failed */
+            failed: number;
+            /**
+             * Finished
+             * @description ISO 8601 UTC
+             */
+            finished: string | null;
+            /**
+             * Id
+             * @description the directory's name
+             */
+            id: string;
+            /**
+             * Lost
+             * @description tasks Dask gave up on (running it again retries them)
+             */
+            lost: number;
+            /**
+             * Planned
+             * @description runs of the plan (null: not known yet)
+             */
+            planned: number | null;
+            /**
+             * Reason
+             * @description why it failed
+             */
+            reason: string | null;
+            /**
+             * Started
+             * @description ISO 8601 UTC
+             */
+            started: string | null;
+            /**
+             * Status
+             * @enum {string}
+             */
+            status: "running" | "finished" | "stopped" | "failed";
+            /**
+             * Stopping
+             * @description asked to stop, still running
+             */
+            stopping: boolean;
+        };
+        /** Campaigns */
+        Campaigns: {
+            /** Campaigns */
+            campaigns: components["schemas"]["CampaignInfo"][];
+            /**
+             * Dir
+             * @description the campaigns output directory
+             */
+            dir: string;
+        };
         /**
          * Capabilities
          * @description `GET /api/capabilities`: the lists and limits a client builds its controls from.
@@ -766,6 +1005,32 @@ export interface components {
              * @description channel actuator share, N or N m
              */
             tau_max: number;
+        };
+        /**
+         * Claim
+         * @description The fraction of seeds on which one of the paper's claims holds.
+         */
+        Claim: {
+            /** Ci95 */
+            ci95: (number | null)[];
+            /** Claim */
+            claim: string;
+            /** Fraction */
+            fraction: number | null;
+            /** Grid */
+            grid: number;
+            /** Holds */
+            holds: number;
+            /** N */
+            n: number;
+            /** Point */
+            point: {
+                [key: string]: unknown;
+            };
+            /** Scenario */
+            scenario: string;
+        } & {
+            [key: string]: unknown;
         };
         /** Client */
         Client: {
@@ -1106,6 +1371,30 @@ export interface components {
             gains: components["schemas"]["ChannelSection"];
         };
         /**
+         * Group
+         * @description One scenario x grid point x controller.
+         */
+        Group: {
+            /** Controller */
+            controller: string;
+            /** Grid */
+            grid: number;
+            /** Metrics */
+            metrics: {
+                [key: string]: components["schemas"]["MetricStats"];
+            };
+            /** N */
+            n: number;
+            /** Point */
+            point: {
+                [key: string]: unknown;
+            };
+            /** Scenario */
+            scenario: string;
+        } & {
+            [key: string]: unknown;
+        };
+        /**
          * Health
          * @description The real-time loop's health (also in every telemetry frame); see `backend.timing`.
          */
@@ -1211,6 +1500,26 @@ export interface components {
             lower: number[];
             /** Upper */
             upper: number[];
+        };
+        /** MetricStats */
+        MetricStats: {
+            /**
+             * Ci95
+             * @description bootstrap 95 % CI
+             */
+            ci95?: (number | null)[];
+            /** Mean */
+            mean?: number | null;
+            /** Median */
+            median?: number | null;
+            /** N */
+            n: number;
+            /** P5 */
+            p5?: number | null;
+            /** P95 */
+            p95?: number | null;
+        } & {
+            [key: string]: unknown;
         };
         /** ModeBody */
         ModeBody: {
@@ -1395,10 +1704,58 @@ export interface components {
              */
             surge: number;
         };
+        /** ShippedCampaign */
+        ShippedCampaign: {
+            /** Controllers */
+            controllers: string[];
+            /** Description */
+            description: string;
+            /** Name */
+            name: string;
+            /** Scenarios */
+            scenarios: string[];
+            /**
+             * Seeds
+             * @description the file's number of seeds
+             */
+            seeds: number;
+        };
+        /** ShippedCampaigns */
+        ShippedCampaigns: {
+            /** Campaigns */
+            campaigns: components["schemas"]["ShippedCampaign"][];
+            /**
+             * Workers
+             * @description Dask worker processes the console's campaigns use
+             */
+            workers: number;
+        };
         /** SimTime */
         SimTime: {
             /** Sim Time */
             sim_time: number;
+        };
+        /**
+         * StartCampaignBody
+         * @description Start a shipped campaign; into DIR/`id` (default: the campaign's name, so starting it
+         *     again resumes it, and more seeds add runs).
+         */
+        StartCampaignBody: {
+            /**
+             * Id
+             * @description output directory name (default: name)
+             */
+            id?: string | null;
+            /**
+             * Name
+             * @description a shipped campaign (GET /api/campaigns/shipped)
+             */
+            name: string;
+            /**
+             * Seeds
+             * @description run seeds 0..N-1 instead of the file's
+             */
+            seeds?: number | null;
         };
         /**
          * State
@@ -1498,6 +1855,36 @@ export interface components {
              * @default 0
              */
             t_on?: number;
+        };
+        /**
+         * Summary
+         * @description summary.json (sim/campaign/summary.py); non-finite numbers are null.
+         */
+        Summary: {
+            /** Campaign */
+            campaign: string;
+            /** Campaign Id */
+            campaign_id: string;
+            /** Claims */
+            claims: components["schemas"]["Claim"][];
+            /** Comparisons */
+            comparisons: {
+                [key: string]: unknown;
+            }[];
+            /** Description */
+            description: string;
+            /** Failures */
+            failures: {
+                [key: string]: unknown;
+            }[];
+            /** Groups */
+            groups: components["schemas"]["Group"][];
+            /** Runs */
+            runs: {
+                [key: string]: number;
+            };
+        } & {
+            [key: string]: unknown;
         };
         /** ThrustLimits */
         ThrustLimits: {
@@ -1867,6 +2254,294 @@ export interface operations {
             };
             /** @description The physics process is not running */
             503: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorBody"];
+                };
+            };
+        };
+    };
+    list_campaigns_api_campaigns_get: {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        requestBody?: never;
+        responses: {
+            /** @description Successful Response */
+            200: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["Campaigns"];
+                };
+            };
+            /** @description Internal error */
+            500: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorBody"];
+                };
+            };
+        };
+    };
+    start_campaign_api_campaigns_post: {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        requestBody: {
+            content: {
+                "application/json": components["schemas"]["StartCampaignBody"];
+            };
+        };
+        responses: {
+            /** @description Successful Response */
+            200: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["CampaignInfo"];
+                };
+            };
+            /** @description Malformed JSON body */
+            400: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorBody"];
+                };
+            };
+            /** @description That id is running, another campaign is (at most one at a time), or the id holds another campaign */
+            409: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorBody"];
+                };
+            };
+            /** @description Request body larger than 65536 bytes */
+            413: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorBody"];
+                };
+            };
+            /** @description Validation error: the message names the field */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorBody"];
+                };
+            };
+            /** @description Internal error */
+            500: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorBody"];
+                };
+            };
+        };
+    };
+    get_campaign_api_campaigns__id__get: {
+        parameters: {
+            query?: never;
+            header?: never;
+            path: {
+                /** @description a campaign directory */
+                id: string;
+            };
+            cookie?: never;
+        };
+        requestBody?: never;
+        responses: {
+            /** @description Successful Response */
+            200: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["CampaignDetail"];
+                };
+            };
+            /** @description Not found (an unknown id or path) */
+            404: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorBody"];
+                };
+            };
+            /** @description Validation error: the message names the field */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorBody"];
+                };
+            };
+            /** @description Internal error */
+            500: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorBody"];
+                };
+            };
+        };
+    };
+    get_campaign_figure_api_campaigns__id__figures__name__get: {
+        parameters: {
+            query?: never;
+            header?: never;
+            path: {
+                /** @description a campaign directory */
+                id: string;
+                /** @description a figure's file name */
+                name: string;
+            };
+            cookie?: never;
+        };
+        requestBody?: never;
+        responses: {
+            /** @description the PNG */
+            200: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "image/png": unknown;
+                };
+            };
+            /** @description Not found (an unknown id or path) */
+            404: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorBody"];
+                };
+            };
+            /** @description Validation error: the message names the field */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorBody"];
+                };
+            };
+            /** @description Internal error */
+            500: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorBody"];
+                };
+            };
+        };
+    };
+    stop_campaign_api_campaigns__id__stop_post: {
+        parameters: {
+            query?: never;
+            header?: never;
+            path: {
+                /** @description a campaign directory */
+                id: string;
+            };
+            cookie?: never;
+        };
+        requestBody?: never;
+        responses: {
+            /** @description Successful Response */
+            200: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["CampaignInfo"];
+                };
+            };
+            /** @description Not found (an unknown id or path) */
+            404: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorBody"];
+                };
+            };
+            /** @description The campaign is not running */
+            409: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorBody"];
+                };
+            };
+            /** @description Validation error: the message names the field */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorBody"];
+                };
+            };
+            /** @description Internal error */
+            500: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorBody"];
+                };
+            };
+        };
+    };
+    shipped_campaigns_api_campaigns_shipped_get: {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        requestBody?: never;
+        responses: {
+            /** @description Successful Response */
+            200: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ShippedCampaigns"];
+                };
+            };
+            /** @description Internal error */
+            500: {
                 headers: {
                     [name: string]: unknown;
                 };
