@@ -12,6 +12,7 @@ import { debugHook } from './hook';
 import { Live } from './live';
 import { alertsPanel } from './panels/alerts';
 import { armPanel } from './panels/arm';
+import { campaignsView } from './panels/campaigns';
 import type { PanelContext } from './panels/context';
 import { controllersPanel } from './panels/controllers';
 import { disturbancesPanel } from './panels/disturbances';
@@ -89,6 +90,7 @@ function start(): void {
       ),
     ),
   );
+  campaignsView(ctx).mount(status.el); // an overlay: the layout above is untouched
   installShortcuts(document, {
     toggleRun: () => void session.toggleRun(),
     nudge: setpoints.nudge,

@@ -1,0 +1,283 @@
+// Campaigns view: the campaigns of the server's campaigns directory (GET /api/campaigns) with
+// their status and progress; one opened shows its summary (per scenario × controller: mean,
+// bootstrap 95 % CI and median of every metric; the fraction of seeds on which each of the
+// paper's claims holds) and its figures; a form starts a shipped campaign, a button stops a
+// running one. An overlay over the dashboard, opened from a button in the top bar, so the live
+// layout underneath is untouched; it polls the server only while it is open.
+
+import type { Reply } from '../api';
+import { errorSlot, h, setText } from '../dom';
+import type { PanelContext } from './context';
+import './campaigns.css';
+
+type List = Reply<'/api/campaigns', 'get'>;
+export type CampaignInfo = List['campaigns'][number];
+export type CampaignDetail = Reply<'/api/campaigns/{id}', 'get'>;
+type Shipped = Reply<'/api/campaigns/shipped', 'get'>;
+type Summary = NonNullable<CampaignDetail['summary']>;
+
+export interface CampaignsView {
+  /** the top bar's button that opens the view */
+  button: HTMLElement;
+  /** the overlay */
+  el: HTMLElement;
+  open(): Promise<void>;
+  close(): void;
+  /** the list (and the opened campaign, when it changed) from the server */
+  refresh(): Promise<void>;
+  select(id: string): Promise<void>;
+  /** put the button at the end of `bar` and the overlay in `root` */
+  mount(bar: HTMLElement, root?: HTMLElement): void;
+}
+
+/** A number with 3 significant digits ("—" when missing). */
+export function sig(v: number | null | undefined): string {
+  if (v === null || v === undefined || !Number.isFinite(v)) return '—';
+  if (v === 0) return '0';
+  const a = Math.abs(v);
+  return a >= 1e4 || a < 1e-3 ? v.toExponential(2) : String(Number(v.toPrecision(3)));
+}
+
+export function progressText(c: CampaignInfo): string {
+  const planned = c.planned ?? '?';
+  const failed = c.failed ? `, ${c.failed} failed` : '';
+  const lost = c.lost ? `, ${c.lost} tasks lost` : '';
+  return `${c.done}/${planned} runs${failed}${lost}`;
+}
+
+function statusPill(c: CampaignInfo): HTMLElement {
+  const label = c.stopping ? 'stopping' : c.status;
+  return h('span', { class: `pill camp-status camp-${c.status}`, 'data-status': c.status }, label);
+}
+
+function figureUrl(id: string, name: string): string {
+  return `/api/campaigns/${encodeURIComponent(id)}/figures/${encodeURIComponent(name)}`;
+}
+
+/** The claims table: fraction of seeds on which each claim holds, with its 95 % CI. */
+function claimsTable(s: Summary): HTMLElement {
+  const body = h('tbody');
+  for (const c of s.claims) {
+    const [lo, hi] = c.ci95;
+    body.append(
+      h('tr', {}, h('td', {}, c.scenario), h('td', {}, c.claim), h('td', { class: 'num' }, `${c.holds}/${c.n}`),
+        h('td', { class: 'num' }, sig(c.fraction)), h('td', { class: 'num' }, `${sig(lo)}–${sig(hi)}`)),
+    ); // prettier-ignore
+  }
+  return h(
+    'table',
+    { class: 'camp-table', 'data-testid': 'campaign-claims' },
+    h('thead', {}, h('tr', {}, h('th', {}, 'scenario'), h('th', {}, 'claim'), h('th', {}, 'holds'), h('th', {}, 'fraction'), h('th', {}, '95 % CI'))),
+    body,
+  );
+}
+
+/** Per scenario (and grid point) × metric, one column per controller: mean, its 95 % CI, median. */
+function metricsTable(s: Summary): HTMLElement {
+  const controllers = [...new Set(s.groups.map((g) => g.controller))];
+  const cells = new Map<string, Summary['groups']>();
+  for (const g of s.groups) {
+    const key = `${g.scenario}\u0000${g.grid}`;
+    cells.set(key, [...(cells.get(key) ?? []), g]);
+  }
+  const body = h('tbody');
+  for (const groups of cells.values()) {
+    const metrics = [...new Set(groups.flatMap((g) => Object.keys(g.metrics)))];
+    const point = Object.entries(groups[0].point ?? {}).map(([k, v]) => `${k} = ${String(v)}`).join(', ');
+    for (const m of metrics) {
+      const row = h('tr', {}, h('td', {}, groups[0].scenario + (point ? ` (${point})` : '')), h('td', {}, m));
+      for (const ctl of controllers) {
+        const d = groups.find((g) => g.controller === ctl)?.metrics[m];
+        row.append(
+          d
+            ? h('td', { class: 'num', title: `n = ${d.n}; 5–95 %: ${sig(d.p5)}–${sig(d.p95)}` },
+                h('strong', {}, sig(d.mean)), h('span', { class: 'muted' }, ` [${sig(d.ci95?.[0])}, ${sig(d.ci95?.[1])}] · med ${sig(d.median)}`))
+            : h('td', { class: 'num muted' }, '—'),
+        ); // prettier-ignore
+      }
+      body.append(row);
+    }
+  }
+  return h(
+    'table',
+    { class: 'camp-table', 'data-testid': 'campaign-summary' },
+    h('thead', {}, h('tr', {}, h('th', {}, 'scenario'), h('th', {}, 'metric'), ...controllers.map((c) => h('th', {}, `${c}: mean [95 % CI] · median`)))),
+    body,
+  );
+}
+
+export function campaignsView(ctx: Pick<PanelContext, 'api' | 'run'>, pollMs = 2000): CampaignsView {
+  const { api, run } = ctx;
+  const button = h('button', { class: 'btn small', id: 'btn-campaigns', 'data-testid': 'open-campaigns', title: 'Monte Carlo campaigns: results and runs' }, 'Campaigns');
+  const list = h('tbody', { 'data-testid': 'campaign-list' });
+  const dirLabel = h('div', { class: 'hint', id: 'campaigns-dir' });
+  const selName = h('select', { id: 'camp-name', 'data-testid': 'campaign-name' });
+  const inSeeds = h('input', { id: 'camp-seeds', 'data-testid': 'campaign-seeds', type: 'number', min: 1, step: 1, placeholder: 'file', style: 'width: 6em' });
+  const inId = h('input', { id: 'camp-id', 'data-testid': 'campaign-id', type: 'text', placeholder: 'default: name', style: 'width: 10em' });
+  const btnStart = h('button', { class: 'btn primary', 'data-testid': 'campaign-start' }, 'Start');
+  const startHint = h('div', { class: 'hint' });
+  const slot = errorSlot('campaigns');
+  const detail = h('div', { class: 'camp-detail', 'data-testid': 'campaign-detail' }, h('p', { class: 'muted' }, 'Open a campaign to see its summary and figures.'));
+  const btnClose = h('button', { class: 'btn', 'data-testid': 'close-campaigns', title: 'Esc' }, 'Close');
+  const el = h(
+    'section',
+    { class: 'campaigns-view', id: 'campaigns-view', role: 'dialog', 'aria-label': 'Campaigns', hidden: true },
+    h('header', { class: 'camp-head' }, h('h2', {}, 'Campaigns'), dirLabel, btnClose),
+    h(
+      'div',
+      { class: 'camp-body' },
+      h(
+        'div',
+        { class: 'camp-side' },
+        h('table', { class: 'camp-table camp-list' }, h('thead', {}, h('tr', {}, h('th', {}, 'id'), h('th', {}, 'status'), h('th', {}, 'progress'), h('th', {}, ''))), list),
+        h('form', { class: 'camp-form', 'data-testid': 'campaign-form' },
+          h('h3', {}, 'Start a shipped campaign'),
+          h('div', { class: 'row' }, h('label', { for: 'camp-name' }, 'campaign'), selName),
+          h('div', { class: 'row' }, h('label', { for: 'camp-seeds' }, 'seeds'), inSeeds, h('label', { for: 'camp-id' }, 'id'), inId),
+          h('div', { class: 'row' }, btnStart), startHint, slot), // prettier-ignore
+      ),
+      detail,
+    ),
+  );
+  const form = el.querySelector('form') as HTMLFormElement;
+  // the view's own state (not the live page's): what the list and the opened campaign showed
+  const view = { selected: '', shown: '', bar: null as HTMLElement | null, shipped: [] as Shipped['campaigns'], timer: 0 as ReturnType<typeof setInterval> | 0, infos: [] as CampaignInfo[] };
+
+  const stop = (id: string, btn: HTMLElement) => run(slot, `stop campaign ${id}`, () => api.call('post', '/api/campaigns/{id}/stop', undefined, { id }), btn).then(() => refresh());
+
+  function renderList(l: List): void {
+    view.infos = l.campaigns;
+    setText(dirLabel, l.dir);
+    list.textContent = '';
+    if (!l.campaigns.length) list.append(h('tr', {}, h('td', { colspan: 4, class: 'muted' }, 'No campaigns in this folder yet.')));
+    for (const c of l.campaigns) {
+      const open = h('button', { class: 'btn small camp-open', 'data-id': c.id, title: c.campaign ?? '' }, c.id);
+      open.addEventListener('click', () => void select(c.id));
+      const stopBtn = h('button', { class: 'btn small danger', 'data-testid': `campaign-stop-${c.id}`, disabled: c.status !== 'running' || c.stopping }, 'Stop');
+      stopBtn.addEventListener('click', () => void stop(c.id, stopBtn));
+      const bar = h('progress', { max: Math.max(1, c.planned ?? 1), value: c.done });
+      list.append(
+        h('tr', { 'data-campaign': c.id, 'data-status': c.status, class: c.id === view.selected ? 'selected' : '' },
+          h('td', {}, open), h('td', {}, statusPill(c)), h('td', {}, bar, ' ', h('span', { class: 'camp-progress' }, progressText(c))),
+          h('td', {}, c.status === 'running' ? stopBtn : '')), // prettier-ignore
+      );
+    }
+  }
+
+  function renderDetail(d: CampaignDetail): void {
+    detail.textContent = '';
+    detail.dataset.id = d.id;
+    detail.dataset.status = d.status;
+    const s = d.summary;
+    detail.append(
+      h('header', { class: 'row spread' }, h('h3', {}, `${d.id}`, h('span', { class: 'muted' }, ` ${d.campaign ?? ''} ${d.campaign_id ?? ''}`)), statusPill(d)),
+      h('div', { class: 'hint' }, `${progressText(d)}${d.started ? ` · started ${d.started}` : ''}${d.finished ? ` · ended ${d.finished}` : ''}`),
+    );
+    if (d.reason) detail.append(h('div', { class: 'cmd-error visible' }, d.reason));
+    if (!s) {
+      detail.append(h('p', { class: 'muted' }, d.status === 'running' ? 'Running: the summary and figures appear when it finishes.' : 'No summary: the campaign did not finish (start it again to resume).'));
+      return;
+    }
+    detail.append(h('p', {}, s.description, h('span', { class: 'muted' }, ` — ${s.runs.ok ?? 0} runs ok, ${s.runs.failed ?? 0} failed of ${s.runs.planned ?? '?'}`)));
+    if (s.claims.length) detail.append(h('h4', {}, 'The paper’s claims: fraction of seeds on which each holds'), claimsTable(s));
+    detail.append(h('h4', {}, 'Metrics per scenario and controller'), metricsTable(s));
+    if (d.figures.length) {
+      const figs = h('div', { class: 'camp-figures', 'data-testid': 'campaign-figures' });
+      for (const f of d.figures)
+        figs.append(h('figure', {}, h('a', { href: figureUrl(d.id, f), target: '_blank', rel: 'noopener' }, h('img', { src: figureUrl(d.id, f), alt: f, loading: 'lazy' })), h('figcaption', {}, f)));
+      detail.append(h('h4', {}, 'Figures'), figs);
+    }
+  }
+
+  async function loadDetail(id: string): Promise<void> {
+    const d = await run(slot, `campaign ${id}`, () => api.call('get', '/api/campaigns/{id}', undefined, { id }));
+    if (d && view.selected === id) {
+      renderDetail(d);
+      view.shown = `${d.status}/${d.done}`;
+    }
+  }
+
+  async function select(id: string): Promise<void> {
+    view.selected = id;
+    view.shown = '';
+    for (const tr of list.querySelectorAll('tr')) tr.classList.toggle('selected', tr.getAttribute('data-campaign') === id);
+    await loadDetail(id);
+  }
+
+  async function refresh(): Promise<void> {
+    const l = await run(slot, 'campaigns', () => api.call('get', '/api/campaigns'));
+    if (!l) return;
+    renderList(l);
+    const c = l.campaigns.find((x) => x.id === view.selected);
+    // the opened campaign again when it moved on (runs done, status; it is `finished` once its
+    // summary and figures are written)
+    if (c && view.shown !== `${c.status}/${c.done}`) await loadDetail(c.id);
+  }
+
+  async function loadShipped(): Promise<void> {
+    const s = await run(slot, 'shipped campaigns', () => api.call('get', '/api/campaigns/shipped'));
+    if (!s) return;
+    view.shipped = s.campaigns;
+    const keep = selName.value;
+    selName.textContent = '';
+    for (const c of s.campaigns) selName.append(h('option', { value: c.name, title: c.description }, c.name));
+    if (keep) selName.value = keep;
+    showShipped();
+    setText(startHint, `Runs as \`uvms campaign\` in a process of its own on ${s.workers} Dask worker${s.workers === 1 ? '' : 's'}; one campaign at a time. The same id resumes it.`);
+  }
+  function showShipped(): void {
+    const c = view.shipped.find((x) => x.name === selName.value);
+    inSeeds.placeholder = c ? String(c.seeds) : 'file';
+    selName.title = c ? `${c.description} (${c.scenarios.join(', ')}; ${c.controllers.join(', ')})` : '';
+  }
+  selName.addEventListener('change', showShipped);
+
+  form.addEventListener('submit', async (e) => {
+    e.preventDefault();
+    const name = selName.value;
+    if (!name) return;
+    const body: { name: string; seeds?: number; id?: string } = { name };
+    if (inSeeds.value.trim() !== '') body.seeds = Number(inSeeds.value); // the server checks the range
+    if (inId.value.trim() !== '') body.id = inId.value.trim();
+    const started = await run(slot, `start campaign ${name}`, () => api.call('post', '/api/campaigns', body), btnStart);
+    if (started) {
+      await refresh();
+      await select(started.id);
+    }
+  });
+
+  function onKey(e: KeyboardEvent): void {
+    if (e.key === 'Escape' && !el.hidden) close();
+  }
+  async function open(): Promise<void> {
+    el.hidden = false;
+    el.style.top = `${Math.round(view.bar?.getBoundingClientRect().bottom ?? 0)}px`; // under the top bar
+    button.classList.add('on');
+    document.addEventListener('keydown', onKey);
+    if (!view.timer) view.timer = setInterval(() => void refresh(), pollMs);
+    await Promise.all([loadShipped(), refresh()]);
+  }
+  function close(): void {
+    el.hidden = true;
+    button.classList.remove('on');
+    document.removeEventListener('keydown', onKey);
+    if (view.timer) clearInterval(view.timer);
+    view.timer = 0;
+  }
+  button.addEventListener('click', () => (el.hidden ? void open() : close()));
+  btnClose.addEventListener('click', close);
+
+  return {
+    button,
+    el,
+    open,
+    close,
+    refresh,
+    select,
+    mount(bar, root = document.body) {
+      view.bar = bar;
+      bar.append(h('div', { class: 'stat' }, button));
+      root.append(el);
+    },
+  };
+}
