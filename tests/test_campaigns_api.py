@@ -186,7 +186,7 @@ def test_stop_a_running_campaign_and_the_cap(live, camp_dir):
     assert statuses == {"quick": "finished", "long": "stopped", "taken": "stopped"}
 
 
-def test_status_of_a_directory_follows_its_process(camp_dir, tmp_path):
+def test_status_of_a_directory_follows_its_process(tmp_path):
     service = CampaignService(CampaignSettings(dir=tmp_path))
     # a campaign whose process died without a word: failed, with its log's last line
     dead = subprocess.Popen([sys.executable, "-c", "pass"])
@@ -199,14 +199,28 @@ def test_status_of_a_directory_follows_its_process(camp_dir, tmp_path):
     (d / "campaign.log").write_text("[###...] 1/6\nMemoryError: out of memory\n")
     info = service.info("crashed")
     assert info.status == "failed" and "out of memory" in info.reason and info.done == 1
-    # a finished campaign from the CLI before progress.json: finished, from its summary
-    src = camp_dir / "quick"
+    # a finished campaign from the CLI before progress.json: finished, from its summary (a
+    # metric no run computed is NaN in summary.json and null here)
     d2 = tmp_path / "old"
-    d2.mkdir()
-    for f in ("campaign.json", "summary.json"):
-        (d2 / f).write_bytes((src / f).read_bytes())
+    (d2 / "figures").mkdir(parents=True)
+    (d2 / "figures" / "a.png").write_bytes(b"\x89PNG")
+    (d2 / "figures" / "notes.txt").write_text("not a figure")
+    (d2 / "campaign.json").write_text(json.dumps({"campaign": "pool", "campaign_id": "abc"}))
+    nan = {"n": 0, "missing": 2, "mean": float("nan"), "median": float("nan"), "p5": float("nan"),
+           "p95": float("nan"), "ci95": [float("nan"), float("nan")]}  # fmt: skip
+    group = {"scenario": "pool-depth", "grid": 0, "point": {}, "controller": "pid", "n": 0,
+             "metrics": {"m": nan}}  # fmt: skip
+    summary = {"campaign": "pool", "campaign_id": "abc", "description": "", "failures": [],
+               "runs": {"planned": 2, "done": 2, "ok": 0, "failed": 2}, "comparisons": [],
+               "claims": [], "groups": [group]}  # fmt: skip
+    (d2 / "summary.json").write_text(json.dumps(summary))
     old = service.detail("old")
-    assert old.status == "finished" and old.done == 2 and old.summary is not None
+    assert old.status == "finished" and old.done == 2 and old.failed == 2
+    assert old.summary.groups[0].metrics["m"].mean is None and old.figures == ["a.png"]
+    assert json.loads(old.model_dump_json())["summary"]["groups"][0]["metrics"]["m"]["ci95"] == [
+        None,
+        None,
+    ]
     # the campaign's own record of a stop or a failure
     for state in ("stopped", "failed"):
         d3 = tmp_path / state
@@ -237,3 +251,29 @@ def test_campaign_settings_from_env():
     assert CampaignSettings.from_env({}).workers == 1
     with pytest.raises(ValueError, match="UVMS_CAMPAIGN_WORKERS"):
         CampaignSettings.from_env({"UVMS_CAMPAIGN_WORKERS": "0"})
+
+
+def test_run_campaign_records_a_failure_and_a_stop_in_progress_json(tmp_path, monkeypatch):
+    import sim.campaign.execute as execute
+    from sim.campaign.plan import build_plan
+    from sim.campaign.spec import load_campaign
+
+    plan = build_plan(*load_campaign("paper-claims"), seeds=1)
+
+    def boom(task):
+        raise RuntimeError("worker exploded")
+
+    monkeypatch.setattr(execute, "run_task", boom)
+    with pytest.raises(RuntimeError):
+        execute.run_campaign(plan, tmp_path / "f", serial=True, progress=None, figures=False)
+    prog = read_progress(tmp_path / "f")
+    assert prog["state"] == "failed" and "worker exploded" in prog["reason"]
+    assert prog["planned"] == 2 and prog["done"] == 0 and prog["finished"]
+
+    def interrupt(task):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(execute, "run_task", interrupt)
+    out = execute.run_campaign(plan, tmp_path / "s", serial=True, progress=None, figures=False)
+    prog = read_progress(tmp_path / "s")
+    assert out.interrupted and prog["state"] == "stopped" and prog["reason"] is None
