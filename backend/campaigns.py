@@ -38,6 +38,7 @@ from backend.session import CommandError
 from sim.campaign.plan import build_plan
 from sim.campaign.progress import read_progress
 from sim.campaign.spec import CAMPAIGN_DIR, CampaignError, load_campaign
+from sim.schema import Strict
 
 MAX_RUNNING = 1
 ID_PATTERN = r"^[A-Za-z0-9][A-Za-z0-9_.-]{0,63}$"
@@ -78,11 +79,9 @@ class CampaignSettings(BaseModel):
 
 
 # the API's bodies -----------------------------------------------------------------------------
-class StartCampaignBody(BaseModel):
+class StartCampaignBody(Strict):
     """Start a shipped campaign; into DIR/`id` (default: the campaign's name, so starting it
     again resumes it, and more seeds add runs)."""
-
-    model_config = ConfigDict(extra="forbid")
 
     name: str = Field(description="a shipped campaign (GET /api/campaigns/shipped)")
     seeds: Annotated[int, Field(ge=1, le=MAX_SEEDS)] | None = Field(
