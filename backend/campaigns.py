@@ -328,7 +328,8 @@ class CampaignService:
         info = self.info(cid)
         fig_dir = (self.dir / info.id / "figures").resolve()
         path = (fig_dir / name).resolve()
-        if not re.match(FIGURE_PATTERN, name) or path.parent != fig_dir or not path.is_file():
+        inside = fig_dir.is_relative_to(self.dir) and path.parent == fig_dir  # no symlink out
+        if not re.match(FIGURE_PATTERN, name) or not inside or not path.is_file():
             raise CommandError(404, "not_found", f"campaign {cid!r} has no figure {name!r}")
         return path
 

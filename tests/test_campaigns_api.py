@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import json
 import os
+import shutil
 import subprocess
 import sys
 import time
@@ -20,6 +21,7 @@ from fastapi.testclient import TestClient
 
 from backend.app import create_app
 from backend.campaigns import CampaignService, CampaignSettings
+from backend.session import CommandError
 from backend.settings import Settings
 from sim.campaign.progress import ProgressFile, read_progress
 from sim.campaign.spec import CAMPAIGN_DIR
@@ -221,6 +223,20 @@ def test_status_of_a_directory_follows_its_process(tmp_path):
         None,
         None,
     ]
+    # a figures folder linked to somewhere outside the campaigns folder is not served
+    outside = tmp_path.parent / f"{tmp_path.name}-outside"
+    outside.mkdir()
+    (outside / "a.png").write_bytes(b"\x89PNG")
+    d4 = tmp_path / "linked"
+    d4.mkdir()
+    (d4 / "campaign.json").write_text(json.dumps({"campaign": "pool", "campaign_id": "abc"}))
+    (d4 / "figures").symlink_to(outside, target_is_directory=True)
+    assert service.figure("old", "a.png") == (d2 / "figures" / "a.png").resolve()
+    with pytest.raises(CommandError) as err:
+        service.figure("linked", "a.png")
+    assert err.value.status == 404
+    (d4 / "figures").unlink()
+    shutil.rmtree(d4)
     # the campaign's own record of a stop or a failure
     for state in ("stopped", "failed"):
         d3 = tmp_path / state
