@@ -35,6 +35,7 @@ from typing import Annotated, Any, Literal
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator
 
 from backend.session import CommandError
+from backend.settings import from_env
 from sim.campaign.plan import build_plan
 from sim.campaign.progress import read_progress
 from sim.campaign.spec import CAMPAIGN_DIR, CampaignError, load_campaign
@@ -69,13 +70,7 @@ class CampaignSettings(BaseModel):
 
     @classmethod
     def from_env(cls, env: Mapping[str, str] | None = None) -> CampaignSettings:
-        env = os.environ if env is None else env
-        data = {k: env[v] for k, v in _ENV.items() if env.get(v, "") != ""}
-        try:
-            return cls.model_validate(data)
-        except ValidationError as exc:
-            bad = "; ".join(f"{_ENV[str(e['loc'][0])]}: {e['msg']}" for e in exc.errors())
-            raise ValueError(f"bad settings: {bad}") from None
+        return from_env(cls, _ENV, env)
 
 
 # the API's bodies -----------------------------------------------------------------------------

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import os
 from collections.abc import Mapping
-from typing import Annotated
+from typing import Annotated, TypeVar
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
@@ -36,13 +36,28 @@ class Settings(BaseModel):
     @classmethod
     def from_env(cls, env: Mapping[str, str] | None = None, **overrides: object) -> Settings:
         """Settings from `env` (default `os.environ`), then explicit overrides (not None)."""
-        env = os.environ if env is None else env
-        data: dict[str, object] = {k: env[v] for k, v in _ENV.items() if env.get(v, "") != ""}
-        data.update({k: v for k, v in overrides.items() if v is not None})
-        try:
-            return cls.model_validate(data)
-        except ValidationError as exc:
-            bad = "; ".join(
-                f"{_ENV.get(str(e['loc'][0]), e['loc'][0])}: {e['msg']}" for e in exc.errors()
-            )
-            raise ValueError(f"bad settings: {bad}") from None
+        return from_env(cls, _ENV, env, overrides)
+
+
+M = TypeVar("M", bound=BaseModel)
+
+
+def from_env(
+    model: type[M],
+    names: Mapping[str, str],
+    env: Mapping[str, str] | None = None,
+    overrides: Mapping[str, object] | None = None,
+) -> M:
+    """`model` from the environment variables `names` (field → variable; unset or empty ones
+    keep their defaults), then `overrides` (not None); a bad value is one line naming the
+    variable."""
+    env = os.environ if env is None else env
+    data: dict[str, object] = {k: env[v] for k, v in names.items() if env.get(v, "") != ""}
+    data.update({k: v for k, v in (overrides or {}).items() if v is not None})
+    try:
+        return model.model_validate(data)
+    except ValidationError as exc:
+        bad = "; ".join(
+            f"{names.get(str(e['loc'][0]), e['loc'][0])}: {e['msg']}" for e in exc.errors()
+        )
+        raise ValueError(f"bad settings: {bad}") from None
