@@ -2,6 +2,7 @@
 
 from backend.routes import (
     arm,
+    campaigns,
     capabilities,
     control,
     disturbances,
@@ -21,5 +22,6 @@ ROUTERS = (
     capabilities.router,
     telemetry.router,
     health.router,
+    campaigns.router,
     viewer.router,
 )

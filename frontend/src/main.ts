@@ -13,6 +13,7 @@ import { debugHook } from './hook';
 import { Live } from './live';
 import { alertsPanel } from './panels/alerts';
 import { armPanel } from './panels/arm';
+import { campaignsView } from './panels/campaigns';
 import type { PanelContext } from './panels/context';
 import { clientsPanel } from './panels/clients';
 import { controllersPanel } from './panels/controllers';
@@ -109,6 +110,7 @@ function start(): void {
     ),
     help.el,
   );
+  campaignsView(ctx).mount(status.el); // an overlay: the layout above is untouched
   installShortcuts(document, {
     toggleRun: () => void session.toggleRun(),
     nudge: setpoints.nudge,
