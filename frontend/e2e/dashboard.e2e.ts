@@ -417,14 +417,16 @@ describe.skipIf(!HAVE_CHROMIUM)('dashboard against a real backend', () => {
     await field.fill('0.02');
     await page.getByTestId('thresholds-apply').click();
     await expect.poll(async () => ((await api(backend, 'GET', '/api/alerts')) as Th).thresholds.depth_error_m, { timeout: 10_000 }).toBe(0.02);
-    // a depth step the controller cannot follow within 2 cm: a loss-of-control alert, listed first
-    const sp = ((await api(backend, 'GET', '/api/state')) as { setpoints: { depth: number } }).setpoints.depth;
-    await api(backend, 'PUT', '/api/setpoints', { depth: sp + 1.5 });
+    // a heave push far beyond the vertical thrusters: the depth error leaves 2 cm for certain, a
+    // loss-of-control alert is raised and listed first
+    await api(backend, 'DELETE', '/api/disturbances');
+    await api(backend, 'POST', '/api/start');
+    await api(backend, 'POST', '/api/disturbances', { kind: 'step', id: 'loc-push', axis: 'Z', magnitude: 400, t_off: 6 });
     await waitFor('loss-of-control alert', async () => (await hook(page, (h) => h.alerts())).some((a) => a.key.startsWith('loc-')), 60_000);
     await expect.poll(() => page.locator('#alerts-active li').first().getAttribute('data-category'), { timeout: 10_000 }).toBe('control');
     await shot(page, '07b-loss-of-control.png');
     await api(backend, 'PUT', '/api/alerts', { depth_error_m: orig.depth_error_m });
-    await api(backend, 'PUT', '/api/setpoints', { depth: sp });
+    await api(backend, 'DELETE', '/api/disturbances');
     await page.getByTestId('thresholds-open').click();
   });
 
