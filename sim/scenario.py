@@ -167,22 +167,42 @@ def parse_scenario(data: dict[str, Any], source: str = "<scenario>") -> Scenario
         raise ScenarioError(_format_errors(source, exc)) from None
 
 
-def resolve_scenario_path(name_or_path: str | Path) -> Path:
-    """A path to a file, or the name of a scenario shipped with the package."""
+def resolve_shipped(
+    name_or_path: str | Path, folder: Path, what: str, error: type[Exception]
+) -> Path:
+    """A path to a file, or the name of a `what` ("scenario", "campaign") shipped in `folder`;
+    `error` names the shipped ones when neither exists."""
     p = Path(name_or_path)
     if p.suffix == ".toml" or p.exists():
         return p
-    shipped = SCENARIO_DIR / f"{name_or_path}.toml"
+    shipped = folder / f"{name_or_path}.toml"
     if shipped.exists():
         return shipped
-    names = sorted(f.stem for f in SCENARIO_DIR.glob("*.toml"))
-    raise ScenarioError(
-        f"no scenario file or shipped scenario named {str(name_or_path)!r} "
+    names = sorted(f.stem for f in folder.glob("*.toml"))
+    raise error(
+        f"no {what} file or shipped {what} named {str(name_or_path)!r} "
         f"(shipped: {', '.join(names)})"
     )
+
+
+def resolve_scenario_path(name_or_path: str | Path) -> Path:
+    """A path to a file, or the name of a scenario shipped with the package."""
+    return resolve_shipped(name_or_path, SCENARIO_DIR, "scenario", ScenarioError)
 
 
 def load_scenario(name_or_path: str | Path) -> Scenario:
     """Read and validate a scenario file (or a shipped scenario by name)."""
     path = resolve_scenario_path(name_or_path)
     return parse_scenario(read_toml(path, ScenarioError), str(path))
+
+
+def with_seed(scenario: Scenario, seed: int | None) -> Scenario:
+    """The scenario with its random seed replaced (None: unchanged), validated like the file's
+    `seed` (an integer ≥ 0): same scenario + seed, same numbers."""
+    if seed is None:
+        return scenario
+    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
+        raise ScenarioError(f"seed must be an integer >= 0, got {seed!r}")
+    if "seed" not in type(scenario).model_fields:
+        raise ScenarioError(f"scenario {scenario.name!r} has no random seed (it is deterministic)")
+    return scenario.model_copy(update={"seed": seed})

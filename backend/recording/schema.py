@@ -35,12 +35,13 @@ _GROUP_RULES: tuple[tuple[str, tuple[str, ...]], ...] = (
     ("arm", ("joint_",)),
     ("coupling", ("coupling_",)),
     ("disturbance", ("dist_", "current_")),
+    ("alerts", ("alert_",)),
     ("depth", ("depth_", "w_", "tau_z_N", "sigma_depth", "j_hat_depth", "k_hat_depth",
-               "k_true_depth")),
+               "k_true_depth", "chan_sat_depth")),
     ("heading", ("heading_", "r_dps", "tau_n_Nm", "sigma_heading", "j_hat_heading",
-                 "k_hat_heading", "k_true_heading")),
+                 "k_hat_heading", "k_true_heading", "chan_sat_heading")),
     ("motion", ("roll_", "pitch_", "north_", "east_", "u_", "v_", "surge_", "tau_x_N",
-                "tau_k_Nm")),
+                "tau_k_Nm", "submerged_")),
 )  # fmt: skip
 
 

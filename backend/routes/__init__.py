@@ -2,6 +2,7 @@
 
 from backend.routes import (
     arm,
+    campaigns,
     capabilities,
     control,
     disturbances,
@@ -10,6 +11,7 @@ from backend.routes import (
     scenarios,
     session,
     telemetry,
+    viewer,
 )
 
 ROUTERS = (
@@ -22,4 +24,6 @@ ROUTERS = (
     telemetry.router,
     health.router,
     recording.router,
+    campaigns.router,
+    viewer.router,
 )

@@ -7,6 +7,8 @@ from fastapi import APIRouter
 
 from backend.capabilities import setpoint_ranges
 from backend.commands import (
+    AlertsArgs,
+    AlertsBody,
     Channel,
     ControllerGainsArgs,
     ControllerModeArgs,
@@ -15,7 +17,7 @@ from backend.commands import (
     SetpointsBody,
 )
 from backend.errors import responses
-from backend.responses import Ack, Controllers, GainsSet, ModeSet, Setpoints, SetpointsView
+from backend.responses import Ack, Alerts, Controllers, GainsSet, ModeSet, Setpoints, SetpointsView
 from backend.routes.deps import EngineDep
 
 router = APIRouter(prefix="/api", tags=["control"], responses=responses())
@@ -49,3 +51,15 @@ async def put_controller(channel: Channel, body: ModeBody, engine: EngineDep) ->
 async def put_gains(channel: Channel, body: GainsBody, engine: EngineDep) -> Ack[GainsSet]:
     """New gains (any subset; the others and the controller states are kept)."""
     return await engine.call("gains", ControllerGainsArgs(channel=channel, gains=body))
+
+
+@router.get("/alerts", responses=responses(503))
+async def get_alerts(engine: EngineDep) -> Alerts:
+    """Loss-of-control thresholds and the alerts raised now, per plant."""
+    return await engine.call("get_alerts")
+
+
+@router.put("/alerts", name="alerts", responses=responses(400, 413, 422, 503))
+async def put_alerts(body: AlertsBody, engine: EngineDep) -> Ack[Alerts]:
+    """New loss-of-control thresholds (any subset; the others are kept), on every plant."""
+    return await engine.call("alerts", AlertsArgs(thresholds=body))

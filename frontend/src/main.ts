@@ -8,21 +8,29 @@ import { ApiClient } from './api';
 import { commander } from './commands';
 import { TelemetryConnection, telemetryUrl } from './connection';
 import { $, h } from './dom';
+import { gamepadPilot } from './gamepad';
 import { debugHook } from './hook';
 import { Live } from './live';
 import { alertsPanel } from './panels/alerts';
 import { armPanel } from './panels/arm';
+import { campaignsView } from './panels/campaigns';
 import type { PanelContext } from './panels/context';
+import { clientsPanel } from './panels/clients';
 import { controllersPanel } from './panels/controllers';
 import { disturbancesPanel } from './panels/disturbances';
+import { eventLogPanel } from './panels/events';
+import { gainsPanel } from './panels/gains';
+import { helpOverlay } from './panels/help';
 import { hud } from './panels/hud';
 import { plotsBar } from './panels/plotsbar';
 import { sessionPanel } from './panels/session';
 import { setpointsPanel } from './panels/setpoints';
 import { statusBar } from './panels/status';
+import { thresholdsPanel } from './panels/thresholds';
 import { viewerPanel } from './panels/viewer';
 import { plotDefs } from './plots';
 import { installShortcuts } from './shortcuts';
+import { staleAge } from './stale';
 import { createPageStore } from './state';
 import { serverSync } from './sync';
 
@@ -46,7 +54,11 @@ function start(): void {
     onHello(hl) {
       live.onHello(hl);
       alerts.resetCounters();
-      if (alerts.clear('link')) alerts.note('info', 'Reconnected to telemetry');
+      if (alerts.clear('link')) {
+        alerts.note('info', 'Reconnected to telemetry');
+        viewer.reconnect(); // a restarted backend: a new 3D session (its URL comes with the state)
+        events.reset();
+      }
       void sync.loadStatic();
     },
     onFrame: (f) => live.onFrame(f),
@@ -64,14 +76,21 @@ function start(): void {
   // panels
   const ctx: PanelContext = { store, api, alerts, run: commander(alerts, () => void sync.refresh()), marker: (t, text, c) => live.marker(t, text, c) };
   const setpoints = setpointsPanel(ctx);
+  const gains = gainsPanel(ctx);
+  const events = eventLogPanel(api);
+  const clients = clientsPanel(api);
   const session = sessionPanel(ctx, () => {
     setpoints.forget();
+    gains.restarted();
     void sync.loadSetpoints();
   });
   const controllers = controllersPanel(ctx);
   const alertsBox = alertsPanel(alerts);
-  const status = statusBar(store, alertsBox.count);
+  alertsBox.el.append(thresholdsPanel(api, ctx.run).el);
+  const help = helpOverlay(store);
+  const status = statusBar(store, alertsBox.count, help.toggle);
   const bar = plotsBar(live);
+  const viewer = viewerPanel(store);
   const app = $('#app');
   app.textContent = '';
   app.append(
@@ -79,34 +98,26 @@ function start(): void {
     h(
       'div',
       { class: 'layout' },
-      h('aside', { class: 'controls' }, session.el, setpoints.el, controllers.el, disturbancesPanel(ctx).el, armPanel(ctx).el),
+      h('aside', { class: 'controls' }, session.el, setpoints.el, controllers.el, gains.el, disturbancesPanel(ctx).el, armPanel(ctx).el),
       h(
         'main',
         { class: 'main' },
-        h('div', { class: 'top-row' }, h('div', { class: 'hud-wrap' }, hud(store), alertsBox.el), viewerPanel(store)),
+        h('div', { class: 'top-row' }, h('div', { class: 'hud-wrap' }, hud(store), alertsBox.el), viewer.el),
         bar.el,
         plotGrid,
+        h('div', { class: 'bottom-row' }, events.el, clients.el),
       ),
     ),
+    help.el,
   );
+  campaignsView(ctx).mount(status.el); // an overlay: the layout above is untouched
   installShortcuts(document, {
     toggleRun: () => void session.toggleRun(),
     nudge: setpoints.nudge,
     setModes: (m) => void controllers.setModes(m),
-    toggleCompare: controllers.toggleCompare,
-    marker: () => void dropMarker(),
-  }, () => store.state.caps?.controller_modes ?? []); // prettier-ignore
-  // key M: a marker with a note in the recorded session (REST), drawn on every plot
-  const markerSlot = h('div');
-  async function dropMarker(): Promise<void> {
-    const note = window.prompt('Marker note (may be empty)', '');
-    if (note === null) return;
-    const r = await ctx.run(markerSlot, 'marker', () => api.call('post', '/api/recording/markers', { note }));
-    if (!r) return;
-    const t = Number((r as Record<string, unknown>).sim_time);
-    ctx.marker(t, note || 'marker', '#d9a400');
-    alerts.note('info', `marker at ${t.toFixed(2)} s${note ? `: ${note}` : ''}`);
-  }
+    toggleCompare: controllers.toggleCompare, marker: () => void session.dropMarker(),
+  }, () => store.state.caps?.controller_modes ?? [], () => store.state.manualControl, () => help.toggle()); // prettier-ignore
+  gamepadPilot(store, api, ctx.run, setpoints.slot);
   Object.defineProperty(window, '__uvms', { value: debugHook(store, live, conn, alerts), writable: false, configurable: false });
 
   // one render per animation frame; link statistics and the frozen-plot label a few times a second
@@ -119,14 +130,19 @@ function start(): void {
       lastSlow = now;
       conn.measureRate();
       status.renderLink(conn.stats);
+      const age = staleAge(conn.stats, performance.now());
+      const staleMs = age === null ? null : Math.round(age / 100) * 100;
+      if (staleMs !== store.state.staleMs) store.set({ staleMs });
       bar.tick();
     }
     requestAnimationFrame(frame);
   };
   conn.start();
   requestAnimationFrame(frame);
-  setInterval(() => void sync.refresh(), 2000);
-  void sync.refresh();
+  const poll = () => [sync.refresh(), events.poll(), clients.poll()];
+  setInterval(poll, 2000);
+  poll();
+  void gains.load();
 }
 
 start();

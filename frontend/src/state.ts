@@ -39,6 +39,12 @@ export interface PageState {
   viewerUrl: string | null | undefined;
   /** the plant the big readouts show (index into plants) */
   hudPlant: number;
+  /** keyboard shortcuts and gamepad act only while the operator has switched this on (off on load) */
+  manualControl: boolean;
+  /** age (ms, rounded to 0.1 s) of the newest data while it is stale (stale.ts); null: live */
+  staleMs: number | null;
+  /** the gamepad pilot (gamepad.ts) */
+  pad: { state: 'none' | 'connected' | 'disabled' | 'piloting'; detail: string };
 }
 
 export type PageStore = Store<PageState>;
@@ -63,6 +69,9 @@ export function initialState(): PageState {
     distStarts: {},
     viewerUrl: undefined,
     hudPlant: 0,
+    manualControl: false,
+    staleMs: null,
+    pad: { state: 'none', detail: 'no gamepad' },
   };
 }
 

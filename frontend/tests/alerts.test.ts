@@ -1,8 +1,8 @@
 import { describe, expect, it } from 'vitest';
-import { AlertManager } from '../src/alerts';
+import { AlertManager, alertCategory } from '../src/alerts';
 import type { Frame } from '../src/telemetry';
 
-const CH = ['t_s', 'sat_1', 'sat_2', 'sat_3', 'sat_4', 'k_hat_depth_N', 'k_hat_heading_Nm'];
+const CH = ['t_s', 'depth_m', 'sat_1', 'sat_2', 'sat_3', 'sat_4', 'k_hat_depth_N', 'k_hat_heading_Nm', 'alert_depth', 'alert_heading', 'alert_pitch', 'alert_roll', 'alert_surfaced'];
 const IDX = new Map(CH.map((c, i) => [c, i]));
 function frame(t: number, vals: Partial<Record<string, number>>, health?: Frame['health'], labels = ['ndo-asmc']): Frame {
   return {
@@ -78,5 +78,51 @@ describe('AlertManager', () => {
     for (let i = 0; i < 50; i++) a.note('info', `n${i}`);
     expect(a.history).toHaveLength(10);
     expect(a.history[0].message).toBe('n49');
+  });
+
+  it('mirrors the backend loss-of-control alerts per plant, and drops plants that are gone', () => {
+    const a = new AlertManager();
+    const three = ['pid', 'asmc', 'ndo-asmc'];
+    a.evaluate(frame(0, { alert_depth: 1, alert_pitch: 1 }, undefined, three), IDX);
+    expect(a.active.map((x) => x.key).sort()).toEqual(['loc-asmc', 'loc-ndo-asmc', 'loc-pid']);
+    expect(a.active.find((x) => x.key === 'loc-asmc')).toMatchObject({ severity: 'critical', message: 'Loss of control [asmc]: depth error, pitch beyond limits' });
+    a.evaluate(frame(0.1, {}, undefined, three), IDX);
+    expect(a.active).toEqual([]);
+    a.evaluate(frame(0.2, { alert_surfaced: 1, depth_m: -0.04 }, undefined, three), IDX);
+    expect(a.active.find((x) => x.key === 'surfaced-pid')?.message).toBe('Above the surface [pid]: depth -0.04 m');
+    a.evaluate(frame(0.3, { alert_heading: 1 }), IDX); // compare off: one plant left
+    expect(a.active.map((x) => x.key)).toEqual(['loc-ndo-asmc']);
+    expect(a.active[0].message).toBe('Loss of control: heading error beyond limits');
+  });
+});
+
+describe('alerts that matter first', () => {
+  it('ranks loss of control, then safety, then engine health, whatever the severity', () => {
+    let now = 0;
+    const m = new AlertManager(undefined, () => ++now);
+    m.raise('overruns', 'warning', 'Engine overruns: 3 (+3)');
+    m.raise('link', 'critical', 'Connection lost');
+    m.raise('observer-pid', 'warning', 'Observer estimate out of range');
+    m.raise('loc-asmc', 'critical', 'loss of control (asmc)');
+    expect(m.active.map((a) => a.key)).toEqual(['loc-asmc', 'observer-pid', 'link', 'overruns']);
+    expect(alertCategory('sat-2')).toBe('control');
+    expect(alertCategory('dropped')).toBe('engine');
+  });
+  it('collapses repeated engine warnings into one line with a count', () => {
+    const m = new AlertManager();
+    m.raise('overruns', 'warning', 'Engine overruns: 3 (+3)');
+    m.raise('overruns', 'warning', 'Engine overruns: 5 (+2)');
+    m.raise('overruns', 'warning', 'Engine overruns: 9 (+4)');
+    expect(m.active).toHaveLength(1);
+    expect(m.active[0]).toMatchObject({ message: 'Engine overruns: 9 (+4)', count: 3 });
+    m.note('info', 'Engine late ticks: 60', 1, 'late-ticks');
+    m.note('info', 'Setpoint applied', 2);
+    m.note('info', 'Engine late ticks: 120', 3, 'late-ticks');
+    m.note('info', 'Engine late ticks: 180', 4, 'late-ticks');
+    const late = m.history.filter((a) => a.message.startsWith('Engine late ticks'));
+    expect(late).toHaveLength(1);
+    expect(late[0]).toMatchObject({ message: 'Engine late ticks: 180', count: 3 });
+    expect(m.history[0]).toBe(late[0]); // the newest on top
+    expect(m.history.filter((a) => a.message === 'Setpoint applied')).toHaveLength(1);
   });
 });

@@ -2,11 +2,58 @@
 
 import { fmt, h, setText } from '../dom';
 import type { Live } from '../live';
+import { loadPlotPrefs, MAX_CUSTOM, savePlotPrefs } from '../plotprefs';
 
 export interface PlotsBar {
   el: HTMLElement;
   /** refresh the "t ≤ …" label of a frozen view (a few times a second) */
   tick(): void;
+}
+
+/** The plot chooser: which panels are shown; the choice is kept in the browser. */
+function chooser(live: Live): HTMLElement {
+  const ids = live.defs.map((d) => d.id);
+  const box = h('div', { class: 'plot-chooser-list' });
+  const hidden = new Set(loadPlotPrefs(ids).hidden);
+  for (const d of live.defs) {
+    const cb = h('input', { type: 'checkbox', 'data-plot-choice': d.id, 'data-testid': `plot-choice-${d.id}` });
+    cb.checked = !hidden.has(d.id);
+    cb.addEventListener('change', () => {
+      if (live.plots) live.plots.setShown(d.id, cb.checked);
+      else {
+        if (cb.checked) hidden.delete(d.id);
+        else hidden.add(d.id);
+        savePlotPrefs({ hidden: [...hidden] });
+      }
+    });
+    box.append(h('label', { class: 'plot-choice', title: d.help ?? '' }, cb, ` ${d.title}`));
+  }
+  // the custom panel: any telemetry channel the server sends (its hello's list)
+  const add = h('select', { 'data-testid': 'custom-add', 'aria-label': 'add a channel to the custom panel' });
+  const chosen = h('div', { class: 'custom-chosen', 'data-testid': 'custom-chosen' });
+  const renderCustom = () => {
+    chosen.textContent = '';
+    for (const c of live.custom) {
+      const rm = h('button', { class: 'btn small', title: `remove ${c}`, 'data-testid': `custom-remove-${c}` }, '×');
+      rm.addEventListener('click', () => {
+        live.setCustom(live.custom.filter((x) => x !== c));
+        renderCustom();
+      });
+      chosen.append(h('span', { class: 'custom-chip' }, c, rm));
+    }
+    add.textContent = '';
+    add.append(h('option', { value: '' }, live.custom.length >= MAX_CUSTOM ? `at most ${MAX_CUSTOM} channels` : '+ channel…'));
+    for (const c of live.channelNames()) if (c !== 't_s' && !live.custom.includes(c)) add.append(h('option', { value: c }, c));
+    add.disabled = live.custom.length >= MAX_CUSTOM;
+  };
+  add.addEventListener('focus', renderCustom);
+  add.addEventListener('change', () => {
+    if (add.value) live.setCustom([...live.custom, add.value]);
+    renderCustom();
+  });
+  renderCustom();
+  box.append(h('div', { class: 'custom-head' }, 'Custom panel (the plots restart on a change):'), chosen, add);
+  return h('details', { class: 'plot-chooser', id: 'plot-chooser' }, h('summary', { class: 'btn', 'data-testid': 'plot-chooser' }, 'Plots ▾'), box);
 }
 
 export function plotsBar(live: Live): PlotsBar {
@@ -25,6 +72,8 @@ export function plotsBar(live: Live): PlotsBar {
     h('label', { for: 'plot-scroll' }, 'scroll back'),
     scroll,
     label,
+    chooser(live),
+    h('span', { class: 'muted plot-hint' }, 'drag on a plot to zoom · double-click to reset'),
   );
 
   const setFrozen = (frozen: boolean) => {

@@ -1,5 +1,6 @@
-// Simulation panel: run/pause, step, reset, time scale, scenario picker.
+// Simulation panel: run/pause, step, reset, time scale, scenario picker; markers (key M).
 
+import { showError } from '../commands';
 import { confirmAction } from '../dialog';
 import { $, errorSlot, h, panel, setText } from '../dom';
 import type { PanelContext } from './context';
@@ -9,6 +10,8 @@ const SCALES: [string, string][] = [['0.5', '0.5×'], ['1', '1×'], ['2', '2×']
 export interface SessionPanel {
   el: HTMLElement;
   toggleRun(): Promise<unknown>;
+  /** key M: a marker with a note (asked in a prompt) in the recorded session, drawn on the plots */
+  dropMarker(): Promise<void>;
 }
 
 /** `onRestart` runs after a reset or a scenario load (both drop the operator's setpoints). */
@@ -42,7 +45,7 @@ export function sessionPanel(ctx: PanelContext, onRestart: () => void): SessionP
   btnRun.addEventListener('click', () => void toggleRun());
   btnStep.addEventListener('click', () => void run(slot, 'step', () => api.step(100), btnStep));
   btnReset.addEventListener('click', async () => {
-    if (!(await confirmAction('Reset the simulation', 'Back to the scenario’s initial state at sim time 0? The plots restart.', 'Reset'))) return;
+    if (!(await confirmAction('Reset the simulation', 'Back to the scenario’s initial state at sim time 0? The plots restart.', 'Reset'))) return showError(slot, '');
     await run(slot, 'reset', () => api.reset(), btnReset);
     onRestart(); // reset drops the operator's setpoints (docs/api.md)
   });
@@ -53,7 +56,7 @@ export function sessionPanel(ctx: PanelContext, onRestart: () => void): SessionP
   btnLoad.addEventListener('click', async () => {
     const name = selScenario.value;
     if (!name) return;
-    if (!(await confirmAction('Load scenario', `Load “${name}”? This resets the simulation.`, 'Load'))) return;
+    if (!(await confirmAction('Load scenario', `Load “${name}”? This resets the simulation.`, 'Load'))) return showError(slot, '');
     await run(slot, `load ${name}`, () => api.loadScenario(name), btnLoad);
     scenarioShown = '';
     onRestart();
@@ -84,5 +87,14 @@ export function sessionPanel(ctx: PanelContext, onRestart: () => void): SessionP
     scenarioShown = name;
     setText($('#scenario-desc', el), selScenario.selectedOptions[0]?.title ?? '');
   });
-  return { el, toggleRun };
+  const dropMarker = async () => {
+    const note = window.prompt('Marker note (may be empty)', '');
+    if (note === null) return;
+    const r = await run(slot, 'marker', () => api.call('post', '/api/recording/markers', { note }));
+    if (!r) return;
+    const t = Number((r as Record<string, unknown>).sim_time);
+    ctx.marker(t, note || 'marker', '#d9a400');
+    ctx.alerts.note('info', `marker at ${t.toFixed(2)} s${note ? `: ${note}` : ''}`);
+  };
+  return { el, toggleRun, dropMarker };
 }
