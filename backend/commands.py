@@ -16,7 +16,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Annotated, Any, Literal
 
-from pydantic import ConfigDict, Field, StrictBool, create_model, field_validator, model_validator
+from pydantic import ConfigDict, Field, StrictBool, create_model, field_validator
 from pydantic.fields import FieldInfo
 
 from backend.session import Session, uvms_scenarios
@@ -73,7 +73,8 @@ class _GainsUpdate(Args):
 
 
 def _optional(info: FieldInfo) -> tuple[Any, Any]:
-    """A `ChannelSection` field as an optional one, with its constraints, alias and docs."""
+    """A model's field as an optional one, with its constraints, alias and docs (the bodies
+    that change any subset of `ChannelSection` or `AlertThresholds`)."""
     annotation = Annotated[info.annotation, *info.metadata] if info.metadata else info.annotation
     return annotation | None, Field(None, alias=info.alias, description=info.description)
 
@@ -130,28 +131,20 @@ class AddDisturbanceArgs(Args):
         return self.spec.model_dump(mode="json", exclude_none=True)
 
 
-class AlertsBody(Args):
-    """Any subset of the loss-of-control thresholds (`AlertThresholds`); the rest are kept."""
-
-    depth_error_m: float | None = None
-    heading_error_deg: float | None = None
-    pitch_deg: float | None = None
-    roll_deg: float | None = None
-    surfaced_m: float | None = None
-    raise_after_s: float | None = None
-    clear_after_s: float | None = None
-    clear_fraction: float | None = None
-
-    @model_validator(mode="after")
-    def _valid(self) -> AlertsBody:
-        AlertThresholds.model_validate(self.model_dump(exclude_none=True))  # ranges, one source
-        return self
-
+class _AlertsUpdate(Args):
     def merged(self, current: AlertThresholds) -> AlertThresholds:
         """`current` with the fields given here replaced (validated again)."""
         return AlertThresholds.model_validate(
             {**current.model_dump(), **self.model_dump(exclude_none=True)}
         )
+
+
+AlertsBody = create_model(
+    "AlertsBody",
+    __base__=_AlertsUpdate,
+    __doc__="Any subset of the loss-of-control thresholds (`AlertThresholds`); the rest are kept.",
+    **{name: _optional(info) for name, info in AlertThresholds.model_fields.items()},
+)
 
 
 class AlertsArgs(Args):

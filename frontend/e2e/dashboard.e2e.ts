@@ -395,6 +395,8 @@ describe.skipIf(!HAVE_CHROMIUM)('dashboard against a real backend', () => {
     await field.fill(String(base + 0.5));
     await page.getByTestId('gains-apply').click();
     await expect.poll(k1, { timeout: 10_000 }).toBeCloseTo(base + 0.5, 9);
+    // the panel reloads the server's gains after a command: edit only once it shows them
+    await expect.poll(() => field.inputValue(), { timeout: 10_000 }).toBe(String(base + 0.5));
     await field.fill('0');
     await page.getByTestId('gains-apply').click();
     await expect.poll(() => page.locator('[data-error-for="gains"]').textContent(), { timeout: 10_000 }).toBe('k1 must be > 0');
@@ -500,7 +502,7 @@ describe.skipIf(!HAVE_CHROMIUM)('dashboard against a real backend', () => {
     page.on('dialog', onDialog);
     const toggle = page.getByTestId('keyboard-toggle');
     try {
-      if ((await toggle.textContent()) === 'keyboard control: off') await toggle.click();
+      if ((await toggle.getAttribute('aria-pressed')) !== 'true') await toggle.click();
       await page.click('body');
       await page.keyboard.press('m');
       await waitFor('the marker in the recording', async () => {
@@ -512,7 +514,7 @@ describe.skipIf(!HAVE_CHROMIUM)('dashboard against a real backend', () => {
       expect(csv).toContain(note);
     } finally {
       page.off('dialog', onDialog);
-      if ((await toggle.textContent()) === 'keyboard control: on') await toggle.click();
+      if ((await toggle.getAttribute('aria-pressed')) === 'true') await toggle.click();
     }
   });
 

@@ -41,7 +41,8 @@ describe('alert thresholds ranges', () => {
     const { schemaRanges } = await import('../src/panels/gains');
     const r = schemaRanges(openapi, 'AlertsBody');
     expect(Object.keys(r)).toEqual(expect.arrayContaining(['depth_error_m', 'heading_error_deg', 'surfaced_m', 'raise_after_s', 'clear_fraction']));
-    // the document declares no bounds for these: nothing is refused here, the server decides
-    expect(outOfRange(2000, r.depth_error_m)).toBe('');
+    // the bounds are AlertThresholds' own (the body's fields are its fields made optional)
+    expect(outOfRange(2000, r.depth_error_m)).not.toBe('');
+    expect(outOfRange(0.5, r.depth_error_m)).toBe('');
   });
 });

@@ -938,7 +938,10 @@ export interface components {
         AlertsBody: {
             /** Clear After S */
             clear_after_s?: number | null;
-            /** Clear Fraction */
+            /**
+             * Clear Fraction
+             * @description cleared below this fraction of the limit
+             */
             clear_fraction?: number | null;
             /** Depth Error M */
             depth_error_m?: number | null;
@@ -950,7 +953,10 @@ export interface components {
             raise_after_s?: number | null;
             /** Roll Deg */
             roll_deg?: number | null;
-            /** Surfaced M */
+            /**
+             * Surfaced M
+             * @description raised while the CB is more than this above the surface (z < −this)
+             */
             surfaced_m?: number | null;
         };
         /**

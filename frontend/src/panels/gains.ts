@@ -82,17 +82,29 @@ export function gainsPanel(ctx: PanelContext): GainsPanel {
   let server: Record<string, Gains> = {};
   let baseline: Record<string, Gains> | null = null;
   const inputs = new Map<string, HTMLInputElement>();
+  const labels = new Map<string, { name: HTMLElement; range: HTMLElement }>();
 
   const render = () => {
     const g = server[chSel.value] ?? {};
     table.textContent = '';
     inputs.clear();
+    labels.clear();
     for (const [k, v] of Object.entries(g)) {
-      const r = ranges[k];
       const inp = h('input', { type: 'text', inputmode: 'decimal', autocomplete: 'off', 'data-gain': k, 'data-testid': `gain-${k}`, 'aria-label': k, value: v === null ? '' : String(v) });
       inp.placeholder = v === null ? 'default' : '';
       inputs.set(k, inp);
-      table.append(h('label', { class: 'gain-name', title: r?.description ?? '' }, k), inp, h('span', { class: 'range gain-range' }, rangeLabel(r)));
+      const name = h('label', { class: 'gain-name' }, k);
+      const range = h('span', { class: 'range gain-range' });
+      labels.set(k, { name, range });
+      table.append(name, inp, range);
+    }
+    showRanges();
+  };
+  /** ranges and descriptions only: arriving late, they never wipe a value being typed */
+  const showRanges = () => {
+    for (const [k, { name, range }] of labels) {
+      name.title = ranges[k]?.description ?? '';
+      setText(range, rangeLabel(ranges[k]));
     }
   };
   const load = async () => {
@@ -142,7 +154,7 @@ export function gainsPanel(ctx: PanelContext): GainsPanel {
     .then((r) => (r.ok ? r.json() : null))
     .then((doc) => {
       ranges = gainRanges(doc);
-      render();
+      showRanges();
     })
     .catch(() => undefined);
   setText(slot, '');

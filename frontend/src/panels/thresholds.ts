@@ -5,7 +5,7 @@
 import type { ApiClient } from '../api';
 import type { Run } from '../commands';
 import { showError } from '../commands';
-import { errorSlot, h } from '../dom';
+import { errorSlot, h, setText } from '../dom';
 import { parseNumber } from '../numbers';
 import { outOfRange, rangeLabel, schemaRanges, type GainRange } from './gains';
 
@@ -29,14 +29,22 @@ export function thresholdsPanel(api: ApiClient, run: Run): { el: HTMLElement; lo
   let ranges: Record<string, GainRange> = {};
   let server: Record<string, number> = {};
   const inputs = new Map<string, HTMLInputElement>();
+  const rangeEls = new Map<string, HTMLElement>();
   const render = () => {
     grid.textContent = '';
     inputs.clear();
+    rangeEls.clear();
     for (const [k, v] of Object.entries(server)) {
       const inp = h('input', { type: 'text', inputmode: 'decimal', autocomplete: 'off', 'data-testid': `threshold-${k}`, 'aria-label': k, value: String(v) });
       inputs.set(k, inp);
-      grid.append(h('label', { class: 'gain-name' }, `${k}${UNITS[k] ? ` (${UNITS[k]})` : ''}`), inp, h('span', { class: 'range gain-range' }, rangeLabel(ranges[k])));
+      const range = h('span', { class: 'range gain-range' }, rangeLabel(ranges[k]));
+      rangeEls.set(k, range);
+      grid.append(h('label', { class: 'gain-name' }, `${k}${UNITS[k] ? ` (${UNITS[k]})` : ''}`), inp, range);
     }
+  };
+  /** ranges only: arriving late, they never wipe a value being typed */
+  const showRanges = () => {
+    for (const [k, range] of rangeEls) setText(range, rangeLabel(ranges[k]));
   };
   const load = async () => {
     try {
@@ -67,7 +75,7 @@ export function thresholdsPanel(api: ApiClient, run: Run): { el: HTMLElement; lo
     .then((r) => (r.ok ? r.json() : null))
     .then((doc) => {
       ranges = schemaRanges(doc, 'AlertsBody');
-      render();
+      showRanges();
     })
     .catch(() => undefined);
   return { el, load };
