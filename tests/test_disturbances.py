@@ -248,3 +248,45 @@ def test_from_params():
         DisturbanceSet.from_params({"items": [{"kind": "tsunami"}]})
     with pytest.raises(ValueError, match="bad arguments"):
         DisturbanceSet.from_params({"items": [{"kind": "step", "axis": "Z", "size": 1}]})
+
+
+def test_burst_schedule_survives_the_smallest_periods():
+    """A period or duration near the smallest float neither overflows nor allocates per burst
+    (the boundary refuses them, the schedule is robust anyway)."""
+    from sim.uvms.disturbances import MAX_BURSTS, _BurstSchedule
+
+    tiny = 5e-324
+    sched = _BurstSchedule(tiny, 0.0, tiny)
+    k, tau = sched.locate(1e6, 0.0)
+    assert k == MAX_BURSTS and 0.0 <= tau < tiny
+    jet = WaterJet([1, 0, 0], 1.0, duration=tiny, period=tiny, jitter=0.5, seed=1, rise_time=0)
+    speeds = [jet.speed_at(t) for t in np.linspace(0.0, 1e9, 50)]
+    assert all(np.isfinite(speeds)) and len(jet._factors) <= 8
+
+
+def test_burst_specs_refuse_unphysical_schedules():
+    from pydantic import TypeAdapter, ValidationError
+
+    from sim.uvms.disturbance_specs import MIN_BURST_S, DisturbanceSpec
+
+    ta = TypeAdapter(DisturbanceSpec)
+    base = {"kind": "pulse", "axis": "Z", "magnitude": 10.0}
+    for bad, field in (
+        ({"duration": 5e-324}, "duration"),
+        ({"duration": 1.0, "period": 5e-324}, "period"),
+        ({"duration": 1.0, "rise_time": 0.6}, "rise_time"),
+        ({"duration": 1.0, "period": 0.5}, "period"),
+    ):
+        with pytest.raises(ValidationError, match=field):
+            ta.validate_python({**base, **bad})
+    ta.validate_python({**base, "duration": MIN_BURST_S, "rise_time": 0.0, "period": MIN_BURST_S})
+
+
+def test_clearing_many_disturbances_is_one_refresh():
+    ds = DisturbanceSet(seed=0)
+    for i in range(2000):
+        ds.add(Step("X", 1.0, id=f"s{i}"))
+    calls = []
+    orig = ds._refresh
+    ds._refresh = lambda: (calls.append(1), orig())[1]
+    assert len(ds.clear()) == 2000 and len(ds) == 0 and len(calls) == 1

@@ -89,17 +89,34 @@ class StepSpec(_Spec):
     frame: Frame = "body"
 
 
-class _Burst(_Spec):
-    """The burst schedule pulses and water jets share (`disturbances.BurstSchedule`)."""
+MIN_BURST_S = 1e-3  # one physics step: a shorter burst or period has no physical meaning
 
-    duration: float = Field(gt=0, le=600, description="one burst, s", json_schema_extra=unit("s"))
+
+class _Burst(_Spec):
+    """The burst schedule pulses and water jets share (`disturbances.BurstSchedule`).
+    Durations and periods are at least `MIN_BURST_S`; the rise and fall fit in the burst and a
+    period is no shorter than the burst (422 naming the field, not an error in the plant)."""
+
+    duration: float = Field(
+        ge=MIN_BURST_S, le=600, description="one burst, s", json_schema_extra=unit("s")
+    )
     rise_time: float = Field(
         0.2, ge=0, le=60, description="raised-cosine rise and fall, s", json_schema_extra=unit("s")
     )
     period: float | None = Field(
-        None, gt=0, le=3600, description="repeat every, s (none: one burst)",
+        None, ge=MIN_BURST_S, le=3600, description="repeat every, s (none: one burst)",
         json_schema_extra=unit("s"),
     )  # fmt: skip
+
+    @model_validator(mode="after")
+    def _schedule(self):
+        if 2.0 * self.rise_time > self.duration:
+            raise ValueError(
+                f"rise_time ({self.rise_time}) must be at most half the duration ({self.duration})"
+            )
+        if self.period is not None and self.period < self.duration:
+            raise ValueError(f"period ({self.period}) must be >= duration ({self.duration})")
+        return self
 
 
 class PulseSpec(_Burst):

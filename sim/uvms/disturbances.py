@@ -212,6 +212,9 @@ def _burst_shape(tau: float, duration: float, rise: float) -> float:
     return 0.5 - 0.5 * math.cos(math.pi * edge / rise)
 
 
+MAX_BURSTS = 2**62  # the burst index saturates here (a period near the smallest float)
+
+
 class _BurstSchedule:
     """Bursts of `duration` s starting at t_on, t_on + period, ... (one burst if period is None)."""
 
@@ -234,14 +237,18 @@ class _BurstSchedule:
         return t_off
 
     def locate(self, t: float, t_on: float) -> tuple[int, float]:
-        """(burst index, time since that burst started); index −1 before the first."""
+        """(burst index, time since that burst started); index −1 before the first.
+
+        Robust for any positive period however small: the index saturates at `MAX_BURSTS`
+        instead of overflowing, and the time into the burst is `fmod` (exact, never negative)."""
         s = t - t_on
         if s < 0.0:
             return -1, s
         if self.period is None:
             return 0, s
-        k = int(s // self.period)
-        return k, s - k * self.period
+        q = s / self.period
+        k = int(q) if q < MAX_BURSTS else MAX_BURSTS
+        return k, math.fmod(s, self.period)
 
     def shape(self, t: float, t_on: float) -> tuple[int, float]:
         k, tau = self.locate(t, t_on)
@@ -520,16 +527,25 @@ class WaterJet(_StochasticMixin, Disturbance):
         self.jitter = nonnegative("jitter", jitter)
         self.stochastic = self.jitter > 0.0
         self._init_rng(seed)
-        self._factors: list[float] = []
+        self._factors: dict[int, float] = {}
+        self._key: int | None = None
         self._out = np.zeros(3)
 
     def _factor(self, k: int) -> float:
+        """Burst k's speed factor, a function of (the jet's seed, k) only: the same whatever
+        the order and density of queries, and only the bursts asked about are drawn, so time
+        and memory stay bounded for any period (the last few are cached)."""
         if self.jitter == 0.0:
             return 1.0
-        rng = self._require_rng()
-        while len(self._factors) <= k:
-            self._factors.append(max(0.0, 1.0 + self.jitter * float(rng.standard_normal())))
-        return self._factors[k]
+        f = self._factors.get(k)
+        if f is None:
+            if self._key is None:
+                self._key = int(self._require_rng().integers(2**63))
+            z = float(np.random.default_rng([self._key, k]).standard_normal())
+            f = self._factors[k] = max(0.0, 1.0 + self.jitter * z)
+            if len(self._factors) > 8:
+                del self._factors[min(self._factors)]
+        return f
 
     def speed_at(self, t: float) -> float:
         """Jet speed (m/s) at time t."""
@@ -621,6 +637,15 @@ class DisturbanceSet:
 
     def __len__(self) -> int:
         return len(self._items)
+
+    def clear(self) -> list[str]:
+        """Remove every item at once (one refresh, not one per item); return their ids."""
+        ids = list(self._items)
+        self._items.clear()
+        self.last_wrench.clear()
+        self.last_current.clear()
+        self._refresh()
+        return ids
 
     def __iter__(self):
         return iter(self._items.values())

@@ -204,8 +204,7 @@ class UVMSSimulation:
         self.disturbances.remove(id)
 
     def clear_disturbances(self) -> None:
-        for item in list(self.disturbances):
-            self.disturbances.remove(item.id)
+        self.disturbances.clear()
 
     def set_gains(self, channel: str, section: ChannelSection) -> None:
         """Replace a channel's gains while running (states are kept; bumpless as far as the
