@@ -39,9 +39,13 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         engine.attach_loop(asyncio.get_running_loop())
         engine.start()
         app.state.viewer = _start_viewer(settings, engine)
+        supervisor = asyncio.create_task(engine.supervise(settings.auto_restart))
         try:
             yield
         finally:
+            supervisor.cancel()
+            with suppress(asyncio.CancelledError, Exception):
+                await supervisor
             if app.state.viewer is not None:
                 with suppress(Exception):
                     app.state.viewer.stop()
@@ -58,7 +62,10 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         lifespan=lifespan,
     )
     app.state.settings = settings
-    app.state.engine = Engine(settings.scenario, settings.telemetry_hz, settings.start_paused)
+    app.state.engine = Engine(
+        settings.scenario, settings.telemetry_hz, settings.start_paused,
+        stall_s=settings.stall_s, command_timeout_s=settings.command_timeout_s,
+    )  # fmt: skip
     app.state.viewer = None
     errors.install(app, set(KINDS))
     for router in ROUTERS:

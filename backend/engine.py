@@ -35,6 +35,7 @@ import logging
 import multiprocessing as mp
 import os
 import threading
+import time
 from collections import deque
 from collections.abc import Callable
 from typing import Any
@@ -57,7 +58,7 @@ from backend.messages import (
     Subscribe,
 )
 from backend.session import CommandError, uvms_scenarios
-from backend.telemetry import Frame
+from backend.telemetry import Frame, dumps
 from backend.timing import CpuMeter, LoopStats
 from backend.view import ViewState
 
@@ -117,6 +118,12 @@ class Metrics:
             registry=r,
         )  # fmt: skip
         self.cpu = Gauge("uvms_cpu_percent", "CPU use, % of one core", ["process"], registry=r)
+        self.up = Gauge(
+            "uvms_physics_up", "1 while the physics process runs and reports, else 0", registry=r
+        )
+        self.restarts = Counter(
+            "uvms_physics_restarts", "physics process restarts by the supervisor", registry=r
+        )
 
 
 class Subscriber:
@@ -126,6 +133,7 @@ class Subscriber:
         self.every = max(1, every)
         self.encoding = encoding
         self.queue: deque[Frame] = deque(maxlen=SUBSCRIBER_QUEUE)
+        self.notices: deque[str] = deque(maxlen=SUBSCRIBER_QUEUE)  # status/authority messages
         self.pending_state: dict[str, Any] | None = None
         self.dropped = 0
         self.sent = 0
@@ -143,10 +151,17 @@ class Subscriber:
         self.queue.append(frame)
         self._ready.set()
 
-    async def next(self) -> Frame:
-        while not self.queue:
+    def notify(self, text: str) -> None:
+        """Queue a text message (a status or authority frame) ahead of the next frame."""
+        self.notices.append(text)
+        self._ready.set()
+
+    async def next(self) -> Frame | str:
+        while not self.queue and not self.notices:
             self._ready.clear()
             await self._ready.wait()
+        if self.notices:
+            return self.notices.popleft()
         return self.queue.popleft()
 
 
@@ -165,7 +180,14 @@ def _unavailable() -> CommandError:
 class Engine:
     """The physics process's handle: command pipe, output pipe, event log, telemetry fan-out."""
 
-    def __init__(self, scenario: str, telemetry_hz: float = 50.0, start_paused: bool = False):
+    def __init__(
+        self,
+        scenario: str,
+        telemetry_hz: float = 50.0,
+        start_paused: bool = False,
+        stall_s: float = 2.0,
+        command_timeout_s: float = 2.0,
+    ):
         if scenario not in uvms_scenarios():
             raise CommandError(404, "not_found", f"name: unknown uvms scenario {scenario!r}")
         self.scenario = scenario
@@ -190,6 +212,12 @@ class Engine:
             "overruns": 0, "late_ticks": 0, "resyncs": 0, "late_frames": 0, "ipc_dropped": 0
         }  # fmt: skip
         self._cpu = CpuMeter()
+        self.stall_s = float(stall_s)
+        self.command_timeout_s = float(command_timeout_s)
+        self._last_report = time.monotonic()
+        self._operator: dict[str, Any] | None = None  # the newest `Session.operator()`
+        self.restarts = 0
+        self.last_exit: str | None = None
 
     # lifecycle ---------------------------------------------------------------------------
     @property
@@ -203,7 +231,40 @@ class Engine:
     def attach_loop(self, loop: asyncio.AbstractEventLoop | None) -> None:
         self._loop = loop
 
-    def start(self) -> None:
+    def condition(self) -> tuple[str, str | None]:
+        """("ok", None), ("down", why) or ("stalled", why): the supervisor's view. Stalled: the
+        process lives but has sent no report for `stall_s` (SIGSTOP, a blocked loop)."""
+        proc = self._proc
+        if proc is None:
+            return "down", self.last_exit or "the physics process is not running"
+        if not proc.is_alive() or self._conn is None:
+            code = proc.exitcode
+            why = f"the physics process exited (code {code})" if code is not None else (
+                "the physics process closed its pipe"
+            )  # fmt: skip
+            return "down", why
+        quiet = time.monotonic() - self._last_report
+        if quiet > self.stall_s:
+            return "stalled", f"no report from the physics process for {quiet:.1f} s"
+        return "ok", None
+
+    def restart(self, reason: str) -> None:
+        """Kill the physics process (dead, stalled or not) and start a new one from the last
+        known operator state (`Session.operator`: scenario, compare, modes, setpoints, arm
+        target, time scale, running; the plant starts again at t = 0, without the operator's
+        disturbances). Blocking: call it off the event loop."""
+        proc = self._proc
+        if proc is not None and proc.is_alive():
+            proc.kill()
+        self.stop(timeout=2.0)
+        self.last_exit = reason
+        self.restarts += 1
+        self.metrics.restarts.inc()
+        self.start(restore=self._operator)
+        self.events.record("physics_restart", True, self.status.sim_time, message=reason)
+        log.warning("physics process restarted (%s)", reason)
+
+    def start(self, restore: dict[str, Any] | None = None) -> None:
         """Start the physics process and wait until it has built its session."""
         if self.alive:
             return
@@ -214,7 +275,7 @@ class Engine:
             target=physics.child_main,
             args=(
                 child_conn, out_w, self.scenario, self.telemetry_hz, self.start_paused,
-                bool(self.subscribers),
+                bool(self.subscribers), restore,
             ),
             name="uvms-physics",
             daemon=True,
@@ -238,8 +299,10 @@ class Engine:
             out_r.close()
             raise CommandError(msg.status, msg.error, msg.message)
         assert isinstance(msg, Ready), type(msg)
-        self._set_status(msg.status)
+        self._status = msg.status  # a new child counts its stamps from 0
         self._view, self._health = msg.view, msg.health
+        self._last_report = time.monotonic()
+        self._counted = dict.fromkeys(self._counted, 0)
         self._proc, self._conn, self._out = proc, conn, out_r
         self._threads = [
             threading.Thread(target=self._replies, name="uvms-engine-replies", daemon=True),
@@ -317,7 +380,7 @@ class Engine:
         if not (isinstance(args, spec.args) if spec.args is not None else args is None):
             want = spec.args.__name__ if spec.args is not None else "no arguments"
             raise TypeError(f"{name} takes {want}, got {type(args).__name__}")
-        cmd = Command(next(self._ids), name, args)
+        cmd = Command(next(self._ids), name, args, time.time() + self.command_timeout_s)
         params = None if spec.query or args is None else _log_params(args)
         fut: concurrent.futures.Future = concurrent.futures.Future()
         bad: CommandError | None = None
@@ -341,8 +404,22 @@ class Engine:
         return fut
 
     async def call(self, name: str, args: BaseModel | None = None) -> Any:
-        """`submit` awaited: the acknowledgement of a command, the result of a query."""
-        return await asyncio.wrap_future(self.submit(name, args))
+        """`submit` awaited: the acknowledgement of a command, the result of a query. Every
+        command carries a deadline `command_timeout_s` from now: not answered by then, the
+        caller gets 504 and the physics process rejects it when it gets to it (a command is
+        never applied after its client gave up)."""
+        fut = self.submit(name, args)
+        try:
+            return await asyncio.wait_for(
+                asyncio.shield(asyncio.wrap_future(fut)), self.command_timeout_s + 0.25
+            )
+        except TimeoutError:
+            raise CommandError(
+                504,
+                "timeout",
+                f"{name}: no answer from the physics process in {self.command_timeout_s:g} s; "
+                "not applied",
+            ) from None
 
     def stall(self, seconds: float) -> None:
         """Hold the physics loop for `seconds` (tests: catch-up and the late-tick count)."""
@@ -425,8 +502,11 @@ class Engine:
                 log.error("unexpected %s on the output pipe", type(msg).__name__)
                 continue
             health = msg.health
+            self._last_report = time.monotonic()
             self._set_status(msg.status)
             self._view, self._health = msg.view, health
+            if msg.operator:
+                self._operator = msg.operator
             for d in msg.tick_durations:
                 m.tick.observe(d)
             for d in msg.frame_intervals:
@@ -466,6 +546,42 @@ class Engine:
 
     def _tell_subscribed(self, on: bool) -> None:
         self._send(Subscribe(on))
+
+    def broadcast(self, message: dict[str, Any]) -> None:
+        """A text message to every telemetry client (loop thread)."""
+        text = dumps(message)
+        for sub in list(self.subscribers):
+            sub.notify(text)
+
+    def physics_status(self) -> dict[str, Any]:
+        cond, reason = self.condition()
+        return {"type": "status", "physics": cond, "reason": reason, "restarts": self.restarts}
+
+    async def supervise(self, auto_restart: bool = True, every_s: float = 0.1) -> None:
+        """The physics process's supervisor (a task on the app's loop): on every change of
+        `condition()` it tells every client (a `status` message), logs an event and sets the
+        `uvms_physics_up` gauge; a dead process is restarted from the last operator state
+        when `auto_restart` (a stalled one only on `POST /api/engine/restart`)."""
+        last = "ok"
+        self.metrics.up.set(1 if self.alive else 0)
+        while True:
+            await asyncio.sleep(every_s)
+            cond, reason = self.condition()
+            self.metrics.up.set(1 if cond == "ok" else 0)
+            if cond != last:
+                last = cond
+                log.warning("physics process %s%s", cond, f": {reason}" if reason else "")
+                self.events.record(
+                    "physics_" + cond, cond == "ok", self.status.sim_time, message=reason
+                )
+                self.broadcast(self.physics_status())
+            if cond == "down" and auto_restart:
+                try:
+                    await asyncio.to_thread(self.restart, reason or "down")
+                except Exception as exc:
+                    log.error("physics process restart failed: %s", exc)
+                    self.last_exit = f"restart failed: {exc}"
+                    await asyncio.sleep(1.0)
 
     def _count_drop(self) -> None:
         self.dropped_frames += 1

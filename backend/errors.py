@@ -35,6 +35,7 @@ CODES = {
     422: "validation_error",
     500: "internal",
     503: "unavailable",
+    504: "timeout",
 }
 DESCRIPTIONS = {
     400: "Malformed JSON body",
@@ -44,6 +45,7 @@ DESCRIPTIONS = {
     422: "Validation error: the message names the field",
     500: "Internal error",
     503: "The physics process is not running",
+    504: "The physics process did not answer before the command's deadline (not applied)",
 }
 
 

@@ -44,6 +44,7 @@ class Command:
     id: int
     name: str
     args: BaseModel | None = None
+    deadline: float = float("inf")  # time.time() after which it must not be applied
 
 
 @dataclass(frozen=True, slots=True)
@@ -123,3 +124,4 @@ class Report:
     tick_durations: list[float] = field(default_factory=list)
     frame_intervals: list[float] = field(default_factory=list)
     ipc_dropped: int = 0
+    operator: dict[str, Any] = field(default_factory=dict)  # what a restart restores

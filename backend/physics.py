@@ -159,6 +159,8 @@ class Core:
         self._last_version = -1
         self._last_report = -math.inf
         self._stop = False
+        self.loop_errors = 0
+        self.last_error: str | None = None
         self._anchor(time.perf_counter())
 
     @property
@@ -178,6 +180,11 @@ class Core:
             want = spec.args.__name__ if spec.args is not None else "no arguments"
             got = type(cmd.args).__name__
             rejection = Rejection(422, "validation_error", f"{cmd.name}: takes {want}, got {got}")
+        late = time.time() - cmd.deadline
+        if rejection is None and late > 0:
+            rejection = Rejection(
+                504, "timeout", f"{cmd.name}: not applied, its deadline passed {late:.3f} s ago"
+            )
         if rejection is not None:
             return Reply(cmd.id, t, time.time(), rejection=rejection)
         try:
@@ -210,44 +217,59 @@ class Core:
 
     def run(self, conn: Any, out: Outbox, parent_pid: int) -> None:
         """Until `Stop`: apply commands, run the steps due by the wall clock, send frames and
-        reports, then sleep until the next frame or report is due or a message arrives."""
+        reports, then sleep until the next frame or report is due or a message arrives.
+
+        No exception ends the loop but `ParentGone`: one escaping an iteration (a fault the
+        session did not catch, a frame or report that cannot be built) is logged and counted
+        (`loop_errors` in the health numbers) and the loop goes on."""
         self.out = out
-        s = self.session
-        clock = time.perf_counter
-        self._anchor(clock())
-        next_parent_check = clock() + PARENT_CHECK_S
+        self._next_parent_check = time.perf_counter() + PARENT_CHECK_S
+        self._anchor(time.perf_counter())
         self._report()
         while not self._stop:
-            now = clock()
-            if now >= next_parent_check:
-                next_parent_check = now + PARENT_CHECK_S
-                if os.getppid() != parent_pid:
-                    raise ParentGone
-            # the steps due by now first, so a command that woke the loop applies at the
-            # boundary of its arrival time
-            if s.running and s.time_scale is not None:
-                self._run_due(conn)
-            elif s.running:
-                self._run_fast(conn)
-            self._drain(conn)
-            if self._stop:
-                break
-            if (s.k, s.running, s.time_scale) != self._anchor_key:
-                self._anchor(clock())  # a command moved time, paused, resumed or rescaled
-            out.flush()
-            paced = s.running and s.time_scale is not None and s.time_scale <= 1.0
-            wake = self._housekeeping(clock(), wall_frames=not paced)
-            if s.running and s.time_scale is None:
-                continue  # as fast as possible: no sleep
-            if paced:  # the step that reaches the next frame's sim time
-                fe = self._frame_every
-                next_k = (s.k // fe + 1) * fe
-                period = self.dt / s.time_scale
-                wake = min(wake, self._anchor_wall + (next_k - self._anchor_k) * period)
-            timeout = min(wake, next_parent_check) - clock()
-            if timeout > 0:
-                conn.poll(timeout)  # sleeps; a command wakes it at once
-                self.stats.wakeups += 1
+            try:
+                self._iteration(conn, out, parent_pid)
+            except ParentGone:
+                raise
+            except Exception as exc:
+                self.loop_errors += 1
+                self.last_error = f"{type(exc).__name__}: {exc}"[:300]
+                log.exception("physics loop iteration failed (the loop goes on)")
+                time.sleep(0.01)  # never a hot loop on a persistent fault
+
+    def _iteration(self, conn: Any, out: Outbox, parent_pid: int) -> None:
+        s = self.session
+        clock = time.perf_counter
+        now = clock()
+        if now >= self._next_parent_check:
+            self._next_parent_check = now + PARENT_CHECK_S
+            if os.getppid() != parent_pid:
+                raise ParentGone
+        # the steps due by now first, so a command that woke the loop applies at the
+        # boundary of its arrival time
+        if s.running and not s.halted and s.time_scale is not None:
+            self._run_due(conn)
+        elif s.running and not s.halted:
+            self._run_fast(conn)
+        self._drain(conn)
+        if self._stop:
+            return
+        if (s.k, s.running, s.time_scale) != self._anchor_key:
+            self._anchor(clock())  # a command moved time, paused, resumed or rescaled
+        out.flush()
+        paced = s.running and not s.halted and s.time_scale is not None and s.time_scale <= 1.0
+        wake = self._housekeeping(clock(), wall_frames=not paced)
+        if s.running and not s.halted and s.time_scale is None:
+            return  # as fast as possible: no sleep
+        if paced:  # the step that reaches the next frame's sim time
+            fe = self._frame_every
+            next_k = (s.k // fe + 1) * fe
+            period = self.dt / s.time_scale
+            wake = min(wake, self._anchor_wall + (next_k - self._anchor_k) * period)
+        timeout = min(wake, self._next_parent_check) - clock()
+        if timeout > 0:
+            conn.poll(timeout)  # sleeps; a command wakes it at once
+            self.stats.wakeups += 1
 
     def _run_due(self, conn: Any) -> None:
         """Run every step due by now, back to back, and each sim-paced frame (scale ≤ 1) right
@@ -271,7 +293,7 @@ class Core:
         frame_period = fe * period
         limit = now + BATCH_LIMIT_S
         n = 0
-        while s.k < target:
+        while s.k < target and not s.halted:
             due = self._anchor_wall + (s.k + 1 - self._anchor_k) * period
             start = clock()
             s.step()
@@ -293,7 +315,7 @@ class Core:
         clock = time.perf_counter
         end = clock() + FAST_CHUNK_S
         n = 0
-        while clock() < end:
+        while clock() < end and not s.halted:
             start = clock()
             s.step()
             self.stats.tick(clock() - start, False, False)
@@ -358,6 +380,7 @@ class Core:
                 tick_durations=ticks,
                 frame_intervals=intervals,
                 ipc_dropped=self.out.dropped,
+                operator=self.session.operator(),
             )
         )
 
@@ -391,7 +414,10 @@ class Core:
     def health_dict(self, wall: float) -> dict[str, Any]:
         """The health numbers (`backend.timing`); the parent fills in its own."""
         s = self.session
-        return self.stats.health(wall, s.t, s.running)
+        health = self.stats.health(wall, s.t, s.running)
+        health["loop_errors"] = self.loop_errors
+        health["faults"] = dict(s.faults)
+        return health
 
 
 def child_main(
@@ -401,8 +427,10 @@ def child_main(
     telemetry_hz: float,
     start_paused: bool,
     subscribed: bool,
+    restore: dict[str, Any] | None = None,
 ) -> None:
-    """The child process's entry point. The parent's death shows as EOF on the command pipe,
+    """The child process's entry point (`restore`: `Session.operator()` of a previous child,
+    applied before the loop starts). The parent's death shows as EOF on the command pipe,
     and as a new `os.getppid()` (our parent is the engine's process with "spawn", the fork
     server, which exits with it, with "forkserver")."""
     parent_pid = os.getppid()
@@ -410,6 +438,8 @@ def child_main(
     logging.basicConfig(level=logging.INFO, format="%(levelname)s %(name)s: %(message)s")
     try:
         core = Core(scenario, telemetry_hz, start_paused, subscribed)
+        if restore:
+            core.session.restore(restore)
     except CommandError as exc:
         conn.send(Failed(exc.status, exc.error, exc.message))
         return

@@ -107,6 +107,9 @@ class State(BaseModel):
     telemetry_hz: float
     physics_hz: float
     control_hz: float
+    faults: dict[str, str] = Field(
+        default_factory=dict, description="plant label → why it stopped (reset restores it)"
+    )
     viewer_url: str | None = Field(None, description="the 3D view, or null when it is off")
 
 
@@ -205,6 +208,10 @@ class Health(BaseModel):
     cpu_web_pct: float = Field(description="web process, % of one core, last ~1 s")
     clients: int
     dropped_frames: int = Field(description="frames dropped for slow clients")
+    loop_errors: int = Field(0, description="physics loop iterations that raised (logged)")
+    faults: dict[str, str] = Field(
+        default_factory=dict, description="plant label → why it stopped (reset restores it)"
+    )
 
 
 class Client(BaseModel):
@@ -221,6 +228,7 @@ class Clients(BaseModel):
 
 
 class Healthz(BaseModel):
-    status: Literal["ok", "down"]
+    status: Literal["ok"]
     sim_time: float
     running: bool
+    restarts: int = Field(0, description="physics process restarts by the supervisor")

@@ -9,6 +9,7 @@ and the engine routes every command through its pipe). The event log is the web 
 
 from __future__ import annotations
 
+import logging
 import math
 from collections.abc import Callable
 from functools import cache
@@ -21,6 +22,9 @@ from sim.control.channel import MODES
 from sim.scenario import SCENARIO_DIR, load_scenario
 from sim.uvms.config import ChannelSection, UVMSScenario
 from sim.uvms.simulation import CHANNELS, DEG, RECORD_COLUMNS, UVMSSimulation
+
+log = logging.getLogger("uvms.session")
+MAX_DISTURBANCES = 64  # per plant: scenario ones included (each costs a share of the 1 kHz step)
 
 
 class CommandError(Exception):
@@ -75,6 +79,7 @@ class Session:
             dm, hm = self._single_modes
             self.plants = [(dm if dm == hm else f"{dm}/{hm}", UVMSSimulation(sc, dm, hm))]
         self._operator_disturbances: dict[str, Any] = {}
+        self.faults: dict[str, str] = {}  # plant label → the cause that stopped it
         for apply, arg in replay:
             apply(self, arg)
         self.version += 1
@@ -85,16 +90,46 @@ class Session:
         return self.plants[0][1]
 
     @property
-    def t(self) -> float:
-        return self.sim.t
-
-    @property
     def k(self) -> int:
-        return self.sim.k
+        for label, sim in self.plants:
+            if label not in self.faults:
+                return sim.k
+        return self.plants[0][1].k
 
     def step(self) -> None:
-        for _, sim in self.plants:
-            sim.step()
+        """One physics step of every plant that has not faulted. A plant whose step raises
+        (a disturbance, the allocator, the observer...) or whose state stops being finite is
+        stopped where it is, with the cause in `faults`; the others go on; `reset` (or
+        loading a scenario, or compare on/off) builds it again."""
+        faults = self.faults
+        for label, sim in self.plants:
+            if label in faults:
+                continue
+            try:
+                sim.step()
+            except Exception as exc:
+                self._fault(label, f"{type(exc).__name__}: {exc}"[:300])
+                continue
+            if not (math.isfinite(sim.plant.q.sum()) and math.isfinite(sim.plant.v.sum())):
+                self._fault(label, "non-finite state (NaN or infinity: diverged)")
+
+    @property
+    def halted(self) -> bool:
+        """Every plant has faulted: time stands still until a reset."""
+        return len(self.faults) >= len(self.plants)
+
+    def _fault(self, label: str, cause: str) -> None:
+        log.error("plant %s stopped at t = %.3f s: %s", label, self.t, cause)
+        self.faults[label] = cause
+        self.version += 1
+
+    @property
+    def t(self) -> float:
+        """Sim time: of the first plant still running (a faulted plant's clock stops)."""
+        for label, sim in self.plants:
+            if label not in self.faults:
+                return sim.t
+        return self.plants[0][1].t
 
     # operator state, for restarts ---------------------------------------------------------
     def _operator_state(self) -> list[tuple[Callable[[Session, Any], None], Any]]:
@@ -109,6 +144,36 @@ class Session:
             (Session._replay_removed, removed),
             (Session._replay_disturbances, list(self._operator_disturbances.values())),
         ]
+
+    def operator(self) -> dict[str, Any]:
+        """What a restarted physics process restores (`restore`): scenario, compare, the
+        controller modes, setpoints, arm target, time scale, running. Disturbances and the
+        plant's state are not restored (the plant starts again at t = 0)."""
+        dm, hm = self._single_modes if self.compare else (
+            self.sim.modes()["depth"], self.sim.modes()["heading"]
+        )  # fmt: skip
+        return {
+            "scenario": self.scenario_name, "compare": self.compare,
+            "modes": {"depth": dm, "heading": hm}, "setpoints": self.setpoints(),
+            "arm_deg": (self.sim.arm.target / DEG).tolist(), "time_scale": self.time_scale,
+            "running": self.running,
+        }  # fmt: skip
+
+    def restore(self, op: dict[str, Any]) -> None:
+        """Apply an `operator()` snapshot to this (new) session."""
+        if op["scenario"] != self.scenario_name:
+            self._load(op["scenario"])
+        if op["compare"]:
+            self.set_compare(True)
+            self._single_modes = op["modes"]["depth"], op["modes"]["heading"]
+        else:
+            for ch in CHANNELS:
+                self.set_mode(ch, op["modes"][ch])
+        sp = op["setpoints"]
+        self.set_setpoints(sp["depth"], sp["heading_deg"], sp["surge"])
+        self.set_arm(op["arm_deg"])
+        self.set_time_scale(op["time_scale"])
+        self._set_running(op["running"])
 
     def _replay_setpoints(self, sp: dict) -> None:
         for _, sim in self.plants:
@@ -181,7 +246,9 @@ class Session:
         modes = self.sim.modes()
         self._single_modes = modes["depth"], modes["heading"]
         dm, hm = self._single_modes
-        self.plants = [(dm if dm == hm else f"{dm}/{hm}", self.sim)]
+        label = dm if dm == hm else f"{dm}/{hm}"
+        self.faults = {label: c for c in list(self.faults.values())[:1]}  # noqa: B035 (one plant)
+        self.plants = [(label, self.sim)]
         self.version += 1
         return {"channel": channel, "mode": mode}
 
@@ -196,6 +263,11 @@ class Session:
         s = self.sim
         if spec.id is not None and spec.id in s.disturbances:
             raise CommandError(409, "conflict", f"id: a disturbance {spec.id!r} already exists")
+        if len(s.disturbances) >= MAX_DISTURBANCES:
+            raise CommandError(
+                409, "conflict",
+                f"disturbances: at most {MAX_DISTURBANCES} at a time (remove or clear some)",
+            )  # fmt: skip
         id_ = s.add_disturbance(spec)
         spec = spec.model_copy(update={"id": id_})
         for _, other in self.plants[1:]:
@@ -255,6 +327,8 @@ class Session:
         if self.running:
             raise CommandError(409, "conflict", "steps: pause the session before stepping")
         for _ in range(steps):
+            if self.halted:
+                break
             self.step()
         return {"steps": steps, "sim_time": self.t}
 
@@ -331,6 +405,7 @@ class Session:
                 for d in self.disturbances()
             ],
             "arm": {"target_deg": (self.sim.arm.target / DEG).tolist()},
+            "faults": dict(self.faults),
             "telemetry_hz": self.telemetry_hz,
             "physics_hz": sc.simulation.rate_hz,
             "control_hz": sc.control.rate_hz,

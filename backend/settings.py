@@ -17,6 +17,9 @@ _ENV = {
     "viewer_port": "UVMS_VIEWER_PORT",
     "telemetry_hz": "UVMS_TELEMETRY_HZ",
     "scenario": "UVMS_SCENARIO",
+    "stall_s": "UVMS_STALL_S",
+    "auto_restart": "UVMS_AUTO_RESTART",
+    "command_timeout_s": "UVMS_COMMAND_TIMEOUT_S",
 }
 
 
@@ -32,6 +35,11 @@ class Settings(BaseModel):
     telemetry_hz: Annotated[float, Field(gt=0, le=1000)] = 50.0
     scenario: str = "pool-depth"
     start_paused: bool = False
+    # supervision (docs/api.md "Supervision"): a physics process silent for `stall_s` is
+    # stalled; a dead one is restarted from the last operator state when `auto_restart`
+    stall_s: Annotated[float, Field(gt=0, le=60)] = 2.0
+    auto_restart: bool = True
+    command_timeout_s: Annotated[float, Field(gt=0, le=60)] = 2.0
 
     @classmethod
     def from_env(cls, env: Mapping[str, str] | None = None, **overrides: object) -> Settings:

@@ -56,12 +56,13 @@ def test_validation_of_a_query_parameter_uses_the_body(client):
 
 
 def test_the_engine_down_is_503():
-    app = create_app(Settings(viewer_port=0, start_paused=True))
+    app = create_app(Settings(viewer_port=0, start_paused=True, auto_restart=False))
     with TestClient(app) as c:
         app.state.engine.stop()
         is_error_body(c.post("/api/step", json={"steps": 1}), 503, "unavailable")
         is_error_body(c.get("/api/state"), 503, "unavailable")
-        assert c.get("/healthz").json()["status"] == "down"
+        doc = is_error_body(c.get("/healthz"), 503, "unavailable")
+        assert "down" in doc["message"]
 
 
 def test_the_openapi_document_declares_every_error_with_the_one_body(client):

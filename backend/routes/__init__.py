@@ -5,6 +5,7 @@ from backend.routes import (
     capabilities,
     control,
     disturbances,
+    engine,
     health,
     scenarios,
     session,
@@ -20,4 +21,5 @@ ROUTERS = (
     capabilities.router,
     telemetry.router,
     health.router,
+    engine.router,
 )

@@ -88,6 +88,9 @@ async def _send_frames(ws: WebSocket, sub: Subscriber) -> None:
 async def _send_loop(ws: WebSocket, sub: Subscriber) -> None:
     while True:
         frame = await sub.next()
+        if isinstance(frame, str):  # a status or authority message
+            await ws.send_text(frame)
+            continue
         if sub.encoding == "binary":
             if sub.pending_state is not None:
                 state, sub.pending_state = sub.pending_state, None

@@ -197,6 +197,27 @@ export interface paths {
         patch?: never;
         trace?: never;
     };
+    "/api/engine/restart": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        get?: never;
+        put?: never;
+        /**
+         * Engine Restart
+         * @description Kill the physics process (dead, stalled or running) and start a new one from the last
+         *     known operator state; the plant starts again at t = 0.
+         */
+        post: operations["engine_restart_api_engine_restart_post"];
+        delete?: never;
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
     "/api/events": {
         parameters: {
             query?: never;
@@ -392,7 +413,8 @@ export interface paths {
         };
         /**
          * Healthz
-         * @description `ok` while the physics process runs, else `down`.
+         * @description 200 `ok` while the physics process runs and reports; 503 with the reason when it is
+         *     down or stalled (no report for `UVMS_STALL_S`).
          */
         get: operations["healthz_healthz_get"];
         put?: never;
@@ -958,7 +980,7 @@ export interface components {
             detail?: components["schemas"]["ErrorDetail"][] | null;
             /**
              * Error
-             * @description a code: conflict, internal, malformed_json, method_not_allowed, not_found, too_large, unavailable, validation_error
+             * @description a code: conflict, internal, malformed_json, method_not_allowed, not_found, timeout, too_large, unavailable, validation_error
              */
             error: string;
             /**
@@ -1133,6 +1155,13 @@ export interface components {
              */
             dropped_frames: number;
             /**
+             * Faults
+             * @description plant label → why it stopped (reset restores it)
+             */
+            faults?: {
+                [key: string]: string;
+            };
+            /**
              * Frame Interval P50 Ms
              * @description wall time between sim-paced frames
              */
@@ -1149,6 +1178,12 @@ export interface components {
              * @description steps started > 50 ms after they fell due
              */
             late_ticks: number;
+            /**
+             * Loop Errors
+             * @description physics loop iterations that raised (logged)
+             * @default 0
+             */
+            loop_errors?: number;
             /**
              * Max Drift Ms
              * @description largest |drift| since the anchor, ms
@@ -1184,15 +1219,21 @@ export interface components {
         };
         /** Healthz */
         Healthz: {
+            /**
+             * Restarts
+             * @description physics process restarts by the supervisor
+             * @default 0
+             */
+            restarts?: number;
             /** Running */
             running: boolean;
             /** Sim Time */
             sim_time: number;
             /**
              * Status
-             * @enum {string}
+             * @constant
              */
-            status: "ok" | "down";
+            status: "ok";
         };
         /** JointCapability */
         JointCapability: {
@@ -1303,6 +1344,24 @@ export interface components {
             /** Removed */
             removed: string[];
         };
+        /** Restarted */
+        Restarted: {
+            /**
+             * Ok
+             * @default true
+             */
+            ok?: boolean;
+            /**
+             * Physics
+             * @description the supervisor's view after the restart: ok, down, stalled
+             */
+            physics: string;
+            /**
+             * Restarts
+             * @description restarts so far
+             */
+            restarts: number;
+        };
         /** Running */
         Running: {
             /** Running */
@@ -1412,6 +1471,13 @@ export interface components {
             control_hz: number;
             /** Disturbances */
             disturbances: components["schemas"]["DisturbanceSummary"][];
+            /**
+             * Faults
+             * @description plant label → why it stopped (reset restores it)
+             */
+            faults?: {
+                [key: string]: string;
+            };
             /** Modes */
             modes: {
                 [key: string]: "pid" | "asmc" | "ndo-asmc";
@@ -2404,6 +2470,44 @@ export interface operations {
             };
         };
     };
+    engine_restart_api_engine_restart_post: {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        requestBody?: never;
+        responses: {
+            /** @description Successful Response */
+            200: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["Restarted"];
+                };
+            };
+            /** @description Internal error */
+            500: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorBody"];
+                };
+            };
+            /** @description The physics process is not running */
+            503: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorBody"];
+                };
+            };
+        };
+    };
     get_events_api_events_get: {
         parameters: {
             query?: {
@@ -2968,6 +3072,15 @@ export interface operations {
             };
             /** @description Internal error */
             500: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorBody"];
+                };
+            };
+            /** @description The physics process is not running */
+            503: {
                 headers: {
                     [name: string]: unknown;
                 };

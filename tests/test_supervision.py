@@ -1,0 +1,141 @@
+"""Nothing a client sends stops the simulation: a plant's numerical fault stops that plant
+only, the loop survives any exception, the physics process is supervised (dead → 503, a
+status message, a restart from the operator state; stalled → 503), commands carry a deadline,
+and the disturbance count is capped."""
+
+from __future__ import annotations
+
+import os
+import signal
+import time
+
+import pytest
+from fastapi.testclient import TestClient
+
+from backend.app import create_app
+from backend.session import MAX_DISTURBANCES, Session
+from backend.settings import Settings
+
+
+def wait_for(pred, timeout: float = 20.0, every: float = 0.02):
+    end = time.monotonic() + timeout
+    while True:
+        value = pred()
+        if value:
+            return value
+        if time.monotonic() > end:
+            raise AssertionError("condition not reached in time")
+        time.sleep(every)
+
+
+def test_a_fault_in_one_plant_stops_only_that_plant_and_reset_restores_it():
+    s = Session("pool-depth")
+    s.set_compare(True)
+    labels = [label for label, _ in s.plants]
+    bad = dict(s.plants)["asmc"]
+
+    def boom() -> None:
+        raise FloatingPointError("allocator: singular matrix")
+
+    bad.step = boom
+    for _ in range(50):
+        s.step()
+    assert s.faults == {"asmc": "FloatingPointError: allocator: singular matrix"}
+    assert s.state()["faults"] == s.faults and not s.halted
+    others = [sim for label, sim in s.plants if label != "asmc"]
+    assert all(sim.k == 50 for sim in others) and s.t == pytest.approx(0.05)
+    # a diverged (NaN) state is a fault too
+    others[0].plant.v[2] = float("nan")
+    s.step()
+    assert "non-finite" in s.faults[labels[0]] and len(s.faults) == 2
+    s.reset()
+    assert s.faults == {} and not s.halted
+    s.step()
+    assert s.k == 1
+
+
+def test_a_single_plant_fault_halts_time_without_ending_the_loop():
+    s = Session("pool-depth")
+    s.running = False
+    s.sim.plant.q[2] = float("inf")
+    out = s.step_n(100)
+    assert s.halted and out["sim_time"] == 0.0 and s.k == 0
+
+
+def _settings(**kw) -> Settings:
+    return Settings(viewer_port=0, start_paused=True, **kw)
+
+
+def test_kill_9_of_the_physics_process_is_reported_and_restarted_from_the_operator_state():
+    app = create_app(_settings(stall_s=1.0))
+    with TestClient(app) as c:
+        engine = app.state.engine
+        assert c.put("/api/setpoints", json={"depth": 2.5}).status_code == 200
+        wait_for(lambda: (engine._operator or {}).get("setpoints", {}).get("depth") == 2.5)
+        with c.websocket_connect("/ws/telemetry") as ws:
+            assert ws.receive_json()["type"] == "hello"
+            pid = engine.pid
+            os.kill(pid, signal.SIGKILL)
+            seen = []
+            while not (seen and seen[-1].get("physics") == "ok"):
+                msg = ws.receive_json()
+                if msg["type"] == "status":
+                    seen.append(msg)
+            assert seen[0]["physics"] == "down" and "exited" in seen[0]["reason"]
+        assert engine.pid != pid and engine.restarts == 1
+        assert c.get("/healthz").status_code == 200
+        assert c.get("/api/setpoints").json()["depth"] == 2.5  # restored
+        names = [e["command"] for e in c.get("/api/events").json()["events"]]
+        assert "physics_down" in names and "physics_restart" in names
+        assert "uvms_physics_restarts_total 1.0" in c.get("/metrics").text
+
+
+def test_a_stalled_physics_process_is_503_on_healthz_and_down_on_metrics():
+    app = create_app(_settings(stall_s=0.3, auto_restart=False))
+    with TestClient(app) as c:
+        engine = app.state.engine
+        os.kill(engine.pid, signal.SIGSTOP)
+        try:
+            r = wait_for(lambda: (r := c.get("/healthz")).status_code == 503 and r)
+            body = r.json()
+            assert body["error"] == "unavailable" and "stalled" in body["message"]
+            assert "uvms_physics_up 0.0" in c.get("/metrics").text
+            assert c.get("/api/clients").status_code == 200  # the web process still answers
+        finally:
+            os.kill(engine.pid, signal.SIGCONT)
+        wait_for(lambda: c.get("/healthz").status_code == 200)
+        assert "uvms_physics_up 1.0" in c.get("/metrics").text
+        # and on request, a restart
+        r = c.post("/api/engine/restart")
+        assert r.status_code == 200 and r.json()["physics"] == "ok"
+
+
+def test_a_command_past_its_deadline_is_rejected_not_applied_late():
+    app = create_app(_settings(command_timeout_s=0.2))
+    with TestClient(app) as c:
+        engine = app.state.engine
+        before = c.get("/api/setpoints").json()["depth"]
+        engine.stall(0.8)
+        r = c.put("/api/setpoints", json={"depth": before + 1.0})
+        assert r.status_code == 504 and r.json()["error"] == "timeout"
+        time.sleep(0.9)
+        assert c.get("/api/setpoints").json()["depth"] == before
+        ev = wait_for(
+            lambda: [
+                e for e in c.get("/api/events").json()["events"] if e["command"] == "setpoints"
+            ]
+        )
+        assert ev[-1]["ok"] is False and ev[-1]["error"] == "timeout"
+
+
+def test_the_disturbance_count_is_capped():
+    app = create_app(_settings())
+    with TestClient(app) as c:
+        c.delete("/api/disturbances")
+        body = {"kind": "step", "axis": "X", "magnitude": 1.0}
+        for _ in range(MAX_DISTURBANCES):
+            assert c.post("/api/disturbances", json=body).status_code == 200
+        r = c.post("/api/disturbances", json=body)
+        assert r.status_code == 409 and "disturbances: at most" in r.json()["message"]
+        assert len(c.delete("/api/disturbances").json()["result"]["removed"]) == MAX_DISTURBANCES
+        assert c.post("/api/step", json={"steps": 10}).status_code == 200
