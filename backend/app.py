@@ -17,6 +17,7 @@ from fastapi.staticfiles import StaticFiles
 
 from backend import errors
 from backend.engine import Engine
+from backend.guard import Guard
 from backend.routes import ROUTERS
 from backend.settings import Settings
 from sim.uvms.disturbance_specs import KINDS
@@ -68,6 +69,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     )  # fmt: skip
     app.state.viewer = None
     errors.install(app, set(KINDS))
+    app.add_middleware(Guard, hosts=settings.host_names(), origins=settings.allowed_origins)
     for router in ROUTERS:
         app.include_router(router)
     _api_fallback(app)
@@ -111,7 +113,10 @@ def _start_viewer(settings: Settings, engine: Engine) -> Any:
     if settings.viewer_port == 0:
         return None
     try:
+        from backend import viewer_guard
         from backend.viewer import Viewer
+
+        viewer_guard.install(settings.host_names(), settings.allowed_origins)
 
         viewer = Viewer(settings.viewer_host, settings.viewer_port, engine.latest_view)
         viewer.start()

@@ -21,6 +21,7 @@ from pydantic import BaseModel, Field
 from starlette.exceptions import HTTPException as StarletteHTTPException
 from starlette.types import ASGIApp, Message, Receive, Scope, Send
 
+from backend.events import MAX_DEPTH, MAX_ITEMS, safe
 from backend.session import CommandError
 
 log = logging.getLogger("uvms.app")
@@ -28,21 +29,29 @@ MAX_BODY_BYTES = 64 * 1024
 
 CODES = {
     400: "malformed_json",
+    401: "unauthorized",
+    403: "forbidden",
     404: "not_found",
     405: "method_not_allowed",
     409: "conflict",
     413: "too_large",
+    421: "misdirected",
     422: "validation_error",
+    429: "rate_limited",
     500: "internal",
     503: "unavailable",
     504: "timeout",
 }
 DESCRIPTIONS = {
     400: "Malformed JSON body",
+    401: "No valid token (Authorization: Bearer <token>)",
+    403: "The token's role may not do this, or the request's Origin is not allowed",
     404: "Not found (an unknown id or path)",
     409: "Conflict with the session's state (e.g. stepping while running)",
     413: f"Request body larger than {MAX_BODY_BYTES} bytes",
+    421: "The Host header is not one of this server's names",
     422: "Validation error: the message names the field",
+    429: "Too many commands from this client: retry after the Retry-After seconds",
     500: "Internal error",
     503: "The physics process is not running",
     504: "The physics process did not answer before the command's deadline (not applied)",
@@ -72,6 +81,15 @@ def responses(*codes: int) -> dict[int | str, dict[str, Any]]:
 
 
 def error(status: int, code: str, message: str, detail: list | None = None) -> JSONResponse:
+    """The error response; its text made safe to serialise (`events.safe`: a message or a
+    field name may quote what the client sent, lone surrogates included)."""
+    message = safe(message)
+    if detail is not None:
+        detail = [
+            {"loc": [p if isinstance(p, int) else safe(str(p)) for p in d["loc"]][:MAX_DEPTH],
+             "msg": safe(d["msg"]), "type": safe(d["type"])}
+            for d in detail[:MAX_ITEMS]
+        ]  # fmt: skip
     body = ErrorBody(error=code, message=message, detail=detail)
     return JSONResponse(body.model_dump(), status_code=status)
 

@@ -4,10 +4,35 @@ rejections at the HTTP boundary from the asyncio loop) and bounded."""
 
 from __future__ import annotations
 
+import math
 import threading
 import time
 from collections import deque
 from typing import Any
+
+MAX_DEPTH = 8  # nesting kept of a logged value; deeper parts become "..."
+MAX_ITEMS = 64  # items kept of a logged list or object
+MAX_TEXT = 500  # characters kept of a logged string
+
+
+def safe(value: Any, depth: int = 0) -> Any:
+    """`value` as the event log stores it: plain JSON that always serialises (strings valid
+    UTF-8, lone surrogates replaced; no NaN; bounded depth, width and length), whatever a
+    client sent."""
+    if value is None or isinstance(value, bool | int):
+        return value
+    if isinstance(value, float):
+        return value if math.isfinite(value) else repr(value)
+    if isinstance(value, str):
+        return value[:MAX_TEXT].encode("utf-8", "replace").decode("utf-8")
+    if depth >= MAX_DEPTH:
+        return "..."
+    if isinstance(value, dict):
+        items = list(value.items())[:MAX_ITEMS]
+        return {str(safe(str(k))): safe(v, depth + 1) for k, v in items}
+    if isinstance(value, list | tuple):
+        return [safe(v, depth + 1) for v in list(value)[:MAX_ITEMS]]
+    return safe(repr(value))
 
 
 class EventLog:
@@ -32,7 +57,7 @@ class EventLog:
                     "ok": ok,
                     "sim_time": sim_time,
                     "wall_time": time.time() if wall_time is None else wall_time,
-                    **extra,
+                    **{k: safe(v) for k, v in extra.items()},
                 }
             )
             return self._seq

@@ -20,7 +20,10 @@ _ENV = {
     "stall_s": "UVMS_STALL_S",
     "auto_restart": "UVMS_AUTO_RESTART",
     "command_timeout_s": "UVMS_COMMAND_TIMEOUT_S",
+    "allowed_hosts": "UVMS_ALLOWED_HOSTS",
+    "allowed_origins": "UVMS_ALLOWED_ORIGINS",
 }
+_LISTS = ("allowed_hosts", "allowed_origins")  # comma-separated in the environment
 
 
 class Settings(BaseModel):
@@ -40,12 +43,26 @@ class Settings(BaseModel):
     stall_s: Annotated[float, Field(gt=0, le=60)] = 2.0
     auto_restart: bool = True
     command_timeout_s: Annotated[float, Field(gt=0, le=60)] = 2.0
+    # `backend.guard`: Host names served (besides loopback and `host`), extra page origins
+    allowed_hosts: tuple[str, ...] = ()
+    allowed_origins: tuple[str, ...] = ()
+
+    def host_names(self) -> tuple[str, ...]:
+        """The Host names the server answers to: loopback, `host` (unless a wildcard), and
+        `allowed_hosts`."""
+        from backend.guard import LOOPBACK
+
+        own = () if self.host in ("0.0.0.0", "::", "") else (self.host,)
+        return tuple(dict.fromkeys((*LOOPBACK, *own, *self.allowed_hosts)))
 
     @classmethod
     def from_env(cls, env: Mapping[str, str] | None = None, **overrides: object) -> Settings:
         """Settings from `env` (default `os.environ`), then explicit overrides (not None)."""
         env = os.environ if env is None else env
         data: dict[str, object] = {k: env[v] for k, v in _ENV.items() if env.get(v, "") != ""}
+        for k in _LISTS:
+            if isinstance(data.get(k), str):
+                data[k] = tuple(x.strip() for x in str(data[k]).split(",") if x.strip())
         data.update({k: v for k, v in overrides.items() if v is not None})
         try:
             return cls.model_validate(data)

@@ -1,15 +1,38 @@
 """Shared fixtures: the paper runs are computed once per session (each takes ~0.5 s); a paused
-console app behind a test client, one per test module (its own physics process)."""
+console app behind a test client, one per test module (its own physics process).
+
+Test clients talk to `http://localhost` (not starlette's default `testserver`, which the Host
+allow-list of `backend.guard` refuses, as it would any name that is not the server's)."""
 
 from __future__ import annotations
 
 import pytest
 from fastapi.testclient import TestClient
+from starlette import testclient as _starlette_testclient
 
 from backend.app import create_app
 from backend.settings import Settings
 from sim.reduced.simulate import run_reduced
 from sim.scenario import load_scenario
+
+_init = _starlette_testclient.TestClient.__init__
+
+
+def _local_init(self, app, base_url: str = "http://localhost", *args, **kwargs):
+    _init(self, app, base_url, *args, **kwargs)
+
+
+_ws_connect = _starlette_testclient.TestClient.websocket_connect
+
+
+def _local_ws_connect(self, url: str, *args, **kwargs):
+    return _ws_connect(
+        self, "ws://localhost" + url if url.startswith("/") else url, *args, **kwargs
+    )
+
+
+_starlette_testclient.TestClient.__init__ = _local_init
+_starlette_testclient.TestClient.websocket_connect = _local_ws_connect
 
 
 @pytest.fixture(scope="session")

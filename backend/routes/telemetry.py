@@ -13,6 +13,7 @@ from fastapi import APIRouter, WebSocket, WebSocketDisconnect
 from backend import telemetry
 from backend.engine import Subscriber
 from backend.errors import responses
+from backend.events import safe
 from backend.responses import Client, Clients
 from backend.routes.deps import EngineDep, WsEngineDep
 
@@ -101,24 +102,41 @@ async def _send_loop(ws: WebSocket, sub: Subscriber) -> None:
         sub.sent += 1
 
 
+MAX_CLIENT_MESSAGE = 4096  # characters of a client message read (longer: an error reply)
+
+
 async def _receive(ws: WebSocket, sub: Subscriber, server_hz: float) -> None:
-    """Client messages: `{"type": "subscribe", "rate": R}` changes the decimation."""
+    """Client messages: `{"type": "subscribe", "rate": R}` changes the decimation. Anything
+    else (binary, too long, not JSON, too deep, another shape) gets an `error` reply and the
+    connection stays open."""
+    expected = f'expected {{"type": "subscribe", "rate": 1..{server_hz:g}}}'
     while True:
         try:
-            text = await ws.receive_text()
+            message = await ws.receive()
         except (WebSocketDisconnect, RuntimeError):
             return
-        try:
-            msg = json.loads(text)
-        except ValueError:
-            msg = None
+        if message["type"] == "websocket.disconnect":
+            return
+        text = message.get("text")
+        msg: Any = None
+        if text is None:
+            problem = "binary messages are not accepted"
+        elif len(text) > MAX_CLIENT_MESSAGE:
+            problem = f"message longer than {MAX_CLIENT_MESSAGE} characters"
+        else:
+            try:
+                msg = json.loads(text)
+                problem = None
+            except (ValueError, RecursionError):
+                problem = "not JSON (or nested too deep)"
         rate = _rate(msg.get("rate"), server_hz) if isinstance(msg, dict) else None
-        if not isinstance(msg, dict) or msg.get("type") != "subscribe" or rate is None:
+        if problem is None and (
+            not isinstance(msg, dict) or msg.get("type") != "subscribe" or rate is None
+        ):
+            problem = f"got {safe(text[:80])!r}"
+        if problem is not None:
             await ws.send_text(
-                telemetry.dumps(
-                    {"type": "error", "message": f"expected {{\"type\": \"subscribe\", "
-                     f"\"rate\": 1..{server_hz:g}}}, got {text[:80]!r}"}
-                )
-            )  # fmt: skip
+                telemetry.dumps({"type": "error", "message": f"{expected}; {problem}"})
+            )
             continue
         sub.every = max(1, round(server_hz / rate))

@@ -1,0 +1,74 @@
+"""Host and Origin checks for the 3D view (viser), which has no hook of its own for them.
+
+viser (1.1) serves its page and its websocket with `websockets.asyncio.server.serve`, passing
+its own `process_request` (the static files) and no `origins`. `install(hosts, origins)` puts
+a check in front: viser's module sees a `websockets` whose `serve` wraps `process_request`
+with `backend.guard`'s rules (the Host name allow-listed; a websocket upgrade with an Origin
+other than the page's own or an allowed one refused with 403) and then calls viser's. The
+real `websockets` module is untouched for everyone else.
+"""
+
+from __future__ import annotations
+
+import http
+from collections.abc import Iterable
+from typing import Any
+
+from backend.guard import host_name, origin_allowed
+
+_policy: dict[str, frozenset[str]] = {"hosts": frozenset(), "origins": frozenset()}
+
+
+def check(headers: Any) -> str | None:
+    """Why a request with these headers is refused, or None."""
+    host = headers.get("Host", "")
+    if host_name(host) not in _policy["hosts"]:
+        return f"host: {host[:80]!r} is not one of this server's names"
+    origin = headers.get("Origin")
+    upgrade = headers.get("Upgrade", "").lower() == "websocket"
+    if upgrade and origin is not None and not origin_allowed(origin, host, _policy["origins"]):
+        return f"origin: {origin[:80]!r} may not open the 3D view's websocket"
+    return None
+
+
+def _guarded(process_request: Any) -> Any:
+    def guarded(connection: Any, request: Any) -> Any:
+        problem = check(request.headers)
+        if problem is not None:
+            status = http.HTTPStatus.FORBIDDEN if problem.startswith("origin") else (
+                http.HTTPStatus.MISDIRECTED_REQUEST
+            )  # fmt: skip
+            return connection.respond(status, problem + "\n")
+        return process_request(connection, request) if process_request is not None else None
+
+    return guarded
+
+
+class _Proxy:
+    """A module stand-in: every attribute is the real one's, except the ones overridden."""
+
+    def __init__(self, real: Any, **overrides: Any) -> None:
+        self._real, self._overrides = real, overrides
+
+    def __getattr__(self, name: str) -> Any:
+        if name in self._overrides:
+            return self._overrides[name]
+        return getattr(self._real, name)
+
+
+def install(hosts: Iterable[str], origins: Iterable[str]) -> None:
+    """Guard every viser server started from now on in this process."""
+    import websockets
+    import websockets.asyncio.server as ws_server
+    from viser.infra import _infra
+
+    _policy["hosts"] = frozenset(h.lower() for h in hosts)
+    _policy["origins"] = frozenset(o.lower().rstrip("/") for o in origins)
+    if isinstance(_infra.websockets, _Proxy):
+        return
+
+    def serve(*args: Any, process_request: Any = None, **kwargs: Any) -> Any:
+        return ws_server.serve(*args, process_request=_guarded(process_request), **kwargs)
+
+    server = _Proxy(ws_server, serve=serve)
+    _infra.websockets = _Proxy(websockets, asyncio=_Proxy(websockets.asyncio, server=server))
