@@ -32,9 +32,12 @@ def test_a_foreign_host_header_is_refused(client):
         assert r.json()["message"].startswith("host:")
     assert client.get("/healthz", headers={"Host": "127.0.0.1:8000"}).status_code == 200
     assert client.get("/healthz", headers={"Host": "[::1]:8000"}).status_code == 200
-    with pytest.raises(WebSocketDisconnect):
-        with client.websocket_connect("/ws/telemetry", headers={"Host": "evil.example"}) as ws:
-            ws.receive_json()
+    evil = {"Host": "evil.example"}
+    with (
+        pytest.raises(WebSocketDisconnect),
+        client.websocket_connect("/ws/telemetry", headers=evil) as ws,
+    ):
+        ws.receive_json()
 
 
 def test_allowed_hosts_are_configurable():
@@ -55,11 +58,12 @@ def test_state_changing_requests_from_another_origin_are_refused(client):
 
 
 def test_the_telemetry_websocket_checks_the_origin(client):
-    with pytest.raises(WebSocketDisconnect) as exc:
-        with client.websocket_connect(
-            "/ws/telemetry", headers={"Origin": "http://evil.example"}
-        ) as ws:
-            ws.receive_json()
+    evil = {"Origin": "http://evil.example"}
+    with (
+        pytest.raises(WebSocketDisconnect) as exc,
+        client.websocket_connect("/ws/telemetry", headers=evil) as ws,
+    ):
+        ws.receive_json()
     assert exc.value.code == 1008
     with client.websocket_connect("/ws/telemetry", headers={"Origin": "http://localhost"}) as ws:
         assert ws.receive_json()["type"] == "hello"
