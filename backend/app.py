@@ -10,15 +10,18 @@ from contextlib import asynccontextmanager, suppress
 from pathlib import Path
 from typing import Any
 
-from fastapi import FastAPI, HTTPException, Request
+from fastapi import Depends, FastAPI, HTTPException, Request
 from fastapi.responses import HTMLResponse
 from fastapi.routing import APIRoute
 from fastapi.staticfiles import StaticFiles
 
 from backend import errors
+from backend.auth import RateLimiter, Tokens
 from backend.engine import Engine
+from backend.errors import responses
 from backend.guard import Guard
-from backend.routes import ROUTERS
+from backend.routes import OPEN_ROUTERS, ROUTERS
+from backend.routes.deps import authorize
 from backend.settings import Settings
 from sim.uvms.disturbance_specs import KINDS
 
@@ -66,12 +69,24 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     app.state.engine = Engine(
         settings.scenario, settings.telemetry_hz, settings.start_paused,
         stall_s=settings.stall_s, command_timeout_s=settings.command_timeout_s,
+        lease_timeout_s=settings.lease_timeout_s, failsafe_action=settings.failsafe_action,
     )  # fmt: skip
+    app.state.tokens = Tokens(
+        {"viewer": settings.viewer_token, "pilot": settings.pilot_token,
+         "admin": settings.admin_token}
+    )  # fmt: skip
+    app.state.limiter = RateLimiter(settings.command_rate_hz, settings.command_burst)
     app.state.viewer = None
     errors.install(app, set(KINDS))
     app.add_middleware(Guard, hosts=settings.host_names(), origins=settings.allowed_origins)
     for router in ROUTERS:
-        app.include_router(router)
+        open_ = router in OPEN_ROUTERS  # probes, capabilities, the lease's own checks
+        if open_:
+            app.include_router(router)
+        else:
+            app.include_router(
+                router, dependencies=[Depends(authorize)], responses=responses(401, 403, 409, 429)
+            )
     _api_fallback(app)
     if DIST.is_dir() and (DIST / "index.html").is_file():
         app.mount("/", StaticFiles(directory=DIST, html=True), name="dashboard")

@@ -44,6 +44,7 @@ from prometheus_client import CollectorRegistry, Counter, Gauge, Histogram
 from pydantic import BaseModel
 
 from backend import physics
+from backend.auth import Authority, Lease
 from backend.commands import COMMANDS
 from backend.events import EventLog
 from backend.messages import (
@@ -56,6 +57,7 @@ from backend.messages import (
     Status,
     Stop,
     Subscribe,
+    Watchdog,
 )
 from backend.session import CommandError, uvms_scenarios
 from backend.telemetry import Frame, dumps
@@ -187,6 +189,8 @@ class Engine:
         start_paused: bool = False,
         stall_s: float = 2.0,
         command_timeout_s: float = 2.0,
+        lease_timeout_s: float = 3.0,
+        failsafe_action: str = "hold",
     ):
         if scenario not in uvms_scenarios():
             raise CommandError(404, "not_found", f"name: unknown uvms scenario {scenario!r}")
@@ -218,6 +222,8 @@ class Engine:
         self._operator: dict[str, Any] | None = None  # the newest `Session.operator()`
         self.restarts = 0
         self.last_exit: str | None = None
+        self.authority = Authority(lease_timeout_s, failsafe_action)
+        self.failsafe: dict[str, Any] = {"state": "off"}  # the child's `Session.failsafe`
 
     # lifecycle ---------------------------------------------------------------------------
     @property
@@ -262,6 +268,11 @@ class Engine:
         self.metrics.restarts.inc()
         self.start(restore=self._operator)
         self.events.record("physics_restart", True, self.status.sim_time, message=reason)
+        h = self.authority.holder
+        if h is not None:  # the new process has no watchdog: control must be taken again
+            self.authority.drop(
+                h.epoch, f"physics process restarted: {h.name} must take control again"
+            )
         log.warning("physics process restarted (%s)", reason)
 
     def start(self, restore: dict[str, Any] | None = None) -> None:
@@ -507,6 +518,8 @@ class Engine:
             self._view, self._health = msg.view, health
             if msg.operator:
                 self._operator = msg.operator
+            if msg.failsafe:
+                self.failsafe = msg.failsafe
             for d in msg.tick_durations:
                 m.tick.observe(d)
             for d in msg.frame_intervals:
@@ -547,6 +560,46 @@ class Engine:
     def _tell_subscribed(self, on: bool) -> None:
         self._send(Subscribe(on))
 
+    # authority ------------------------------------------------------------------------------
+    def watch(self, lease: Lease) -> None:
+        """Arm or renew the physics process's failsafe for this lease (none for an admin's
+        lease taken with `watchdog: false`)."""
+        a = self.authority
+        self._send(Watchdog(lease.epoch, a.timeout_s if lease.watchdog else None, a.action))
+
+    def unwatch(self, lease: Lease) -> None:
+        self._send(Watchdog(lease.epoch, None))
+
+    def authority_message(self) -> dict[str, Any]:
+        return {**self.authority.public(), "failsafe": dict(self.failsafe)}
+
+    def announce(self, event: str, message: str, ok: bool = True) -> None:
+        """Log an authority event and tell every client who holds control now."""
+        self.events.record(event, ok, self.status.sim_time, message=message)
+        self.broadcast(self.authority_message())
+
+    def _check_lease(self) -> None:
+        """The failsafe's side here (supervisor, every tick): a lease whose heartbeat stopped
+        (the wall clock) or whose failsafe the physics process engaged (its sim time) is
+        dropped, with an event and an authority message; the physics process acts."""
+        a = self.authority
+        h = a.holder
+        if h is None:
+            return
+        fs = self.failsafe
+        engaged = fs.get("state") == "engaged" and fs.get("epoch") == h.epoch
+        if not engaged and a.expired() is None:
+            return
+        why = (
+            f"failsafe: {h.name}'s heartbeat stopped for more than {a.timeout_s:g} s; "
+            f"action {a.action}; take control again to command"
+        )
+        if a.drop(h.epoch, why) is None:
+            return
+        if not engaged:
+            self._send(Watchdog(h.epoch, None, a.action, engage=True))
+        self.announce("failsafe", why, ok=False)
+
     def broadcast(self, message: dict[str, Any]) -> None:
         """A text message to every telemetry client (loop thread)."""
         text = dumps(message)
@@ -566,6 +619,7 @@ class Engine:
         self.metrics.up.set(1 if self.alive else 0)
         while True:
             await asyncio.sleep(every_s)
+            self._check_lease()
             cond, reason = self.condition()
             self.metrics.up.set(1 if cond == "ok" else 0)
             if cond != last:
@@ -578,6 +632,7 @@ class Engine:
             if cond == "down" and auto_restart:
                 try:
                     await asyncio.to_thread(self.restart, reason or "down")
+                    self.broadcast(self.authority_message())
                 except Exception as exc:
                     log.error("physics process restart failed: %s", exc)
                     self.last_exit = f"restart failed: {exc}"

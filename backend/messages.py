@@ -62,6 +62,18 @@ class Stall:
 
 
 @dataclass(frozen=True, slots=True)
+class Watchdog:
+    """The pilot's lease `epoch` is alive: (re)arm the failsafe for `timeout_s` of sim time
+    from now with `action` (`Session.FAILSAFE_ACTIONS`); `timeout_s` None disarms it, and
+    `engage` acts at once (the lease was dropped by the web process's wall clock)."""
+
+    epoch: int
+    timeout_s: float | None
+    action: str = "hold"
+    engage: bool = False
+
+
+@dataclass(frozen=True, slots=True)
 class Stop:
     """End the physics loop."""
 
@@ -125,3 +137,4 @@ class Report:
     frame_intervals: list[float] = field(default_factory=list)
     ipc_dropped: int = 0
     operator: dict[str, Any] = field(default_factory=dict)  # what a restart restores
+    failsafe: dict[str, Any] = field(default_factory=dict)  # `Session.failsafe`

@@ -67,6 +67,7 @@ from backend.messages import (
     Status,
     Stop,
     Subscribe,
+    Watchdog,
 )
 from backend.session import CommandError, Session
 from backend.telemetry import Frame
@@ -337,6 +338,13 @@ class Core:
                     self.subscribed = on
                 case Stall(seconds=seconds):
                     time.sleep(seconds)
+                case Watchdog(epoch=epoch, timeout_s=timeout_s, action=action, engage=engage):
+                    if engage:
+                        if self.session.failsafe["epoch"] == epoch:
+                            self.session.engage_failsafe("the pilot's lease expired")
+                    else:
+                        self.session.arm_watchdog(epoch, timeout_s, action)
+                    self._last_report = -math.inf
                 case Stop():
                     self._stop = True
                     return
@@ -381,6 +389,7 @@ class Core:
                 frame_intervals=intervals,
                 ipc_dropped=self.out.dropped,
                 operator=self.session.operator(),
+                failsafe=dict(self.session.failsafe),
             )
         )
 

@@ -110,6 +110,11 @@ class State(BaseModel):
     faults: dict[str, str] = Field(
         default_factory=dict, description="plant label → why it stopped (reset restores it)"
     )
+    failsafe: dict[str, Any] = Field(
+        default_factory=dict,
+        description="the pilot watchdog: state (off, armed, engaged), action, renewed_at and "
+        "at (sim time it was last renewed, it acted), reason",
+    )
     viewer_url: str | None = Field(None, description="the 3D view, or null when it is off")
 
 

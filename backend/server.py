@@ -36,7 +36,13 @@ def serve(settings: Settings, log_level: str = "info") -> int:
     print(f"  dashboard  {u['dashboard']}")
     print(f"  API docs   {u['api_docs']}")
     print(f"  telemetry  {u['telemetry']}")
-    print(f"  3D view    {u['view_3d'] or 'disabled (viewer port 0)'}", flush=True)
+    print(f"  3D view    {u['view_3d'] or 'disabled (viewer port 0)'}")
+    tokens = app.state.tokens
+    print(f"  pilot URL  {u['dashboard']}?token={tokens.by_role['pilot']}")
+    for role in ("viewer", "pilot", "admin"):
+        shown = "generated, shown once" if role in tokens.generated else "from UVMS_*_TOKEN"
+        print(f"  {role:<6} token  {tokens.by_role[role]}  ({shown})")
+    sys.stdout.flush()
     config = uvicorn.Config(app, host=settings.host, port=settings.port, log_level=log_level)
     uvicorn.Server(config).run()
     return 0

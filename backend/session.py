@@ -24,6 +24,7 @@ from sim.uvms.config import ChannelSection, UVMSScenario
 from sim.uvms.simulation import CHANNELS, DEG, RECORD_COLUMNS, UVMSSimulation
 
 log = logging.getLogger("uvms.session")
+FAILSAFE_ACTIONS = ("warn", "hold", "surface")
 MAX_DISTURBANCES = 64  # per plant: scenario ones included (each costs a share of the 1 kHz step)
 
 
@@ -59,6 +60,12 @@ class Session:
         self.running = True
         self.time_scale: float | None = 1.0
         self.version = 0  # bumped whenever the state summary changes
+        # the pilot's watchdog (`arm_watchdog`): state off | armed | engaged
+        self.failsafe: dict[str, Any] = {
+            "state": "off", "action": None, "epoch": 0, "renewed_at": None, "at": None,
+            "reason": None,
+        }  # fmt: skip
+        self._watch_deadline = math.inf  # sim time at which the failsafe acts
         self._load(scenario_name)
 
     # construction ------------------------------------------------------------------------
@@ -112,6 +119,39 @@ class Session:
                 continue
             if not (math.isfinite(sim.plant.q.sum()) and math.isfinite(sim.plant.v.sum())):
                 self._fault(label, "non-finite state (NaN or infinity: diverged)")
+        if self.t >= self._watch_deadline:
+            self.engage_failsafe("the pilot's heartbeat stopped")
+
+    # the pilot's watchdog ---------------------------------------------------------------
+    def arm_watchdog(self, epoch: int, timeout_s: float | None, action: str) -> None:
+        """(Re)arm: the failsafe acts `timeout_s` of sim time from now unless renewed;
+        `timeout_s` None disarms it (the pilot released control)."""
+        if timeout_s is None:
+            self._watch_deadline = math.inf
+            if self.failsafe["state"] == "armed":
+                self.failsafe = {**self.failsafe, "state": "off"}
+            return
+        self._watch_deadline = self.t + timeout_s
+        self.failsafe = {"state": "armed", "action": action, "epoch": epoch,
+                         "renewed_at": self.t, "at": None, "reason": None}  # fmt: skip
+
+    def engage_failsafe(self, reason: str) -> None:
+        """Act as configured, once: `warn` changes nothing, `hold` holds the current depth
+        and heading (surge 0), `surface` sets depth 0 (surge 0). No command is replayed."""
+        self._watch_deadline = math.inf
+        if self.failsafe["state"] != "armed":
+            return
+        action = self.failsafe["action"]
+        sim = next((sim for label, sim in self.plants if label not in self.faults), self.sim)
+        if action == "hold":
+            depth = min(max(float(sim.plant.q[2]), 0.0), 300.0)
+            heading = math.degrees(float(sim.plant.rpy[2]))
+            self.set_setpoints(depth, heading, 0.0)
+        elif action == "surface":
+            self.set_setpoints(0.0, None, 0.0)
+        self.failsafe = {**self.failsafe, "state": "engaged", "at": self.t, "reason": reason}
+        self.version += 1
+        log.warning("failsafe %s at t = %.3f s: %s", action, self.t, reason)
 
     @property
     def halted(self) -> bool:
@@ -406,6 +446,7 @@ class Session:
             ],
             "arm": {"target_deg": (self.sim.arm.target / DEG).tolist()},
             "faults": dict(self.faults),
+            "failsafe": dict(self.failsafe),
             "telemetry_hz": self.telemetry_hz,
             "physics_hz": sc.simulation.rate_hz,
             "control_hz": sc.control.rate_hz,

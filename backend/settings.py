@@ -4,11 +4,12 @@ from __future__ import annotations
 
 import os
 from collections.abc import Mapping
-from typing import Annotated
+from typing import Annotated, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
 Port = Annotated[int, Field(ge=0, le=65535)]
+Token = Annotated[str, Field(min_length=8, max_length=200, pattern=r"^[A-Za-z0-9_.~-]+$")]
 
 _ENV = {
     "host": "UVMS_HOST",
@@ -22,6 +23,13 @@ _ENV = {
     "command_timeout_s": "UVMS_COMMAND_TIMEOUT_S",
     "allowed_hosts": "UVMS_ALLOWED_HOSTS",
     "allowed_origins": "UVMS_ALLOWED_ORIGINS",
+    "viewer_token": "UVMS_VIEWER_TOKEN",
+    "pilot_token": "UVMS_PILOT_TOKEN",
+    "admin_token": "UVMS_ADMIN_TOKEN",
+    "lease_timeout_s": "UVMS_LEASE_TIMEOUT_S",
+    "failsafe_action": "UVMS_FAILSAFE_ACTION",
+    "command_rate_hz": "UVMS_COMMAND_RATE_HZ",
+    "command_burst": "UVMS_COMMAND_BURST",
 }
 _LISTS = ("allowed_hosts", "allowed_origins")  # comma-separated in the environment
 
@@ -46,6 +54,14 @@ class Settings(BaseModel):
     # `backend.guard`: Host names served (besides loopback and `host`), extra page origins
     allowed_hosts: tuple[str, ...] = ()
     allowed_origins: tuple[str, ...] = ()
+    # `backend.auth`: a token per role (None: generated at start, printed once by `uvms serve`)
+    viewer_token: Token | None = None
+    pilot_token: Token | None = None
+    admin_token: Token | None = None
+    lease_timeout_s: Annotated[float, Field(gt=0, le=60)] = 3.0
+    failsafe_action: Literal["warn", "hold", "surface"] = "hold"
+    command_rate_hz: Annotated[float, Field(gt=0, le=1000)] = 20.0
+    command_burst: Annotated[float, Field(ge=1, le=10000)] = 40.0
 
     def host_names(self) -> tuple[str, ...]:
         """The Host names the server answers to: loopback, `host` (unless a wildcard), and

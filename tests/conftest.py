@@ -2,7 +2,11 @@
 console app behind a test client, one per test module (its own physics process).
 
 Test clients talk to `http://localhost` (not starlette's default `testserver`, which the Host
-allow-list of `backend.guard` refuses, as it would any name that is not the server's)."""
+allow-list of `backend.guard` refuses, as it would any name that is not the server's). A test
+client of the console app, once started (`with TestClient(app) as c`), sends the app's admin
+token and holds an admin lease without a watchdog (`backend.auth`), so tests that are not about
+authority command as before; `tests/test_authority.py` clears these headers to test the rules.
+"""
 
 from __future__ import annotations
 
@@ -31,7 +35,23 @@ def _local_ws_connect(self, url: str, *args, **kwargs):
     )
 
 
+_enter = _starlette_testclient.TestClient.__enter__
+
+
+def _enter_with_authority(self):
+    client = _enter(self)
+    tokens = getattr(getattr(self.app, "state", None), "tokens", None)
+    if tokens is not None:
+        client.headers["Authorization"] = f"Bearer {tokens.by_role['admin']}"
+        r = client.post("/api/lease", json={"name": "pytest", "watchdog": False, "force": True})
+        assert r.status_code == 200, r.text
+        client.headers["X-Lease"] = r.json()["lease"]
+        client.app.state.limiter.rate = client.app.state.limiter.burst = 1e6
+    return client
+
+
 _starlette_testclient.TestClient.__init__ = _local_init
+_starlette_testclient.TestClient.__enter__ = _enter_with_authority
 _starlette_testclient.TestClient.websocket_connect = _local_ws_connect
 
 

@@ -148,13 +148,14 @@ def server():
     thread.join(10)
 
 
-def _stuck_client(port: int) -> socket.socket:
+def _stuck_client(port: int, token: str) -> socket.socket:
     """A websocket handshake, then never a read, with a tiny receive buffer."""
     s = socket.socket()
     s.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 2048)
     s.connect(("127.0.0.1", port))
     s.sendall(
-        b"GET /ws/telemetry HTTP/1.1\r\nHost: 127.0.0.1\r\nUpgrade: websocket\r\n"
+        f"GET /ws/telemetry?token={token} HTTP/1.1\r\n".encode()
+        + b"Host: 127.0.0.1\r\nUpgrade: websocket\r\n"
         b"Connection: Upgrade\r\nSec-WebSocket-Key: dGhlIHNhbXBsZSBub25jZQ==\r\n"
         b"Sec-WebSocket-Version: 13\r\n\r\n"
     )
@@ -164,10 +165,12 @@ def _stuck_client(port: int) -> socket.socket:
 def test_a_slow_client_loses_frames_not_the_engines_time(server):
     app, port = server
     engine = app.state.engine
-    stuck = _stuck_client(port)
+    token = app.state.tokens.by_role["viewer"]
+    stuck = _stuck_client(port, token)
 
     async def reader() -> list[dict]:
-        async with websockets.connect(f"ws://127.0.0.1:{port}/ws/telemetry?rate=50") as ws:
+        url = f"ws://127.0.0.1:{port}/ws/telemetry?rate=50&token={token}"
+        async with websockets.connect(url) as ws:
             json.loads(await ws.recv())
             frames = []
             end = time.monotonic() + 30

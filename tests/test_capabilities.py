@@ -14,7 +14,7 @@ from pydantic import TypeAdapter, ValidationError
 from backend.capabilities import capabilities
 from backend.commands import SetpointsBody
 from sim.control.channel import MODES
-from sim.uvms.disturbance_specs import DisturbanceSpec
+from sim.uvms.disturbance_specs import MIN_BURST_S, DisturbanceSpec
 from sim.uvms.params import load_params
 
 SPEC = TypeAdapter(DisturbanceSpec)
@@ -62,6 +62,7 @@ def test_reported_bounds_are_the_enforced_bounds(kind):
     base = _minimal(k)
     if kind in ("pulse", "water_jet"):
         base["rise_time"] = 0.0  # so duration may go down to its bound
+        base["duration"] = MIN_BURST_S  # and period too (it may not be shorter)
     checked = 0
     for f in k.fields:
         if f.type != "number" or f.name in ("rise_time",):

@@ -7,6 +7,7 @@ from backend.routes import (
     disturbances,
     engine,
     health,
+    lease,
     scenarios,
     session,
     telemetry,
@@ -22,4 +23,7 @@ ROUTERS = (
     telemetry.router,
     health.router,
     engine.router,
+    lease.router,
+    telemetry.ws_router,
 )
+OPEN_ROUTERS = (health.router, capabilities.router, lease.router, telemetry.ws_router)

@@ -1,11 +1,17 @@
-"""What the routes depend on, as FastAPI dependencies: the app's engine and settings."""
+"""What the routes depend on, as FastAPI dependencies: the app's engine and settings, and
+`authorize`, which `create_app` puts on every router but health, capabilities and the lease's
+own (so a new router is covered without a line of its own): reads need a viewer token,
+state-changing requests a pilot token, the lease (`X-Lease`) and the client's rate budget,
+the routes in `auth.ADMIN_ROUTES` an admin token."""
 
 from __future__ import annotations
 
 from typing import Annotated
 
 from fastapi import Depends, Request, WebSocket
+from fastapi.security import HTTPAuthorizationCredentials, HTTPBearer
 
+from backend.auth import ADMIN_ROUTES, LEASE_HEADER, bearer, require
 from backend.engine import Engine
 from backend.settings import Settings
 
@@ -25,3 +31,34 @@ def get_settings(request: Request) -> Settings:
 EngineDep = Annotated[Engine, Depends(get_engine)]
 WsEngineDep = Annotated[Engine, Depends(get_ws_engine)]
 SettingsDep = Annotated[Settings, Depends(get_settings)]
+
+
+_scheme = HTTPBearer(auto_error=False, description="a viewer, pilot or admin token")
+SAFE = frozenset({"GET", "HEAD", "OPTIONS"})
+
+
+def token_of(request: Request) -> str | None:
+    return bearer(request.headers.get("authorization"))
+
+
+async def authorize(
+    request: Request,
+    _: Annotated[HTTPAuthorizationCredentials | None, Depends(_scheme)] = None,
+) -> str:
+    """The caller's role, or 401/403/409/429 (`backend.auth`)."""
+    tokens = request.app.state.tokens
+    token = token_of(request)
+    if request.method in SAFE:
+        return require(tokens, token, "viewer")
+    route = request.scope.get("route")
+    name = getattr(route, "name", "")
+    role = require(tokens, token, "admin" if name in ADMIN_ROUTES else "pilot")
+    engine: Engine = request.app.state.engine
+    lease_id = request.headers.get(LEASE_HEADER)
+    if name not in ADMIN_ROUTES:
+        engine.authority.check(lease_id)
+    request.app.state.limiter.take(lease_id or token or "")
+    return role
+
+
+Authorized = Annotated[str, Depends(authorize)]

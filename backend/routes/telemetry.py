@@ -11,13 +11,16 @@ from typing import Any
 from fastapi import APIRouter, WebSocket, WebSocketDisconnect
 
 from backend import telemetry
+from backend.auth import bearer, require
 from backend.engine import Subscriber
 from backend.errors import responses
 from backend.events import safe
 from backend.responses import Client, Clients
 from backend.routes.deps import EngineDep, WsEngineDep
+from backend.session import CommandError
 
 router = APIRouter(tags=["telemetry"], responses=responses())
+ws_router = APIRouter(tags=["telemetry"])  # checks its token itself (`?token=`)
 
 
 @router.get("/api/clients", responses=responses())
@@ -32,11 +35,18 @@ async def get_clients(engine: EngineDep) -> Clients:
     return Clients(clients=clients, health=engine.health_dict())
 
 
-@router.websocket("/ws/telemetry")
+@ws_router.websocket("/ws/telemetry")
 async def telemetry_ws(ws: WebSocket, engine: WsEngineDep) -> None:
     hz = engine.telemetry_hz
     await ws.accept()
     qp = ws.query_params
+    token = qp.get("token") or bearer(ws.headers.get("authorization"))
+    try:
+        require(ws.app.state.tokens, token, "viewer")
+    except CommandError as exc:
+        await ws.send_text(telemetry.dumps({"type": "error", "message": exc.message}))
+        await ws.close(code=1008)
+        return
     encoding = qp.get("encoding", "json")
     rate = _rate(qp.get("rate"), hz)
     if encoding not in ("json", "binary") or rate is None:
@@ -54,6 +64,9 @@ async def telemetry_ws(ws: WebSocket, engine: WsEngineDep) -> None:
         if encoding == "binary":
             state = await engine.call("get_state")
             await ws.send_text(telemetry.state_message(state))
+        await ws.send_text(telemetry.dumps(engine.authority_message()))
+        if engine.condition()[0] != "ok":
+            await ws.send_text(telemetry.dumps(engine.physics_status()))
         sender = asyncio.create_task(_send_frames(ws, sub))
         receiver = asyncio.create_task(_receive(ws, sub, hz))
         _, pending = await asyncio.wait({sender, receiver}, return_when=asyncio.FIRST_COMPLETED)
