@@ -183,3 +183,38 @@ def test_heartbeats_keep_the_lease_and_no_failsafe_acts():
             assert c.post("/api/lease/heartbeat", headers=auth(PILOT, lease)).status_code == 200
             time.sleep(0.05)
         assert c.get("/api/state", headers=auth(VIEWER)).json()["failsafe"]["state"] == "armed"
+
+
+def test_the_script_client_takes_renews_and_loses_the_lease():
+    import socket
+    import threading
+
+    import uvicorn
+
+    from backend.lease_client import ApiError, LeaseLost, Pilot
+
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    app = _app(lease_timeout_s=0.6, start_paused=False)
+    srv = uvicorn.Server(uvicorn.Config(app, host="127.0.0.1", port=port, log_level="warning"))
+    thread = threading.Thread(target=srv.run, daemon=True)
+    thread.start()
+    wait_for(lambda: srv.started)
+    url = f"http://127.0.0.1:{port}"
+    try:
+        with Pilot(url, PILOT, name="script") as p:
+            t0 = p.get("/api/state")["sim_time"]
+            wait_for(lambda: p.get("/api/state")["sim_time"] > t0 + 1.5)  # > 2 timeouts
+            assert p.put("/api/setpoints", {"depth": 1.0})["ok"]  # renewed: still ours
+            other = Pilot(url, PILOT, name="other")
+            with pytest.raises(ApiError) as exc:
+                other.take()
+            assert exc.value.status == 409 and "script" in exc.value.body["message"]
+            other.take(force=True)
+            with pytest.raises(LeaseLost):
+                p.put("/api/setpoints", {"depth": 2.0})
+            other.release()
+    finally:
+        srv.should_exit = True
+        thread.join(10)
