@@ -16,11 +16,12 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Annotated, Any, Literal
 
-from pydantic import ConfigDict, Field, StrictBool, create_model, field_validator
+from pydantic import ConfigDict, Field, StrictBool, create_model, field_validator, model_validator
 from pydantic.fields import FieldInfo
 
 from backend.session import Session, uvms_scenarios
 from sim.schema import Strict
+from sim.uvms.alerts import AlertThresholds
 from sim.uvms.config import ChannelSection, Depth, HeadingDeg, Mode, Surge
 from sim.uvms.disturbance_specs import DisturbanceSpec
 from sim.uvms.simulation import CHANNELS
@@ -129,6 +130,37 @@ class AddDisturbanceArgs(Args):
         return self.spec.model_dump(mode="json", exclude_none=True)
 
 
+class AlertsBody(Args):
+    """Any subset of the loss-of-control thresholds (`AlertThresholds`); the rest are kept."""
+
+    depth_error_m: float | None = None
+    heading_error_deg: float | None = None
+    pitch_deg: float | None = None
+    roll_deg: float | None = None
+    surfaced_m: float | None = None
+    raise_after_s: float | None = None
+    clear_after_s: float | None = None
+    clear_fraction: float | None = None
+
+    @model_validator(mode="after")
+    def _valid(self) -> AlertsBody:
+        AlertThresholds.model_validate(self.model_dump(exclude_none=True))  # ranges, one source
+        return self
+
+    def merged(self, current: AlertThresholds) -> AlertThresholds:
+        """`current` with the fields given here replaced (validated again)."""
+        return AlertThresholds.model_validate(
+            {**current.model_dump(), **self.model_dump(exclude_none=True)}
+        )
+
+
+class AlertsArgs(Args):
+    thresholds: AlertsBody
+
+    def log_params(self) -> dict[str, Any]:
+        return self.thresholds.model_dump(mode="json", exclude_none=True)
+
+
 class DisturbanceIdArgs(Args):
     id: str = Field(max_length=200)
 
@@ -156,6 +188,7 @@ COMMANDS: dict[str, CommandSpec] = {
         CommandSpec("setpoints", Session.set_setpoints, SetpointsBody),
         CommandSpec("controller", Session.set_mode, ControllerModeArgs),
         CommandSpec("gains", Session.set_gains, ControllerGainsArgs),
+        CommandSpec("alerts", Session.set_alerts, AlertsArgs),
         # disturbances
         CommandSpec("add_disturbance", Session.add_disturbance, AddDisturbanceArgs),
         CommandSpec("remove_disturbance", Session.remove_disturbance, DisturbanceIdArgs),
@@ -170,6 +203,7 @@ COMMANDS: dict[str, CommandSpec] = {
         CommandSpec("get_state", Session.state, query=True),
         CommandSpec("get_setpoints", Session.setpoints, query=True),
         CommandSpec("get_controllers", Session.controllers, query=True),
+        CommandSpec("get_alerts", Session.alerts, query=True),
         CommandSpec("get_disturbances", Session.disturbances, query=True),
         CommandSpec("get_arm", Session.arm, query=True),
         CommandSpec("get_clock", Session.clock, query=True),

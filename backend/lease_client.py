@@ -14,6 +14,7 @@ must take control again explicitly. Standard library only (urllib).
 
 from __future__ import annotations
 
+import contextlib
 import json
 import threading
 import urllib.error
@@ -119,10 +120,8 @@ class Pilot:
     def release(self) -> None:
         self.stop_heartbeat()
         if self.lease and self.lost is None:
-            try:
+            with contextlib.suppress(ApiError):
                 self.request("DELETE", "/api/lease")
-            except ApiError:
-                pass
         self.lease = None
 
     def __enter__(self) -> Pilot:

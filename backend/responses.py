@@ -8,6 +8,7 @@ from typing import Any, Generic, Literal, TypeVar
 from pydantic import BaseModel, Field
 
 from backend.commands import Channel
+from sim.uvms.alerts import AlertThresholds
 from sim.uvms.config import ChannelSection, Mode
 
 R = TypeVar("R")
@@ -116,6 +117,9 @@ class State(BaseModel):
         "at (sim time it was last renewed, it acted), reason",
     )
     viewer_url: str | None = Field(None, description="the 3D view, or null when it is off")
+    alerts: dict[str, list[str]] = Field(
+        description="per plant label, the loss-of-control alerts raised now (GET /api/alerts)"
+    )
 
 
 class Range(BaseModel):
@@ -237,3 +241,11 @@ class Healthz(BaseModel):
     sim_time: float
     running: bool
     restarts: int = Field(0, description="physics process restarts by the supervisor")
+
+
+class Alerts(BaseModel):
+    """The loss-of-control thresholds (one set for every plant) and, per plant, the alerts
+    raised now (names from `sim.uvms.alerts.ALERTS`)."""
+
+    thresholds: AlertThresholds
+    active: dict[str, list[str]]

@@ -218,3 +218,24 @@ def test_the_script_client_takes_renews_and_loses_the_lease():
     finally:
         srv.should_exit = True
         thread.join(10)
+
+
+def test_every_state_changing_route_needs_a_token(client):
+    """Whatever router a route comes from (ctrl's alerts, recordings...), without a token a
+    state-changing request is 401 and a read 401 too (probes, capabilities and the lease's own
+    routes aside)."""
+    from fastapi.routing import APIRoute
+
+    from backend.routes import OPEN_ROUTERS, ROUTERS
+
+    checked = []
+    routes = [r for router in ROUTERS if router not in OPEN_ROUTERS for r in router.routes]
+    for route in routes:
+        if not isinstance(route, APIRoute):
+            continue
+        path = route.path.replace("{channel}", "depth").replace("{id}", "x")
+        for method in route.methods - {"HEAD"}:
+            r = client.request(method, path, json={})
+            assert r.status_code == 401, (method, path, r.status_code)
+            checked.append((method, path))
+    assert ("PUT", "/api/alerts") in checked and ("POST", "/api/engine/restart") in checked
