@@ -63,7 +63,7 @@ api-types: $(STAMP) $(FE_STAMP)
 	cd $(FE) && $(NPM) run gen:api
 	$(BIN)/python -W ignore -c "import json; from fastapi.testclient import TestClient; \
 	  from backend.app import create_app; from backend.settings import Settings; \
-	  print(json.dumps(TestClient(create_app(Settings(viewer_port=0))).get('/api/capabilities').json(), indent=1))" \
+	  print(json.dumps(TestClient(create_app(Settings(viewer_port=0)), base_url='http://localhost').get('/api/capabilities').json(), indent=1))" \
 	  > $(FE)/tests/capabilities.fixture.json
 
 lint: $(STAMP)

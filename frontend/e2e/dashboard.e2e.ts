@@ -6,7 +6,7 @@ import { join } from 'node:path';
 import type { Page } from 'playwright-core';
 import { afterAll, beforeAll, describe, expect, test } from 'vitest';
 import capsFixture from '../tests/capabilities.fixture.json';
-import { api, artifact, FRONTEND, HAVE_CHROMIUM, CHROMIUM, launch, startBackend, waitFor, type Backend, type BrowserSession } from './harness';
+import { api, artifact, FRONTEND, HAVE_CHROMIUM, CHROMIUM, launch, pageUrl, startBackend, waitFor, type Backend, type BrowserSession } from './harness';
 
 if (!HAVE_CHROMIUM)
   console.warn(`\n[e2e] SKIPPED: ${CHROMIUM} not found. Install Debian's chromium (apt-get install -y chromium).\n`);
@@ -52,7 +52,7 @@ describe.skipIf(!HAVE_CHROMIUM)('dashboard against a real backend', () => {
     browser = await launch(1280, 800);
     page = browser.page;
     page.on('pageerror', (e) => pageErrors.push(String(e)));
-    await page.goto(`${backend.url}/`);
+    await page.goto(pageUrl(backend));
   });
 
   afterAll(async () => {
@@ -284,7 +284,7 @@ describe.skipIf(!HAVE_CHROMIUM)('dashboard against a real backend', () => {
   test('binary telemetry works too', async () => {
     const p2 = await browser.context.newPage();
     try {
-      await p2.goto(`${backend.url}/?encoding=binary`);
+      await p2.goto(pageUrl(backend, 'encoding=binary'));
       await waitFor('binary connected', () => hook(p2, (h) => h.connected));
       await waitFor('binary values', async () => Number.isFinite(await latest(p2, 'depth_m')) && (await hook(p2, (h) => h.plants[0]?.label)) !== undefined);
       expect(await hook(p2, (h) => h.plants[0].modes.depth)).toMatch(/pid|asmc|ndo-asmc/);

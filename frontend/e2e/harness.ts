@@ -43,6 +43,14 @@ export async function waitFor<T>(what: string, fn: () => Promise<T | undefined |
   }
 }
 
+/** The tokens the harness starts every backend with (docs/api.md "Command authority"). */
+export const TOKENS = { pilot: 'e2e-pilot-token', viewer: 'e2e-viewer-token', admin: 'e2e-admin-token' };
+
+/** The dashboard's URL with the pilot token (what `make run` prints), plus `query`. */
+export function pageUrl(b: Backend, query = ''): string {
+  return `${b.url}/?token=${TOKENS.pilot}${query ? '&' + query : ''}`;
+}
+
 export interface Backend {
   url: string;
   port: number;
@@ -64,7 +72,11 @@ export async function startBackend(extraEnv: Record<string, string> = {}, fixedP
   let out = '';
   const proc = spawn(cmd, args, {
     cwd: REPO,
-    env: { ...process.env, UVMS_HOST: '127.0.0.1', UVMS_PORT: String(port), UVMS_VIEWER_PORT: '0', ...extraEnv },
+    env: {
+      ...process.env, UVMS_HOST: '127.0.0.1', UVMS_PORT: String(port), UVMS_VIEWER_PORT: '0',
+      UVMS_PILOT_TOKEN: TOKENS.pilot, UVMS_VIEWER_TOKEN: TOKENS.viewer, UVMS_ADMIN_TOKEN: TOKENS.admin,
+      ...extraEnv,
+    }, // prettier-ignore
     stdio: ['ignore', 'pipe', 'pipe'],
     detached: false,
   });
@@ -103,16 +115,24 @@ export async function startBackend(extraEnv: Record<string, string> = {}, fixedP
   };
 }
 
+/** A REST call. Reads carry the viewer token; commands go through the page that holds the
+ *  lease (its `__uvmsRequest`: the page's token and lease), as only the pilot may command. */
 export async function api(b: Backend, method: string, path: string, body?: unknown): Promise<unknown> {
-  const r = await fetch(b.url + path, {
-    method,
-    headers: body === undefined ? {} : { 'Content-Type': 'application/json' },
-    body: body === undefined ? undefined : JSON.stringify(body),
-  });
+  if (method !== 'GET' && pilotPage) {
+    return pilotPage.evaluate(
+      ([m, p, bd]) => (window as unknown as { __uvmsRequest: (m: string, p: string, b?: unknown) => Promise<unknown> }).__uvmsRequest(m as string, p as string, bd),
+      [method, path, body] as const,
+    ); // prettier-ignore
+  }
+  const headers: Record<string, string> = { Authorization: `Bearer ${TOKENS.viewer}` };
+  if (body !== undefined) headers['Content-Type'] = 'application/json';
+  const r = await fetch(b.url + path, { method, headers, body: body === undefined ? undefined : JSON.stringify(body) });
   const text = await r.text();
   if (!r.ok) throw new Error(`${method} ${path}: ${r.status} ${text}`);
   return text ? JSON.parse(text) : undefined;
 }
+
+let pilotPage: Page | undefined;
 
 export interface BrowserSession {
   browser: Browser;
@@ -135,6 +155,7 @@ export async function launch(width = 1280, height = 800): Promise<BrowserSession
   });
   const page = context.pages()[0] ?? (await context.newPage());
   page.setDefaultTimeout(60_000);
+  pilotPage = page; // the first page of a session is the pilot (api() commands through it)
   return {
     browser: context.browser() as Browser,
     context,

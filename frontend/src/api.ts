@@ -63,17 +63,22 @@ export function setpointsInfo(v: Reply<'/api/setpoints', 'get'>): SetpointsInfo 
   return { setpoints: { depth: v.depth, heading_deg: v.heading_deg, surge: v.surge }, ranges };
 }
 
+export type AuthorityView = Reply<'/api/lease', 'get'>;
+
 export class ApiClient {
   private readonly base: string;
   private readonly fetchImpl: FetchLike;
+  private readonly auth: () => Record<string, string>;
 
-  constructor(base = '', fetchImpl?: FetchLike) {
+  /** `auth`: the token and lease headers of every request (src/auth.ts). */
+  constructor(base = '', fetchImpl?: FetchLike, auth: () => Record<string, string> = () => ({})) {
     this.base = base.replace(/\/$/, '');
     this.fetchImpl = fetchImpl ?? ((input, init) => fetch(input, init));
+    this.auth = auth;
   }
 
   async request<T = unknown>(method: string, path: string, body?: unknown): Promise<T> {
-    const init: RequestInit = { method, headers: { Accept: 'application/json' } };
+    const init: RequestInit = { method, headers: { Accept: 'application/json', ...this.auth() } };
     if (body !== undefined) {
       init.body = JSON.stringify(body);
       (init.headers as Record<string, string>)['Content-Type'] = 'application/json';
@@ -184,5 +189,18 @@ export class ApiClient {
   }
   setCompare(enabled: boolean) {
     return this.call('put', '/api/compare', { enabled });
+  }
+  // command authority (docs/api.md): who holds control, take it, renew it, give it back
+  lease(): Promise<AuthorityView> {
+    return this.call('get', '/api/lease');
+  }
+  takeLease(name: string, force = false) {
+    return this.call('post', '/api/lease', { name, force });
+  }
+  heartbeat() {
+    return this.call('post', '/api/lease/heartbeat');
+  }
+  releaseLease() {
+    return this.call('delete', '/api/lease');
   }
 }

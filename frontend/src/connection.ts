@@ -30,6 +30,10 @@ export interface ConnectionEvents {
   onLinkChange?(stats: LinkStats): void;
   /** `{"type": "error", "message": ...}` from the server (bad rate/encoding, unreadable message) */
   onServerError?(message: string): void;
+  /** `{"type": "authority", ...}`: who holds control, the failsafe (docs/api.md) */
+  onAuthority?(msg: Record<string, unknown>): void;
+  /** `{"type": "status", "physics": ok|down|stalled, ...}`: the physics process's supervisor */
+  onStatus?(msg: { physics: string; reason: string | null; restarts: number }): void;
 }
 
 export interface BackoffOptions {
@@ -48,10 +52,11 @@ export function backoffDelay(attempt: number, o: BackoffOptions = DEFAULT_BACKOF
 
 type WsCtor = new (url: string) => WebSocket;
 
-export function telemetryUrl(loc: { protocol: string; host: string }, encoding: 'json' | 'binary', rate?: number): string {
+export function telemetryUrl(loc: { protocol: string; host: string }, encoding: 'json' | 'binary', rate?: number, token?: string): string {
   const proto = loc.protocol === 'https:' ? 'wss:' : 'ws:';
   const q = new URLSearchParams({ encoding });
   if (rate) q.set('rate', String(rate));
+  if (token) q.set('token', token);
   return `${proto}//${loc.host}/ws/telemetry?${q}`;
 }
 
@@ -181,6 +186,10 @@ export class TelemetryConnection {
           const text = String((msg as { message?: unknown }).message ?? 'telemetry error');
           this.stats.lastError = text;
           this.events.onServerError?.(text);
+        } else if (msg.type === 'authority') {
+          this.events.onAuthority?.(msg as Record<string, unknown>);
+        } else if (msg.type === 'status') {
+          this.events.onStatus?.(msg as unknown as { physics: string; reason: string | null; restarts: number });
         } else if (msg.type === 'state') {
           const st = msg as unknown as SessionState;
           this.pendingState = st;

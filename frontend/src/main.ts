@@ -5,6 +5,7 @@
 import './style.css';
 import { AlertManager } from './alerts';
 import { ApiClient } from './api';
+import { authHeaders, readToken, type Credentials } from './auth';
 import { commander } from './commands';
 import { TelemetryConnection, telemetryUrl } from './connection';
 import { $, h } from './dom';
@@ -12,6 +13,7 @@ import { debugHook } from './hook';
 import { Live } from './live';
 import { alertsPanel } from './panels/alerts';
 import { armPanel } from './panels/arm';
+import { authorityPanel, type AuthorityMessage } from './panels/authority';
 import type { PanelContext } from './panels/context';
 import { controllersPanel } from './panels/controllers';
 import { disturbancesPanel } from './panels/disturbances';
@@ -29,8 +31,11 @@ import { serverSync } from './sync';
 function start(): void {
   const encoding = new URLSearchParams(location.search).get('encoding') === 'binary' ? 'binary' : 'json';
   const store = createPageStore();
-  const api = new ApiClient('');
+  const creds: Credentials = { token: readToken(location, sessionStorage, (u) => history.replaceState(null, '', u)), lease: null };
+  const api = new ApiClient('', undefined, () => authHeaders(creds));
   const alerts = new AlertManager();
+  const authority = authorityPanel(api, creds, alerts, `dashboard-${Math.random().toString(36).slice(2, 6)}`, () => location.reload());
+  Object.defineProperty(window, '__uvmsRequest', { value: (m: string, p: string, b?: unknown) => api.request(m, p, b) }); // browser tests
 
   // the plots take their limits from the server (joint efforts, thrust limits)
   const defs = plotDefs(
@@ -42,7 +47,7 @@ function start(): void {
   );
   const plotGrid = h('div', { class: 'plot-grid', id: 'plots' });
   const live = new Live(store, alerts, plotGrid, defs);
-  const conn = new TelemetryConnection(() => telemetryUrl(location, encoding), {
+  const conn = new TelemetryConnection(() => telemetryUrl(location, encoding, undefined, creds.token), {
     onHello(hl) {
       live.onHello(hl);
       alerts.resetCounters();
@@ -57,6 +62,12 @@ function start(): void {
       status.renderLink(s);
     },
     onServerError: (m) => alerts.note('warning', `Telemetry server: ${m}`),
+    onAuthority: (m) => authority.update(m as unknown as AuthorityMessage),
+    onStatus(m) {
+      if (m.physics === 'ok') {
+        if (alerts.clear('physics')) alerts.note('info', `Physics process back (restarts: ${m.restarts})`);
+      } else alerts.raise('physics', 'critical', `Physics process ${m.physics}: ${m.reason ?? ''}`);
+    },
   });
   const sync = serverSync(store, api, alerts, encoding === 'binary', (s) => conn.setSessionState(s));
   store.subscribe(['caps', 'arm'], () => live.plots?.invalidate()); // limit lines
@@ -79,7 +90,7 @@ function start(): void {
     h(
       'div',
       { class: 'layout' },
-      h('aside', { class: 'controls' }, session.el, setpoints.el, controllers.el, disturbancesPanel(ctx).el, armPanel(ctx).el),
+      h('aside', { class: 'controls' }, authority.el, session.el, setpoints.el, controllers.el, disturbancesPanel(ctx).el, armPanel(ctx).el),
       h(
         'main',
         { class: 'main' },
@@ -112,6 +123,7 @@ function start(): void {
     requestAnimationFrame(frame);
   };
   conn.start();
+  void authority.start();
   requestAnimationFrame(frame);
   setInterval(() => void sync.refresh(), 2000);
   void sync.refresh();

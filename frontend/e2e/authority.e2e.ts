@@ -1,0 +1,48 @@
+// Command authority in the page: the first page takes control, a second page sees who holds it
+// and takes over only after confirming; the first is told it lost control; when the pilot's
+// page closes, every other page sees the failsafe act.
+import { afterAll, beforeAll, describe, expect, test } from 'vitest';
+import type { Page } from 'playwright-core';
+import { api, HAVE_CHROMIUM, launch, pageUrl, startBackend, waitFor, type Backend, type BrowserSession } from './harness';
+
+const holder = (p: Page) => p.getByTestId('authority-holder');
+
+describe.skipIf(!HAVE_CHROMIUM)('command authority in the dashboard', () => {
+  let backend: Backend;
+  let browser: BrowserSession;
+
+  beforeAll(async () => {
+    backend = await startBackend({ UVMS_LEASE_TIMEOUT_S: '1.5', UVMS_FAILSAFE_ACTION: 'hold' });
+    browser = await launch(1280, 800);
+    await browser.page.goto(pageUrl(backend));
+  });
+  afterAll(async () => {
+    await browser?.close();
+    await backend?.stop();
+  });
+
+  test('one pilot; a second page takes over only after confirming; the failsafe when it closes', async () => {
+    const p1 = browser.page;
+    await waitFor('page 1 holds control', async () => (await holder(p1).getAttribute('data-mine')) === 'true');
+    expect(new URL(p1.url()).searchParams.get('token')).toBeNull(); // not left in the address bar
+    const p2 = await browser.context.newPage();
+    await p2.goto(pageUrl(backend));
+    await waitFor('page 2 sees the holder', async () => /dashboard-\w+ \(pilot\) holds control/.test((await holder(p2).textContent()) ?? ''));
+    await p2.getByTestId('btn-take-control').click();
+    await p2.getByTestId('confirm-cancel').click(); // cancelled: nothing changes
+    expect(await holder(p2).getAttribute('data-mine')).toBe('false');
+    await p2.getByTestId('btn-take-control').click();
+    await p2.getByTestId('confirm-ok').click();
+    await waitFor('page 2 holds control', async () => (await holder(p2).getAttribute('data-mine')) === 'true');
+    await waitFor('page 1 told', async () =>
+      (await p1.evaluate(() => (window as unknown as { __uvms: { alerts(): { key: string }[] } }).__uvms.alerts())).some((a) => a.key === 'authority'),
+    ); // prettier-ignore
+    // the pilot's page closes mid-descent: the failsafe acts, everyone sees it
+    await p2.evaluate(() => (window as unknown as { __uvmsRequest: (m: string, p: string, b?: unknown) => Promise<unknown> }).__uvmsRequest('PUT', '/api/setpoints', { depth: 5 })); // prettier-ignore
+    await p2.close();
+    await waitFor('failsafe engaged', async () => (await p1.getByTestId('authority-failsafe').getAttribute('data-state')) === 'engaged', 30_000);
+    expect(await holder(p1).textContent()).toBe('Nobody holds control');
+    const sp = (await api(backend, 'GET', '/api/setpoints')) as { depth: number };
+    expect(sp.depth).toBeLessThan(5); // held where it was, not the last command
+  });
+});

@@ -1,0 +1,136 @@
+// Command authority panel: who holds control (every client sees it), this page's lease and
+// its 1 Hz heartbeat, "Take control" (a take-over from another pilot only after confirmation),
+// "Release", the failsafe's action and state, and a token field when the page has none.
+// The page takes control by itself once, at load, if nobody holds it; after a take-over or a
+// failsafe it never takes it back on its own (docs/api.md "Command authority").
+
+import type { AlertManager } from '../alerts';
+import { ApiError, type ApiClient } from '../api';
+import { storeToken, type Credentials } from '../auth';
+import { confirmAction } from '../dialog';
+import { h, panel, setText } from '../dom';
+
+export interface AuthorityMessage {
+  holder: { name: string; role: string; since: number; watchdog: boolean } | null;
+  timeout_s: number;
+  action: string;
+  last_event: string | null;
+  failsafe: { state?: string; action?: string | null; reason?: string | null };
+}
+
+export interface AuthorityPanel {
+  el: HTMLElement;
+  /** an `authority` message (telemetry) or GET /api/lease */
+  update(msg: AuthorityMessage): void;
+  /** load: read who holds control; take it if nobody does */
+  start(): Promise<void>;
+  readonly mine: boolean;
+}
+
+export function authorityPanel(api: ApiClient, creds: Credentials, alerts: AlertManager, name: string, reload: () => void): AuthorityPanel {
+  const holderEl = h('div', { class: 'authority-holder', 'data-testid': 'authority-holder' }, '—');
+  const failsafeEl = h('div', { class: 'hint', 'data-testid': 'authority-failsafe' }, '');
+  const eventEl = h('div', { class: 'hint', 'data-testid': 'authority-event' }, '');
+  const btnTake = h('button', { class: 'btn primary', 'data-testid': 'btn-take-control' }, 'Take control');
+  const btnRelease = h('button', { class: 'btn', 'data-testid': 'btn-release-control' }, 'Release');
+  const tokenInput = h('input', { type: 'password', placeholder: 'token', 'data-testid': 'token-input', autocomplete: 'off' });
+  const btnToken = h('button', { class: 'btn', 'data-testid': 'btn-token' }, 'Use token');
+  const tokenRow = h('div', { class: 'row' }, tokenInput, btnToken);
+  const el = panel('Control', 'panel-authority', holderEl, h('div', { class: 'row' }, btnTake, btnRelease), failsafeEl, eventEl, tokenRow);
+  let last: AuthorityMessage | null = null;
+  let beat: ReturnType<typeof setInterval> | null = null;
+
+  const render = () => {
+    const hd = last?.holder ?? null;
+    const mine = creds.lease !== null;
+    setText(holderEl, hd ? `${mine ? 'You' : hd.name} (${hd.role}) hold${mine ? '' : 's'} control` : 'Nobody holds control');
+    holderEl.dataset.mine = String(mine);
+    btnTake.hidden = mine || !creds.token;
+    btnRelease.hidden = !mine;
+    tokenRow.hidden = Boolean(creds.token);
+    const fs = last?.failsafe ?? {};
+    setText(failsafeEl, last ? `Failsafe: ${last.action} after ${last.timeout_s} s without heartbeat — ${fs.state ?? 'off'}` : '');
+    failsafeEl.dataset.state = fs.state ?? 'off';
+    setText(eventEl, last?.last_event ?? '');
+  };
+
+  const lost = (why: string) => {
+    if (creds.lease === null) return;
+    creds.lease = null;
+    if (beat) clearInterval(beat);
+    beat = null;
+    alerts.raise('authority', 'critical', `Control lost: ${why}`);
+    render();
+  };
+
+  const take = async (force: boolean) => {
+    try {
+      const r = await api.takeLease(name, force);
+      creds.lease = r.lease;
+      alerts.clear('authority');
+      if (beat) clearInterval(beat);
+      beat = setInterval(() => {
+        api.heartbeat().catch((e: unknown) => {
+          if (e instanceof ApiError && e.status === 409) lost(e.message);
+        });
+      }, Math.max(200, r.heartbeat_s * 1000));
+      render();
+    } catch (e) {
+      if (e instanceof ApiError && e.status === 403) alerts.note('info', 'This token may watch, not command (viewer)');
+      else alerts.note('warning', `Take control: ${(e as Error).message}`);
+    }
+  };
+
+  btnTake.addEventListener('click', async () => {
+    const hd = last?.holder;
+    if (hd && !(await confirmAction('Take over control?', `${hd.name} holds control. Taking over stops their commands at once.`, 'Take over'))) return;
+    await take(Boolean(hd));
+  });
+  btnRelease.addEventListener('click', async () => {
+    if (beat) clearInterval(beat);
+    beat = null;
+    try {
+      await api.releaseLease();
+    } catch {
+      /* lost already */
+    }
+    creds.lease = null;
+    render();
+  });
+  btnToken.addEventListener('click', () => {
+    if (!tokenInput.value) return;
+    storeToken(sessionStorage, tokenInput.value.trim());
+    reload();
+  });
+
+  render();
+  return {
+    el,
+    update(msg) {
+      last = msg;
+      if (creds.lease !== null && msg.holder === null) lost(msg.last_event ?? 'released');
+      else if (creds.lease !== null && msg.holder && msg.holder.name !== name) lost(msg.last_event ?? `${msg.holder.name} took over`);
+      if (msg.failsafe?.state === 'engaged' && msg.last_event) alerts.raise('failsafe', 'critical', msg.last_event);
+      else if (msg.holder) alerts.clear('failsafe');
+      render();
+    },
+    async start() {
+      if (!creds.token) {
+        alerts.raise('authority', 'warning', 'No token: open the pilot URL `make run` prints, or enter a token in the Control panel');
+        render();
+        return;
+      }
+      try {
+        const v = (await api.lease()) as unknown as AuthorityMessage;
+        last = v;
+        if (!v.holder) await take(false);
+      } catch (e) {
+        alerts.raise('authority', 'warning', `Control: ${(e as Error).message}`);
+      }
+      render();
+    },
+    get mine() {
+      return creds.lease !== null;
+    },
+  };
+}
