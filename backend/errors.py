@@ -83,7 +83,7 @@ def responses(*codes: int) -> dict[int | str, dict[str, Any]]:
 def error(status: int, code: str, message: str, detail: list | None = None) -> JSONResponse:
     """The error response; its text made safe to serialise (`events.safe`: a message or a
     field name may quote what the client sent, lone surrogates included)."""
-    message = safe(message)
+    message = " ".join(safe(message).splitlines())  # one line, whatever the client named
     if detail is not None:
         detail = [
             {"loc": [p if isinstance(p, int) else safe(str(p)) for p in d["loc"]][:MAX_DEPTH],
