@@ -75,9 +75,19 @@ def cpu_split(server: int) -> tuple[float, float]:
     return sum(_proc_cpu(p) for p in _descendants(server)), _proc_cpu(server)
 
 
+ADMIN_TOKEN = "bench-admin-token"  # the server is started with it (UVMS_ADMIN_TOKEN)
+AUTH = {"Authorization": f"Bearer {ADMIN_TOKEN}"}  # + X-Lease once `take_control` ran
+
+
+def take_control(base: str) -> None:
+    """An admin lease without a watchdog (a scripted run: no heartbeat, no failsafe)."""
+    r = request("POST", f"{base}/api/lease", {"name": "bench", "watchdog": False, "force": True})
+    AUTH["X-Lease"] = r["lease"]
+
+
 def request(method: str, url: str, body: dict | None = None) -> dict:
     data = None if body is None else json.dumps(body).encode()
-    req = urllib.request.Request(url, data=data, method=method)
+    req = urllib.request.Request(url, data=data, method=method, headers=AUTH)
     req.add_header("content-type", "application/json")
     with urllib.request.urlopen(req, timeout=30) as r:
         return json.loads(r.read().decode())
@@ -206,11 +216,12 @@ def main() -> int:
         "UVMS_VIEWER_PORT": str(vport),
         "UVMS_TELEMETRY_HZ": str(args.rate),
         "UVMS_SCENARIO": args.scenario,
+        "UVMS_ADMIN_TOKEN": ADMIN_TOKEN,
     }
     cmd = [sys.executable, "-m", "backend.server", "--log-level", "warning"]
     proc = subprocess.Popen(cmd, cwd=ROOT, env=env, stdout=subprocess.DEVNULL)
     base = f"http://127.0.0.1:{port}"
-    ws_url = f"ws://127.0.0.1:{port}/ws/telemetry?rate={args.rate:g}"
+    ws_url = f"ws://127.0.0.1:{port}/ws/telemetry?rate={args.rate:g}&token={ADMIN_TOKEN}"
     try:
         for _ in range(300):
             with contextlib.suppress(OSError):
@@ -223,6 +234,7 @@ def main() -> int:
             f"server pid {proc.pid}; 3D view {'on' if vport else 'off'}; {args.clients} clients "
             f"at {args.rate:g} Hz; {args.seconds:g} s per mode; {os.cpu_count()} CPUs"
         )
+        take_control(base)
         request("PUT", f"{base}/api/time-scale", {"scale": 1.0})
         request("POST", f"{base}/api/start")
         head = (
