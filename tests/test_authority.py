@@ -155,7 +155,7 @@ def test_failsafe_when_the_heartbeat_stops_mid_descent(action):
         )
         fs = state["failsafe"]
         assert fs["action"] == action and "heartbeat" in fs["reason"]
-        assert timeout <= fs["at"] - fs["renewed_at"] <= timeout + 0.1  # sim time
+        assert timeout - 1e-9 <= fs["at"] - fs["renewed_at"] <= timeout + 0.1  # sim time
         sp = state["setpoints"]
         assert sp["surge"] == 0.0
         if action == "surface":

@@ -139,3 +139,21 @@ def test_the_disturbance_count_is_capped():
         assert r.status_code == 409 and "disturbances: at most" in r.json()["message"]
         assert len(c.delete("/api/disturbances").json()["result"]["removed"]) == MAX_DISTURBANCES
         assert c.post("/api/step", json={"steps": 10}).status_code == 200
+
+
+def test_an_exception_from_a_disturbance_stops_that_plant_with_the_cause():
+    from sim.uvms.disturbances import Step
+
+    class Raising(Step):
+        def wrench_body(self, t, rot):
+            if t > 0.02:
+                raise ValueError("math domain error")
+            return super().wrench_body(t, rot)
+
+    s = Session("pool-depth")
+    s.set_compare(True)
+    dict(s.plants)["pid"].disturbances.add(Raising("X", 1.0, id="bad"))
+    for _ in range(100):
+        s.step()
+    assert list(s.faults) == ["pid"] and "math domain error" in s.faults["pid"]
+    assert s.t == pytest.approx(0.1) and not s.halted
