@@ -31,6 +31,10 @@ from backend.session import CommandError
 ROLES = ("viewer", "pilot", "admin")
 RANK = {r: i for i, r in enumerate(ROLES)}
 ADMIN_ROUTES = frozenset({"engine_restart"})  # route names that need the admin role
+# state-changing routes that do not drive the vehicle: a pilot token, not the lease
+NO_LEASE_ROUTES = frozenset({"start_campaign", "stop_campaign"})
+# reads a page loads without headers (an <img src>): campaign figures, plots of finished runs
+OPEN_READ_ROUTES = frozenset({"get_campaign_figure"})
 LEASE_HEADER = "X-Lease"
 
 

@@ -4,9 +4,9 @@ from __future__ import annotations
 
 import os
 from collections.abc import Mapping
-from typing import Annotated, Literal
+from typing import Annotated, Literal, TypeVar
 
-from pydantic import BaseModel, ConfigDict, Field, ValidationError
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator
 
 Port = Annotated[int, Field(ge=0, le=65535)]
 Token = Annotated[str, Field(min_length=8, max_length=200, pattern=r"^[A-Za-z0-9_.~-]+$")]
@@ -31,7 +31,6 @@ _ENV = {
     "command_rate_hz": "UVMS_COMMAND_RATE_HZ",
     "command_burst": "UVMS_COMMAND_BURST",
 }
-_LISTS = ("allowed_hosts", "allowed_origins")  # comma-separated in the environment
 
 
 class Settings(BaseModel):
@@ -63,6 +62,14 @@ class Settings(BaseModel):
     command_rate_hz: Annotated[float, Field(gt=0, le=1000)] = 20.0
     command_burst: Annotated[float, Field(ge=1, le=10000)] = 40.0
 
+    @field_validator("allowed_hosts", "allowed_origins", mode="before")
+    @classmethod
+    def _comma_separated(cls, v: object) -> object:
+        """The environment gives one string: comma-separated names."""
+        if isinstance(v, str):
+            return tuple(x.strip() for x in v.split(",") if x.strip())
+        return v
+
     def host_names(self) -> tuple[str, ...]:
         """The Host names the server answers to: loopback, `host` (unless a wildcard), and
         `allowed_hosts`."""
@@ -74,16 +81,28 @@ class Settings(BaseModel):
     @classmethod
     def from_env(cls, env: Mapping[str, str] | None = None, **overrides: object) -> Settings:
         """Settings from `env` (default `os.environ`), then explicit overrides (not None)."""
-        env = os.environ if env is None else env
-        data: dict[str, object] = {k: env[v] for k, v in _ENV.items() if env.get(v, "") != ""}
-        for k in _LISTS:
-            if isinstance(data.get(k), str):
-                data[k] = tuple(x.strip() for x in str(data[k]).split(",") if x.strip())
-        data.update({k: v for k, v in overrides.items() if v is not None})
-        try:
-            return cls.model_validate(data)
-        except ValidationError as exc:
-            bad = "; ".join(
-                f"{_ENV.get(str(e['loc'][0]), e['loc'][0])}: {e['msg']}" for e in exc.errors()
-            )
-            raise ValueError(f"bad settings: {bad}") from None
+        return from_env(cls, _ENV, env, overrides)
+
+
+M = TypeVar("M", bound=BaseModel)
+
+
+def from_env(
+    model: type[M],
+    names: Mapping[str, str],
+    env: Mapping[str, str] | None = None,
+    overrides: Mapping[str, object] | None = None,
+) -> M:
+    """`model` from the environment variables `names` (field → variable; unset or empty ones
+    keep their defaults), then `overrides` (not None); a bad value is one line naming the
+    variable."""
+    env = os.environ if env is None else env
+    data: dict[str, object] = {k: env[v] for k, v in names.items() if env.get(v, "") != ""}
+    data.update({k: v for k, v in (overrides or {}).items() if v is not None})
+    try:
+        return model.model_validate(data)
+    except ValidationError as exc:
+        bad = "; ".join(
+            f"{names.get(str(e['loc'][0]), e['loc'][0])}: {e['msg']}" for e in exc.errors()
+        )
+        raise ValueError(f"bad settings: {bad}") from None

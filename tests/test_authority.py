@@ -226,16 +226,19 @@ def test_every_state_changing_route_needs_a_token(client):
     routes aside)."""
     from fastapi.routing import APIRoute
 
+    from backend.auth import OPEN_READ_ROUTES
     from backend.routes import OPEN_ROUTERS, ROUTERS
 
     checked = []
     routes = [r for router in ROUTERS if router not in OPEN_ROUTERS for r in router.routes]
     for route in routes:
-        if not isinstance(route, APIRoute):
+        if not isinstance(route, APIRoute) or route.name in OPEN_READ_ROUTES:
             continue
         path = route.path.replace("{channel}", "depth").replace("{id}", "x")
+        path = path.replace("{name}", "x.png")
         for method in route.methods - {"HEAD"}:
             r = client.request(method, path, json={})
             assert r.status_code == 401, (method, path, r.status_code)
             checked.append((method, path))
     assert ("PUT", "/api/alerts") in checked and ("POST", "/api/engine/restart") in checked
+    assert ("POST", "/api/campaigns") in checked

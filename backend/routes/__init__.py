@@ -2,6 +2,7 @@
 
 from backend.routes import (
     arm,
+    campaigns,
     capabilities,
     control,
     disturbances,
@@ -25,5 +26,6 @@ ROUTERS = (
     engine.router,
     lease.router,
     telemetry.ws_router,
+    campaigns.router,
 )
 OPEN_ROUTERS = (health.router, capabilities.router, lease.router, telemetry.ws_router)

@@ -1,8 +1,9 @@
 """What the routes depend on, as FastAPI dependencies: the app's engine and settings, and
 `authorize`, which `create_app` puts on every router but health, capabilities and the lease's
 own (so a new router is covered without a line of its own): reads need a viewer token,
-state-changing requests a pilot token, the lease (`X-Lease`) and the client's rate budget,
-the routes in `auth.ADMIN_ROUTES` an admin token."""
+state-changing requests a pilot token, the lease (`X-Lease`; not for `auth.NO_LEASE_ROUTES`,
+which do not drive the vehicle) and the client's rate budget, the routes in `auth.ADMIN_ROUTES`
+an admin token."""
 
 from __future__ import annotations
 
@@ -11,7 +12,14 @@ from typing import Annotated
 from fastapi import Depends, Request, WebSocket
 from fastapi.security import HTTPAuthorizationCredentials, HTTPBearer
 
-from backend.auth import ADMIN_ROUTES, LEASE_HEADER, bearer, require
+from backend.auth import (
+    ADMIN_ROUTES,
+    LEASE_HEADER,
+    NO_LEASE_ROUTES,
+    OPEN_READ_ROUTES,
+    bearer,
+    require,
+)
 from backend.engine import Engine
 from backend.settings import Settings
 
@@ -48,14 +56,16 @@ async def authorize(
     """The caller's role, or 401/403/409/429 (`backend.auth`)."""
     tokens = request.app.state.tokens
     token = token_of(request)
-    if request.method in SAFE:
-        return require(tokens, token, "viewer")
     route = request.scope.get("route")
     name = getattr(route, "name", "")
+    if request.method in SAFE:
+        if name in OPEN_READ_ROUTES:
+            return "viewer"
+        return require(tokens, token, "viewer")
     role = require(tokens, token, "admin" if name in ADMIN_ROUTES else "pilot")
     engine: Engine = request.app.state.engine
     lease_id = request.headers.get(LEASE_HEADER)
-    if name not in ADMIN_ROUTES:
+    if name not in ADMIN_ROUTES and name not in NO_LEASE_ROUTES:
         engine.authority.check(lease_id)
     request.app.state.limiter.take(lease_id or token or "")
     return role
