@@ -12,6 +12,7 @@ from backend.routes import (
     scenarios,
     session,
     telemetry,
+    viewer,
 )
 
 ROUTERS = (
@@ -27,5 +28,6 @@ ROUTERS = (
     lease.router,
     telemetry.ws_router,
     campaigns.router,
+    viewer.router,
 )
 OPEN_ROUTERS = (health.router, capabilities.router, lease.router, telemetry.ws_router)

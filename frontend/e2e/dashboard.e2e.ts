@@ -36,6 +36,11 @@ async function series(page: Page, plot: string) {
 async function shot(page: Page, name: string) {
   await page.screenshot({ path: artifact(name) });
 }
+/** A setpoint jump beyond the page's threshold asks first; confirm when it does. */
+async function confirmIfAsked(page: Page) {
+  await page.waitForTimeout(300);
+  if (await page.getByTestId('confirm-dialog').count()) await confirmDialog(page);
+}
 async function confirmDialog(page: Page) {
   await page.getByTestId('confirm-ok').click();
   await page.getByTestId('confirm-dialog').waitFor({ state: 'detached' });
@@ -95,12 +100,102 @@ describe.skipIf(!HAVE_CHROMIUM)('dashboard against a real backend', () => {
     await shot(page, '01-connected.png');
   });
 
+  test('safe input: "3,5" is refused, a big jump asks first, keys act only with keyboard control on', async () => {
+    const input = page.getByTestId('sp-depth');
+    const err = page.locator('[data-error-for="setpoints"]');
+    const server = async () => ((await api(backend, 'GET', '/api/state')) as { setpoints: { depth: number } }).setpoints.depth;
+    const before = await server();
+    await input.fill('3,5');
+    await input.press('Enter');
+    await expect.poll(() => err.textContent(), { timeout: 10_000 }).toMatch(/comma/);
+    expect(await server()).toBe(before); // nothing was sent: not 35, not 3.5
+    await input.press('Escape');
+    await expect.poll(() => err.textContent(), { timeout: 10_000 }).toBe('');
+    // a jump beyond the threshold (2 m) asks; Cancel leaves the server's value in the field
+    await input.fill(String(before + 5));
+    await input.press('Enter');
+    await page.getByTestId('confirm-dialog').waitFor();
+    expect(await page.getByTestId('confirm-dialog').textContent()).toMatch(/Large setpoint change/);
+    await page.getByTestId('confirm-cancel').click();
+    await page.getByTestId('confirm-dialog').waitFor({ state: 'detached' });
+    expect(await server()).toBe(before);
+    expect(Number(await input.inputValue())).toBeCloseTo(before, 6);
+    // keyboard control: off on load, so W does nothing; on, W is one stepper step up
+    const toggle = page.getByTestId('keyboard-toggle');
+    expect(await toggle.textContent()).toBe('keyboard control: off');
+    await page.evaluate(() => (document.activeElement as HTMLElement | null)?.blur());
+    await page.keyboard.press('w');
+    await page.keyboard.press('3');
+    await page.waitForTimeout(500);
+    expect(await server()).toBe(before);
+    await toggle.click();
+    expect(await toggle.getAttribute('aria-pressed')).toBe('true');
+    await page.evaluate(() => (document.activeElement as HTMLElement | null)?.blur());
+    await page.keyboard.press('s');
+    await waitFor('S nudged the depth setpoint', async () => Math.abs((await server()) - (before + 0.1)) < 1e-9, 10_000);
+    await toggle.click();
+    expect(await toggle.textContent()).toBe('keyboard control: off');
+    // ? opens the help with the units and the API docs link
+    await page.evaluate(() => (document.activeElement as HTMLElement | null)?.blur());
+    await page.keyboard.press('?');
+    await page.getByTestId('help-overlay').waitFor({ state: 'visible' });
+    expect(await page.locator('#help-overlay a[href="/api/docs"]').count()).toBe(1);
+    await page.getByTestId('help-close').click();
+    await shot(page, '01b-safe-input.png');
+  });
+
+  test('a gamepad (simulated through navigator.getGamepads) pilots only with control on and the deadman held', async () => {
+    const depthSp = async () => ((await api(backend, 'GET', '/api/state')) as { setpoints: { depth: number } }).setpoints.depth;
+    await page.evaluate(() => {
+      const w = window as unknown as { __pad: { axes: number[]; buttons: { pressed: boolean }[]; connected: boolean; id: string } | null };
+      w.__pad = { id: 'simulated', connected: true, axes: [0, 1, 0, 0], buttons: Array.from({ length: 8 }, () => ({ pressed: false })) };
+      Object.defineProperty(navigator, 'getGamepads', { configurable: true, value: () => (w.__pad ? [w.__pad] : []) });
+    });
+    const setPad = (deadman: boolean, present = true) =>
+      page.evaluate(([d, p]) => {
+        const w = window as unknown as { __pad: { buttons: { pressed: boolean }[] } | null; __padKeep?: unknown };
+        if (!p) {
+          w.__padKeep = w.__pad;
+          w.__pad = null;
+          return;
+        }
+        if (!w.__pad) w.__pad = w.__padKeep as typeof w.__pad;
+        w.__pad!.buttons[0] = { pressed: d as boolean };
+      }, [deadman, present] as const);
+    const state = page.getByTestId('pad-state');
+    await expect.poll(() => state.getAttribute('data-state'), { timeout: 10_000 }).toBe('disabled');
+    const before = await depthSp();
+    await setPad(true); // deadman held, stick pulled back: but keyboard control is off
+    await page.waitForTimeout(700);
+    expect(await depthSp()).toBe(before);
+    await page.getByTestId('keyboard-toggle').click();
+    await expect.poll(() => state.getAttribute('data-state'), { timeout: 10_000 }).toBe('piloting');
+    await waitFor('depth setpoint going deeper', async () => (await depthSp()) > before + 0.15, 10_000);
+    await setPad(false); // deadman released: it stops
+    await expect.poll(() => state.getAttribute('data-state'), { timeout: 10_000 }).toBe('connected');
+    await page.waitForTimeout(400);
+    const held = await depthSp();
+    await page.waitForTimeout(800);
+    expect(await depthSp()).toBe(held);
+    await setPad(true);
+    await waitFor('piloting again', async () => (await depthSp()) > held + 0.05, 10_000);
+    await setPad(true, false); // the pad goes away while held
+    await expect.poll(() => state.getAttribute('data-state'), { timeout: 10_000 }).toBe('none');
+    await page.waitForTimeout(400);
+    const gone = await depthSp();
+    await page.waitForTimeout(800);
+    expect(await depthSp()).toBe(gone);
+    await page.getByTestId('keyboard-toggle').click();
+    await api(backend, 'PUT', '/api/setpoints', { depth: before });
+  });
+
   test('changing the depth setpoint moves the plotted depth toward it', async () => {
     await api(backend, 'PUT', '/api/time-scale', { scale: 4 });
     const start = await latest(page, 'depth_m');
     const target = start < 2 ? 2.5 : 1.0;
     await page.getByTestId('sp-depth').fill(String(target));
     await page.getByTestId('sp-depth').press('Enter');
+    await confirmIfAsked(page);
     await waitFor('setpoint in telemetry', async () => Math.abs((await latest(page, 'depth_setpoint_m')) - target) < 1e-6, 30_000);
     await waitFor(
       'depth near the new setpoint',
@@ -132,6 +227,59 @@ describe.skipIf(!HAVE_CHROMIUM)('dashboard against a real backend', () => {
     await page.getByTestId('mode-heading-ndo-asmc').click();
     await expect.poll(() => page.getByTestId('mode-heading').textContent(), { timeout: 30_000 }).toBe('NDO-ASMC');
     await shot(page, '03-ndo-asmc.png');
+  });
+
+  test('plots: live legend values, drag to zoom, double-click to reset, chooser kept across a reload', async () => {
+    const depth = page.locator('[data-plot="depth"]');
+    await depth.scrollIntoViewIfNeeded();
+    // the legend shows numbers without hovering
+    await expect.poll(async () => (await depth.locator('.u-legend .u-value').allTextContents()).slice(1, 2).join(), { timeout: 10_000 }).toMatch(/^-?\d+\.\d+$/);
+    expect(await page.locator('[data-plot="error"]').count()).toBe(1); // the error has its own panel
+    expect(await depth.locator('.u-legend').textContent()).not.toMatch(/error/);
+    const before = await hook(page, (h) => (h as unknown as { xRange: [number, number] }).xRange);
+    const over = (await depth.locator('.u-over').boundingBox())!;
+    await page.mouse.move(over.x + over.width * 0.4, over.y + over.height / 2);
+    await page.mouse.down();
+    await page.mouse.move(over.x + over.width * 0.6, over.y + over.height / 2, { steps: 5 });
+    await page.mouse.up();
+    const xr = () => hook(page, (h) => (h as unknown as { xRange: [number, number] }).xRange);
+    const zoomed = await waitFor('zoomed (drawn on the next frame)', async () => {
+      const r = await xr();
+      return r[1] - r[0] < 0.35 * (before[1] - before[0]) ? r : null;
+    }, 10_000); // prettier-ignore
+    expect(zoomed[1] - zoomed[0]).toBeGreaterThan(0.1 * (before[1] - before[0]));
+    await page.waitForTimeout(600);
+    const still = await hook(page, (h) => (h as unknown as { xRange: [number, number] }).xRange);
+    expect(still).toEqual(zoomed); // a zoomed view stays put while time runs
+    await depth.locator('.u-over').dblclick();
+    await waitFor('window back', async () => {
+      const r = await hook(page, (h) => (h as unknown as { xRange: [number, number] }).xRange);
+      return Math.abs(r[1] - r[0] - (before[1] - before[0])) < 1e-6 && r[1] > still[1];
+    }, 10_000);
+    // the chooser hides a panel and the browser remembers it
+    await page.evaluate(() => scrollTo(0, 0));
+    await page.getByTestId('plot-chooser').click();
+    await page.getByTestId('plot-choice-sigma').uncheck();
+    expect(await page.locator('[data-plot="sigma"]').isHidden()).toBe(true);
+    // and builds a custom panel over any telemetry channel
+    await page.getByTestId('custom-add').focus();
+    await page.getByTestId('custom-add').selectOption('current_n_mps');
+    await page.locator('[data-plot="custom"]').waitFor();
+    await page.reload();
+    await waitFor('connected after reload', () => hook(page, (h) => h.connected));
+    await page.locator('[data-plot="depth"]').waitFor();
+    expect(await page.locator('[data-plot="sigma"]').isHidden()).toBe(true);
+    await page.getByTestId('plot-chooser').click();
+    expect(await page.getByTestId('plot-choice-sigma').isChecked()).toBe(false);
+    await page.getByTestId('plot-choice-sigma').check();
+    await waitFor('custom panel kept and drawn', async () => {
+      const c = (await hook(page, (h) => h.plots())).find((p) => p.id === 'custom');
+      return c && c.series[0]?.label === 'current_n_mps (m/s)' && c.series[0].points > 5;
+    }, 30_000); // prettier-ignore
+    await page.getByTestId('custom-remove-current_n_mps').click();
+    await page.locator('[data-plot="custom"]').waitFor({ state: 'detached' });
+    await page.getByTestId('plot-chooser').click();
+    expect(await page.locator('[data-plot="sigma"]').isVisible()).toBe(true);
   });
 
   test("injecting the paper's disturbance lists it and moves the observer trace", async () => {
@@ -171,7 +319,9 @@ describe.skipIf(!HAVE_CHROMIUM)('dashboard against a real backend', () => {
       const colors = new Set((await series(page, id)).map((x) => x.color));
       for (const c of ['#3ddc84', '#ff9f1c', '#4da3ff']) expect(colors.has(c), `${id} has ${c}`).toBe(true);
     }
-    expect(await page.locator('#hud-depth-plants').textContent()).toMatch(/PID .*ASMC .*NDO-ASMC/);
+    // every plant's value under each readout, the one furthest from its setpoint named
+    await expect.poll(() => page.locator('#hud-depth-plants').textContent(), { timeout: 10_000 }).toMatch(/^PID .+ ASMC .+ NDO-ASMC .+· worst (PID|ASMC|NDO-ASMC)$/);
+    await expect.poll(() => page.locator('#hud-heading-plants').textContent(), { timeout: 10_000 }).toMatch(/· worst (PID|ASMC|NDO-ASMC)$/);
     // the big readouts say which plant they show, and the operator picks it
     await expect.poll(() => page.getByTestId('hud-plant').textContent(), { timeout: 30_000 }).toBe('PID (plant 1 of 3)');
     await page.getByTestId('hud-plant-ndo-asmc').click();
@@ -205,16 +355,79 @@ describe.skipIf(!HAVE_CHROMIUM)('dashboard against a real backend', () => {
   test('a rejected setpoint shows the server message next to the field', async () => {
     const input = page.getByTestId('sp-depth');
     expect(await input.getAttribute('max')).toBe('300');
-    await input.fill('1000'); // bypasses the input's min/max
+    const kept = ((await api(backend, 'GET', '/api/state')) as { setpoints: { depth: number } }).setpoints.depth;
+    await input.fill('1000');
     await input.press('Enter');
+    await confirmDialog(page); // a jump that large asks first
     const err = page.locator('[data-error-for="setpoints"]');
     await expect.poll(() => err.textContent(), { timeout: 30_000 }).toMatch(/less than or equal to 300/);
     expect(await err.isVisible()).toBe(true);
+    // the field shows what the server keeps, not the rejected value
+    await expect.poll(async () => Number(await input.inputValue()), { timeout: 10_000 }).toBeCloseTo(kept, 6);
     await shot(page, '06-rejected-setpoint.png');
     // a valid command clears it
-    await input.fill('1');
+    await input.fill(String(kept + 0.5));
     await input.press('Enter');
     await expect.poll(() => err.textContent(), { timeout: 30_000 }).toBe('');
+  });
+
+  test('the event log lists that rejection and filters; the gains panel round-trips', async () => {
+    await page.locator('#panel-events').scrollIntoViewIfNeeded();
+    await page.getByTestId('events-outcome').selectOption('rejected');
+    await expect.poll(() => page.getByTestId('event-list').textContent(), { timeout: 10_000 }).toMatch(/setpoints.*1000.*less than or equal to 300/);
+    expect(await page.locator('#event-list li.ev-ok').count()).toBe(0);
+    await page.getByTestId('events-outcome').selectOption('all');
+    await page.getByTestId('events-filter').fill('compare');
+    await expect.poll(async () => (await page.locator('#event-list li').allTextContents()).every((t) => /compare/.test(t)), { timeout: 10_000 }).toBe(true);
+    expect(await page.locator('#event-list li').count()).toBeGreaterThan(0);
+    await page.getByTestId('events-filter').fill('');
+    expect(await page.locator('#clients-rows tr').count()).toBeGreaterThan(0);
+    // gains: view, edit, refuse a value out of range without sending it, revert to the scenario's
+    type Ctl = { channels: Record<string, { gains: Record<string, number | null> }> };
+    const k1 = async () => ((await api(backend, 'GET', '/api/controllers')) as Ctl).channels.depth.gains.k1;
+    const base = await k1();
+    await page.evaluate(() => scrollTo(0, 0));
+    await page.getByTestId('gains-open').click();
+    await page.getByTestId('gains-channel').selectOption('depth');
+    const field = page.getByTestId('gain-k1');
+    await expect.poll(() => field.inputValue(), { timeout: 10_000 }).toBe(String(base));
+    expect(await page.locator('#gains-grid').textContent()).toMatch(/> 0/);
+    await field.fill(String(base + 0.5));
+    await page.getByTestId('gains-apply').click();
+    await expect.poll(k1, { timeout: 10_000 }).toBeCloseTo(base + 0.5, 9);
+    await field.fill('0');
+    await page.getByTestId('gains-apply').click();
+    await expect.poll(() => page.locator('[data-error-for="gains"]').textContent(), { timeout: 10_000 }).toBe('k1 must be > 0');
+    expect(await k1()).toBeCloseTo(base + 0.5, 9);
+    await page.getByTestId('gains-revert').click();
+    await expect.poll(k1, { timeout: 10_000 }).toBeCloseTo(base, 9);
+    await expect.poll(() => field.inputValue(), { timeout: 10_000 }).toBe(String(base));
+    await page.getByTestId('gains-open').click();
+  });
+
+  test('loss-of-control alerts come first; their thresholds are edited in the page', async () => {
+    type Th = { thresholds: Record<string, number> };
+    const orig = ((await api(backend, 'GET', '/api/alerts')) as Th).thresholds;
+    await page.getByTestId('thresholds-open').click();
+    const field = page.getByTestId('threshold-depth_error_m');
+    await expect.poll(() => field.inputValue(), { timeout: 10_000 }).toBe(String(orig.depth_error_m));
+    await field.fill('0,05');
+    await page.getByTestId('thresholds-apply').click();
+    await expect.poll(() => page.locator('[data-error-for="thresholds"]').textContent(), { timeout: 10_000 }).toMatch(/comma/);
+    await field.fill('0.02');
+    await page.getByTestId('thresholds-apply').click();
+    await expect.poll(async () => ((await api(backend, 'GET', '/api/alerts')) as Th).thresholds.depth_error_m, { timeout: 10_000 }).toBe(0.02);
+    // a heave push far beyond the vertical thrusters: the depth error leaves 2 cm for certain, a
+    // loss-of-control alert is raised and listed first
+    await api(backend, 'DELETE', '/api/disturbances');
+    await api(backend, 'POST', '/api/start');
+    await api(backend, 'POST', '/api/disturbances', { kind: 'step', id: 'loc-push', axis: 'Z', magnitude: 400, t_off: 6 });
+    await waitFor('loss-of-control alert', async () => (await hook(page, (h) => h.alerts())).some((a) => a.key.startsWith('loc-')), 60_000);
+    await expect.poll(() => page.locator('#alerts-active li').first().getAttribute('data-category'), { timeout: 10_000 }).toBe('control');
+    await shot(page, '07b-loss-of-control.png');
+    await api(backend, 'PUT', '/api/alerts', { depth_error_m: orig.depth_error_m });
+    await api(backend, 'DELETE', '/api/disturbances');
+    await page.getByTestId('thresholds-open').click();
   });
 
   test('a custom disturbance with a bad expression shows the server message', async () => {
@@ -316,10 +529,15 @@ describe.skipIf(!HAVE_CHROMIUM)('dashboard against a real backend', () => {
     await page.locator('#link-state[data-state="reconnecting"]').waitFor({ timeout: 60_000 });
     await expect.poll(() => page.locator('#link-state').textContent(), { timeout: 30_000 }).toMatch(/reconnecting \(attempt \d+/);
     await waitFor('lost-connection alert', async () => (await hook(page, (h) => h.alerts())).some((a) => a.key === 'link' && a.severity === 'critical'));
+    // the numbers grey out and say how old they are; the run state is no longer a green "running"
+    await page.locator('#hud-box.stale').waitFor({ timeout: 10_000 });
+    await expect.poll(() => page.getByTestId('hud-stale').textContent(), { timeout: 10_000 }).toMatch(/^data \d+(\.\d)? s old · link lost/);
+    expect(await page.getByTestId('run-state').textContent()).toMatch(/^unknown \(was (running|paused)\)$/);
     await shot(page, '09-reconnecting.png');
     backend = await startBackend({}, port);
     await page.locator('#link-state[data-state="connected"]').waitFor({ timeout: 90_000 });
     await waitFor('alert cleared', async () => !(await hook(page, (h) => h.alerts())).some((a) => a.key === 'link'));
+    await waitFor('live again', async () => (await page.locator('#hud-box.stale').count()) === 0, 30_000);
     expect(pageErrors).toEqual([]);
   });
 });

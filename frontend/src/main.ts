@@ -4,39 +4,41 @@
 
 import './style.css';
 import { AlertManager } from './alerts';
-import { ApiClient } from './api';
-import { authHeaders, readToken, type Credentials } from './auth';
 import { commander } from './commands';
+import { pageAuthority } from './control';
 import { TelemetryConnection, telemetryUrl } from './connection';
 import { $, h } from './dom';
+import { gamepadPilot } from './gamepad';
 import { debugHook } from './hook';
 import { Live } from './live';
 import { alertsPanel } from './panels/alerts';
 import { armPanel } from './panels/arm';
-import { authorityPanel, type AuthorityMessage } from './panels/authority';
 import { campaignsView } from './panels/campaigns';
 import type { PanelContext } from './panels/context';
+import { clientsPanel } from './panels/clients';
 import { controllersPanel } from './panels/controllers';
 import { disturbancesPanel } from './panels/disturbances';
+import { eventLogPanel } from './panels/events';
+import { gainsPanel } from './panels/gains';
+import { helpOverlay } from './panels/help';
 import { hud } from './panels/hud';
 import { plotsBar } from './panels/plotsbar';
 import { sessionPanel } from './panels/session';
 import { setpointsPanel } from './panels/setpoints';
 import { statusBar } from './panels/status';
+import { thresholdsPanel } from './panels/thresholds';
 import { viewerPanel } from './panels/viewer';
 import { plotDefs } from './plots';
 import { installShortcuts } from './shortcuts';
+import { staleAge } from './stale';
 import { createPageStore } from './state';
 import { serverSync } from './sync';
 
 function start(): void {
   const encoding = new URLSearchParams(location.search).get('encoding') === 'binary' ? 'binary' : 'json';
   const store = createPageStore();
-  const creds: Credentials = { token: readToken(location, sessionStorage, (u) => history.replaceState(null, '', u)), lease: null };
-  const api = new ApiClient('', undefined, () => authHeaders(creds));
   const alerts = new AlertManager();
-  const authority = authorityPanel(api, creds, alerts, `dashboard-${Math.random().toString(36).slice(2, 6)}`, () => location.reload());
-  Object.defineProperty(window, '__uvmsRequest', { value: (m: string, p: string, b?: unknown) => api.request(m, p, b) }); // browser tests
+  const { api, creds, authority, events: authEvents } = pageAuthority(alerts);
 
   // the plots take their limits from the server (joint efforts, thrust limits)
   const defs = plotDefs(
@@ -52,7 +54,11 @@ function start(): void {
     onHello(hl) {
       live.onHello(hl);
       alerts.resetCounters();
-      if (alerts.clear('link')) alerts.note('info', 'Reconnected to telemetry');
+      if (alerts.clear('link')) {
+        alerts.note('info', 'Reconnected to telemetry');
+        viewer.reconnect(); // a restarted backend: a new 3D session (its URL comes with the state)
+        events.reset();
+      }
       void sync.loadStatic();
     },
     onFrame: (f) => live.onFrame(f),
@@ -62,13 +68,7 @@ function start(): void {
         alerts.raise('link', 'critical', `Connection lost — reconnecting (attempt ${s.attempt}, next in ${(s.retryInMs / 1000).toFixed(1)} s)`);
       status.renderLink(s);
     },
-    onServerError: (m) => alerts.note('warning', `Telemetry server: ${m}`),
-    onAuthority: (m) => authority.update(m as unknown as AuthorityMessage),
-    onStatus(m) {
-      if (m.physics === 'ok') {
-        if (alerts.clear('physics')) alerts.note('info', `Physics process back (restarts: ${m.restarts})`);
-      } else alerts.raise('physics', 'critical', `Physics process ${m.physics}: ${m.reason ?? ''}`);
-    },
+    ...authEvents, onServerError: (m) => alerts.note('warning', `Telemetry server: ${m}`), // + authority, status
   });
   const sync = serverSync(store, api, alerts, encoding === 'binary', (s) => conn.setSessionState(s));
   store.subscribe(['caps', 'arm'], () => live.plots?.invalidate()); // limit lines
@@ -76,14 +76,21 @@ function start(): void {
   // panels
   const ctx: PanelContext = { store, api, alerts, run: commander(alerts, () => void sync.refresh()), marker: (t, text, c) => live.marker(t, text, c) };
   const setpoints = setpointsPanel(ctx);
+  const gains = gainsPanel(ctx);
+  const events = eventLogPanel(api);
+  const clients = clientsPanel(api);
   const session = sessionPanel(ctx, () => {
     setpoints.forget();
+    gains.restarted();
     void sync.loadSetpoints();
   });
   const controllers = controllersPanel(ctx);
   const alertsBox = alertsPanel(alerts);
-  const status = statusBar(store, alertsBox.count);
+  alertsBox.el.append(thresholdsPanel(api, ctx.run).el);
+  const help = helpOverlay(store);
+  const status = statusBar(store, alertsBox.count, help.toggle);
   const bar = plotsBar(live);
+  const viewer = viewerPanel(store);
   const app = $('#app');
   app.textContent = '';
   app.append(
@@ -91,15 +98,17 @@ function start(): void {
     h(
       'div',
       { class: 'layout' },
-      h('aside', { class: 'controls' }, authority.el, session.el, setpoints.el, controllers.el, disturbancesPanel(ctx).el, armPanel(ctx).el),
+      h('aside', { class: 'controls' }, authority.el, session.el, setpoints.el, controllers.el, gains.el, disturbancesPanel(ctx).el, armPanel(ctx).el),
       h(
         'main',
         { class: 'main' },
-        h('div', { class: 'top-row' }, h('div', { class: 'hud-wrap' }, hud(store), alertsBox.el), viewerPanel(store)),
+        h('div', { class: 'top-row' }, h('div', { class: 'hud-wrap' }, hud(store), alertsBox.el), viewer.el),
         bar.el,
         plotGrid,
+        h('div', { class: 'bottom-row' }, events.el, clients.el),
       ),
     ),
+    help.el,
   );
   campaignsView(ctx).mount(status.el); // an overlay: the layout above is untouched
   installShortcuts(document, {
@@ -107,7 +116,8 @@ function start(): void {
     nudge: setpoints.nudge,
     setModes: (m) => void controllers.setModes(m),
     toggleCompare: controllers.toggleCompare,
-  }, () => store.state.caps?.controller_modes ?? []); // prettier-ignore
+  }, () => store.state.caps?.controller_modes ?? [], () => store.state.manualControl, () => help.toggle()); // prettier-ignore
+  gamepadPilot(store, api, ctx.run, setpoints.slot);
   Object.defineProperty(window, '__uvms', { value: debugHook(store, live, conn, alerts), writable: false, configurable: false });
 
   // one render per animation frame; link statistics and the frozen-plot label a few times a second
@@ -120,15 +130,19 @@ function start(): void {
       lastSlow = now;
       conn.measureRate();
       status.renderLink(conn.stats);
+      const age = staleAge(conn.stats, performance.now());
+      const staleMs = age === null ? null : Math.round(age / 100) * 100;
+      if (staleMs !== store.state.staleMs) store.set({ staleMs });
       bar.tick();
     }
     requestAnimationFrame(frame);
   };
   conn.start();
-  void authority.start();
   requestAnimationFrame(frame);
-  setInterval(() => void sync.refresh(), 2000);
-  void sync.refresh();
+  const poll = () => [sync.refresh(), events.poll(), clients.poll()];
+  setInterval(poll, 2000);
+  poll();
+  void gains.load();
 }
 
 start();

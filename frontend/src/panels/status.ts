@@ -29,7 +29,7 @@ export function linkView(s: LinkStats, now: number): { label: string; cls: strin
   return { label, cls, state: s.state === 'open' && !stale ? 'connected' : s.state, stats };
 }
 
-export function statusBar(store: PageStore, alertCount: HTMLElement): StatusBar {
+export function statusBar(store: PageStore, alertCount: HTMLElement, help?: () => void): StatusBar {
   const link = h('span', { class: 'pill', id: 'link-state', 'data-testid': 'link-state' }, 'connecting');
   const linkStats = h('span', { class: 'link-stats', id: 'link-stats' });
   const simTime = h('span', { class: 'stat-value', id: 'sim-time', 'data-testid': 'sim-time' }, '—');
@@ -38,6 +38,21 @@ export function statusBar(store: PageStore, alertCount: HTMLElement): StatusBar 
   const rtf = h('span', { class: 'stat-value', id: 'rtf' }, '—');
   const scenario = h('span', { class: 'stat-value', id: 'scenario-name' }, '—');
   const modes = h('div', { class: 'stat', id: 'status-modes' });
+  const keys = h('button', { class: 'pill keys-toggle', id: 'keyboard-toggle', 'data-testid': 'keyboard-toggle', 'aria-pressed': 'false', title: 'keyboard shortcuts and gamepad act only while this is on' }, 'keyboard control: off');
+  keys.addEventListener('click', () => store.set({ manualControl: !store.state.manualControl }));
+  store.subscribe(['manualControl'], (s) => {
+    setText(keys, `keyboard control: ${s.manualControl ? 'ON' : 'off'}`);
+    keys.classList.toggle('on', s.manualControl);
+    keys.setAttribute('aria-pressed', String(s.manualControl));
+  });
+  const pad = h('span', { class: 'pill pad-state', id: 'pad-state', 'data-testid': 'pad-state', hidden: true }, '');
+  store.subscribe(['pad'], (s) => {
+    pad.hidden = s.pad.state === 'none';
+    setText(pad, s.pad.state === 'piloting' ? 'gamepad: PILOTING' : `gamepad: ${s.pad.state === 'disabled' ? 'off' : 'ready'}`);
+    pad.title = s.pad.detail;
+    pad.dataset.state = s.pad.state;
+    pad.classList.toggle('on', s.pad.state === 'piloting');
+  });
   const compareBadge = h('span', { class: 'pill', id: 'compare-state', 'data-testid': 'compare-state' }, 'single');
   const el = h(
     'header',
@@ -48,14 +63,20 @@ export function statusBar(store: PageStore, alertCount: HTMLElement): StatusBar 
     h('div', { class: 'stat' }, h('label', {}, 'scale'), timeScale, h('label', {}, 'RTF'), rtf),
     modes,
     h('div', { class: 'stat' }, h('label', {}, 'scenario'), scenario),
+    h('div', { class: 'stat' }, keys, pad),
     h('div', { class: 'stat' }, alertCount),
+    help ? h('button', { class: 'btn small', id: 'help-button', 'data-testid': 'help-button', title: 'help (?)', onclick: () => help() }, '?') : null,
   );
 
-  store.subscribe(['simTime', 'running'], (s) => {
+  store.subscribe(['simTime', 'running', 'staleMs'], (s) => {
     if (!Number.isFinite(s.simTime)) return; // no frame yet
     setText(simTime, `${s.simTime.toFixed(2)} s`);
-    setText(runState, s.running ? 'running' : 'paused');
-    runState.className = `pill ${s.running ? 'link-ok' : 'link-stale'}`;
+    // without a live link the run state is not known: never a green "running" from old data
+    const stale = s.staleMs !== null;
+    setText(runState, stale ? `unknown (was ${s.running ? 'running' : 'paused'})` : s.running ? 'running' : 'paused');
+    runState.className = `pill ${stale ? 'link-wait stale' : s.running ? 'link-ok' : 'link-stale'}`;
+    runState.dataset.stale = String(stale);
+    simTime.classList.toggle('stale', stale);
   });
   store.subscribe(['timeScale', 'simTime'], (s) => setText(timeScale, s.timeScale === null ? 'max' : s.timeScale === undefined ? '—' : `${s.timeScale}×`));
   store.subscribe(['rtf', 'simTime'], (s) => setText(rtf, s.rtf === undefined ? '—' : s.rtf.toFixed(2)));
