@@ -131,7 +131,11 @@ class Session:
             if self.failsafe["state"] == "armed":
                 self.failsafe = {**self.failsafe, "state": "off"}
             return
-        self._watch_deadline = self.t + timeout_s
+        # heartbeats come by the wall clock: faster than real time the timeout stretches in sim
+        # time (as fast as possible: only the web process's wall-clock expiry engages it)
+        scale = self.time_scale
+        factor = math.inf if scale is None else max(1.0, scale)
+        self._watch_deadline = self.t + timeout_s * factor
         self.failsafe = {"state": "armed", "action": action, "epoch": epoch,
                          "renewed_at": self.t, "at": None, "reason": None}  # fmt: skip
 
