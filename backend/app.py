@@ -10,14 +10,18 @@ from contextlib import asynccontextmanager, suppress
 from pathlib import Path
 from typing import Any
 
-from fastapi import FastAPI, HTTPException, Request
+from fastapi import Depends, FastAPI, HTTPException, Request
 from fastapi.responses import HTMLResponse
 from fastapi.routing import APIRoute
 from fastapi.staticfiles import StaticFiles
 
 from backend import errors
+from backend.auth import RateLimiter, Tokens
 from backend.engine import Engine
-from backend.routes import ROUTERS
+from backend.errors import responses
+from backend.guard import Guard
+from backend.routes import OPEN_ROUTERS, ROUTERS
+from backend.routes.deps import authorize
 from backend.settings import Settings
 from sim.uvms.disturbance_specs import KINDS
 
@@ -40,9 +44,13 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         _start_recording(app, settings, engine)
         engine.start()
         app.state.viewer = _start_viewer(settings, engine)
+        supervisor = asyncio.create_task(engine.supervise(settings.auto_restart))
         try:
             yield
         finally:
+            supervisor.cancel()
+            with suppress(asyncio.CancelledError, Exception):
+                await supervisor
             if app.state.viewer is not None:
                 with suppress(Exception):
                     app.state.viewer.stop()
@@ -60,13 +68,29 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         lifespan=lifespan,
     )
     app.state.settings = settings
-    app.state.engine = Engine(settings.scenario, settings.telemetry_hz, settings.start_paused)
+    app.state.engine = Engine(
+        settings.scenario, settings.telemetry_hz, settings.start_paused,
+        stall_s=settings.stall_s, command_timeout_s=settings.command_timeout_s,
+        lease_timeout_s=settings.lease_timeout_s, failsafe_action=settings.failsafe_action,
+    )  # fmt: skip
+    app.state.tokens = Tokens(
+        {"viewer": settings.viewer_token, "pilot": settings.pilot_token,
+         "admin": settings.admin_token}
+    )  # fmt: skip
+    app.state.limiter = RateLimiter(settings.command_rate_hz, settings.command_burst)
     app.state.viewer = None
     app.state.recording = None  # backend.recording.service.RecordingService, from startup
     app.state.foxglove = None
     errors.install(app, set(KINDS))
+    app.add_middleware(Guard, hosts=settings.host_names(), origins=settings.allowed_origins)
     for router in ROUTERS:
-        app.include_router(router)
+        open_ = router in OPEN_ROUTERS  # probes, capabilities, the lease's own checks
+        if open_:
+            app.include_router(router)
+        else:
+            app.include_router(
+                router, dependencies=[Depends(authorize)], responses=responses(401, 403, 409, 429)
+            )
     _api_fallback(app)
     if DIST.is_dir() and (DIST / "index.html").is_file():
         app.mount("/", StaticFiles(directory=DIST, html=True), name="dashboard")
@@ -138,7 +162,10 @@ def _start_viewer(settings: Settings, engine: Engine) -> Any:
     if settings.viewer_port == 0:
         return None
     try:
+        from backend import viewer_guard
         from backend.viewer import Viewer
+
+        viewer_guard.install(settings.host_names(), settings.allowed_origins)
 
         viewer = Viewer(settings.viewer_host, settings.viewer_port, engine.latest_view)
         viewer.start()

@@ -19,6 +19,7 @@ Times are sim seconds unless named `wall`; units as in the channel names.
 from __future__ import annotations
 
 import json
+import os
 import shutil
 import time
 import urllib.error
@@ -31,6 +32,7 @@ from typing import Any, Literal
 
 import numpy as np
 
+from backend.lease_client import LEASE_HEADER, ApiError, Pilot
 from backend.telemetry import decode_binary
 
 Channel = Literal["depth", "heading"]
@@ -90,9 +92,52 @@ class Telemetry:
 class Console:
     """One console server. Every method is one REST call unless its docstring says more."""
 
-    def __init__(self, url: str = "http://127.0.0.1:8000", timeout: float = 30.0) -> None:
+    def __init__(
+        self,
+        url: str = "http://127.0.0.1:8000",
+        timeout: float = 30.0,
+        token: str | None = None,
+        name: str = "script",
+    ) -> None:
+        """`token`: the role's token (`uvms serve` prints them; default `UVMS_TOKEN` from the
+        environment). Commands need the pilot's lease: `take_control()` (or `with Console(...)
+        as c:`) takes it and renews it in the background, as the dashboard does."""
         self.url = url.rstrip("/")
         self.timeout = timeout
+        self.token = token if token is not None else os.environ.get("UVMS_TOKEN")
+        self.name = name
+        self._pilot: Pilot | None = None
+
+    # command authority ---------------------------------------------------------------------
+    def take_control(self, force: bool = False) -> dict[str, Any]:
+        """Take the lease (`force`: take it over from another pilot, explicitly) and renew it
+        at 1 Hz from a background thread (`backend.lease_client.Pilot`)."""
+        if not self.token:
+            raise ConsoleError("POST", "/api/lease", 401, "unauthorized", "no token given")
+        self.release_control()
+        pilot = Pilot(self.url, self.token, self.name, force, self.timeout)
+        try:
+            taken = pilot.take()
+        except ApiError as exc:
+            raise ConsoleError(
+                "POST", "/api/lease", exc.status, exc.body.get("error", "error"),
+                str(exc.body.get("message")),
+            ) from None  # fmt: skip
+        self._pilot = pilot
+        return taken
+
+    def release_control(self) -> None:
+        """Give the lease back (no failsafe)."""
+        if self._pilot is not None:
+            self._pilot.release()
+            self._pilot = None
+
+    def __enter__(self) -> Console:
+        self.take_control()
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.release_control()
 
     # transport ---------------------------------------------------------------------------
     def request(
@@ -115,7 +160,7 @@ class Console:
         """The response body (or, with `sink`, streamed into that file object; b"")."""
         q = {k: v for k, v in (query or {}).items() if v is not None}
         url = self.url + path + (("?" + urllib.parse.urlencode(q)) if q else "")
-        req = urllib.request.Request(url, data=data, method=method, headers=headers or {})
+        req = urllib.request.Request(url, data=data, method=method, headers=self._auth(headers))
         try:
             with urllib.request.urlopen(req, timeout=self.timeout) as resp:
                 if sink is None:
@@ -134,6 +179,15 @@ class Console:
         except (urllib.error.URLError, OSError) as exc:
             reason = getattr(exc, "reason", exc)
             raise ConsoleError(method, path, 0, "unreachable", f"{self.url}: {reason}") from None
+
+    def _auth(self, headers: dict[str, str] | None = None) -> dict[str, str]:
+        """`headers` plus the token and, while this console holds it, the lease."""
+        out = dict(headers or {})
+        if self.token:
+            out["Authorization"] = f"Bearer {self.token}"
+        if self._pilot is not None and self._pilot.lease:
+            out[LEASE_HEADER] = self._pilot.lease
+        return out
 
     # session -----------------------------------------------------------------------------
     def state(self) -> dict[str, Any]:
@@ -246,7 +300,10 @@ class Console:
         end = time.monotonic() + (seconds if seconds is not None else timeout)
         frames: list[dict[str, Any]] = []
         plants: list[str] = []
-        with connect(ws_url, open_timeout=self.timeout, max_size=None) as ws:
+        auth = {"Authorization": f"Bearer {self.token}"} if self.token else {}
+        with connect(
+            ws_url, open_timeout=self.timeout, max_size=None, additional_headers=auth
+        ) as ws:
             hello = json.loads(ws.recv(timeout=self.timeout))
             if hello.get("type") != "hello":
                 raise ConsoleError("GET", "/ws/telemetry", 0, "error", hello.get("message", ""))
@@ -315,7 +372,8 @@ class Console:
         q = {k: v for k, v in q.items() if v is not None}
         url = f"{self.url}/api/sessions/{urllib.parse.quote(session)}/replay?"
         try:
-            resp = urllib.request.urlopen(url + urllib.parse.urlencode(q), timeout=self.timeout)
+            req = urllib.request.Request(url + urllib.parse.urlencode(q), headers=self._auth())
+            resp = urllib.request.urlopen(req, timeout=self.timeout)
         except urllib.error.HTTPError:
             self.request("GET", f"/api/sessions/{urllib.parse.quote(session)}/replay", query=q)
             raise  # pragma: no cover - the request above raised the server's message

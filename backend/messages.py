@@ -47,6 +47,7 @@ class Command:
     id: int
     name: str
     args: BaseModel | None = None
+    deadline: float = float("inf")  # time.time() after which it must not be applied
 
 
 @dataclass(frozen=True, slots=True)
@@ -68,6 +69,18 @@ class Stall:
     """Hold the physics loop for `seconds` (tests: a blocked tick is caught up and counted)."""
 
     seconds: float
+
+
+@dataclass(frozen=True, slots=True)
+class Watchdog:
+    """The pilot's lease `epoch` is alive: (re)arm the failsafe for `timeout_s` of sim time
+    from now with `action` (`Session.FAILSAFE_ACTIONS`); `timeout_s` None disarms it, and
+    `engage` acts at once (the lease was dropped by the web process's wall clock)."""
+
+    epoch: int
+    timeout_s: float | None
+    action: str = "hold"
+    engage: bool = False
 
 
 @dataclass(frozen=True, slots=True)
@@ -133,6 +146,8 @@ class Report:
     tick_durations: list[float] = field(default_factory=list)
     frame_intervals: list[float] = field(default_factory=list)
     ipc_dropped: int = 0
+    operator: dict[str, Any] = field(default_factory=dict)  # what a restart restores
+    failsafe: dict[str, Any] = field(default_factory=dict)  # `Session.failsafe`
 
 
 @dataclass(frozen=True, slots=True)

@@ -108,6 +108,14 @@ class State(BaseModel):
     telemetry_hz: float
     physics_hz: float
     control_hz: float
+    faults: dict[str, str] = Field(
+        default_factory=dict, description="plant label → why it stopped (reset restores it)"
+    )
+    failsafe: dict[str, Any] = Field(
+        default_factory=dict,
+        description="the pilot watchdog: state (off, armed, engaged), action, renewed_at and "
+        "at (sim time it was last renewed, it acted), reason",
+    )
     viewer_url: str | None = Field(None, description="the 3D view, or null when it is off")
     alerts: dict[str, list[str]] = Field(
         description="per plant label, the loss-of-control alerts raised now (GET /api/alerts)"
@@ -209,6 +217,10 @@ class Health(BaseModel):
     cpu_web_pct: float = Field(description="web process, % of one core, last ~1 s")
     clients: int
     dropped_frames: int = Field(description="frames dropped for slow clients")
+    loop_errors: int = Field(0, description="physics loop iterations that raised (logged)")
+    faults: dict[str, str] = Field(
+        default_factory=dict, description="plant label → why it stopped (reset restores it)"
+    )
 
 
 class Client(BaseModel):
@@ -225,9 +237,10 @@ class Clients(BaseModel):
 
 
 class Healthz(BaseModel):
-    status: Literal["ok", "down"]
+    status: Literal["ok"]
     sim_time: float
     running: bool
+    restarts: int = Field(0, description="physics process restarts by the supervisor")
 
 
 class Alerts(BaseModel):

@@ -43,6 +43,12 @@ def serve(settings: Settings, log_level: str = "info") -> int:
 
     where = settings.recordings_dir or recordings_dir()
     print(f"  recording  {'on' if settings.record else 'off'}, into {where}", flush=True)
+    tokens = app.state.tokens
+    print(f"  pilot URL  {u['dashboard']}?token={tokens.by_role['pilot']}")
+    for role in ("viewer", "pilot", "admin"):
+        shown = "generated, shown once" if role in tokens.generated else "from UVMS_*_TOKEN"
+        print(f"  {role:<6} token  {tokens.by_role[role]}  ({shown})")
+    sys.stdout.flush()
     config = uvicorn.Config(app, host=settings.host, port=settings.port, log_level=log_level)
     uvicorn.Server(config).run()
     return 0

@@ -9,6 +9,7 @@ and the engine routes every command through its pipe). The event log is the web 
 
 from __future__ import annotations
 
+import logging
 import math
 from array import array
 from collections.abc import Callable
@@ -22,6 +23,10 @@ from sim.control.channel import MODES
 from sim.scenario import SCENARIO_DIR, load_scenario
 from sim.uvms.config import ChannelSection, UVMSScenario
 from sim.uvms.simulation import CHANNELS, DEG, RECORD_COLUMNS, UVMSSimulation
+
+log = logging.getLogger("uvms.session")
+FAILSAFE_ACTIONS = ("warn", "hold", "surface")
+MAX_DISTURBANCES = 64  # per plant: scenario ones included (each costs a share of the 1 kHz step)
 
 
 class CommandError(Exception):
@@ -62,6 +67,12 @@ class Session:
         self.recorded: list[Any] = []
         self._rows_key: tuple = ()
         self._rows: list[tuple[str, dict[str, str], list[float]]] = []
+        # the pilot's watchdog (`arm_watchdog`): state off | armed | engaged
+        self.failsafe: dict[str, Any] = {
+            "state": "off", "action": None, "epoch": 0, "renewed_at": None, "at": None,
+            "reason": None,
+        }  # fmt: skip
+        self._watch_deadline = math.inf  # sim time at which the failsafe acts
         self._load(scenario_name, "start")
 
     # construction ------------------------------------------------------------------------
@@ -85,6 +96,7 @@ class Session:
             dm, hm = self._single_modes
             self.plants = [(dm if dm == hm else f"{dm}/{hm}", UVMSSimulation(sc, dm, hm))]
         self._operator_disturbances: dict[str, Any] = {}
+        self.faults: dict[str, str] = {}  # plant label → the cause that stopped it
         for apply, arg in replay:
             apply(self, arg)
         self.version += 1
@@ -114,18 +126,85 @@ class Session:
         return self.plants[0][1]
 
     @property
-    def t(self) -> float:
-        return self.sim.t
-
-    @property
     def k(self) -> int:
-        return self.sim.k
+        for label, sim in self.plants:
+            if label not in self.faults:
+                return sim.k
+        return self.plants[0][1].k
 
     def step(self) -> None:
-        for _, sim in self.plants:
-            sim.step()
-        if self.record_rows and self.sim.k % self._record_every == 0:
+        """One physics step of every plant that has not faulted. A plant whose step raises
+        (a disturbance, the allocator, the observer...) or whose state stops being finite is
+        stopped where it is, with the cause in `faults`; the others go on; `reset` (or
+        loading a scenario, or compare on/off) builds it again."""
+        faults = self.faults
+        for label, sim in self.plants:
+            if label in faults:
+                continue
+            try:
+                sim.step()
+            except Exception as exc:
+                self._fault(label, f"{type(exc).__name__}: {exc}"[:300])
+                continue
+            if not (math.isfinite(sim.plant.q.sum()) and math.isfinite(sim.plant.v.sum())):
+                self._fault(label, "non-finite state (NaN or infinity: diverged)")
+        if self.record_rows and self.k % self._record_every == 0:
             self.recorded.append(self.packed_rows())  # the control rate: ~0.1 ms a plant
+        if self.t >= self._watch_deadline:
+            self.engage_failsafe("the pilot's heartbeat stopped")
+
+    # the pilot's watchdog ---------------------------------------------------------------
+    def arm_watchdog(self, epoch: int, timeout_s: float | None, action: str) -> None:
+        """(Re)arm: the failsafe acts `timeout_s` of sim time from now unless renewed;
+        `timeout_s` None disarms it (the pilot released control)."""
+        if timeout_s is None:
+            self._watch_deadline = math.inf
+            if self.failsafe["state"] == "armed":
+                self.failsafe = {**self.failsafe, "state": "off"}
+            return
+        # heartbeats come by the wall clock: faster than real time the timeout stretches in sim
+        # time (as fast as possible: only the web process's wall-clock expiry engages it)
+        scale = self.time_scale
+        factor = math.inf if scale is None else max(1.0, scale)
+        self._watch_deadline = self.t + timeout_s * factor
+        self.failsafe = {"state": "armed", "action": action, "epoch": epoch,
+                         "renewed_at": self.t, "at": None, "reason": None}  # fmt: skip
+
+    def engage_failsafe(self, reason: str) -> None:
+        """Act as configured, once: `warn` changes nothing, `hold` holds the current depth
+        and heading (surge 0), `surface` sets depth 0 (surge 0). No command is replayed."""
+        self._watch_deadline = math.inf
+        if self.failsafe["state"] != "armed":
+            return
+        action = self.failsafe["action"]
+        sim = next((sim for label, sim in self.plants if label not in self.faults), self.sim)
+        if action == "hold":
+            depth = min(max(float(sim.plant.q[2]), 0.0), 300.0)
+            heading = math.degrees(float(sim.plant.rpy[2]))
+            self.set_setpoints(depth, heading, 0.0)
+        elif action == "surface":
+            self.set_setpoints(0.0, None, 0.0)
+        self.failsafe = {**self.failsafe, "state": "engaged", "at": self.t, "reason": reason}
+        self.version += 1
+        log.warning("failsafe %s at t = %.3f s: %s", action, self.t, reason)
+
+    @property
+    def halted(self) -> bool:
+        """Every plant has faulted: time stands still until a reset."""
+        return len(self.faults) >= len(self.plants)
+
+    def _fault(self, label: str, cause: str) -> None:
+        log.error("plant %s stopped at t = %.3f s: %s", label, self.t, cause)
+        self.faults[label] = cause
+        self.version += 1
+
+    @property
+    def t(self) -> float:
+        """Sim time: of the first plant still running (a faulted plant's clock stops)."""
+        for label, sim in self.plants:
+            if label not in self.faults:
+                return sim.t
+        return self.plants[0][1].t
 
     # operator state, for restarts ---------------------------------------------------------
     def _operator_state(self) -> list[tuple[Callable[[Session, Any], None], Any]]:
@@ -141,6 +220,36 @@ class Session:
             (Session._replay_removed, removed),
             (Session._replay_disturbances, self._carried_disturbances()),
         ]
+
+    def operator(self) -> dict[str, Any]:
+        """What a restarted physics process restores (`restore`): scenario, compare, the
+        controller modes, setpoints, arm target, time scale, running. Disturbances and the
+        plant's state are not restored (the plant starts again at t = 0)."""
+        dm, hm = self._single_modes if self.compare else (
+            self.sim.modes()["depth"], self.sim.modes()["heading"]
+        )  # fmt: skip
+        return {
+            "scenario": self.scenario_name, "compare": self.compare,
+            "modes": {"depth": dm, "heading": hm}, "setpoints": self.setpoints(),
+            "arm_deg": (self.sim.arm.target / DEG).tolist(), "time_scale": self.time_scale,
+            "running": self.running,
+        }  # fmt: skip
+
+    def restore(self, op: dict[str, Any]) -> None:
+        """Apply an `operator()` snapshot to this (new) session."""
+        if op["scenario"] != self.scenario_name:
+            self._load(op["scenario"])
+        if op["compare"]:
+            self.set_compare(True)
+            self._single_modes = op["modes"]["depth"], op["modes"]["heading"]
+        else:
+            for ch in CHANNELS:
+                self.set_mode(ch, op["modes"][ch])
+        sp = op["setpoints"]
+        self.set_setpoints(sp["depth"], sp["heading_deg"], sp["surge"])
+        self.set_arm(op["arm_deg"])
+        self.set_time_scale(op["time_scale"])
+        self._set_running(op["running"])
 
     def _carried_disturbances(self) -> list[Any]:
         """The operator's disturbances as they stand now, for a restart at t = 0: an ended one
@@ -241,7 +350,9 @@ class Session:
         modes = self.sim.modes()
         self._single_modes = modes["depth"], modes["heading"]
         dm, hm = self._single_modes
-        self.plants = [(dm if dm == hm else f"{dm}/{hm}", self.sim)]
+        label = dm if dm == hm else f"{dm}/{hm}"
+        self.faults = {label: c for c in list(self.faults.values())[:1]}  # noqa: B035 (one plant)
+        self.plants = [(label, self.sim)]
         self.version += 1
         return {"channel": channel, "mode": mode}
 
@@ -271,6 +382,11 @@ class Session:
         s = self.sim
         if spec.id is not None and spec.id in s.disturbances:
             raise CommandError(409, "conflict", f"id: a disturbance {spec.id!r} already exists")
+        if len(s.disturbances) >= MAX_DISTURBANCES:
+            raise CommandError(
+                409, "conflict",
+                f"disturbances: at most {MAX_DISTURBANCES} at a time (remove or clear some)",
+            )  # fmt: skip
         id_ = s.add_disturbance(spec)
         spec = spec.model_copy(update={"id": id_})
         for _, other in self.plants[1:]:
@@ -330,6 +446,8 @@ class Session:
         if self.running:
             raise CommandError(409, "conflict", "steps: pause the session before stepping")
         for _ in range(steps):
+            if self.halted:
+                break
             self.step()
         return {"steps": steps, "sim_time": self.t}
 
@@ -406,6 +524,8 @@ class Session:
                 for d in self.disturbances()
             ],
             "arm": {"target_deg": (self.sim.arm.target / DEG).tolist()},
+            "faults": dict(self.faults),
+            "failsafe": dict(self.failsafe),
             "alerts": {label: sim.monitor.active for label, sim in self.plants},
             "telemetry_hz": self.telemetry_hz,
             "physics_hz": sc.simulation.rate_hz,

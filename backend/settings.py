@@ -4,11 +4,12 @@ from __future__ import annotations
 
 import os
 from collections.abc import Mapping
-from typing import Annotated, TypeVar
+from typing import Annotated, Literal, TypeVar
 
-from pydantic import BaseModel, ConfigDict, Field, ValidationError
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator
 
 Port = Annotated[int, Field(ge=0, le=65535)]
+Token = Annotated[str, Field(min_length=8, max_length=200, pattern=r"^[A-Za-z0-9_.~-]+$")]
 
 _ENV = {
     "host": "UVMS_HOST",
@@ -20,6 +21,18 @@ _ENV = {
     "record": "UVMS_RECORD",
     "recordings_dir": "UVMS_RECORDINGS_DIR",
     "foxglove_port": "UVMS_FOXGLOVE_PORT",
+    "stall_s": "UVMS_STALL_S",
+    "auto_restart": "UVMS_AUTO_RESTART",
+    "command_timeout_s": "UVMS_COMMAND_TIMEOUT_S",
+    "allowed_hosts": "UVMS_ALLOWED_HOSTS",
+    "allowed_origins": "UVMS_ALLOWED_ORIGINS",
+    "viewer_token": "UVMS_VIEWER_TOKEN",
+    "pilot_token": "UVMS_PILOT_TOKEN",
+    "admin_token": "UVMS_ADMIN_TOKEN",
+    "lease_timeout_s": "UVMS_LEASE_TIMEOUT_S",
+    "failsafe_action": "UVMS_FAILSAFE_ACTION",
+    "command_rate_hz": "UVMS_COMMAND_RATE_HZ",
+    "command_burst": "UVMS_COMMAND_BURST",
 }
 
 
@@ -41,6 +54,38 @@ class Settings(BaseModel):
     record: bool = True
     recordings_dir: str | None = None
     foxglove_port: Port = 0
+    # supervision (docs/api.md "Supervision"): a physics process silent for `stall_s` is
+    # stalled; a dead one is restarted from the last operator state when `auto_restart`
+    stall_s: Annotated[float, Field(gt=0, le=60)] = 2.0
+    auto_restart: bool = True
+    command_timeout_s: Annotated[float, Field(gt=0, le=60)] = 2.0
+    # `backend.guard`: Host names served (besides loopback and `host`), extra page origins
+    allowed_hosts: tuple[str, ...] = ()
+    allowed_origins: tuple[str, ...] = ()
+    # `backend.auth`: a token per role (None: generated at start, printed once by `uvms serve`)
+    viewer_token: Token | None = None
+    pilot_token: Token | None = None
+    admin_token: Token | None = None
+    lease_timeout_s: Annotated[float, Field(gt=0, le=60)] = 3.0
+    failsafe_action: Literal["warn", "hold", "surface"] = "hold"
+    command_rate_hz: Annotated[float, Field(gt=0, le=1000)] = 20.0
+    command_burst: Annotated[float, Field(ge=1, le=10000)] = 40.0
+
+    @field_validator("allowed_hosts", "allowed_origins", mode="before")
+    @classmethod
+    def _comma_separated(cls, v: object) -> object:
+        """The environment gives one string: comma-separated names."""
+        if isinstance(v, str):
+            return tuple(x.strip() for x in v.split(",") if x.strip())
+        return v
+
+    def host_names(self) -> tuple[str, ...]:
+        """The Host names the server answers to: loopback, `host` (unless a wildcard), and
+        `allowed_hosts`."""
+        from backend.guard import LOOPBACK
+
+        own = () if self.host in ("0.0.0.0", "::", "") else (self.host,)
+        return tuple(dict.fromkeys((*LOOPBACK, *own, *self.allowed_hosts)))
 
     @classmethod
     def from_env(cls, env: Mapping[str, str] | None = None, **overrides: object) -> Settings:

@@ -81,6 +81,7 @@ def table(results: dict[str, dict[str, float]]) -> str:
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
     p.add_argument("--url", default="http://127.0.0.1:8000")
+    p.add_argument("--token", default=None, help="pilot token (default: $UVMS_TOKEN)")
     p.add_argument("--scenario", default="pool-depth")
     p.add_argument("--onset", type=float, default=5.0, help="disturbance on at this sim time")
     p.add_argument("--duration", type=float, default=20.0, help="disturbance length, s")
@@ -88,9 +89,10 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--scale", type=float, default=None, help="time scale (default: fastest)")
     p.add_argument("--rate", type=float, default=None, help="telemetry rate, Hz")
     args = p.parse_args(argv)
-    c = Console(args.url)
+    c = Console(args.url, token=args.token, name="paper_disturbance")
     try:
-        results = {mode: run_one(c, mode, args) for mode in CONTROLLERS}
+        with c:  # takes the pilot's lease, renews it, gives it back
+            results = {mode: run_one(c, mode, args) for mode in CONTROLLERS}
     except ConsoleError as exc:
         print(f"paper_disturbance: {exc}", file=sys.stderr)
         return 1

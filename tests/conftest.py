@@ -1,5 +1,12 @@
 """Shared fixtures: the paper runs are computed once per session (each takes ~0.5 s); a paused
-console app behind a test client, one per test module (its own physics process)."""
+console app behind a test client, one per test module (its own physics process).
+
+Test clients talk to `http://localhost` (not starlette's default `testserver`, which the Host
+allow-list of `backend.guard` refuses, as it would any name that is not the server's). A test
+client of the console app, once started (`with TestClient(app) as c`), sends the app's admin
+token and holds an admin lease without a watchdog (`backend.auth`), so tests that are not about
+authority command as before; `tests/test_authority.py` clears these headers to test the rules.
+"""
 
 from __future__ import annotations
 
@@ -17,11 +24,47 @@ if "UVMS_RECORDINGS_DIR" not in os.environ:
     os.environ["UVMS_RECORDINGS_DIR"] = _REC
     atexit.register(shutil.rmtree, _REC, True)
 from fastapi.testclient import TestClient
+from starlette import testclient as _starlette_testclient
 
 from backend.app import create_app
 from backend.settings import Settings
 from sim.reduced.simulate import run_reduced
 from sim.scenario import load_scenario
+
+_init = _starlette_testclient.TestClient.__init__
+
+
+def _local_init(self, app, base_url: str = "http://localhost", *args, **kwargs):
+    _init(self, app, base_url, *args, **kwargs)
+
+
+_ws_connect = _starlette_testclient.TestClient.websocket_connect
+
+
+def _local_ws_connect(self, url: str, *args, **kwargs):
+    return _ws_connect(
+        self, "ws://localhost" + url if url.startswith("/") else url, *args, **kwargs
+    )
+
+
+_enter = _starlette_testclient.TestClient.__enter__
+
+
+def _enter_with_authority(self):
+    client = _enter(self)
+    tokens = getattr(getattr(self.app, "state", None), "tokens", None)
+    if tokens is not None:
+        client.headers["Authorization"] = f"Bearer {tokens.by_role['admin']}"
+        r = client.post("/api/lease", json={"name": "pytest", "watchdog": False, "force": True})
+        assert r.status_code == 200, r.text
+        client.headers["X-Lease"] = r.json()["lease"]
+        client.app.state.limiter.rate = client.app.state.limiter.burst = 1e6
+    return client
+
+
+_starlette_testclient.TestClient.__init__ = _local_init
+_starlette_testclient.TestClient.__enter__ = _enter_with_authority
+_starlette_testclient.TestClient.websocket_connect = _local_ws_connect
 
 
 @pytest.fixture(scope="session")

@@ -16,6 +16,8 @@ import pytest
 from backend.client import Console, ConsoleError
 
 REPO = Path(__file__).resolve().parents[1]
+PILOT_TOKEN = "pilot-token-for-tests-0123456789"
+ADMIN_TOKEN = "admin-token-for-tests-0123456789"  # the fixtures' console: may also delete
 
 
 def _free_port() -> int:
@@ -29,17 +31,19 @@ def start_server(tmp: Path, **env: str) -> tuple[subprocess.Popen, Console, Path
     log = tmp / f"serve-{port}.log"
     full = {**os.environ, "UVMS_HOST": "127.0.0.1", "UVMS_PORT": str(port),
             "UVMS_VIEWER_PORT": "0", "UVMS_RECORDINGS_DIR": str(tmp / "recordings"),
+            "UVMS_PILOT_TOKEN": PILOT_TOKEN, "UVMS_ADMIN_TOKEN": ADMIN_TOKEN,
             "PYTHONPATH": str(REPO), **env}  # fmt: skip
     with open(log, "wb") as out:
         proc = subprocess.Popen(
             [sys.executable, "-m", "cli", "serve", "--log-level", "warning"],
             cwd=REPO, env=full, stdout=out, stderr=subprocess.STDOUT,
         )  # fmt: skip
-    c = Console(f"http://127.0.0.1:{port}", timeout=20)
+    c = Console(f"http://127.0.0.1:{port}", timeout=20, token=ADMIN_TOKEN)
     end = time.monotonic() + 120
     while True:
         try:
             if c.health()["status"] == "ok":
+                c.take_control()  # commands need the pilot's lease
                 return proc, c, log
         except ConsoleError:
             pass
@@ -98,6 +102,15 @@ def test_client_commands_telemetry_and_errors(live):
     assert any(e["command"] == "setpoints" and not e["ok"] for e in ev["events"])
 
 
+def test_commands_need_the_lease_and_a_second_pilot_sees_who_holds_it(live):
+    other = Console(live.url, timeout=20, token=PILOT_TOKEN, name="second")
+    with pytest.raises(ConsoleError, match="409"):
+        other.take_control()  # held by the first console: taken over only with force
+    with pytest.raises(ConsoleError, match="lease"):
+        other.set_setpoints(depth=1.0)  # a token without the lease does not command
+    assert live.set_setpoints(depth=1.5)["ok"]
+
+
 def test_an_unreachable_server_is_a_clear_error():
     c = Console(f"http://127.0.0.1:{_free_port()}", timeout=2)
     with pytest.raises(ConsoleError, match="unreachable"):
@@ -110,9 +123,14 @@ def test_the_paper_disturbance_example_runs_against_a_live_server(live, capsys):
         import paper_disturbance
     finally:
         sys.path.pop(0)
-    code = paper_disturbance.main(
-        ["--url", live.url, "--onset", "1", "--duration", "4", "--tail", "0.2"]
-    )
+    live.release_control()  # one pilot at a time: the example takes the lease itself
+    try:
+        code = paper_disturbance.main(
+            ["--url", live.url, "--token", PILOT_TOKEN, "--onset", "1", "--duration", "4",
+             "--tail", "0.2"]
+        )  # fmt: skip
+    finally:
+        live.take_control()
     out = capsys.readouterr().out
     assert code == 0, out
     rows = {line.split()[0]: line.split()[1:] for line in out.splitlines()[2:4]}

@@ -6,7 +6,9 @@ from backend.routes import (
     capabilities,
     control,
     disturbances,
+    engine,
     health,
+    lease,
     recording,
     scenarios,
     session,
@@ -24,6 +26,10 @@ ROUTERS = (
     telemetry.router,
     health.router,
     recording.router,
+    engine.router,
+    lease.router,
+    telemetry.ws_router,
     campaigns.router,
     viewer.router,
 )
+OPEN_ROUTERS = (health.router, capabilities.router, lease.router, telemetry.ws_router)

@@ -40,8 +40,9 @@ def get_campaigns(request: Request) -> CampaignService:
 
 
 CampaignsDep = Annotated[CampaignService, Depends(get_campaigns)]
-# issue 10 (tokens, roles, lease): the state-changing routes below take the pilot/admin
-# dependency here, e.g. `dependencies=[PilotDep]` on start_campaign and stop_campaign.
+# issue 10: create_app puts `deps.authorize` on this router like every other (reads need a
+# viewer token; start/stop a pilot token, without the lease: `auth.NO_LEASE_ROUTES`), so the
+# routes need nothing of their own here.
 WRITE: list[Any] = []
 CampaignIdPath = Annotated[str, Path(pattern=ID_PATTERN, description="a campaign directory")]
 FigurePath = Annotated[str, Path(pattern=FIGURE_PATTERN, description="a figure's file name")]

@@ -11,12 +11,16 @@ from typing import Any
 from fastapi import APIRouter, WebSocket, WebSocketDisconnect
 
 from backend import telemetry
+from backend.auth import bearer, require
 from backend.engine import Subscriber
 from backend.errors import responses
+from backend.events import safe
 from backend.responses import Client, Clients
 from backend.routes.deps import EngineDep, WsEngineDep
+from backend.session import CommandError
 
 router = APIRouter(tags=["telemetry"], responses=responses())
+ws_router = APIRouter(tags=["telemetry"])  # checks its token itself (`?token=`)
 
 
 @router.get("/api/clients", responses=responses())
@@ -31,11 +35,18 @@ async def get_clients(engine: EngineDep) -> Clients:
     return Clients(clients=clients, health=engine.health_dict())
 
 
-@router.websocket("/ws/telemetry")
+@ws_router.websocket("/ws/telemetry")
 async def telemetry_ws(ws: WebSocket, engine: WsEngineDep) -> None:
     hz = engine.telemetry_hz
     await ws.accept()
     qp = ws.query_params
+    token = qp.get("token") or bearer(ws.headers.get("authorization"))
+    try:
+        require(ws.app.state.tokens, token, "viewer")
+    except CommandError as exc:
+        await ws.send_text(telemetry.dumps({"type": "error", "message": exc.message}))
+        await ws.close(code=1008)
+        return
     encoding = qp.get("encoding", "json")
     rate = _rate(qp.get("rate"), hz)
     if encoding not in ("json", "binary") or rate is None:
@@ -53,6 +64,9 @@ async def telemetry_ws(ws: WebSocket, engine: WsEngineDep) -> None:
         if encoding == "binary":
             state = await engine.call("get_state")
             await ws.send_text(telemetry.state_message(state))
+        await ws.send_text(telemetry.dumps(engine.authority_message()))
+        if engine.condition()[0] != "ok":
+            await ws.send_text(telemetry.dumps(engine.physics_status()))
         sender = asyncio.create_task(_send_frames(ws, sub))
         receiver = asyncio.create_task(_receive(ws, sub, hz))
         _, pending = await asyncio.wait({sender, receiver}, return_when=asyncio.FIRST_COMPLETED)
@@ -88,6 +102,9 @@ async def _send_frames(ws: WebSocket, sub: Subscriber) -> None:
 async def _send_loop(ws: WebSocket, sub: Subscriber) -> None:
     while True:
         frame = await sub.next()
+        if isinstance(frame, str):  # a status or authority message
+            await ws.send_text(frame)
+            continue
         if sub.encoding == "binary":
             if sub.pending_state is not None:
                 state, sub.pending_state = sub.pending_state, None
@@ -98,24 +115,41 @@ async def _send_loop(ws: WebSocket, sub: Subscriber) -> None:
         sub.sent += 1
 
 
+MAX_CLIENT_MESSAGE = 4096  # characters of a client message read (longer: an error reply)
+
+
 async def _receive(ws: WebSocket, sub: Subscriber, server_hz: float) -> None:
-    """Client messages: `{"type": "subscribe", "rate": R}` changes the decimation."""
+    """Client messages: `{"type": "subscribe", "rate": R}` changes the decimation. Anything
+    else (binary, too long, not JSON, too deep, another shape) gets an `error` reply and the
+    connection stays open."""
+    expected = f'expected {{"type": "subscribe", "rate": 1..{server_hz:g}}}'
     while True:
         try:
-            text = await ws.receive_text()
+            message = await ws.receive()
         except (WebSocketDisconnect, RuntimeError):
             return
-        try:
-            msg = json.loads(text)
-        except ValueError:
-            msg = None
+        if message["type"] == "websocket.disconnect":
+            return
+        text = message.get("text")
+        msg: Any = None
+        if text is None:
+            problem = "binary messages are not accepted"
+        elif len(text) > MAX_CLIENT_MESSAGE:
+            problem = f"message longer than {MAX_CLIENT_MESSAGE} characters"
+        else:
+            try:
+                msg = json.loads(text)
+                problem = None
+            except (ValueError, RecursionError):
+                problem = "not JSON (or nested too deep)"
         rate = _rate(msg.get("rate"), server_hz) if isinstance(msg, dict) else None
-        if not isinstance(msg, dict) or msg.get("type") != "subscribe" or rate is None:
+        if problem is None and (
+            not isinstance(msg, dict) or msg.get("type") != "subscribe" or rate is None
+        ):
+            problem = f"got {safe(text[:80])!r}"
+        if problem is not None:
             await ws.send_text(
-                telemetry.dumps(
-                    {"type": "error", "message": f"expected {{\"type\": \"subscribe\", "
-                     f"\"rate\": 1..{server_hz:g}}}, got {text[:80]!r}"}
-                )
-            )  # fmt: skip
+                telemetry.dumps({"type": "error", "message": f"{expected}; {problem}"})
+            )
             continue
         sub.every = max(1, round(server_hz / rate))

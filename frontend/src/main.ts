@@ -4,8 +4,8 @@
 
 import './style.css';
 import { AlertManager } from './alerts';
-import { ApiClient } from './api';
 import { commander } from './commands';
+import { pageAuthority } from './control';
 import { TelemetryConnection, telemetryUrl } from './connection';
 import { $, h } from './dom';
 import { gamepadPilot } from './gamepad';
@@ -37,8 +37,8 @@ import { serverSync } from './sync';
 function start(): void {
   const encoding = new URLSearchParams(location.search).get('encoding') === 'binary' ? 'binary' : 'json';
   const store = createPageStore();
-  const api = new ApiClient('');
   const alerts = new AlertManager();
+  const { api, creds, authority, events: authEvents } = pageAuthority(alerts);
 
   // the plots take their limits from the server (joint efforts, thrust limits)
   const defs = plotDefs(
@@ -50,7 +50,7 @@ function start(): void {
   );
   const plotGrid = h('div', { class: 'plot-grid', id: 'plots' });
   const live = new Live(store, alerts, plotGrid, defs);
-  const conn = new TelemetryConnection(() => telemetryUrl(location, encoding), {
+  const conn = new TelemetryConnection(() => telemetryUrl(location, encoding, undefined, creds.token), {
     onHello(hl) {
       live.onHello(hl);
       alerts.resetCounters();
@@ -68,7 +68,7 @@ function start(): void {
         alerts.raise('link', 'critical', `Connection lost — reconnecting (attempt ${s.attempt}, next in ${(s.retryInMs / 1000).toFixed(1)} s)`);
       status.renderLink(s);
     },
-    onServerError: (m) => alerts.note('warning', `Telemetry server: ${m}`),
+    ...authEvents, onServerError: (m) => alerts.note('warning', `Telemetry server: ${m}`), // + authority, status
   });
   const sync = serverSync(store, api, alerts, encoding === 'binary', (s) => conn.setSessionState(s));
   store.subscribe(['caps', 'arm'], () => live.plots?.invalidate()); // limit lines
@@ -98,7 +98,7 @@ function start(): void {
     h(
       'div',
       { class: 'layout' },
-      h('aside', { class: 'controls' }, session.el, setpoints.el, controllers.el, gains.el, disturbancesPanel(ctx).el, armPanel(ctx).el),
+      h('aside', { class: 'controls' }, authority.el, session.el, setpoints.el, controllers.el, gains.el, disturbancesPanel(ctx).el, armPanel(ctx).el),
       h(
         'main',
         { class: 'main' },
