@@ -6,7 +6,7 @@ import { join } from 'node:path';
 import type { Page } from 'playwright-core';
 import { afterAll, beforeAll, describe, expect, test } from 'vitest';
 import capsFixture from '../tests/capabilities.fixture.json';
-import { api, artifact, FRONTEND, HAVE_CHROMIUM, CHROMIUM, launch, pageUrl, startBackend, waitFor, type Backend, type BrowserSession } from './harness';
+import { api, artifact, FRONTEND, HAVE_CHROMIUM, CHROMIUM, launch, pageUrl, startBackend, TOKENS, waitFor, type Backend, type BrowserSession } from './harness';
 
 if (!HAVE_CHROMIUM)
   console.warn(`\n[e2e] SKIPPED: ${CHROMIUM} not found. Install Debian's chromium (apt-get install -y chromium).\n`);
@@ -267,6 +267,12 @@ describe.skipIf(!HAVE_CHROMIUM)('dashboard against a real backend', () => {
     await page.locator('[data-plot="custom"]').waitFor();
     await page.reload();
     await waitFor('connected after reload', () => hook(page, (h) => h.connected));
+    // a reloaded page is a new client: the old page's lease is not its own, so it takes
+    // control explicitly (with the confirmation a take-over asks for)
+    await page.getByTestId('btn-take-control').click();
+    const ok = page.getByTestId('confirm-ok');
+    await ok.waitFor({ timeout: 3000 }).then(() => ok.click(), () => undefined);
+    await waitFor('holds control again', async () => (await page.getByTestId('authority-holder').getAttribute('data-mine')) === 'true');
     await page.locator('[data-plot="depth"]').waitFor();
     expect(await page.locator('[data-plot="sigma"]').isHidden()).toBe(true);
     await page.getByTestId('plot-chooser').click();
@@ -506,11 +512,11 @@ describe.skipIf(!HAVE_CHROMIUM)('dashboard against a real backend', () => {
       await page.click('body');
       await page.keyboard.press('m');
       await waitFor('the marker in the recording', async () => {
-        const r = await fetch(`${backend.url}/api/sessions/latest`);
+        const r = await fetch(`${backend.url}/api/sessions/latest`, { headers: { authorization: `Bearer ${TOKENS.viewer}` } });
         const body = (await r.json()) as { markers_list?: { summary: string }[] };
         return body.markers_list?.some((m) => m.summary === note);
       });
-      const csv = await (await fetch(`${backend.url}/api/sessions/latest/export?format=csv`)).text();
+      const csv = await (await fetch(`${backend.url}/api/sessions/latest/export?format=csv`, { headers: { authorization: `Bearer ${TOKENS.viewer}` } })).text();
       expect(csv).toContain(note);
     } finally {
       page.off('dialog', onDialog);
