@@ -42,8 +42,13 @@ def test_a_live_session_is_recorded_with_its_events_markers_and_segments(recorde
     c.reset()
     c.wait_sim_time(0.8)
     c.marker("after the reset")
-    path = c.export("latest", "csv", tmp / "live.csv")
-    df = pd.read_csv(path)
+    # rows reach disk within a flush (0.5 s of wall time): read until the 0.7 s row is there
+    for _ in range(50):
+        df = pd.read_csv(c.export("latest", "csv", tmp / "live.csv"))
+        seg1 = df[df["segment"] == 1]
+        if len(seg1) and seg1["t_s"].iloc[-1] >= 0.7 and df["marker"].notna().sum() >= 2:
+            break
+        time.sleep(0.2)
     assert set(df["segment"]) == {0, 1}
     for _, part in df.groupby("segment"):
         t = part["t_s"].to_numpy()
