@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import asyncio
 import json
+import time
 
 import numpy as np
 import pytest
@@ -97,6 +98,8 @@ def test_the_client_reads_a_replay_from_a_live_server(tmp_path):
         c.wait_sim_time(1.0)
         c.marker("mark")
         c.wait_sim_time(2.0)
+        c.pause()
+        time.sleep(1.0)  # rows reach disk within a flush (0.5 s of wall time)
         sid = c.recording()["session"]
         msgs = list(c.replay(sid, speed=10.0, rate=20.0, t_to=1.9))
         assert msgs[0]["type"] == "hello" and msgs[-1]["type"] == "end"
