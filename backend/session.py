@@ -72,7 +72,10 @@ class Session:
             "state": "off", "action": None, "epoch": 0, "renewed_at": None, "at": None,
             "reason": None,
         }  # fmt: skip
-        self._watch_deadline = math.inf  # sim time at which the failsafe acts
+        # what is left of the pilot's timeout, in seconds of wall time at the current time
+        # scale: each step spends dt / max(1, scale), so a change of scale (or a reset of the
+        # sim clock) between two heartbeats neither fires it early nor postpones it
+        self._watch_left_s = math.inf
         self._load(scenario_name, "start")
 
     # construction ------------------------------------------------------------------------
@@ -150,30 +153,36 @@ class Session:
                 self._fault(label, "non-finite state (NaN or infinity: diverged)")
         if self.record_rows and self.k % self._record_every == 0:
             self.recorded.append(self.packed_rows())  # the control rate: ~0.1 ms a plant
-        if self.t >= self._watch_deadline:
-            self.engage_failsafe("the pilot's heartbeat stopped")
+        if self._watch_left_s != math.inf:
+            scale = self.time_scale
+            if scale is not None:  # as fast as possible: only the wall-clock expiry acts
+                self._watch_left_s -= self.sim.dt / max(1.0, scale)
+            if self._watch_left_s <= 0.0:
+                self.engage_failsafe("the pilot's heartbeat stopped")
 
     # the pilot's watchdog ---------------------------------------------------------------
     def arm_watchdog(self, epoch: int, timeout_s: float | None, action: str) -> None:
-        """(Re)arm: the failsafe acts `timeout_s` of sim time from now unless renewed;
-        `timeout_s` None disarms it (the pilot released control)."""
-        if timeout_s is None:
-            self._watch_deadline = math.inf
-            if self.failsafe["state"] == "armed":
-                self.failsafe = {**self.failsafe, "state": "off"}
+        """(Re)arm: the failsafe acts after `timeout_s` of sim time at real time (stretched
+        by the time scale when faster: heartbeats come by the wall clock) unless renewed;
+        `timeout_s` None disarms it (the pilot released control). A failsafe that has engaged
+        for `epoch` stays engaged: a heartbeat already on its way does not undo it (the web
+        process drops that lease when it reads the state, and a new lease has a new epoch)."""
+        fs = self.failsafe
+        if fs["state"] == "engaged" and fs["epoch"] == epoch:
             return
-        # heartbeats come by the wall clock: faster than real time the timeout stretches in sim
-        # time (as fast as possible: only the web process's wall-clock expiry engages it)
-        scale = self.time_scale
-        factor = math.inf if scale is None else max(1.0, scale)
-        self._watch_deadline = self.t + timeout_s * factor
+        if timeout_s is None:
+            self._watch_left_s = math.inf
+            if fs["state"] == "armed":
+                self.failsafe = {**fs, "state": "off"}
+            return
+        self._watch_left_s = float(timeout_s)
         self.failsafe = {"state": "armed", "action": action, "epoch": epoch,
                          "renewed_at": self.t, "at": None, "reason": None}  # fmt: skip
 
     def engage_failsafe(self, reason: str) -> None:
         """Act as configured, once: `warn` changes nothing, `hold` holds the current depth
         and heading (surge 0), `surface` sets depth 0 (surge 0). No command is replayed."""
-        self._watch_deadline = math.inf
+        self._watch_left_s = math.inf
         if self.failsafe["state"] != "armed":
             return
         action = self.failsafe["action"]
