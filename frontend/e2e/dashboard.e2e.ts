@@ -4,9 +4,9 @@
 import { copyFileSync, mkdirSync, statSync } from 'node:fs';
 import { join } from 'node:path';
 import type { Page } from 'playwright-core';
-import { afterAll, beforeAll, describe, expect, test } from 'vitest';
+import { afterAll, beforeAll, beforeEach, describe, expect, onTestFailed, test } from 'vitest';
 import capsFixture from '../tests/capabilities.fixture.json';
-import { api, artifact, FRONTEND, HAVE_CHROMIUM, CHROMIUM, launch, pageUrl, startBackend, TOKENS, waitFor, type Backend, type BrowserSession } from './harness';
+import { api, artifact, diagnose, FRONTEND, HAVE_CHROMIUM, CHROMIUM, launch, pageUrl, startBackend, TOKENS, waitFor, type Backend, type BrowserSession } from './harness';
 
 if (!HAVE_CHROMIUM)
   console.warn(`\n[e2e] SKIPPED: ${CHROMIUM} not found. Install Debian's chromium (apt-get install -y chromium).\n`);
@@ -41,6 +41,12 @@ async function confirmIfAsked(page: Page) {
   await page.waitForTimeout(300);
   if (await page.getByTestId('confirm-dialog').count()) await confirmDialog(page);
 }
+/** Keyboard control on or off, whatever an earlier (failed) test left. */
+async function keyboardControl(page: Page, on: boolean) {
+  const toggle = page.getByTestId('keyboard-toggle');
+  if ((await toggle.getAttribute('aria-pressed')) !== String(on)) await toggle.click();
+  await expect.poll(() => toggle.getAttribute('aria-pressed'), { timeout: 5_000 }).toBe(String(on));
+}
 async function confirmDialog(page: Page) {
   await page.getByTestId('confirm-ok').click();
   await page.getByTestId('confirm-dialog').waitFor({ state: 'detached' });
@@ -58,6 +64,10 @@ describe.skipIf(!HAVE_CHROMIUM)('dashboard against a real backend', () => {
     page = browser.page;
     page.on('pageerror', (e) => pageErrors.push(String(e)));
     await page.goto(pageUrl(backend));
+  });
+
+  beforeEach(() => {
+    onTestFailed(async () => console.error(await diagnose(backend, page)));
   });
 
   afterAll(async () => {
@@ -129,12 +139,12 @@ describe.skipIf(!HAVE_CHROMIUM)('dashboard against a real backend', () => {
     await page.waitForTimeout(500);
     expect(await server()).toBe(before);
     await toggle.click();
-    expect(await toggle.getAttribute('aria-pressed')).toBe('true');
+    await expect.poll(() => toggle.getAttribute('aria-pressed'), { timeout: 5_000 }).toBe('true'); // drawn on the next frame
     await page.evaluate(() => (document.activeElement as HTMLElement | null)?.blur());
     await page.keyboard.press('s');
     await waitFor('S nudged the depth setpoint', async () => Math.abs((await server()) - (before + 0.1)) < 1e-9, 10_000);
     await toggle.click();
-    expect(await toggle.textContent()).toBe('keyboard control: off');
+    await expect.poll(() => toggle.textContent(), { timeout: 5_000 }).toBe('keyboard control: off');
     // ? opens the help with the units and the API docs link
     await page.evaluate(() => (document.activeElement as HTMLElement | null)?.blur());
     await page.keyboard.press('?');
@@ -163,12 +173,13 @@ describe.skipIf(!HAVE_CHROMIUM)('dashboard against a real backend', () => {
         w.__pad!.buttons[0] = { pressed: d as boolean };
       }, [deadman, present] as const);
     const state = page.getByTestId('pad-state');
+    await keyboardControl(page, false);
     await expect.poll(() => state.getAttribute('data-state'), { timeout: 10_000 }).toBe('disabled');
     const before = await depthSp();
     await setPad(true); // deadman held, stick pulled back: but keyboard control is off
     await page.waitForTimeout(700);
     expect(await depthSp()).toBe(before);
-    await page.getByTestId('keyboard-toggle').click();
+    await keyboardControl(page, true);
     await expect.poll(() => state.getAttribute('data-state'), { timeout: 10_000 }).toBe('piloting');
     await waitFor('depth setpoint going deeper', async () => (await depthSp()) > before + 0.15, 10_000);
     await setPad(false); // deadman released: it stops
@@ -185,7 +196,7 @@ describe.skipIf(!HAVE_CHROMIUM)('dashboard against a real backend', () => {
     const gone = await depthSp();
     await page.waitForTimeout(800);
     expect(await depthSp()).toBe(gone);
-    await page.getByTestId('keyboard-toggle').click();
+    await keyboardControl(page, false);
     await api(backend, 'PUT', '/api/setpoints', { depth: before });
   });
 
@@ -506,9 +517,8 @@ describe.skipIf(!HAVE_CHROMIUM)('dashboard against a real backend', () => {
     const note = `e2e marker ${Date.now()}`;
     const onDialog = (d: import('playwright-core').Dialog) => void d.accept(note);
     page.on('dialog', onDialog);
-    const toggle = page.getByTestId('keyboard-toggle');
     try {
-      if ((await toggle.getAttribute('aria-pressed')) !== 'true') await toggle.click();
+      await keyboardControl(page, true);
       await page.click('body');
       await page.keyboard.press('m');
       await waitFor('the marker in the recording', async () => {
@@ -520,7 +530,7 @@ describe.skipIf(!HAVE_CHROMIUM)('dashboard against a real backend', () => {
       expect(csv).toContain(note);
     } finally {
       page.off('dialog', onDialog);
-      if ((await toggle.getAttribute('aria-pressed')) === 'true') await toggle.click();
+      await keyboardControl(page, false);
     }
   });
 

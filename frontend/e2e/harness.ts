@@ -135,6 +135,21 @@ export async function api(b: Backend, method: string, path: string, body?: unkno
 
 let pilotPage: Page | undefined;
 
+/** What a failed test leaves for the CI log: who holds control, the failsafe, the last events,
+ *  any dialog on the page. A failure on a loaded machine is then explained, not guessed at. */
+export async function diagnose(b: Backend, page?: Page): Promise<string> {
+  const part = async (name: string, f: () => Promise<unknown>) => {
+    try {
+      return `${name}: ${JSON.stringify(await f())}`;
+    } catch (e) {
+      return `${name}: (${(e as Error).message})`;
+    }
+  };
+  const events = async () => ((await api(b, 'GET', '/api/events')) as { events?: unknown[] }).events?.slice(-12);
+  const dialogs = async () => page?.locator('.dialog-backdrop').allTextContents();
+  return ['--- diagnosis ---', await part('lease', () => api(b, 'GET', '/api/lease')), await part('events', events), await part('dialogs', dialogs)].join('\n');
+}
+
 export interface BrowserSession {
   browser: Browser;
   context: BrowserContext;

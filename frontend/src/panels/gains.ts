@@ -83,6 +83,9 @@ export function gainsPanel(ctx: PanelContext): GainsPanel {
   let baseline: Record<string, Gains> | null = null;
   const inputs = new Map<string, HTMLInputElement>();
   const labels = new Map<string, { name: HTMLElement; range: HTMLElement }>();
+  /** what the operator typed since the last Apply/Revert: a reload of the server's gains
+   *  (the answer to an earlier command) never wipes it */
+  const edited = new Map<string, string>();
 
   const render = () => {
     const g = server[chSel.value] ?? {};
@@ -90,7 +93,9 @@ export function gainsPanel(ctx: PanelContext): GainsPanel {
     inputs.clear();
     labels.clear();
     for (const [k, v] of Object.entries(g)) {
-      const inp = h('input', { type: 'text', inputmode: 'decimal', autocomplete: 'off', 'data-gain': k, 'data-testid': `gain-${k}`, 'aria-label': k, value: v === null ? '' : String(v) });
+      const value = edited.get(k) ?? (v === null ? '' : String(v));
+      const inp = h('input', { type: 'text', inputmode: 'decimal', autocomplete: 'off', 'data-gain': k, 'data-testid': `gain-${k}`, 'aria-label': k, value });
+      inp.addEventListener('input', () => edited.set(k, inp.value));
       inp.placeholder = v === null ? 'default' : '';
       inputs.set(k, inp);
       const name = h('label', { class: 'gain-name' }, k);
@@ -125,6 +130,7 @@ export function gainsPanel(ctx: PanelContext): GainsPanel {
   };
   btnApply.addEventListener('click', async () => {
     const body: Gains = {};
+    edited.clear(); // sent (or refused below, still shown): the server's answer decides
     for (const [k, inp] of inputs) {
       const cur = server[chSel.value]?.[k];
       if (inp.value.trim() === '' && cur === null) continue;
@@ -140,10 +146,12 @@ export function gainsPanel(ctx: PanelContext): GainsPanel {
   btnRevert.addEventListener('click', async () => {
     const base = baseline?.[chSel.value];
     if (!base) return;
+    edited.clear();
     const body = Object.fromEntries(Object.entries(base).filter(([, v]) => v !== null)) as Gains;
     await send(body);
   });
   chSel.addEventListener('change', () => {
+    edited.clear();
     showError(slot, '');
     render();
   });

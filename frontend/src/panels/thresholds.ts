@@ -30,12 +30,15 @@ export function thresholdsPanel(api: ApiClient, run: Run): { el: HTMLElement; lo
   let server: Record<string, number> = {};
   const inputs = new Map<string, HTMLInputElement>();
   const rangeEls = new Map<string, HTMLElement>();
+  /** typed since the last Apply: a reload of the server's values never wipes it */
+  const edited = new Map<string, string>();
   const render = () => {
     grid.textContent = '';
     inputs.clear();
     rangeEls.clear();
     for (const [k, v] of Object.entries(server)) {
-      const inp = h('input', { type: 'text', inputmode: 'decimal', autocomplete: 'off', 'data-testid': `threshold-${k}`, 'aria-label': k, value: String(v) });
+      const inp = h('input', { type: 'text', inputmode: 'decimal', autocomplete: 'off', 'data-testid': `threshold-${k}`, 'aria-label': k, value: edited.get(k) ?? String(v) });
+      inp.addEventListener('input', () => edited.set(k, inp.value));
       inputs.set(k, inp);
       const range = h('span', { class: 'range gain-range' }, rangeLabel(ranges[k]));
       rangeEls.set(k, range);
@@ -57,6 +60,7 @@ export function thresholdsPanel(api: ApiClient, run: Run): { el: HTMLElement; lo
   };
   apply.addEventListener('click', async () => {
     const body: Record<string, number> = {};
+    edited.clear(); // sent (or refused below, still shown): the server's answer decides
     for (const [k, inp] of inputs) {
       const p = parseNumber(inp.value, k);
       if (!p.ok) return showError(slot, p.message);
