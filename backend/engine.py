@@ -32,6 +32,7 @@ import concurrent.futures
 import contextlib
 import itertools
 import logging
+import math
 import multiprocessing as mp
 import os
 import threading
@@ -72,6 +73,7 @@ log = logging.getLogger("uvms.engine")
 
 SUBSCRIBER_QUEUE = 8
 START_TIMEOUT_S = float(os.environ.get("UVMS_ENGINE_START_TIMEOUT_S", "120"))
+RESTORE_GUARD_S = 30.0  # died this soon after restoring disturbances: the next restart drops them
 _CONTEXT: Any = None
 
 
@@ -228,6 +230,7 @@ class Engine:
         self.command_timeout_s = float(command_timeout_s)
         self._last_report = time.monotonic()
         self._operator: dict[str, Any] | None = None  # the newest `Session.operator()`
+        self._restored_disturbances_at = -math.inf  # monotonic time of the last such restart
         self.restarts = 0
         self.last_exit: str | None = None
         self.authority = Authority(lease_timeout_s, failsafe_action)
@@ -265,8 +268,11 @@ class Engine:
     def restart(self, reason: str) -> None:
         """Kill the physics process (dead, stalled or not) and start a new one from the last
         known operator state (`Session.operator`: scenario, compare, modes, setpoints, arm
-        target, time scale, running; the plant starts again at t = 0, without the operator's
-        disturbances). Blocking: call it off the event loop."""
+        target, time scale, running, gains, alert thresholds and the operator's disturbances
+        as they stood; the plant starts again at t = 0). A disturbance can be what killed it:
+        when the process dies again within `RESTORE_GUARD_S` of a restart that restored
+        disturbances, the next one leaves them out, and the event says so. Blocking: call it
+        off the event loop."""
         proc = self._proc
         if proc is not None and proc.is_alive():
             proc.kill()
@@ -274,8 +280,22 @@ class Engine:
         self.last_exit = reason
         self.restarts += 1
         self.metrics.restarts.inc()
-        self.start(restore=self._operator)
-        self.events.record("physics_restart", True, self.status.sim_time, message=reason)
+        op = self._operator
+        message = reason
+        carried = len(op.get("disturbances", ())) if op else 0
+        if carried:
+            now = time.monotonic()
+            if now - self._restored_disturbances_at < RESTORE_GUARD_S:
+                op = {**op, "disturbances": []}
+                message += (
+                    f"; the operator's {carried} disturbance(s) were left out: the process "
+                    f"died again within {RESTORE_GUARD_S:g} s of a restart that restored them"
+                )
+            else:
+                self._restored_disturbances_at = now
+                message += f"; {carried} disturbance(s) restored"
+        self.start(restore=op)
+        self.events.record("physics_restart", True, self.status.sim_time, message=message)
         h = self.authority.holder
         if h is not None:  # the new process has no watchdog: control must be taken again
             self.authority.drop(

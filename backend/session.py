@@ -27,6 +27,7 @@ from sim.uvms.simulation import CHANNELS, DEG, RECORD_COLUMNS, UVMSSimulation
 log = logging.getLogger("uvms.session")
 FAILSAFE_ACTIONS = ("warn", "hold", "surface")
 MAX_DISTURBANCES = 64  # per plant: scenario ones included (each costs a share of the 1 kHz step)
+OPERATOR_REFRESH_S = 0.5  # sim s between refreshes of the restart snapshot's disturbances
 
 
 class CommandError(Exception):
@@ -99,6 +100,7 @@ class Session:
             dm, hm = self._single_modes
             self.plants = [(dm if dm == hm else f"{dm}/{hm}", UVMSSimulation(sc, dm, hm))]
         self._operator_disturbances: dict[str, Any] = {}
+        self._operator_cache: tuple | None = None  # (version, t, removed, carried) for operator()
         self.faults: dict[str, str] = {}  # plant label → the cause that stopped it
         for apply, arg in replay:
             apply(self, arg)
@@ -232,16 +234,29 @@ class Session:
 
     def operator(self) -> dict[str, Any]:
         """What a restarted physics process restores (`restore`): scenario, compare, the
-        controller modes, setpoints, arm target, time scale, running. Disturbances and the
-        plant's state are not restored (the plant starts again at t = 0)."""
+        controller modes, setpoints, arm target, time scale, running, the gains and alert
+        thresholds, and the operator's disturbances as `_carried_disturbances` leaves them
+        (recomputed when the state changes and at most every `OPERATOR_REFRESH_S` otherwise:
+        a pending one's delay may be that much stale). The plant's state is not restored: it
+        starts again at t = 0."""
         dm, hm = self._single_modes if self.compare else (
             self.sim.modes()["depth"], self.sim.modes()["heading"]
         )  # fmt: skip
+        t = self.t
+        cached = self._operator_cache
+        if cached is None or cached[0] != self.version or abs(t - cached[1]) >= OPERATOR_REFRESH_S:
+            s = self.sim
+            present = {d.id for d in s.disturbances}
+            removed = [d.id for d in self.scenario.disturbances if d.id and d.id not in present]
+            cached = (self.version, t, removed, self._carried_disturbances())
+            self._operator_cache = cached
         return {
             "scenario": self.scenario_name, "compare": self.compare,
             "modes": {"depth": dm, "heading": hm}, "setpoints": self.setpoints(),
             "arm_deg": (self.sim.arm.target / DEG).tolist(), "time_scale": self.time_scale,
-            "running": self.running,
+            "running": self.running, "gains": dict(self.sim.gains),
+            "alerts": self.sim.monitor.thresholds, "removed": cached[2],
+            "disturbances": cached[3],
         }  # fmt: skip
 
     def restore(self, op: dict[str, Any]) -> None:
@@ -257,6 +272,11 @@ class Session:
         sp = op["setpoints"]
         self.set_setpoints(sp["depth"], sp["heading_deg"], sp["surge"])
         self.set_arm(op["arm_deg"])
+        if "gains" in op:
+            self._replay_gains(op["gains"])
+            self._replay_alerts(op["alerts"])
+            self._replay_removed(op["removed"])
+            self._replay_disturbances(op["disturbances"])
         self.set_time_scale(op["time_scale"])
         self._set_running(op["running"])
 

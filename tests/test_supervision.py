@@ -66,6 +66,48 @@ def _settings(**kw) -> Settings:
     return Settings(viewer_port=0, start_paused=True, **kw)
 
 
+def _kill_and_wait_for_restart(c, engine, restarts: int) -> None:
+    os.kill(engine.pid, signal.SIGKILL)
+    wait_for(lambda: engine.restarts == restarts and c.get("/healthz").status_code == 200)
+
+
+def test_a_restart_restores_gains_thresholds_and_disturbances_and_a_quick_second_death_drops_them():
+    app = create_app(_settings(stall_s=1.0))
+    with TestClient(app) as c:
+        engine = app.state.engine
+        scenario_ids = [d["id"] for d in c.get("/api/disturbances").json()["disturbances"]]
+        k1 = c.get("/api/controllers").json()["channels"]["depth"]["gains"]["k1"]
+        assert c.put("/api/controllers/depth/gains", json={"k1": k1 * 1.5}).status_code == 200
+        assert c.put("/api/alerts", json={"depth_error_m": 1.25}).status_code == 200
+        pulse = {"kind": "pulse", "axis": "Z", "magnitude": 20.0, "duration": 2.0, "t_on": 300.0}
+        r = c.post("/api/disturbances", json=pulse)
+        assert r.status_code == 200, r.text
+        added = r.json()["result"]["id"]
+        if scenario_ids:
+            assert c.delete(f"/api/disturbances/{scenario_ids[0]}").status_code == 200
+        wait_for(
+            lambda: any(d.id == added for d in (engine._operator or {}).get("disturbances", []))
+        )
+        _kill_and_wait_for_restart(c, engine, 1)
+        gains = c.get("/api/controllers").json()["channels"]["depth"]["gains"]
+        assert gains["k1"] == pytest.approx(k1 * 1.5)
+        assert c.get("/api/alerts").json()["thresholds"]["depth_error_m"] == 1.25
+        ids = [d["id"] for d in c.get("/api/disturbances").json()["disturbances"]]
+        assert added in ids and (not scenario_ids or scenario_ids[0] not in ids)
+        events = c.get("/api/events").json()["events"]
+        assert "1 disturbance(s) restored" in events[-1]["message"]
+        # dead again at once: a disturbance may be the cause, so the next restart leaves them out
+        wait_for(lambda: (engine._operator or {}).get("disturbances"))
+        _kill_and_wait_for_restart(c, engine, 2)
+        ids = [d["id"] for d in c.get("/api/disturbances").json()["disturbances"]]
+        assert added not in ids
+        assert c.get("/api/alerts").json()["thresholds"]["depth_error_m"] == 1.25
+        restart = [
+            e for e in c.get("/api/events").json()["events"] if e["command"] == "physics_restart"
+        ]
+        assert "were left out" in restart[-1]["message"]
+
+
 def test_kill_9_of_the_physics_process_is_reported_and_restarted_from_the_operator_state():
     app = create_app(_settings(stall_s=1.0))
     with TestClient(app) as c:
