@@ -25,55 +25,16 @@ from __future__ import annotations
 
 import argparse
 import asyncio
-import contextlib
 import json
 import os
 import re
-import socket
-import subprocess
 import sys
 import time
 import urllib.request
-from pathlib import Path
 
 import numpy as np
 import websockets
-
-ROOT = Path(__file__).resolve().parents[1]
-CLK_TCK = os.sysconf("SC_CLK_TCK")
-
-
-def free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
-
-
-def _proc_cpu(pid: int) -> float:
-    """utime + stime of one process (all its threads), s."""
-    try:
-        fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
-    except OSError:
-        return 0.0
-    return (int(fields[11]) + int(fields[12])) / CLK_TCK
-
-
-def _descendants(pid: int) -> list[int]:
-    out, todo = [], [pid]
-    while todo:
-        p = todo.pop()
-        for task in Path(f"/proc/{p}/task").glob("*/children"):
-            with contextlib.suppress(OSError):
-                kids = [int(c) for c in task.read_text().split()]
-                out += kids
-                todo += kids
-    return out
-
-
-def cpu_split(server: int) -> tuple[float, float]:
-    """(physics, web) CPU seconds so far: the server's descendants, and the server itself."""
-    return sum(_proc_cpu(p) for p in _descendants(server)), _proc_cpu(server)
-
+from server import cpu_split, free_port, running
 
 ADMIN_TOKEN = "bench-admin-token"  # the server is started with it (UVMS_ADMIN_TOKEN)
 AUTH = {"Authorization": f"Bearer {ADMIN_TOKEN}"}  # + X-Lease once `take_control` ran
@@ -211,25 +172,13 @@ def main() -> int:
     port = free_port()
     vport = 0 if args.no_viewer else free_port()
     env = {
-        **os.environ,
-        "UVMS_PORT": str(port),
         "UVMS_VIEWER_PORT": str(vport),
         "UVMS_TELEMETRY_HZ": str(args.rate),
         "UVMS_SCENARIO": args.scenario,
         "UVMS_ADMIN_TOKEN": ADMIN_TOKEN,
     }
-    cmd = [sys.executable, "-m", "backend.server", "--log-level", "warning"]
-    proc = subprocess.Popen(cmd, cwd=ROOT, env=env, stdout=subprocess.DEVNULL)
-    base = f"http://127.0.0.1:{port}"
     ws_url = f"ws://127.0.0.1:{port}/ws/telemetry?rate={args.rate:g}&token={ADMIN_TOKEN}"
-    try:
-        for _ in range(300):
-            with contextlib.suppress(OSError):
-                request("GET", f"{base}/healthz")
-                break
-            time.sleep(0.1)
-        else:
-            raise SystemExit("server did not start")
+    with running(env, port) as (proc, base):
         print(
             f"server pid {proc.pid}; 3D view {'on' if vport else 'off'}; {args.clients} clients "
             f"at {args.rate:g} Hz; {args.seconds:g} s per mode; {os.cpu_count()} CPUs"
@@ -262,12 +211,6 @@ def main() -> int:
         print("drift: sim time minus wall time over the run (frames' own clocks); goals: "
               "physics <= 15 % (1 plant), <= 35 % (compare); |drift| < 5 ms / 60 s; "
               "interval p99 < 30 ms; 0 late; latency p99 < 20 ms; >= 15x")  # fmt: skip
-    finally:
-        proc.terminate()
-        try:
-            proc.wait(10)
-        except subprocess.TimeoutExpired:
-            proc.kill()
     return 0
 
 

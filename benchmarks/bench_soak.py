@@ -16,11 +16,8 @@ from __future__ import annotations
 
 import argparse
 import asyncio
-import contextlib
 import json
-import os
 import random
-import subprocess
 import sys
 import threading
 import time
@@ -29,25 +26,17 @@ from pathlib import Path
 import websockets
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-from bench_realtime import _descendants, free_port, metrics
+from bench_realtime import metrics
+from server import descendants, free_port, rss_kb, running
 
 from backend.lease_client import ApiError, Pilot
 
-ROOT = Path(__file__).resolve().parents[1]
 PILOT, VIEWER = "soak-pilot-token", "soak-viewer-token"
-
-
-def rss_kb(pid: int) -> int:
-    with contextlib.suppress(OSError):
-        for line in Path(f"/proc/{pid}/status").read_text().splitlines():
-            if line.startswith("VmRSS:"):
-                return int(line.split()[1])
-    return 0
 
 
 def physics_pid(server: int) -> int:
     """The largest descendant of the server: the physics process (the fork server is tiny)."""
-    kids = _descendants(server)
+    kids = descendants(server)
     return max(kids, key=rss_kb) if kids else 0
 
 
@@ -107,21 +96,10 @@ def main() -> int:
     ap.add_argument("--rate", type=float, default=50.0, help="telemetry rate, Hz")
     args = ap.parse_args()
     port = free_port()
-    env = {**os.environ, "UVMS_PORT": str(port), "UVMS_VIEWER_PORT": "0",
-           "UVMS_TELEMETRY_HZ": str(args.rate), "UVMS_PILOT_TOKEN": PILOT,
-           "UVMS_VIEWER_TOKEN": VIEWER}  # fmt: skip
-    cmd = [sys.executable, "-m", "backend.server", "--log-level", "warning"]
-    proc = subprocess.Popen(cmd, cwd=ROOT, env=env, stdout=subprocess.DEVNULL)
-    base = f"http://127.0.0.1:{port}"
+    env = {"UVMS_VIEWER_PORT": "0", "UVMS_TELEMETRY_HZ": str(args.rate),
+           "UVMS_PILOT_TOKEN": PILOT, "UVMS_VIEWER_TOKEN": VIEWER}  # fmt: skip
     url = f"ws://127.0.0.1:{port}/ws/telemetry?token={VIEWER}"
-    try:
-        for _ in range(300):
-            with contextlib.suppress(OSError):
-                metrics(base)
-                break
-            time.sleep(0.1)
-        else:
-            raise SystemExit("server did not start")
+    with running(env, port) as (proc, base):
         phys = physics_pid(proc.pid)
         start = time.monotonic()
         stop = start + args.seconds
@@ -168,12 +146,6 @@ def main() -> int:
               f"{delta('uvms_ipc_dropped_messages_total'):.0f}; gaps seen by clients "
               f"{tally.gaps}; physics up {m1.get('uvms_physics_up', -1):.0f}")  # fmt: skip
         print("goals: memory growth < 5 % each, 0 late frames, 0 dropped, 0 gaps")
-    finally:
-        proc.terminate()
-        try:
-            proc.wait(10)
-        except subprocess.TimeoutExpired:
-            proc.kill()
     return 0
 
 

@@ -1,0 +1,90 @@
+"""The server under benchmark: `uvms` in its own process on a free port, as a user starts it.
+
+`running(env, port)` starts `backend.server` with the given `UVMS_*` settings on top of this
+environment, waits until it answers `probe` (a URL path), yields the process and its base URL,
+and stops it (SIGTERM, then SIGKILL after 10 s) however the benchmark ends. The process helpers
+read /proc: CPU seconds and RSS of a process and its descendants (the physics process).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import socket
+import subprocess
+import sys
+import time
+import urllib.request
+from collections.abc import Iterator
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+CLK_TCK = os.sysconf("SC_CLK_TCK") if hasattr(os, "sysconf") else 100
+
+
+def proc_cpu(pid: int) -> float:
+    """utime + stime of one process (all its threads), s."""
+    try:
+        fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+    except OSError:
+        return 0.0
+    return (int(fields[11]) + int(fields[12])) / CLK_TCK
+
+
+def descendants(pid: int) -> list[int]:
+    """Every process below `pid`."""
+    out, todo = [], [pid]
+    while todo:
+        p = todo.pop()
+        for task in Path(f"/proc/{p}/task").glob("*/children"):
+            with contextlib.suppress(OSError):
+                kids = [int(c) for c in task.read_text().split()]
+                out += kids
+                todo += kids
+    return out
+
+
+def cpu_split(server: int) -> tuple[float, float]:
+    """(physics, web) CPU seconds so far: the server's descendants, and the server itself."""
+    return sum(proc_cpu(p) for p in descendants(server)), proc_cpu(server)
+
+
+def rss_kb(pid: int) -> int:
+    with contextlib.suppress(OSError):
+        for line in Path(f"/proc/{pid}/status").read_text().splitlines():
+            if line.startswith("VmRSS:"):
+                return int(line.split()[1])
+    return 0
+
+
+@contextlib.contextmanager
+def running(
+    env: dict[str, str], port: int, probe: str = "/healthz"
+) -> Iterator[tuple[subprocess.Popen, str]]:
+    cmd = [sys.executable, "-m", "backend.server", "--log-level", "warning"]
+    proc = subprocess.Popen(cmd, cwd=ROOT, env={**os.environ, **env, "UVMS_PORT": str(port)},
+                            stdout=subprocess.DEVNULL)  # fmt: skip
+    base = f"http://127.0.0.1:{port}"
+    try:
+        for _ in range(300):
+            with contextlib.suppress(OSError):
+                urllib.request.urlopen(base + probe, timeout=2).read()
+                break
+            time.sleep(0.1)
+        else:
+            raise SystemExit("server did not start")
+        yield proc, base
+    finally:
+        proc.terminate()
+        try:
+            proc.wait(10)
+        except subprocess.TimeoutExpired:
+            proc.kill()
