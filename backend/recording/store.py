@@ -29,7 +29,7 @@ import os
 import shutil
 import sqlite3
 import time
-from collections.abc import Iterator
+from collections.abc import Iterable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -277,23 +277,12 @@ class Store:
         controller: str | None = None,
     ) -> list[dict[str, Any]]:
         """Sessions, newest first, filtered by start time, scenario and controller."""
-        sql = "SELECT * FROM sessions s WHERE 1"
-        args: list[Any] = []
-        if since is not None:
-            sql += " AND started >= ?"
-            args.append(since)
-        if until is not None:
-            sql += " AND started < ?"
-            args.append(until)
-        if scenario is not None:
-            sql += " AND EXISTS (SELECT 1 FROM segments g WHERE g.session = s.id AND scenario = ?)"
-            args.append(scenario)
-        if controller is not None:
-            sql += (
-                " AND EXISTS (SELECT 1 FROM segments g WHERE g.session = s.id"
-                " AND controllers LIKE ?)"
-            )
-            args.append(f"%,{controller},%")
+        in_segment = "EXISTS (SELECT 1 FROM segments g WHERE g.session = s.id AND {} ?)"
+        sql, args = _where("SELECT * FROM sessions s WHERE 1", [], (
+            ("started >= ?", since), ("started < ?", until),
+            (in_segment.format("scenario ="), scenario),
+            (in_segment.format("controllers LIKE"), controller and f"%,{controller},%"),
+        ))  # fmt: skip
         rows = self.db.execute(sql + " ORDER BY started DESC", args).fetchall()
         return [self._session_dict(r) for r in rows]
 
@@ -332,15 +321,10 @@ class Store:
     ) -> list[dict[str, Any]]:
         """Events (markers included) in time order, optionally of one segment, time range or
         kind."""
-        sql = "SELECT * FROM events WHERE session = ?"
-        args: list[Any] = [sid]
-        for cond, val in (
+        sql, args = _where("SELECT * FROM events WHERE session = ?", [sid], (
             ("segment = ?", segment), ("sim_time >= ?", t_from), ("sim_time <= ?", t_to),
             ("kind = ?", kind),
-        ):  # fmt: skip
-            if val is not None:
-                sql += f" AND {cond}"
-                args.append(val)
+        ))  # fmt: skip
         rows = self.db.execute(sql + " ORDER BY segment, sim_time, id", args).fetchall()
         return [
             {
@@ -398,14 +382,10 @@ class Store:
         for seg in self.segments(sid):
             if segment is not None and seg.idx != segment:
                 continue
-            sql = "SELECT offset, length FROM chunks WHERE session = ? AND segment = ?"
-            args: list[Any] = [sid, seg.idx]
-            if t_from is not None:
-                sql += " AND t_last >= ?"
-                args.append(t_from)
-            if t_to is not None:
-                sql += " AND t_first <= ?"
-                args.append(t_to)
+            sql, args = _where(
+                "SELECT offset, length FROM chunks WHERE session = ? AND segment = ?",
+                [sid, seg.idx], (("t_last >= ?", t_from), ("t_first <= ?", t_to)),
+            )  # fmt: skip
             chunks = self.db.execute(sql + " ORDER BY offset", args).fetchall()
             if not chunks:
                 continue
@@ -424,14 +404,20 @@ class Store:
         self, sid: str, segment: int | None, t_from: float | None, t_to: float | None
     ) -> int:
         """An upper bound of the rows `batches` yields (whole chunks), from the index."""
-        sql = "SELECT COALESCE(SUM(rows), 0) FROM chunks WHERE session = ?"
-        args: list[Any] = [sid]
-        for cond, val in (("segment = ?", segment), ("t_last >= ?", t_from),
-                          ("t_first <= ?", t_to)):  # fmt: skip
-            if val is not None:
-                sql += f" AND {cond}"
-                args.append(val)
+        sql, args = _where(
+            "SELECT COALESCE(SUM(rows), 0) FROM chunks WHERE session = ?", [sid],
+            (("segment = ?", segment), ("t_last >= ?", t_from), ("t_first <= ?", t_to)),
+        )  # fmt: skip
         return int(self.db.execute(sql, args).fetchone()[0])
+
+
+def _where(sql: str, args: list[Any], conds: Iterable[tuple[str, Any]]) -> tuple[str, list[Any]]:
+    """`sql` and `args` with ` AND cond` for each (cond, value) whose value is not None."""
+    for cond, val in conds:
+        if val is not None:
+            sql += f" AND {cond}"
+            args = [*args, val]
+    return sql, args
 
 
 def _read_schema(f: Any) -> pa.Schema:
