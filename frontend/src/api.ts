@@ -7,7 +7,7 @@ import type { components, paths } from './api/schema';
 import { parseCapabilities, type Capabilities } from './capabilities';
 
 type Schemas = components['schemas'];
-type Method = 'get' | 'put' | 'post' | 'delete';
+type Method = 'get' | 'put' | 'post' | 'patch' | 'delete';
 /** The 200 body of `method path` in the OpenAPI document. */
 export type Reply<P extends keyof paths, M extends Method> = paths[P][M] extends {
   responses: { 200: { content: { 'application/json': infer R } } };
@@ -63,6 +63,22 @@ export function setpointsInfo(v: Reply<'/api/setpoints', 'get'>): SetpointsInfo 
   return { setpoints: { depth: v.depth, heading_deg: v.heading_deg, surge: v.surge }, ranges };
 }
 
+function parseJson(text: string): unknown {
+  if (!text) return undefined;
+  try {
+    return JSON.parse(text);
+  } catch {
+    return undefined;
+  }
+}
+
+/** Every API error is an ErrorBody; anything else (a proxy's page) gets the status line. */
+function errorOf(res: Response, parsed: unknown): ApiError {
+  const p = (parsed ?? {}) as Partial<ErrorBody>;
+  const message = typeof p.message === 'string' && p.message ? p.message : `HTTP ${res.status}${res.statusText ? ' ' + res.statusText : ''}`;
+  return new ApiError(res.status, typeof p.error === 'string' ? p.error : `http_${res.status}`, message, p.detail);
+}
+
 export type AuthorityView = Reply<'/api/lease', 'get'>;
 
 export class ApiClient {
@@ -90,26 +106,29 @@ export class ApiClient {
       throw new ApiError(0, 'network', `network error: ${(e as Error)?.message ?? String(e)}`);
     }
     const text = await res.text();
-    let parsed: unknown = undefined;
-    if (text) {
-      try {
-        parsed = JSON.parse(text);
-      } catch {
-        parsed = undefined;
-      }
-    }
-    if (!res.ok) {
-      const p = (parsed ?? {}) as Partial<ErrorBody>;
-      // every API error is an ErrorBody; anything else (a proxy's page) gets the status line
-      const message = typeof p.message === 'string' && p.message ? p.message : `HTTP ${res.status}${res.statusText ? ' ' + res.statusText : ''}`;
-      throw new ApiError(res.status, typeof p.error === 'string' ? p.error : `http_${res.status}`, message, p.detail);
-    }
+    const parsed = parseJson(text);
+    if (!res.ok) throw errorOf(res, parsed);
     if (parsed === undefined && text) throw new ApiError(res.status, 'bad_response', `unreadable response from ${path}`);
     const obj = parsed as Record<string, unknown> | undefined;
     if (obj && obj.ok === false) {
       throw new ApiError(res.status, String(obj.error ?? 'rejected'), String(obj.message ?? 'rejected'), obj.detail);
     }
     return parsed as T;
+  }
+
+  /** A GET whose body is not one JSON document (a download, the replay's NDJSON stream): the
+   *  2xx Response with the page's headers (a plain link would not carry the bearer token);
+   *  failures as `request`'s. `signal` aborts it (a seek restarts the replay). */
+  async raw(path: string, signal?: AbortSignal): Promise<Response> {
+    let res: Response;
+    try {
+      res = await this.fetchImpl(this.base + path, { method: 'GET', headers: { ...this.auth() }, signal });
+    } catch (e) {
+      if ((e as Error)?.name === 'AbortError') throw e;
+      throw new ApiError(0, 'network', `network error: ${(e as Error)?.message ?? String(e)}`);
+    }
+    if (!res.ok) throw errorOf(res, parseJson(await res.text().catch(() => '')));
+    return res;
   }
 
   /** `method path` typed by the OpenAPI document; `{name}` segments of the path come from `params`. */

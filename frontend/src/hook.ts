@@ -70,6 +70,18 @@ export function debugHook(store: PageStore, live: Live, conn: TelemetryConnectio
     get manualControl(): boolean {
       return s().manualControl;
     },
+    /** the replay the plots show (null: live) */
+    get replay() {
+      return structuredClone(s().replay);
+    },
+    /** the recording switch's state */
+    get recording() {
+      return structuredClone(s().recording);
+    },
+    /** true while the plots show a replay */
+    get replaying(): boolean {
+      return live.replaying;
+    },
     get bufferedSamples(): number {
       return live.telemetry?.length ?? 0;
     },

@@ -3,6 +3,7 @@
 // Controller switches become plot markers and notices.
 
 import type { AlertManager } from './alerts';
+import { h } from './dom';
 import { modeColor, modeName } from './modes';
 import { channelUnit, loadCustomChannels, MAX_CUSTOM, saveCustomChannels } from './plotprefs';
 import { customDef, PlotManager, plottedChannels, type PlotDef } from './plots';
@@ -20,9 +21,18 @@ export const READOUT_CHANNELS = [
   'joint_torque_1_Nm', 'joint_torque_2_Nm', 'joint_torque_3_Nm', 'joint_torque_4_Nm',
 ]; // prettier-ignore
 
+/** Plots fed by something other than the live socket (a replay), in a grid of their own. */
+interface Shown {
+  telemetry: TelemetryStore;
+  plots: PlotManager;
+  grid: HTMLElement;
+}
+
 export class Live {
-  telemetry: TelemetryStore | null = null;
-  plots: PlotManager | null = null;
+  /** the live ring buffers and plots: they keep receiving the live frames during a replay */
+  private liveRing: TelemetryStore | null = null;
+  private livePlots: PlotManager | null = null;
+  private other: Shown | null = null;
   /** plot window (s) for plots built on the next hello */
   windowS = 30;
   readonly perf = { renders: 0, renderMsAvg: 0, renderMsMax: 0 };
@@ -40,8 +50,8 @@ export class Live {
   private lastHello: Hello | null = null;
 
   /** The panels: the fixed ones, then the custom one when channels are chosen. */
-  allDefs(): PlotDef[] {
-    const avail = this.lastHello ? new Set(this.lastHello.channels) : null;
+  allDefs(hl = this.lastHello): PlotDef[] {
+    const avail = hl ? new Set(hl.channels) : null;
     const custom = this.custom.filter((c) => !avail || avail.has(c));
     return custom.length ? [...this.defs, customDef(custom, channelUnit)] : this.defs;
   }
@@ -49,6 +59,76 @@ export class Live {
   /** The channels the server sends (the last hello's), for the plot chooser. */
   channelNames(): string[] {
     return this.lastHello ? [...this.lastHello.channels] : [];
+  }
+
+  /** The ring buffers the plots show: the replay's while one is shown, else the live ones. */
+  get telemetry(): TelemetryStore | null {
+    return this.other?.telemetry ?? this.liveRing;
+  }
+
+  /** The plots on screen (the toolbar, the debug hook and the render loop act on them). */
+  get plots(): PlotManager | null {
+    return this.other?.plots ?? this.livePlots;
+  }
+
+  /** True while the plots show something other than live telemetry. */
+  get replaying(): boolean {
+    return this.other !== null;
+  }
+
+  /**
+   * Show other data (a replay) in the same plots: a fresh ring and plot set for `hl`'s channels
+   * in a grid put in place of the live one, which is hidden and keeps its history. Returns the
+   * ring to push into (`pushOther`); calling it again starts over (a seek).
+   */
+  showOther(hl: Hello): TelemetryStore {
+    this.dropOther();
+    const grid = h('div', { class: 'plot-grid replay-grid', id: 'plots-replay', 'data-testid': 'replay-plots' });
+    this.grid.after(grid);
+    this.grid.hidden = true;
+    const defs = this.allDefs(hl);
+    const wanted = plottedChannels(defs, READOUT_CHANNELS).filter((c) => hl.channels.includes(c));
+    const telemetry = new TelemetryStore(wanted, Math.max(1000, Math.ceil(HISTORY_S * Math.max(1, hl.rate_hz || 50))), MAX_PLANTS);
+    telemetry.bindSource(hl.channels);
+    const plots = new PlotManager(grid, telemetry, defs);
+    plots.view.windowS = this.windowS;
+    this.other = { telemetry, plots, grid };
+    return telemetry;
+  }
+
+  /** One frame of the shown data at x = t (its plants in the layout; markers cleared on a restart). */
+  pushOther(t: number, f: Frame): void {
+    const o = this.other;
+    if (!o) return;
+    if (o.telemetry.push(t, f.plants.map((p) => p.values))) o.plots.clearMarkers();
+    o.plots.setLayout({ plants: f.plants.map((p) => ({ label: p.label, modes: { ...p.modes } })) });
+    if (o.plots.view.follow) o.plots.invalidate();
+  }
+
+  /** Empty the shown data (a seek): the plots start again from the next frame. */
+  clearOther(): void {
+    this.other?.telemetry.clear();
+    this.other?.plots.clearMarkers();
+    this.other?.plots.invalidate();
+  }
+
+  /** A marker on the shown (replay) plots. */
+  markOther(t: number, text: string, color: string): void {
+    this.other?.plots.addMarker(t, text, color);
+  }
+
+  /** Back to the live plots (their history kept while hidden). */
+  showLive(): void {
+    this.dropOther();
+    this.grid.hidden = false;
+    this.livePlots?.invalidate();
+  }
+
+  private dropOther(): void {
+    if (!this.other) return;
+    this.other.plots.destroy();
+    this.other.grid.remove();
+    this.other = null;
   }
 
   /** A new choice of custom channels: kept, and the plots rebuilt (their history restarts). */
@@ -64,20 +144,21 @@ export class Live {
     const defs = this.allDefs();
     const wanted = plottedChannels(defs, READOUT_CHANNELS).filter((c) => channels.has(c));
     const cap = Math.max(1000, Math.ceil(HISTORY_S * Math.max(1, hl.rate_hz || 50)));
-    const t = this.telemetry;
+    const t = this.liveRing;
     if (!t || rebuild || t.capacity !== cap || t.channels.join() !== wanted.join()) {
-      this.telemetry = new TelemetryStore(wanted, cap, MAX_PLANTS);
+      this.livePlots?.destroy();
+      this.liveRing = new TelemetryStore(wanted, cap, MAX_PLANTS);
       this.grid.textContent = '';
-      this.plots = new PlotManager(this.grid, this.telemetry, defs);
-      this.plots.view.windowS = this.windowS;
+      this.livePlots = new PlotManager(this.grid, this.liveRing, defs);
+      this.livePlots.view.windowS = this.windowS;
       this.layoutKey = '';
     }
-    this.telemetry!.bindSource(hl.channels);
+    this.liveRing!.bindSource(hl.channels);
     this.store.set({ hello: hl, channels });
   }
 
   onFrame(f: Frame): void {
-    const { telemetry, plots, store } = this;
+    const { liveRing: telemetry, livePlots: plots, store } = this;
     if (!telemetry || !plots) return;
     const n = f.plants.length;
     const latest = store.state.latest.slice(0, n);
@@ -112,11 +193,12 @@ export class Live {
     }
     store.set(patch);
     this.alerts.evaluate(f, store.state.channels as Map<string, number>);
-    if (plots.view.follow || cleared) plots.invalidate(); // a frozen view does not redraw
+    if ((plots.view.follow || cleared) && !this.other) plots.invalidate(); // a frozen or hidden view does not redraw
   }
 
+  /** A marker on the live plots (at live sim time t), also while a replay is shown. */
   marker(t: number, text: string, color: string): void {
-    this.plots?.addMarker(t, text, color);
+    this.livePlots?.addMarker(t, text, color);
   }
 
   /** Redraw the plots when due; measures the cost (uPlot draws in a microtask queued by setData). */

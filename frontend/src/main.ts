@@ -13,7 +13,6 @@ import { debugHook } from './hook';
 import { Live } from './live';
 import { alertsPanel } from './panels/alerts';
 import { armPanel } from './panels/arm';
-import { campaignsView } from './panels/campaigns';
 import type { PanelContext } from './panels/context';
 import { clientsPanel } from './panels/clients';
 import { controllersPanel } from './panels/controllers';
@@ -33,6 +32,7 @@ import { installShortcuts } from './shortcuts';
 import { staleAge } from './stale';
 import { createPageStore } from './state';
 import { serverSync } from './sync';
+import { mountViews } from './views';
 
 function start(): void {
   const encoding = new URLSearchParams(location.search).get('encoding') === 'binary' ? 'binary' : 'json';
@@ -110,7 +110,7 @@ function start(): void {
     ),
     help.el,
   );
-  campaignsView(ctx).mount(status.el); // an overlay: the layout above is untouched
+  const views = mountViews({ ...ctx, live, bar: status.el, plotsBar: bar.el, viewer: viewer.el, mayCommand: () => authority.mine });
   installShortcuts(document, {
     toggleRun: () => void session.toggleRun(),
     nudge: setpoints.nudge,
@@ -139,7 +139,7 @@ function start(): void {
   };
   conn.start();
   requestAnimationFrame(frame);
-  const poll = () => [sync.refresh(), events.poll(), clients.poll()];
+  const poll = () => [sync.refresh(), events.poll(), clients.poll(), views.poll()];
   setInterval(poll, 2000);
   poll();
   void gains.load();

@@ -449,6 +449,17 @@ export class PlotManager {
     this.dirty = true;
   }
 
+  /** Stop observing and drop the uPlot instances (the panels are being replaced). */
+  destroy(): void {
+    this.resize.disconnect();
+    this.seen.disconnect();
+    for (const p of this.panels) {
+      p.plot?.destroy();
+      p.plot = null;
+      p.el.remove();
+    }
+  }
+
   addMarker(t: number, text: string, color = '#c8d0da'): void {
     this.markers.push({ t, text, color });
     if (this.markers.length > 40) this.markers.shift();

@@ -4,6 +4,7 @@
 
 import type { Arm, Range, Scenario, Setpoints } from './api';
 import type { Capabilities } from './capabilities';
+import type { RecordingStatus } from './recordings';
 import { Store } from './store';
 import type { DisturbanceInfo, Hello, Modes, SessionState } from './telemetry';
 
@@ -45,6 +46,39 @@ export interface PageState {
   staleMs: number | null;
   /** the gamepad pilot (gamepad.ts) */
   pad: { state: 'none' | 'connected' | 'disabled' | 'piloting'; detail: string };
+  /** GET /api/recording, with the recorded session's size on disk; null until loaded */
+  recording: (RecordingStatus & { bytes: number | null }) | null;
+  /** the replay the plots show (replay.ts); null: the plots are live */
+  replay: ReplayView | null;
+}
+
+/** A marker or event on the replay timeline. */
+export interface TimelineMark {
+  pos: number;
+  kind: string;
+  summary: string;
+  segment: number;
+  simTime: number;
+}
+
+/** What the replay bar shows. Positions are timeline seconds (segments laid end to end). */
+export interface ReplayView {
+  session: string;
+  name: string;
+  /** the session is still being recorded (its timeline grows) */
+  recording: boolean;
+  length: number;
+  position: number;
+  segment: number;
+  simTime: number;
+  speed: number;
+  playing: boolean;
+  status: 'loading' | 'playing' | 'paused' | 'ended' | 'waiting' | 'error';
+  error: string | null;
+  marks: TimelineMark[];
+  boundaries: number[];
+  /** telemetry frames received since the replay was opened */
+  frames: number;
 }
 
 export type PageStore = Store<PageState>;
@@ -72,6 +106,8 @@ export function initialState(): PageState {
     manualControl: false,
     staleMs: null,
     pad: { state: 'none', detail: 'no gamepad' },
+    recording: null,
+    replay: null,
   };
 }
 

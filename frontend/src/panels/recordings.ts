@@ -1,0 +1,330 @@
+// Recordings view: the recorded sessions (GET /api/sessions, filtered by date, scenario and
+// controller) with their disk use; one opened shows its segments and markers, renames it, sets
+// its notes, downloads an export (csv / parquet / mcap / mat, optionally a sim-time range; the
+// file is fetched with the page's token and saved from a blob, since a plain link would not
+// carry the bearer header), replays it in the dashboard's plots, and deletes it (admin only,
+// after a confirmation: the server's two steps). An overlay like the Campaigns view, opened from
+// the top bar; it polls only while open.
+
+import { ApiError, type ApiClient } from '../api';
+import type { Run } from '../commands';
+import { showError } from '../commands';
+import { confirmAction } from '../dialog';
+import { errorSlot, fmt, h, setText } from '../dom';
+import { parseNumber } from '../numbers';
+import { clock, formatBytes, parseDetail, parseSession, sessionsQuery, type SessionDetail, type SessionRow } from '../recordings';
+import type { ReplayPlayer } from '../replay';
+import type { PageStore } from '../state';
+import './recordings.css';
+
+export const FORMATS = ['csv', 'parquet', 'mcap', 'mat'] as const;
+export type Format = (typeof FORMATS)[number];
+
+export interface RecordingsView {
+  button: HTMLElement;
+  el: HTMLElement;
+  open(): Promise<void>;
+  close(): void;
+  refresh(): Promise<void>;
+  select(id: string): Promise<void>;
+  mount(bar: HTMLElement, root?: HTMLElement): void;
+}
+
+/** The export's query for a format and an optional range (sim s within each segment). */
+export function exportPath(sid: string, format: Format, from: number | null, to: number | null): string {
+  const q = new URLSearchParams({ format });
+  if (from !== null) q.set('from', String(from));
+  if (to !== null) q.set('to', String(to));
+  return `/api/sessions/${encodeURIComponent(sid)}/export?${q}`;
+}
+
+/** The file name of a Content-Disposition header, else `fallback`. */
+export function fileName(disposition: string | null, fallback: string): string {
+  const m = disposition ? /filename\*?=(?:UTF-8'')?"?([^";]+)"?/i.exec(disposition) : null;
+  const name = m ? decodeURIComponent(m[1]).replace(/[/\\]/g, '_') : '';
+  return name || fallback;
+}
+
+const when = (unix: number) => (unix ? new Date(unix * 1000).toLocaleString() : '—');
+
+export function recordingsView(store: PageStore, api: ApiClient, run: Run, player: ReplayPlayer, pollMs = 3000): RecordingsView {
+  const button = h('button', { class: 'btn small', id: 'btn-recordings', 'data-testid': 'open-recordings', title: 'recorded sessions: replay, download, notes' }, 'Recordings');
+  const list = h('tbody', { 'data-testid': 'session-list' });
+  const dirLabel = h('div', { class: 'hint', 'data-testid': 'recordings-dir' });
+  const total = h('span', { class: 'rec-total', 'data-testid': 'recordings-bytes' }, '');
+  const fSince = h('input', { type: 'date', 'data-testid': 'filter-since', 'aria-label': 'started from (day)' });
+  const fUntil = h('input', { type: 'date', 'data-testid': 'filter-until', 'aria-label': 'started until (day, included)' });
+  const fScenario = h('select', { 'data-testid': 'filter-scenario', 'aria-label': 'scenario' });
+  const fController = h('select', { 'data-testid': 'filter-controller', 'aria-label': 'controller' });
+  const btnClear = h('button', { class: 'btn small', type: 'button' }, 'Clear');
+  const slot = errorSlot('recordings');
+  const detail = h('div', { class: 'camp-detail rec-detail', 'data-testid': 'session-detail' }, h('p', { class: 'muted' }, 'Open a session to replay it, download it, rename it or write its notes.'));
+  const btnClose = h('button', { class: 'btn', 'data-testid': 'close-recordings', title: 'Esc' }, 'Close');
+  const el = h(
+    'section',
+    { class: 'campaigns-view recordings-view', id: 'recordings-view', role: 'dialog', 'aria-label': 'Recordings', hidden: true },
+    h('header', { class: 'camp-head' }, h('h2', {}, 'Recordings'), dirLabel, total, btnClose),
+    h(
+      'form',
+      { class: 'row rec-filters', 'data-testid': 'session-filters' },
+      h('label', {}, 'from ', fSince),
+      h('label', {}, 'to ', fUntil),
+      h('label', {}, 'scenario ', fScenario),
+      h('label', {}, 'controller ', fController),
+      btnClear,
+    ),
+    slot,
+    h(
+      'div',
+      { class: 'camp-body' },
+      h('table', { class: 'camp-table camp-list rec-list' },
+        h('thead', {}, h('tr', {}, h('th', {}, 'session'), h('th', {}, 'started'), h('th', {}, 'length'), h('th', {}, 'scenarios · controllers'), h('th', {}, 'markers'), h('th', {}, 'size'), h('th', {}, ''))),
+        list), // prettier-ignore
+      detail,
+    ),
+  );
+  // the view's own state: the opened session, the poll timer, whether delete was refused
+  const view = { selected: '', shownKey: '', bar: null as HTMLElement | null, timer: 0 as ReturnType<typeof setInterval> | 0, rows: [] as SessionRow[], noDelete: '' };
+
+  const filterOptions = () => {
+    const fill = (sel: HTMLSelectElement, names: readonly string[], all: string) => {
+      const keep = sel.value;
+      sel.textContent = '';
+      sel.append(h('option', { value: '' }, all), ...names.map((n) => h('option', { value: n }, n)));
+      sel.value = names.includes(keep) ? keep : '';
+    };
+    const seen = (k: 'scenarios' | 'controllers') => view.rows.flatMap((r) => r[k]);
+    fill(fScenario, [...new Set([...store.state.scenarios.map((s) => s.name), ...seen('scenarios')])].sort(), 'any');
+    fill(fController, [...new Set([...(store.state.caps?.controller_modes ?? []), ...seen('controllers')])].sort(), 'any');
+  };
+
+  function renderList(rows: SessionRow[], bytes: number): void {
+    view.rows = rows;
+    setText(total, `${rows.length} session${rows.length === 1 ? '' : 's'} shown · ${formatBytes(bytes)} on disk in all`);
+    list.textContent = '';
+    if (!rows.length) list.append(h('tr', {}, h('td', { colspan: 7, class: 'muted' }, 'No recorded session matches.')));
+    const replaying = player.sessionId;
+    for (const r of rows) {
+      const open = h('button', { class: 'btn small camp-open', 'data-id': r.id, title: r.notes ?? '' }, r.name || r.id);
+      open.addEventListener('click', () => void select(r.id));
+      const replay = h('button', { class: 'btn small primary', 'data-testid': `replay-${r.id}`, title: 'replay in the dashboard’s plots' }, 'Replay');
+      replay.addEventListener('click', () => startReplay(r.id));
+      const rec = r.status === 'recording' ? h('span', { class: 'pill rec-live' }, '● recording') : r.status === 'cut_short' ? h('span', { class: 'pill', title: 'the server stopped without closing it' }, 'cut short') : '';
+      list.append(
+        h('tr', { 'data-session': r.id, 'data-status': r.status, class: `${r.id === view.selected ? 'selected' : ''}${r.id === replaying ? ' replaying' : ''}` },
+          h('td', {}, open, ' ', h('span', { class: 'muted' }, r.name ? r.id : ''), ' ', rec),
+          h('td', { class: 'num' }, when(r.started)),
+          h('td', { class: 'num' }, clock(r.duration_s), r.segments > 1 ? h('span', { class: 'muted' }, ` · ${r.segments} segments`) : ''),
+          h('td', {}, r.scenarios.join(', ') || '—', h('span', { class: 'muted' }, ` · ${r.controllers.join(', ') || '—'}`)),
+          h('td', { class: 'num' }, String(r.markers)),
+          h('td', { class: 'num', 'data-testid': 'session-bytes' }, formatBytes(r.bytes)),
+          h('td', {}, replay)), // prettier-ignore
+      );
+    }
+  }
+
+  function startReplay(id: string): void {
+    void player.open(id);
+    close(); // the plots are underneath
+  }
+
+  function renderDetail(d: SessionDetail): void {
+    detail.textContent = '';
+    detail.dataset.id = d.id;
+    const dslot = errorSlot('session');
+    const inName = h('input', { type: 'text', value: d.name ?? '', maxlength: 120, 'data-testid': 'session-name', 'aria-label': 'name', placeholder: d.id });
+    const btnName = h('button', { class: 'btn', type: 'button', 'data-testid': 'session-rename' }, 'Rename');
+    const inNotes = h('textarea', { rows: 4, maxlength: 10000, 'data-testid': 'session-notes', 'aria-label': 'notes', placeholder: 'notes (what was tried, what happened)' });
+    inNotes.value = d.notes ?? '';
+    const btnNotes = h('button', { class: 'btn', type: 'button', 'data-testid': 'session-save-notes' }, 'Save notes');
+    const inFrom = h('input', { type: 'text', inputmode: 'decimal', placeholder: 'start', 'data-testid': 'export-from', 'aria-label': 'from (sim s)', style: 'width: 6em' });
+    const inTo = h('input', { type: 'text', inputmode: 'decimal', placeholder: 'end', 'data-testid': 'export-to', 'aria-label': 'to (sim s)', style: 'width: 6em' });
+    const progress = h('span', { class: 'hint', 'data-testid': 'export-progress' });
+    const dls = FORMATS.map((f) => {
+      const b = h('button', { class: 'btn small', type: 'button', 'data-testid': `download-${f}`, title: `download as ${f}` }, f.toUpperCase());
+      b.addEventListener('click', () => void download(d.id, f, inFrom.value, inTo.value, b, dslot, progress));
+      return b;
+    });
+    const btnReplay = h('button', { class: 'btn primary', type: 'button', 'data-testid': 'session-replay' }, 'Replay in the plots');
+    btnReplay.addEventListener('click', () => startReplay(d.id));
+    const recording = d.status === 'recording';
+    const delWhy = recording ? 'being recorded: stop recording first' : view.noDelete;
+    const btnDel = h('button', { class: 'btn danger', type: 'button', 'data-testid': 'session-delete', disabled: !!delWhy, title: delWhy || 'delete its files (admin only; asks first)' }, 'Delete…');
+    btnDel.addEventListener('click', () => void remove(d, btnDel, dslot));
+    btnName.addEventListener('click', () => void patch(d.id, { name: inName.value.trim() }, btnName, dslot));
+    btnNotes.addEventListener('click', () => void patch(d.id, { notes: inNotes.value }, btnNotes, dslot));
+    const segs = h('tbody');
+    for (const s of d.segment_list)
+      segs.append(h('tr', {}, h('td', { class: 'num' }, String(s.idx)), h('td', {}, s.scenario), h('td', {}, s.plants.join(', ')), h('td', { class: 'num' }, `${fmt(s.t_first, 2)}–${fmt(s.t_last, 2)} s`), h('td', { class: 'num' }, String(s.rows))));
+    detail.append(
+      h('header', { class: 'row spread' }, h('h3', {}, d.name || d.id, h('span', { class: 'muted' }, ` ${d.id} · ${d.status}`)), btnReplay),
+      h('div', { class: 'hint' }, `started ${when(d.started)}${d.ended ? ` · ended ${when(d.ended)}` : ''} · ${clock(d.duration_s)} · ${formatBytes(d.bytes)} · ${d.markers} marker(s)`),
+      h('div', { class: 'row' }, h('label', {}, 'name '), inName, btnName),
+      h('div', { class: 'row rec-notes' }, inNotes),
+      h('div', { class: 'row' }, btnNotes),
+      h('h4', {}, 'Download'),
+      h('div', { class: 'row' }, h('label', {}, 'sim time from '), inFrom, h('label', {}, ' to '), inTo, h('span', { class: 'hint' }, ' s, within each segment (empty: all)')),
+      h('div', { class: 'row' }, ...dls, progress),
+      h('h4', {}, 'Segments'),
+      h('table', { class: 'camp-table' }, h('thead', {}, h('tr', {}, h('th', {}, '#'), h('th', {}, 'scenario'), h('th', {}, 'plants'), h('th', {}, 'sim time'), h('th', {}, 'rows'))), segs),
+      h('div', { class: 'row rec-danger' }, btnDel, h('span', { class: 'hint', 'data-testid': 'delete-why' }, delWhy)),
+      dslot,
+    );
+  }
+
+  async function patch(id: string, body: { name?: string; notes?: string }, btn: HTMLElement, dslot: HTMLElement): Promise<void> {
+    if (body.name === '') return showError(dslot, 'name: enter a name');
+    const r = await run(dslot, `edit session ${id}`, () => api.call('patch', '/api/sessions/{sid}', body, { sid: id }), btn);
+    if (r) {
+      view.shownKey = '';
+      await refresh();
+    }
+  }
+
+  async function download(id: string, f: Format, fromRaw: string, toRaw: string, btn: HTMLElement, dslot: HTMLElement, progress: HTMLElement): Promise<void> {
+    const range: (number | null)[] = [];
+    for (const [raw, what] of [[fromRaw, 'from'], [toRaw, 'to']] as const) {
+      if (!raw.trim()) {
+        range.push(null);
+        continue;
+      }
+      const p = parseNumber(raw, what);
+      if (!p.ok) return showError(dslot, p.message);
+      range.push(p.value);
+    }
+    const [from, to] = range;
+    if (from !== null && to !== null && to < from) return showError(dslot, 'to: before from');
+    const blob = await run(dslot, `download ${f}`, async () => {
+      const res = await api.raw(exportPath(id, f, from, to));
+      const name = fileName(res.headers.get('Content-Disposition'), `${id}.${f}`);
+      const parts: Uint8Array[] = [];
+      let n = 0;
+      const reader = res.body?.getReader();
+      if (reader)
+        for (;;) {
+          const { done, value } = await reader.read();
+          if (done) break;
+          parts.push(value);
+          n += value.length;
+          setText(progress, `${f}: ${formatBytes(n)}…`);
+        }
+      return { name, blob: new Blob(parts as BlobPart[], { type: res.headers.get('Content-Type') ?? 'application/octet-stream' }), n };
+    }, btn); // prettier-ignore
+    if (!blob) return setText(progress, '');
+    setText(progress, `${blob.name}: ${formatBytes(blob.n)}`);
+    const url = URL.createObjectURL(blob.blob);
+    const a = h('a', { href: url, download: blob.name, hidden: true });
+    document.body.append(a);
+    a.click();
+    a.remove();
+    setTimeout(() => URL.revokeObjectURL(url), 60_000);
+  }
+
+  async function remove(d: SessionDetail, btn: HTMLElement, dslot: HTMLElement): Promise<void> {
+    // step 1: the server checks the role and gives a one-time token (nothing is deleted yet)
+    showError(dslot, '');
+    let step: { confirm?: unknown };
+    try {
+      step = (await api.call('delete', '/api/sessions/{sid}', undefined, { sid: d.id })) as { confirm?: unknown };
+    } catch (e) {
+      const msg = e instanceof ApiError ? e.message : String(e);
+      if (e instanceof ApiError && (e.status === 401 || e.status === 403)) {
+        view.noDelete = `not allowed: ${msg}`;
+        btn.setAttribute('disabled', '');
+        btn.title = view.noDelete;
+        const why = detail.querySelector('[data-testid="delete-why"]');
+        if (why) why.textContent = view.noDelete;
+      }
+      return showError(dslot, msg);
+    }
+    const replayed = player.sessionId === d.id;
+    const ok = await confirmAction(
+      'Delete the recording',
+      `Delete “${d.name || d.id}” (${clock(d.duration_s)}, ${formatBytes(d.bytes)})? Its files are removed for good.${replayed ? ' It is being replayed: the replay stops.' : ''}`,
+      'Delete',
+    );
+    if (!ok) return;
+    const token = String(step.confirm ?? '');
+    const r = await run(dslot, `delete ${d.id}`, () => api.request('DELETE', `/api/sessions/${encodeURIComponent(d.id)}?confirm=${encodeURIComponent(token)}`), btn);
+    if (!r) return;
+    if (player.sessionId === d.id) player.close();
+    view.selected = '';
+    detail.textContent = '';
+    detail.append(h('p', { class: 'muted' }, `Deleted ${d.id}.`));
+    await refresh();
+  }
+
+  async function loadDetail(id: string): Promise<void> {
+    const d = await run(slot, `session ${id}`, () => api.call('get', '/api/sessions/{sid}', undefined, { sid: id }));
+    if (!d || view.selected !== id) return;
+    const detailOk = parseDetail(d);
+    renderDetail(detailOk);
+    view.shownKey = `${detailOk.status}/${detailOk.rows}/${detailOk.name}/${detailOk.notes}`;
+  }
+
+  async function select(id: string): Promise<void> {
+    view.selected = id;
+    view.shownKey = '';
+    for (const tr of list.querySelectorAll('tr')) tr.classList.toggle('selected', tr.getAttribute('data-session') === id);
+    await loadDetail(id);
+  }
+
+  async function refresh(): Promise<void> {
+    const q = sessionsQuery({ since: fSince.value, until: fUntil.value, scenario: fScenario.value, controller: fController.value });
+    if (q.error) return showError(slot, q.error);
+    const l = await run(slot, 'sessions', () => api.request<{ sessions?: unknown; bytes?: unknown; dir?: unknown }>('GET', `/api/sessions${q.query}`));
+    if (!l) return;
+    const rows = Array.isArray(l.sessions) ? l.sessions.map(parseSession) : [];
+    setText(dirLabel, typeof l.dir === 'string' ? l.dir : '');
+    renderList(rows, typeof l.bytes === 'number' ? l.bytes : NaN);
+    filterOptions();
+    const r = rows.find((x) => x.id === view.selected);
+    // the opened session again when it changed (rows recorded, renamed, closed); an edit in
+    // progress is not overwritten
+    const editing = detail.contains(document.activeElement) && document.activeElement !== detail;
+    if (r && !editing && view.shownKey !== `${r.status}/${r.rows}/${r.name}/${r.notes}`) await loadDetail(r.id);
+  }
+
+  for (const f of [fSince, fUntil, fScenario, fController]) f.addEventListener('change', () => void refresh());
+  btnClear.addEventListener('click', () => {
+    for (const f of [fSince, fUntil, fScenario, fController]) f.value = '';
+    void refresh();
+  });
+  (el.querySelector('form') as HTMLFormElement).addEventListener('submit', (e) => e.preventDefault());
+
+  function onKey(e: KeyboardEvent): void {
+    if (e.key === 'Escape' && !el.hidden && !document.querySelector('.dialog-backdrop')) close();
+  }
+  async function open(): Promise<void> {
+    el.hidden = false;
+    el.style.top = `${Math.round(view.bar?.getBoundingClientRect().bottom ?? 0)}px`;
+    button.classList.add('on');
+    document.addEventListener('keydown', onKey);
+    if (!view.timer) view.timer = setInterval(() => void refresh(), pollMs);
+    filterOptions();
+    await refresh();
+  }
+  function close(): void {
+    el.hidden = true;
+    button.classList.remove('on');
+    document.removeEventListener('keydown', onKey);
+    if (view.timer) clearInterval(view.timer);
+    view.timer = 0;
+  }
+  button.addEventListener('click', () => (el.hidden ? void open() : close()));
+  btnClose.addEventListener('click', close);
+
+  return {
+    button,
+    el,
+    open,
+    close,
+    refresh,
+    select,
+    mount(bar, root = document.body) {
+      view.bar = bar;
+      bar.append(h('div', { class: 'stat' }, button));
+      root.append(el);
+    },
+  };
+}
