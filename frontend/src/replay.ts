@@ -57,6 +57,7 @@ export class ReplayPlayer {
     private readonly api: ApiClient,
     private readonly live: Live,
     private readonly alerts: AlertManager,
+    private readonly followMs = FOLLOW_MS,
   ) {}
 
   get view(): ReplayView | null {
@@ -197,7 +198,7 @@ export class ReplayPlayer {
       if (!this.view?.recording || preview) return this.patch({ playing: false, status: preview ? 'paused' : 'ended', position: preview ? this.view?.position : this.timeline.length });
       const before = this.view.position;
       this.patch({ status: 'waiting' });
-      await new Promise((r) => setTimeout(r, FOLLOW_MS));
+      await new Promise((r) => setTimeout(r, this.followMs));
       if (gen !== this.gen) return;
       await this.load(sid);
       if (gen !== this.gen) return;

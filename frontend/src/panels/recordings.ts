@@ -77,9 +77,9 @@ export function recordingsView(store: PageStore, api: ApiClient, run: Run, playe
     h(
       'div',
       { class: 'camp-body' },
-      h('table', { class: 'camp-table camp-list rec-list' },
+      h('div', { class: 'rec-list-wrap' }, h('table', { class: 'camp-table camp-list rec-list' },
         h('thead', {}, h('tr', {}, h('th', {}, 'session'), h('th', {}, 'started'), h('th', {}, 'length'), h('th', {}, 'scenarios · controllers'), h('th', {}, 'markers'), h('th', {}, 'size'), h('th', {}, ''))),
-        list), // prettier-ignore
+        list)), // prettier-ignore
       detail,
     ),
   );

@@ -1,0 +1,196 @@
+// End-to-end: recorded sessions in the built dashboard against a real `uvms serve` (recordings
+// in a temporary folder): the recording switch (off, on: a new session), a marker with a note
+// (key M), the Recordings view, a replay of the session while it is still recorded (frames in
+// the plots, the marker on the timeline, seek, speed, back to live while the live session ran
+// on), a CSV downloaded from the page holding the marker's note, and the delete refused to a
+// pilot with the server's reason. Generous limits, polls only: CI is a loaded 2-core machine.
+import { readFileSync } from 'node:fs';
+import type { Page } from 'playwright-core';
+import { afterAll, beforeAll, describe, expect, test } from 'vitest';
+import { api, artifact, diagnose, HAVE_CHROMIUM, launch, pageUrl, startBackend, waitFor, type Backend, type BrowserSession } from './harness';
+
+interface ReplayView {
+  session: string;
+  length: number;
+  position: number;
+  speed: number;
+  playing: boolean;
+  status: string;
+  frames: number;
+  marks: { kind: string; summary: string; pos: number }[];
+}
+declare const window: {
+  __uvms: {
+    simTime: number;
+    connected: boolean;
+    replay: ReplayView | null;
+    replaying: boolean;
+    recording: { enabled: boolean; session: string | null; bytes: number | null } | null;
+    bufferedSamples: number;
+    xRange: [number, number];
+    plots(): { id: string; series: { points: number }[] }[];
+  };
+};
+const hook = <T>(page: Page, f: (h: typeof window.__uvms) => T) => page.evaluate(`(${f.toString()})(window.__uvms)`) as Promise<T>;
+const replay = (page: Page) => page.evaluate(() => window.__uvms.replay);
+
+describe.skipIf(!HAVE_CHROMIUM)('recorded sessions in the page against a real backend', () => {
+  let backend: Backend;
+  let browser: BrowserSession;
+  let page: Page;
+  const pageErrors: string[] = [];
+
+  beforeAll(async () => {
+    backend = await startBackend();
+    browser = await launch(1400, 900);
+    page = browser.page;
+    page.on('pageerror', (e) => pageErrors.push(String(e)));
+    await page.goto(pageUrl(backend));
+    await waitFor('connected', () => hook(page, (h) => h.connected), 120_000);
+    await waitFor('control taken', async () => (await page.getByTestId('authority-holder').getAttribute('data-mine')) === 'true', 60_000);
+  }, 240_000);
+
+  afterAll(async () => {
+    if (page) await page.screenshot({ path: artifact('recordings-final.png') }).catch(() => undefined);
+    await browser?.close();
+    await backend?.stop();
+  });
+
+  test('record, mark, replay while recording, seek, change speed, back to live, download the CSV', async () => {
+    try {
+      const toggle = page.getByTestId('rec-toggle');
+      // recording is on at the server's start: switch it off (asks first), then on (a new session)
+      await expect.poll(() => toggle.getAttribute('data-state'), { timeout: 60_000 }).toBe('on');
+      const first = await toggle.getAttribute('data-session');
+      await toggle.click();
+      await page.getByTestId('confirm-ok').click();
+      await expect.poll(() => toggle.getAttribute('data-state'), { timeout: 60_000 }).toBe('off');
+      await toggle.click();
+      await expect.poll(() => toggle.getAttribute('data-state'), { timeout: 60_000 }).toBe('on');
+      const sid = (await toggle.getAttribute('data-session')) ?? '';
+      expect(sid).not.toBe('');
+      expect(sid).not.toBe(first);
+      await expect.poll(() => toggle.textContent(), { timeout: 60_000 }).toMatch(/B$/); // its size
+
+      // a marker with a note (key M asks for it)
+      const t0 = await hook(page, (h) => h.simTime);
+      await waitFor('a second of sim time recorded', async () => (await hook(page, (h) => h.simTime)) > t0 + 1, 120_000);
+      const note = `e2e replay marker ${Date.now()}`;
+      const onDialog = (d: import('playwright-core').Dialog) => void d.accept(note);
+      page.on('dialog', onDialog);
+      await page.getByTestId('keyboard-toggle').click();
+      await expect.poll(() => page.getByTestId('keyboard-toggle').getAttribute('aria-pressed')).toBe('true');
+      await page.click('h3');
+      await page.keyboard.press('m');
+      await waitFor('the marker in the session', async () => {
+        const d = (await api(backend, 'GET', `/api/sessions/${sid}`)) as { markers_list?: { summary: string }[] };
+        return d.markers_list?.some((m) => m.summary === note);
+      }, 60_000);
+      page.off('dialog', onDialog);
+      await page.getByTestId('keyboard-toggle').click();
+      const t1 = await hook(page, (h) => h.simTime);
+      await waitFor('two more seconds recorded', async () => (await hook(page, (h) => h.simTime)) > t1 + 2, 120_000);
+
+      // the Recordings view lists the session being recorded; replay it
+      await page.getByTestId('open-recordings').click();
+      const row = page.locator(`tr[data-session="${sid}"]`);
+      await row.waitFor({ timeout: 60_000 });
+      expect(await row.getAttribute('data-status')).toBe('recording');
+      expect(await page.getByTestId('recordings-bytes').textContent()).toMatch(/on disk/);
+      await page.getByTestId(`replay-${sid}`).click();
+      await page.locator('#recordings-view[hidden]').waitFor({ state: 'attached' });
+      const bar = page.getByTestId('replay-bar');
+      await bar.waitFor();
+      expect(await page.getByTestId('replay-title').textContent()).toContain(sid);
+      expect(await page.getByTestId('viewer-live-note').isVisible()).toBe(true);
+      await waitFor('replay frames in the plots', async () => {
+        const v = await replay(page);
+        return v && v.frames > 20 && (await hook(page, (h) => h.replaying)) && (await hook(page, (h) => h.bufferedSamples)) > 20;
+      }, 120_000);
+      expect(await page.locator('#plots-replay').isVisible()).toBe(true); // the replay's plots in place of the live ones
+      expect(await page.locator('#plots').isVisible()).toBe(false);
+      const depthPoints = await hook(page, (h) => h.plots().find((p) => p.id === 'depth')?.series[0]?.points ?? 0);
+      expect(depthPoints).toBeGreaterThan(0);
+      const marker = page.locator(`[data-testid="replay-marker"][data-note="${note}"]`);
+      await marker.waitFor({ state: 'attached', timeout: 60_000 });
+      await marker.hover();
+      await expect.poll(() => page.getByTestId('replay-tip').textContent(), { timeout: 30_000 }).toContain(note);
+      await page.screenshot({ path: artifact('replay-playing.png') });
+
+      // pause, then seek by a click on the track: the frame there is shown, paused
+      await page.getByTestId('replay-play').click();
+      await expect.poll(async () => (await replay(page))?.playing, { timeout: 30_000 }).toBe(false);
+      const len = (await replay(page))!.length;
+      expect(len).toBeGreaterThan(2);
+      const box = (await page.getByTestId('replay-track').boundingBox())!;
+      await page.mouse.click(box.x + box.width * 0.25, box.y + box.height / 2);
+      await waitFor('the seek shown', async () => {
+        const v = await replay(page);
+        return v && !v.playing && Math.abs(v.position - 0.25 * len) < Math.max(0.5, 0.05 * len) && (await hook(page, (h) => h.bufferedSamples)) > 0;
+      }, 60_000);
+      const [x0] = await hook(page, (h) => h.xRange);
+      expect(x0).toBeLessThan(0.25 * len + 1);
+
+      // the fastest speed, play: the position moves on from the seek
+      await page.getByTestId('replay-speed').selectOption('10');
+      await expect.poll(async () => (await replay(page))?.speed, { timeout: 30_000 }).toBe(10);
+      await page.getByTestId('replay-play').click();
+      const from = (await replay(page))!.position;
+      await waitFor('playing at 10x', async () => {
+        const v = await replay(page);
+        return v && v.playing && v.position > from + 0.5;
+      }, 60_000);
+      // at the end of what is stored the player follows the session being recorded
+      await waitFor('at the live edge', async () => ['waiting', 'playing'].includes((await replay(page))?.status ?? '') && (await replay(page))!.position > len * 0.9, 120_000);
+      await page.screenshot({ path: artifact('replay-fast.png') });
+
+      // back to live: the live plots again, the live session ran on meanwhile
+      const liveBefore = await hook(page, (h) => h.simTime);
+      await page.getByTestId('replay-back-live').click();
+      await waitFor('live again', async () => (await replay(page)) === null && !(await hook(page, (h) => h.replaying)), 30_000);
+      await bar.waitFor({ state: 'hidden' });
+      expect(await page.locator('#plots').isVisible()).toBe(true);
+      expect(await page.locator('#plots-replay').count()).toBe(0);
+      expect(await page.getByTestId('viewer-live-note').isVisible()).toBe(false);
+      await waitFor('live sim time advancing', async () => (await hook(page, (h) => h.simTime)) > liveBefore + 0.5, 60_000);
+      expect(liveBefore).toBeGreaterThan(t1);
+
+      // the CSV downloaded from the page (with the page's token) holds the marker's note
+      await page.getByTestId('open-recordings').click();
+      await page.locator(`tr[data-session="${sid}"] .camp-open`).click();
+      await expect.poll(() => page.getByTestId('session-detail').getAttribute('data-id'), { timeout: 30_000 }).toBe(sid);
+      const [download] = await Promise.all([page.waitForEvent('download', { timeout: 120_000 }), page.getByTestId('download-csv').click()]);
+      const csv = readFileSync((await download.path())!, 'utf8');
+      expect(csv.split('\n')[0]).toContain('depth_m');
+      expect(csv).toContain(note);
+      expect(download.suggestedFilename()).toMatch(/\.csv$/);
+
+      // a range that is not a number is refused in the page
+      await page.getByTestId('export-from').fill('1,5');
+      await page.getByTestId('download-csv').click();
+      await expect.poll(() => page.locator('[data-error-for="session"]').textContent()).toMatch(/comma/);
+      await page.getByTestId('export-from').fill('');
+
+      // rename and notes
+      await page.getByTestId('session-name').fill('e2e dive');
+      await page.getByTestId('session-rename').click();
+      await expect.poll(() => row.locator('.camp-open').textContent(), { timeout: 30_000 }).toBe('e2e dive');
+      await page.getByTestId('session-notes').fill('jets on at the marker');
+      await page.getByTestId('session-save-notes').click();
+      await expect.poll(() => row.locator('.camp-open').getAttribute('title'), { timeout: 30_000 }).toBe('jets on at the marker');
+
+      // deleting needs the admin token: the pilot's page is told why (the session being
+      // recorded is not deletable at all: use the first, closed one)
+      await page.locator(`tr[data-session="${first}"] .camp-open`).click();
+      await expect.poll(() => page.getByTestId('session-detail').getAttribute('data-id'), { timeout: 30_000 }).toBe(first);
+      await page.getByTestId('session-delete').click();
+      await expect.poll(() => page.getByTestId('delete-why').textContent(), { timeout: 30_000 }).toMatch(/needs admin/);
+      expect(await page.getByTestId('session-delete').isDisabled()).toBe(true);
+      await page.getByTestId('close-recordings').click();
+      expect(pageErrors).toEqual([]);
+    } catch (e) {
+      console.error(await diagnose(backend, page));
+      throw e;
+    }
+  }, 900_000);
+});
