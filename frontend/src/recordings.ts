@@ -195,11 +195,10 @@ export const SPEED_MAX = 10;
 export function clock(s: number): string {
   if (!Number.isFinite(s)) return '—';
   const neg = s < 0 ? '-' : '';
-  let a = Math.abs(s);
-  const hh = Math.floor(a / 3600);
-  a -= hh * 3600;
-  const mm = Math.floor(a / 60);
-  const ss = a - mm * 60;
+  const tenths = Math.round(Math.abs(s) * 10); // rounded once: 59.98 s is 1:00.0, not 0:60.0
+  const hh = Math.floor(tenths / 36000);
+  const mm = Math.floor((tenths % 36000) / 600);
+  const ss = (tenths % 600) / 10;
   if (hh) return `${neg}${hh}:${String(mm).padStart(2, '0')}:${String(Math.floor(ss)).padStart(2, '0')}`;
   return `${neg}${mm}:${ss.toFixed(1).padStart(4, '0')}`;
 }

@@ -18,8 +18,8 @@ import type { PageStore, ReplayView, TimelineMark } from './state';
 import { parseHello, TelemetryDecoder } from './telemetry';
 
 const MARKER_COLOR = '#d9a400';
-/** a paused seek shows this much sim time after the position (a few frames) */
-const PREVIEW_S = 0.1;
+/** a paused seek shows the sim seconds before the position (sent at 10x: a fifth of a second) */
+const PREVIEW_S = 2;
 /** how often a followed live session is asked for new rows at its end (ms) */
 const FOLLOW_MS = 1000;
 
@@ -186,8 +186,9 @@ export class ReplayPlayer {
     let from: number | undefined = place.t;
     for (;;) {
       if (seg !== null) {
-        const to = preview && from !== undefined ? from + PREVIEW_S : undefined;
-        await this.stream(gen, signal, replayPath(sid, seg, speed, from, to));
+        // paused: the seconds up to the position, at top speed (within the segment)
+        const path = preview && from !== undefined ? replayPath(sid, seg, SPEED_MAX, Math.max(this.segStart(seg), from - PREVIEW_S), from) : replayPath(sid, seg, speed, from);
+        await this.stream(gen, signal, path);
         if (gen !== this.gen) return;
         if (preview) return;
         seg = this.timeline.next(seg);
@@ -209,6 +210,10 @@ export class ReplayPlayer {
         this.patch({ status: 'playing' });
       } else seg = null;
     }
+  }
+
+  private segStart(seg: number): number {
+    return this.timeline.parts.find((p) => p.segment === seg)?.t0 ?? 0;
   }
 
   /** One NDJSON stream into the plots. */

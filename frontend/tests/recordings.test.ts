@@ -68,6 +68,8 @@ describe('track maths', () => {
     expect(clock(0)).toBe('0:00.0');
     expect(clock(75.25)).toBe('1:15.3');
     expect(clock(3725)).toBe('1:02:05');
+    expect(clock(1199.98)).toBe('20:00.0'); // rounded once
+    expect(clock(59.96)).toBe('1:00.0');
     expect(clock(NaN)).toBe('—');
     expect(formatBytes(512)).toBe('512 B');
     expect(formatBytes(346_000)).toBe('346 kB');

@@ -124,9 +124,9 @@ describe('ReplayPlayer', () => {
     player.pause();
     expect(srv.seen.filter((x) => x.url.includes('/replay')).every((x) => x.signal?.aborted)).toBe(true);
     expect(store.state.replay).toMatchObject({ playing: false, status: 'paused' });
-    player.seek(1); // paused: a short stream shows the frame there
+    player.seek(1); // paused: a short stream shows the seconds up to the position, at 10x
     await until('preview', () => replays(srv.seen).length === 4);
-    expect(replays(srv.seen)[3]).toBe('speed=10&rate=10&segment=0&from=3&to=3.1');
+    expect(replays(srv.seen)[3]).toBe('speed=10&rate=10&segment=0&from=2&to=3'); // clamped to the segment's start
     expect(store.state.replay?.playing).toBe(false);
     player.close();
   });

@@ -112,7 +112,7 @@ export function recordingsView(store: PageStore, api: ApiClient, run: Run, playe
       const rec = r.status === 'recording' ? h('span', { class: 'pill rec-live' }, '● recording') : r.status === 'cut_short' ? h('span', { class: 'pill', title: 'the server stopped without closing it' }, 'cut short') : '';
       list.append(
         h('tr', { 'data-session': r.id, 'data-status': r.status, class: `${r.id === view.selected ? 'selected' : ''}${r.id === replaying ? ' replaying' : ''}` },
-          h('td', {}, open, ' ', h('span', { class: 'muted' }, r.name ? r.id : ''), ' ', rec),
+          h('td', {}, open, ' ', h('span', { class: 'muted' }, r.name && r.name !== r.id ? r.id : ''), ' ', rec),
           h('td', { class: 'num' }, when(r.started)),
           h('td', { class: 'num' }, clock(r.duration_s), r.segments > 1 ? h('span', { class: 'muted' }, ` · ${r.segments} segments`) : ''),
           h('td', {}, r.scenarios.join(', ') || '—', h('span', { class: 'muted' }, ` · ${r.controllers.join(', ') || '—'}`)),
