@@ -23,6 +23,7 @@ export const READOUT_CHANNELS = [
 
 /** Plots fed by something other than the live socket (a replay), in a grid of their own. */
 interface Shown {
+  hello: Hello;
   telemetry: TelemetryStore;
   plots: PlotManager;
   grid: HTMLElement;
@@ -92,7 +93,7 @@ export class Live {
     telemetry.bindSource(hl.channels);
     const plots = new PlotManager(grid, telemetry, defs);
     plots.view.windowS = this.windowS;
-    this.other = { telemetry, plots, grid };
+    this.other = { hello: hl, telemetry, plots, grid };
     return telemetry;
   }
 
@@ -136,6 +137,7 @@ export class Live {
     this.custom = channels.slice(0, MAX_CUSTOM);
     saveCustomChannels(this.custom);
     if (this.lastHello) this.onHello(this.lastHello, true);
+    if (this.other) this.showOther(this.other.hello); // the replay's plots too (they restart)
   }
 
   onHello(hl: Hello, rebuild = false): void {

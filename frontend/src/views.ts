@@ -2,6 +2,7 @@
 // switch, the Recordings and Campaigns overlays in the top bar, and the replay bar over the
 // plots with its player (the plots show a recorded session in place of live telemetry).
 
+import type { AlertManager } from './alerts';
 import type { ApiClient } from './api';
 import type { Run } from './commands';
 import { h } from './dom';
@@ -11,7 +12,6 @@ import { recordingSwitch } from './panels/recording';
 import { recordingsView } from './panels/recordings';
 import { replayBar } from './panels/replaybar';
 import { ReplayPlayer } from './replay';
-import type { AlertManager } from './alerts';
 import type { PageStore } from './state';
 
 export interface Views {
@@ -30,8 +30,12 @@ export function mountViews(
   const rec = recordingSwitch(store, api, run, o.mayCommand);
   o.bar.append(rec.el);
   o.plotsBar.before(replayBar(store, player).el);
-  recordingsView(store, api, run, player).mount(o.bar);
-  campaignsView({ api, run }).mount(o.bar); // overlays: the layout underneath is untouched
+  const recordings = recordingsView(store, api, run, player);
+  const campaigns = campaignsView({ api, run });
+  recordings.mount(o.bar);
+  campaigns.mount(o.bar); // overlays: the layout underneath is untouched; one open at a time
+  recordings.button.addEventListener('click', () => campaigns.close());
+  campaigns.button.addEventListener('click', () => recordings.close());
   const note = h('span', { class: 'viewer-live-note', 'data-testid': 'viewer-live-note', hidden: true }, 'live, not the replay (the 3D scene is shared by all clients)');
   o.viewer.querySelector('header h3')?.after(note);
   store.subscribe(['replay'], (s) => (note.hidden = !s.replay));
