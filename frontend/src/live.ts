@@ -93,6 +93,7 @@ export class Live {
     telemetry.bindSource(hl.channels);
     const plots = new PlotManager(grid, telemetry, defs);
     plots.view.windowS = this.windowS;
+    plots.view.anchorEnd = true; // the replay's position at the right edge, as live
     this.other = { hello: hl, telemetry, plots, grid };
     return telemetry;
   }

@@ -60,6 +60,9 @@ export interface ViewState {
   /** follow the newest sample; false: frozen at endT (pause or scroll back) */
   follow: boolean;
   endT: number;
+  /** the window always ends at the newest (or frozen) time, even before it holds a window's
+   *  worth of history (a replay started mid-session: its data grow from the right edge) */
+  anchorEnd?: boolean;
 }
 
 interface BuiltSeries {
@@ -650,7 +653,7 @@ export class PlotManager {
     const w = this.view.windowS;
     const end = this.view.follow ? tMax : Math.min(Math.max(this.view.endT, tMin), tMax);
     this.view.endT = end;
-    this.x1 = Math.max(end, tMin + w);
+    this.x1 = this.view.anchorEnd && this.store.length ? end : Math.max(end, tMin + w);
     this.x0 = this.x1 - w;
     const [i0, i1] = this.range();
     const t = this.store.time;

@@ -97,6 +97,8 @@ describe('ReplayPlayer', () => {
     const t = live.telemetry!.time;
     expect(Array.from({ length: t.length }, (_, i) => t.get(i))).toEqual([0, 0.5, 1, 1.5, 2, 2, 2.5, 3]);
     expect(live.plots!.markers.map((m) => [m.t, m.text])).toEqual([[1, 'jets on']]);
+    live.plots!.render(true);
+    expect(live.plots!.xRange).toEqual([3 - 30, 3]); // the position at the right edge, as live
     player.close();
     expect(store.state.replay).toBeNull();
     expect(live.replaying).toBe(false);
