@@ -22,6 +22,10 @@ beforeAll(() => {
   globalThis.IntersectionObserver ??= Noop as unknown as typeof IntersectionObserver;
   const ctx: object = new Proxy({}, { get: (_, k) => (k === 'measureText' ? () => ({ width: 0 }) : k === 'canvas' ? undefined : () => undefined), set: () => true });
   HTMLCanvasElement.prototype.getContext = (() => ctx) as unknown as HTMLCanvasElement['getContext'];
+  // uPlot builds its paths in Path2D objects: ones that do nothing
+  globalThis.Path2D ??= function () {
+    return new Proxy({}, { get: () => () => undefined });
+  } as unknown as typeof Path2D;
 });
 
 const CH = ['t_s', 'depth_m', 'heading_deg'];
