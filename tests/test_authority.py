@@ -242,3 +242,13 @@ def test_every_state_changing_route_needs_a_token(client):
             checked.append((method, path))
     assert ("PUT", "/api/alerts") in checked and ("POST", "/api/engine/restart") in checked
     assert ("POST", "/api/campaigns") in checked
+
+
+def test_get_lease_tells_the_asking_token_its_role(client):
+    """The dashboard reads what its token may do (a pilot's page knows it may not delete a
+    recording) from GET /api/lease; the broadcast authority message carries no role."""
+    _bare(client)
+    for token, role in ((VIEWER, "viewer"), (PILOT, "pilot"), (ADMIN, "admin")):
+        assert client.get("/api/lease", headers=auth(token)).json()["role"] == role
+    err(client.get("/api/lease"), 401, "unauthorized")
+    assert "role" not in client.app.state.engine.authority_message()

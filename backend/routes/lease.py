@@ -39,6 +39,9 @@ class AuthorityView(BaseModel):
     action: str = Field(description="the failsafe action: warn, hold or surface")
     last_event: str | None
     failsafe: dict[str, Any] = Field(description="the physics process's failsafe state")
+    role: str | None = Field(
+        None, description="GET /api/lease: the role of the token that asked (what it may do)"
+    )
 
 
 class LeaseTaken(BaseModel):
@@ -62,9 +65,9 @@ Bearer = Depends(_scheme)
 
 @router.get("/lease", dependencies=[Bearer], responses=responses(401))
 async def get_lease(request: Request, engine: EngineDep) -> AuthorityView:
-    """Who holds control, the failsafe's action and state."""
-    _role(request, "viewer")
-    return AuthorityView(**engine.authority_message())
+    """Who holds control, the failsafe's action and state, and the asking token's role."""
+    role = _role(request, "viewer")
+    return AuthorityView(**engine.authority_message(), role=role)
 
 
 @router.post(

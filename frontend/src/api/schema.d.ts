@@ -376,7 +376,7 @@ export interface paths {
         };
         /**
          * Get Lease
-         * @description Who holds control, the failsafe's action and state.
+         * @description Who holds control, the failsafe's action and state, and the asking token's role.
          */
         get: operations["get_lease_api_lease_get"];
         put?: never;
@@ -1133,6 +1133,11 @@ export interface components {
             holder: components["schemas"]["Holder"] | null;
             /** Last Event */
             last_event: string | null;
+            /**
+             * Role
+             * @description GET /api/lease: the role of the token that asked (what it may do)
+             */
+            role?: string | null;
             /**
              * Timeout S
              * @description heartbeat timeout before the failsafe acts
