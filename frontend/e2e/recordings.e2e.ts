@@ -2,12 +2,12 @@
 // in a temporary folder): the recording switch (off, on: a new session), a marker with a note
 // (key M), the Recordings view, a replay of the session while it is still recorded (frames in
 // the plots, the marker on the timeline, seek, speed, back to live while the live session ran
-// on), a CSV downloaded from the page holding the marker's note, and the delete refused to a
-// pilot with the server's reason. Generous limits, polls only: CI is a loaded 2-core machine.
+// on), a CSV downloaded from the page holding the marker's note, rename and notes, the delete
+// refused to a pilot's page (it says why), and an admin's page deleting the session it replays. Generous limits, polls only: CI is a loaded 2-core machine.
 import { readFileSync } from 'node:fs';
 import type { Page } from 'playwright-core';
 import { afterAll, beforeAll, describe, expect, test } from 'vitest';
-import { api, artifact, diagnose, HAVE_CHROMIUM, launch, pageUrl, startBackend, waitFor, type Backend, type BrowserSession } from './harness';
+import { api, artifact, diagnose, HAVE_CHROMIUM, launch, pageUrl, startBackend, TOKENS, waitFor, type Backend, type BrowserSession } from './harness';
 
 interface ReplayView {
   session: string;
@@ -179,14 +179,38 @@ describe.skipIf(!HAVE_CHROMIUM)('recorded sessions in the page against a real ba
       await page.getByTestId('session-save-notes').click();
       await expect.poll(() => row.locator('.camp-open').getAttribute('title'), { timeout: 30_000 }).toBe('jets on at the marker');
 
-      // deleting needs the admin token: the pilot's page is told why (the session being
-      // recorded is not deletable at all: use the first, closed one)
+      // deleting needs the admin token: the pilot's page says so before any click (the session
+      // being recorded is not deletable at all: use the first, closed one)
       await page.locator(`tr[data-session="${first}"] .camp-open`).click();
       await expect.poll(() => page.getByTestId('session-detail').getAttribute('data-id'), { timeout: 30_000 }).toBe(first);
-      await page.getByTestId('session-delete').click();
-      await expect.poll(() => page.getByTestId('delete-why').textContent(), { timeout: 30_000 }).toMatch(/needs admin/);
+      await expect.poll(() => page.getByTestId('delete-why').textContent(), { timeout: 30_000 }).toMatch(/needs the admin token .*pilot/);
       expect(await page.getByTestId('session-delete').isDisabled()).toBe(true);
       await page.getByTestId('close-recordings').click();
+
+      // an admin's page deletes the session it is replaying: asked first (saying the replay
+      // stops), then gone from the list, and the page is back to live
+      const admin = await browser.context.newPage();
+      admin.on('pageerror', (e) => pageErrors.push(String(e)));
+      try {
+        await admin.goto(`${backend.url}/?token=${TOKENS.admin}`);
+        await waitFor('admin connected', () => hook(admin, (h) => h.connected), 120_000);
+        await admin.getByTestId('open-recordings').click();
+        await admin.getByTestId(`replay-${first}`).click();
+        await waitFor('admin replay frames', async () => ((await replay(admin))?.frames ?? 0) > 0, 120_000);
+        await admin.getByTestId('open-recordings').click();
+        await admin.locator(`tr[data-session="${first}"] .camp-open`).click();
+        await expect.poll(() => admin.getByTestId('session-detail').getAttribute('data-id'), { timeout: 30_000 }).toBe(first);
+        expect(await admin.getByTestId('session-delete').isDisabled()).toBe(false);
+        await admin.getByTestId('session-delete').click();
+        await admin.getByTestId('confirm-dialog').waitFor();
+        expect(await admin.getByTestId('confirm-dialog').textContent()).toMatch(/being replayed/);
+        await admin.getByTestId('confirm-ok').click();
+        await admin.locator(`tr[data-session="${first}"]`).waitFor({ state: 'detached', timeout: 60_000 });
+        await waitFor('admin back to live', async () => (await replay(admin)) === null, 30_000);
+        expect(((await api(backend, 'GET', '/api/sessions')) as { sessions: { id: string }[] }).sessions.map((x) => x.id)).not.toContain(first);
+      } finally {
+        await admin.close();
+      }
       expect(pageErrors).toEqual([]);
     } catch (e) {
       console.error(await diagnose(backend, page));

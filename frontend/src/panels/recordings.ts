@@ -84,7 +84,7 @@ export function recordingsView(store: PageStore, api: ApiClient, run: Run, playe
     ),
   );
   // the view's own state: the opened session, the poll timer, whether delete was refused
-  const view = { selected: '', shownKey: '', bar: null as HTMLElement | null, timer: 0 as ReturnType<typeof setInterval> | 0, rows: [] as SessionRow[], noDelete: '' };
+  const view = { selected: '', shownKey: '', bar: null as HTMLElement | null, timer: 0 as ReturnType<typeof setInterval> | 0, rows: [] as SessionRow[], noDelete: '', role: '' };
 
   const filterOptions = () => {
     const fill = (sel: HTMLSelectElement, names: readonly string[], all: string) => {
@@ -295,6 +295,17 @@ export function recordingsView(store: PageStore, api: ApiClient, run: Run, playe
   function onKey(e: KeyboardEvent): void {
     if (e.key === 'Escape' && !el.hidden && !document.querySelector('.dialog-backdrop')) close();
   }
+  /** What this page's token may do: deleting needs an admin's (GET /api/lease tells the role). */
+  async function loadRole(): Promise<void> {
+    if (view.role) return;
+    try {
+      view.role = (await api.lease()).role ?? '';
+    } catch {
+      return; // not known: the server's answer to a delete will say
+    }
+    if (view.role && view.role !== 'admin') view.noDelete = `not allowed: deleting a recording needs the admin token (this page’s is a ${view.role}’s)`;
+  }
+
   async function open(): Promise<void> {
     el.hidden = false;
     el.style.top = `${Math.round(view.bar?.getBoundingClientRect().bottom ?? 0)}px`;
@@ -302,6 +313,7 @@ export function recordingsView(store: PageStore, api: ApiClient, run: Run, playe
     document.addEventListener('keydown', onKey);
     if (!view.timer) view.timer = setInterval(() => void refresh(), pollMs);
     filterOptions();
+    await loadRole();
     await refresh();
   }
   function close(): void {
