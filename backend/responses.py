@@ -249,3 +249,92 @@ class Alerts(BaseModel):
 
     thresholds: AlertThresholds
     active: dict[str, list[str]]
+
+
+# recordings (docs/recording.md) -------------------------------------------------------------
+class RecordingStatus(BaseModel):
+    enabled: bool
+    session: str | None = Field(description="the session being recorded")
+    segment: int | None
+    rows_written: int
+    error: str | None = Field(description="the writer's last error, if it stopped")
+    dir: str = Field(description="the recordings directory")
+
+
+class MarkerDropped(BaseModel):
+    session: str | None
+    segment: int | None
+    sim_time: float = Field(description="s, where the marker sits")
+    note: str
+
+
+class SessionSummary(BaseModel):
+    id: str
+    name: str
+    notes: str
+    started: float = Field(description="Unix s")
+    updated: float = Field(description="Unix s of the last write")
+    ended: float | None = Field(description="Unix s; null while recorded or cut short")
+    status: Literal["recording", "complete", "cut_short"]
+    version: str = Field(description="the software that recorded it")
+    meta: dict[str, Any]
+    segments: int
+    rows: int
+    duration_s: float = Field(description="sim s over all segments")
+    scenarios: list[str]
+    controllers: list[str]
+    markers: int
+    bytes: int = Field(description="disk use")
+
+
+class Sessions(BaseModel):
+    sessions: list[SessionSummary]
+    bytes: int = Field(description="disk use of every recording")
+    dir: str
+
+
+class SegmentInfo(BaseModel):
+    idx: int
+    started: float = Field(description="Unix s")
+    base_ns: int = Field(description="Unix ns of the segment's t = 0 (exports' log times)")
+    reason: str = Field(description="start | reset | load_scenario | compare")
+    scenario: str
+    compare: bool
+    plants: list[str]
+    controllers: list[str]
+    rows: int
+    t_first: float | None = Field(description="sim s")
+    t_last: float | None = Field(description="sim s")
+    bytes: int
+    meta: dict[str, Any] = Field(description="scenario, seed, setpoints, gains, modes...")
+
+
+class RecordedEvent(BaseModel):
+    id: int
+    segment: int
+    sim_time: float = Field(description="s")
+    wall_time: float = Field(description="Unix s")
+    kind: str = Field(description="command | rejected | disturbance | alert | marker | ...")
+    summary: str
+    data: dict[str, Any]
+
+
+class SessionDetail(SessionSummary):
+    segment_list: list[SegmentInfo]
+    markers_list: list[RecordedEvent]
+
+
+class SessionEvents(BaseModel):
+    events: list[RecordedEvent]
+
+
+class SessionDeletion(BaseModel):
+    """The first call's answer carries `confirm` (a one-time token, `expires_in_s`); the
+    second, with `?confirm=`, deletes."""
+
+    deleted: bool
+    session: str
+    confirm: str | None = None
+    expires_in_s: float | None = None
+    bytes: int | None = None
+    name: str | None = None

@@ -23,6 +23,15 @@ from backend.recording.replay import RATE_MAX_HZ, SPEED_MAX, SPEED_MIN, frames, 
 from backend.recording.schema import SIGNALS
 from backend.recording.service import RecordingService
 from backend.recording.store import RecordingError
+from backend.responses import (
+    MarkerDropped,
+    RecordingStatus,
+    SessionDeletion,
+    SessionDetail,
+    SessionEvents,
+    Sessions,
+    SessionSummary,
+)
 from backend.routes.deps import EngineDep
 from backend.session import CommandError
 
@@ -74,7 +83,7 @@ async def _call(fn: Any, *args: Any, **kwargs: Any) -> Any:
 
 
 @router.get("/recording", responses=responses(503))
-async def get_recording_status(rec: RecDep) -> dict:
+async def get_recording_status(rec: RecDep) -> RecordingStatus:
     """Whether the server records, the session and segment being written."""
     return rec.status()
 
@@ -82,7 +91,7 @@ async def get_recording_status(rec: RecDep) -> dict:
 @router.put("/recording", name="recording", responses=responses(400, 413, 422, 503))
 async def put_recording(
     body: RecordingBody, rec: RecDep, engine: EngineDep, request: Request
-) -> dict:
+) -> RecordingStatus:
     """Switch recording on (a new session) or off (the session is closed)."""
     out = await _call(rec.start, body.name) if body.enabled else await _call(rec.stop)
     engine.set_recording(rec.enabled or request.app.state.foxglove is not None)
@@ -90,7 +99,7 @@ async def put_recording(
 
 
 @router.post("/recording/markers", name="marker", responses=responses(400, 409, 413, 422, 503))
-async def post_marker(body: MarkerBody, rec: RecDep, engine: EngineDep) -> dict:
+async def post_marker(body: MarkerBody, rec: RecDep, engine: EngineDep) -> MarkerDropped:
     """Drop a marker with a note at the session's current sim time (409 when not
     recording)."""
     try:
@@ -106,7 +115,7 @@ async def list_sessions(
     until: float | None = None,
     scenario: str | None = None,
     controller: str | None = None,
-) -> dict:
+) -> Sessions:
     """Recorded sessions, newest first (filters: start time in Unix s, scenario, controller),
     with the disk use of each and of all."""
     rows = await _call(rec.sessions, since=since, until=until, scenario=scenario,
@@ -116,7 +125,7 @@ async def list_sessions(
 
 
 @router.get("/sessions/{sid}", responses=responses(404, 409, 422, 503))
-async def get_session(sid: str, rec: RecDep) -> dict:
+async def get_session(sid: str, rec: RecDep) -> SessionDetail:
     """One session (an id, a unique prefix, or `latest`): segments with their metadata,
     markers."""
     return await _call(rec.session, sid)
@@ -125,18 +134,23 @@ async def get_session(sid: str, rec: RecDep) -> dict:
 @router.patch(
     "/sessions/{sid}", name="edit_session", responses=responses(400, 404, 409, 413, 422, 503)
 )
-async def patch_session(sid: str, body: SessionPatch, rec: RecDep) -> dict:
+async def patch_session(sid: str, body: SessionPatch, rec: RecDep) -> SessionSummary:
     """Rename a session or set its notes."""
     return await _call(rec.update, sid, body.name, body.notes)
 
 
 @router.get("/sessions/{sid}/events", responses=responses(404, 409, 422, 503))
-async def get_session_events(sid: str, rec: RecDep, kind: str | None = None) -> dict:
+async def get_session_events(sid: str, rec: RecDep, kind: str | None = None) -> SessionEvents:
     return {"events": await _call(rec.events, sid, kind)}
 
 
-@router.delete("/sessions/{sid}", name="delete_session", responses=responses(404, 409, 422, 503))
-async def delete_session(sid: str, rec: RecDep, confirm: str | None = None) -> dict:
+@router.delete(
+    "/sessions/{sid}",
+    name="delete_session",
+    responses=responses(404, 409, 422, 503),
+    response_model_exclude_none=True,
+)
+async def delete_session(sid: str, rec: RecDep, confirm: str | None = None) -> SessionDeletion:
     """Two steps: without `confirm` the answer carries a one-time token (valid 2 min); call
     again with `?confirm=TOKEN` to delete. 409 while the session is being recorded."""
     return await _call(rec.delete, sid, confirm)

@@ -1952,6 +1952,20 @@ export interface components {
              */
             note?: string;
         };
+        /** MarkerDropped */
+        MarkerDropped: {
+            /** Note */
+            note: string;
+            /** Segment */
+            segment: number | null;
+            /** Session */
+            session: string | null;
+            /**
+             * Sim Time
+             * @description s, where the marker sits
+             */
+            sim_time: number;
+        };
         /** MetricStats */
         MetricStats: {
             /**
@@ -2058,12 +2072,64 @@ export interface components {
             /** Unit */
             unit: string;
         };
+        /** RecordedEvent */
+        RecordedEvent: {
+            /** Data */
+            data: {
+                [key: string]: unknown;
+            };
+            /** Id */
+            id: number;
+            /**
+             * Kind
+             * @description command | rejected | disturbance | alert | marker | ...
+             */
+            kind: string;
+            /** Segment */
+            segment: number;
+            /**
+             * Sim Time
+             * @description s
+             */
+            sim_time: number;
+            /** Summary */
+            summary: string;
+            /**
+             * Wall Time
+             * @description Unix s
+             */
+            wall_time: number;
+        };
         /** RecordingBody */
         RecordingBody: {
             /** Enabled */
             enabled: boolean;
             /** Name */
             name?: string | null;
+        };
+        /** RecordingStatus */
+        RecordingStatus: {
+            /**
+             * Dir
+             * @description the recordings directory
+             */
+            dir: string;
+            /** Enabled */
+            enabled: boolean;
+            /**
+             * Error
+             * @description the writer's last error, if it stopped
+             */
+            error: string | null;
+            /** Rows Written */
+            rows_written: number;
+            /** Segment */
+            segment: number | null;
+            /**
+             * Session
+             * @description the session being recorded
+             */
+            session: string | null;
         };
         /** Removed */
         Removed: {
@@ -2128,12 +2194,217 @@ export interface components {
             /** Scenarios */
             scenarios: components["schemas"]["ScenarioInfo"][];
         };
+        /** SegmentInfo */
+        SegmentInfo: {
+            /**
+             * Base Ns
+             * @description Unix ns of the segment's t = 0 (exports' log times)
+             */
+            base_ns: number;
+            /** Bytes */
+            bytes: number;
+            /** Compare */
+            compare: boolean;
+            /** Controllers */
+            controllers: string[];
+            /** Idx */
+            idx: number;
+            /**
+             * Meta
+             * @description scenario, seed, setpoints, gains, modes...
+             */
+            meta: {
+                [key: string]: unknown;
+            };
+            /** Plants */
+            plants: string[];
+            /**
+             * Reason
+             * @description start | reset | load_scenario | compare
+             */
+            reason: string;
+            /** Rows */
+            rows: number;
+            /** Scenario */
+            scenario: string;
+            /**
+             * Started
+             * @description Unix s
+             */
+            started: number;
+            /**
+             * T First
+             * @description sim s
+             */
+            t_first: number | null;
+            /**
+             * T Last
+             * @description sim s
+             */
+            t_last: number | null;
+        };
+        /**
+         * SessionDeletion
+         * @description The first call's answer carries `confirm` (a one-time token, `expires_in_s`); the
+         *     second, with `?confirm=`, deletes.
+         */
+        SessionDeletion: {
+            /** Bytes */
+            bytes?: number | null;
+            /** Confirm */
+            confirm?: string | null;
+            /** Deleted */
+            deleted: boolean;
+            /** Expires In S */
+            expires_in_s?: number | null;
+            /** Name */
+            name?: string | null;
+            /** Session */
+            session: string;
+        };
+        /** SessionDetail */
+        SessionDetail: {
+            /**
+             * Bytes
+             * @description disk use
+             */
+            bytes: number;
+            /** Controllers */
+            controllers: string[];
+            /**
+             * Duration S
+             * @description sim s over all segments
+             */
+            duration_s: number;
+            /**
+             * Ended
+             * @description Unix s; null while recorded or cut short
+             */
+            ended: number | null;
+            /** Id */
+            id: string;
+            /** Markers */
+            markers: number;
+            /** Markers List */
+            markers_list: components["schemas"]["RecordedEvent"][];
+            /** Meta */
+            meta: {
+                [key: string]: unknown;
+            };
+            /** Name */
+            name: string;
+            /** Notes */
+            notes: string;
+            /** Rows */
+            rows: number;
+            /** Scenarios */
+            scenarios: string[];
+            /** Segment List */
+            segment_list: components["schemas"]["SegmentInfo"][];
+            /** Segments */
+            segments: number;
+            /**
+             * Started
+             * @description Unix s
+             */
+            started: number;
+            /**
+             * Status
+             * @enum {string}
+             */
+            status: "recording" | "complete" | "cut_short";
+            /**
+             * Updated
+             * @description Unix s of the last write
+             */
+            updated: number;
+            /**
+             * Version
+             * @description the software that recorded it
+             */
+            version: string;
+        };
+        /** SessionEvents */
+        SessionEvents: {
+            /** Events */
+            events: components["schemas"]["RecordedEvent"][];
+        };
         /** SessionPatch */
         SessionPatch: {
             /** Name */
             name?: string | null;
             /** Notes */
             notes?: string | null;
+        };
+        /** Sessions */
+        Sessions: {
+            /**
+             * Bytes
+             * @description disk use of every recording
+             */
+            bytes: number;
+            /** Dir */
+            dir: string;
+            /** Sessions */
+            sessions: components["schemas"]["SessionSummary"][];
+        };
+        /** SessionSummary */
+        SessionSummary: {
+            /**
+             * Bytes
+             * @description disk use
+             */
+            bytes: number;
+            /** Controllers */
+            controllers: string[];
+            /**
+             * Duration S
+             * @description sim s over all segments
+             */
+            duration_s: number;
+            /**
+             * Ended
+             * @description Unix s; null while recorded or cut short
+             */
+            ended: number | null;
+            /** Id */
+            id: string;
+            /** Markers */
+            markers: number;
+            /** Meta */
+            meta: {
+                [key: string]: unknown;
+            };
+            /** Name */
+            name: string;
+            /** Notes */
+            notes: string;
+            /** Rows */
+            rows: number;
+            /** Scenarios */
+            scenarios: string[];
+            /** Segments */
+            segments: number;
+            /**
+             * Started
+             * @description Unix s
+             */
+            started: number;
+            /**
+             * Status
+             * @enum {string}
+             */
+            status: "recording" | "complete" | "cut_short";
+            /**
+             * Updated
+             * @description Unix s of the last write
+             */
+            updated: number;
+            /**
+             * Version
+             * @description the software that recorded it
+             */
+            version: string;
         };
         /** SetpointLimits */
         SetpointLimits: {
@@ -4901,9 +5172,7 @@ export interface operations {
                     [name: string]: unknown;
                 };
                 content: {
-                    "application/json": {
-                        [key: string]: unknown;
-                    };
+                    "application/json": components["schemas"]["RecordingStatus"];
                 };
             };
             /** @description No valid token (Authorization: Bearer <token>) */
@@ -4981,9 +5250,7 @@ export interface operations {
                     [name: string]: unknown;
                 };
                 content: {
-                    "application/json": {
-                        [key: string]: unknown;
-                    };
+                    "application/json": components["schemas"]["RecordingStatus"];
                 };
             };
             /** @description Malformed JSON body */
@@ -5088,9 +5355,7 @@ export interface operations {
                     [name: string]: unknown;
                 };
                 content: {
-                    "application/json": {
-                        [key: string]: unknown;
-                    };
+                    "application/json": components["schemas"]["MarkerDropped"];
                 };
             };
             /** @description Malformed JSON body */
@@ -5440,9 +5705,7 @@ export interface operations {
                     [name: string]: unknown;
                 };
                 content: {
-                    "application/json": {
-                        [key: string]: unknown;
-                    };
+                    "application/json": components["schemas"]["Sessions"];
                 };
             };
             /** @description No valid token (Authorization: Bearer <token>) */
@@ -5527,9 +5790,7 @@ export interface operations {
                     [name: string]: unknown;
                 };
                 content: {
-                    "application/json": {
-                        [key: string]: unknown;
-                    };
+                    "application/json": components["schemas"]["SessionDetail"];
                 };
             };
             /** @description No valid token (Authorization: Bearer <token>) */
@@ -5625,9 +5886,7 @@ export interface operations {
                     [name: string]: unknown;
                 };
                 content: {
-                    "application/json": {
-                        [key: string]: unknown;
-                    };
+                    "application/json": components["schemas"]["SessionDeletion"];
                 };
             };
             /** @description No valid token (Authorization: Bearer <token>) */
@@ -5725,9 +5984,7 @@ export interface operations {
                     [name: string]: unknown;
                 };
                 content: {
-                    "application/json": {
-                        [key: string]: unknown;
-                    };
+                    "application/json": components["schemas"]["SessionSummary"];
                 };
             };
             /** @description Malformed JSON body */
@@ -5841,9 +6098,7 @@ export interface operations {
                     [name: string]: unknown;
                 };
                 content: {
-                    "application/json": {
-                        [key: string]: unknown;
-                    };
+                    "application/json": components["schemas"]["SessionEvents"];
                 };
             };
             /** @description No valid token (Authorization: Bearer <token>) */
