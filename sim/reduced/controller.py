@@ -72,8 +72,8 @@ class ReducedDepthController:
         s3 = q - alpha2
         self.S = (s1, s2, s3)
 
-        F = pitch_drift(theta, q, self._c, self.ops)
-        b = self.model.M5
+        F = pitch_drift(sin_t, cos_t, q, self._c)
+        b = self._c[4]  # M₅
         x = (z, theta, q)
         k_hat = self.observer.estimate(x) if self.observer is not None else 0.0
         tau = self.core.update(s3, F, b, alpha2_dot, k_hat, dt)
