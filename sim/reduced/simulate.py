@@ -102,16 +102,12 @@ def run_reduced(sc: ReducedScenario, controller: str, batch: int | None = None) 
     z: Any = sc.initial.z
     theta: Any = sc.initial.theta
     q: Any = sc.initial.q
-    ref0: Any = sc.reference.initial
     if batch is not None:
         spread = np.linspace(-0.5, 0.5, batch) if batch > 1 else np.zeros(1)
         z = z + spread
         theta = np.full(batch, theta)
         q = np.full(batch, q)
-        ref0 = np.full(batch, ref0)
-    cols, sigma, s3 = _closed_loop(
-        sc, model, ctrl, disturbance_of(sc), (z, theta, q), ref0, None if batch is None else batch
-    )
+    cols, sigma, s3 = _closed_loop(sc, model, ctrl, disturbance_of(sc), (z, theta, q), batch)
     n = sigma.shape[0]
     t_col = np.arange(n) * sc.simulation.dt
     data = {"t_s": t_col if batch is None else np.repeat(t_col[:, None], batch, 1), **cols}
@@ -123,9 +119,12 @@ BATCH_VARIES = ("model", "initial", "disturbance")
 
 
 def _stack(sections: Sequence[Any], cls: type) -> Any:
-    """One dataclass of arrays (one element per copy) from per-copy sections of floats."""
+    """One dataclass from per-copy sections of floats: a field the copies share stays a float,
+    one that differs becomes an array (one element per copy). Elementwise, a float and an array
+    of equal elements give the same numbers; the float costs nothing per step."""
     fields = sections[0].model_dump()
-    return cls(**{k: np.array([getattr(s, k) for s in sections]) for k in fields})
+    values = {k: [getattr(s, k) for s in sections] for k in fields}
+    return cls(**{k: v[0] if v.count(v[0]) == len(v) else np.array(v) for k, v in values.items()})
 
 
 def run_reduced_batch(
@@ -163,31 +162,44 @@ def run_reduced_batch(
     half = 0.5 * dt
     grid = np.arange(2 * n + 1) * half
     table = np.empty((2 * n + 1, b))
+    tabulated: dict[tuple[str, float, float], np.ndarray] = {}  # copies sharing k(t)
     for j, sc in enumerate(scenarios):
         d = sc.disturbance
-        inside = (grid >= d.t_on) & (grid <= d.t_off)
-        f = compile_array_function(d.expression, d.t_on, d.t_off)
-        table[:, j] = np.where(inside, f(grid), 0.0)
+        key = (d.expression, d.t_on, d.t_off)
+        if key not in tabulated:
+            inside = (grid >= d.t_on) & (grid <= d.t_off)
+            f = compile_array_function(d.expression, d.t_on, d.t_off)
+            tabulated[key] = np.where(inside, f(grid), 0.0)
+        table[:, j] = tabulated[key]
     inv_half = 1.0 / half
 
     def k_of_t(t: float) -> np.ndarray:
         return table[round(t * inv_half)]
 
     x0 = tuple(np.array([getattr(sc.initial, k) for sc in scenarios]) for k in ("z", "theta", "q"))
-    ref0 = np.full(b, sc0.reference.initial)
     with np.errstate(all="ignore"):
-        cols, sigma, s3 = _closed_loop(sc0, plant_model, ctrl, k_of_t, x0, ref0, b)
+        cols, sigma, s3 = _closed_loop(sc0, plant_model, ctrl, k_of_t, x0, b)
     t_col = np.arange(n) * dt
+    for c in cols:  # one column at a time: the recording is held once, plus one column
+        cols[c] = _per_copy(cols[c])
+    sigma, s3 = _per_copy(sigma), _per_copy(s3)
     return [
         ReducedRun(
-            controller,
-            sc,
-            {"t_s": t_col, **{c: v[:, j] for c, v in cols.items()}},
-            sigma[:, j],
-            s3[:, j],
+            controller, sc, {"t_s": t_col, **{c: v[j] for c, v in cols.items()}}, sigma[j], s3[j]
         )
         for j, sc in enumerate(scenarios)
     ]
+
+
+def _per_copy(col: np.ndarray, block: int = 256) -> np.ndarray:
+    """A recorded (step, copy) column as one contiguous row per copy, transposed in blocks of
+    steps (cache-friendly): each copy's metrics then read contiguous memory, not every b-th
+    element of the whole recording."""
+    n, b = col.shape
+    out = np.empty((b, n))
+    for i in range(0, n, block):
+        out[:, i : i + block] = col[i : i + block].T
+    return out
 
 
 def _closed_loop(
@@ -196,17 +208,19 @@ def _closed_loop(
     ctrl: ReducedDepthController,
     k_of_t: Callable[[float], Any],
     x0: tuple[Any, Any, Any],
-    ref0: Any,
     batch: int | None,
 ) -> tuple[dict[str, np.ndarray], np.ndarray, np.ndarray]:
-    """The fixed-step loop (module docstring): `model` is the plant's, `ctrl` holds its own."""
+    """The fixed-step loop (module docstring): `model` is the plant's, `ctrl` holds its own.
+
+    The reference is the same for every copy of a batch, so it runs on floats (broadcast).
+    """
     ops = ctrl.ops
     dt = sc.simulation.dt
     n = round(sc.simulation.duration * sc.simulation.rate_hz)
-    inertia = ctrl.model.inertia
     z, theta, q = x0
-    ref = ShapedReference(ref0, sc.reference.ramp_rate, sc.reference.prefilter_omega, dt, ops)
-    ref.target = ref0 * 0.0 + sc.reference.target
+    r = sc.reference
+    ref = ShapedReference(r.initial, r.ramp_rate, r.prefilter_omega, dt, FLOAT_OPS)
+    ref.target = r.target
     ctrl.start(z, theta, q)
 
     shape = (n,) if batch is None else (n, batch)
@@ -220,7 +234,7 @@ def _closed_loop(
     for i in range(n):
         t = i * dt
         outputs = ref.outputs()
-        j_hat = core.j_hat  # the Ĵ this step's control uses (update advances it)
+        jh_c[i] = core.j_hat  # the Ĵ this step's control uses (update advances it)
         tau = ctrl.update(z, theta, q, outputs, dt)
         z_c[i] = z
         zr_c[i] = outputs[0]
@@ -228,10 +242,13 @@ def _closed_loop(
         q_c[i] = q
         tau_c[i] = tau
         k_c[i] = k_of_t(t)
-        kh_c[i] = ctrl.k_hat * inertia
-        jh_c[i] = j_hat * inertia
+        kh_c[i] = ctrl.k_hat
         sigma[i] = core.sigma
         s3[i] = ctrl.S[2]
         ref.advance()
         z, theta, q = rk4_step(z, theta, q, tau, k_of_t, t, dt, model, ops)
+    # K̂ and Ĵ are accelerations (rad/s²); as moments, N·m: times I_yy − M_q̇
+    inertia = ctrl.model.inertia
+    kh_c *= inertia
+    jh_c *= inertia
     return cols, sigma, s3
