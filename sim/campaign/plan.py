@@ -8,7 +8,11 @@ comparisons) and do not change when other keys are added. For full-plant scenari
 seed also replaces the scenario's `seed` (disturbance and sensor-noise streams).
 
 Tasks are what Dask schedules: one full-plant run each, or one vectorised batch of up to
-`chunk` seeds of the reduced model (same scenario, grid point and controller).
+`chunk` seeds of the reduced model (same scenario, grid point and controller). A batch's cost
+per step is mostly a fixed number of numpy calls, so seeds per second grow with the batch up
+to ~1000 seeds (benchmarks/bench_campaign.py); without `chunk`, a batch takes as many seeds as
+keep its recording within `TASK_MEMORY_BYTES` (one task per worker at a time), at most
+`MAX_CHUNK`.
 """
 
 from __future__ import annotations
@@ -36,6 +40,8 @@ from sim.scenario import (
 
 PLANT = "plant."
 VAR = "var."
+MAX_CHUNK = 1024  # seeds per reduced task by default: beyond ~1000 the batch gains nothing
+TASK_MEMORY_BYTES = 1_500_000_000  # a default reduced task's recording (60 s at 1 kHz: 240)
 
 
 @dataclass(frozen=True)
@@ -264,7 +270,17 @@ def make_tasks(runs: list[RunSpec], campaign: Campaign) -> list[Task]:
         else:
             tasks.append(Task(r.run_id, (r,), keep))
     for group in batches.values():
-        for i in range(0, len(group), campaign.chunk):
-            part = tuple(group[i : i + campaign.chunk])
+        chunk = campaign.chunk or default_chunk(group)
+        for i in range(0, len(group), chunk):
+            part = tuple(group[i : i + chunk])
             tasks.append(Task(f"{part[0].run_id}+{len(part) - 1}", part, keep))
     return tasks
+
+
+def default_chunk(group: list[RunSpec]) -> int:
+    """Seeds per reduced task without `chunk`: MAX_CHUNK, or fewer to fit TASK_MEMORY_BYTES."""
+    from sim.reduced.simulate import batch_bytes_per_copy
+
+    per_copy = max((batch_bytes_per_copy(r.scenario) for r in group if r.scenario is not None),
+                   default=1)  # fmt: skip
+    return max(1, min(MAX_CHUNK, TASK_MEMORY_BYTES // per_copy))

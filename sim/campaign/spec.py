@@ -78,8 +78,10 @@ class Campaign(Strict):
     scenarios: list[str] = Field(min_length=1)
     controllers: list[str] = Field(min_length=1)
     seeds: Annotated[int, Field(ge=1, le=100_000)] | list[Annotated[int, Field(ge=0)]] = 10
-    chunk: Annotated[int, Field(ge=1, le=4096)] = Field(
-        32, description="reduced model: seeds per vectorised task"
+    chunk: Annotated[int, Field(ge=1, le=4096)] | None = Field(
+        None,
+        description="reduced model: seeds per vectorised task (default: as many as fit the "
+        "task memory budget, at most 1024; plan.py)",
     )
     metrics: list[str] = Field(
         default_factory=list, description="metrics to keep (default: every one)"

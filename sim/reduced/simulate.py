@@ -118,6 +118,14 @@ def run_reduced(sc: ReducedScenario, controller: str, batch: int | None = None) 
 BATCH_VARIES = ("model", "initial", "disturbance")
 
 
+def batch_bytes_per_copy(sc: ReducedScenario) -> int:
+    """Bytes one copy adds to a `run_reduced_batch` of `sc`: its recorded columns, σ and S₃
+    (float64, one per step), its k(t) table (two half-step samples per step) and its share
+    of the transposed column being built."""
+    n = round(sc.simulation.duration * sc.simulation.rate_hz)
+    return 8 * n * (len(COLUMNS) - 1 + 2 + 2 + 1)
+
+
 def _stack(sections: Sequence[Any], cls: type) -> Any:
     """One dataclass from per-copy sections of floats: a field the copies share stays a float,
     one that differs becomes an array (one element per copy). Elementwise, a float and an array
