@@ -41,7 +41,7 @@ from sim.scenario import (
 PLANT = "plant."
 VAR = "var."
 MAX_CHUNK = 1024  # seeds per reduced task by default: beyond ~1000 the batch gains nothing
-TASK_MEMORY_BYTES = 1_500_000_000  # a default reduced task's recording (60 s at 1 kHz: 240)
+TASK_MEMORY_BYTES = 1_500_000_000  # a default reduced task's recording (60 s at 1 kHz: 260)
 
 
 @dataclass(frozen=True)

@@ -108,10 +108,12 @@ def run_reduced(sc: ReducedScenario, controller: str, batch: int | None = None) 
         theta = np.full(batch, theta)
         q = np.full(batch, q)
     cols, sigma, s3 = _closed_loop(sc, model, ctrl, disturbance_of(sc), (z, theta, q), batch)
-    n = sigma.shape[0]
+    n = sigma.shape[-1]
     t_col = np.arange(n) * sc.simulation.dt
-    data = {"t_s": t_col if batch is None else np.repeat(t_col[:, None], batch, 1), **cols}
-    return ReducedRun(controller, sc, data, sigma, s3)
+    if batch is None:
+        return ReducedRun(controller, sc, {"t_s": t_col, **cols}, sigma, s3)
+    data = {"t_s": np.repeat(t_col[:, None], batch, 1), **{c: v.T for c, v in cols.items()}}
+    return ReducedRun(controller, sc, data, sigma.T, s3.T)
 
 
 # the keys a batch may vary from copy to copy; everything else must agree within a batch
@@ -120,10 +122,9 @@ BATCH_VARIES = ("model", "initial", "disturbance")
 
 def batch_bytes_per_copy(sc: ReducedScenario) -> int:
     """Bytes one copy adds to a `run_reduced_batch` of `sc`: its recorded columns, σ and S₃
-    (float64, one per step), its k(t) table (two half-step samples per step) and its share
-    of the transposed column being built."""
+    (float64, one per step) and its k(t) table (two half-step samples per step)."""
     n = round(sc.simulation.duration * sc.simulation.rate_hz)
-    return 8 * n * (len(COLUMNS) - 1 + 2 + 2 + 1)
+    return 8 * n * (len(COLUMNS) - 1 + 2 + 2)
 
 
 def _stack(sections: Sequence[Any], cls: type) -> Any:
@@ -188,9 +189,6 @@ def run_reduced_batch(
     with np.errstate(all="ignore"):
         cols, sigma, s3 = _closed_loop(sc0, plant_model, ctrl, k_of_t, x0, b)
     t_col = np.arange(n) * dt
-    for c in cols:  # one column at a time: the recording is held once, plus one column
-        cols[c] = _per_copy(cols[c])
-    sigma, s3 = _per_copy(sigma), _per_copy(s3)
     return [
         ReducedRun(
             controller, sc, {"t_s": t_col, **{c: v[j] for c, v in cols.items()}}, sigma[j], s3[j]
@@ -199,15 +197,7 @@ def run_reduced_batch(
     ]
 
 
-def _per_copy(col: np.ndarray, block: int = 256) -> np.ndarray:
-    """A recorded (step, copy) column as one contiguous row per copy, transposed in blocks of
-    steps (cache-friendly): each copy's metrics then read contiguous memory, not every b-th
-    element of the whole recording."""
-    n, b = col.shape
-    out = np.empty((b, n))
-    for i in range(0, n, block):
-        out[:, i : i + block] = col[i : i + block].T
-    return out
+RECORD_BLOCK = 256  # steps recorded into a reused buffer before they are copied out
 
 
 def _closed_loop(
@@ -220,6 +210,10 @@ def _closed_loop(
 ) -> tuple[dict[str, np.ndarray], np.ndarray, np.ndarray]:
     """The fixed-step loop (module docstring): `model` is the plant's, `ctrl` holds its own.
 
+    Returns the columns, σ and S₃, each of shape (n,) or, for a batch, (batch, n): one
+    contiguous row per copy, so a copy's metrics read contiguous memory. Steps are recorded
+    into a small reused buffer and copied out (transposed) every RECORD_BLOCK steps: the
+    recording is written once, and each step's stores stay in cache.
     The reference is the same for every copy of a batch, so it runs on floats (broadcast).
     """
     ops = ctrl.ops
@@ -231,32 +225,35 @@ def _closed_loop(
     ref.target = r.target
     ctrl.start(z, theta, q)
 
-    shape = (n,) if batch is None else (n, batch)
-    cols = {c: np.zeros(shape) for c in COLUMNS[1:]}
-    sigma = np.zeros(shape)
-    s3 = np.zeros(shape)
-    z_c, zr_c, th_c, q_c = cols["z_m"], cols["z_ref_m"], cols["theta_rad"], cols["q_rad_s"]
-    tau_c, k_c, kh_c, jh_c = cols["tau_Nm"], cols["k_Nm"], cols["k_hat_Nm"], cols["j_hat_Nm"]
+    names = (*COLUMNS[1:], "sigma", "s3")
+    out = {c: np.empty((n,) if batch is None else (batch, n)) for c in names}
+    buf = np.empty((len(names), RECORD_BLOCK) + (() if batch is None else (batch,)))
+    z_c, zr_c, th_c, q_c, tau_c, k_c, kh_c, jh_c, sigma_c, s3_c = buf
     core = ctrl.core
 
     for i in range(n):
         t = i * dt
+        j = i % RECORD_BLOCK
         outputs = ref.outputs()
-        jh_c[i] = core.j_hat  # the Ĵ this step's control uses (update advances it)
+        jh_c[j] = core.j_hat  # the Ĵ this step's control uses (update advances it)
         tau = ctrl.update(z, theta, q, outputs, dt)
-        z_c[i] = z
-        zr_c[i] = outputs[0]
-        th_c[i] = theta
-        q_c[i] = q
-        tau_c[i] = tau
-        k_c[i] = k_of_t(t)
-        kh_c[i] = ctrl.k_hat
-        sigma[i] = core.sigma
-        s3[i] = ctrl.S[2]
+        z_c[j] = z
+        zr_c[j] = outputs[0]
+        th_c[j] = theta
+        q_c[j] = q
+        tau_c[j] = tau
+        k_c[j] = k_of_t(t)
+        kh_c[j] = ctrl.k_hat
+        sigma_c[j] = core.sigma
+        s3_c[j] = ctrl.S[2]
         ref.advance()
         z, theta, q = rk4_step(z, theta, q, tau, k_of_t, t, dt, model, ops)
-    # K̂ and Ĵ are accelerations (rad/s²); as moments, N·m: times I_yy − M_q̇
-    inertia = ctrl.model.inertia
-    kh_c *= inertia
-    jh_c *= inertia
-    return cols, sigma, s3
+        if j == RECORD_BLOCK - 1 or i == n - 1:
+            for c, rows in zip(names, buf, strict=True):
+                out[c][..., i - j : i + 1] = rows[: j + 1].T
+    # K̂ and Ĵ are accelerations (rad/s²); as moments, N·m: times I_yy − M_q̇ (per copy)
+    inertia = ctrl.model.inertia if batch is None else np.asarray(ctrl.model.inertia)[..., None]
+    out["k_hat_Nm"] *= inertia
+    out["j_hat_Nm"] *= inertia
+    sigma, s3 = out.pop("sigma"), out.pop("s3")
+    return out, sigma, s3
