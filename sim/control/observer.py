@@ -38,10 +38,19 @@ class DisturbanceObserver:
         self.m = k_hat - self._p(x)
 
     def advance(
-        self, x: Sequence[Any], xdot_known: Sequence[Any], F: Any, b: float, tau: Any, dt: float
+        self,
+        x: Sequence[Any],
+        xdot_known: Sequence[Any],
+        F: Any,
+        b: float,
+        tau: Any,
+        dt: float,
+        k_hat: Any = None,
     ) -> None:
-        """Advance m by one step (explicit Euler) with the applied control τ."""
-        k_hat = self.m + self._p(x)
+        """Advance m by one step (explicit Euler) with the applied control τ; `k_hat` is
+        `estimate(x)` if the caller has it already (saves recomputing it)."""
+        if k_hat is None:
+            k_hat = self.m + self._p(x)
         mdot: Any = self.f[-1] * (F + b * tau + k_hat)
         for fi, xdi in zip(self.f[:-1], xdot_known, strict=True):
             mdot = mdot + fi * xdi

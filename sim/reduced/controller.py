@@ -63,12 +63,13 @@ class ReducedDepthController:
         zdot = -u * sin_t
 
         s1 = z - zd
+        s1_dot = zdot - zd1  # Ṡ₁
         alpha1 = k1 * s1 - zd1 / u
-        alpha1_dot = k1 * (zdot - zd1) - zd2 / u
+        alpha1_dot = k1 * s1_dot - zd2 / u
         alpha1_ddot = k1 * (-u * cos_t * q - zd2) - zd3 / u
         s2 = theta - alpha1
         alpha2 = -k2 * s2 + alpha1_dot + u * s1
-        alpha2_dot = -k2 * (q - alpha1_dot) + alpha1_ddot + u * (zdot - zd1)
+        alpha2_dot = -k2 * (q - alpha1_dot) + alpha1_ddot + u * s1_dot
         s3 = q - alpha2
         self.S = (s1, s2, s3)
 
@@ -78,6 +79,6 @@ class ReducedDepthController:
         k_hat = self.observer.estimate(x) if self.observer is not None else 0.0
         tau = self.core.update(s3, F, b, alpha2_dot, k_hat, dt)
         if self.observer is not None:
-            self.observer.advance(x, (zdot, q), F, b, tau, dt)
+            self.observer.advance(x, (zdot, q), F, b, tau, dt, k_hat)
         self.k_hat = k_hat
         return tau
