@@ -102,30 +102,38 @@ def run_reduced(sc: ReducedScenario, controller: str, batch: int | None = None) 
     z: Any = sc.initial.z
     theta: Any = sc.initial.theta
     q: Any = sc.initial.q
-    ref0: Any = sc.reference.initial
     if batch is not None:
         spread = np.linspace(-0.5, 0.5, batch) if batch > 1 else np.zeros(1)
         z = z + spread
         theta = np.full(batch, theta)
         q = np.full(batch, q)
-        ref0 = np.full(batch, ref0)
-    cols, sigma, s3 = _closed_loop(
-        sc, model, ctrl, disturbance_of(sc), (z, theta, q), ref0, None if batch is None else batch
-    )
-    n = sigma.shape[0]
+    cols, sigma, s3 = _closed_loop(sc, model, ctrl, disturbance_of(sc), (z, theta, q), batch)
+    n = sigma.shape[-1]
     t_col = np.arange(n) * sc.simulation.dt
-    data = {"t_s": t_col if batch is None else np.repeat(t_col[:, None], batch, 1), **cols}
-    return ReducedRun(controller, sc, data, sigma, s3)
+    if batch is None:
+        return ReducedRun(controller, sc, {"t_s": t_col, **cols}, sigma, s3)
+    data = {"t_s": np.repeat(t_col[:, None], batch, 1), **{c: v.T for c, v in cols.items()}}
+    return ReducedRun(controller, sc, data, sigma.T, s3.T)
 
 
 # the keys a batch may vary from copy to copy; everything else must agree within a batch
 BATCH_VARIES = ("model", "initial", "disturbance")
 
 
+def batch_bytes_per_copy(sc: ReducedScenario) -> int:
+    """Bytes one copy adds to a `run_reduced_batch` of `sc`: its recorded columns, σ and S₃
+    (float64, one per step) and its k(t) table (two half-step samples per step)."""
+    n = round(sc.simulation.duration * sc.simulation.rate_hz)
+    return 8 * n * (len(COLUMNS) - 1 + 2 + 2)
+
+
 def _stack(sections: Sequence[Any], cls: type) -> Any:
-    """One dataclass of arrays (one element per copy) from per-copy sections of floats."""
+    """One dataclass from per-copy sections of floats: a field the copies share stays a float,
+    one that differs becomes an array (one element per copy). Elementwise, a float and an array
+    of equal elements give the same numbers; the float costs nothing per step."""
     fields = sections[0].model_dump()
-    return cls(**{k: np.array([getattr(s, k) for s in sections]) for k in fields})
+    values = {k: [getattr(s, k) for s in sections] for k in fields}
+    return cls(**{k: v[0] if v.count(v[0]) == len(v) else np.array(v) for k, v in values.items()})
 
 
 def run_reduced_batch(
@@ -163,31 +171,33 @@ def run_reduced_batch(
     half = 0.5 * dt
     grid = np.arange(2 * n + 1) * half
     table = np.empty((2 * n + 1, b))
+    tabulated: dict[tuple[str, float, float], np.ndarray] = {}  # copies sharing k(t)
     for j, sc in enumerate(scenarios):
         d = sc.disturbance
-        inside = (grid >= d.t_on) & (grid <= d.t_off)
-        f = compile_array_function(d.expression, d.t_on, d.t_off)
-        table[:, j] = np.where(inside, f(grid), 0.0)
+        key = (d.expression, d.t_on, d.t_off)
+        if key not in tabulated:
+            inside = (grid >= d.t_on) & (grid <= d.t_off)
+            f = compile_array_function(d.expression, d.t_on, d.t_off)
+            tabulated[key] = np.where(inside, f(grid), 0.0)
+        table[:, j] = tabulated[key]
     inv_half = 1.0 / half
 
     def k_of_t(t: float) -> np.ndarray:
         return table[round(t * inv_half)]
 
     x0 = tuple(np.array([getattr(sc.initial, k) for sc in scenarios]) for k in ("z", "theta", "q"))
-    ref0 = np.full(b, sc0.reference.initial)
     with np.errstate(all="ignore"):
-        cols, sigma, s3 = _closed_loop(sc0, plant_model, ctrl, k_of_t, x0, ref0, b)
+        cols, sigma, s3 = _closed_loop(sc0, plant_model, ctrl, k_of_t, x0, b)
     t_col = np.arange(n) * dt
     return [
         ReducedRun(
-            controller,
-            sc,
-            {"t_s": t_col, **{c: v[:, j] for c, v in cols.items()}},
-            sigma[:, j],
-            s3[:, j],
+            controller, sc, {"t_s": t_col, **{c: v[j] for c, v in cols.items()}}, sigma[j], s3[j]
         )
         for j, sc in enumerate(scenarios)
     ]
+
+
+RECORD_BLOCK = 256  # steps recorded into a reused buffer before they are copied out
 
 
 def _closed_loop(
@@ -196,42 +206,54 @@ def _closed_loop(
     ctrl: ReducedDepthController,
     k_of_t: Callable[[float], Any],
     x0: tuple[Any, Any, Any],
-    ref0: Any,
     batch: int | None,
 ) -> tuple[dict[str, np.ndarray], np.ndarray, np.ndarray]:
-    """The fixed-step loop (module docstring): `model` is the plant's, `ctrl` holds its own."""
+    """The fixed-step loop (module docstring): `model` is the plant's, `ctrl` holds its own.
+
+    Returns the columns, σ and S₃, each of shape (n,) or, for a batch, (batch, n): one
+    contiguous row per copy, so a copy's metrics read contiguous memory. Steps are recorded
+    into a small reused buffer and copied out (transposed) every RECORD_BLOCK steps: the
+    recording is written once, and each step's stores stay in cache.
+    The reference is the same for every copy of a batch, so it runs on floats (broadcast).
+    """
     ops = ctrl.ops
     dt = sc.simulation.dt
     n = round(sc.simulation.duration * sc.simulation.rate_hz)
-    inertia = ctrl.model.inertia
     z, theta, q = x0
-    ref = ShapedReference(ref0, sc.reference.ramp_rate, sc.reference.prefilter_omega, dt, ops)
-    ref.target = ref0 * 0.0 + sc.reference.target
+    r = sc.reference
+    ref = ShapedReference(r.initial, r.ramp_rate, r.prefilter_omega, dt, FLOAT_OPS)
+    ref.target = r.target
     ctrl.start(z, theta, q)
 
-    shape = (n,) if batch is None else (n, batch)
-    cols = {c: np.zeros(shape) for c in COLUMNS[1:]}
-    sigma = np.zeros(shape)
-    s3 = np.zeros(shape)
-    z_c, zr_c, th_c, q_c = cols["z_m"], cols["z_ref_m"], cols["theta_rad"], cols["q_rad_s"]
-    tau_c, k_c, kh_c, jh_c = cols["tau_Nm"], cols["k_Nm"], cols["k_hat_Nm"], cols["j_hat_Nm"]
+    names = (*COLUMNS[1:], "sigma", "s3")
+    out = {c: np.empty((n,) if batch is None else (batch, n)) for c in names}
+    buf = np.empty((len(names), RECORD_BLOCK) + (() if batch is None else (batch,)))
+    z_c, zr_c, th_c, q_c, tau_c, k_c, kh_c, jh_c, sigma_c, s3_c = buf
     core = ctrl.core
 
     for i in range(n):
         t = i * dt
+        j = i % RECORD_BLOCK
         outputs = ref.outputs()
-        j_hat = core.j_hat  # the Ĵ this step's control uses (update advances it)
+        jh_c[j] = core.j_hat  # the Ĵ this step's control uses (update advances it)
         tau = ctrl.update(z, theta, q, outputs, dt)
-        z_c[i] = z
-        zr_c[i] = outputs[0]
-        th_c[i] = theta
-        q_c[i] = q
-        tau_c[i] = tau
-        k_c[i] = k_of_t(t)
-        kh_c[i] = ctrl.k_hat * inertia
-        jh_c[i] = j_hat * inertia
-        sigma[i] = core.sigma
-        s3[i] = ctrl.S[2]
+        z_c[j] = z
+        zr_c[j] = outputs[0]
+        th_c[j] = theta
+        q_c[j] = q
+        tau_c[j] = tau
+        k_c[j] = k_of_t(t)
+        kh_c[j] = ctrl.k_hat
+        sigma_c[j] = core.sigma
+        s3_c[j] = ctrl.S[2]
         ref.advance()
         z, theta, q = rk4_step(z, theta, q, tau, k_of_t, t, dt, model, ops)
-    return cols, sigma, s3
+        if j == RECORD_BLOCK - 1 or i == n - 1:
+            for c, rows in zip(names, buf, strict=True):
+                out[c][..., i - j : i + 1] = rows[: j + 1].T
+    # K̂ and Ĵ are accelerations (rad/s²); as moments, N·m: times I_yy − M_q̇ (per copy)
+    inertia = ctrl.model.inertia if batch is None else np.asarray(ctrl.model.inertia)[..., None]
+    out["k_hat_Nm"] *= inertia
+    out["j_hat_Nm"] *= inertia
+    sigma, s3 = out.pop("sigma"), out.pop("s3")
+    return out, sigma, s3
