@@ -572,7 +572,10 @@ class Engine:
             if msg.operator:
                 self._operator = msg.operator
             if msg.failsafe:
+                moved = msg.failsafe.get("state") != self.failsafe.get("state")
                 self.failsafe = msg.failsafe
+                if moved:  # every client sees the failsafe arm, act or disarm, whoever acted
+                    self._announce_soon()
             for d in msg.tick_durations:
                 m.tick.observe(d)
             for d in msg.frame_intervals:
@@ -652,6 +655,14 @@ class Engine:
         if not engaged:
             self._send(Watchdog(h.epoch, None, a.action, engage=True))
         self.announce("failsafe", why, ok=False)
+
+    def _announce_soon(self) -> None:
+        """`authority_message` to every client, from the loop thread (a receiver thread's
+        call)."""
+        loop = self._loop
+        if loop is not None:
+            with contextlib.suppress(RuntimeError):  # loop closed during shutdown
+                loop.call_soon_threadsafe(lambda: self.broadcast(self.authority_message()))
 
     def broadcast(self, message: dict[str, Any]) -> None:
         """A text message to every telemetry client (loop thread)."""

@@ -41,7 +41,7 @@ describe.skipIf(!HAVE_CHROMIUM)('command authority in the dashboard', () => {
     await p2.evaluate(() => (window as unknown as { __uvmsRequest: (m: string, p: string, b?: unknown) => Promise<unknown> }).__uvmsRequest('PUT', '/api/setpoints', { depth: 5 })); // prettier-ignore
     await p2.close();
     await waitFor('failsafe engaged', async () => (await p1.getByTestId('authority-failsafe').getAttribute('data-state')) === 'engaged', 30_000);
-    expect(await holder(p1).textContent()).toBe('Nobody holds control');
+    await waitFor('nobody holds control', async () => (await holder(p1).textContent()) === 'Nobody holds control', 10_000);
     const sp = (await api(backend, 'GET', '/api/setpoints')) as { depth: number };
     expect(sp.depth).toBeLessThan(5); // held where it was, not the last command
   });

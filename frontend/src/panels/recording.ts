@@ -30,10 +30,10 @@ export function recordingSwitch(store: PageStore, api: ApiClient, run: Run, mayC
     btn.setAttribute('aria-pressed', String(!!r?.enabled));
     btn.toggleAttribute('disabled', !r || !can);
     const size = r?.bytes != null ? ` · ${formatBytes(r.bytes)}` : '';
-    setText(btn, !r ? 'REC —' : r.enabled ? `● REC ${r.session ?? ''}${size}` : 'REC off');
+    setText(btn, !r ? 'REC —' : r.enabled ? `● REC${size}` : 'REC off'); // compact: the top bar stays two lines at 1280 px
     btn.dataset.session = r?.session ?? '';
     const why = can ? (r?.enabled ? 'click to stop recording (closes the session)' : 'click to record a new session') : 'read-only: switching recording needs control (a pilot holding the lease)';
-    btn.title = `${r?.error ? `recording error: ${r.error}\n` : ''}${r ? `rows written ${r.rows_written} · ${r.dir}\n` : ''}${why}`;
+    btn.title = `${r?.error ? `recording error: ${r.error}\n` : ''}${r?.session ? `session ${r.session}\n` : ''}${r ? `rows written ${r.rows_written} · ${r.dir}\n` : ''}${why}`;
     btn.classList.toggle('rec-failed', !!r?.error);
   };
   store.subscribe(['recording'], render);
