@@ -272,6 +272,8 @@ class Core:
         wake = self._housekeeping(clock(), wall_frames=not paced)
         if s.running and not s.halted and s.time_scale is None:
             return  # as fast as possible: no sleep
+        if s.running and not s.halted and self._behind(clock()):
+            return  # a batch stopped at its time limit with steps still due: no sleep
         if paced:  # the step that reaches the next frame's sim time
             fe = self._frame_every
             next_k = (s.k // fe + 1) * fe
@@ -281,6 +283,15 @@ class Core:
         if timeout > 0:
             conn.poll(timeout)  # sleeps; a command wakes it at once
             self.stats.wakeups += 1
+
+    def _behind(self, now: float) -> bool:
+        """Steps are due by the wall clock that have not run (a batch that hit its time
+        limit: catching up, or a time scale faster than the CPU can keep)."""
+        s = self.session
+        scale = s.time_scale
+        if scale is None:
+            return False
+        return self._anchor_k + int((now - self._anchor_wall) * scale / self.dt) > s.k
 
     def _run_due(self, conn: Any) -> None:
         """Run every step due by now, back to back, and each sim-paced frame (scale ≤ 1) right

@@ -353,3 +353,26 @@ def test_arguments_that_do_not_pickle_are_rejected_not_fatal(engine):
         engine.submit("setpoints", SetpointsBody.model_construct(depth=lambda: 1.0)).result(5)
     assert exc.value.status == 422 and engine.alive
     assert ack(engine, "step", StepBody(steps=3))["ok"]
+
+
+def test_a_batch_stopped_at_its_time_limit_with_steps_due_does_not_sleep():
+    """Faster than the CPU can keep (or catching up), the loop runs again at once instead of
+    sleeping until the next report: the highest time scale is the CPU's, not a duty cycle."""
+    from multiprocessing import Pipe
+
+    core = Core("pool-depth", 50.0)
+    core.session.set_time_scale(100.0)
+    now = time.perf_counter()
+    core._anchor(now - 0.05)  # 50 ms of wall time at 100x: 5000 steps due
+    assert core._behind(now)
+    parent, child = Pipe()
+    core._run_due(child)  # stops at BATCH_LIMIT_S or at the target
+    k = core.session.k
+    assert k > 0
+    due = core._anchor_k + int((time.perf_counter() - core._anchor_wall) * 100.0 / core.dt)
+    assert core._behind(time.perf_counter()) == (due > k)
+    core.session.set_time_scale(1.0)
+    core._anchor(time.perf_counter())
+    assert not core._behind(time.perf_counter())  # on time: it may sleep
+    parent.close()
+    child.close()
