@@ -21,6 +21,7 @@ import time
 from pathlib import Path
 
 REPO = Path(__file__).resolve().parents[1]
+VIEWER_TOKEN = "bench-viewer-token"  # the servers of physics_cost are started with it
 sys.path.insert(0, str(REPO))
 
 CHILD = """
@@ -105,13 +106,14 @@ def physics_cost(seconds: float, work: Path) -> dict[bool, float]:
             port = sock.getsockname()[1]
         env = {**os.environ, "PYTHONPATH": str(REPO), "UVMS_PORT": str(port),
                "UVMS_VIEWER_PORT": "0", "UVMS_RECORD": "1" if record else "0",
-               "UVMS_RECORDINGS_DIR": str(work / "serve-recordings")}  # fmt: skip
+               "UVMS_RECORDINGS_DIR": str(work / "serve-recordings"),
+               "UVMS_VIEWER_TOKEN": VIEWER_TOKEN}  # fmt: skip
         proc = subprocess.Popen(
             [sys.executable, "-m", "cli", "serve", "--log-level", "warning"], env=env,
             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
         )  # fmt: skip
         try:
-            c = Console(f"http://127.0.0.1:{port}", timeout=10)
+            c = Console(f"http://127.0.0.1:{port}", token=VIEWER_TOKEN, timeout=10)
             end = time.monotonic() + 120
             while True:
                 try:
