@@ -28,7 +28,7 @@ try {
   if (process.env.UVMS_SHOT_COMPARE !== '0') {
     await page.waitForFunction(() => typeof window.__uvmsRequest === 'function');
     const send = (m, p, b) => page.evaluate(([m, p, b]) => window.__uvmsRequest(m, p, b), [m, p, b]);
-    await page.waitForTimeout(2000);
+    await page.waitForFunction(() => /control/.test(document.querySelector('[data-testid="authority-holder"]')?.textContent ?? ''));
     if ((await page.getByTestId('authority-holder').getAttribute('data-mine')) !== 'true') {
       await page.getByTestId('btn-take-control').click(); // take control (confirming a take-over)
       await page.getByTestId('confirm-ok').click({ timeout: 3000 }).catch(() => undefined);
