@@ -8,6 +8,7 @@
 import type { Reply } from '../api';
 import { errorSlot, h, setText } from '../dom';
 import type { PanelContext } from './context';
+import { overlay } from '../overlay';
 import './campaigns.css';
 
 type List = Reply<'/api/campaigns', 'get'>;
@@ -141,7 +142,7 @@ export function campaignsView(ctx: Pick<PanelContext, 'api' | 'run'>, pollMs = 2
   );
   const form = el.querySelector('form') as HTMLFormElement;
   // the view's own state (not the live page's): what the list and the opened campaign showed
-  const view = { selected: '', shown: '', bar: null as HTMLElement | null, shipped: [] as Shipped['campaigns'], timer: 0 as ReturnType<typeof setInterval> | 0, infos: [] as CampaignInfo[] };
+  const view = { selected: '', shown: '', shipped: [] as Shipped['campaigns'], infos: [] as CampaignInfo[] };
 
   const stop = (id: string, btn: HTMLElement) => run(slot, `stop campaign ${id}`, () => api.call('post', '/api/campaigns/{id}/stop', undefined, { id }), btn).then(() => refresh());
 
@@ -246,38 +247,7 @@ export function campaignsView(ctx: Pick<PanelContext, 'api' | 'run'>, pollMs = 2
     }
   });
 
-  function onKey(e: KeyboardEvent): void {
-    if (e.key === 'Escape' && !el.hidden) close();
-  }
-  async function open(): Promise<void> {
-    el.hidden = false;
-    el.style.top = `${Math.round(view.bar?.getBoundingClientRect().bottom ?? 0)}px`; // under the top bar
-    button.classList.add('on');
-    document.addEventListener('keydown', onKey);
-    if (!view.timer) view.timer = setInterval(() => void refresh(), pollMs);
-    await Promise.all([loadShipped(), refresh()]);
-  }
-  function close(): void {
-    el.hidden = true;
-    button.classList.remove('on');
-    document.removeEventListener('keydown', onKey);
-    if (view.timer) clearInterval(view.timer);
-    view.timer = 0;
-  }
-  button.addEventListener('click', () => (el.hidden ? void open() : close()));
-  btnClose.addEventListener('click', close);
+  const ov = overlay({ button, el, closeButton: btnClose, refresh, pollMs, onOpen: loadShipped });
 
-  return {
-    button,
-    el,
-    open,
-    close,
-    refresh,
-    select,
-    mount(bar, root = document.body) {
-      view.bar = bar;
-      bar.append(h('div', { class: 'stat' }, button));
-      root.append(el);
-    },
-  };
+  return { button, el, open: ov.open, close: ov.close, refresh, select, mount: ov.mount };
 }

@@ -12,6 +12,7 @@ import { showError } from '../commands';
 import { confirmAction } from '../dialog';
 import { errorSlot, fmt, h, setText } from '../dom';
 import { parseNumber } from '../numbers';
+import { overlay } from '../overlay';
 import { clock, formatBytes, parseDetail, parseSession, sessionsQuery, type SessionDetail, type SessionRow } from '../recordings';
 import type { ReplayPlayer } from '../replay';
 import type { PageStore } from '../state';
@@ -84,7 +85,7 @@ export function recordingsView(store: PageStore, api: ApiClient, run: Run, playe
     ),
   );
   // the view's own state: the opened session, the poll timer, whether delete was refused
-  const view = { selected: '', shownKey: '', bar: null as HTMLElement | null, timer: 0 as ReturnType<typeof setInterval> | 0, rows: [] as SessionRow[], noDelete: '', role: '' };
+  const view = { selected: '', shownKey: '', rows: [] as SessionRow[], noDelete: '', role: '' };
 
   const filterOptions = () => {
     const fill = (sel: HTMLSelectElement, names: readonly string[], all: string) => {
@@ -125,7 +126,7 @@ export function recordingsView(store: PageStore, api: ApiClient, run: Run, playe
 
   function startReplay(id: string): void {
     void player.open(id);
-    close(); // the plots are underneath
+    ov.close(); // the plots are underneath
   }
 
   function renderDetail(d: SessionDetail): void {
@@ -292,9 +293,6 @@ export function recordingsView(store: PageStore, api: ApiClient, run: Run, playe
   });
   (el.querySelector('form') as HTMLFormElement).addEventListener('submit', (e) => e.preventDefault());
 
-  function onKey(e: KeyboardEvent): void {
-    if (e.key === 'Escape' && !el.hidden && !document.querySelector('.dialog-backdrop')) close();
-  }
   /** What this page's token may do: deleting needs an admin's (GET /api/lease tells the role). */
   async function loadRole(): Promise<void> {
     if (view.role) return;
@@ -306,37 +304,13 @@ export function recordingsView(store: PageStore, api: ApiClient, run: Run, playe
     if (view.role && view.role !== 'admin') view.noDelete = `not allowed: deleting a recording needs the admin token (this page’s is a ${view.role}’s)`;
   }
 
-  async function open(): Promise<void> {
-    el.hidden = false;
-    el.style.top = `${Math.round(view.bar?.getBoundingClientRect().bottom ?? 0)}px`;
-    button.classList.add('on');
-    document.addEventListener('keydown', onKey);
-    if (!view.timer) view.timer = setInterval(() => void refresh(), pollMs);
-    filterOptions();
-    await loadRole();
-    await refresh();
-  }
-  function close(): void {
-    el.hidden = true;
-    button.classList.remove('on');
-    document.removeEventListener('keydown', onKey);
-    if (view.timer) clearInterval(view.timer);
-    view.timer = 0;
-  }
-  button.addEventListener('click', () => (el.hidden ? void open() : close()));
-  btnClose.addEventListener('click', close);
-
-  return {
-    button,
-    el,
-    open,
-    close,
-    refresh,
-    select,
-    mount(bar, root = document.body) {
-      view.bar = bar;
-      bar.append(h('div', { class: 'stat' }, button));
-      root.append(el);
+  const ov = overlay({
+    button, el, closeButton: btnClose, refresh, pollMs,
+    onOpen: async () => {
+      filterOptions();
+      await loadRole();
     },
-  };
+  }); // prettier-ignore
+
+  return { button, el, open: ov.open, close: ov.close, refresh, select, mount: ov.mount };
 }
