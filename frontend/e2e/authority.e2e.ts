@@ -1,6 +1,7 @@
 // Command authority in the page: the first page takes control, a second page sees who holds it
 // and takes over only after confirming; the first is told it lost control; when the pilot's
-// page closes, every other page sees the failsafe act.
+// page closes, every other page sees the failsafe act; a page whose main thread is blocked past
+// the timeout keeps control (its heartbeat runs in a Web Worker).
 import { afterAll, beforeAll, describe, expect, test } from 'vitest';
 import type { Page } from 'playwright-core';
 import { api, HAVE_CHROMIUM, launch, pageUrl, startBackend, waitFor, type Backend, type BrowserSession } from './harness';
@@ -44,5 +45,24 @@ describe.skipIf(!HAVE_CHROMIUM)('command authority in the dashboard', () => {
     await waitFor('nobody holds control', async () => (await holder(p1).textContent()) === 'Nobody holds control', 10_000);
     const sp = (await api(backend, 'GET', '/api/setpoints')) as { depth: number };
     expect(sp.depth).toBeLessThan(5); // held where it was, not the last command
+  });
+
+  test('a page busy past the failsafe timeout keeps control: the heartbeat beats from a worker', async () => {
+    const p1 = browser.page;
+    await p1.getByTestId('btn-take-control').click();
+    await waitFor('page 1 holds control again', async () => (await holder(p1).getAttribute('data-mine')) === 'true');
+    const name = ((await api(backend, 'GET', '/api/lease')) as { holder: { name: string } }).holder.name;
+    // 4 s of a blocked main thread (the 3D view in software WebGL on a loaded machine did this),
+    // against a 1.5 s timeout
+    await p1.evaluate(() => {
+      const end = performance.now() + 4000;
+      while (performance.now() < end) {
+        /* busy */
+      }
+    });
+    const lease = (await api(backend, 'GET', '/api/lease')) as { holder: { name: string } | null; failsafe: { state?: string } };
+    expect(lease.holder?.name).toBe(name);
+    expect(lease.failsafe.state).not.toBe('engaged');
+    expect(await holder(p1).getAttribute('data-mine')).toBe('true');
   });
 });

@@ -76,11 +76,6 @@ export async function startBackend(extraEnv: Record<string, string> = {}, fixedP
       ...process.env, UVMS_HOST: '127.0.0.1', UVMS_PORT: String(port), UVMS_VIEWER_PORT: '0',
       UVMS_RECORDINGS_DIR: mkdtempSync(join(tmpdir(), 'uvms-e2e-rec-')),
       UVMS_PILOT_TOKEN: TOKENS.pilot, UVMS_VIEWER_TOKEN: TOKENS.viewer, UVMS_ADMIN_TOKEN: TOKENS.admin,
-      // headless chromium draws the 3D view in software: on a loaded 2-core machine the page's
-      // first seconds can hold its heartbeat timer past 3 s, and the failsafe (tested on its
-      // own in authority.e2e.ts, with 1.5 s) would take control from the suites that test
-      // something else
-      UVMS_LEASE_TIMEOUT_S: '15',
       ...extraEnv,
     }, // prettier-ignore
     stdio: ['ignore', 'pipe', 'pipe'],

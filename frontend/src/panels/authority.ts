@@ -1,14 +1,16 @@
 // Command authority panel: who holds control (every client sees it), this page's lease and
-// its 1 Hz heartbeat, "Take control" (a take-over from another pilot only after confirmation),
-// "Release", the failsafe's action and state, and a token field when the page has none.
+// its 1 Hz heartbeat (in a Web Worker: src/heartbeat.ts), "Take control" (a take-over from
+// another pilot only after confirmation), "Release", the failsafe's action and state, and a
+// token field when the page has none.
 // The page takes control by itself once, at load, if nobody holds it; after a take-over or a
 // failsafe it never takes it back on its own (docs/api.md "Command authority").
 
 import type { AlertManager } from '../alerts';
 import { ApiError, type ApiClient } from '../api';
-import { storeToken, type Credentials } from '../auth';
+import { authHeaders, storeToken, type Credentials } from '../auth';
 import { confirmAction } from '../dialog';
 import { h, panel, setText } from '../dom';
+import { createHeartbeat, type BeatReport, type Heartbeat } from '../heartbeat';
 
 export interface AuthorityMessage {
   holder: { name: string; role: string; since: number; watchdog: boolean } | null;
@@ -27,7 +29,15 @@ export interface AuthorityPanel {
   readonly mine: boolean;
 }
 
-export function authorityPanel(api: ApiClient, creds: Credentials, alerts: AlertManager, name: string, reload: () => void): AuthorityPanel {
+/** `beats`: the page's heartbeat, made with the report it must call (src/heartbeat.ts). */
+export function authorityPanel(
+  api: ApiClient,
+  creds: Credentials,
+  alerts: AlertManager,
+  name: string,
+  reload: () => void,
+  beats: (report: (r: BeatReport) => void) => Heartbeat = (report) => createHeartbeat(location.origin, report),
+): AuthorityPanel {
   const holderEl = h('div', { class: 'authority-holder', 'data-testid': 'authority-holder' }, '—');
   const failsafeEl = h('div', { class: 'hint', 'data-testid': 'authority-failsafe' }, '');
   const eventEl = h('div', { class: 'hint', 'data-testid': 'authority-event' }, '');
@@ -38,7 +48,14 @@ export function authorityPanel(api: ApiClient, creds: Credentials, alerts: Alert
   const tokenRow = h('div', { class: 'row' }, tokenInput, btnToken);
   const el = panel('Control', 'panel-authority', holderEl, h('div', { class: 'row' }, btnTake, btnRelease), failsafeEl, eventEl, tokenRow);
   let last: AuthorityMessage | null = null;
-  let beat: ReturnType<typeof setInterval> | null = null;
+  let failing = false;
+  const beat = beats((r) => {
+    if (r.kind === 'lost') lost(r.message);
+    else if (!failing) {
+      failing = true; // one note per run of failures; the server's timeout decides
+      alerts.note('warning', `Heartbeat: ${r.message}`);
+    }
+  });
 
   const render = () => {
     const hd = last?.holder ?? null;
@@ -57,8 +74,7 @@ export function authorityPanel(api: ApiClient, creds: Credentials, alerts: Alert
   const lost = (why: string) => {
     if (creds.lease === null) return;
     creds.lease = null;
-    if (beat) clearInterval(beat);
-    beat = null;
+    beat.stop();
     alerts.raise('authority', 'critical', `Control lost: ${why}`);
     render();
   };
@@ -68,12 +84,8 @@ export function authorityPanel(api: ApiClient, creds: Credentials, alerts: Alert
       const r = await api.takeLease(name, force);
       creds.lease = r.lease;
       alerts.clear('authority');
-      if (beat) clearInterval(beat);
-      beat = setInterval(() => {
-        api.heartbeat().catch((e: unknown) => {
-          if (e instanceof ApiError && e.status === 409) lost(e.message);
-        });
-      }, Math.max(200, r.heartbeat_s * 1000));
+      failing = false;
+      beat.start(authHeaders(creds), r.heartbeat_s * 1000);
       render();
     } catch (e) {
       if (e instanceof ApiError && e.status === 403) alerts.note('info', 'This token may watch, not command (viewer)');
@@ -87,8 +99,7 @@ export function authorityPanel(api: ApiClient, creds: Credentials, alerts: Alert
     await take(Boolean(hd));
   });
   btnRelease.addEventListener('click', async () => {
-    if (beat) clearInterval(beat);
-    beat = null;
+    beat.stop();
     try {
       await api.releaseLease();
     } catch {
