@@ -471,7 +471,7 @@ class Core:
                 time_scale=s.time_scale,
                 compare=s.compare,
                 health=self.health_dict(wall),
-                plants=s.rows(),
+                plants=s.packed_rows(),  # buffers of doubles: pickle ~40x faster than floats
                 disturbances=[
                     {k: d[k] for k in ("id", "kind", "remaining_s", "active")}
                     for d in s.disturbances()

@@ -6,6 +6,7 @@ from __future__ import annotations
 import json
 import math
 import struct
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -36,7 +37,7 @@ class Frame:
     time_scale: float | None
     compare: bool
     health: dict[str, Any]
-    plants: list[tuple[str, dict[str, str], list[float]]]
+    plants: list[tuple[str, dict[str, str], Sequence[float]]]  # a row: list or array('d')
     disturbances: list[dict[str, Any]]
     state: dict[str, Any] | None = None
     _json: str | None = field(default=None, repr=False)
@@ -88,7 +89,7 @@ class Frame:
         return self._binary
 
 
-def _finite(row: list[float]) -> list[float | None]:
+def _finite(row: Sequence[float]) -> list[float | None]:
     """JSON has no NaN or infinity: those become null."""
     return [x if math.isfinite(x) else None for x in map(float, row)]
 

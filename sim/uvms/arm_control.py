@@ -16,6 +16,10 @@ and gravity), g_B the links' buoyancy and M_jj the joints' own inertia. What the
 leaves out (off-diagonal inertia, the vehicle's acceleration, link drag and added mass) is what
 Ĵ and the switching term absorb. Torques are clipped to the effort limits.
 
+One float core and one float reference per joint (the `Ops` trick's float side): numpy's
+per-call overhead dominates 4-element arrays, and four float loops cost a quarter as much as
+one loop over arrays (~10 µs against ~40 µs a servo tick, 250 times a second).
+
 Two rates: the model terms (h, g_B, M_jj: Pinocchio calls) are refreshed at the vehicle
 control rate, the sliding-mode loop runs at the servo rate (250 Hz by default). A joint of
 0.02 kg·m² cannot be held stiffly against the drag of 1.5 m/s surge by a 100 Hz loop; arm
@@ -24,10 +28,11 @@ servos run at a few hundred Hz to kHz for that reason.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pinocchio as pin
 
-from sim.control.ops import ARRAY_OPS
 from sim.control.reference import ShapedReference
 from sim.control.smc import AdaptiveSlidingMode
 from sim.uvms.config import ArmSection
@@ -51,15 +56,15 @@ class ArmController:
         self.bmodel = buoyancy_model
         self.bdata = buoyancy_model.createData()
         self.effort_limit = np.asarray(effort_limit, dtype=float)
+        self._limits = [float(x) for x in self.effort_limit]
         self.k = section.k
         self.dt = dt
         gains = section.smc_gains()
-        self.core = AdaptiveSlidingMode(
-            gains, tau_max=np.inf, ops=ARRAY_OPS, integral0=np.zeros(4), j_hat0=np.zeros(4)
-        )
-        self.ref = ShapedReference(
-            np.array(q0, dtype=float), velocity_limit, section.prefilter_omega, dt, ARRAY_OPS
-        )
+        self.cores = [AdaptiveSlidingMode(gains, tau_max=math.inf) for _ in range(4)]
+        self.refs = [
+            ShapedReference(float(q), velocity_limit, section.prefilter_omega, dt)
+            for q in np.asarray(q0, dtype=float)
+        ]
         self._zero_a = np.zeros(model.nv)
         self.bias = np.zeros(4)
         self.inertia = np.ones(4)
@@ -68,10 +73,12 @@ class ArmController:
 
     @property
     def target(self) -> np.ndarray:
-        return self.ref.target
+        """The joints' targets (rad)."""
+        return np.array([r.target for r in self.refs])
 
     def set_target(self, joints: np.ndarray) -> None:
-        self.ref.target = np.asarray(joints, dtype=float).copy()
+        for r, q in zip(self.refs, np.asarray(joints, dtype=float).tolist(), strict=True):
+            r.target = q
 
     def update_model(self, q: np.ndarray, v: np.ndarray) -> None:
         """Refresh h(q, v) − g_B(q) and the joints' inertia (at the vehicle control rate)."""
@@ -83,14 +90,22 @@ class ArmController:
 
     def update(self, q_joints: np.ndarray, v_joints: np.ndarray) -> np.ndarray:
         """Joint torques (N·m) for the measured joint angles (4,) and rates (4,)."""
-        qd, qd1, qd2, _ = self.ref.outputs()
-        e = q_joints - qd
-        alpha_dot = qd2 - self.k * (v_joints - qd1)
-        S = v_joints - qd1 + self.k * e
-        a = self.core.update(S, 0.0, 1.0, alpha_dot, 0.0, self.dt)
-        np.clip(
-            self.bias + self.inertia * a, -self.effort_limit, self.effort_limit, out=self.torque
-        )
-        self.S = S
-        self.ref.advance()
+        k, dt = self.k, self.dt
+        torque, S_all = self.torque, self.S
+        for j, (q, v, bias, inertia, lim) in enumerate(
+            zip(
+                q_joints.tolist(), v_joints.tolist(), self.bias.tolist(),
+                self.inertia.tolist(), self._limits, strict=True,
+            )
+        ):  # fmt: skip
+            ref = self.refs[j]
+            qd, qd1, qd2, _ = ref.outputs()
+            e = q - qd
+            alpha_dot = qd2 - k * (v - qd1)
+            S = v - qd1 + k * e
+            a = self.cores[j].update(S, 0.0, 1.0, alpha_dot, 0.0, dt)
+            tau = bias + inertia * a
+            torque[j] = -lim if tau < -lim else lim if tau > lim else tau
+            S_all[j] = S
+            ref.advance()
         return self.torque

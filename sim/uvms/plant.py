@@ -588,36 +588,38 @@ class UVMSPlant:
             for _ in range(dm.njoints):
                 fx.append(pin.Force.Zero())
             vol = np.array([b.volume for b in self.bodies])
-            self._coupling_cache = (
-                fx,
-                self.arm_buoyancy * vol / vol.sum(),
-                hydro._geometry_in_joint(dm, self.bodies, self.body_joint),
-            )
-        fext, Bk, geo = self._coupling_cache
+            B = self.arm_buoyancy * vol / vol.sum()
+            geo = hydro._geometry_in_joint(dm, self.bodies, self.body_joint)
+            arm = [k for k, b in enumerate(self.bodies) if self.body_joint[b.link] in ARM_JOINT_IDS]
+            joints = [self.body_joint[self.bodies[k].link] for k in arm]
+            if len(set(joints)) != len(joints):
+                raise ValueError("coupling_wrench_on_vehicle: one body per arm joint expected")
+            # weight − buoyancy of each arm link (N, along NED z), at its centroid
+            fz = np.zeros(len(arm))
+            if opt.gravity:
+                fz += [self.bodies[k].mass * self.g for k in arm]
+            if opt.use_buoyancy:
+                fz -= B[arm]
+            # gravity acts at the rigid CoM of the link, which is its centroid here
+            centroids = np.array([geo[k][0] for k in arm])  # (n, 3), joint frames
+            self._coupling_cache = (fx, arm, joints, fz, centroids)
+        fext, arm, joints, fz, c = self._coupling_cache
         pin.forwardKinematics(dm, cd, q, v)
         if opt.use_arm_drag:
             pin.forwardKinematics(dm, self.ddata, q, v)
             self.drag.compute(v_c)
-        for k, b in enumerate(self.bodies):
-            j = self.body_joint[b.link]
-            if j not in ARM_JOINT_IDS:
-                continue
-            R = cd.oMi[j].rotation
-            c = geo[k][0]
-            fz = 0.0
-            if opt.gravity:
-                fz += b.mass * self.g
-            if opt.use_buoyancy:
-                fz -= Bk[k]
-            f = R.T @ np.array([0.0, 0.0, fz])
-            # gravity acts at the rigid CoM of the link, which is its centroid here
-            f0, f1, f2 = f.tolist()
-            c0, c1, c2 = c.tolist()
-            # [f; c × f] written out: np.cross costs tens of µs on 3-vectors
-            w = np.array([f0, f1, f2, c1 * f2 - c2 * f1, c2 * f0 - c0 * f2, c0 * f1 - c1 * f0])
-            if opt.use_arm_drag:
-                w += self.drag.force_local[k]
-            fext[j] = pin.Force(w)
+        # the field force in each link's joint frame: Rᵀ (0, 0, fz) = fz · (row 2 of R); all
+        # links at once, [f; c × f] written out (np.cross costs more than the work here)
+        f = fz[:, None] * np.array([cd.oMi[j].rotation[2] for j in joints])
+        w = np.empty((len(arm), 6))
+        w[:, :3] = f
+        w[:, 3] = c[:, 1] * f[:, 2] - c[:, 2] * f[:, 1]
+        w[:, 4] = c[:, 2] * f[:, 0] - c[:, 0] * f[:, 2]
+        w[:, 5] = c[:, 0] * f[:, 1] - c[:, 1] * f[:, 0]
+        if opt.use_arm_drag:
+            w += self.drag.force_local[arm]
+        for i, j in enumerate(joints):
+            fext[j] = pin.Force(w[i])
         pin.rnea(dm, cd, q, v, a, fext)
         j2 = ARM_JOINT_IDS[0]
         return -cd.liMi[j2].act(cd.f[j2]).vector.copy()
