@@ -164,6 +164,7 @@ class UVMSSimulation:
         self.ext_wrench = np.zeros(6)
         self.ext_force_ned = np.zeros(3)
         self.k_true = [0.0, 0.0]
+        self._plant_inputs: tuple[np.ndarray | None, ...] = (None, None, None)
         self.monitor = LossOfControlMonitor(sc.alerts)
 
     def set_alert_thresholds(self, thresholds: AlertThresholds) -> None:
@@ -312,6 +313,11 @@ class UVMSSimulation:
         else:
             self.current_accel = (ambient - self._ambient_last) / self.control_dt
         self._ambient_last = ambient
+        # what the plant steps with until the next control tick: None for a zero input, so the
+        # 1 kHz path does not test the same zeros ten times
+        self._plant_inputs = tuple(
+            x if x.any() else None for x in (self.current, self.ext_wrench, self.current_accel)
+        )
 
     def step(self) -> None:
         """Advance one physics step."""
@@ -325,9 +331,8 @@ class UVMSSimulation:
         if self.k % self.arm_every == 0:
             self.joint_torque = self.arm.update(self.plant.q[7:], self.plant.v[6:])
         wrench = self.bank.step(self.thrust_command, self.dt)
-        self.plant.step(
-            self.dt, wrench, self.joint_torque, self.current, self.ext_wrench, self.current_accel
-        )
+        current, ext_wrench, current_accel = self._plant_inputs
+        self.plant.step(self.dt, wrench, self.joint_torque, current, ext_wrench, current_accel)
         self.k += 1
         self.t = self.k * self.dt
 
