@@ -49,7 +49,10 @@ def serve(settings: Settings, log_level: str = "info") -> int:
         shown = "generated, shown once" if role in tokens.generated else "from UVMS_*_TOKEN"
         print(f"  {role:<6} token  {tokens.by_role[role]}  ({shown})")
     sys.stdout.flush()
-    config = uvicorn.Config(app, host=settings.host, port=settings.port, log_level=log_level)
+    config = uvicorn.Config(
+        app, host=settings.host, port=settings.port, log_level=log_level,
+        ws_per_message_deflate=settings.ws_compression,
+    )  # fmt: skip
     uvicorn.Server(config).run()
     return 0
 

@@ -33,6 +33,7 @@ _ENV = {
     "failsafe_action": "UVMS_FAILSAFE_ACTION",
     "command_rate_hz": "UVMS_COMMAND_RATE_HZ",
     "command_burst": "UVMS_COMMAND_BURST",
+    "ws_compression": "UVMS_WS_COMPRESSION",
 }
 
 
@@ -70,6 +71,11 @@ class Settings(BaseModel):
     failsafe_action: Literal["warn", "hold", "surface"] = "hold"
     command_rate_hz: Annotated[float, Field(gt=0, le=1000)] = 20.0
     command_burst: Annotated[float, Field(ge=1, le=10000)] = 40.0
+    # permessage-deflate on the websockets: off by default. Each connection has its own
+    # compressor, so one frame is compressed once per client: with 50 clients at 50 Hz that
+    # was half the web process's CPU (bench_realtime: 29 -> 14 % at 1x, 53 -> 14 % in compare
+    # mode). On a slow link, turn it on, or use the binary telemetry (~4x smaller than JSON).
+    ws_compression: bool = False
 
     @field_validator("allowed_hosts", "allowed_origins", mode="before")
     @classmethod

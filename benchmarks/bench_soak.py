@@ -6,7 +6,7 @@ from the end of a warm-up to the end), the sim-time drift, the server's late fra
 frames it dropped (for slow clients, and in the pipe between the processes), and what the
 clients saw: frames, and sequence gaps within a connection (frames lost on the way).
 Goals: memory growth < 5 % for each process, 0 late frames, nothing lost (0 gaps, 0 drops).
-Recording is not exercised: there is no recording on this branch yet.
+Recording is on (the server's default), into a temporary directory.
 
     .venv/bin/python benchmarks/bench_soak.py                  # 10 minutes
     .venv/bin/python benchmarks/bench_soak.py --seconds 60     # a shorter look
@@ -18,7 +18,9 @@ import argparse
 import asyncio
 import json
 import random
+import shutil
 import sys
+import tempfile
 import threading
 import time
 from pathlib import Path
@@ -86,6 +88,8 @@ def pilot_loop(base: str, stop: float, counts: dict[str, int]) -> None:
                 counts["rejected"] += 1
                 if exc.status == 409 and "lease" in exc.body.get("message", ""):
                     p.take(force=True)
+            except OSError:  # a timeout or a refused connection: counted, and the pilot goes on
+                counts["failed"] += 1
             time.sleep(0.2)
 
 
@@ -96,15 +100,17 @@ def main() -> int:
     ap.add_argument("--rate", type=float, default=50.0, help="telemetry rate, Hz")
     args = ap.parse_args()
     port = free_port()
+    rec = tempfile.mkdtemp(prefix="uvms-soak-rec-")
     env = {"UVMS_VIEWER_PORT": "0", "UVMS_TELEMETRY_HZ": str(args.rate),
-           "UVMS_PILOT_TOKEN": PILOT, "UVMS_VIEWER_TOKEN": VIEWER}  # fmt: skip
+           "UVMS_PILOT_TOKEN": PILOT, "UVMS_VIEWER_TOKEN": VIEWER,
+           "UVMS_RECORDINGS_DIR": rec}  # fmt: skip
     url = f"ws://127.0.0.1:{port}/ws/telemetry?token={VIEWER}"
     with running(env, port) as (proc, base):
         phys = physics_pid(proc.pid)
         start = time.monotonic()
         stop = start + args.seconds
         warm = start + min(30.0, 0.1 * args.seconds)
-        counts = {"setpoints": 0, "disturbances": 0, "rejected": 0}
+        counts = {"setpoints": 0, "disturbances": 0, "rejected": 0, "failed": 0}
         pilot = threading.Thread(target=pilot_loop, args=(base, stop, counts), daemon=True)
         pilot.start()
         tally = Tally()
@@ -136,7 +142,7 @@ def main() -> int:
               f"{tally.connections} connections, {tally.frames} frames received, "
               f"{tally.errors} connection errors")  # fmt: skip
         print(f"pilot: {counts['setpoints']} setpoints, {counts['disturbances']} disturbances, "
-              f"{counts['rejected']} rejected")  # fmt: skip
+              f"{counts['rejected']} rejected, {counts['failed']} failed (no answer)")  # fmt: skip
         print(f"memory (from the end of the warm-up): web {w0 / 1024:.1f} -> {w1 / 1024:.1f} MB "
               f"({growth(w0, w1):+.1f} %), physics {p0 / 1024:.1f} -> {p1 / 1024:.1f} MB "
               f"({growth(p0, p1):+.1f} %)")  # fmt: skip
@@ -146,6 +152,7 @@ def main() -> int:
               f"{delta('uvms_ipc_dropped_messages_total'):.0f}; gaps seen by clients "
               f"{tally.gaps}; physics up {m1.get('uvms_physics_up', -1):.0f}")  # fmt: skip
         print("goals: memory growth < 5 % each, 0 late frames, 0 dropped, 0 gaps")
+    shutil.rmtree(rec, ignore_errors=True)
     return 0
 
 

@@ -139,3 +139,27 @@ def test_the_paper_disturbance_example_runs_against_a_live_server(live, capsys):
         rms, peak, _, load, frames = map(float, values)
         assert 0 < rms <= peak < 0.5 and load > 1.0 and frames >= 5
     assert "ASMC / NDO-ASMC" in out
+
+
+def _negotiated_extensions(c: Console) -> str | None:
+    """The Sec-WebSocket-Extensions the server accepted, offering permessage-deflate (as
+    browsers and the websockets library do)."""
+    import asyncio
+
+    import websockets
+
+    async def go() -> str | None:
+        url = c.url.replace("http", "ws", 1) + f"/ws/telemetry?token={ADMIN_TOKEN}"
+        async with websockets.connect(url, compression="deflate") as ws:
+            return ws.response.headers.get("Sec-WebSocket-Extensions")
+
+    return asyncio.run(go())
+
+
+def test_websocket_compression_is_off_by_default_and_a_setting_turns_it_on(live, tmp_path):
+    assert _negotiated_extensions(live) is None  # one compressor per client: off by default
+    proc, c, _ = start_server(tmp_path, UVMS_WS_COMPRESSION="1")
+    try:
+        assert "permessage-deflate" in (_negotiated_extensions(c) or "")
+    finally:
+        stop_server(proc)
