@@ -1,9 +1,12 @@
 """The session's event log: every command, applied or rejected, numbered, in the web process
 (`GET /api/events`). Thread-safe (commands are acknowledged from the engine's receiver thread,
-rejections at the HTTP boundary from the asyncio loop) and bounded."""
+rejections at the HTTP boundary from the asyncio loop) and bounded. Entries are kept as compact
+JSON, decoded when asked for (a setpoint command: ~0.4 kB against ~1.4 kB as a dict, so a full
+log holds ~2 MB instead of ~7 MB); listeners get the dict."""
 
 from __future__ import annotations
 
+import json
 import logging
 import math
 import threading
@@ -44,7 +47,7 @@ class EventLog:
 
     def __init__(self, maxlen: int = 5000) -> None:
         self._lock = threading.Lock()
-        self._events: deque[dict[str, Any]] = deque(maxlen=maxlen)
+        self._events: deque[tuple[int, bytes]] = deque(maxlen=maxlen)
         self._seq = 0
         self.listeners: list[Callable[[dict[str, Any]], None]] = []  # e.g. the recorder
 
@@ -63,7 +66,7 @@ class EventLog:
                 "wall_time": time.time() if wall_time is None else wall_time,
                 **{k: safe(v) for k, v in extra.items()},
             }
-            self._events.append(event)
+            self._events.append((self._seq, _encode(event)))
             seq = self._seq
         for listener in list(self.listeners):
             try:
@@ -74,8 +77,15 @@ class EventLog:
 
     def since(self, seq: int = 0) -> list[dict[str, Any]]:
         with self._lock:
-            return [e for e in self._events if e["seq"] > seq]
+            kept = [data for s, data in self._events if s > seq]
+        return [json.loads(data) for data in kept]
 
     @property
     def last_seq(self) -> int:
         return self._seq
+
+
+def _encode(event: dict[str, Any]) -> bytes:
+    """Compact JSON; `safe` made every value serialisable, and Python's json reads back what it
+    writes (NaN included), so `since` returns what `record` stored."""
+    return json.dumps(event, separators=(",", ":")).encode()

@@ -272,3 +272,18 @@ def test_rejection_while_running_keeps_running(client):
     state = client.get("/api/state").json()
     assert state["running"] is True and state["setpoints"]["depth"] == 1.0
     client.post("/api/pause")
+
+
+def test_the_event_log_returns_what_it_stored():
+    """Entries are kept encoded: since() gives back the very values record() was given."""
+    from backend.events import EventLog
+
+    log = EventLog(maxlen=3)
+    params = {"depth": 1 / 3, "heading_deg": -0.0, "nested": {"list": [1, 2.5e-300, "é"]}}
+    for i in range(5):
+        log.record("set_setpoints", i % 2 == 0, 0.1 * i, wall_time=100.0 + i, params=params)
+    events = log.since(0)
+    assert [e["seq"] for e in events] == [3, 4, 5]  # bounded: the oldest went
+    assert events[0] == {"seq": 3, "command": "set_setpoints", "ok": True,
+                         "sim_time": 0.1 * 2, "wall_time": 102.0, "params": params}  # fmt: skip
+    assert [e["seq"] for e in log.since(4)] == [5]
