@@ -43,16 +43,6 @@ class ViewState:
     plants: tuple[PlantView, ...]
 
 
-def _current_drag_body(sim: UVMSSimulation) -> np.ndarray:
-    """The part of the vehicle's damping force due to the current: D(ν_r) − D(ν), body, N."""
-    plant = sim.plant
-    if not sim.current.any():
-        return np.zeros(3)
-    v = plant.v[:3]
-    still = (plant.D_lin[:3] + plant.D_quad[:3] * np.abs(v)) * v
-    return np.asarray(plant.hydro_last.vehicle_damping[:3], float) - still
-
-
 def plant_view(label: str, sim: UVMSSimulation) -> PlantView:
     """The view of one simulated plant now."""
     base, joints = sim.pose()
@@ -64,7 +54,7 @@ def plant_view(label: str, sim: UVMSSimulation) -> PlantView:
         quaternion_xyzw=tuple(base[3:7].tolist()),
         joint_angles=tuple(joints.tolist()),
         thrust=tuple(np.asarray(sim.bank.thrust, float).tolist()),
-        disturbance_force_body=tuple((sim.ext_wrench[:3] + _current_drag_body(sim)).tolist()),
+        disturbance_force_body=tuple((sim.ext_wrench[:3] + sim.current_drag_body()).tolist()),
         estimate_force_body=(0.0, 0.0, k_hat_depth_N),
         depth_setpoint=float(hover.depth_ref.target),
         heading_setpoint_deg=float(np.degrees(hover.heading_setpoint)),

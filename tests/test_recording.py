@@ -448,3 +448,50 @@ def test_a_restart_acknowledged_after_its_segment_start_stays_in_the_segment_it_
     with Store(tmp_path) as st:
         by = {e["summary"]: e["segment"] for e in st.events(sid) if e["kind"] == "command"}
     assert by["reset"] == 0 and by["setpoints"] == 1
+
+
+def test_a_session_recorded_before_a_column_was_added_reads_with_that_column_nan(
+    tmp_path, monkeypatch
+):
+    """A file of an older layout (today's columns less the current drag, added for the replay
+    3D view) stays readable: the columns it lacks are NaN (not recorded), the rest as stored;
+    another layout (a column of another type) is a clear 500."""
+    import pyarrow as pa
+
+    from backend.recording import writer
+    from backend.recording.schema import ARROW_SCHEMA
+
+    old_cols = tuple(c for c in SIGNALS if not c.startswith("current_drag_"))
+    assert len(old_cols) == len(SIGNALS) - 3
+    old = pa.schema([f for f in ARROW_SCHEMA if f.name not in set(SIGNALS) - set(old_cols)])
+    monkeypatch.setattr(writer, "SIGNALS", old_cols)
+    monkeypatch.setattr(writer, "ARROW_SCHEMA", old)
+    rec = Recorder(tmp_path)
+    sid = rec.start_session(name="old")
+    rec.begin_segment("pool-depth", ["ndo-asmc"], False, "start", {})
+    modes = {"depth": "ndo-asmc", "heading": "ndo-asmc"}
+    for k in range(20):
+        rec.rows([("ndo-asmc", modes, [k / 100, *(float(k + i) for i in range(1, len(old_cols)))])])
+    rec.close()
+    monkeypatch.undo()
+    with Store(tmp_path) as st:
+        table = pa.Table.from_batches([b for _, b in st.batches(sid)])
+    assert table.schema == ARROW_SCHEMA and table.num_rows == 20
+    assert np.isnan(table.column("current_drag_X_N").to_numpy()).all()
+    assert table.column("depth_m").to_numpy()[5] == 5 + old_cols.index("depth_m")
+    assert table.column("submerged_fraction").to_numpy()[7] == 7 + old_cols.index(
+        "submerged_fraction"
+    )
+    # a column of another type is not a layout we can read
+    bad = pa.schema([pa.field(f.name, pa.float32()) if f.name == "depth_m" else f for f in old])
+    monkeypatch.setattr(writer, "SIGNALS", old_cols)
+    monkeypatch.setattr(writer, "ARROW_SCHEMA", bad)
+    rec = Recorder(tmp_path)
+    sid = rec.start_session(name="bad")
+    rec.begin_segment("pool-depth", ["ndo-asmc"], False, "start", {})
+    rec.rows([("ndo-asmc", modes, [0.0, *(1.0 for _ in range(1, len(old_cols)))])])
+    rec.close()
+    monkeypatch.undo()
+    with Store(tmp_path) as st, pytest.raises(RecordingError) as exc:
+        list(st.batches(sid))
+    assert exc.value.status == 500 and "another column layout" in exc.value.message

@@ -18,6 +18,10 @@ Recovery: a session whose status is `recording` but whose `writer.lock` is free 
 die. Opening the store (`recover()`) truncates each of its files to the end of the last indexed
 chunk (a torn or unindexed tail: at most one flush interval), and marks it `cut_short`; it stays
 readable. Concurrency: one writer per session, any number of readers.
+
+Layouts: a file written before a column was added to `RECORD_COLUMNS` (its columns a subset of
+today's, same types) is read in today's layout with the missing columns NaN (not recorded);
+any other layout is refused (500).
 """
 
 from __future__ import annotations
@@ -427,7 +431,9 @@ def _read_schema(f: Any) -> pa.Schema:
         raise RecordingError(500, f"recording: {f.name} does not start with an Arrow schema")
     schema = pa.ipc.read_schema(msg)
     if schema != ARROW_SCHEMA:
-        raise RecordingError(500, f"recording: {f.name} has another column layout")
+        known = {c.name: c for c in ARROW_SCHEMA}
+        if any(known.get(c.name) != c for c in schema):
+            raise RecordingError(500, f"recording: {f.name} has another column layout")
     return schema
 
 
@@ -439,7 +445,18 @@ def _decode(buf: pa.Buffer, schema: pa.Schema) -> Iterator[pa.RecordBatch]:
         except StopIteration:
             return
         if msg.type == "record batch":
-            yield pa.ipc.read_record_batch(msg, schema)
+            yield _conform(pa.ipc.read_record_batch(msg, schema))
+
+
+def _conform(batch: pa.RecordBatch) -> pa.RecordBatch:
+    """A batch of an older layout (a subset of today's columns: written before a column was
+    added) in today's layout, the columns it lacks NaN (not recorded)."""
+    if batch.schema == ARROW_SCHEMA:
+        return batch
+    have = set(batch.schema.names)
+    nan = pa.array(np.full(batch.num_rows, np.nan))
+    cols = [batch.column(c.name) if c.name in have else nan for c in ARROW_SCHEMA]
+    return pa.RecordBatch.from_arrays(cols, schema=ARROW_SCHEMA)
 
 
 def _cut(batch: pa.RecordBatch, t_from: float | None, t_to: float | None) -> pa.RecordBatch:

@@ -65,6 +65,7 @@ RECORD_COLUMNS: tuple[str, ...] = (
     "dist_X_N", "dist_Y_N", "dist_Z_N", "dist_K_Nm", "dist_M_Nm", "dist_N_Nm",
     "dist_n_N", "dist_e_N", "dist_d_N",
     "current_n_mps", "current_e_mps", "current_d_mps",
+    "current_drag_X_N", "current_drag_Y_N", "current_drag_Z_N",
     "chan_sat_depth", "chan_sat_heading", "submerged_fraction",
     *(f"alert_{name}" for name in ALERTS),
 )  # fmt: skip
@@ -336,6 +337,17 @@ class UVMSSimulation:
             self.step()
 
     # telemetry ---------------------------------------------------------------------------
+    def current_drag_body(self) -> np.ndarray:
+        """The part of the vehicle's damping force due to the current, D(ν_r) − D(ν): body
+        frame [X, Y, Z], N, from the last dynamics evaluation. With `ext_wrench[:3]` it is the
+        true disturbance force the 3D view draws (recorded as `current_drag_{X,Y,Z}_N`)."""
+        plant = self.plant
+        if not self.current.any():
+            return np.zeros(3)
+        v = plant.v[:3]
+        still = (plant.D_lin[:3] + plant.D_quad[:3] * np.abs(v)) * v
+        return np.asarray(plant.hydro_last.vehicle_damping[:3], float) - still
+
     def record_row(self) -> list[float]:
         """The values of RECORD_COLUMNS at the current state (SI, angles in degrees)."""
         plant, hover = self.plant, self.hover
@@ -367,7 +379,7 @@ class UVMSSimulation:
             *cmd, *self.bank.thrust, *(float(s) for s in sat),
             *(q[7:] / DEG), *(v[6:] / DEG), *(self.arm.target / DEG), *self.joint_torque,
             *coupling,
-            *self.ext_wrench, *self.ext_force_ned, *self.current,
+            *self.ext_wrench, *self.ext_force_ned, *self.current, *self.current_drag_body(),
             float(d.saturated), float(h.saturated), plant.submerged_fraction(),
             *self.monitor.flags(),
         ]  # fmt: skip
