@@ -41,6 +41,10 @@ class ViewState:
 
     sim_time: float
     plants: tuple[PlantView, ...]
+    trails: tuple[tuple[tuple[float, float, float, float], ...], ...] | None = None
+    """Per plant, the trail to draw: samples (t, n, e, d), oldest first. None (live): the
+    viewer samples the positions of the frames it draws; a replay gives the recorded path,
+    so that a seek shows the path that led there."""
 
 
 def plant_view(label: str, sim: UVMSSimulation) -> PlantView:

@@ -397,7 +397,9 @@ class PlantNodes:
             self._trail_visible = False
             self.trail.visible = False
 
-    def update(self, p: PlantView, offset_e: float, t: float) -> None:
+    def update(self, p: PlantView, offset_e: float, t: float, trail=None) -> None:
+        """Move the nodes to ``p``; ``trail``: the samples (t, n, e, d) to draw as the trail
+        (a replay's recorded path), or None to sample this frame's position into it."""
         offset = (0.0, float(offset_e), 0.0)
         if offset != self._offset:
             self._offset = offset
@@ -445,7 +447,10 @@ class PlantNodes:
                 _force_row(_EST_START, p.estimate_force_body, FORCE_SCALE, FORCE_ARROW_MAX),
             )
         )
-        self._update_trail(t, pos)
+        if trail is None:
+            self._update_trail(t, pos)
+        else:
+            self._set_trail(trail)
         text = f"{self.label}  {pos[2]:.2f} m"
         if text != self._tag_text:
             self._tag_text = text
@@ -458,6 +463,20 @@ class PlantNodes:
         pts.append((t, pos[0], pos[1], pos[2]))
         while pts and t - pts[0][0] > TRAIL_SECONDS:
             pts.popleft()
+        self._draw_trail(t)
+
+    def _set_trail(self, samples) -> None:
+        pts = deque((float(s[0]), *_q(s[1:])) for s in samples)
+        if pts == self.trail_points:
+            return
+        self.trail_points = pts
+        if len(pts) < 2 and self._trail_visible:
+            self._trail_visible = False
+            self.trail.visible = False
+        self._draw_trail(pts[-1][0])
+
+    def _draw_trail(self, t: float) -> None:
+        pts = self.trail_points
         if len(pts) < 2:
             return
         arr = np.array(pts, dtype=np.float64)
@@ -482,7 +501,8 @@ class Viewer:
     if the requested one is taken, see :attr:`url`) and the update thread; ``stop()`` ends
     both. ``render_once(frame)`` is one update of the scene (what the thread does each tick);
     it needs a started viewer. ``get_frame()`` may return None (nothing to draw) or raise (the
-    error is logged and counted in ``stats``; the thread keeps going).
+    error is logged and counted in ``stats``; the thread keeps going). ``banner``: markdown
+    put before the sim time in the GUI panel (a replay view says so there).
     """
 
     def __init__(
@@ -492,6 +512,7 @@ class Viewer:
         get_frame: Callable[[], ViewState | None],
         rate_hz: float = 30.0,
         urdf_path: Path | None = None,
+        banner: str = "",
     ) -> None:
         if not (rate_hz > 0 and math.isfinite(rate_hz)):
             raise ValueError(f"rate_hz must be finite and > 0, got {rate_hz!r}")
@@ -511,6 +532,7 @@ class Viewer:
         self._surface_center: tuple[float, float] | None = None
         self._setpoint_pos: tuple[float, float, float] | None = None
         self._time_text = ""
+        self._banner = banner
         self._legend_key: tuple[str, ...] | None = None
         self._follow: tuple[float, float, float] | None = None
         self.follow_enabled = True
@@ -616,7 +638,7 @@ class Viewer:
             visible=False,
         )
         server.gui.configure_theme(show_logo=False, show_share_button=False)
-        self.time_panel = server.gui.add_markdown("**sim time** –")
+        self.time_panel = server.gui.add_markdown(f"{self._banner}**sim time** –")
         # camera and legend in a folder closed by default: in a small embedded frame viser may
         # lay its panel out as a bottom sheet, which minimize() alone does not keep small
         with server.gui.add_folder("camera and legend", expand_by_default=False):
@@ -664,13 +686,14 @@ class Viewer:
         self._last_time = t
         n = len(plants)
         drawn: list[tuple[float, float, float]] = []
+        trails = frame.trails
         for i, (slot, p) in enumerate(zip(self._slots, plants, strict=True)):
             offset_e = (i - (n - 1) / 2.0) * COMPARE_SPACING_E
-            slot.update(p, offset_e, t)
+            slot.update(p, offset_e, t, trails[i] if trails is not None else None)
             if slot.pos is not None:
                 drawn.append((slot.pos[0], slot.pos[1] + offset_e, slot.pos[2]))
         self._update_environment(plants, drawn)
-        text = f"**sim time** {t:.1f} s"
+        text = f"{self._banner}**sim time** {t:.1f} s"
         if text != self._time_text:
             self._time_text = text
             self.time_panel.content = text
@@ -750,9 +773,10 @@ class Viewer:
                 self.ned.position = follow
 
     def scene_state(self) -> dict[str, Any]:
-        """Where things are drawn, viewer (z-up) coordinates: the follow offset, each vehicle,
-        the initial camera and every connected client's camera (what a test checks to know a
-        vehicle is in view)."""
+        """Where things are drawn, viewer (z-up) coordinates: the sim time of the last frame
+        drawn, the follow offset, each vehicle (and its trail's sample count), the initial
+        camera and every connected client's camera (what a test checks to know a vehicle is in
+        view)."""
         with self._lock:
             server = self._server
             off = self._follow or (0.0, 0.0, 0.0)
@@ -766,6 +790,7 @@ class Viewer:
                         "label": slot.label,
                         "ned": [n, e, d],
                         "viewer": [off[0] + n, off[1] - e, off[2] - d],
+                        "trail_points": len(slot.trail_points),
                     }
                 )
             clients = []
@@ -783,6 +808,7 @@ class Viewer:
                         continue
                     clients.append(entry)
             return {
+                "sim_time": self._last_time,
                 "follow": self.follow_enabled,
                 "offset": list(off),
                 "vehicles": vehicles,

@@ -287,6 +287,25 @@ def test_trail_grows_fades_and_resets(viewer):
     assert len(nodes.trail_points) == 1 and not nodes.trail.visible
 
 
+def test_a_frame_with_its_trail_draws_that_path_seek_or_not(viewer):
+    """A replay gives the recorded path: drawn as given (a jump forward or back shows the path
+    that led there, no straight line across the jump); without one the viewer samples again."""
+    path = tuple((0.1 * k, 0.05 * k, 0.0, 1.0) for k in range(50))
+    viewer.render_once(ViewState(4.9, (plant(pos=(2.45, 0.0, 1.0)),), (path,)))
+    nodes = viewer.plant_nodes[0]
+    assert nodes.trail.visible and len(nodes.trail_points) == 50
+    pts = np.asarray(nodes.trail.points)
+    assert pts.shape == (49, 2, 3)
+    np.testing.assert_allclose(pts[:, 0, 0], [0.05 * k for k in range(49)], atol=1e-4)
+    # a seek back within the segment: the shorter path, not a cleared trail plus one sample
+    viewer.render_once(ViewState(1.0, (plant(pos=(0.5, 0.0, 1.0)),), (path[:11],)))
+    assert len(nodes.trail_points) == 11 and nodes.trail.visible
+    assert np.asarray(nodes.trail.points).shape == (10, 2, 3)
+    # a path of one sample hides the trail
+    viewer.render_once(ViewState(0.0, (plant(pos=(0.0, 0.0, 1.0)),), (path[:1],)))
+    assert not nodes.trail.visible
+
+
 def test_bad_values_keep_the_last_pose(viewer):
     nan, inf = float("nan"), float("inf")
     viewer.render_once(ViewState(0.0, (plant(pos=(1.0, 0.0, 2.0), joints=(0.1, 0, 0, 0)),)))
