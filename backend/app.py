@@ -44,13 +44,18 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         _start_recording(app, settings, engine)
         engine.start()
         app.state.viewer = _start_viewer(settings, engine)
+        app.state.replay_views = _replay_views(settings, app.state.recording)
         supervisor = asyncio.create_task(engine.supervise(settings.auto_restart))
+        reaper = asyncio.create_task(_reap(app.state.replay_views))
         try:
             yield
         finally:
-            supervisor.cancel()
-            with suppress(asyncio.CancelledError, Exception):
-                await supervisor
+            for task in (supervisor, reaper):
+                task.cancel()
+                with suppress(asyncio.CancelledError, Exception):
+                    await task
+            if app.state.replay_views is not None:
+                await asyncio.to_thread(app.state.replay_views.close_all)
             if app.state.viewer is not None:
                 with suppress(Exception):
                     app.state.viewer.stop()
@@ -79,6 +84,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     )  # fmt: skip
     app.state.limiter = RateLimiter(settings.command_rate_hz, settings.command_burst)
     app.state.viewer = None
+    app.state.replay_views = None  # backend.replayviews.ReplayViews, with the 3D view
     app.state.recording = None  # backend.recording.service.RecordingService, from startup
     app.state.foxglove = None
     errors.install(app, set(KINDS))
@@ -155,6 +161,30 @@ def _stop_recording(app: FastAPI) -> None:
     if app.state.foxglove is not None:
         with suppress(Exception):
             app.state.foxglove.stop()
+
+
+def _replay_views(settings: Settings, recording: Any) -> Any:
+    """The pool of replay 3D views: with the 3D view (its Host and Origin guard is installed
+    for every viser server of the process) and a recorder to read sessions from."""
+    if settings.viewer_port == 0 or settings.replay_views == 0 or recording is None:
+        return None
+    from backend import viewer_guard
+    from backend.replayviews import ReplayViews
+
+    viewer_guard.install(settings.host_names(), settings.allowed_origins)
+    return ReplayViews(settings.viewer_host, recording.store, settings.replay_views)
+
+
+async def _reap(views: Any) -> None:
+    """Close idle replay views every few seconds (none to close: nothing happens)."""
+    if views is None:
+        return
+    from backend.replayviews import REAP_EVERY_S
+
+    while True:
+        await asyncio.sleep(REAP_EVERY_S)
+        if len(views):
+            await asyncio.to_thread(views.reap)
 
 
 def _start_viewer(settings: Settings, engine: Engine) -> Any:

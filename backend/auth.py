@@ -1,6 +1,7 @@
 """Command authority: roles and tokens, the one pilot's lease, per-client rate limits.
 
-Roles, each allowed what the one before it is: `viewer` (reads, telemetry), `pilot` (commands,
+Roles, each allowed what the one before it is: `viewer` (reads, telemetry, its own replay
+views: `VIEWER_ACTION_ROUTES`), `pilot` (commands,
 with the lease), `admin` (also restarts the physics process, and the admin-only routes named in
 `ADMIN_ROUTES`). Each role has one token: from the settings (`UVMS_VIEWER_TOKEN`,
 `UVMS_PILOT_TOKEN`, `UVMS_ADMIN_TOKEN`) or generated at start and printed once by `uvms serve`.
@@ -37,6 +38,9 @@ ADMIN_ROUTES = frozenset({"engine_restart", "delete_session"})
 NO_LEASE_ROUTES = frozenset(
     {"start_campaign", "stop_campaign", "marker", "edit_session", "delete_session"}
 )
+# state-changing requests that are reads: a replay view is the caller's own window on a
+# recording (backend.replayviews). A viewer token, no lease, not counted as commands.
+VIEWER_ACTION_ROUTES = frozenset({"open_replay_view", "move_replay_view", "close_replay_view"})
 # reads a page loads without headers (an <img src>): campaign figures, plots of finished runs
 OPEN_READ_ROUTES = frozenset({"get_campaign_figure"})
 

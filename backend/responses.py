@@ -338,3 +338,29 @@ class SessionDeletion(BaseModel):
     expires_in_s: float | None = None
     bytes: int | None = None
     name: str | None = None
+
+
+class ReplayViewInfo(BaseModel):
+    """A replay 3D view: where to embed it and the position it draws."""
+
+    id: str = Field(description="the view's id (random: the page that opened it moves it)")
+    session: str
+    url: str = Field(description="the view's own viser page (embed it as the live one)")
+    position: float = Field(description="timeline s (segments end to end), clamped to length")
+    length: float = Field(description="timeline s")
+    segment: int = Field(description="the segment at the position")
+    sim_time: float = Field(description="sim s in that segment")
+    speed: float
+    playing: bool
+    idle_close_s: float = Field(description="closed when not moved or read for this long")
+
+
+class ReplayViewsSummary(BaseModel):
+    open: int
+    max: int
+    idle_close_s: float
+
+
+class ReplayViewClosed(BaseModel):
+    closed: bool
+    id: str

@@ -16,6 +16,7 @@ _ENV = {
     "port": "UVMS_PORT",
     "viewer_host": "UVMS_VIEWER_HOST",
     "viewer_port": "UVMS_VIEWER_PORT",
+    "replay_views": "UVMS_REPLAY_VIEWS",
     "telemetry_hz": "UVMS_TELEMETRY_HZ",
     "scenario": "UVMS_SCENARIO",
     "record": "UVMS_RECORD",
@@ -48,6 +49,9 @@ class Settings(BaseModel):
     port: Port = 8000
     viewer_host: str = "127.0.0.1"
     viewer_port: Port = 8080
+    # replay 3D views open at once (`backend.replayviews`; each on a free port of viewer_host;
+    # 0: none, the 3D view stays live during a replay)
+    replay_views: Annotated[int, Field(ge=0, le=16)] = 4
     telemetry_hz: Annotated[float, Field(gt=0, le=1000)] = 50.0
     scenario: str = "pool-depth"
     start_paused: bool = False

@@ -10,6 +10,7 @@ from backend.routes import (
     health,
     lease,
     recording,
+    replayviews,
     scenarios,
     session,
     telemetry,
@@ -31,5 +32,6 @@ ROUTERS = (
     telemetry.ws_router,
     campaigns.router,
     viewer.router,
+    replayviews.router,
 )
 OPEN_ROUTERS = (health.router, capabilities.router, lease.router, telemetry.ws_router)

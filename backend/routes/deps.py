@@ -3,7 +3,7 @@
 own (so a new router is covered without a line of its own): reads need a viewer token,
 state-changing requests a pilot token, the lease (`X-Lease`; not for `auth.NO_LEASE_ROUTES`,
 which do not drive the vehicle) and the client's rate budget, the routes in `auth.ADMIN_ROUTES`
-an admin token."""
+an admin token; `auth.VIEWER_ACTION_ROUTES` (a page's own replay view) a viewer token."""
 
 from __future__ import annotations
 
@@ -17,6 +17,7 @@ from backend.auth import (
     LEASE_HEADER,
     NO_LEASE_ROUTES,
     OPEN_READ_ROUTES,
+    VIEWER_ACTION_ROUTES,
     bearer,
     require,
 )
@@ -61,6 +62,8 @@ async def authorize(
     if request.method in SAFE:
         if name in OPEN_READ_ROUTES:
             return "viewer"
+        return require(tokens, token, "viewer")
+    if name in VIEWER_ACTION_ROUTES:
         return require(tokens, token, "viewer")
     role = require(tokens, token, "admin" if name in ADMIN_ROUTES else "pilot")
     engine: Engine = request.app.state.engine

@@ -1,0 +1,91 @@
+"""Replay 3D views (`backend.replayviews`): a page replaying a recorded session opens its own
+3D view of it, moves it with its replay player and closes it (docs/recording.md "In the 3D
+view"). Reads for the authority rules: a viewer token may do all of it (no lease, not counted
+against the command budget; `backend.auth.VIEWER_ACTION_ROUTES`)."""
+
+from __future__ import annotations
+
+import asyncio
+from typing import Any
+
+from fastapi import APIRouter, Request
+from pydantic import BaseModel, ConfigDict, Field
+
+from backend.errors import responses
+from backend.recording.replay import SPEED_MAX, SPEED_MIN
+from backend.replayviews import ReplayViews
+from backend.responses import ReplayViewClosed, ReplayViewInfo, ReplayViewsSummary
+from backend.session import CommandError
+
+router = APIRouter(prefix="/api/replay", tags=["replay"], responses=responses())
+
+
+class _Strict(BaseModel):
+    model_config = ConfigDict(extra="forbid", allow_inf_nan=False, frozen=True)
+
+
+Position = Field(0.0, ge=0, description="timeline s; beyond the end clamps to the end")
+Speed = Field(1.0, ge=SPEED_MIN, le=SPEED_MAX, description="the page's replay speed")
+
+
+class ReplayViewOpen(_Strict):
+    session: str = Field(min_length=1, max_length=120, description="an id, prefix or `latest`")
+    position: float = Position
+    speed: float = Speed
+
+
+class ReplayViewMove(_Strict):
+    position: float = Position
+    speed: float = Speed
+    playing: bool = False
+
+
+def pool(request: Request) -> ReplayViews:
+    views = getattr(request.app.state, "replay_views", None)
+    if views is None:
+        raise CommandError(
+            503, "unavailable", "replay views: the 3D view is disabled on this server"
+        )
+    return views
+
+
+@router.get("/views", name="replay_views", responses=responses(503))
+async def get_views(request: Request) -> ReplayViewsSummary:
+    """How many replay views are open, of how many."""
+    return pool(request).summary()
+
+
+@router.post("/views", name="open_replay_view", responses=responses(400, 404, 409, 413, 422, 503))
+async def open_view(body: ReplayViewOpen, request: Request) -> ReplayViewInfo:
+    """Open a 3D view of a recorded session at `position` (404 unknown session, 409 no rows yet,
+    503 all views in use)."""
+    views = pool(request)
+    view = await asyncio.to_thread(views.open, body.session, body.position, body.speed)
+    return view.public(views.idle_s)
+
+
+@router.get("/views/{id}", name="replay_view", responses=responses(404, 422, 503))
+async def get_view(id: str, request: Request) -> ReplayViewInfo:
+    views = pool(request)
+    return views.get(id, touch=True).public(views.idle_s)
+
+
+@router.put("/views/{id}", name="move_replay_view", responses=responses(400, 404, 413, 422, 503))
+async def move_view(id: str, body: ReplayViewMove, request: Request) -> ReplayViewInfo:
+    """Where the page's replay player is (on every seek, play, pause, speed change; throttled
+    while playing; at least every 10 s, or the view closes when idle)."""
+    views = pool(request)
+    view = await asyncio.to_thread(views.move, id, body.position, body.speed, body.playing)
+    return view.public(views.idle_s)
+
+
+@router.delete("/views/{id}", name="close_replay_view", responses=responses(404, 422, 503))
+async def close_view(id: str, request: Request) -> ReplayViewClosed:
+    await asyncio.to_thread(pool(request).close, id)
+    return {"closed": True, "id": id}
+
+
+@router.get("/views/{id}/scene", include_in_schema=False)
+async def view_scene(id: str, request: Request) -> dict[str, Any]:
+    """The view's `Viewer.scene_state()` (diagnostics and tests, as GET /api/viewer/scene)."""
+    return pool(request).get(id).viewer.scene_state()
