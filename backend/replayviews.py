@@ -137,7 +137,9 @@ class ReplayViews:
     def summary(self) -> dict[str, Any]:
         return {"open": len(self._views), "max": self.max_views, "idle_close_s": self.idle_s}
 
-    def open(self, session: str, position: float = 0.0, speed: float = 1.0) -> ReplayView:
+    def open(
+        self, session: str, position: float = 0.0, speed: float = 1.0, playing: bool = False
+    ) -> ReplayView:
         """A new view of `session` (an id, a unique prefix or `latest`) at `position`: 404 for
         an unknown session, 409 for one without rows yet, 503 when the pool is full."""
         self.reap()
@@ -158,7 +160,7 @@ class ReplayViews:
             view = ReplayView(secrets.token_urlsafe(12), scene, self.host, now,
                               self._viewer_factory)  # fmt: skip
             try:
-                view.move(position, speed, False, now)
+                view.move(position, speed, playing, now)
                 view.viewer.start()
             except BaseException:
                 view.close()

@@ -305,11 +305,11 @@ def client(root):
 
 def test_rest_open_move_read_close_as_a_viewer(client, root):
     sid = session_id(root, "long")
-    r = client.post("/api/replay/views", json={"session": sid, "position": 12.0})
+    r = client.post("/api/replay/views", json={"session": sid, "position": 12.0, "playing": True})
     assert r.status_code == 200, r.text
     v = r.json()
     assert v["session"] == sid and v["position"] == 12.0 and v["length"] == pytest.approx(59.99)
-    assert v["url"].startswith("http://127.0.0.1:") and v["playing"] is False
+    assert v["url"].startswith("http://127.0.0.1:") and v["playing"] is True
     vid = v["id"]
     r = client.put(
         f"/api/replay/views/{vid}", json={"position": 30.0, "speed": 10, "playing": True}

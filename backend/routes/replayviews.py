@@ -32,6 +32,7 @@ class ReplayViewOpen(_Strict):
     session: str = Field(min_length=1, max_length=120, description="an id, prefix or `latest`")
     position: float = Position
     speed: float = Speed
+    playing: bool = False
 
 
 class ReplayViewMove(_Strict):
@@ -60,7 +61,9 @@ async def open_view(body: ReplayViewOpen, request: Request) -> ReplayViewInfo:
     """Open a 3D view of a recorded session at `position` (404 unknown session, 409 no rows yet,
     503 all views in use)."""
     views = pool(request)
-    view = await asyncio.to_thread(views.open, body.session, body.position, body.speed)
+    view = await asyncio.to_thread(
+        views.open, body.session, body.position, body.speed, body.playing
+    )
     return view.public(views.idle_s)
 
 

@@ -2270,6 +2270,11 @@ export interface components {
         /** ReplayViewOpen */
         ReplayViewOpen: {
             /**
+             * Playing
+             * @default false
+             */
+            playing?: boolean;
+            /**
              * Position
              * @description timeline s; beyond the end clamps to the end
              * @default 0
