@@ -2,12 +2,13 @@
 // in a temporary folder): the recording switch (off, on: a new session), a marker with a note
 // (key M), the Recordings view, a replay of the session while it is still recorded (frames in
 // the plots, the marker on the timeline, seek, speed, back to live while the live session ran
-// on), a CSV downloaded from the page holding the marker's note, rename and notes, the delete
+// on; the 3D panel shows the page's own replay view of the session — its frame switches to it,
+// seeking and playing move its scene — and the live view again after), a CSV downloaded from the page holding the marker's note, rename and notes, the delete
 // refused to a pilot's page (it says why), and an admin's page deleting the session it replays. Generous limits, polls only: CI is a loaded 2-core machine.
 import { readFileSync } from 'node:fs';
 import type { Page } from 'playwright-core';
 import { afterAll, beforeAll, describe, expect, test } from 'vitest';
-import { api, artifact, diagnose, HAVE_CHROMIUM, launch, pageUrl, startBackend, TOKENS, waitFor, type Backend, type BrowserSession } from './harness';
+import { api, artifact, diagnose, freePort, HAVE_CHROMIUM, launch, pageUrl, startBackend, TOKENS, waitFor, type Backend, type BrowserSession } from './harness';
 
 interface ReplayView {
   session: string;
@@ -18,12 +19,28 @@ interface ReplayView {
   status: string;
   frames: number;
   marks: { kind: string; summary: string; pos: number }[];
+  segment: number;
+  simTime: number;
+}
+interface ReplayScene {
+  session: string;
+  id: string | null;
+  url: string | null;
+  error: string | null;
+}
+/** GET /api/replay/views/{id}/scene: the replay view's Viewer.scene_state() */
+interface Scene {
+  sim_time: number | null;
+  vehicles: { label: string; ned: [number, number, number]; trail_points: number }[];
+  clients: unknown[];
 }
 declare const window: {
   __uvms: {
     simTime: number;
     connected: boolean;
     replay: ReplayView | null;
+    replayScene: ReplayScene | null;
+    viewerUrl: string | null | undefined;
     replaying: boolean;
     recording: { enabled: boolean; session: string | null; bytes: number | null } | null;
     bufferedSamples: number;
@@ -33,6 +50,8 @@ declare const window: {
 };
 const hook = <T>(page: Page, f: (h: typeof window.__uvms) => T) => page.evaluate(`(${f.toString()})(window.__uvms)`) as Promise<T>;
 const replay = (page: Page) => page.evaluate(() => window.__uvms.replay);
+const replayScene = (page: Page) => page.evaluate(() => window.__uvms.replayScene);
+const frameSrc = (page: Page) => page.locator('#viewer-frame').getAttribute('src');
 
 describe.skipIf(!HAVE_CHROMIUM)('recorded sessions in the page against a real backend', () => {
   let backend: Backend;
@@ -41,7 +60,7 @@ describe.skipIf(!HAVE_CHROMIUM)('recorded sessions in the page against a real ba
   const pageErrors: string[] = [];
 
   beforeAll(async () => {
-    backend = await startBackend();
+    backend = await startBackend({ UVMS_VIEWER_PORT: String(await freePort()) }); // the 3D view on: the replay gets its own
     browser = await launch(1400, 900);
     page = browser.page;
     page.on('pageerror', (e) => pageErrors.push(String(e)));
@@ -102,7 +121,23 @@ describe.skipIf(!HAVE_CHROMIUM)('recorded sessions in the page against a real ba
       const bar = page.getByTestId('replay-bar');
       await bar.waitFor();
       expect(await page.getByTestId('replay-title').textContent()).toContain(sid);
-      expect(await page.getByTestId('viewer-live-note').isVisible()).toBe(true);
+      // the 3D panel shows this page's replay view of the session, not the live view
+      const liveUrl = (await hook(page, (h) => h.viewerUrl)) ?? '';
+      expect(liveUrl).toMatch(/^http:\/\/127\.0\.0\.1:\d+$/);
+      const rs = await waitFor('the replay view opened', async () => {
+        const s = await replayScene(page);
+        return s?.url ? s : null;
+      }, 60_000);
+      expect(rs.session).toBe(sid);
+      expect(rs.url).not.toBe(liveUrl);
+      await expect.poll(() => frameSrc(page), { timeout: 60_000 }).toBe(rs.url);
+      expect(await page.locator('#panel-viewer').getAttribute('data-mode')).toBe('replay');
+      expect(await page.getByTestId('viewer-mode-note').textContent()).toBe(`REPLAY ${sid}`);
+      const scene = (): Promise<Scene> => api(backend, 'GET', `/api/replay/views/${rs.id}/scene`) as Promise<Scene>;
+      await waitFor('the page\'s viser client on the replay view, a vehicle drawn', async () => {
+        const s = await scene();
+        return s.clients.length > 0 && s.vehicles.length === 1;
+      }, 120_000);
       await waitFor('replay frames in the plots', async () => {
         const v = await replay(page);
         return v && v.frames > 20 && (await hook(page, (h) => h.replaying)) && (await hook(page, (h) => h.bufferedSamples)) > 20;
@@ -130,6 +165,16 @@ describe.skipIf(!HAVE_CHROMIUM)('recorded sessions in the page against a real ba
       }, 60_000);
       const [x0] = await hook(page, (h) => h.xRange);
       expect(x0).toBeLessThan(0.25 * len + 1);
+      // the replay scene is where the player is: the same sim time, the recorded path up to it
+      const atSeek = (await replay(page))!;
+      const seen = await waitFor('the replay scene at the seek', async () => {
+        const s = await scene();
+        return s.sim_time !== null && Math.abs(s.sim_time - atSeek.simTime) < 0.05 ? s : null;
+      }, 60_000);
+      expect(seen.vehicles[0].trail_points).toBeGreaterThan(1);
+      const rec = (await api(backend, 'GET', `/api/replay/views/${rs.id}`)) as { position: number; playing: boolean };
+      expect(rec.playing).toBe(false);
+      expect(Math.abs(rec.position - atSeek.position)).toBeLessThan(0.05);
 
       // the fastest speed, play: the position moves on from the seek
       await page.getByTestId('replay-speed').selectOption('10');
@@ -139,6 +184,10 @@ describe.skipIf(!HAVE_CHROMIUM)('recorded sessions in the page against a real ba
       await waitFor('playing at 10x', async () => {
         const v = await replay(page);
         return v && v.playing && v.position > from + 0.5;
+      }, 60_000);
+      await waitFor('the replay scene playing on', async () => {
+        const s = await scene();
+        return s.sim_time !== null && s.sim_time > seen.sim_time! + 0.5;
       }, 60_000);
       // at the end of what is stored the player follows the session being recorded
       await waitFor('at the live edge', async () => ['waiting', 'playing'].includes((await replay(page))?.status ?? '') && (await replay(page))!.position > len * 0.9, 120_000);
@@ -151,7 +200,12 @@ describe.skipIf(!HAVE_CHROMIUM)('recorded sessions in the page against a real ba
       await bar.waitFor({ state: 'hidden' });
       expect(await page.locator('#plots').isVisible()).toBe(true);
       expect(await page.locator('#plots-replay').count()).toBe(0);
-      expect(await page.getByTestId('viewer-live-note').isVisible()).toBe(false);
+      // the 3D panel is live again and the replay view is closed on the server
+      await expect.poll(() => frameSrc(page), { timeout: 60_000 }).toBe(liveUrl);
+      expect(await page.locator('#panel-viewer').getAttribute('data-mode')).toBe('live');
+      expect(await page.getByTestId('viewer-mode-note').isVisible()).toBe(false);
+      await waitFor('the replay view closed', async () => ((await api(backend, 'GET', '/api/replay/views')) as { open: number }).open === 0, 30_000);
+      await expect(api(backend, 'GET', `/api/replay/views/${rs.id}`)).rejects.toThrow(/404/);
       await waitFor('live sim time advancing', async () => (await hook(page, (h) => h.simTime)) > liveBefore + 0.5, 60_000);
       expect(liveBefore).toBeGreaterThan(t1);
 

@@ -93,8 +93,10 @@ export class ApiClient {
     this.auth = auth;
   }
 
-  async request<T = unknown>(method: string, path: string, body?: unknown): Promise<T> {
+  /** `keepalive`: the request outlives the page (a replay view closed as the page goes away). */
+  async request<T = unknown>(method: string, path: string, body?: unknown, opts: { keepalive?: boolean } = {}): Promise<T> {
     const init: RequestInit = { method, headers: { Accept: 'application/json', ...this.auth() } };
+    if (opts.keepalive) init.keepalive = true;
     if (body !== undefined) {
       init.body = JSON.stringify(body);
       (init.headers as Record<string, string>)['Content-Type'] = 'application/json';

@@ -74,6 +74,10 @@ export function debugHook(store: PageStore, live: Live, conn: TelemetryConnectio
     get replay() {
       return structuredClone(s().replay);
     },
+    /** this page's replay 3D view (null: the 3D view is live) */
+    get replayScene() {
+      return structuredClone(s().replayScene);
+    },
     /** the recording switch's state */
     get recording() {
       return structuredClone(s().recording);

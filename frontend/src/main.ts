@@ -110,7 +110,7 @@ function start(): void {
     ),
     help.el,
   );
-  const views = mountViews({ ...ctx, live, bar: status.el, plotsBar: bar.el, viewer: viewer.el, mayCommand: () => authority.mine });
+  const views = mountViews({ ...ctx, live, bar: status.el, plotsBar: bar.el, mayCommand: () => authority.mine });
   installShortcuts(document, {
     toggleRun: () => void session.toggleRun(),
     nudge: setpoints.nudge,

@@ -50,6 +50,16 @@ export interface PageState {
   recording: (RecordingStatus & { bytes: number | null }) | null;
   /** the replay the plots show (replay.ts); null: the plots are live */
   replay: ReplayView | null;
+  /** this page's 3D view of the replayed session (replayscene.ts); null: the 3D view is live */
+  replayScene: ReplaySceneView | null;
+}
+
+/** The replay's own 3D view on the server: `url` once opened; `error` why there is none. */
+export interface ReplaySceneView {
+  session: string;
+  id: string | null;
+  url: string | null;
+  error: string | null;
 }
 
 /** A marker or event on the replay timeline. */
@@ -108,6 +118,7 @@ export function initialState(): PageState {
     pad: { state: 'none', detail: 'no gamepad' },
     recording: null,
     replay: null,
+    replayScene: null,
   };
 }
 

@@ -25,7 +25,7 @@ export function replayBar(store: PageStore, player: ReplayPlayer): ReplayBar {
   const title = h('strong', { class: 'replay-title', 'data-testid': 'replay-title' }, '');
   const info = h('span', { class: 'replay-info', 'data-testid': 'replay-info' }, '');
   const btnLive = h('button', { class: 'btn primary', 'data-testid': 'replay-back-live', title: 'stop the replay; the plots show live telemetry again' }, 'Back to live');
-  const note = h('span', { class: 'hint replay-note', title: 'Only the plots show the replay. The readouts, alerts and the 3D view stay live: the 3D scene is drawn by the server and shared by every client.' }, 'plots only · readouts, alerts, 3D: live');
+  const note = h('span', { class: 'hint replay-note', title: 'The plots and the 3D view show the replay. The readouts and alerts stay live, and the live session keeps running.' }, 'plots, 3D · readouts, alerts: live');
   const btnPlay = h('button', { class: 'btn', 'data-testid': 'replay-play', 'aria-label': 'play' }, '▶');
   const selSpeed = h('select', { 'data-testid': 'replay-speed', 'aria-label': 'replay speed' });
   for (const s of SPEEDS) selSpeed.append(h('option', { value: String(s) }, `${s}×`));

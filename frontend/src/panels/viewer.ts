@@ -2,9 +2,12 @@
 // Sized with the layout (CSS), enlargeable in the page ("Enlarge": most of the window, Escape
 // or the button again to go back) and reloaded when the telemetry link comes back after a loss
 // (a restarted backend has a new viser session, maybe on a new port: viewerUrl follows).
+// During a replay it shows the page's own replay view of the session (store `replayScene`,
+// replayscene.ts) instead, says so in its title ("REPLAY"), and goes back to the live view with
+// the replay; when no replay view could be had it stays live and says why.
 
 import { h } from '../dom';
-import type { PageStore } from '../state';
+import type { PageState, PageStore } from '../state';
 
 type Probe = (url: string) => Promise<unknown>;
 const noCors: Probe = (url) => fetch(url, { mode: 'no-cors', cache: 'no-store' });
@@ -15,11 +18,21 @@ export interface ViewerPanel {
   reconnect(): void;
 }
 
+/** Which view the panel shows: the replay view's URL while there is one, else the live one. */
+export function viewerSource(s: Pick<PageState, 'viewerUrl' | 'replay' | 'replayScene'>): { url: string | null | undefined; mode: 'live' | 'replay'; note: string } {
+  const scene = s.replay ? s.replayScene : null;
+  if (scene?.url) return { url: scene.url, mode: 'replay', note: `REPLAY ${scene.session}` };
+  if (!s.replay) return { url: s.viewerUrl, mode: 'live', note: '' };
+  const why = scene?.error ?? (scene ? 'opening the replay view…' : 'no replay view');
+  return { url: s.viewerUrl, mode: 'live', note: `live, not the replay (${why})` };
+}
+
 export function viewerPanel(store: PageStore, probe: Probe = noCors): ViewerPanel {
   const body = h('div', { class: 'viewer-body', id: 'viewer-body' }, h('div', { class: 'muted' }, 'looking for the 3D view…'));
   const pop = h('a', { class: 'btn', id: 'viewer-pop', target: '_blank', rel: 'noopener', href: '#' }, 'Pop out ↗');
   const big = h('button', { class: 'btn small', id: 'viewer-enlarge', 'data-testid': 'viewer-enlarge', 'aria-pressed': 'false' }, 'Enlarge');
-  const el = h('section', { class: 'panel', id: 'panel-viewer' }, h('header', {}, h('h3', {}, '3D view'), h('span', { class: 'viewer-tools' }, big, pop)), body);
+  const note = h('span', { class: 'viewer-mode-note', 'data-testid': 'viewer-mode-note', hidden: true });
+  const el = h('section', { class: 'panel', id: 'panel-viewer', 'data-mode': 'live' }, h('header', {}, h('h3', {}, '3D view'), note, h('span', { class: 'viewer-tools' }, big, pop)), body);
   const setBig = (on: boolean) => {
     el.classList.toggle('viewer-big', on);
     big.setAttribute('aria-pressed', String(on));
@@ -56,10 +69,15 @@ export function viewerPanel(store: PageStore, probe: Probe = noCors): ViewerPane
     );
   };
   let shown: string | null | undefined = undefined;
-  store.subscribe(['viewerUrl'], (s) => {
-    if (s.viewerUrl === undefined || s.viewerUrl === shown) return;
-    shown = s.viewerUrl;
-    show(s.viewerUrl);
+  store.subscribe(['viewerUrl', 'replay', 'replayScene'], (s) => {
+    const src = viewerSource(s);
+    el.dataset.mode = src.mode;
+    note.hidden = !src.note;
+    note.classList.toggle('replay', src.mode === 'replay');
+    if (note.textContent !== src.note) note.textContent = src.note;
+    if (src.url === undefined || src.url === shown) return;
+    shown = src.url;
+    show(src.url);
   });
   return {
     el,
