@@ -180,7 +180,15 @@ class ReplayViews:
             return view
 
     def move(self, view_id: str, position: float, speed: float, playing: bool) -> ReplayView:
+        """Move a view; 404 for an unknown id, or when its session was deleted (the view is
+        closed then)."""
         view = self.get(view_id)
+        if not view.scene.exists():
+            with self._lock:
+                self._views.pop(view_id, None)
+            view.close()
+            raise CommandError(404, "not_found", f"replay view: session {view.scene.session} "
+                               "was deleted; the view is closed")  # fmt: skip
         try:
             view.move(position, speed, playing, self._clock())
         except RecordingError as exc:

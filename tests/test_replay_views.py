@@ -372,6 +372,23 @@ def test_rest_roles_no_token_is_401_and_a_pilot_needs_no_lease(client, root):
     assert client.delete(f"/api/replay/views/{vid}").status_code == 200
 
 
+def test_a_view_whose_session_is_deleted_is_closed_at_its_next_move(tmp_path):
+    rec = Recorder(tmp_path)
+    sid = rec.start_session(name="doomed")
+    write_segment(rec, 0.5, nonfinite=False)
+    rec.close()
+    pool = ReplayViews("127.0.0.1", lambda: Store(tmp_path, recover=False), max_views=2,
+                       viewer_factory=FakeViewer)  # fmt: skip
+    view = pool.open(sid)
+    pool.move(view.id, 0.2, 1.0, True)
+    with Store(tmp_path) as st:
+        st.delete(sid)
+    with pytest.raises(CommandError) as exc:
+        pool.move(view.id, 0.3, 1.0, True)
+    assert exc.value.status == 404 and "deleted" in exc.value.message
+    assert view.viewer.stopped and len(pool) == 0
+
+
 def test_without_the_3d_view_replay_views_are_unavailable(paused_client):
     is_error_body(paused_client.post("/api/replay/views", json={"session": "latest"}), 503,
                   "unavailable")  # fmt: skip

@@ -145,6 +145,12 @@ class RecordedScene:
         with self._lock:
             self.timeline = Timeline(self._store.segments(self.session))
 
+    def exists(self) -> bool:
+        """Whether the session is still in the store (not deleted meanwhile)."""
+        with self._lock:
+            row = self._store.db.execute("SELECT 1 FROM sessions WHERE id = ?", (self.session,))
+            return row.fetchone() is not None
+
     def close(self) -> None:
         with self._lock:
             self._window = None
