@@ -70,13 +70,13 @@ class ReplayView:
         self.viewer = viewer_factory(host, 0, self.frame, banner=banner)
 
     def frame(self) -> ViewState | None:
-        """The scene at the current position; None when it is the one already drawn."""
+        """The scene at the current position; None when it is the one already drawn (or
+        failed to read: tried again at the next move, not 30 times a second)."""
         pos = self.position
         if pos == self._drawn:
             return None
-        state = self.scene.view_at(pos)
         self._drawn = pos
-        return state
+        return self.scene.view_at(pos)
 
     def move(self, position: float, speed: float, playing: bool, now: float) -> None:
         """Where the page's player is; beyond the end clamps to the end (a session still

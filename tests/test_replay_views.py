@@ -389,6 +389,6 @@ def test_a_view_whose_session_is_deleted_is_closed_at_its_next_move(tmp_path):
     assert view.viewer.stopped and len(pool) == 0
 
 
-def test_without_the_3d_view_replay_views_are_unavailable(paused_client):
-    is_error_body(paused_client.post("/api/replay/views", json={"session": "latest"}), 503,
-                  "unavailable")  # fmt: skip
+def test_without_the_3d_view_there_are_no_replay_views(paused_client):
+    r = paused_client.post("/api/replay/views", json={"session": "latest"})
+    assert "3D view is disabled" in is_error_body(r, 404, "not_found")["message"]

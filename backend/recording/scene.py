@@ -176,7 +176,7 @@ class RecordedScene:
                 label = seg.plants[slot] if seg.compare else (dm if dm == hm else f"{dm}/{hm}")
                 plants.append(plant_from_row(label, vals[k]))
                 trails.append(_trail(ts, vals, k))
-            return ViewState(float(ts_at(win, t)), tuple(plants), tuple(trails))
+            return ViewState(float(_tick_at(win, t)), tuple(plants), tuple(trails))
 
     def _window_for(self, seg: Segment, t0: float, t: float) -> _Window:
         w = self._window
@@ -203,7 +203,7 @@ class RecordedScene:
         return self._window
 
 
-def ts_at(win: _Window, t: float) -> float:
+def _tick_at(win: _Window, t: float) -> float:
     """The stored tick time at or before t (the first plant's), the time the scene shows."""
     ts = win.slots[0][0]
     k = max(0, int(np.searchsorted(ts, t + 1e-9, "right")) - 1)

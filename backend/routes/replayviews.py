@@ -44,13 +44,12 @@ class ReplayViewMove(_Strict):
 def pool(request: Request) -> ReplayViews:
     views = getattr(request.app.state, "replay_views", None)
     if views is None:
-        raise CommandError(
-            503, "unavailable", "replay views: the 3D view is disabled on this server"
-        )
+        # as GET /api/viewer/scene: what a server without the 3D view does not have is a 404
+        raise CommandError(404, "not_found", "replay views: the 3D view is disabled on this server")
     return views
 
 
-@router.get("/views", name="replay_views", responses=responses(503))
+@router.get("/views", name="replay_views", responses=responses(404))
 async def get_views(request: Request) -> ReplayViewsSummary:
     """How many replay views are open, of how many."""
     return pool(request).summary()
@@ -67,13 +66,13 @@ async def open_view(body: ReplayViewOpen, request: Request) -> ReplayViewInfo:
     return view.public(views.idle_s)
 
 
-@router.get("/views/{id}", name="replay_view", responses=responses(404, 422, 503))
+@router.get("/views/{id}", name="replay_view", responses=responses(404, 422))
 async def get_view(id: str, request: Request) -> ReplayViewInfo:
     views = pool(request)
     return views.get(id, touch=True).public(views.idle_s)
 
 
-@router.put("/views/{id}", name="move_replay_view", responses=responses(400, 404, 413, 422, 503))
+@router.put("/views/{id}", name="move_replay_view", responses=responses(400, 404, 413, 422))
 async def move_view(id: str, body: ReplayViewMove, request: Request) -> ReplayViewInfo:
     """Where the page's replay player is (on every seek, play, pause, speed change; throttled
     while playing; at least every 10 s, or the view closes when idle)."""
@@ -82,7 +81,7 @@ async def move_view(id: str, body: ReplayViewMove, request: Request) -> ReplayVi
     return view.public(views.idle_s)
 
 
-@router.delete("/views/{id}", name="close_replay_view", responses=responses(404, 422, 503))
+@router.delete("/views/{id}", name="close_replay_view", responses=responses(404, 422))
 async def close_view(id: str, request: Request) -> ReplayViewClosed:
     await asyncio.to_thread(pool(request).close, id)
     return {"closed": True, "id": id}
