@@ -166,11 +166,16 @@ describe.skipIf(!HAVE_CHROMIUM)('recorded sessions in the page against a real ba
       const [x0] = await hook(page, (h) => h.xRange);
       expect(x0).toBeLessThan(0.25 * len + 1);
       // the replay scene is where the player is: the same sim time, the recorded path up to it
-      const atSeek = (await replay(page))!;
-      const seen = await waitFor('the replay scene at the seek', async () => {
+      // (the paused seek's preview frames may still be coming: compared with the player's state)
+      let last = '';
+      const { s: seen, v: atSeek } = await waitFor('the replay scene at the seek', async () => {
+        const v = (await replay(page))!;
         const s = await scene();
-        return s.sim_time !== null && Math.abs(s.sim_time - atSeek.simTime) < 0.05 ? s : null;
-      }, 60_000);
+        last = JSON.stringify({ page: { position: v.position, simTime: v.simTime, status: v.status }, scene: s.sim_time, view: await api(backend, 'GET', `/api/replay/views/${rs.id}`) });
+        return !v.playing && s.sim_time !== null && Math.abs(s.sim_time - v.simTime) < 0.05 ? { s, v } : null;
+      }, 60_000).catch((e: Error) => {
+        throw new Error(`${e.message}; last seen ${last}`);
+      });
       expect(seen.vehicles[0].trail_points).toBeGreaterThan(1);
       const rec = (await api(backend, 'GET', `/api/replay/views/${rs.id}`)) as { position: number; playing: boolean };
       expect(rec.playing).toBe(false);
