@@ -130,9 +130,16 @@ def test_parquet_round_trips_with_its_metadata(recorded, tmp_path):
     _check_markers_in_table(table.to_pandas(), fed)
 
 
-def test_mcap_round_trips_through_the_mcap_reader(recorded, tmp_path):
+@pytest.mark.parametrize("small", [False, True], ids=["default", "small-chunks"])
+def test_mcap_round_trips_through_the_mcap_reader(recorded, tmp_path, monkeypatch, small):
     from mcap.reader import make_reader
+    from test_mcap_export import _check_indexes
 
+    from backend.recording import export as export_module
+
+    if small:  # many blocks (compare rows split by plant) and chunks, events between them
+        monkeypatch.setattr(export_module, "MCAP_BLOCK_ROWS", 64)
+        monkeypatch.setattr(export_module, "MCAP_CHUNK_BYTES", 20_000)
     root, sid, fed = recorded
     with Store(root) as st:
         path = export(st, "mcap", Selection(sid), tmp_path / "s.mcap")
@@ -150,6 +157,9 @@ def test_mcap_round_trips_through_the_mcap_reader(recorded, tmp_path):
         rows: dict[tuple[int, str, float], dict] = {}
         markers = []
         times = []
+        if small:
+            assert len(summary.chunk_indexes) > 50
+        _check_indexes(path.read_bytes(), summary)
         for _, ch, msg in reader.iter_messages(log_time_order=False):
             body = json.loads(msg.data)
             ts = body["timestamp"]

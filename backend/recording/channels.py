@@ -1,12 +1,15 @@
-"""The Foxglove channels of a session, shared by the MCAP export and the Foxglove live server
-(`foxglove-sdk`; one `Context` per file or server), so both have the same topics, schemas and
-messages.
+"""The Foxglove channels of a session, shared by the MCAP export and the Foxglove live server,
+so both have the same topics, schemas and messages: the definitions live here, the live
+server logs through foxglove-sdk (`SessionChannels`, one `Context` per server) and the export
+writes them with `backend.recording.mcapfile` (`group_messages` builds a block's messages at
+once).
 
 Topics: `/<plant>/<group>` per signal group of `backend.recording.schema.GROUPS` per plant
 (`vehicle` outside compare mode, the controller in compare mode), `/events` (shaped as
 `foxglove.Log`, so a Log panel lists them) and `/markers`. Schemas: `jsonschema`; messages:
 JSON with a `timestamp` {sec, nsec} equal to the log time, `base_ns + t_s` of the segment.
-Non-finite values are `null` (JSON has no NaN).
+Numbers are written in their shortest round-tripping form (lossless); non-finite values are
+`null` (JSON has no NaN).
 """
 
 from __future__ import annotations
@@ -15,9 +18,9 @@ import json
 import math
 import operator
 from collections.abc import Callable, Sequence
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-import foxglove
+import msgspec
 import numpy as np
 import pyarrow as pa
 import pyarrow.compute as pc
@@ -32,6 +35,47 @@ from backend.recording.schema import (
     schema_bytes,
 )
 
+if TYPE_CHECKING:
+    import foxglove
+
+SCHEMA_ENCODING = "jsonschema"
+MESSAGE_ENCODING = "json"
+EVENTS_TOPIC = "/events"
+MARKERS_TOPIC = "/markers"
+# (schema name, schema data) of every channel kind
+GROUP_SCHEMAS: dict[str, tuple[str, bytes]] = {
+    g: (f"uvms.{g}", schema_bytes(group_json_schema(g))) for g in GROUPS
+}
+EVENT_SCHEMA = ("foxglove.Log", schema_bytes(EVENT_JSON_SCHEMA))
+MARKER_SCHEMA = ("uvms.Marker", schema_bytes(MARKER_JSON_SCHEMA))
+
+
+def plant_topic(plant: str, group: str) -> str:
+    return f"/{plant}/{group}"
+
+
+def timestamp(ns: int) -> dict[str, int]:
+    return {"sec": ns // 1_000_000_000, "nsec": ns % 1_000_000_000}
+
+
+def event_messages(event: dict[str, Any], ns: int) -> list[tuple[str, bytes]]:
+    """(topic, message) of a stored event (`Store.events` shape): on /events, and a marker on
+    /markers too."""
+    ts = timestamp(ns)
+    seg, t = event["segment"], event["sim_time"]
+    out = []
+    if event["kind"] == "marker":
+        msg = {"timestamp": ts, "segment": seg, "t_s": t, "note": event["summary"]}
+        out.append((MARKERS_TOPIC, json.dumps(msg).encode()))
+    level = 3 if event["kind"] == "rejected" else 2
+    msg = {"timestamp": ts, "level": level, "message": event["summary"],
+           "name": event["kind"], "file": "", "line": 0, "segment": seg, "t_s": t,
+           "data": json.dumps(event, default=str)}  # fmt: skip
+    out.append((EVENTS_TOPIC, json.dumps(msg).encode()))
+    return out
+
+
+# one row at a time: the live server -----------------------------------------------------
 _HEAD = ('{"timestamp":{"sec":%d,"nsec":%d},"segment":%d,"plant":"%s",'
          '"depth_mode":"%s","heading_mode":"%s","t_s":%r')  # fmt: skip
 
@@ -50,112 +94,16 @@ def _formats() -> dict[str, tuple[str, Callable]]:
 FORMATS = _formats()
 
 
-def _schema(name: str, schema: dict[str, Any]) -> foxglove.Schema:
-    return foxglove.Schema(name=name, encoding="jsonschema", data=schema_bytes(schema))
-
-
-def timestamp(ns: int) -> dict[str, int]:
-    return {"sec": ns // 1_000_000_000, "nsec": ns % 1_000_000_000}
-
-
-class SessionChannels:
-    """The channels of one `foxglove.Context`, created on first use."""
-
-    def __init__(self, context: foxglove.Context) -> None:
-        self.context = context
-        self._schemas = {g: _schema(f"uvms.{g}", group_json_schema(g)) for g in GROUPS}
-        self._plant: dict[tuple[str, str], foxglove.Channel] = {}
-        self.events = self._channel("/events", _schema("foxglove.Log", EVENT_JSON_SCHEMA))
-        self.markers = self._channel("/markers", _schema("uvms.Marker", MARKER_JSON_SCHEMA))
-
-    def _channel(self, topic: str, schema: foxglove.Schema) -> foxglove.Channel:
-        return foxglove.Channel(topic, schema=schema, message_encoding="json", context=self.context)
-
-    def plant_channel(self, plant: str, group: str) -> foxglove.Channel:
-        key = (plant, group)
-        ch = self._plant.get(key)
-        if ch is None:
-            ch = self._plant[key] = self._channel(f"/{plant}/{group}", self._schemas[group])
-        return ch
-
-    def log_rows(
-        self,
-        segment: int,
-        ns: Sequence[int],
-        plants: Sequence[str],
-        modes: Sequence[tuple[int, int]],
-        rows: Sequence[list[float]],
-        finite: Sequence[bool] | None = None,
-    ) -> None:
-        """Rows (RECORD_COLUMNS order, one plant each, with its log time, plant name and
-        (depth, heading) mode codes into MODE_NAMES) on their group channels. `finite[i]`:
-        row i has no NaN or infinity (computed here when not given)."""
-        groups = list(FORMATS.items())
-        chans = {p: [self.plant_channel(p, g).log for g, _ in groups] for p in set(plants)}
-        names = MODE_NAMES
-        for i, row in enumerate(rows):
-            t_ns = ns[i]
-            dm, hm = modes[i]
-            plant = plants[i]
-            head = (t_ns // 1_000_000_000, t_ns % 1_000_000_000, segment, plant, names[dm],
-                    names[hm], row[0])  # fmt: skip
-            ok = finite[i] if finite is not None else all(map(math.isfinite, row))
-            for log, (group, (fmt, get)) in zip(chans[plant], groups, strict=True):
-                if ok:
-                    log((fmt % (head + get(row))).encode(), log_time=t_ns)
-                else:
-                    log(_json_message(head, GROUPS[group], get(row)), log_time=t_ns)
-
-    def log_batch(
-        self,
-        segment: int,
-        ns: np.ndarray,
-        plants: pa.Array,
-        depth_mode: pa.Array,
-        heading_mode: pa.Array,
-        columns: dict[str, pa.Array],
-    ) -> None:
-        """Many rows at once (the export): the same messages as `log_rows`, built by Arrow's
-        C++ kernels (its float to text cast is the shortest round-tripping form, as `repr`)."""
-        lit = pa.scalar
-        t_ns = pa.array(ns)
-        sec = pc.cast(pc.divide(t_ns, 1_000_000_000), pa.string())
-        nsec = pc.cast(pc.subtract(t_ns, pc.multiply(pc.divide(t_ns, 1_000_000_000),
-                                                        1_000_000_000)), pa.string())  # fmt: skip
-        head = [lit('{"timestamp":{"sec":'), sec, lit(',"nsec":'), nsec,
-                lit('},"segment":' + str(segment) + ',"plant":"'), plants, lit('","depth_mode":"'),
-                depth_mode, lit('","heading_mode":"'), heading_mode, lit('","t_s":'),
-                _text(columns["t_s"])]  # fmt: skip
-        names = plants.to_pylist()
-        one = names[0] if len(set(names)) == 1 else None
-        times = ns.tolist()
-        for group, cols in GROUPS.items():
-            parts = list(head)
-            for c in cols:
-                parts += [lit(f',"{c}":'), _text(columns[c])]
-            parts.append(lit("}"))
-            msgs = pc.cast(pc.binary_join_element_wise(*parts, ""), pa.binary()).to_pylist()
-            # group by group: each channel's messages stay in time order (MCAP readers merge)
-            if one is not None:
-                log = _raw_log(self.plant_channel(one, group))
-                for msg, t in zip(msgs, times, strict=True):
-                    log(msg, t)
-            else:
-                for msg, t, plant in zip(msgs, times, names, strict=True):
-                    _raw_log(self.plant_channel(plant, group))(msg, t)
-
-    def log_event(self, event: dict[str, Any], ns: int) -> None:
-        """A stored event (`Store.events` shape): markers on /markers too."""
-        ts = timestamp(ns)
-        seg, t = event["segment"], event["sim_time"]
-        if event["kind"] == "marker":
-            msg = {"timestamp": ts, "segment": seg, "t_s": t, "note": event["summary"]}
-            self.markers.log(json.dumps(msg).encode(), log_time=ns)
-        level = 3 if event["kind"] == "rejected" else 2
-        msg = {"timestamp": ts, "level": level, "message": event["summary"],
-               "name": event["kind"], "file": "", "line": 0, "segment": seg, "t_s": t,
-               "data": json.dumps(event, default=str)}  # fmt: skip
-        self.events.log(json.dumps(msg).encode(), log_time=ns)
+def row_messages(
+    segment: int, ns: int, plant: str, modes: tuple[int, int], row: Sequence[float]
+) -> list[tuple[str, bytes]]:
+    """(group, message) of one row (RECORD_COLUMNS order) of `plant` at log time `ns`, with
+    its (depth, heading) mode codes into MODE_NAMES."""
+    head = (ns // 1_000_000_000, ns % 1_000_000_000, segment, plant, MODE_NAMES[modes[0]],
+            MODE_NAMES[modes[1]], row[0])  # fmt: skip
+    if all(map(math.isfinite, row)):
+        return [(g, (fmt % (head + get(row))).encode()) for g, (fmt, get) in FORMATS.items()]
+    return [(g, _json_message(head, GROUPS[g], get(row))) for g, (_, get) in FORMATS.items()]
 
 
 def _json_message(head: tuple, cols: tuple[str, ...], vals: tuple) -> bytes:
@@ -167,16 +115,117 @@ def _json_message(head: tuple, cols: tuple[str, ...], vals: tuple) -> bytes:
     return json.dumps(msg).encode()
 
 
-def _raw_log(channel: foxglove.Channel) -> Callable[[bytes, int], None]:
-    """`log(bytes, log_time)`: the SDK's native channel when it has one (skips the Python
-    wrapper's type checks, ~40 % of the cost per message for an export's millions), else the
-    public `Channel.log`."""
-    base = getattr(channel, "base", None)
-    if base is not None and callable(getattr(base, "log", None)):
-        return base.log  # (msg, log_time[, sink_id])
-    return lambda msg, t: channel.log(msg, log_time=t)
+# a block of rows at a time: the export -------------------------------------------------
+_ENCODE = msgspec.json.Encoder().encode
+_COMMA = ord(",")
 
 
-def _text(values: pa.Array) -> pa.Array:
-    """Floats as JSON number text; NaN and infinities as null."""
-    return pc.if_else(pc.is_finite(values), pc.cast(values, pa.string()), "null")
+def number_texts(values: np.ndarray | pa.Array) -> pa.StringArray:
+    """Each number's JSON text followed by a comma (`0.5,`), as one Arrow string array:
+    msgspec writes the shortest text that round-trips (the digits of `repr`, exponent
+    without `+`), NaN and infinities as `null`. The text of the whole column is encoded
+    once, as a JSON list with one more item, and cut after each comma (no copy)."""
+    if isinstance(values, pa.Array):
+        values = values.to_numpy(zero_copy_only=False)
+    items = values.tolist()
+    n = len(items)
+    items.append(0)
+    text = _ENCODE(items)
+    commas = np.flatnonzero(np.frombuffer(text, np.uint8) == _COMMA)
+    if len(commas) != n:  # pragma: no cover - a number's text never holds a comma
+        raise AssertionError(f"number_texts: {len(commas)} commas for {n} numbers")
+    offsets = np.empty(n + 1, np.int32)
+    offsets[0] = 1  # after "["
+    offsets[1:] = commas + 1
+    return pa.StringArray.from_buffers(n, pa.py_buffer(offsets), pa.py_buffer(text))
+
+
+def group_parts(
+    segment: int,
+    plant: str,
+    ns: np.ndarray,
+    depth_mode: pa.Array,
+    heading_mode: pa.Array,
+    columns: dict[str, pa.Array],
+) -> dict[str, list[pa.Array | str]]:
+    """The messages of one plant's rows (log times `ns`, int64; mode names; every column of
+    SIGNALS), group by group, as parts to concatenate row by row (arrays, and text the same
+    in every row; `join_parts` makes the messages): the same JSON as `row_messages` gives
+    (numbers may be spelt differently, `1e16` for `1e+16`, same value), built by Arrow's and
+    msgspec's C code over the whole block. Fields are ordered so that every number is
+    followed by a comma."""
+    ns = np.asarray(ns, dtype=np.int64)
+    sec, nsec = np.divmod(ns, 1_000_000_000)
+    text = pa.string()
+    head = join_parts(['{"timestamp":{"sec":', pc.cast(pa.array(sec), text), ',"nsec":',
+                       pc.cast(pa.array(nsec), text), f'}},"segment":{int(segment)},"t_s":',
+                       number_texts(columns["t_s"])])  # fmt: skip
+    tail = join_parts([f'"plant":{json.dumps(plant)},"depth_mode":"', depth_mode,
+                       '","heading_mode":"', heading_mode, '"}'])  # fmt: skip
+    out: dict[str, list[pa.Array | str]] = {}
+    for group, cols in GROUPS.items():
+        parts: list[pa.Array | str] = [head]
+        for c in cols:
+            parts += [f'"{c}":', number_texts(columns[c])]
+        parts.append(tail)
+        out[group] = parts
+    return out
+
+
+def join_parts(parts: Sequence[pa.Array | str]) -> pa.Array:
+    """Row i: item i of every array part and the text parts, concatenated."""
+    args = [pa.scalar(p) if isinstance(p, str) else p for p in parts]
+    return pc.binary_join_element_wise(*args, "")
+
+
+# the live server's channels -------------------------------------------------------------
+class SessionChannels:
+    """The channels of one `foxglove.Context`, created on first use."""
+
+    def __init__(self, context: foxglove.Context) -> None:
+        import foxglove
+
+        def schema(name_data: tuple[str, bytes]) -> foxglove.Schema:
+            name, data = name_data
+            return foxglove.Schema(name=name, encoding=SCHEMA_ENCODING, data=data)
+
+        self.context = context
+        self._schemas = {g: schema(GROUP_SCHEMAS[g]) for g in GROUPS}
+        self._plant: dict[tuple[str, str], foxglove.Channel] = {}
+        self._by_topic = {
+            EVENTS_TOPIC: self._channel(EVENTS_TOPIC, schema(EVENT_SCHEMA)),
+            MARKERS_TOPIC: self._channel(MARKERS_TOPIC, schema(MARKER_SCHEMA)),
+        }
+
+    def _channel(self, topic: str, schema: foxglove.Schema) -> foxglove.Channel:
+        import foxglove
+
+        return foxglove.Channel(topic, schema=schema, message_encoding=MESSAGE_ENCODING,
+                                context=self.context)  # fmt: skip
+
+    def plant_channel(self, plant: str, group: str) -> foxglove.Channel:
+        key = (plant, group)
+        ch = self._plant.get(key)
+        if ch is None:
+            ch = self._channel(plant_topic(plant, group), self._schemas[group])
+            self._plant[key] = ch
+        return ch
+
+    def log_rows(
+        self,
+        segment: int,
+        ns: Sequence[int],
+        plants: Sequence[str],
+        modes: Sequence[tuple[int, int]],
+        rows: Sequence[Sequence[float]],
+    ) -> None:
+        """Rows (RECORD_COLUMNS order, one plant each, with its log time, plant name and
+        (depth, heading) mode codes into MODE_NAMES) on their group channels."""
+        for t_ns, plant, mode, row in zip(ns, plants, modes, rows, strict=True):
+            for group, msg in row_messages(segment, t_ns, plant, mode, row):
+                self.plant_channel(plant, group).log(msg, log_time=t_ns)
+
+    def log_event(self, event: dict[str, Any], ns: int) -> None:
+        """A stored event (`Store.events` shape): markers on /markers too."""
+        for topic, msg in event_messages(event, ns):
+            self._by_topic[topic].log(msg, log_time=ns)

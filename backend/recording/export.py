@@ -14,7 +14,10 @@ full event list as JSON in its key-value metadata (`uvms.session`, `uvms.segment
 MCAP: one channel per signal group per plant (`/<plant>/<group>`, `jsonschema` schemas from
 `backend.recording.schema`, JSON messages with a `timestamp` {sec, nsec}), `/events` (shaped as
 `foxglove.Log`) and `/markers`, and metadata records `uvms.session` and `uvms.segment.<i>`. Log
-time = the segment's `base_ns` + `t_s` (monotonic over segments, see the store).
+time = the segment's `base_ns` + `t_s` (monotonic over segments, see the store). Topics, schemas
+and messages are those of the Foxglove live server (`backend.recording.channels`); blocks of
+`MCAP_BLOCK_ROWS` rows become messages at once and `backend.recording.mcapfile` writes them
+(zstd chunks of `MCAP_CHUNK_BYTES`, compressed on a second thread).
 
 .mat: a MATLAB v5 file, one top-level variable per column (`t_s`, `depth_m`, ...; `plant`,
 `depth_mode`, `heading_mode` are 1-based indices into the cell arrays `plant_names` and
@@ -39,7 +42,7 @@ import pyarrow as pa
 import pyarrow.csv as pacsv
 import pyarrow.parquet as pq
 
-from backend.recording.schema import MODE_NAMES, SIGNALS
+from backend.recording.schema import GROUPS, MODE_NAMES, SIGNALS
 from backend.recording.store import RecordingError, Segment, Store
 
 FORMATS = ("csv", "parquet", "mcap", "mat")
@@ -48,7 +51,7 @@ MAT_BUDGET_BYTES = 64 * 1024 * 1024
 PARQUET_ROW_GROUP = 50_000
 BLOCK_ROWS = 16_384
 MCAP_CHUNK_BYTES = 4 * 1024 * 1024  # uncompressed bytes per MCAP chunk
-MCAP_BLOCK_ROWS = 4_096  # its messages are Python objects: smaller blocks, lower peak
+MCAP_BLOCK_ROWS = 8_192  # rows turned into messages at once (bounds the peak)
 _MODES = pa.array(MODE_NAMES)
 
 
@@ -215,42 +218,56 @@ def export_parquet(store: Store, sel: Selection, out: Path) -> int:
 
 # MCAP ----------------------------------------------------------------------------------------
 def export_mcap(store: Store, sel: Selection, out: Path) -> int:
-    import foxglove
-    from foxglove.mcap import MCAPWriteOptions
-
-    from backend.recording.channels import SessionChannels
+    from backend.recording import channels as ch
+    from backend.recording.mcapfile import McapFile
 
     meta = _metadata(store, sel)
     bases = {s["idx"]: s["base_ns"] for s in meta["segments"]}
     ann = _Annotator(_events(store, sel))
-    ctx = foxglove.Context()
-    options = MCAPWriteOptions(compression_threads=0, profile="", chunk_size=MCAP_CHUNK_BYTES)
-    writer = foxglove.open_mcap(out, allow_overwrite=True, context=ctx, writer_options=options)
     rows = 0
-    try:
-        writer.write_metadata("uvms.session", _str_dict(meta["session"]))
+    with McapFile(out, MCAP_CHUNK_BYTES) as f:
+        f.metadata("uvms.session", _str_dict(meta["session"]))
         for s in meta["segments"]:
-            writer.write_metadata(f"uvms.segment.{s['idx']}", _str_dict(s))
-        chans = SessionChannels(ctx)
+            f.metadata(f"uvms.segment.{s['idx']}", _str_dict(s))
+        # every channel before the first message (the chunks are written on another thread)
+        schema_ids: dict[str, int] = {}
+        channel_ids: dict[str, int] = {}
+        topics = [(ch.EVENTS_TOPIC, ch.EVENT_SCHEMA), (ch.MARKERS_TOPIC, ch.MARKER_SCHEMA)]
+        for plant in dict.fromkeys(p for s in meta["segments"] for p in s["plants"]):
+            topics += [(ch.plant_topic(plant, g), ch.GROUP_SCHEMAS[g]) for g in GROUPS]
+        for topic, (name, data) in topics:
+            if name not in schema_ids:
+                schema_ids[name] = f.schema(name, ch.SCHEMA_ENCODING, data)
+            channel_ids[topic] = f.channel(topic, schema_ids[name], ch.MESSAGE_ENCODING)
 
         def events(seg: int, t_last: float, last: bool) -> None:
             for e in ann.take(seg, t_last, last):
-                chans.log_event(e, bases[seg] + round(e["sim_time"] * 1e9))
+                ns = bases[seg] + round(e["sim_time"] * 1e9)
+                for topic, msg in ch.event_messages(e, ns):
+                    f.messages(channel_ids[topic], np.array([ns]), [msg])
 
-        for seg, batch, last in _batches(store, sel, MCAP_BLOCK_ROWS):
-            t = batch.column("t_s").to_numpy()
-            events(seg.idx, float(t[-1]), False)
-            ns = seg.base_ns + np.round(t * 1e9).astype(np.int64)
-            chans.log_batch(
-                seg.idx, ns, pa.array(seg.plants).take(batch.column("plant")),
-                _MODES.take(batch.column("depth_mode")), _MODES.take(batch.column("heading_mode")),
-                {c: batch.column(c) for c in SIGNALS},
-            )  # fmt: skip
-            rows += batch.num_rows
+        for seg, joined, last in _batches(store, sel, MCAP_BLOCK_ROWS):
+            t_last = float(joined.column("t_s")[-1].as_py())
+            events(seg.idx, t_last, False)
+            for lo in range(0, joined.num_rows, MCAP_BLOCK_ROWS):  # a stored chunk may be long
+                batch = joined.slice(lo, MCAP_BLOCK_ROWS)
+                codes = batch.column("plant").to_numpy()
+                for k, plant in enumerate(seg.plants):
+                    part = batch if len(seg.plants) == 1 else batch.filter(pa.array(codes == k))
+                    if not part.num_rows:
+                        continue
+                    t = part.column("t_s").to_numpy()
+                    ns = seg.base_ns + np.round(t * 1e9).astype(np.int64)
+                    msgs = ch.group_parts(
+                        seg.idx, plant, ns, _MODES.take(part.column("depth_mode")),
+                        _MODES.take(part.column("heading_mode")),
+                        {c: part.column(c) for c in SIGNALS},
+                    )  # fmt: skip
+                    for group, parts in msgs.items():
+                        f.messages(channel_ids[ch.plant_topic(plant, group)], ns, parts)
+            rows += joined.num_rows
             if last:
-                events(seg.idx, float(t[-1]), True)
-    finally:
-        writer.close()
+                events(seg.idx, t_last, True)
     if not rows:
         raise RecordingError(404, "range: no recorded rows in the selection")
     return rows
