@@ -405,6 +405,29 @@ def test_exports_do_not_depend_on_how_chunks_are_joined(tmp_path, monkeypatch, f
     assert whole == small
 
 
+def test_a_long_flush_is_stored_and_read_back_as_bounded_batches(tmp_path, monkeypatch):
+    """A flush that found many rows queued (the writer behind) writes one chunk of several
+    record batches; the reader yields them one by one, every row once and in order."""
+    from backend.recording import writer as writer_module
+
+    monkeypatch.setattr(writer_module, "BATCH_ROWS", 16)
+    root = tmp_path / "rec"
+    rec = Recorder(root, flush_s=600.0)  # no timed flush: one per `sync`
+    sid = rec.start_session()
+    fed = np.array(write_segment(rec, 1.0, sync_every=50))  # flushes of 50 rows
+    rec.close()
+    with Store(root) as st:
+        chunks = st.db.execute("SELECT rows FROM chunks").fetchall()
+        assert [r[0] for r in chunks] == [50, 50]
+        batches = [b for _, b in st.batches(sid)]
+        cut = [b for _, b in st.batches(sid, t_from=0.2, t_to=0.7)]
+    assert [b.num_rows for b in batches] == [16, 16, 16, 2] * 2
+    got = np.concatenate([b.column("t_s").to_numpy() for b in batches])
+    np.testing.assert_array_equal(got, fed[:, 0, 0])
+    t_cut = np.concatenate([b.column("t_s").to_numpy() for b in cut])
+    np.testing.assert_array_equal(t_cut, fed[20:71, 0, 0])
+
+
 def test_service_switches_recording_marks_and_deletes_in_two_steps(tmp_path):
     from backend.recording.service import RecordingService
 

@@ -8,11 +8,12 @@ Layout (`recordings_dir()`; setting `UVMS_RECORDINGS_DIR`, default
     <session id>/writer.lock      held (flock) by the live writer
     <session id>/seg-0000.arrows  segment 0's rows: an Arrow IPC stream, zstd-compressed buffers
 
-Write order, per flush (at least once a second): the record batch is appended to the segment's
-file and written out (`write(2)`: a process killed with SIGKILL loses nothing the kernel has),
-then its byte range, row count and time span are committed to `chunks` in one transaction with
-the events of the same interval. Whatever is in `chunks` is complete on disk, so a reader (an
-export of the live session, the CLI) only ever reads indexed byte ranges.
+Write order, per flush (at least once a second): the flush's chunk (one or more record batches)
+is appended to the segment's file and written out (`write(2)`: a process killed with SIGKILL
+loses nothing the kernel has), then its byte range, row count and time span are committed to
+`chunks` in one transaction with the events of the same interval. Whatever is in `chunks` is
+complete on disk, so a reader (an export of the live session, the CLI) only ever reads indexed
+byte ranges, one record batch at a time.
 
 Recovery: a session whose status is `recording` but whose `writer.lock` is free had its writer
 die. Opening the store (`recover()`) truncates each of its files to the end of the last indexed
@@ -392,10 +393,9 @@ class Store:
             path = self.root / sid / seg.file
             with open(path, "rb") as f:
                 schema = _read_schema(f)
+            with pa.OSFile(str(path)) as f:
                 for offset, length in chunks:
-                    f.seek(offset)
-                    buf = pa.py_buffer(f.read(length))
-                    for batch in _decode(buf, schema):
+                    for batch in _decode(f, offset, length, schema):
                         cut = _cut(batch, t_from, t_to)
                         if cut.num_rows:
                             yield seg, cut
@@ -431,13 +431,14 @@ def _read_schema(f: Any) -> pa.Schema:
     return schema
 
 
-def _decode(buf: pa.Buffer, schema: pa.Schema) -> Iterator[pa.RecordBatch]:
-    reader = pa.ipc.MessageReader.open_stream(buf)
-    while True:
-        try:
-            msg = reader.read_next_message()
-        except StopIteration:
-            return
+def _decode(
+    f: pa.NativeFile, offset: int, length: int, schema: pa.Schema
+) -> Iterator[pa.RecordBatch]:
+    """The record batches of the chunk at `offset`, read one IPC message at a time (a chunk
+    written while the writer was behind can hold many: only one is in memory at once)."""
+    f.seek(offset)
+    while f.tell() < offset + length:
+        msg = pa.ipc.read_message(f)
         if msg.type == "record batch":
             yield pa.ipc.read_record_batch(msg, schema)
 

@@ -4,9 +4,10 @@ to the store from its own thread, never from the physics loop.
 Callers (the web process, fed by the physics process) only enqueue: `rows()`, `event()`,
 `marker()`, `begin_segment()` cost a `SimpleQueue.put` each. The writer thread buffers rows and
 flushes every `flush_s` (default 0.5 s, so a SIGKILL loses at most ~0.5 s plus what was still
-in the queue): one zstd-compressed Arrow record batch appended to the segment's file, then the
-chunk's index row, the interval's events and the segment's totals in one SQLite transaction
-(see `backend.recording.store` for the write order and the recovery rules).
+in the queue): zstd-compressed Arrow record batches (at most `BATCH_ROWS` rows each) appended to
+the segment's file as one chunk, then the chunk's index row, the interval's events and the
+segment's totals in one SQLite transaction (see `backend.recording.store` for the write order
+and the recovery rules).
 
 Segments: a reset, a scenario load or compare on/off restarts sim time at 0 and starts a new
 segment of the same session (`begin_segment`, with its own scenario, plants and metadata); a
@@ -45,6 +46,10 @@ FLUSH_S = 0.5
 EVENT_KINDS = ("command", "rejected", "disturbance", "controller", "alert", "marker")
 _MODE_CODE = {m: i for i, m in enumerate(MODE_NAMES)}
 _IPC = pa.ipc.IpcWriteOptions(compression="zstd")
+# rows per record batch of a chunk: a flush that found more queued (the writer behind, or a
+# generated session fed faster than real time) writes several, so readers decode a bounded
+# batch at a time (at 1x a flush holds ~50 rows per plant)
+BATCH_ROWS = 4_096
 PlantRows = Sequence[tuple[str, dict[str, str], Sequence[float]]]
 
 
@@ -319,7 +324,7 @@ class Recorder:
             arrays += [pa.array(values[:, i]) for i in range(len(SIGNALS))]
             batch = pa.RecordBatch.from_arrays(arrays, schema=ARROW_SCHEMA)
             start = open_.file.tell()
-            open_.writer.write_batch(batch)
+            open_.writer.write_table(pa.Table.from_batches([batch]), max_chunksize=BATCH_ROWS)
             open_.file.flush()  # in the kernel: survives the process being killed
             end = open_.file.tell()
             t = values[:, 0]
