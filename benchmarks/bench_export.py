@@ -2,10 +2,12 @@
 100 Hz, one plant) to each format, and the recorder's CPU cost while recording at 1x.
 
     .venv/bin/python benchmarks/bench_export.py [--hours 1] [--live-seconds 10]
-        [--physics-seconds 15] [--dir D]
+        [--physics-seconds 15] [--dir D] [--formats csv,parquet,mcap,mat] [--repeat 1]
 
 Each export runs in its own child process; its peak RSS is the child's VmHWM, printed beside
-that of a child that only imports the same modules and opens the store. Goals
+that of a child that only imports the same modules and opens the store, and its CPU time (all
+its threads: the MCAP export compresses on a second one) beside the wall time, which on a
+shared machine says more than the wall time alone. Goals
 (issue 11): every format under 10 s and 500 MB peak; recording under 3 % of a core at 1x on the
 physics process (measured on `uvms serve` with recording off, then on).
 """
@@ -30,14 +32,12 @@ from backend.recording.export import Selection, export
 from backend.recording.store import Store
 root, fmt, out = sys.argv[1:4]
 st = Store(root)
+t0, c0 = time.perf_counter(), time.process_time()
 if fmt != "none":
-    t0 = time.perf_counter()
     export(st, fmt, Selection("latest"), out)
-    secs = time.perf_counter() - t0
-else:
-    secs = 0.0
+secs, cpu = time.perf_counter() - t0, time.process_time() - c0
 hwm = next(line for line in open("/proc/self/status") if line.startswith("VmHWM"))
-print(secs, int(hwm.split()[1]) / 1024.0)  # s, MB (peak RSS since exec)
+print(secs, cpu, int(hwm.split()[1]) / 1024.0)  # s, CPU s, MB (peak RSS since exec)
 """
 
 
@@ -53,7 +53,7 @@ def generate(root: Path, hours: float) -> tuple[float, int]:
     return time.perf_counter() - t0, n
 
 
-def run_child(root: Path, fmt: str, out: Path) -> tuple[float, float]:
+def run_child(root: Path, fmt: str, out: Path) -> tuple[float, float, float]:
     env = {**os.environ, "PYTHONPATH": str(REPO)}
     proc = subprocess.Popen(
         [sys.executable, "-c", CHILD, str(root), fmt, str(out)],
@@ -62,8 +62,8 @@ def run_child(root: Path, fmt: str, out: Path) -> tuple[float, float]:
     text = proc.stdout.read()
     if proc.wait():
         raise SystemExit(f"export {fmt} failed ({proc.returncode})")
-    secs, mb = text.split()
-    return float(secs), float(mb)
+    secs, cpu, mb = text.split()
+    return float(secs), float(cpu), float(mb)
 
 
 def live_cost(seconds: float, root: Path) -> tuple[float, float]:
@@ -142,7 +142,14 @@ def main() -> int:
     p.add_argument("--physics-seconds", type=float, default=15.0,
                    help="seconds of `uvms serve` at 1x per case (0 = skip)")  # fmt: skip
     p.add_argument("--dir", help="work directory (default: a temporary one)")
+    p.add_argument("--formats", default="csv,parquet,mcap,mat",
+                   help="comma-separated export formats to time (default: all)")  # fmt: skip
+    p.add_argument("--repeat", type=int, default=1, help="runs of each export (default 1)")
     args = p.parse_args()
+    formats = [f.strip() for f in args.formats.split(",") if f.strip()]
+    unknown = sorted(set(formats) - {"csv", "parquet", "mcap", "mat"})
+    if unknown:
+        p.error(f"--formats: unknown {', '.join(unknown)} (choose from csv, parquet, mcap, mat)")
     with tempfile.TemporaryDirectory() as tmp:
         work = Path(args.dir) if args.dir else Path(tmp)
         root = work / "recordings"
@@ -150,14 +157,16 @@ def main() -> int:
         size = sum(f.stat().st_size for f in root.rglob("*") if f.is_file())
         print(f"generated {ticks} ticks ({args.hours:g} h at 100 Hz, {ticks * 80} values) in "
               f"{gen_s:.1f} s; stored {size / 1e6:.1f} MB")  # fmt: skip
-        _, base_mb = run_child(root, "none", work / "none")
+        _, _, base_mb = run_child(root, "none", work / "none")
         print(f"baseline child (imports, opens the store): {base_mb:.0f} MB peak RSS")
-        print(f"{'format':8} {'time s':>7} {'peak MB':>8} {'file MB':>8}")
-        for fmt in ("csv", "parquet", "mcap", "mat"):
-            out = work / f"bench.{fmt}"
-            secs, mb = run_child(root, fmt, out)
-            print(f"{fmt:8} {secs:7.2f} {mb:8.0f} {out.stat().st_size / 1e6:8.1f}")
-            out.unlink()
+        print(f"{'format':8} {'time s':>7} {'CPU s':>6} {'peak MB':>8} {'file MB':>8}")
+        for _ in range(args.repeat):
+            for fmt in formats:
+                out = work / f"bench.{fmt}"
+                secs, cpu, mb = run_child(root, fmt, out)
+                size = out.stat().st_size / 1e6
+                print(f"{fmt:8} {secs:7.2f} {cpu:6.2f} {mb:8.0f} {size:8.1f}", flush=True)
+                out.unlink()
         if args.live_seconds > 0:
             us, pct = live_cost(args.live_seconds, work / "live")
             print(f"recording at 1x (one plant, 100 Hz, {args.live_seconds:g} s): "
