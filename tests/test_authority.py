@@ -196,7 +196,8 @@ def test_the_script_client_takes_renews_and_loses_the_lease():
     with socket.socket() as s:
         s.bind(("127.0.0.1", 0))
         port = s.getsockname()[1]
-    app = _app(lease_timeout_s=0.6, start_paused=False)
+    # 1.5 s (beats every 0.5 s): a loaded 2-core machine has held a thread past 0.6 s
+    app = _app(lease_timeout_s=1.5, start_paused=False)
     srv = uvicorn.Server(uvicorn.Config(app, host="127.0.0.1", port=port, log_level="warning"))
     thread = threading.Thread(target=srv.run, daemon=True)
     thread.start()
@@ -205,7 +206,7 @@ def test_the_script_client_takes_renews_and_loses_the_lease():
     try:
         with Pilot(url, PILOT, name="script") as p:
             t0 = p.get("/api/state")["sim_time"]
-            wait_for(lambda: p.get("/api/state")["sim_time"] > t0 + 1.5)  # > 2 timeouts
+            wait_for(lambda: p.get("/api/state")["sim_time"] > t0 + 3.1)  # > 2 timeouts
             assert p.put("/api/setpoints", {"depth": 1.0})["ok"]  # renewed: still ours
             other = Pilot(url, PILOT, name="other")
             with pytest.raises(ApiError) as exc:
