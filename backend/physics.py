@@ -80,7 +80,7 @@ log = logging.getLogger("uvms.physics")
 
 MAX_BEHIND_S = 1.0
 FAST_CHUNK_S = 0.005
-VIEW_PERIOD_S = 0.025  # 40 Hz for the 3D view and the reports
+VIEW_PERIOD_S = 0.025  # 40 Hz for the 3D view and the reports (at 1x: 25 Hz, every other frame)
 PARENT_CHECK_S = 0.5
 RECORD_SHIP_S = 0.1  # recorded rows go to the parent this often (with a report)
 RECORD_BACKLOG = 60_000  # recorded items kept while the output pipe is full (~10 min at 1x)
@@ -278,7 +278,12 @@ class Core:
             fe = self._frame_every
             next_k = (s.k // fe + 1) * fe
             period = self.dt / s.time_scale
-            wake = min(wake, self._anchor_wall + (next_k - self._anchor_k) * period)
+            frame_wake = self._anchor_wall + (next_k - self._anchor_k) * period
+            # a report due less than a report period before the next frame waits for it: one
+            # wake-up instead of two (at 1x: reports at 25 Hz with every other frame). A
+            # wake-up costs more than its work: after a sleep the caches are cold, and the
+            # steps run at half their speed
+            wake = frame_wake if frame_wake - wake < VIEW_PERIOD_S else min(wake, frame_wake)
         timeout = min(wake, self._next_parent_check) - clock()
         if timeout > 0:
             conn.poll(timeout)  # sleeps; a command wakes it at once
