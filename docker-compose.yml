@@ -7,9 +7,11 @@ services:
     ports:
       - "127.0.0.1:8000:8000"   # dashboard, REST API and telemetry websocket
       - "127.0.0.1:8080:8080"   # viser 3D view
+      - "127.0.0.1:8081-8084:8081-8084"   # replay 3D views (one per replaying page)
     environment:
       UVMS_SCENARIO: pool-depth
       UVMS_TELEMETRY_HZ: "50"
+      UVMS_REPLAY_VIEW_PORTS: "8081-8084"
     volumes:
       - ./out:/app/out           # `docker compose run uvms uvms compare sea --out out/sea`
     restart: unless-stopped

@@ -172,7 +172,8 @@ def _replay_views(settings: Settings, recording: Any) -> Any:
     from backend.replayviews import ReplayViews
 
     viewer_guard.install(settings.host_names(), settings.allowed_origins)
-    return ReplayViews(settings.viewer_host, recording.store, settings.replay_views)
+    return ReplayViews(settings.viewer_host, recording.store, settings.replay_views,
+                       ports=settings.replay_view_ports)  # fmt: skip
 
 
 async def _reap(views: Any) -> None:

@@ -5,7 +5,8 @@ Why a viser server per view: viser has one scene per server, seen by all its cli
 live view cannot show a replay to one page without showing it to all; and two operators
 replaying different sessions (or one session at different places) each need their own scene.
 So each replaying page opens a view (`ReplayViews.open`): a `RecordedScene` of the session
-and a `Viewer` on a free port of the viewer host, polling the view's `frame()`.
+and a `Viewer` on a free port of the viewer host (or the first free one of
+`Settings.replay_view_ports`, for a container's port mapping), polling the view's `frame()`.
 
 The page's replay player is the clock: `move(position, speed, playing)` says where it is (the
 page sends it on every seek, play, pause and speed change, and while playing at most
@@ -58,8 +59,10 @@ class ReplayView:
         host: str,
         now: float,
         viewer_factory: Callable[..., Viewer] = Viewer,
+        port: int = 0,
     ) -> None:
         self.id = view_id
+        self.port = port  # asked for (0: any free port)
         self.scene = scene
         self.position = 0.0
         self.speed = 1.0
@@ -67,7 +70,7 @@ class ReplayView:
         self.touched = now
         self._drawn: float | None = None
         banner = f"**REPLAY** {scene.session} (not live) · "
-        self.viewer = viewer_factory(host, 0, self.frame, banner=banner)
+        self.viewer = viewer_factory(host, port, self.frame, banner=banner)
 
     def frame(self) -> ViewState | None:
         """The scene at the current position; None when it is the one already drawn (or
@@ -121,8 +124,14 @@ class ReplayViews:
         idle_s: float = IDLE_CLOSE_S,
         clock: Callable[[], float] = time.monotonic,
         viewer_factory: Callable[..., Viewer] = Viewer,
+        ports: tuple[int, int] | None = None,
     ) -> None:
+        """`ports`: (first, last) the views listen on, one each (a container maps them; the
+        pool holds no more views than ports); None: any free port."""
         self.host = host
+        self.ports = ports
+        if ports is not None:
+            max_views = min(int(max_views), ports[1] - ports[0] + 1)
         self.max_views = int(max_views)
         self.idle_s = float(idle_s)
         self._open_store = open_store
@@ -158,7 +167,7 @@ class ReplayViews:
                 raise CommandError(exc.status, _code(exc.status), exc.message) from None
             now = self._clock()
             view = ReplayView(secrets.token_urlsafe(12), scene, self.host, now,
-                              self._viewer_factory)  # fmt: skip
+                              self._viewer_factory, self._free_port())  # fmt: skip
             try:
                 view.move(position, speed, playing, now)
                 view.viewer.start()
@@ -168,6 +177,14 @@ class ReplayViews:
             self._views[view.id] = view
             log.info("replay view %s of %s on %s", view.id, scene.session, view.viewer.url)
             return view
+
+    def _free_port(self) -> int:
+        """The first port of the range no open view holds (0: any; the pool's size is the
+        range's, so one is free whenever a place is)."""
+        if self.ports is None:
+            return 0
+        held = {v.port for v in self._views.values()}
+        return next(p for p in range(self.ports[0], self.ports[1] + 1) if p not in held)
 
     def get(self, view_id: str, touch: bool = False) -> ReplayView:
         with self._lock:

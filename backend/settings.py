@@ -17,6 +17,7 @@ _ENV = {
     "viewer_host": "UVMS_VIEWER_HOST",
     "viewer_port": "UVMS_VIEWER_PORT",
     "replay_views": "UVMS_REPLAY_VIEWS",
+    "replay_view_ports": "UVMS_REPLAY_VIEW_PORTS",
     "telemetry_hz": "UVMS_TELEMETRY_HZ",
     "scenario": "UVMS_SCENARIO",
     "record": "UVMS_RECORD",
@@ -53,6 +54,9 @@ class Settings(BaseModel):
     # replay 3D views open at once (`backend.replayviews`; each on a free port of viewer_host;
     # 0: none, the 3D view stays live during a replay)
     replay_views: Annotated[int, Field(ge=0, le=16)] = 4
+    # the ports they listen on, "first-last" (e.g. "8081-8084", for a container's port mapping);
+    # None: any free port
+    replay_view_ports: tuple[Port, Port] | None = None
     telemetry_hz: Annotated[float, Field(gt=0, le=1000)] = 50.0
     scenario: str = "pool-depth"
     start_paused: bool = False
@@ -80,6 +84,21 @@ class Settings(BaseModel):
     # was half the web process's CPU (bench_realtime: 29 -> 14 % at 1x, 53 -> 14 % in compare
     # mode). On a slow link, turn it on, or use the binary telemetry (~4x smaller than JSON).
     ws_compression: bool = False
+
+    @field_validator("replay_view_ports", mode="before")
+    @classmethod
+    def _port_range(cls, v: object) -> object:
+        """The environment gives "first-last" (or one port)."""
+        if isinstance(v, str):
+            first, _, last = v.partition("-")
+            try:
+                lo, hi = int(first), int(last or first)
+            except ValueError:
+                raise ValueError(f"a port range 'first-last' expected, got {v[:40]!r}") from None
+            v = (lo, hi)
+        if isinstance(v, tuple | list) and len(v) == 2 and not (0 < v[0] <= v[1]):
+            raise ValueError(f"a port range needs 0 < first <= last, got {v[0]}-{v[1]}")
+        return v
 
     @field_validator("allowed_hosts", "allowed_origins", mode="before")
     @classmethod

@@ -392,3 +392,38 @@ def test_a_view_whose_session_is_deleted_is_closed_at_its_next_move(tmp_path):
 def test_without_the_3d_view_there_are_no_replay_views(paused_client):
     r = paused_client.post("/api/replay/views", json={"session": "latest"})
     assert "3D view is disabled" in is_error_body(r, 404, "not_found")["message"]
+
+
+def test_views_take_the_ports_of_a_configured_range_and_no_more_views_than_ports(root):
+    """For a container's port mapping (docker-compose.yml maps UVMS_REPLAY_VIEW_PORTS)."""
+    from backend.settings import Settings
+
+    assert Settings.from_env({"UVMS_REPLAY_VIEW_PORTS": "8081-8084"}).replay_view_ports == (
+        8081,
+        8084,
+    )
+    assert Settings.from_env({"UVMS_REPLAY_VIEW_PORTS": "9000"}).replay_view_ports == (9000, 9000)
+    assert Settings.from_env({}).replay_view_ports is None
+    for bad in ("8084-8081", "x-y", "0-3", "8081-70000"):
+        with pytest.raises(ValueError, match="UVMS_REPLAY_VIEW_PORTS"):
+            Settings.from_env({"UVMS_REPLAY_VIEW_PORTS": bad})
+
+    ports: list[int] = []
+
+    class PortViewer(FakeViewer):
+        def __init__(self, host, port, get_frame, banner=""):
+            super().__init__(host, port, get_frame, banner)
+            ports.append(port)
+
+    pool = ReplayViews("127.0.0.1", lambda: Store(root, recover=False), max_views=4,
+                       viewer_factory=PortViewer, ports=(18081, 18082))  # fmt: skip
+    assert pool.max_views == 2  # one port each
+    a = pool.open("latest")
+    pool.open("latest")
+    with pytest.raises(CommandError) as exc:
+        pool.open("latest")
+    assert exc.value.status == 503
+    pool.close(a.id)
+    pool.open("latest")  # the freed port again
+    assert ports == [18081, 18082, 18081]
+    pool.close_all()

@@ -17,8 +17,10 @@ def test_compose_file_parses_and_builds_this_repo():
     assert (ROOT / svc["build"]["dockerfile"]).is_file()
     for mapping in svc["ports"]:
         host, _, container = mapping.rpartition(":")
-        assert host.startswith("127.0.0.1:") and container.isdigit()
-    assert {m.rpartition(":")[2] for m in svc["ports"]} == {"8000", "8080"}
+        assert host.startswith("127.0.0.1:") and container.replace("-", "").isdigit()
+    assert {m.rpartition(":")[2] for m in svc["ports"]} == {"8000", "8080", "8081-8084"}
+    # the replay views listen on the ports that are mapped
+    assert svc["environment"]["UVMS_REPLAY_VIEW_PORTS"] == "8081-8084"
     assert svc["environment"]["UVMS_SCENARIO"] in {
         p.stem for p in (ROOT / "sim/scenarios").glob("*.toml")
     }
