@@ -13,7 +13,14 @@ export type Severity = 'info' | 'warning' | 'critical';
  */
 export type AlertCategory = 'control' | 'safety' | 'other' | 'engine';
 const CATEGORY_RANK: Record<AlertCategory, number> = { control: 0, safety: 1, other: 2, engine: 3 };
-const ENGINE_KEYS = new Set(['overruns', 'resyncs', 'dropped', 'late-ticks']);
+const ENGINE_KEYS = new Set(['behind', 'resyncs', 'overruns', 'dropped', 'late-ticks', 'late-frames']);
+
+/** Sim time behind the wall clock (ms) past which the engine is said to fall behind, and under
+ *  which that clears. A single step longer than its 1 ms period (an "overrun") or a frame a
+ *  period late is no alert: the loop runs steps in batches, and what the operator feels is sim
+ *  time falling behind. Those counts go to the history as notes. */
+export const BEHIND_RAISE_MS = 100;
+export const BEHIND_CLEAR_MS = 20;
 
 export function alertCategory(key: string): AlertCategory {
   if (key.startsWith('loc-') || key.startsWith('surfaced-') || key.startsWith('observer-') || key.startsWith('sat-')) return 'control';
@@ -56,9 +63,6 @@ export class AlertManager {
   readonly history: Alert[] = [];
   private readonly activeMap = new Map<string, Alert>();
   private satSince: number[] = [NaN, NaN, NaN, NaN];
-  private lastOverruns = -1;
-  private lastLate = -1;
-  private lastDropped = -1;
   private lastResyncs = -1;
   version = 0;
 
@@ -213,38 +217,44 @@ export class AlertManager {
     // engine health counters
     const hl = frame.health;
     if (hl) {
-      if (hl.overruns !== undefined) {
-        if (this.lastOverruns >= 0 && hl.overruns > this.lastOverruns)
-          this.raise('overruns', 'warning', `Engine overruns: ${hl.overruns} (+${hl.overruns - this.lastOverruns})`, t);
-        this.lastOverruns = hl.overruns;
-      }
-      if (hl.late_ticks !== undefined) {
-        if (this.lastLate >= 0 && hl.late_ticks > this.lastLate + 50)
-          this.note('info', `Engine late ticks: ${hl.late_ticks}`, t, 'late-ticks');
-        if (this.lastLate < 0 || hl.late_ticks > this.lastLate + 50) this.lastLate = hl.late_ticks;
+      if (hl.drift_ms !== undefined && Number.isFinite(hl.drift_ms)) {
+        const behind = -hl.drift_ms;
+        if (behind > BEHIND_RAISE_MS) this.raise('behind', 'warning', `Engine ${behind.toFixed(0)} ms behind the wall clock at this time scale`, t);
+        else if (behind < BEHIND_CLEAR_MS) this.clear('behind');
       }
       if (hl.resyncs !== undefined) {
         if (this.lastResyncs >= 0 && hl.resyncs > this.lastResyncs)
           this.raise('resyncs', 'warning', `Engine fell more than 1 s behind and re-anchored its clock (${hl.resyncs}×)`, t);
         this.lastResyncs = hl.resyncs;
       }
-      if (hl.dropped_frames !== undefined) {
-        if (this.lastDropped >= 0 && hl.dropped_frames > this.lastDropped)
-          this.raise('dropped', 'info', `Server dropped telemetry frames: ${hl.dropped_frames}`, t);
-        this.lastDropped = hl.dropped_frames;
-      }
+      // counts, noted (one grouped line each), never standing
+      this.count('overruns', hl.overruns, 50, (n) => `Engine: ${n} steps took longer than their 1 ms period (the batches keep sim time)`, t);
+      this.count('late-ticks', hl.late_ticks, 50, (n) => `Engine late ticks: ${n}`, t);
+      this.count('late-frames', hl.late_frames, 1, (n) => `Telemetry frames built more than a frame period late: ${n}`, t);
+      this.count('dropped', hl.dropped_frames, 1, (n) => `Server dropped telemetry frames for slow clients: ${n}`, t);
     }
   }
 
-  /** Overrun/dropped alerts are edge-triggered; let the operator acknowledge them. */
+  private readonly counted = new Map<string, number>();
+  /** A health counter: a grouped note when it has grown by `step` since the last note (the
+   *  first reading is the baseline). */
+  private count(key: string, value: number | undefined, step: number, text: (n: number) => string, t: number): void {
+    if (value === undefined) return;
+    const last = this.counted.get(key);
+    if (last === undefined || value < last) this.counted.set(key, value);
+    else if (value >= last + step) {
+      this.note('info', text(value), t, key);
+      this.counted.set(key, value);
+    }
+  }
+
+  /** Edge-triggered alerts (resyncs) are the operator's to acknowledge. */
   acknowledge(key: string): void {
     this.clear(key);
   }
 
   resetCounters(): void {
-    this.lastOverruns = -1;
-    this.lastLate = -1;
-    this.lastDropped = -1;
+    this.counted.clear();
     this.lastResyncs = -1;
     this.satSince = [NaN, NaN, NaN, NaN];
   }

@@ -42,15 +42,33 @@ describe('AlertManager', () => {
     expect(a.active.map((x) => x.key).sort()).toEqual(['observer-asmc', 'observer-ndo-asmc', 'observer-pid']);
   });
 
-  it('raises on new engine overruns and dropped frames, not on the first reading', () => {
+  it('notes engine counters (overruns, late frames, drops) in the history, never as standing alerts', () => {
     const a = new AlertManager();
-    a.evaluate(frame(0, {}, { overruns: 5, dropped_frames: 0 }), IDX);
+    a.evaluate(frame(0, {}, { overruns: 5, dropped_frames: 0, late_frames: 0 }), IDX);
+    expect(a.history).toEqual([]); // the first reading is the baseline
+    a.evaluate(frame(0.02, {}, { overruns: 7, dropped_frames: 2, late_frames: 1 }), IDX);
     expect(a.active).toEqual([]);
-    a.evaluate(frame(0.02, {}, { overruns: 7, dropped_frames: 2 }), IDX);
-    expect(a.active.map((x) => x.key).sort()).toEqual(['dropped', 'overruns']);
-    expect(a.active.find((x) => x.key === 'overruns')?.message).toMatch(/7 \(\+2\)/);
-    a.acknowledge('overruns');
-    expect(a.isActive('overruns')).toBe(false);
+    expect(a.history.map((x) => x.key).sort()).toEqual(['group-dropped', 'group-late-frames']); // overruns: +2 < 50
+    a.evaluate(frame(0.04, {}, { overruns: 60, dropped_frames: 3, late_frames: 1 }), IDX);
+    a.evaluate(frame(0.06, {}, { overruns: 60, dropped_frames: 9, late_frames: 1 }), IDX);
+    expect(a.active).toEqual([]);
+    const dropped = a.history.find((x) => x.key === 'group-dropped')!;
+    expect(dropped.count).toBe(3); // one line, counted
+    expect(dropped.message).toMatch(/: 9$/);
+    expect(a.history.find((x) => x.key === 'group-overruns')?.message).toMatch(/60 steps/);
+    expect(alertCategory('overruns')).toBe('engine');
+  });
+
+  it('warns when sim time falls behind the wall clock, with hysteresis', () => {
+    const a = new AlertManager();
+    a.evaluate(frame(0, {}, { drift_ms: -40 }), IDX);
+    expect(a.active).toEqual([]); // a batch's jitter
+    a.evaluate(frame(1, {}, { drift_ms: -250 }), IDX);
+    expect(a.active.map((x) => [x.key, x.severity, x.message])).toEqual([['behind', 'warning', 'Engine 250 ms behind the wall clock at this time scale']]);
+    a.evaluate(frame(2, {}, { drift_ms: -50 }), IDX);
+    expect(a.isActive('behind')).toBe(true); // between the thresholds: still behind
+    a.evaluate(frame(3, {}, { drift_ms: -5 }), IDX);
+    expect(a.isActive('behind')).toBe(false);
   });
 
   it('raises when the engine re-anchors its clock (resyncs)', () => {

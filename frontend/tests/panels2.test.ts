@@ -23,15 +23,15 @@ describe('alerts panel', () => {
     document.body.append(p.el, p.count);
     expect($('#alerts-active').textContent).toBe('no active alerts');
     alerts.raise('link', 'critical', 'Connection lost');
-    alerts.raise('overruns', 'warning', 'Engine overruns: 3');
+    alerts.raise('resyncs', 'warning', 'Engine fell more than 1 s behind and re-anchored its clock (1×)');
     p.render();
-    expect([...document.querySelectorAll('#alerts-active li')].map((li) => li.getAttribute('data-alert'))).toEqual(['link', 'overruns']);
+    expect([...document.querySelectorAll('#alerts-active li')].map((li) => li.getAttribute('data-alert'))).toEqual(['link', 'resyncs']);
     expect(p.count.textContent).toBe('2 alerts');
     expect(p.count.className).toBe('pill link-bad');
     expect(document.querySelectorAll('#alerts-history li')).toHaveLength(2);
     // only counters are acknowledged by hand; a lost link clears itself
     expect($('[data-alert="link"] button')).toBeNull();
-    $('[data-alert="overruns"] button').click();
+    $('[data-alert="resyncs"] button').click();
     expect([...document.querySelectorAll('#alerts-active li')].map((li) => li.getAttribute('data-alert'))).toEqual(['link']);
     alerts.clear('link');
     p.render();

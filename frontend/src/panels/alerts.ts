@@ -11,7 +11,7 @@ export interface AlertsPanel {
   render(): void;
 }
 
-const ACKABLE: ReadonlySet<string> = new Set(['overruns', 'dropped', 'resyncs']);
+const ACKABLE: ReadonlySet<string> = new Set(['resyncs']);
 
 export function alertsPanel(alerts: AlertManager): AlertsPanel {
   const active = h('ul', { class: 'alert-list', id: 'alerts-active', 'data-testid': 'alerts-active' });
