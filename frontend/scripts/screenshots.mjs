@@ -1,6 +1,6 @@
 #!/usr/bin/env node
 // Screenshots of the console at 1280x720, 1600x1000 and 2560x1440 into docs/, against a running
-// server (`uvms serve`; UVMS_URL, default http://127.0.0.1:8000) in Debian's chromium
+// server (`uvms serve`; UVMS_URL, default http://localhost:8000) in Debian's chromium
 // (/usr/bin/chromium or UVMS_CHROMIUM; never a downloaded browser). Take them on an idle machine:
 //   ../.venv/bin/uvms serve &   # with the 3D view on (the default viewer port)
 //   UVMS_TOKEN=<pilot token it printed> npm run screenshots
@@ -10,7 +10,9 @@ import { dirname, join } from 'node:path';
 import { fileURLToPath } from 'node:url';
 import { chromium } from 'playwright-core';
 
-const url = process.env.UVMS_URL ?? 'http://127.0.0.1:8000';
+// localhost, not 127.0.0.1: the 3D view (127.0.0.1:8080) is then another site, so chromium draws
+// it in a renderer process of its own, and its software WebGL does not hold the dashboard's thread
+const url = process.env.UVMS_URL ?? 'http://localhost:8000';
 const exe = process.env.UVMS_CHROMIUM ?? '/usr/bin/chromium';
 const out = join(dirname(fileURLToPath(import.meta.url)), '..', 'docs');
 const SIZES = [[1280, 720], [1600, 1000], [2560, 1440]];
@@ -41,6 +43,10 @@ try {
   for (const [width, height] of SIZES) {
     await page.setViewportSize({ width, height });
     await page.waitForTimeout(15_000); // some history in the plots, the 3D view loaded
+    // headless chromium renders WebGL in software, and viser says so in a toast that a browser
+    // with a GPU never shows: dismissed, as a user would
+    await page.frameLocator('#viewer-frame').locator('.mantine-Notification-closeButton').click({ timeout: 10_000, force: true }).catch(() => undefined);
+    await page.waitForTimeout(500);
     const file = join(out, `console-${width}x${height}.png`);
     await page.screenshot({ path: file });
     console.log(`wrote ${file}`);

@@ -297,7 +297,8 @@ describe('session panel and status bar', () => {
     expect($('#run-state').textContent).toBe('paused');
     t.store.set({ compare: true, plants: ['pid', 'asmc', 'ndo-asmc'].map((m) => ({ label: m, modes: { depth: m, heading: m } })) });
     t.store.flush();
-    expect($('#mode-heading').textContent).toBe('PID · ASMC · NDO-ASMC');
+    expect($('#mode-heading').textContent).toBe('all');
+    expect($('#mode-heading').title).toBe('compare mode: PID · ASMC · NDO-ASMC, one plant each');
     expect($('#compare-state').textContent).toBe('compare ×3');
   });
 

@@ -98,7 +98,8 @@ export function statusBar(store: PageStore, alertCount: HTMLElement, help?: () =
     const all = (s.caps?.controller_modes ?? []).map(modeName).join(' · ');
     for (const [ch, b] of badges) {
       const m = compare ? 'compare' : (cur[ch] ?? '?');
-      setText(b, compare ? all : modeName(m));
+      setText(b, compare ? 'all' : modeName(m)); // compare: the badge beside says how many
+      b.title = compare ? `compare mode: ${all}, one plant each` : '';
       b.style.setProperty('--mode-color', modeColor(m));
       b.dataset.mode = m;
     }
