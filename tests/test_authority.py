@@ -10,6 +10,7 @@ import time
 import pytest
 from fastapi.testclient import TestClient
 from starlette.websockets import WebSocketDisconnect
+from waiting import wait_for
 
 from backend.app import create_app
 from backend.settings import Settings
@@ -49,14 +50,6 @@ def err(r, status: int, code: str) -> str:
     body = r.json()
     assert body["ok"] is False and body["error"] == code
     return body["message"]
-
-
-def wait_for(pred, timeout: float = 20.0):
-    end = time.monotonic() + timeout
-    while not (v := pred()):
-        assert time.monotonic() < end, "condition not reached in time"
-        time.sleep(0.02)
-    return v
 
 
 @pytest.fixture(scope="module")

@@ -12,6 +12,7 @@ import time
 
 import numpy as np
 import pytest
+from waiting import wait_for
 
 from backend.commands import (
     AddDisturbanceArgs,
@@ -31,14 +32,6 @@ from backend.view import ViewState
 from sim.uvms.disturbance_specs import CurrentSpec, StepSpec
 
 COL = {name: i for i, name in enumerate(CHANNELS)}
-
-
-def wait_for(pred, timeout: float = 20.0, every: float = 0.01) -> None:
-    end = time.monotonic() + timeout
-    while not pred():
-        if time.monotonic() > end:
-            raise AssertionError("condition not reached in time")
-        time.sleep(every)
 
 
 def ack(engine: Engine, name: str, args=None) -> dict:

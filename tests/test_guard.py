@@ -11,6 +11,7 @@ import urllib.request
 import pytest
 from fastapi.testclient import TestClient
 from starlette.websockets import WebSocketDisconnect
+from waiting import assert_viser_guarded
 
 from backend.app import create_app
 from backend.settings import Settings
@@ -120,9 +121,6 @@ def _free_port() -> int:
 
 
 def test_the_3d_view_checks_host_and_origin():
-    from websockets.exceptions import InvalidStatus
-    from websockets.sync.client import connect
-
     from backend import viewer_guard
     from backend.viewer import Viewer
 
@@ -131,17 +129,8 @@ def test_the_3d_view_checks_host_and_origin():
     v = Viewer("127.0.0.1", port, lambda: None)
     v.start()
     try:
-        url = f"ws://127.0.0.1:{port}"
-        with pytest.raises(InvalidStatus) as exc:
-            connect(url, origin="http://evil.example", subprotocols=["viser-v1"]).close()
-        assert exc.value.response.status_code == 403
-        req = urllib.request.Request(f"http://127.0.0.1:{port}/", headers={"Host": "evil.example"})
-        with pytest.raises(urllib.error.HTTPError) as http_exc:
-            urllib.request.urlopen(req, timeout=5)
-        assert http_exc.value.code == 421
+        assert_viser_guarded(port)
         with urllib.request.urlopen(f"http://127.0.0.1:{port}/", timeout=5) as resp:
             assert resp.status == 200
-        own = f"http://127.0.0.1:{port}"
-        connect(url, origin=own, subprotocols=["viser-v1"], open_timeout=5).close()
     finally:
         v.stop()

@@ -7,12 +7,11 @@ from __future__ import annotations
 
 import math
 import socket
-import time
-import urllib.request
 
 import numpy as np
 import pytest
 from fastapi.testclient import TestClient
+from waiting import assert_viser_guarded, wait_for
 
 from backend.app import create_app
 from backend.recording.scene import WINDOW_AFTER_S, WINDOW_BEFORE_S, RecordedScene, plant_from_row
@@ -35,14 +34,6 @@ def _free_port() -> int:
     with socket.socket() as s:
         s.bind(("127.0.0.1", 0))
         return s.getsockname()[1]
-
-
-def wait_for(pred, timeout: float = 30.0):
-    end = time.monotonic() + timeout
-    while not (v := pred()):
-        assert time.monotonic() < end, "condition not reached in time"
-        time.sleep(0.02)
-    return v
 
 
 @pytest.fixture(scope="module")
@@ -256,16 +247,13 @@ def test_the_pool_is_bounded_and_closes_idle_views(root):
 def test_a_real_replay_view_draws_the_position_and_guards_host_and_origin(root):
     """A real viser server per view: the scene shows the recorded vehicles where the position
     says, and its websocket refuses another Host (421) and another Origin (403)."""
-    from websockets.exceptions import InvalidStatus
-    from websockets.sync.client import connect
-
     from backend import viewer_guard
 
     viewer_guard.install(Settings().host_names(), ())
     pool = ReplayViews("127.0.0.1", lambda: Store(root, recover=False), max_views=2)
     try:
         view = pool.open(session_id(root, "single"), position=0.99 + 0.3)
-        state = wait_for(lambda: (s := view.viewer.scene_state())["vehicles"] and s)
+        state = wait_for(lambda: (s := view.viewer.scene_state())["vehicles"] and s, timeout=30.0)
         assert [v["label"] for v in state["vehicles"]] == list(COMPARE_LABELS)
         assert state["sim_time"] == pytest.approx(0.3)
         for slot, v in enumerate(state["vehicles"]):
@@ -275,16 +263,7 @@ def test_a_real_replay_view_draws_the_position_and_guards_host_and_origin(root):
         pool.move(view.id, 0.5, 1.0, False)  # a seek back: one vehicle again
         wait_for(lambda: len(view.viewer.scene_state()["vehicles"]) == 1)
         assert view.viewer.scene_state()["sim_time"] == pytest.approx(0.5)
-        port = view.viewer.server.get_port()
-        url = f"ws://127.0.0.1:{port}"
-        with pytest.raises(InvalidStatus) as exc:
-            connect(url, origin="http://evil.example", subprotocols=["viser-v1"]).close()
-        assert exc.value.response.status_code == 403
-        req = urllib.request.Request(f"http://127.0.0.1:{port}/", headers={"Host": "evil.example"})
-        with pytest.raises(urllib.error.HTTPError) as http_exc:
-            urllib.request.urlopen(req, timeout=5)
-        assert http_exc.value.code == 421
-        connect(url, origin=f"http://127.0.0.1:{port}", subprotocols=["viser-v1"]).close()
+        assert_viser_guarded(view.viewer.server.get_port())
     finally:
         pool.close_all()
 

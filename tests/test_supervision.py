@@ -11,21 +11,11 @@ import time
 
 import pytest
 from fastapi.testclient import TestClient
+from waiting import wait_for
 
 from backend.app import create_app
 from backend.session import MAX_DISTURBANCES, Session
 from backend.settings import Settings
-
-
-def wait_for(pred, timeout: float = 20.0, every: float = 0.02):
-    end = time.monotonic() + timeout
-    while True:
-        value = pred()
-        if value:
-            return value
-        if time.monotonic() > end:
-            raise AssertionError("condition not reached in time")
-        time.sleep(every)
 
 
 def test_a_fault_in_one_plant_stops_only_that_plant_and_reset_restores_it():
