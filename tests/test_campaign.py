@@ -4,6 +4,8 @@ LocalCluster (2 worker processes) against the same campaign run serially."""
 from __future__ import annotations
 
 import contextlib
+import json
+import math
 import os
 import signal
 import threading
@@ -18,7 +20,7 @@ from sim.campaign.execute import read_runs, run_campaign
 from sim.campaign.plan import build_plan
 from sim.campaign.runs import simulate_uvms
 from sim.campaign.spec import CAMPAIGN_DIR, CampaignError, load_campaign
-from sim.campaign.stats import bootstrap_ci, describe, paired
+from sim.campaign.stats import bootstrap_ci, describe, fraction, paired, wilson_ci
 from sim.scenario import load_scenario
 
 # the paper scenario shortened to 4 s at 500 Hz, disturbance drawn per seed, plant model error,
@@ -213,6 +215,27 @@ def test_statistics_are_seeded_and_paired():
     assert same["median_diff"] == 0.0 and same["p_value"] is None
 
 
+def test_claim_fractions_get_a_wilson_interval_not_a_bootstrap():
+    # textbook Wilson 95 % intervals (z = 1.95996): 6/6 -> 0.6097-1, 3/6 -> 0.1876-0.8124
+    lo, hi = wilson_ci(6, 6)
+    assert lo == pytest.approx(0.60967, abs=1e-4) and round(lo, 2) == 0.61 and hi == 1.0
+    assert wilson_ci(3, 6) == (pytest.approx(0.18762, abs=1e-4), pytest.approx(0.81238, abs=1e-4))
+    # the edges: 0/n and n/n have width, stay inside [0, 1] and mirror each other
+    for n in (1, 6, 200):
+        (lo0, hi0), (lon, hin) = wilson_ci(0, n), wilson_ci(n, n)
+        assert lo0 == 0.0 < hi0 < 1.0 and 0.0 < lon < hin == 1.0
+        assert hi0 == pytest.approx(1.0 - lon, abs=1e-12)
+    assert wilson_ci(0, 200)[1] < wilson_ci(0, 6)[1]  # more seeds, a tighter bound
+    lo, hi = wilson_ci(185, 200)  # the README's paper-claims figure
+    assert (lo, hi) == (pytest.approx(0.87996, abs=1e-4), pytest.approx(0.95403, abs=1e-4))
+    all_hold = fraction([True] * 6)
+    assert all_hold["holds"] == 6 and all_hold["fraction"] == 1.0
+    assert all_hold["ci95"] == [pytest.approx(0.60967, abs=1e-4), 1.0]  # not "1.000-1.000"
+    none = fraction([])
+    assert none["n"] == none["holds"] == 0
+    assert all(map(math.isnan, [none["fraction"], *none["ci95"]]))
+
+
 # -- execution ---------------------------------------------------------------------------
 
 
@@ -234,7 +257,13 @@ def test_serial_campaign_writes_rows_summary_and_figures(serial):
         "version",
     } <= set(r)
     assert "max_abs_tau_Nm" not in r  # not in the campaign's `metrics`
-    assert (d / "summary.md").read_text().count("ndo_window_error_at_most_third_of_asmc") == 2
+    md = (d / "summary.md").read_text()
+    assert md.count("ndo_window_error_at_most_third_of_asmc") == 2 and "95 % CI (Wilson)" in md
+    claims = json.loads((d / "summary.json").read_text())["claims"]
+    assert claims and all(cl["ci95"] == list(wilson_ci(cl["holds"], cl["n"])) for cl in claims)
+    for cl in claims:  # the markdown prints the same interval, three decimals
+        lo, hi = wilson_ci(cl["holds"], cl["n"])
+        assert f"| {cl['holds']} | {cl['holds'] / cl['n']:.3f} | {lo:.3f}–{hi:.3f} |" in md
     figs = {p.name for p in (d / "figures").glob("*.png")}
     assert "paper-g0-max_abs_depth_error_window_m.png" in figs and "paper-g1-claims.png" in figs
     assert any("scatter" in f for f in figs)

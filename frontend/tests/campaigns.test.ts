@@ -24,7 +24,7 @@ const detail = (over: Partial<CampaignDetail> = {}): CampaignDetail => ({
       { scenario: 'paper', grid: 0, point: {}, controller: 'asmc', n: 2, metrics: { max_abs_depth_error_window_m: stats(0.237) } },
       { scenario: 'paper', grid: 0, point: {}, controller: 'ndo-asmc', n: 2, metrics: { max_abs_depth_error_window_m: stats(0.0412) } },
     ],
-    claims: [{ scenario: 'paper', grid: 0, point: {}, claim: 'ndo_window_error_at_most_third_of_asmc', n: 2, holds: 2, fraction: 1, ci95: [1, 1] }],
+    claims: [{ scenario: 'paper', grid: 0, point: {}, claim: 'ndo_window_error_at_most_third_of_asmc', n: 2, holds: 2, fraction: 1, ci95: [0.342, 1] }],
     comparisons: [], failures: [],
   },
   ...over,
@@ -94,7 +94,9 @@ describe('campaigns view', () => {
     $('.camp-open[data-id="paper-claims"]').click();
     await settle();
     const claims = $$('[data-testid="campaign-claims"] tbody tr').map((r) => [...r.children].map((c) => c.textContent));
-    expect(claims).toEqual([['paper', 'ndo_window_error_at_most_third_of_asmc', '2/2', '1', '1–1']]);
+    expect(claims).toEqual([['paper', 'ndo_window_error_at_most_third_of_asmc', '2/2', '1', '0.342–1']]);
+    const claimHead = $$('[data-testid="campaign-claims"] th').map((c) => c.textContent);
+    expect(claimHead).toEqual(['scenario', 'claim', 'holds', 'fraction', '95 % CI (Wilson)']);
     const head = $$('[data-testid="campaign-summary"] th').map((c) => c.textContent);
     expect(head).toEqual(['scenario', 'metric', 'asmc: mean [95 % CI] · median', 'ndo-asmc: mean [95 % CI] · median']);
     const cells = [...$('[data-testid="campaign-summary"] tbody tr').children].map((c) => c.textContent);

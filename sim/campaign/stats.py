@@ -1,9 +1,12 @@
 """Statistics of a campaign's rows: per-group description, paired tests, claim fractions.
 
-Every interval is a percentile bootstrap (`n_boot` resamples) from a generator seeded by
-(stats_seed, CRC-32 of what is being estimated): the same rows give the same summary, and one
-group's numbers do not depend on which other groups exist. Paired comparisons use only seeds
-on which both controllers ran and gave a finite value, with scipy's Wilcoxon signed-rank test.
+The interval of a metric's mean is a percentile bootstrap (`n_boot` resamples) from a generator
+seeded by (stats_seed, CRC-32 of what is being estimated): the same rows give the same summary,
+and one group's numbers do not depend on which other groups exist. The interval of a claim's
+fraction (k of n seeds) is a Wilson score interval (`wilson_ci`): a bootstrap of 0/1 outcomes
+cannot leave [k/n, k/n] when k is 0 or n, so 6 of 6 would read "1.000-1.000". Paired
+comparisons use only seeds on which both controllers ran and gave a finite value, with scipy's
+Wilcoxon signed-rank test.
 """
 
 from __future__ import annotations
@@ -14,7 +17,7 @@ from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
-from scipy.stats import wilcoxon
+from scipy.stats import binomtest, wilcoxon
 
 
 def rng_for(stats_seed: int, label: str) -> np.random.Generator:
@@ -84,14 +87,27 @@ def paired(a: Sequence[Any], b: Sequence[Any]) -> dict[str, Any]:
     return out
 
 
-def fraction(holds: Sequence[bool], rng: np.random.Generator, n_boot: int) -> dict[str, Any]:
-    """Fraction of seeds on which a claim holds, with its bootstrap interval."""
-    x = np.array(holds, dtype=float)
-    if x.size == 0:
+def wilson_ci(holds: int, n: int, level: float = 0.95) -> tuple[float, float]:
+    """Wilson score interval of a binomial proportion: `holds` successes in `n` trials.
+
+    The set of p the two-sided score test (normal approximation, variance p(1-p)/n at p itself)
+    does not reject at `level`. Chosen over Clopper-Pearson because its coverage is close to
+    the nominal level on average over p for the seed counts campaigns use (6 to a few hundred),
+    where Clopper-Pearson guarantees at least the nominal level by being conservative (for 6 of
+    6 at 95 %: 0.54-1 against Wilson's 0.61-1, a wider interval than the data support). Unlike
+    the Wald interval or a bootstrap it stays inside [0, 1] and has non-zero width at 0/n and
+    n/n (Wilson 1927; Brown, Cai & DasGupta 2001 recommend it for small n). Computed by
+    scipy's `binomtest(...).proportion_ci(method="wilson")`; (nan, nan) when n is 0.
+    """
+    if n <= 0:
+        return (math.nan, math.nan)
+    ci = binomtest(holds, n).proportion_ci(confidence_level=level, method="wilson")
+    return (float(ci.low), float(ci.high))
+
+
+def fraction(holds: Sequence[bool], level: float = 0.95) -> dict[str, Any]:
+    """Fraction of seeds on which a claim holds, with its Wilson interval (`wilson_ci`)."""
+    n, k = len(holds), sum(bool(h) for h in holds)
+    if n == 0:
         return {"n": 0, "holds": 0, "fraction": math.nan, "ci95": [math.nan, math.nan]}
-    return {
-        "n": int(x.size),
-        "holds": int(x.sum()),
-        "fraction": float(x.mean()),
-        "ci95": list(bootstrap_ci(x, rng, n_boot)),
-    }
+    return {"n": n, "holds": k, "fraction": k / n, "ci95": list(wilson_ci(k, n, level))}

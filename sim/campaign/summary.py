@@ -2,7 +2,8 @@
 
 Per scenario, grid point and controller: every metric's description (stats.describe). Per
 scenario and grid point: paired comparisons of every pair of controllers on every metric, and
-the fraction of seeds on which each of the paper's claims holds (claims.py).
+the fraction of seeds on which each of the paper's claims holds (claims.py), with its Wilson
+score interval (stats.wilson_ci; the metrics' means keep the bootstrap).
 """
 
 from __future__ import annotations
@@ -89,9 +90,9 @@ def build_summary(rows: list[dict[str, Any]], plan: Plan, expected: int) -> dict
             for claim, ok_ in claims_of(kind, scen, per).items():
                 holds.setdefault(claim, []).append(ok_)
         for claim, hs in holds.items():
-            doc["claims"].append({"scenario": scen, "grid": gi, "point": point, "claim": claim,
-                                  **fraction(hs, rng_for(c.stats_seed, f"{label}/{claim}"),
-                                             c.bootstrap)})  # fmt: skip
+            doc["claims"].append(
+                {"scenario": scen, "grid": gi, "point": point, "claim": claim, **fraction(hs)}
+            )
     return doc
 
 
@@ -114,7 +115,7 @@ def summary_markdown(doc: dict[str, Any]) -> str:
     ]
     if doc["claims"]:
         lines += ["## The paper's claims: fraction of seeds on which each holds", "",
-                  "| scenario | grid | claim | seeds | holds | fraction | 95 % CI |",
+                  "| scenario | grid | claim | seeds | holds | fraction | 95 % CI (Wilson) |",
                   "|---|---|---|---|---|---|---|"]  # fmt: skip
         for cl in doc["claims"]:
             lo, hi = cl["ci95"]

@@ -55,7 +55,7 @@ function figureUrl(id: string, name: string): string {
   return `/api/campaigns/${encodeURIComponent(id)}/figures/${encodeURIComponent(name)}`;
 }
 
-/** The claims table: fraction of seeds on which each claim holds, with its 95 % CI. */
+/** The claims table: fraction of seeds on which each claim holds, with its Wilson 95 % interval. */
 function claimsTable(s: Summary): HTMLElement {
   const body = h('tbody');
   for (const c of s.claims) {
@@ -68,7 +68,7 @@ function claimsTable(s: Summary): HTMLElement {
   return h(
     'table',
     { class: 'camp-table', 'data-testid': 'campaign-claims' },
-    h('thead', {}, h('tr', {}, h('th', {}, 'scenario'), h('th', {}, 'claim'), h('th', {}, 'holds'), h('th', {}, 'fraction'), h('th', {}, '95 % CI'))),
+    h('thead', {}, h('tr', {}, h('th', {}, 'scenario'), h('th', {}, 'claim'), h('th', {}, 'holds'), h('th', {}, 'fraction'), h('th', {}, '95 % CI (Wilson)'))),
     body,
   );
 }
