@@ -66,7 +66,7 @@ from backend.messages import (
 )
 from backend.session import CommandError, uvms_scenarios
 from backend.telemetry import Frame, dumps
-from backend.timing import CpuMeter, LoopStats
+from backend.timing import LATE_STEP_S, CpuMeter, LoopStats
 from backend.view import ViewState
 
 log = logging.getLogger("uvms.engine")
@@ -100,7 +100,12 @@ class Metrics:
             "uvms_tick_duration_seconds", "work per physics tick", buckets=buckets, registry=r
         )
         self.overruns = Counter("uvms_overruns", "ticks longer than their period", registry=r)
-        self.late = Counter("uvms_late_ticks", "ticks started > 1 period late", registry=r)
+        self.late = Counter(
+            "uvms_late_ticks",
+            f"physics steps started > {LATE_STEP_S * 1e3:g} ms of wall time after they fell due "
+            "(at a time scale; not counted at max speed)",
+            registry=r,
+        )
         self.resyncs = Counter("uvms_resyncs", "clock re-anchored (> 1 s behind)", registry=r)
         self.clients = Gauge("uvms_clients", "telemetry websocket clients", registry=r)
         self.dropped = Counter("uvms_dropped_frames", "frames dropped for slow clients", registry=r)

@@ -197,6 +197,8 @@ def test_events_since_and_metrics(client):
         "uvms_dropped_frames_total",
     ):
         assert name in text
+    late_help = next(x for x in text.splitlines() if x.startswith("# HELP uvms_late_ticks_total"))
+    assert "> 50 ms of wall time after they fell due" in late_help, late_help  # not "1 period"
     assert client.get("/api/clients").json()["clients"] == []
 
 
