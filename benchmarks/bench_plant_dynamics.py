@@ -2,13 +2,18 @@
 
 Prints steps/s and µs/step of ``UVMSPlant.step`` (semi-implicit Euler, one dynamics evaluation)
 in still water and in a current, the cost and accuracy of RK2 (midpoint) and RK4 built on the
-same ``accelerations`` for comparison, and the profile's top hot spots.
+same ``accelerations`` for comparison, and the profile's top hot spots. One process,
+single-threaded; the plant alone (inputs precomputed: no controller, allocator or sensors).
+Each timing is the median and range of `--repeat` runs, the cases taking turns (still water,
+current, then again), so a change of load falls on both alike.
 
-    .venv/bin/python benchmarks/bench_plant_dynamics.py
+    .venv/bin/python benchmarks/bench_plant_dynamics.py [--steps 20000] [--repeat 3]
+        [--no-profile]
 """
 
 from __future__ import annotations
 
+import argparse
 import cProfile
 import io
 import pstats
@@ -16,6 +21,7 @@ import time
 
 import numpy as np
 import pinocchio as pin
+from report import add_repeat, conditions, footer, median, spread
 
 from sim.uvms.plant import UVMSPlant
 
@@ -39,18 +45,14 @@ def _inputs(i: int):
     return wrench, tau
 
 
-def time_steps(n: int = 20_000, current=None, repeats: int = 5) -> float:
-    """Best-of-``repeats`` µs per plant step (inputs precomputed, so only the plant is timed)."""
+def time_steps(inputs: list, current=None) -> float:
+    """µs per plant step over one run of `inputs` (precomputed, so only the plant is timed)."""
     plant = UVMSPlant()
-    inputs = [_inputs(i) for i in range(n)]
-    best = np.inf
-    for _ in range(repeats):
-        _start(plant)
-        t0 = time.perf_counter()
-        for w, tau in inputs:
-            plant.step(DT, w, tau, current)
-        best = min(best, (time.perf_counter() - t0) / n)
-    return best * 1e6
+    _start(plant)
+    t0 = time.perf_counter()
+    for w, tau in inputs:
+        plant.step(DT, w, tau, current)
+    return (time.perf_counter() - t0) / len(inputs) * 1e6
 
 
 def _rk_step(plant: UVMSPlant, dt: float, w, tau, order: int) -> None:
@@ -101,39 +103,54 @@ def run_method(method: str, dt: float, T: float) -> tuple[np.ndarray, float]:
 
 
 def main() -> None:
-    us = time_steps()
-    print(
-        f"plant step (semi-implicit Euler), still water: {us:.1f} µs/step, {1e6 / us:,.0f} steps/s"
-    )
-    us_c = time_steps(current=np.array([0.3, 0.1, 0.0]))
-    print(
-        f"plant step in a 0.3 m/s current:              {us_c:.1f} µs/step, "
-        f"{1e6 / us_c:,.0f} steps/s"
-    )
+    p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    p.add_argument("--steps", type=int, default=20_000, help="plant steps per timed run")
+    p.add_argument("--seconds", type=float, default=10.0, help="integrator comparison span, s")
+    p.add_argument("--no-profile", action="store_true", help="skip the cProfile listing")
+    add_repeat(p, "each timing")
+    args = p.parse_args()
+    print(conditions("bench_plant_dynamics: UVMSPlant.step alone, one process, single-threaded",
+                     steps=args.steps, dt_ms=DT * 1e3, repeat=args.repeat,
+                     integrator_span_s=f"{args.seconds:g}"))  # fmt: skip
+    inputs = [_inputs(i) for i in range(args.steps)]
+    current = np.array([0.3, 0.1, 0.0])
+    still: list[float] = []
+    flow: list[float] = []
+    for _ in range(args.repeat):
+        still.append(time_steps(inputs))
+        flow.append(time_steps(inputs, current))
+    for name, us in (("still water", still), ("a 0.3 m/s current", flow)):
+        print(f"plant step (semi-implicit Euler), {name:18s}: {spread(us, unit=' µs/step')}; "
+              f"{1e6 / median(us):,.0f} steps/s at the median")  # fmt: skip
 
-    T = 10.0
+    T = args.seconds
     ref, _ = run_method("rk4", DT / 4, T)
-    print(f"\nintegrators over {T:.0f} s (error of position+joint angles vs RK4 at 0.25 ms):")
-    for method in ("euler", "rk2", "rk4"):
-        x, cost = run_method(method, DT, T)
-        err = np.abs(x - ref).max()
-        print(f"  {method:5s} dt=1 ms: {cost:6.1f} µs/step, max error {err:.2e}")
+    print(f"\nintegrators over {T:g} s (error of position+joint angles vs RK4 at 0.25 ms):")
+    costs: dict[str, list[float]] = {m: [] for m in ("euler", "rk2", "rk4")}
+    errors: dict[str, float] = {}
+    for _ in range(args.repeat):
+        for method in costs:
+            x, cost = run_method(method, DT, T)
+            costs[method].append(cost)
+            errors[method] = float(np.abs(x - ref).max())  # deterministic: the same each run
+    for method, us in costs.items():
+        print(f"  {method:5s} dt=1 ms: {spread(us, unit=' µs/step')}, "
+              f"max error {errors[method]:.2e}")  # fmt: skip
 
-    plant = UVMSPlant()
-    _start(plant)
-    inputs = [_inputs(i) for i in range(20_000)]
-    prof = cProfile.Profile()
-    prof.enable()
-    for w, tau in inputs:
-        plant.step(DT, w, tau)
-    prof.disable()
-    s = io.StringIO()
-    pstats.Stats(prof, stream=s).sort_stats("tottime").print_stats(12)
-    print(
-        "\nprofile of 20 000 steps (cProfile adds overhead; Pinocchio calls are counted in their"
-        " Python caller):"
-    )
-    print("\n".join(s.getvalue().splitlines()[4:24]))
+    if not args.no_profile:
+        plant = UVMSPlant()
+        _start(plant)
+        prof = cProfile.Profile()
+        prof.enable()
+        for w, tau in inputs:
+            plant.step(DT, w, tau)
+        prof.disable()
+        s = io.StringIO()
+        pstats.Stats(prof, stream=s).sort_stats("tottime").print_stats(12)
+        print(f"\nprofile of {args.steps:,} steps (cProfile adds overhead; Pinocchio calls are"
+              " counted in their Python caller):")  # fmt: skip
+        print("\n".join(s.getvalue().splitlines()[4:24]))
+    print(footer())
 
 
 if __name__ == "__main__":

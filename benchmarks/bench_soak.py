@@ -6,7 +6,8 @@ from the end of a warm-up to the end), the sim-time drift, the server's late fra
 frames it dropped (for slow clients, and in the pipe between the processes), and what the
 clients saw: frames, and sequence gaps within a connection (frames lost on the way).
 Goals: memory growth < 5 % for each process, 0 late frames, nothing lost (0 gaps, 0 drops).
-Recording is on (the server's default), into a temporary directory.
+Recording is on (the server's default), into a temporary directory; the 3D view is off. One
+long run, not repeated: its figures are counts and growths over the whole soak, not rates.
 
     .venv/bin/python benchmarks/bench_soak.py                  # 10 minutes
     .venv/bin/python benchmarks/bench_soak.py --seconds 60     # a shorter look
@@ -29,6 +30,7 @@ import websockets
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 from bench_realtime import metrics
+from report import conditions, footer
 from server import descendants, free_port, rss_kb, running
 
 from backend.lease_client import ApiError, Pilot
@@ -105,6 +107,10 @@ def main() -> int:
            "UVMS_PILOT_TOKEN": PILOT, "UVMS_VIEWER_TOKEN": VIEWER,
            "UVMS_RECORDINGS_DIR": rec}  # fmt: skip
     url = f"ws://127.0.0.1:{port}/ws/telemetry?token={VIEWER}"
+    print(conditions("bench_soak: `backend.server` in its own process, clients coming and going",
+                     seconds=f"{args.seconds:g}", clients=args.clients,
+                     telemetry_hz=f"{args.rate:g}", scenario="pool-depth (the default)",
+                     time_scale=1, recording="on", viewer="off"), flush=True)  # fmt: skip
     with running(env, port) as (proc, base):
         phys = physics_pid(proc.pid)
         start = time.monotonic()
@@ -152,6 +158,7 @@ def main() -> int:
               f"{delta('uvms_ipc_dropped_messages_total'):.0f}; gaps seen by clients "
               f"{tally.gaps}; physics up {m1.get('uvms_physics_up', -1):.0f}")  # fmt: skip
         print("goals: memory growth < 5 % each, 0 late frames, 0 dropped, 0 gaps")
+        print(footer())
     shutil.rmtree(rec, ignore_errors=True)
     return 0
 

@@ -1,0 +1,100 @@
+"""What every benchmark prints beside its figures: the conditions it ran under (host, load,
+code version, settings), and each figure as the median and range of `--repeat` runs.
+
+A figure from one run on a shared machine says little; the median of several, with their
+range, says how far it can be trusted. Comparisons (1 vs 2 workers, one plant vs compare
+mode...) are run interleaved (A B A B ...), so that a change of load during the benchmark
+falls on both sides alike instead of on one.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import platform
+import statistics
+import sys
+import time
+from collections.abc import Iterable
+from pathlib import Path
+
+REPO = Path(__file__).resolve().parents[1]
+if str(REPO) not in sys.path:
+    sys.path.insert(0, str(REPO))
+
+REPEAT = 3  # runs per figure unless `--repeat` says otherwise
+
+
+def add_repeat(p: argparse.ArgumentParser, what: str = "each figure") -> None:
+    """`--repeat N` (default `REPEAT`): the runs `what` is the median and range of."""
+    p.add_argument("--repeat", type=_positive, default=REPEAT,
+                   help=f"runs of {what}: median and range (default {REPEAT})")  # fmt: skip
+
+
+def _positive(text: str) -> int:
+    n = int(text)
+    if n < 1:
+        raise argparse.ArgumentTypeError(f"must be >= 1, got {n}")
+    return n
+
+
+def load_average() -> str:
+    """The 1, 5 and 15 min load averages (other jobs may share the machine)."""
+    try:
+        return " ".join(Path("/proc/loadavg").read_text().split()[:3])
+    except OSError:
+        return "?"
+
+
+def _cpu_model() -> str:
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return platform.processor() or "?"
+
+
+def conditions(title: str, **settings: object) -> str:
+    """The header block: what is measured, on which host and code, under which settings."""
+    from backend.recording.meta import software_version
+
+    cpus = os.cpu_count() or 0
+    lines = [
+        f"== {title}",
+        f"host: {cpus} CPUs ({_cpu_model()}), {platform.system()} {platform.release()}, "
+        f"Python {platform.python_version()}; {software_version()}",
+        f"started {time.strftime('%Y-%m-%d %H:%M:%S UTC', time.gmtime())}; "
+        f"load average {load_average()}",
+    ]
+    if settings:
+        lines.append("settings: " + ", ".join(f"{k.replace('_', '-')}={v}" for k, v in
+                                               settings.items()))  # fmt: skip
+    try:
+        busy = float(load_average().split()[0]) > 0.5 * cpus
+    except ValueError:
+        busy = False
+    if busy:
+        lines.append("note: the machine is busy (1 min load > half the CPUs): these figures "
+                     "are not comparable with an idle machine's")  # fmt: skip
+    return "\n".join(lines)
+
+
+def spread(values: Iterable[float], fmt: str = "{:.1f}", unit: str = "") -> str:
+    """'median (min-max, n runs)' of `values`; one value: 'x (1 run)'."""
+    xs = sorted(float(v) for v in values)
+    if not xs:
+        return "–"
+    med = statistics.median(xs)
+    if len(xs) == 1:
+        return f"{fmt.format(med)}{unit} (1 run)"
+    return f"{fmt.format(med)}{unit} ({fmt.format(xs[0])}-{fmt.format(xs[-1])}, {len(xs)} runs)"
+
+
+def median(values: Iterable[float]) -> float:
+    return float(statistics.median(list(values)))
+
+
+def footer() -> str:
+    return f"finished {time.strftime('%H:%M:%S UTC', time.gmtime())}; load average {load_average()}"
