@@ -89,7 +89,9 @@ def spread(values: Iterable[float], fmt: str = "{:.1f}", unit: str = "") -> str:
     med = statistics.median(xs)
     if len(xs) == 1:
         return f"{fmt.format(med)}{unit} (1 run)"
-    return f"{fmt.format(med)}{unit} ({fmt.format(xs[0])}-{fmt.format(xs[-1])}, {len(xs)} runs)"
+    lo, hi = fmt.format(xs[0]), fmt.format(xs[-1])
+    to = " to " if xs[0] < 0 or lo.startswith("+") else "-"
+    return f"{fmt.format(med)}{unit} ({lo}{to}{hi}, {len(xs)} runs)"
 
 
 def median(values: Iterable[float]) -> float:
