@@ -2,28 +2,37 @@
 and Dask's overhead per run.
 
 Prints
-- full plant (pool-depth, one run per task): runs per minute with 1 and 2 local workers and
-  the speed-up (goal on 2 cores: >= 1.7x);
+- full plant (pool-depth, one run per task): runs per minute with 1 and 2 local workers (one
+  single-threaded worker process each) and the speed-up (goal on 2 cores: >= 1.7x). The 1- and
+  2-worker campaigns take turns (1 2, 2 1, 1 2, ...: `--repeat` pairs), each pair gives one
+  speed-up, and the figure is the median and range of those; every run is printed too. On
+  CPU-bound work the speed-up cannot exceed the cores: a figure above them is flagged, as it
+  means the 1-worker baseline was slowed by something else (the old 2.49x on 2 cores);
 - reduced model, one vectorised batch of B seeds (paper scenario, plant M_qdot drawn per
   seed): scenario-steps per second (goal: >= 2 M/s batched), for the loop alone
   (run_reduced_batch) and for a campaign task (loop + divergence check + every metric), at
-  B = 1, 100, 1000 and the campaign's own default chunk for these runs (plan.default_chunk);
+  B = 1, 100, 1000 and the campaign's own default chunk for these runs (plan.default_chunk),
+  each the median and range of `--repeat` runs, in this process;
 - Dask overhead per run: campaign wall time with 1 worker minus the runs' own compute time,
-  as % of that compute (goal: < 2 %).
+  as % of that compute (goal: < 2 %), median and range over the 1-worker runs.
 
-Cluster start-up, each worker's first import (one warm-up task per worker) and the summary
-written after the last run are excluded. The machine may be shared: the load average is
+Cluster start-up, each worker's first import (one warm-up task per worker), the process's first
+campaign (one untimed 1-run campaign: one-off costs in the client and scheduler) and the
+summary written after the last run are excluded. The machine may be shared: the load average is
 printed beside the figures.
 Run: .venv/bin/python benchmarks/bench_campaign.py [--quick] [--reduced-only] [--runs N]
-     [--duration S] [--batch B ...] [--reduced-duration S] [--repeats N]
+     [--duration S] [--batch B ...] [--reduced-duration S] [--repeat N]
 """
 
 from __future__ import annotations
 
 import argparse
+import os
 import tempfile
 import time
 from pathlib import Path
+
+from report import add_repeat, conditions, footer, load_average, median, spread
 
 from sim.campaign.execute import dask_client, read_runs, run_campaign
 from sim.campaign.plan import Task, build_plan, default_chunk
@@ -73,21 +82,18 @@ def full_plant(workers: int, runs: int, duration: float) -> tuple[float, float, 
     return runs / outcome.run_s * 60.0, outcome.run_s, compute
 
 
-def reduced(batch: int, duration: float, repeats: int) -> tuple[float, float]:
-    """Scenario-steps per second, best of `repeats`: (the batched loop, a whole campaign
-    task)."""
+def reduced(batch: int, duration: float) -> tuple[float, float]:
+    """Scenario-steps per second of one run each: (the batched loop, a whole campaign task)."""
     plan = _plan(REDUCED, batch, duration, chunk=batch)
     specs = plan.runs
     n = round(duration * specs[0].scenario.simulation.rate_hz)
-    loop = task = float("inf")
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        run_reduced_batch([r.scenario for r in specs], "ndo-asmc", [r.plant for r in specs])
-        loop = min(loop, time.perf_counter() - t0)
-        t0 = time.perf_counter()
-        rows = run_task(Task("bench", tuple(specs)))
-        task = min(task, time.perf_counter() - t0)
-        assert all(r["status"] == "ok" for r in rows)
+    t0 = time.perf_counter()
+    run_reduced_batch([r.scenario for r in specs], "ndo-asmc", [r.plant for r in specs])
+    loop = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    rows = run_task(Task("bench", tuple(specs)))
+    task = time.perf_counter() - t0
+    assert all(r["status"] == "ok" for r in rows)
     return n * batch / loop, n * batch / task
 
 
@@ -96,12 +102,42 @@ def campaign_chunk(duration: float) -> int:
     return default_chunk(_plan(REDUCED, 1, duration, chunk=None).runs)
 
 
-def _load() -> str:
-    """The 1, 5 and 15 min load averages (other jobs may share the machine)."""
-    try:
-        return " ".join(Path("/proc/loadavg").read_text().split()[:3])
-    except OSError:
-        return "?"
+def full_plant_pairs(runs: int, duration: float, pairs: int) -> None:
+    """`pairs` rounds of a 1-worker and a 2-worker campaign, the order alternating; prints
+    each run, then the medians, the speed-up per round and the Dask overhead."""
+    cores = os.cpu_count() or 1
+    rate: dict[int, list[float]] = {1: [], 2: []}
+    overhead: list[float] = []
+    per_run_ms: list[float] = []
+    speedups: list[float] = []
+    print(f"full plant: pool-depth, {runs} runs of {duration:g} s (1 kHz), one per task; "
+          f"{pairs} rounds of 1 and 2 workers, alternating order")  # fmt: skip
+    # the process's first campaign pays one-off costs (imports and first serialisations in the
+    # client and scheduler) that would fall on whichever worker count came first: not counted
+    full_plant(1, 1, min(duration, 1.0))
+    for i in range(pairs):
+        got: dict[int, float] = {}
+        for workers in (1, 2) if i % 2 == 0 else (2, 1):
+            r, wall, compute = full_plant(workers, runs, duration)
+            got[workers] = r
+            rate[workers].append(r)
+            if workers == 1:
+                overhead.append((wall - compute) / compute * 100.0)
+                per_run_ms.append((wall - compute) / runs * 1e3)
+            print(f"  round {i + 1}, {workers} worker{'s' if workers > 1 else ' '}: "
+                  f"{r:8.2f} runs/min   (load average {load_average()})", flush=True)  # fmt: skip
+        speedups.append(got[2] / got[1])
+        print(f"  round {i + 1} speed-up: {speedups[-1]:.2f}x")
+    print(f"  1 worker : {spread(rate[1], '{:.2f}', ' runs/min')}")
+    print(f"  2 workers: {spread(rate[2], '{:.2f}', ' runs/min')}")
+    print(f"  speed-up (2 workers / 1, per round): {spread(speedups, '{:.2f}', 'x')} "
+          f"(goal >= 1.7x; at most {cores}x on {cores} cores)")  # fmt: skip
+    if median(speedups) > cores:
+        print(f"  WARNING: a speed-up above the {cores} cores on CPU-bound work: the 1-worker "
+              "runs were slowed by something else (load, CPU frequency); not a valid "
+              "figure")  # fmt: skip
+    print(f"Dask overhead per run (1 worker): {spread(overhead, '{:.2f}', ' %')} of its compute "
+          f"({spread(per_run_ms, '{:.1f}', ' ms')} per run; goal < 2 %)")  # fmt: skip
 
 
 def main() -> None:
@@ -117,33 +153,37 @@ def main() -> None:
         help="reduced-model batch sizes (default 1, 100, 1000 and the campaign's chunk)",
     )
     p.add_argument("--reduced-duration", type=float, help="reduced run length, s (default 20)")
-    p.add_argument("--repeats", type=int, default=2, help="reduced model: best of (default 2)")
+    add_repeat(p, "each figure (full plant: rounds of 1 and 2 workers)")
     args = p.parse_args()
     runs = args.runs or (4 if args.quick else 8)
     duration = args.duration or (1.0 if args.quick else 20.0)
     red_duration = args.reduced_duration or (3.0 if args.quick else 20.0)
     chunk = campaign_chunk(red_duration)
     batches = args.batch or ([1, 100, chunk] if args.quick else [1, 100, 1000, chunk])
+    full = "skipped" if args.reduced_only else f"{runs} runs of {duration:g} s, pool-depth"
+    title = "bench_campaign: campaigns on a Dask LocalCluster and the batched reduced model"
+    sizes = " ".join(map(str, batches))
+    print(conditions(title, full_plant=full, reduced_s=f"{red_duration:g}", batches=sizes,
+                     repeat=args.repeat), flush=True)  # fmt: skip
 
     if not args.reduced_only:
-        print(f"full plant: pool-depth, {runs} runs of {duration:g} s (1 kHz), one per task")
-        rate1, wall1, compute1 = full_plant(1, runs, duration)
-        print(f"  1 worker : {rate1:8.2f} runs/min")
-        rate2, _, _ = full_plant(2, runs, duration)
-        print(f"  2 workers: {rate2:8.2f} runs/min   speed-up {rate2 / rate1:.2f}x (goal >= 1.7x)")
-        overhead = (wall1 - compute1) / compute1 * 100.0
-        print(f"Dask overhead per run (1 worker): {overhead:.2f} % of its compute "
-              f"({(wall1 - compute1) / runs * 1e3:.1f} ms per run; goal < 2 %)")  # fmt: skip
+        full_plant_pairs(runs, duration, args.repeat)
 
     print(f"reduced model, one vectorised batch of B seeds x {red_duration:g} s at 1 kHz "
-          f"(campaign default chunk here: {chunk}); load average {_load()}")  # fmt: skip
-    print(f"  {'B':>6s}  {'loop M steps/s':>15s}  {'task M steps/s':>15s}")
+          f"(campaign default chunk here: {chunk}), in this process; load average "
+          f"{load_average()}")  # fmt: skip
+    got: dict[int, list[tuple[float, float]]] = {b: [] for b in batches}
+    for _ in range(args.repeat):
+        for batch in batches:
+            got[batch].append(reduced(batch, red_duration))
+    print(f"  {'B':>6s}  {'loop M steps/s':>28s}  {'task M steps/s':>28s}")
     for batch in batches:
-        loop, task = reduced(batch, red_duration, max(1, args.repeats))
+        loop = spread((x / 1e6 for x, _ in got[batch]), "{:.3f}")
+        task = spread((x / 1e6 for _, x in got[batch]), "{:.3f}")
         tag = "  <- campaign chunk" if batch == chunk else ""
-        print(f"  {batch:6d}  {loop / 1e6:15.3f}  {task / 1e6:15.3f}{tag}")
-    print("  goal: batched >= 2 M scenario-steps/s (task = loop + divergence check + metrics);"
-          f" load average now {_load()}")  # fmt: skip
+        print(f"  {batch:6d}  {loop:>28s}  {task:>28s}{tag}")
+    print("  goal: batched >= 2 M scenario-steps/s (task = loop + divergence check + metrics)")
+    print(footer())
 
 
 if __name__ == "__main__":
