@@ -34,6 +34,7 @@ import contextlib
 import json
 import re
 import sys
+import tempfile
 import threading
 import time
 import urllib.request
@@ -255,11 +256,13 @@ def main() -> int:
 
     port = free_port()
     vport = 0 if args.no_viewer else free_port()
+    recordings = tempfile.TemporaryDirectory(prefix="uvms-bench-rec-")
     env = {
         "UVMS_VIEWER_PORT": str(vport),
         "UVMS_TELEMETRY_HZ": str(args.rate),
         "UVMS_SCENARIO": args.scenario,
         "UVMS_ADMIN_TOKEN": ADMIN_TOKEN,
+        "UVMS_RECORDINGS_DIR": recordings.name,  # recording on (the default), not in ~
     }
     ws_url = f"ws://127.0.0.1:{port}/ws/telemetry?rate={args.rate:g}&token={ADMIN_TOKEN}"
     print(conditions(
@@ -267,7 +270,7 @@ def main() -> int:
         scenario=args.scenario, clients=args.clients, telemetry_hz=f"{args.rate:g}",
         seconds_per_mode=f"{args.seconds:g}", scale_seconds=f"{args.scale_seconds:g}",
         repeat=args.repeat, viewer="on, 1 client connected" if vport else "off",
-        recording="on (the server's default)",
+        recording="on (the server's default), into a temporary directory",
     ), flush=True)  # fmt: skip
     with running(env, port) as (proc, base), contextlib.ExitStack() as stack:
         viewer = stack.enter_context(ViewerClient(vport)) if vport else None
@@ -324,6 +327,7 @@ def main() -> int:
               "physics <= 15 % (1 plant), <= 35 % (compare); |drift| < 5 ms / 60 s; "
               "interval p99 < 30 ms; 0 late; latency p99 < 20 ms; >= 15x")  # fmt: skip
         print(footer())
+    recordings.cleanup()
     return 0
 
 
