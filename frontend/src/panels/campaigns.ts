@@ -7,6 +7,7 @@
 
 import type { Reply } from '../api';
 import { errorSlot, h, setText } from '../dom';
+import { KeyedList } from '../keyed';
 import type { PanelContext } from './context';
 import { overlay } from '../overlay';
 import './campaigns.css';
@@ -146,23 +147,25 @@ export function campaignsView(ctx: Pick<PanelContext, 'api' | 'run'>, pollMs = 2
 
   const stop = (id: string, btn: HTMLElement) => run(slot, `stop campaign ${id}`, () => api.call('post', '/api/campaigns/{id}/stop', undefined, { id }), btn).then(() => refresh());
 
-  function renderList(l: List): void {
-    view.infos = l.campaigns;
-    setText(dirLabel, l.dir);
-    list.textContent = '';
-    if (!l.campaigns.length) list.append(h('tr', {}, h('td', { colspan: 4, class: 'muted' }, 'No campaigns in this folder yet.')));
-    for (const c of l.campaigns) {
+  const rows = new KeyedList<CampaignInfo>(list, {
+    key: (c) => c.id,
+    empty: () => h('tr', {}, h('td', { colspan: 4, class: 'muted' }, 'No campaigns in this folder yet.')),
+    render: (c) => {
       const open = h('button', { class: 'btn small camp-open', 'data-id': c.id, title: c.campaign ?? '' }, c.id);
       open.addEventListener('click', () => void select(c.id));
       const stopBtn = h('button', { class: 'btn small danger', 'data-testid': `campaign-stop-${c.id}`, disabled: c.status !== 'running' || c.stopping }, 'Stop');
       stopBtn.addEventListener('click', () => void stop(c.id, stopBtn));
       const bar = h('progress', { max: Math.max(1, c.planned ?? 1), value: c.done });
-      list.append(
-        h('tr', { 'data-campaign': c.id, 'data-status': c.status, class: c.id === view.selected ? 'selected' : '' },
+      return h('tr', { 'data-campaign': c.id, 'data-status': c.status, class: c.id === view.selected ? 'selected' : '' },
           h('td', {}, open), h('td', {}, statusPill(c)), h('td', {}, bar, ' ', h('span', { class: 'camp-progress' }, progressText(c))),
-          h('td', {}, c.status === 'running' ? stopBtn : '')), // prettier-ignore
-      );
-    }
+          h('td', {}, c.status === 'running' ? stopBtn : '')); // prettier-ignore
+    },
+  });
+
+  function renderList(l: List): void {
+    view.infos = l.campaigns;
+    setText(dirLabel, l.dir);
+    rows.update(l.campaigns); // in place: buttons stay under the pointer between polls
   }
 
   function renderDetail(d: CampaignDetail): void {

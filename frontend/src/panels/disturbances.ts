@@ -6,6 +6,7 @@ import { isList, isNumeric, kindOf, rangeText, type CapField } from '../capabili
 import { confirmAction } from '../dialog';
 import { bodyFromForm, FormError, describeBody, formFields, isLarge, PRESETS, presetProblems } from '../disturbances';
 import { errorSlot, h, setText } from '../dom';
+import { KeyedList } from '../keyed';
 import { showError } from '../commands';
 import type { PageState } from '../state';
 import type { PanelContext } from './context';
@@ -165,50 +166,24 @@ export function disturbancesPanel(ctx: PanelContext): DisturbancesPanel {
   });
 
   // keyed list: rows (and their remove buttons) stay put while their text changes
-  const rows = new Map<string, { li: HTMLElement; state: HTMLElement; rem: HTMLElement }>();
-  const empty = h('li', { class: 'muted empty' }, 'none');
-  const renderList = (s: Readonly<PageState>) => {
-    const seen = new Set<string>();
-    for (const d of s.disturbances) {
-      seen.add(d.id);
-      let row = rows.get(d.id);
-      if (!row) {
-        const rm = h('button', { class: 'btn small', 'aria-label': `remove ${d.id}`, 'data-testid': `dist-remove-${d.id}`, title: 'remove' }, '✕');
-        rm.addEventListener('click', () => void run(listSlot, `remove ${d.id}`, () => api.removeDisturbance(d.id)));
-        const state = h('span', { class: 'dist-state' });
-        const rem = h('span', { class: 'dist-rem' });
-        const name = h('span', { class: 'dist-name' }, h('span', { class: 'dist-id', title: d.id }, d.id), h('span', { class: 'dist-kind' }, d.kind));
-        row = { li: h('li', { 'data-dist-id': d.id }, name, state, rem, rm), state, rem };
-        rows.set(d.id, row);
-      }
+  type Row = { d: PageState['disturbances'][number]; startsAt: number | undefined; simTime: number };
+  const rows = new KeyedList<Row>(list, {
+    key: (r) => r.d.id,
+    empty: () => h('li', { class: 'muted empty' }, 'none'),
+    render: ({ d, startsAt, simTime }) => {
+      const rm = h('button', { class: 'btn small', 'aria-label': `remove ${d.id}`, 'data-testid': `dist-remove-${d.id}`, title: 'remove' }, '✕');
+      rm.addEventListener('click', () => void run(listSlot, `remove ${d.id}`, () => api.removeDisturbance(d.id)));
       const ended = !d.active && d.remaining_s !== null && d.remaining_s <= 0;
       const st = d.active ? 'active' : ended ? 'ended' : 'pending';
-      row.li.className = st;
-      setText(row.state, st);
-      const startsAt = s.distStarts[d.id];
       let rem: string;
-      if (st === 'pending' && startsAt !== undefined && startsAt > s.simTime) rem = `starts in ${(startsAt - s.simTime).toFixed(0)} s`;
+      if (st === 'pending' && startsAt !== undefined && startsAt > simTime) rem = `starts in ${(startsAt - simTime).toFixed(0)} s`;
       else if (d.remaining_s == null) rem = d.active ? 'open-ended' : '—';
       else rem = `${Math.max(0, d.remaining_s).toFixed(0)} s left`;
-      setText(row.rem, rem);
-    }
-    for (const [id, row] of rows)
-      if (!seen.has(id)) {
-        row.li.remove();
-        rows.delete(id);
-      }
-    let prev: Element | null = null; // keep the server's order
-    for (const d of s.disturbances) {
-      const li = rows.get(d.id)!.li;
-      if ((prev ? prev.nextElementSibling : list.firstElementChild) !== li) {
-        if (prev) prev.after(li);
-        else list.prepend(li);
-      }
-      prev = li;
-    }
-    if (!s.disturbances.length && !empty.isConnected) list.append(empty);
-    else if (s.disturbances.length && empty.isConnected) empty.remove();
-  };
+      const name = h('span', { class: 'dist-name' }, h('span', { class: 'dist-id', title: d.id }, d.id), h('span', { class: 'dist-kind' }, d.kind));
+      return h('li', { 'data-dist-id': d.id, class: st }, name, h('span', { class: 'dist-state' }, st), h('span', { class: 'dist-rem' }, rem), rm);
+    },
+  });
+  const renderList = (s: Readonly<PageState>) => rows.update(s.disturbances.map((d) => ({ d, startsAt: s.distStarts[d.id], simTime: s.simTime })));
   store.subscribe(['disturbances', 'distStarts', 'simTime'], renderList); // simTime: the "starts in" countdown
   return { el, add };
 }

@@ -3,6 +3,7 @@
 
 import type { ApiClient } from '../api';
 import { h, setText } from '../dom';
+import { KeyedList } from '../keyed';
 
 export const MAX_EVENTS = 500;
 
@@ -51,23 +52,24 @@ export function eventLogPanel(api: ApiClient): EventLogPanel {
     h('div', { class: 'event-tools' }, text, outcome),
     list,
   );
+  const rows = new KeyedList<LoggedEvent>(list, {
+    key: (e) => String(e.seq),
+    render: (e) => {
+      const params = e.params === undefined || e.params === null ? '' : JSON.stringify(e.params);
+      return h(
+        'li',
+        { class: e.ok ? 'ev-ok' : 'ev-bad', 'data-seq': e.seq },
+        h('span', { class: 'ev-t' }, `${e.sim_time.toFixed(2)} s`),
+        h('span', { class: 'ev-cmd' }, e.command),
+        h('span', { class: 'ev-params' }, params.length > 120 ? params.slice(0, 117) + '…' : params),
+        e.ok ? '' : h('span', { class: 'ev-msg' }, e.message ?? e.error ?? 'rejected'),
+      );
+    },
+  });
   const render = () => {
     const shown = filterEvents(events, text.value, outcome.value as Outcome);
     setText(count, `${shown.length} of ${events.length}`);
-    list.textContent = '';
-    for (const e of shown.slice(-200).reverse()) {
-      const params = e.params === undefined || e.params === null ? '' : JSON.stringify(e.params);
-      list.append(
-        h(
-          'li',
-          { class: e.ok ? 'ev-ok' : 'ev-bad', 'data-seq': e.seq },
-          h('span', { class: 'ev-t' }, `${e.sim_time.toFixed(2)} s`),
-          h('span', { class: 'ev-cmd' }, e.command),
-          h('span', { class: 'ev-params' }, params.length > 120 ? params.slice(0, 117) + '…' : params),
-          e.ok ? '' : h('span', { class: 'ev-msg' }, e.message ?? e.error ?? 'rejected'),
-        ),
-      );
-    }
+    rows.update(shown.slice(-200).reverse()); // in place: old entries keep their nodes
   };
   text.addEventListener('input', render);
   outcome.addEventListener('change', render);

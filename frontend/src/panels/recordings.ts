@@ -11,6 +11,7 @@ import type { Run } from '../commands';
 import { showError } from '../commands';
 import { confirmAction } from '../dialog';
 import { errorSlot, fmt, h, setText } from '../dom';
+import { KeyedList } from '../keyed';
 import { parseNumber } from '../numbers';
 import { overlay } from '../overlay';
 import { clock, formatBytes, parseDetail, parseSession, sessionsQuery, type SessionDetail, type SessionRow } from '../recordings';
@@ -99,29 +100,30 @@ export function recordingsView(store: PageStore, api: ApiClient, run: Run, playe
     fill(fController, [...new Set([...(store.state.caps?.controller_modes ?? []), ...seen('controllers')])].sort(), 'any');
   };
 
-  function renderList(rows: SessionRow[], bytes: number): void {
-    view.rows = rows;
-    setText(total, `${rows.length} session${rows.length === 1 ? '' : 's'} shown · ${formatBytes(bytes)} on disk in all`);
-    list.textContent = '';
-    if (!rows.length) list.append(h('tr', {}, h('td', { colspan: 7, class: 'muted' }, 'No recorded session matches.')));
-    const replaying = player.sessionId;
-    for (const r of rows) {
+  const rowsList = new KeyedList<SessionRow>(list, {
+    key: (r) => r.id,
+    empty: () => h('tr', {}, h('td', { colspan: 7, class: 'muted' }, 'No recorded session matches.')),
+    render: (r) => {
       const open = h('button', { class: 'btn small camp-open', 'data-id': r.id, title: r.notes ?? '' }, r.name || r.id);
       open.addEventListener('click', () => void select(r.id));
       const replay = h('button', { class: 'btn small primary', 'data-testid': `replay-${r.id}`, title: 'replay in the dashboard’s plots' }, 'Replay');
       replay.addEventListener('click', () => startReplay(r.id));
       const rec = r.status === 'recording' ? h('span', { class: 'pill rec-live' }, '● recording') : r.status === 'cut_short' ? h('span', { class: 'pill', title: 'the server stopped without closing it' }, 'cut short') : '';
-      list.append(
-        h('tr', { 'data-session': r.id, 'data-status': r.status, class: `${r.id === view.selected ? 'selected' : ''}${r.id === replaying ? ' replaying' : ''}` },
+      return h('tr', { 'data-session': r.id, 'data-status': r.status, class: `${r.id === view.selected ? 'selected' : ''}${r.id === player.sessionId ? ' replaying' : ''}` },
           h('td', {}, open, ' ', h('span', { class: 'muted' }, r.name && r.name !== r.id ? r.id : ''), ' ', rec),
           h('td', { class: 'num' }, when(r.started)),
           h('td', { class: 'num' }, clock(r.duration_s), r.segments > 1 ? h('span', { class: 'muted' }, ` · ${r.segments} segments`) : ''),
           h('td', {}, r.scenarios.join(', ') || '—', h('span', { class: 'muted' }, ` · ${r.controllers.join(', ') || '—'}`)),
           h('td', { class: 'num' }, String(r.markers)),
           h('td', { class: 'num', 'data-testid': 'session-bytes' }, formatBytes(r.bytes)),
-          h('td', {}, replay)), // prettier-ignore
-      );
-    }
+          h('td', {}, replay)); // prettier-ignore
+    },
+  });
+
+  function renderList(rows: SessionRow[], bytes: number): void {
+    view.rows = rows;
+    setText(total, `${rows.length} session${rows.length === 1 ? '' : 's'} shown · ${formatBytes(bytes)} on disk in all`);
+    rowsList.update(rows); // in place: a Replay button stays under the pointer between polls
   }
 
   function startReplay(id: string): void {
