@@ -6,10 +6,7 @@ import { join } from 'node:path';
 import type { Page } from 'playwright-core';
 import { afterAll, beforeAll, beforeEach, describe, expect, onTestFailed, test } from 'vitest';
 import capsFixture from '../tests/capabilities.fixture.json';
-import { api, artifact, diagnose, FRONTEND, HAVE_CHROMIUM, CHROMIUM, launch, pageUrl, startBackend, TOKENS, waitFor, type Backend, type BrowserSession } from './harness';
-
-if (!HAVE_CHROMIUM)
-  console.warn(`\n[e2e] SKIPPED: ${CHROMIUM} not found. Install Debian's chromium (apt-get install -y chromium).\n`);
+import { api, artifact, diagnose, FRONTEND, HAVE_CHROMIUM, launch, pageUrl, startBackend, TOKENS, waitFor, type Backend, type BrowserSession } from './harness';
 
 type Hook = {
   connected: boolean;
