@@ -13,6 +13,9 @@ FE_STAMP := $(FE)/node_modules/.installed
 FE_DIST  := $(FE)/dist/index.html
 FE_SRC   := $(shell find $(FE)/src $(FE)/index.html $(FE)/vite.config.ts $(FE)/tsconfig.json -type f 2>/dev/null)
 CHROMIUM ?= /usr/bin/chromium
+# the Python suite runs on this many pytest-xdist workers (2: the machine the suite is sized for);
+# a test file stays on one worker (its module fixtures start a physics process once)
+PYTEST_WORKERS ?= 2
 
 .PHONY: run test test-python test-frontend lint paper bench chromium clean api-types
 
@@ -42,11 +45,11 @@ test: test-python test-frontend
 test-python: $(STAMP)
 	$(BIN)/ruff check .
 	$(BIN)/ruff format --check .
-	$(BIN)/python -m pytest -q
+	$(BIN)/python -m pytest -q -n $(PYTEST_WORKERS) --dist loadfile
 
 test-frontend: $(STAMP) $(FE_DIST) chromium
 	cd $(FE) && $(NPM) test
-	cd $(FE) && $(NPM) run e2e
+	cd $(FE) && UVMS_E2E_REQUIRE_CHROMIUM=1 UVMS_CHROMIUM=$(CHROMIUM) $(NPM) run e2e
 
 ## chromium: Debian's chromium for the browser tests (installed when missing and root)
 chromium:

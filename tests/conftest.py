@@ -17,12 +17,15 @@ import tempfile
 
 import pytest
 
-# Servers started by the tests record (recording is on by default): into a temporary
-# directory, never the user's data directory.
+# Servers started by the tests record (recording is on by default) and list campaigns: into
+# temporary directories, never the user's data directory nor the repo's out/, and one of each per
+# process, so pytest-xdist's workers (`make test` runs two) never share one.
 if "UVMS_RECORDINGS_DIR" not in os.environ:
-    _REC = tempfile.mkdtemp(prefix="uvms-test-recordings-")
-    os.environ["UVMS_RECORDINGS_DIR"] = _REC
-    atexit.register(shutil.rmtree, _REC, True)
+    os.environ["UVMS_RECORDINGS_DIR"] = tempfile.mkdtemp(prefix="uvms-test-recordings-")
+    atexit.register(shutil.rmtree, os.environ["UVMS_RECORDINGS_DIR"], True)
+if "UVMS_CAMPAIGNS_DIR" not in os.environ:
+    os.environ["UVMS_CAMPAIGNS_DIR"] = tempfile.mkdtemp(prefix="uvms-test-campaigns-")
+    atexit.register(shutil.rmtree, os.environ["UVMS_CAMPAIGNS_DIR"], True)
 from fastapi.testclient import TestClient
 from starlette import testclient as _starlette_testclient
 

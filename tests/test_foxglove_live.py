@@ -3,12 +3,14 @@ export, and a row logged live arrives as the same message."""
 
 from __future__ import annotations
 
+import contextlib
 import json
 import struct
 import time
 
 import numpy as np
 import pytest
+from waiting import wait_for
 
 from backend.recording.export import Selection, export
 from backend.recording.live import FoxgloveLive
@@ -63,16 +65,23 @@ def test_live_channels_and_messages_match_the_mcap_export(tmp_path):
                 {"id": 7, "channelId": advertised["/vehicle/depth"]["id"]},
                 {"id": 8, "channelId": advertised["/markers"]["id"]}]}  # fmt: skip
             ws.send(json.dumps(sub))
-            time.sleep(0.3)  # the subscription reaches the server's threads
             row = row_values(0.01, 0)
-            live.on_rows([("ndo-asmc", {"depth": "ndo-asmc", "heading": "ndo-asmc"}, row)])
-            live.on_event("marker", 0.01, "live marker", {"note": "live marker"})
             got: dict[int, tuple[int, dict]] = {}
-            while len(got) < 2:
-                data = ws.recv(timeout=5)
-                if isinstance(data, bytes) and data[0] == 1:
-                    sub_id, log_time = struct.unpack_from("<IQ", data, 1)
-                    got[sub_id] = (log_time, json.loads(data[13:]))
+
+            def both_arrived() -> bool:
+                """Log the row and the marker; read what comes back for a moment. Until the
+                subscription has reached the server's threads, nothing does: log again."""
+                live.on_rows([("ndo-asmc", {"depth": "ndo-asmc", "heading": "ndo-asmc"}, row)])
+                live.on_event("marker", 0.01, "live marker", {"note": "live marker"})
+                with contextlib.suppress(TimeoutError):
+                    while len(got) < 2:
+                        data = ws.recv(timeout=0.5)
+                        if isinstance(data, bytes) and data[0] == 1:
+                            sub_id, log_time = struct.unpack_from("<IQ", data, 1)
+                            got[sub_id] = (log_time, json.loads(data[13:]))
+                return len(got) == 2
+
+            wait_for(both_arrived)
         log_time, body = got[7]
         ts = body["timestamp"]
         assert ts["sec"] * 1_000_000_000 + ts["nsec"] == log_time

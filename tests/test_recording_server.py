@@ -11,6 +11,7 @@ import time
 
 import numpy as np
 import pandas as pd
+import psutil
 import pytest
 from test_client import start_server, stop_server
 
@@ -107,11 +108,13 @@ def test_a_server_killed_with_sigkill_restarts_with_its_session_readable(tmp_pat
         c.start()
         c.wait_sim_time(2.5)
         t_kill = c.health()["sim_time"]
+        children = psutil.Process(proc.pid).children(recursive=True)  # the physics process, ...
         proc.send_signal(signal.SIGKILL)
         proc.wait(10)
     finally:
         proc.kill()
-    time.sleep(1.0)  # the physics process notices its parent is gone
+    _, alive = psutil.wait_procs(children, timeout=30)  # they notice their parent is gone
+    assert not alive, f"still running after the server was killed: {alive}"
     proc2, c2, _ = start_server(tmp_path)
     try:
         old = next(s for s in c2.sessions() if s["id"] == sid)

@@ -5,11 +5,11 @@ from __future__ import annotations
 
 import asyncio
 import json
-import time
 
 import numpy as np
 import pytest
 from fastapi.testclient import TestClient
+from waiting import wait_for
 
 from backend.app import create_app
 from backend.recording.export import Selection
@@ -99,8 +99,13 @@ def test_the_client_reads_a_replay_from_a_live_server(tmp_path):
         c.marker("mark")
         c.wait_sim_time(2.0)
         c.pause()
-        time.sleep(1.0)  # rows reach disk within a flush (0.5 s of wall time)
         sid = c.recording()["session"]
+
+        def stored_until() -> float:  # the last stored row's time (its chunk is on disk)
+            d = c.request("GET", f"/api/sessions/{sid}")
+            return max((g["t_last"] or 0.0 for g in d["segment_list"]), default=0.0)
+
+        wait_for(lambda: stored_until() >= 1.9)  # rows reach disk within a flush
         msgs = list(c.replay(sid, speed=10.0, rate=20.0, t_to=1.9))
         assert msgs[0]["type"] == "hello" and msgs[-1]["type"] == "end"
         t = [m["sim_time"] for m in msgs if m["type"] == "telemetry"]

@@ -7,7 +7,6 @@ from __future__ import annotations
 
 import os
 import signal
-import time
 
 import pytest
 from fastapi.testclient import TestClient
@@ -150,7 +149,8 @@ def test_a_command_past_its_deadline_is_rejected_not_applied_late():
         engine.stall(0.8)
         r = c.put("/api/setpoints", json={"depth": before + 1.0})
         assert r.status_code == 504 and r.json()["error"] == "timeout"
-        time.sleep(0.9)
+        # until the engine answers again (past its stall: the late setpoint is behind it, in order)
+        wait_for(lambda: c.post("/api/step", json={"steps": 1}).status_code == 200)
         assert c.get("/api/setpoints").json()["depth"] == before
         ev = wait_for(
             lambda: [
