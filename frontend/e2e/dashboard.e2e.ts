@@ -3,8 +3,8 @@
 // and its DOM. Everything polls with generous timeouts (CI is a loaded 2-core machine).
 import { copyFileSync, mkdirSync, statSync } from 'node:fs';
 import { join } from 'node:path';
-import type { Page } from 'playwright-core';
-import { afterAll, beforeAll, beforeEach, describe, expect, onTestFailed, test } from 'vitest';
+import type { Page, Request } from 'playwright-core';
+import { afterAll, beforeAll, beforeEach, describe, expect, onTestFailed, onTestFinished, test } from 'vitest';
 import capsFixture from '../tests/capabilities.fixture.json';
 import { api, artifact, diagnose, FRONTEND, HAVE_CHROMIUM, launch, pageUrl, startBackend, TOKENS, waitFor, type Backend, type BrowserSession } from './harness';
 
@@ -16,6 +16,7 @@ type Hook = {
   disturbances: { id: string; kind: string; active: boolean; remaining_s: number | null }[];
   plots(): { id: string; series: { label: string; color: string; last: number; points: number }[] }[];
   alerts(): { key: string; severity: string; message: string }[];
+  perf: { renders: number };
 };
 declare const window: { __uvms: Hook };
 
@@ -33,10 +34,37 @@ async function series(page: Page, plot: string) {
 async function shot(page: Page, name: string) {
   await page.screenshot({ path: artifact(name) });
 }
-/** A setpoint jump beyond the page's threshold asks first; confirm when it does. */
-async function confirmIfAsked(page: Page) {
-  await page.waitForTimeout(300);
-  if (await page.getByTestId('confirm-dialog').count()) await confirmDialog(page);
+/** A setpoint jump beyond the page's threshold asks first: wait until the page has either asked
+ *  (then confirm) or sent the setpoint without asking (`applied()` is true). */
+async function confirmIfAsked(page: Page, applied: () => Promise<boolean>) {
+  const dialog = page.getByTestId('confirm-dialog');
+  const what = await waitFor('the page asks first or the setpoint is applied', async () => ((await dialog.count()) ? 'asked' : (await applied()) ? 'applied' : null), 30_000);
+  if (what === 'asked') await confirmDialog(page);
+}
+/** Until time has run and the plots have drawn what came in meanwhile. */
+async function timeRunsAndPlotsRedraw(page: Page, seconds = 0.5, renders = 3) {
+  const [t0, n0] = await hook(page, (h) => [h.simTime, h.perf.renders]);
+  await waitFor('time runs and the plots redraw', async () => {
+    const [t, n] = await hook(page, (h) => [h.simTime, h.perf.renders]);
+    return t > t0 + seconds && n >= n0 + renders;
+  }, 30_000); // prettier-ignore
+}
+/** PUT /api/setpoints requests the page has sent and not yet had answered. */
+function setpointRequests(page: Page): { inflight: () => number; stop: () => void } {
+  const open = new Set<Request>();
+  const sent = (r: Request) => void (r.method() === 'PUT' && r.url().endsWith('/api/setpoints') && open.add(r));
+  const done = (r: Request) => void open.delete(r);
+  page.on('request', sent);
+  page.on('requestfinished', done);
+  page.on('requestfailed', done);
+  return {
+    inflight: () => open.size,
+    stop: () => {
+      page.off('request', sent);
+      page.off('requestfinished', done);
+      page.off('requestfailed', done);
+    },
+  };
 }
 /** Keyboard control on or off, whatever an earlier (failed) test left. */
 async function keyboardControl(page: Page, on: boolean) {
@@ -170,6 +198,8 @@ describe.skipIf(!HAVE_CHROMIUM)('dashboard against a real backend', () => {
         w.__pad!.buttons[0] = { pressed: d as boolean };
       }, [deadman, present] as const);
     const state = page.getByTestId('pad-state');
+    const sent = setpointRequests(page);
+    onTestFinished(() => sent.stop());
     await keyboardControl(page, false);
     await expect.poll(() => state.getAttribute('data-state'), { timeout: 10_000 }).toBe('disabled');
     const before = await depthSp();
@@ -181,7 +211,7 @@ describe.skipIf(!HAVE_CHROMIUM)('dashboard against a real backend', () => {
     await waitFor('depth setpoint going deeper', async () => (await depthSp()) > before + 0.15, 10_000);
     await setPad(false); // deadman released: it stops
     await expect.poll(() => state.getAttribute('data-state'), { timeout: 10_000 }).toBe('connected');
-    await page.waitForTimeout(400);
+    await waitFor("the pad's last setpoints answered", () => sent.inflight() === 0, 10_000);
     const held = await depthSp();
     await page.waitForTimeout(800);
     expect(await depthSp()).toBe(held);
@@ -189,7 +219,7 @@ describe.skipIf(!HAVE_CHROMIUM)('dashboard against a real backend', () => {
     await waitFor('piloting again', async () => (await depthSp()) > held + 0.05, 10_000);
     await setPad(true, false); // the pad goes away while held
     await expect.poll(() => state.getAttribute('data-state'), { timeout: 10_000 }).toBe('none');
-    await page.waitForTimeout(400);
+    await waitFor("the pad's last setpoints answered", () => sent.inflight() === 0, 10_000);
     const gone = await depthSp();
     await page.waitForTimeout(800);
     expect(await depthSp()).toBe(gone);
@@ -203,8 +233,9 @@ describe.skipIf(!HAVE_CHROMIUM)('dashboard against a real backend', () => {
     const target = start < 2 ? 2.5 : 1.0;
     await page.getByTestId('sp-depth').fill(String(target));
     await page.getByTestId('sp-depth').press('Enter');
-    await confirmIfAsked(page);
-    await waitFor('setpoint in telemetry', async () => Math.abs((await latest(page, 'depth_setpoint_m')) - target) < 1e-6, 30_000);
+    const inTelemetry = async () => Math.abs((await latest(page, 'depth_setpoint_m')) - target) < 1e-6;
+    await confirmIfAsked(page, inTelemetry);
+    await waitFor('setpoint in telemetry', inTelemetry, 30_000);
     await waitFor(
       'depth near the new setpoint',
       async () => {
@@ -256,7 +287,7 @@ describe.skipIf(!HAVE_CHROMIUM)('dashboard against a real backend', () => {
       return r[1] - r[0] < 0.35 * (before[1] - before[0]) ? r : null;
     }, 10_000); // prettier-ignore
     expect(zoomed[1] - zoomed[0]).toBeGreaterThan(0.1 * (before[1] - before[0]));
-    await page.waitForTimeout(600);
+    await timeRunsAndPlotsRedraw(page);
     const still = await hook(page, (h) => (h as unknown as { xRange: [number, number] }).xRange);
     expect(still).toEqual(zoomed); // a zoomed view stays put while time runs
     await depth.locator('.u-over').dblclick();
@@ -355,7 +386,7 @@ describe.skipIf(!HAVE_CHROMIUM)('dashboard against a real backend', () => {
       const out = join(FRONTEND, 'docs', 'dashboard.png');
       mkdirSync(join(FRONTEND, 'docs'), { recursive: true });
       await page.setViewportSize({ width: 1600, height: 1000 });
-      await page.waitForTimeout(1500);
+      await timeRunsAndPlotsRedraw(page); // drawn at the new size
       await page.screenshot({ path: artifact('dashboard-doc.png') });
       copyFileSync(artifact('dashboard-doc.png'), out);
       console.log(`wrote ${out} (${statSync(out).size} bytes)`);

@@ -64,6 +64,7 @@ export async function startBackend(extraEnv: Record<string, string> = {}, fixedP
   if (!existsSync(join(FRONTEND, 'dist', 'index.html')))
     throw new Error('frontend/dist is missing: run `npm run build` before `npm run e2e`');
   const port = fixedPort ?? (await freePort());
+  const began = Date.now();
   const venvUvms = join(REPO, '.venv', 'bin', 'uvms');
   const venvPy = join(REPO, '.venv', 'bin', 'python');
   const [cmd, args] = existsSync(venvUvms)
@@ -101,6 +102,7 @@ export async function startBackend(extraEnv: Record<string, string> = {}, fixedP
     proc.kill('SIGKILL');
     throw new Error(`${(e as Error).message}\n--- backend output ---\n${out}`);
   }
+  console.log(`[e2e] backend on :${port} up in ${((Date.now() - began) / 1000).toFixed(1)} s`); // where a slow run spends its time
   return {
     url,
     port,
@@ -159,6 +161,7 @@ export interface BrowserSession {
 
 export async function launch(width = 1280, height = 800): Promise<BrowserSession> {
   const userDataDir = mkdtempSync(join(tmpdir(), 'uvms-e2e-chromium-'));
+  const began = Date.now();
   const context = await chromium.launchPersistentContext(userDataDir, {
     executablePath: CHROMIUM,
     headless: true,
@@ -170,6 +173,7 @@ export async function launch(width = 1280, height = 800): Promise<BrowserSession
     timeout: 120_000,
   });
   const page = context.pages()[0] ?? (await context.newPage());
+  console.log(`[e2e] chromium up in ${((Date.now() - began) / 1000).toFixed(1)} s`);
   page.setDefaultTimeout(60_000);
   pilotPage = page; // the first page of a session is the pilot (api() commands through it)
   return {

@@ -69,7 +69,11 @@ describe.skipIf(!HAVE_CHROMIUM)('3D view', () => {
     await page.getByTestId('viewer-enlarge').click();
     const big = (await page.locator('#viewer-frame').boundingBox())!;
     expect(big.height).toBeGreaterThan(box.height * 1.5);
-    await page.waitForTimeout(1500);
+    await waitFor('the 3D view drawn at the enlarged size', async () => {
+      const frame = await (await page.locator('#viewer-frame').elementHandle())?.contentFrame();
+      const h = await frame?.evaluate(() => document.querySelector('canvas')?.clientHeight ?? 0);
+      return (h ?? 0) >= big.height - 4;
+    }, 30_000); // prettier-ignore
     await page.screenshot({ path: artifact('20-view-enlarged.png') });
     await page.keyboard.press('Escape');
     await expect.poll(async () => (await page.locator('#viewer-frame').boundingBox())!.height, { timeout: 5000 }).toBeLessThan(big.height);
