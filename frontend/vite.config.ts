@@ -17,5 +17,8 @@ export default defineConfig({
   test: {
     include: ['tests/**/*.test.ts'],
     environment: 'node',
+    // no check is about wall time; the default 5 s timed out a replay test on a loaded 2-core
+    // machine (the fake server streams on timers), so a slow machine is not a failure
+    testTimeout: 30_000,
   },
 });
