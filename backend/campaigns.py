@@ -36,7 +36,7 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_valida
 
 from backend.session import CommandError
 from backend.settings import from_env
-from sim.campaign.plan import build_plan
+from sim.campaign.plan import check_campaign, plan_size
 from sim.campaign.progress import read_progress
 from sim.campaign.spec import CAMPAIGN_DIR, CampaignError, load_campaign
 from sim.schema import Strict
@@ -46,6 +46,9 @@ ID_PATTERN = r"^[A-Za-z0-9][A-Za-z0-9_.-]{0,63}$"
 FIGURE_PATTERN = r"^[A-Za-z0-9][A-Za-z0-9_.-]{0,200}\.png$"
 RESERVED_IDS = frozenset({"shipped"})  # a path of the API: GET /api/campaigns/shipped
 MAX_SEEDS = 100_000  # as a campaign file's `seeds` (sim/campaign/spec.py)
+# runs one campaign may plan, per role (scenarios x grid points x seeds x controllers): the
+# plan is made in the campaign's process, ~5 kB of memory a run (600,000 runs: 3 GB)
+MAX_RUNS = {"pilot": 20_000, "admin": 200_000}
 STOP_GRACE_S = 30.0  # after SIGINT, then SIGTERM to the process group, then SIGKILL
 LOG = "campaign.log"
 
@@ -378,12 +381,22 @@ class CampaignService:
         return [c.id for c in self.list().campaigns if c.status == "running"]
 
     # starting and stopping ----------------------------------------------------------------------
-    def start(self, body: StartCampaignBody) -> CampaignInfo:
+    def start(self, body: StartCampaignBody, role: str = "pilot") -> CampaignInfo:
+        """Check the campaign and count its runs (at most `MAX_RUNS[role]`, else 422), then
+        start its process, which makes the plan: the web process never holds it."""
         cid = body.id or body.name
         path = self._path(cid)
-        try:  # the plan: how many runs, and whether DIR/ID can hold it
+        try:  # how many runs, and whether DIR/ID can hold it
             campaign, source = load_campaign(body.name)
-            plan = build_plan(campaign, source, seeds=body.seeds)
+            size = plan_size(campaign, body.seeds)
+            cap = MAX_RUNS.get(role, MAX_RUNS["pilot"])
+            if size > cap:
+                raise CommandError(
+                    422, "validation_error",
+                    f"seeds: {body.name} would plan {size} runs; {_a(role)} may start at most "
+                    f"{cap} (fewer seeds)",
+                )  # fmt: skip
+            campaign_id, _ = check_campaign(campaign, source)
         except CampaignError as exc:
             raise CommandError(422, "validation_error", f"name: {exc}") from None
         with self._lock:
@@ -395,12 +408,12 @@ class CampaignService:
                                    f"{MAX_RUNNING} at a time (stop it first)")  # fmt: skip
             meta = _read_json(path / "campaign.json")
             if meta is not None and (meta.get("campaign"), meta.get("campaign_id")) != (
-                campaign.name, plan.campaign_id,
+                campaign.name, campaign_id,
             ):  # fmt: skip
                 raise CommandError(
                     409, "conflict",
                     f"id: {cid!r} holds campaign {meta.get('campaign')!r} (id "
-                    f"{meta.get('campaign_id')}), not {campaign.name!r} ({plan.campaign_id}); "
+                    f"{meta.get('campaign_id')}), not {campaign.name!r} ({campaign_id}); "
                     "choose another id",
                 )  # fmt: skip
             path.mkdir(parents=True, exist_ok=True)
@@ -419,7 +432,7 @@ class CampaignService:
                     cmd, stdin=subprocess.DEVNULL, stdout=log, stderr=subprocess.STDOUT,
                     env=env, start_new_session=True, close_fds=True,
                 )  # fmt: skip
-            self._runs[cid] = _Run(proc, len(plan.runs), campaign.name, plan.campaign_id)
+            self._runs[cid] = _Run(proc, size, campaign.name, campaign_id)
             return self._info(path)
 
     def stop(self, cid: str) -> CampaignInfo:
@@ -457,6 +470,10 @@ class CampaignService:
                 r.proc.wait(timeout)
             except subprocess.TimeoutExpired:
                 _force(r)
+
+
+def _a(role: str) -> str:
+    return f"an {role}" if role[0] in "aeiou" else f"a {role}"
 
 
 def _signal(pid: int, sig: int) -> None:

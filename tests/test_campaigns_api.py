@@ -144,6 +144,30 @@ def test_start_refusals_use_the_one_error_body(live, camp_dir):
     assert not (camp_dir / "escape").exists() and not (camp_dir.parent / "escape").exists()
 
 
+def test_a_campaign_too_large_for_the_role_is_refused_without_planning_it(
+    live, camp_dir, monkeypatch
+):
+    """Issue 17.10: 100,000 seeds of `pool` are 600,000 runs; the web process counts them
+    (it never builds the plan: that is the campaign process's) and refuses beyond the role's
+    cap, at once."""
+    import backend.campaigns as campaigns
+    import sim.campaign.plan as plan
+
+    def no_plan(*_a, **_k):
+        raise AssertionError("the web process built a campaign's plan")
+
+    monkeypatch.setattr(plan, "build_plan", no_plan)
+    monkeypatch.setattr(campaigns, "build_plan", no_plan, raising=False)
+    assert plan.plan_size(*campaigns.load_campaign("pool")[:1], seeds=100_000) == 600_000
+    pilot = {"Authorization": f"Bearer {live.app.state.tokens.by_role['pilot']}"}
+    body = {"name": "pool", "seeds": 100_000, "id": "too-big"}
+    error_of(live.post("/api/campaigns", json=body, headers=pilot), 422, "validation_error",
+             "600000 runs", "a pilot may start at most 20000")  # fmt: skip
+    error_of(live.post("/api/campaigns", json=body), 422, "validation_error",
+             "600000 runs", "an admin may start at most 200000")  # fmt: skip
+    assert not (camp_dir / "too-big").exists()
+
+
 def test_unknown_ids_and_figures_and_no_path_traversal(live, camp_dir):
     (camp_dir / "secret.png").write_bytes(b"\x89PNG not a figure")
     error_of(live.get("/api/campaigns/nope"), 404, "not_found", "nope")

@@ -25,6 +25,7 @@ from backend.campaigns import (
     shipped,
 )
 from backend.errors import ErrorBody, responses
+from backend.routes.deps import Authorized
 
 router = APIRouter(prefix="/api", tags=["campaigns"], responses=responses())
 
@@ -91,10 +92,13 @@ def get_campaign_figure(
         "That id is running, another campaign is (at most one at a time), or the id holds "
         "another campaign")},
 )  # fmt: skip
-def start_campaign(body: StartCampaignBody, service: CampaignsDep) -> CampaignInfo:
+def start_campaign(
+    body: StartCampaignBody, service: CampaignsDep, role: Authorized
+) -> CampaignInfo:
     """Start a shipped campaign in a process of its own (Dask workers: `UVMS_CAMPAIGN_WORKERS`,
-    default 1); an id that holds it already resumes it."""
-    return service.start(body)
+    default 1), which plans its runs (at most `backend.campaigns.MAX_RUNS` per role: 20,000
+    for a pilot, 200,000 for an admin; 422 beyond); an id that holds it already resumes it."""
+    return service.start(body, role)
 
 
 @router.post(

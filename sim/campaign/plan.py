@@ -175,8 +175,19 @@ def _scenario_source(name: str, campaign_path: Path) -> str | Path:
     return name
 
 
-def build_plan(campaign: Campaign, source: Path, seeds: int | None = None) -> Plan:
-    """Check every key against every scenario, then expand into runs."""
+def plan_size(campaign: Campaign, seeds: int | None = None) -> int:
+    """How many runs `build_plan` makes, without making them: scenarios x grid points x
+    seeds x controllers."""
+    points = 1
+    for values in campaign.grid.values():
+        points *= len(values)
+    n_seeds = seeds if seeds is not None else len(campaign.seed_list(None))
+    return len(campaign.scenarios) * points * n_seeds * len(campaign.controllers)
+
+
+def check_campaign(campaign: Campaign, source: Path) -> tuple[str, dict[str, Any]]:
+    """Check every key against every scenario (one probe per grid value, not per run): the
+    campaign's id and its scenarios by name; `CampaignError` naming the key otherwise."""
     c = campaign
     scenarios: dict[str, Any] = {}
     for i, name in enumerate(c.scenarios):
@@ -237,7 +248,13 @@ def build_plan(campaign: Campaign, source: Path, seeds: int | None = None) -> Pl
         "campaign": c.model_dump(mode="json", exclude={"seeds", "chunk"}),
         "scenarios": {n: sc.model_dump(mode="json") for n, sc in scenarios.items()},
     }
-    campaign_id = hashlib.sha256(json.dumps(ident, sort_keys=True).encode()).hexdigest()[:12]
+    return hashlib.sha256(json.dumps(ident, sort_keys=True).encode()).hexdigest()[:12], scenarios
+
+
+def build_plan(campaign: Campaign, source: Path, seeds: int | None = None) -> Plan:
+    """Check every key against every scenario, then expand into runs."""
+    c = campaign
+    campaign_id, scenarios = check_campaign(c, source)
     plan = Plan(c, source, campaign_id, scenarios)
     points = [dict(zip(c.grid, vals, strict=True)) for vals in itertools.product(*c.grid.values())]
     for name, sc in scenarios.items():
