@@ -23,6 +23,7 @@ from backend.guard import Guard
 from backend.routes import OPEN_ROUTERS, ROUTERS
 from backend.routes.deps import authorize
 from backend.settings import Settings
+from backend.workslots import WorkSlots
 from sim.uvms.disturbance_specs import KINDS
 
 log = logging.getLogger("uvms.app")
@@ -83,6 +84,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
          "admin": settings.admin_token}
     )  # fmt: skip
     app.state.limiter = RateLimiter(settings.command_rate_hz, settings.command_burst)
+    app.state.work = WorkSlots()  # exports and replays at once, per role (backend.workslots)
     app.state.viewer = None
     app.state.replay_views = None  # backend.replayviews.ReplayViews, with the 3D view
     app.state.recording = None  # backend.recording.service.RecordingService, from startup

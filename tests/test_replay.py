@@ -79,7 +79,7 @@ def test_the_replay_endpoint_streams_the_session(root):
         r = client.get("/api/sessions/latest/replay", params={"speed": 10, "rate": 10})
         assert r.status_code == 200 and r.headers["content-type"] == "application/x-ndjson"
         lines = [json.loads(x) for x in r.text.splitlines()]
-        assert lines[0]["type"] == "hello" and lines[-1] == {"type": "end"}
+        assert lines[0]["type"] == "hello" and lines[-1] == {"type": "end", "skipped": 0}
         tele = [m for m in lines if m["type"] == "telemetry"]
         assert [m["seq"] for m in tele] == list(range(1, len(tele) + 1)) and len(tele) == 15
         assert any(m["type"] == "event" and m["summary"] == "half" for m in lines)
@@ -109,3 +109,16 @@ def test_the_client_reads_a_replay_from_a_live_server(tmp_path):
         assert any(m["summary"] == "mark" for m in events), (events, c.recording())
     finally:
         stop_server(proc)
+
+
+def test_a_segment_index_beyond_what_the_store_holds_is_a_422_not_a_500(root):
+    """Issue 17.11: `segment=1e20` was a 500 and a reset connection (SQLite's integer)."""
+    app = create_app(Settings(viewer_port=0, start_paused=True, recordings_dir=str(root),
+                              record=False))  # fmt: skip
+    with TestClient(app) as client:
+        for path, extra in (("export", {"format": "csv"}), ("replay", {})):
+            for seg in ("1e20", str(2**63)):
+                r = client.get(f"/api/sessions/latest/{path}", params={"segment": seg, **extra})
+                assert r.status_code == 422 and "segment" in r.json()["message"], r.text
+        ok = client.get("/api/sessions/latest/export", params={"format": "csv", "segment": 1})
+        assert ok.status_code == 200 and ok.text.count("\n") == 1 + 3 * 50

@@ -52,6 +52,7 @@ PARQUET_ROW_GROUP = 50_000
 BLOCK_ROWS = 16_384
 MCAP_CHUNK_BYTES = 4 * 1024 * 1024  # uncompressed bytes per MCAP chunk
 MCAP_BLOCK_ROWS = 8_192  # rows turned into messages at once (bounds the peak)
+SEGMENT_MAX = 2**31 - 1  # a segment index SQLite and Arrow hold (one past: a 422, not a 500)
 _MODES = pa.array(MODE_NAMES)
 
 
@@ -65,6 +66,8 @@ class Selection:
     t_to: float | None = None
 
     def __post_init__(self) -> None:
+        if self.segment is not None and not 0 <= self.segment <= SEGMENT_MAX:
+            raise RecordingError(422, f"segment: an index from 0 to {SEGMENT_MAX}")
         for name in ("t_from", "t_to"):
             v = getattr(self, name)
             if v is not None and not math.isfinite(v):

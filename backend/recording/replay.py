@@ -12,7 +12,9 @@ clock and sleep, so the schedule is tested without the wall clock). `rate_hz` de
 from __future__ import annotations
 
 import asyncio
+import json
 import math
+import threading
 import time
 from collections.abc import AsyncIterator, Awaitable, Callable, Iterator
 from typing import Any
@@ -31,8 +33,15 @@ def _finite(x: float) -> float | None:
     return x if math.isfinite(x) else None
 
 
-def frames(store: Store, sel: Selection, rate_hz: float = 50.0) -> Iterator[tuple[float, dict]]:
-    """(timeline s, message) in order: one telemetry message per kept tick, events between."""
+def frames(
+    store: Store,
+    sel: Selection,
+    rate_hz: float = 50.0,
+    late: Callable[[float], bool] | None = None,
+) -> Iterator[tuple[float, dict]]:
+    """(timeline s, message) in order: one telemetry message per kept tick, events between.
+    `late(position)` true: that tick's message is not built (the stream is behind; events are
+    never skipped)."""
     events: dict[int, list[dict[str, Any]]] = {}
     for e in store.events(sel.session, sel.segment, sel.t_from, sel.t_to):
         events.setdefault(e["segment"], []).append(e)
@@ -65,6 +74,8 @@ def frames(store: Store, sel: Selection, rate_hz: float = 50.0) -> Iterator[tupl
                 continue
             next_t = tick + step
             seq += 1
+            if late is not None and late(offset + tick - seg_start):
+                continue
             plants = [
                 {
                     "label": seg.plants[slots[i]],
@@ -101,3 +112,109 @@ async def paced(
         if wait > 0:
             await sleep(wait)
         yield msg
+
+
+MAX_FRAMES_PER_S = 200.0
+"""Telemetry frames a replay stream sends per wall second at most: `rate_hz` is lowered to
+`MAX_FRAMES_PER_S / speed` (10x at 100 Hz asked: 20 Hz of sim time, 200 frames a second)."""
+MAX_LAG_S = 0.5
+"""A telemetry frame due this long ago is dropped (the stream or its client is behind)."""
+BATCH_ITEMS = 64
+"""Messages read and encoded per worker call (the stream's buffer: at most one batch)."""
+FLUSH_S = 0.02
+"""Messages due within this of each other go out in one write."""
+
+
+def stream_rate(rate_hz: float, speed: float) -> float:
+    """The telemetry rate a stream at `speed` uses for the `rate_hz` asked."""
+    return min(float(rate_hz), MAX_FRAMES_PER_S / float(speed))
+
+
+class ReplayStream:
+    """A replay as newline-delimited JSON, never blocking the event loop: the store is read
+    and the messages encoded in a worker thread, `BATCH_ITEMS` at a time (the only buffer);
+    the loop only waits for each one's time. When it falls behind (a slow client, a busy
+    machine) telemetry frames due more than `MAX_LAG_S` ago are skipped, unbuilt (their `seq`
+    numbers are missing: the client sees how many); events are always sent. `aclose()` (the
+    client went, the server stops) ends it after the batch in hand and closes the store (the
+    stream owns it)."""
+
+    def __init__(
+        self,
+        store: Store,
+        sel: Selection,
+        rate_hz: float,
+        speed: float,
+        clock: Callable[[], float] = time.monotonic,
+    ) -> None:
+        if not SPEED_MIN <= speed <= SPEED_MAX:
+            raise ValueError(f"speed: from {SPEED_MIN} to {SPEED_MAX} (got {speed})")
+        self.speed = float(speed)
+        self.rate_hz = stream_rate(rate_hz, speed)
+        self.skipped = 0
+        self.closed = False
+        self._clock = clock
+        self._start: float | None = None
+        self._store = store
+        self._lock = threading.Lock()  # one batch at a time; the store closes after it
+        self._items = frames(store, sel, self.rate_hz, late=self._late)
+
+    def _due(self, position: float) -> float:
+        assert self._start is not None
+        return self._start + position / self.speed
+
+    def _late(self, position: float) -> bool:
+        if self._clock() - self._due(position) > MAX_LAG_S:
+            self.skipped += 1
+            return True
+        return False
+
+    def next_batch(self) -> list[tuple[float, bool, bytes]]:
+        """Up to `BATCH_ITEMS` (timeline s, is telemetry, encoded line); [] at the end (the
+        worker's side)."""
+        with self._lock:
+            if self._start is None:
+                self._start = self._clock()
+            out: list[tuple[float, bool, bytes]] = []
+            if self.closed:
+                return out
+            for position, msg in self._items:
+                line = (json.dumps(msg) + "\n").encode()
+                out.append((position, msg["type"] == "telemetry", line))
+                if len(out) >= BATCH_ITEMS or self.closed:
+                    break
+            return out
+
+    def _close(self) -> None:
+        self.closed = True
+        with self._lock:  # after the batch a worker may still be encoding
+            self._items.close()
+            self._store.close()
+
+    async def aclose(self) -> None:
+        self.closed = True
+        await asyncio.to_thread(self._close)
+
+    async def lines(
+        self, sleep: Callable[[float], Awaitable[Any]] = asyncio.sleep
+    ) -> AsyncIterator[bytes]:
+        """The encoded messages, each written when the timeline reaches it at `speed`."""
+        while not self.closed:
+            batch = await asyncio.to_thread(self.next_batch)
+            if not batch:
+                return
+            out: list[bytes] = []
+            for position, telemetry, data in batch:
+                wait = self._due(position) - self._clock()
+                if telemetry and wait < -MAX_LAG_S:  # the client is behind: drop, not queue
+                    self.skipped += 1
+                    continue
+                if wait > FLUSH_S:
+                    if out:
+                        yield b"".join(out)
+                        out = []
+                    await sleep(wait)
+                out.append(data)
+            if out:
+                yield b"".join(out)
+            await sleep(0)  # let the loop run between batches, even when nothing waited

@@ -172,6 +172,14 @@ class RecordingService:
         if sid == self.recorder.session_id and self.enabled:
             self.recorder.sync()
 
+    def prepare_read(self, sel: Selection) -> Selection:
+        """`sel` with its session resolved (404/409 as the store says), and everything queued
+        for it on disk if it is the session being recorded."""
+        with self.store() as st:
+            sid = st.resolve(sel.session)
+        self.sync_if_live(sid)
+        return Selection(sid, sel.segment, sel.t_from, sel.t_to)
+
     def export_file(
         self,
         sid: str,

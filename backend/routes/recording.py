@@ -13,13 +13,14 @@ from pathlib import Path
 from typing import Annotated, Any, Literal
 
 from fastapi import APIRouter, Depends, Query, Request
-from fastapi.responses import FileResponse, StreamingResponse
+from fastapi.responses import FileResponse, Response, StreamingResponse
 from pydantic import BaseModel, ConfigDict, Field
 from starlette.background import BackgroundTask
 
 from backend.errors import CODES, responses
-from backend.recording.export import FORMATS, Selection
-from backend.recording.replay import RATE_MAX_HZ, SPEED_MAX, SPEED_MIN, frames, paced
+from backend.recording.export import FORMATS, SEGMENT_MAX, Selection
+from backend.recording.jobs import ClientGone, export_job
+from backend.recording.replay import RATE_MAX_HZ, SPEED_MAX, SPEED_MIN, ReplayStream
 from backend.recording.schema import SIGNALS
 from backend.recording.service import RecordingService
 from backend.recording.store import RecordingError
@@ -32,8 +33,9 @@ from backend.responses import (
     Sessions,
     SessionSummary,
 )
-from backend.routes.deps import EngineDep
+from backend.routes.deps import Authorized, EngineDep
 from backend.session import CommandError
+from backend.workslots import WorkSlots
 
 router = APIRouter(prefix="/api", tags=["recordings"], responses=responses())
 Format = Literal["csv", "parquet", "mcap", "mat"]
@@ -156,56 +158,102 @@ async def delete_session(sid: str, rec: RecDep, confirm: str | None = None) -> S
     return await _call(rec.delete, sid, confirm)
 
 
-@router.get("/sessions/{sid}/export", responses=responses(404, 409, 422, 503))
+SegmentQuery = Annotated[int | None, Query(ge=0, le=SEGMENT_MAX)]
+
+
+def _slots(request: Request) -> WorkSlots:
+    return request.app.state.work
+
+
+@router.get("/sessions/{sid}/export", responses=responses(404, 409, 422, 429, 503))
 async def export_session(
     sid: str,
     rec: RecDep,
+    role: Authorized,
+    request: Request,
     format: Format,
     t_from: Annotated[float | None, Query(alias="from")] = None,
     t_to: Annotated[float | None, Query(alias="to")] = None,
-    segment: Annotated[int | None, Query(ge=0)] = None,
+    segment: SegmentQuery = None,
 ) -> FileResponse:
-    """Download an export (streamed from a temporary file, removed after sending)."""
-    tmp = Path(tempfile.mkdtemp(prefix="uvms-export-"))
+    """Download an export (streamed from a temporary file, removed after sending). Made in a
+    process of its own at a lower CPU priority, stopped if the client goes; at most
+    `backend.workslots.CAPS["export"]` at once (429 beyond)."""
     try:
-        path = await _call(rec.export_file, sid, format, tmp, t_from, t_to, segment)
-    except BaseException:
-        shutil.rmtree(tmp, ignore_errors=True)
-        raise
+        sel = Selection(sid, segment, t_from, t_to)
+    except RecordingError as exc:
+        raise _err(exc) from None
+    with _slots(request).hold("export", role):
+        sel = await _call(rec.prepare_read, sel)  # resolved; the live session: up to now
+        tmp = Path(tempfile.mkdtemp(prefix="uvms-export-"))
+        try:
+            path = await export_job(rec.root, format, sel, tmp, request.is_disconnected)
+        except RecordingError as exc:
+            shutil.rmtree(tmp, ignore_errors=True)
+            raise _err(exc) from None
+        except ClientGone:
+            shutil.rmtree(tmp, ignore_errors=True)
+            return Response(status_code=499)  # nobody reads it
+        except BaseException:
+            shutil.rmtree(tmp, ignore_errors=True)
+            raise
     return FileResponse(path, media_type=MEDIA[format], filename=path.name,
                         background=BackgroundTask(shutil.rmtree, tmp, True))  # fmt: skip
 
 
-@router.get("/sessions/{sid}/replay", responses=responses(404, 409, 422, 503))
+class _ReplayResponse(StreamingResponse):
+    """The replay's lines; whichever way the response ends (the end, the client gone, the
+    server stopping) its slot is given back and its stream closed."""
+
+    def __init__(self, stream: ReplayStream, hello: dict[str, Any], release: Any) -> None:
+        async def body() -> AsyncIterator[bytes]:
+            yield (json.dumps(hello) + "\n").encode()
+            async for chunk in stream.lines():
+                yield chunk
+            yield (json.dumps({"type": "end", "skipped": stream.skipped}) + "\n").encode()
+
+        super().__init__(body(), media_type="application/x-ndjson")
+        self._stream, self._release = stream, release
+
+    async def __call__(self, scope: Any, receive: Any, send: Any) -> None:
+        try:
+            await super().__call__(scope, receive, send)
+        finally:
+            self._release()
+            await self._stream.aclose()
+
+
+@router.get("/sessions/{sid}/replay", responses=responses(404, 409, 422, 429, 503))
 async def replay_session(
     sid: str,
     rec: RecDep,
+    role: Authorized,
+    request: Request,
     speed: Annotated[float, Query(ge=SPEED_MIN, le=SPEED_MAX)] = 1.0,
     rate: Annotated[float, Query(gt=0, le=RATE_MAX_HZ)] = 50.0,
     t_from: Annotated[float | None, Query(alias="from")] = None,
     t_to: Annotated[float | None, Query(alias="to")] = None,
-    segment: Annotated[int | None, Query(ge=0)] = None,
+    segment: SegmentQuery = None,
 ) -> StreamingResponse:
     """The recorded frames in order at `speed` (0.1-10), as newline-delimited JSON: a
     `hello`, then `telemetry` frames (the live frames' shape, plus `segment`) and `event`s where
-    they happened, then `end`. The live session keeps running meanwhile."""
-    store = rec.store()
+    they happened, then `end` (with the number of frames `skipped`). At most
+    `replay.MAX_FRAMES_PER_S` frames a second (`rate` is lowered to fit, as `hello` says);
+    frames that fall behind by more than `replay.MAX_LAG_S` are skipped. The live session
+    keeps running meanwhile; at most `backend.workslots.CAPS["replay"]` streams at once."""
     try:
-        sel = Selection(store.resolve(sid), segment, t_from, t_to)
+        sel = Selection(sid, segment, t_from, t_to)
     except RecordingError as exc:
-        store.close()
         raise _err(exc) from None
-    await asyncio.to_thread(rec.sync_if_live, sel.session)  # the live session: up to now
+    slots = _slots(request)
+    slots.take("replay", role)  # given back by the response, or here if there is none
+    try:
+        sel = await _call(rec.prepare_read, sel)
+        store = await asyncio.to_thread(rec.store)
+        stream = ReplayStream(store, sel, rate, speed)
+    except BaseException:
+        slots.give("replay", role)
+        raise
     hello = {"type": "hello", "session": sel.session, "channels": list(SIGNALS),
-             "speed": speed, "rate_hz": rate}  # fmt: skip
-
-    async def lines() -> AsyncIterator[bytes]:
-        try:
-            yield (json.dumps(hello) + "\n").encode()
-            async for msg in paced(frames(store, sel, rate), speed):
-                yield (json.dumps(msg) + "\n").encode()
-            yield b'{"type": "end"}\n'
-        finally:
-            store.close()
-
-    return StreamingResponse(lines(), media_type="application/x-ndjson")
+             "speed": speed, "rate_hz": stream.rate_hz, "rate_asked_hz": rate}  # fmt: skip
+    return _ReplayResponse(stream, hello, lambda: slots.give("replay", role))
