@@ -3,6 +3,7 @@
 * Host (DNS rebinding): the `Host` header's name must be in `Settings.allowed_hosts` (loopback
   names by default, plus the host the server listens on when it is a name or an address other
   than the wildcard). Else 421 `misdirected` with the one error body; a websocket is refused.
+  So is a request with two `Host` headers (the dict of headers would keep the last).
 * Origin (cross-site requests and websockets): a request that carries an `Origin` header (every
   browser sends one on a websocket and on a state-changing request) must come from the page's
   own origin (the same host and port as `Host`) or one of `Settings.allowed_origins`. Else 403
@@ -45,7 +46,11 @@ class Guard:
         headers = {k.decode("latin-1"): v.decode("latin-1") for k, v in scope["headers"]}
         host = headers.get("host", "")
         problem = None
-        if host_name(host) not in self.hosts:
+        n_hosts = sum(1 for k, _ in scope["headers"] if k.lower() == b"host")
+        if n_hosts > 1:  # which one a proxy and this server each believe is anyone's guess
+            status, code = 421, "misdirected"
+            problem = f"host: {n_hosts} Host headers; a request carries one"
+        elif host_name(host) not in self.hosts:
             status, code = 421, "misdirected"
             problem = f"host: {host[:80]!r} is not one of this server's names (UVMS_ALLOWED_HOSTS)"
         else:

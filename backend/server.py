@@ -9,6 +9,10 @@ from collections.abc import Sequence
 
 from backend.settings import Settings
 
+GRACEFUL_S = 5.0
+"""On SIGTERM, responses still streaming (a replay, a download) get this long to end, then are
+cancelled, so that the server stops (uvicorn alone would wait for them)."""
+
 
 def urls(settings: Settings) -> dict[str, str | None]:
     base = f"http://{settings.host}:{settings.port}"
@@ -52,6 +56,7 @@ def serve(settings: Settings, log_level: str = "info") -> int:
     config = uvicorn.Config(
         app, host=settings.host, port=settings.port, log_level=log_level,
         ws_per_message_deflate=settings.ws_compression,
+        timeout_graceful_shutdown=GRACEFUL_S,
     )  # fmt: skip
     uvicorn.Server(config).run()
     return 0

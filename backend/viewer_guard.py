@@ -21,6 +21,9 @@ _policy: dict[str, frozenset[str]] = {"hosts": frozenset(), "origins": frozenset
 
 def check(headers: Any) -> str | None:
     """Why a request with these headers is refused, or None."""
+    hosts = headers.get_all("Host") if hasattr(headers, "get_all") else [headers.get("Host", "")]
+    if len(hosts) > 1:
+        return f"host: {len(hosts)} Host headers; a request carries one"
     host = headers.get("Host", "")
     if host_name(host) not in _policy["hosts"]:
         return f"host: {host[:80]!r} is not one of this server's names"

@@ -30,6 +30,12 @@ def _size(n: float) -> str:
     return f"{n:.1f} GB"  # pragma: no cover
 
 
+def printable(text: str) -> str:
+    """`text` with every character a terminal would act on (ESC, BEL, CR, ...) written as its
+    escape (`\\x1b`): a session's name is anyone's input."""
+    return "".join(c if c.isprintable() else c.encode("unicode_escape").decode() for c in text)
+
+
 def cmd_sessions(args: argparse.Namespace) -> int:
     from backend.recording.store import Store
 
@@ -48,15 +54,15 @@ def cmd_sessions(args: argparse.Namespace) -> int:
     table = [head]
     for s in rows:
         started = dt.datetime.fromtimestamp(s["started"], dt.UTC).strftime("%Y-%m-%d %H:%M:%S")
-        table.append((
+        table.append(tuple(map(printable, (
             s["id"], s["name"][:24], started, f"{s['duration_s']:.1f}", str(s["segments"]),
             ",".join(s["scenarios"]) or "-", ",".join(s["controllers"]) or "-",
             str(s["markers"]), s["status"], _size(s["bytes"]),
-        ))  # fmt: skip
+        ))))  # fmt: skip
     widths = [max(len(r[i]) for r in table) for i in range(len(head))]
     for r in table:
         print("  ".join(c.ljust(w) for c, w in zip(r, widths, strict=True)).rstrip())
-    print(f"{len(rows)} session(s) shown; {_size(total)} in {root}")
+    print(f"{len(rows)} session(s) shown; {_size(total)} in {printable(str(root))}")
     return 0
 
 

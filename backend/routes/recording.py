@@ -58,9 +58,13 @@ class _Strict(BaseModel):
     model_config = ConfigDict(extra="forbid", allow_inf_nan=False, frozen=True)
 
 
+# a session's name is one line of text: no control characters (a terminal acts on ESC, BEL)
+NAME_PATTERN = r"^[^\x00-\x1f\x7f-\x9f]+$"
+
+
 class RecordingBody(_Strict):
     enabled: bool
-    name: str | None = Field(None, min_length=1, max_length=120)
+    name: str | None = Field(None, min_length=1, max_length=120, pattern=NAME_PATTERN)
 
 
 class MarkerBody(_Strict):
@@ -68,7 +72,7 @@ class MarkerBody(_Strict):
 
 
 class SessionPatch(_Strict):
-    name: str | None = Field(None, min_length=1, max_length=120)
+    name: str | None = Field(None, min_length=1, max_length=120, pattern=NAME_PATTERN)
     notes: str | None = Field(None, max_length=10_000)
 
 
