@@ -16,7 +16,7 @@ from fastapi.routing import APIRoute
 from fastapi.staticfiles import StaticFiles
 
 from backend import errors
-from backend.auth import RateLimiter, Tokens
+from backend.auth import VIEWER_ACTION_BURST, VIEWER_ACTION_RATE_HZ, RateLimiter, Tokens
 from backend.engine import Engine
 from backend.errors import responses
 from backend.guard import Guard
@@ -84,6 +84,8 @@ def create_app(settings: Settings | None = None) -> FastAPI:
          "admin": settings.admin_token}
     )  # fmt: skip
     app.state.limiter = RateLimiter(settings.command_rate_hz, settings.command_burst)
+    app.state.view_limiter = RateLimiter(VIEWER_ACTION_RATE_HZ, VIEWER_ACTION_BURST,
+                                         "replay view actions")  # fmt: skip
     app.state.work = WorkSlots()  # exports and replays at once, per role (backend.workslots)
     app.state.viewer = None
     app.state.replay_views = None  # backend.replayviews.ReplayViews, with the 3D view

@@ -41,6 +41,9 @@ NO_LEASE_ROUTES = frozenset(
 # state-changing requests that are reads: a replay view is the caller's own window on a
 # recording (backend.replayviews). A viewer token, no lease, not counted as commands.
 VIEWER_ACTION_ROUTES = frozenset({"open_replay_view", "move_replay_view", "close_replay_view"})
+# their budget per client (role and address: a viewer token is shared): a page sends one every
+# 100 ms while playing (frontend/src/replayscene.ts), more while scrubbing
+VIEWER_ACTION_RATE_HZ, VIEWER_ACTION_BURST = 10.0, 20.0
 # reads a page loads without headers (an <img src>): campaign figures, plots of finished runs
 OPEN_READ_ROUTES = frozenset({"get_campaign_figure"})
 
@@ -176,10 +179,10 @@ class Authority:
 
 
 class RateLimiter:
-    """A token bucket per client: `rate` commands a second, bursts of `burst`."""
+    """A token bucket per client: `rate` requests (`what`) a second, bursts of `burst`."""
 
-    def __init__(self, rate: float, burst: float) -> None:
-        self.rate, self.burst = rate, burst
+    def __init__(self, rate: float, burst: float, what: str = "commands") -> None:
+        self.rate, self.burst, self.what = rate, burst, what
         self._buckets: dict[str, tuple[float, float]] = {}
         self._lock = threading.Lock()
 
@@ -193,7 +196,8 @@ class RateLimiter:
                 self._buckets[key] = (level, now)
                 raise CommandError(
                     429, "rate_limited",
-                    f"commands: more than {self.rate:g}/s from this client; retry in {wait:.2f} s",
+                    f"{self.what}: more than {self.rate:g}/s from this client; "
+                    f"retry in {wait:.2f} s",
                 )  # fmt: skip
             self._buckets[key] = (level - 1.0, now)
             if len(self._buckets) > 10_000:  # forget idle clients

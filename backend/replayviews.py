@@ -15,10 +15,12 @@ it, so the 3D scene shows what the plots show. `frame()` builds a new `ViewState
 position changed (a paused view costs its thread a comparison per tick).
 
 Bounded: at most `max_views` at a time (`Settings.replay_views`, 4 by default: each is a viser
-server and a 30 Hz thread; 503 when all are in use); a view that nobody moved or
-read for `idle_s` (`IDLE_CLOSE_S`) is closed by `reap()`, which the app runs every few seconds,
-so a page that closes without saying so leaves nothing behind. Ids are random (a viewer token
-is shared: knowing a view's id is what lets a page move it).
+server and a 30 Hz thread; 503 when all are in use), at most half of them one client's (its
+role and address, `backend.routes.deps.client_key`; 429 beyond), and each client's opens,
+moves and closes are rate-limited (`backend.auth.VIEWER_ACTION_RATE_HZ`); a view that nobody
+moved or read for `idle_s` (`IDLE_CLOSE_S`) is closed by `reap()`, which the app runs every few
+seconds, so a page that closes without saying so leaves nothing behind. Ids are random (a viewer
+token is shared: knowing a view's id is what lets a page move it).
 """
 
 from __future__ import annotations
@@ -60,8 +62,10 @@ class ReplayView:
         now: float,
         viewer_factory: Callable[..., Viewer] = Viewer,
         port: int = 0,
+        client: str = "",
     ) -> None:
         self.id = view_id
+        self.client = client  # who opened it (`per_client` are one client's at most)
         self.port = port  # asked for (0: any free port)
         self.scene = scene
         self.position = 0.0
@@ -133,6 +137,7 @@ class ReplayViews:
         if ports is not None:
             max_views = min(int(max_views), ports[1] - ports[0] + 1)
         self.max_views = int(max_views)
+        self.per_client = max(1, self.max_views // 2)
         self.idle_s = float(idle_s)
         self._open_store = open_store
         self._clock = clock
@@ -147,12 +152,26 @@ class ReplayViews:
         return {"open": len(self._views), "max": self.max_views, "idle_close_s": self.idle_s}
 
     def open(
-        self, session: str, position: float = 0.0, speed: float = 1.0, playing: bool = False
+        self,
+        session: str,
+        position: float = 0.0,
+        speed: float = 1.0,
+        playing: bool = False,
+        client: str = "",
     ) -> ReplayView:
         """A new view of `session` (an id, a unique prefix or `latest`) at `position`: 404 for
-        an unknown session, 409 for one without rows yet, 503 when the pool is full."""
+        an unknown session, 409 for one without rows yet, 429 when `client` holds
+        `per_client` views already (half the pool: one client cannot hold it all), 503 when
+        the pool is full."""
         self.reap()
         with self._lock:
+            mine = sum(1 for v in self._views.values() if v.client == client)
+            if mine >= self.per_client:
+                raise CommandError(
+                    429, "rate_limited",
+                    f"replay views: this client has {mine} open, the most one client may "
+                    f"(of {self.max_views}); close one (DELETE /api/replay/views/ID)",
+                )  # fmt: skip
             if len(self._views) >= self.max_views:
                 raise CommandError(
                     503, "unavailable",
@@ -167,7 +186,7 @@ class ReplayViews:
                 raise CommandError(exc.status, _code(exc.status), exc.message) from None
             now = self._clock()
             view = ReplayView(secrets.token_urlsafe(12), scene, self.host, now,
-                              self._viewer_factory, self._free_port())  # fmt: skip
+                              self._viewer_factory, self._free_port(), client)  # fmt: skip
             try:
                 view.move(position, speed, playing, now)
                 view.viewer.start()

@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import math
 import socket
+import time
 
 import numpy as np
 import pytest
@@ -14,6 +15,7 @@ from fastapi.testclient import TestClient
 from waiting import assert_viser_guarded, wait_for
 
 from backend.app import create_app
+from backend.auth import VIEWER_ACTION_BURST, VIEWER_ACTION_RATE_HZ
 from backend.recording.scene import WINDOW_AFTER_S, WINDOW_BEFORE_S, RecordedScene, plant_from_row
 from backend.recording.schema import SIGNALS
 from backend.recording.store import RecordingError, Store
@@ -212,12 +214,15 @@ def test_the_pool_is_bounded_and_closes_idle_views(root):
     pool = ReplayViews("127.0.0.1", lambda: Store(root, recover=False), max_views=2,
                        idle_s=45.0, clock=lambda: now[0], viewer_factory=FakeViewer)  # fmt: skip
     sid = session_id(root, "single")
-    a = pool.open(sid)
-    b = pool.open("latest")
+    a = pool.open(sid, client="one")
+    with pytest.raises(CommandError) as exc:  # half the pool is one client's at most
+        pool.open(sid, client="one")
+    assert exc.value.status == 429 and "this client has 1 open" in exc.value.message
+    b = pool.open("latest", client="two")
     assert a.viewer.started and a.id != b.id and len(a.id) >= 16
     assert "REPLAY" in a.viewer.banner and sid in a.viewer.banner
     with pytest.raises(CommandError) as exc:
-        pool.open(sid)
+        pool.open(sid, client="three")
     assert exc.value.status == 503 and "all 2" in exc.value.message
     # the page moves `a` (it keeps it); `b` is left alone and closes after 45 s
     now[0] += 30.0
@@ -228,7 +233,7 @@ def test_the_pool_is_bounded_and_closes_idle_views(root):
     with pytest.raises(CommandError) as exc:
         pool.get(b.id)
     assert exc.value.status == 404
-    c = pool.open(sid)  # a place is free again
+    c = pool.open(sid, client="two")  # a place is free again
     # the viewer thread's frame: the position given, once (unchanged: nothing to draw)
     assert a.frame().plants[0].position_ned == pytest.approx(
         tuple(expected(0.5, 0)[k] for k in ("north_m", "east_m", "depth_m"))
@@ -318,10 +323,18 @@ def test_rest_bad_input_and_a_full_pool(client, root):
     is_error_body(client.put("/api/replay/views/nope", json={"position": 1}), 404, "not_found")
     is_error_body(client.delete("/api/replay/views/nope"), 404, "not_found")
     sid = session_id(root, "single")
-    ids = [client.post("/api/replay/views", json={"session": sid}).json()["id"] for _ in range(2)]
+    pilot = {"Authorization": f"Bearer {PILOT}"}  # another client (its role and address)
+    ids = [
+        client.post("/api/replay/views", json={"session": sid}).json()["id"],
+        client.post("/api/replay/views", json={"session": sid}, headers=pilot).json()["id"],
+    ]
     try:
-        body = is_error_body(client.post("/api/replay/views", json={"session": sid}), 503,
-                             "unavailable")  # fmt: skip
+        body = is_error_body(client.post("/api/replay/views", json={"session": sid}), 429,
+                             "rate_limited")  # fmt: skip
+        assert "this client has 1 open" in body["message"]
+        admin = {"Authorization": f"Bearer {ADMIN}"}
+        body = is_error_body(client.post("/api/replay/views", json={"session": sid},
+                                         headers=admin), 503, "unavailable")  # fmt: skip
         assert "all 2" in body["message"]
         for bad in ({"position": -1}, {"position": "x"}, {"speed": 20}, {"speed": 0.01},
                     {"position": 1, "extra": 1}):  # fmt: skip
@@ -333,6 +346,26 @@ def test_rest_bad_input_and_a_full_pool(client, root):
     finally:
         for i in ids:
             client.delete(f"/api/replay/views/{i}")
+
+
+def test_rest_viewer_actions_are_rate_limited_per_client(client, root):
+    """Issue 17.7: 400 seeks in 27 s went through; beyond the burst a client's actions are
+    429 with the rate, and another client's are not affected."""
+    sid = session_id(root, "single")
+    vid = client.post("/api/replay/views", json={"session": sid}).json()["id"]
+    try:
+        codes = [client.put(f"/api/replay/views/{vid}", json={"position": 0.01 * (k % 50)})
+                 for k in range(60)]  # fmt: skip
+        refused = [r for r in codes if r.status_code == 429]
+        assert refused and len(refused) < 60, [r.status_code for r in codes]
+        body = is_error_body(refused[0], 429, "rate_limited")
+        assert "replay view actions: more than 10/s" in body["message"]
+        pilot = {"Authorization": f"Bearer {PILOT}"}
+        r = client.put(f"/api/replay/views/{vid}", json={"position": 0.2}, headers=pilot)
+        assert r.status_code == 200, r.text
+    finally:
+        wait_for(lambda: client.delete(f"/api/replay/views/{vid}").status_code != 429, 10.0)
+        time.sleep(VIEWER_ACTION_BURST / VIEWER_ACTION_RATE_HZ)  # the budget back, for the next
 
 
 def test_rest_roles_no_token_is_401_and_a_pilot_needs_no_lease(client, root):
@@ -397,12 +430,12 @@ def test_views_take_the_ports_of_a_configured_range_and_no_more_views_than_ports
     pool = ReplayViews("127.0.0.1", lambda: Store(root, recover=False), max_views=4,
                        viewer_factory=PortViewer, ports=(18081, 18082))  # fmt: skip
     assert pool.max_views == 2  # one port each
-    a = pool.open("latest")
-    pool.open("latest")
+    a = pool.open("latest", client="a")
+    pool.open("latest", client="b")
     with pytest.raises(CommandError) as exc:
-        pool.open("latest")
+        pool.open("latest", client="c")
     assert exc.value.status == 503
     pool.close(a.id)
-    pool.open("latest")  # the freed port again
+    pool.open("latest", client="c")  # the freed port again
     assert ports == [18081, 18082, 18081]
     pool.close_all()

@@ -46,6 +46,13 @@ _scheme = HTTPBearer(auto_error=False, description="a viewer, pilot or admin tok
 SAFE = frozenset({"GET", "HEAD", "OPTIONS"})
 
 
+def client_key(request: Request, role: str) -> str:
+    """Who a client is, as far as the server can tell: its role (one token per role, shared)
+    and its address."""
+    host = request.client.host if request.client is not None else "?"
+    return f"{role}@{host}"
+
+
 def token_of(request: Request) -> str | None:
     return bearer(request.headers.get("authorization"))
 
@@ -64,7 +71,9 @@ async def authorize(
             return "viewer"
         return require(tokens, token, "viewer")
     if name in VIEWER_ACTION_ROUTES:
-        return require(tokens, token, "viewer")
+        role = require(tokens, token, "viewer")
+        request.app.state.view_limiter.take(client_key(request, role))
+        return role
     role = require(tokens, token, "admin" if name in ADMIN_ROUTES else "pilot")
     engine: Engine = request.app.state.engine
     lease_id = request.headers.get(LEASE_HEADER)

@@ -15,6 +15,7 @@ from backend.errors import responses
 from backend.recording.replay import SPEED_MAX, SPEED_MIN
 from backend.replayviews import ReplayViews
 from backend.responses import ReplayViewClosed, ReplayViewInfo, ReplayViewsSummary
+from backend.routes.deps import Authorized, client_key
 from backend.session import CommandError
 
 router = APIRouter(prefix="/api/replay", tags=["replay"], responses=responses())
@@ -55,14 +56,18 @@ async def get_views(request: Request) -> ReplayViewsSummary:
     return pool(request).summary()
 
 
-@router.post("/views", name="open_replay_view", responses=responses(400, 404, 409, 413, 422, 503))
-async def open_view(body: ReplayViewOpen, request: Request) -> ReplayViewInfo:
+@router.post(
+    "/views", name="open_replay_view", responses=responses(400, 404, 409, 413, 422, 429, 503)
+)
+async def open_view(body: ReplayViewOpen, request: Request, role: Authorized) -> ReplayViewInfo:
     """Open a 3D view of a recorded session at `position` (404 unknown session, 409 no rows yet,
-    503 all views in use)."""
+    429 this client holds half the pool already or sends too many actions, 503 all views in
+    use)."""
     views = pool(request)
     view = await asyncio.to_thread(
-        views.open, body.session, body.position, body.speed, body.playing
-    )
+        views.open, body.session, body.position, body.speed, body.playing,
+        client_key(request, role),
+    )  # fmt: skip
     return view.public(views.idle_s)
 
 
@@ -72,7 +77,7 @@ async def get_view(id: str, request: Request) -> ReplayViewInfo:
     return views.get(id, touch=True).public(views.idle_s)
 
 
-@router.put("/views/{id}", name="move_replay_view", responses=responses(400, 404, 413, 422))
+@router.put("/views/{id}", name="move_replay_view", responses=responses(400, 404, 413, 422, 429))
 async def move_view(id: str, body: ReplayViewMove, request: Request) -> ReplayViewInfo:
     """Where the page's replay player is (on every seek, play, pause, speed change; throttled
     while playing; at least every 10 s, or the view closes when idle)."""
@@ -81,7 +86,7 @@ async def move_view(id: str, body: ReplayViewMove, request: Request) -> ReplayVi
     return view.public(views.idle_s)
 
 
-@router.delete("/views/{id}", name="close_replay_view", responses=responses(404, 422))
+@router.delete("/views/{id}", name="close_replay_view", responses=responses(404, 422, 429))
 async def close_view(id: str, request: Request) -> ReplayViewClosed:
     await asyncio.to_thread(pool(request).close, id)
     return {"closed": True, "id": id}
