@@ -80,7 +80,8 @@ export interface paths {
         /**
          * Start Campaign
          * @description Start a shipped campaign in a process of its own (Dask workers: `UVMS_CAMPAIGN_WORKERS`,
-         *     default 1); an id that holds it already resumes it.
+         *     default 1), which plans its runs (at most `backend.campaigns.MAX_RUNS` per role: 20,000
+         *     for a pilot, 200,000 for an admin; 422 beyond); an id that holds it already resumes it.
          */
         post: operations["start_campaign_api_campaigns_post"];
         delete?: never;
@@ -493,7 +494,8 @@ export interface paths {
         /**
          * Open Replay View
          * @description Open a 3D view of a recorded session at `position` (404 unknown session, 409 no rows yet,
-         *     503 all views in use).
+         *     429 this client holds half the pool already or sends too many actions, 503 all views in
+         *     use).
          */
         post: operations["open_replay_view_api_replay_views_post"];
         delete?: never;
@@ -659,7 +661,9 @@ export interface paths {
         };
         /**
          * Export Session
-         * @description Download an export (streamed from a temporary file, removed after sending).
+         * @description Download an export (streamed from a temporary file, removed after sending). Made in a
+         *     process of its own at a lower CPU priority, stopped if the client goes; at most
+         *     `backend.workslots.CAPS["export"]` at once (429 beyond).
          */
         get: operations["export_session_api_sessions__sid__export_get"];
         put?: never;
@@ -681,7 +685,10 @@ export interface paths {
          * Replay Session
          * @description The recorded frames in order at `speed` (0.1-10), as newline-delimited JSON: a
          *     `hello`, then `telemetry` frames (the live frames' shape, plus `segment`) and `event`s where
-         *     they happened, then `end`. The live session keeps running meanwhile.
+         *     they happened, then `end` (with the number of frames `skipped`). At most
+         *     `replay.MAX_FRAMES_PER_S` frames a second (`rate` is lowered to fit, as `hello` says);
+         *     frames that fall behind by more than `replay.MAX_LAG_S` are skipped. The live session
+         *     keeps running meanwhile; at most `backend.workslots.CAPS["replay"]` streams at once.
          */
         get: operations["replay_session_api_sessions__sid__replay_get"];
         put?: never;
