@@ -183,6 +183,13 @@ class TimeFunction:
         self._code = compile(self._tree, "<expression>", "eval")
         self._env = {"__builtins__": {}, **FUNCTIONS, **CONSTANTS}
 
+    def __getstate__(self) -> str:
+        """Pickled as its text (a code object does not pickle): compiled again on load."""
+        return self.text
+
+    def __setstate__(self, text: str) -> None:
+        self.__init__(text)
+
     def __call__(self, t: float) -> float:
         try:
             return float(eval(self._code, self._env, {"t": float(t)}))

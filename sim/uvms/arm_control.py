@@ -35,11 +35,15 @@ import pinocchio as pin
 
 from sim.control.reference import ShapedReference
 from sim.control.smc import AdaptiveSlidingMode
+from sim.state import Stateful
 from sim.uvms.config import ArmSection
 
 
-class ArmController:
-    """Tracks joint targets (rad) within velocity and effort limits; outputs joint torques."""
+class ArmController(Stateful):
+    """Tracks joint targets (rad) within velocity and effort limits; outputs joint torques.
+    Its state (`snapshot()`/`restore()`): all but the Pinocchio models and their data."""
+
+    STRUCTURE = frozenset({"model", "data", "bmodel", "bdata"})
 
     def __init__(
         self,

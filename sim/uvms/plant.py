@@ -67,6 +67,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import pinocchio as pin
 
+from sim.state import Stateful
 from sim.uvms import hydro
 from sim.uvms.params import UVMSParams, load_params
 from sim.uvms.robot import BODY_SIZE, JOINT_ARMATURE, arm_bodies, build_urdf, trim
@@ -130,12 +131,16 @@ class HydroReport:
     vehicle_added_mass: list[float] = field(default_factory=lambda: [0.0] * 6)
 
 
-class UVMSPlant:
+class UVMSPlant(Stateful):
     """The coupled vehicle-manipulator plant. See the module docstring for states and model.
 
     ``UVMSPlant(params=None, options=PlantOptions(), rho=None)``: ``rho`` overrides
-    ``environment.rho_water`` (kg/m³; pool scenarios use 1000).
+    ``environment.rho_water`` (kg/m³; pool scenarios use 1000). ``snapshot()``/``restore()``
+    (`sim.state.Stateful`): the state q, v, the last step's v̇ and fluid forces, time.
     """
+
+    STATE = ("q", "v", "vdot", "t", "submerged", "hydro_last", "last_joint_torque",
+             "_last_current")  # fmt: skip
 
     def __init__(
         self,

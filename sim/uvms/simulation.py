@@ -16,14 +16,18 @@ current; a loss-of-control monitor (alerts.py) runs at the control rate.
 
 from __future__ import annotations
 
+import copy
 import math
 from collections.abc import Iterable
+from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from pydantic import TypeAdapter
 
 from sim.control.channel import ChannelGains, wrap_angle
 from sim.control.pid import pole_placement_gains
+from sim.state import Stateful
 from sim.uvms.alerts import ALERTS, AlertThresholds, LossOfControlMonitor
 from sim.uvms.arm_control import ArmController
 from sim.uvms.config import ChannelSection, ScheduledEvent, UVMSScenario
@@ -80,8 +84,33 @@ def channel_gains(section: ChannelSection, b: float, d: float, angular: bool) ->
     return ChannelSetup(gains, section.tau_max, rate, section.prefilter_omega)
 
 
-class UVMSSimulation:
-    """Plant + thrusters + sensors + estimator + hover and arm control + disturbances."""
+@dataclass(frozen=True, slots=True)
+class SimState:
+    """Everything of a `UVMSSimulation` that changes as it runs (`UVMSSimulation.snapshot`):
+    a simulation built from the same scenario that restores it continues exactly as this one
+    would have. Plain data (arrays, numbers, random generators, small objects): it pickles,
+    ~15 kB a plant."""
+
+    k: int  # steps taken
+    t: float  # sim time, s
+    plant: dict[str, Any]  # the plant's `snapshot()`: q, v, v̇, ...
+    arm: dict[str, Any]  # the arm controller's references, adaptive states, model terms
+    loop: dict[str, Any]  # the rest: hover controllers (SMC, observer, PID, references,
+    # modes, setpoints), estimator, allocator, thrusters, sensors and disturbances with their
+    # generators, the alert monitor, gains, the held inputs and the clock
+
+
+class UVMSSimulation(Stateful):
+    """Plant + thrusters + sensors + estimator + hover and arm control + disturbances.
+
+    `snapshot()` → `SimState`, `restore(state)`: the run-time state out and back in (for a
+    restart that continues where a run was); what `STRUCTURE` names is built from the scenario
+    and kept."""
+
+    STRUCTURE = frozenset({
+        "scenario", "params", "dt", "control_every", "control_dt", "rho", "plant", "presets",
+        "design", "arm", "arm_every", "_schedule",
+    })  # fmt: skip
 
     def __init__(
         self,
@@ -256,6 +285,24 @@ class UVMSSimulation:
         self.set_setpoints(e.depth, e.heading_deg, e.surge)
         if e.arm is not None:
             self.set_arm_target(e.arm)
+
+    # state out and in ----------------------------------------------------------------------
+    def snapshot(self, copies: bool = True) -> SimState:  # type: ignore[override]
+        """The run-time state (copies; this simulation goes on unchanged). `copies=False`:
+        the controllers' and disturbances' live objects, for a caller that pickles it at once
+        (the pickle is the copy; half the cost) and steps no more before."""
+        arm, loop = self.arm.live_state(), self.live_state()
+        if copies:  # the arm's and the loop's state in one copy: shared objects stay shared
+            arm, loop = copy.deepcopy((arm, loop))
+        return SimState(self.k, self.t, self.plant.snapshot(), arm, loop)
+
+    def restore(self, state: SimState) -> None:  # type: ignore[override]
+        """Continue from `state` (of a simulation of the same scenario); `state` stays
+        reusable."""
+        arm, loop = copy.deepcopy((state.arm, state.loop))
+        self.plant.restore(state.plant)
+        vars(self.arm).update(arm)
+        vars(self).update(loop)
 
     # stepping ----------------------------------------------------------------------------
     def _control(self) -> None:

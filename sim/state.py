@@ -1,0 +1,39 @@
+"""Run-time state out and back in: what a system holds that changes as it runs, apart from what
+it was built with (its model, parameters, Pinocchio data).
+
+A `Stateful` object names either its state (`STATE`: the few attributes that change, for an
+object that is mostly structure, like the plant) or its structure (`STRUCTURE`: everything else
+is state, so an attribute added later is carried without anyone remembering to list it).
+`snapshot()` gives independent copies (numbers, arrays, random generators, small objects, all
+picklable); `restore(state)` puts a copy of them into an object built from the same
+configuration, which then continues exactly as the original would have, draw for draw.
+"""
+
+from __future__ import annotations
+
+import copy
+from collections.abc import Mapping
+from typing import Any, ClassVar
+
+
+class Stateful:
+    """`snapshot()` / `restore()` of the attributes `STATE` names, or of all but `STRUCTURE`."""
+
+    STATE: ClassVar[tuple[str, ...]] = ()
+    STRUCTURE: ClassVar[frozenset[str]] = frozenset()
+
+    def live_state(self) -> dict[str, Any]:
+        """The state attributes themselves (not copies): for a caller that copies several
+        objects' state in one `copy.deepcopy`, so objects they share stay shared."""
+        names = self.STATE or [n for n in vars(self) if n not in self.STRUCTURE]
+        return {n: getattr(self, n) for n in names if hasattr(self, n)}
+
+    def snapshot(self) -> dict[str, Any]:
+        """Copies of the run-time state, independent of this object."""
+        return copy.deepcopy(self.live_state())
+
+    def restore(self, state: Mapping[str, Any]) -> None:
+        """Put (a copy of) `snapshot()`'s state into this object, built from the same
+        configuration; the state stays reusable."""
+        for name, value in copy.deepcopy(dict(state)).items():
+            setattr(self, name, value)
