@@ -20,7 +20,9 @@ In this (the parent) process:
   is subscribed.
 * Health and metrics: every ~25 ms the child sends a `messages.Report` (3D-view snapshot,
   health numbers, the tick durations since the last one); the parent observes the durations
-  into the Prometheus histogram and advances the counters by what the child reports.
+  into the Prometheus histogram and advances the counters by what the child reports. About
+  every second a report carries the restart snapshot (`messages.Snapshot`); the engine keeps
+  the newest, as bytes, and a restarted process continues from it (`restart`).
 
 Commands to an engine that is not running are 503 `unavailable`.
 """
@@ -58,6 +60,7 @@ from backend.messages import (
     Report,
     SegmentStart,
     SessionEvent,
+    Snapshot,
     Stall,
     Status,
     Stop,
@@ -229,8 +232,10 @@ class Engine:
         self.stall_s = float(stall_s)
         self.command_timeout_s = float(command_timeout_s)
         self._last_report = time.monotonic()
-        self._operator: dict[str, Any] | None = None  # the newest `Session.operator()`
+        self._snapshot: Snapshot | None = None  # the newest, from the reports
+        self._acked: deque[tuple[int, str]] = deque(maxlen=64)  # (id, name) of applied commands
         self._restored_disturbances_at = -math.inf  # monotonic time of the last such restart
+        self._restarting = threading.Lock()  # one restart at a time
         self.restarts = 0
         self.last_exit: str | None = None
         self.authority = Authority(lease_timeout_s, failsafe_action)
@@ -265,46 +270,87 @@ class Engine:
             return "stalled", f"no report from the physics process for {quiet:.1f} s"
         return "ok", None
 
-    def restart(self, reason: str) -> None:
-        """Kill the physics process (dead, stalled or not) and start a new one from the last
-        known operator state (`Session.operator`: scenario, compare, modes, setpoints, arm
-        target, time scale, running, gains, alert thresholds and the operator's disturbances
-        as they stood; the plant starts again at t = 0). A disturbance can be what killed it:
-        when the process dies again within `RESTORE_GUARD_S` of a restart that restored
-        disturbances, the next one leaves them out, and the event says so. Blocking: call it
-        off the event loop."""
+    def restart(self, reason: str) -> bool:
+        """Kill the physics process (dead, stalled or not) and start a new one that continues
+        from the newest snapshot (`Session.snapshot`, taken about every second and soon after
+        each command: the plants, controllers, observers, references, estimator, sensors and
+        disturbances with their generators, sim time); the event says what was lost (the sim
+        time between the snapshot and the process's last report, and the commands applied
+        after it). Without a snapshot the scenario starts again. A disturbance can be what
+        killed it: when the process dies again within `RESTORE_GUARD_S` of a restart that
+        restored the operator's disturbances, the next one leaves them out, and the event says
+        so. One restart at a time: a call while another runs waits for it and returns False
+        (it joined that one). Blocking: call it off the event loop."""
+        if not self._restarting.acquire(blocking=False):
+            with self._restarting:  # joins the restart under way
+                return False
+        try:
+            self._restart(reason)
+        finally:
+            self._restarting.release()
+        return True
+
+    def _restart(self, reason: str) -> None:
         proc = self._proc
         if proc is not None and proc.is_alive():
             proc.kill()
         self.stop(timeout=2.0)
+        last_t = self.status.sim_time  # the process's last report (all read now): where it was
         self.last_exit = reason
         self.restarts += 1
         self.metrics.restarts.inc()
-        op = self._operator
-        message = reason
-        carried = len(op.get("disturbances", ())) if op else 0
-        if carried:
+        snap = self._snapshot
+        message = f"{reason}; {self._loss(snap, last_t)}"
+        drop = False
+        if snap is not None and snap.disturbances:
             now = time.monotonic()
             if now - self._restored_disturbances_at < RESTORE_GUARD_S:
-                op = {**op, "disturbances": []}
+                drop = True
                 message += (
-                    f"; the operator's {carried} disturbance(s) were left out: the process "
-                    f"died again within {RESTORE_GUARD_S:g} s of a restart that restored them"
+                    f"; the operator's {snap.disturbances} disturbance(s) were left out: the "
+                    f"process died again within {RESTORE_GUARD_S:g} s of a restart that "
+                    "restored them"
                 )
             else:
                 self._restored_disturbances_at = now
-                message += f"; {carried} disturbance(s) restored"
-        self.start(restore=op)
+                message += f"; {snap.disturbances} disturbance(s) restored"
+        try:
+            self.start(restore=snap, drop_disturbances=drop)
+        except CommandError as exc:
+            if snap is None:
+                raise
+            # a snapshot that does not restore would fail every restart after: forget it
+            self._snapshot = None
+            message += (
+                f"; the snapshot could not be restored ({exc.message}): the scenario starts "
+                "again from t = 0"
+            )
+            self.start()
         self.events.record("physics_restart", True, self.status.sim_time, message=message)
         h = self.authority.holder
         if h is not None:  # the new process has no watchdog: control must be taken again
             self.authority.drop(
                 h.epoch, f"physics process restarted: {h.name} must take control again"
             )
-        log.warning("physics process restarted (%s)", reason)
+        log.warning("physics process restarted (%s)", message)
 
-    def start(self, restore: dict[str, Any] | None = None) -> None:
-        """Start the physics process and wait until it has built its session."""
+    def _loss(self, snap: Snapshot | None, last_t: float) -> str:
+        """What a restart from `snap` loses, in words, for the event log."""
+        if snap is None:
+            return "no snapshot yet: the scenario starts again from t = 0"
+        lost = [name for id_, name in self._acked if id_ > snap.command_id]
+        text = (
+            f"continues from the snapshot at sim time {snap.sim_time:.3f} s; "
+            f"{max(0.0, last_t - snap.sim_time):.3f} s of sim time lost "
+            f"(the process last reported t = {last_t:.3f} s)"
+        )
+        if lost:
+            text += f"; {len(lost)} command(s) applied after the snapshot lost: {', '.join(lost)}"
+        return text
+
+    def start(self, restore: Snapshot | None = None, drop_disturbances: bool = False) -> None:
+        """Start the physics process and wait until it has built its session (from `restore`,
+        a snapshot of a previous process, when given)."""
         if self.alive:
             return
         ctx = _context()
@@ -314,7 +360,7 @@ class Engine:
             target=physics.child_main,
             args=(
                 child_conn, out_w, self.scenario, self.telemetry_hz, self.start_paused,
-                bool(self.subscribers), self._record, restore,
+                bool(self.subscribers), self._record, restore, drop_disturbances,
             ),
             name="uvms-physics",
             daemon=True,
@@ -515,6 +561,7 @@ class Engine:
         if query:
             fut.set_result(reply.result)
             return
+        self._acked.append((cmd.id, cmd.name))
         seq = self.events.record(
             cmd.name, True, reply.sim_time, reply.wall_time, params=params, result=reply.result
         )
@@ -569,8 +616,8 @@ class Engine:
             self._last_report = time.monotonic()
             self._set_status(msg.status)
             self._view, self._health = msg.view, health
-            if msg.operator:
-                self._operator = msg.operator
+            if msg.snapshot is not None:
+                self._snapshot = msg.snapshot
             if msg.failsafe:
                 moved = msg.failsafe.get("state") != self.failsafe.get("state")
                 self.failsafe = msg.failsafe
@@ -677,7 +724,7 @@ class Engine:
     async def supervise(self, auto_restart: bool = True, every_s: float = 0.1) -> None:
         """The physics process's supervisor (a task on the app's loop): on every change of
         `condition()` it tells every client (a `status` message), logs an event and sets the
-        `uvms_physics_up` gauge; a dead process is restarted from the last operator state
+        `uvms_physics_up` gauge; a dead process is restarted from the newest snapshot
         when `auto_restart` (a stalled one only on `POST /api/engine/restart`)."""
         last = "ok"
         self.metrics.up.set(1 if self.alive else 0)

@@ -19,6 +19,7 @@ windows opening or closing, in order).
 
 from __future__ import annotations
 
+import pickle
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -135,6 +136,22 @@ class Reply:
 
 # child → parent, output pipe ----------------------------------------------------------------
 @dataclass(frozen=True, slots=True)
+class Snapshot:
+    """A `backend.session.SessionSnapshot` in transit: pickled once by the physics process
+    (`data`), kept as bytes by the engine and handed to the next process on a restart, with
+    what the engine needs to say what a restart from it loses."""
+
+    sim_time: float  # the session's sim time when it was taken, s
+    command_id: int  # the newest `Command.id` applied before it (0: none)
+    disturbances: int  # how many of the operator's disturbances it carries
+    data: bytes
+
+    def load(self) -> Any:
+        """The `SessionSnapshot` (the physics process's side)."""
+        return pickle.loads(self.data)
+
+
+@dataclass(frozen=True, slots=True)
 class Report:
     """Periodic: the session summary, the 3D-view snapshot, the health numbers, the tick
     durations and frame intervals (s) since the last report, and how many output messages
@@ -146,14 +163,15 @@ class Report:
     tick_durations: list[float] = field(default_factory=list)
     frame_intervals: list[float] = field(default_factory=list)
     ipc_dropped: int = 0
-    operator: dict[str, Any] = field(default_factory=dict)  # what a restart restores
+    snapshot: Snapshot | None = None  # about every second and after commands
     failsafe: dict[str, Any] = field(default_factory=dict)  # `Session.failsafe`
 
 
 @dataclass(frozen=True, slots=True)
 class SegmentStart:
-    """Sim time restarted (reset, scenario load, compare on/off) or recording started:
-    `reason` one of start, reset, load_scenario, compare; `meta` from
+    """Sim time restarted (reset, scenario load, compare on/off), recording started, or a
+    restarted physics process continues from a snapshot: `reason` one of start, reset,
+    load_scenario, compare, restore; `meta` from
     `backend.recording.meta.segment_meta`."""
 
     reason: str

@@ -35,7 +35,9 @@ Channels (both created by the parent):
   `telemetry.Frame` (one telemetry frame, fanned out as is by the parent) and
   `messages.Report` (every `VIEW_PERIOD_S`: the 3D-view snapshot, the health numbers, and the
   tick durations and frame intervals since the last report for the parent's Prometheus
-  histograms). Whatever the
+  histograms; every `SNAPSHOT_PERIOD_S`, and `SNAPSHOT_AFTER_COMMAND_S` after a command, also
+  the restart snapshot: `Session.snapshot` pickled, ~15 kB a plant, from which a restarted
+  process continues where this one was). Whatever the
   pipe cannot take waits in a small buffer; when that is full, new messages are dropped and
   counted. The child never waits on the parent.
 
@@ -66,6 +68,7 @@ from backend.messages import (
     Reply,
     Report,
     SessionEvent,
+    Snapshot,
     Stall,
     Status,
     Stop,
@@ -84,6 +87,8 @@ VIEW_PERIOD_S = 0.025  # 40 Hz for the 3D view and the reports (at 1x: 25 Hz, ev
 PARENT_CHECK_S = 0.5
 RECORD_SHIP_S = 0.1  # recorded rows go to the parent this often (with a report)
 RECORD_BACKLOG = 60_000  # recorded items kept while the output pipe is full (~10 min at 1x)
+SNAPSHOT_PERIOD_S = 1.0  # a restart snapshot at least this often (wall time)...
+SNAPSHOT_AFTER_COMMAND_S = 0.2  # ...and this soon after a command changed the session
 POLL_EVERY = 16  # steps in a batch between two looks at the command pipe
 BATCH_LIMIT_S = 0.02  # a batch yields to the frames and reports after this long (catch-up)
 OUTBOX_LIMIT = 256 * 1024  # bytes waiting for the output pipe before messages are dropped
@@ -152,9 +157,16 @@ class Core:
         start_paused: bool = False,
         subscribed: bool = False,
         record: bool = False,
+        restore: Snapshot | None = None,
+        drop_disturbances: bool = False,
     ) -> None:
-        self.session = Session(scenario, telemetry_hz)
+        """`restore`: continue from that snapshot (`drop_disturbances`: without the
+        operator's disturbances) instead of the scenario's initial state."""
+        snap = restore.load() if restore is not None else None
+        self.session = Session(snap.scenario if snap else scenario, telemetry_hz)
         self.session.running = not start_paused
+        if snap is not None:
+            self.session.restore(snap, drop_disturbances)
         self.telemetry_hz = float(telemetry_hz)
         self.stats = LoopStats()
         self.subscribed = subscribed
@@ -168,8 +180,11 @@ class Core:
         self._stop = False
         self._active: set[str] = set()
         self._last_ship = -math.inf
-        if record:  # from sim time 0
-            self.set_recording(True)
+        self._last_command = restore.command_id if restore is not None else 0
+        self._snapshot_command = self._last_command
+        self._last_snapshot = -math.inf  # perf_counter of the last snapshot sent
+        if record:  # from sim time 0, or the snapshot's
+            self.set_recording(True, "restore" if snap is not None else "start")
         self.loop_errors = 0
         self.last_error: str | None = None
         self._anchor(time.perf_counter())
@@ -209,6 +224,7 @@ class Core:
             return Reply(cmd.id, t, time.time(), rejection=rejection)
         if not spec.query:
             self._last_report = -math.inf  # refresh the view and state soon
+            self._last_command = cmd.id  # and the restart snapshot
         return Reply(cmd.id, t, time.time(), result=result, status=self.status())
 
     def status(self) -> Status:
@@ -404,14 +420,14 @@ class Core:
             wake = min(wake, self._last_frame_wall + frame_period)
         return wake
 
-    def set_recording(self, on: bool) -> None:
+    def set_recording(self, on: bool, reason: str = "start") -> None:
         """Start (a segment start at the current instant) or stop keeping every control
         tick's rows."""
         s = self.session
         if on and not s.record_rows:
             s.record_rows = True
             self._active = self._active_disturbances()
-            s.mark_segment("start")
+            s.mark_segment(reason)
         elif not on:
             s.record_rows = False
             s.recorded.clear()
@@ -445,7 +461,8 @@ class Core:
             self._last_ship = now
             self._ship_recorded()
         ticks, intervals = self.stats.take_pending()
-        self.out.put(
+        snapshot = self._snapshot_due(now)
+        sent = self.out.put(
             Report(
                 status=self.status(),
                 view=self.session.view(),
@@ -453,10 +470,24 @@ class Core:
                 tick_durations=ticks,
                 frame_intervals=intervals,
                 ipc_dropped=self.out.dropped,
-                operator=self.session.operator(),
+                snapshot=snapshot,
                 failsafe=dict(self.session.failsafe),
             )
         )
+        if snapshot is not None and sent:
+            self._last_snapshot, self._snapshot_command = now, snapshot.command_id
+
+    def _snapshot_due(self, now: float) -> Snapshot | None:
+        """The restart snapshot, every `SNAPSHOT_PERIOD_S` and `SNAPSHOT_AFTER_COMMAND_S`
+        after a command (the newest one kept by the engine: what a restart continues from)."""
+        since = now - self._last_snapshot
+        changed = self._last_command != self._snapshot_command
+        if since < SNAPSHOT_PERIOD_S and not (changed and since >= SNAPSHOT_AFTER_COMMAND_S):
+            return None
+        snap = self.session.snapshot(copies=False)  # pickled at once: the pickle is the copy
+        data = pickle.dumps(snap, protocol=pickle.HIGHEST_PROTOCOL)
+        carried = sum(1 for i in snap.operator_disturbances if i in self.session.sim.disturbances)
+        return Snapshot(snap.t, self._last_command, carried, data)
 
     def _frame(self, wall: float) -> None:
         if not self.subscribed or self.out is None:
@@ -502,19 +533,20 @@ def child_main(
     start_paused: bool,
     subscribed: bool,
     record: bool = False,
-    restore: dict[str, Any] | None = None,
+    restore: Snapshot | None = None,
+    drop_disturbances: bool = False,
 ) -> None:
-    """The child process's entry point (`restore`: `Session.operator()` of a previous child,
-    applied before the loop starts). The parent's death shows as EOF on the command pipe,
+    """The child process's entry point (`restore`: a previous child's newest snapshot, to
+    continue from; `drop_disturbances`: without the operator's disturbances). The parent's
+    death shows as EOF on the command pipe,
     and as a new `os.getppid()` (our parent is the engine's process with "spawn", the fork
     server, which exits with it, with "forkserver")."""
     parent_pid = os.getppid()
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent stops us (Ctrl-C goes to both)
     logging.basicConfig(level=logging.INFO, format="%(levelname)s %(name)s: %(message)s")
     try:
-        core = Core(scenario, telemetry_hz, start_paused, subscribed, record)
-        if restore:
-            core.session.restore(restore)
+        core = Core(scenario, telemetry_hz, start_paused, subscribed, record, restore,
+                    drop_disturbances)  # fmt: skip
     except CommandError as exc:
         conn.send(Failed(exc.status, exc.error, exc.message))
         return

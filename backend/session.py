@@ -13,6 +13,7 @@ import logging
 import math
 from array import array
 from collections.abc import Callable
+from dataclasses import dataclass
 from functools import cache
 from typing import Any
 
@@ -22,12 +23,28 @@ from backend.view import ViewState, plant_view
 from sim.control.channel import MODES
 from sim.scenario import SCENARIO_DIR, load_scenario
 from sim.uvms.config import ChannelSection, UVMSScenario
-from sim.uvms.simulation import CHANNELS, DEG, RECORD_COLUMNS, UVMSSimulation
+from sim.uvms.simulation import CHANNELS, DEG, RECORD_COLUMNS, SimState, UVMSSimulation
 
 log = logging.getLogger("uvms.session")
 FAILSAFE_ACTIONS = ("warn", "hold", "surface")
 MAX_DISTURBANCES = 64  # per plant: scenario ones included (each costs a share of the 1 kHz step)
-OPERATOR_REFRESH_S = 0.5  # sim s between refreshes of the restart snapshot's disturbances
+
+
+@dataclass(frozen=True, slots=True)
+class SessionSnapshot:
+    """A session's whole state at sim time `t` (`Session.snapshot`): the physics process
+    takes one about every second and after commands, the engine keeps the newest, and a
+    restarted process continues from it (`Session.restore`)."""
+
+    scenario: str
+    compare: bool
+    single_modes: tuple[str, str]  # the single plant's (depth, heading) controllers
+    running: bool
+    time_scale: float | None
+    t: float  # sim time, s
+    plants: tuple[tuple[str, SimState], ...]  # (label, state) per plant
+    faults: dict[str, str]
+    operator_disturbances: dict[str, Any]  # id → the operator's spec (for compare on/off)
 
 
 class CommandError(Exception):
@@ -100,7 +117,6 @@ class Session:
             dm, hm = self._single_modes
             self.plants = [(dm if dm == hm else f"{dm}/{hm}", UVMSSimulation(sc, dm, hm))]
         self._operator_disturbances: dict[str, Any] = {}
-        self._operator_cache: tuple | None = None  # (version, t, removed, carried) for operator()
         self.faults: dict[str, str] = {}  # plant label → the cause that stopped it
         for apply, arg in replay:
             apply(self, arg)
@@ -217,9 +233,10 @@ class Session:
                 return sim.t
         return self.plants[0][1].t
 
-    # operator state, for restarts ---------------------------------------------------------
+    # operator state, for a rebuild at t = 0 (compare on/off) --------------------------------
     def _operator_state(self) -> list[tuple[Callable[[Session, Any], None], Any]]:
-        """What the operator changed, as (replay function, argument) in the order to apply."""
+        """What the operator changed, as (replay function, argument) in the order to apply to
+        new plants at t = 0 (a physics restart carries the whole state instead: `snapshot`)."""
         s = self.sim
         present = {d.id for d in s.disturbances}
         removed = [d.id for d in self.scenario.disturbances if d.id and d.id not in present]
@@ -232,53 +249,51 @@ class Session:
             (Session._replay_disturbances, self._carried_disturbances()),
         ]
 
-    def operator(self) -> dict[str, Any]:
-        """What a restarted physics process restores (`restore`): scenario, compare, the
-        controller modes, setpoints, arm target, time scale, running, the gains and alert
-        thresholds, and the operator's disturbances as `_carried_disturbances` leaves them
-        (recomputed when the state changes and at most every `OPERATOR_REFRESH_S` otherwise:
-        a pending one's delay may be that much stale). The plant's state is not restored: it
-        starts again at t = 0."""
-        dm, hm = self._single_modes if self.compare else (
-            self.sim.modes()["depth"], self.sim.modes()["heading"]
+    # the restart snapshot ------------------------------------------------------------------
+    def snapshot(self, copies: bool = True) -> SessionSnapshot:
+        """Everything a restarted physics process needs to continue from this instant
+        (`copies=False`: see `UVMSSimulation.snapshot`, for a pickle taken at once)."""
+        return SessionSnapshot(
+            scenario=self.scenario_name, compare=self.compare, single_modes=self._single_modes,
+            running=self.running, time_scale=self.time_scale, t=self.t,
+            plants=tuple((label, sim.snapshot(copies)) for label, sim in self.plants),
+            faults=dict(self.faults), operator_disturbances=dict(self._operator_disturbances),
         )  # fmt: skip
-        t = self.t
-        cached = self._operator_cache
-        if cached is None or cached[0] != self.version or abs(t - cached[1]) >= OPERATOR_REFRESH_S:
-            s = self.sim
-            present = {d.id for d in s.disturbances}
-            removed = [d.id for d in self.scenario.disturbances if d.id and d.id not in present]
-            cached = (self.version, t, removed, self._carried_disturbances())
-            self._operator_cache = cached
-        return {
-            "scenario": self.scenario_name, "compare": self.compare,
-            "modes": {"depth": dm, "heading": hm}, "setpoints": self.setpoints(),
-            "arm_deg": (self.sim.arm.target / DEG).tolist(), "time_scale": self.time_scale,
-            "running": self.running, "gains": dict(self.sim.gains),
-            "alerts": self.sim.monitor.thresholds, "removed": cached[2],
-            "disturbances": cached[3],
-        }  # fmt: skip
 
-    def restore(self, op: dict[str, Any]) -> None:
-        """Apply an `operator()` snapshot to this (new) session."""
-        if op["scenario"] != self.scenario_name:
-            self._load(op["scenario"])
-        if op["compare"]:
-            self.set_compare(True)
-            self._single_modes = op["modes"]["depth"], op["modes"]["heading"]
-        else:
-            for ch in CHANNELS:
-                self.set_mode(ch, op["modes"][ch])
-        sp = op["setpoints"]
-        self.set_setpoints(sp["depth"], sp["heading_deg"], sp["surge"])
-        self.set_arm(op["arm_deg"])
-        if "gains" in op:
-            self._replay_gains(op["gains"])
-            self._replay_alerts(op["alerts"])
-            self._replay_removed(op["removed"])
-            self._replay_disturbances(op["disturbances"])
-        self.set_time_scale(op["time_scale"])
-        self._set_running(op["running"])
+    def restore(self, snap: SessionSnapshot, drop_disturbances: bool = False) -> int:
+        """Continue from `snap` (this session's plants are replaced by the snapshot's, in
+        their state then); a new recording segment (`restore`) starts at its sim time.
+        `drop_disturbances`: leave out the ones the operator added (returns how many)."""
+        if snap.scenario != self.scenario_name:
+            self._load(snap.scenario)
+        self.compare = snap.compare
+        self._single_modes = tuple(snap.single_modes)
+        # this session's plants are of the same scenario: restored, they are the snapshot's
+        spare = [sim for _, sim in self.plants]
+        plants = []
+        for i, (label, state) in enumerate(snap.plants):
+            sim = spare[i] if i < len(spare) else UVMSSimulation(self.scenario)
+            sim.restore(state)
+            plants.append((label, sim))
+        self.plants = plants
+        self._operator_disturbances = dict(snap.operator_disturbances)
+        self._rows_key = ()
+        self.faults = dict(snap.faults)
+        dropped = 0
+        if drop_disturbances:
+            for id_ in list(self._operator_disturbances):
+                if id_ in self.sim.disturbances:
+                    for _, sim in self.plants:
+                        sim.remove_disturbance(id_)
+                    dropped += 1
+            self._operator_disturbances.clear()
+        self.time_scale = snap.time_scale
+        self.running = snap.running
+        self.version += 1
+        self._record_every = self.sim.control_every
+        if self.record_rows:
+            self.mark_segment("restore")
+        return dropped
 
     def _carried_disturbances(self) -> list[Any]:
         """The operator's disturbances as they stand now, for a restart at t = 0: an ended one

@@ -64,7 +64,7 @@ class Settings(BaseModel):
     recordings_dir: str | None = None
     foxglove_port: Port = 0
     # supervision (docs/api.md "Supervision"): a physics process silent for `stall_s` is
-    # stalled; a dead one is restarted from the last operator state when `auto_restart`
+    # stalled; a dead one is restarted from its newest snapshot when `auto_restart`
     stall_s: Annotated[float, Field(gt=0, le=60)] = 2.0
     auto_restart: bool = True
     command_timeout_s: Annotated[float, Field(gt=0, le=60)] = 2.0

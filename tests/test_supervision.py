@@ -1,6 +1,6 @@
 """Nothing a client sends stops the simulation: a plant's numerical fault stops that plant
 only, the loop survives any exception, the physics process is supervised (dead → 503, a
-status message, a restart from the operator state; stalled → 503), commands carry a deadline,
+status message, a restart from the newest snapshot; stalled → 503), commands carry a deadline,
 and the disturbance count is capped."""
 
 from __future__ import annotations
@@ -56,6 +56,12 @@ def _settings(**kw) -> Settings:
     return Settings(viewer_port=0, start_paused=True, **kw)
 
 
+def _snapshot_after_last_command(engine) -> bool:
+    """The engine holds a snapshot taken after every command it saw applied."""
+    snap = engine._snapshot
+    return snap is not None and snap.command_id >= max((i for i, _ in engine._acked), default=0)
+
+
 def _kill_and_wait_for_restart(c, engine, restarts: int) -> None:
     os.kill(engine.pid, signal.SIGKILL)
     wait_for(lambda: engine.restarts == restarts and c.get("/healthz").status_code == 200)
@@ -75,9 +81,8 @@ def test_a_restart_restores_gains_thresholds_and_disturbances_and_a_quick_second
         added = r.json()["result"]["id"]
         if scenario_ids:
             assert c.delete(f"/api/disturbances/{scenario_ids[0]}").status_code == 200
-        wait_for(
-            lambda: any(d.id == added for d in (engine._operator or {}).get("disturbances", []))
-        )
+        wait_for(lambda: _snapshot_after_last_command(engine))
+        assert engine._snapshot.disturbances == 1
         _kill_and_wait_for_restart(c, engine, 1)
         gains = c.get("/api/controllers").json()["channels"]["depth"]["gains"]
         assert gains["k1"] == pytest.approx(k1 * 1.5)
@@ -85,9 +90,10 @@ def test_a_restart_restores_gains_thresholds_and_disturbances_and_a_quick_second
         ids = [d["id"] for d in c.get("/api/disturbances").json()["disturbances"]]
         assert added in ids and (not scenario_ids or scenario_ids[0] not in ids)
         events = c.get("/api/events").json()["events"]
-        assert "1 disturbance(s) restored" in events[-1]["message"]
+        restart = [e for e in events if e["command"] == "physics_restart"]
+        assert "1 disturbance(s) restored" in restart[-1]["message"]
         # dead again at once: a disturbance may be the cause, so the next restart leaves them out
-        wait_for(lambda: (engine._operator or {}).get("disturbances"))
+        wait_for(lambda: engine._snapshot.disturbances == 1 and engine._snapshot.command_id)
         _kill_and_wait_for_restart(c, engine, 2)
         ids = [d["id"] for d in c.get("/api/disturbances").json()["disturbances"]]
         assert added not in ids
@@ -98,12 +104,12 @@ def test_a_restart_restores_gains_thresholds_and_disturbances_and_a_quick_second
         assert "were left out" in restart[-1]["message"]
 
 
-def test_kill_9_of_the_physics_process_is_reported_and_restarted_from_the_operator_state():
+def test_kill_9_of_the_physics_process_is_reported_and_restarted_from_its_snapshot():
     app = create_app(_settings(stall_s=1.0))
     with TestClient(app) as c:
         engine = app.state.engine
         assert c.put("/api/setpoints", json={"depth": 2.5}).status_code == 200
-        wait_for(lambda: (engine._operator or {}).get("setpoints", {}).get("depth") == 2.5)
+        wait_for(lambda: _snapshot_after_last_command(engine))
         with c.websocket_connect("/ws/telemetry") as ws:
             assert ws.receive_json()["type"] == "hello"
             pid = engine.pid

@@ -65,7 +65,7 @@ CREATE TABLE IF NOT EXISTS segments (
     idx INTEGER NOT NULL,
     started REAL NOT NULL,           -- Unix time of the segment's first row
     base_ns INTEGER NOT NULL,        -- exports' absolute time: base_ns + t_s (monotonic)
-    reason TEXT NOT NULL,            -- start | reset | load_scenario | compare | time
+    reason TEXT NOT NULL,            -- start | reset | load_scenario | compare | restore | time
     scenario TEXT NOT NULL,
     compare INTEGER NOT NULL,
     plants TEXT NOT NULL,            -- JSON list of slot names

@@ -337,8 +337,10 @@ export interface paths {
         put?: never;
         /**
          * Engine Restart
-         * @description Kill the physics process (dead, stalled or running) and start a new one from the last
-         *     known operator state; the plant starts again at t = 0.
+         * @description Kill the physics process (dead, stalled or running) and start a new one that continues
+         *     from its newest snapshot (taken about every second and after commands; the event
+         *     `physics_restart` says what was lost). One at a time: a request while a restart is under
+         *     way waits for it (`joined`) instead of starting another.
          */
         post: operations["engine_restart_api_engine_restart_post"];
         delete?: never;
@@ -2303,6 +2305,12 @@ export interface components {
         };
         /** Restarted */
         Restarted: {
+            /**
+             * Joined
+             * @description true: a restart was already under way; this request waited for it
+             * @default false
+             */
+            joined?: boolean;
             /**
              * Ok
              * @default true

@@ -1,0 +1,166 @@
+"""A physics process killed with SIGKILL mid-run comes back where it was: the supervisor's
+restart continues from the newest snapshot (vehicle, arm, thrusters, controllers, observers,
+references, estimator, sensors and disturbances with their generators, sim time), the
+recording goes on from the snapshot's sim time (no segment from 0.0), the event log says how
+much sim time was lost, and concurrent restart requests leave one physics process."""
+
+from __future__ import annotations
+
+import dataclasses
+import os
+import re
+import signal
+import threading
+from concurrent.futures import ThreadPoolExecutor
+
+import numpy as np
+import psutil
+import pytest
+from fastapi.testclient import TestClient
+from waiting import wait_for
+
+from backend.app import create_app
+from backend.settings import Settings
+
+
+class Capture:
+    """A recording sink: the segments (reason, rows) as the engine dispatches them; rows are
+    {label: record row} per control tick."""
+
+    def __init__(self) -> None:
+        self.lock = threading.Lock()
+        self.segments: list[tuple[str, list[dict[str, np.ndarray]]]] = [("before", [])]
+
+    def on_segment(self, scenario, labels, compare, reason, meta) -> None:
+        with self.lock:
+            self.segments.append((reason, []))
+
+    def on_rows(self, rows) -> None:
+        with self.lock:
+            self.segments[-1][1].append({label: np.array(row) for label, _, row in rows})
+
+    def on_event(self, *args) -> None:
+        pass
+
+    def last(self) -> tuple[str, list[dict[str, np.ndarray]]]:
+        with self.lock:
+            reason, rows = self.segments[-1]
+            return reason, list(rows)
+
+
+def _t(rows: list[dict[str, np.ndarray]]) -> float:
+    return float(next(iter(rows[-1].values()))[0]) if rows else -1.0
+
+
+def _by_time(rows: list[dict[str, np.ndarray]]) -> dict[int, dict[str, np.ndarray]]:
+    return {round(float(next(iter(r.values()))[0]) * 1e6): r for r in rows}
+
+
+@pytest.mark.parametrize("compare", [False, True], ids=["single", "compare"])
+def test_kill_9_mid_run_continues_from_the_last_snapshot(compare):
+    app = create_app(Settings(viewer_port=0, start_paused=True, stall_s=1.0))
+    with TestClient(app) as c:
+        engine = app.state.engine
+        cap = Capture()
+        engine.sinks.append(cap)
+        if compare:
+            assert c.put("/api/compare", json={"enabled": True}).status_code == 200
+        depth = c.get("/api/setpoints").json()["depth"] + 1.5
+        assert c.put("/api/setpoints", json={"depth": depth, "heading_deg": 20}).status_code == 200
+        k1 = c.get("/api/controllers").json()["channels"]["depth"]["gains"]["k1"]
+        r = c.put("/api/controllers/depth/gains", json={"k1": k1 * 1.3})
+        assert r.status_code == 200, r.text
+        push = {"kind": "step", "axis": "Z", "magnitude": 30.0, "t_on": 0.0}
+        r = c.post("/api/disturbances", json=push)
+        assert r.status_code == 200, r.text
+        added = r.json()["result"]["id"]
+        assert c.post("/api/start").status_code == 200
+        last_cmd = max(i for i, _ in engine._acked)
+        # a snapshot 3 s in, taken after every command, and rows recorded after it
+        snap = wait_for(
+            lambda: (s := engine._snapshot) is not None and s.sim_time > 3.0
+            and s.command_id >= last_cmd and s,
+            timeout=60,
+        )  # fmt: skip
+        wait_for(lambda: _t(cap.last()[1]) > snap.sim_time + 0.3, timeout=30)
+        os.kill(engine.pid, signal.SIGKILL)
+        wait_for(lambda: engine.restarts == 1 and c.get("/healthz").status_code == 200)
+        assert [reason for reason, _ in cap.segments[-2:]] == [
+            "compare" if compare else "before",
+            "restore",
+        ]
+        before = cap.segments[-2][1]
+        t_before = _t(before)
+        # sim time goes on: the new segment starts at the snapshot's time, within 1 s of
+        # where the killed process was, never at 0
+        wait_for(lambda: _t(cap.last()[1]) > t_before + 0.5, timeout=30)
+        reason, rows = cap.last()
+        t0 = float(next(iter(rows[0].values()))[0])
+        assert t0 > 3.0 and t_before - 1.0 < t0 <= t_before
+        assert reason == "restore" and len(cap.segments) == (3 if compare else 2)
+        # and it continues the same run: the rows both processes recorded are the same numbers
+        old, new = _by_time(before), _by_time(rows)
+        common = sorted(set(old) & set(new))
+        assert common, "no sim time recorded by both processes"
+        labels = set(next(iter(old.values())))
+        assert len(labels) == (3 if compare else 1)
+        for key in common:
+            for label in labels:
+                np.testing.assert_array_equal(new[key][label], old[key][label])
+        # the operator's changes are all there
+        assert c.get("/api/setpoints").json()["depth"] == pytest.approx(depth)
+        gains = c.get("/api/controllers").json()["channels"]["depth"]["gains"]
+        assert gains["k1"] == pytest.approx(k1 * 1.3)
+        dist = {d["id"]: d for d in c.get("/api/disturbances").json()["disturbances"]}
+        assert dist[added]["active"]
+        assert c.get("/api/state").json()["compare"] is compare
+        # the event log says what was lost: the sim time between the snapshot and the kill
+        event = [e for e in c.get("/api/events").json()["events"]
+                 if e["command"] == "physics_restart"][-1]  # fmt: skip
+        m = re.search(r"at sim time ([\d.]+) s; ([\d.]+) s of sim time lost", event["message"])
+        assert m, event["message"]
+        assert float(m.group(1)) == pytest.approx(t0, abs=1e-3)
+        assert 0.3 <= float(m.group(2)) < 1.0
+
+
+def _physics_processes() -> list[psutil.Process]:
+    """Live processes forked by this process's multiprocessing fork server (the physics
+    processes: `backend.engine` starts them that way)."""
+    me = psutil.Process()
+    out = []
+    for child in me.children():
+        if "forkserver" in " ".join(child.cmdline()):
+            out += [p for p in child.children() if p.status() != psutil.STATUS_ZOMBIE]
+    return out
+
+
+def test_concurrent_restart_requests_leave_one_physics_process():
+    app = create_app(Settings(viewer_port=0, start_paused=True))
+    with TestClient(app) as c:
+        engine = app.state.engine
+        others = {p.pid for p in _physics_processes()} - {engine.pid}  # other tests' apps
+        with ThreadPoolExecutor(4) as pool:
+            answers = list(pool.map(lambda _: c.post("/api/engine/restart"), range(4)))
+        assert [r.status_code for r in answers] == [200] * 4
+        assert all(r.json()["physics"] == "ok" for r in answers)
+        assert sum(not r.json()["joined"] for r in answers) == engine.restarts
+        wait_for(lambda: len({p.pid for p in _physics_processes()} - others) == 1, timeout=10)
+        alive = {p.pid for p in _physics_processes()} - others
+        assert alive == {engine.pid} and engine.restarts >= 1
+        assert c.get("/healthz").status_code == 200
+
+
+def test_a_snapshot_that_does_not_restore_is_dropped_and_the_scenario_starts_again():
+    app = create_app(Settings(viewer_port=0, start_paused=True, stall_s=1.0))
+    with TestClient(app) as c:
+        engine = app.state.engine
+        wait_for(lambda: engine._snapshot is not None)
+        engine._snapshot = dataclasses.replace(engine._snapshot, data=b"not a pickle")
+        os.kill(engine.pid, signal.SIGKILL)
+        wait_for(lambda: engine.restarts == 1 and c.get("/healthz").status_code == 200)
+        event = [e for e in c.get("/api/events").json()["events"]
+                 if e["command"] == "physics_restart"][-1]  # fmt: skip
+        assert "could not be restored" in event["message"]
+        assert c.get("/api/state").json()["sim_time"] == 0.0
+        # and the next snapshot is good again
+        wait_for(lambda: engine._snapshot is not None and engine._snapshot.data[:1] == b"\x80")
