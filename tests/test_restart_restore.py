@@ -143,10 +143,10 @@ def test_concurrent_restart_requests_leave_one_physics_process():
             answers = list(pool.map(lambda _: c.post("/api/engine/restart"), range(4)))
         assert [r.status_code for r in answers] == [200] * 4
         assert all(r.json()["physics"] == "ok" for r in answers)
-        assert sum(not r.json()["joined"] for r in answers) == engine.restarts
-        wait_for(lambda: len({p.pid for p in _physics_processes()} - others) == 1, timeout=10)
+        # each restart killed and reaped the process before it: one is left, at once
         alive = {p.pid for p in _physics_processes()} - others
-        assert alive == {engine.pid} and engine.restarts >= 1
+        assert len(alive) == 1 and alive == {engine.pid}
+        assert sum(not r.json()["joined"] for r in answers) == engine.restarts >= 1
         assert c.get("/healthz").status_code == 200
 
 
