@@ -183,6 +183,7 @@ class Core:
         self._last_command = restore.command_id if restore is not None else 0
         self._snapshot_command = self._last_command
         self._last_snapshot = -math.inf  # perf_counter of the last snapshot sent
+        self._snapshot_retry = -math.inf  # one the pipe could not take: not before then again
         if record:  # from sim time 0, or the snapshot's
             self.set_recording(True, "restore" if snap is not None else "start")
         self.loop_errors = 0
@@ -476,12 +477,16 @@ class Core:
         )
         if snapshot is not None and sent:
             self._last_snapshot, self._snapshot_command = now, snapshot.command_id
+        elif snapshot is not None:  # the pipe is full: pickling it at every report would not help
+            self._snapshot_retry = now + SNAPSHOT_AFTER_COMMAND_S
 
     def _snapshot_due(self, now: float) -> Snapshot | None:
         """The restart snapshot, every `SNAPSHOT_PERIOD_S` and `SNAPSHOT_AFTER_COMMAND_S`
         after a command (the newest one kept by the engine: what a restart continues from)."""
         since = now - self._last_snapshot
         changed = self._last_command != self._snapshot_command
+        if now < self._snapshot_retry:
+            return None
         if since < SNAPSHOT_PERIOD_S and not (changed and since >= SNAPSHOT_AFTER_COMMAND_S):
             return None
         snap = self.session.snapshot(copies=False)  # pickled at once: the pickle is the copy

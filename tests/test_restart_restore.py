@@ -11,6 +11,7 @@ import os
 import re
 import signal
 import threading
+import time
 from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
@@ -19,7 +20,11 @@ import pytest
 from fastapi.testclient import TestClient
 from waiting import wait_for
 
+from backend import physics
 from backend.app import create_app
+from backend.commands import SetpointsBody
+from backend.messages import Command
+from backend.physics import Core
 from backend.settings import Settings
 
 
@@ -164,3 +169,42 @@ def test_a_snapshot_that_does_not_restore_is_dropped_and_the_scenario_starts_aga
         assert c.get("/api/state").json()["sim_time"] == 0.0
         # and the next snapshot is good again
         wait_for(lambda: engine._snapshot is not None and engine._snapshot.data[:1] == b"\x80")
+
+
+def test_the_loop_snapshots_every_second_soon_after_a_command_and_not_while_the_pipe_is_full(
+    monkeypatch,
+):
+    core = Core("pool-depth", start_paused=True)
+
+    class Out:
+        def __init__(self) -> None:
+            self.dropped, self.ok, self.sent = 0, True, []
+
+        def put(self, msg) -> bool:
+            if self.ok:
+                self.sent.append(msg)
+            return self.ok
+
+    out = core.out = Out()
+    clock = [100.0]
+    monkeypatch.setattr(physics.time, "perf_counter", lambda: clock[0])
+
+    def report(dt: float) -> int:
+        clock[0] += dt
+        core._report()
+        return len([m for m in out.sent if m.snapshot is not None])
+
+    assert report(0.0) == 1  # the first report has one
+    assert report(0.5) == 1 and report(0.6) == 2  # then every second
+    deadline = time.time() + 5.0
+    assert core.apply(Command(7, "setpoints", SetpointsBody(depth=2.0), deadline)).ok
+    assert report(0.1) == 2  # a command: soon after it, not at once
+    assert report(0.15) == 3
+    snap = out.sent[-1].snapshot
+    assert snap.command_id == 7 and snap.disturbances == 0
+    assert snap.load().plants[0][1].loop["hover"].depth_ref.target == 2.0
+    out.ok = False
+    report(1.0)  # the pipe is full: the report and its snapshot are dropped...
+    out.ok = True
+    assert report(0.05) == 3  # ...and it is not pickled again at every report
+    assert report(0.2) == 4
