@@ -16,7 +16,9 @@ anywhere in the window: a division by an interval containing 0, sqrt of a possib
 value, a negative base under a fractional power, tan across a pole, exp or a power that
 overflows. Sampling at a few times would miss `1e16*sin(pi*t)` (zero at integer t) or
 `sqrt(cos(t)+0.9)` (undefined for a tenth of each period); the enclosure does not.
-An open-ended window is checked over `OPEN_HORIZON_S` from its start.
+An open-ended window is checked as such, up to t = ∞ (`5*sin(0.1*t)`, `exp(-t)` and `1/t`
+pass; `1e-4*t` is refused however slowly it grows): a disturbance accepted is bounded for as
+long as it acts, not only over some horizon.
 """
 
 from __future__ import annotations
@@ -30,7 +32,6 @@ import numpy as np
 MAX_LENGTH = 200
 MAX_NODES = 100
 MAX_DEPTH = 24
-OPEN_HORIZON_S = 1.0e6  # ~11.6 days of sim time: the window checked when t_off is open
 
 FUNCTIONS: dict[str, Callable[[float], float]] = {
     "sin": math.sin,
@@ -83,6 +84,16 @@ def _finite(iv: Interval, what: str) -> Interval:
     return iv
 
 
+def _sound(iv: Interval) -> Interval:
+    """An intermediate interval with a NaN end (∞ − ∞, 0·∞ at an open end) as the whole line:
+    still an enclosure. Intermediate values may be unbounded over an open-ended window (0.1*t
+    for t ≥ 0); only the expression's value must be bounded (`bounds`)."""
+    lo, hi = iv
+    if math.isnan(lo) or math.isnan(hi):
+        return -math.inf, math.inf
+    return iv
+
+
 def _mul(a: Interval, b: Interval) -> Interval:
     p = (a[0] * b[0], a[0] * b[1], a[1] * b[0], a[1] * b[1])
     return min(p), max(p)
@@ -104,7 +115,7 @@ def _monotone(f: Callable[[float], float], iv: Interval, what: str) -> Interval:
 def _periodic(f: Callable[[float], float], iv: Interval, phase: float) -> Interval:
     """The range of f = sin or cos over iv; f(x) = cos(x − phase), so its extrema sit where
     x − phase is a multiple of π. The ends are f's own values, as the runtime computes them."""
-    if iv[1] - iv[0] >= 2.0 * math.pi:
+    if not (math.isfinite(iv[0]) and math.isfinite(iv[1])) or iv[1] - iv[0] >= 2.0 * math.pi:
         return -1.0, 1.0
     vals = [f(iv[0]), f(iv[1])]
     k = math.ceil((iv[0] - phase) / math.pi)
@@ -139,13 +150,15 @@ def _pow(a: Interval, b: Interval, what: str) -> Interval:
         )
     # x**y = exp(y log x) for x > 0
     log_a = (math.log(a[0]), math.log(a[1]))
-    return _monotone(math.exp, _finite(_mul(b, log_a), what), what)
+    return _monotone(math.exp, _sound(_mul(b, log_a)), what)
 
 
 def _function(name: str, iv: Interval, what: str) -> Interval:
     if name in ("sin", "cos"):
         return _periodic(FUNCTIONS[name], iv, math.pi / 2.0 if name == "sin" else 0.0)
     if name == "tan":
+        if not (math.isfinite(iv[0]) and math.isfinite(iv[1])):
+            raise ExpressionError(f"{what} crosses a pole of tan over the window")
         k = math.floor((iv[0] + math.pi / 2.0) / math.pi)  # the branch holding iv[0]
         if iv[1] >= (k + 0.5) * math.pi or iv[0] <= (k - 0.5) * math.pi:
             raise ExpressionError(f"{what} crosses a pole of tan over the window")
@@ -199,8 +212,6 @@ class TimeFunction:
 
     def bounds(self, t_lo: float, t_hi: float) -> Interval:
         """An interval containing f(t) for every t in [t_lo, t_hi] (`t_hi` may be inf)."""
-        if not math.isfinite(t_hi):
-            t_hi = t_lo + OPEN_HORIZON_S
         what = repr(self.text)
         return _finite(self._interval(self._tree.body, (float(t_lo), float(t_hi)), what), what)
 
@@ -214,7 +225,7 @@ class TimeFunction:
             return (-hi, -lo) if isinstance(node.op, ast.USub) else (lo, hi)
         if isinstance(node, ast.Call):
             inner = self._interval(node.args[0], t, what)
-            return _finite(_function(node.func.id, inner, what), what)
+            return _sound(_function(node.func.id, inner, what))
         assert isinstance(node, ast.BinOp)
         a, b = self._interval(node.left, t, what), self._interval(node.right, t, what)
         if isinstance(node.op, ast.Add):
@@ -227,7 +238,7 @@ class TimeFunction:
             out = _div(a, b, what)
         else:
             out = _pow(a, b, what)
-        return _finite(out, what)
+        return _sound(out)
 
 
 def _parse(text: str) -> ast.Expression:

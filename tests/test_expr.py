@@ -32,14 +32,31 @@ SPEC = TypeAdapter(DisturbanceSpec)
         ("9**9**9", (0.0, 1.0), "overflows"),
         ("1/(t-5)", (0.0, 10.0), "divides by a value that can be zero"),
         ("tan(t)", (0.0, 2.0), "pole of tan"),
-        ("exp(t)", (0.0, math.inf), "overflows"),
+        ("exp(t)", (0.0, math.inf), "grows without bound"),
         ("(t-1)**0.5", (0.0, 4.0), "non-integer power"),
-        ("t", (0.0, math.inf), "beyond the limit"),  # grows past 500 on an open window
+        ("t", (0.0, math.inf), "grows without bound"),  # past 500, and past any bound
+        # grows slowly: below 500 N for 58 days, but an open window has no end
+        ("1e-4*t", (0.0, math.inf), "grows without bound"),
     ],
 )
 def test_rejected_with_the_reason(text, window, reason):
     with pytest.raises(ExpressionError, match=reason):
         compile_time_function(text, *window, limit=LOAD_LIMIT)
+
+
+@pytest.mark.parametrize(
+    ("text", "lo", "hi"),
+    [("5*sin(0.1*t) + 6*cos(0.3*t)", -11.0, 11.0), ("exp(-t)", 0.0, 1.0), ("1/(t+1)", 0.0, 1.0),
+     ("2**(-t)", 0.0, 1.0), ("sin(t)*exp(-0.1*t)", -1.0, 1.0), ("1/sqrt(t+1)", 0.0, 1.0)],
+)  # fmt: skip
+def test_open_windows_are_enclosed_up_to_infinity(text, lo, hi):
+    """An open-ended window is checked as such (no horizon): bounded expressions pass, with an
+    enclosure that holds at any t, however late."""
+    f = compile_time_function(text, 0.0, math.inf, limit=LOAD_LIMIT)
+    b = f.bounds(0.0, math.inf)
+    assert lo <= b[0] <= b[1] <= hi
+    for t in (0.0, 1.0, 1e3, 1e7, 1e12):
+        assert b[0] - 1e-12 <= f(t) <= b[1] + 1e-12
 
 
 def test_the_papers_moment_is_enclosed_tightly():
@@ -82,7 +99,7 @@ def test_request_bodies_use_the_window_and_the_limit():
         return {"kind": "time_function", "expression": expr, "axis": "Z", **extra}
 
     SPEC.validate_python(body("t", t_on=0, t_off=100))  # |t| <= 100 there
-    with pytest.raises(ValidationError, match="beyond the limit"):
+    with pytest.raises(ValidationError, match="without bound"):
         SPEC.validate_python(body("t", t_on=0))  # open-ended: grows past the limit
     with pytest.raises(ValidationError, match="sqrt"):
         SPEC.validate_python(body("sqrt(cos(t)+0.9)"))
