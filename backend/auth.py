@@ -24,6 +24,7 @@ import hmac
 import secrets
 import threading
 import time
+from contextvars import ContextVar
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -41,6 +42,10 @@ NO_LEASE_ROUTES = frozenset(
 # state-changing requests that are reads: a replay view is the caller's own window on a
 # recording (backend.replayviews). A viewer token, no lease, not counted as commands.
 VIEWER_ACTION_ROUTES = frozenset({"open_replay_view", "move_replay_view", "close_replay_view"})
+# the epoch of the lease the current request was checked against (`authorize` sets it): the
+# engine sends it with the command, and the physics process refuses a command whose lease is
+# no longer the pilot's when it gets to it (a newer one, or the failsafe engaged for it)
+LEASE_EPOCH: ContextVar[int | None] = ContextVar("uvms_lease_epoch", default=None)
 # reads a page loads without headers (an <img src>): campaign figures, plots of finished runs
 OPEN_READ_ROUTES = frozenset({"get_campaign_figure"})
 

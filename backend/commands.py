@@ -41,8 +41,17 @@ class Args(Strict):
         return {name: getattr(self, name) for name in type(self).model_fields}
 
 
+MAX_STEPS = 1000
+"""Physics steps per step request (1 s of sim time): the physics process answers nothing else
+while it steps, so a request must end well within a command's deadline even with three plants
+on a loaded machine (~1.7 s); step longer with several requests."""
+
+
 class StepBody(Args):
-    steps: Annotated[int, Field(ge=1, le=10000, description="physics steps (1 ms each)")] = 1
+    steps: Annotated[
+        int,
+        Field(ge=1, le=MAX_STEPS, description=f"physics steps (1 ms each), at most {MAX_STEPS}"),
+    ] = 1
 
 
 class TimeScaleBody(Args):

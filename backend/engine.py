@@ -45,12 +45,15 @@ from prometheus_client import CollectorRegistry, Counter, Gauge, Histogram
 from pydantic import BaseModel
 
 from backend import physics
-from backend.auth import Authority, Lease
+from backend.auth import LEASE_EPOCH, Authority, Lease
 from backend.commands import COMMANDS
 from backend.events import EventLog
 from backend.messages import (
     Command,
     Failed,
+    Fault,
+    Probe,
+    Probed,
     Ready,
     Record,
     Recorded,
@@ -215,6 +218,7 @@ class Engine:
         self._ids = itertools.count(1)
         self._lock = threading.Lock()  # the command pipe's send side and `_pending`
         self._pending: dict[int, tuple[Command, Any, concurrent.futures.Future]] = {}
+        self._probes: dict[int, concurrent.futures.Future] = {}
         self._status = Status(-1, 0.0, 0, not start_paused, 1.0, scenario)
         self._view: ViewState | None = None
         self._health: dict[str, Any] = LoopStats().health(0.0, 0.0, False)  # until a report
@@ -378,6 +382,9 @@ class Engine:
     def _fail_pending(self) -> None:
         with self._lock:
             pending, self._pending = self._pending, {}
+            probes, self._probes = self._probes, {}
+        for probe in probes.values():
+            probe.set_exception(_unavailable())
         for cmd, params, fut in pending.values():
             if not COMMANDS[cmd.name].query:
                 err = _unavailable()
@@ -419,7 +426,8 @@ class Engine:
         if not (isinstance(args, spec.args) if spec.args is not None else args is None):
             want = spec.args.__name__ if spec.args is not None else "no arguments"
             raise TypeError(f"{name} takes {want}, got {type(args).__name__}")
-        cmd = Command(next(self._ids), name, args, time.time() + self.command_timeout_s)
+        epoch = None if spec.query else LEASE_EPOCH.get()
+        cmd = Command(next(self._ids), name, args, time.time() + self.command_timeout_s, epoch)
         params = None if spec.query or args is None else _log_params(args)
         fut: concurrent.futures.Future = concurrent.futures.Future()
         bad: CommandError | None = None
@@ -443,22 +451,47 @@ class Engine:
         return fut
 
     async def call(self, name: str, args: BaseModel | None = None) -> Any:
-        """`submit` awaited: the acknowledgement of a command, the result of a query. Every
-        command carries a deadline `command_timeout_s` from now: not answered by then, the
-        caller gets 504 and the physics process rejects it when it gets to it (a command is
-        never applied after its client gave up)."""
+        """`submit` awaited: the acknowledgement of a command, the result of a query.
+
+        Every command carries a deadline `command_timeout_s` from now, which the physics
+        process checks before it applies it (a command is never applied after its client
+        gave up). An answer that is late is not guessed: the engine sends a `Probe`, which the
+        physics process answers after everything sent before it, so by then this command's
+        real outcome is known (applied: the ack, however late; not yet started: the 504 it
+        got for its deadline). Only a physics process that answers nothing for `stall_s` more
+        gives a 503 whose outcome is unknown (it says so; the event log records the outcome
+        when the process answers)."""
         fut = self.submit(name, args)
+        answer = asyncio.shield(asyncio.wrap_future(fut))
         try:
-            return await asyncio.wait_for(
-                asyncio.shield(asyncio.wrap_future(fut)), self.command_timeout_s + 0.25
-            )
+            return await asyncio.wait_for(answer, self.command_timeout_s + 0.25)
         except TimeoutError:
-            raise CommandError(
-                504,
-                "timeout",
-                f"{name}: no answer from the physics process in {self.command_timeout_s:g} s; "
-                "not applied",
-            ) from None
+            pass
+        probe = self._probe()
+        with contextlib.suppress(TimeoutError, CommandError):
+            await asyncio.wait_for(asyncio.shield(asyncio.wrap_future(probe)), self.stall_s)
+        if fut.done():
+            return fut.result()
+        raise CommandError(
+            503,
+            "unavailable",
+            f"{name}: the physics process has not answered for "
+            f"{self.command_timeout_s + 0.25 + self.stall_s:.3g} s (stalled?); the outcome is "
+            "not known yet (GET /api/events records it when it answers)",
+        )
+
+    def _probe(self) -> concurrent.futures.Future:
+        """A `Probe` down the command pipe; resolves when the physics process answers it."""
+        fut: concurrent.futures.Future = concurrent.futures.Future()
+        n = next(self._ids)
+        with self._lock:
+            self._probes[n] = fut
+        self._send(Probe(n))
+        return fut
+
+    def inject_fault(self, name: str, phase: str, action: str, seconds: float = 0.0) -> None:
+        """Tests: a fault in the next application of command `name` (`messages.Fault`)."""
+        self._send(Fault(name, phase, action, seconds))
 
     def stall(self, seconds: float) -> None:
         """Hold the physics loop for `seconds` (tests: catch-up and the late-tick count)."""
@@ -531,6 +564,12 @@ class Engine:
                 msg = conn.recv()
             except (EOFError, OSError, ValueError):
                 break
+            if isinstance(msg, Probed):
+                with self._lock:
+                    probe = self._probes.pop(msg.n, None)
+                if probe is not None:
+                    probe.set_result(True)
+                continue
             if not isinstance(msg, Reply):
                 log.error("unexpected %s on the command pipe", type(msg).__name__)
                 continue
@@ -663,6 +702,13 @@ class Engine:
         if loop is not None:
             with contextlib.suppress(RuntimeError):  # loop closed during shutdown
                 loop.call_soon_threadsafe(lambda: self.broadcast(self.authority_message()))
+
+    def broadcast_soon(self, message: dict[str, Any]) -> None:
+        """`broadcast` from any thread (on the loop thread, soon)."""
+        loop = self._loop
+        if loop is not None:
+            with contextlib.suppress(RuntimeError):  # loop closed during shutdown
+                loop.call_soon_threadsafe(self.broadcast, message)
 
     def broadcast(self, message: dict[str, Any]) -> None:
         """A text message to every telemetry client (loop thread)."""

@@ -48,6 +48,7 @@ class Command:
     name: str
     args: BaseModel | None = None
     deadline: float = float("inf")  # time.time() after which it must not be applied
+    epoch: int | None = None  # the pilot's lease it was sent under (None: no lease)
 
 
 @dataclass(frozen=True, slots=True)
@@ -84,6 +85,27 @@ class Watchdog:
 
 
 @dataclass(frozen=True, slots=True)
+class Probe:
+    """Answer `Probed(n)` (on the command pipe): every command sent before it has been
+    answered by then, so a caller whose answer is late learns the outcome, never guesses."""
+
+    n: int
+
+
+@dataclass(frozen=True, slots=True)
+class Fault:
+    """Tests: inject a fault into the next application of command `name`: `phase` before,
+    during (the command's change made, then the fault) or after (applied, before the reply);
+    `action` raise (an exception escapes), sleep (`seconds`: a slow physics process) or die
+    (`os._exit`: the process is gone)."""
+
+    name: str
+    phase: str
+    action: str
+    seconds: float = 0.0
+
+
+@dataclass(frozen=True, slots=True)
 class Stop:
     """End the physics loop."""
 
@@ -105,6 +127,13 @@ class Failed:
     status: int
     error: str
     message: str
+
+
+@dataclass(frozen=True, slots=True)
+class Probed:
+    """The answer to `Probe` `n`."""
+
+    n: int
 
 
 @dataclass(frozen=True, slots=True)

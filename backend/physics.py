@@ -59,6 +59,9 @@ from backend.commands import COMMANDS
 from backend.messages import (
     Command,
     Failed,
+    Fault,
+    Probe,
+    Probed,
     Ready,
     Record,
     Recorded,
@@ -172,6 +175,8 @@ class Core:
             self.set_recording(True)
         self.loop_errors = 0
         self.last_error: str | None = None
+        self.lease_epoch = 0  # the newest pilot's lease the web process told us of
+        self.faults: dict[str, Fault] = {}  # tests: by command name, for its next application
         self._anchor(time.perf_counter())
 
     @property
@@ -180,7 +185,14 @@ class Core:
 
     # commands ----------------------------------------------------------------------------
     def apply(self, cmd: Command) -> Reply:
-        """Apply one command from the table at this step boundary (never raises)."""
+        """Apply one command from the table at this step boundary (never raises).
+
+        All or nothing: a command is checked (its deadline, the lease it was sent under), then
+        applied inside a `Session.checkpoint`; if anything raises before its reply is ready
+        (a `CommandError`, a bug, a result that does not pickle) the session is rolled back and
+        the reply is the rejection. So an ack means applied and a rejection means nothing
+        changed. `step` is the exception: its steps are applied one by one and its ack says
+        how many ran (a fault stops it there; time cannot be rolled back cheaply)."""
         s = self.session
         t = s.t
         spec = COMMANDS.get(cmd.name)
@@ -191,25 +203,79 @@ class Core:
             want = spec.args.__name__ if spec.args is not None else "no arguments"
             got = type(cmd.args).__name__
             rejection = Rejection(422, "validation_error", f"{cmd.name}: takes {want}, got {got}")
+        fault = self.faults.pop(cmd.name, None) if spec is not None else None
+        if rejection is None and fault is not None and fault.phase == "before":
+            try:
+                self._inject(fault)
+            except Exception as exc:
+                rejection = Rejection(500, "internal", f"{cmd.name}: not applied: {exc}")
         late = time.time() - cmd.deadline
         if rejection is None and late > 0:
             rejection = Rejection(
                 504, "timeout", f"{cmd.name}: not applied, its deadline passed {late:.3f} s ago"
             )
+        if rejection is None and not spec.query:
+            rejection = self._stale(cmd)
         if rejection is not None:
             return Reply(cmd.id, t, time.time(), rejection=rejection)
+        atomic = not spec.query and spec.name != "step"
+        cp = s.checkpoint() if atomic else None
+        k0 = s.k
         try:
             result = spec.method(s, **(cmd.args.kwargs() if cmd.args is not None else {}))
-        except CommandError as exc:
-            rejection = Rejection(exc.status, exc.error, exc.message)
+            if fault is not None and fault.phase == "during":
+                self._inject(fault)
+            pickle.dumps(result, protocol=pickle.HIGHEST_PROTOCOL)  # the reply can be sent
+        except Exception as exc:
+            if cp is not None:
+                s.rollback(cp)
+            elif spec.name == "step" and s.k > k0:  # steps ran: applied as far as they went
+                log.exception("%s stopped after %d steps", cmd.name, s.k - k0)
+                result = {"steps": s.k - k0, "sim_time": s.t}
+                return Reply(cmd.id, t, time.time(), result=result, status=self.status())
+            if isinstance(exc, CommandError):
+                rejection = Rejection(exc.status, exc.error, exc.message)
+            else:  # a bug, an input the models let through, or an injected fault
+                log.exception("command %s failed (rolled back)", cmd.name)
+                rejection = Rejection(422, "validation_error", f"{cmd.name}: {exc}")
             return Reply(cmd.id, t, time.time(), rejection=rejection)
-        except Exception as exc:  # a bug or an input the models let through
-            log.exception("command %s failed", cmd.name)
-            rejection = Rejection(422, "validation_error", f"{cmd.name}: {exc}")
-            return Reply(cmd.id, t, time.time(), rejection=rejection)
+        if fault is not None and fault.phase == "after":
+            try:  # applied: whatever fails now, the answer is the ack
+                self._inject(fault)
+            except Exception:
+                log.exception("after %s was applied", cmd.name)
         if not spec.query:
             self._last_report = -math.inf  # refresh the view and state soon
         return Reply(cmd.id, t, time.time(), result=result, status=self.status())
+
+    def _stale(self, cmd: Command) -> Rejection | None:
+        """A command sent under a lease that is no longer the pilot's: a newer lease was
+        taken since, or the failsafe engaged for it (the web process drops that lease a few
+        ms later; whatever it let through meanwhile must not override the failsafe)."""
+        if cmd.epoch is None:
+            return None
+        fs = self.session.failsafe
+        if cmd.epoch < self.lease_epoch:
+            why = "a newer lease has been taken since"
+        elif fs["state"] == "engaged" and fs["epoch"] == cmd.epoch:
+            why = f"the failsafe engaged at sim time {fs['at']:.3f} s ({fs['reason']})"
+        else:
+            return None
+        return Rejection(
+            409, "conflict",
+            f"lease: {cmd.name} was sent under a lease that no longer holds control ({why}); "
+            "not applied; take control again (POST /api/lease)",
+        )  # fmt: skip
+
+    @staticmethod
+    def _inject(fault: Fault) -> None:
+        """Tests (`Fault`): raise, sleep or die here."""
+        if fault.action == "raise":
+            raise RuntimeError(f"injected fault {fault.phase} {fault.name}")
+        if fault.action == "sleep":
+            time.sleep(fault.seconds)
+        elif fault.action == "die":
+            os._exit(9)
 
     def status(self) -> Status:
         s = self.session
@@ -366,7 +432,12 @@ class Core:
                     self.set_recording(on)
                 case Stall(seconds=seconds):
                     time.sleep(seconds)
+                case Probe(n=n):
+                    self._send(conn, Probed(n))
+                case Fault(name=name):
+                    self.faults[name] = msg
                 case Watchdog(epoch=epoch, timeout_s=timeout_s, action=action, engage=engage):
+                    self.lease_epoch = max(self.lease_epoch, epoch)
                     if engage:
                         if self.session.failsafe["epoch"] == epoch:
                             self.session.engage_failsafe("the pilot's lease expired")
@@ -378,6 +449,13 @@ class Core:
                     return
                 case _:
                     log.error("unknown message %r from the parent", type(msg).__name__)
+
+    @staticmethod
+    def _send(conn: Any, msg: Any) -> None:
+        try:
+            conn.send(msg)
+        except OSError:
+            raise ParentGone from None
 
     def _reply(self, conn: Any, cmd: Command, reply: Reply) -> None:
         try:

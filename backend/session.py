@@ -9,6 +9,7 @@ and the engine routes every command through its pipe). The event log is the web 
 
 from __future__ import annotations
 
+import copy
 import logging
 import math
 from array import array
@@ -17,6 +18,7 @@ from functools import cache
 from typing import Any
 
 import numpy as np
+from pydantic import ValidationError
 
 from backend.view import ViewState, plant_view
 from sim.control.channel import MODES
@@ -28,6 +30,8 @@ log = logging.getLogger("uvms.session")
 FAILSAFE_ACTIONS = ("warn", "hold", "surface")
 MAX_DISTURBANCES = 64  # per plant: scenario ones included (each costs a share of the 1 kHz step)
 OPERATOR_REFRESH_S = 0.5  # sim s between refreshes of the restart snapshot's disturbances
+# what a command can change in a plant (the rest changes only by stepping): `checkpoint`
+_COMMANDED = ("hover", "arm", "monitor", "disturbances", "gains")
 
 
 class CommandError(Exception):
@@ -330,6 +334,42 @@ class Session:
         for spec in specs:
             self._add(spec)
 
+    # atomic commands ----------------------------------------------------------------------
+    def checkpoint(self) -> tuple[dict[str, Any], list[tuple[Any, dict[str, Any]]], int]:
+        """What a command other than `step` can change, copied so that `rollback` puts it back
+        exactly: the session's own attributes (a command that rebuilds the plants rebinds
+        them) and, per plant, the parts commands change in place (`_COMMANDED`: controllers
+        and references, arm target, alert monitor, disturbances with their random streams,
+        gains). The plants' physical state and models are shared, not copied: only stepping
+        changes them. ~1 ms a plant."""
+        own = dict(self.__dict__)
+        for key in ("_operator_disturbances", "faults", "failsafe"):
+            own[key] = dict(own[key])
+        shared: dict[int, Any] = {}
+        for _, sim in self.plants:
+            for obj in (sim.plant, sim.plant.model, sim.plant.bmodel, sim.scenario, sim.params,
+                        sim.design, sim.sensors, sim.estimator, sim.bank, sim.allocator,
+                        self.scenario):  # fmt: skip
+                shared[id(obj)] = obj
+        plants = [
+            (sim, copy.deepcopy({a: getattr(sim, a) for a in _COMMANDED}, shared))
+            for _, sim in self.plants
+        ]
+        return own, plants, len(self.recorded)
+
+    def rollback(self, cp: tuple[dict[str, Any], list[tuple[Any, dict[str, Any]]], int]) -> None:
+        """Back to `checkpoint` `cp`: a command that failed part way changes nothing."""
+        own, plants, recorded = cp
+        rec = self.recorded
+        self.__dict__.clear()
+        self.__dict__.update(own)
+        for sim, attrs in plants:
+            for a, value in attrs.items():
+                setattr(sim, a, value)
+        del rec[recorded:]
+        self.recorded = rec
+        self.version += 1
+
     # commands (physics loop) --------------------------------------------------------------
     def start(self) -> dict:
         return self._set_running(True)
@@ -361,7 +401,13 @@ class Session:
         if enabled and not self.compare:
             self._single_modes = self.sim.modes()["depth"], self.sim.modes()["heading"]
         self.compare = enabled
-        self._build(state, "compare")
+        try:
+            self._build(state, "compare")
+        except ValueError as exc:  # an operator's disturbance that cannot restart at t = 0
+            raise CommandError(
+                409, "conflict",
+                f"compare: the plants restart at t = 0 and {exc}; remove that disturbance first",
+            ) from None  # fmt: skip
         return {"compare": enabled, "plants": [label for label, _ in self.plants]}
 
     def set_setpoints(self, depth=None, heading_deg=None, surge=None) -> dict:
@@ -424,11 +470,21 @@ class Session:
         return id_
 
     def add_disturbance(self, spec: Any) -> dict:
-        """Add a disturbance whose t_on/t_off count from now."""
+        """Add a disturbance whose t_on/t_off count from now. The spec is validated again over
+        the window in sim time in which it will act (an expression of t sees absolute sim
+        time: `100*t` for 3 s from 47 s reaches 5,000 N, not the 300 N of t in [0, 3]); 422 if
+        it cannot be evaluated or exceeds its limits there."""
         t = self.t
-        shifted = spec.model_copy(
-            update={"t_on": spec.t_on + t, "t_off": None if spec.t_off is None else spec.t_off + t}
-        )
+        moved = {"t_on": spec.t_on + t, "t_off": None if spec.t_off is None else spec.t_off + t}
+        try:
+            shifted = type(spec).model_validate({**spec.model_dump(), **moved})
+        except ValidationError as exc:
+            err = exc.errors()[0]
+            where = ".".join(str(p) for p in err["loc"]) or "spec"
+            msg = err["msg"].removeprefix("Value error, ")
+            raise CommandError(
+                422, "validation_error", f"{where}: {msg} (added at sim time {t:g} s)"
+            ) from None
         id_ = self._add(shifted)
         # keep the relative form for restarts (compare on/off start again at t = 0)
         self._operator_disturbances[id_] = spec.model_copy(update={"id": id_})
@@ -472,13 +528,24 @@ class Session:
         return {"target_deg": (self.sim.arm.target / DEG).tolist()}
 
     def step_n(self, steps: int) -> dict:
+        """`steps` physics steps while paused. They do not count against the pilot's
+        watchdog: the physics process answers no heartbeat while it steps, so the pilot could
+        not have renewed it (the web process's wall-clock expiry still guards a pilot who is
+        gone). A step request is bounded (`backend.commands.MAX_STEPS`) so that it ends well
+        within a command's deadline. All plants faulted: it stops there, and says so."""
         if self.running:
             raise CommandError(409, "conflict", "steps: pause the session before stepping")
-        for _ in range(steps):
-            if self.halted:
-                break
-            self.step()
-        return {"steps": steps, "sim_time": self.t}
+        left, self._watch_left_s = self._watch_left_s, math.inf
+        done = 0
+        try:
+            for _ in range(steps):
+                if self.halted:
+                    break
+                self.step()
+                done += 1
+        finally:
+            self._watch_left_s = left
+        return {"steps": done, "sim_time": self.t}
 
     # queries -----------------------------------------------------------------------------
     def setpoints(self) -> dict:

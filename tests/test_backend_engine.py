@@ -66,8 +66,9 @@ def engine():
 
 def test_step_while_paused_is_exact_and_reset_returns_to_zero(engine):
     t0 = t(engine)
-    a = ack(engine, "step", StepBody(steps=1234))
+    a = ack(engine, "step", StepBody(steps=234))
     assert a["ok"] and a["applied_at_sim_time"] == t0
+    ack(engine, "step", StepBody(steps=1000))
     assert k(engine) == round(t0 * 1000) + 1234
     assert t(engine) == pytest.approx(t0 + 1.234, abs=1e-12)
     assert engine.status.k == k(engine)  # the acknowledgement updated the parent's copy
@@ -87,7 +88,8 @@ def test_step_while_running_is_rejected_and_logged(engine):
 
 
 def test_setpoint_change_moves_depth_toward_it(engine):
-    ack(engine, "step", StepBody(steps=3000))
+    for _ in range(3):
+        ack(engine, "step", StepBody(steps=1000))
     depth0 = q(engine, "get_rows")[0][2][COL["depth_m"]]
     body = SetpointsBody(depth=3.0)
     ack(engine, "setpoints", body)
@@ -121,7 +123,8 @@ def test_compare_mode_shares_the_disturbance_realisation(engine):
         "add_disturbance",
         AddDisturbanceArgs(spec=StepSpec(kind="step", axis="Z", magnitude=15)),
     )
-    ack(engine, "step", StepBody(steps=3000))
+    for _ in range(3):
+        ack(engine, "step", StepBody(steps=1000))
     got = q(engine, "get_rows")
     rows = np.array([row for _, _, row in got])
     # the inputs in their own frames (a body-frame step, a NED current); their projections

@@ -14,6 +14,7 @@ from fastapi.security import HTTPAuthorizationCredentials, HTTPBearer
 
 from backend.auth import (
     ADMIN_ROUTES,
+    LEASE_EPOCH,
     LEASE_HEADER,
     NO_LEASE_ROUTES,
     OPEN_READ_ROUTES,
@@ -69,7 +70,7 @@ async def authorize(
     engine: Engine = request.app.state.engine
     lease_id = request.headers.get(LEASE_HEADER)
     if name not in ADMIN_ROUTES and name not in NO_LEASE_ROUTES:
-        engine.authority.check(lease_id)
+        LEASE_EPOCH.set(engine.authority.check(lease_id).epoch)
     request.app.state.limiter.take(lease_id or token or "")
     return role
 
