@@ -10,7 +10,8 @@ headers on a websocket) or the same header.
 
 The lease (`Authority`): one pilot at a time holds control. `POST /api/lease` takes it (409
 naming the holder when someone holds it, unless `force`: an explicit take-over), it is renewed
-by `POST /api/lease/heartbeat` (1 Hz) and every command must carry its id (`X-Lease`). A lease
+by `POST /api/lease/heartbeat` (every `heartbeat_s`: a quarter of the timeout, the first at
+once) and every command must carry its id (`X-Lease`). A lease
 whose heartbeat stops for `lease_timeout_s` is dropped and the physics process's failsafe acts
 (`backend.session.Session.failsafe`); control returns only when a pilot takes the lease again.
 
@@ -99,12 +100,19 @@ class Lease:
                 "watchdog": self.watchdog}  # fmt: skip
 
 
+BEATS_PER_TIMEOUT = 4
+"""The pilot beats this many times per failsafe timeout (3 s: every 0.75 s), so the failsafe
+acts only after three beats in a row were missed or late: heartbeat round trips of 2.4 s on a
+loaded machine fired it twice on a live pilot at one beat a second."""
+
+
 class Authority:
     """Who holds control (web process; thread-safe). The engine arms the physics process's
     failsafe when a watched lease is taken or renewed (`on_change`)."""
 
     def __init__(self, timeout_s: float, action: str) -> None:
         self.timeout_s, self.action = timeout_s, action
+        self.heartbeat_s = timeout_s / BEATS_PER_TIMEOUT  # what `POST /api/lease` asks for
         self.holder: Lease | None = None
         self.last_event: str | None = None  # the newest change, one line (take-over, failsafe)
         self._lock = threading.Lock()

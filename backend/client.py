@@ -111,7 +111,7 @@ class Console:
     # command authority ---------------------------------------------------------------------
     def take_control(self, force: bool = False) -> dict[str, Any]:
         """Take the lease (`force`: take it over from another pilot, explicitly) and renew it
-        at 1 Hz from a background thread (`backend.lease_client.Pilot`)."""
+        every `heartbeat_s` from a background thread (`backend.lease_client.Pilot`)."""
         if not self.token:
             raise ConsoleError("POST", "/api/lease", 401, "unauthorized", "no token given")
         self.release_control()

@@ -6,7 +6,7 @@
         pilot.put("/api/setpoints", {"depth": 2.0})
 
 `Pilot` takes the lease (`POST /api/lease`; `force=True` takes over explicitly), renews it from
-a background thread every `heartbeat_s` (as the server says, at most 1 s), sends the token and
+a background thread every `heartbeat_s` (as the server says, the first at once), sends the token and
 the lease with every request, and releases it on exit. If the lease is lost (taken over, or the
 failsafe acted because the heartbeats stopped), the next command raises `LeaseLost`: the script
 must take control again explicitly. Standard library only (urllib).
@@ -104,7 +104,9 @@ class Pilot:
         return taken
 
     def _beat(self, period: float) -> None:
-        while not self._stop.wait(period):
+        first = True
+        while first or not self._stop.wait(period):  # the first beat at once
+            first = False
             try:
                 self.request("POST", "/api/lease/heartbeat")
             except LeaseLost as exc:

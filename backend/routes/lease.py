@@ -47,7 +47,9 @@ class AuthorityView(BaseModel):
 class LeaseTaken(BaseModel):
     ok: bool = True
     lease: str = Field(description=f"send it as {LEASE_HEADER} with every command")
-    heartbeat_s: float = Field(description="renew at least this often")
+    heartbeat_s: float = Field(
+        description="renew this often (a quarter of the timeout), the first beat at once"
+    )
     displaced: str | None = Field(description="the holder taken over from, if any")
 
 
@@ -83,14 +85,15 @@ async def take_lease(body: TakeBody, request: Request, engine: EngineDep) -> Lea
     engine.watch(lease)
     engine.announce("take_lease", engine.authority.last_event or "")
     return LeaseTaken(
-        lease=lease.id, heartbeat_s=min(1.0, engine.authority.timeout_s / 3),
+        lease=lease.id, heartbeat_s=engine.authority.heartbeat_s,
         displaced=None if old is None else old.name,
     )  # fmt: skip
 
 
 @router.post("/lease/heartbeat", dependencies=[Bearer], responses=responses(401, 403, 409, 422))
 async def heartbeat(request: Request, engine: EngineDep, lease: LeaseHeader = None) -> Renewed:
-    """Renew the lease (1 Hz); 409 once it is lost (taken over, or the failsafe acted)."""
+    """Renew the lease (every `heartbeat_s`); 409 once it is lost (taken over, or the failsafe
+    acted)."""
     _role(request, "pilot")
     held = engine.authority.heartbeat(lease)
     engine.watch(held)

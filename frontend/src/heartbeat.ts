@@ -28,21 +28,22 @@ const realTimers: Timers = {
   clear: (id) => clearInterval(id as ReturnType<typeof setInterval>),
 };
 
-/** Beat `client.heartbeat()` every `intervalMs` until the returned stop is called or a 409. */
+/** Beat `client.heartbeat()` at once (the first beat must not wait a period after the lease
+ *  was taken: a slow page then lost control seconds after taking it, issue 23.1), then every
+ *  `intervalMs`, until the returned stop is called or a 409. */
 export function beatLoop(client: Pick<ApiClient, 'heartbeat'>, intervalMs: number, report: (r: BeatReport) => void, timers: Timers = realTimers): () => void {
   let stopped = false;
-  const id = timers.set(
-    () => {
-      client.heartbeat().catch((e: unknown) => {
-        if (stopped) return;
-        if (e instanceof ApiError && e.status === 409) {
-          stop();
-          report({ kind: 'lost', message: e.message });
-        } else report({ kind: 'failed', status: e instanceof ApiError ? e.status : 0, message: (e as Error)?.message ?? String(e) });
-      });
-    },
-    Math.max(MIN_INTERVAL_MS, intervalMs),
-  );
+  const beat = () => {
+    client.heartbeat().catch((e: unknown) => {
+      if (stopped) return;
+      if (e instanceof ApiError && e.status === 409) {
+        stop();
+        report({ kind: 'lost', message: e.message });
+      } else report({ kind: 'failed', status: e instanceof ApiError ? e.status : 0, message: (e as Error)?.message ?? String(e) });
+    });
+  };
+  const id = timers.set(beat, Math.max(MIN_INTERVAL_MS, intervalMs));
+  beat();
   const stop = () => {
     if (stopped) return;
     stopped = true;

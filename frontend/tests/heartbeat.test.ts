@@ -25,11 +25,12 @@ describe('beat loop', () => {
     const heartbeat = vi.fn(async () => ({ ok: true }) as never);
     const reports: BeatReport[] = [];
     const stop = beatLoop({ heartbeat }, 1000, (r) => reports.push(r));
+    expect(heartbeat).toHaveBeenCalledTimes(1); // the first beat at once, not a period later
     await vi.advanceTimersByTimeAsync(3500);
-    expect(heartbeat).toHaveBeenCalledTimes(3);
+    expect(heartbeat).toHaveBeenCalledTimes(4);
     stop();
     await vi.advanceTimersByTimeAsync(5000);
-    expect(heartbeat).toHaveBeenCalledTimes(3);
+    expect(heartbeat).toHaveBeenCalledTimes(4);
     expect(reports).toEqual([]);
   });
 
@@ -37,7 +38,7 @@ describe('beat loop', () => {
     const heartbeat = vi.fn(async () => ({ ok: true }) as never);
     beatLoop({ heartbeat }, 1, () => {});
     await vi.advanceTimersByTimeAsync(1000);
-    expect(heartbeat).toHaveBeenCalledTimes(1000 / MIN_INTERVAL_MS);
+    expect(heartbeat).toHaveBeenCalledTimes(1 + 1000 / MIN_INTERVAL_MS);
   });
 
   it('a 409 is reported once as lost and stops the beat; other failures are retried', async () => {
@@ -68,10 +69,14 @@ describe('worker protocol', () => {
     await vi.advanceTimersByTimeAsync(2000);
     serve({ kind: 'stop' });
     await vi.advanceTimersByTimeAsync(3000);
+    const u = 'http://127.0.0.1:8000/api/lease/heartbeat';
+    // each start beats at once, then every interval
     expect(seen).toEqual([
-      { url: 'http://127.0.0.1:8000/api/lease/heartbeat', lease: 'a' },
-      { url: 'http://127.0.0.1:8000/api/lease/heartbeat', lease: 'b' },
-      { url: 'http://127.0.0.1:8000/api/lease/heartbeat', lease: 'b' },
+      { url: u, lease: 'a' },
+      { url: u, lease: 'a' },
+      { url: u, lease: 'b' },
+      { url: u, lease: 'b' },
+      { url: u, lease: 'b' },
     ]);
   });
 

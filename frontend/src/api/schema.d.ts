@@ -406,7 +406,8 @@ export interface paths {
         put?: never;
         /**
          * Heartbeat
-         * @description Renew the lease (1 Hz); 409 once it is lost (taken over, or the failsafe acted).
+         * @description Renew the lease (every `heartbeat_s`); 409 once it is lost (taken over, or the failsafe
+         *     acted).
          */
         post: operations["heartbeat_api_lease_heartbeat_post"];
         delete?: never;
@@ -1978,7 +1979,7 @@ export interface components {
             displaced: string | null;
             /**
              * Heartbeat S
-             * @description renew at least this often
+             * @description renew this often (a quarter of the timeout), the first beat at once
              */
             heartbeat_s: number;
             /**
@@ -2744,7 +2745,7 @@ export interface components {
         StepBody: {
             /**
              * Steps
-             * @description physics steps (1 ms each)
+             * @description physics steps (1 ms each), at most 1000
              * @default 1
              */
             steps?: number;
