@@ -6,8 +6,13 @@ import argparse
 import logging
 import sys
 from collections.abc import Sequence
+from typing import TYPE_CHECKING
 
+from backend import redact
 from backend.settings import Settings
+
+if TYPE_CHECKING:
+    from backend.auth import Tokens
 
 
 def urls(settings: Settings) -> dict[str, str | None]:
@@ -21,6 +26,20 @@ def urls(settings: Settings) -> dict[str, str | None]:
         "telemetry": f"ws://{settings.host}:{settings.port}/ws/telemetry",
         "view_3d": view,
     }
+
+
+def token_lines(dashboard: str, tokens: Tokens) -> list[str]:
+    """What `uvms serve` prints of the tokens: only those it generated (shown once, nowhere
+    else to find them); one given by the environment is named, never printed."""
+    lines = []
+    pilot = tokens.by_role["pilot"] if "pilot" in tokens.generated else "<UVMS_PILOT_TOKEN>"
+    lines.append(f"  pilot URL  {dashboard}?token={pilot}")
+    for role in ("viewer", "pilot", "admin"):
+        if role in tokens.generated:
+            lines.append(f"  {role:<6} token  {tokens.by_role[role]}  (generated, shown once)")
+        else:
+            lines.append(f"  {role:<6} token  from UVMS_{role.upper()}_TOKEN (not shown)")
+    return lines
 
 
 def serve(settings: Settings, log_level: str = "info") -> int:
@@ -43,16 +62,14 @@ def serve(settings: Settings, log_level: str = "info") -> int:
 
     where = settings.recordings_dir or recordings_dir()
     print(f"  recording  {'on' if settings.record else 'off'}, into {where}", flush=True)
-    tokens = app.state.tokens
-    print(f"  pilot URL  {u['dashboard']}?token={tokens.by_role['pilot']}")
-    for role in ("viewer", "pilot", "admin"):
-        shown = "generated, shown once" if role in tokens.generated else "from UVMS_*_TOKEN"
-        print(f"  {role:<6} token  {tokens.by_role[role]}  ({shown})")
+    for line in token_lines(u["dashboard"], app.state.tokens):
+        print(line)
     sys.stdout.flush()
     config = uvicorn.Config(
         app, host=settings.host, port=settings.port, log_level=log_level,
         ws_per_message_deflate=settings.ws_compression,
     )  # fmt: skip
+    redact.install()  # no token in the access log (the websocket's ?token=...)
     uvicorn.Server(config).run()
     return 0
 
