@@ -150,9 +150,20 @@ def _start_recording(app: FastAPI, settings: Settings, engine: Engine) -> None:
         app.state.foxglove = live
         engine.sinks.append(live)
         engine.events.listeners.append(live.on_command)
-    if settings.record:
+    rec.recorder.on_error = lambda why: _recording_stopped(engine, rec, why)
+    if settings.record and rec.recorder.unavailable is None:
         rec.start()
+    if rec.recorder.unavailable is not None:  # started without recording: say why
+        _recording_stopped(engine, rec, rec.recorder.unavailable)
     engine.set_recording(rec.enabled or app.state.foxglove is not None)
+
+
+def _recording_stopped(engine: Engine, rec: Any, why: str) -> None:
+    """Recording stopped by itself (a full disk) or cannot start (the folder cannot be
+    written): an event in the log and a `recording` message to every page (an alert). Any
+    thread: the writer's calls this."""
+    engine.events.record("recording_stopped", False, engine.status.sim_time, message=why)
+    engine.broadcast_soon(rec.message())
 
 
 def _stop_recording(app: FastAPI) -> None:

@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import json
 import secrets
+import sqlite3
 import threading
 import time
 from collections.abc import Sequence
@@ -64,6 +65,13 @@ class RecordingService:
     def enabled(self) -> bool:
         return self.recorder.active
 
+    @property
+    def error(self) -> str | None:
+        """Why the server does not record although it should: the folder cannot be written,
+        or the writer stopped (a full disk); None when recording is fine or switched off."""
+        r = self.recorder
+        return r.unavailable or r.error
+
     def status(self) -> dict[str, Any]:
         r = self.recorder
         return {
@@ -71,9 +79,14 @@ class RecordingService:
             "session": r.session_id if self.enabled else None,
             "segment": r.segment if self.enabled else None,
             "rows_written": r.rows_written,
-            "error": r.error,
+            "error": self.error,
             "dir": str(self.root),
         }
+
+    def message(self) -> dict[str, Any]:
+        """The `recording` message every telemetry client gets when recording stops by itself
+        (and on connecting while it is stopped so): the page raises an alert."""
+        return {"type": "recording", "enabled": self.enabled, "error": self.error}
 
     def start(self, name: str | None = None) -> dict[str, Any]:
         """Start a new recorded session; its first segment starts with the next `on_segment`
@@ -123,8 +136,12 @@ class RecordingService:
 
     # sessions ----------------------------------------------------------------------------
     def store(self) -> Store:
-        """A new read connection (the caller closes it); recovery is the writer's at start."""
-        return Store(self.root, recover=False)
+        """A new read connection (the caller closes it); recovery is the writer's at start.
+        A folder that cannot be read: 503 saying so."""
+        try:
+            return Store(self.root, recover=False)
+        except (OSError, sqlite3.Error) as exc:
+            raise RecordingError(503, f"recordings: cannot read {self.root} ({exc})") from None
 
     def sessions(self, **filters: Any) -> list[dict[str, Any]]:
         with self.store() as st:

@@ -26,10 +26,11 @@ import math
 import os
 import queue
 import secrets
+import shutil
 import sqlite3
 import threading
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -38,7 +39,14 @@ import numpy as np
 import pyarrow as pa
 
 from backend.recording.schema import ARROW_SCHEMA, CODE_COLUMNS, MODE_NAMES, SIGNALS, slot_names
-from backend.recording.store import DB_NAME, LOCK_NAME, Store, connect
+from backend.recording.store import (
+    DB_NAME,
+    LOCK_NAME,
+    RecordingError,
+    Store,
+    connect,
+    recordings_dir,
+)
 
 log = logging.getLogger("uvms.recording")
 
@@ -107,9 +115,17 @@ class Recorder:
     """One recording session at a time, written by a background thread."""
 
     def __init__(self, root: Path | str | None = None, flush_s: float = FLUSH_S) -> None:
-        store = Store(root)  # creates the directory and tables, recovers dead writers
-        self.root = store.root
-        store.close()
+        # the directory and tables, and recovery of dead writers; a folder that cannot be
+        # written (read-only, a file in the way, a full disk) leaves the recorder unavailable
+        # with the reason, never the server unable to start
+        self.root = Path(root) if root is not None else recordings_dir()
+        self.unavailable: str | None = None
+        try:
+            Store(self.root).close()
+        except (OSError, sqlite3.Error) as exc:
+            self.unavailable = f"recording: unavailable: cannot write {self.root} ({exc})"
+            log.error("%s", self.unavailable)
+        self.on_error: Callable[[str], None] | None = None  # told when the writer stops
         self.flush_s = float(flush_s)
         self._q: queue.SimpleQueue = queue.SimpleQueue()
         self._thread: threading.Thread | None = None
@@ -128,20 +144,33 @@ class Recorder:
         self, name: str | None = None, version: str = "", meta: dict | None = None
     ) -> str:
         """Open a new session (closing the current one) and start the writer thread."""
+        if self.unavailable is not None:
+            raise RecordingError(503, self.unavailable)
         if self.active:
             self.close()
         wall = time.time()
         sid = new_session_id(wall)
         d = self.root / sid
-        d.mkdir(parents=True)
-        lock = os.open(d / LOCK_NAME, os.O_RDWR | os.O_CREAT, 0o644)
-        fcntl.flock(lock, fcntl.LOCK_EX)
-        db = connect(self.root / DB_NAME)
-        db.execute(
-            "INSERT INTO sessions (id, name, started, updated, status, version, meta)"
-            " VALUES (?, ?, ?, ?, 'recording', ?, ?)",
-            (sid, name or sid, wall, wall, version, _json(_jsonable(meta or {}))),
-        )
+        lock = db = None
+        try:
+            d.mkdir(parents=True)
+            lock = os.open(d / LOCK_NAME, os.O_RDWR | os.O_CREAT, 0o644)
+            fcntl.flock(lock, fcntl.LOCK_EX)
+            db = connect(self.root / DB_NAME)
+            db.execute(
+                "INSERT INTO sessions (id, name, started, updated, status, version, meta)"
+                " VALUES (?, ?, ?, ?, 'recording', ?, ?)",
+                (sid, name or sid, wall, wall, version, _json(_jsonable(meta or {}))),
+            )
+        except (OSError, sqlite3.Error) as exc:  # a full disk, a read-only folder
+            if db is not None:
+                db.close()
+            if lock is not None:
+                os.close(lock)
+            shutil.rmtree(d, ignore_errors=True)
+            raise RecordingError(
+                503, f"recording: cannot start a session in {self.root} ({exc})"
+            ) from None
         self.session_id, self.segment, self.error = sid, -1, None
         self._q = queue.SimpleQueue()
         self._thread = threading.Thread(
@@ -253,6 +282,11 @@ class Recorder:
         except Exception as exc:  # the recording stops; the live session does not
             self.error = f"recording stopped: {exc!r}"
             log.exception("recorder failed")
+            if self.on_error is not None:
+                try:
+                    self.on_error(self.error)
+                except Exception:
+                    log.exception("recorder: on_error failed")
         finally:
             db.close()
             os.close(lock)

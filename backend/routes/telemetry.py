@@ -67,6 +67,9 @@ async def telemetry_ws(ws: WebSocket, engine: WsEngineDep) -> None:
         await ws.send_text(telemetry.dumps(engine.authority_message()))
         if engine.condition()[0] != "ok":
             await ws.send_text(telemetry.dumps(engine.physics_status()))
+        rec = getattr(ws.app.state, "recording", None)
+        if rec is not None and rec.error is not None:  # not recording though it should
+            await ws.send_text(telemetry.dumps(rec.message()))
         sender = asyncio.create_task(_send_frames(ws, sub))
         receiver = asyncio.create_task(_receive(ws, sub, hz))
         _, pending = await asyncio.wait({sender, receiver}, return_when=asyncio.FIRST_COMPLETED)

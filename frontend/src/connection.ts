@@ -34,6 +34,8 @@ export interface ConnectionEvents {
   onAuthority?(msg: Record<string, unknown>): void;
   /** `{"type": "status", "physics": ok|down|stalled, ...}`: the physics process's supervisor */
   onStatus?(msg: { physics: string; reason: string | null; restarts: number }): void;
+  /** recording stopped by itself (a full disk) or cannot start (the folder cannot be written) */
+  onRecording?(msg: { enabled: boolean; error: string | null }): void;
 }
 
 export interface BackoffOptions {
@@ -190,6 +192,8 @@ export class TelemetryConnection {
           this.events.onAuthority?.(msg as Record<string, unknown>);
         } else if (msg.type === 'status') {
           this.events.onStatus?.(msg as unknown as { physics: string; reason: string | null; restarts: number });
+        } else if (msg.type === 'recording') {
+          this.events.onRecording?.(msg as unknown as { enabled: boolean; error: string | null });
         } else if (msg.type === 'state') {
           const st = msg as unknown as SessionState;
           this.pendingState = st;

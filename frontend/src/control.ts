@@ -12,7 +12,7 @@ export interface PageAuthority {
   api: ApiClient;
   creds: Credentials;
   authority: AuthorityPanel;
-  events: Pick<ConnectionEvents, 'onAuthority' | 'onStatus'>;
+  events: Pick<ConnectionEvents, 'onAuthority' | 'onStatus' | 'onRecording'>;
 }
 
 export function pageAuthority(alerts: AlertManager): PageAuthority {
@@ -31,6 +31,10 @@ export function pageAuthority(alerts: AlertManager): PageAuthority {
         if (m.physics === 'ok') {
           if (alerts.clear('physics')) alerts.note('info', `Physics process back (restarts: ${m.restarts})`);
         } else alerts.raise('physics', 'critical', `Physics process ${m.physics}: ${m.reason ?? ''}`);
+      },
+      onRecording(m) {
+        if (m.error) alerts.raise('recording', 'warning', `Not recording: ${m.error}`);
+        else alerts.clear('recording');
       },
     },
   };

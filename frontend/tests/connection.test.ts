@@ -53,6 +53,16 @@ describe('TelemetryConnection', () => {
   });
   afterEach(() => vi.useRealTimers());
 
+  it('hands a recording message (recording stopped by itself) to the page', () => {
+    const seen: { enabled: boolean; error: string | null }[] = [];
+    const c = new TelemetryConnection(() => 'ws://x/ws/telemetry', { onRecording: (m) => seen.push(m) }, FakeWs as never, DEFAULT_BACKOFF);
+    c.start();
+    FakeWs.all[0].recv(helloMsg);
+    FakeWs.all[0].recv({ type: 'recording', enabled: false, error: 'recording stopped: No space left on device' });
+    expect(seen).toEqual([{ type: 'recording', enabled: false, error: 'recording stopped: No space left on device' }]);
+    c.stop();
+  });
+
   it('decodes hello and frames, counts sequence gaps and the server drop count', () => {
     const frames: number[] = [];
     let now = 0;
