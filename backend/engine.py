@@ -184,8 +184,14 @@ def _log_params(args: Any) -> Any:
         return repr(args)[:200]
 
 
-def _unavailable() -> CommandError:
-    return CommandError(503, "unavailable", "engine stopped")
+def _unavailable(why: str = "engine stopped") -> CommandError:
+    return CommandError(503, "unavailable", why)
+
+
+GONE = (
+    "the physics process exited before answering: not applied (a restarted process starts "
+    "from the state it last reported, which a command reaches only after its ack)"
+)
 
 
 class Engine:
@@ -379,18 +385,18 @@ class Engine:
                 self._out = None
         self._fail_pending()
 
-    def _fail_pending(self) -> None:
+    def _fail_pending(self, why: str = "engine stopped") -> None:
         with self._lock:
             pending, self._pending = self._pending, {}
             probes, self._probes = self._probes, {}
         for probe in probes.values():
-            probe.set_exception(_unavailable())
+            probe.set_exception(_unavailable(why))
         for cmd, params, fut in pending.values():
+            err = _unavailable(f"{cmd.name}: {why}")
             if not COMMANDS[cmd.name].query:
-                err = _unavailable()
                 self.reject(cmd.name, err.status, err.error, err.message, params)
             if not fut.done():
-                fut.set_exception(_unavailable())
+                fut.set_exception(err)
 
     # cached state of the child ------------------------------------------------------------
     def _set_status(self, status: Status) -> None:
@@ -579,7 +585,7 @@ class Engine:
                 self._on_reply(msg, *entry)
         with self._lock:
             self._conn = None
-        self._fail_pending()
+        self._fail_pending(GONE)
 
     def _outputs(self) -> None:
         fd = self._out.fileno()

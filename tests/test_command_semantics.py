@@ -193,7 +193,7 @@ def test_a_physics_process_that_dies_while_applying_changes_nothing(engine, name
     engine.inject_fault(name, "during", "die")
     with pytest.raises(CommandError) as exc:
         call(engine, name, args)
-    assert exc.value.status == 503
+    assert exc.value.status == 503 and "not applied" in exc.value.message
     wait_for(lambda: not engine.alive)
     engine.restart("test: died while applying")
     assert operator_view(snapshot(engine)) == before
