@@ -187,7 +187,7 @@ def test_a_physics_process_that_dies_while_applying_changes_nothing(engine, name
     monkeypatch.setattr(engine_module, "RESTORE_GUARD_S", 0.0)  # every restart restores
     args, _ = EXAMPLES[name]
     before = operator_view(baseline(engine, name))
-    wait_for(lambda: engine.status.k > 0 and engine._operator is not None)
+    wait_for(lambda: engine.status.k > 0 and engine._snapshot is not None)
     if name == "pause":
         before = operator_view(snapshot(engine))
     engine.inject_fault(name, "during", "die")
