@@ -263,7 +263,7 @@ def main() -> int:
                       f"{1e3 * statistics.median(worst):>9.0f}ms "
                       f"{1e3 * min(worst):>6.0f}-{1e3 * max(worst):<6.0f}ms "
                       f"{1e3 * max(beats):>7.0f}ms {failed:>12} {'held' if held else 'LOST':>6}  "
-                      f"{answers[-1]}")  # fmt: skip
+                      f"{ {k: v for k, v in answers[-1].items() if k != 'hello'} }")  # fmt: skip
     print(f"goals: RTF >= {RTF_GOAL}, /healthz < {1e3 * HEALTHZ_GOAL_S:.0f} ms")
     return 0
 
