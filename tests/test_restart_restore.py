@@ -125,7 +125,9 @@ def test_kill_9_mid_run_continues_from_the_last_snapshot(compare):
         m = re.search(r"at sim time ([\d.]+) s; ([\d.]+) s of sim time lost", event["message"])
         assert m, event["message"]
         assert float(m.group(1)) == pytest.approx(t0, abs=1e-3)
-        assert 0.3 <= float(m.group(2)) < 1.0
+        # (a newer snapshot than the one waited for may have come meanwhile: any up to the
+        # kill counts) at least what the old segment recorded past the restored instant
+        assert t_before - t0 - 1e-6 <= float(m.group(2)) < 1.0
 
 
 def _physics_processes() -> list[psutil.Process]:
