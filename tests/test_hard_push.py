@@ -346,6 +346,69 @@ def test_yaw_kick_all_controllers_recover():
     assert peaks["ndo-asmc"] <= peaks["pid"]
 
 
+@pytest.mark.parametrize(("magnitude", "duration", "turns"), [(30.0, 5.0, 2.0), (8.0, 2.0, 0.0)])
+def test_yaw_kick_through_the_wrap_recovers(magnitude, duration, turns):
+    """Issue 24.1: a 30 N·m / 5 s yaw kick (the channel has 5 N·m) spins the vehicle more than
+    two turns, through the ±180° wrap of the heading error a dozen times; every controller is
+    back within ±1° within 10 s of the kick's end, Ĵ and K̂ stay within the channel's authority
+    (K̂ projected, the integrators held across the wrap) and the heading alert is down once the
+    error is. The 8 N·m / 2 s kick does not wrap and recovers as fast."""
+    sc = load_scenario("kick")
+    kick = PulseSpec(
+        kind="pulse", axis="N", magnitude=magnitude, duration=duration, t_on=2.0, id="yaw"
+    )
+    end = 2.0 + duration
+    sc = sc.model_copy(
+        update={
+            "disturbances": [kick],
+            "simulation": sc.simulation.model_copy(update={"duration": end + 12.0}),
+        }
+    )
+    for mode in ("pid", "asmc", "ndo-asmc"):
+        d = simulate(sc, mode, mode)
+        t, h = d["t_s"], d["heading_error_deg"]
+        spun = np.unwrap(np.radians(d["heading_deg"]))
+        assert np.ptp(spun) / (2 * math.pi) >= turns, mode  # the push this test is about
+        assert _settle_after(t, h, end, 1.0) <= 10.0, mode
+        assert np.abs(d["j_hat_heading_Nm"]).max() < 0.5, mode
+        # K̄ = |b| τ_max: the channel's 5 N·m, recorded in N·m
+        assert np.abs(d["k_hat_heading_Nm"]).max() <= 5.0 + 1e-9, mode
+        assert d["alert_heading"][t > end + 10.0].max() == 0.0, mode
+
+
+def test_observer_projection_bounds_the_estimate_only_outside():
+    obs = DisturbanceObserver((1.0, 1.0))
+    obs.reset_to((0.3, 0.1), 0.7)
+    obs.project((0.3, 0.1), 1.0)
+    assert obs.estimate((0.3, 0.1)) == pytest.approx(0.7)  # inside: untouched
+    obs.reset_to((0.3, 0.1), 4.0)
+    obs.project((0.3, 0.1), 1.0)
+    assert obs.estimate((0.3, 0.1)) == pytest.approx(1.0)
+    obs.reset_to((0.3, 0.1), -4.0)
+    obs.project((0.3, 0.1), 1.0)
+    assert obs.estimate((0.3, 0.1)) == pytest.approx(-1.0)
+
+
+def test_heading_integrators_hold_far_off_heading():
+    """Beyond ±90° of heading error (where the error can wrap) σ's integral, Ĵ and PID's
+    integral do not move; inside the band they integrate as (41)-(42)."""
+    b, dt = 1 / 2.7, 0.01
+    g = ChannelGains(1.5, GAINS, 1.0, 1.0, pole_placement_gains(b, 0.2, 1.5))
+    for mode in ("asmc", "pid"):
+        far = ChannelController(ChannelModel("heading", b, angular=True), g, 5.0, mode)
+        near = ChannelController(ChannelModel("heading", b, angular=True), g, 5.0, mode)
+        states = []
+        for ch, x1 in ((far, 2.0), (near, 0.02)):
+            ch.update(x1, 0.0, (0.0, 0.0, 0.0), 0.0, dt)  # the bumpless start sets the states
+            start = (ch.core.integral, ch.core.j_hat, ch.pid.integral)
+            for _ in range(50):
+                ch.update(x1, 0.0, (0.0, 0.0, 0.0), 0.0, dt)
+            states.append((start, (ch.core.integral, ch.core.j_hat, ch.pid.integral)))
+        assert states[0][0] == states[0][1], mode  # far: held
+        k = 2 if mode == "pid" else 0
+        assert states[1][0][k] != states[1][1][k], mode  # near: integrates
+
+
 def test_with_seed_overrides_a_scenarios_seed():
     sc = load_scenario("sea")
     assert with_seed(sc, 42).seed == 42 and with_seed(sc, None) is sc

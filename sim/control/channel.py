@@ -11,6 +11,7 @@ so that its first output equals the last applied τ.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 from sim.angles import wrap_angle
@@ -19,6 +20,9 @@ from sim.control.pid import PID, PIDGains
 from sim.control.smc import AdaptiveSlidingMode, SlidingModeGains
 
 MODES = ("pid", "asmc", "ndo-asmc")
+INTEGRATION_BAND = math.pi / 2
+"""rad: an angular channel's integrators (σ's ∫φ, Ĵ, PID's ∫e) hold while |wrap(e)| exceeds
+this, so they never integrate across the ±π wrap (smc.py, "Angles")."""
 
 
 @dataclass(frozen=True)
@@ -170,20 +174,25 @@ class ChannelController:
             applied = self.tau_prev if tau_applied is None else tau_applied
             x_prev = (self._xu_last, self._x2_last)
             self.observer.advance(x_prev, (self._x2_last,), self._F_last, self.model.b, applied, dt)
+            # K̂ within the channel's authority K̄ = |b| τ_max (observer.py, "Bound")
+            self.observer.project((xu, x2), abs(self.model.b) * self.tau_max)
         self._xu_last, self._x2_last, self._F_last = xu, x2, F
         rd, rd1, rd2 = ref
         e, e_dot = self._errors(x1, x2, rd, rd1)
-        g, m, out = self.gains, self.model, self.out
+        m = self.model
+        # integrators held far off heading, where the error can wrap (smc.py, "Angles")
+        hold = m.angular and abs(e) > INTEGRATION_BAND
+        g, out = self.gains, self.out
         k_hat = self.observer.estimate((xu, x2))
         if self.mode == "pid":
-            tau = self.pid.update(-e, -e_dot, dt)
+            tau = self.pid.update(-e, -e_dot, dt, hold=hold)
             out.sigma = out.s2 = 0.0
         else:
             alpha1 = -g.k1 * e + rd1
             alpha1_dot = -g.k1 * e_dot + rd2
             s2 = x2 - alpha1
             k_used = k_hat if self.mode == "ndo-asmc" else 0.0
-            tau = self.core.update(s2, F, m.b, alpha1_dot, k_used, dt)
+            tau = self.core.update(s2, F, m.b, alpha1_dot, k_used, dt, hold)
             out.sigma, out.s2 = self.core.sigma, s2
         out.tau, out.error, out.j_hat, out.k_hat = tau, e, self.core.j_hat, k_hat
         out.saturated = abs(tau) >= self.tau_max

@@ -6,12 +6,22 @@ known from kinematics:
     K̂ = m + Σ fᵢ xᵢ,        ṁ = −[Σ_{i<n} fᵢ ẋᵢ + fₙ (F + b τ + K̂)]
 
 so that dK̂/dt = fₙ (K − K̂): the estimate converges with time constant 1/fₙ (erratum 7).
+
+Bound (this project; the paper's (28)-(31) have none): `project` keeps K̂ in [−K̄, K̄] by moving
+m, the projection of dK̂/dt for a scalar. A hover channel takes K̄ = |b| τ_max, the largest
+acceleration it can command (as J̄ for Ĵ, smc.py): an estimate beyond it buys no more thrust, the
+channel is saturated by it either way, but once the push ends it must first decay back through
+the excess, ln(K̂/K̄)/fₙ seconds at full thrust against nothing (1.4 s for a 30 N·m yaw kick on a
+5 N·m channel), and the adaptive gain Ĵ learns that error and keeps it for 1/λ-long seconds.
+Within the bound the estimate is the paper's exactly.
 """
 
 from __future__ import annotations
 
 from collections.abc import Sequence
 from typing import Any
+
+from sim.control.ops import FLOAT_OPS, Ops
 
 
 class DisturbanceObserver:
@@ -55,3 +65,8 @@ class DisturbanceObserver:
         for fi, xdi in zip(self.f[:-1], xdot_known, strict=True):
             mdot = mdot + fi * xdi
         self.m = self.m - dt * mdot
+
+    def project(self, x: Sequence[Any], bound: float, ops: Ops = FLOAT_OPS) -> None:
+        """Move m so that the estimate at state x lies in [−bound, bound] (unchanged inside)."""
+        k_hat = self.estimate(x)
+        self.m = self.m + (ops.clip(k_hat, -bound, bound) - k_hat)

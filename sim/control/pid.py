@@ -44,10 +44,14 @@ class PID:
         if g.ki > 0:
             self.integral = (tau_prev - feedforward - g.kp * e - g.kd * e_dot) / g.ki
 
-    def update(self, e: float, e_dot: float, dt: float, feedforward: float = 0.0) -> float:
+    def update(
+        self, e: float, e_dot: float, dt: float, feedforward: float = 0.0, hold: bool = False
+    ) -> float:
+        """Saturated τ; `hold`: no integration this step (an angular channel far off its
+        setpoint, smc.py "Angles")."""
         g = self.gains
         tau = feedforward + g.kp * e + g.ki * self.integral + g.kd * e_dot
         sat = max(-self.tau_max, min(self.tau_max, tau))
-        if sat == tau or (tau > self.tau_max) != (e > 0):
+        if not hold and (sat == tau or (tau > self.tau_max) != (e > 0)):
             self.integral += e * dt
         return sat

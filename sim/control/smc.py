@@ -28,6 +28,16 @@ paper's exactly, so every result that never saturates is unchanged. Conditional 
 rather than back-calculation: it adds no tracking gain to choose and never changes an
 unsaturated step.
 
+Angles: a heading channel's S₂ = ė + k₁ wrap(e) jumps by ∓2πk₁ each time the error passes
+±180°. In a spin the actuator cannot stop (a 30 N·m yaw kick against 5 N·m) each wrap flips the
+sign of φ(S₂) and σ, (44) briefly leaves saturation or seems to "pull τ back", and ∫φ and Ĵ
+take increments of one sign turn after turn that no unwinding repays; the loop then swings for
+tens of seconds after the spin. So the heading channel holds both integrators (`hold`) while
+|wrap(e)| > π/2: the integrators then only ever integrate a continuous S₂ (no wrap inside the
+band), which is where they have something to learn (a residual near the setpoint), and no
+increment is judged on an error that jumped. Inside the band (every run that is not pushed
+more than 90° off heading) (41)-(44) are unchanged.
+
 Projection: Ĵ stays in [−J̄, J̄] (the clip after each Euler step is the projection of (42') for
 a scalar). J̄ defaults to |b| τ_max, the largest acceleration the channel can command at all:
 an adaptive term beyond it asks for more than saturation can give and only winds up. A finite
@@ -120,8 +130,12 @@ class AdaptiveSlidingMode:
         jb = self.j_bound(b)
         return self.ops.clip(j, -jb, jb)
 
-    def update(self, S: Any, F: Any, b: float, alpha_dot: Any, k_hat: Any, dt: float) -> Any:
-        """Return the saturated control τ (44) and advance σ's integral and Ĵ by dt."""
+    def update(
+        self, S: Any, F: Any, b: float, alpha_dot: Any, k_hat: Any, dt: float, hold: Any = False
+    ) -> Any:
+        """Return the saturated control τ (44) and advance σ's integral and Ĵ by dt; `hold`
+        (bool or array): keep both integrators where they are this step (module docstring,
+        "Angles")."""
         g, ops = self.gains, self.ops
         phi = signed_power(S, g, ops)
         sigma = S + self.integral
@@ -134,9 +148,11 @@ class AdaptiveSlidingMode:
         # conditional integration: no increment that pushes τ further past its limit
         d_int = dt * phi
         d_j = dt * g.lam * sigma
-        self.integral = self.integral + ops.where(saturated & (tau * d_int * b < 0), 0.0, d_int)
+        self.integral = self.integral + ops.where(
+            (saturated & (tau * d_int * b < 0)) | hold, 0.0, d_int
+        )
         jb = self.j_bound(b)
-        j_next = self.j_hat + ops.where(saturated & (tau * d_j * b < 0), 0.0, d_j)
+        j_next = self.j_hat + ops.where((saturated & (tau * d_j * b < 0)) | hold, 0.0, d_j)
         self.j_hat = ops.clip(j_next, -jb, jb)
         return ops.clip(tau, -self.tau_max, self.tau_max)
 
