@@ -274,25 +274,50 @@ def test_alert_raised_and_cleared_with_hysteresis():
     m = LossOfControlMonitor(AlertThresholds(depth_error_m=0.5))
     dt = 0.01
     for _ in range(30):  # 0.3 s beyond: too short to raise
-        m.update(dt, 0.6, 0, 0, 0, 3.0)
+        m.update(dt, 0.6, 0, 0, 0, 0.0)
     assert m.active == []
     for _ in range(60):
-        m.update(dt, 0.6, 0, 0, 0, 3.0)
+        m.update(dt, 0.6, 0, 0, 0, 0.0)
     assert m.active == ["depth"]
     for _ in range(500):  # back under the limit but above 80 % of it: stays raised
-        m.update(dt, 0.45, 0, 0, 0, 3.0)
+        m.update(dt, 0.45, 0, 0, 0, 0.0)
     assert m.active == ["depth"]
     for _ in range(150):  # below 80 % for 1.5 s: not yet
-        m.update(dt, 0.1, 0, 0, 0, 3.0)
+        m.update(dt, 0.1, 0, 0, 0, 0.0)
     assert m.active == ["depth"]
     for _ in range(60):
-        m.update(dt, 0.1, 0, 0, 0, 3.0)
+        m.update(dt, 0.1, 0, 0, 0, 0.0)
     assert m.active == []
     for _ in range(100):
-        m.update(dt, 0.0, 20.0, 35.0, -25.0, -0.05)
+        m.update(dt, 0.0, 20.0, 35.0, -25.0, 0.05)
     assert m.active == ["heading", "pitch", "roll", "surfaced"]
     with pytest.raises(ValueError):
         AlertThresholds(depth_error_m=-1.0)
+
+
+def test_surfaced_alert_on_a_broach():
+    """Issue 24.3: hovering at 0.3 m, 80 N up for 5 s puts 60 % of the hull out of the water for
+    4.5 s while the CB is above the surface only 0.24 s (under the 0.5 s raise delay). The alert
+    watches the hull: raised 0.5 s after any of it is out, up while it stays out, cleared 2 s
+    after it is back under."""
+    sc = load_scenario("kick")
+    up = PulseSpec(kind="pulse", axis="Z", magnitude=-80.0, duration=5.0, t_on=2.0, id="up")
+    sc = sc.model_copy(
+        update={
+            "disturbances": [up.model_copy(update={"frame": "ned"})],
+            "initial": sc.initial.model_copy(update={"depth": 0.3}),
+            "setpoints": sc.setpoints.model_copy(update={"depth": 0.3}),
+            "simulation": sc.simulation.model_copy(update={"duration": 12.0}),
+        }
+    )
+    d = simulate(sc)
+    t, out, alert = d["t_s"], d["submerged_fraction"] < 1.0, d["alert_surfaced"] == 1.0
+    assert out.mean() * 12.0 > 4.0 and d["submerged_fraction"].min() < 0.5  # the broach
+    assert (d["depth_m"] < 0).mean() * 12.0 < 0.5  # the CB alone would never raise it
+    first, last = t[out][0], t[out][-1]
+    assert t[alert][0] == pytest.approx(first + 0.5, abs=0.02)
+    assert alert[(t > first + 0.55) & (t <= last)].all()
+    assert t[alert][-1] == pytest.approx(last + 2.0, abs=0.02) and not alert[-1]
 
 
 # --- the kicks -------------------------------------------------------------------------------

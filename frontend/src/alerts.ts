@@ -200,6 +200,7 @@ export class AlertManager {
     for (const key of [...this.activeMap.keys()])
       if ((key.startsWith('loc-') || key.startsWith('surfaced-')) && !labels.has(key.slice(key.indexOf('-') + 1))) this.clear(key);
     const depthIdx = channel.get('depth_m');
+    const subIdx = channel.get('submerged_fraction');
     for (const p of frame.plants) {
       const who = frame.plants.length > 1 ? ` [${p.label}]` : '';
       const lost = LOSS_OF_CONTROL.filter(([name]) => {
@@ -211,7 +212,9 @@ export class AlertManager {
       const si = channel.get('alert_surfaced');
       if (si !== undefined && p.values[si] > 0.5) {
         const z = depthIdx !== undefined ? p.values[depthIdx] : NaN;
-        this.raise(`surfaced-${p.label}`, 'warning', `Above the surface${who}: depth ${Number.isFinite(z) ? z.toFixed(2) : '?'} m`, t);
+        const s = subIdx !== undefined ? p.values[subIdx] : NaN;
+        const out = Number.isFinite(s) ? `${Math.round(100 * (1 - s))} % of the hull out, ` : '';
+        this.raise(`surfaced-${p.label}`, 'warning', `Breaking the surface${who}: ${out}depth ${Number.isFinite(z) ? z.toFixed(2) : '?'} m`, t);
       } else this.clear(`surfaced-${p.label}`);
     }
     // engine health counters

@@ -2,7 +2,7 @@ import { describe, expect, it } from 'vitest';
 import { AlertManager, alertCategory } from '../src/alerts';
 import type { Frame } from '../src/telemetry';
 
-const CH = ['t_s', 'depth_m', 'sat_1', 'sat_2', 'sat_3', 'sat_4', 'k_hat_depth_N', 'k_hat_heading_Nm', 'alert_depth', 'alert_heading', 'alert_pitch', 'alert_roll', 'alert_surfaced'];
+const CH = ['t_s', 'depth_m', 'sat_1', 'sat_2', 'sat_3', 'sat_4', 'k_hat_depth_N', 'k_hat_heading_Nm', 'alert_depth', 'alert_heading', 'alert_pitch', 'alert_roll', 'alert_surfaced', 'submerged_fraction'];
 const IDX = new Map(CH.map((c, i) => [c, i]));
 function frame(t: number, vals: Partial<Record<string, number>>, health?: Frame['health'], labels = ['ndo-asmc']): Frame {
   return {
@@ -106,8 +106,8 @@ describe('AlertManager', () => {
     expect(a.active.find((x) => x.key === 'loc-asmc')).toMatchObject({ severity: 'critical', message: 'Loss of control [asmc]: depth error, pitch beyond limits' });
     a.evaluate(frame(0.1, {}, undefined, three), IDX);
     expect(a.active).toEqual([]);
-    a.evaluate(frame(0.2, { alert_surfaced: 1, depth_m: -0.04 }, undefined, three), IDX);
-    expect(a.active.find((x) => x.key === 'surfaced-pid')?.message).toBe('Above the surface [pid]: depth -0.04 m');
+    a.evaluate(frame(0.2, { alert_surfaced: 1, depth_m: 0.1, submerged_fraction: 0.42 }, undefined, three), IDX);
+    expect(a.active.find((x) => x.key === 'surfaced-pid')?.message).toBe('Breaking the surface [pid]: 58 % of the hull out, depth 0.10 m');
     a.evaluate(frame(0.3, { alert_heading: 1 }), IDX); // compare off: one plant left
     expect(a.active.map((x) => x.key)).toEqual(['loc-ndo-asmc']);
     expect(a.active[0].message).toBe('Loss of control: heading error beyond limits');

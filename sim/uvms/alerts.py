@@ -4,8 +4,10 @@ thresholds, and the hull above the surface, each raised and cleared with hystere
 An alert is raised when its quantity has been beyond its limit for `raise_after` seconds and
 cleared when it has been back below `clear_fraction` × limit for `clear_after` seconds, so noise
 around a limit does not make it flicker. The monitor sees what the console operator sees: the
-controller's depth estimate and the measured heading, pitch and roll; "surfaced" is the true
-depth of the CB above the surface (z < 0; the plant's state, shown as it is).
+controller's depth estimate and the measured heading, pitch and roll; "surfaced" is the plant's
+true hull above the surface, (1 − s) h with s the hull's submerged fraction and h its height
+(plant.py, "Free surface"): any of the hull out of the water, not only the CB (a broach at
+0.3 m puts 60 % of the hull out while the CB stays under).
 
 Thresholds come from the scenario's `[alerts]` section (defaults in `AlertThresholds`) and can be
 changed while running (`set_thresholds`). Units: m, deg, s.
@@ -34,7 +36,9 @@ class AlertThresholds(Strict):
     pitch_deg: Limit = 30.0
     roll_deg: Limit = 20.0
     surfaced_m: Annotated[float, Field(ge=0, le=10)] = Field(
-        0.0, description="raised while the CB is more than this above the surface (z < −this)"
+        0.0,
+        description="raised while more than this height of the hull is above the surface "
+        "(0: any of it)",
     )
     raise_after_s: Annotated[NonNegative, Field(le=60)] = 0.5
     clear_after_s: Annotated[NonNegative, Field(le=600)] = 2.0
@@ -92,9 +96,10 @@ class LossOfControlMonitor:
         heading_error_deg: float,
         pitch_deg: float,
         roll_deg: float,
-        depth_m: float,
+        hull_out_m: float,
     ) -> list[str]:
-        """Advance by dt (s) with the current errors and attitude; returns the raised alerts."""
+        """Advance by dt (s) with the current errors and attitude and the height of hull above
+        the surface (m, 0 when submerged); returns the raised alerts."""
         th = self.thresholds
         f = th.clear_fraction
         values = {
@@ -105,9 +110,12 @@ class LossOfControlMonitor:
         }
         for name, (x, lim) in values.items():
             self._states[name].update(x > lim, x < f * lim, th.raise_after_s, th.clear_after_s, dt)
-        # surfaced: the CB above z = −surfaced_m; recovered once back below the surface
-        up = -depth_m
+        # surfaced: more than surfaced_m of hull out; recovered once no more than that is
         self._states["surfaced"].update(
-            up > th.surfaced_m, up <= th.surfaced_m, th.raise_after_s, th.clear_after_s, dt
+            hull_out_m > th.surfaced_m,
+            hull_out_m <= th.surfaced_m,
+            th.raise_after_s,
+            th.clear_after_s,
+            dt,
         )
         return self.active

@@ -279,7 +279,7 @@ class UVMSSimulation:
             wrap_angle(yaw_m - hover.heading_ref.x0) / DEG,
             pitch_m / DEG,
             roll_m / DEG,
-            plant.q[2],
+            (1.0 - plant.submerged_fraction()) * plant.hull_height,
         )
         # the arm's model terms: it knows the joints (encoders) and the measured rotation
         v_meas = plant.v.copy()

@@ -1073,7 +1073,7 @@ export interface components {
             roll_deg?: number | null;
             /**
              * Surfaced M
-             * @description raised while the CB is more than this above the surface (z < −this)
+             * @description raised while more than this height of the hull is above the surface (0: any of it)
              */
             surfaced_m?: number | null;
         };
@@ -1121,7 +1121,7 @@ export interface components {
             roll_deg?: number;
             /**
              * Surfaced M
-             * @description raised while the CB is more than this above the surface (z < −this)
+             * @description raised while more than this height of the hull is above the surface (0: any of it)
              * @default 0
              */
             surfaced_m?: number;
