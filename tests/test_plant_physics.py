@@ -277,3 +277,29 @@ def test_step_halving_changes_trajectory_less_than_1mm(params):
         f"(travel {travel:.2f} m)"
     )
     assert diff < 1e-3
+
+
+def test_vertical_force_through_the_centre_does_not_pitch_the_vehicle(params):
+    """Issue 23.14 / 24.5: a vertical 120 N push through the CB, for 4 s at 3 m (the vehicle sinks
+    at its terminal 1.7 m/s). The CG lies on the body z-axis under the CB, so the push has no
+    moment about it; in pure heave (u = 0) the Munk moment (Z_ẇ − X_u̇) u w and the lift
+    M_uw u w vanish and the free surface is 3 m away: the bare vehicle must not pitch (< 0.1°).
+    What pitches the UVMS under a heave kick is the arm at the bow: its links' cross-flow drag
+    (on here in the second run) against the metacentric z_G W = 9.2 N·m. Thrusters off."""
+    q0 = np.radians([0.0, 0.0, 135.0, 0.0])  # stowed
+    runs = {}
+    for arm_fluid in (False, True):
+        plant = UVMSPlant(params, options=PlantOptions(arm_hydrodynamics=arm_fluid))
+        plant.reset(position_ned=(0.0, 0.0, 3.0), joint_angles=q0)
+        pitch, w = [], []
+        for _ in range(4000):
+            f = plant.rotation.T @ np.array([0.0, 0.0, 120.0])  # NED down, at the CB
+            hold = -50.0 * (plant.q[7:] - q0) - 5.0 * plant.v[6:]  # joints held at stow
+            plant.step(1e-3, np.zeros(6), hold, None, np.concatenate([f, np.zeros(3)]), None)
+            pitch.append(plant.rpy[1])
+            w.append(plant.v[2])
+        runs[arm_fluid] = (np.degrees(np.abs(pitch)).max(), max(w))
+    bare, with_arm = runs[False], runs[True]
+    assert bare[1] > 1.5  # the push reached the terminal heave speed
+    assert bare[0] < 0.1
+    assert with_arm[0] > 10.0  # the arm's drag is what pitches the UVMS
