@@ -5,8 +5,24 @@ not a differentiated error, so a setpoint step gives no derivative kick), plus a
 conditional integration while the output is saturated.
 
 Tuning rule (`pole_placement_gains`): on the channel's linear model ẍ = −d ẋ + b τ the PID gives
-the characteristic polynomial s³ + (d + b k_d)s² + b k_p s + b k_i; placing all three poles at
-s = −ω, with ω the sliding-mode loops' bandwidth k₁, gives the same closed-loop bandwidth.
+the characteristic polynomial s³ + (d + b k_d)s² + b k_p s + b k_i; all three poles go to s = −ω.
+
+What "equal bandwidth" means here (issue 24.7): ω = k₁ by default, the sliding-mode loops'
+outer pole (on S₂ = 0 the error obeys ė = −k₁e). The sliding-mode loop has a second, inner loop
+on S₂ whose gain depends on |S₂|: linearised, (η+γ)/Δσ = 1.5 rad/s at S₂ → 0 (φ(S)/S → 0 there)
+up to φ(Δ)/Δ + (η+γ)/Δσ ≈ 5.5 + 1.5 rad/s at the boundary layer's edge (Δ = Δσ = 0.2, the
+paper's m₁ = m₂ = 2.1, a = 0.6, b = 1.2). So PID matches the sliding-mode loops' slowest pole,
+which sets their small-error convergence; for errors near the boundary layer the sliding-mode
+loops respond faster than PID. The scenario key `pid_omega` moves PID's poles (the tuning study
+compares both choices).
+
+No buoyancy feed-forward, deliberately: the "traditional method" has no plant model. The only
+constant term of the channel's F, the net weight (W − B) cos θ cos φ (−6.6 N in sea water), is
+held by the integral, which builds it over the start transient (every controller starts
+bumpless at τ = 0: the sliding-mode loops too, with Ĵ set to cancel F there, so they also learn
+the buoyancy through Ĵ and σ; the scenarios' `settle_time` leaves that out of the metrics); it
+changes with attitude only as cos θ cos φ (0.1 N at 10° of pitch), which the integral follows.
+What PID does lack is the damping part of F, which its k_d replaces.
 """
 
 from __future__ import annotations
