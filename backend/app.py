@@ -150,6 +150,7 @@ def _start_recording(app: FastAPI, settings: Settings, engine: Engine) -> None:
         app.state.foxglove = live
         engine.sinks.append(live)
         engine.events.listeners.append(live.on_command)
+        rec.marker_listeners.append(live.on_marker)
     if settings.record:
         rec.start()
     engine.set_recording(rec.enabled or app.state.foxglove is not None)

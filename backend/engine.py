@@ -464,12 +464,14 @@ class Engine:
         """Hold the physics loop for `seconds` (tests: catch-up and the late-tick count)."""
         self._send(Stall(seconds))
 
-    def set_recording(self, on: bool) -> None:
+    def set_recording(self, on: bool, new_segment: bool = False) -> None:
         """Ask the physics process for every control tick's rows (for `sinks`), or stop
-        (before `start`: from sim time 0)."""
+        (before `start`: from sim time 0); `new_segment`: a segment start with the session's
+        metadata now, even if rows already flow (a recording switched on while the Foxglove
+        live server takes them: the new session's first segment)."""
         self._record = bool(on)
         if self._conn is not None:
-            self._send(Record(self._record))
+            self._send(Record(self._record, bool(new_segment) and self._record))
 
     def _dispatch(self, items: list[Any]) -> None:
         """Recorded items to every sink, in order; a failing sink is logged, never fatal."""

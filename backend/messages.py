@@ -59,9 +59,12 @@ class Subscribe:
 
 @dataclass(frozen=True, slots=True)
 class Record:
-    """Keep every control tick's rows of every plant for the parent (`Recorded`), or not."""
+    """Keep every control tick's rows of every plant for the parent (`Recorded`), or not;
+    `segment`: start a segment (with the session's metadata) at this instant even when rows are
+    already kept (a recording switched on while the Foxglove live server already takes them)."""
 
     on: bool
+    segment: bool = False
 
 
 @dataclass(frozen=True, slots=True)

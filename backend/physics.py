@@ -173,6 +173,7 @@ class Core:
         self.loop_errors = 0
         self.last_error: str | None = None
         self._anchor(time.perf_counter())
+        self.session.clock = self.sample_wall
 
     @property
     def dt(self) -> float:
@@ -215,6 +216,18 @@ class Core:
         s = self.session
         self._stamp += 1
         return Status(self._stamp, s.t, s.k, s.running, s.time_scale, s.scenario_name)
+
+    def sample_wall(self) -> float:
+        """Unix time at which the session's current step was due (its rows' `wall_s`): the
+        loop runs the steps due in batches, so a step's due time, not the moment the batch
+        reached it, is when the sample was taken; now if paused or not paced."""
+        s = self.session
+        wall, perf = time.time(), time.perf_counter()
+        scale = s.time_scale
+        if not s.running or not scale or (s.running, scale) != self._anchor_key[1:]:
+            return wall
+        due = self._anchor_wall + (s.k - self._anchor_k) * self.dt / scale
+        return wall - max(0.0, perf - due)
 
     # the loop ----------------------------------------------------------------------------
     def _anchor(self, now: float) -> None:
@@ -362,8 +375,8 @@ class Core:
                     self._reply(conn, msg, self.apply(msg))
                 case Subscribe(on=on):
                     self.subscribed = on
-                case Record(on=on):
-                    self.set_recording(on)
+                case Record(on=on, segment=segment):
+                    self.set_recording(on, segment)
                 case Stall(seconds=seconds):
                     time.sleep(seconds)
                 case Watchdog(epoch=epoch, timeout_s=timeout_s, action=action, engage=engage):
@@ -404,11 +417,11 @@ class Core:
             wake = min(wake, self._last_frame_wall + frame_period)
         return wake
 
-    def set_recording(self, on: bool) -> None:
+    def set_recording(self, on: bool, segment: bool = False) -> None:
         """Start (a segment start at the current instant) or stop keeping every control
-        tick's rows."""
+        tick's rows; `segment`: a segment start even if rows are already kept."""
         s = self.session
-        if on and not s.record_rows:
+        if on and (segment or not s.record_rows):
             s.record_rows = True
             self._active = self._active_disturbances()
             s.mark_segment("start")

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import logging
 import math
+import time
 from array import array
 from collections.abc import Callable
 from functools import cache
@@ -65,6 +66,8 @@ class Session:
         # recording (backend.physics.Core switches it): every control tick's rows, and a
         # segment start whenever sim time restarts, in order, until the Core takes them
         self.record_rows = False
+        # Unix time of the current step's sample (the physics loop sets its due time)
+        self.clock: Callable[[], float] = time.time
         self.recorded: list[Any] = []
         self._rows_key: tuple = ()
         self._rows: list[tuple[str, dict[str, str], list[float]]] = []
@@ -121,9 +124,16 @@ class Session:
         self.recorded.append(self.packed_rows())
 
     def packed_rows(self) -> list[tuple[str, dict[str, str], array]]:
-        """`rows()` with each row as an `array('d')`: the rows hold numpy scalars, which
-        pickle ~20 times slower than one buffer of doubles."""
-        return [(label, modes, array("d", row)) for label, modes, row in self.rows()]
+        """`rows()` with each row as an `array('d')` (the rows hold numpy scalars, which
+        pickle ~20 times slower than one buffer of doubles), the Unix time at which the sample
+        was taken (`clock()`) appended: the recording's `wall_s`."""
+        wall = self.clock()
+        out = []
+        for label, modes, row in self.rows():
+            packed = array("d", row)
+            packed.append(wall)
+            out.append((label, modes, packed))
+        return out
 
     @property
     def sim(self) -> UVMSSimulation:

@@ -65,8 +65,10 @@ def test_live_channels_and_messages_match_the_mcap_export(tmp_path):
             ws.send(json.dumps(sub))
             time.sleep(0.3)  # the subscription reaches the server's threads
             row = row_values(0.01, 0)
+            before = time.time_ns()
             live.on_rows([("ndo-asmc", {"depth": "ndo-asmc", "heading": "ndo-asmc"}, row)])
-            live.on_event("marker", 0.01, "live marker", {"note": "live marker"})
+            live.on_marker("live marker", 0.01)
+            after = time.time_ns()
             got: dict[int, tuple[int, dict]] = {}
             while len(got) < 2:
                 data = ws.recv(timeout=5)
@@ -79,7 +81,9 @@ def test_live_channels_and_messages_match_the_mcap_export(tmp_path):
         assert body["t_s"] == 0.01 and body["plant"] == "vehicle"
         assert body["depth_mode"] == "ndo-asmc" and body["segment"] == 0
         assert body["depth_m"] == row[1]
-        assert got[8][1]["note"] == "live marker" and got[8][0] == log_time
+        # stamped with the wall clock (the row carried no sample time: when it arrived)
+        assert before <= log_time <= got[8][0] <= after
+        assert got[8][1]["note"] == "live marker" and got[8][1]["t_s"] == 0.01
     finally:
         live.stop()
 

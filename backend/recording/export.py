@@ -14,7 +14,8 @@ full event list as JSON in its key-value metadata (`uvms.session`, `uvms.segment
 MCAP: one channel per signal group per plant (`/<plant>/<group>`, `jsonschema` schemas from
 `backend.recording.schema`, JSON messages with a `timestamp` {sec, nsec}), `/events` (shaped as
 `foxglove.Log`) and `/markers`, and metadata records `uvms.session` and `uvms.segment.<i>`. Log
-time = the segment's `base_ns` + `t_s` (monotonic over segments, see the store). Topics, schemas
+time = the wall time at which each sample was taken (its `wall_s`) or each event happened;
+recordings made before rows kept it: the segment's `base_ns` + `t_s`. Topics, schemas
 and messages are those of the Foxglove live server (`backend.recording.channels`); blocks of
 `MCAP_BLOCK_ROWS` rows become messages at once and `backend.recording.mcapfile` writes them
 (zstd chunks of `MCAP_CHUNK_BYTES`, compressed on a second thread).
@@ -42,7 +43,7 @@ import pyarrow as pa
 import pyarrow.csv as pacsv
 import pyarrow.parquet as pq
 
-from backend.recording.schema import GROUPS, MODE_NAMES, SIGNALS
+from backend.recording.schema import GROUPS, MODE_NAMES, SIGNALS, WALL_COLUMN
 from backend.recording.store import RecordingError, Segment, Store
 
 FORMATS = ("csv", "parquet", "mcap", "mat")
@@ -217,6 +218,14 @@ def export_parquet(store: Store, sel: Selection, out: Path) -> int:
 
 
 # MCAP ----------------------------------------------------------------------------------------
+def _log_ns(wall: float | None, base_ns: int, sim_time: float) -> int:
+    """An event's log time: the wall time it happened, or (recorded without one) the
+    segment's base + its sim time."""
+    if wall is not None and math.isfinite(wall):
+        return round(wall * 1e9)
+    return base_ns + round(sim_time * 1e9)
+
+
 def export_mcap(store: Store, sel: Selection, out: Path) -> int:
     from backend.recording import channels as ch
     from backend.recording.mcapfile import McapFile
@@ -242,7 +251,7 @@ def export_mcap(store: Store, sel: Selection, out: Path) -> int:
 
         def events(seg: int, t_last: float, last: bool) -> None:
             for e in ann.take(seg, t_last, last):
-                ns = bases[seg] + round(e["sim_time"] * 1e9)
+                ns = _log_ns(e.get("wall_time"), bases[seg], e["sim_time"])
                 for topic, msg in ch.event_messages(e, ns):
                     f.messages(channel_ids[topic], np.array([ns]), [msg])
 
@@ -257,7 +266,12 @@ def export_mcap(store: Store, sel: Selection, out: Path) -> int:
                     if not part.num_rows:
                         continue
                     t = part.column("t_s").to_numpy()
-                    ns = seg.base_ns + np.round(t * 1e9).astype(np.int64)
+                    wall = part.column(WALL_COLUMN).to_numpy()
+                    ns = np.where(  # int64 sums: a float64 of Unix ns is not exact
+                        np.isfinite(wall),
+                        np.round(np.nan_to_num(wall) * 1e9).astype(np.int64),
+                        seg.base_ns + np.round(t * 1e9).astype(np.int64),
+                    )
                     msgs = ch.group_parts(
                         seg.idx, plant, ns, _MODES.take(part.column("depth_mode")),
                         _MODES.take(part.column("heading_mode")),

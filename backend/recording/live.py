@@ -2,14 +2,16 @@
 the Foxglove WebSocket protocol (foxglove-sdk), for a Foxglove or Lichtblick app to connect to,
 with the same channels, schemas and messages as the MCAP export (`backend.recording.channels`).
 
-Runs in the web process, fed like the recorder (`on_segment`, `on_rows`, `on_event`); the SDK's
-server runs on its own threads. Log time = the segment's base (its wall-clock start, kept
-monotonic over segments as in the store) + sim time, as in the export.
+Runs in the web process, fed like the recorder (`on_segment`, `on_rows`, `on_event`, and the
+operator's markers); the SDK's server runs on its own threads. Log time = the wall time at which
+each sample was taken (the rows' `wall_s`, as in the MCAP export), events and markers now: a
+viewer's clock shows the live session at the wall clock's time, whatever sim time it is at.
 """
 
 from __future__ import annotations
 
 import logging
+import math
 import time
 from collections.abc import Sequence
 from typing import Any
@@ -17,7 +19,7 @@ from typing import Any
 import foxglove
 
 from backend.recording.channels import SessionChannels
-from backend.recording.schema import MODE_NAMES, slot_names
+from backend.recording.schema import MODE_NAMES, SIGNALS, slot_names
 from backend.recording.writer import PlantRows
 
 log = logging.getLogger("uvms.foxglove")
@@ -33,40 +35,40 @@ class FoxgloveLive:
         self.port = self.server.port
         self.channels = SessionChannels(self.context)
         self.segment = -1
-        self._base_ns = time.time_ns()
         self._plants: list[str] = []
         self._compare = False
-        self._t_last = 0.0
 
     def on_segment(
         self, scenario: str, labels: Sequence[str], compare: bool, reason: str, meta: dict
     ) -> None:
         self.segment += 1
-        base = time.time_ns()
-        if self.segment:  # keep the time axis monotonic, as the store does
-            base = max(base, self._base_ns + round(self._t_last * 1e9) + 1_000_000)
-        self._base_ns, self._t_last = base, 0.0
         self._compare = compare
         self._plants = slot_names(list(labels), compare)
 
     def on_rows(self, plants: PlantRows) -> None:
         if self.segment < 0 or len(plants) != len(self._plants):
             self.on_segment("", [p[0] for p in plants], len(plants) > 1, "start", {})
-        t = float(plants[0][2][0])
-        self._t_last = t
-        ns = self._base_ns + round(t * 1e9)
+        n = len(SIGNALS)
+        row0 = plants[0][2]
+        # the sample's wall time when the feeder sent it (the physics process does), else now
+        wall = row0[n] if len(row0) > n and math.isfinite(row0[n]) else time.time()
+        ns = round(wall * 1e9)
         self.channels.log_rows(
             self.segment,
             [ns] * len(plants),
             self._plants,
             [(_CODE[m["depth"]], _CODE[m["heading"]]) for _, m, _ in plants],
-            [list(row) for _, _, row in plants],
+            [list(row[:n]) for _, _, row in plants],
         )
 
     def on_event(self, kind: str, sim_time: float, summary: str, data: dict | None = None):
         ev: dict[str, Any] = {"segment": max(self.segment, 0), "sim_time": sim_time,
                               "kind": kind, "summary": summary, "data": data or {}}  # fmt: skip
-        self.channels.log_event(ev, self._base_ns + round(sim_time * 1e9))
+        self.channels.log_event(ev, time.time_ns())
+
+    def on_marker(self, note: str, sim_time: float) -> None:
+        """An operator marker (`POST /api/recording/markers`): on /markers and /events."""
+        self.on_event("marker", sim_time, note, {"note": note})
 
     def on_command(self, event: dict[str, Any]) -> None:
         """An entry of the engine's event log, as the recorder stores it."""

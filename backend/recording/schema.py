@@ -22,11 +22,16 @@ from sim.uvms.simulation import RECORD_COLUMNS
 
 SIGNALS: tuple[str, ...] = RECORD_COLUMNS  # t_s first
 CODE_COLUMNS: tuple[str, ...] = ("plant", "depth_mode", "heading_mode")  # int8
+# Unix time (s) at which the physics process took the row: MCAP and Foxglove log times (a
+# recording switched on late in sim time, paused or at another time scale is stamped with the
+# wall clock, not with `t_s`); NaN in recordings made before it was kept
+WALL_COLUMN = "wall_s"
 MODE_NAMES: tuple[str, ...] = tuple(MODES)
 SINGLE_SLOT = "vehicle"  # the one plant of a segment outside compare mode
 
 ARROW_SCHEMA = pa.schema(
-    [pa.field(c, pa.int8()) for c in CODE_COLUMNS] + [pa.field(c, pa.float64()) for c in SIGNALS]
+    [pa.field(c, pa.int8()) for c in CODE_COLUMNS]
+    + [pa.field(c, pa.float64()) for c in (*SIGNALS, WALL_COLUMN)]
 )
 
 # group -> the column-name prefixes (or exact names) it takes, in this order of precedence
@@ -87,7 +92,7 @@ def group_json_schema(group: str) -> dict[str, Any]:
     subset Foxglove-compatible viewers parse: every property one `type` of boolean, string,
     number, integer, object or array."""
     props: dict[str, Any] = {
-        "timestamp": {**_TIMESTAMP, "description": "segment base time + t_s"},
+        "timestamp": {**_TIMESTAMP, "description": "wall time the sample was taken"},
         "segment": {"type": "integer"},
         "plant": {"type": "string"},
         "depth_mode": {"type": "string", "enum": list(MODE_NAMES)},

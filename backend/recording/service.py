@@ -16,10 +16,11 @@ Deleting a session takes two steps: `delete(id)` without a token answers with a 
 from __future__ import annotations
 
 import json
+import logging
 import secrets
 import threading
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -27,6 +28,8 @@ from backend.recording.export import Selection, export
 from backend.recording.meta import software_version
 from backend.recording.store import RecordingError, Store
 from backend.recording.writer import FLUSH_S, PlantRows, Recorder
+
+log = logging.getLogger("uvms.recording")
 
 TOKEN_TTL_S = 120.0
 ENV_ENABLED = "UVMS_RECORD"  # "0" starts the server with recording off
@@ -58,6 +61,8 @@ class RecordingService:
         self._lock = threading.Lock()
         self._tokens: dict[str, tuple[str, float]] = {}
         self.sim_time = 0.0
+        # called with (note, sim_time) for every marker dropped (the Foxglove live server)
+        self.marker_listeners: list[Callable[[str, float], None]] = []
 
     # recording on / off ------------------------------------------------------------------
     @property
@@ -80,7 +85,7 @@ class RecordingService:
         (the physics process sends one when asked for rows)."""
         with self._lock:
             if not self.enabled:
-                self.recorder.start_session(name, software_version())
+                self.recorder.start_session(name, software_version(), wait_segment=True)
         return self.status()
 
     def stop(self) -> dict[str, Any]:
@@ -119,7 +124,13 @@ class RecordingService:
         if not self.enabled:
             raise RecordingError(409, "recording: off; turn it on to drop markers")
         t = self.sim_time if sim_time is None else sim_time
-        return self.recorder.marker(note, t)
+        out = self.recorder.marker(note, t)
+        for listener in self.marker_listeners:
+            try:
+                listener(note, t)
+            except Exception:  # a live viewer's failure never loses the recorded marker
+                log.exception("marker listener failed")
+        return out
 
     # sessions ----------------------------------------------------------------------------
     def store(self) -> Store:

@@ -118,6 +118,7 @@ class Recorder:
         self.error: str | None = None
         self.rows_written = 0
         self.flushes = 0
+        self._wait_segment = False
 
     # caller side (any thread) ------------------------------------------------------------
     @property
@@ -125,9 +126,16 @@ class Recorder:
         return self._thread is not None and self._thread.is_alive()
 
     def start_session(
-        self, name: str | None = None, version: str = "", meta: dict | None = None
+        self,
+        name: str | None = None,
+        version: str = "",
+        meta: dict | None = None,
+        wait_segment: bool = False,
     ) -> str:
-        """Open a new session (closing the current one) and start the writer thread."""
+        """Open a new session (closing the current one) and start the writer thread.
+        `wait_segment`: rows before the first `begin_segment` are dropped (the feeder sends a
+        segment start with the session's metadata; rows already in flight before it have
+        none). A session whose `meta` is empty takes its first segment's."""
         if self.active:
             self.close()
         wall = time.time()
@@ -143,6 +151,7 @@ class Recorder:
             (sid, name or sid, wall, wall, version, _json(_jsonable(meta or {}))),
         )
         self.session_id, self.segment, self.error = sid, -1, None
+        self._wait_segment = wait_segment
         self._q = queue.SimpleQueue()
         self._thread = threading.Thread(
             target=self._run, args=(sid, db, lock), name="uvms-recorder", daemon=True
@@ -159,14 +168,17 @@ class Recorder:
         meta: dict | None = None,
     ) -> int:
         """Start a new segment (sim time restarts); rows after this belong to it."""
+        self._wait_segment = False
         self.segment += 1
         self._q.put(("segment", self.segment, scenario, list(labels), compare, reason,
                      _jsonable(meta or {}), time.time()))  # fmt: skip
         return self.segment
 
     def rows(self, plants: PlantRows) -> None:
-        """One control tick of every plant: (label, modes, RECORD_COLUMNS row) each."""
-        self._q.put(("rows", plants))
+        """One control tick of every plant: (label, modes, RECORD_COLUMNS row) each, the row
+        optionally followed by the Unix time the sample was taken (`wall_s`; NaN without)."""
+        if not self._wait_segment:
+            self._q.put(("rows", plants))
 
     def event(
         self,
@@ -283,6 +295,10 @@ class Recorder:
             (sid, idx, wall, base, reason, scenario, int(compare),
              _json(slot_names(labels, compare)), name, _json(meta)),
         )  # fmt: skip
+        if meta:  # a session started without metadata has its first segment's
+            db.execute(
+                "UPDATE sessions SET meta = ? WHERE id = ? AND meta = '{}'", (_json(meta), sid)
+            )
         f = open(self.root / sid / name, "wb")  # noqa: SIM115 - kept open for appends
         writer = pa.ipc.new_stream(f, ARROW_SCHEMA, options=_IPC)
         return _Open(idx, f, writer, compare, reason)
@@ -308,9 +324,12 @@ class Recorder:
                 sid, db, self.segment, "", labels, len(plants) > 1, reason, {}, time.time()
             )
         open_.t_last = t
+        n = len(SIGNALS)
         for slot, (_, modes, row) in enumerate(plants):
             dm, hm = modes["depth"], modes["heading"]
             open_.modes_seen.update((dm, hm))
+            if len(row) == n:  # a feeder that does not say when the sample was taken
+                row = [*row, math.nan]
             open_.rows.append((slot, _MODE_CODE[dm], _MODE_CODE[hm], row))
         return open_
 
@@ -321,7 +340,7 @@ class Recorder:
             codes = np.array([r[:3] for r in open_.rows], dtype=np.int8)
             values = np.array([r[3] for r in open_.rows], dtype=np.float64)
             arrays = [pa.array(codes[:, i]) for i in range(len(CODE_COLUMNS))]
-            arrays += [pa.array(values[:, i]) for i in range(len(SIGNALS))]
+            arrays += [pa.array(values[:, i]) for i in range(len(SIGNALS) + 1)]  # + wall_s
             batch = pa.RecordBatch.from_arrays(arrays, schema=ARROW_SCHEMA)
             start = open_.file.tell()
             open_.writer.write_table(pa.Table.from_batches([batch]), max_chunksize=BATCH_ROWS)

@@ -93,8 +93,12 @@ async def put_recording(
     body: RecordingBody, rec: RecDep, engine: EngineDep, request: Request
 ) -> RecordingStatus:
     """Switch recording on (a new session) or off (the session is closed)."""
+    before = rec.status()["session"]
     out = await _call(rec.start, body.name) if body.enabled else await _call(rec.stop)
-    engine.set_recording(rec.enabled or request.app.state.foxglove is not None)
+    started = out["session"] is not None and out["session"] != before
+    # a new session starts with a segment carrying the session's metadata, even when rows
+    # already flow to the Foxglove live server
+    engine.set_recording(rec.enabled or request.app.state.foxglove is not None, started)
     return out
 
 
