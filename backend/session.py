@@ -121,18 +121,20 @@ class Session:
         self.recorded.append(
             SegmentStart(reason, self.scenario_name, labels, self.compare, segment_meta(self))
         )
-        self.recorded.append(self.packed_rows())
+        self.recorded.append(self.recorded_rows())
 
     def packed_rows(self) -> list[tuple[str, dict[str, str], array]]:
-        """`rows()` with each row as an `array('d')` (the rows hold numpy scalars, which
-        pickle ~20 times slower than one buffer of doubles), the Unix time at which the sample
-        was taken (`clock()`) appended: the recording's `wall_s`."""
+        """`rows()` with each row as an `array('d')`: the rows hold numpy scalars, which
+        pickle ~20 times slower than one buffer of doubles."""
+        return [(label, modes, array("d", row)) for label, modes, row in self.rows()]
+
+    def recorded_rows(self) -> list[tuple[str, dict[str, str], array]]:
+        """`packed_rows()` with the Unix time at which the sample was taken (`clock()`)
+        appended: the recording's `wall_s`."""
         wall = self.clock()
-        out = []
-        for label, modes, row in self.rows():
-            packed = array("d", row)
-            packed.append(wall)
-            out.append((label, modes, packed))
+        out = self.packed_rows()
+        for _, _, row in out:
+            row.append(wall)
         return out
 
     @property
@@ -164,7 +166,7 @@ class Session:
             if not (math.isfinite(sim.plant.q.sum()) and math.isfinite(sim.plant.v.sum())):
                 self._fault(label, "non-finite state (NaN or infinity: diverged)")
         if self.record_rows and self.k % self._record_every == 0:
-            self.recorded.append(self.packed_rows())  # the control rate: ~0.1 ms a plant
+            self.recorded.append(self.recorded_rows())  # the control rate: ~0.1 ms a plant
         if self._watch_left_s != math.inf:
             scale = self.time_scale
             if scale is not None:  # as fast as possible: only the wall-clock expiry acts
