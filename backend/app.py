@@ -144,9 +144,10 @@ def _start_recording(app: FastAPI, settings: Settings, engine: Engine) -> None:
     engine.sinks.append(rec)
     engine.events.listeners.append(rec.on_command)
     if settings.foxglove_port:
-        from backend.recording.live import FoxgloveLive
+        from backend.recording.live import FoxgloveLive, live_check
 
-        live = FoxgloveLive(settings.host, settings.foxglove_port)
+        check = live_check(app.state.tokens, settings.host_names(), settings.allowed_origins)
+        live = FoxgloveLive(settings.host, settings.foxglove_port, check)
         app.state.foxglove = live
         engine.sinks.append(live)
         engine.events.listeners.append(live.on_command)

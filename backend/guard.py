@@ -43,26 +43,31 @@ class Guard:
             await self.app(scope, receive, send)
             return
         headers = {k.decode("latin-1"): v.decode("latin-1") for k, v in scope["headers"]}
-        host = headers.get("host", "")
-        problem = None
-        if host_name(host) not in self.hosts:
-            status, code = 421, "misdirected"
-            problem = f"host: {host[:80]!r} is not one of this server's names (UVMS_ALLOWED_HOSTS)"
-        else:
-            origin = headers.get("origin")
-            unsafe = scope["type"] == "websocket" or scope.get("method") not in SAFE_METHODS
-            if origin is not None and unsafe and not self._origin_ok(origin, host):
-                status, code = 403, "forbidden"
-                problem = f"origin: {origin[:80]!r} may not use this server (UVMS_ALLOWED_ORIGINS)"
-        if problem is None:
+        unsafe = scope["type"] == "websocket" or scope.get("method") not in SAFE_METHODS
+        refused = refusal(
+            headers.get("host", ""), headers.get("origin"), unsafe, self.hosts, self.origins
+        )
+        if refused is None:
             await self.app(scope, receive, send)
         elif scope["type"] == "websocket":
-            await send({"type": "websocket.close", "code": 1008, "reason": problem[:120]})
+            await send({"type": "websocket.close", "code": 1008, "reason": refused[2][:120]})
         else:
-            await error(status, code, problem)(scope, receive, send)
+            await error(*refused)(scope, receive, send)
 
-    def _origin_ok(self, origin: str, host: str) -> bool:
-        return origin_allowed(origin, host, self.origins)
+
+def refusal(
+    host: str, origin: str | None, unsafe: bool, hosts: frozenset[str], origins: frozenset[str]
+) -> tuple[int, str, str] | None:
+    """(status, error code, one line) if a request with this `Host` and `Origin` is refused
+    (`unsafe`: a websocket or a state-changing method), else None: the rules above, for every
+    server of the process (the API, the 3D view, the Foxglove live server)."""
+    if host_name(host) not in hosts:
+        why = f"host: {host[:80]!r} is not one of this server's names (UVMS_ALLOWED_HOSTS)"
+        return 421, "misdirected", why
+    if origin is not None and unsafe and not origin_allowed(origin, host, origins):
+        why = f"origin: {origin[:80]!r} may not use this server (UVMS_ALLOWED_ORIGINS)"
+        return 403, "forbidden", why
+    return None
 
 
 def origin_allowed(origin: str, host: str, allowed: frozenset[str]) -> bool:

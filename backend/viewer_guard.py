@@ -14,31 +14,23 @@ import http
 from collections.abc import Iterable
 from typing import Any
 
-from backend.guard import host_name, origin_allowed
+from backend.guard import refusal
 
 _policy: dict[str, frozenset[str]] = {"hosts": frozenset(), "origins": frozenset()}
 
 
-def check(headers: Any) -> str | None:
-    """Why a request with these headers is refused, or None."""
-    host = headers.get("Host", "")
-    if host_name(host) not in _policy["hosts"]:
-        return f"host: {host[:80]!r} is not one of this server's names"
-    origin = headers.get("Origin")
+def check(headers: Any) -> tuple[int, str, str] | None:
+    """(status, code, why) if a request with these headers is refused, or None."""
     upgrade = headers.get("Upgrade", "").lower() == "websocket"
-    if upgrade and origin is not None and not origin_allowed(origin, host, _policy["origins"]):
-        return f"origin: {origin[:80]!r} may not open the 3D view's websocket"
-    return None
+    return refusal(headers.get("Host", ""), headers.get("Origin"), upgrade, _policy["hosts"],
+                   _policy["origins"])  # fmt: skip
 
 
 def _guarded(process_request: Any) -> Any:
     def guarded(connection: Any, request: Any) -> Any:
-        problem = check(request.headers)
-        if problem is not None:
-            status = http.HTTPStatus.FORBIDDEN if problem.startswith("origin") else (
-                http.HTTPStatus.MISDIRECTED_REQUEST
-            )  # fmt: skip
-            return connection.respond(status, problem + "\n")
+        refused = check(request.headers)
+        if refused is not None:
+            return connection.respond(http.HTTPStatus(refused[0]), refused[2] + "\n")
         return process_request(connection, request) if process_request is not None else None
 
     return guarded

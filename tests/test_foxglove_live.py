@@ -97,36 +97,107 @@ def test_a_busy_port_is_a_clear_error():
         live.stop()
 
 
+VIEWER = "viewer-token-for-tests-0123456789"
+
+
 def test_uvms_serve_with_a_foxglove_port_publishes_the_live_session(tmp_path):
+    """With the viewer token, under either name of the protocol: rows every control tick,
+    stamped with the wall clock, commands on /events and posted markers on /markers (also
+    with recording off, but for markers, which need a recording)."""
     from test_client import _free_port, start_server, stop_server
     from websockets.sync.client import connect
 
     port = _free_port()
-    proc, c, _ = start_server(tmp_path, UVMS_FOXGLOVE_PORT=str(port), UVMS_RECORD="0")
+    proc, c, _ = start_server(tmp_path, UVMS_FOXGLOVE_PORT=str(port), UVMS_VIEWER_TOKEN=VIEWER)
     try:
-        assert c.recording()["enabled"] is False  # the live server works without recording
+        c.set_time_scale(4.0)
         c.start()
-        with connect(f"ws://127.0.0.1:{port}", subprotocols=["foxglove.sdk.v1"]) as ws:
-            chans: dict[str, int] = {}
-            end = time.monotonic() + 20
-            while "/vehicle/depth" not in chans:
-                assert time.monotonic() < end, f"advertised only {sorted(chans)}"
-                msg = ws.recv(timeout=10)
-                if isinstance(msg, str) and json.loads(msg)["op"] == "advertise":
-                    chans.update({ch["topic"]: ch["id"] for ch in json.loads(msg)["channels"]})
-            sub = [{"id": 1, "channelId": chans["/vehicle/depth"]},
-                   {"id": 2, "channelId": chans["/events"]}]  # fmt: skip
-            ws.send(json.dumps({"op": "subscribe", "subscriptions": sub}))
-            c.set_setpoints(depth=1.5)
-            seen: dict[int, list[dict]] = {1: [], 2: []}
-            while len(seen[1]) < 5 or not seen[2]:
-                assert time.monotonic() < end + 20, f"got {[len(v) for v in seen.values()]}"
-                data = ws.recv(timeout=10)
-                if isinstance(data, bytes) and data[0] == 1:
-                    sub_id = struct.unpack_from("<I", data, 1)[0]
-                    seen[sub_id].append(json.loads(data[13:]))
-        t = [m["t_s"] for m in seen[1]]
-        np.testing.assert_allclose(np.diff(t), 0.01, atol=1e-9)  # every control tick, in order
-        assert any(m["message"].startswith("setpoints") for m in seen[2])
+        c.wait_sim_time(6.0)  # the live feed is stamped with the wall clock, not sim time
+        c.set_time_scale(1.0)
+        for protocol in ("foxglove.websocket.v1", "foxglove.sdk.v1"):
+            url = f"ws://127.0.0.1:{port}/?token={VIEWER}"
+            with connect(url, subprotocols=[protocol]) as ws:  # type: ignore[list-item]
+                assert ws.subprotocol == protocol
+                chans: dict[str, int] = {}
+                end = time.monotonic() + 20
+                while "/vehicle/depth" not in chans:
+                    assert time.monotonic() < end, f"advertised only {sorted(chans)}"
+                    msg = ws.recv(timeout=10)
+                    if isinstance(msg, str) and json.loads(msg)["op"] == "advertise":
+                        chans.update({ch["topic"]: ch["id"] for ch in json.loads(msg)["channels"]})
+                sub = [{"id": 1, "channelId": chans["/vehicle/depth"]},
+                       {"id": 2, "channelId": chans["/events"]},
+                       {"id": 3, "channelId": chans["/markers"]}]  # fmt: skip
+                ws.send(json.dumps({"op": "subscribe", "subscriptions": sub}))
+                time.sleep(0.3)  # the subscription reaches the server's thread
+                c.set_setpoints(depth=1.5)
+                c.marker(f"marker over {protocol}")
+                seen: dict[int, list[tuple[int, dict]]] = {1: [], 2: [], 3: []}
+                while len(seen[1]) < 5 or not seen[2] or not seen[3]:
+                    assert time.monotonic() < end + 20, f"got {[len(v) for v in seen.values()]}"
+                    data = ws.recv(timeout=10)
+                    if isinstance(data, bytes) and data[0] == 1:
+                        sub_id, log_time = struct.unpack_from("<IQ", data, 1)
+                        seen[sub_id].append((log_time, json.loads(data[13:])))
+                got_at = time.time()
+            t = [m["t_s"] for _, m in seen[1]]
+            np.testing.assert_allclose(np.diff(t), 0.01, atol=1e-9)  # every tick, in order
+            assert t[0] > 5.0
+            for log_time, _ in seen[1]:  # the wall clock, not seconds of sim time behind it
+                assert got_at - 2.0 < log_time / 1e9 <= got_at
+            assert any(m["message"].startswith("setpoints") for _, m in seen[2])
+            assert [m["note"] for _, m in seen[3]] == [f"marker over {protocol}"]
+        c.set_recording(False)  # the live server works without recording
+        with connect(f"ws://127.0.0.1:{port}/?token={VIEWER}",
+                     subprotocols=["foxglove.sdk.v1"]) as ws:  # type: ignore[list-item]  # fmt: skip
+            assert json.loads(ws.recv(timeout=10))["op"] == "serverInfo"
+    finally:
+        stop_server(proc)
+
+
+def _handshake_status(url: str, headers: dict[str, str]) -> int:
+    """The HTTP status of a websocket upgrade with exactly these Host/Origin headers."""
+    import socket
+    from urllib.parse import urlsplit
+
+    parts = urlsplit(url)
+    head = {"Host": parts.netloc, "Upgrade": "websocket", "Connection": "Upgrade",
+            "Sec-WebSocket-Key": "dGhlIHNhbXBsZSBub25jZQ==", "Sec-WebSocket-Version": "13",
+            "Sec-WebSocket-Protocol": "foxglove.sdk.v1", **headers}  # fmt: skip
+    target = parts.path + (f"?{parts.query}" if parts.query else "")
+    req = f"GET {target} HTTP/1.1\r\n" + "".join(f"{k}: {v}\r\n" for k, v in head.items())
+    with socket.create_connection((parts.hostname, parts.port), timeout=10) as s:
+        s.sendall((req + "\r\n").encode())
+        return int(s.recv(200).split()[1])
+
+
+def test_the_live_server_needs_a_token_and_the_servers_host_and_origin(tmp_path):
+    """No token, a wrong one, a foreign Origin or Host: refused at the handshake, so a page
+    of another site cannot read /events (every command with its parameters)."""
+    from test_client import _free_port, start_server, stop_server
+    from websockets.exceptions import InvalidStatus
+    from websockets.sync.client import connect
+
+    port = _free_port()
+    proc, _, _ = start_server(tmp_path, UVMS_FOXGLOVE_PORT=str(port), UVMS_VIEWER_TOKEN=VIEWER,
+                              UVMS_RECORD="0")  # fmt: skip
+    base = f"ws://127.0.0.1:{port}/"
+    proto = ["foxglove.sdk.v1"]
+    try:
+        cases = [
+            (base, {}, 401),
+            (base + "?token=guess", {}, 401),
+            (base + f"?token={VIEWER}", {"Origin": "http://evil.example"}, 403),
+            (base + f"?token={VIEWER}", {"Host": "evil.example"}, 421),
+        ]
+        for url, headers, status in cases:
+            assert _handshake_status(url, headers) == status, (url, headers)
+            with pytest.raises(InvalidStatus) as exc:  # and so a protocol client sees it
+                connect(url, subprotocols=proto, additional_headers=headers)  # type: ignore[arg-type]
+            assert exc.value.response.status_code in (status, 400), (url, headers)
+        # the page's own origin and a bearer token are fine
+        own = {"Origin": f"http://127.0.0.1:{port}", "Authorization": f"Bearer {VIEWER}"}
+        with connect(base, subprotocols=proto, additional_headers=own) as ws:  # type: ignore[arg-type]
+            assert json.loads(ws.recv(timeout=10))["op"] == "serverInfo"
     finally:
         stop_server(proc)

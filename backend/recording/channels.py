@@ -1,13 +1,13 @@
 """The Foxglove channels of a session, shared by the MCAP export and the Foxglove live server,
 so both have the same topics, schemas and messages: the definitions live here, the live
-server logs through foxglove-sdk (`SessionChannels`, one `Context` per server) and the export
+server logs through `backend.recording.foxglove_ws` (`SessionChannels`) and the export
 writes them with `backend.recording.mcapfile` (`group_messages` builds a block's messages at
 once).
 
 Topics: `/<plant>/<group>` per signal group of `backend.recording.schema.GROUPS` per plant
 (`vehicle` outside compare mode, the controller in compare mode), `/events` (shaped as
 `foxglove.Log`, so a Log panel lists them) and `/markers`. Schemas: `jsonschema`; messages:
-JSON with a `timestamp` {sec, nsec} equal to the log time, `base_ns + t_s` of the segment.
+JSON with a `timestamp` {sec, nsec} equal to the log time (the wall time the sample was taken).
 Numbers are written in their shortest round-tripping form (lossless); non-finite values are
 `null` (JSON has no NaN).
 """
@@ -36,7 +36,7 @@ from backend.recording.schema import (
 )
 
 if TYPE_CHECKING:
-    import foxglove
+    from backend.recording.foxglove_ws import FoxgloveServer
 
 SCHEMA_ENCODING = "jsonschema"
 MESSAGE_ENCODING = "json"
@@ -180,36 +180,30 @@ def join_parts(parts: Sequence[pa.Array | str]) -> pa.Array:
 
 # the live server's channels -------------------------------------------------------------
 class SessionChannels:
-    """The channels of one `foxglove.Context`, created on first use."""
+    """The channels of one `backend.recording.foxglove_ws.FoxgloveServer`, created on first
+    use (events and markers at once)."""
 
-    def __init__(self, context: foxglove.Context) -> None:
-        import foxglove
-
-        def schema(name_data: tuple[str, bytes]) -> foxglove.Schema:
-            name, data = name_data
-            return foxglove.Schema(name=name, encoding=SCHEMA_ENCODING, data=data)
-
-        self.context = context
-        self._schemas = {g: schema(GROUP_SCHEMAS[g]) for g in GROUPS}
-        self._plant: dict[tuple[str, str], foxglove.Channel] = {}
+    def __init__(self, server: FoxgloveServer) -> None:
+        self.server = server
+        self._plant: dict[tuple[str, str], int] = {}
         self._by_topic = {
-            EVENTS_TOPIC: self._channel(EVENTS_TOPIC, schema(EVENT_SCHEMA)),
-            MARKERS_TOPIC: self._channel(MARKERS_TOPIC, schema(MARKER_SCHEMA)),
+            EVENTS_TOPIC: self._channel(EVENTS_TOPIC, EVENT_SCHEMA),
+            MARKERS_TOPIC: self._channel(MARKERS_TOPIC, MARKER_SCHEMA),
         }
 
-    def _channel(self, topic: str, schema: foxglove.Schema) -> foxglove.Channel:
-        import foxglove
+    def _channel(self, topic: str, schema: tuple[str, bytes]) -> int:
+        name, data = schema
+        return self.server.add_channel(
+            topic, MESSAGE_ENCODING, name, data.decode(), SCHEMA_ENCODING
+        )
 
-        return foxglove.Channel(topic, schema=schema, message_encoding=MESSAGE_ENCODING,
-                                context=self.context)  # fmt: skip
-
-    def plant_channel(self, plant: str, group: str) -> foxglove.Channel:
+    def plant_channel(self, plant: str, group: str) -> int:
         key = (plant, group)
-        ch = self._plant.get(key)
-        if ch is None:
-            ch = self._channel(plant_topic(plant, group), self._schemas[group])
-            self._plant[key] = ch
-        return ch
+        cid = self._plant.get(key)
+        if cid is None:
+            cid = self._channel(plant_topic(plant, group), GROUP_SCHEMAS[group])
+            self._plant[key] = cid
+        return cid
 
     def log_rows(
         self,
@@ -220,12 +214,17 @@ class SessionChannels:
         rows: Sequence[Sequence[float]],
     ) -> None:
         """Rows (RECORD_COLUMNS order, one plant each, with its log time, plant name and
-        (depth, heading) mode codes into MODE_NAMES) on their group channels."""
+        (depth, heading) mode codes into MODE_NAMES) on their group channels; a plant's
+        messages are built only if someone subscribed to one of its channels."""
+        items = []
         for t_ns, plant, mode, row in zip(ns, plants, modes, rows, strict=True):
+            cids = {g: self.plant_channel(plant, g) for g in GROUPS}
+            if not any(map(self.server.subscribed, cids.values())):
+                continue
             for group, msg in row_messages(segment, t_ns, plant, mode, row):
-                self.plant_channel(plant, group).log(msg, log_time=t_ns)
+                items.append((cids[group], msg, t_ns))
+        self.server.log(items)
 
     def log_event(self, event: dict[str, Any], ns: int) -> None:
         """A stored event (`Store.events` shape): markers on /markers too."""
-        for topic, msg in event_messages(event, ns):
-            self._by_topic[topic].log(msg, log_time=ns)
+        self.server.log([(self._by_topic[t], msg, ns) for t, msg in event_messages(event, ns)])

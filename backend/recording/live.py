@@ -1,6 +1,9 @@
 """The Foxglove live server (`uvms serve --foxglove-port N`, off by default): the live session on
-the Foxglove WebSocket protocol (foxglove-sdk), for a Foxglove or Lichtblick app to connect to,
-with the same channels, schemas and messages as the MCAP export (`backend.recording.channels`).
+the Foxglove WebSocket protocol (`backend.recording.foxglove_ws`: subprotocol `foxglove.sdk.v1`
+or `foxglove.websocket.v1`), for a Foxglove or Lichtblick app to connect to, with the same
+channels, schemas and messages as the MCAP export (`backend.recording.channels`). A connection
+needs the viewer token or better (`?token=` or `Authorization: Bearer`) and passes the API's
+Host and Origin rules (`backend.guard`): `/events` holds every command with its parameters.
 
 Runs in the web process, fed like the recorder (`on_segment`, `on_rows`, `on_event`, and the
 operator's markers); the SDK's server runs on its own threads. Log time = the wall time at which
@@ -13,27 +16,28 @@ from __future__ import annotations
 import logging
 import math
 import time
-from collections.abc import Sequence
+from collections.abc import Iterable, Sequence
 from typing import Any
 
-import foxglove
-
+from backend.auth import Tokens, require
+from backend.guard import refusal
 from backend.recording.channels import SessionChannels
+from backend.recording.foxglove_ws import Check, FoxgloveServer, token_of
 from backend.recording.schema import MODE_NAMES, SIGNALS, slot_names
 from backend.recording.writer import PlantRows
+from backend.session import CommandError
 
 log = logging.getLogger("uvms.foxglove")
 _CODE = {m: i for i, m in enumerate(MODE_NAMES)}
 
 
 class FoxgloveLive:
-    def __init__(self, host: str = "127.0.0.1", port: int = 8765) -> None:
-        self.context = foxglove.Context()
-        self.server = foxglove.start_server(
-            name="uvms-console", host=host, port=port, context=self.context
-        )
+    """`check`: (headers, path) -> (status, why) to refuse a connection (`live_check`)."""
+
+    def __init__(self, host: str = "127.0.0.1", port: int = 8765, check: Check | None = None):
+        self.server = FoxgloveServer(host, port, check)
         self.port = self.server.port
-        self.channels = SessionChannels(self.context)
+        self.channels = SessionChannels(self.server)
         self.segment = -1
         self._plants: list[str] = []
         self._compare = False
@@ -79,3 +83,27 @@ class FoxgloveLive:
 
     def stop(self) -> None:
         self.server.stop()
+
+
+def live_check(tokens: Tokens, hosts: Iterable[str], origins: Iterable[str]) -> Check:
+    """The live server's handshake check: `backend.guard`'s Host and Origin rules for a
+    websocket, then a token of at least the viewer's role (`backend.auth`)."""
+    hosts_, origins_ = (
+        frozenset(h.lower() for h in hosts),
+        frozenset(o.lower().rstrip("/") for o in origins),
+    )
+
+    def check(headers: Any, path: str) -> tuple[int, str] | None:
+        hosts, origin = headers.get_all("Host"), headers.get_all("Origin")
+        if len(hosts) != 1 or len(origin) > 1:
+            return 400, "host: one Host header and at most one Origin header, please"
+        refused = refusal(hosts[0], origin[0] if origin else None, True, hosts_, origins_)
+        if refused is not None:
+            return refused[0], refused[2]
+        try:
+            require(tokens, token_of(headers, path), "viewer")
+        except CommandError as exc:
+            return exc.status, exc.message
+        return None
+
+    return check
