@@ -9,6 +9,8 @@ docs/api.md, typed, with errors that carry what the server said.
                       t_on=2, t_off=22)
     c.set_time_scale(None); c.start()
     tel = c.telemetry(until_sim_time=25.0)        # numpy arrays, one row per frame
+    c.run_for(5.0)                               # 5 s of sim time, then paused
+    # waiting for a sim time while paused raises ConsoleError 409 "paused" at once
     err = tel["depth_error_m"][:, 0]             # plant 0
     c.marker("after the burst")                  # recordings: see docs/recording.md
 
@@ -19,6 +21,7 @@ Times are sim seconds unless named `wall`; units as in the channel names.
 from __future__ import annotations
 
 import json
+import math
 import os
 import shutil
 import time
@@ -280,6 +283,30 @@ class Console:
                 raise TimeoutError(f"sim time {now:.3f} s after {timeout} s; waited for {t} s")
             time.sleep(poll_s)
 
+    def run_for(self, seconds: float, timeout: float = 300.0) -> float:
+        """Run `seconds` of sim time from now (at the session's time scale) and pause; the sim
+        time reached."""
+        if not (seconds > 0 and math.isfinite(seconds)):
+            raise ValueError(f"seconds: {seconds!r} is not a positive number")
+        target = float(self.state()["sim_time"]) + seconds
+        self.start()
+        try:
+            self.wait_sim_time(target, timeout=timeout)
+        finally:
+            self.pause()
+        return float(self.state()["sim_time"])
+
+    def _running_towards(self, t: float) -> None:
+        """A `ConsoleError` (409 `paused`) if the session is paused short of sim time `t`:
+        waiting for it would only time out."""
+        st = self.state()
+        if not st["running"] and st["sim_time"] < t:
+            raise ConsoleError(
+                "GET", "/ws/telemetry", 409, "paused",
+                f"the session is paused at sim time {st['sim_time']:.3f} s, short of {t:g} s: "
+                "start() it (or run_for) first",
+            )  # fmt: skip
+
     # telemetry ---------------------------------------------------------------------------
     def telemetry(
         self,
@@ -294,6 +321,8 @@ class Console:
 
         if seconds is None and until_sim_time is None:
             raise ValueError("give seconds or until_sim_time")
+        if until_sim_time is not None:
+            self._running_towards(until_sim_time)
         ws_url = "ws" + self.url.removeprefix("http") + "/ws/telemetry?encoding=binary"
         if rate is not None:
             ws_url += f"&rate={rate:g}"
@@ -322,6 +351,8 @@ class Console:
                 frames.append(frame)
                 if until_sim_time is not None and frame["sim_time"] >= until_sim_time:
                     break
+                if until_sim_time is not None and not frame["running"]:
+                    self._running_towards(until_sim_time)  # paused meanwhile: say so
             else:
                 if until_sim_time is not None and seconds is None:
                     raise TimeoutError(f"no frame at sim time {until_sim_time} s in {timeout} s")

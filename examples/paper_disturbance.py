@@ -1,7 +1,8 @@
 """The paper's disturbance against ASMC and NDO-ASMC on a live console, from a script.
 
-    uvms serve &                      # in another terminal
-    python examples/paper_disturbance.py [--url http://127.0.0.1:8000] [--duration 20]
+    uvms serve &                      # in another terminal: it prints the tokens
+    python examples/paper_disturbance.py --token PILOT_TOKEN [--url http://127.0.0.1:8000] \
+        [--duration 20]               # or UVMS_TOKEN=PILOT_TOKEN in the environment
 
 For each controller: load the scenario (default `pool-depth`, its water jets cleared so the
 paper's load acts alone), set both hover channels to the controller, inject the paper's
@@ -10,7 +11,8 @@ t = `--onset`, run as fast as the server can (`--scale`, default as fast as poss
 telemetry, and print, over the disturbance window: the RMS and largest depth error (depth minus
 its shaped reference), and the RMS error of the observer's load estimate k_hat against the true
 load k_true (ASMC has no observer: its k_hat stays 0, so its "estimate error" is the load).
-A marker notes each controller's run in the recorded session (when the server records).
+A marker notes each controller's run in the recorded session (when the server records). The
+server is left running (or paused) at the time scale it had.
 """
 
 from __future__ import annotations
@@ -92,7 +94,13 @@ def main(argv: list[str] | None = None) -> int:
     c = Console(args.url, token=args.token, name="paper_disturbance")
     try:
         with c:  # takes the pilot's lease, renews it, gives it back
-            results = {mode: run_one(c, mode, args) for mode in CONTROLLERS}
+            before = c.state()
+            try:
+                results = {mode: run_one(c, mode, args) for mode in CONTROLLERS}
+            finally:  # the server as the script found it: its time scale, running or not
+                c.set_time_scale(before["time_scale"])
+                if before["running"]:
+                    c.start()
     except ConsoleError as exc:
         print(f"paper_disturbance: {exc}", file=sys.stderr)
         return 1
