@@ -148,12 +148,14 @@ def _start_recording(app: FastAPI, settings: Settings, engine: Engine) -> None:
     engine.sinks.append(rec)
     engine.events.listeners.append(rec.on_command)
     if settings.foxglove_port:
-        from backend.recording.live import FoxgloveLive
+        from backend.recording.live import FoxgloveLive, live_check
 
-        live = FoxgloveLive(settings.host, settings.foxglove_port)
+        check = live_check(app.state.tokens, settings.host_names(), settings.allowed_origins)
+        live = FoxgloveLive(settings.host, settings.foxglove_port, check)
         app.state.foxglove = live
         engine.sinks.append(live)
         engine.events.listeners.append(live.on_command)
+        rec.marker_listeners.append(live.on_marker)
     rec.recorder.on_error = lambda why: _recording_stopped(engine, rec, why)
     if settings.record and rec.recorder.unavailable is None:
         rec.start()

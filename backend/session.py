@@ -12,6 +12,7 @@ from __future__ import annotations
 import copy
 import logging
 import math
+import time
 from array import array
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -86,6 +87,8 @@ class Session:
         # recording (backend.physics.Core switches it): every control tick's rows, and a
         # segment start whenever sim time restarts, in order, until the Core takes them
         self.record_rows = False
+        # Unix time of the current step's sample (the physics loop sets its due time)
+        self.clock: Callable[[], float] = time.time
         self.recorded: list[Any] = []
         self._rows_key: tuple = ()
         self._rows: list[tuple[str, dict[str, str], list[float]]] = []
@@ -138,12 +141,21 @@ class Session:
         self.recorded.append(
             SegmentStart(reason, self.scenario_name, labels, self.compare, segment_meta(self))
         )
-        self.recorded.append(self.packed_rows())
+        self.recorded.append(self.recorded_rows())
 
     def packed_rows(self) -> list[tuple[str, dict[str, str], array]]:
         """`rows()` with each row as an `array('d')`: the rows hold numpy scalars, which
         pickle ~20 times slower than one buffer of doubles."""
         return [(label, modes, array("d", row)) for label, modes, row in self.rows()]
+
+    def recorded_rows(self) -> list[tuple[str, dict[str, str], array]]:
+        """`packed_rows()` with the Unix time at which the sample was taken (`clock()`)
+        appended: the recording's `wall_s`."""
+        wall = self.clock()
+        out = self.packed_rows()
+        for _, _, row in out:
+            row.append(wall)
+        return out
 
     @property
     def sim(self) -> UVMSSimulation:
@@ -174,7 +186,7 @@ class Session:
             if not (math.isfinite(sim.plant.q.sum()) and math.isfinite(sim.plant.v.sum())):
                 self._fault(label, "non-finite state (NaN or infinity: diverged)")
         if self.record_rows and self.k % self._record_every == 0:
-            self.recorded.append(self.packed_rows())  # the control rate: ~0.1 ms a plant
+            self.recorded.append(self.recorded_rows())  # the control rate: ~0.1 ms a plant
         if self._watch_left_s != math.inf:
             scale = self.time_scale
             if scale is not None:  # as fast as possible: only the wall-clock expiry acts
