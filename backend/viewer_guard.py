@@ -23,7 +23,7 @@ def check(headers: Any) -> tuple[int, str, str] | None:
     """(status, code, why) if a request with these headers is refused, or None."""
     upgrade = headers.get("Upgrade", "").lower() == "websocket"
     hosts = headers.get_all("Host") if hasattr(headers, "get_all") else [headers.get("Host", "")]
-    return refusal(headers.get("Host", ""), headers.get("Origin"), upgrade, _policy["hosts"],
+    return refusal(hosts[0] if hosts else "", headers.get("Origin"), upgrade, _policy["hosts"],
                    _policy["origins"], len(hosts))  # fmt: skip
 
 

@@ -26,6 +26,7 @@ from backend.commands import SetpointsBody
 from backend.messages import Command
 from backend.physics import Core
 from backend.settings import Settings
+from sim.uvms.simulation import RECORD_COLUMNS
 
 
 class Capture:
@@ -109,9 +110,10 @@ def test_kill_9_mid_run_continues_from_the_last_snapshot(compare):
         assert common, "no sim time recorded by both processes"
         labels = set(next(iter(old.values())))
         assert len(labels) == (3 if compare else 1)
+        n = len(RECORD_COLUMNS)  # a row's signals; the wall time it was taken follows them
         for key in common:
             for label in labels:
-                np.testing.assert_array_equal(new[key][label], old[key][label])
+                np.testing.assert_array_equal(new[key][label][:n], old[key][label][:n])
         # the operator's changes are all there
         assert c.get("/api/setpoints").json()["depth"] == pytest.approx(depth)
         gains = c.get("/api/controllers").json()["channels"]["depth"]["gains"]

@@ -96,7 +96,8 @@ def test_mcap_log_times_are_the_wall_time_each_sample_was_taken(late_session):
     # ... and its first sample was taken when recording was switched on (not t_s later)
     assert wall_on - 0.5 < first_log < wall_on + 1.5, (first_log - wall_on, first_t)
     assert all(log <= wall_export for log, _ in depth)
-    # at 1x a second of sim time is a second of wall time between the stamps
+    # at 1x a second of sim time takes a second of wall time between the stamps, or more
+    # when the loop fell behind and re-anchored its clock (a loaded host): never less
     (log_a, t_a), (log_b, t_b) = depth[len(depth) // 2], depth[-1]
-    assert abs((log_b - log_a) - (t_b - t_a)) < 0.2
+    assert (t_b - t_a) - 0.2 < log_b - log_a <= wall_export - wall_on, (log_b - log_a, t_b - t_a)
     assert wall_on - 0.5 < markers[0] < wall_export

@@ -47,7 +47,7 @@ def test_a_request_with_two_host_headers_is_refused():
     viewer_guard._policy["hosts"] = frozenset({"localhost"})
     assert viewer_guard.check(Headers([("Host", "localhost")])) is None
     problem = viewer_guard.check(Headers([("Host", "evil.example"), ("Host", "localhost")]))
-    assert problem is not None and "2 Host headers" in problem
+    assert problem is not None and problem[0] == 421 and "2 Host headers" in problem[2]
 
 
 @pytest.fixture(scope="module")
