@@ -41,10 +41,11 @@ async function confirmIfAsked(page: Page, applied: () => Promise<boolean>) {
   const what = await waitFor('the page asks first or the setpoint is applied', async () => ((await dialog.count()) ? 'asked' : (await applied()) ? 'applied' : null), 30_000);
   if (what === 'asked') await confirmDialog(page);
 }
-/** Until time has run and the plots have drawn what came in meanwhile. */
-async function timeRunsAndPlotsRedraw(page: Page, seconds = 0.5, renders = 3) {
+/** Until `seconds` of sim time have come in by telemetry and the plots have redrawn `renders`
+ *  times (0 for a zoomed plot: it stays put, so it may not redraw). */
+async function timeRuns(page: Page, seconds = 0.5, renders = 0) {
   const [t0, n0] = await hook(page, (h) => [h.simTime, h.perf.renders]);
-  await waitFor('time runs and the plots redraw', async () => {
+  await waitFor(`${seconds} s of sim time in${renders ? ' and the plots redrawn' : ''}`, async () => {
     const [t, n] = await hook(page, (h) => [h.simTime, h.perf.renders]);
     return t > t0 + seconds && n >= n0 + renders;
   }, 30_000); // prettier-ignore
@@ -287,7 +288,7 @@ describe.skipIf(!HAVE_CHROMIUM)('dashboard against a real backend', () => {
       return r[1] - r[0] < 0.35 * (before[1] - before[0]) ? r : null;
     }, 10_000); // prettier-ignore
     expect(zoomed[1] - zoomed[0]).toBeGreaterThan(0.1 * (before[1] - before[0]));
-    await timeRunsAndPlotsRedraw(page);
+    await timeRuns(page); // a zoomed plot need not redraw
     const still = await hook(page, (h) => (h as unknown as { xRange: [number, number] }).xRange);
     expect(still).toEqual(zoomed); // a zoomed view stays put while time runs
     await depth.locator('.u-over').dblclick();
@@ -386,7 +387,7 @@ describe.skipIf(!HAVE_CHROMIUM)('dashboard against a real backend', () => {
       const out = join(FRONTEND, 'docs', 'dashboard.png');
       mkdirSync(join(FRONTEND, 'docs'), { recursive: true });
       await page.setViewportSize({ width: 1600, height: 1000 });
-      await timeRunsAndPlotsRedraw(page); // drawn at the new size
+      await timeRuns(page, 0.5, 3); // drawn at the new size
       await page.screenshot({ path: artifact('dashboard-doc.png') });
       copyFileSync(artifact('dashboard-doc.png'), out);
       console.log(`wrote ${out} (${statSync(out).size} bytes)`);
