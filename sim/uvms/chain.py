@@ -1,0 +1,468 @@
+"""Rigid-body algorithms for the UVMS tree, compiled with numba: a free-flyer base and a serial
+chain of revolute joints about a joint-frame axis (x, y or z), the shape of sim/data/uvms.urdf.
+
+The same quantities as Pinocchio's, in its conventions (local frames, spatial vectors
+[linear; angular], Featherstone's recursions), for this one tree shape, so the closed loop can
+run without Python between its parts (fastplant.py). Held against Pinocchio by
+tests/test_fast_plant.py (mass matrix, bias forces, generalised gravity, integration and the
+plant's accelerations to 1e-9 at random states).
+
+- configuration q (7 + n): base position (m, world), quaternion [x, y, z, w], joint angles;
+- velocity v (6 + n): base twist in the body frame [v; ω], joint rates;
+- body k = 0 is the base (Pinocchio joint 1), body k ≥ 1 is joint k + 1 and its child link;
+- ``Chain``: per body the placement in its parent's frame (R, p), the joint axis index and
+  the spatial inertia as a 6x6 matrix in the body frame (Pinocchio's ``Inertia.matrix()``).
+
+``chain_from_model`` reads a Pinocchio model and refuses any other tree shape.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import NamedTuple
+
+import numba as nb
+import numpy as np
+
+
+class Chain(NamedTuple):
+    """A free-flyer + revolute serial chain as plain arrays (numba takes named tuples)."""
+
+    R: np.ndarray  # (nb, 3, 3) joint placement rotation in the parent frame
+    p: np.ndarray  # (nb, 3) joint placement translation in the parent frame, m
+    axis: np.ndarray  # (nb,) int64, 0/1/2 for revolute about x/y/z (unused for the base)
+    inertia: np.ndarray  # (nb, 6, 6) spatial inertia in the body frame, SI
+    armature: np.ndarray  # (nv,) added on the mass matrix diagonal, kg m^2
+
+
+_REVOLUTE = {"JointModelRX": 0, "JointModelRY": 1, "JointModelRZ": 2}
+
+
+def chain_from_model(model) -> Chain:
+    """The ``Chain`` of a Pinocchio model: joint 1 a free flyer, joints 2.. revolute about a
+    frame axis, each the child of the previous one."""
+    n = model.njoints - 1
+    if n < 1 or model.joints[1].shortname() != "JointModelFreeFlyer":
+        raise ValueError("chain_from_model: joint 1 must be a free flyer")
+    axis = np.zeros(n, dtype=np.int64)
+    for j in range(2, model.njoints):
+        name = model.joints[j].shortname()
+        if name not in _REVOLUTE or model.parents[j] != j - 1:
+            raise ValueError(f"chain_from_model: joint {j} ({name}) is not a revolute in a chain")
+        axis[j - 1] = _REVOLUTE[name]
+    R = np.array([model.jointPlacements[j].rotation for j in range(1, model.njoints)])
+    p = np.array([model.jointPlacements[j].translation for j in range(1, model.njoints)])
+    inertia = np.array([model.inertias[j].matrix() for j in range(1, model.njoints)])
+    return Chain(R, p, axis, inertia, np.asarray(model.armature, dtype=float).copy())
+
+
+# --------------------------------------------------------------------------------------------
+# small vector helpers (3-vectors and 6-vectors [linear; angular])
+# --------------------------------------------------------------------------------------------
+
+
+@nb.njit(cache=True)
+def mm(A: np.ndarray, B: np.ndarray) -> np.ndarray:
+    """A B by loops (numba's ``@`` calls BLAS, whose call costs more than these small sizes)."""
+    n, m = A.shape
+    k = B.shape[1]
+    out = np.zeros((n, k))
+    for i in range(n):
+        for j in range(k):
+            s = 0.0
+            for r in range(m):
+                s += A[i, r] * B[r, j]
+            out[i, j] = s
+    return out
+
+
+@nb.njit(cache=True)
+def mv(A: np.ndarray, x: np.ndarray) -> np.ndarray:
+    """A x by loops."""
+    n, m = A.shape
+    out = np.zeros(n)
+    for i in range(n):
+        s = 0.0
+        for r in range(m):
+            s += A[i, r] * x[r]
+        out[i] = s
+    return out
+
+
+@nb.njit(cache=True)
+def mtv(A: np.ndarray, x: np.ndarray) -> np.ndarray:
+    """Aᵀ x by loops."""
+    n, m = A.shape
+    out = np.zeros(m)
+    for r in range(n):
+        xr = x[r]
+        for i in range(m):
+            out[i] += A[r, i] * xr
+    return out
+
+
+@nb.njit(cache=True)
+def quat_to_matrix(x: float, y: float, z: float, w: float) -> np.ndarray:
+    """Rotation matrix of the unit quaternion [x, y, z, w] (Eigen's formula)."""
+    R = np.empty((3, 3))
+    tx, ty, tz = 2.0 * x, 2.0 * y, 2.0 * z
+    twx, twy, twz = tx * w, ty * w, tz * w
+    txx, txy, txz = tx * x, ty * x, tz * x
+    tyy, tyz, tzz = ty * y, tz * y, tz * z
+    R[0, 0] = 1.0 - (tyy + tzz)
+    R[0, 1] = txy - twz
+    R[0, 2] = txz + twy
+    R[1, 0] = txy + twz
+    R[1, 1] = 1.0 - (txx + tzz)
+    R[1, 2] = tyz - twx
+    R[2, 0] = txz - twy
+    R[2, 1] = tyz + twx
+    R[2, 2] = 1.0 - (txx + tyy)
+    return R
+
+
+@nb.njit(cache=True)
+def matrix_to_quat(R: np.ndarray, out: np.ndarray) -> None:
+    """Unit quaternion [x, y, z, w] of a rotation matrix (Eigen's algorithm) into ``out``."""
+    t = R[0, 0] + R[1, 1] + R[2, 2]
+    if t > 0.0:
+        s = math.sqrt(t + 1.0)
+        out[3] = 0.5 * s
+        s = 0.5 / s
+        out[0] = (R[2, 1] - R[1, 2]) * s
+        out[1] = (R[0, 2] - R[2, 0]) * s
+        out[2] = (R[1, 0] - R[0, 1]) * s
+    else:
+        i = 0
+        if R[1, 1] > R[0, 0]:
+            i = 1
+        if R[2, 2] > R[i, i]:
+            i = 2
+        j = (i + 1) % 3
+        k = (j + 1) % 3
+        s = math.sqrt(R[i, i] - R[j, j] - R[k, k] + 1.0)
+        out[i] = 0.5 * s
+        s = 0.5 / s
+        out[3] = (R[k, j] - R[j, k]) * s
+        out[j] = (R[j, i] + R[i, j]) * s
+        out[k] = (R[k, i] + R[i, k]) * s
+
+
+@nb.njit(cache=True)
+def axis_rotation(axis: int, angle: float) -> np.ndarray:
+    """Rotation by ``angle`` (rad) about the frame axis ``axis`` (0 x, 1 y, 2 z)."""
+    c, s = math.cos(angle), math.sin(angle)
+    R = np.zeros((3, 3))
+    i = axis
+    j = (i + 1) % 3
+    k = (j + 1) % 3
+    R[i, i] = 1.0
+    R[j, j] = c
+    R[j, k] = -s
+    R[k, j] = s
+    R[k, k] = c
+    return R
+
+
+@nb.njit(cache=True)
+def motion_inv(R: np.ndarray, p: np.ndarray, m: np.ndarray) -> np.ndarray:
+    """X⁻¹ m: a motion [v; ω] given in the parent frame, expressed in the child frame placed
+    at (R, p): ω' = Rᵀω, v' = Rᵀ(v − p × ω)."""
+    out = np.empty(6)
+    w0, w1, w2 = m[3], m[4], m[5]
+    a0 = m[0] - (p[1] * w2 - p[2] * w1)
+    a1 = m[1] - (p[2] * w0 - p[0] * w2)
+    a2 = m[2] - (p[0] * w1 - p[1] * w0)
+    for i in range(3):
+        out[i] = R[0, i] * a0 + R[1, i] * a1 + R[2, i] * a2
+        out[3 + i] = R[0, i] * w0 + R[1, i] * w1 + R[2, i] * w2
+    return out
+
+
+@nb.njit(cache=True)
+def force_act(R: np.ndarray, p: np.ndarray, f: np.ndarray, out: np.ndarray) -> None:
+    """out += X* f: a force [f; n] given in the child frame placed at (R, p), expressed in the
+    parent frame: f' = R f, n' = R n + p × R f."""
+    rf0 = R[0, 0] * f[0] + R[0, 1] * f[1] + R[0, 2] * f[2]
+    rf1 = R[1, 0] * f[0] + R[1, 1] * f[1] + R[1, 2] * f[2]
+    rf2 = R[2, 0] * f[0] + R[2, 1] * f[1] + R[2, 2] * f[2]
+    out[0] += rf0
+    out[1] += rf1
+    out[2] += rf2
+    for i in range(3):
+        out[3 + i] += R[i, 0] * f[3] + R[i, 1] * f[4] + R[i, 2] * f[5]
+    out[3] += p[1] * rf2 - p[2] * rf1
+    out[4] += p[2] * rf0 - p[0] * rf2
+    out[5] += p[0] * rf1 - p[1] * rf0
+
+
+@nb.njit(cache=True)
+def motion_cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """a × b for motions [v; ω]: [ω_a × v_b + v_a × ω_b; ω_a × ω_b]."""
+    out = np.empty(6)
+    va0, va1, va2, wa0, wa1, wa2 = a[0], a[1], a[2], a[3], a[4], a[5]
+    vb0, vb1, vb2, wb0, wb1, wb2 = b[0], b[1], b[2], b[3], b[4], b[5]
+    out[0] = wa1 * vb2 - wa2 * vb1 + va1 * wb2 - va2 * wb1
+    out[1] = wa2 * vb0 - wa0 * vb2 + va2 * wb0 - va0 * wb2
+    out[2] = wa0 * vb1 - wa1 * vb0 + va0 * wb1 - va1 * wb0
+    out[3] = wa1 * wb2 - wa2 * wb1
+    out[4] = wa2 * wb0 - wa0 * wb2
+    out[5] = wa0 * wb1 - wa1 * wb0
+    return out
+
+
+@nb.njit(cache=True)
+def force_cross(v: np.ndarray, f: np.ndarray) -> np.ndarray:
+    """v ×* f for a motion v = [v; ω] and a force f = [f; n]: [ω × f; ω × n + v × f]."""
+    out = np.empty(6)
+    v0, v1, v2, w0, w1, w2 = v[0], v[1], v[2], v[3], v[4], v[5]
+    f0, f1, f2, n0, n1, n2 = f[0], f[1], f[2], f[3], f[4], f[5]
+    out[0] = w1 * f2 - w2 * f1
+    out[1] = w2 * f0 - w0 * f2
+    out[2] = w0 * f1 - w1 * f0
+    out[3] = w1 * n2 - w2 * n1 + v1 * f2 - v2 * f1
+    out[4] = w2 * n0 - w0 * n2 + v2 * f0 - v0 * f2
+    out[5] = w0 * n1 - w1 * n0 + v0 * f1 - v1 * f0
+    return out
+
+
+# --------------------------------------------------------------------------------------------
+# kinematics and dynamics
+# --------------------------------------------------------------------------------------------
+
+
+@nb.njit(cache=True)
+def placements(ch: Chain, q: np.ndarray):
+    """(liR, lip, oR, op): each body's placement in its parent (nb, 3, 3), (nb, 3) and in the
+    world. The base's parent is the world."""
+    n = ch.axis.shape[0]
+    liR = np.empty((n, 3, 3))
+    lip = np.empty((n, 3))
+    oR = np.empty((n, 3, 3))
+    op = np.empty((n, 3))
+    liR[0] = mm(ch.R[0], quat_to_matrix(q[3], q[4], q[5], q[6]))
+    lip[0] = mv(ch.R[0], q[:3]) + ch.p[0]
+    oR[0] = liR[0]
+    op[0] = lip[0]
+    for k in range(1, n):
+        liR[k] = mm(ch.R[k], axis_rotation(ch.axis[k], q[6 + k]))
+        lip[k] = ch.p[k]
+        oR[k] = mm(oR[k - 1], liR[k])
+        op[k] = op[k - 1] + mv(oR[k - 1], lip[k])
+    return liR, lip, oR, op
+
+
+@nb.njit(cache=True)
+def body_velocities(ch: Chain, liR: np.ndarray, lip: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """Each body's twist in its own frame (nb, 6), Pinocchio's ``data.v``."""
+    n = ch.axis.shape[0]
+    out = np.empty((n, 6))
+    out[0] = v[:6]
+    for k in range(1, n):
+        vk = motion_inv(liR[k], lip[k], out[k - 1])
+        vk[3 + ch.axis[k]] += v[5 + k]
+        out[k] = vk
+    return out
+
+
+@nb.njit(cache=True)
+def rnea(
+    ch: Chain,
+    liR: np.ndarray,
+    lip: np.ndarray,
+    v: np.ndarray,
+    a: np.ndarray,
+    gravity: np.ndarray,
+    fext: np.ndarray,
+) -> np.ndarray:
+    """Inverse dynamics τ = M(q) a + C(q, v) v + g(q) − Σ Jᵀ fext (nv,), Pinocchio's ``rnea``
+    (without the armature term, which the plant's a = 0 makes vanish). ``gravity`` (3,) in the
+    world frame; ``fext`` (nb, 6) in the body frames."""
+    n = ch.axis.shape[0]
+    nv = 5 + n
+    vel = np.empty((n, 6))
+    acc = np.empty((n, 6))
+    f = np.empty((n, 6))
+    vel[0] = v[:6]
+    # the base's "acceleration" carries −gravity in its frame (Pinocchio's trick)
+    a0 = a[:6].copy()
+    R0 = liR[0]
+    for i in range(3):
+        a0[i] -= R0[0, i] * gravity[0] + R0[1, i] * gravity[1] + R0[2, i] * gravity[2]
+    acc[0] = a0
+    for k in range(1, n):
+        ax = ch.axis[k]
+        vk = motion_inv(liR[k], lip[k], vel[k - 1])
+        vk[3 + ax] += v[5 + k]
+        vel[k] = vk
+        ak = motion_inv(liR[k], lip[k], acc[k - 1])
+        ak[3 + ax] += a[5 + k]
+        s = np.zeros(6)
+        s[3 + ax] = v[5 + k]
+        ak += motion_cross(vk, s)
+        acc[k] = ak
+    for k in range(n):
+        Ik = ch.inertia[k]
+        f[k] = mv(Ik, acc[k]) + force_cross(vel[k], mv(Ik, vel[k])) - fext[k]
+    tau = np.empty(nv)
+    for k in range(n - 1, 0, -1):
+        tau[5 + k] = f[k, 3 + ch.axis[k]]
+        force_act(liR[k], lip[k], f[k], f[k - 1])
+    tau[:6] = f[0]
+    return tau
+
+
+@nb.njit(cache=True)
+def crba(ch: Chain, liR: np.ndarray, lip: np.ndarray) -> np.ndarray:
+    """Joint-space inertia M(q) (nv, nv), full and symmetric, with the armature on the
+    diagonal (Pinocchio's ``crba``)."""
+    n = ch.axis.shape[0]
+    nv = 5 + n
+    Yc = ch.inertia.copy()
+    Xf = np.zeros((6, 6))  # force transform child -> parent [[R, 0], [[p]x R, R]]
+    T = np.empty((6, 6))
+    # composite inertias, leaf to root: Y_parent += Xf Y Xfᵀ (Xfᵀ = X⁻¹ for motions)
+    for k in range(n - 1, 0, -1):
+        R, p = liR[k], lip[k]
+        for i in range(3):
+            for j in range(3):
+                Xf[i, j] = R[i, j]
+                Xf[3 + i, 3 + j] = R[i, j]
+        for j in range(3):
+            Xf[3, j] = p[1] * R[2, j] - p[2] * R[1, j]
+            Xf[4, j] = p[2] * R[0, j] - p[0] * R[2, j]
+            Xf[5, j] = p[0] * R[1, j] - p[1] * R[0, j]
+        Y = Yc[k]
+        for i in range(6):
+            for j in range(6):
+                acc = 0.0
+                for r in range(6):
+                    acc += Xf[i, r] * Y[r, j]
+                T[i, j] = acc
+        Yp = Yc[k - 1]
+        for i in range(6):
+            for j in range(6):
+                acc = 0.0
+                for r in range(6):
+                    acc += T[i, r] * Xf[j, r]
+                Yp[i, j] += acc
+    M = np.zeros((nv, nv))
+    M[:6, :6] = Yc[0]
+    F = np.empty(6)
+    Fp = np.empty(6)
+    for k in range(1, n):
+        col = 5 + k
+        for r in range(6):
+            F[r] = Yc[k][r, 3 + ch.axis[k]]  # force of a unit rate of joint k, frame k
+        M[col, col] = F[3 + ch.axis[k]]
+        for j in range(k - 1, -1, -1):
+            Fp[:] = 0.0
+            force_act(liR[j + 1], lip[j + 1], F, Fp)
+            F[:] = Fp
+            if j == 0:
+                for r in range(6):
+                    M[r, col] = F[r]
+                    M[col, r] = F[r]
+            else:
+                val = F[3 + ch.axis[j]]
+                M[5 + j, col] = val
+                M[col, 5 + j] = val
+    for i in range(nv):
+        M[i, i] += ch.armature[i]
+    return M
+
+
+@nb.njit(cache=True)
+def point_mass_gravity(
+    liR: np.ndarray, lip: np.ndarray, axis: np.ndarray, mass: np.ndarray, moment: np.ndarray,
+    gravity: np.ndarray,
+) -> np.ndarray:  # fmt: skip
+    """Generalised gravity g(q) (nv,) of point masses: ``mass`` (nb,) kg with first moments
+    ``moment`` (nb, 3) kg m in the body frames, under ``gravity`` (3,) world, m/s²: what
+    Pinocchio's ``computeGeneralizedGravity`` returns for a model with those inertias (the
+    rotational inertias do not enter). Masses may be negative (buoyancy)."""
+    n = axis.shape[0]
+    nv = 5 + n
+    f = np.zeros((n, 6))
+    Rk = np.eye(3)
+    for k in range(n):
+        Rk = mm(Rk, liR[k])
+        # Pinocchio's I (−Rᵀ g): minus the weight in the body frame, at the centroid
+        gl = -mtv(Rk, gravity)
+        for i in range(3):
+            f[k, i] = mass[k] * gl[i]
+        c = moment[k]
+        f[k, 3] = c[1] * gl[2] - c[2] * gl[1]
+        f[k, 4] = c[2] * gl[0] - c[0] * gl[2]
+        f[k, 5] = c[0] * gl[1] - c[1] * gl[0]
+    tau = np.empty(nv)
+    for k in range(n - 1, 0, -1):
+        tau[5 + k] = f[k, 3 + axis[k]]
+        force_act(liR[k], lip[k], f[k], f[k - 1])
+    tau[:6] = f[0]
+    return tau
+
+
+@nb.njit(cache=True)
+def cholesky_solve(M: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """x = M⁻¹ b for a symmetric positive definite M (dense Cholesky, M = L Lᵀ)."""
+    n = b.shape[0]
+    L = np.zeros((n, n))
+    for j in range(n):
+        s = M[j, j]
+        for k in range(j):
+            s -= L[j, k] * L[j, k]
+        d = math.sqrt(s)
+        L[j, j] = d
+        for i in range(j + 1, n):
+            s = M[i, j]
+            for k in range(j):
+                s -= L[i, k] * L[j, k]
+            L[i, j] = s / d
+    y = np.empty(n)
+    for i in range(n):
+        s = b[i]
+        for k in range(i):
+            s -= L[i, k] * y[k]
+        y[i] = s / L[i, i]
+    x = np.empty(n)
+    for i in range(n - 1, -1, -1):
+        s = y[i]
+        for k in range(i + 1, n):
+            s -= L[k, i] * x[k]
+        x[i] = s / L[i, i]
+    return x
+
+
+@nb.njit(cache=True)
+def integrate(q: np.ndarray, dv: np.ndarray) -> np.ndarray:
+    """q ⊕ dv, Pinocchio's ``integrate`` for this tree: the base moves by the SE(3)
+    exponential of the body twist dv[:6] (the quaternion kept unit and on the side of the old
+    one), the joints add dv[6:]."""
+    out = np.empty(q.shape[0])
+    v0, v1, v2, w0, w1, w2 = dv[0], dv[1], dv[2], dv[3], dv[4], dv[5]
+    t2 = w0 * w0 + w1 * w1 + w2 * w2
+    t = math.sqrt(t2)
+    if t < 1e-4:  # Taylor series, to well below double precision at this angle
+        a = 1.0 - t2 / 6.0
+        b = 0.5 - t2 / 24.0
+        c = 1.0 / 6.0 - t2 / 120.0
+    else:
+        a = math.sin(t) / t
+        b = (1.0 - math.cos(t)) / t2
+        c = (t - math.sin(t)) / (t2 * t)
+    W = np.array([[0.0, -w2, w1], [w2, 0.0, -w0], [-w1, w0, 0.0]])
+    W2 = mm(W, W)
+    E = np.eye(3) + a * W + b * W2  # exp3(ω)
+    V = np.eye(3) + b * W + c * W2  # left Jacobian of SO(3)
+    R0 = quat_to_matrix(q[3], q[4], q[5], q[6])
+    dp = mv(V, np.array([v0, v1, v2]))
+    out[:3] = q[:3] + mv(R0, dp)
+    quat = np.empty(4)
+    matrix_to_quat(mm(R0, E), quat)
+    if quat[0] * q[3] + quat[1] * q[4] + quat[2] * q[5] + quat[3] * q[6] < 0.0:
+        quat = -quat
+    n2 = quat[0] * quat[0] + quat[1] * quat[1] + quat[2] * quat[2] + quat[3] * quat[3]
+    out[3:7] = quat * ((3.0 - n2) / 2.0)  # first-order normalisation, as Pinocchio
+    out[7:] = q[7:] + dv[6:]
+    return out

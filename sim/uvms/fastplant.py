@@ -1,0 +1,443 @@
+"""The UVMS plant compiled: the same equations as plant.py, one numba kernel per step or run of
+steps, with the thrusters' first-order lag inside it.
+
+``FastUVMSPlant`` is a ``UVMSPlant`` whose ``step`` (the 1 kHz hot path) runs ``accelerations``
+below instead of Pinocchio's calls and the Python glue: the rigid-body terms come from
+chain.py (CRBA, RNEA with the links' drag as external forces, generalised gravity of the
+hydrostatic point masses), the fluid terms mirror ``UVMSPlant._assemble`` term by term (same
+order of operations where it matters), and the integration is the same semi-implicit Euler
+with Pinocchio's exponential map. Everything else (diagnostics, energy, momentum, the coupling
+wrench, the models the controllers use) is inherited and stays on Pinocchio. ``advance`` runs
+n steps of thruster lag + plant in one call, for the closed loop between its control ticks.
+
+Mirrors (keep in step when they change): ``UVMSPlant._assemble``, ``UVMSPlant.accelerations``,
+``UVMSPlant.step``, ``hydro.LinkDrag.compute`` (with v_c None), ``hydro.buoyancy_wrench_body``,
+``ThrusterBank.step``. tests/test_fast_plant.py holds the two against each other (1e-9 on the
+accelerations at random states and inputs, and the closed loop on every shipped scenario).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import NamedTuple
+
+import numba as nb
+import numpy as np
+
+from sim.uvms import chain as C
+from sim.uvms.params import UVMSParams
+from sim.uvms.plant import PlantOptions, UVMSPlant
+
+
+class PlantArrays(NamedTuple):
+    """Everything the compiled step needs, as arrays and floats (built by ``FastUVMSPlant``)."""
+
+    chain: C.Chain  # the dynamics model: rigid + the arm's added inertia, no gravity
+    h_mass: np.ndarray  # (nb,) weight − buoyancy as point masses, kg
+    h_moment: np.ndarray  # (nb, 3) their first moments in the body frames, kg m
+    a_mass: np.ndarray  # (nb,) the links' added masses, kg (accelerating current)
+    a_moment: np.ndarray  # (nb, 3) kg m
+    g: float  # m/s²
+    drag_T: np.ndarray  # (2 nP, 6 nb) body twists -> normal velocities at the points
+    drag_Tf: np.ndarray  # (6 nb, 2 nP) point forces -> body wrenches
+    drag_kappa: np.ndarray  # (nP,) kg/m
+    ma: np.ndarray  # (6,) M_A diagonal, kg, kg m²
+    dl: np.ndarray  # (6,) linear damping (negative)
+    dq: np.ndarray  # (6,) quadratic damping (negative)
+    lift_M_uw: float
+    lift_N_uv: float
+    hull_height: float  # m
+    body_buoyancy: float  # N
+    r_B: np.ndarray  # (3,) m
+    displaced_mass: float  # kg
+    effort_limit: np.ndarray  # (4,) N m
+    flags: np.ndarray  # (7,) bool: see _FLAGS
+
+
+@nb.njit(cache=True)
+def unpack(flat: tuple) -> PlantArrays:
+    """The ``PlantArrays`` of ``flat`` = (*chain, *the other fields): the kernels take the flat
+    tuple, which numba's dispatcher types four times faster than nested named tuples."""
+    ch = C.Chain(flat[0], flat[1], flat[2], flat[3], flat[4])
+    return PlantArrays(
+        ch, flat[5], flat[6], flat[7], flat[8], flat[9], flat[10], flat[11], flat[12],
+        flat[13], flat[14], flat[15], flat[16], flat[17], flat[18], flat[19], flat[20],
+        flat[21], flat[22], flat[23],
+    )  # fmt: skip
+
+
+def flatten(pa: PlantArrays) -> tuple:
+    """The flat tuple ``unpack`` reads."""
+    return (*pa.chain, *pa[1:])
+
+
+_FLAGS = ("arm_drag", "arm_added_mass", "veh_added_mass", "veh_damping", "buoyancy", "clip", "h")
+ARM_DRAG, ARM_ADDED, VEH_ADDED, VEH_DAMP, BUOY, CLIP, HYDROSTATIC = range(7)
+
+
+@nb.njit(cache=True)
+def accelerations(
+    pa: PlantArrays,
+    q: np.ndarray,
+    v: np.ndarray,
+    wrench: np.ndarray,
+    joint_torque: np.ndarray,
+    v_c: np.ndarray,
+    a_c: np.ndarray,
+    ext: np.ndarray,
+    damping_out: np.ndarray,
+    added_out: np.ndarray,
+    tj_out: np.ndarray,
+) -> tuple[np.ndarray, float]:
+    """(v̇, submerged fraction) at (q, v) for the thrust wrench, joint torques, current v_c and
+    its acceleration a_c (NED; zeros for none) and the external wrench: ``UVMSPlant``'s
+    ``accelerations``. Writes the vehicle's damping and added-mass wrenches and the applied
+    (clipped) joint torques into the ``*_out`` arrays (zeros when those terms are off)."""
+    ch = pa.chain
+    fl = pa.flags
+    n = ch.axis.shape[0]
+    has_vc = v_c[0] != 0.0 or v_c[1] != 0.0 or v_c[2] != 0.0
+    has_ac = a_c[0] != 0.0 or a_c[1] != 0.0 or a_c[2] != 0.0
+    liR, lip, oR, _ = C.placements(ch, q)
+    R = oR[0]
+    M = C.crba(ch, liR, lip)
+    fext = np.zeros((n, 6))
+    if fl[ARM_DRAG]:
+        v_rel = v.copy()
+        if has_vc:
+            for i in range(3):
+                v_rel[i] -= R[0, i] * v_c[0] + R[1, i] * v_c[1] + R[2, i] * v_c[2]
+        vb = C.body_velocities(ch, liR, lip, v_rel)
+        vn = C.mv(pa.drag_T, vb.ravel())
+        nP = pa.drag_kappa.shape[0]
+        for k in range(nP):
+            gk = math.hypot(vn[k], vn[nP + k]) * pa.drag_kappa[k]
+            vn[k] *= gk
+            vn[nP + k] *= gk
+        fext = C.mv(pa.drag_Tf, vn).reshape(n, 6)
+    zero = np.zeros(v.shape[0])
+    tau_b = C.rnea(ch, liR, lip, v, zero, np.zeros(3), fext)
+    gvec = np.array([0.0, 0.0, pa.g])
+    rhs = -(tau_b + C.point_mass_gravity(liR, lip, ch.axis, pa.h_mass, pa.h_moment, gvec))
+    if has_ac and fl[ARM_ADDED]:
+        rhs -= C.point_mass_gravity(liR, lip, ch.axis, pa.a_mass, pa.a_moment, a_c)
+    h = pa.hull_height
+    s_sub = min(1.0, max(0.0, (q[2] + 0.5 * h) / h))
+    if s_sub < 1.0 and fl[BUOY]:
+        f0, f1, f2 = (
+            -pa.body_buoyancy * R[2, 0],
+            -pa.body_buoyancy * R[2, 1],
+            -pa.body_buoyancy * R[2, 2],
+        )
+        rb = pa.r_B
+        k = 1.0 - s_sub
+        rhs[0] -= k * f0
+        rhs[1] -= k * f1
+        rhs[2] -= k * f2
+        rhs[3] -= k * (rb[1] * f2 - rb[2] * f1)
+        rhs[4] -= k * (rb[2] * f0 - rb[0] * f2)
+        rhs[5] -= k * (rb[0] * f1 - rb[1] * f0)
+    b0 = b1 = b2 = 0.0
+    if has_ac:
+        b0 = R[0, 0] * a_c[0] + R[1, 0] * a_c[1] + R[2, 0] * a_c[2]
+        b1 = R[0, 1] * a_c[0] + R[1, 1] * a_c[1] + R[2, 1] * a_c[2]
+        b2 = R[0, 2] * a_c[0] + R[1, 2] * a_c[1] + R[2, 2] * a_c[2]
+        if fl[BUOY]:
+            dmass = s_sub * pa.displaced_mass
+            rhs[0] += dmass * b0
+            rhs[1] += dmass * b1
+            rhs[2] += dmass * b2
+    u, vv, w, p, qq, r = v[0], v[1], v[2], v[3], v[4], v[5]
+    c0 = c1 = c2 = 0.0
+    if has_vc:
+        c0 = R[0, 0] * v_c[0] + R[1, 0] * v_c[1] + R[2, 0] * v_c[2]
+        c1 = R[0, 1] * v_c[0] + R[1, 1] * v_c[1] + R[2, 1] * v_c[2]
+        c2 = R[0, 2] * v_c[0] + R[1, 2] * v_c[1] + R[2, 2] * v_c[2]
+        u -= c0
+        vv -= c1
+        w -= c2
+    tv = np.zeros(6)
+    if fl[VEH_ADDED]:
+        ma = pa.ma
+        if s_sub < 1.0:
+            for i in range(6):
+                M[i, i] += s_sub * ma[i]
+            m0, m1, m2, m3, m4, m5 = (
+                s_sub * ma[0], s_sub * ma[1], s_sub * ma[2],
+                s_sub * ma[3], s_sub * ma[4], s_sub * ma[5],
+            )  # fmt: skip
+        else:
+            for i in range(6):
+                M[i, i] += ma[i]
+            m0, m1, m2, m3, m4, m5 = ma[0], ma[1], ma[2], ma[3], ma[4], ma[5]
+        h0, h1, h2, h3, h4, h5 = m0 * u, m1 * vv, m2 * w, m3 * p, m4 * qq, m5 * r
+        tv[0] = r * h1 - qq * h2
+        tv[1] = p * h2 - r * h0
+        tv[2] = qq * h0 - p * h1
+        tv[3] = w * h1 - vv * h2 + r * h4 - qq * h5
+        tv[4] = u * h2 - w * h0 + p * h5 - r * h3
+        tv[5] = vv * h0 - u * h1 + qq * h3 - p * h4
+        if has_vc or has_ac:  # the reference takes v_c = 0 when only a_c is given
+            a0 = -(qq * c2 - r * c1)
+            a1 = -(r * c0 - p * c2)
+            a2 = -(p * c1 - qq * c0)
+            if has_ac:
+                a0, a1, a2 = a0 + b0, a1 + b1, a2 + b2
+            tv[0] += m0 * a0
+            tv[1] += m1 * a1
+            tv[2] += m2 * a2
+    added_out[:] = tv
+    damping_out[:] = 0.0
+    if fl[VEH_DAMP]:
+        dl, dq = pa.dl, pa.dq
+        td = np.empty(6)
+        td[0] = (dl[0] + dq[0] * abs(u)) * u
+        td[1] = (dl[1] + dq[1] * abs(vv)) * vv
+        td[2] = (dl[2] + dq[2] * abs(w)) * w
+        td[3] = (dl[3] + dq[3] * abs(p)) * p
+        td[4] = (dl[4] + dq[4] * abs(qq)) * qq
+        td[5] = (dl[5] + dq[5] * abs(r)) * r
+        td[4] += pa.lift_M_uw * u * w
+        td[5] += pa.lift_N_uv * u * vv
+        if s_sub < 1.0:
+            td *= s_sub
+        damping_out[:] = td
+        tv = tv + td
+    if fl[VEH_ADDED] or fl[VEH_DAMP]:
+        for i in range(6):
+            rhs[i] += tv[i]
+    for i in range(6):
+        rhs[i] += wrench[i]
+    for i in range(6):
+        rhs[i] += ext[i]
+    lim = pa.effort_limit
+    for i in range(joint_torque.shape[0]):
+        t = joint_torque[i]
+        if fl[CLIP]:
+            t = min(max(t, -lim[i]), lim[i])
+        tj_out[i] = t
+        rhs[6 + i] += t
+    return C.cholesky_solve(M, rhs), s_sub
+
+
+@nb.njit(cache=True)
+def accelerations_flat(
+    flat: tuple, q, v, wrench, joint_torque, v_c, a_c, ext, d_out, a_out, tj_out
+):
+    """``accelerations`` on the flat tuple (the Python-callable entry)."""
+    return accelerations(
+        unpack(flat), q, v, wrench, joint_torque, v_c, a_c, ext, d_out, a_out, tj_out
+    )
+
+
+@nb.njit(cache=True)
+def advance(
+    flat: tuple,
+    n_steps: int,
+    dt: float,
+    q: np.ndarray,
+    v: np.ndarray,
+    vdot: np.ndarray,
+    thrust: np.ndarray,
+    command: np.ndarray,
+    B: np.ndarray,
+    lag_gain: float,
+    wrench: np.ndarray,
+    joint_torque: np.ndarray,
+    v_c: np.ndarray,
+    a_c: np.ndarray,
+    ext: np.ndarray,
+    damping_out: np.ndarray,
+    added_out: np.ndarray,
+    tj_out: np.ndarray,
+) -> float:
+    """``n_steps`` of thruster lag (``ThrusterBank.step``: thrust, wrench = B thrust) and the
+    plant's semi-implicit Euler step, inputs held; q, v, v̇, thrust, wrench updated in place.
+    Returns the submerged fraction of the last dynamics evaluation. ``lag_gain`` ≤ 0: no
+    thruster step (``wrench`` is applied as given)."""
+    pa = unpack(flat)
+    s_sub = 1.0
+    nt = thrust.shape[0]
+    for _ in range(n_steps):
+        if lag_gain > 0.0:
+            for i in range(nt):
+                thrust[i] += (command[i] - thrust[i]) * lag_gain
+            for r in range(6):
+                acc = 0.0
+                for i in range(nt):
+                    acc += B[r, i] * thrust[i]
+                wrench[r] = acc
+        a, s_sub = accelerations(
+            pa, q, v, wrench, joint_torque, v_c, a_c, ext, damping_out, added_out, tj_out
+        )
+        vdot[:] = a
+        for i in range(v.shape[0]):
+            v[i] += dt * a[i]
+        q[:] = C.integrate(q, dt * v)
+    return s_sub
+
+
+_Z3 = np.zeros(3)
+_Z6 = np.zeros(6)
+_Z4 = np.zeros(4)
+
+
+def _vec(x, zero: np.ndarray) -> np.ndarray:
+    return zero if x is None else np.asarray(x, dtype=float)
+
+
+class FastUVMSPlant(UVMSPlant):
+    """``UVMSPlant`` with the compiled step (see the module docstring); same constructor."""
+
+    def __init__(
+        self,
+        params: UVMSParams | None = None,
+        options: PlantOptions | None = None,
+        rho: float | None = None,
+    ) -> None:
+        super().__init__(params, options, rho)
+        opt = self.options
+        nb_ = self.dmodel.njoints - 1
+        if self.hmodel is not None:
+            hm = self.hmodel
+            h_mass = np.array([hm.inertias[j].mass for j in range(1, nb_ + 1)])
+            h_moment = np.array(
+                [hm.inertias[j].mass * hm.inertias[j].lever for j in range(1, nb_ + 1)]
+            )
+        else:  # weight and buoyancy kept apart by the reference: the same sum of first moments
+            h_mass = np.zeros(nb_)
+            h_moment = np.zeros((nb_, 3))
+            for j in range(1, nb_ + 1):
+                if opt.gravity:
+                    ri = self.model.inertias[j]
+                    h_mass[j - 1] += ri.mass
+                    h_moment[j - 1] += ri.mass * ri.lever
+                if opt.use_buoyancy:
+                    bi = self.bmodel.inertias[j]
+                    h_mass[j - 1] -= bi.mass
+                    h_moment[j - 1] -= bi.mass * bi.lever
+        am = self.amodel
+        a_mass = np.array([am.inertias[j].mass for j in range(1, nb_ + 1)])
+        a_moment = np.array([am.inertias[j].mass * am.inertias[j].lever for j in range(1, nb_ + 1)])
+        drag = self.drag
+        if drag.joints != list(range(1, nb_ + 1)):
+            raise ValueError("FastUVMSPlant: one drag body per joint, in joint order, expected")
+        flags = np.zeros(len(_FLAGS), dtype=np.bool_)
+        flags[ARM_DRAG] = self._arm_drag
+        flags[ARM_ADDED] = self._arm_added_mass
+        flags[VEH_ADDED] = self._veh_added_mass
+        flags[VEH_DAMP] = self._veh_damping
+        flags[BUOY] = opt.use_buoyancy
+        flags[CLIP] = self._clip
+        flags[HYDROSTATIC] = self._hydrostatics
+        self.arrays = PlantArrays(
+            chain=C.chain_from_model(self.dmodel),
+            h_mass=h_mass,
+            h_moment=np.ascontiguousarray(h_moment),
+            a_mass=a_mass,
+            a_moment=np.ascontiguousarray(a_moment),
+            g=float(self.g),
+            drag_T=np.ascontiguousarray(drag.T),
+            drag_Tf=np.ascontiguousarray(drag.Tf),
+            drag_kappa=np.ascontiguousarray(drag.kappa, dtype=float),
+            ma=np.asarray(self._ma, dtype=float),
+            dl=np.asarray(self._dl, dtype=float),
+            dq=np.asarray(self._dq, dtype=float),
+            lift_M_uw=float(self._lift_M_uw),
+            lift_N_uv=float(self._lift_N_uv),
+            hull_height=float(self.hull_height),
+            body_buoyancy=float(self.body_buoyancy) if opt.use_buoyancy else 0.0,
+            r_B=self.r_B.astype(float),
+            displaced_mass=float(self._displaced_mass),
+            effort_limit=self.effort_limit.astype(float),
+            flags=flags,
+        )
+        self.flat = flatten(self.arrays)
+        self._damping = np.zeros(6)
+        self._added = np.zeros(6)
+        self._tj = np.zeros(4)
+        self._dummy_thrust = np.zeros(0)
+        self._dummy_B = np.zeros((6, 0))
+        # compile (first use) or load the cached machine code now, at construction, not in the
+        # middle of a real-time loop: zero steps change nothing
+        self.advance(0, 1e-3, _Z6, _Z4, _Z3, _Z6, _Z3)
+
+    def fast_accelerations(
+        self, q, v, wrench_body=None, joint_torque=None, current_ned=None,
+        external_wrench_body=None, current_accel_ned=None,
+    ) -> np.ndarray:  # fmt: skip
+        """The compiled ``accelerations`` (same arguments); a new array."""
+        a, _ = accelerations_flat(
+            self.flat, np.asarray(q, float), np.asarray(v, float), _vec(wrench_body, _Z6),
+            _vec(joint_torque, _Z4), _vec(current_ned, _Z3), _vec(current_accel_ned, _Z3),
+            _vec(external_wrench_body, _Z6), self._damping, self._added, self._tj,
+        )  # fmt: skip
+        return a
+
+    def advance(
+        self,
+        n_steps: int,
+        dt: float,
+        wrench: np.ndarray,
+        joint_torque: np.ndarray,
+        current_ned: np.ndarray,
+        external_wrench_body: np.ndarray,
+        current_accel_ned: np.ndarray,
+        bank=None,
+        command: np.ndarray | None = None,
+    ) -> None:
+        """``n_steps`` compiled steps with the inputs held; with a ``ThrusterBank`` and its
+        ``command`` the thrusters lag toward it first in each step (``bank.step``), and
+        ``wrench`` is ignored (the bank's own is used and updated)."""
+        if bank is not None:
+            if dt != bank._dt:  # the bank's cached gain, as ThrusterBank.step keeps it
+                bank._dt = dt
+                bank._gain = -math.expm1(-dt / bank.time_constant)
+            thrust, cmd, B, gain, wr = (
+                bank.thrust,
+                np.asarray(command, float),
+                bank.B,
+                bank._gain,
+                bank.wrench,
+            )
+        else:
+            thrust, cmd, B, gain, wr = (
+                self._dummy_thrust,
+                self._dummy_thrust,
+                self._dummy_B,
+                0.0,
+                np.array(wrench, float),
+            )
+        q = self.q.copy()  # the reference replaces q each step: keep views others hold intact
+        s_sub = advance(
+            self.flat, n_steps, dt, q, self.v, self.vdot, thrust, cmd, B, gain, wr,
+            joint_torque, current_ned, current_accel_ned, external_wrench_body,
+            self._damping, self._added, self._tj,
+        )  # fmt: skip
+        self.q = q
+        self.submerged = s_sub
+        v_c = np.asarray(current_ned, float) if np.any(current_ned) else None
+        a_c = np.asarray(current_accel_ned, float) if np.any(current_accel_ned) else None
+        self._last_current = (_Z3 if v_c is None and a_c is not None else v_c, a_c)
+        self.t += n_steps * dt
+        self.last_joint_torque = self._tj.copy()
+        rep = self.hydro_last
+        rep.vehicle_damping = self._damping.tolist()
+        rep.vehicle_added_mass = self._added.tolist()
+
+    def step(
+        self,
+        dt: float,
+        wrench_body=None,
+        joint_torque=None,
+        current_ned=None,
+        external_wrench_body=None,
+        current_accel_ned=None,
+    ) -> None:
+        """``UVMSPlant.step``, compiled."""
+        if self.vdot.shape != (self.nv,) or not self.vdot.flags.writeable:
+            self.vdot = np.zeros(self.nv)
+        self.advance(
+            1, dt, _vec(wrench_body, _Z6), _vec(joint_torque, _Z4), _vec(current_ned, _Z3),
+            _vec(external_wrench_body, _Z6), _vec(current_accel_ned, _Z3),
+        )  # fmt: skip
