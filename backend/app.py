@@ -77,6 +77,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         settings.scenario, settings.telemetry_hz, settings.start_paused,
         stall_s=settings.stall_s, command_timeout_s=settings.command_timeout_s,
         lease_timeout_s=settings.lease_timeout_s, failsafe_action=settings.failsafe_action,
+        fast=not settings.reference_plant,
     )  # fmt: skip
     app.state.tokens = Tokens(
         {"viewer": settings.viewer_token, "pilot": settings.pilot_token,

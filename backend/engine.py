@@ -197,12 +197,14 @@ class Engine:
         command_timeout_s: float = 2.0,
         lease_timeout_s: float = 3.0,
         failsafe_action: str = "hold",
+        fast: bool = True,
     ):
         if scenario not in uvms_scenarios():
             raise CommandError(404, "not_found", f"name: unknown uvms scenario {scenario!r}")
         self.scenario = scenario
         self.telemetry_hz = float(telemetry_hz)
         self.start_paused = start_paused
+        self.fast = bool(fast)  # the compiled plant (False: the reference path)
         self.metrics = Metrics()
         self.events = EventLog()
         self.subscribers: set[Subscriber] = set()
@@ -314,7 +316,7 @@ class Engine:
             target=physics.child_main,
             args=(
                 child_conn, out_w, self.scenario, self.telemetry_hz, self.start_paused,
-                bool(self.subscribers), self._record, restore,
+                bool(self.subscribers), self._record, restore, self.fast,
             ),
             name="uvms-physics",
             daemon=True,

@@ -152,8 +152,9 @@ class Core:
         start_paused: bool = False,
         subscribed: bool = False,
         record: bool = False,
+        fast: bool = True,
     ) -> None:
-        self.session = Session(scenario, telemetry_hz)
+        self.session = Session(scenario, telemetry_hz, fast)
         self.session.running = not start_paused
         self.telemetry_hz = float(telemetry_hz)
         self.stats = LoopStats()
@@ -503,6 +504,7 @@ def child_main(
     subscribed: bool,
     record: bool = False,
     restore: dict[str, Any] | None = None,
+    fast: bool = True,
 ) -> None:
     """The child process's entry point (`restore`: `Session.operator()` of a previous child,
     applied before the loop starts). The parent's death shows as EOF on the command pipe,
@@ -512,7 +514,7 @@ def child_main(
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent stops us (Ctrl-C goes to both)
     logging.basicConfig(level=logging.INFO, format="%(levelname)s %(name)s: %(message)s")
     try:
-        core = Core(scenario, telemetry_hz, start_paused, subscribed, record)
+        core = Core(scenario, telemetry_hz, start_paused, subscribed, record, fast)
         if restore:
             core.session.restore(restore)
     except CommandError as exc:

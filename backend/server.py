@@ -66,6 +66,12 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--scenario", help="uvms scenario to load (UVMS_SCENARIO)")
     p.add_argument("--paused", action="store_true", default=None, help="start paused")
     p.add_argument(
+        "--reference-plant",
+        action="store_true",
+        default=None,
+        help="run the full plant's reference path, not the compiled one (UVMS_REFERENCE_PLANT=1)",
+    )
+    p.add_argument(
         "--no-record",
         dest="record",
         action="store_false",
@@ -88,6 +94,7 @@ def settings_from_args(args: argparse.Namespace) -> Settings:
         telemetry_hz=args.telemetry_hz,
         scenario=args.scenario,
         start_paused=args.paused,
+        reference_plant=args.reference_plant,
         record=args.record,
         recordings_dir=args.recordings_dir,
         foxglove_port=args.foxglove_port,

@@ -56,8 +56,9 @@ def _finite_or_none(x: float) -> float | None:
 class Session:
     """The plant(s) and the operator state. Mutators run in the physics loop only."""
 
-    def __init__(self, scenario_name: str, telemetry_hz: float = 50.0) -> None:
+    def __init__(self, scenario_name: str, telemetry_hz: float = 50.0, fast: bool = True) -> None:
         self.telemetry_hz = float(telemetry_hz)
+        self.fast = bool(fast)  # the compiled plant (UVMSSimulation); False: the reference path
         self.compare = False
         self.running = True
         self.time_scale: float | None = 1.0
@@ -95,10 +96,11 @@ class Session:
         recording segment (`reason`: start, reset, load_scenario, compare)."""
         sc = self.scenario
         if self.compare:
-            self.plants = [(m, UVMSSimulation(sc, m, m)) for m in MODES]
+            self.plants = [(m, UVMSSimulation(sc, m, m, fast=self.fast)) for m in MODES]
         else:
             dm, hm = self._single_modes
-            self.plants = [(dm if dm == hm else f"{dm}/{hm}", UVMSSimulation(sc, dm, hm))]
+            label = dm if dm == hm else f"{dm}/{hm}"
+            self.plants = [(label, UVMSSimulation(sc, dm, hm, fast=self.fast))]
         self._operator_disturbances: dict[str, Any] = {}
         self._operator_cache: tuple | None = None  # (version, t, removed, carried) for operator()
         self.faults: dict[str, str] = {}  # plant label → the cause that stopped it

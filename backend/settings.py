@@ -19,6 +19,7 @@ _ENV = {
     "replay_views": "UVMS_REPLAY_VIEWS",
     "replay_view_ports": "UVMS_REPLAY_VIEW_PORTS",
     "telemetry_hz": "UVMS_TELEMETRY_HZ",
+    "reference_plant": "UVMS_REFERENCE_PLANT",
     "scenario": "UVMS_SCENARIO",
     "record": "UVMS_RECORD",
     "recordings_dir": "UVMS_RECORDINGS_DIR",
@@ -60,6 +61,8 @@ class Settings(BaseModel):
     telemetry_hz: Annotated[float, Field(gt=0, le=1000)] = 50.0
     scenario: str = "pool-depth"
     start_paused: bool = False
+    # the full plant's reference path (Pinocchio and numpy) instead of the compiled plant
+    reference_plant: bool = False
     record: bool = True
     recordings_dir: str | None = None
     foxglove_port: Port = 0

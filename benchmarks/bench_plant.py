@@ -1,8 +1,15 @@
 """Full-plant throughput: vehicle + arm + hydrodynamics + thrusters + sensors + controllers.
 
-Prints physics steps per second and the real-time factor at 1 kHz for each shipped scenario
-(controllers NDO-ASMC), then the profile's hot spots for one of them.
-Run: .venv/bin/python benchmarks/bench_plant.py [--seconds 10] [--profile pool-depth]
+Physics steps per second (1 kHz steps) of the whole closed loop, one run at a time, on the
+reference path (Pinocchio and numpy, ``UVMSSimulation(fast=False)``) and the compiled path
+(``fast=True``, sim/uvms/fastplant.py) side by side. Each repeat builds the scenario, runs to
+``--start`` (untimed: start-up) and times ``--window`` simulated seconds, a span with the
+scenario's disturbances acting (pool-depth: its jets at 20 s and 25 s; sea: waves and current
+throughout). The two paths alternate repeat by repeat (interleaved, so a change of machine load
+hits both alike); printed: median and range over ``--repeats``, and the ratio of the medians.
+Then, unless ``--profile ''``, the compiled path's hot spots.
+
+Run: .venv/bin/python benchmarks/bench_plant.py [--window 60] [--repeats 5] [--profile sea]
 """
 
 from __future__ import annotations
@@ -10,45 +17,59 @@ from __future__ import annotations
 import argparse
 import cProfile
 import pstats
+import statistics
 import time
 
 from sim.scenario import load_scenario
 from sim.uvms.simulation import UVMSSimulation
 
-SCENARIOS = ("pool-depth", "pool-heading", "sea", "grasp")
+SCENARIOS = ("pool-depth", "sea")
+CONTROLLER = "ndo-asmc"
 
 
-def measure(name: str, seconds: float, repeats: int = 3) -> float:
-    best = float("inf")
-    for _ in range(repeats):
-        sim = UVMSSimulation(load_scenario(name))
-        sim.run_for(1.0)  # past start-up transients
-        n = round(seconds / sim.dt)
-        t0 = time.perf_counter()
-        for _ in range(n):
-            sim.step()
-        best = min(best, (time.perf_counter() - t0) / n)
-    return 1.0 / best
+def once(name: str, fast: bool, start: float, window: float) -> float:
+    """Steps per second over ``window`` simulated seconds after ``start``."""
+    sim = UVMSSimulation(load_scenario(name), CONTROLLER, CONTROLLER, fast=fast)
+    sim.run_for(start)
+    n = round(window / sim.dt)
+    t0 = time.perf_counter()
+    sim.advance(n)
+    return n / (time.perf_counter() - t0)
+
+
+def _fmt(xs: list[float]) -> str:
+    return f"{statistics.median(xs):9.0f} [{min(xs):7.0f}-{max(xs):7.0f}]"
 
 
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    p.add_argument("--seconds", type=float, default=10.0, help="simulated seconds per repeat")
+    p.add_argument("--start", type=float, default=10.0, help="untimed sim seconds first")
+    p.add_argument("--window", type=float, default=60.0, help="timed sim seconds per repeat")
+    p.add_argument("--repeats", type=int, default=5)
     p.add_argument("--profile", default="sea", help="scenario to profile ('' to skip)")
     args = p.parse_args()
-    print(f"{'scenario':14s}{'steps/s':>10s}{'us/step':>10s}{'x real time':>13s}")
+    once(SCENARIOS[0], True, 0.01, 0.01)  # compile (or load the cache) before timing
+    print(
+        f"closed loop ({CONTROLLER}), sim {args.start:g}-{args.start + args.window:g} s, "
+        f"median [range] of {args.repeats} interleaved repeats, steps/s"
+    )
+    print(f"{'scenario':12s}{'reference':>26s}{'compiled':>26s}{'ratio':>8s}")
     for name in SCENARIOS:
-        sps = measure(name, args.seconds)
-        print(f"{name:14s}{sps:10.0f}{1e6 / sps:10.1f}{sps / 1000.0:13.1f}")
-    print("goal: >= 20000 steps/s (20x real time) on one core")
+        ref: list[float] = []
+        fast: list[float] = []
+        for _ in range(args.repeats):
+            ref.append(once(name, False, args.start, args.window))
+            fast.append(once(name, True, args.start, args.window))
+        ratio = statistics.median(fast) / statistics.median(ref)
+        print(f"{name:12s}{_fmt(ref):>26s}{_fmt(fast):>26s}{ratio:7.1f}x")
     if args.profile:
-        sim = UVMSSimulation(load_scenario(args.profile))
-        sim.run_for(1.0)
+        sim = UVMSSimulation(load_scenario(args.profile), CONTROLLER, CONTROLLER)
+        sim.run_for(args.start)
         prof = cProfile.Profile()
         prof.enable()
         sim.run_for(5.0)
         prof.disable()
-        print(f"\nhot spots ({args.profile}, 5 s simulated, by own time):")
+        print(f"\nhot spots of the compiled path ({args.profile}, 5 s simulated, by own time):")
         pstats.Stats(prof).sort_stats("tottime").print_stats(12)
 
 

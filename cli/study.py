@@ -2,8 +2,8 @@
 
 uvms paper --out DIR        ASMC and NDO-ASMC on the paper scenario: CSV, figures, metrics
 uvms paper --json           the metrics JSON on stdout, nothing written
-uvms run SCENARIO --controller pid|asmc|ndo-asmc --out DIR [--seed N]
-uvms compare SCENARIO --out DIR [--seed N]
+uvms run SCENARIO --controller pid|asmc|ndo-asmc --out DIR [--seed N] [--reference]
+uvms compare SCENARIO --out DIR [--seed N] [--reference]
 uvms scenarios
 """
 
@@ -87,7 +87,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     from sim.uvms.report import run_one
 
     out = None if args.json else Path(args.out)
-    metrics, _ = run_one(sc, args.controller, out)
+    metrics, _ = run_one(sc, args.controller, out, fast=not args.reference)
     doc = {args.controller: metrics}
     if args.json:
         json.dump(doc, sys.stdout, indent=2)
@@ -109,7 +109,7 @@ def cmd_compare(args: argparse.Namespace) -> int:
     from sim.uvms.report import compare
 
     out = Path(args.out)
-    compare(sc, out)
+    compare(sc, out, fast=not args.reference)
     print((out / "comparison.md").read_text(encoding="utf-8"))
     print(
         f"wrote comparison.md, comparison.json, overlays and per-controller CSVs to {out.resolve()}"
@@ -147,6 +147,12 @@ def _seed(text: str) -> int:
     return value
 
 
+REFERENCE_HELP = (
+    "full plant: run the reference path (Pinocchio and numpy, one step at a time) instead of "
+    "the compiled plant; the same numbers to 1e-6, for checking"
+)
+
+
 def register(sub: argparse._SubParsersAction) -> None:
     """Add `paper`, `run`, `compare` and `scenarios` to the `uvms` parser."""
     pp = sub.add_parser("paper", help="reproduce the paper's simulation study (Figs 5-8)")
@@ -163,12 +169,14 @@ def register(sub: argparse._SubParsersAction) -> None:
     g.add_argument("--out", help="output folder")
     g.add_argument("--json", action="store_true", help="print metrics JSON only, write nothing")
     pr.add_argument("--seed", type=_seed, help="override the scenario's random seed (int >= 0)")
+    pr.add_argument("--reference", action="store_true", help=REFERENCE_HELP)
     pr.set_defaults(func=cmd_run)
 
     pc = sub.add_parser("compare", help="run every controller on the same disturbance realisation")
     pc.add_argument("scenario", help="scenario TOML file or shipped scenario name")
     pc.add_argument("--out", required=True, help="output folder")
     pc.add_argument("--seed", type=_seed, help="override the scenario's random seed (int >= 0)")
+    pc.add_argument("--reference", action="store_true", help=REFERENCE_HELP)
     pc.set_defaults(func=cmd_compare, json=False)
 
     ps = sub.add_parser("scenarios", help="list the shipped scenarios")

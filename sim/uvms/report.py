@@ -41,12 +41,13 @@ def effort_limits() -> list[float]:
 
 
 def run_one(
-    sc: UVMSScenario, controller: str, out: Path | None
+    sc: UVMSScenario, controller: str, out: Path | None, fast: bool = True
 ) -> tuple[dict, dict[str, np.ndarray]]:
-    """Run with `controller` on both channels; write CSV and figures when `out` is given."""
+    """Run with `controller` on both channels; write CSV and figures when `out` is given.
+    `fast`: the compiled plant (False: the reference path, `UVMSSimulation`)."""
     if controller not in MODES:
         raise ValueError(f"unknown controller {controller!r}; choose one of {', '.join(MODES)}")
-    data = simulate(sc, controller, controller)
+    data = simulate(sc, controller, controller, fast=fast)
     p = load_params()
     metrics = uvms_metrics(data, sc.simulation.settle_time, list(p.arm.effort_limit))
     if out is not None:
@@ -129,12 +130,14 @@ def claims(sc: UVMSScenario, metrics: dict[str, dict]) -> list[str]:
     return out
 
 
-def compare(sc: UVMSScenario, out: Path, controllers: Sequence[str] = MODES) -> dict[str, dict]:
+def compare(
+    sc: UVMSScenario, out: Path, controllers: Sequence[str] = MODES, fast: bool = True
+) -> dict[str, dict]:
     """All controllers on the same realisation: CSVs, overlays, comparison.md / .json."""
     out.mkdir(parents=True, exist_ok=True)
     metrics, runs = {}, {}
     for c in controllers:
-        metrics[c], runs[c] = run_one(sc, c, out)
+        metrics[c], runs[c] = run_one(sc, c, out, fast)
     compare_figures(runs, out)
     (out / "comparison.md").write_text(comparison_table(sc, metrics), encoding="utf-8")
     doc = {"scenario": sc.name, "seed": sc.seed, "controllers": metrics}

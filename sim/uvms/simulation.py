@@ -31,6 +31,7 @@ from sim.uvms.design import DesignModel, ModelError
 from sim.uvms.disturbance_specs import DisturbanceSpec, build
 from sim.uvms.disturbances import DisturbanceSet
 from sim.uvms.estimator import HeaveKalmanFilter
+from sim.uvms.fastplant import FastUVMSPlant
 from sim.uvms.hover import ChannelSetup, HoverController, HoverSetup, surge_thrust
 from sim.uvms.params import UVMSParams, load_params
 from sim.uvms.plant import UVMSPlant
@@ -40,6 +41,8 @@ from sim.uvms.thrusters import Allocator, ThrusterBank
 DEG = math.pi / 180.0
 CHANNELS = ("depth", "heading")
 _SPEC = TypeAdapter(DisturbanceSpec)
+_ZERO3 = np.zeros(3)
+_ZERO6 = np.zeros(6)
 
 RECORD_COLUMNS: tuple[str, ...] = (
     "t_s",
@@ -81,7 +84,13 @@ def channel_gains(section: ChannelSection, b: float, d: float, angular: bool) ->
 
 
 class UVMSSimulation:
-    """Plant + thrusters + sensors + estimator + hover and arm control + disturbances."""
+    """Plant + thrusters + sensors + estimator + hover and arm control + disturbances.
+
+    ``fast`` (default): the plant and the thruster lag run compiled (fastplant.py), several
+    physics steps per call between the control and servo ticks (:meth:`advance`); False: the
+    reference path, Pinocchio's calls and numpy, one step at a time. The controllers, sensors,
+    estimator and disturbances are the same Python objects on both paths, so the seeded draws
+    are the same draw for draw."""
 
     def __init__(
         self,
@@ -89,6 +98,7 @@ class UVMSSimulation:
         depth_mode: str | None = None,
         heading_mode: str | None = None,
         params: UVMSParams | None = None,
+        fast: bool = True,
     ) -> None:
         self.scenario = sc = scenario
         self.params = p = params if params is not None else load_params()
@@ -99,7 +109,9 @@ class UVMSSimulation:
         rho = sc.rho_water if sc.rho_water is not None else p.environment.rho_water
         self.rho = rho
 
-        self.plant = UVMSPlant(p, rho=rho)
+        self.fast = bool(fast)
+        self.plant_class = FastUVMSPlant if self.fast else UVMSPlant
+        self.plant = self.plant_class(p, rho=rho)
         self.presets = {k: np.radians(v) for k, v in sc.arm.presets.items()}
         q_arm0 = self._joints(sc.initial.joints_deg)
         self.plant.reset(
@@ -320,8 +332,9 @@ class UVMSSimulation:
             x if x.any() else None for x in (self.current, self.ext_wrench, self.current_accel)
         )
 
-    def step(self) -> None:
-        """Advance one physics step."""
+    def _tick(self) -> None:
+        """What happens at the start of step k before the physics: due operator events, the
+        control tick (disturbances, sensors, controllers), the arm servo tick."""
         sched = self._schedule
         while self._next_event < len(sched) and sched[self._next_event].t <= self.t + 1e-12:
             self._apply(sched[self._next_event])
@@ -331,15 +344,50 @@ class UVMSSimulation:
             self._control()
         if self.k % self.arm_every == 0:
             self.joint_torque = self.arm.update(self.plant.q[7:], self.plant.v[6:])
-        wrench = self.bank.step(self.thrust_command, self.dt)
-        current, ext_wrench, current_accel = self._plant_inputs
-        self.plant.step(self.dt, wrench, self.joint_torque, current, ext_wrench, current_accel)
-        self.k += 1
-        self.t = self.k * self.dt
+
+    def _quiet_steps(self, limit: int) -> int:
+        """How many steps from k (at least 1, at most ``limit``) run with the inputs held:
+        up to the next control or servo tick or scheduled event."""
+        k, ce, ae = self.k, self.control_every, self.arm_every
+        sched, i = self._schedule, self._next_event
+        t_next = sched[i].t if i < len(sched) else math.inf
+        m = 1
+        while m < limit:
+            j = k + m
+            if j % ce == 0 or j % ae == 0 or t_next <= j * self.dt + 1e-12:
+                break
+            m += 1
+        return m
+
+    def step(self) -> None:
+        """Advance one physics step."""
+        self.advance(1)
+
+    def advance(self, n: int) -> None:
+        """Advance ``n`` physics steps (the same numbers as ``n`` calls of :meth:`step`)."""
+        end = self.k + n
+        plant = self.plant
+        while self.k < end:
+            self._tick()
+            current, ext_wrench, current_accel = self._plant_inputs
+            if self.fast:
+                m = self._quiet_steps(end - self.k)
+                plant.advance(
+                    m, self.dt, None, self.joint_torque,
+                    _ZERO3 if current is None else current,
+                    _ZERO6 if ext_wrench is None else ext_wrench,
+                    _ZERO3 if current_accel is None else current_accel,
+                    self.bank, self.thrust_command,
+                )  # fmt: skip
+            else:
+                m = 1
+                wrench = self.bank.step(self.thrust_command, self.dt)
+                plant.step(self.dt, wrench, self.joint_torque, current, ext_wrench, current_accel)
+            self.k += m
+            self.t = self.k * self.dt
 
     def run_for(self, seconds: float) -> None:
-        for _ in range(round(seconds / self.dt)):
-            self.step()
+        self.advance(round(seconds / self.dt))
 
     # telemetry ---------------------------------------------------------------------------
     def current_drag_body(self) -> np.ndarray:
@@ -395,23 +443,27 @@ def simulate(
     depth_mode: str | None = None,
     heading_mode: str | None = None,
     plant_params: UVMSParams | None = None,
+    fast: bool = True,
 ) -> dict[str, np.ndarray]:
     """Run a scenario to its end; recorded columns at `record_rate_hz` (first row at t = 0).
 
     `plant_params` (a `UVMSParams`) builds the plant from other parameters than the scenario's
     while the estimator and the controllers keep the nominal vehicle: a model error, as the
-    campaigns' `plant.…` keys draw it."""
-    sim = UVMSSimulation(scenario, depth_mode, heading_mode)
+    campaigns' `plant.…` keys draw it. `fast`: the compiled path (UVMSSimulation)."""
+    sim = UVMSSimulation(scenario, depth_mode, heading_mode, fast=fast)
     if plant_params is not None:
-        true_plant = UVMSPlant(plant_params, rho=sim.rho)
+        true_plant = sim.plant_class(plant_params, rho=sim.rho)
         true_plant.q, true_plant.v = sim.plant.q.copy(), sim.plant.v.copy()
         sim.plant = true_plant
     n_steps = round(scenario.simulation.duration / sim.dt)
     every = max(1, round(scenario.simulation.rate_hz / scenario.simulation.record_rate_hz))
     rows = []
-    for k in range(n_steps):
-        sim.step()
-        if (k + 1) % every == 0:
+    done = 0
+    while done < n_steps:
+        chunk = min(every, n_steps - done)
+        sim.advance(chunk)
+        done += chunk
+        if chunk == every:
             rows.append(sim.record_row())
     table = np.array(rows, dtype=float)
     return {name: table[:, i] for i, name in enumerate(RECORD_COLUMNS)}
