@@ -74,3 +74,19 @@ def test_step_and_advance_agree() -> None:
     assert a.k == b.k and a.t == b.t
     assert np.array_equal(a.plant.q, b.plant.q) and np.array_equal(a.plant.v, b.plant.v)
     assert np.array_equal(a.bank.thrust, b.bank.thrust)
+
+
+def test_console_runs_the_compiled_plant_unless_told_otherwise() -> None:
+    """The physics process's session builds compiled plants by default; UVMS_REFERENCE_PLANT
+    (or `uvms serve --reference-plant`) selects the reference path, a bad value is refused."""
+    from backend.session import Session
+    from backend.settings import Settings
+    from sim.uvms.fastplant import FastUVMSPlant
+    from sim.uvms.plant import UVMSPlant
+
+    assert isinstance(Session("kick").sim.plant, FastUVMSPlant)
+    assert type(Session("kick", fast=False).sim.plant) is UVMSPlant
+    assert Settings.from_env({}).reference_plant is False
+    assert Settings.from_env({"UVMS_REFERENCE_PLANT": "1"}).reference_plant is True
+    with pytest.raises(ValueError, match="UVMS_REFERENCE_PLANT"):
+        Settings.from_env({"UVMS_REFERENCE_PLANT": "maybe"})
