@@ -162,11 +162,13 @@ class Core:
         record: bool = False,
         restore: Snapshot | None = None,
         drop_disturbances: bool = False,
+        fast: bool = True,
     ) -> None:
         """`restore`: continue from that snapshot (`drop_disturbances`: without the
-        operator's disturbances) instead of the scenario's initial state."""
+        operator's disturbances) instead of the scenario's initial state; `fast`: the compiled
+        plant (`UVMSSimulation`)."""
         snap = restore.load() if restore is not None else None
-        self.session = Session(snap.scenario if snap else scenario, telemetry_hz)
+        self.session = Session(snap.scenario if snap else scenario, telemetry_hz, fast)
         self.session.running = not start_paused
         if snap is not None:
             self.session.restore(snap, drop_disturbances)
@@ -631,6 +633,7 @@ def child_main(
     record: bool = False,
     restore: Snapshot | None = None,
     drop_disturbances: bool = False,
+    fast: bool = True,
 ) -> None:
     """The child process's entry point (`restore`: a previous child's newest snapshot, to
     continue from; `drop_disturbances`: without the operator's disturbances). The parent's
@@ -642,7 +645,7 @@ def child_main(
     logging.basicConfig(level=logging.INFO, format="%(levelname)s %(name)s: %(message)s")
     try:
         core = Core(scenario, telemetry_hz, start_paused, subscribed, record, restore,
-                    drop_disturbances)  # fmt: skip
+                    drop_disturbances, fast)  # fmt: skip
     except CommandError as exc:
         conn.send(Failed(exc.status, exc.error, exc.message))
         return
