@@ -8,6 +8,10 @@ import numpy as np
 
 from sim.reduced.simulate import ReducedRun
 
+MAX_PITCH_DEG = 35.0
+"""The paper's pitch claim: |theta| stays within this, deg (paper_claims, the tuner's
+loss-of-control constraint)."""
+
 
 def _rms(x: np.ndarray) -> float:
     return float(np.sqrt(np.mean(x**2))) if x.size else math.nan
@@ -56,7 +60,7 @@ def reduced_metrics(run: ReducedRun) -> dict[str, float | None]:
 
 
 def paper_claims(
-    metrics: dict[str, dict[str, float | None]], max_pitch_deg: float = 35.0
+    metrics: dict[str, dict[str, float | None]], max_pitch_deg: float = MAX_PITCH_DEG
 ) -> dict[str, bool]:
     """The paper's section-4 claims as NOTES.md and the issue state them, checked."""
     a, n = metrics["asmc"], metrics["ndo-asmc"]

@@ -19,6 +19,10 @@ PAPER_POOL = {
     },
 }
 
+LIMIT_CYCLE_SATURATION = 0.05
+"""A run with a thruster at its limit more than this share of the time is taken as limit
+cycling (the report's limit-cycle check and the tuner's constraint)."""
+
 
 def _stats(prefix: str, unit: str, err: np.ndarray) -> dict[str, float]:
     if not err.size:

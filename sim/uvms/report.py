@@ -13,7 +13,7 @@ from sim.control.channel import MODES
 from sim.timeseries import write_csv
 from sim.uvms.config import UVMSScenario
 from sim.uvms.figures import compare_figures, run_figures
-from sim.uvms.metrics import PAPER_POOL, uvms_metrics
+from sim.uvms.metrics import LIMIT_CYCLE_SATURATION, PAPER_POOL, uvms_metrics
 from sim.uvms.params import load_params
 from sim.uvms.simulation import RECORD_COLUMNS, simulate
 
@@ -120,7 +120,9 @@ def claims(sc: UVMSScenario, metrics: dict[str, dict]) -> list[str]:
             f"- Against PID (the traditional method): RMS depth error {dn:.4g} vs {dp:.4g} m, "
             f"RMS heading error {hn:.4g} vs {hp:.4g} deg."
         )
-    limit_cycles = [c for c, m in metrics.items() if m["saturation_fraction"] > 0.05]
+    limit_cycles = [
+        c for c, m in metrics.items() if m["saturation_fraction"] > LIMIT_CYCLE_SATURATION
+    ]
     out.append(
         "- Limit cycle check (saturation > 5 % of the time): "
         + (", ".join(limit_cycles) + " FAIL" if limit_cycles else "none")
