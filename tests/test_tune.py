@@ -166,3 +166,16 @@ def test_the_report_holds_trials_fronts_gains_and_the_fresh_comparison(reference
     assert "fresh seeds" in md and "Wilcoxon" in md
     pair = doc["comparison"]["pairs"][0]
     assert pair["n"] == 2 and {pair["a"], pair["b"]} == {"asmc", "ndo-asmc"}
+
+
+def test_trials_on_a_dask_cluster_are_the_serial_trials(reference, tmp_path):
+    from dask.distributed import Client, LocalCluster
+
+    _, trials = reference
+    with (
+        LocalCluster(n_workers=1, threads_per_worker=1, processes=True, host="127.0.0.1",
+                     dashboard_address="127.0.0.1:0") as lc,
+        Client(lc) as client,
+    ):  # fmt: skip
+        run_study(_spec(), tmp_path, client=client, progress=None)
+    assert _trials(tmp_path, _spec()) == trials

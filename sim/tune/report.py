@@ -281,6 +281,7 @@ def _markdown(doc: dict[str, Any]) -> str:
                     f"| {c} | {v['failed']} | {m} | {_fmt(d['mean'])} | "
                     f"{_fmt(d['ci95'][0])}-{_fmt(d['ci95'][1])} | {_fmt(d['median'])} |"
                 )
+    if comp["pairs"]:
         lines += [
             "",
             "Paired (same fresh seeds), Wilcoxon signed-rank:",
