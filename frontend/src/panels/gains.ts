@@ -56,6 +56,31 @@ export function outOfRange(v: number, r: GainRange | undefined): string {
 
 type Gains = Record<string, number | null>;
 
+/** A gains file written by `uvms tune` (gains/<controller>-knee.json and one per front point):
+ *  its channel and the gains to send, or why it cannot be applied here. */
+export function parseGainsFile(
+  text: string,
+  channels: string[],
+): { ok: true; channel: string; controller: string; gains: Record<string, number> } | { ok: false; message: string } {
+  let doc: unknown;
+  try {
+    doc = JSON.parse(text);
+  } catch {
+    return { ok: false, message: 'gains file: not JSON' };
+  }
+  const d = doc as { channel?: unknown; controller?: unknown; kind?: unknown; gains?: unknown };
+  if (d.kind !== undefined && d.kind !== 'uvms') return { ok: false, message: `gains file: tuned on a ${String(d.kind)} scenario, not the full vehicle` };
+  if (typeof d.channel !== 'string' || !channels.includes(d.channel)) return { ok: false, message: `gains file: channel ${JSON.stringify(d.channel)} is not one of ${channels.join(', ')}` };
+  if (!d.gains || typeof d.gains !== 'object' || Array.isArray(d.gains)) return { ok: false, message: 'gains file: no "gains" table' };
+  const gains: Record<string, number> = {};
+  for (const [k, v] of Object.entries(d.gains as Record<string, unknown>)) {
+    if (typeof v !== 'number' || !Number.isFinite(v)) return { ok: false, message: `gains file: ${k} is not a finite number` };
+    gains[k] = v;
+  }
+  if (!Object.keys(gains).length) return { ok: false, message: 'gains file: the "gains" table is empty' };
+  return { ok: true, channel: d.channel, controller: typeof d.controller === 'string' ? d.controller : '', gains };
+}
+
 export interface GainsPanel {
   el: HTMLElement;
   load(): Promise<void>;
@@ -69,12 +94,14 @@ export function gainsPanel(ctx: PanelContext): GainsPanel {
   const chSel = h('select', { 'data-testid': 'gains-channel', 'aria-label': 'channel' });
   const table = h('div', { class: 'gains-grid', id: 'gains-grid' });
   const btnApply = h('button', { class: 'btn primary', 'data-testid': 'gains-apply' }, 'Apply');
+  const fileInput = h('input', { type: 'file', accept: '.json,application/json', 'data-testid': 'gains-file', 'aria-label': 'gains file', hidden: true }) as HTMLInputElement;
+  const btnFile = h('button', { class: 'btn', 'data-testid': 'gains-load-file', title: 'apply a gains file written by uvms tune (gains/*.json): one gains command, leased, logged and recorded like Apply' }, 'Load gains file…');
   const btnRevert = h('button', { class: 'btn', 'data-testid': 'gains-revert', title: "send back the gains this page first saw for the loaded scenario" }, 'Revert to scenario');
   const el = h(
     'details',
     { class: 'panel ctl-panel gains-panel', id: 'panel-gains' },
     h('summary', { 'data-testid': 'gains-open' }, h('h3', {}, 'Controller gains')),
-    h('div', { class: 'gains-tools' }, chSel, btnApply, btnRevert),
+    h('div', { class: 'gains-tools' }, chSel, btnApply, btnRevert, btnFile, fileInput),
     table,
     slot,
   );
@@ -149,6 +176,22 @@ export function gainsPanel(ctx: PanelContext): GainsPanel {
     edited.clear();
     const body = Object.fromEntries(Object.entries(base).filter(([, v]) => v !== null)) as Gains;
     await send(body);
+  });
+  btnFile.addEventListener('click', () => fileInput.click());
+  fileInput.addEventListener('change', async () => {
+    const file = fileInput.files?.[0];
+    fileInput.value = '';
+    if (!file) return;
+    const parsed = parseGainsFile(await file.text(), Object.keys(server));
+    if (!parsed.ok) return showError(slot, parsed.message);
+    for (const [k, v] of Object.entries(parsed.gains)) {
+      const why = outOfRange(v, ranges[k]);
+      if (why) return showError(slot, `gains file: ${k} ${why}`);
+    }
+    chSel.value = parsed.channel;
+    edited.clear();
+    render();
+    await send(parsed.gains);
   });
   chSel.addEventListener('change', () => {
     edited.clear();

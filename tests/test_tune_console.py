@@ -1,0 +1,53 @@
+"""A gains file from `uvms tune` applied on a real console (`uvms serve` in a child process):
+one gains command like any other (the pilot's lease, the event log, the recording), and the
+controller runs on the file's gains."""
+
+from __future__ import annotations
+
+import json
+import time
+
+import pandas as pd
+import pytest
+from test_client import start_server, stop_server
+
+from sim.tune.report import write_report
+from sim.tune.study import StudySpec, run_study
+
+
+@pytest.fixture(scope="module")
+def knee_file(tmp_path_factory):
+    out = tmp_path_factory.mktemp("tune-pool")
+    short = {"simulation.duration": 1.5, "simulation.settle_time": 0.5}
+    spec = StudySpec("pool-depth", "ndo-asmc", trials=2, seeds=1, batch=2, overrides=short)
+    run_study(spec, out, workers=0, progress=None)
+    write_report(out, fresh=0, workers=0)
+    return out / "gains" / "ndo-asmc-knee.json"
+
+
+def test_applied_gains_reach_the_controller_and_the_recording(knee_file, tmp_path):
+    doc = json.loads(knee_file.read_text())
+    assert doc["channel"] == "depth" and doc["kind"] == "uvms" and "f2" in doc["gains"]
+    proc, c, _ = start_server(tmp_path)
+    try:
+        before = c.controllers()["channels"]["depth"]["gains"]
+        assert before["k1"] != doc["gains"]["k1"]
+        c.start()
+        ack = c.set_gains(doc["channel"], **doc["gains"])
+        assert ack["ok"]
+        now = c.controllers()["channels"]["depth"]["gains"]
+        for k, v in doc["gains"].items():
+            assert now[k] == pytest.approx(v, rel=1e-12), k
+        assert now["tau_max"] == before["tau_max"]  # what the file does not name is kept
+        logged = [e for e in c.events()["events"] if e.get("command") == "gains"]
+        assert logged and logged[-1]["ok"] and logged[-1]["params"]["channel"] == "depth"
+        assert logged[-1]["params"]["k1"] == pytest.approx(doc["gains"]["k1"])
+        for _ in range(50):  # rows and events reach disk within a flush
+            df = pd.read_csv(c.export("latest", "csv", tmp_path / "live.csv"))
+            events = " ".join(df["event"].dropna())
+            if "gains" in events:
+                break
+            time.sleep(0.2)
+        assert f'"k1":{doc["gains"]["k1"]}' in events.replace(" ", "")
+    finally:
+        stop_server(proc)
