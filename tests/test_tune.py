@@ -179,3 +179,23 @@ def test_trials_on_a_dask_cluster_are_the_serial_trials(reference, tmp_path):
     ):  # fmt: skip
         run_study(_spec(), tmp_path, client=client, progress=None)
     assert _trials(tmp_path, _spec()) == trials
+
+
+def test_constraints_come_from_the_scenarios_alert_limits_and_the_saturation_share():
+    from sim.tune.objectives import objectives_of, score
+
+    sc = load_scenario("pool-depth")
+    obj = objectives_of("uvms", "depth")
+    ok = {"seed": 0, "status": "ok", "depth_error_rms_m": 0.02, "thrust_variation_N": 0.5,
+          "depth_error_max_abs_m": 0.1, "heading_error_max_abs_deg": 1.0,
+          "max_abs_pitch_deg": 3.0, "max_abs_roll_deg": 2.0,
+          "saturation_fraction": 0.0}  # fmt: skip
+    s = score([ok, {**ok, "seed": 1, "depth_error_rms_m": 0.04}], sc, obj)
+    assert s["failed"] is None and s["error"] == pytest.approx(0.03)
+    assert all(v <= 0 for v in s["constraints"].values())
+    lost = {**ok, "depth_error_max_abs_m": 2 * sc.alerts.depth_error_m}
+    assert score([ok, lost], sc, obj)["constraints"]["loss_of_control"] == pytest.approx(1.0)
+    cycling = {**ok, "saturation_fraction": 0.25}
+    assert score([cycling], sc, obj)["constraints"]["limit_cycle"] == pytest.approx(0.20)
+    failed = {"seed": 2, "status": "failed", "reason": "diverged: non-finite state"}
+    assert "diverged" in score([ok, failed], sc, obj)["failed"]
