@@ -199,3 +199,23 @@ def test_constraints_come_from_the_scenarios_alert_limits_and_the_saturation_sha
     assert score([cycling], sc, obj)["constraints"]["limit_cycle"] == pytest.approx(0.20)
     failed = {"seed": 2, "status": "failed", "reason": "diverged: non-finite state"}
     assert "diverged" in score([ok, failed], sc, obj)["failed"]
+
+
+def test_the_summary_says_whether_the_budgets_are_equal_and_comparable():
+    from sim.tune.report import _markdown
+
+    def entry(trials, overrides):
+        return {"scenario": "pool-depth", "channel": "depth", "trials": trials, "failed": 0,
+                "feasible": trials, "front": [], "seeds": [0, 1], "seed": 0,
+                "overrides": overrides, "scenario_sha": "abc",
+                "objectives": ["depth_error_rms_m", "thrust_variation_N"]}  # fmt: skip
+
+    def md(a, b):
+        doc = {"controllers": {"pid": a, "asmc": b}, "fresh_seeds": 0,
+               "comparison": {"per_controller": {}, "pairs": []}}  # fmt: skip
+        return _markdown(doc)
+
+    assert "Equal budgets: every controller 8 trials on the same 2 seeds" in md(
+        entry(8, {}), entry(8, {}))  # fmt: skip
+    assert "UNEQUAL budgets" in md(entry(8, {}), entry(6, {}))
+    assert "NOT COMPARABLE" in md(entry(8, {}), entry(8, {"simulation.duration": 30.0}))

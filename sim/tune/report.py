@@ -29,7 +29,7 @@ from sim.campaign.execute import dask_client
 from sim.campaign.stats import describe, paired, rng_for
 from sim.tune.objectives import CONSTRAINTS
 from sim.tune.space import CONTROLLERS
-from sim.tune.study import Resolved, StudySpec, evaluate_many, open_study, resolve
+from sim.tune.study import Resolved, StudySpec, evaluate_many, identity, open_study, resolve
 
 FRESH_BASE = 100_000
 N_BOOT = 2000
@@ -165,6 +165,7 @@ def _write_report(out: Path, fresh: int, client: Any) -> dict[str, Any]:
             "trials": len(rows), "complete": sum(x["state"] == "COMPLETE" for x in rows),
             "failed": sum(x["state"] == "FAIL" for x in rows),
             "feasible": len(ok), "seeds": r.spec.tuning_seeds(), "seed": r.spec.seed,
+            "overrides": r.spec.overrides, "scenario_sha": identity(r)["scenario_sha"],
             "front": [{"trial": x["trial"], e: x[e], f: x[f]} for x in front],
         }  # fmt: skip
         for x in front:
@@ -247,8 +248,13 @@ def _markdown(doc: dict[str, Any]) -> str:
     first = next(iter(ctls.values()))
     e, f = first["objectives"]
     budgets = {(c["trials"], len(c["seeds"])) for c in ctls.values()}
+    same = {json.dumps([c["seeds"], c["overrides"], c["scenario_sha"]], sort_keys=True)
+            for c in ctls.values()}  # fmt: skip
     lines = [f"# Tuning: {first['scenario']} ({first['channel']} channel)", ""]
-    if len(budgets) == 1:
+    if len(same) > 1:
+        lines.append("NOT COMPARABLE: the studies differ in their seeds, --set overrides or "
+                     "scenario file (summary.json has each one's).")  # fmt: skip
+    elif len(budgets) == 1:
         n, k = next(iter(budgets))
         lines.append(f"Equal budgets: every controller {n} trials on the same {k} seeds "
                      f"({first['seeds']}).")  # fmt: skip
