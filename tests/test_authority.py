@@ -103,8 +103,12 @@ def test_one_pilot_at_a_time_and_an_explicit_take_over_everyone_sees(client):
         assert "held by 'alice'" in err(r, 409, "conflict")
         assert c.get("/api/lease", headers=auth(VIEWER)).json()["holder"]["name"] == "alice"
         b = take(c, "bob", force=True)
-        while (msg := ws.receive_json())["type"] != "authority":
-            pass
+        # the first authority message naming bob (one sent before the take-over, still naming
+        # alice, may be queued ahead of it)
+        for _ in range(500):
+            msg = ws.receive_json()
+            if msg["type"] == "authority" and (msg["holder"] or {}).get("name") != "alice":
+                break
         assert msg["holder"]["name"] == "bob" and "from alice" in msg["last_event"]
     err(c.put("/api/setpoints", json={"depth": 1}, headers=auth(PILOT, a)), 409, "conflict")
     err(c.post("/api/lease/heartbeat", headers=auth(PILOT, a)), 409, "conflict")

@@ -187,7 +187,11 @@ def test_a_physics_process_that_dies_while_applying_changes_nothing(engine, name
     monkeypatch.setattr(engine_module, "RESTORE_GUARD_S", 0.0)  # every restart restores
     args, _ = EXAMPLES[name]
     before = operator_view(baseline(engine, name))
-    wait_for(lambda: engine.status.k > 0 and engine._snapshot is not None)
+    # the restart restores the newest snapshot: wait for one taken after the baseline's commands
+    last = max((i for i, _ in engine._acked), default=0)
+    wait_for(
+        lambda: engine.status.k > 0 and (s := engine._snapshot) is not None and s.command_id >= last
+    )
     if name == "pause":
         before = operator_view(snapshot(engine))
     engine.inject_fault(name, "during", "die")

@@ -15,13 +15,23 @@ SECRET = "s3cret-Token_value"
 def test_access_and_websocket_lines_show_no_token(caplog):
     redact.install()
     caplog.set_level(logging.INFO)
-    # the very calls uvicorn makes (h11 access log; websockets' "accepted" line)
-    logging.getLogger("uvicorn.access").info(
-        '%s - "%s %s HTTP/%s" %d', "127.0.0.1:5000", "GET", f"/?token={SECRET}&x=1", "1.1", 200
-    )
-    logging.getLogger("uvicorn.error").info(
-        '%s - "WebSocket %s" [accepted]', "127.0.0.1:5001", f"/ws/telemetry?rate=10&token={SECRET}"
-    )
+    # a uvicorn started earlier in this process set its loggers' levels and made them not
+    # propagate: hear them directly, at INFO
+    loggers = [logging.getLogger(name) for name in redact.ACCESS_LOGGERS]
+    for logger in loggers:
+        caplog.set_level(logging.INFO, logger=logger.name)
+        logger.addHandler(caplog.handler)
+    try:  # the very calls uvicorn makes (h11 access log; websockets' "accepted" line)
+        logging.getLogger("uvicorn.access").info(
+            '%s - "%s %s HTTP/%s" %d', "127.0.0.1:5000", "GET", f"/?token={SECRET}&x=1", "1.1", 200
+        )
+        logging.getLogger("uvicorn.error").info(
+            '%s - "WebSocket %s" [accepted]', "127.0.0.1:5001",
+            f"/ws/telemetry?rate=10&token={SECRET}",
+        )  # fmt: skip
+    finally:
+        for logger in loggers:
+            logger.removeHandler(caplog.handler)
     text = "\n".join(r.getMessage() for r in caplog.records)
     assert SECRET not in text
     assert "/?token=***&x=1" in text and "/ws/telemetry?rate=10&token=***" in text
