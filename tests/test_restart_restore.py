@@ -91,6 +91,8 @@ def test_kill_9_mid_run_continues_from_the_last_snapshot(compare):
         wait_for(lambda: _t(cap.last()[1]) > snap.sim_time + 0.3, timeout=30)
         os.kill(engine.pid, signal.SIGKILL)
         wait_for(lambda: engine.restarts == 1 and c.get("/healthz").status_code == 200)
+        # the new process's first rows carry its segment start: wait until they have come
+        wait_for(lambda: cap.segments and cap.segments[-1][0] == "restore", timeout=30)
         assert [reason for reason, _ in cap.segments[-2:]] == [
             "compare" if compare else "before",
             "restore",
