@@ -13,24 +13,11 @@ import sys
 import tomllib
 from pathlib import Path
 
+from cli.campaign import _non_negative, _positive
 from sim.campaign.spec import CampaignError
 from sim.tune.report import write_report
 from sim.tune.space import CONTROLLERS, TuneError
 from sim.tune.study import BATCH, StudySpec, run_study
-
-
-def _positive(text: str) -> int:
-    n = int(text)
-    if n < 1:
-        raise argparse.ArgumentTypeError(f"must be at least 1 (got {n})")
-    return n
-
-
-def _non_negative(text: str) -> int:
-    n = int(text)
-    if n < 0:
-        raise argparse.ArgumentTypeError(f"must be 0 or more (got {n})")
-    return n
 
 
 def _assignment(text: str) -> tuple[str, object]:
