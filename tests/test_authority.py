@@ -172,11 +172,13 @@ def test_failsafe_when_the_heartbeat_stops_mid_descent(action):
 
 
 def test_heartbeats_keep_the_lease_and_no_failsafe_acts():
-    with TestClient(_app(lease_timeout_s=0.3, start_paused=False)) as c:
+    # 1.0 s timeout, beats every 0.05 s, over 2.5 timeouts of sim time: a loaded 2-core CI
+    # machine has stalled this thread past 0.3 s (a 0.3 s timeout failed there once)
+    with TestClient(_app(lease_timeout_s=1.0, start_paused=False)) as c:
         _bare(c)
         lease = take(c, "steady")
         t0 = c.get("/api/state", headers=auth(VIEWER)).json()["sim_time"]
-        while c.get("/api/state", headers=auth(VIEWER)).json()["sim_time"] < t0 + 1.0:
+        while c.get("/api/state", headers=auth(VIEWER)).json()["sim_time"] < t0 + 2.5:
             assert c.post("/api/lease/heartbeat", headers=auth(PILOT, lease)).status_code == 200
             time.sleep(0.05)
         assert c.get("/api/state", headers=auth(VIEWER)).json()["failsafe"]["state"] == "armed"
