@@ -59,10 +59,12 @@ chromium:
 	  else echo "browser tests need Debian's chromium at $(CHROMIUM): sudo apt-get install chromium"; exit 1; fi; \
 	fi
 
-## api-types: after an API change, rewrite docs/openapi.json, the dashboard's generated types and
+## api-types: after an API or signal-catalogue change, rewrite docs/openapi.json, the files
+## generated from sim/uvms/signals.py (uvms generate), the dashboard's generated types and
 ## the capabilities its unit tests use
 api-types: $(STAMP) $(FE_STAMP)
 	$(BIN)/uvms openapi
+	$(BIN)/uvms generate
 	cd $(FE) && $(NPM) run gen:api
 	$(BIN)/python -W ignore -c "import json; from fastapi.testclient import TestClient; \
 	  from backend.app import create_app; from backend.settings import Settings; \

@@ -12,7 +12,7 @@ from typing import Any
 
 import numpy as np
 
-from sim.uvms.simulation import RECORD_COLUMNS
+from sim.uvms.signals import NAMES as SIGNALS
 
 try:  # optional, faster; not a dependency
     import orjson
@@ -20,7 +20,6 @@ except ImportError:  # pragma: no cover - depends on the environment
     orjson = None
 
 SCHEMA = "uvms-telemetry/1"
-CHANNELS: tuple[str, ...] = RECORD_COLUMNS
 BINARY_MAGIC = b"UVT1"
 _HEADER = struct.Struct("<4sIddBBH")  # magic, seq, sim_time, wall_time, n_plants, flags, n_ch
 FLAG_RUNNING, FLAG_COMPARE = 1, 2
@@ -58,7 +57,7 @@ class Frame:
                 {
                     "label": label,
                     "modes": modes,
-                    "channels": dict(zip(CHANNELS, _finite(row), strict=True)),
+                    "channels": dict(zip(SIGNALS, _finite(row), strict=True)),
                 }
                 for label, modes, row in self.plants
             ],
@@ -82,7 +81,7 @@ class Frame:
                 self.wall_time,
                 len(self.plants),
                 flags,
-                len(CHANNELS),
+                len(SIGNALS),
             )
             values = np.asarray([row for _, _, row in self.plants], dtype="<f8")
             self._binary = head + values.tobytes()
@@ -105,7 +104,7 @@ def hello(rate_hz: float, encoding: str) -> str:
         {
             "type": "hello",
             "schema": SCHEMA,
-            "channels": list(CHANNELS),
+            "channels": list(SIGNALS),
             "rate_hz": rate_hz,
             "encoding": encoding,
         }

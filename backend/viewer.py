@@ -59,6 +59,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from backend.display import MODE_COLORS, rgb
 from backend.view import PlantView, ViewState
 
 if TYPE_CHECKING:  # viser is imported lazily, when the viewer starts
@@ -97,12 +98,9 @@ SEABED_MIN_DEPTH = 20.0
 HEADING_ARROW_LENGTH = 1.2
 """Length of the heading-setpoint arrow, m."""
 
-PLANT_COLORS: dict[str, tuple[int, int, int]] = {
-    "pid": (40, 170, 70),
-    "asmc": (240, 140, 20),
-    "ndo-asmc": (40, 110, 230),
-}
-"""Colour per controller label (RGB 0-255); other labels ("main") use DEFAULT_COLOR."""
+PLANT_COLORS: dict[str, tuple[int, int, int]] = {m: rgb(c) for m, c in MODE_COLORS.items()}
+"""Colour per controller label (RGB 0-255), the page's (backend/display.py); other labels
+("main") use DEFAULT_COLOR."""
 
 DEFAULT_COLOR = (240, 165, 25)
 THRUST_COLOR = (20, 24, 32)

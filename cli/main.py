@@ -14,7 +14,7 @@ import argparse
 import sys
 from collections.abc import Sequence
 
-from cli import campaign, openapi, recordings, serve, study, tune
+from cli import campaign, generate, openapi, recordings, serve, study, tune
 from sim.scenario import ScenarioError
 
 
@@ -23,7 +23,7 @@ def build_parser() -> argparse.ArgumentParser:
         prog="uvms", description="UVMS console and simulator: paper study, scenarios, console"
     )
     sub = p.add_subparsers(dest="command", required=True)
-    for module in (study, serve, campaign, tune, openapi, recordings):
+    for module in (study, serve, campaign, tune, openapi, generate, recordings):
         module.register(sub)
     return p
 

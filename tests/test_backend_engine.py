@@ -26,12 +26,12 @@ from backend.messages import Command, Stop
 from backend.physics import Core
 from backend.session import CommandError
 from backend.settings import Settings
-from backend.telemetry import CHANNELS, Frame
+from backend.telemetry import SIGNALS, Frame
 from backend.timing import LATE_STEP_S
 from backend.view import ViewState
 from sim.uvms.disturbance_specs import CurrentSpec, StepSpec
 
-COL = {name: i for i, name in enumerate(CHANNELS)}
+COL = {name: i for i, name in enumerate(SIGNALS)}
 
 
 def ack(engine: Engine, name: str, args=None) -> dict:

@@ -20,7 +20,7 @@ from mcap.records import MessageIndex
 
 from backend.recording import channels as ch
 from backend.recording.mcapfile import McapFile
-from backend.recording.schema import GROUPS, MODE_NAMES, SIGNALS
+from backend.recording.schema import GROUPS, MODE_BY_CODE, SIGNALS
 
 AWKWARD = [1e-300, -0.0, 0.0, 1 / 3, 0.1 + 0.2, 5e-324, 2.2250738585072014e-308,
            1.7976931348623157e308, -1.7976931348623157e308, 2.0**53, 2.0**53 + 2, 1e16, 1e21,
@@ -70,12 +70,12 @@ def test_bulk_messages_match_the_live_row_messages(plant):
     n = 40
     rows = [_row(rng, k * 0.01) for k in range(n)]
     rows[5] = [float("nan"), *rows[5][1:]]  # even t_s
-    modes = [(k % len(MODE_NAMES), (k * 3) % len(MODE_NAMES)) for k in range(n)]
+    modes = [(k % len(MODE_BY_CODE), (k * 3) % len(MODE_BY_CODE)) for k in range(n)]
     ns = np.array([1_700_000_000_123_456_789 + 10_000_000 * k for k in range(n)], np.int64)
     arr = np.array(rows)
     parts = ch.group_parts(
-        4, plant, ns, pa.array([MODE_NAMES[d] for d, _ in modes]),
-        pa.array([MODE_NAMES[h] for _, h in modes]),
+        4, plant, ns, pa.array([MODE_BY_CODE[d] for d, _ in modes]),
+        pa.array([MODE_BY_CODE[h] for _, h in modes]),
         {c: pa.array(arr[:, i]) for i, c in enumerate(SIGNALS)},
     )  # fmt: skip
     assert list(parts) == list(GROUPS)

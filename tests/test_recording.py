@@ -20,6 +20,7 @@ from backend.recording.schema import GROUPS, SIGNALS
 from backend.recording.store import RecordingError, Store
 from backend.recording.synthetic import COMPARE_LABELS, write_segment
 from backend.recording.writer import Recorder
+from sim.uvms.signals import CATALOGUE
 
 REPO = Path(__file__).resolve().parents[1]
 MARKERS_0 = [(1.234, "first marker"), (2.5, "second, with a comma")]
@@ -127,6 +128,7 @@ def test_parquet_round_trips_with_its_metadata(recorded, tmp_path):
     assert session["id"] == sid and session["version"] == "test"
     assert segments[0]["meta"] == {"scenario": "pool-depth", "seed": 7}
     assert sum(e["kind"] == "marker" for e in events) == 3
+    assert json.loads(meta[b"uvms.units"]) == {s.name: s.unit for s in CATALOGUE}
     _check_markers_in_table(table.to_pandas(), fed)
 
 
@@ -223,6 +225,7 @@ def test_mat_round_trips_through_loadmat(recorded, tmp_path):
     mk = m["markers"]
     assert sorted(mk["note"].item()) == sorted(n for _, n in MARKERS_0 + MARKERS_1)
     assert json.loads(str(m["metadata"]["session"].item()))["id"] == sid
+    assert {c: str(m["units"][c].item()) for c in SIGNALS} == {s.name: s.unit for s in CATALOGUE}
 
 
 def test_mat_export_in_several_passes_matches_one_pass(recorded, tmp_path):

@@ -29,7 +29,7 @@ from backend.recording.schema import (
     EVENT_JSON_SCHEMA,
     GROUPS,
     MARKER_JSON_SCHEMA,
-    MODE_NAMES,
+    MODE_BY_CODE,
     SIGNALS,
     group_json_schema,
     schema_bytes,
@@ -98,9 +98,9 @@ def row_messages(
     segment: int, ns: int, plant: str, modes: tuple[int, int], row: Sequence[float]
 ) -> list[tuple[str, bytes]]:
     """(group, message) of one row (RECORD_COLUMNS order) of `plant` at log time `ns`, with
-    its (depth, heading) mode codes into MODE_NAMES."""
-    head = (ns // 1_000_000_000, ns % 1_000_000_000, segment, plant, MODE_NAMES[modes[0]],
-            MODE_NAMES[modes[1]], row[0])  # fmt: skip
+    its (depth, heading) mode codes into MODE_BY_CODE."""
+    head = (ns // 1_000_000_000, ns % 1_000_000_000, segment, plant, MODE_BY_CODE[modes[0]],
+            MODE_BY_CODE[modes[1]], row[0])  # fmt: skip
     if all(map(math.isfinite, row)):
         return [(g, (fmt % (head + get(row))).encode()) for g, (fmt, get) in FORMATS.items()]
     return [(g, _json_message(head, GROUPS[g], get(row))) for g, (_, get) in FORMATS.items()]
@@ -214,7 +214,7 @@ class SessionChannels:
         rows: Sequence[Sequence[float]],
     ) -> None:
         """Rows (RECORD_COLUMNS order, one plant each, with its log time, plant name and
-        (depth, heading) mode codes into MODE_NAMES) on their group channels; a plant's
+        (depth, heading) mode codes into MODE_BY_CODE) on their group channels; a plant's
         messages are built only if someone subscribed to one of its channels."""
         items = []
         for t_ns, plant, mode, row in zip(ns, plants, modes, rows, strict=True):

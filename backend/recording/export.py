@@ -9,7 +9,7 @@ whose names carry their units: `_m`, `_deg`, `_N`, ...). CSV and Parquet add two
 filled on the first plant's row at or just after each one's time (the last row if later).
 Parquet also carries the session, segments (scenario, parameters, gains, seeds, version) and the
 full event list as JSON in its key-value metadata (`uvms.session`, `uvms.segments`,
-`uvms.events`).
+`uvms.events`, `uvms.units`: each signal's unit from the catalogue).
 
 MCAP: one channel per signal group per plant (`/<plant>/<group>`, `jsonschema` schemas from
 `backend.recording.schema`, JSON messages with a `timestamp` {sec, nsec}), `/events` (shaped as
@@ -22,7 +22,7 @@ and messages are those of the Foxglove live server (`backend.recording.channels`
 
 .mat: a MATLAB v5 file, one top-level variable per column (`t_s`, `depth_m`, ...; `plant`,
 `depth_mode`, `heading_mode` are 1-based indices into the cell arrays `plant_names` and
-`mode_names`), the structs `markers` and `events` and `metadata`. MAT v5 writes each variable
+`mode_names`), the structs `markers`, `events`, `metadata` and `units`. MAT v5 writes each variable
 whole, so the export makes passes over the chunks, each collecting as many columns as fit in
 `MAT_BUDGET_BYTES` (64 MB: 23 columns of a one-hour single-plant session), and appends them:
 peak memory is about twice that budget, whatever the session's length, and an hour at 100 Hz
@@ -43,7 +43,7 @@ import pyarrow as pa
 import pyarrow.csv as pacsv
 import pyarrow.parquet as pq
 
-from backend.recording.schema import GROUPS, MODE_NAMES, SIGNALS, WALL_COLUMN
+from backend.recording.schema import GROUPS, MODE_BY_CODE, SIGNALS, UNITS, WALL_COLUMN
 from backend.recording.store import RecordingError, Segment, Store
 
 FORMATS = ("csv", "parquet", "mcap", "mat")
@@ -54,7 +54,7 @@ BLOCK_ROWS = 16_384
 MCAP_CHUNK_BYTES = 4 * 1024 * 1024  # uncompressed bytes per MCAP chunk
 MCAP_BLOCK_ROWS = 8_192  # rows turned into messages at once (bounds the peak)
 SEGMENT_MAX = 2**31 - 1  # a segment index SQLite and Arrow hold (one past: a 422, not a 500)
-_MODES = pa.array(MODE_NAMES)
+_MODES = pa.array(MODE_BY_CODE)
 
 
 @dataclass(frozen=True, slots=True)
@@ -197,6 +197,7 @@ def export_parquet(store: Store, sel: Selection, out: Path) -> int:
         "uvms.segments": json.dumps(meta["segments"]),
         "uvms.range": json.dumps(meta["range"]),
         "uvms.events": json.dumps(events),
+        "uvms.units": json.dumps(UNITS),
     }
     writer: pq.ParquetWriter | None = None
     pending: list[pa.Table] = []
@@ -343,7 +344,8 @@ def export_mat(
         put(
             {
                 "plant_names": np.array(names, dtype=object),
-                "mode_names": np.array(MODE_NAMES, dtype=object),
+                "mode_names": np.array(MODE_BY_CODE, dtype=object),
+                "units": dict(UNITS),
                 "markers": _mat_struct(markers, {"note": "summary"}),
                 "events": _mat_struct(others, {"kind": "kind", "summary": "summary"}),
                 "metadata": {k: json.dumps(v) for k, v in meta.items()},

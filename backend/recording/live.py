@@ -23,12 +23,12 @@ from backend.auth import Tokens, require
 from backend.guard import refusal
 from backend.recording.channels import SessionChannels
 from backend.recording.foxglove_ws import Check, FoxgloveServer, token_of
-from backend.recording.schema import MODE_NAMES, SIGNALS, slot_names
+from backend.recording.schema import MODE_BY_CODE, SIGNALS, slot_names
 from backend.recording.writer import PlantRows
 from backend.session import CommandError
 
 log = logging.getLogger("uvms.foxglove")
-_CODE = {m: i for i, m in enumerate(MODE_NAMES)}
+_CODE = {m: i for i, m in enumerate(MODE_BY_CODE)}
 
 
 class FoxgloveLive:

@@ -22,7 +22,7 @@ from typing import Any
 import numpy as np
 
 from backend.recording.export import Selection
-from backend.recording.schema import MODE_NAMES, SIGNALS
+from backend.recording.schema import MODE_BY_CODE, SIGNALS
 from backend.recording.store import Store
 
 SPEED_MIN, SPEED_MAX = 0.1, 10.0
@@ -79,7 +79,7 @@ def frames(
             plants = [
                 {
                     "label": seg.plants[slots[i]],
-                    "modes": {"depth": MODE_NAMES[dms[i]], "heading": MODE_NAMES[hms[i]]},
+                    "modes": {"depth": MODE_BY_CODE[dms[i]], "heading": MODE_BY_CODE[hms[i]]},
                     "channels": dict(zip(SIGNALS, map(_finite, values[i].tolist()), strict=True)),
                 }
                 for i in range(a, b)

@@ -40,7 +40,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from backend.recording.schema import MODE_NAMES
+from backend.recording.schema import MODE_BY_CODE
 from backend.recording.store import RecordingError, Segment, Store
 from backend.view import PlantView, ViewState
 from backend.viewer import TRAIL_SAMPLE_DT, TRAIL_SECONDS
@@ -172,7 +172,7 @@ class RecordedScene:
                 k = int(np.searchsorted(ts, t + 1e-9, "right")) - 1
                 if k < 0:
                     k = 0  # t before the first row of this slot: its first row
-                dm, hm = MODE_NAMES[int(dms[k])], MODE_NAMES[int(hms[k])]
+                dm, hm = MODE_BY_CODE[int(dms[k])], MODE_BY_CODE[int(hms[k])]
                 label = seg.plants[slot] if seg.compare else (dm if dm == hm else f"{dm}/{hm}")
                 plants.append(plant_from_row(label, vals[k]))
                 trails.append(_trail(ts, vals, k))

@@ -3,11 +3,11 @@ column names and the MCAP / Foxglove channels.
 
 A stored row is one plant at one control tick: `plant` (the plant's slot in its segment),
 `depth_mode` and `heading_mode` (codes into `MODES`), then every column of
-`sim.uvms.simulation.RECORD_COLUMNS` as float64 (SI, angles in degrees; each name carries its
-unit, see docs/api.md). Compare mode has three slots per tick, one plant otherwise.
+the signal catalogue (`sim/uvms/signals.py`: names, units, groups) as float64 (SI, angles in
+degrees). Compare mode has three slots per tick, one plant otherwise.
 
-Signal groups split the columns for MCAP and the Foxglove live server (one channel per group
-per plant, `/<slot>/<group>`); `t_s` is in every group's message.
+The catalogue's signal groups split the columns for MCAP and the Foxglove live server (one
+channel per group per plant, `/<slot>/<group>`); `t_s` is in every group's message.
 """
 
 from __future__ import annotations
@@ -18,15 +18,16 @@ from typing import Any
 import pyarrow as pa
 
 from sim.control.channel import MODES
-from sim.uvms.simulation import RECORD_COLUMNS
+from sim.uvms import signals
 
-SIGNALS: tuple[str, ...] = RECORD_COLUMNS  # t_s first
+SIGNALS: tuple[str, ...] = signals.NAMES  # t_s first
+UNITS: dict[str, str] = {s.name: s.unit for s in signals.CATALOGUE}  # the exports carry them
 CODE_COLUMNS: tuple[str, ...] = ("plant", "depth_mode", "heading_mode")  # int8
 # Unix time (s) at which the physics process took the row: MCAP and Foxglove log times (a
 # recording switched on late in sim time, paused or at another time scale is stamped with the
 # wall clock, not with `t_s`); NaN in recordings made before it was kept
 WALL_COLUMN = "wall_s"
-MODE_NAMES: tuple[str, ...] = tuple(MODES)
+MODE_BY_CODE: tuple[str, ...] = tuple(MODES)  # a stored mode code -> the mode
 SINGLE_SLOT = "vehicle"  # the one plant of a segment outside compare mode
 
 ARROW_SCHEMA = pa.schema(
@@ -34,33 +35,10 @@ ARROW_SCHEMA = pa.schema(
     + [pa.field(c, pa.float64()) for c in (*SIGNALS, WALL_COLUMN)]
 )
 
-# group -> the column-name prefixes (or exact names) it takes, in this order of precedence
-_GROUP_RULES: tuple[tuple[str, tuple[str, ...]], ...] = (
-    ("thrusters", ("thrust_", "sat_")),
-    ("arm", ("joint_",)),
-    ("coupling", ("coupling_",)),
-    ("disturbance", ("dist_", "current_")),
-    ("alerts", ("alert_",)),
-    ("depth", ("depth_", "w_", "tau_z_N", "sigma_depth", "j_hat_depth", "k_hat_depth",
-               "k_true_depth", "chan_sat_depth")),
-    ("heading", ("heading_", "r_dps", "tau_n_Nm", "sigma_heading", "j_hat_heading",
-                 "k_hat_heading", "k_true_heading", "chan_sat_heading")),
-    ("motion", ("roll_", "pitch_", "north_", "east_", "u_", "v_", "surge_", "tau_x_N",
-                "tau_k_Nm", "submerged_")),
-)  # fmt: skip
-
-
-def _groups() -> dict[str, tuple[str, ...]]:
-    out: dict[str, list[str]] = {g: [] for g, _ in _GROUP_RULES}
-    for col in SIGNALS[1:]:
-        group = next((g for g, pre in _GROUP_RULES if col.startswith(pre)), None)
-        if group is None:
-            raise AssertionError(f"recording: column {col!r} is in no signal group")
-        out[group].append(col)
-    return {g: tuple(cols) for g, cols in out.items()}
-
-
-GROUPS: dict[str, tuple[str, ...]] = _groups()
+GROUPS: dict[str, tuple[str, ...]] = {
+    g: signals.group_signals(g) for g in signals.GROUPS if g != "time"
+}
+"""MCAP / Foxglove group -> its signals (the catalogue's `group`); `t_s` is in every group."""
 
 
 def slot_names(labels: list[str] | tuple[str, ...], compare: bool) -> list[str]:
@@ -70,13 +48,8 @@ def slot_names(labels: list[str] | tuple[str, ...], compare: bool) -> list[str]:
 
 
 def unit_of(column: str) -> str:
-    """The unit a column's name carries (`_m`, `_deg`, ...); '' for flags and sliding
-    variables."""
-    for suffix, unit in (("_Nm", "N*m"), ("_mps", "m/s"), ("_dps", "deg/s"), ("_deg", "deg"),
-                         ("_N", "N"), ("_m", "m"), ("_s", "s")):  # fmt: skip
-        if column.endswith(suffix):
-            return unit
-    return ""
+    """The unit of a signal (the catalogue's: SI, angles in deg, '1' dimensionless)."""
+    return signals.BY_NAME[column].unit
 
 
 _TIMESTAMP = {
@@ -95,14 +68,16 @@ def group_json_schema(group: str) -> dict[str, Any]:
         "timestamp": {**_TIMESTAMP, "description": "wall time the sample was taken"},
         "segment": {"type": "integer"},
         "plant": {"type": "string"},
-        "depth_mode": {"type": "string", "enum": list(MODE_NAMES)},
-        "heading_mode": {"type": "string", "enum": list(MODE_NAMES)},
+        "depth_mode": {"type": "string", "enum": list(MODE_BY_CODE)},
+        "heading_mode": {"type": "string", "enum": list(MODE_BY_CODE)},
         "t_s": {"type": "number", "description": "sim time in the segment, s"},
     }
     for col in GROUPS[group]:
         # one plain type per field: Foxglove-compatible viewers reject type lists; a
         # non-finite value is sent as null all the same
-        props[col] = {"type": "number", "description": (unit_of(col) or "1") + "; null: NaN/inf"}
+        sig = signals.BY_NAME[col]
+        text = f"{sig.description}, {sig.unit}; null: NaN/inf"
+        props[col] = {"type": "number", "description": text}
     return {
         "title": f"uvms.{group}",
         "type": "object",

@@ -38,7 +38,7 @@ from typing import Any
 import numpy as np
 import pyarrow as pa
 
-from backend.recording.schema import ARROW_SCHEMA, CODE_COLUMNS, MODE_NAMES, SIGNALS, slot_names
+from backend.recording.schema import ARROW_SCHEMA, CODE_COLUMNS, MODE_BY_CODE, SIGNALS, slot_names
 from backend.recording.store import (
     DB_NAME,
     LOCK_NAME,
@@ -52,7 +52,7 @@ log = logging.getLogger("uvms.recording")
 
 FLUSH_S = 0.5
 EVENT_KINDS = ("command", "rejected", "disturbance", "controller", "alert", "marker")
-_MODE_CODE = {m: i for i, m in enumerate(MODE_NAMES)}
+_MODE_CODE = {m: i for i, m in enumerate(MODE_BY_CODE)}
 _IPC = pa.ipc.IpcWriteOptions(compression="zstd")
 # rows per record batch of a chunk: a flush that found more queued (the writer behind, or a
 # generated session fed faster than real time) writes several, so readers decode a bounded

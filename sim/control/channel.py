@@ -20,6 +20,8 @@ from sim.control.pid import PID, PIDGains
 from sim.control.smc import AdaptiveSlidingMode, SlidingModeGains
 
 MODES = ("pid", "asmc", "ndo-asmc")
+CHANNELS = ("depth", "heading")
+"""The hover channels a controller runs on (the telemetry's signals are sim/uvms/signals.py)."""
 INTEGRATION_BAND = math.pi / 2
 """rad: an angular channel's integrators (σ's ∫φ, Ĵ, PID's ∫e) hold while |wrap(e)| exceeds
 this, so they never integrate across the ±π wrap (smc.py, "Angles")."""

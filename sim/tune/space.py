@@ -20,6 +20,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from sim.campaign.overrides import OverrideError, get_path
+from sim.control.channel import MODES
 from sim.scenario import SCENARIO_DIR, ScenarioError, load_scenario
 
 
@@ -131,8 +132,7 @@ _PID = (
     ),
 )
 
-CONTROLLERS = ("pid", "asmc", "ndo-asmc")
-CHANNELS = ("depth", "heading")
+CONTROLLERS = MODES
 
 SPACES: dict[str, dict[str, tuple[Param, ...]]] = {
     "uvms": {

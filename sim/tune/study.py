@@ -38,9 +38,10 @@ from sim.campaign.execute import dask_client
 from sim.campaign.plan import build_plan
 from sim.campaign.runs import run_task
 from sim.campaign.spec import Campaign, CampaignError
+from sim.control.channel import CHANNELS
 from sim.scenario import load_scenario, resolve_scenario_path
 from sim.tune.objectives import CONSTRAINTS, Objectives, default_channel, objectives_of, score
-from sim.tune.space import CHANNELS, Param, TuneError, check_space, key_of, space_of
+from sim.tune.space import Param, TuneError, check_space, key_of, space_of
 
 BATCH = 4  # trials asked and run together
 N_STARTUP = 8  # random trials before TPE models the front

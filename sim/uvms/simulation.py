@@ -25,10 +25,11 @@ from typing import Any
 import numpy as np
 from pydantic import TypeAdapter
 
-from sim.control.channel import ChannelGains, wrap_angle
+from sim.control.channel import CHANNELS, ChannelGains, wrap_angle
 from sim.control.pid import pole_placement_gains
 from sim.state import Stateful
-from sim.uvms.alerts import ALERTS, AlertThresholds, LossOfControlMonitor
+from sim.uvms import signals
+from sim.uvms.alerts import AlertThresholds, LossOfControlMonitor
 from sim.uvms.arm_control import ArmController
 from sim.uvms.config import ChannelSection, ScheduledEvent, UVMSScenario
 from sim.uvms.design import DesignModel, ModelError
@@ -43,39 +44,11 @@ from sim.uvms.sensors import Measurements, SensorSuite
 from sim.uvms.thrusters import Allocator, ThrusterBank
 
 DEG = math.pi / 180.0
-CHANNELS = ("depth", "heading")
 _SPEC = TypeAdapter(DisturbanceSpec)
 _ZERO3 = np.zeros(3)
 _ZERO6 = np.zeros(6)
 
-RECORD_COLUMNS: tuple[str, ...] = (
-    "t_s",
-    "depth_m", "depth_ref_m", "depth_setpoint_m", "depth_meas_m", "depth_hat_m",
-    "w_mps", "w_hat_mps",
-    "heading_deg", "heading_ref_deg", "heading_setpoint_deg", "heading_meas_deg",
-    "roll_deg", "pitch_deg", "r_dps",
-    "north_m", "east_m", "u_mps", "v_mps", "surge_setpoint_mps",
-    "depth_error_m", "heading_error_deg",
-    "tau_x_N", "tau_z_N", "tau_k_Nm", "tau_n_Nm",
-    "sigma_depth", "sigma_heading",
-    "j_hat_depth_N", "j_hat_heading_Nm",
-    "k_hat_depth_N", "k_true_depth_N", "k_hat_heading_Nm", "k_true_heading_Nm",
-    "thrust_cmd_1_N", "thrust_cmd_2_N", "thrust_cmd_3_N", "thrust_cmd_4_N",
-    "thrust_1_N", "thrust_2_N", "thrust_3_N", "thrust_4_N",
-    "sat_1", "sat_2", "sat_3", "sat_4",
-    "joint_1_deg", "joint_2_deg", "joint_3_deg", "joint_4_deg",
-    "joint_rate_1_dps", "joint_rate_2_dps", "joint_rate_3_dps", "joint_rate_4_dps",
-    "joint_target_1_deg", "joint_target_2_deg", "joint_target_3_deg", "joint_target_4_deg",
-    "joint_torque_1_Nm", "joint_torque_2_Nm", "joint_torque_3_Nm", "joint_torque_4_Nm",
-    "coupling_X_N", "coupling_Y_N", "coupling_Z_N",
-    "coupling_K_Nm", "coupling_M_Nm", "coupling_N_Nm",
-    "dist_X_N", "dist_Y_N", "dist_Z_N", "dist_K_Nm", "dist_M_Nm", "dist_N_Nm",
-    "dist_n_N", "dist_e_N", "dist_d_N",
-    "current_n_mps", "current_e_mps", "current_d_mps",
-    "current_drag_X_N", "current_drag_Y_N", "current_drag_Z_N",
-    "chan_sat_depth", "chan_sat_heading", "submerged_fraction",
-    *(f"alert_{name}" for name in ALERTS),
-)  # fmt: skip
+RECORD_COLUMNS: tuple[str, ...] = signals.NAMES  # the row's names: sim/uvms/signals.py
 
 
 def channel_gains(section: ChannelSection, b: float, d: float, angular: bool) -> ChannelSetup:
@@ -449,7 +422,13 @@ class UVMSSimulation(Stateful):
         return np.asarray(plant.hydro_last.vehicle_damping[:3], float) - still
 
     def record_row(self) -> list[float]:
-        """The values of RECORD_COLUMNS at the current state (SI, angles in degrees)."""
+        """The row at the current state: `record_values` laid out in RECORD_COLUMNS order
+        (sim/uvms/signals.py; SI, angles in degrees)."""
+        return signals.row(self.record_values())
+
+    def record_values(self) -> dict[str, Any]:
+        """Every source of the signal catalogue by name (sim/uvms/signals.py `SOURCES`): a
+        scalar, or a vector whose elements are consecutive signals there."""
         plant, hover = self.plant, self.hover
         meas = self.meas
         rpy = plant.rpy
@@ -459,30 +438,59 @@ class UVMSSimulation(Stateful):
         heading = rpy[2]
         d, h = hover.depth.out, hover.heading.out
         m_eff, i_eff = hover.heave.m_eff, hover.yaw.i_eff
-        cmd = hover.thrust_command
-        sat = hover.allocator.saturated
         wr = hover.wrench
-        coupling = plant.coupling_wrench_on_vehicle() if self.k else np.zeros(6)
-        return [
-            self.t,
-            q[2], dref, hover.depth_ref.target, meas.depth if meas else q[2],
-            self.estimator.state[0], v[2], hover.w_hat,
-            heading / DEG, href / DEG, hover.heading_setpoint / DEG,
-            (meas.rpy[2] if meas else heading) / DEG,
-            rpy[0] / DEG, rpy[1] / DEG, v[5] / DEG,
-            q[0], q[1], v[0], v[1], hover.surge_setpoint,
-            q[2] - dref, wrap_angle(heading - href) / DEG,
-            wr[0], wr[2], wr[3], wr[5],
-            d.sigma, h.sigma,
-            d.j_hat * m_eff, h.j_hat * i_eff,
-            d.k_hat * m_eff, self.k_true[0] * m_eff, h.k_hat * i_eff, self.k_true[1] * i_eff,
-            *cmd, *self.bank.thrust, *(float(s) for s in sat),
-            *(q[7:] / DEG), *(v[6:] / DEG), *(self.arm.target / DEG), *self.joint_torque,
-            *coupling,
-            *self.ext_wrench, *self.ext_force_ned, *self.current, *self.current_drag_body(),
-            float(d.saturated), float(h.saturated), plant.submerged_fraction(),
-            *self.monitor.flags(),
-        ]  # fmt: skip
+        return {
+            "t_s": self.t,
+            "depth_m": q[2],
+            "depth_ref_m": dref,
+            "depth_setpoint_m": hover.depth_ref.target,
+            "depth_meas_m": meas.depth if meas else q[2],
+            "depth_hat_m": self.estimator.state[0],
+            "w_mps": v[2],
+            "w_hat_mps": hover.w_hat,
+            "heading_deg": heading / DEG,
+            "heading_ref_deg": href / DEG,
+            "heading_setpoint_deg": hover.heading_setpoint / DEG,
+            "heading_meas_deg": (meas.rpy[2] if meas else heading) / DEG,
+            "roll_deg": rpy[0] / DEG,
+            "pitch_deg": rpy[1] / DEG,
+            "r_dps": v[5] / DEG,
+            "north_m": q[0],
+            "east_m": q[1],
+            "u_mps": v[0],
+            "v_mps": v[1],
+            "surge_setpoint_mps": hover.surge_setpoint,
+            "depth_error_m": q[2] - dref,
+            "heading_error_deg": wrap_angle(heading - href) / DEG,
+            "tau_x_N": wr[0],
+            "tau_z_N": wr[2],
+            "tau_k_Nm": wr[3],
+            "tau_n_Nm": wr[5],
+            "sigma_depth": d.sigma,
+            "sigma_heading": h.sigma,
+            "j_hat_depth_N": d.j_hat * m_eff,
+            "j_hat_heading_Nm": h.j_hat * i_eff,
+            "k_hat_depth_N": d.k_hat * m_eff,
+            "k_true_depth_N": self.k_true[0] * m_eff,
+            "k_hat_heading_Nm": h.k_hat * i_eff,
+            "k_true_heading_Nm": self.k_true[1] * i_eff,
+            "thrust_cmd_N": hover.thrust_command,
+            "thrust_N": self.bank.thrust,
+            "sat": [float(s) for s in hover.allocator.saturated],
+            "joint_deg": q[7:] / DEG,
+            "joint_rate_dps": v[6:] / DEG,
+            "joint_target_deg": self.arm.target / DEG,
+            "joint_torque_Nm": self.joint_torque,
+            "coupling": plant.coupling_wrench_on_vehicle() if self.k else _ZERO6,
+            "dist": self.ext_wrench,
+            "dist_ned_N": self.ext_force_ned,
+            "current_mps": self.current,
+            "current_drag_N": self.current_drag_body(),
+            "chan_sat_depth": float(d.saturated),
+            "chan_sat_heading": float(h.saturated),
+            "submerged_fraction": plant.submerged_fraction(),
+            "alert": self.monitor.flags(),
+        }
 
 
 def simulate(
