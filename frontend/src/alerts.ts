@@ -1,6 +1,7 @@
 // Operator alerts: conditions raised and cleared from telemetry, one-shot notices, and a
 // bounded history. Pure logic (no DOM) so it is unit-tested.
 
+import { perThruster, THRUSTER_NUMBERS } from './signals';
 import type { Frame } from './telemetry';
 
 export type Severity = 'info' | 'warning' | 'critical';
@@ -62,7 +63,7 @@ export const LOSS_OF_CONTROL: ReadonlyArray<readonly [string, string]> = [
 export class AlertManager {
   readonly history: Alert[] = [];
   private readonly activeMap = new Map<string, Alert>();
-  private satSince: number[] = [NaN, NaN, NaN, NaN];
+  private satSince: number[] = THRUSTER_NUMBERS.map(() => NaN);
   private lastResyncs = -1;
   version = 0;
 
@@ -149,11 +150,11 @@ export class AlertManager {
   /** Check one telemetry frame. `channel` maps names to indexes in the plants' value arrays. */
   evaluate(frame: Frame, channel: Map<string, number>): void {
     const t = frame.sim_time;
-    const sat = [1, 2, 3, 4].map((i) => channel.get(`sat_${i}`));
+    const sat = perThruster((i) => `sat_${i}`).map((name) => channel.get(name));
     const kh = channel.get('k_hat_depth_N');
     const ky = channel.get('k_hat_heading_Nm');
     // thruster saturation: any plant, held for satHoldS
-    for (let i = 0; i < 4; i++) {
+    for (let i = 0; i < sat.length; i++) {
       const idx = sat[i];
       if (idx === undefined) continue;
       const labels: string[] = [];

@@ -8,17 +8,17 @@ import { modeColor, modeName } from './modes';
 import { channelUnit, loadCustomChannels, MAX_CUSTOM, saveCustomChannels } from './plotprefs';
 import { customDef, PlotManager, plottedChannels, type PlotDef } from './plots';
 import { TelemetryStore } from './ring';
+import { perJoint, perThruster, type SignalName } from './signals';
 import type { PageStore } from './state';
 import type { Frame, Hello } from './telemetry';
 
 const HISTORY_S = 240; // ring capacity in seconds of telemetry at the server's rate
 const MAX_PLANTS = 3; // plants the ring buffers keep (compare mode runs one per controller)
 /** channels the readouts and the arm panel show besides the plotted ones */
-export const READOUT_CHANNELS = [
+export const READOUT_CHANNELS: SignalName[] = [
   'depth_m', 'depth_setpoint_m', 'heading_deg', 'heading_setpoint_deg', 'pitch_deg', 'roll_deg',
-  'surge_setpoint_mps', 'u_mps', 'sat_1', 'sat_2', 'sat_3', 'sat_4',
-  'joint_1_deg', 'joint_2_deg', 'joint_3_deg', 'joint_4_deg',
-  'joint_torque_1_Nm', 'joint_torque_2_Nm', 'joint_torque_3_Nm', 'joint_torque_4_Nm',
+  'surge_setpoint_mps', 'u_mps', ...perThruster((i) => `sat_${i}`),
+  ...perJoint((i) => `joint_${i}_deg`), ...perJoint((i) => `joint_torque_${i}_Nm`),
 ]; // prettier-ignore
 
 /** Plots fed by something other than the live socket (a replay), in a grid of their own. */

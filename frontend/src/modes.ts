@@ -1,11 +1,9 @@
-// How controller modes look on the page: a colour and a display name per mode (the modes
-// themselves come from GET /api/capabilities).
+// How controller modes look on the page: a colour and a display label per mode, generated from
+// the server's backend/display.py (the 3D view uses the same); the modes themselves come from
+// GET /api/capabilities.
 
-export const MODE_COLORS: Record<string, string> = {
-  pid: '#3ddc84', // green
-  asmc: '#ff9f1c', // orange
-  'ndo-asmc': '#4da3ff', // blue
-};
-export const MODE_NAMES: Record<string, string> = { pid: 'PID', asmc: 'ASMC', 'ndo-asmc': 'NDO-ASMC' };
+import { MODE_COLORS, MODE_LABELS } from './generated/signals';
+
+export { MODE_COLORS, MODE_LABELS };
 export const modeColor = (m: string): string => MODE_COLORS[m] ?? '#c8d0da';
-export const modeName = (m: string): string => MODE_NAMES[m] ?? m;
+export const modeName = (m: string): string => MODE_LABELS[m] ?? m;

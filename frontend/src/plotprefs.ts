@@ -1,6 +1,8 @@
 // What the operator chose about the plots, kept in the browser (localStorage): which panels are
 // shown, in the order of the definitions. Unknown or broken stored values fall back to all.
 
+import { signalUnit } from './signals';
+
 export const PLOT_PREFS_KEY = 'uvms.plots.v1';
 
 export interface PlotPrefs {
@@ -31,14 +33,8 @@ export function saveCustomChannels(custom: string[], storage: StorageLike | null
   }
 }
 
-/** The unit of a telemetry channel from its name's suffix (docs/api.md), '' for flags and unknowns. */
-export function channelUnit(ch: string): string {
-  const m = /_(m|deg|N|Nm|mps|dps|s)$/.exec(ch);
-  const units: Record<string, string> = { m: 'm', deg: '°', N: 'N', Nm: 'N·m', mps: 'm/s', dps: '°/s', s: 's' };
-  if (m) return units[m[1]];
-  if (ch.startsWith('sigma_')) return ch.endsWith('depth') ? 'm/s' : 'rad/s';
-  return '';
-}
+/** The display unit of a telemetry channel: the server's signal catalogue's (./signals). */
+export const channelUnit = signalUnit;
 
 type StorageLike = Pick<Storage, 'getItem' | 'setItem'>;
 

@@ -8,14 +8,15 @@ import { loadPlotPrefs, savePlotPrefs, toCsv } from './plotprefs';
 import type { TelemetryStore } from './ring';
 import { lowerBound } from './ring';
 import { modeColor, modeName } from './modes';
-export { MODE_COLORS, MODE_NAMES, modeColor, modeName } from './modes';
+import { isSignalName, JOINT_NUMBERS, perThruster, signal, THRUSTER_NUMBERS, type SignalName } from './signals';
 
 const PALETTE = ['#e6e6e6', '#f25f5c', '#ffe066', '#b388ff', '#4dd0e1', '#ff80ab'];
 const SETPOINT = '#e6e6e6';
 const AXIS = { stroke: '#9aa4b2', grid: { stroke: '#24303c', width: 1 }, ticks: { stroke: '#3a4654', width: 1 } };
 
 export interface Signal {
-  key: string;
+  /** a signal of the catalogue (src/generated/signals.ts: a typo does not compile) */
+  key: SignalName;
   label: string;
   scale?: 'y' | 'y2';
   dash?: number[];
@@ -39,7 +40,7 @@ export interface PlotDef {
   /** horizontal limit lines: value, colour, label */
   limits?: () => { value: number; color: string; label?: string }[];
   /** draw saturation marks from these 0/1 channels */
-  satKeys?: string[];
+  satKeys?: SignalName[];
   height?: number;
   /** hover help for the panel's title (the glossary) */
   help?: string;
@@ -152,11 +153,11 @@ export function plotDefs(effort: () => number[], thrustLimits: () => [number, nu
       id: 'thrusters',
       title: 'Thrusters: command (dashed) and thrust',
       y: 'thrust N',
-      signals: [1, 2, 3, 4].flatMap((i): Signal[] => [
-        { key: `thrust_${i}_N`, label: `T${i}`, color: THRUST_COLORS[i - 1], width: 1.5, dash: i > 2 ? [1, 0] : undefined },
-        { key: `thrust_cmd_${i}_N`, label: `T${i} cmd`, color: THRUST_COLORS[i - 1], dash: [4, 3], width: 1, singleOnly: true },
+      signals: THRUSTER_NUMBERS.flatMap((i): Signal[] => [
+        { key: signal(`thrust_${i}_N`), label: `T${i}`, color: THRUST_COLORS[i - 1], width: 1.5, dash: i > 2 ? [1, 0] : undefined },
+        { key: signal(`thrust_cmd_${i}_N`), label: `T${i} cmd`, color: THRUST_COLORS[i - 1], dash: [4, 3], width: 1, singleOnly: true },
       ]),
-      satKeys: ['sat_1', 'sat_2', 'sat_3', 'sat_4'],
+      satKeys: perThruster((i) => `sat_${i}`),
       limits: () => {
         const lim = thrustLimits();
         if (!lim) return [];
@@ -171,22 +172,22 @@ export function plotDefs(effort: () => number[], thrustLimits: () => [number, nu
       id: 'joints',
       title: 'Arm joint angles (target dashed)',
       y: 'angle °',
-      signals: [1, 2, 3, 4].flatMap((i): Signal[] => [
-        { key: `joint_${i}_deg`, label: `q${i}`, color: JOINT_COLORS[i - 1], width: 1.5 },
-        { key: `joint_target_${i}_deg`, label: `q${i} target`, color: JOINT_COLORS[i - 1], dash: [4, 3], width: 1, perPlant: false },
+      signals: JOINT_NUMBERS.flatMap((i): Signal[] => [
+        { key: signal(`joint_${i}_deg`), label: `q${i}`, color: JOINT_COLORS[i - 1], width: 1.5 },
+        { key: signal(`joint_target_${i}_deg`), label: `q${i} target`, color: JOINT_COLORS[i - 1], dash: [4, 3], width: 1, perPlant: false },
       ]),
     },
     {
       id: 'torques',
       title: 'Arm joint torques (effort limits)',
       y: 'torque N·m',
-      signals: [1, 2, 3, 4].map((i): Signal => ({ key: `joint_torque_${i}_Nm`, label: `τ${i}`, color: JOINT_COLORS[i - 1], width: 1.5 })),
+      signals: JOINT_NUMBERS.map((i): Signal => ({ key: signal(`joint_torque_${i}_Nm`), label: `τ${i}`, color: JOINT_COLORS[i - 1], width: 1.5 })),
       limits: () => {
         const e = effort();
         const out: { value: number; color: string; label?: string }[] = [];
         e.forEach((v, i) => {
-          out.push({ value: v, color: JOINT_COLORS[i % 4], label: i === 0 || v !== e[0] ? `±${v}` : undefined });
-          out.push({ value: -v, color: JOINT_COLORS[i % 4] });
+          out.push({ value: v, color: JOINT_COLORS[i % JOINT_COLORS.length], label: i === 0 || v !== e[0] ? `±${v}` : undefined });
+          out.push({ value: -v, color: JOINT_COLORS[i % JOINT_COLORS.length] });
         });
         return out;
       },
@@ -226,7 +227,7 @@ export function customDef(channels: string[], unit: (ch: string) => string): Plo
     title: 'Custom: chosen channels',
     help: 'channels picked in "Plots ▾"; one axis, so pick channels of one unit to compare them',
     y: units.join(', '),
-    signals: channels.map((key, i) => ({ key, label: `${key}${unit(key) ? ` (${unit(key)})` : ''}`, color: CUSTOM_COLORS[i % CUSTOM_COLORS.length], width: 1.5 })),
+    signals: channels.filter(isSignalName).map((key, i) => ({ key, label: `${key}${unit(key) ? ` (${unit(key)})` : ''}`, color: CUSTOM_COLORS[i % CUSTOM_COLORS.length], width: 1.5 })),
   };
 }
 

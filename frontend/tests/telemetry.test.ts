@@ -1,8 +1,11 @@
 import { describe, expect, it } from 'vitest';
 import { BINARY_HEADER_BYTES, DecodeError, encodeBinary, parseHello, TelemetryDecoder } from '../src/telemetry';
-import { CHANNELS } from './fixtures';
+import { SIGNAL_NAMES } from '../src/generated/signals';
 
-const hello = parseHello({ type: 'hello', schema: 'uvms-telemetry/1', channels: CHANNELS, rate_hz: 50, encoding: 'json' });
+// the hello channel list: the server's signal catalogue, generated (not a copy)
+const NAMES: string[] = [...SIGNAL_NAMES];
+
+const hello = parseHello({ type: 'hello', schema: 'uvms-telemetry/1', channels: NAMES, rate_hz: 50, encoding: 'json' });
 
 function jsonFrame(seq: number, t: number, plants: { label: string; channels: Record<string, number> }[]) {
   return {
@@ -16,7 +19,7 @@ function jsonFrame(seq: number, t: number, plants: { label: string; channels: Re
 
 describe('hello', () => {
   it('parses the documented hello', () => {
-    expect(hello.channels).toEqual(CHANNELS);
+    expect(hello.channels).toEqual(NAMES);
     expect(hello.rate_hz).toBe(50);
     expect(hello.encoding).toBe('json');
     expect(parseHello({ type: 'hello', channels: ['t_s'], encoding: 'binary' }).encoding).toBe('binary');
@@ -43,10 +46,10 @@ describe('JSON frames', () => {
     expect(p.label).toBe('ndo-asmc');
     expect(p.modes).toEqual({ depth: 'ndo-asmc', heading: 'ndo-asmc' });
     expect(p.values).toBeInstanceOf(Float64Array);
-    expect(p.values.length).toBe(CHANNELS.length);
-    expect(p.values[CHANNELS.indexOf('depth_m')]).toBe(1.002);
-    expect(p.values[CHANNELS.indexOf('k_hat_depth_N')]).toBe(-3.5);
-    expect(Number.isNaN(p.values[CHANNELS.indexOf('heading_deg')])).toBe(true);
+    expect(p.values.length).toBe(NAMES.length);
+    expect(p.values[NAMES.indexOf('depth_m')]).toBe(1.002);
+    expect(p.values[NAMES.indexOf('k_hat_depth_N')]).toBe(-3.5);
+    expect(Number.isNaN(p.values[NAMES.indexOf('heading_deg')])).toBe(true);
   });
 
   it('decodes three plants in compare mode', () => {
@@ -92,7 +95,7 @@ function handBinary(values: number[][], seq: number, t: number, wall: number, fl
 }
 
 describe('binary frames', () => {
-  const n = CHANNELS.length;
+  const n = NAMES.length;
   const row = (base: number) => Array.from({ length: n }, (_, i) => base + i / 8);
 
   it('has a 28-byte header', () => {
