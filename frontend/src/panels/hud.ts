@@ -7,9 +7,10 @@
 import { fmt, h, setText } from '../dom';
 import { ageText, depthText } from '../stale';
 import { modeColor, modeName } from '../modes';
+import type { SignalName } from '../signals';
 import { isCompare, shownPlant, value, type PageState, type PageStore } from '../state';
 
-const CELLS: { key: string; label: string; ch: string; sp: string; digits: number }[] = [
+const CELLS: { key: string; label: string; ch: SignalName; sp: SignalName | ''; digits: number }[] = [
   { key: 'depth', label: 'Depth (m)', ch: 'depth_m', sp: 'depth_setpoint_m', digits: 3 },
   { key: 'heading', label: 'Heading (°)', ch: 'heading_deg', sp: 'heading_setpoint_deg', digits: 1 },
   { key: 'pitch', label: 'Pitch (°)', ch: 'pitch_deg', sp: '', digits: 2 },
