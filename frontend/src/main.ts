@@ -27,7 +27,7 @@ import { setpointsPanel } from './panels/setpoints';
 import { statusBar } from './panels/status';
 import { thresholdsPanel } from './panels/thresholds';
 import { viewerPanel } from './panels/viewer';
-import { plotDefs } from './plots';
+import { plotDefs } from './plotdefs';
 import { installShortcuts } from './shortcuts';
 import { staleAge } from './stale';
 import { createPageStore } from './state';

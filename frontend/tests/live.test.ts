@@ -4,7 +4,7 @@
 import { beforeAll, describe, expect, it } from 'vitest';
 import { AlertManager } from '../src/alerts';
 import { Live } from '../src/live';
-import { plotDefs } from '../src/plots';
+import { plotDefs } from '../src/plotdefs';
 import { createPageStore } from '../src/state';
 import type { Frame, Hello } from '../src/telemetry';
 

@@ -8,7 +8,7 @@ import { beforeAll, describe, expect, it } from 'vitest';
 import { AlertManager } from '../src/alerts';
 import { ApiClient } from '../src/api';
 import { Live } from '../src/live';
-import { plotDefs } from '../src/plots';
+import { plotDefs } from '../src/plotdefs';
 import { ReplayPlayer } from '../src/replay';
 import { createPageStore } from '../src/state';
 

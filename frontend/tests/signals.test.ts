@@ -1,5 +1,5 @@
 import { describe, expect, it } from 'vitest';
-import { plotDefs } from '../src/plots';
+import { plotDefs } from '../src/plotdefs';
 import { MODE_COLORS, modeColor, modeName } from '../src/modes';
 import { isSignalName, JOINTS, perJoint, perThruster, signal, SIGNALS, signalUnit, THRUSTERS } from '../src/signals';
 
