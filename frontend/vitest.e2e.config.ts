@@ -3,6 +3,16 @@ import { defineConfig } from 'vitest/config';
 // Browser tests: headless Debian chromium (playwright-core) against a real backend that the
 // tests start themselves (one per file). Long timeouts: CI is a loaded 2-core machine.
 // e2e/setup.ts runs first: it fails the run when chromium is required and missing.
+//
+// Two files at a time: each file has its own backend (a free port, its own recordings and
+// campaigns folders) and its own chromium profile, so files share nothing but the built
+// dashboard. Most of a file's time is spent waiting for sim time to pass and for pages to
+// show it (`time npm run e2e` shows user+sys well under half the wall time), so two files
+// overlap their waits on 2 cores. Vitest starts the largest file first (on a fresh clone, by
+// size: dashboard, then recordings; later runs by their cached durations), which keeps the
+// two workers' shares even. UVMS_E2E_WORKERS=1 runs them one after another.
+const workers = Math.max(1, Number(process.env.UVMS_E2E_WORKERS ?? 2) || 1);
+
 export default defineConfig({
   test: {
     include: ['e2e/**/*.e2e.ts'],
@@ -10,8 +20,8 @@ export default defineConfig({
     environment: 'node',
     testTimeout: 180_000,
     hookTimeout: 180_000,
-    fileParallelism: false,
-    maxWorkers: 1,
+    fileParallelism: workers > 1,
+    maxWorkers: workers,
     reporters: ['default'],
   },
 });

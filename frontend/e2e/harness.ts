@@ -29,12 +29,17 @@ export async function freePort(): Promise<number> {
 }
 
 export async function waitFor<T>(what: string, fn: () => Promise<T | undefined | false | null> | T | undefined | false | null, timeoutMs = 60_000, everyMs = 200): Promise<T> {
-  const end = Date.now() + timeoutMs;
+  const began = Date.now();
+  const end = began + timeoutMs;
   let lastErr: unknown;
   for (;;) {
     try {
       const v = await fn();
-      if (v) return v as T;
+      if (v) {
+        const took = Date.now() - began;
+        if (took > 2000) console.log(`[e2e] waited ${(took / 1000).toFixed(1)} s for ${what}`); // where a slow run spends its time
+        return v as T;
+      }
     } catch (e) {
       lastErr = e;
     }
@@ -76,6 +81,7 @@ export async function startBackend(extraEnv: Record<string, string> = {}, fixedP
     env: {
       ...process.env, UVMS_HOST: '127.0.0.1', UVMS_PORT: String(port), UVMS_VIEWER_PORT: '0',
       UVMS_RECORDINGS_DIR: mkdtempSync(join(tmpdir(), 'uvms-e2e-rec-')),
+      UVMS_CAMPAIGNS_DIR: mkdtempSync(join(tmpdir(), 'uvms-e2e-campaigns-')), // files run two at a time: none shares a folder
       UVMS_PILOT_TOKEN: TOKENS.pilot, UVMS_VIEWER_TOKEN: TOKENS.viewer, UVMS_ADMIN_TOKEN: TOKENS.admin,
       ...extraEnv,
     }, // prettier-ignore
