@@ -17,7 +17,7 @@ CHROMIUM ?= /usr/bin/chromium
 # a test file stays on one worker (its module fixtures start a physics process once)
 PYTEST_WORKERS ?= 2
 
-.PHONY: run test test-python test-frontend lint paper bench chromium clean api-types
+.PHONY: run test test-python test-frontend lint paper bench bench-quick chromium clean api-types
 
 $(BIN)/python:
 	@command -v $(PYTHON) >/dev/null 2>&1 || { echo "need $(PYTHON) on PATH (make PYTHON=...)"; exit 1; }
@@ -77,23 +77,20 @@ lint: $(STAMP)
 paper: $(STAMP)
 	$(BIN)/uvms paper --out out/paper
 
-## bench: print the figures of the README's performance table (about 35 min on an idle
-## 2-core machine; the first run also records the one-hour session bench_export exports)
-# One line per row of README.md "Performance", in its order, with the settings its
-# "conditions" column states; every figure is the median and range of --repeat 3 runs.
-#   bench_reduced   -> row `benchmarks/bench_reduced.py`  (paper model, 1 kHz, B = 1..1000)
-#   bench_plant     -> row `benchmarks/bench_plant.py`    (full closed loop at 1 kHz)
-#   bench_realtime  -> row `benchmarks/bench_realtime.py` (50 clients at 50 Hz + 3D view, 60 s/mode)
-#   bench_soak      -> row `benchmarks/bench_soak.py`     (10 min, 50 clients coming and going)
-#   bench_export    -> row `benchmarks/bench_export.py`   (1 h of sea recorded, 4 formats)
-#   bench_campaign  -> row `benchmarks/bench_campaign.py` (8 runs of 20 s on 1 and 2 workers)
+## bench: run what the README's performance table reports and write that table (about 28 min
+## on an idle 2-core machine, +5 min the first time: bench_export records its one-hour session)
+# benchmarks/run_all.py runs one benchmark per row of README.md "Performance", in its order, with
+# the settings its "conditions" column states (its BENCHES list maps each to its row); every
+# figure is the median and range of 3 runs (bench_plant: 5; bench_soak: one 10-minute soak, its
+# counts over the whole span). It writes out/bench/table.md (the rows, to paste into the README),
+# out/bench/figures.json (every figure: median, range, each run's value, the conditions) and
+# out/bench/<name>.txt (each benchmark's output). `make bench-quick`: the same chain on tiny
+# sizes (about 4 min), a check that it runs end to end, not figures.
 bench: $(STAMP)
-	$(BIN)/python benchmarks/bench_reduced.py --batches 1 10 100 1000 --repeat 3
-	$(BIN)/python benchmarks/bench_plant.py
-	$(BIN)/python benchmarks/bench_realtime.py --clients 50 --rate 50 --seconds 60 --scale-seconds 10 --repeat 3
-	$(BIN)/python benchmarks/bench_soak.py --seconds 600 --clients 50 --rate 50
-	$(BIN)/python benchmarks/bench_export.py --scenario sea --hours 1 --repeat 3
-	$(BIN)/python benchmarks/bench_campaign.py --runs 8 --duration 20 --repeat 3
+	$(BIN)/python benchmarks/run_all.py
+
+bench-quick: $(STAMP)
+	$(BIN)/python benchmarks/run_all.py --quick
 
 clean:
 	rm -rf $(VENV) out .pytest_cache .ruff_cache $(FE)/node_modules $(FE)/dist

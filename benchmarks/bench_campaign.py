@@ -128,16 +128,18 @@ def full_plant_pairs(runs: int, duration: float, pairs: int) -> None:
                   f"{r:8.2f} runs/min   (load average {load_average()})", flush=True)  # fmt: skip
         speedups.append(got[2] / got[1])
         print(f"  round {i + 1} speed-up: {speedups[-1]:.2f}x")
-    print(f"  1 worker : {spread(rate[1], '{:.2f}', ' runs/min')}")
-    print(f"  2 workers: {spread(rate[2], '{:.2f}', ' runs/min')}")
-    print(f"  speed-up (2 workers / 1, per round): {spread(speedups, '{:.2f}', 'x')} "
+    print(f"  1 worker : {spread(rate[1], '{:.2f}', ' runs/min', 'full plant, 1 worker')}")
+    print(f"  2 workers: {spread(rate[2], '{:.2f}', ' runs/min', 'full plant, 2 workers')}")
+    up = spread(speedups, "{:.2f}", "x", "speed-up, 2 workers / 1")
+    print(f"  speed-up (2 workers / 1, per round): {up} "
           f"(goal >= 1.7x; at most {cores}x on {cores} cores)")  # fmt: skip
     if median(speedups) > cores:
         print(f"  WARNING: a speed-up above the {cores} cores on CPU-bound work: the 1-worker "
               "runs were slowed by something else (load, CPU frequency); not a valid "
               "figure")  # fmt: skip
-    print(f"Dask overhead per run (1 worker): {spread(overhead, '{:.2f}', ' %')} of its compute "
-          f"({spread(per_run_ms, '{:.1f}', ' ms')} per run; goal < 2 %)")  # fmt: skip
+    pct = spread(overhead, "{:.2f}", " %", "Dask overhead per run")
+    ms = spread(per_run_ms, "{:.1f}", " ms", "Dask overhead per run, ms")
+    print(f"Dask overhead per run (1 worker): {pct} of its compute ({ms} per run; goal < 2 %)")
 
 
 def main() -> None:
@@ -178,8 +180,10 @@ def main() -> None:
             got[batch].append(reduced(batch, red_duration))
     print(f"  {'B':>6s}  {'loop M steps/s':>28s}  {'task M steps/s':>28s}")
     for batch in batches:
-        loop = spread((x / 1e6 for x, _ in got[batch]), "{:.3f}")
-        task = spread((x / 1e6 for _, x in got[batch]), "{:.3f}")
+        loop = spread((x / 1e6 for x, _ in got[batch]), "{:.3f}", " M steps/s",
+                      f"reduced B={batch}, loop")  # fmt: skip
+        task = spread((x / 1e6 for _, x in got[batch]), "{:.3f}", " M steps/s",
+                      f"reduced B={batch}, task")  # fmt: skip
         tag = "  <- campaign chunk" if batch == chunk else ""
         print(f"  {batch:6d}  {loop:>28s}  {task:>28s}{tag}")
     print("  goal: batched >= 2 M scenario-steps/s (task = loop + divergence check + metrics)")

@@ -305,16 +305,18 @@ def main() -> int:
                 out.unlink()
         print("median (range, runs):")
         for fmt in formats:
-            t = spread((x[0] for x in got[fmt]), "{:.2f}", " s")
-            c = spread((x[1] for x in got[fmt]), "{:.2f}", " s")
-            m = spread((x[2] for x in got[fmt]), "{:.0f}", " MB")
+            t = spread((x[0] for x in got[fmt]), "{:.2f}", " s", f"{fmt} wall")
+            c = spread((x[1] for x in got[fmt]), "{:.2f}", " s", f"{fmt} CPU")
+            m = spread((x[2] for x in got[fmt]), "{:.0f}", " MB", f"{fmt} peak RSS")
             print(f"  {fmt:8} time {t}; CPU {c}; peak {m}; file {sizes[fmt]:.1f} MB")
         if args.live_seconds > 0:
             rows = plant_rows(args.scenario, args.live_seconds)
             live = [live_cost(rows, work / f"live{i}", args.scenario) for i in range(args.repeat)]
+            us = spread((u for u, _ in live), unit=" us", name="recorder enqueue per tick")
+            pct = spread((c for _, c in live), "{:.2f}", " %", "recorder CPU at 1x")
             print(f"recording at 1x ({args.scenario}, one plant, 100 Hz, {args.live_seconds:g} s"
-                  f" of the plant's own rows): {spread((u for u, _ in live), unit=' us')} per "
-                  f"tick to enqueue, {spread((c for _, c in live), '{:.2f}', ' %')} of a core "
+                  f" of the plant's own rows): {us} per "
+                  f"tick to enqueue, {pct} of a core "
                   f"in all (feeder loop + writer thread)")  # fmt: skip
         if args.physics_seconds > 0:
             cost: dict[bool, list[float]] = {False: [], True: []}
@@ -325,10 +327,12 @@ def main() -> int:
                     print(f"  physics at 1x, run {i + 1}, recording {'on ' if record else 'off'}"
                           f": {pct:.2f} % of a core", flush=True)  # fmt: skip
             added = [on - off for off, on in zip(cost[False], cost[True], strict=True)]
-            print(f"physics process at 1x ({args.scenario}, one plant): "
-                  f"{spread(cost[False], '{:.2f}', ' %')} of a core not recording, "
-                  f"{spread(cost[True], '{:.2f}', ' %')} recording: recording adds "
-                  f"{spread(added, '{:.2f}', ' %')} of a core (per pair of runs)")  # fmt: skip
+            off = spread(cost[False], "{:.2f}", " %", "physics CPU, recording off")
+            on = spread(cost[True], "{:.2f}", " %", "physics CPU, recording on")
+            add = spread(added, "{:.2f}", " %", "recording adds (per pair of runs)")
+            print(f"physics process at 1x ({args.scenario}, one plant): {off} of a core not "
+                  f"recording, {on} recording: recording adds {add} of a core "
+                  "(per pair of runs)")  # fmt: skip
     print("goals: every format < 10 s and < 500 MB peak; recording < 3 % of a core at 1x")
     print(footer())
     return 0

@@ -20,6 +20,8 @@ import pstats
 import statistics
 import time
 
+from report import conditions, footer, spread
+
 from sim.scenario import load_scenario
 from sim.uvms.simulation import UVMSSimulation
 
@@ -48,6 +50,10 @@ def main() -> None:
     p.add_argument("--repeats", type=int, default=5)
     p.add_argument("--profile", default="sea", help="scenario to profile ('' to skip)")
     args = p.parse_args()
+    print(conditions("bench_plant: the full closed loop at 1 kHz in one process, reference "
+                     "and compiled plant", controller=CONTROLLER, scenarios=" ".join(SCENARIOS),
+                     sim_s=f"{args.start:g}-{args.start + args.window:g}",
+                     repeats=args.repeats), flush=True)  # fmt: skip
     once(SCENARIOS[0], True, 0.01, 0.01)  # compile (or load the cache) before timing
     print(
         f"closed loop ({CONTROLLER}), sim {args.start:g}-{args.start + args.window:g} s, "
@@ -61,6 +67,8 @@ def main() -> None:
             ref.append(once(name, False, args.start, args.window))
             fast.append(once(name, True, args.start, args.window))
         ratio = statistics.median(fast) / statistics.median(ref)
+        spread(ref, "{:.0f}", " steps/s", f"{name}, reference")  # recorded for run_all.py
+        spread(fast, "{:.0f}", " steps/s", f"{name}, compiled")
         print(f"{name:12s}{_fmt(ref):>26s}{_fmt(fast):>26s}{ratio:7.1f}x")
     if args.profile:
         sim = UVMSSimulation(load_scenario(args.profile), CONTROLLER, CONTROLLER)
@@ -71,6 +79,7 @@ def main() -> None:
         prof.disable()
         print(f"\nhot spots of the compiled path ({args.profile}, 5 s simulated, by own time):")
         pstats.Stats(prof).sort_stats("tottime").print_stats(12)
+    print(footer())
 
 
 if __name__ == "__main__":

@@ -315,10 +315,11 @@ def main() -> int:
         print("\nmedian (range, runs) over the runs:")
         print(f"{'':20s} {'1 plant':>30s} {'compare (3 plants)':>30s}")
         for key, label, fmt, unit in FIGURES:
-            cells = [spread((r[key] for r in runs[m]), fmt, unit) for m in runs]
+            cells = [spread((r[key] for r in runs[m]), fmt, unit, f"{label}, {m}") for m in runs]
             print(f"{label:20s} {cells[0]:>30s} {cells[1]:>30s}")
+        top = spread(scales, unit="x", name="highest time scale, 1 plant, clients connected")
         print(f"highest time scale, 1 plant, {args.clients} clients and the 3D view "
-              f"{'connected' if viewer else 'off'}: {spread(scales, unit='x')}")  # fmt: skip
+              f"{'connected' if viewer else 'off'}: {top}")  # fmt: skip
         if viewer is not None:
             state = "connected" if viewer.error is None else f"FAILED ({viewer.error})"
             print(f"3D view client: {state}; {viewer.messages} scene messages, "

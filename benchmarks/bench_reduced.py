@@ -51,7 +51,7 @@ def main() -> None:
     print(f"{'mode':22s}{'controller':>10s}  {'k steps/s: median (range, runs)':>36s}  "
           f"{'x real time':>12s}")  # fmt: skip
     for i, (mode, controller, _) in enumerate(cases):
-        sps = spread((s / 1e3 for s, _ in got[i]), "{:.3g}")
+        sps = spread((s / 1e3 for s, _ in got[i]), "{:.3g}", " k steps/s", f"{mode}, {controller}")
         rtf = f"{median(r for _, r in got[i]):.1f}"
         print(f"{mode:22s}{controller:>10s}  {sps:>36s}  {rtf:>12s}")
     print("steps/s counts control steps summed over the batch; 1 kHz: 1000 steps = 1 s simulated;"

@@ -30,7 +30,7 @@ import websockets
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 from bench_realtime import metrics
-from report import conditions, footer
+from report import conditions, footer, record
 from server import descendants, free_port, rss_kb, running
 
 from backend.lease_client import ApiError, Pilot
@@ -157,6 +157,19 @@ def main() -> int:
               f"{delta('uvms_dropped_frames_total'):.0f}; dropped in the pipe "
               f"{delta('uvms_ipc_dropped_messages_total'):.0f}; gaps seen by clients "
               f"{tally.gaps}; physics up {m1.get('uvms_physics_up', -1):.0f}")  # fmt: skip
+        for name, value, unit in (  # one soak: each figure is over its whole span (1 run)
+            ("connections", tally.connections, ""),
+            ("frames received", tally.frames, ""),
+            ("connection errors", tally.errors, ""),
+            ("web memory growth", growth(w0, w1), "%"),
+            ("physics memory growth", growth(p0, p1), "%"),
+            ("drift", m1.get("uvms_sim_drift_seconds", float("nan")) * 1e3, "ms"),
+            ("late frames", delta("uvms_late_frames_total"), ""),
+            ("dropped for slow clients", delta("uvms_dropped_frames_total"), ""),
+            ("dropped in the pipe", delta("uvms_ipc_dropped_messages_total"), ""),
+            ("gaps", tally.gaps, ""),
+        ):
+            record(name, [value], unit, f"{value:.6g}{' ' + unit if unit else ''} (1 run)")
         print("goals: memory growth < 5 % each, 0 late frames, 0 dropped, 0 gaps")
         print(footer())
     shutil.rmtree(rec, ignore_errors=True)

@@ -10,6 +10,7 @@ falls on both sides alike instead of on one.
 from __future__ import annotations
 
 import argparse
+import atexit
 import os
 import platform
 import statistics
@@ -78,20 +79,54 @@ def conditions(title: str, **settings: object) -> str:
     if busy:
         lines.append("note: the machine is busy (1 min load > half the CPUs): these figures "
                      "are not comparable with an idle machine's")  # fmt: skip
+    _RECORD["conditions"].append(lines)  # type: ignore[union-attr]
     return "\n".join(lines)
 
 
-def spread(values: Iterable[float], fmt: str = "{:.1f}", unit: str = "") -> str:
-    """'median (min-max, n runs)' of `values`; one value: 'x (1 run)'."""
+def spread(values: Iterable[float], fmt: str = "{:.1f}", unit: str = "", name: str = "") -> str:
+    """'median (min-max, n runs)' of `values`; one value: 'x (1 run)'. A `name` also records
+    the figure for `benchmarks/run_all.py` (`figures()`, and the JSON file it asks for)."""
     xs = sorted(float(v) for v in values)
     if not xs:
-        return "–"
-    med = statistics.median(xs)
-    if len(xs) == 1:
-        return f"{fmt.format(med)}{unit} (1 run)"
-    lo, hi = fmt.format(xs[0]), fmt.format(xs[-1])
-    to = " to " if xs[0] < 0 or lo.startswith("+") else "-"
-    return f"{fmt.format(med)}{unit} ({lo}{to}{hi}, {len(xs)} runs)"
+        text = "–"
+    elif len(xs) == 1:
+        text = f"{fmt.format(xs[0])}{unit} (1 run)"
+    else:
+        lo, hi = fmt.format(xs[0]), fmt.format(xs[-1])
+        to = " to " if xs[0] < 0 or lo.startswith("+") else "-"
+        text = f"{fmt.format(statistics.median(xs))}{unit} ({lo}{to}{hi}, {len(xs)} runs)"
+    if name:
+        record(name, xs, unit.strip(), text)
+    return text
+
+
+_RECORD: dict[str, object] = {"conditions": [], "figures": []}
+
+
+def record(name: str, values: Iterable[float], unit: str = "", text: str = "") -> None:
+    """Keep one figure: its runs' values, their median and range, how it was printed."""
+    xs = sorted(float(v) for v in values)
+    fig = {"name": name, "unit": unit, "runs": len(xs), "values": xs, "text": text}
+    if xs:
+        fig.update(median=statistics.median(xs), min=xs[0], max=xs[-1])
+    _RECORD["figures"].append(fig)  # type: ignore[union-attr]
+
+
+def figures() -> dict[str, object]:
+    """What this process recorded: the conditions it printed and its named figures."""
+    return _RECORD
+
+
+def _write_figures() -> None:
+    """At exit, into the file `UVMS_BENCH_FIGURES` names (`run_all.py` sets it), as JSON."""
+    out = os.environ.get("UVMS_BENCH_FIGURES")
+    if out:
+        import json
+
+        Path(out).write_text(json.dumps(_RECORD, indent=1) + "\n")
+
+
+atexit.register(_write_figures)
 
 
 def median(values: Iterable[float]) -> float:
