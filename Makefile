@@ -45,7 +45,7 @@ test: test-python test-frontend
 test-python: $(STAMP)
 	$(BIN)/ruff check .
 	$(BIN)/ruff format --check .
-	$(BIN)/python -m pytest -q -n $(PYTEST_WORKERS) --dist loadfile
+	$(BIN)/python -m pytest -q -n $(PYTEST_WORKERS) --dist loadfile --durations=15
 
 test-frontend: $(STAMP) $(FE_DIST) chromium
 	cd $(FE) && $(NPM) test

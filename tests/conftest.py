@@ -86,3 +86,25 @@ def paused_client():
     app = create_app(Settings(viewer_port=0, start_paused=True))
     with TestClient(app) as c:
         yield c
+
+
+# Where the suite's time goes, per file: under `make test` pytest-xdist keeps a file on one
+# worker (`--dist loadfile`), so the longest file bounds the wall time. The controller adds up
+# each file's setup, call and teardown times (module fixtures included) from the reports the
+# workers send, and prints the longest files at the end.
+_FILE_SECONDS: dict[str, float] = {}
+
+
+def pytest_runtest_logreport(report: pytest.TestReport) -> None:
+    path = report.nodeid.split("::", 1)[0]
+    _FILE_SECONDS[path] = _FILE_SECONDS.get(path, 0.0) + report.duration
+
+
+def pytest_terminal_summary(terminalreporter, exitstatus, config) -> None:
+    if getattr(config, "workerinput", None) is not None or len(_FILE_SECONDS) < 2:
+        return  # a worker's own summary, or one file: nothing to compare
+    total = sum(_FILE_SECONDS.values())
+    longest = sorted(_FILE_SECONDS.items(), key=lambda kv: -kv[1])[:15]
+    terminalreporter.write_sep("-", f"longest files ({total:.0f} s of tests in all)")
+    for path, seconds in longest:
+        terminalreporter.write_line(f"{seconds:8.1f} s  {path}")
