@@ -8,6 +8,7 @@ NPM    ?= npm
 VENV   := .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
+COMPILED := $(VENV)/.compiled
 FE     := frontend
 FE_STAMP := $(FE)/node_modules/.installed
 FE_DIST  := $(FE)/dist/index.html
@@ -40,7 +41,20 @@ run: $(STAMP) $(FE_DIST)
 	$(BIN)/uvms serve
 
 ## test: set up, lint, run the Python suite, the dashboard's unit and browser tests
-test: test-python test-frontend
+# First, side by side (make -j2): the Python install and then the compiled plant's machine code
+# (numba, ~35 s of one core on a fresh clone, cached in sim/uvms/__pycache__), and the npm
+# install and the dashboard's build. Without this step pytest's two workers would each compile
+# the same kernels at once in their first test, and the installs would run one after the other.
+test:
+	@$(MAKE) --no-print-directory -j2 $(COMPILED) $(FE_DIST)
+	@$(MAKE) --no-print-directory test-python test-frontend
+
+# the compiled plant's kernels (sim/uvms/fastplant.py, chain.py), compiled or loaded once
+$(COMPILED): $(STAMP) sim/uvms/fastplant.py sim/uvms/chain.py
+	$(BIN)/python -c "from sim.scenario import load_scenario; \
+	  from sim.uvms.simulation import UVMSSimulation; \
+	  UVMSSimulation(load_scenario('pool-depth'), fast=True).run_for(0.01)"
+	@touch $(COMPILED)
 
 test-python: $(STAMP)
 	$(BIN)/ruff check .
