@@ -40,10 +40,12 @@ from pathlib import Path
 
 from report import add_repeat, conditions, footer, spread
 
+from backend.commands import MAX_STEPS
+
 REPO = Path(__file__).resolve().parents[1]
 VIEWER_TOKEN = "bench-viewer-token"  # the servers of physics_cost are started with it
 FORMATS = ("csv", "parquet", "mcap", "mat")
-STEP_CALL = 2_000  # physics steps per POST /api/step (2 s of sim: short calls, steady reports)
+STEP_CALL = MAX_STEPS  # physics steps per POST /api/step: the most one call may ask for
 FLUSH_WAIT = 1.5  # s between two reads of rows_written: more than the writer's flush period
 
 CHILD = """
