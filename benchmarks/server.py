@@ -69,18 +69,23 @@ def rss_kb(pid: int) -> int:
 def running(
     env: dict[str, str], port: int, probe: str = "/healthz"
 ) -> Iterator[tuple[subprocess.Popen, str]]:
+    from backend.engine import START_TIMEOUT_S
+
     cmd = [sys.executable, "-m", "backend.server", "--log-level", "warning"]
     proc = subprocess.Popen(cmd, cwd=ROOT, env={**os.environ, **env, "UVMS_PORT": str(port)},
                             stdout=subprocess.DEVNULL)  # fmt: skip
     base = f"http://127.0.0.1:{port}"
     try:
-        for _ in range(300):
+        # as long as the engine gives its physics process (backend.engine.START_TIMEOUT_S): a
+        # first start compiles the plant's kernels, a busy machine is slower still
+        end = time.monotonic() + START_TIMEOUT_S
+        while True:
             with contextlib.suppress(OSError):
                 urllib.request.urlopen(base + probe, timeout=2).read()
                 break
+            if proc.poll() is not None or time.monotonic() > end:
+                raise SystemExit(f"server did not start (exit code {proc.poll()})")
             time.sleep(0.1)
-        else:
-            raise SystemExit("server did not start")
         yield proc, base
     finally:
         proc.terminate()
