@@ -44,8 +44,8 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         engine.attach_loop(asyncio.get_running_loop())
         _start_recording(app, settings, engine)
         engine.start()
-        app.state.viewer = _start_viewer(settings, engine)
-        app.state.replay_views = _replay_views(settings, app.state.recording)
+        app.state.viewer = _start_viewer(settings, engine, app.state.tokens)
+        app.state.replay_views = _replay_views(settings, app.state.recording, app.state.tokens)
         supervisor = asyncio.create_task(engine.supervise(settings.auto_restart))
         reaper = asyncio.create_task(_reap(app.state.replay_views))
         try:
@@ -181,15 +181,15 @@ def _stop_recording(app: FastAPI) -> None:
             app.state.foxglove.stop()
 
 
-def _replay_views(settings: Settings, recording: Any) -> Any:
-    """The pool of replay 3D views: with the 3D view (its Host and Origin guard is installed
-    for every viser server of the process) and a recorder to read sessions from."""
+def _replay_views(settings: Settings, recording: Any, tokens: Tokens) -> Any:
+    """The pool of replay 3D views: with the 3D view (its Host, Origin and token guard is
+    installed for every viser server of the process) and a recorder to read sessions from."""
     if settings.viewer_port == 0 or settings.replay_views == 0 or recording is None:
         return None
     from backend import viewer_guard
     from backend.replayviews import ReplayViews
 
-    viewer_guard.install(settings.host_names(), settings.allowed_origins)
+    viewer_guard.install(settings.host_names(), settings.allowed_origins, tokens)
     return ReplayViews(settings.viewer_host, recording.store, settings.replay_views,
                        ports=settings.replay_view_ports)  # fmt: skip
 
@@ -206,7 +206,7 @@ async def _reap(views: Any) -> None:
             await asyncio.to_thread(views.reap)
 
 
-def _start_viewer(settings: Settings, engine: Engine) -> Any:
+def _start_viewer(settings: Settings, engine: Engine, tokens: Tokens) -> Any:
     """The 3D view, or None when it is off or does not start (the console runs without it)."""
     if settings.viewer_port == 0:
         return None
@@ -214,7 +214,7 @@ def _start_viewer(settings: Settings, engine: Engine) -> Any:
         from backend import viewer_guard
         from backend.viewer import Viewer
 
-        viewer_guard.install(settings.host_names(), settings.allowed_origins)
+        viewer_guard.install(settings.host_names(), settings.allowed_origins, tokens)
 
         viewer = Viewer(settings.viewer_host, settings.viewer_port, engine.latest_view)
         viewer.start()

@@ -26,9 +26,9 @@ class RedactTokens(logging.Filter):
         return True
 
 
-def install() -> None:
-    """Put the filter on uvicorn's loggers (after uvicorn configured its logging)."""
-    for name in ACCESS_LOGGERS:
+def install(names: tuple[str, ...] = ACCESS_LOGGERS) -> None:
+    """Put the filter on these loggers (uvicorn's: after uvicorn configured its logging)."""
+    for name in names:
         logger = logging.getLogger(name)
         if not any(isinstance(f, RedactTokens) for f in logger.filters):
             logger.addFilter(RedactTokens())

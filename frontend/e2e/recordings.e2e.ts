@@ -8,6 +8,7 @@
 import { readFileSync } from 'node:fs';
 import type { Page } from 'playwright-core';
 import { afterAll, beforeAll, describe, expect, test } from 'vitest';
+import { viewerFrameUrl } from '../src/panels/viewer';
 import { api, artifact, diagnose, freePort, HAVE_CHROMIUM, launch, pageUrl, startBackend, TOKENS, waitFor, type Backend, type BrowserSession } from './harness';
 
 interface ReplayView {
@@ -130,7 +131,7 @@ describe.skipIf(!HAVE_CHROMIUM)('recorded sessions in the page against a real ba
       }, 60_000);
       expect(rs.session).toBe(sid);
       expect(rs.url).not.toBe(liveUrl);
-      await expect.poll(() => frameSrc(page), { timeout: 60_000 }).toBe(rs.url);
+      await expect.poll(() => frameSrc(page), { timeout: 60_000 }).toBe(viewerFrameUrl(rs.url, TOKENS.pilot));
       expect(await page.locator('#panel-viewer').getAttribute('data-mode')).toBe('replay');
       expect(await page.getByTestId('viewer-mode-note').textContent()).toBe(`REPLAY ${sid}`);
       const scene = (): Promise<Scene> => api(backend, 'GET', `/api/replay/views/${rs.id}/scene`) as Promise<Scene>;
@@ -206,7 +207,7 @@ describe.skipIf(!HAVE_CHROMIUM)('recorded sessions in the page against a real ba
       expect(await page.locator('#plots').isVisible()).toBe(true);
       expect(await page.locator('#plots-replay').count()).toBe(0);
       // the 3D panel is live again and the replay view is closed on the server
-      await expect.poll(() => frameSrc(page), { timeout: 60_000 }).toBe(liveUrl);
+      await expect.poll(() => frameSrc(page), { timeout: 60_000 }).toBe(viewerFrameUrl(liveUrl, TOKENS.pilot));
       expect(await page.locator('#panel-viewer').getAttribute('data-mode')).toBe('live');
       expect(await page.getByTestId('viewer-mode-note').isVisible()).toBe(false);
       await waitFor('the replay view closed', async () => ((await api(backend, 'GET', '/api/replay/views')) as { open: number }).open === 0, 30_000);

@@ -90,7 +90,7 @@ function start(): void {
   const help = helpOverlay(store);
   const status = statusBar(store, alertsBox.count, help.toggle);
   const bar = plotsBar(live);
-  const viewer = viewerPanel(store);
+  const viewer = viewerPanel(store, undefined, () => creds.token);
   const app = $('#app');
   app.textContent = '';
   app.append(

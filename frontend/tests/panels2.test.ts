@@ -6,7 +6,7 @@ import { AlertManager } from '../src/alerts';
 import type { Live } from '../src/live';
 import { alertsPanel } from '../src/panels/alerts';
 import { plotsBar } from '../src/panels/plotsbar';
-import { viewerPanel } from '../src/panels/viewer';
+import { viewerFrameUrl, viewerPanel } from '../src/panels/viewer';
 import { createPageStore } from '../src/state';
 import { settle } from './helpers';
 
@@ -66,6 +66,22 @@ describe('3D view panel', () => {
     await settle();
     expect($<HTMLIFrameElement>('#viewer-frame').getAttribute('src')).toBe('http://127.0.0.1:9');
     expect(probed).toEqual(['http://127.0.0.1:9', 'http://127.0.0.1:9']);
+  });
+
+  it("opens the view with the page's token in its websocket URL (the 3D views refuse a websocket without one)", async () => {
+    const store = createPageStore();
+    const probed: string[] = [];
+    document.body.append(viewerPanel(store, (url) => (probed.push(url), Promise.resolve()), () => 'tok&en').el);
+    store.set({ viewerUrl: 'http://127.0.0.1:9/' });
+    store.flush();
+    await settle();
+    const src = $<HTMLIFrameElement>('#viewer-frame').getAttribute('src')!;
+    expect(src).toBe('http://127.0.0.1:9/?websocket=' + encodeURIComponent('ws://127.0.0.1:9/?token=tok%26en'));
+    expect(new URL(new URL(src).searchParams.get('websocket')!).searchParams.get('token')).toBe('tok&en');
+    expect($('#viewer-pop').getAttribute('href')).toBe(src);
+    expect(probed).toEqual(['http://127.0.0.1:9/']); // the probe needs no token: the page holds nothing
+    expect(viewerFrameUrl('https://h:1', 't')).toBe('https://h:1/?websocket=' + encodeURIComponent('wss://h:1/?token=t'));
+    expect(viewerFrameUrl('http://h:1', '')).toBe('http://h:1');
   });
 
   it('enlarges in the page and reloads the view after a link loss', async () => {

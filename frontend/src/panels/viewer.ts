@@ -5,6 +5,9 @@
 // During a replay it shows the page's own replay view of the session (store `replayScene`,
 // replayscene.ts) instead, says so in its title ("REPLAY"), and goes back to the live view with
 // the replay; when no replay view could be had it stays live and says why.
+// Every view's websocket needs the page's token (backend/viewer_guard.py): the frame and the
+// pop-out open the view with `?websocket=ws://host:port/?token=...` (viser's client takes the
+// websocket's URL from that parameter), built by viewerFrameUrl.
 
 import { h } from '../dom';
 import type { PageState, PageStore } from '../state';
@@ -27,7 +30,15 @@ export function viewerSource(s: Pick<PageState, 'viewerUrl' | 'replay' | 'replay
   return { url: s.viewerUrl, mode: 'live', note: `live, not the replay (${why})` };
 }
 
-export function viewerPanel(store: PageStore, probe: Probe = noCors): ViewerPanel {
+/** The view's page with its websocket's URL carrying `token` (none: the plain URL). */
+export function viewerFrameUrl(url: string, token: string): string {
+  if (!token) return url;
+  const base = url.replace(/\/+$/, '');
+  const ws = `${base.replace(/^http/, 'ws')}/?token=${encodeURIComponent(token)}`;
+  return `${base}/?websocket=${encodeURIComponent(ws)}`;
+}
+
+export function viewerPanel(store: PageStore, probe: Probe = noCors, token: () => string = () => ''): ViewerPanel {
   const body = h('div', { class: 'viewer-body', id: 'viewer-body' }, h('div', { class: 'muted' }, 'looking for the 3D view…'));
   const pop = h('a', { class: 'btn', id: 'viewer-pop', target: '_blank', rel: 'noopener', href: '#' }, 'Pop out ↗');
   const big = h('button', { class: 'btn small', id: 'viewer-enlarge', 'data-testid': 'viewer-enlarge', 'aria-pressed': 'false' }, 'Enlarge');
@@ -52,13 +63,14 @@ export function viewerPanel(store: PageStore, probe: Probe = noCors): ViewerPane
       return;
     }
     pop.classList.remove('disabled');
-    pop.setAttribute('href', url);
+    const framed = viewerFrameUrl(url, token());
+    pop.setAttribute('href', framed);
     body.append(h('div', { class: 'muted' }, `looking for the 3D view at ${url}…`));
     // An iframe cannot tell "nothing listens there"; probe first (opaque no-cors request).
     probe(url).then(
       () => {
         body.textContent = '';
-        body.append(h('iframe', { src: url, title: '3D view (viser)', id: 'viewer-frame', allow: 'fullscreen' }));
+        body.append(h('iframe', { src: framed, title: '3D view (viser)', id: 'viewer-frame', allow: 'fullscreen' }));
       },
       () => {
         body.textContent = '';
