@@ -30,7 +30,8 @@ Scene structure (viser's world is z-up; ours is NED, z down)::
 
 Camera: ``/ned`` is moved so that the vehicles' centre (north, east *and* depth) stays at the
 viewer's origin, where the camera looks: a vehicle at 10 m is as much in view as one at 1 m.
-The GUI's "follow vehicle" checkbox (on by default) freezes that offset for a free orbit.
+Each client's own "follow vehicle" checkbox (on by default) freezes its view at that offset for
+a free orbit, without changing anyone else's (``backend.viewer_follow``).
 viser's control panel starts minimised (the page embeds the view in a small frame); the legend
 in it gives the arrows' colours and scales. :meth:`Viewer.scene_state` reports where the
 vehicles are drawn and where each connected client's camera is (GET /api/viewer/scene).
@@ -60,6 +61,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from backend.view import PlantView, ViewState
+from backend.viewer_follow import ClientFollow
 
 if TYPE_CHECKING:  # viser is imported lazily, when the viewer starts
     import viser
@@ -536,7 +538,9 @@ class Viewer:
         self._legend_key: tuple[str, ...] | None = None
         self._follow: tuple[float, float, float] | None = None
         self.follow_enabled = True
-        """Move /ned to keep the vehicles at the origin (the GUI's "follow vehicle" checkbox)."""
+        """Move the shared /ned to keep the vehicles at the origin (each client may freeze its
+        own view: its "follow vehicle" checkbox, `self.follow`)."""
+        self.follow: ClientFollow | None = None
         self.stats = {"polls": 0, "frames": 0, "errors": 0, "last_render_us": 0.0}
         """Update-thread counters: polls of get_frame, frames rendered, errors (get_frame or
         render raised), duration of the last render_once in µs."""
@@ -641,13 +645,7 @@ class Viewer:
         self.time_panel = server.gui.add_markdown(f"{self._banner}**sim time** –")
         # camera and legend in a folder closed by default: in a small embedded frame viser may
         # lay its panel out as a bottom sheet, which minimize() alone does not keep small
-        with server.gui.add_folder("camera and legend", expand_by_default=False):
-            self.follow_box = server.gui.add_checkbox("follow vehicle", initial_value=True)
-
-            @self.follow_box.on_update
-            def _(_event: Any) -> None:
-                self.follow_enabled = bool(self.follow_box.value)
-
+        with server.gui.add_folder("camera and legend", expand_by_default=False) as folder:
             recenter = server.gui.add_button("reset camera")
 
             @recenter.on_click
@@ -657,6 +655,9 @@ class Viewer:
                     event.client.camera.look_at = CAMERA_LOOK_AT
 
             self.legend = server.gui.add_markdown("")
+        # each client's "follow vehicle" checkbox, first in the folder
+        self.follow = ClientFollow(server, folder, recenter.order - 0.5,
+                                   lambda: tuple(self.ned.position), NED_ROOT_WXYZ)  # fmt: skip
         server.initial_camera.position = CAMERA_POSITION
         server.initial_camera.look_at = CAMERA_LOOK_AT
         # the page embeds the view in a small frame: the panel starts minimised (one click opens it)
