@@ -321,16 +321,17 @@ class Engine:
         drop = False
         if snap is not None and snap.disturbances:
             now = time.monotonic()
+            names = ", ".join(snap.disturbance_ids) or "ids not known"
             if now - self._restored_disturbances_at < RESTORE_GUARD_S:
                 drop = True
                 message += (
-                    f"; the operator's {snap.disturbances} disturbance(s) were left out: the "
-                    f"process died again within {RESTORE_GUARD_S:g} s of a restart that "
-                    "restored them"
+                    f"; the operator's {snap.disturbances} disturbance(s) were left out "
+                    f"({names}): the process died again within {RESTORE_GUARD_S:g} s of a "
+                    "restart that restored them"
                 )
             else:
                 self._restored_disturbances_at = now
-                message += f"; {snap.disturbances} disturbance(s) restored"
+                message += f"; {snap.disturbances} disturbance(s) restored ({names})"
         try:
             self.start(restore=snap, drop_disturbances=drop)
         except CommandError as exc:

@@ -177,6 +177,7 @@ class Snapshot:
     command_id: int  # the newest `Command.id` applied before it (0: none)
     disturbances: int  # how many of the operator's disturbances it carries
     data: bytes
+    disturbance_ids: tuple[str, ...] = ()  # their ids (the event log names them)
 
     def load(self) -> Any:
         """The `SessionSnapshot` (the physics process's side)."""

@@ -584,8 +584,8 @@ class Core:
             return None
         snap = self.session.snapshot(copies=False)  # pickled at once: the pickle is the copy
         data = pickle.dumps(snap, protocol=pickle.HIGHEST_PROTOCOL)
-        carried = sum(1 for i in snap.operator_disturbances if i in self.session.sim.disturbances)
-        return Snapshot(snap.t, self._last_command, carried, data)
+        carried = tuple(i for i in snap.operator_disturbances if i in self.session.sim.disturbances)
+        return Snapshot(snap.t, self._last_command, len(carried), data, carried)
 
     def _frame(self, wall: float) -> None:
         if not self.subscribed or self.out is None:

@@ -214,3 +214,60 @@ def test_the_loop_snapshots_every_second_soon_after_a_command_and_not_while_the_
     out.ok = True
     assert report(0.05) == 3  # ...and it is not pickled again at every report
     assert report(0.2) == 4
+
+
+def test_kill_9_with_a_pending_pole_disturbance_after_a_refused_compare():
+    """Issue 17.5 with kill -9: `1/(t-2)` pending from t = 3 s; compare at t = 1.5 s (it would
+    restart at t = 0 with the pole in the disturbance's window) is refused and changes nothing;
+    then SIGKILL of the physics process while the disturbance is still pending: the first
+    restart succeeds, continues within 1 s of sim time of where the process was, says in the
+    event log what became of the disturbance by its id, and the session runs on past t = 3 s
+    with it acting (no second restart)."""
+    app = create_app(Settings(viewer_port=0, start_paused=True, stall_s=1.0))
+    with TestClient(app) as c:
+        engine = app.state.engine
+        cap = Capture()
+        engine.sinks.append(cap)
+        pole = {"kind": "time_function", "id": "pole", "expression": "1/(t-2)", "axis": "Z",
+                "t_on": 3.0}  # fmt: skip
+        r = c.post("/api/disturbances", json=pole)
+        assert r.status_code == 200, r.text
+        for steps in (1000, 500):
+            assert c.post("/api/step", json={"steps": steps}).status_code == 200
+        before = c.get("/api/state").json()
+        r = c.put("/api/compare", json={"enabled": True})
+        assert 400 <= r.status_code < 500, r.text
+        after = c.get("/api/state").json()
+        assert after["compare"] is False and len(after["plants"]) == 1
+        assert after["sim_time"] == before["sim_time"] == pytest.approx(1.5)
+        dist = {d["id"]: d for d in c.get("/api/disturbances").json()["disturbances"]}
+        assert "pole" in dist and not dist["pole"]["active"]  # pending, as before
+        # run slowly (a quarter of real time): the kill comes while it is still pending
+        assert c.put("/api/time-scale", json={"scale": 0.25}).status_code == 200
+        assert c.post("/api/start").status_code == 200
+        last_cmd = max(i for i, _ in engine._acked)
+        snap = wait_for(
+            lambda: (s := engine._snapshot) is not None and s.sim_time > 1.6
+            and s.command_id >= last_cmd and s,
+            timeout=60,
+        )  # fmt: skip
+        assert snap.disturbance_ids == ("pole",)
+        wait_for(lambda: _t(cap.last()[1]) > snap.sim_time + 0.1, timeout=30)
+        os.kill(engine.pid, signal.SIGKILL)
+        t_before = _t(cap.last()[1])
+        assert t_before < 3.0  # the disturbance was pending when the process died
+        wait_for(lambda: engine.restarts == 1 and c.get("/healthz").status_code == 200, 60)
+        wait_for(lambda: cap.segments[-1][0] == "restore" and cap.last()[1], timeout=30)
+        rows = cap.last()[1]
+        t0 = float(next(iter(rows[0].values()))[0])
+        assert t_before - 1.0 < t0 <= t_before + 1e-9
+        event = [e for e in c.get("/api/events").json()["events"]
+                 if e["command"] == "physics_restart"][-1]  # fmt: skip
+        assert "1 disturbance(s) restored (pole)" in event["message"], event["message"]
+        # and it goes on past the disturbance's start with it acting, in the same process
+        pid = engine.pid
+        wait_for(lambda: c.get("/api/state").json()["sim_time"] > 3.3, timeout=60)
+        dist = {d["id"]: d for d in c.get("/api/disturbances").json()["disturbances"]}
+        assert dist["pole"]["active"]
+        assert engine.restarts == 1 and engine.pid == pid
+        assert c.get("/api/state").json()["compare"] is False
