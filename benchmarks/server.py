@@ -67,14 +67,16 @@ def rss_kb(pid: int) -> int:
 
 @contextlib.contextmanager
 def running(
-    env: dict[str, str], port: int, probe: str = "/healthz"
+    env: dict[str, str], port: int, probe: str = "/healthz", start_s: float = 30.0
 ) -> Iterator[tuple[subprocess.Popen, str]]:
+    """(`start_s`: how long it may take to answer `probe`; more on a loaded machine.)"""
     cmd = [sys.executable, "-m", "backend.server", "--log-level", "warning"]
     proc = subprocess.Popen(cmd, cwd=ROOT, env={**os.environ, **env, "UVMS_PORT": str(port)},
                             stdout=subprocess.DEVNULL)  # fmt: skip
     base = f"http://127.0.0.1:{port}"
     try:
-        for _ in range(300):
+        end = time.monotonic() + start_s
+        while time.monotonic() < end and proc.poll() is None:
             with contextlib.suppress(OSError):
                 urllib.request.urlopen(base + probe, timeout=2).read()
                 break

@@ -252,3 +252,19 @@ def test_get_lease_tells_the_asking_token_its_role(client):
         assert client.get("/api/lease", headers=auth(token)).json()["role"] == role
     err(client.get("/api/lease"), 401, "unauthorized")
     assert "role" not in client.app.state.engine.authority_message()
+
+
+def test_the_pilot_beats_four_times_per_timeout_so_late_beats_do_not_fire_the_failsafe():
+    """Issue 17.11: round trips of 2.4 s under load against one beat a second and a 3 s
+    timeout fired the failsafe on a live pilot. The lease asks for a beat every quarter of the
+    timeout; beats 2.4 s apart (the issue's round trip) against a 4 s timeout keep it."""
+    with TestClient(_app(lease_timeout_s=4.0, start_paused=False)) as c:
+        _bare(c)
+        r = c.post("/api/lease", json={"name": "slow-link"}, headers=auth(PILOT))
+        assert r.status_code == 200, r.text
+        assert r.json()["heartbeat_s"] == pytest.approx(4.0 / 4)  # lease_timeout_s / 4
+        lease = r.json()["lease"]
+        for _ in range(3):  # every beat 2.4 s after the one before, over 1.8 timeouts
+            time.sleep(2.4)
+            assert c.post("/api/lease/heartbeat", headers=auth(PILOT, lease)).status_code == 200
+        assert c.get("/api/state", headers=auth(VIEWER)).json()["failsafe"]["state"] == "armed"
