@@ -99,7 +99,7 @@ class Probe(threading.Thread):
 
     def run(self) -> None:
         with httpx.Client(timeout=10) as c:
-            while not self._halt.is_set():
+            while not self._halt.is_set() or not self.lat:  # one sample at least
                 t0 = time.perf_counter()
                 try:
                     c.get(f"{self.base}/healthz")
@@ -136,10 +136,13 @@ def killer_disturbances(c: Ctx) -> list[int]:
     return [c.pilot.post("/api/disturbances", json=s).status_code for s in specs]
 
 
+FLOOD = [10_000]  # --flood
+
+
 def disturbance_flood(c: Ctx) -> list[int]:
     """Issue 10: 10,000 disturbances (at most 64 are kept), then clearing them."""
     spec = {"kind": "step", "axis": "X", "magnitude": 0.1, "t_on": 1e6}
-    out = [c.pilot.post("/api/disturbances", json=spec).status_code for _ in range(10_000)]
+    out = [c.pilot.post("/api/disturbances", json=spec).status_code for _ in range(FLOOD[0])]
     return [*out, c.pilot.delete("/api/disturbances").status_code]
 
 
@@ -336,7 +339,7 @@ def _until_healthy(c: Ctx, timeout: float = 60.0) -> int:
 
 ATTACKS: list[tuple[str, Callable[[Ctx], list[int]]]] = [
     ("killer disturbances (10, 17.2)", killer_disturbances),
-    ("10,000 disturbances (10)", disturbance_flood),
+    ("a flood of disturbances (10)", disturbance_flood),
     ("bad bodies, 100 MB (10)", bad_bodies),
     ("foreign Host / Origin (10, 17.11)", host_and_origin),
     ("bad websocket frames (10)", websocket_frames),
@@ -409,7 +412,9 @@ def main() -> int:
     p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     p.add_argument("--examples", type=int, default=20, help="schemathesis cases per operation")
     p.add_argument("--skip-schemathesis", action="store_true")
+    p.add_argument("--flood", type=int, default=10_000, help="disturbances the flood sends")
     args = p.parse_args()
+    FLOOD[0] = args.flood
     rows: list[tuple[str, ...]] = []
     with tempfile.TemporaryDirectory(prefix="uvms-hostile-") as tmp_s:
         tmp = Path(tmp_s)
