@@ -3,7 +3,7 @@ real time, does `/healthz` answer, are the pilot's heartbeats answered?
 
 A real server (`server.running`) with a generated recording (`--session-s` of sim time at
 100 Hz, three plants: `backend.recording.synthetic`; or, with `--plant`, a real recording of the
-console's plant: `plant_session`, generated once and cached), a pilot holding a watched lease
+console's plant: `plant_session`, made once and cached), a pilot holding a watched lease
 (heartbeat every 0.5 s), and one abuse at a time for `--abuse-s` seconds, `--runs` times each:
 
 * `replay`: a viewer's `GET /api/sessions/ID/replay?speed=10&rate=100`, read slowly;
@@ -19,16 +19,15 @@ ms. Figures are meaningful on an idle machine only.
     python benchmarks/bench_abuse.py [--runs 3] [--abuse-s 10] [--session-s 600]
     python benchmarks/bench_abuse.py --plant --session-s 3600 --only replay   # issue 17.1
 
-`--plant` records the real plant (a server with recording on, compare: three controllers, as
-fast as it goes) for `--session-s` sim s into `--cache` (default `$TMPDIR/uvms-bench-abuse`),
-once: a one-hour session takes some minutes to make, and later runs reuse it.
+`--plant` replays a recording of the real plant instead (`sea`, one plant, `--session-s` sim s,
+recorded by the console itself: `bench_export.cached_recording`, kept in `--cache`, by default
+bench_export's own cache): a one-hour session takes some minutes to make, once.
 """
 
 from __future__ import annotations
 
 import argparse
 import os
-import shutil
 import statistics
 import tempfile
 import threading
@@ -38,6 +37,7 @@ from pathlib import Path
 from typing import Any
 
 import httpx
+from bench_export import default_cache
 from server import free_port, running
 
 VIEWER, PILOT, ADMIN = "abuse-viewer-token", "abuse-pilot-token", "abuse-admin-token"
@@ -63,43 +63,17 @@ def generate_session(root: Path, seconds: float, compare: bool = True) -> str:
     return sid
 
 
-def plant_session(cache: Path, seconds: float) -> tuple[Path, str]:
-    """A real recording of `seconds` sim s (its recordings folder, its id): the console's plant
-    with three controllers (compare), run by a server with recording on as fast as it goes
-    (time scale null), recorded as a live session is. Cached in `cache` per length: made once
-    (a `done` file holds the id once it is complete), reused after."""
-    root = cache / f"plant-{seconds:g}s"
-    recordings, done = root / "recordings", root / "done"
-    if done.exists():
-        return recordings, done.read_text().strip()
-    shutil.rmtree(root, ignore_errors=True)
-    env = {**server_env(recordings, root / "campaigns"), "UVMS_RECORD": "1"}
-    with running(env, free_port()) as (_, base), httpx.Client(base_url=base, timeout=60) as c:
-        r = c.post("/api/lease", headers=auth(PILOT), json={"name": "recorder", "force": True})
-        r.raise_for_status()
-        h = auth(PILOT, r.json()["lease"])
-        for method, path, body in (("PUT", "/api/compare", {"enabled": True}),
-                                   ("PUT", "/api/time-scale", {"scale": None}),
-                                   ("POST", "/api/start", None)):  # fmt: skip
-            c.request(method, path, json=body, headers=h).raise_for_status()
-        t0, shown = time.monotonic(), 0.0
-        while (t := float(c.get("/api/state", headers=h).json()["sim_time"])) < seconds:
-            c.post("/api/lease/heartbeat", headers=h).raise_for_status()
-            if t - shown >= seconds / 10:
-                print(f"  recording the plant: {t:.0f} / {seconds:g} sim s, "
-                      f"{time.monotonic() - t0:.0f} s")  # fmt: skip
-                shown = t
-            time.sleep(0.5)
-        c.post("/api/pause", headers=h).raise_for_status()
-        sid = c.get("/api/recording", headers=h).json()["session"]
-        # the recorder has written every row once the session stops growing
-        last = -1
-        while (rows := c.get(f"/api/sessions/{sid}", headers=h).json()["rows"]) != last:
-            last = rows
-            time.sleep(2.0)
-        c.patch(f"/api/sessions/{sid}", headers=h, json={"name": f"plant-{seconds:g}s"})
-    done.write_text(sid)
-    return recordings, sid
+def plant_session(cache: Path, seconds: float, scenario: str = "sea") -> tuple[Path, str]:
+    """A real recording of `seconds` sim s of `scenario` (its recordings folder, its id):
+    `bench_export`'s, recorded by the console itself and cached under `cache` (the same cache:
+    a one-hour recording made for one benchmark serves the other)."""
+    from bench_export import cached_recording
+
+    from backend.recording.store import Store
+
+    root, _ = cached_recording(cache, scenario, seconds)
+    with Store(root) as st:
+        return root, st.session("latest")["id"]
 
 
 def server_env(recordings: Path, campaigns: Path) -> dict[str, str]:
@@ -283,7 +257,7 @@ def main() -> int:
         action="store_true",
         help="a real recording of the plant (made once, cached), not a synthetic one",
     )
-    p.add_argument("--cache", type=Path, default=Path(tempfile.gettempdir()) / "uvms-bench-abuse",
+    p.add_argument("--cache", type=Path, default=default_cache(),
                    help="where --plant keeps its recordings")  # fmt: skip
     args = p.parse_args()
     kinds = args.only or ["replay", "exports", "campaign"]
@@ -294,8 +268,8 @@ def main() -> int:
             rec, sid = plant_session(args.cache, args.session_s)
         else:
             sid = generate_session(rec, args.session_s)
-        print(f"session {sid} ({'the plant' if args.plant else 'synthetic'}): "
-              f"{args.session_s:g} sim s x 3 plants, generated in "
+        print(f"session {sid} ({'sea, 1 plant' if args.plant else 'synthetic, 3 plants'}): "
+              f"{args.session_s:g} sim s, generated or read in "
               f"{time.perf_counter() - t0:.0f} s; {os.cpu_count()} CPUs; {args.runs} runs of "
               f"{args.abuse_s:g} s per abuse")  # fmt: skip
         port = free_port()

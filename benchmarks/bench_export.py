@@ -43,7 +43,6 @@ from report import add_repeat, conditions, footer, spread
 REPO = Path(__file__).resolve().parents[1]
 VIEWER_TOKEN = "bench-viewer-token"  # the servers of physics_cost are started with it
 FORMATS = ("csv", "parquet", "mcap", "mat")
-STEP_CALL = 2_000  # physics steps per POST /api/step (2 s of sim: short calls, steady reports)
 FLUSH_WAIT = 1.5  # s between two reads of rows_written: more than the writer's flush period
 
 CHILD = """
@@ -91,6 +90,7 @@ def record_session(root: Path, scenario: str, seconds: float) -> float:
     import bench_realtime as api
     from server import free_port, running
 
+    from backend.commands import MAX_STEPS  # the most one POST /api/step may ask for
     from backend.recording.store import Store
     from sim.scenario import load_scenario
 
@@ -109,7 +109,7 @@ def record_session(root: Path, scenario: str, seconds: float) -> float:
         api.request("PUT", f"{base}/api/recording", {"enabled": True, "name": name})
         done, shown = 0, 0.0
         while done < steps:
-            n = min(STEP_CALL, steps - done)
+            n = min(MAX_STEPS, steps - done)
             api.request("POST", f"{base}/api/step", {"steps": n})
             done += n
             if done / steps >= shown + 0.1 or done == steps:

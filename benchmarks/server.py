@@ -67,7 +67,7 @@ def rss_kb(pid: int) -> int:
 
 @contextlib.contextmanager
 def running(
-    env: dict[str, str], port: int, probe: str = "/healthz", start_s: float = 30.0
+    env: dict[str, str], port: int, probe: str = "/healthz", start_s: float = 120.0
 ) -> Iterator[tuple[subprocess.Popen, str]]:
     """(`start_s`: how long it may take to answer `probe`; more on a loaded machine.)"""
     cmd = [sys.executable, "-m", "backend.server", "--log-level", "warning"]
