@@ -263,8 +263,8 @@ def command_semantics(c: Ctx) -> list[int]:
     pending `1/(t-2)`, then running again."""
     out = [c.pilot.post("/api/pause").status_code]
     out.append(c.pilot.post("/api/step", json={"steps": 4000}).status_code)
-    t = float(c.viewer.get("/api/state").json()["sim_time"])
-    pole = {"kind": "time_function", "axis": "Z", "expression": "1/(t-2)", "t_on": t + 1.5,
+    # due in 1.5 s (t_on is from now): compare restarts at t = 0 with t = 2 in its window
+    pole = {"kind": "time_function", "axis": "Z", "expression": "1/(t-2)", "t_on": 1.5,
             "id": "pole"}  # fmt: skip
     out.append(c.pilot.post("/api/disturbances", json=pole).status_code)
     out.append(c.pilot.put("/api/compare", json={"enabled": True}).status_code)
@@ -363,7 +363,8 @@ def schemathesis_row(base: str, examples: int) -> tuple[str, ...]:
     probe = Probe(base)
     probe.start()
     cmd = [exe, "run", f"{base}/api/openapi.json", "--checks", "all", "--max-examples",
-           str(examples), "-H", f"Authorization: Bearer {ab.ADMIN}", "--no-color"]  # fmt: skip
+           str(examples), "-H", f"Authorization: Bearer {ab.ADMIN}", "--no-color",
+           "--wait-for-schema", "120", "--request-timeout", "30"]  # fmt: skip
     run = subprocess.run(cmd, capture_output=True, text=True, timeout=3600)
     worst = probe.stop()
     text = run.stdout + run.stderr
@@ -413,6 +414,7 @@ def main() -> int:
     p.add_argument("--examples", type=int, default=20, help="schemathesis cases per operation")
     p.add_argument("--skip-schemathesis", action="store_true")
     p.add_argument("--flood", type=int, default=10_000, help="disturbances the flood sends")
+    p.add_argument("--only-schemathesis", action="store_true", help="no other attack")
     args = p.parse_args()
     FLOOD[0] = args.flood
     rows: list[tuple[str, ...]] = []
@@ -424,7 +426,7 @@ def main() -> int:
         with running(env, free_port(), start_s=300) as (proc, base):
             c = Ctx(base, proc, sid)
             c.pilot.post("/api/start")
-            for name, attack in ATTACKS:
+            for name, attack in [] if args.only_schemathesis else ATTACKS:
                 probe = Probe(base)
                 probe.start()
                 try:
@@ -445,7 +447,8 @@ def main() -> int:
                 rows.append(schemathesis_row(base, args.examples))
                 rows[-1] = (*rows[-1][:4], "yes" if alive_after(base) else "NO", rows[-1][5])
                 print(f"  {rows[-1]}", flush=True)
-        rows.append(read_only_folder(tmp))
+        if not args.only_schemathesis:
+            rows.append(read_only_folder(tmp))
     print()
     print("| attack | requests | result (statuses) | 500s | server alive after | /healthz max |")
     print("|---|---|---|---|---|---|")
