@@ -2,7 +2,8 @@
 real time, does `/healthz` answer, are the pilot's heartbeats answered?
 
 A real server (`server.running`) with a generated recording (`--session-s` of sim time at
-100 Hz, three plants: `backend.recording.synthetic`), a pilot holding a watched lease
+100 Hz, three plants: `backend.recording.synthetic`; or, with `--plant`, a real recording of the
+console's plant: `plant_session`, made once and cached), a pilot holding a watched lease
 (heartbeat every 0.5 s), and one abuse at a time for `--abuse-s` seconds, `--runs` times each:
 
 * `replay`: a viewer's `GET /api/sessions/ID/replay?speed=10&rate=100`, read slowly;
@@ -16,6 +17,11 @@ and worst `/healthz`, and what the abusive requests got. Goals: RTF >= 0.9, `/he
 ms. Figures are meaningful on an idle machine only.
 
     python benchmarks/bench_abuse.py [--runs 3] [--abuse-s 10] [--session-s 600]
+    python benchmarks/bench_abuse.py --plant --session-s 3600 --only replay   # issue 17.1
+
+`--plant` replays a recording of the real plant instead (`sea`, one plant, `--session-s` sim s,
+recorded by the console itself: `bench_export.cached_recording`, kept in `--cache`, by default
+bench_export's own cache): a one-hour session takes some minutes to make, once.
 """
 
 from __future__ import annotations
@@ -31,6 +37,7 @@ from pathlib import Path
 from typing import Any
 
 import httpx
+from bench_export import default_cache
 from server import free_port, running
 
 VIEWER, PILOT, ADMIN = "abuse-viewer-token", "abuse-pilot-token", "abuse-admin-token"
@@ -54,6 +61,19 @@ def generate_session(root: Path, seconds: float, compare: bool = True) -> str:
     write_segment(rec, seconds, compare=compare, nonfinite=False)
     rec.close()
     return sid
+
+
+def plant_session(cache: Path, seconds: float, scenario: str = "sea") -> tuple[Path, str]:
+    """A real recording of `seconds` sim s of `scenario` (its recordings folder, its id):
+    `bench_export`'s, recorded by the console itself and cached under `cache` (the same cache:
+    a one-hour recording made for one benchmark serves the other)."""
+    from bench_export import cached_recording
+
+    from backend.recording.store import Store
+
+    root, _ = cached_recording(cache, scenario, seconds)
+    with Store(root) as st:
+        return root, st.session("latest")["id"]
 
 
 def server_env(recordings: Path, campaigns: Path) -> dict[str, str]:
@@ -232,13 +252,24 @@ def main() -> int:
     p.add_argument("--session-s", type=float, default=600.0, help="the recording, sim s")
     p.add_argument("--exports", type=int, default=3, help="parallel exports per format")
     p.add_argument("--only", choices=("replay", "exports", "campaign"), action="append")
+    p.add_argument(
+        "--plant",
+        action="store_true",
+        help="a real recording of the plant (made once, cached), not a synthetic one",
+    )
+    p.add_argument("--cache", type=Path, default=default_cache(),
+                   help="where --plant keeps its recordings")  # fmt: skip
     args = p.parse_args()
     kinds = args.only or ["replay", "exports", "campaign"]
     with tempfile.TemporaryDirectory(prefix="uvms-abuse-") as tmp:
         rec, camp = Path(tmp) / "recordings", Path(tmp) / "campaigns"
         t0 = time.perf_counter()
-        sid = generate_session(rec, args.session_s)
-        print(f"session {sid}: {args.session_s:g} sim s x 3 plants, generated in "
+        if args.plant:
+            rec, sid = plant_session(args.cache, args.session_s)
+        else:
+            sid = generate_session(rec, args.session_s)
+        print(f"session {sid} ({'sea, 1 plant' if args.plant else 'synthetic, 3 plants'}): "
+              f"{args.session_s:g} sim s, generated or read in "
               f"{time.perf_counter() - t0:.0f} s; {os.cpu_count()} CPUs; {args.runs} runs of "
               f"{args.abuse_s:g} s per abuse")  # fmt: skip
         port = free_port()

@@ -45,7 +45,6 @@ from backend.commands import MAX_STEPS
 REPO = Path(__file__).resolve().parents[1]
 VIEWER_TOKEN = "bench-viewer-token"  # the servers of physics_cost are started with it
 FORMATS = ("csv", "parquet", "mcap", "mat")
-STEP_CALL = MAX_STEPS  # physics steps per POST /api/step: the most one call may ask for
 FLUSH_WAIT = 1.5  # s between two reads of rows_written: more than the writer's flush period
 
 CHILD = """
@@ -111,7 +110,7 @@ def record_session(root: Path, scenario: str, seconds: float) -> float:
         api.request("PUT", f"{base}/api/recording", {"enabled": True, "name": name})
         done, shown = 0, 0.0
         while done < steps:
-            n = min(STEP_CALL, steps - done)
+            n = min(MAX_STEPS, steps - done)
             api.request("POST", f"{base}/api/step", {"steps": n})
             done += n
             if done / steps >= shown + 0.1 or done == steps:

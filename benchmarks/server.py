@@ -67,8 +67,9 @@ def rss_kb(pid: int) -> int:
 
 @contextlib.contextmanager
 def running(
-    env: dict[str, str], port: int, probe: str = "/healthz"
+    env: dict[str, str], port: int, probe: str = "/healthz", start_s: float | None = None
 ) -> Iterator[tuple[subprocess.Popen, str]]:
+    """(`start_s`: how long it may take to answer `probe`; default the engine's own start time.)"""
     from backend.engine import START_TIMEOUT_S
 
     cmd = [sys.executable, "-m", "backend.server", "--log-level", "warning"]
@@ -78,7 +79,7 @@ def running(
     try:
         # as long as the engine gives its physics process (backend.engine.START_TIMEOUT_S): a
         # first start compiles the plant's kernels, a busy machine is slower still
-        end = time.monotonic() + START_TIMEOUT_S
+        end = time.monotonic() + (START_TIMEOUT_S if start_s is None else start_s)
         while True:
             with contextlib.suppress(OSError):
                 urllib.request.urlopen(base + probe, timeout=2).read()
