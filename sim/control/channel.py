@@ -164,6 +164,50 @@ class ChannelController:
         this channel returned. The observer integrates over the last period with it, so a
         saturated or lagging actuator is not mistaken for a disturbance. Returns the saturated
         τ (N or N·m)."""
+        e, e_dot, k_hat, hold = self._observe(x1, x2, ref, F, dt, tau_applied)
+        _, rd1, rd2 = ref
+        m = self.model
+        g, out = self.gains, self.out
+        if self.mode == "pid":
+            tau = self.pid.update(-e, -e_dot, dt, hold=hold)
+            out.sigma = out.s2 = 0.0
+        else:
+            alpha1 = -g.k1 * e + rd1
+            alpha1_dot = -g.k1 * e_dot + rd2
+            s2 = x2 - alpha1
+            k_used = k_hat if self.mode == "ndo-asmc" else 0.0
+            tau = self.core.update(s2, F, m.b, alpha1_dot, k_used, dt, hold)
+            out.sigma, out.s2 = self.core.sigma, s2
+        return self._output(tau, e, k_hat)
+
+    def external(
+        self,
+        x1: float,
+        x2: float,
+        ref: tuple[float, float, float],
+        F: float,
+        dt: float,
+        tau_applied: float | None,
+        tau: float,
+    ) -> float:
+        """A control step whose τ comes from outside (a learned policy, sim/envs): the observer
+        runs as in `update` (its K̂ stays what the channel would estimate), the laws do not;
+        τ is clipped to ±τ_max and returned."""
+        e, _, k_hat, _ = self._observe(x1, x2, ref, F, dt, tau_applied)
+        tau = min(max(float(tau), -self.tau_max), self.tau_max)
+        self.out.sigma = self.out.s2 = 0.0
+        return self._output(tau, e, k_hat)
+
+    def _observe(
+        self,
+        x1: float,
+        x2: float,
+        ref: tuple[float, float, float],
+        F: float,
+        dt: float,
+        tau_applied: float | None,
+    ) -> tuple[float, float, float, bool]:
+        """The observer's step and the errors: (e, ė, K̂, hold the integrators)."""
         xu = self._unwrap(x1)
         if not self._started:
             self._started = True
@@ -177,23 +221,14 @@ class ChannelController:
             # K̂ within the channel's authority K̄ = |b| τ_max (observer.py, "Bound")
             self.observer.project((xu, x2), abs(self.model.b) * self.tau_max)
         self._xu_last, self._x2_last, self._F_last = xu, x2, F
-        rd, rd1, rd2 = ref
+        rd, rd1, _ = ref
         e, e_dot = self._errors(x1, x2, rd, rd1)
-        m = self.model
         # integrators held far off heading, where the error can wrap (smc.py, "Angles")
-        hold = m.angular and abs(e) > INTEGRATION_BAND
-        g, out = self.gains, self.out
-        k_hat = self.observer.estimate((xu, x2))
-        if self.mode == "pid":
-            tau = self.pid.update(-e, -e_dot, dt, hold=hold)
-            out.sigma = out.s2 = 0.0
-        else:
-            alpha1 = -g.k1 * e + rd1
-            alpha1_dot = -g.k1 * e_dot + rd2
-            s2 = x2 - alpha1
-            k_used = k_hat if self.mode == "ndo-asmc" else 0.0
-            tau = self.core.update(s2, F, m.b, alpha1_dot, k_used, dt, hold)
-            out.sigma, out.s2 = self.core.sigma, s2
+        hold = self.model.angular and abs(e) > INTEGRATION_BAND
+        return e, e_dot, self.observer.estimate((xu, x2)), hold
+
+    def _output(self, tau: float, e: float, k_hat: float) -> float:
+        out = self.out
         out.tau, out.error, out.j_hat, out.k_hat = tau, e, self.core.j_hat, k_hat
         out.saturated = abs(tau) >= self.tau_max
         self.tau_prev = tau

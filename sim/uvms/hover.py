@@ -71,6 +71,19 @@ class YawModel:
         return (self.N_r * r + self.N_rr * r * abs(r)) / self.i_eff
 
 
+@dataclass(frozen=True, slots=True)
+class ChannelInputs:
+    """What one channel law sees at a control step (`ChannelController.update`'s arguments):
+    x₁, x₂ (m, m/s or rad, rad/s), the shaped reference (r_d, ṙ_d, r̈_d), the model drift F
+    (m/s² or rad/s²) and the force (N) or moment (N·m) delivered over the last period."""
+
+    x1: float
+    x2: float
+    ref: tuple[float, float, float]
+    F: float
+    applied: float
+
+
 @dataclass(frozen=True)
 class ChannelSetup:
     """Gains, actuator share and reference shaping of one hover channel."""
@@ -145,6 +158,7 @@ class HoverController:
         knows it: B × (the lag model's mean thrust for the held, allocated command), N, N·m."""
         self.w_hat = 0.0
         self.z_dot_hat = 0.0
+        self.inputs: tuple[ChannelInputs, ChannelInputs] | None = None
 
     def reset_thrust(self, thrust: np.ndarray) -> None:
         """Start the lag model (and the applied-wrench estimate) at these thrusts (N)."""
@@ -197,11 +211,13 @@ class HoverController:
             raise ValueError(f"unknown channel {channel!r}; choose depth or heading")
 
     # control step ------------------------------------------------------------------------
-    def update(self, meas: Measurements) -> np.ndarray:
-        """One control step from the latest measurements; returns thruster commands (N)."""
+    def observe(self, meas: Measurements) -> tuple[ChannelInputs, ChannelInputs]:
+        """The first half of a control step: the thrust delivered over the last period, the
+        heave filter, the references; returns what the depth and heading laws see (also kept
+        as `inputs`). `act` completes the step."""
         dt = self.dt
         roll, pitch, yaw = (float(a) for a in meas.rpy)
-        p_rate, _, r = (float(w) for w in meas.omega)
+        r = float(meas.omega[2])
         applied = self._applied_last_period()
         est = self.estimator
         # the filter predicts over the period that ended with the heave force actually applied
@@ -212,15 +228,25 @@ class HoverController:
         self.w_hat = w_hat
         # the depth chain's x₂ is the depth rate ż (pitch-surge kinematics, estimator.py)
         self.z_dot_hat = z_dot = est.depth_rate(roll, pitch, u=self.surge_setpoint)
-
         zr = self.depth_ref.outputs()
-        tau_z = self.depth.update(
-            z_hat, z_dot, zr[:3], self.heave.drift(w_hat, roll, pitch), dt, float(applied[2])
-        )
         hr = self.heading_ref.outputs()
-        tau_n = self.heading.update(
-            yaw, r, (wrap_angle(hr[0]), hr[1], hr[2]), self.yaw.drift(r), dt, float(applied[5])
-        )
+        self.inputs = (
+            ChannelInputs(
+                z_hat, z_dot, (zr[0], zr[1], zr[2]), self.heave.drift(w_hat, roll, pitch),
+                float(applied[2]),
+            ),
+            ChannelInputs(
+                yaw, r, (wrap_angle(hr[0]), hr[1], hr[2]), self.yaw.drift(r), float(applied[5])
+            ),
+        )  # fmt: skip
+        return self.inputs
+
+    def act(self, meas: Measurements, tau_z: float, tau_n: float) -> np.ndarray:
+        """The second half of a control step: the depth force τ_z (N) and heading moment τ_n
+        (N·m) with the roll hold and the surge feed-forward, allocated; the references
+        advance. Returns the thruster commands (N)."""
+        roll = float(meas.rpy[0])
+        p_rate = float(meas.omega[0])
         tau_k = -self.setup.roll_kp * roll - self.setup.roll_kd * p_rate
         tau_x = (
             surge_thrust(self.design, self.surge_setpoint) if self.setup.surge_feedforward else 0.0
@@ -232,3 +258,15 @@ class HoverController:
         w[0], w[2], w[3], w[5] = tau_x, tau_z, tau_k, tau_n
         self.thrust_command[:] = self.allocator.allocate(w)
         return self.thrust_command
+
+    def laws(self) -> tuple[float, float]:
+        """(τ_z, τ_n) of the channels' own controllers on the last `observe`'s inputs."""
+        d, h = self.inputs
+        tau_z = self.depth.update(d.x1, d.x2, d.ref, d.F, self.dt, d.applied)
+        tau_n = self.heading.update(h.x1, h.x2, h.ref, h.F, self.dt, h.applied)
+        return tau_z, tau_n
+
+    def update(self, meas: Measurements) -> np.ndarray:
+        """One control step from the latest measurements; returns thruster commands (N)."""
+        self.observe(meas)
+        return self.act(meas, *self.laws())

@@ -207,6 +207,7 @@ class UVMSSimulation(Stateful):
         self.ext_force_ned = np.zeros(3)
         self.k_true = [0.0, 0.0]
         self._plant_inputs: tuple[np.ndarray | None, ...] = (None, None, None)
+        self._commanded = -1  # the step whose tick `command` did (an outside controller)
         self.monitor = LossOfControlMonitor(sc.alerts)
 
     def set_alert_thresholds(self, thresholds: AlertThresholds) -> None:
@@ -318,6 +319,12 @@ class UVMSSimulation(Stateful):
 
     # stepping ----------------------------------------------------------------------------
     def _control(self) -> None:
+        self._sense()
+        self._actuate(*self.hover.laws())
+
+    def _sense(self) -> None:
+        """The first half of a control tick: sensors, the true lumped disturbances, the heave
+        filter and the references (`HoverController.observe`)."""
         plant, hover = self.plant, self.hover
         rpy = plant.rpy
         omega = plant.v[3:6]
@@ -330,7 +337,16 @@ class UVMSSimulation(Stateful):
         heave, yaw = hover.heave, hover.yaw
         self.k_true[0] = plant.vdot[2] - heave.drift(w, rpy[0], rpy[1]) - heave.b * applied[2]
         self.k_true[1] = plant.vdot[5] - yaw.drift(r) - yaw.b * applied[5]
-        self.thrust_command = hover.update(meas)
+        hover.observe(meas)
+
+    def _actuate(self, tau_z: float, tau_n: float, thrust: np.ndarray | None = None) -> None:
+        """The second half: τ_z (N) and τ_n (N·m) allocated with roll and surge (or, with
+        `thrust`, these thruster commands as they are), the alert monitor, the arm's model."""
+        plant, hover = self.plant, self.hover
+        meas = self.meas
+        self.thrust_command = hover.act(meas, tau_z, tau_n)
+        if thrust is not None:
+            self.thrust_command[:] = thrust
         roll_m, pitch_m, yaw_m = meas.rpy
         self.monitor.update(
             self.control_dt,
@@ -381,16 +397,60 @@ class UVMSSimulation(Stateful):
 
     def _tick(self) -> None:
         """What happens at the start of step k before the physics: due operator events, the
-        control tick (disturbances, sensors, controllers), the arm servo tick."""
+        control tick (disturbances, sensors, controllers), the arm servo tick. Skipped when
+        `sense` and `command` already did it at this step."""
+        if self._commanded == self.k:
+            return
+        self._events()
+        if self.k % self.control_every == 0:
+            self._disturb()
+            self._control()
+        self._servo()
+
+    def _events(self) -> None:
         sched = self._schedule
         while self._next_event < len(sched) and sched[self._next_event].t <= self.t + 1e-12:
             self._apply(sched[self._next_event])
             self._next_event += 1
-        if self.k % self.control_every == 0:
-            self._disturb()
-            self._control()
+
+    def _servo(self) -> None:
         if self.k % self.arm_every == 0:
             self.joint_torque = self.arm.update(self.plant.q[7:], self.plant.v[6:])
+
+    # an outside controller (sim/envs): a control tick in two halves ---------------------
+    def sense(self) -> None:
+        """The first half of the control tick due at this step (k a multiple of
+        `control_every`): events, disturbances, sensors and estimates; the channels' inputs
+        are then in `hover.inputs`. `command` completes the tick, `advance` goes on from it."""
+        if self.k % self.control_every:
+            raise ValueError(f"step {self.k} is not a control tick (every {self.control_every})")
+        self._events()
+        self._disturb()
+        self._sense()
+
+    def command(
+        self, tau_z: float | None, tau_n: float | None, thrust: np.ndarray | None = None
+    ) -> None:
+        """The second half after `sense`: the channels' τ from outside (N, N·m; clipped to
+        their τ_max, the channels' observers run on), None for a channel's own law; or, with
+        `thrust`, the thruster commands (N) as given (the channels then see the τ they give)."""
+        hover = self.hover
+        d, h = hover.inputs
+        dt = hover.dt
+        if thrust is not None:
+            wrench = hover.allocator.B @ thrust
+            tau_z, tau_n = float(wrench[2]), float(wrench[5])
+        tz = (
+            hover.depth.update(d.x1, d.x2, d.ref, d.F, dt, d.applied) if tau_z is None
+            else hover.depth.external(d.x1, d.x2, d.ref, d.F, dt, d.applied, tau_z)
+        )  # fmt: skip
+        tn = (
+            hover.heading.update(h.x1, h.x2, h.ref, h.F, dt, h.applied) if tau_n is None
+            else hover.heading.external(h.x1, h.x2, h.ref, h.F, dt, h.applied, tau_n)
+        )  # fmt: skip
+        self._actuate(tz, tn, thrust)
+        self._servo()
+        self._commanded = self.k
 
     def _quiet_steps(self, limit: int) -> int:
         """How many steps from k (at least 1, at most ``limit``) run with the inputs held:
