@@ -3,6 +3,7 @@
 uvms paper | run | compare | scenarios    studies on `sim` (cli/study.py)
 uvms serve                                the real-time console (cli/serve.py)
 uvms campaign | campaigns                 Monte Carlo campaigns on Dask (cli/campaign.py)
+uvms evaluate                             a policy of uvms/Hover-v0 over seeds (cli/evaluate.py)
 uvms tune                                 gain tuning, Pareto fronts (cli/tune.py)
 uvms openapi                              the API's OpenAPI document (cli/openapi.py)
 uvms sessions | export                    recorded sessions (cli/recordings.py)
@@ -14,7 +15,7 @@ import argparse
 import sys
 from collections.abc import Sequence
 
-from cli import campaign, openapi, recordings, serve, study, tune
+from cli import campaign, evaluate, openapi, recordings, serve, study, tune
 from sim.scenario import ScenarioError
 
 
@@ -23,7 +24,7 @@ def build_parser() -> argparse.ArgumentParser:
         prog="uvms", description="UVMS console and simulator: paper study, scenarios, console"
     )
     sub = p.add_subparsers(dest="command", required=True)
-    for module in (study, serve, campaign, tune, openapi, recordings):
+    for module in (study, serve, campaign, evaluate, tune, openapi, recordings):
         module.register(sub)
     return p
 
