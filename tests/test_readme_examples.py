@@ -53,7 +53,14 @@ def test_the_readmes_curl_examples_work_as_written(server):
     c.release_control()
 
 
-@pytest.mark.parametrize("script", sorted(p.name for p in (REPO / "examples").glob("*.py")))
+OFFLINE = {"train_sb3.py"}
+"""Examples that talk to no console: train_sb3.py trains with the optional extra `learn`
+(Stable-Baselines3), which `make test` never needs."""
+
+
+@pytest.mark.parametrize(
+    "script", sorted(p.name for p in (REPO / "examples").glob("*.py") if p.name not in OFFLINE)
+)
 def test_every_example_runs_as_written_and_leaves_the_server_as_it_was(server, script):
     c = server
     c.take_control()
