@@ -6,21 +6,20 @@ arm servo and disturbances of the scenario (`UVMSSimulation`). Timed: ``--window
 seconds after ``--start`` untimed ones (past start-up, the pool-depth jets act from 20 s),
 with a fixed policy: zero action (the env's own cost) and the NdoAsmc policy (the env plus the
 paper's controller acting on the observation, as `uvms evaluate` runs it). Printed: median and
-range over ``--repeats``, env steps/s and the physics steps/s they mean. No vector env yet
+range over ``--repeat`` runs (report.py, with the conditions header), env steps/s and the
+physics steps/s they mean. No vector env yet
 (docs/gym.md, "Next").
 
-Run: .venv/bin/python benchmarks/bench_env.py [--scenario pool-depth] [--window 20] [--repeats 3]
+Run: .venv/bin/python benchmarks/bench_env.py [--scenario pool-depth] [--window 20] [--repeat 3]
 """
 
 from __future__ import annotations
 
 import argparse
-import os
-import platform
-import statistics
 import time
 
 import numpy as np
+from report import add_repeat, conditions, footer, median, spread
 
 from sim.envs.hover import HoverEnv
 from sim.envs.policies import NdoAsmc
@@ -45,25 +44,22 @@ def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     p.add_argument("--scenario", default="pool-depth")
     p.add_argument("--start", type=float, default=20.0, help="untimed sim seconds first")
-    p.add_argument("--window", type=float, default=20.0, help="timed sim seconds per repeat")
-    p.add_argument("--repeats", type=int, default=3)
+    p.add_argument("--window", type=float, default=20.0, help="timed sim seconds per run")
+    add_repeat(p)
     args = p.parse_args()
-    if args.repeats < 3:
-        p.error("--repeats must be at least 3 (median and range)")
-    env = HoverEnv(args.scenario)
-    physics_per_step = env.action_every
-    print(
-        f"{args.scenario}, sim {args.start:g}-{args.start + args.window:g} s, one env, "
-        f"{physics_per_step} physics steps per env step; python {platform.python_version()}, "
-        f"{os.cpu_count()} cores, load {os.getloadavg()[0]:.1f}"
-    )
-    print(f"{'policy':10s}{'env steps/s median [range]':>32s}{'physics steps/s':>18s}")
+    per_step = HoverEnv(args.scenario).action_every
+    print(conditions(
+        "bench_env: uvms/Hover-v0 env steps/s, one env", scenario=args.scenario,
+        sim_s=f"{args.start:g}-{args.start + args.window:g}", physics_per_env_step=per_step,
+        repeat=args.repeat,
+    ))  # fmt: skip
     for policy in ("zero", "ndo-asmc"):
-        xs = [once(args.scenario, policy, args.start, args.window) for _ in range(args.repeats)]
-        med = statistics.median(xs)
+        xs = [once(args.scenario, policy, args.start, args.window) for _ in range(args.repeat)]
         print(
-            f"{policy:10s}{med:16.0f} [{min(xs):6.0f}-{max(xs):6.0f}]{med * physics_per_step:18.0f}"
+            f"{policy:10s} env steps/s {spread(xs, '{:.0f}')}; "
+            f"physics steps/s {median(xs) * per_step:.0f}"
         )
+    print(footer())
 
 
 if __name__ == "__main__":
