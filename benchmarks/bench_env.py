@@ -7,8 +7,9 @@ seconds after ``--start`` untimed ones (past start-up, the pool-depth jets act f
 with a fixed policy: zero action (the env's own cost) and the NdoAsmc policy (the env plus the
 paper's controller acting on the observation, as `uvms evaluate` runs it). Printed: median and
 range over ``--repeat`` runs (report.py, with the conditions header), env steps/s and the
-physics steps/s they mean. No vector env yet
-(docs/gym.md, "Next").
+physics steps/s they mean. Then, when the batched plant is there (sim/uvms/batch.py), the
+vector env (`HoverVectorEnv`, ``--batch`` members, zero action): env steps/s summed over the
+members.
 
 Run: .venv/bin/python benchmarks/bench_env.py [--scenario pool-depth] [--window 20] [--repeat 3]
 """
@@ -40,11 +41,29 @@ def once(scenario: str, policy: str, start: float, window: float) -> float:
     return n / (time.perf_counter() - t0)
 
 
+def once_vector(scenario: str, batch: int, start: float, window: float) -> float:
+    """Env steps per second (all members) of `HoverVectorEnv`, zero action."""
+    from sim.envs.vector import HoverVectorEnv
+
+    venv = HoverVectorEnv(batch, scenario, terminate_on_loss=False)
+    venv.reset(seed=0)
+    dt = venv.env.control_dt
+    zero = np.zeros(venv.action_space.shape)
+    for _ in range(round(start / dt)):
+        venv.step(zero)
+    n = round(window / dt)
+    t0 = time.perf_counter()
+    for _ in range(n):
+        venv.step(zero)
+    return n * batch / (time.perf_counter() - t0)
+
+
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     p.add_argument("--scenario", default="pool-depth")
     p.add_argument("--start", type=float, default=20.0, help="untimed sim seconds first")
     p.add_argument("--window", type=float, default=20.0, help="timed sim seconds per run")
+    p.add_argument("--batch", type=int, default=8, help="vector env members")
     add_repeat(p)
     args = p.parse_args()
     per_step = HoverEnv(args.scenario).action_every
@@ -57,6 +76,19 @@ def main() -> None:
         xs = [once(args.scenario, policy, args.start, args.window) for _ in range(args.repeat)]
         print(
             f"{policy:10s} env steps/s {spread(xs, '{:.0f}')}; "
+            f"physics steps/s {median(xs) * per_step:.0f}"
+        )
+    try:
+        import sim.uvms.batch  # noqa: F401
+    except ImportError:
+        print("vector     (sim/uvms/batch.py not present: no vector env)")
+    else:
+        xs = [
+            once_vector(args.scenario, args.batch, args.start, args.window)
+            for _ in range(args.repeat)
+        ]
+        print(
+            f"vector B={args.batch} env steps/s {spread(xs, '{:.0f}')}; "
             f"physics steps/s {median(xs) * per_step:.0f}"
         )
     print(footer())

@@ -125,6 +125,11 @@ class HoverEnv(gym.Env):
             -np.inf, np.inf, (len(self.names),), dtype=np.float64
         )
         self.sim: UVMSSimulation | None = None
+        simu = sc.simulation
+        self._n_steps = round(simu.duration / (1.0 / simu.rate_hz))  # as simulate() counts
+        """Physics steps of an episode (the scenario's duration)."""
+        self._record_every = max(1, round(simu.rate_hz / simu.record_rate_hz))
+        self._control_dt = (1.0 / simu.rate_hz) * control_every
         self.rows: list[list[float]] = []
         self._seeded = False
         self.seed_used: int | None = None
@@ -148,8 +153,8 @@ class HoverEnv(gym.Env):
 
     @property
     def control_dt(self) -> float:
-        """The channel laws' step, s (one control period)."""
-        return self._require().control_dt
+        """The channel laws' step, s (one control period, `UVMSSimulation.control_dt`)."""
+        return self._control_dt
 
     def _require(self) -> UVMSSimulation:
         if self.sim is None:
@@ -170,13 +175,13 @@ class HoverEnv(gym.Env):
             seed = int(self.np_random.integers(2**31 - 1))
         self.seed_used = int(seed)
         self.sim = sim = UVMSSimulation(with_seed(self.scenario, self.seed_used))
-        self._n_steps = round(self.scenario.simulation.duration / sim.dt)
-        self._record_every = max(
-            1, round(self.scenario.simulation.rate_hz / self.scenario.simulation.record_rate_hz)
-        )
         self.rows = []
         sim.sense()
         return self._observation(), {"seed": self.seed_used}
+
+    def clip(self, action: Any) -> np.ndarray:
+        """The action as float64 in [−1, 1]; ValueError for a wrong shape or NaN/inf."""
+        return self._clip(action)
 
     def _clip(self, action: Any) -> np.ndarray:
         a = np.asarray(action, dtype=np.float64)
@@ -191,6 +196,13 @@ class HoverEnv(gym.Env):
         if sim.k >= self._n_steps:
             raise RuntimeError("the episode has ended; call reset()")
         a = self._clip(action)
+        self.apply(sim, a)
+        self._advance(min(self.action_every, self._n_steps - sim.k))
+        return self.outcome(sim, a)
+
+    # one member's step, shared with the vector env (vector.py) ----------------------------
+    def apply(self, sim: UVMSSimulation, a: np.ndarray) -> None:
+        """The clipped action `a` as the second half of `sim`'s control tick."""
         if self.action_kind == "channels":
             tz, tn = self.channel_limits
             sim.command(float(a[0]) * tz, float(a[1]) * tn)
@@ -198,8 +210,12 @@ class HoverEnv(gym.Env):
             al = sim.allocator
             thrust = np.where(a >= 0.0, a * al.max_forward, a * al.max_reverse)
             sim.command(None, None, thrust)
-        self._advance(min(self.action_every, self._n_steps - sim.k))
-        obs = self._observation()
+
+    def outcome(
+        self, sim: UVMSSimulation, a: np.ndarray
+    ) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
+        """(observation, reward, terminated, truncated, info) of `sim` after a step with `a`."""
+        obs = self.observation_of(sim)
         diverged = not (np.all(np.isfinite(obs)) and np.all(np.isfinite(sim.plant.q)))
         lost = bool(sim.monitor.active)
         terminated = diverged or (self.terminate_on_loss and lost)
@@ -230,7 +246,10 @@ class HoverEnv(gym.Env):
             sim.sense()
 
     def _observation(self) -> np.ndarray:
-        sim = self._require()
+        return self.observation_of(self._require())
+
+    def observation_of(self, sim: UVMSSimulation) -> np.ndarray:
+        """The observation (`names`) of `sim` after its `sense()`."""
         d, h = sim.hover.inputs
         meas = sim.meas
         vals = [
