@@ -29,7 +29,7 @@ from sim.scenario import load_scenario
 
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    p.add_argument("--scenario", default="pool-depth")
+    p.add_argument("--scenario", default="pool-depth", help="shipped name or TOML file")
     p.add_argument("--timesteps", type=int, default=200_000, help="env steps of training")
     p.add_argument("--train-duration", type=float, default=30.0, help="training episode, s")
     p.add_argument("--seeds", type=int, default=5, help="evaluation seeds 0..N-1")
@@ -53,7 +53,7 @@ def main() -> None:
     train_s = time.perf_counter() - t0
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
-    path = out / f"ppo-{args.scenario}.zip"
+    path = out / f"ppo-{Path(args.scenario).stem}.zip"
     model.save(str(path))
     print(f"trained PPO for {args.timesteps} env steps in {train_s:.0f} s; saved {path}")
 
