@@ -28,14 +28,13 @@ import subprocess
 import sys
 import threading
 import weakref
-from collections.abc import Mapping
 from pathlib import Path
 from typing import Annotated, Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator
 
 from backend.session import CommandError
-from backend.settings import from_env
+from backend.settings import CampaignSettings
 from sim.campaign.plan import check_campaign, plan_size
 from sim.campaign.progress import read_progress
 from sim.campaign.spec import CAMPAIGN_DIR, CampaignError, load_campaign
@@ -54,26 +53,6 @@ LOG = "campaign.log"
 
 CampaignId = Annotated[str, Field(pattern=ID_PATTERN, description="a directory name")]
 Status = Literal["running", "finished", "stopped", "failed"]
-
-_ENV = {
-    "dir": "UVMS_CAMPAIGNS_DIR",
-    "workers": "UVMS_CAMPAIGN_WORKERS",
-    "nice": "UVMS_CAMPAIGN_NICE",
-}
-
-
-class CampaignSettings(BaseModel):
-    """Where the console's campaigns live and how they run (from `UVMS_CAMPAIGN*`)."""
-
-    model_config = ConfigDict(extra="forbid", frozen=True)
-
-    dir: Path = Path("out/campaigns")
-    workers: Annotated[int, Field(ge=1, le=256)] = 1
-    nice: Annotated[int, Field(ge=0, le=19)] = 10
-
-    @classmethod
-    def from_env(cls, env: Mapping[str, str] | None = None) -> CampaignSettings:
-        return from_env(cls, _ENV, env)
 
 
 # the API's bodies -----------------------------------------------------------------------------

@@ -50,6 +50,7 @@ from backend import physics
 from backend.auth import LEASE_EPOCH, Authority, Lease
 from backend.commands import COMMANDS
 from backend.events import EventLog
+from backend.failsafe import FailsafeAction
 from backend.messages import (
     Command,
     Failed,
@@ -71,6 +72,7 @@ from backend.messages import (
     Watchdog,
 )
 from backend.session import CommandError, uvms_scenarios
+from backend.settings import DEFAULTS
 from backend.telemetry import Frame, dumps
 from backend.timing import LATE_STEP_S, CpuMeter, LoopStats
 from backend.view import ViewState
@@ -208,12 +210,12 @@ class Engine:
     def __init__(
         self,
         scenario: str,
-        telemetry_hz: float = 50.0,
+        telemetry_hz: float = DEFAULTS.telemetry_hz,
         start_paused: bool = False,
-        stall_s: float = 2.0,
-        command_timeout_s: float = 2.0,
-        lease_timeout_s: float = 3.0,
-        failsafe_action: str = "hold",
+        stall_s: float = DEFAULTS.stall_s,
+        command_timeout_s: float = DEFAULTS.command_timeout_s,
+        lease_timeout_s: float = DEFAULTS.lease_timeout_s,
+        failsafe_action: FailsafeAction = DEFAULTS.failsafe_action,
         fast: bool = True,
     ):
         if scenario not in uvms_scenarios():

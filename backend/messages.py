@@ -25,6 +25,7 @@ from typing import Any
 
 from pydantic import BaseModel
 
+from backend.failsafe import DEFAULT_FAILSAFE_ACTION, FailsafeAction
 from backend.view import ViewState
 
 
@@ -79,12 +80,12 @@ class Stall:
 @dataclass(frozen=True, slots=True)
 class Watchdog:
     """The pilot's lease `epoch` is alive: (re)arm the failsafe for `timeout_s` of sim time
-    from now with `action` (`Session.FAILSAFE_ACTIONS`); `timeout_s` None disarms it, and
+    from now with `action` (`backend.failsafe`); `timeout_s` None disarms it, and
     `engage` acts at once (the lease was dropped by the web process's wall clock)."""
 
     epoch: int
     timeout_s: float | None
-    action: str = "hold"
+    action: FailsafeAction = DEFAULT_FAILSAFE_ACTION
     engage: bool = False
 
 

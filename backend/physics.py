@@ -79,6 +79,7 @@ from backend.messages import (
     Watchdog,
 )
 from backend.session import CommandError, Session
+from backend.settings import DEFAULTS
 from backend.telemetry import Frame
 from backend.timing import LATE_STEP_S, LoopStats
 
@@ -156,7 +157,7 @@ class Core:
     def __init__(
         self,
         scenario: str,
-        telemetry_hz: float = 50.0,
+        telemetry_hz: float = DEFAULTS.telemetry_hz,
         start_paused: bool = False,
         subscribed: bool = False,
         record: bool = False,

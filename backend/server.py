@@ -9,7 +9,7 @@ from collections.abc import Sequence
 from typing import TYPE_CHECKING
 
 from backend import redact
-from backend.settings import Settings
+from backend.settings import CampaignSettings, Settings
 
 GRACEFUL_S = 5.0
 """On SIGTERM, responses still streaming (a replay, a download) get this long to end, then are
@@ -79,7 +79,19 @@ def serve(settings: Settings, log_level: str = "info") -> int:
     return 0
 
 
+def settings_help() -> str:
+    """The settings (environment variables) and their defaults, for `uvms serve --help`."""
+    rows = [*Settings.table(), *CampaignSettings.table()]
+    width = max(len(var) for var, _, _ in rows)
+    lines = [f"  {var:<{width}}  {d}" for var, d, _ in rows]
+    return "settings (environment variables; an option above wins), with defaults:\n" + "\n".join(
+        lines
+    )
+
+
 def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.formatter_class = argparse.RawDescriptionHelpFormatter
+    p.epilog = settings_help() + '\n(docs/api.md "Settings" says what each does)'
     p.add_argument("--host", help="API host (UVMS_HOST, default 127.0.0.1)")
     p.add_argument("--port", type=int, help="API port (UVMS_PORT, default 8000)")
     p.add_argument("--viewer-host", help="3D view host (UVMS_VIEWER_HOST)")

@@ -22,6 +22,7 @@ from typing import Any
 import numpy as np
 from pydantic import ValidationError
 
+from backend.settings import DEFAULTS
 from backend.view import ViewState, plant_view
 from sim.control.channel import MODES
 from sim.scenario import SCENARIO_DIR, load_scenario
@@ -29,7 +30,6 @@ from sim.uvms.config import ChannelSection, UVMSScenario
 from sim.uvms.simulation import CHANNELS, DEG, RECORD_COLUMNS, SimState, UVMSSimulation
 
 log = logging.getLogger("uvms.session")
-FAILSAFE_ACTIONS = ("warn", "hold", "surface")
 MAX_DISTURBANCES = 64  # per plant: scenario ones included (each costs a share of the 1 kHz step)
 # what a command can change in a plant (the rest changes only by stepping): `checkpoint`
 _COMMANDED = ("hover", "arm", "monitor", "disturbances", "gains")
@@ -78,7 +78,9 @@ def _finite_or_none(x: float) -> float | None:
 class Session:
     """The plant(s) and the operator state. Mutators run in the physics loop only."""
 
-    def __init__(self, scenario_name: str, telemetry_hz: float = 50.0, fast: bool = True) -> None:
+    def __init__(
+        self, scenario_name: str, telemetry_hz: float = DEFAULTS.telemetry_hz, fast: bool = True
+    ) -> None:
         self.telemetry_hz = float(telemetry_hz)
         self.fast = bool(fast)  # the compiled plant (UVMSSimulation); False: the reference path
         self.compare = False
