@@ -10,7 +10,7 @@ from contextlib import asynccontextmanager, suppress
 from pathlib import Path
 from typing import Any
 
-from fastapi import Depends, FastAPI, HTTPException, Request
+from fastapi import FastAPI, HTTPException, Request
 from fastapi.responses import HTMLResponse
 from fastapi.routing import APIRoute
 from fastapi.staticfiles import StaticFiles
@@ -18,10 +18,9 @@ from fastapi.staticfiles import StaticFiles
 from backend import errors
 from backend.auth import VIEWER_ACTION_BURST, VIEWER_ACTION_RATE_HZ, RateLimiter, Tokens
 from backend.engine import Engine
-from backend.errors import responses
 from backend.guard import Guard
-from backend.routes import OPEN_ROUTERS, ROUTERS
-from backend.routes.deps import authorize
+from backend.routes import ROUTERS
+from backend.routes.deps import document_access
 from backend.settings import Settings
 from backend.workslots import WorkSlots
 from sim.uvms.disturbance_specs import KINDS
@@ -94,14 +93,9 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     app.state.foxglove = None
     errors.install(app, set(KINDS))
     app.add_middleware(Guard, hosts=settings.host_names(), origins=settings.allowed_origins)
-    for router in ROUTERS:
-        open_ = router in OPEN_ROUTERS  # probes, capabilities, the lease's own checks
-        if open_:
-            app.include_router(router)
-        else:
-            app.include_router(
-                router, dependencies=[Depends(authorize)], responses=responses(401, 403, 409, 429)
-            )
+    for router in ROUTERS:  # each route declares who may call it (`deps.access`)
+        document_access(router)
+        app.include_router(router)
     _api_fallback(app)
     if DIST.is_dir() and (DIST / "index.html").is_file():
         app.mount("/", StaticFiles(directory=DIST, html=True), name="dashboard")

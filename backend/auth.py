@@ -1,9 +1,9 @@
 """Command authority: roles and tokens, the one pilot's lease, per-client rate limits.
 
-Roles, each allowed what the one before it is: `viewer` (reads, telemetry, its own replay
-views: `VIEWER_ACTION_ROUTES`), `pilot` (commands,
-with the lease), `admin` (also restarts the physics process, and the admin-only routes named in
-`ADMIN_ROUTES`). Each role has one token: from the settings (`UVMS_VIEWER_TOKEN`,
+Roles (`Role`), each allowed what the one before it is: `viewer` (reads, telemetry, its own
+replay views), `pilot` (commands, with the lease), `admin` (also restarts the physics process,
+deletes recordings). Each route declares the role and lease it needs
+(`backend.routes.deps.access`). Each role has one token: from the settings (`UVMS_VIEWER_TOKEN`,
 `UVMS_PILOT_TOKEN`, `UVMS_ADMIN_TOKEN`) or generated at start and printed once by `uvms serve`.
 REST takes `Authorization: Bearer <token>`; the websocket `?token=<token>` (browsers cannot set
 headers on a websocket) or the same header.
@@ -27,31 +27,31 @@ import threading
 import time
 from contextvars import ContextVar
 from dataclasses import dataclass, field
+from enum import StrEnum
 from typing import Any
 
 from backend.lease_client import LEASE_HEADER as LEASE_HEADER  # re-exported
 from backend.session import CommandError
 
-ROLES = ("viewer", "pilot", "admin")
+
+class Role(StrEnum):
+    """The roles, least first: each may do what the ones before it may."""
+
+    VIEWER = "viewer"
+    PILOT = "pilot"
+    ADMIN = "admin"
+
+
+ROLES = tuple(Role)
 RANK = {r: i for i, r in enumerate(ROLES)}
-# route names that need the admin role: restarting the physics, deleting a recording
-ADMIN_ROUTES = frozenset({"engine_restart", "delete_session"})
-# state-changing routes that do not drive the vehicle: a pilot token, not the lease
-NO_LEASE_ROUTES = frozenset(
-    {"start_campaign", "stop_campaign", "marker", "edit_session", "delete_session"}
-)
-# state-changing requests that are reads: a replay view is the caller's own window on a
-# recording (backend.replayviews). A viewer token, no lease, not counted as commands.
-VIEWER_ACTION_ROUTES = frozenset({"open_replay_view", "move_replay_view", "close_replay_view"})
-# their budget per client (role and address: a viewer token is shared): a page sends one every
-# 100 ms while playing (frontend/src/replayscene.ts), more while scrubbing
+# the budget per client (role and address: a viewer token is shared) of a viewer's
+# state-changing reads (its own replay view): a page sends one every 100 ms while playing
+# (frontend/src/replayscene.ts), more while scrubbing
 VIEWER_ACTION_RATE_HZ, VIEWER_ACTION_BURST = 10.0, 20.0
-# the epoch of the lease the current request was checked against (`authorize` sets it): the
+# the epoch of the lease the current request was checked against (`deps.Access` sets it): the
 # engine sends it with the command, and the physics process refuses a command whose lease is
 # no longer the pilot's when it gets to it (a newer one, or the failsafe engaged for it)
 LEASE_EPOCH: ContextVar[int | None] = ContextVar("uvms_lease_epoch", default=None)
-# reads a page loads without headers (an <img src>): campaign figures, plots of finished runs
-OPEN_READ_ROUTES = frozenset({"get_campaign_figure"})
 
 
 class Tokens:

@@ -220,30 +220,6 @@ def test_the_script_client_takes_renews_and_loses_the_lease():
         thread.join(10)
 
 
-def test_every_state_changing_route_needs_a_token(client):
-    """Whatever router a route comes from (ctrl's alerts, recordings...), without a token a
-    state-changing request is 401 and a read 401 too (probes, capabilities and the lease's own
-    routes aside)."""
-    from fastapi.routing import APIRoute
-
-    from backend.auth import OPEN_READ_ROUTES
-    from backend.routes import OPEN_ROUTERS, ROUTERS
-
-    checked = []
-    routes = [r for router in ROUTERS if router not in OPEN_ROUTERS for r in router.routes]
-    for route in routes:
-        if not isinstance(route, APIRoute) or route.name in OPEN_READ_ROUTES:
-            continue
-        path = route.path.replace("{channel}", "depth").replace("{id}", "x")
-        path = path.replace("{name}", "x.png")
-        for method in route.methods - {"HEAD"}:
-            r = client.request(method, path, json={})
-            assert r.status_code == 401, (method, path, r.status_code)
-            checked.append((method, path))
-    assert ("PUT", "/api/alerts") in checked and ("POST", "/api/engine/restart") in checked
-    assert ("POST", "/api/campaigns") in checked
-
-
 def test_get_lease_tells_the_asking_token_its_role(client):
     """The dashboard reads what its token may do (a pilot's page knows it may not delete a
     recording) from GET /api/lease; the broadcast authority message carries no role."""

@@ -34,4 +34,3 @@ ROUTERS = (
     viewer.router,
     replayviews.router,
 )
-OPEN_ROUTERS = (health.router, capabilities.router, lease.router, telemetry.ws_router)

@@ -12,6 +12,7 @@ from typing import Annotated, Any
 from fastapi import APIRouter, Depends, Path, Request
 from fastapi.responses import FileResponse
 
+from backend.auth import Role
 from backend.campaigns import (
     FIGURE_PATTERN,
     ID_PATTERN,
@@ -25,7 +26,7 @@ from backend.campaigns import (
     shipped,
 )
 from backend.errors import ErrorBody, responses
-from backend.routes.deps import Authorized
+from backend.routes.deps import COMMANDS, OPEN, READ, access
 
 router = APIRouter(prefix="/api", tags=["campaigns"], responses=responses())
 
@@ -41,10 +42,6 @@ def get_campaigns(request: Request) -> CampaignService:
 
 
 CampaignsDep = Annotated[CampaignService, Depends(get_campaigns)]
-# issue 10: create_app puts `deps.authorize` on this router like every other (reads need a
-# viewer token; start/stop a pilot token, without the lease: `auth.NO_LEASE_ROUTES`), so the
-# routes need nothing of their own here.
-WRITE: list[Any] = []
 CampaignIdPath = Annotated[str, Path(pattern=ID_PATTERN, description="a campaign directory")]
 FigurePath = Annotated[str, Path(pattern=FIGURE_PATTERN, description="a figure's file name")]
 
@@ -53,26 +50,26 @@ def _conflict(what: str) -> dict[int | str, dict[str, Any]]:
     return {409: {"model": ErrorBody, "description": what}}
 
 
-@router.get("/campaigns", responses=responses())
+@router.get("/campaigns", dependencies=[Depends(READ)], responses=responses())
 def list_campaigns(service: CampaignsDep) -> Campaigns:
     """The campaigns in the output directory (`UVMS_CAMPAIGNS_DIR`), with status and progress."""
     return service.list()
 
 
-@router.get("/campaigns/shipped", responses=responses())
+@router.get("/campaigns/shipped", dependencies=[Depends(READ)], responses=responses())
 def shipped_campaigns(service: CampaignsDep) -> ShippedCampaigns:
     """The campaigns shipped with the package (sim/campaigns), which the console can start."""
     return ShippedCampaigns(campaigns=shipped(), workers=service.settings.workers)
 
 
-@router.get("/campaigns/{id}", responses=responses(404, 422))
+@router.get("/campaigns/{id}", dependencies=[Depends(READ)], responses=responses(404, 422))
 def get_campaign(id: CampaignIdPath, service: CampaignsDep) -> CampaignDetail:
     """One campaign: status, progress, its summary.json (once finished) and its figures."""
     return service.detail(id)
 
 
 @router.get(
-    "/campaigns/{id}/figures/{name}",
+    "/campaigns/{id}/figures/{name}", dependencies=[Depends(OPEN)],
     response_class=FileResponse,
     responses={200: {"content": {"image/png": {}}, "description": "the PNG"},
                **responses(404, 422)},
@@ -87,13 +84,14 @@ def get_campaign_figure(
 @router.post(
     "/campaigns",
     name="start_campaign",
-    dependencies=WRITE,
     responses={**responses(400, 413, 422), **_conflict(
         "That id is running, another campaign is (at most one at a time), or the id holds "
         "another campaign")},
 )  # fmt: skip
 def start_campaign(
-    body: StartCampaignBody, service: CampaignsDep, role: Authorized
+    role: Annotated[str, Depends(access(Role.PILOT, budget=COMMANDS))],
+    body: StartCampaignBody,
+    service: CampaignsDep,
 ) -> CampaignInfo:
     """Start a shipped campaign in a process of its own (Dask workers: `UVMS_CAMPAIGN_WORKERS`,
     default 1), which plans its runs (at most `backend.campaigns.MAX_RUNS` per role: 20,000
@@ -103,8 +101,8 @@ def start_campaign(
 
 @router.post(
     "/campaigns/{id}/stop",
+    dependencies=[Depends(access(Role.PILOT, budget=COMMANDS))],
     name="stop_campaign",
-    dependencies=WRITE,
     responses={**responses(404, 422), **_conflict("The campaign is not running")},
 )
 def stop_campaign(id: CampaignIdPath, service: CampaignsDep) -> CampaignInfo:

@@ -1,28 +1,26 @@
 """What the routes depend on, as FastAPI dependencies: the app's engine and settings, and
-`authorize`, which `create_app` puts on every router but health, capabilities and the lease's
-own (so a new router is covered without a line of its own): reads need a viewer token,
-state-changing requests a pilot token, the lease (`X-Lease`; not for `auth.NO_LEASE_ROUTES`,
-which do not drive the vehicle) and the client's rate budget, the routes in `auth.ADMIN_ROUTES`
-an admin token; `auth.VIEWER_ACTION_ROUTES` (a page's own replay view) a viewer token."""
+`access(role, lease=..., budget=...)`, which each route declares for itself
+(`dependencies=[Depends(access(Role.PILOT, lease=True, budget=COMMANDS))]`): who may call it
+(the least role; `None`: anyone, no token), whether the caller must hold the lease (`X-Lease`:
+requests that drive the vehicle) and which rate budget it counts against (`COMMANDS`, per
+lease or token: `UVMS_COMMAND_RATE_HZ`; `VIEWS`, per client: a page's own replay view). The
+route is the one place that says who may call it; `tests/test_route_access.py` holds every
+route of the app against a table and calls it with each kind of token."""
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+from enum import StrEnum
+from functools import cache
 from typing import Annotated
 
-from fastapi import Depends, Request, WebSocket
+from fastapi import APIRouter, Depends, Request, WebSocket
+from fastapi.routing import APIRoute
 from fastapi.security import HTTPAuthorizationCredentials, HTTPBearer
 
-from backend.auth import (
-    ADMIN_ROUTES,
-    LEASE_EPOCH,
-    LEASE_HEADER,
-    NO_LEASE_ROUTES,
-    OPEN_READ_ROUTES,
-    VIEWER_ACTION_ROUTES,
-    bearer,
-    require,
-)
+from backend.auth import LEASE_EPOCH, LEASE_HEADER, Role, bearer, require
 from backend.engine import Engine
+from backend.errors import responses
 from backend.settings import Settings
 
 
@@ -44,7 +42,6 @@ SettingsDep = Annotated[Settings, Depends(get_settings)]
 
 
 _scheme = HTTPBearer(auto_error=False, description="a viewer, pilot or admin token")
-SAFE = frozenset({"GET", "HEAD", "OPTIONS"})
 
 
 def client_key(request: Request, role: str) -> str:
@@ -58,30 +55,84 @@ def token_of(request: Request) -> str | None:
     return bearer(request.headers.get("authorization"))
 
 
-async def authorize(
-    request: Request,
-    _: Annotated[HTTPAuthorizationCredentials | None, Depends(_scheme)] = None,
-) -> str:
-    """The caller's role, or 401/403/409/429 (`backend.auth`)."""
-    tokens = request.app.state.tokens
-    token = token_of(request)
-    route = request.scope.get("route")
-    name = getattr(route, "name", "")
-    if request.method in SAFE:
-        if name in OPEN_READ_ROUTES:
-            return "viewer"
-        return require(tokens, token, "viewer")
-    if name in VIEWER_ACTION_ROUTES:
-        role = require(tokens, token, "viewer")
-        request.app.state.view_limiter.take(client_key(request, role))
+class Budget(StrEnum):
+    """The rate budget a request counts against (`backend.auth.RateLimiter`)."""
+
+    COMMANDS = "commands"  # app.state.limiter, keyed by the lease (or token)
+    VIEWS = "views"  # app.state.view_limiter, keyed by role and address
+
+
+COMMANDS, VIEWS = Budget.COMMANDS, Budget.VIEWS
+
+
+@dataclass(frozen=True)
+class Access:
+    """A route's authority: the least `role` (None: open, no token read), whether the lease
+    must be held, the rate `budget`. Called as a dependency it returns the caller's role (None
+    on an open route) or raises 401/403/409/429 (`backend.auth`)."""
+
+    role: Role | None
+    lease: bool = False
+    budget: Budget | None = None
+
+    async def __call__(
+        self,
+        request: Request,
+        _: Annotated[HTTPAuthorizationCredentials | None, Depends(_scheme)] = None,
+    ) -> str | None:
+        token = token_of(request)
+        role = require(request.app.state.tokens, token, self.role)
+        lease_id = request.headers.get(LEASE_HEADER)
+        if self.lease:
+            engine: Engine = request.app.state.engine
+            LEASE_EPOCH.set(engine.authority.check(lease_id).epoch)
+        if self.budget is Budget.VIEWS:
+            request.app.state.view_limiter.take(client_key(request, role))
+        elif self.budget is Budget.COMMANDS:
+            request.app.state.limiter.take(lease_id or token or "")
         return role
-    role = require(tokens, token, "admin" if name in ADMIN_ROUTES else "pilot")
-    engine: Engine = request.app.state.engine
-    lease_id = request.headers.get(LEASE_HEADER)
-    if name not in ADMIN_ROUTES and name not in NO_LEASE_ROUTES:
-        LEASE_EPOCH.set(engine.authority.check(lease_id).epoch)
-    request.app.state.limiter.take(lease_id or token or "")
-    return role
 
 
-Authorized = Annotated[str, Depends(authorize)]
+class OpenAccess(Access):
+    """Anyone, no token read (probes, capabilities, a figure an <img src> loads)."""
+
+    async def __call__(self) -> None:  # type: ignore[override]  # no bearer scheme: no token
+        return None
+
+
+@cache
+def access(role: Role | None, *, lease: bool = False, budget: Budget | None = None) -> Access:
+    """The one `Access` of these arguments (FastAPI runs a dependency once per request; the
+    same object on the route and as a parameter is that one dependency)."""
+    if lease and role is None:
+        raise ValueError("a route that needs the lease needs a token")
+    return OpenAccess(None) if role is None else Access(role, lease, budget)
+
+
+OPEN = access(None)
+READ = access(Role.VIEWER)
+"""The dependencies most routes declare: no token; a viewer token (every read)."""
+Viewer = Annotated[str, Depends(READ)]
+
+
+def access_of(route: APIRoute) -> Access | None:
+    """The `Access` a route declares (None: it declares none)."""
+    found = [d.call for d in route.dependant.dependencies if isinstance(d.call, Access)]
+    return found[0] if found else None
+
+
+def document_access(router: APIRouter) -> None:
+    """The OpenAPI responses each route's `Access` can give (added to what the route documents
+    itself): 401 where a token is needed, 403 where more than a viewer's, 409 where the lease
+    is, 429 where a budget counts."""
+    for route in router.routes:
+        if not isinstance(route, APIRoute) or (a := access_of(route)) is None or a.role is None:
+            continue
+        codes = (
+            [401]
+            + [403] * (a.role is not Role.VIEWER)
+            + [409] * a.lease
+            + [429] * (a.budget is not None)
+        )
+        for code, body in responses(*codes).items():
+            route.responses.setdefault(code, body)

@@ -4,11 +4,12 @@ from __future__ import annotations
 
 import asyncio
 
-from fastapi import APIRouter
+from fastapi import APIRouter, Depends
 from pydantic import BaseModel, Field
 
+from backend.auth import Role
 from backend.errors import responses
-from backend.routes.deps import EngineDep
+from backend.routes.deps import COMMANDS, EngineDep, access
 
 router = APIRouter(prefix="/api", tags=["session"], responses=responses())
 
@@ -22,7 +23,12 @@ class Restarted(BaseModel):
     )
 
 
-@router.post("/engine/restart", name="engine_restart", responses=responses(503))
+@router.post(
+    "/engine/restart",
+    dependencies=[Depends(access(Role.ADMIN, budget=COMMANDS))],
+    name="engine_restart",
+    responses=responses(503),
+)
 async def restart(engine: EngineDep) -> Restarted:
     """Kill the physics process (dead, stalled or running) and start a new one that continues
     from its newest snapshot (taken about every second and after commands; the event

@@ -2,19 +2,19 @@
 
 from __future__ import annotations
 
-from fastapi import APIRouter
+from fastapi import APIRouter, Depends
 from fastapi.responses import Response
 from prometheus_client import CONTENT_TYPE_LATEST, generate_latest
 
 from backend.errors import responses
 from backend.responses import Healthz
-from backend.routes.deps import EngineDep
+from backend.routes.deps import OPEN, EngineDep
 from backend.session import CommandError
 
 router = APIRouter(tags=["health"], responses=responses())
 
 
-@router.get("/healthz", responses=responses(503))
+@router.get("/healthz", dependencies=[Depends(OPEN)], responses=responses(503))
 async def healthz(engine: EngineDep) -> Healthz:
     """200 `ok` while the physics process runs and reports; 503 with the reason when it is
     down or stalled (no report for `UVMS_STALL_S`)."""
@@ -26,7 +26,7 @@ async def healthz(engine: EngineDep) -> Healthz:
 
 
 @router.get(
-    "/metrics",
+    "/metrics", dependencies=[Depends(OPEN)],
     response_class=Response,
     responses={200: {"content": {CONTENT_TYPE_LATEST: {}}, "description": "Prometheus text"},
                **responses()},

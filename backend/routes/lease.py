@@ -8,10 +8,11 @@ from typing import Annotated, Any
 from fastapi import APIRouter, Depends, Header, Request
 from pydantic import BaseModel, Field
 
-from backend.auth import LEASE_HEADER, require
+from backend.auth import LEASE_HEADER, Role, require
 from backend.commands import Args
 from backend.errors import responses
-from backend.routes.deps import EngineDep, _scheme, token_of
+from backend.failsafe import FailsafeAction
+from backend.routes.deps import EngineDep, Viewer, access, token_of
 
 router = APIRouter(prefix="/api", tags=["authority"], responses=responses())
 LeaseHeader = Annotated[str | None, Header(alias=LEASE_HEADER, max_length=100)]
@@ -36,7 +37,7 @@ class AuthorityView(BaseModel):
     type: str = "authority"
     holder: Holder | None
     timeout_s: float = Field(description="heartbeat timeout before the failsafe acts")
-    action: str = Field(description="the failsafe action: warn, hold or surface")
+    action: FailsafeAction = Field(description="the failsafe action (backend.failsafe)")
     last_event: str | None
     failsafe: dict[str, Any] = Field(description="the physics process's failsafe state")
     role: str | None = Field(
@@ -58,29 +59,26 @@ class Renewed(BaseModel):
     holder: Holder
 
 
-def _role(request: Request, need: str) -> str:
-    return require(request.app.state.tokens, token_of(request), need)
+# the lease's own routes check the lease themselves (`Authority`): a pilot token, no budget
+PilotToken = Annotated[str, Depends(access(Role.PILOT))]
 
 
-Bearer = Depends(_scheme)
-
-
-@router.get("/lease", dependencies=[Bearer], responses=responses(401))
-async def get_lease(request: Request, engine: EngineDep) -> AuthorityView:
+@router.get("/lease", responses=responses(401))
+async def get_lease(role: Viewer, engine: EngineDep) -> AuthorityView:
     """Who holds control, the failsafe's action and state, and the asking token's role."""
-    role = _role(request, "viewer")
     return AuthorityView(**engine.authority_message(), role=role)
 
 
 @router.post(
-    "/lease", dependencies=[Bearer], name="take_lease",
-    responses=responses(400, 401, 403, 409, 413, 422),
+    "/lease", name="take_lease", responses=responses(400, 401, 403, 409, 413, 422),
 )  # fmt: skip
-async def take_lease(body: TakeBody, request: Request, engine: EngineDep) -> LeaseTaken:
-    """Take control (409 naming the holder unless `force`). Renew with the heartbeat."""
-    role = _role(request, "pilot")
-    if not body.watchdog and role != "admin":
-        _role(request, "admin")
+async def take_lease(
+    role: PilotToken, body: TakeBody, request: Request, engine: EngineDep
+) -> LeaseTaken:
+    """Take control (409 naming the holder unless `force`). Renew with the heartbeat; without
+    the watchdog, an admin token."""
+    if not body.watchdog and role != Role.ADMIN:
+        require(request.app.state.tokens, token_of(request), Role.ADMIN)
     lease, old = engine.authority.take(body.name, role, body.force, body.watchdog)
     engine.watch(lease)
     engine.announce("take_lease", engine.authority.last_event or "")
@@ -90,22 +88,24 @@ async def take_lease(body: TakeBody, request: Request, engine: EngineDep) -> Lea
     )  # fmt: skip
 
 
-@router.post("/lease/heartbeat", dependencies=[Bearer], responses=responses(401, 403, 409, 422))
-async def heartbeat(request: Request, engine: EngineDep, lease: LeaseHeader = None) -> Renewed:
+@router.post(
+    "/lease/heartbeat", dependencies=[Depends(access(Role.PILOT))],
+    responses=responses(401, 403, 409, 422),
+)  # fmt: skip
+async def heartbeat(engine: EngineDep, lease: LeaseHeader = None) -> Renewed:
     """Renew the lease (every `heartbeat_s`); 409 once it is lost (taken over, or the failsafe
     acted)."""
-    _role(request, "pilot")
     held = engine.authority.heartbeat(lease)
     engine.watch(held)
     return Renewed(holder=Holder(**held.public()))
 
 
 @router.delete(
-    "/lease", dependencies=[Bearer], name="release_lease", responses=responses(401, 403, 409, 422)
-)
-async def release(request: Request, engine: EngineDep, lease: LeaseHeader = None) -> AuthorityView:
+    "/lease", dependencies=[Depends(access(Role.PILOT))], name="release_lease",
+    responses=responses(401, 403, 409, 422),
+)  # fmt: skip
+async def release(engine: EngineDep, lease: LeaseHeader = None) -> AuthorityView:
     """Give control back (no failsafe)."""
-    _role(request, "pilot")
     held = engine.authority.release(lease)
     engine.unwatch(held)
     engine.announce("release_lease", engine.authority.last_event or "")

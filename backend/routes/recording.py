@@ -17,6 +17,7 @@ from fastapi.responses import FileResponse, Response, StreamingResponse
 from pydantic import BaseModel, ConfigDict, Field
 from starlette.background import BackgroundTask
 
+from backend.auth import Role
 from backend.errors import CODES, responses
 from backend.recording.export import FORMATS, SEGMENT_MAX, Selection
 from backend.recording.jobs import ClientGone, export_job
@@ -33,7 +34,7 @@ from backend.responses import (
     Sessions,
     SessionSummary,
 )
-from backend.routes.deps import Authorized, EngineDep
+from backend.routes.deps import COMMANDS, READ, EngineDep, Viewer, access
 from backend.session import CommandError
 from backend.workslots import WorkSlots
 
@@ -88,13 +89,18 @@ async def _call(fn: Any, *args: Any, **kwargs: Any) -> Any:
         raise _err(exc) from None
 
 
-@router.get("/recording", responses=responses(503))
+@router.get("/recording", dependencies=[Depends(READ)], responses=responses(503))
 async def get_recording_status(rec: RecDep) -> RecordingStatus:
     """Whether the server records, the session and segment being written."""
     return rec.status()
 
 
-@router.put("/recording", name="recording", responses=responses(400, 413, 422, 503))
+@router.put(
+    "/recording",
+    dependencies=[Depends(access(Role.PILOT, lease=True, budget=COMMANDS))],
+    name="recording",
+    responses=responses(400, 413, 422, 503),
+)
 async def put_recording(
     body: RecordingBody, rec: RecDep, engine: EngineDep, request: Request
 ) -> RecordingStatus:
@@ -108,7 +114,12 @@ async def put_recording(
     return out
 
 
-@router.post("/recording/markers", name="marker", responses=responses(400, 409, 413, 422, 503))
+@router.post(
+    "/recording/markers",
+    dependencies=[Depends(access(Role.PILOT, budget=COMMANDS))],
+    name="marker",
+    responses=responses(400, 409, 413, 422, 503),
+)
 async def post_marker(body: MarkerBody, rec: RecDep, engine: EngineDep) -> MarkerDropped:
     """Drop a marker with a note at the session's current sim time (409 when not
     recording)."""
@@ -118,7 +129,7 @@ async def post_marker(body: MarkerBody, rec: RecDep, engine: EngineDep) -> Marke
         raise _err(exc) from None
 
 
-@router.get("/sessions", responses=responses(422, 503))
+@router.get("/sessions", dependencies=[Depends(READ)], responses=responses(422, 503))
 async def list_sessions(
     rec: RecDep,
     since: float | None = None,
@@ -134,7 +145,9 @@ async def list_sessions(
     return {"sessions": rows, "bytes": total, "dir": str(rec.root)}
 
 
-@router.get("/sessions/{sid}", responses=responses(404, 409, 422, 503))
+@router.get(
+    "/sessions/{sid}", dependencies=[Depends(READ)], responses=responses(404, 409, 422, 503)
+)
 async def get_session(sid: str, rec: RecDep) -> SessionDetail:
     """One session (an id, a unique prefix, or `latest`): segments with their metadata,
     markers."""
@@ -142,20 +155,26 @@ async def get_session(sid: str, rec: RecDep) -> SessionDetail:
 
 
 @router.patch(
-    "/sessions/{sid}", name="edit_session", responses=responses(400, 404, 409, 413, 422, 503)
+    "/sessions/{sid}",
+    dependencies=[Depends(access(Role.PILOT, budget=COMMANDS))],
+    name="edit_session",
+    responses=responses(400, 404, 409, 413, 422, 503),
 )
 async def patch_session(sid: str, body: SessionPatch, rec: RecDep) -> SessionSummary:
     """Rename a session or set its notes."""
     return await _call(rec.update, sid, body.name, body.notes)
 
 
-@router.get("/sessions/{sid}/events", responses=responses(404, 409, 422, 503))
+@router.get(
+    "/sessions/{sid}/events", dependencies=[Depends(READ)], responses=responses(404, 409, 422, 503)
+)
 async def get_session_events(sid: str, rec: RecDep, kind: str | None = None) -> SessionEvents:
     return {"events": await _call(rec.events, sid, kind)}
 
 
 @router.delete(
     "/sessions/{sid}",
+    dependencies=[Depends(access(Role.ADMIN, budget=COMMANDS))],
     name="delete_session",
     responses=responses(404, 409, 422, 503),
     response_model_exclude_none=True,
@@ -175,9 +194,9 @@ def _slots(request: Request) -> WorkSlots:
 
 @router.get("/sessions/{sid}/export", responses=responses(404, 409, 422, 429, 503))
 async def export_session(
+    role: Viewer,
     sid: str,
     rec: RecDep,
-    role: Authorized,
     request: Request,
     format: Format,
     t_from: Annotated[float | None, Query(alias="from")] = None,
@@ -233,9 +252,9 @@ class _ReplayResponse(StreamingResponse):
 
 @router.get("/sessions/{sid}/replay", responses=responses(404, 409, 422, 429, 503))
 async def replay_session(
+    role: Viewer,
     sid: str,
     rec: RecDep,
-    role: Authorized,
     request: Request,
     speed: Annotated[float, Query(ge=SPEED_MIN, le=SPEED_MAX)] = 1.0,
     rate: Annotated[float, Query(gt=0, le=RATE_MAX_HZ)] = 50.0,

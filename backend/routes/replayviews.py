@@ -1,21 +1,22 @@
 """Replay 3D views (`backend.replayviews`): a page replaying a recorded session opens its own
 3D view of it, moves it with its replay player and closes it (docs/recording.md "In the 3D
-view"). Reads for the authority rules: a viewer token may do all of it (no lease, not counted
-against the command budget; `backend.auth.VIEWER_ACTION_ROUTES`)."""
+view"). Reads for the authority rules: a viewer token may do all of it (no lease; its own budget,
+`deps.VIEWS`, not the command budget)."""
 
 from __future__ import annotations
 
 import asyncio
-from typing import Any
+from typing import Annotated, Any
 
-from fastapi import APIRouter, Request
+from fastapi import APIRouter, Depends, Request
 from pydantic import BaseModel, ConfigDict, Field
 
+from backend.auth import Role
 from backend.errors import responses
 from backend.recording.replay import SPEED_MAX, SPEED_MIN
 from backend.replayviews import ReplayViews
 from backend.responses import ReplayViewClosed, ReplayViewInfo, ReplayViewsSummary
-from backend.routes.deps import Authorized, client_key
+from backend.routes.deps import READ, VIEWS, access, client_key
 from backend.session import CommandError
 
 router = APIRouter(prefix="/api/replay", tags=["replay"], responses=responses())
@@ -50,7 +51,7 @@ def pool(request: Request) -> ReplayViews:
     return views
 
 
-@router.get("/views", name="replay_views", responses=responses(404))
+@router.get("/views", dependencies=[Depends(READ)], name="replay_views", responses=responses(404))
 async def get_views(request: Request) -> ReplayViewsSummary:
     """How many replay views are open, of how many."""
     return pool(request).summary()
@@ -59,7 +60,11 @@ async def get_views(request: Request) -> ReplayViewsSummary:
 @router.post(
     "/views", name="open_replay_view", responses=responses(400, 404, 409, 413, 422, 429, 503)
 )
-async def open_view(body: ReplayViewOpen, request: Request, role: Authorized) -> ReplayViewInfo:
+async def open_view(
+    role: Annotated[str, Depends(access(Role.VIEWER, budget=VIEWS))],
+    body: ReplayViewOpen,
+    request: Request,
+) -> ReplayViewInfo:
     """Open a 3D view of a recorded session at `position` (404 unknown session, 409 no rows yet,
     429 this client holds half the pool already or sends too many actions, 503 all views in
     use)."""
@@ -71,13 +76,20 @@ async def open_view(body: ReplayViewOpen, request: Request, role: Authorized) ->
     return view.public(views.idle_s)
 
 
-@router.get("/views/{id}", name="replay_view", responses=responses(404, 422))
+@router.get(
+    "/views/{id}", dependencies=[Depends(READ)], name="replay_view", responses=responses(404, 422)
+)
 async def get_view(id: str, request: Request) -> ReplayViewInfo:
     views = pool(request)
     return views.get(id, touch=True).public(views.idle_s)
 
 
-@router.put("/views/{id}", name="move_replay_view", responses=responses(400, 404, 413, 422, 429))
+@router.put(
+    "/views/{id}",
+    dependencies=[Depends(access(Role.VIEWER, budget=VIEWS))],
+    name="move_replay_view",
+    responses=responses(400, 404, 413, 422, 429),
+)
 async def move_view(id: str, body: ReplayViewMove, request: Request) -> ReplayViewInfo:
     """Where the page's replay player is (on every seek, play, pause, speed change; throttled
     while playing; at least every 10 s, or the view closes when idle)."""
@@ -86,13 +98,18 @@ async def move_view(id: str, body: ReplayViewMove, request: Request) -> ReplayVi
     return view.public(views.idle_s)
 
 
-@router.delete("/views/{id}", name="close_replay_view", responses=responses(404, 422, 429))
+@router.delete(
+    "/views/{id}",
+    dependencies=[Depends(access(Role.VIEWER, budget=VIEWS))],
+    name="close_replay_view",
+    responses=responses(404, 422, 429),
+)
 async def close_view(id: str, request: Request) -> ReplayViewClosed:
     await asyncio.to_thread(pool(request).close, id)
     return {"closed": True, "id": id}
 
 
-@router.get("/views/{id}/scene", include_in_schema=False)
+@router.get("/views/{id}/scene", dependencies=[Depends(READ)], include_in_schema=False)
 async def view_scene(id: str, request: Request) -> dict[str, Any]:
     """The view's `Viewer.scene_state()` (diagnostics and tests, as GET /api/viewer/scene)."""
     return pool(request).get(id).viewer.scene_state()

@@ -8,7 +8,7 @@ import math
 from contextlib import suppress
 from typing import Any
 
-from fastapi import APIRouter, WebSocket, WebSocketDisconnect
+from fastapi import APIRouter, Depends, WebSocket, WebSocketDisconnect
 
 from backend import telemetry
 from backend.auth import bearer, require
@@ -16,14 +16,14 @@ from backend.engine import Subscriber
 from backend.errors import responses
 from backend.events import safe
 from backend.responses import Client, Clients
-from backend.routes.deps import EngineDep, WsEngineDep
+from backend.routes.deps import READ, EngineDep, WsEngineDep
 from backend.session import CommandError
 
 router = APIRouter(tags=["telemetry"], responses=responses())
 ws_router = APIRouter(tags=["telemetry"])  # checks its token itself (`?token=`)
 
 
-@router.get("/api/clients", responses=responses())
+@router.get("/api/clients", dependencies=[Depends(READ)], responses=responses())
 async def get_clients(engine: EngineDep) -> Clients:
     """Telemetry subscribers (rate, encoding, frames sent, dropped, queued) and engine health."""
     hz = engine.telemetry_hz

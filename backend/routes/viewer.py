@@ -6,12 +6,14 @@ from __future__ import annotations
 
 from typing import Any
 
-from fastapi import APIRouter, HTTPException, Request
+from fastapi import APIRouter, Depends, HTTPException, Request
+
+from backend.routes.deps import READ
 
 router = APIRouter(prefix="/api", tags=["viewer"])
 
 
-@router.get("/viewer/scene", include_in_schema=False)
+@router.get("/viewer/scene", dependencies=[Depends(READ)], include_in_schema=False)
 async def viewer_scene(request: Request) -> dict[str, Any]:
     """`Viewer.scene_state()`; 404 when the server runs without the 3D view."""
     viewer = getattr(request.app.state, "viewer", None)

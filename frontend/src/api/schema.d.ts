@@ -385,7 +385,8 @@ export interface paths {
         put?: never;
         /**
          * Take Lease
-         * @description Take control (409 naming the holder unless `force`). Renew with the heartbeat.
+         * @description Take control (409 naming the holder unless `force`). Renew with the heartbeat; without
+         *     the watchdog, an admin token.
          */
         post: operations["take_lease_api_lease_post"];
         /**
@@ -1178,9 +1179,10 @@ export interface components {
         AuthorityView: {
             /**
              * Action
-             * @description the failsafe action: warn, hold or surface
+             * @description the failsafe action (backend.failsafe)
+             * @enum {string}
              */
-            action: string;
+            action: "warn" | "hold" | "surface";
             /**
              * Failsafe
              * @description the physics process's failsafe state
@@ -3090,33 +3092,6 @@ export interface operations {
                     "application/json": components["schemas"]["ErrorBody"];
                 };
             };
-            /** @description The token's role may not do this, or the request's Origin is not allowed */
-            403: {
-                headers: {
-                    [name: string]: unknown;
-                };
-                content: {
-                    "application/json": components["schemas"]["ErrorBody"];
-                };
-            };
-            /** @description Conflict with the session's state (e.g. stepping while running) */
-            409: {
-                headers: {
-                    [name: string]: unknown;
-                };
-                content: {
-                    "application/json": components["schemas"]["ErrorBody"];
-                };
-            };
-            /** @description Too many commands from this client: retry after the Retry-After seconds */
-            429: {
-                headers: {
-                    [name: string]: unknown;
-                };
-                content: {
-                    "application/json": components["schemas"]["ErrorBody"];
-                };
-            };
             /** @description Internal error */
             500: {
                 headers: {
@@ -3262,33 +3237,6 @@ export interface operations {
             };
             /** @description No valid token (Authorization: Bearer <token>) */
             401: {
-                headers: {
-                    [name: string]: unknown;
-                };
-                content: {
-                    "application/json": components["schemas"]["ErrorBody"];
-                };
-            };
-            /** @description The token's role may not do this, or the request's Origin is not allowed */
-            403: {
-                headers: {
-                    [name: string]: unknown;
-                };
-                content: {
-                    "application/json": components["schemas"]["ErrorBody"];
-                };
-            };
-            /** @description Conflict with the session's state (e.g. stepping while running) */
-            409: {
-                headers: {
-                    [name: string]: unknown;
-                };
-                content: {
-                    "application/json": components["schemas"]["ErrorBody"];
-                };
-            };
-            /** @description Too many commands from this client: retry after the Retry-After seconds */
-            429: {
                 headers: {
                     [name: string]: unknown;
                 };
@@ -3553,33 +3501,6 @@ export interface operations {
                     "application/json": components["schemas"]["ErrorBody"];
                 };
             };
-            /** @description The token's role may not do this, or the request's Origin is not allowed */
-            403: {
-                headers: {
-                    [name: string]: unknown;
-                };
-                content: {
-                    "application/json": components["schemas"]["ErrorBody"];
-                };
-            };
-            /** @description Conflict with the session's state (e.g. stepping while running) */
-            409: {
-                headers: {
-                    [name: string]: unknown;
-                };
-                content: {
-                    "application/json": components["schemas"]["ErrorBody"];
-                };
-            };
-            /** @description Too many commands from this client: retry after the Retry-After seconds */
-            429: {
-                headers: {
-                    [name: string]: unknown;
-                };
-                content: {
-                    "application/json": components["schemas"]["ErrorBody"];
-                };
-            };
             /** @description Internal error */
             500: {
                 headers: {
@@ -3717,15 +3638,6 @@ export interface operations {
                     "application/json": components["schemas"]["ErrorBody"];
                 };
             };
-            /** @description The token's role may not do this, or the request's Origin is not allowed */
-            403: {
-                headers: {
-                    [name: string]: unknown;
-                };
-                content: {
-                    "application/json": components["schemas"]["ErrorBody"];
-                };
-            };
             /** @description Not found (an unknown id or path) */
             404: {
                 headers: {
@@ -3735,26 +3647,8 @@ export interface operations {
                     "application/json": components["schemas"]["ErrorBody"];
                 };
             };
-            /** @description Conflict with the session's state (e.g. stepping while running) */
-            409: {
-                headers: {
-                    [name: string]: unknown;
-                };
-                content: {
-                    "application/json": components["schemas"]["ErrorBody"];
-                };
-            };
             /** @description Validation error: the message names the field */
             422: {
-                headers: {
-                    [name: string]: unknown;
-                };
-                content: {
-                    "application/json": components["schemas"]["ErrorBody"];
-                };
-            };
-            /** @description Too many commands from this client: retry after the Retry-After seconds */
-            429: {
                 headers: {
                     [name: string]: unknown;
                 };
@@ -3796,24 +3690,6 @@ export interface operations {
                     "image/png": unknown;
                 };
             };
-            /** @description No valid token (Authorization: Bearer <token>) */
-            401: {
-                headers: {
-                    [name: string]: unknown;
-                };
-                content: {
-                    "application/json": components["schemas"]["ErrorBody"];
-                };
-            };
-            /** @description The token's role may not do this, or the request's Origin is not allowed */
-            403: {
-                headers: {
-                    [name: string]: unknown;
-                };
-                content: {
-                    "application/json": components["schemas"]["ErrorBody"];
-                };
-            };
             /** @description Not found (an unknown id or path) */
             404: {
                 headers: {
@@ -3823,26 +3699,8 @@ export interface operations {
                     "application/json": components["schemas"]["ErrorBody"];
                 };
             };
-            /** @description Conflict with the session's state (e.g. stepping while running) */
-            409: {
-                headers: {
-                    [name: string]: unknown;
-                };
-                content: {
-                    "application/json": components["schemas"]["ErrorBody"];
-                };
-            };
             /** @description Validation error: the message names the field */
             422: {
-                headers: {
-                    [name: string]: unknown;
-                };
-                content: {
-                    "application/json": components["schemas"]["ErrorBody"];
-                };
-            };
-            /** @description Too many commands from this client: retry after the Retry-After seconds */
-            429: {
                 headers: {
                     [name: string]: unknown;
                 };
@@ -3974,33 +3832,6 @@ export interface operations {
                     "application/json": components["schemas"]["ErrorBody"];
                 };
             };
-            /** @description The token's role may not do this, or the request's Origin is not allowed */
-            403: {
-                headers: {
-                    [name: string]: unknown;
-                };
-                content: {
-                    "application/json": components["schemas"]["ErrorBody"];
-                };
-            };
-            /** @description Conflict with the session's state (e.g. stepping while running) */
-            409: {
-                headers: {
-                    [name: string]: unknown;
-                };
-                content: {
-                    "application/json": components["schemas"]["ErrorBody"];
-                };
-            };
-            /** @description Too many commands from this client: retry after the Retry-After seconds */
-            429: {
-                headers: {
-                    [name: string]: unknown;
-                };
-                content: {
-                    "application/json": components["schemas"]["ErrorBody"];
-                };
-            };
             /** @description Internal error */
             500: {
                 headers: {
@@ -4061,33 +3892,6 @@ export interface operations {
             };
             /** @description No valid token (Authorization: Bearer <token>) */
             401: {
-                headers: {
-                    [name: string]: unknown;
-                };
-                content: {
-                    "application/json": components["schemas"]["ErrorBody"];
-                };
-            };
-            /** @description The token's role may not do this, or the request's Origin is not allowed */
-            403: {
-                headers: {
-                    [name: string]: unknown;
-                };
-                content: {
-                    "application/json": components["schemas"]["ErrorBody"];
-                };
-            };
-            /** @description Conflict with the session's state (e.g. stepping while running) */
-            409: {
-                headers: {
-                    [name: string]: unknown;
-                };
-                content: {
-                    "application/json": components["schemas"]["ErrorBody"];
-                };
-            };
-            /** @description Too many commands from this client: retry after the Retry-After seconds */
-            429: {
                 headers: {
                     [name: string]: unknown;
                 };
@@ -4231,33 +4035,6 @@ export interface operations {
             };
             /** @description No valid token (Authorization: Bearer <token>) */
             401: {
-                headers: {
-                    [name: string]: unknown;
-                };
-                content: {
-                    "application/json": components["schemas"]["ErrorBody"];
-                };
-            };
-            /** @description The token's role may not do this, or the request's Origin is not allowed */
-            403: {
-                headers: {
-                    [name: string]: unknown;
-                };
-                content: {
-                    "application/json": components["schemas"]["ErrorBody"];
-                };
-            };
-            /** @description Conflict with the session's state (e.g. stepping while running) */
-            409: {
-                headers: {
-                    [name: string]: unknown;
-                };
-                content: {
-                    "application/json": components["schemas"]["ErrorBody"];
-                };
-            };
-            /** @description Too many commands from this client: retry after the Retry-After seconds */
-            429: {
                 headers: {
                     [name: string]: unknown;
                 };
@@ -4519,33 +4296,6 @@ export interface operations {
             };
             /** @description No valid token (Authorization: Bearer <token>) */
             401: {
-                headers: {
-                    [name: string]: unknown;
-                };
-                content: {
-                    "application/json": components["schemas"]["ErrorBody"];
-                };
-            };
-            /** @description The token's role may not do this, or the request's Origin is not allowed */
-            403: {
-                headers: {
-                    [name: string]: unknown;
-                };
-                content: {
-                    "application/json": components["schemas"]["ErrorBody"];
-                };
-            };
-            /** @description Conflict with the session's state (e.g. stepping while running) */
-            409: {
-                headers: {
-                    [name: string]: unknown;
-                };
-                content: {
-                    "application/json": components["schemas"]["ErrorBody"];
-                };
-            };
-            /** @description Too many commands from this client: retry after the Retry-After seconds */
-            429: {
                 headers: {
                     [name: string]: unknown;
                 };
@@ -4882,15 +4632,6 @@ export interface operations {
                     "application/json": components["schemas"]["ErrorBody"];
                 };
             };
-            /** @description Conflict with the session's state (e.g. stepping while running) */
-            409: {
-                headers: {
-                    [name: string]: unknown;
-                };
-                content: {
-                    "application/json": components["schemas"]["ErrorBody"];
-                };
-            };
             /** @description Too many commands from this client: retry after the Retry-After seconds */
             429: {
                 headers: {
@@ -4949,35 +4690,8 @@ export interface operations {
                     "application/json": components["schemas"]["ErrorBody"];
                 };
             };
-            /** @description The token's role may not do this, or the request's Origin is not allowed */
-            403: {
-                headers: {
-                    [name: string]: unknown;
-                };
-                content: {
-                    "application/json": components["schemas"]["ErrorBody"];
-                };
-            };
-            /** @description Conflict with the session's state (e.g. stepping while running) */
-            409: {
-                headers: {
-                    [name: string]: unknown;
-                };
-                content: {
-                    "application/json": components["schemas"]["ErrorBody"];
-                };
-            };
             /** @description Validation error: the message names the field */
             422: {
-                headers: {
-                    [name: string]: unknown;
-                };
-                content: {
-                    "application/json": components["schemas"]["ErrorBody"];
-                };
-            };
-            /** @description Too many commands from this client: retry after the Retry-After seconds */
-            429: {
                 headers: {
                     [name: string]: unknown;
                 };
@@ -5356,33 +5070,6 @@ export interface operations {
                     "application/json": components["schemas"]["ErrorBody"];
                 };
             };
-            /** @description The token's role may not do this, or the request's Origin is not allowed */
-            403: {
-                headers: {
-                    [name: string]: unknown;
-                };
-                content: {
-                    "application/json": components["schemas"]["ErrorBody"];
-                };
-            };
-            /** @description Conflict with the session's state (e.g. stepping while running) */
-            409: {
-                headers: {
-                    [name: string]: unknown;
-                };
-                content: {
-                    "application/json": components["schemas"]["ErrorBody"];
-                };
-            };
-            /** @description Too many commands from this client: retry after the Retry-After seconds */
-            429: {
-                headers: {
-                    [name: string]: unknown;
-                };
-                content: {
-                    "application/json": components["schemas"]["ErrorBody"];
-                };
-            };
             /** @description Internal error */
             500: {
                 headers: {
@@ -5640,35 +5327,8 @@ export interface operations {
                     "application/json": components["schemas"]["ErrorBody"];
                 };
             };
-            /** @description The token's role may not do this, or the request's Origin is not allowed */
-            403: {
-                headers: {
-                    [name: string]: unknown;
-                };
-                content: {
-                    "application/json": components["schemas"]["ErrorBody"];
-                };
-            };
             /** @description Not found (an unknown id or path) */
             404: {
-                headers: {
-                    [name: string]: unknown;
-                };
-                content: {
-                    "application/json": components["schemas"]["ErrorBody"];
-                };
-            };
-            /** @description Conflict with the session's state (e.g. stepping while running) */
-            409: {
-                headers: {
-                    [name: string]: unknown;
-                };
-                content: {
-                    "application/json": components["schemas"]["ErrorBody"];
-                };
-            };
-            /** @description Too many commands from this client: retry after the Retry-After seconds */
-            429: {
                 headers: {
                     [name: string]: unknown;
                 };
@@ -5720,15 +5380,6 @@ export interface operations {
             };
             /** @description No valid token (Authorization: Bearer <token>) */
             401: {
-                headers: {
-                    [name: string]: unknown;
-                };
-                content: {
-                    "application/json": components["schemas"]["ErrorBody"];
-                };
-            };
-            /** @description The token's role may not do this, or the request's Origin is not allowed */
-            403: {
                 headers: {
                     [name: string]: unknown;
                 };
@@ -5830,15 +5481,6 @@ export interface operations {
                     "application/json": components["schemas"]["ErrorBody"];
                 };
             };
-            /** @description The token's role may not do this, or the request's Origin is not allowed */
-            403: {
-                headers: {
-                    [name: string]: unknown;
-                };
-                content: {
-                    "application/json": components["schemas"]["ErrorBody"];
-                };
-            };
             /** @description Not found (an unknown id or path) */
             404: {
                 headers: {
@@ -5848,26 +5490,8 @@ export interface operations {
                     "application/json": components["schemas"]["ErrorBody"];
                 };
             };
-            /** @description Conflict with the session's state (e.g. stepping while running) */
-            409: {
-                headers: {
-                    [name: string]: unknown;
-                };
-                content: {
-                    "application/json": components["schemas"]["ErrorBody"];
-                };
-            };
             /** @description Validation error: the message names the field */
             422: {
-                headers: {
-                    [name: string]: unknown;
-                };
-                content: {
-                    "application/json": components["schemas"]["ErrorBody"];
-                };
-            };
-            /** @description Too many commands from this client: retry after the Retry-After seconds */
-            429: {
                 headers: {
                     [name: string]: unknown;
                 };
@@ -5928,26 +5552,8 @@ export interface operations {
                     "application/json": components["schemas"]["ErrorBody"];
                 };
             };
-            /** @description The token's role may not do this, or the request's Origin is not allowed */
-            403: {
-                headers: {
-                    [name: string]: unknown;
-                };
-                content: {
-                    "application/json": components["schemas"]["ErrorBody"];
-                };
-            };
             /** @description Not found (an unknown id or path) */
             404: {
-                headers: {
-                    [name: string]: unknown;
-                };
-                content: {
-                    "application/json": components["schemas"]["ErrorBody"];
-                };
-            };
-            /** @description Conflict with the session's state (e.g. stepping while running) */
-            409: {
                 headers: {
                     [name: string]: unknown;
                 };
@@ -6022,26 +5628,8 @@ export interface operations {
                     "application/json": components["schemas"]["ErrorBody"];
                 };
             };
-            /** @description The token's role may not do this, or the request's Origin is not allowed */
-            403: {
-                headers: {
-                    [name: string]: unknown;
-                };
-                content: {
-                    "application/json": components["schemas"]["ErrorBody"];
-                };
-            };
             /** @description Not found (an unknown id or path) */
             404: {
-                headers: {
-                    [name: string]: unknown;
-                };
-                content: {
-                    "application/json": components["schemas"]["ErrorBody"];
-                };
-            };
-            /** @description Conflict with the session's state (e.g. stepping while running) */
-            409: {
                 headers: {
                     [name: string]: unknown;
                 };
@@ -6172,33 +5760,6 @@ export interface operations {
             };
             /** @description No valid token (Authorization: Bearer <token>) */
             401: {
-                headers: {
-                    [name: string]: unknown;
-                };
-                content: {
-                    "application/json": components["schemas"]["ErrorBody"];
-                };
-            };
-            /** @description The token's role may not do this, or the request's Origin is not allowed */
-            403: {
-                headers: {
-                    [name: string]: unknown;
-                };
-                content: {
-                    "application/json": components["schemas"]["ErrorBody"];
-                };
-            };
-            /** @description Conflict with the session's state (e.g. stepping while running) */
-            409: {
-                headers: {
-                    [name: string]: unknown;
-                };
-                content: {
-                    "application/json": components["schemas"]["ErrorBody"];
-                };
-            };
-            /** @description Too many commands from this client: retry after the Retry-After seconds */
-            429: {
                 headers: {
                     [name: string]: unknown;
                 };
@@ -6354,35 +5915,8 @@ export interface operations {
                     "application/json": components["schemas"]["ErrorBody"];
                 };
             };
-            /** @description The token's role may not do this, or the request's Origin is not allowed */
-            403: {
-                headers: {
-                    [name: string]: unknown;
-                };
-                content: {
-                    "application/json": components["schemas"]["ErrorBody"];
-                };
-            };
-            /** @description Conflict with the session's state (e.g. stepping while running) */
-            409: {
-                headers: {
-                    [name: string]: unknown;
-                };
-                content: {
-                    "application/json": components["schemas"]["ErrorBody"];
-                };
-            };
             /** @description Validation error: the message names the field */
             422: {
-                headers: {
-                    [name: string]: unknown;
-                };
-                content: {
-                    "application/json": components["schemas"]["ErrorBody"];
-                };
-            };
-            /** @description Too many commands from this client: retry after the Retry-After seconds */
-            429: {
                 headers: {
                     [name: string]: unknown;
                 };
@@ -6439,15 +5973,6 @@ export interface operations {
                     "application/json": components["schemas"]["ErrorBody"];
                 };
             };
-            /** @description The token's role may not do this, or the request's Origin is not allowed */
-            403: {
-                headers: {
-                    [name: string]: unknown;
-                };
-                content: {
-                    "application/json": components["schemas"]["ErrorBody"];
-                };
-            };
             /** @description Not found (an unknown id or path) */
             404: {
                 headers: {
@@ -6468,15 +5993,6 @@ export interface operations {
             };
             /** @description Validation error: the message names the field */
             422: {
-                headers: {
-                    [name: string]: unknown;
-                };
-                content: {
-                    "application/json": components["schemas"]["ErrorBody"];
-                };
-            };
-            /** @description Too many commands from this client: retry after the Retry-After seconds */
-            429: {
                 headers: {
                     [name: string]: unknown;
                 };
@@ -6747,15 +6263,6 @@ export interface operations {
                     "application/json": components["schemas"]["ErrorBody"];
                 };
             };
-            /** @description The token's role may not do this, or the request's Origin is not allowed */
-            403: {
-                headers: {
-                    [name: string]: unknown;
-                };
-                content: {
-                    "application/json": components["schemas"]["ErrorBody"];
-                };
-            };
             /** @description Not found (an unknown id or path) */
             404: {
                 headers: {
@@ -6776,15 +6283,6 @@ export interface operations {
             };
             /** @description Validation error: the message names the field */
             422: {
-                headers: {
-                    [name: string]: unknown;
-                };
-                content: {
-                    "application/json": components["schemas"]["ErrorBody"];
-                };
-            };
-            /** @description Too many commands from this client: retry after the Retry-After seconds */
-            429: {
                 headers: {
                     [name: string]: unknown;
                 };
@@ -6839,15 +6337,6 @@ export interface operations {
             };
             /** @description No valid token (Authorization: Bearer <token>) */
             401: {
-                headers: {
-                    [name: string]: unknown;
-                };
-                content: {
-                    "application/json": components["schemas"]["ErrorBody"];
-                };
-            };
-            /** @description The token's role may not do this, or the request's Origin is not allowed */
-            403: {
                 headers: {
                     [name: string]: unknown;
                 };
@@ -6946,15 +6435,6 @@ export interface operations {
                     "application/json": components["schemas"]["ErrorBody"];
                 };
             };
-            /** @description The token's role may not do this, or the request's Origin is not allowed */
-            403: {
-                headers: {
-                    [name: string]: unknown;
-                };
-                content: {
-                    "application/json": components["schemas"]["ErrorBody"];
-                };
-            };
             /** @description Not found (an unknown id or path) */
             404: {
                 headers: {
@@ -7031,33 +6511,6 @@ export interface operations {
             };
             /** @description No valid token (Authorization: Bearer <token>) */
             401: {
-                headers: {
-                    [name: string]: unknown;
-                };
-                content: {
-                    "application/json": components["schemas"]["ErrorBody"];
-                };
-            };
-            /** @description The token's role may not do this, or the request's Origin is not allowed */
-            403: {
-                headers: {
-                    [name: string]: unknown;
-                };
-                content: {
-                    "application/json": components["schemas"]["ErrorBody"];
-                };
-            };
-            /** @description Conflict with the session's state (e.g. stepping while running) */
-            409: {
-                headers: {
-                    [name: string]: unknown;
-                };
-                content: {
-                    "application/json": components["schemas"]["ErrorBody"];
-                };
-            };
-            /** @description Too many commands from this client: retry after the Retry-After seconds */
-            429: {
                 headers: {
                     [name: string]: unknown;
                 };
@@ -7284,33 +6737,6 @@ export interface operations {
             };
             /** @description No valid token (Authorization: Bearer <token>) */
             401: {
-                headers: {
-                    [name: string]: unknown;
-                };
-                content: {
-                    "application/json": components["schemas"]["ErrorBody"];
-                };
-            };
-            /** @description The token's role may not do this, or the request's Origin is not allowed */
-            403: {
-                headers: {
-                    [name: string]: unknown;
-                };
-                content: {
-                    "application/json": components["schemas"]["ErrorBody"];
-                };
-            };
-            /** @description Conflict with the session's state (e.g. stepping while running) */
-            409: {
-                headers: {
-                    [name: string]: unknown;
-                };
-                content: {
-                    "application/json": components["schemas"]["ErrorBody"];
-                };
-            };
-            /** @description Too many commands from this client: retry after the Retry-After seconds */
-            429: {
                 headers: {
                     [name: string]: unknown;
                 };
