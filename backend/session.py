@@ -26,7 +26,7 @@ from backend.settings import DEFAULTS
 from backend.view import ViewState, plant_view
 from sim.control.channel import MODES
 from sim.scenario import SCENARIO_DIR, load_scenario
-from sim.uvms.config import ChannelSection, UVMSScenario
+from sim.uvms.config import DEPTH_RANGE, ChannelSection, UVMSScenario
 from sim.uvms.simulation import CHANNELS, DEG, RECORD_COLUMNS, SimState, UVMSSimulation
 
 log = logging.getLogger("uvms.session")
@@ -218,16 +218,21 @@ class Session:
                          "renewed_at": self.t, "at": None, "reason": None}  # fmt: skip
 
     def engage_failsafe(self, reason: str) -> None:
-        """Act as configured, once: `warn` changes nothing, `hold` holds the current depth
-        and heading (surge 0), `surface` sets depth 0 (surge 0). No command is replayed."""
+        """Act as configured, once: `warn` changes nothing, `hold` holds the depth and heading
+        the vehicle measures (surge 0): the heave estimator's depth and the attitude sensor's
+        heading, what its controllers act on, never the plant's true state (before the first
+        measurement the heading setpoint is kept); `surface` sets depth 0 (surge 0). No
+        command is replayed."""
         self._watch_left_s = math.inf
         if self.failsafe["state"] != "armed":
             return
         action = self.failsafe["action"]
         sim = next((sim for label, sim in self.plants if label not in self.faults), self.sim)
         if action == "hold":
-            depth = min(max(float(sim.plant.q[2]), 0.0), 300.0)
-            heading = math.degrees(float(sim.plant.rpy[2]))
+            lo, hi = DEPTH_RANGE
+            depth = min(max(float(sim.estimator.state[0]), lo), hi)
+            meas = sim.meas
+            heading = None if meas is None else math.degrees(float(meas.rpy[2]))
             self.set_setpoints(depth, heading, 0.0)
         elif action == "surface":
             self.set_setpoints(0.0, None, 0.0)

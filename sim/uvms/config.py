@@ -18,9 +18,13 @@ from sim.uvms.alerts import AlertThresholds
 from sim.uvms.disturbance_specs import DisturbanceSpec
 
 Mode = Literal[MODES]  # "pid" | "asmc" | "ndo-asmc"
+DEPTH_RANGE = (0.0, 300.0)
+"""Depth setpoints, m below the surface (NED z): the surface to the rated depth."""
 Depth = Annotated[
-    float, Field(ge=0.0, le=300.0, description="m below the surface", json_schema_extra=unit("m"))
-]
+    float,
+    Field(ge=DEPTH_RANGE[0], le=DEPTH_RANGE[1], description="m below the surface",
+          json_schema_extra=unit("m")),
+]  # fmt: skip
 HeadingDeg = Annotated[
     float,
     Field(ge=-360.0, le=360.0, description="deg, NED (0 = north)", json_schema_extra=unit("deg")),
