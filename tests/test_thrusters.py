@@ -16,6 +16,8 @@ PARAMS = tomllib.loads(
     (Path(__file__).resolve().parents[1] / "sim" / "data" / "uvms.toml").read_text()
 )
 SECTION = PARAMS["thrusters"]
+FWD, REV = SECTION["max_forward"], SECTION["max_reverse"]  # N, the rated limits
+LIMITS = {"max_forward": FWD, "max_reverse": REV}
 CONTROLLED = [AXIS_INDEX[a] for a in ("X", "Z", "K", "N")]
 
 
@@ -43,7 +45,7 @@ def test_rank_four_and_paper_flaw_gone(layout):
         pair = B[[AXIS_INDEX[a], AXIS_INDEX[b]]]
         assert np.linalg.matrix_rank(pair) == 2
     # pure yaw and pure roll are each achievable with zero X, Z (and zero of the other)
-    alloc = Allocator(B)
+    alloc = Allocator(B, **LIMITS)
     for axis in ("K", "N"):
         tau = np.zeros(6)
         tau[AXIS_INDEX[axis]] = 1.0
@@ -59,7 +61,7 @@ def test_feasible_wrenches_reproduced(layout):
     for _ in range(2000):
         tau = rng.uniform(-1, 1, 6) * np.array([40, 20, 40, 4, 4, 6])
         thrust = alloc.pinv @ tau[CONTROLLED]
-        if thrust.max() > 36.0 or thrust.min() < -29.0:
+        if thrust.max() > FWD or thrust.min() < -REV:
             continue
         count += 1
         res = alloc.solve(tau)
@@ -74,7 +76,7 @@ def test_infeasible_wrench_saturates_and_keeps_priority(layout):
     tau = np.array([200.0, 0.0, -30.0, 1.0, 0.0, 2.0])  # surge far beyond two thrusters
     res = alloc.solve(tau)
     assert any(res.saturated)
-    assert res.thrust.max() <= 36.0 + 1e-12 and res.thrust.min() >= -29.0 - 1e-12
+    assert res.thrust.max() <= FWD + 1e-12 and res.thrust.min() >= -REV - 1e-12
     # Z and N (first priority) kept exactly, X and K scaled by the same factor (direction kept)
     z, n, x, k = (AXIS_INDEX[a] for a in "ZNXK")
     np.testing.assert_allclose(res.achieved[[z, n]], tau[[z, n]], atol=1e-9)
@@ -90,7 +92,7 @@ def test_infeasible_first_level_uses_uniform_scaling(layout):
     # the vertical thrusters saturate; the surge demand, on the free horizontals, is kept
     assert res.scales[0] < 1.0 and res.scales[1] == 1.0
     assert sum(res.saturated) >= 1
-    assert res.thrust.max() <= 36.0 + 1e-12
+    assert res.thrust.max() <= FWD + 1e-12
     expected = np.array([10.0, res.scales[0] * -500, 0.0, res.scales[0] * 1.0])
     np.testing.assert_allclose(res.achieved[CONTROLLED], expected, atol=1e-9)
 
@@ -99,21 +101,21 @@ def test_reverse_limit_is_smaller(layout):
     alloc = Allocator.from_params(SECTION)
     fwd = alloc.solve([1000.0, 0, 0, 0, 0, 0])
     rev = alloc.solve([-1000.0, 0, 0, 0, 0, 0])
-    assert np.allclose(fwd.thrust[:2], 36.0) and np.allclose(rev.thrust[:2], -29.0)
+    assert np.allclose(fwd.thrust[:2], FWD) and np.allclose(rev.thrust[:2], -REV)
     assert all(fwd.saturated[:2]) and all(rev.saturated[:2])
 
 
 def test_single_level_and_validation(layout):
-    alloc = Allocator(layout.matrix, priorities=None)
+    alloc = Allocator(layout.matrix, priorities=None, **LIMITS)
     res = alloc.solve([200.0, 0, -30, 1, 0, 2])
     tau = np.array([200.0, -30, 1, 2])
     np.testing.assert_allclose(res.achieved[CONTROLLED], res.scales[0] * tau, atol=1e-9)
     with pytest.raises(ValueError, match="not independent"):
-        Allocator(layout.matrix, controlled=("X", "Y", "Z", "K", "N"))
+        Allocator(layout.matrix, controlled=("X", "Y", "Z", "K", "N"), **LIMITS)
     with pytest.raises(ValueError, match="partition"):
-        Allocator(layout.matrix, priorities=(("Z",), ("X", "K")))
+        Allocator(layout.matrix, priorities=(("Z",), ("X", "K")), **LIMITS)
     with pytest.raises(ValueError, match="max_reverse"):
-        Allocator(layout.matrix, max_reverse=-1.0)
+        Allocator(layout.matrix, max_forward=FWD, max_reverse=-1.0)
     with pytest.raises(ValueError, match="finite"):
         alloc.allocate([math.nan, 0, 0, 0, 0, 0])
     with pytest.raises(ValueError, match="unit"):

@@ -16,8 +16,7 @@ import numpy as np
 from sim.campaign.plan import Plan
 from sim.campaign.stats import finite
 from sim.campaign.summary import metric_names
-
-COLORS = {"pid": "tab:green", "asmc": "tab:orange", "ndo-asmc": "tab:blue"}
+from sim.uvms.figures import COLORS
 
 
 def _safe(name: str) -> str:

@@ -1,4 +1,4 @@
-"""Hover channels (NOTES.md section 4): depth (heave) and heading (yaw), each a second-order
+"""Hover channels (docs/model.md §6): depth (heave) and heading (yaw), each a second-order
 chain ẋ₁ = x₂, ẋ₂ = F(x) + bτ + K, with PID, ASMC or NDO-ASMC switchable while running.
 
     S₁ = x₁ − r_d (wrapped for heading),  α₁ = −k₁S₁ + ṙ_d,  S₂ = x₂ − α₁,
@@ -20,6 +20,7 @@ from sim.control.pid import PID, PIDGains
 from sim.control.smc import AdaptiveSlidingMode, SlidingModeGains
 
 MODES = ("pid", "asmc", "ndo-asmc")
+DEFAULT_MODE = "ndo-asmc"  # the paper's controller: what a scenario runs unless it says
 INTEGRATION_BAND = math.pi / 2
 """rad: an angular channel's integrators (σ's ∫φ, Ĵ, PID's ∫e) hold while |wrap(e)| exceeds
 this, so they never integrate across the ±π wrap (smc.py, "Angles")."""

@@ -20,6 +20,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from sim.campaign.overrides import OverrideError, get_path
+from sim.control.channel import MODES
 from sim.scenario import SCENARIO_DIR, ScenarioError, load_scenario
 
 
@@ -131,7 +132,7 @@ _PID = (
     ),
 )
 
-CONTROLLERS = ("pid", "asmc", "ndo-asmc")
+CONTROLLERS = MODES  # every controller is tuned
 CHANNELS = ("depth", "heading")
 
 SPACES: dict[str, dict[str, tuple[Param, ...]]] = {

@@ -2,7 +2,8 @@
 their schedule, controller gains, arm moves, disturbances, sensors and run length.
 
 Every number a run uses is visible in the scenario file or in the reference vehicle
-(`sim/data/uvms.toml`); defaults here are the paper's gains plus NOTES.md's open choices.
+(`sim/data/uvms.toml`); defaults here are the paper's gains plus the open choices of
+docs/choices.md.
 """
 
 from __future__ import annotations
@@ -11,7 +12,7 @@ from typing import Annotated, Literal
 
 from pydantic import ConfigDict, Field, model_validator
 
-from sim.control.channel import MODES
+from sim.control.channel import DEFAULT_MODE, MODES
 from sim.control.smc import SlidingModeGains
 from sim.schema import NonNegative, Positive, Strict, unit
 from sim.uvms.alerts import AlertThresholds
@@ -88,8 +89,8 @@ class ModelErrorSection(Strict):
 class ControlSection(Strict):
     rate_hz: Positive = 100.0
     model_error: ModelErrorSection = ModelErrorSection()
-    depth_mode: Mode = "ndo-asmc"
-    heading_mode: Mode = "ndo-asmc"
+    depth_mode: Mode = DEFAULT_MODE
+    heading_mode: Mode = DEFAULT_MODE
     depth: ChannelSection = ChannelSection(tau_max=55.0, ramp_rate=0.3)
     heading: ChannelSection = ChannelSection(tau_max=5.0, ramp_rate=20.0)
     roll: RollSection = RollSection()

@@ -1,4 +1,4 @@
-"""Hover-mode vehicle control (NOTES.md section 4): depth and heading channels with PID, ASMC
+"""Hover-mode vehicle control (docs/model.md §6): depth and heading channels with PID, ASMC
 or NDO-ASMC, roll held by the vertical pair, surge by a model feed-forward, and allocation.
 
 The controller sees only measurements (depth, attitude, gyro) and the heave Kalman filter's
@@ -17,7 +17,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from sim.control.channel import ChannelController, ChannelGains, ChannelModel, wrap_angle
+from sim.control.channel import (
+    DEFAULT_MODE,
+    ChannelController,
+    ChannelGains,
+    ChannelModel,
+    wrap_angle,
+)
 from sim.control.reference import ShapedReference
 from sim.uvms.design import DesignModel
 from sim.uvms.estimator import HeaveKalmanFilter
@@ -27,7 +33,7 @@ from sim.uvms.thrusters import Allocator, ThrusterBank
 
 @dataclass(frozen=True)
 class HeaveModel:
-    """Heave channel of NOTES.md section 4, what the depth controller is designed on.
+    """Heave channel of docs/model.md §6, what the depth controller is designed on.
 
     F = (Z_w w + Z_w|w| w|w| + (W − B) cos θ cos φ)/m_eff in m/s², b = 1/m_eff in 1/kg, with
     m_eff and the coefficients from the design model (design.py).
@@ -107,8 +113,8 @@ class HoverController:
         allocator: Allocator,
         estimator: HeaveKalmanFilter,
         dt: float,
-        depth_mode: str = "ndo-asmc",
-        heading_mode: str = "ndo-asmc",
+        depth_mode: str = DEFAULT_MODE,
+        heading_mode: str = DEFAULT_MODE,
         depth0: float = 0.0,
         heading0: float = 0.0,
         thruster_model: ThrusterBank | None = None,

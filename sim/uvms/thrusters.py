@@ -5,7 +5,7 @@ in N and N·m about the body origin (centre of buoyancy), thrusts T in N along e
 positive direction.
 
 - `ThrusterLayout`: the thrust configuration matrix B (6×n), column i = [dᵢ; rᵢ × dᵢ]
-  (NOTES.md erratum 1: the paper's matrix (4) makes K and N copies of Z and X).
+  (docs/errata.md 1: the paper's matrix (4) makes K and N copies of Z and X).
 - `Allocator`: right pseudo-inverse on the controlled rows only (erratum 2), then per-thruster
   limits −T_rev ≤ Tᵢ ≤ T_fwd with wrench priorities (see the class docstring).
 - `ThrusterBank`: the thrusters' first-order lag, discretised exactly, and the actual wrench B T.
@@ -100,8 +100,9 @@ class Allocator:
         self,
         B: Any,
         controlled: Sequence[str] = ("X", "Z", "K", "N"),
-        max_forward: float = 36.0,
-        max_reverse: float = 29.0,
+        *,
+        max_forward: float,
+        max_reverse: float,
         priorities: Sequence[Sequence[str]] | None = (("Z", "N"), ("X", "K")),
     ) -> None:
         B = np.asarray(B, dtype=float)
