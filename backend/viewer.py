@@ -241,35 +241,25 @@ def _force_row(start, force, scale: float, max_len: float):
     return (start, (start[0] + k * fx, start[1] + k * fy, start[2] + k * fz))
 
 
-def _quat_mul(a, b) -> tuple[float, float, float, float]:
-    aw, ax, ay, az = a
-    bw, bx, by, bz = b
-    return (
-        aw * bw - ax * bx - ay * by - az * bz,
-        aw * bx + ax * bw + ay * bz - az * by,
-        aw * by - ax * bz + ay * bw + az * bx,
-        aw * bz + ax * by - ay * bx + az * bw,
-    )
-
-
 class _FastJoint:
     """A revolute joint's frame handle, moved with plain quaternion math (no yourdfpy FK)."""
 
-    __slots__ = ("axis", "handle", "q0")
+    __slots__ = ("axis", "handle", "r0")
 
     def __init__(self, handle: Any, origin: np.ndarray, axis) -> None:
-        import viser.transforms as vtf
+        from scipy.spatial.transform import Rotation
 
         self.handle = handle
-        self.q0 = tuple(float(c) for c in vtf.SO3.from_matrix(origin[:3, :3]).wxyz)
+        self.r0 = Rotation.from_matrix(origin[:3, :3])  # the joint's frame at angle 0
         a = np.asarray(axis if axis is not None else (1.0, 0.0, 0.0), dtype=float)
-        self.axis = tuple(float(c) for c in a / np.linalg.norm(a))
+        self.axis = a / np.linalg.norm(a)
 
     def set(self, angle: float) -> None:
-        h = 0.5 * angle
-        s = math.sin(h)
-        ax, ay, az = self.axis
-        self.handle.wxyz = _quat_mul(self.q0, (math.cos(h), s * ax, s * ay, s * az))
+        """The frame turned by `angle` (rad) about the joint's axis: R₀ · exp(angle · axis)."""
+        from scipy.spatial.transform import Rotation
+
+        r = self.r0 * Rotation.from_rotvec(angle * self.axis)
+        self.handle.wxyz = tuple(float(c) for c in r.as_quat(scalar_first=True))
 
 
 class PlantNodes:

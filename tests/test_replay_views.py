@@ -12,6 +12,7 @@ import time
 import numpy as np
 import pytest
 from fastapi.testclient import TestClient
+from scipy.spatial.transform import Rotation
 from waiting import assert_viser_guarded, wait_for
 
 from backend.app import create_app
@@ -75,10 +76,7 @@ def check_plant(p, v: dict[str, float]) -> None:
     assert p.depth_setpoint == pytest.approx(v["depth_setpoint_m"])
     assert p.heading_setpoint_deg == pytest.approx(v["heading_setpoint_deg"])
     # the attitude: the recorded roll, pitch and heading back from the quaternion (ZYX)
-    x, y, z, w = p.quaternion_xyzw
-    roll = math.atan2(2 * (w * x + y * z), 1 - 2 * (x * x + y * y))
-    pitch = math.asin(max(-1.0, min(1.0, 2 * (w * y - z * x))))
-    yaw = math.atan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
+    yaw, pitch, roll = Rotation.from_quat(p.quaternion_xyzw).as_euler("ZYX")
     want = [math.radians(v[c]) for c in ("roll_deg", "pitch_deg", "heading_deg")]
     got = [roll, pitch, yaw]
     if abs(want[1]) < math.pi / 2:  # the synthetic angles are not wrapped: compare rotations

@@ -39,6 +39,7 @@ import threading
 from dataclasses import dataclass
 
 import numpy as np
+from scipy.spatial.transform import Rotation
 
 from backend.recording.schema import MODE_NAMES
 from backend.recording.store import RecordingError, Segment, Store
@@ -64,16 +65,10 @@ _COL = {c: i for i, c in enumerate(COLUMNS)}
 
 
 def quat_xyzw_from_rpy(roll: float, pitch: float, yaw: float) -> tuple[float, float, float, float]:
-    """Body-to-NED quaternion (x, y, z, w) of ZYX Euler angles in rad (R = Rz(ψ) Ry(θ) Rx(φ))."""
-    cr, sr = math.cos(0.5 * roll), math.sin(0.5 * roll)
-    cp, sp = math.cos(0.5 * pitch), math.sin(0.5 * pitch)
-    cy, sy = math.cos(0.5 * yaw), math.sin(0.5 * yaw)
-    return (
-        sr * cp * cy - cr * sp * sy,
-        cr * sp * cy + sr * cp * sy,
-        cr * cp * sy - sr * sp * cy,
-        cr * cp * cy + sr * sp * sy,
-    )
+    """Body-to-NED quaternion (x, y, z, w) of ZYX Euler angles in rad (R = Rz(ψ) Ry(θ) Rx(φ),
+    SciPy's intrinsic "ZYX")."""
+    x, y, z, w = Rotation.from_euler("ZYX", (yaw, pitch, roll)).as_quat()
+    return (float(x), float(y), float(z), float(w))
 
 
 @dataclass(frozen=True, slots=True)
