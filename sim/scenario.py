@@ -70,7 +70,7 @@ class TimeLoadSection(Strict):
 
 
 class ReducedGainsSection(Strict):
-    """Paper section 4 gains plus NOTES.md section 3's open choices."""
+    """Paper section 4 gains plus the open choices of docs/choices.md."""
 
     model_config = ConfigDict(
         extra="forbid", allow_inf_nan=False, frozen=True, populate_by_name=True

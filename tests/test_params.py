@@ -51,7 +51,7 @@ def test_thruster_geometry_matches_toml_comment():
     B = t.allocation_matrix
     assert B.shape == (6, 4)
     np.testing.assert_allclose(B[3:], np.cross(t.positions, t.directions).T)
-    # NOTES.md erratum 1: rank 4 (X, Z, K, N controllable)
+    # docs/errata.md 1: rank 4 (X, Z, K, N controllable)
     assert np.linalg.matrix_rank(B) == 4
 
 

@@ -1,4 +1,4 @@
-"""The one nonlinear disturbance observer (NDO), paper eq (28)-(31), NOTES.md sections 3-4.
+"""The one nonlinear disturbance observer (NDO), paper eq (28)-(31), docs/model.md §2.
 
 For a chain whose last state obeys ẋₙ = F(x) + b τ + K, with the other derivatives ẋ₁..ẋₙ₋₁
 known from kinematics:

@@ -1,6 +1,7 @@
-"""Reference shaping (NOTES.md erratum 10): a rate-limited ramp into a third-order critically
-damped prefilter ω³/(s+ω)³, which yields a feasible reference and its first three derivatives
-analytically (no numerical differentiation) for the backstepping terms α̇₁, α̈₁.
+"""Reference shaping (docs/model.md §5, docs/errata.md 10): a rate-limited ramp into a
+third-order critically damped prefilter ω³/(s+ω)³, which yields a feasible reference and its
+first three derivatives analytically (no numerical differentiation) for the backstepping terms
+α̇₁, α̈₁.
 """
 
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""The one adaptive sliding mode controller (ASMC / NDO-ASMC core), NOTES.md sections 3-4.
+"""The one adaptive sliding mode controller (ASMC / NDO-ASMC core), docs/model.md §4.
 
 It acts on the last channel of a strict-feedback chain, ẋₙ = F(x) + b τ + K, through the last
 error surface S = xₙ − αₙ₋₁ supplied by the caller (S₃ in the reduced depth model, S₂ in the

@@ -3,7 +3,7 @@ ASMC core (41)-(44) and, for NDO-ASMC, the shared observer (28)-(31).
 
     S₁ = z − z_d,   α₁ = k₁S₁ − ż_d/u,   S₂ = θ − α₁,   α₂ = −k₂S₂ + α̇₁ + uS₁,   S₃ = q − α₂
 
-α̇₁, α̈₁ and α̇₂ are analytic in the states and ż_d … z⃛_d (NOTES.md section 3).
+α̇₁, α̈₁ and α̇₂ are analytic in the states and ż_d … z⃛_d (docs/model.md §3).
 """
 
 from __future__ import annotations

@@ -31,7 +31,7 @@ def time_to_hold(
 
 
 def reduced_metrics(run: ReducedRun) -> dict[str, float | None]:
-    """Metrics of NOTES/issue: errors are depth minus the shaped reference."""
+    """Metrics of docs/specification.md: errors are depth minus the shaped reference."""
     sc = run.scenario
     t, z, zr = run["t_s"], run["z_m"], run["z_ref_m"]
     err = z - zr
@@ -62,7 +62,7 @@ def reduced_metrics(run: ReducedRun) -> dict[str, float | None]:
 def paper_claims(
     metrics: dict[str, dict[str, float | None]], max_pitch_deg: float = MAX_PITCH_DEG
 ) -> dict[str, bool]:
-    """The paper's section-4 claims as NOTES.md and the issue state them, checked."""
+    """The paper's section-4 claims as docs/specification.md states them, checked."""
     a, n = metrics["asmc"], metrics["ndo-asmc"]
     hold = all(m["time_to_hold_s"] is not None for m in (a, n))
     return {

@@ -17,7 +17,7 @@ from sim.control.ops import FLOAT_OPS, Ops
 
 @dataclass(frozen=True)
 class ReducedModel:
-    """Physical coefficients of (21); M₁..M₅ of (23) are derived (NOTES.md erratum 11).
+    """Physical coefficients of (21); M₁..M₅ of (23) are derived (docs/errata.md 11).
 
     u: surge speed, m/s. Iyy: pitch inertia, kg·m². M_qdot: pitch added mass, kg·m² (Fossen
     sign: negative). M_uq: speed-dependent pitch damping, N·m·s/(m·rad). M_qq: quadratic pitch

@@ -1,8 +1,8 @@
-"""Heave-channel Kalman filter: depth z and heave velocity w from depth samples (NOTES.md §4).
+"""Heave-channel Kalman filter: depth z and heave velocity w from depth samples (docs/model.md §11).
 
 Only depth is measured; w is not. The filter knows the heave force τ_Z the thrusters delivered
 (as the controller knows it: allocated, saturated, through its thruster lag model) and the heave
-model of NOTES.md §4 (Fossen's notation, NED, z down):
+model of docs/model.md §6 (Fossen's notation, NED, z down):
 
     ż = −u sin θ + v cos θ sin φ + w cos θ cos φ                               (a)
     ẇ = (Z_w w + Z_w|w| w|w| + (W − B) cos θ cos φ + τ_Z)/(m − Z_ẇ) + d           (b)

@@ -170,7 +170,7 @@ class Thrusters(_Strict):
 
     @property
     def allocation_matrix(self) -> np.ndarray:
-        """(6, 4) thrust configuration matrix: column i is [d_i; r_i x d_i] (NOTES.md erratum 1);
+        """(6, 4) thrust configuration matrix: column i is [d_i; r_i x d_i] (docs/errata.md 1);
         maps thrusts (N) to the body wrench [X, Y, Z, K, M, N] (N, N m) at the body origin."""
         d = self.directions
         r = self.positions

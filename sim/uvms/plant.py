@@ -366,9 +366,8 @@ class UVMSPlant(Stateful):
             self.amodel.gravity = pin.Motion(np.asarray(a_c, float), np.zeros(3))
             rhs -= pin.computeGeneralizedGravity(self.amodel, self.adata, q)
         # free surface: the body's buoyancy, added mass and damping scale with its submerged
-        # fraction s (a level box of height h about the CB: s = (z + h/2)/h, clipped to 0..1)
-        h = self.hull_height
-        s_sub = min(1.0, max(0.0, (float(q[2]) + 0.5 * h) / h))
+        # fraction s (docs/model.md §7 "Free surface")
+        s_sub = self.submerged_fraction(q)
         self.submerged = s_sub
         if s_sub < 1.0 and opt.use_buoyancy:
             R = pin.Quaternion(q[3:7]).toRotationMatrix()

@@ -5,7 +5,7 @@ import { h } from '../dom';
 import { shortcutHint } from '../shortcuts';
 import type { PageStore } from '../state';
 
-/** Symbols on the plots and in the panels, with their units (NOTES.md's names). */
+/** Symbols on the plots and in the panels, with their units (docs/model.md's names). */
 export const GLOSSARY: [string, string][] = [
   ['PID', 'proportional-integral-derivative controller: the baseline'],
   ['ASMC', 'adaptive sliding mode control: drives the sliding variable σ to zero; its adaptive term Ĵ grows while σ is not zero'],
