@@ -2,7 +2,8 @@
 their schedule, controller gains, arm moves, disturbances, sensors and run length.
 
 Every number a run uses is visible in the scenario file or in the reference vehicle
-(`sim/data/uvms.toml`); defaults here are the paper's gains plus NOTES.md's open choices.
+(`sim/data/uvms.toml`); defaults here are the paper's gains plus the open choices of
+docs/choices.md.
 """
 
 from __future__ import annotations
@@ -11,16 +12,20 @@ from typing import Annotated, Literal
 
 from pydantic import ConfigDict, Field, model_validator
 
-from sim.control.channel import MODES
+from sim.control.channel import DEFAULT_MODE, MODES
 from sim.control.smc import SlidingModeGains
 from sim.schema import NonNegative, Positive, Strict, unit
 from sim.uvms.alerts import AlertThresholds
 from sim.uvms.disturbance_specs import DisturbanceSpec
 
 Mode = Literal[MODES]  # "pid" | "asmc" | "ndo-asmc"
+DEPTH_RANGE = (0.0, 300.0)
+"""Depth setpoints, m below the surface (NED z): the surface to the rated depth."""
 Depth = Annotated[
-    float, Field(ge=0.0, le=300.0, description="m below the surface", json_schema_extra=unit("m"))
-]
+    float,
+    Field(ge=DEPTH_RANGE[0], le=DEPTH_RANGE[1], description="m below the surface",
+          json_schema_extra=unit("m")),
+]  # fmt: skip
 HeadingDeg = Annotated[
     float,
     Field(ge=-360.0, le=360.0, description="deg, NED (0 = north)", json_schema_extra=unit("deg")),
@@ -84,8 +89,8 @@ class ModelErrorSection(Strict):
 class ControlSection(Strict):
     rate_hz: Positive = 100.0
     model_error: ModelErrorSection = ModelErrorSection()
-    depth_mode: Mode = "ndo-asmc"
-    heading_mode: Mode = "ndo-asmc"
+    depth_mode: Mode = DEFAULT_MODE
+    heading_mode: Mode = DEFAULT_MODE
     depth: ChannelSection = ChannelSection(tau_max=55.0, ramp_rate=0.3)
     heading: ChannelSection = ChannelSection(tau_max=5.0, ramp_rate=20.0)
     roll: RollSection = RollSection()
