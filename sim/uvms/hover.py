@@ -25,6 +25,20 @@ from sim.uvms.sensors import Measurements
 from sim.uvms.thrusters import Allocator, ThrusterBank
 
 
+def depth_rates(R: np.ndarray, nu: np.ndarray, nu_dot: np.ndarray) -> tuple[float, float]:
+    """(ż m/s, z̈ m/s²), NED down, of the body origin: the third rows of R v and of
+    d/dt (R v) = R (v̇ + ω × v), for the body-to-NED rotation R, body velocity ν = [v, ω] and
+    its time derivative ν̇ (the plant's generalised velocity and acceleration, first six)."""
+    u, v, w, p, q, r = (float(x) for x in nu[:6])
+    a = (
+        float(nu_dot[0]) + q * w - r * v,
+        float(nu_dot[1]) + r * u - p * w,
+        float(nu_dot[2]) + p * v - q * u,
+    )
+    z_dot = float(R[2, 0] * u + R[2, 1] * v + R[2, 2] * w)
+    return z_dot, float(R[2, 0] * a[0] + R[2, 1] * a[1] + R[2, 2] * a[2])
+
+
 @dataclass(frozen=True)
 class HeaveModel:
     """Heave channel of NOTES.md section 4, what the depth controller is designed on.
@@ -50,6 +64,26 @@ class HeaveModel:
         c = math.cos(pitch) * math.cos(roll)
         return (self.Z_w * w + self.Z_ww * w * abs(w) + self.net_weight * c) / self.m_eff
 
+    @staticmethod
+    def heave_velocity(z_dot: float, roll: float, pitch: float, u: float) -> float:
+        """w (m/s) the depth chain assigns to a depth rate ż (m/s): the heave filter's
+        kinematics ż = −u sin θ + w cos θ cos φ (estimator.py, v = 0) solved for w, with u the
+        surge the channel assumes (its setpoint). |cos θ cos φ| is held ≥ 0.05 (beyond 87°)."""
+        c = math.cos(pitch) * math.cos(roll)
+        c = math.copysign(max(abs(c), 0.05), c)
+        return (z_dot + u * math.sin(pitch)) / c
+
+    def disturbance(
+        self, z_dot: float, z_ddot: float, roll: float, pitch: float, u: float, tau_z: float
+    ) -> float:
+        """K = z̈ − F(w(ż), φ, θ) − b τ_Z (m/s²): the lumped disturbance on the depth chain's
+        own model (x₂ = ż, F at the w its kinematics give for ż with surge u), for the depth
+        rate ż (m/s) and acceleration z̈ (m/s²), attitude (rad), the surge the channel assumes
+        u (m/s) and the applied heave force τ_Z (N). With the plant's true ż, z̈, φ, θ and τ_Z
+        it is what the channel's observer estimates: the observer-error metric's truth."""
+        w = self.heave_velocity(z_dot, roll, pitch, u)
+        return z_ddot - self.drift(w, roll, pitch) - self.b * tau_z
+
 
 @dataclass(frozen=True)
 class YawModel:
@@ -69,6 +103,11 @@ class YawModel:
 
     def drift(self, r: float) -> float:
         return (self.N_r * r + self.N_rr * r * abs(r)) / self.i_eff
+
+    def disturbance(self, r_dot: float, r: float, tau_n: float) -> float:
+        """K = ṙ − F(r) − b τ_N (rad/s²) of the yaw chain (x₂ = r), for the yaw acceleration
+        ṙ (rad/s²), rate r (rad/s) and applied yaw moment τ_N (N·m)."""
+        return r_dot - self.drift(r) - self.b * tau_n
 
 
 @dataclass(frozen=True)

@@ -36,7 +36,13 @@ from sim.uvms.disturbance_specs import DisturbanceSpec, build
 from sim.uvms.disturbances import DisturbanceSet
 from sim.uvms.estimator import HeaveKalmanFilter
 from sim.uvms.fastplant import FastUVMSPlant
-from sim.uvms.hover import ChannelSetup, HoverController, HoverSetup, surge_thrust
+from sim.uvms.hover import (
+    ChannelSetup,
+    HoverController,
+    HoverSetup,
+    depth_rates,
+    surge_thrust,
+)
 from sim.uvms.params import UVMSParams, load_params
 from sim.uvms.plant import UVMSPlant
 from sim.uvms.sensors import Measurements, SensorSuite
@@ -322,14 +328,16 @@ class UVMSSimulation(Stateful):
         rpy = plant.rpy
         omega = plant.v[3:6]
         self.meas = meas = self.sensors.measure(self.t, plant.q[2], rpy, omega)
-        # the true lumped disturbance of each channel, from the plant's truth: what the channel
-        # model leaves out, K = ẋ₂ − F(true state) − b τ_applied, with the thrust actually
-        # applied in the last step (so thruster lag is not counted as disturbance)
-        w, r = plant.v[2], plant.v[5]
+        # the true lumped disturbance of each channel on the channel's own model, its states
+        # evaluated with the plant's truth: K = ẋ₂ − F(x) − b τ_applied with depth x₂ = ż (NED
+        # depth rate; F at the w the channel's kinematics give for ż at the surge setpoint) and
+        # yaw x₂ = r, and the thrust actually applied in the last step (lag is no disturbance)
         applied = self.bank.wrench
-        heave, yaw = hover.heave, hover.yaw
-        self.k_true[0] = plant.vdot[2] - heave.drift(w, rpy[0], rpy[1]) - heave.b * applied[2]
-        self.k_true[1] = plant.vdot[5] - yaw.drift(r) - yaw.b * applied[5]
+        z_dot, z_ddot = depth_rates(plant.rotation, plant.v, plant.vdot)
+        self.k_true[0] = hover.heave.disturbance(
+            z_dot, z_ddot, rpy[0], rpy[1], hover.surge_setpoint, applied[2]
+        )
+        self.k_true[1] = hover.yaw.disturbance(plant.vdot[5], plant.v[5], applied[5])
         self.thrust_command = hover.update(meas)
         roll_m, pitch_m, yaw_m = meas.rpy
         self.monitor.update(
