@@ -4,6 +4,8 @@ uvms campaign paper-claims --out out/paper-claims [--seeds 50]
 uvms campaign FILE.toml --out DIR --scheduler tcp://HOST:8786
 uvms campaign pool --out out/pool --workers 2      (0: serially in this process, no Dask)
 uvms campaigns                                     the shipped campaigns
+uvms claims out/paper-claims out/paper-pool out/paper-pool-rated --out docs/claims.md
+                                                   the paper's claims table from campaigns
 """
 
 from __future__ import annotations
@@ -81,6 +83,26 @@ def cmd_campaigns(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_claims(args: argparse.Namespace) -> int:
+    from sim.campaign.claims_table import claims_markdown, evaluate, read_campaign_rows
+
+    dirs = [Path(d) for d in args.dirs]
+    missing = [str(d) for d in dirs if not (d / "runs.parquet").is_file()
+               and not any((d / "parts").glob("*.parquet"))]  # fmt: skip
+    if missing:
+        print(f"uvms: no campaign results in {', '.join(missing)}", file=sys.stderr)
+        return 2
+    rows, sources = read_campaign_rows(dirs)
+    command = "uvms claims " + " ".join(args.dirs) + (f" --out {args.out}" if args.out else "")
+    text = claims_markdown(evaluate(rows), sources, command)
+    if args.out:
+        Path(args.out).write_text(text, encoding="utf-8")
+        print(f"wrote {args.out}")
+    else:
+        print(text, end="")
+    return 0
+
+
 def register(sub: argparse._SubParsersAction) -> None:
     """Add `campaign` and `campaigns` to the `uvms` parser."""
     pc = sub.add_parser("campaign", help="run a campaign (many seeds, gains, models) on Dask")
@@ -95,3 +117,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     pc.set_defaults(func=cmd_campaign)
     pl = sub.add_parser("campaigns", help="list the shipped campaigns")
     pl.set_defaults(func=cmd_campaigns)
+    pk = sub.add_parser("claims", help="the paper's claims table from campaign results")
+    pk.add_argument("dirs", nargs="+", help="campaign output folders (each with runs.parquet)")
+    pk.add_argument("--out", help="write the markdown here (default: stdout)")
+    pk.set_defaults(func=cmd_claims)

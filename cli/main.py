@@ -2,7 +2,7 @@
 
 uvms paper | run | compare | scenarios    studies on `sim` (cli/study.py)
 uvms serve                                the real-time console (cli/serve.py)
-uvms campaign | campaigns                 Monte Carlo campaigns on Dask (cli/campaign.py)
+uvms campaign | campaigns | claims        campaigns on Dask, the paper's claims (cli/campaign.py)
 uvms tune                                 gain tuning, Pareto fronts (cli/tune.py)
 uvms openapi                              the API's OpenAPI document (cli/openapi.py)
 uvms sessions | export                    recorded sessions (cli/recordings.py)

@@ -149,6 +149,7 @@ def test_pool_depth_ndo_asmc_beats_asmc_and_pid(pool_depth_metrics):
     m = pool_depth_metrics
     assert m["ndo-asmc"]["depth_error_rms_m"] < 0.7 * m["asmc"]["depth_error_rms_m"]
     assert m["ndo-asmc"]["depth_error_rms_m"] < 0.7 * m["pid"]["depth_error_rms_m"]
-    assert m["ndo-asmc"]["depth_error_band95_m"] < 0.05  # the paper's ±0.05 m
+    assert m["ndo-asmc"]["depth_error_band95_m"] < 0.05  # the paper's ±0.05 m is the whole
+    # range (depth_error_max_abs_m), judged over 50 seeds in docs/claims.md
     for mm in m.values():
         assert mm["saturation_fraction"] < 0.05

@@ -15,6 +15,11 @@ from sim.reduced.simulate import controller_of, model_of, run_reduced
 def test_paper_claims_hold(paper_runs):
     metrics = {name: reduced_metrics(run) for name, run in paper_runs.items()}
     claims = paper_claims(metrics)
+    # ASMC does not overshoot the shaped reference (NOTES §2.10) and the trim rate exceeds
+    # 5°/s at the disturbance's jump (10.7-11.7°/s): "not reproduced" in docs/claims.md; every
+    # other section-4 claim holds on the shipped realisation
+    assert claims.pop("asmc_overshoots") is False
+    assert claims.pop("trim_rate_within_5_deg_s_in_window") is False
     assert all(claims.values()), (claims, metrics)
     a, n = metrics["asmc"], metrics["ndo-asmc"]
     # the figures behind the claims, with margin, so a regression shows before a claim flips
@@ -22,6 +27,7 @@ def test_paper_claims_hold(paper_runs):
     assert n["observer_error_2s_after_onset_Nm"] < 0.12 * abs(n["disturbance_2s_after_onset_Nm"])
     assert a["time_to_hold_s"] < 20.0 and n["time_to_hold_s"] < 20.0
     assert max(a["max_abs_pitch_deg"], n["max_abs_pitch_deg"]) < 31.0  # 30° descent, erratum 10
+    assert max(a["max_abs_pitch_window_deg"], n["max_abs_pitch_window_deg"]) < 5.0  # Fig 8
 
 
 def test_asmc_has_no_observer_estimate(paper_runs):

@@ -9,8 +9,17 @@ import numpy as np
 from sim.reduced.simulate import ReducedRun
 
 MAX_PITCH_DEG = 35.0
-"""The paper's pitch claim: |theta| stays within this, deg (paper_claims, the tuner's
-loss-of-control constraint)."""
+"""Loss of control of the reduced model: |θ| beyond this, deg (the tuner's constraint; the 2 m/s
+descent of NOTES §2.10 needs 30°)."""
+
+PAPER_TRIM_DEG = 5.0
+"""The paper's Fig 8 claim: in the disturbance window the trim angle (deg) and the trim rate
+(deg/s) stay within ±5."""
+
+OBSERVER_TRACKING = 0.15
+"""The paper's Fig 5 claim, "tracks within 2 s": the observer error 2 s after onset at most
+this share of the disturbance's peak in the window (NOTES §2.7: a step is tracked to 13.5 %
+in 2 s at f₃ = 1)."""
 
 
 def _rms(x: np.ndarray) -> float:
@@ -52,24 +61,33 @@ def reduced_metrics(run: ReducedRun) -> dict[str, float | None]:
         "max_abs_pitch_deg": float(np.degrees(np.max(np.abs(run["theta_rad"])))),
         "max_abs_pitch_window_deg": float(np.degrees(np.max(np.abs(run["theta_rad"][window])))),
         "max_abs_pitch_rate_deg_s": float(np.degrees(np.max(np.abs(run["q_rad_s"])))),
+        "max_abs_pitch_rate_window_deg_s": float(
+            np.degrees(np.max(np.abs(run["q_rad_s"][window])))
+        ),
         "max_abs_tau_Nm": float(np.max(np.abs(run["tau_Nm"]))),
         "observer_error_2s_after_onset_Nm": float(abs(k[i_probe] - k_hat[i_probe])),
         "disturbance_2s_after_onset_Nm": float(k[i_probe]),
+        "disturbance_peak_window_Nm": float(np.max(np.abs(k[window]))),
         "observer_rms_error_window_Nm": _rms((k - k_hat)[window]),
     }
 
 
-def paper_claims(
-    metrics: dict[str, dict[str, float | None]], max_pitch_deg: float = MAX_PITCH_DEG
-) -> dict[str, bool]:
-    """The paper's section-4 claims as NOTES.md and the issue state them, checked."""
+def paper_claims(metrics: dict[str, dict[str, float | None]]) -> dict[str, bool]:
+    """The paper's section-4 claims on one seed (NOTES.md §1), as the paper states them."""
     a, n = metrics["asmc"], metrics["ndo-asmc"]
     hold = all(m["time_to_hold_s"] is not None for m in (a, n))
+    window = (a, n)
     return {
         "ndo_window_error_at_most_third_of_asmc": n["max_abs_depth_error_window_m"]
         <= a["max_abs_depth_error_window_m"] / 3.0,
-        "observer_error_2s_below_15_percent": n["observer_error_2s_after_onset_Nm"]
-        < 0.15 * abs(n["disturbance_2s_after_onset_Nm"]),
+        "observer_tracks_within_2s": n["observer_error_2s_after_onset_Nm"]
+        <= OBSERVER_TRACKING * n["disturbance_peak_window_Nm"],
         "both_hold_30m_before_disturbance": hold,
-        "pitch_within_35_deg": all(m["max_abs_pitch_deg"] <= max_pitch_deg for m in (a, n)),
+        "asmc_overshoots": a["overshoot_before_disturbance_m"] > 0.0,
+        "trim_angle_within_5_deg_in_window": all(
+            m["max_abs_pitch_window_deg"] <= PAPER_TRIM_DEG for m in window
+        ),
+        "trim_rate_within_5_deg_s_in_window": all(
+            m["max_abs_pitch_rate_window_deg_s"] <= PAPER_TRIM_DEG for m in window
+        ),
     }

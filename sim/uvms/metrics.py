@@ -7,15 +7,17 @@ from collections.abc import Mapping
 
 import numpy as np
 
-# The paper's experimental figures (section 5) the pool scenarios are compared against.
+# The paper's experimental figures (section 5) the pool scenarios are compared against: the
+# systematic (mean) depth errors, and the error ranges ("remains in the range ± 0.05 m", "yaw
+# angle error ±5° / ±2°"), which are the whole range of the error, its largest |value|.
 PAPER_POOL = {
     "pool-depth": {
-        "ndo-asmc": {"depth_error_mean_m": 0.007, "depth_error_band95_m": 0.05},
+        "ndo-asmc": {"depth_error_mean_m": 0.007, "depth_error_max_abs_m": 0.05},
         "asmc": {"depth_error_mean_m": 0.033},
     },
     "pool-heading": {
-        "ndo-asmc": {"heading_error_band95_deg": 2.0},
-        "asmc": {"heading_error_band95_deg": 5.0},
+        "ndo-asmc": {"heading_error_max_abs_deg": 2.0},
+        "asmc": {"heading_error_max_abs_deg": 5.0},
     },
 }
 
