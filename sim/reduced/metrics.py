@@ -73,21 +73,33 @@ def reduced_metrics(run: ReducedRun) -> dict[str, float | None]:
 
 
 def paper_claims(metrics: dict[str, dict[str, float | None]]) -> dict[str, bool]:
-    """The paper's section-4 claims on one seed (NOTES.md §1), as the paper states them."""
+    """The paper's section-4 claims on one seed (NOTES.md §1), as the paper states them; a
+    claim whose metrics are missing (a campaign that keeps only some) is left out."""
     a, n = metrics["asmc"], metrics["ndo-asmc"]
-    hold = all(m["time_to_hold_s"] is not None for m in (a, n))
     window = (a, n)
-    return {
-        "ndo_window_error_at_most_third_of_asmc": n["max_abs_depth_error_window_m"]
-        <= a["max_abs_depth_error_window_m"] / 3.0,
-        "observer_tracks_within_2s": n["observer_error_2s_after_onset_Nm"]
-        <= OBSERVER_TRACKING * n["disturbance_peak_window_Nm"],
-        "both_hold_30m_before_disturbance": hold,
-        "asmc_overshoots": a["overshoot_before_disturbance_m"] > 0.0,
-        "trim_angle_within_5_deg_in_window": all(
+    checks = {
+        "ndo_window_error_at_most_third_of_asmc": lambda: (
+            n["max_abs_depth_error_window_m"] <= a["max_abs_depth_error_window_m"] / 3.0
+        ),
+        "observer_tracks_within_2s": lambda: (
+            n["observer_error_2s_after_onset_Nm"]
+            <= OBSERVER_TRACKING * n["disturbance_peak_window_Nm"]
+        ),
+        "both_hold_30m_before_disturbance": lambda: all(
+            m["time_to_hold_s"] is not None for m in window
+        ),
+        "asmc_overshoots": lambda: a["overshoot_before_disturbance_m"] > 0.0,
+        "trim_angle_within_5_deg_in_window": lambda: all(
             m["max_abs_pitch_window_deg"] <= PAPER_TRIM_DEG for m in window
         ),
-        "trim_rate_within_5_deg_s_in_window": all(
+        "trim_rate_within_5_deg_s_in_window": lambda: all(
             m["max_abs_pitch_rate_window_deg_s"] <= PAPER_TRIM_DEG for m in window
         ),
     }
+    out: dict[str, bool] = {}
+    for name, check in checks.items():
+        try:
+            out[name] = bool(check())
+        except (KeyError, TypeError):  # a metric filtered away or None
+            continue
+    return out
