@@ -1,7 +1,7 @@
 """The paper's claims as the paper states them, each with a verdict, from campaign rows.
 
-`CLAIMS` holds every claim of NOTES.md §1: the paper's words, the quantity that tests them and
-how it is judged. `evaluate` reads the rows of one or more campaigns (runs.parquet) and gives
+`CLAIMS` holds every claim of the paper (docs/specification.md): the paper's words, the quantity
+that tests them and how it is judged. `evaluate` reads the rows of one or more campaigns (runs.parquet) and gives
 each claim a measured value with its interval and a verdict; `claims_markdown` writes the table
 (docs/claims.md, `uvms claims`). Nothing in the table is typed by hand.
 
@@ -59,7 +59,7 @@ class Claim:
 
     id: str
     source: str  # where the paper states it
-    statement: str  # the paper's words (NOTES.md §1)
+    statement: str  # the paper's words (docs/specification.md)
     tested: str  # the quantity tested here
     campaign: str  # the shipped campaign (sim/campaigns/) whose rows test it
     scenario: str
@@ -101,7 +101,8 @@ RATED_NOTE = (
     "(see the rated-speed claim, sim/scenarios/pool-heading.toml, docs/choices.md)"
 )
 SHAPED = (
-    "the reference is shaped (NOTES §2.10: a 2 m/s ramp and a third-order prefilter) to be "
+    "the reference is shaped (docs/choices.md, reduced study: a 2 m/s ramp and a third-order "
+    "prefilter) to be "
     "feasible; the paper's Fig 6 follows a raw 30 m step, which asks for ≈ −45 rad of pitch "
     "here, so no controller overshoots the shaped reference"
 )
@@ -188,7 +189,8 @@ CLAIMS: tuple[Claim, ...] = (
             _m(s[c], "max_abs_pitch_rate_window_deg_s") <= PAPER_TRIM_DEG
             for c in ("asmc", "ndo-asmc")
         ),
-        differs="the pitch added mass and damping are assumed (NOTES §2.9: the paper's come "
+        differs="the pitch added mass and damping are assumed (docs/choices.md, the vehicle: the "
+        "paper's come "
         "from an unavailable thesis), and they set how fast the disturbance's 20 s jump turns "
         "the vehicle",
     ),

@@ -10,7 +10,7 @@ from sim.reduced.simulate import ReducedRun
 
 MAX_PITCH_DEG = 35.0
 """Loss of control of the reduced model: |θ| beyond this, deg (the tuner's constraint; the 2 m/s
-descent of NOTES §2.10 needs 30°)."""
+descent of docs/choices.md's reduced study needs 30°)."""
 
 PAPER_TRIM_DEG = 5.0
 """The paper's Fig 8 claim: in the disturbance window the trim angle (deg) and the trim rate
@@ -18,8 +18,8 @@ PAPER_TRIM_DEG = 5.0
 
 OBSERVER_TRACKING = 0.15
 """The paper's Fig 5 claim, "tracks within 2 s": the observer error 2 s after onset at most
-this share of the disturbance's peak in the window (NOTES §2.7: a step is tracked to 13.5 %
-in 2 s at f₃ = 1)."""
+this share of the disturbance's peak in the window (docs/choices.md, the reduced study: a step
+is tracked to 13.5 % in 2 s at f₃ = 1)."""
 
 
 def _rms(x: np.ndarray) -> float:
@@ -73,7 +73,7 @@ def reduced_metrics(run: ReducedRun) -> dict[str, float | None]:
 
 
 def paper_claims(metrics: dict[str, dict[str, float | None]]) -> dict[str, bool]:
-    """The paper's section-4 claims on one seed (NOTES.md §1), as the paper states them; a
+    """The paper's section-4 claims on one seed (docs/specification.md), as the paper states them; a
     claim whose metrics are missing (a campaign that keeps only some) is left out."""
     a, n = metrics["asmc"], metrics["ndo-asmc"]
     window = (a, n)
