@@ -3,7 +3,8 @@
 `CLAIMS` holds every claim of the paper (docs/specification.md): the paper's words, the quantity
 that tests them and how it is judged. `evaluate` reads the rows of one or more campaigns
 (runs.parquet) and gives each claim a measured value with its interval and a verdict;
-`claims_markdown` writes the table (docs/claims.md, `uvms claims`). Nothing in the table is typed by hand.
+`claims_markdown` writes the table (docs/claims.md, `uvms claims`).
+Nothing in the table is typed by hand.
 
 Verdicts:
 - **reproduced**: the interval lies on the claim's side (a proportion's Wilson interval above
