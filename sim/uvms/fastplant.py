@@ -231,8 +231,8 @@ def accelerations_flat(
 
 
 @nb.njit(cache=True)
-def advance(
-    flat: tuple,
+def _advance(
+    pa: PlantArrays,
     n_steps: int,
     dt: float,
     q: np.ndarray,
@@ -255,7 +255,6 @@ def advance(
     plant's semi-implicit Euler step, inputs held; q, v, v̇, thrust, wrench updated in place.
     Returns the submerged fraction of the last dynamics evaluation. ``lag_gain`` ≤ 0: no
     thruster step (``wrench`` is applied as given)."""
-    pa = unpack(flat)
     s_sub = 1.0
     nt = thrust.shape[0]
     for _ in range(n_steps):
@@ -275,6 +274,35 @@ def advance(
             v[i] += dt * a[i]
         q[:] = C.integrate(q, dt * v)
     return s_sub
+
+
+@nb.njit(cache=True)
+def advance(
+    flat: tuple, n_steps: int, dt: float, q, v, vdot, thrust, command, B, lag_gain: float,
+    wrench, joint_torque, v_c, a_c, ext, damping_out, added_out, tj_out,
+) -> float:  # fmt: skip
+    """``_advance`` on the flat tuple (the Python-callable entry for one plant)."""
+    return _advance(
+        unpack(flat), n_steps, dt, q, v, vdot, thrust, command, B, lag_gain, wrench,
+        joint_torque, v_c, a_c, ext, damping_out, added_out, tj_out,
+    )  # fmt: skip
+
+
+@nb.njit(cache=True)
+def advance_many(
+    flat: tuple, n_steps: int, dt: float, q, v, vdot, thrust, command, B, lag_gain: float,
+    wrench, joint_torque, v_c, a_c, ext, damping_out, added_out, tj_out, s_sub_out,
+) -> None:  # fmt: skip
+    """``_advance`` for each row of the (P, ...) arrays: P plants of one parameter set, each
+    row updated in place as ``advance`` updates one plant; ``s_sub_out`` (P,) their submerged
+    fractions."""
+    pa = unpack(flat)
+    for b in range(q.shape[0]):
+        s_sub_out[b] = _advance(
+            pa, n_steps, dt, q[b], v[b], vdot[b], thrust[b], command[b], B, lag_gain,
+            wrench[b], joint_torque[b], v_c[b], a_c[b], ext[b], damping_out[b], added_out[b],
+            tj_out[b],
+        )  # fmt: skip
 
 
 _Z3 = np.zeros(3)
@@ -415,6 +443,11 @@ class FastUVMSPlant(UVMSPlant):
             self._damping, self._added, self._tj,
         )  # fmt: skip
         self.q = q
+        self.finish(n_steps, dt, s_sub, current_ned, current_accel_ned)
+
+    def finish(self, n_steps: int, dt: float, s_sub: float, current_ned, current_accel_ned) -> None:
+        """The bookkeeping after a compiled run of ``n_steps`` (q, v, v̇ and the ``_damping``,
+        ``_added``, ``_tj`` outputs already written): what the diagnostics read."""
         self.submerged = s_sub
         v_c = np.asarray(current_ned, float) if np.any(current_ned) else None
         a_c = np.asarray(current_accel_ned, float) if np.any(current_accel_ned) else None
@@ -441,3 +474,58 @@ class FastUVMSPlant(UVMSPlant):
             1, dt, _vec(wrench_body, _Z6), _vec(joint_torque, _Z4), _vec(current_ned, _Z3),
             _vec(external_wrench_body, _Z6), _vec(current_accel_ned, _Z3),
         )  # fmt: skip
+
+
+def advance_batch(plants: list[FastUVMSPlant], n_steps: int, dt: float, sims: list) -> None:
+    """``n_steps`` of every closed loop's plant and thruster lag in one compiled call
+    (``advance_many``): ``sims[i]`` is the `UVMSSimulation` of ``plants[i]`` (its bank, held
+    thrust command, joint torques and disturbance inputs); the plants share one parameter set
+    (the first's arrays are used). Each plant ends as ``FastUVMSPlant.advance`` leaves it."""
+    P = len(plants)
+    if P == 0:
+        return
+    p0, b0 = plants[0], sims[0].bank
+    for s in sims:  # the banks' cached gain, as FastUVMSPlant.advance keeps it
+        if dt != s.bank._dt:
+            s.bank._dt = dt
+            s.bank._gain = -math.expm1(-dt / s.bank.time_constant)
+    nt = b0.thrust.shape[0]
+    q = np.empty((P, p0.q.shape[0]))
+    v = np.empty((P, p0.v.shape[0]))
+    vdot = np.empty((P, p0.v.shape[0]))
+    thrust, cmd = np.empty((P, nt)), np.empty((P, nt))
+    wrench, jt = np.empty((P, 6)), np.empty((P, 4))
+    v_c, a_c, ext = np.zeros((P, 3)), np.zeros((P, 3)), np.zeros((P, 6))
+    damping, added, tj, s_sub = np.empty((P, 6)), np.empty((P, 6)), np.empty((P, 4)), np.empty(P)
+    for i, (p, s) in enumerate(zip(plants, sims, strict=True)):
+        q[i], v[i], vdot[i] = p.q, p.v, p.vdot
+        thrust[i], cmd[i], wrench[i], jt[i] = (
+            s.bank.thrust,
+            s.thrust_command,
+            s.bank.wrench,
+            s.joint_torque,
+        )
+        cur, ex, acc = s._plant_inputs
+        if cur is not None:
+            v_c[i] = cur
+        if ex is not None:
+            ext[i] = ex
+        if acc is not None:
+            a_c[i] = acc
+    advance_many(
+        p0.flat, n_steps, dt, q, v, vdot, thrust, cmd, b0.B, b0._gain, wrench, jt, v_c, a_c,
+        ext, damping, added, tj, s_sub,
+    )  # fmt: skip
+    for i, (p, s) in enumerate(zip(plants, sims, strict=True)):
+        p.q = q[i].copy()
+        p.v[:] = v[i]
+        p.vdot[:] = vdot[i]
+        s.bank.thrust[:] = thrust[i]
+        s.bank.wrench[:] = wrench[i]
+        p._damping[:] = damping[i]
+        p._added[:] = added[i]
+        p._tj[:] = tj[i]
+        cur, ex, acc = s._plant_inputs
+        p.finish(
+            n_steps, dt, float(s_sub[i]), _Z3 if cur is None else cur, _Z3 if acc is None else acc
+        )

@@ -232,3 +232,24 @@ class HoverController:
         w[0], w[2], w[3], w[5] = tau_x, tau_z, tau_k, tau_n
         self.thrust_command[:] = self.allocator.allocate(w)
         return self.thrust_command
+
+    def override(self, kind: str, action: np.ndarray) -> np.ndarray:
+        """Replace this step's output by an external action (after `update`, which keeps the
+        filter, references and observers running on what is applied); returns the thruster
+        commands (N). ``kind`` "channels": ``action`` = (depth, heading) in [−1, 1], times each
+        channel's τ_max (N, N m) in place of the channel controllers' τ_z, τ_n (roll and surge
+        stay built in), allocated. "thrusters": one command per thruster in [−1, 1], times its
+        forward (positive) or reverse (negative) limit, applied as given."""
+        a = np.clip(np.asarray(action, dtype=float), -1.0, 1.0)
+        if kind == "channels":
+            w = self.wrench
+            w[2] = a[0] * self.depth.tau_max
+            w[5] = a[1] * self.heading.tau_max
+            self.thrust_command[:] = self.allocator.allocate(w)
+        elif kind == "thrusters":
+            al = self.allocator
+            self.thrust_command[:] = np.where(a >= 0.0, a * al.max_forward, a * al.max_reverse)
+            self.wrench[:] = al.B @ self.thrust_command
+        else:
+            raise ValueError(f"unknown action kind {kind!r}; choose channels or thrusters")
+        return self.thrust_command

@@ -208,6 +208,9 @@ class UVMSSimulation(Stateful):
         self.k_true = [0.0, 0.0]
         self._plant_inputs: tuple[np.ndarray | None, ...] = (None, None, None)
         self.monitor = LossOfControlMonitor(sc.alerts)
+        self.action: tuple[str, np.ndarray] | None = None
+        """An external action replacing the built-in controllers' output at each control tick
+        (`HoverController.override`): (kind, values); None: the built-in controllers."""
 
     def set_alert_thresholds(self, thresholds: AlertThresholds) -> None:
         """New loss-of-control limits (the raised alerts carry over, hysteresis applies)."""
@@ -331,6 +334,8 @@ class UVMSSimulation(Stateful):
         self.k_true[0] = plant.vdot[2] - heave.drift(w, rpy[0], rpy[1]) - heave.b * applied[2]
         self.k_true[1] = plant.vdot[5] - yaw.drift(r) - yaw.b * applied[5]
         self.thrust_command = hover.update(meas)
+        if self.action is not None:
+            self.thrust_command = hover.override(*self.action)
         roll_m, pitch_m, yaw_m = meas.rpy
         self.monitor.update(
             self.control_dt,

@@ -1,0 +1,330 @@
+"""B runs of one UVMS scenario stepped in lockstep: the batched closed loop, for campaigns over
+seeds and for vector environments (a Gymnasium `VectorEnv` builds on `BatchedUVMS`).
+
+Contract (what a caller may rely on)
+------------------------------------
+``BatchedUVMS(scenario, size, depth_mode=None, heading_mode=None, params=None)``
+    B = ``size`` members, every one the scenario's closed loop (`UVMSSimulation`, compiled
+    plant). Member i is exactly the single run ``UVMSSimulation(scenario with seed=seeds[i])``:
+    the same seeded generators (disturbances, sensor noise), the same numbers draw for draw
+    (tests/test_batch.py holds them equal).
+``reset(seeds) -> BatchObservation``
+    (Re)build all B members from the scenario with these B seeds (ints ≥ 0), at t = 0.
+``step(actions=None, n_steps=None, kind="channels") -> BatchStep``
+    Advance every member ``n_steps`` physics steps (default: one control period,
+    ``control_every`` steps = 10 ms at the default rates). ``actions``:
+      * None: the built-in controllers (the scenario's or the constructor's modes) act;
+      * kind "channels", shape (B, 2): (depth force, heading moment), each in [−1, 1] as a
+        fraction of that channel's limit τ_max (`CHANNEL_LIMITS`), replacing the depth and
+        heading controllers' output; roll hold and surge feed-forward stay built in; the wrench
+        is allocated to the thrusters as the controllers' would be;
+      * kind "thrusters", shape (B, 4): one command per thruster in [−1, 1], as a fraction of
+        its forward (> 0) or reverse (< 0) limit, applied as given.
+    Values outside [−1, 1] are clipped; the action is held (zero-order) over the ``n_steps``
+    and applied at every control tick in them. Members that lost numerical control (a
+    non-finite state, or the plant raised) are frozen and flagged ``failed``; the others go on.
+``observe() -> BatchObservation``: the observation now, without stepping.
+
+Arrays returned (float64 unless said; B rows, one per member, in member order)
+    ``BatchObservation.obs``: (B, len(OBS_NAMES)), what the controllers see: the measured
+    depth, attitude and rates, the heave filter's estimates, the shaped references, the tracking
+    errors on the estimates, the observers' and adaptive gains' states, the last demanded
+    channel efforts (normalised) and the thrust commands (N). Columns named in ``OBS_NAMES``
+    (SI units, angles in rad).
+    ``BatchObservation.t``: (B,) sim time, s.
+    ``BatchStep``: ``obs``/``t`` as above after the step, and the per-member metric terms over
+    the step (sampled at each control tick in it, mean over the ticks):
+      ``depth_sq``: mean (z − z_ref)² of the TRUE depth, m²; ``heading_sq``: mean wrapped
+      (ψ − ψ_ref)² of the true heading, rad²; ``effort``: mean (τ_z/τ_z,max)² + (τ_n/τ_n,max)²
+      of the demanded channel efforts (dimensionless, 0..2);
+      ``depth_error``/``heading_error``: the true errors at the end of the step (m, rad);
+      ``loss``: (B,) bool, any loss-of-control alert raised (alerts.py: depth, heading, pitch,
+      roll, surfaced) at the end of the step, or ``failed``; ``failed``: (B,) bool, frozen.
+    The references are the scenario's (its schedule applies); `set_setpoints` changes them
+    for all members.
+
+Why members are `UVMSSimulation` objects: the controllers, sensors, filter and disturbances
+run as the single run's Python code (one implementation, the same seeded draws); the plant and
+thruster lag of all B members advance in ONE compiled call between control and servo ticks
+(`fastplant.advance_batch`), which removes B − 1 of the per-call overheads of the 1 kHz path.
+What is not compiled yet: the 100 Hz controllers, sensors, filter, disturbances and the 250 Hz
+arm servo (per member, Python).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from typing import NamedTuple
+
+import numpy as np
+
+from sim.angles import wrap_angle
+from sim.uvms.config import UVMSScenario
+from sim.uvms.fastplant import advance_batch
+from sim.uvms.params import UVMSParams, load_params
+from sim.uvms.simulation import UVMSSimulation
+
+OBS_NAMES: tuple[str, ...] = (
+    "depth_meas_m", "depth_hat_m", "depth_rate_hat_mps", "w_hat_mps",
+    "roll_meas_rad", "pitch_meas_rad", "heading_meas_rad",
+    "p_meas_rps", "q_meas_rps", "r_meas_rps",
+    "depth_ref_m", "depth_ref_rate_mps", "depth_ref_acc_mps2",
+    "heading_ref_rad", "heading_ref_rate_rps", "heading_ref_acc_rps2",
+    "depth_error_hat_m", "heading_error_meas_rad",
+    "sigma_depth", "j_hat_depth_mps2", "k_hat_depth_mps2",
+    "sigma_heading", "j_hat_heading_rps2", "k_hat_heading_rps2",
+    "effort_depth", "effort_heading",
+    "thrust_cmd_1_N", "thrust_cmd_2_N", "thrust_cmd_3_N", "thrust_cmd_4_N",
+)  # fmt: skip
+"""Observation columns (`BatchObservation.obs`). ``*_hat``: the heave Kalman filter's; ``*_ref``:
+the shaped references the controllers track; ``sigma``/``j_hat``/``k_hat``: the channel's
+integral sliding term, adaptive gain and observer estimate (smc.py, observer.py; 0 when the
+channel's mode has none); ``effort_*``: last demanded τ_z/τ_z,max, τ_n/τ_n,max."""
+
+ACTION_KINDS = ("channels", "thrusters")
+
+
+class BatchObservation(NamedTuple):
+    obs: np.ndarray  # (B, len(OBS_NAMES))
+    t: np.ndarray  # (B,) s
+
+
+class BatchStep(NamedTuple):
+    obs: np.ndarray  # (B, len(OBS_NAMES))
+    t: np.ndarray  # (B,) s
+    depth_sq: np.ndarray  # (B,) m², mean over the step's control ticks
+    heading_sq: np.ndarray  # (B,) rad²
+    effort: np.ndarray  # (B,) dimensionless
+    depth_error: np.ndarray  # (B,) m, end of step
+    heading_error: np.ndarray  # (B,) rad, end of step
+    loss: np.ndarray  # (B,) bool
+    failed: np.ndarray  # (B,) bool
+
+
+def with_seed(scenario: UVMSScenario, seed: int) -> UVMSScenario:
+    """The scenario as the single run of ``seed`` is built from it."""
+    return scenario.model_copy(update={"seed": int(seed)})
+
+
+class BatchedUVMS:
+    """B lockstep runs of one scenario (module docstring: the contract)."""
+
+    def __init__(
+        self,
+        scenario: UVMSScenario,
+        size: int,
+        depth_mode: str | None = None,
+        heading_mode: str | None = None,
+        params: UVMSParams | None = None,
+        plant_params: Sequence[UVMSParams | None] | None = None,
+    ) -> None:
+        if size < 1:
+            raise ValueError(f"a batch needs at least one member, got {size}")
+        self.scenario = scenario
+        self.size = int(size)
+        self.modes = (depth_mode, heading_mode)
+        self.params = params if params is not None else load_params()
+        self.plant_params = plant_params
+        """Per member: the true plant's parameters (a model error, as `simulate` takes them;
+        the controllers keep the nominal model), or None."""
+        self.sims: list[UVMSSimulation] = []
+        self.reset([scenario.seed + i for i in range(self.size)])
+
+    # set-up ------------------------------------------------------------------------------
+    def reset(self, seeds: Sequence[int]) -> BatchObservation:
+        """All members rebuilt at t = 0 with these seeds (one per member)."""
+        seeds = [int(s) for s in seeds]
+        if len(seeds) != self.size:
+            raise ValueError(f"{len(seeds)} seeds for a batch of {self.size}")
+        if any(s < 0 for s in seeds):
+            raise ValueError("seeds must be ≥ 0")
+        self.seeds = seeds
+        self.sims = []
+        for i, s in enumerate(seeds):
+            sim = UVMSSimulation(with_seed(self.scenario, s), *self.modes, params=self.params)
+            pp = self.plant_params[i] if self.plant_params is not None else None
+            if pp is not None:  # as `simulate` builds a model-error run
+                true_plant = sim.plant_class(pp, rho=sim.rho)
+                true_plant.q, true_plant.v = sim.plant.q.copy(), sim.plant.v.copy()
+                sim.plant = true_plant
+            self.sims.append(sim)
+        first = self.sims[0]
+        self.dt, self.control_every = first.dt, first.control_every
+        # one compiled call for all members needs one set of plant arrays
+        self._shared_plant = all(s.plant.flat is first.plant.flat for s in self.sims) or all(
+            _same_flat(s.plant.flat, first.plant.flat) for s in self.sims
+        )
+        self.failed = np.zeros(self.size, dtype=bool)
+        return self.observe()
+
+    @property
+    def channel_limits(self) -> np.ndarray:
+        """(2,) τ_max of depth (N) and heading (N m): what a "channels" action of ±1 means."""
+        h = self.sims[0].hover
+        return np.array([h.depth.tau_max, h.heading.tau_max])
+
+    def set_setpoints(
+        self, depth: float | None = None, heading_deg: float | None = None, surge=None
+    ) -> None:
+        for s in self.sims:
+            s.set_setpoints(depth, heading_deg, surge)
+
+    # stepping ----------------------------------------------------------------------------
+    def step(
+        self,
+        actions: np.ndarray | None = None,
+        n_steps: int | None = None,
+        kind: str = "channels",
+    ) -> BatchStep:
+        """Advance all members (module docstring); returns the observation and metric terms."""
+        n = self.control_every if n_steps is None else int(n_steps)
+        if n < 0:
+            raise ValueError(f"n_steps must be ≥ 0, got {n}")
+        if actions is None:
+            for s in self.sims:
+                s.action = None
+        else:
+            if kind not in ACTION_KINDS:
+                raise ValueError(
+                    f"unknown action kind {kind!r}; choose {' or '.join(ACTION_KINDS)}"
+                )
+            a = np.asarray(actions, dtype=float)
+            width = 2 if kind == "channels" else self.sims[0].allocator.n
+            if a.shape != (self.size, width):
+                raise ValueError(f"{kind} actions of shape {(self.size, width)}, got {a.shape}")
+            a = np.where(np.isfinite(a), a, 0.0)
+            for s, row in zip(self.sims, a, strict=True):
+                s.action = (kind, row.copy())
+        B = self.size
+        dsq, hsq, eff = np.zeros(B), np.zeros(B), np.zeros(B)
+        ticks = 0
+        done = 0
+        ce = self.control_every
+        while done < n:
+            k = self.sims[0].k
+            chunk = min(ce - k % ce, n - done)
+            self._advance(chunk)
+            done += chunk
+            if (k + chunk) % ce == 0 or done == n:  # sample once a control period, and at the end
+                de, he, ef = self._terms()
+                dsq += de * de
+                hsq += he * he
+                eff += ef
+                ticks += 1
+        de, he, _ = self._terms()
+        if ticks:
+            dsq, hsq, eff = dsq / ticks, hsq / ticks, eff / ticks
+        ob = self.observe()
+        loss = np.array([bool(s.monitor.active) for s in self.sims]) | self.failed
+        return BatchStep(ob.obs, ob.t, dsq, hsq, eff, de, he, loss, self.failed.copy())
+
+    def _advance(self, n: int) -> None:
+        """n physics steps of every live member: `UVMSSimulation.advance`'s loop, with the
+        plants of all members advanced by one compiled call between ticks."""
+        live = [i for i in range(self.size) if not self.failed[i]]
+        if not live:
+            return
+        if not self._shared_plant:
+            for i in live:
+                self._guarded(i, lambda s=self.sims[i]: s.advance(n))
+            return
+        lead = self.sims[live[0]]
+        end = lead.k + n
+        while lead.k < end:
+            for i in live:
+                self._guarded(i, self.sims[i]._tick)
+            live = [i for i in live if not self.failed[i]]
+            if not live:
+                return
+            lead = self.sims[live[0]]
+            m = lead._quiet_steps(end - lead.k)
+            sims = [self.sims[i] for i in live]
+            try:
+                advance_batch([s.plant for s in sims], m, lead.dt, sims)
+            except Exception:  # numerically lost: find the members and freeze them
+                for i in live:
+                    self.failed[i] = True
+                return
+            for i, s in zip(live, sims, strict=True):
+                s.k += m
+                s.t = s.k * s.dt
+                if not (np.isfinite(s.plant.q).all() and np.isfinite(s.plant.v).all()):
+                    self.failed[i] = True
+            live = [i for i in live if not self.failed[i]]
+            if not live:
+                return
+            lead = self.sims[live[0]]
+
+    def _guarded(self, i: int, fn) -> None:
+        try:
+            fn()
+        except Exception:  # a member's loop raised: it is frozen, the batch goes on
+            self.failed[i] = True
+            return
+        s = self.sims[i]
+        if not (np.isfinite(s.plant.q).all() and np.isfinite(s.plant.v).all()):
+            self.failed[i] = True
+
+    # observations ------------------------------------------------------------------------
+    def _terms(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """True depth and heading errors (m, rad) and the normalised effort, per member."""
+        B = self.size
+        de, he, ef = np.zeros(B), np.zeros(B), np.zeros(B)
+        for i, s in enumerate(self.sims):
+            if self.failed[i]:
+                continue
+            h = s.hover
+            de[i] = s.plant.q[2] - h.depth_ref.x0
+            he[i] = wrap_angle(s.plant.rpy[2] - h.heading_ref.x0)
+            w = h.wrench
+            ef[i] = (w[2] / h.depth.tau_max) ** 2 + (w[5] / h.heading.tau_max) ** 2
+        return de, he, ef
+
+    def observe(self) -> BatchObservation:
+        obs = np.zeros((self.size, len(OBS_NAMES)))
+        t = np.zeros(self.size)
+        for i, s in enumerate(self.sims):
+            t[i] = s.t
+            obs[i] = _observation(s)
+        return BatchObservation(obs, t)
+
+
+def _observation(s: UVMSSimulation) -> list[float]:
+    """One member's `OBS_NAMES` row: only what its controllers see."""
+    h = s.hover
+    meas = s.meas
+    if meas is None:  # before the first control tick: the initial readings, noise-free
+        rpy = s.plant.rpy
+        depth, omega = float(s.plant.q[2]), s.plant.v[3:6]
+    else:
+        depth, rpy, omega = meas.depth, meas.rpy, meas.omega
+    z_hat = float(s.estimator.state[0])
+    dr = h.depth_ref.outputs()
+    hr = h.heading_ref.outputs()
+    d, hd = h.depth.out, h.heading.out
+    w = h.wrench
+    return [
+        depth, z_hat, h.z_dot_hat, h.w_hat,
+        rpy[0], rpy[1], wrap_angle(rpy[2]),
+        omega[0], omega[1], omega[2],
+        dr[0], dr[1], dr[2],
+        wrap_angle(hr[0]), hr[1], hr[2],
+        z_hat - dr[0], wrap_angle(rpy[2] - hr[0]),
+        d.sigma, d.j_hat, d.k_hat, hd.sigma, hd.j_hat, hd.k_hat,
+        w[2] / h.depth.tau_max, w[5] / h.heading.tau_max,
+        *h.thrust_command,
+    ]  # fmt: skip
+
+
+def _same_flat(a: tuple, b: tuple) -> bool:
+    """Two plants' compiled arrays equal (the same parameters)."""
+    if len(a) != len(b):
+        return False
+    for x, y in zip(a, b, strict=True):
+        if isinstance(x, np.ndarray):
+            if not (isinstance(y, np.ndarray) and x.shape == y.shape and np.array_equal(x, y)):
+                return False
+        elif x != y and not (isinstance(x, float) and math.isnan(x) and math.isnan(y)):
+            return False
+    return True

@@ -1,0 +1,88 @@
+"""The batched closed loop (sim/uvms/batch.py): every member is the single run of its seed,
+external actions act through the channel limits, the loss-of-control flag follows the alerts."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from sim.scenario import load_scenario
+from sim.uvms.batch import OBS_NAMES, BatchedUVMS, with_seed
+from sim.uvms.simulation import UVMSSimulation
+
+
+def _short(name: str, seconds: float):
+    sc = load_scenario(name)
+    return sc.model_copy(
+        update={"simulation": sc.simulation.model_copy(update={"duration": seconds})}
+    )
+
+
+def test_members_equal_their_single_runs() -> None:
+    """pool-depth past its first water-jet bursts (t ≈ 20-28 s), sensor noise on: each member's
+    state and measurements equal the single `UVMSSimulation` of its seed (1e-9: the same
+    compiled arithmetic and the same draws, so in practice bit for bit)."""
+    sc = load_scenario("pool-depth")
+    assert sc.disturbances and sc.sensors.noise
+    seeds = [0, 5, 9]
+    batch = BatchedUVMS(sc, len(seeds), "ndo-asmc", "ndo-asmc")
+    batch.reset(seeds)
+    n = 28_000
+    for _ in range(n // 1000):
+        out = batch.step(None, 1000)
+    assert not out.failed.any()
+    depths = []
+    for seed, member in zip(seeds, batch.sims, strict=True):
+        single = UVMSSimulation(with_seed(sc, seed), "ndo-asmc", "ndo-asmc")
+        single.advance(n)
+        assert member.k == single.k == n
+        assert np.max(np.abs(member.plant.q - single.plant.q)) <= 1e-9
+        assert np.max(np.abs(member.plant.v - single.plant.v)) <= 1e-9
+        assert member.meas.depth == pytest.approx(single.meas.depth, abs=1e-9)
+        assert np.allclose(member.hover.thrust_command, single.hover.thrust_command, atol=1e-9)
+        depths.append(single.plant.q[2])
+    assert len(set(depths)) == len(seeds)  # the seeds give different runs (jets, noise)
+    row = dict(zip(OBS_NAMES, out.obs[0], strict=True))
+    assert row["depth_meas_m"] == pytest.approx(batch.sims[0].meas.depth)
+    assert out.depth_error[0] == pytest.approx(
+        batch.sims[0].plant.q[2] - batch.sims[0].hover.depth_ref.x0
+    )
+
+
+def test_channel_actions_push_through_the_limits() -> None:
+    """A full-down depth force sinks the vehicle, full-up raises it, against the hover trim;
+    the loss flag rises with the depth alert; a single run given the same action matches."""
+    sc = _short("pool-depth", 10.0)
+    batch = BatchedUVMS(sc, 2)
+    z0 = batch.observe().obs[:, OBS_NAMES.index("depth_hat_m")].copy()
+    act = np.array([[1.0, 0.0], [-1.0, 0.0]])
+    loss_seen = np.zeros(2, dtype=bool)
+    for _ in range(300):  # 3 s
+        out = batch.step(act)
+        loss_seen |= out.loss
+    z = out.obs[:, OBS_NAMES.index("depth_hat_m")]
+    assert z[0] > z0[0] + 0.3 and z[1] < z0[1] - 0.3  # NED: z down
+    assert loss_seen.all()
+    assert out.effort == pytest.approx([1.0, 1.0], abs=1e-6)  # |τ_z| = τ_max, τ_n = 0
+    single = UVMSSimulation(with_seed(sc, batch.seeds[0]))
+    single.action = ("channels", act[0])
+    single.advance(3000)
+    assert np.max(np.abs(single.plant.q - batch.sims[0].plant.q)) <= 1e-9
+
+
+def test_thruster_actions_and_validation() -> None:
+    sc = _short("pool-depth", 5.0)
+    batch = BatchedUVMS(sc, 2)
+    with pytest.raises(ValueError, match="shape"):
+        batch.step(np.zeros((2, 3)), kind="thrusters")
+    with pytest.raises(ValueError, match="kind"):
+        batch.step(np.zeros((2, 2)), kind="wrench")
+    with pytest.raises(ValueError, match="seeds"):
+        batch.reset([1])
+    out = batch.step(np.full((2, 4), 0.5), 10, kind="thrusters")
+    cmd = out.obs[:, OBS_NAMES.index("thrust_cmd_1_N") :]
+    al = batch.sims[0].allocator
+    assert np.allclose(cmd, 0.5 * np.broadcast_to(al.max_forward, (2, 4)))
+    out = batch.step(np.full((2, 4), -2.0), 10, kind="thrusters")  # clipped to −1
+    cmd = out.obs[:, OBS_NAMES.index("thrust_cmd_1_N") :]
+    assert np.allclose(cmd, -np.broadcast_to(al.max_reverse, (2, 4)))
