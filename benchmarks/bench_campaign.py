@@ -63,7 +63,7 @@ def _plan(doc: dict, seeds: int, duration: float, chunk: int | None = 32):
 
 def _warm(client) -> None:
     """Import the plant on every worker and run one tiny task there."""
-    warm = _plan(FULL, 1, 0.05).tasks()[0]
+    warm = _plan(FULL, 1, 0.05, chunk=1).tasks()[0]
     for addr in client.scheduler_info()["workers"]:
         client.submit(run_task, warm, workers=[addr], pure=False).result()
 
@@ -72,7 +72,7 @@ def full_plant(workers: int, runs: int, duration: float) -> tuple[float, float, 
     """(runs per minute, wall s of the run phase, summed per-run compute s) on `workers`
     workers; the run phase is submission to the last stored result (the summary after it is
     the same work serially or on Dask)."""
-    plan = _plan(FULL, runs, duration)
+    plan = _plan(FULL, runs, duration, chunk=1)  # one run per task (batches: bench_batch.py)
     with dask_client(workers=workers) as client, tempfile.TemporaryDirectory() as d:
         _warm(client)
         outcome = run_campaign(plan, Path(d), client=client, progress=None, figures=False)

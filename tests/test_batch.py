@@ -3,11 +3,13 @@ external actions act through the channel limits, the loss-of-control flag follow
 
 from __future__ import annotations
 
+import json
+
 import numpy as np
 import pytest
 
-from sim.scenario import load_scenario
-from sim.uvms.batch import OBS_NAMES, BatchedUVMS, with_seed
+from sim.scenario import load_scenario, with_seed
+from sim.uvms.batch import OBS_NAMES, BatchedUVMS
 from sim.uvms.simulation import UVMSSimulation
 
 
@@ -86,3 +88,50 @@ def test_thruster_actions_and_validation() -> None:
     out = batch.step(np.full((2, 4), -2.0), 10, kind="thrusters")  # clipped to −1
     cmd = out.obs[:, OBS_NAMES.index("thrust_cmd_1_N") :]
     assert np.allclose(cmd, -np.broadcast_to(al.max_reverse, (2, 4)))
+
+
+# pool-depth for 2 s (settling from its start, noise on), 3 seeds; with and without a model
+# error drawn per seed (the batch then steps per member: the plants differ)
+CAMPAIGN = """
+name = "pool-batch"
+scenarios = ["pool-depth"]
+controllers = ["asmc"]
+seeds = 3
+{chunk}
+[set]
+"simulation.duration" = 2.0
+"simulation.settle_time" = 0.5
+{draws}
+"""
+PLANT_DRAW = '[draws]\n"plant.vehicle.added_mass.Z_wdot" = { scale = [0.8, 1.2] }'
+
+
+@pytest.mark.parametrize("draws", ["", PLANT_DRAW], ids=["same-plant", "model-error"])
+def test_batched_campaign_gives_the_unbatched_rows_and_summary(tmp_path, draws) -> None:
+    from sim.campaign.plan import build_plan
+    from sim.campaign.runs import run_task
+    from sim.campaign.spec import load_campaign
+    from sim.campaign.summary import build_summary
+
+    def run(chunk: str):
+        path = tmp_path / f"c{len(chunk)}.toml"
+        path.write_text(CAMPAIGN.format(chunk=chunk, draws=draws), encoding="utf-8")
+        c, p = load_campaign(path)
+        plan = build_plan(c, p)
+        tasks = plan.tasks()
+        rows = [row for task in tasks for row in run_task(task)]
+        return plan, tasks, rows
+
+    plan1, tasks1, single = run("chunk = 1")
+    plan, tasks, batched = run("")
+    assert len(tasks1) == 3 and len(tasks) == 1 and len(tasks[0].runs) == 3  # batched: one task
+    assert all(r["status"] == "ok" for r in batched)
+
+    def strip(rows):
+        return [{k: v for k, v in r.items() if k != "wall_s"} for r in rows]
+
+    assert strip(batched) == strip(single)
+    s1 = build_summary(single, plan1, len(plan1.runs))
+    s2 = build_summary(batched, plan, len(plan.runs))
+    for key in ("runs", "groups", "comparisons", "claims"):
+        assert json.dumps(s1[key], sort_keys=True) == json.dumps(s2[key], sort_keys=True), key

@@ -7,8 +7,9 @@ CRC-32 of the key), so a seed's draws are the same for every controller and grid
 comparisons) and do not change when other keys are added. For full-plant scenarios the run's
 seed also replaces the scenario's `seed` (disturbance and sensor-noise streams).
 
-Tasks are what Dask schedules: one full-plant run each, or one vectorised batch of up to
-`chunk` seeds of the reduced model (same scenario, grid point and controller). A batch's cost
+Tasks are what Dask schedules: a batch of up to `chunk` seeds (same scenario, grid point and
+controller): the full plant's stepped in lockstep (sim/uvms/batch.py, `UVMS_CHUNK` by default),
+the reduced model's vectorised. A batch's cost
 per step is mostly a fixed number of numpy calls, so seeds per second grow with the batch up
 to ~1000 seeds (benchmarks/bench_campaign.py); without `chunk`, a batch takes as many seeds as
 keep its recording within `TASK_MEMORY_BYTES` (one task per worker at a time), at most
@@ -40,6 +41,8 @@ from sim.scenario import (
 
 PLANT = "plant."
 VAR = "var."
+UVMS_CHUNK = 16  # seeds per full-plant task by default (sim/uvms/batch.py): enough to share
+# the compiled plant call, few enough that two workers get ~20 tasks of a 300-run campaign
 MAX_CHUNK = 1024  # seeds per reduced task by default: beyond ~1000 the batch gains nothing
 TASK_MEMORY_BYTES = 1_500_000_000  # a default reduced task's recording (60 s at 1 kHz: 260)
 
@@ -282,15 +285,17 @@ def make_tasks(runs: list[RunSpec], campaign: Campaign) -> list[Task]:
     tasks: list[Task] = []
     batches: dict[tuple[str, int, str], list[RunSpec]] = {}
     for r in runs:
-        if r.kind == "reduced":
-            batches.setdefault((r.scenario_name, r.grid, r.controller), []).append(r)
-        else:
-            tasks.append(Task(r.run_id, (r,), keep))
+        batches.setdefault((r.scenario_name, r.grid, r.controller), []).append(r)
     for group in batches.values():
-        chunk = campaign.chunk or default_chunk(group)
+        if group[0].kind == "reduced":
+            chunk = campaign.chunk or default_chunk(group)
+        else:
+            chunk = campaign.chunk or UVMS_CHUNK
         for i in range(0, len(group), chunk):
             part = tuple(group[i : i + chunk])
-            tasks.append(Task(f"{part[0].run_id}+{len(part) - 1}", part, keep))
+            single = len(part) == 1 and part[0].kind != "reduced"  # a full-plant run's own id
+            tid = part[0].run_id if single else f"{part[0].run_id}+{len(part) - 1}"
+            tasks.append(Task(tid, part, keep))
     return tasks
 
 

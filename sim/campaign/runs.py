@@ -77,7 +77,7 @@ def run_task(task: Task) -> list[dict[str, Any]]:
     """Run every run of the task; one row each, in the task's order."""
     if task.runs[0].kind == "reduced":
         return _reduced_task(task)
-    return [_uvms_run(r, task.keep) for r in task.runs]
+    return _uvms_task(task)
 
 
 def _reduced_task(task: Task) -> list[dict[str, Any]]:
@@ -126,23 +126,70 @@ def simulate_uvms(sc: Any, controller: str, plant_params: Any = None) -> dict[st
     return simulate(sc, controller, controller, plant_params)
 
 
-def _uvms_run(r: RunSpec, keep: tuple[str, ...]) -> dict[str, Any]:
+def _uvms_task(task: Task) -> list[dict[str, Any]]:
+    """The task's full-plant runs, batched (sim/uvms/batch.py) where they differ only in the
+    seed and the true plant: one `simulate_batch` per such group, the same rows as one
+    `_uvms_run` each."""
+    from sim.uvms.batch import simulate_batch
+
+    rows: dict[str, dict[str, Any]] = {}
+    groups: dict[str, list[RunSpec]] = {}
+    for r in task.runs:
+        if r.error is not None:
+            rows[r.run_id] = failed_row(r, r.error)
+            continue
+        fixed = r.scenario.model_dump(mode="json", exclude={"seed"})
+        groups.setdefault(json.dumps([fixed, r.controller], sort_keys=True), []).append(r)
+    for group in groups.values():
+        if len(group) == 1:
+            rows[group[0].run_id] = _uvms_run(group[0], task.keep)
+            continue
+        t0 = time.perf_counter()
+        try:
+            with _quiet():
+                runs = simulate_batch(
+                    group[0].scenario, [r.seed for r in group], group[0].controller,
+                    group[0].controller, [r.plant for r in group],
+                )  # fmt: skip
+        except Exception as exc:  # a bad batch fails its runs, not the campaign
+            wall = (time.perf_counter() - t0) / len(group)
+            for r in group:
+                rows[r.run_id] = failed_row(r, f"{type(exc).__name__}: {exc}", wall)
+            continue
+        wall = (time.perf_counter() - t0) / len(group)
+        for r, data in zip(group, runs, strict=True):
+            if data is None:
+                rows[r.run_id] = failed_row(r, "the closed loop raised or diverged", wall)
+            else:
+                rows[r.run_id] = _uvms_row(r, data, task.keep, wall)
+    return [rows[r.run_id] for r in task.runs]
+
+
+def _uvms_row(r: RunSpec, data: dict[str, np.ndarray], keep: tuple[str, ...], wall: float):
+    """A full-plant run's row from its recording: metrics, or why it failed."""
     from sim.uvms.metrics import uvms_metrics
     from sim.uvms.params import load_params
 
+    try:
+        with _quiet():
+            why = _divergence(data["t_s"], data, UVMS_STATE_COLUMNS)
+            if why is None:
+                limits = list(load_params().arm.effort_limit)
+                m = flatten(uvms_metrics(data, r.scenario.simulation.settle_time, limits), keep)
+    except Exception as exc:  # the report cannot evaluate this run
+        return failed_row(r, f"metrics: {type(exc).__name__}: {exc}", wall)
+    if why is not None:
+        return failed_row(r, why, wall)
+    return {**base_row(r), "status": "ok", "reason": "", "wall_s": wall, **m}
+
+
+def _uvms_run(r: RunSpec, keep: tuple[str, ...]) -> dict[str, Any]:
     if r.error is not None:
         return failed_row(r, r.error)
     t0 = time.perf_counter()
     try:
         with _quiet():
             data = simulate_uvms(r.scenario, r.controller, r.plant)
-            why = _divergence(data["t_s"], data, UVMS_STATE_COLUMNS)
-            if why is None:
-                limits = list(load_params().arm.effort_limit)
-                m = flatten(uvms_metrics(data, r.scenario.simulation.settle_time, limits), keep)
     except Exception as exc:  # the plant or a controller raised: record it, go on
         return failed_row(r, f"{type(exc).__name__}: {exc}", time.perf_counter() - t0)
-    wall = time.perf_counter() - t0
-    if why is not None:
-        return failed_row(r, why, wall)
-    return {**base_row(r), "status": "ok", "reason": "", "wall_s": wall, **m}
+    return _uvms_row(r, data, keep, time.perf_counter() - t0)

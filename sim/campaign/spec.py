@@ -80,8 +80,9 @@ class Campaign(Strict):
     seeds: Annotated[int, Field(ge=1, le=100_000)] | list[Annotated[int, Field(ge=0)]] = 10
     chunk: Annotated[int, Field(ge=1, le=4096)] | None = Field(
         None,
-        description="reduced model: seeds per vectorised task (default: as many as fit the "
-        "task memory budget, at most 1024; plan.py)",
+        description="seeds per task: the reduced model's vectorised batch (default: as many "
+        "as fit the task memory budget, at most 1024), the full plant's lockstep batch "
+        "(default 16; plan.py)",
     )
     metrics: list[str] = Field(
         default_factory=list, description="metrics to keep (default: every one)"

@@ -60,6 +60,7 @@ from typing import NamedTuple
 import numpy as np
 
 from sim.angles import wrap_angle
+from sim.scenario import with_seed
 from sim.uvms.config import UVMSScenario
 from sim.uvms.fastplant import advance_batch
 from sim.uvms.params import UVMSParams, load_params
@@ -102,11 +103,6 @@ class BatchStep(NamedTuple):
     failed: np.ndarray  # (B,) bool
 
 
-def with_seed(scenario: UVMSScenario, seed: int) -> UVMSScenario:
-    """The scenario as the single run of ``seed`` is built from it."""
-    return scenario.model_copy(update={"seed": int(seed)})
-
-
 class BatchedUVMS:
     """B lockstep runs of one scenario (module docstring: the contract)."""
 
@@ -118,6 +114,7 @@ class BatchedUVMS:
         heading_mode: str | None = None,
         params: UVMSParams | None = None,
         plant_params: Sequence[UVMSParams | None] | None = None,
+        seeds: Sequence[int] | None = None,
     ) -> None:
         if size < 1:
             raise ValueError(f"a batch needs at least one member, got {size}")
@@ -129,7 +126,7 @@ class BatchedUVMS:
         """Per member: the true plant's parameters (a model error, as `simulate` takes them;
         the controllers keep the nominal model), or None."""
         self.sims: list[UVMSSimulation] = []
-        self.reset([scenario.seed + i for i in range(self.size)])
+        self.reset(seeds if seeds is not None else [scenario.seed + i for i in range(self.size)])
 
     # set-up ------------------------------------------------------------------------------
     def reset(self, seeds: Sequence[int]) -> BatchObservation:
@@ -137,8 +134,6 @@ class BatchedUVMS:
         seeds = [int(s) for s in seeds]
         if len(seeds) != self.size:
             raise ValueError(f"{len(seeds)} seeds for a batch of {self.size}")
-        if any(s < 0 for s in seeds):
-            raise ValueError("seeds must be ≥ 0")
         self.seeds = seeds
         self.sims = []
         for i, s in enumerate(seeds):
@@ -204,7 +199,7 @@ class BatchedUVMS:
         while done < n:
             k = self.sims[0].k
             chunk = min(ce - k % ce, n - done)
-            self._advance(chunk)
+            self.advance(chunk)
             done += chunk
             if (k + chunk) % ce == 0 or done == n:  # sample once a control period, and at the end
                 de, he, ef = self._terms()
@@ -219,7 +214,7 @@ class BatchedUVMS:
         loss = np.array([bool(s.monitor.active) for s in self.sims]) | self.failed
         return BatchStep(ob.obs, ob.t, dsq, hsq, eff, de, he, loss, self.failed.copy())
 
-    def _advance(self, n: int) -> None:
+    def advance(self, n: int) -> None:
         """n physics steps of every live member: `UVMSSimulation.advance`'s loop, with the
         plants of all members advanced by one compiled call between ticks."""
         live = [i for i in range(self.size) if not self.failed[i]]
@@ -328,3 +323,40 @@ def _same_flat(a: tuple, b: tuple) -> bool:
         elif x != y and not (isinstance(x, float) and math.isnan(x) and math.isnan(y)):
             return False
     return True
+
+
+def simulate_batch(
+    scenario: UVMSScenario,
+    seeds: Sequence[int],
+    depth_mode: str | None = None,
+    heading_mode: str | None = None,
+    plant_params: Sequence[UVMSParams | None] | None = None,
+) -> list[dict[str, np.ndarray] | None]:
+    """`simulation.simulate` for each seed, the runs batched: per seed the recorded columns
+    (the same numbers as ``simulate(with_seed(scenario, seed), ...)``), or None for a member
+    that raised or diverged."""
+    from sim.uvms.simulation import RECORD_COLUMNS
+
+    batch = BatchedUVMS(
+        scenario, len(seeds), depth_mode, heading_mode, plant_params=plant_params, seeds=seeds
+    )
+    n_steps = round(scenario.simulation.duration / batch.dt)
+    every = max(1, round(scenario.simulation.rate_hz / scenario.simulation.record_rate_hz))
+    rows: list[list[list[float]]] = [[] for _ in seeds]
+    done = 0
+    while done < n_steps:
+        chunk = min(every, n_steps - done)
+        batch.advance(chunk)
+        done += chunk
+        if chunk == every:
+            for i, s in enumerate(batch.sims):
+                if not batch.failed[i]:
+                    rows[i].append(s.record_row())
+    out: list[dict[str, np.ndarray] | None] = []
+    for i, r in enumerate(rows):
+        if batch.failed[i]:
+            out.append(None)
+            continue
+        table = np.array(r, dtype=float)
+        out.append({name: table[:, j] for j, name in enumerate(RECORD_COLUMNS)})
+    return out

@@ -443,14 +443,15 @@ class FastUVMSPlant(UVMSPlant):
             self._damping, self._added, self._tj,
         )  # fmt: skip
         self.q = q
-        self.finish(n_steps, dt, s_sub, current_ned, current_accel_ned)
-
-    def finish(self, n_steps: int, dt: float, s_sub: float, current_ned, current_accel_ned) -> None:
-        """The bookkeeping after a compiled run of ``n_steps`` (q, v, v̇ and the ``_damping``,
-        ``_added``, ``_tj`` outputs already written): what the diagnostics read."""
-        self.submerged = s_sub
         v_c = np.asarray(current_ned, float) if np.any(current_ned) else None
         a_c = np.asarray(current_accel_ned, float) if np.any(current_accel_ned) else None
+        self.finish(n_steps, dt, s_sub, v_c, a_c)
+
+    def finish(self, n_steps: int, dt: float, s_sub: float, v_c, a_c) -> None:
+        """The bookkeeping after a compiled run of ``n_steps`` (q, v, v̇ and the ``_damping``,
+        ``_added``, ``_tj`` outputs already written) with the current ``v_c`` and its
+        acceleration ``a_c`` (NED, None for zero): what the diagnostics read."""
+        self.submerged = s_sub
         self._last_current = (_Z3 if v_c is None and a_c is not None else v_c, a_c)
         self.t += n_steps * dt
         self.last_joint_torque = self._tj.copy()
@@ -499,13 +500,14 @@ def advance_batch(plants: list[FastUVMSPlant], n_steps: int, dt: float, sims: li
     damping, added, tj, s_sub = np.empty((P, 6)), np.empty((P, 6)), np.empty((P, 4)), np.empty(P)
     for i, (p, s) in enumerate(zip(plants, sims, strict=True)):
         q[i], v[i], vdot[i] = p.q, p.v, p.vdot
+        bank = s.bank
         thrust[i], cmd[i], wrench[i], jt[i] = (
-            s.bank.thrust,
+            bank.thrust,
             s.thrust_command,
-            s.bank.wrench,
+            bank.wrench,
             s.joint_torque,
         )
-        cur, ex, acc = s._plant_inputs
+        cur, ex, acc = s._plant_inputs  # None for a zero input (UVMSSimulation._disturb)
         if cur is not None:
             v_c[i] = cur
         if ex is not None:
@@ -520,12 +522,11 @@ def advance_batch(plants: list[FastUVMSPlant], n_steps: int, dt: float, sims: li
         p.q = q[i].copy()
         p.v[:] = v[i]
         p.vdot[:] = vdot[i]
-        s.bank.thrust[:] = thrust[i]
-        s.bank.wrench[:] = wrench[i]
+        bank = s.bank
+        bank.thrust[:] = thrust[i]
+        bank.wrench[:] = wrench[i]
         p._damping[:] = damping[i]
         p._added[:] = added[i]
         p._tj[:] = tj[i]
-        cur, ex, acc = s._plant_inputs
-        p.finish(
-            n_steps, dt, float(s_sub[i]), _Z3 if cur is None else cur, _Z3 if acc is None else acc
-        )
+        cur, _, acc = s._plant_inputs
+        p.finish(n_steps, dt, float(s_sub[i]), cur, acc)
