@@ -130,28 +130,39 @@ class BatchedUVMS:
 
     # set-up ------------------------------------------------------------------------------
     def reset(self, seeds: Sequence[int]) -> BatchObservation:
-        """All members rebuilt at t = 0 with these seeds (one per member)."""
-        seeds = [int(s) for s in seeds]
+        """All members back at t = 0 with these seeds (one per member). The members are built
+        once; a reset restores each one's state at t = 0 and draws its seeded parts
+        (disturbances, sensor noise) afresh from the new seed, which is what building it with
+        that seed does (tests/test_batch.py)."""
+        seeds = [with_seed(self.scenario, int(s)).seed for s in seeds]  # validated
         if len(seeds) != self.size:
             raise ValueError(f"{len(seeds)} seeds for a batch of {self.size}")
+        if not self.sims:
+            for i, s in enumerate(seeds):
+                self.sims.append(self._build(i, s))
+            self._initial = [s.snapshot() for s in self.sims]
+        else:
+            for sim, state, seed in zip(self.sims, self._initial, seeds, strict=True):
+                sim.restore(state)
+                sim.scenario = with_seed(self.scenario, seed)
+                sim._seed_streams(seed)
         self.seeds = seeds
-        self.sims = []
-        for i, s in enumerate(seeds):
-            sim = UVMSSimulation(with_seed(self.scenario, s), *self.modes, params=self.params)
-            pp = self.plant_params[i] if self.plant_params is not None else None
-            if pp is not None:  # as `simulate` builds a model-error run
-                true_plant = sim.plant_class(pp, rho=sim.rho)
-                true_plant.q, true_plant.v = sim.plant.q.copy(), sim.plant.v.copy()
-                sim.plant = true_plant
-            self.sims.append(sim)
-        first = self.sims[0]
-        self.dt, self.control_every = first.dt, first.control_every
-        # one compiled call for all members needs one set of plant arrays
-        self._shared_plant = all(s.plant.flat is first.plant.flat for s in self.sims) or all(
-            _same_flat(s.plant.flat, first.plant.flat) for s in self.sims
-        )
         self.failed = np.zeros(self.size, dtype=bool)
         return self.observe()
+
+    def _build(self, i: int, seed: int) -> UVMSSimulation:
+        sim = UVMSSimulation(with_seed(self.scenario, seed), *self.modes, params=self.params)
+        pp = self.plant_params[i] if self.plant_params is not None else None
+        if pp is not None:  # as `simulate` builds a model-error run
+            true_plant = sim.plant_class(pp, rho=sim.rho)
+            true_plant.q, true_plant.v = sim.plant.q.copy(), sim.plant.v.copy()
+            sim.plant = true_plant
+        if i == 0:
+            self.dt, self.control_every = sim.dt, sim.control_every
+            self._shared_plant = True
+        else:  # one compiled call for all members needs one set of plant arrays
+            self._shared_plant &= _same_flat(sim.plant.flat, self.sims[0].plant.flat)
+        return sim
 
     @property
     def channel_limits(self) -> np.ndarray:

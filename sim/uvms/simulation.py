@@ -149,8 +149,7 @@ class UVMSSimulation(Stateful):
             joint_angles=q_arm0,
             nu=(sc.initial.surge, 0, 0, 0, 0, 0),
         )
-        self.disturbances = DisturbanceSet(sc.seed, [build(s) for s in sc.disturbances])
-        self.sensors = SensorSuite.from_params(raw["sensors"], seed=sc.seed, noise=sc.sensors.noise)
+        self._seed_streams(sc.seed)
         self.allocator = Allocator.from_params(raw["thrusters"])
         self.bank = ThrusterBank.from_params(raw["thrusters"])
 
@@ -211,6 +210,15 @@ class UVMSSimulation(Stateful):
         self.action: tuple[str, np.ndarray] | None = None
         """An external action replacing the built-in controllers' output at each control tick
         (`HoverController.override`): (kind, values); None: the built-in controllers."""
+
+    def _seed_streams(self, seed: int) -> None:
+        """The parts drawn from the scenario's seed, fresh: the disturbances (and their
+        generators) and the sensors (their noise)."""
+        sc = self.scenario
+        self.disturbances = DisturbanceSet(seed, [build(s) for s in sc.disturbances])
+        self.sensors = SensorSuite.from_params(
+            self.params.model_dump()["sensors"], seed=seed, noise=sc.sensors.noise
+        )
 
     def set_alert_thresholds(self, thresholds: AlertThresholds) -> None:
         """New loss-of-control limits (the raised alerts carry over, hysteresis applies)."""
