@@ -9,7 +9,8 @@ Contract (what a caller may rely on)
     the same seeded generators (disturbances, sensor noise), the same numbers draw for draw
     (tests/test_batch.py holds them equal).
 ``reset(seeds) -> BatchObservation``
-    (Re)build all B members from the scenario with these B seeds (ints ≥ 0), at t = 0.
+    All B members back at t = 0 with these B seeds (ints ≥ 0), each exactly as if built with
+    its seed (the members are built once; a reset restores them and reseeds their streams).
 ``step(actions=None, n_steps=None, kind="channels") -> BatchStep``
     Advance every member ``n_steps`` physics steps (default: one control period,
     ``control_every`` steps = 10 ms at the default rates). ``actions``:
@@ -46,7 +47,8 @@ Arrays returned (float64 unless said; B rows, one per member, in member order)
 Why members are `UVMSSimulation` objects: the controllers, sensors, filter and disturbances
 run as the single run's Python code (one implementation, the same seeded draws); the plant and
 thruster lag of all B members advance in ONE compiled call between control and servo ticks
-(`fastplant.advance_batch`), which removes B − 1 of the per-call overheads of the 1 kHz path.
+(`fastplant.advance_batch`; members with different true plants, ``plant_params``, step one by
+one), which removes B − 1 of the per-call overheads of the 1 kHz path.
 What is not compiled yet: the 100 Hz controllers, sensors, filter, disturbances and the 250 Hz
 arm servo (per member, Python).
 """
