@@ -203,13 +203,7 @@ class HoverEnv(gym.Env):
     # one member's step, shared with the vector env (vector.py) ----------------------------
     def apply(self, sim: UVMSSimulation, a: np.ndarray) -> None:
         """The clipped action `a` as the second half of `sim`'s control tick."""
-        if self.action_kind == "channels":
-            tz, tn = self.channel_limits
-            sim.command(float(a[0]) * tz, float(a[1]) * tn)
-        else:
-            al = sim.allocator
-            thrust = np.where(a >= 0.0, a * al.max_forward, a * al.max_reverse)
-            sim.command(None, None, thrust)
+        sim.command(*sim.hover.normalised(self.action_kind, a))
 
     def outcome(
         self, sim: UVMSSimulation, a: np.ndarray

@@ -315,3 +315,18 @@ class HoverController:
         """One control step from the latest measurements; returns thruster commands (N)."""
         self.observe(meas)
         return self.act(meas, *self.laws())
+
+    def normalised(
+        self, kind: str, action: np.ndarray
+    ) -> tuple[float | None, float | None, np.ndarray | None]:
+        """An action normalised to the limits, as (τ_z N, τ_n N·m, thrust N) for
+        `UVMSSimulation.command`. ``kind`` "channels": (depth, heading) in [−1, 1] times each
+        channel's τ_max; "thrusters": one value per thruster in [−1, 1] times its forward
+        (positive) or reverse (negative) limit. Values beyond ±1 are clipped."""
+        a = np.clip(np.asarray(action, dtype=float), -1.0, 1.0)
+        if kind == "channels":
+            return float(a[0]) * self.depth.tau_max, float(a[1]) * self.heading.tau_max, None
+        if kind == "thrusters":
+            al = self.allocator
+            return None, None, np.where(a >= 0.0, a * al.max_forward, a * al.max_reverse)
+        raise ValueError(f"unknown action kind {kind!r}; choose channels or thrusters")

@@ -128,8 +128,7 @@ class UVMSSimulation(Stateful):
             joint_angles=q_arm0,
             nu=(sc.initial.surge, 0, 0, 0, 0, 0),
         )
-        self.disturbances = DisturbanceSet(sc.seed, [build(s) for s in sc.disturbances])
-        self.sensors = SensorSuite.from_params(raw["sensors"], seed=sc.seed, noise=sc.sensors.noise)
+        self._seed_streams(sc.seed)
         self.allocator = Allocator.from_params(raw["thrusters"])
         self.bank = ThrusterBank.from_params(raw["thrusters"])
 
@@ -188,6 +187,19 @@ class UVMSSimulation(Stateful):
         self._plant_inputs: tuple[np.ndarray | None, ...] = (None, None, None)
         self._commanded = -1  # the step whose tick `command` did (an outside controller)
         self.monitor = LossOfControlMonitor(sc.alerts)
+        self.action: tuple[str, np.ndarray] | None = None
+        """An external action in place of the built-in controllers' output at every control
+        tick (the batched plant, sim/uvms/batch.py): (kind, values) as
+        `HoverController.normalised` reads them; None: the built-in controllers."""
+
+    def _seed_streams(self, seed: int) -> None:
+        """The parts drawn from the scenario's seed, fresh: the disturbances (and their
+        generators) and the sensors (their noise)."""
+        sc = self.scenario
+        self.disturbances = DisturbanceSet(seed, [build(s) for s in sc.disturbances])
+        self.sensors = SensorSuite.from_params(
+            self.params.model_dump()["sensors"], seed=seed, noise=sc.sensors.noise
+        )
 
     def set_alert_thresholds(self, thresholds: AlertThresholds) -> None:
         """New loss-of-control limits (the raised alerts carry over, hysteresis applies)."""
@@ -299,7 +311,10 @@ class UVMSSimulation(Stateful):
     # stepping ----------------------------------------------------------------------------
     def _control(self) -> None:
         self._sense()
-        self._actuate(*self.hover.laws())
+        if self.action is None:
+            self._actuate(*self.hover.laws())
+        else:
+            self._external(*self.hover.normalised(*self.action))
 
     def _sense(self) -> None:
         """The first half of a control tick: sensors, the true lumped disturbances, the heave
@@ -415,6 +430,14 @@ class UVMSSimulation(Stateful):
         """The second half after `sense`: the channels' τ from outside (N, N·m; clipped to
         their τ_max, the channels' observers run on), None for a channel's own law; or, with
         `thrust`, the thruster commands (N) as given (the channels then see the τ they give)."""
+        self._external(tau_z, tau_n, thrust)
+        self._servo()
+        self._commanded = self.k
+
+    def _external(
+        self, tau_z: float | None, tau_n: float | None, thrust: np.ndarray | None
+    ) -> None:
+        """`command`'s tick without the servo: the channels' τ from outside or their laws."""
         hover = self.hover
         d, h = hover.inputs
         dt = hover.dt
@@ -430,8 +453,6 @@ class UVMSSimulation(Stateful):
             else hover.heading.external(h.x1, h.x2, h.ref, h.F, dt, h.applied, tau_n)
         )  # fmt: skip
         self._actuate(tz, tn, thrust)
-        self._servo()
-        self._commanded = self.k
 
     def _quiet_steps(self, limit: int) -> int:
         """How many steps from k (at least 1, at most ``limit``) run with the inputs held:
