@@ -91,6 +91,39 @@ class DisturbanceSummary(BaseModel):
     active: bool
 
 
+class ErrorScore(BaseModel):
+    """One plant's tracking error over a window, at every control tick: depth z − z_ref,
+    heading wrap(ψ − ψ_ref). Null before the first tick."""
+
+    samples: int
+    depth_rms_m: float | None
+    depth_peak_m: float | None = Field(description="largest |depth error|, m")
+    heading_rms_deg: float | None
+    heading_peak_deg: float | None = Field(description="largest |heading error|, deg")
+
+
+class ScoreWindow(BaseModel):
+    t0_s: float = Field(description="sim time the window began, s")
+    duration_s: float
+    disturbance: str | None = Field(
+        description="id of the disturbance whose onset began it; null: compare's start"
+    )
+    plants: dict[str, ErrorScore]
+    best: dict[Channel, str | None] = Field(
+        description="per channel, the running plant with the lowest RMS error"
+    )
+
+
+class Comparison(BaseModel):
+    """Compare mode's score (backend.comparison)."""
+
+    since_compare: ScoreWindow
+    since_disturbance: ScoreWindow | None = Field(
+        description="from the onset of the disturbance that began last (a disturbance already "
+        "acting when compare began: from compare's start); null: none has"
+    )
+
+
 class State(BaseModel):
     """The session summary (also sent on the telemetry websocket when it changes)."""
 
@@ -119,6 +152,9 @@ class State(BaseModel):
     viewer_url: str | None = Field(None, description="the 3D view, or null when it is off")
     alerts: dict[str, list[str]] = Field(
         description="per plant label, the loss-of-control alerts raised now (GET /api/alerts)"
+    )
+    comparison: Comparison | None = Field(
+        None, description="compare mode: running RMS and peak error per plant; null otherwise"
     )
 
 

@@ -22,10 +22,11 @@ from typing import Any
 import numpy as np
 from pydantic import ValidationError
 
+from backend.comparison import Comparison
 from backend.view import ViewState, plant_view
 from sim.control.channel import MODES
 from sim.scenario import SCENARIO_DIR, load_scenario
-from sim.uvms.config import ChannelSection, UVMSScenario
+from sim.uvms.config import UVMSScenario
 from sim.uvms.simulation import CHANNELS, DEG, RECORD_COLUMNS, SimState, UVMSSimulation
 
 log = logging.getLogger("uvms.session")
@@ -71,6 +72,11 @@ def uvms_scenarios() -> dict[str, str]:
     return out
 
 
+def _label(depth_mode: str, heading_mode: str) -> str:
+    """A single plant's label: its controller, or `depth/heading` when they differ."""
+    return depth_mode if depth_mode == heading_mode else f"{depth_mode}/{heading_mode}"
+
+
 def _finite_or_none(x: float) -> float | None:
     return None if math.isinf(x) else float(x)
 
@@ -111,24 +117,30 @@ class Session:
         self.scenario_name = name
         self.scenario: UVMSScenario = load_scenario(name)  # type: ignore[assignment]
         self._single_modes = self.scenario.control.depth_mode, self.scenario.control.heading_mode
-        self._build([], reason)
+        self._build(reason)
 
-    def _build(
-        self, replay: list[tuple[Callable[[Session, Any], None], Any]], reason: str = "reset"
-    ) -> None:
-        """New plant(s) at t = 0, then the operator commands in `replay` applied to each; a new
-        recording segment (`reason`: start, reset, load_scenario, compare)."""
+    def _build(self, reason: str = "reset") -> None:
+        """New plant(s) at t = 0 from the scenario (three in compare mode); a new recording
+        segment (`reason`: start, reset, load_scenario)."""
         sc = self.scenario
         if self.compare:
-            self.plants = [(m, UVMSSimulation(sc, m, m, fast=self.fast)) for m in MODES]
+            plants = [(m, UVMSSimulation(sc, m, m, fast=self.fast)) for m in MODES]
         else:
             dm, hm = self._single_modes
-            label = dm if dm == hm else f"{dm}/{hm}"
-            self.plants = [(label, UVMSSimulation(sc, dm, hm, fast=self.fast))]
-        self._operator_disturbances: dict[str, Any] = {}
+            plants = [(_label(dm, hm), UVMSSimulation(sc, dm, hm, fast=self.fast))]
+        self._set_plants(plants, reason)
+
+    def _set_plants(self, plants: list[tuple[str, UVMSSimulation]], reason: str) -> None:
+        """These plants from now on (and no faults); in compare mode a new score from now."""
+        self.plants = plants
+        if reason != "compare":  # compare on/off carries them with the plants' state
+            self._operator_disturbances: dict[str, Any] = {}
         self.faults: dict[str, str] = {}  # plant label → the cause that stopped it
-        for apply, arg in replay:
-            apply(self, arg)
+        self._rows_key = ()
+        self.comparison = (
+            Comparison(tuple(label for label, _ in plants), self.t, Comparison.last_onset(self.sim))
+            if self.compare else None
+        )  # fmt: skip
         self.version += 1
         self._record_every = self.sim.control_every
         if self.record_rows:
@@ -187,8 +199,11 @@ class Session:
                 continue
             if not (math.isfinite(sim.plant.q.sum()) and math.isfinite(sim.plant.v.sum())):
                 self._fault(label, "non-finite state (NaN or infinity: diverged)")
-        if self.record_rows and self.k % self._record_every == 0:
-            self.recorded.append(self.recorded_rows())  # the control rate: ~0.1 ms a plant
+        if self.k % self._record_every == 0:
+            if self.comparison is not None:  # the control rate: ~10 µs a plant
+                self.comparison.update(self.plants, faults)
+            if self.record_rows:
+                self.recorded.append(self.recorded_rows())  # the control rate: ~0.1 ms a plant
         if self._watch_left_s != math.inf:
             scale = self.time_scale
             if scale is not None:  # as fast as possible: only the wall-clock expiry acts
@@ -251,22 +266,6 @@ class Session:
                 return sim.t
         return self.plants[0][1].t
 
-    # operator state, for a rebuild at t = 0 (compare on/off) --------------------------------
-    def _operator_state(self) -> list[tuple[Callable[[Session, Any], None], Any]]:
-        """What the operator changed, as (replay function, argument) in the order to apply to
-        new plants at t = 0 (a physics restart carries the whole state instead: `snapshot`)."""
-        s = self.sim
-        present = {d.id for d in s.disturbances}
-        removed = [d.id for d in self.scenario.disturbances if d.id and d.id not in present]
-        return [
-            (Session._replay_setpoints, self.setpoints()),
-            (Session._replay_arm, s.arm.target.copy()),
-            (Session._replay_gains, dict(s.gains)),
-            (Session._replay_alerts, s.monitor.thresholds),
-            (Session._replay_removed, removed),
-            (Session._replay_disturbances, self._carried_disturbances()),
-        ]
-
     # the restart snapshot ------------------------------------------------------------------
     def snapshot(self, copies: bool = True) -> SessionSnapshot:
         """Everything a restarted physics process needs to continue from this instant
@@ -297,6 +296,11 @@ class Session:
         self._operator_disturbances = dict(snap.operator_disturbances)
         self._rows_key = ()
         self.faults = dict(snap.faults)
+        # the score is not in the snapshot: a restored compare scores from here
+        self.comparison = (
+            Comparison(tuple(label for label, _ in plants), self.t, Comparison.last_onset(self.sim))
+            if self.compare else None
+        )  # fmt: skip
         dropped = 0
         if drop_disturbances:
             for id_ in list(self._operator_disturbances):
@@ -312,56 +316,6 @@ class Session:
         if self.record_rows:
             self.mark_segment("restore")
         return dropped
-
-    def _carried_disturbances(self) -> list[Any]:
-        """The operator's disturbances as they stand now, for a restart at t = 0: an ended one
-        is dropped (never replayed), a pending one keeps its delay, an active one goes on for
-        the time it had left (a pulse: its remaining window). Times count from the restart."""
-        t = self.t
-        items = {d.id: d for d in self.sim.disturbances}
-        carried = []
-        for id_, spec in self._operator_disturbances.items():
-            d = items.get(id_)
-            if d is None or t > d.t_off:
-                continue
-            rest = d.t_off - t
-            if t < d.t_on:
-                update = {"t_on": d.t_on - t, "t_off": None if spec.t_off is None else rest}
-            else:
-                update = {"t_on": 0.0, "t_off": None if spec.t_off is None else rest}
-                if spec.kind == "pulse" and spec.period is None:
-                    update["duration"] = rest
-                    update["rise_time"] = min(spec.rise_time, rest / 2)
-            if update.get("duration", 1.0) <= 0.0:
-                continue
-            carried.append(spec.model_copy(update=update))
-        return carried
-
-    def _replay_setpoints(self, sp: dict) -> None:
-        for _, sim in self.plants:
-            sim.set_setpoints(sp["depth"], sp["heading_deg"], sp["surge"])
-
-    def _replay_arm(self, q: np.ndarray) -> None:
-        for _, sim in self.plants:
-            sim.arm.set_target(q)
-
-    def _replay_gains(self, gains: dict[str, ChannelSection]) -> None:
-        for ch, section in gains.items():
-            for _, sim in self.plants:
-                sim.set_gains(ch, section)
-
-    def _replay_alerts(self, thresholds: Any) -> None:
-        for _, sim in self.plants:
-            sim.set_alert_thresholds(thresholds)
-
-    def _replay_removed(self, ids: list[str]) -> None:
-        for i in ids:
-            for _, sim in self.plants:
-                sim.remove_disturbance(i)
-
-    def _replay_disturbances(self, specs: list) -> None:
-        for spec in specs:
-            self._add(spec)
 
     # atomic commands ----------------------------------------------------------------------
     def checkpoint(self) -> tuple[dict[str, Any], list[tuple[Any, dict[str, Any]]], int]:
@@ -418,7 +372,7 @@ class Session:
 
     def reset(self) -> dict:
         self._single_modes = self.scenario.control.depth_mode, self.scenario.control.heading_mode
-        self._build([], "reset")
+        self._build("reset")
         return {"sim_time": self.t}
 
     def load(self, name: str) -> dict:
@@ -426,18 +380,50 @@ class Session:
         return {"scenario": name, "sim_time": self.t}
 
     def set_compare(self, enabled: bool) -> dict:
-        state = self._operator_state()
-        if enabled and not self.compare:
-            self._single_modes = self.sim.modes()["depth"], self.sim.modes()["heading"]
+        """Compare on: three plants, one per controller, each a copy of the running plant in
+        its state now (the vehicle, the references, the disturbances with their random
+        streams, the controllers' states), switched bumplessly to its controller; sim time
+        goes on. Off: the plant of the controller the single plant had goes on alone (its
+        depth and heading controllers as they were before compare). A faulted plant cannot
+        be copied: from a fault, both start again from the scenario at t = 0."""
+        if enabled == self.compare:
+            return {"compare": enabled, "plants": [label for label, _ in self.plants]}
+        if enabled:
+            modes = self.sim.modes()
+            self._single_modes = modes["depth"], modes["heading"]
+            src, wanted = self.sim, MODES
+        else:
+            src, wanted = dict(self.plants).get(self._single_modes[0], self.sim), (None,)
+        if self.faults:  # a faulted state cannot go on: the scenario's start instead
+            src = UVMSSimulation(self.scenario, *self._single_modes, fast=self.fast)
+            self._operator_disturbances = {}
+        plants = self._copies(src, wanted)
+        if not enabled:
+            sim = plants[0][1]
+            for channel, mode in zip(CHANNELS, self._single_modes, strict=True):
+                if sim.modes()[channel] != mode:
+                    sim.set_mode(channel, mode)
+            plants = [(_label(*self._single_modes), sim)]
         self.compare = enabled
-        try:
-            self._build(state, "compare")
-        except ValueError as exc:  # an operator's disturbance that cannot restart at t = 0
-            raise CommandError(
-                409, "conflict",
-                f"compare: the plants restart at t = 0 and {exc}; remove that disturbance first",
-            ) from None  # fmt: skip
+        self._set_plants(plants, "compare")
         return {"compare": enabled, "plants": [label for label, _ in self.plants]}
+
+    def _copies(
+        self, src: UVMSSimulation, modes: tuple[str | None, ...]
+    ) -> list[tuple[str, UVMSSimulation]]:
+        """A copy of `src` in its current state per mode (both channels switched to it,
+        bumpless; None: as `src` has them), labelled by the mode."""
+        state = src.snapshot()
+        out = []
+        for mode in modes:
+            sim = UVMSSimulation(self.scenario, fast=self.fast)
+            sim.restore(state)
+            if mode is not None:
+                for channel in CHANNELS:
+                    if sim.modes()[channel] != mode:
+                        sim.set_mode(channel, mode)
+            out.append((mode or "", sim))
+        return out
 
     def set_setpoints(self, depth=None, heading_deg=None, surge=None) -> dict:
         for _, sim in self.plants:
@@ -453,8 +439,7 @@ class Session:
         self.sim.set_mode(channel, mode)
         modes = self.sim.modes()
         self._single_modes = modes["depth"], modes["heading"]
-        dm, hm = self._single_modes
-        label = dm if dm == hm else f"{dm}/{hm}"
+        label = _label(*self._single_modes)
         self.faults = {label: c for c in list(self.faults.values())[:1]}  # noqa: B035 (one plant)
         self.plants = [(label, self.sim)]
         self.version += 1
@@ -652,6 +637,9 @@ class Session:
             "faults": dict(self.faults),
             "failsafe": dict(self.failsafe),
             "alerts": {label: sim.monitor.active for label, sim in self.plants},
+            "comparison": (
+                None if self.comparison is None else self.comparison.as_dict(self.t, self.faults)
+            ),
             "telemetry_hz": self.telemetry_hz,
             "physics_hz": sc.simulation.rate_hz,
             "control_hz": sc.control.rate_hz,

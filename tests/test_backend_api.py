@@ -172,7 +172,7 @@ def test_scenarios_and_compare(client):
     ack = client.put("/api/compare", json={"enabled": True}).json()
     assert ack["result"]["plants"] == ["pid", "asmc", "ndo-asmc"]
     state = client.get("/api/state").json()
-    assert state["compare"] and state["sim_time"] == 0.0
+    assert state["compare"] and state["comparison"]["since_compare"]["t0_s"] <= state["sim_time"]
     r = client.put("/api/controllers/depth", json={"mode": "pid"})
     assert r.status_code == 409 and r.json()["message"].startswith("mode:")
     assert client.put("/api/compare", json={"enabled": False}).json()["result"]["plants"] == [

@@ -114,8 +114,8 @@ def test_compare_mode_shares_the_disturbance_realisation(engine):
     ack(engine, "setpoints", SetpointsBody(depth=2.0))
     a = ack(engine, "compare", CompareBody(enabled=True))
     assert a["result"]["plants"] == ["pid", "asmc", "ndo-asmc"]
-    # restarted with the operator state
-    assert t(engine) == 0.0 and q(engine, "get_setpoints")["depth"] == 2.0
+    # from the running state: sim time goes on, the operator state with it
+    assert q(engine, "get_setpoints")["depth"] == 2.0
     current = CurrentSpec(kind="current", mean=(0.2, 0, 0))
     ack(engine, "add_disturbance", AddDisturbanceArgs(spec=current))
     ack(
@@ -138,9 +138,10 @@ def test_compare_mode_shares_the_disturbance_realisation(engine):
     assert len({(m["depth"], m["heading"]) for _, m, _ in got}) == 3
     depth = rows[:, COL["depth_m"]]
     assert len(set(depth.tolist())) == 3  # different controllers, different responses
-    # the operator state survives turning compare off again (restart at t = 0)
+    # the operator state survives turning compare off again (sim time goes on)
+    before = t(engine)
     a = ack(engine, "compare", CompareBody(enabled=False))
-    assert len(a["result"]["plants"]) == 1 and t(engine) == 0.0
+    assert len(a["result"]["plants"]) == 1 and t(engine) >= before
     assert {d["kind"] for d in q(engine, "get_disturbances")} >= {"current", "step"}
 
 

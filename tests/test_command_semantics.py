@@ -228,11 +228,12 @@ def test_a_time_function_is_checked_over_the_sim_time_window_it_acts_in():
         TimeFunctionSpec(kind="time_function", expression="1e-4*t", axis="Z")
 
 
-# -- 17.5: a compare that cannot apply changes nothing ----------------------------------------
-def test_compare_that_cannot_carry_a_disturbance_changes_nothing():
-    """`1/(t-2)` from 3 s (valid there), 1.5 s later compare restarts the plants at t = 0 with
-    it due in 1.5 s: t = 2 is in its window. The old code answered 422 and left compare on
-    with three plants and the disturbance gone; now 409 and everything as it was."""
+# -- 17.5, 23.5: compare carries every disturbance on, at the sim time it is at ---------------
+def test_compare_carries_a_disturbance_that_could_not_restart_at_t0():
+    """`1/(t-2)` from 3 s (valid there), 1.5 s later compare on. The old code restarted the
+    plants at t = 0 with it due in 1.5 s (t = 2 in its window: refused, 17.5); compare now
+    goes on from the running state, so it applies and the disturbance acts from t = 3 s on
+    every plant."""
     core = Core("pool-depth", start_paused=True)
     s = core.session
     spec = TimeFunctionSpec(kind="time_function", id="pole", expression="1/(t-2)", axis="Z",
@@ -240,16 +241,14 @@ def test_compare_that_cannot_carry_a_disturbance_changes_nothing():
     assert core.apply(Command(1, "add_disturbance", AddDisturbanceArgs(spec=spec))).ok
     core.apply(Command(2, "step", StepBody(steps=MAX_STEPS)))
     core.apply(Command(5, "step", StepBody(steps=1500 - MAX_STEPS)))
-    before = (s.state(), s.disturbances(), s.controllers(), s.t, s.k)
+    t = s.t
     reply = core.apply(Command(3, "compare", CompareBody(enabled=True)))
-    assert not reply.ok and reply.rejection.status == 409, reply
-    assert "pole" in reply.rejection.message or "divides" in reply.rejection.message
-    assert (s.state(), s.disturbances(), s.controllers(), s.t, s.k) == before
-    assert not s.compare and len(s.plants) == 1
-    # the session goes on as before: the disturbance acts from t = 3 s
+    assert reply.ok, reply
+    assert s.compare and len(s.plants) == 3 and s.t == t
     core.apply(Command(4, "step", StepBody(steps=MAX_STEPS)))
     core.apply(Command(6, "step", StepBody(steps=MAX_STEPS)))
     assert any(d["id"] == "pole" and d["active"] for d in s.disturbances())
+    assert all("pole" in sim.disturbances for _, sim in s.plants)
 
 
 # -- 17.4: a long step: never a timeout for something applied, never the pilot's failsafe ----

@@ -365,9 +365,9 @@ describe.skipIf(!HAVE_CHROMIUM)('dashboard against a real backend', () => {
       const colors = new Set((await series(page, id)).map((x) => x.color));
       for (const c of ['#3ddc84', '#ff9f1c', '#4da3ff']) expect(colors.has(c), `${id} has ${c}`).toBe(true);
     }
-    // every plant's value under each readout, the one furthest from its setpoint named
-    await expect.poll(() => page.locator('#hud-depth-plants').textContent(), { timeout: 10_000 }).toMatch(/^PID .+ ASMC .+ NDO-ASMC .+· worst (PID|ASMC|NDO-ASMC)$/);
-    await expect.poll(() => page.locator('#hud-heading-plants').textContent(), { timeout: 10_000 }).toMatch(/· worst (PID|ASMC|NDO-ASMC)$/);
+    // every plant's value under each readout (the score under the readouts: compare.e2e.ts)
+    await expect.poll(() => page.locator('#hud-depth-plants').textContent(), { timeout: 10_000 }).toMatch(/^PID .+ ASMC .+ NDO-ASMC \S+$/);
+    await expect.poll(() => page.locator('#hud-heading-plants').textContent(), { timeout: 10_000 }).toMatch(/^PID .+ ASMC .+ NDO-ASMC \S+$/);
     // the big readouts say which plant they show, and the operator picks it
     await expect.poll(() => page.getByTestId('hud-plant').textContent(), { timeout: 30_000 }).toBe('PID (plant 1 of 3)');
     await page.getByTestId('hud-plant-ndo-asmc').click();

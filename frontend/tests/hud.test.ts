@@ -52,8 +52,7 @@ describe('HUD', () => {
     compare(store);
     expect(text('#hud-plant')).toBe('PID (plant 1 of 3)');
     expect(text('#hud-depth')).toBe('1.100');
-    expect(text('#hud-depth-plants')).toBe('PID 1.100   ASMC 1.200   NDO-ASMC 1.300   · worst PID');
-    expect(document.querySelector<HTMLElement>('#hud-depth-plants')!.dataset.worst).toBe('pid');
+    expect(text('#hud-depth-plants')).toBe('PID 1.100   ASMC 1.200   NDO-ASMC 1.300');
     const buttons = [...document.querySelectorAll<HTMLButtonElement>('#hud-picker .seg-btn')];
     expect(buttons.map((b) => b.textContent)).toEqual(['PID', 'ASMC', 'NDO-ASMC']);
     expect(buttons[0].classList.contains('active')).toBe(true);
@@ -76,19 +75,6 @@ describe('HUD', () => {
     expect(text('#hud-depth')).toBe('0.500');
     expect(document.querySelectorAll('#hud-picker .seg-btn')).toHaveLength(0);
     expect(plantCaption(store.state)).toBe('ASMC');
-  });
-
-  it('names the plant furthest from its setpoint, heading error wrapped', () => {
-    const plants = ['pid', 'asmc', 'ndo-asmc'].map((m) => ({ label: m, modes: { depth: m, heading: m } }));
-    const latest = [
-      frameValues(CH, { depth_m: 1.5, depth_setpoint_m: 1.5, heading_deg: 350, heading_setpoint_deg: 10 }), // 20° off
-      frameValues(CH, { depth_m: 3.5, depth_setpoint_m: 1.5, heading_deg: 40, heading_setpoint_deg: 10 }), // 30° off
-      frameValues(CH, { depth_m: 1.4, depth_setpoint_m: 1.5, heading_deg: 15, heading_setpoint_deg: 10 }),
-    ];
-    store.set({ channels, plants, latest, compare: true });
-    store.flush();
-    expect(text('#hud-depth-plants')).toMatch(/worst ASMC$/);
-    expect(text('#hud-heading-plants')).toMatch(/worst ASMC$/);
   });
 
   it('greys out with the age of the data when stale, and back when live', () => {

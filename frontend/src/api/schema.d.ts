@@ -1511,6 +1511,15 @@ export interface components {
             /** Plants */
             plants: string[];
         };
+        /**
+         * Comparison
+         * @description Compare mode's score (backend.comparison).
+         */
+        Comparison: {
+            since_compare: components["schemas"]["ScoreWindow"];
+            /** @description from the onset of the disturbance that began last (a disturbance already acting when compare began: from compare's start); null: none has */
+            since_disturbance: components["schemas"]["ScoreWindow"] | null;
+        };
         /** Controllers */
         Controllers: {
             /** Channels */
@@ -1691,6 +1700,29 @@ export interface components {
             msg: string;
             /** Type */
             type: string;
+        };
+        /**
+         * ErrorScore
+         * @description One plant's tracking error over a window, at every control tick: depth z − z_ref,
+         *     heading wrap(ψ − ψ_ref). Null before the first tick.
+         */
+        ErrorScore: {
+            /**
+             * Depth Peak M
+             * @description largest |depth error|, m
+             */
+            depth_peak_m: number | null;
+            /** Depth Rms M */
+            depth_rms_m: number | null;
+            /**
+             * Heading Peak Deg
+             * @description largest |heading error|, deg
+             */
+            heading_peak_deg: number | null;
+            /** Heading Rms Deg */
+            heading_rms_deg: number | null;
+            /** Samples */
+            samples: number;
         };
         /**
          * Event
@@ -2366,6 +2398,32 @@ export interface components {
             /** Scenarios */
             scenarios: components["schemas"]["ScenarioInfo"][];
         };
+        /** ScoreWindow */
+        ScoreWindow: {
+            /**
+             * Best
+             * @description per channel, the running plant with the lowest RMS error
+             */
+            best: {
+                [key: string]: string | null;
+            };
+            /**
+             * Disturbance
+             * @description id of the disturbance whose onset began it; null: compare's start
+             */
+            disturbance: string | null;
+            /** Duration S */
+            duration_s: number;
+            /** Plants */
+            plants: {
+                [key: string]: components["schemas"]["ErrorScore"];
+            };
+            /**
+             * T0 S
+             * @description sim time the window began, s
+             */
+            t0_s: number;
+        };
         /** SegmentInfo */
         SegmentInfo: {
             /**
@@ -2707,6 +2765,8 @@ export interface components {
             arm: components["schemas"]["ArmTarget"];
             /** Compare */
             compare: boolean;
+            /** @description compare mode: running RMS and peak error per plant; null otherwise */
+            comparison?: components["schemas"]["Comparison"] | null;
             /** Control Hz */
             control_hz: number;
             /** Disturbances */

@@ -50,8 +50,8 @@ export function controllersPanel(ctx: PanelContext): ControllersPanel {
     chk.checked = !want; // reflects the server until confirmed
     const names = joinNames(store.state.caps?.controller_modes ?? []);
     const text = want
-      ? `Run ${names} side by side? The run restarts at sim time 0 from the scenario’s initial state.`
-      : 'Back to one plant? The run restarts at sim time 0.';
+      ? `Run ${names} side by side? Each goes on from the vehicle’s state now, disturbances included.`
+      : 'Back to one plant? The controller the plant had before goes on from its state now.';
     if (!(await confirmAction(want ? 'Compare mode' : 'Leave compare mode', text, want ? 'Compare' : 'Single plant', false))) return showError(slot, '');
     const ack = await run(slot, 'compare mode', () => api.setCompare(want));
     if (ack) chk.checked = want;

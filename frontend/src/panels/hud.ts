@@ -1,6 +1,6 @@
 // The big readouts: depth, heading, pitch and roll of one plant, with that plant named. In
-// compare mode the operator picks the plant the readouts show, a line under each readout gives
-// every plant's value and the one furthest from its setpoint is named ("worst"). When the data
+// compare mode the operator picks the plant the readouts show and a line under each readout gives
+// every plant's value (which controller does best: the score under the readouts, score.ts). When the data
 // is stale (link lost, no frames) the readouts grey out and say how old they are; a depth below
 // zero reads "surfaced".
 
@@ -23,18 +23,6 @@ export function plantCaption(s: Readonly<PageState>): string {
   if (!m) return '';
   if (isCompare(s)) return `${modeName(m.label)} (plant ${p + 1} of ${s.plants.length})`;
   return m.modes.depth === m.modes.heading ? modeName(m.modes.depth) : `depth ${modeName(m.modes.depth)} · heading ${modeName(m.modes.heading)}`;
-}
-
-/** The plant furthest from its setpoint on a channel (heading error wrapped), or -1 without data. */
-export function worstPlant(s: Readonly<PageState>, ch: string, sp: string, wrap = false): number {
-  let worst = -1;
-  let big = -1;
-  for (let i = 0; i < s.plants.length; i++) {
-    let e = Math.abs(value(s, i, ch) - value(s, i, sp));
-    if (wrap) e = Math.min(e % 360, 360 - (e % 360));
-    if (Number.isFinite(e) && e > big) [big, worst] = [e, i];
-  }
-  return worst;
 }
 
 export function hud(store: PageStore): HTMLElement {
@@ -109,10 +97,7 @@ export function hud(store: PageStore): HTMLElement {
       if (s.plants.length > 1) {
         let line = '';
         for (let i = 0; i < s.plants.length; i++) line += `${modeName(s.plants[i].label)} ${show(c, value(s, i, c.ch))}   `;
-        const w = c.sp ? worstPlant(s, c.ch, c.sp, c.key === 'heading') : -1;
-        if (w >= 0) line += `· worst ${modeName(s.plants[w].label)}`;
         setText(c.extra, line.trim());
-        c.extra.dataset.worst = w >= 0 ? s.plants[w].label : '';
       } else setText(c.extra, '');
     }
   });
