@@ -21,7 +21,6 @@ import { eventLogPanel } from './panels/events';
 import { gainsPanel } from './panels/gains';
 import { helpOverlay } from './panels/help';
 import { hud } from './panels/hud';
-import { scorePanel } from './panels/score';
 import { plotsBar } from './panels/plotsbar';
 import { sessionPanel } from './panels/session';
 import { setpointsPanel } from './panels/setpoints';
@@ -103,7 +102,7 @@ function start(): void {
       h(
         'main',
         { class: 'main' },
-        h('div', { class: 'top-row' }, h('div', { class: 'hud-wrap' }, hud(store), scorePanel(store), alertsBox.el), viewer.el),
+        h('div', { class: 'top-row' }, h('div', { class: 'hud-wrap' }, hud(store), alertsBox.el), viewer.el),
         bar.el,
         plotGrid,
         h('div', { class: 'bottom-row' }, events.el, clients.el),

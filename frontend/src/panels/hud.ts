@@ -7,6 +7,7 @@
 import { fmt, h, setText } from '../dom';
 import { ageText, depthText } from '../stale';
 import { modeColor, modeName } from '../modes';
+import { scorePanel } from './score';
 import { isCompare, shownPlant, value, type PageState, type PageStore } from '../state';
 
 const CELLS: { key: string; label: string; ch: string; sp: string; digits: number }[] = [
@@ -39,7 +40,7 @@ export function hud(store: PageStore): HTMLElement {
   });
   const staleEl = h('span', { class: 'hud-stale', id: 'hud-stale', 'data-testid': 'hud-stale' }, '');
   head.append(staleEl);
-  const wrap = h('div', { class: 'hud-box', id: 'hud-box' }, head, el);
+  const wrap = h('div', { class: 'hud-box', id: 'hud-box' }, head, el, scorePanel(store));
   store.subscribe(['staleMs'], (s) => {
     const stale = s.staleMs !== null;
     wrap.classList.toggle('stale', stale);
