@@ -7,6 +7,7 @@ import { ApiClient } from './api';
 import { authHeaders, readToken, type Credentials } from './auth';
 import type { ConnectionEvents } from './connection';
 import { authorityPanel, type AuthorityMessage, type AuthorityPanel } from './panels/authority';
+import { readOnlyPage } from './readonly';
 
 export interface PageAuthority {
   api: ApiClient;
@@ -18,7 +19,13 @@ export interface PageAuthority {
 export function pageAuthority(alerts: AlertManager): PageAuthority {
   const creds: Credentials = { token: readToken(location, sessionStorage, (u) => history.replaceState(null, '', u)), lease: null };
   const api = new ApiClient('', undefined, () => authHeaders(creds));
-  const authority = authorityPanel(api, creds, alerts, `dashboard-${Math.random().toString(36).slice(2, 6)}`, () => location.reload());
+  // a viewer's page: read-only once the layout is there (main.ts builds it after this)
+  const viewerPage = () => {
+    const panels = [...document.querySelectorAll<HTMLElement>('aside.controls')];
+    if (!panels.length) return void setTimeout(viewerPage, 50);
+    readOnlyPage(document, panels, [...document.querySelectorAll<HTMLElement>('#keyboard-toggle, [data-testid=rec-toggle]')]);
+  };
+  const authority = authorityPanel(api, creds, alerts, `dashboard-${Math.random().toString(36).slice(2, 6)}`, () => location.reload(), undefined, viewerPage);
   Object.defineProperty(window, '__uvmsRequest', { value: (m: string, p: string, b?: unknown) => api.request(m, p, b) }); // browser tests
   void authority.start();
   return {

@@ -37,16 +37,19 @@ export function authorityPanel(
   name: string,
   reload: () => void,
   beats: (report: (r: BeatReport) => void) => Heartbeat = (report) => createHeartbeat(location.origin, report),
+  onViewer: () => void = () => undefined,
 ): AuthorityPanel {
   const holderEl = h('div', { class: 'authority-holder', 'data-testid': 'authority-holder' }, '—');
   const failsafeEl = h('div', { class: 'hint', 'data-testid': 'authority-failsafe' }, '');
   const eventEl = h('div', { class: 'hint', 'data-testid': 'authority-event' }, '');
+  const readOnlyEl = h('div', { class: 'read-only-note', 'data-testid': 'read-only', hidden: true }, 'Read-only: this page’s token is a viewer’s. It shows the session and cannot command it; enter a pilot’s token below to command.');
+  let viewer = false;
   const btnTake = h('button', { class: 'btn primary', 'data-testid': 'btn-take-control' }, 'Take control');
   const btnRelease = h('button', { class: 'btn', 'data-testid': 'btn-release-control' }, 'Release');
   const tokenInput = h('input', { type: 'password', placeholder: 'token', 'data-testid': 'token-input', autocomplete: 'off' });
   const btnToken = h('button', { class: 'btn', 'data-testid': 'btn-token' }, 'Use token');
   const tokenRow = h('div', { class: 'row' }, tokenInput, btnToken);
-  const el = panel('Control', 'panel-authority', holderEl, h('div', { class: 'row' }, btnTake, btnRelease), failsafeEl, eventEl, tokenRow);
+  const el = panel('Control', 'panel-authority', holderEl, readOnlyEl, h('div', { class: 'row' }, btnTake, btnRelease), failsafeEl, eventEl, tokenRow);
   let last: AuthorityMessage | null = null;
   let failing = false;
   const beat = beats((r) => {
@@ -62,9 +65,10 @@ export function authorityPanel(
     const mine = creds.lease !== null;
     setText(holderEl, hd ? `${mine ? 'You' : hd.name} (${hd.role}) hold${mine ? '' : 's'} control` : 'Nobody holds control');
     holderEl.dataset.mine = String(mine);
-    btnTake.hidden = mine || !creds.token;
+    btnTake.hidden = mine || !creds.token || viewer;
     btnRelease.hidden = !mine;
-    tokenRow.hidden = Boolean(creds.token);
+    tokenRow.hidden = Boolean(creds.token) && !viewer;
+    readOnlyEl.hidden = !viewer;
     const fs = last?.failsafe ?? {};
     setText(failsafeEl, last ? `Failsafe: ${last.action} after ${last.timeout_s} s without heartbeat — ${fs.state ?? 'off'}` : '');
     failsafeEl.dataset.state = fs.state ?? 'off';
@@ -132,9 +136,11 @@ export function authorityPanel(
         return;
       }
       try {
-        const v = (await api.lease()) as unknown as AuthorityMessage;
+        const v = (await api.lease()) as unknown as AuthorityMessage & { role?: string | null };
         last = v;
-        if (!v.holder) await take(false);
+        viewer = v.role === 'viewer';
+        if (viewer) onViewer();
+        else if (!v.holder) await take(false);
       } catch (e) {
         alerts.raise('authority', 'warning', `Control: ${(e as Error).message}`);
       }

@@ -1,5 +1,6 @@
 // Setpoints panel: depth, heading and surge with steppers; ranges from the server. A typed value
-// is parsed strictly (numbers.ts) before anything is sent, a jump beyond a threshold asks first,
+// is parsed strictly (numbers.ts) and checked against the server's range before anything is sent
+// or asked, a jump beyond a threshold asks first (numbers rounded as shown),
 // and after a refusal or rejection the field shows the server's value again.
 
 import type { Setpoints } from '../api';
@@ -9,6 +10,11 @@ import { errorSlot, h, panel, setText } from '../dom';
 import { JUMP_THRESHOLDS, jumpSize, needsConfirm, parseNumber } from '../numbers';
 import { shortcutHint } from '../shortcuts';
 import type { PanelContext } from './context';
+
+/** A value as the page shows it: at most 3 decimals (4.420514068711828 reads 4.421). */
+export function shown(v: number): string {
+  return Number.isFinite(v) ? String(Math.round(v * 1000) / 1000) : '—';
+}
 
 interface Field {
   key: keyof Setpoints;
@@ -68,14 +74,21 @@ export function setpointsPanel(ctx: PanelContext): SetpointsPanel {
       f.input.setAttribute('aria-invalid', 'true');
       return;
     }
-    f.input.removeAttribute('aria-invalid');
     const v = p.value;
+    const unit = ROWS.find((r) => r[0] === f.key)![2];
+    // out of the server's range: refused here, before any confirmation is asked for
+    const r = store.state.ranges[f.key];
+    if (r && (v < r[0] || v > r[1])) {
+      showError(slot, `${f.key}: ${shown(v)} ${unit} is outside ${r[0]} … ${r[1]} ${unit}`);
+      f.input.setAttribute('aria-invalid', 'true');
+      return;
+    }
+    f.input.removeAttribute('aria-invalid');
     const from = serverValue(f.key);
     if (needsConfirm(f.key, from, v)) {
-      const unit = ROWS.find((r) => r[0] === f.key)![2];
       const ok = await confirmAction(
         'Large setpoint change',
-        `Change ${f.key} from ${from} to ${v} ${unit}? That is a jump of ${jumpSize(f.key, from, v).toFixed(2)} ${unit} (confirmation above ${JUMP_THRESHOLDS[f.key]} ${unit}).`,
+        `Change ${f.key} from ${shown(from)} to ${shown(v)} ${unit}? That is a jump of ${jumpSize(f.key, from, v).toFixed(2)} ${unit} (confirmation above ${JUMP_THRESHOLDS[f.key]} ${unit}).`,
         'Apply',
       );
       if (!ok) {
