@@ -1,7 +1,8 @@
 """`uvms sessions` (the recordings, filtered, with their disk use) and `uvms export SESSION
 --format csv|parquet|mcap|mat [--from S --to S] [--segment N] [--out PATH]` (SESSION: an id, a
 unique id prefix, or `latest`). Recordings live in `UVMS_RECORDINGS_DIR` (default
-`~/.local/share/uvms-console/recordings`); `--dir` overrides it."""
+`~/.local/share/uvms-console/recordings`); `--recordings-dir` (the name `serve` uses; `--dir`
+is its old alias) overrides it."""
 
 from __future__ import annotations
 
@@ -9,6 +10,8 @@ import argparse
 import datetime as dt
 import json
 import sys
+
+DIR_HELP = "recordings directory (UVMS_RECORDINGS_DIR; as `uvms serve --recordings-dir`)"
 
 
 def _date(text: str) -> float:
@@ -91,7 +94,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     ps.add_argument("--scenario", help="with a segment of this scenario")
     ps.add_argument("--controller", help="with a plant run by this controller (pid, asmc, ...)")
     ps.add_argument("--json", action="store_true", help="print JSON")
-    ps.add_argument("--dir", help="recordings directory (UVMS_RECORDINGS_DIR)")
+    ps.add_argument("--recordings-dir", "--dir", dest="dir", help=DIR_HELP)
     ps.set_defaults(func=cmd_sessions)
 
     pe = sub.add_parser("export", help="export a recorded session to a file")
@@ -101,5 +104,5 @@ def register(sub: argparse._SubParsersAction) -> None:
     pe.add_argument("--to", dest="t_to", type=float, help="up to this sim time, s")
     pe.add_argument("--segment", type=int, help="only this segment (default: all)")
     pe.add_argument("--out", help="file or directory (default: <id>.<format> here)")
-    pe.add_argument("--dir", help="recordings directory (UVMS_RECORDINGS_DIR)")
+    pe.add_argument("--recordings-dir", "--dir", dest="dir", help=DIR_HELP)
     pe.set_defaults(func=cmd_export)

@@ -187,7 +187,7 @@ export function percent(pos: number, length: number): number {
 }
 
 /** The replay speeds offered (the API takes 0.1 to 10). */
-export const SPEEDS = [0.1, 0.25, 0.5, 1, 2, 5, 10] as const;
+export const SPEEDS = [0.1, 0.25, 0.5, 1, 2, 4, 5, 10] as const;
 export const SPEED_MIN = 0.1;
 export const SPEED_MAX = 10;
 
