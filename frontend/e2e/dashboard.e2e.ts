@@ -354,6 +354,7 @@ describe.skipIf(!HAVE_CHROMIUM)('dashboard against a real backend', () => {
     await confirmDialog(page);
     await waitFor('three plants', async () => (await hook(page, (h) => h.plants.length)) === 3, 60_000);
     await expect.poll(() => page.getByTestId('compare-state').textContent(), { timeout: 30_000 }).toBe('compare ×3');
+    const compareFrom = await hook(page, (h) => h.simTime); // compare goes on from the running state
     await waitFor('three depth series with data', async () => {
       const s = (await series(page, 'depth')).filter((x) => x.label.startsWith('depth '));
       return s.length === 3 && s.every((x) => x.points > 5 && Number.isFinite(x.last));
@@ -381,7 +382,7 @@ describe.skipIf(!HAVE_CHROMIUM)('dashboard against a real backend', () => {
     // a disturbance in compare mode, for the screenshot
     await page.getByTestId('preset-paper-z').click();
     await waitFor('disturbance active', async () => (await hook(page, (h) => h.disturbances)).some((d) => d.active && d.kind === 'time_function'), 30_000);
-    await waitFor('some compare history', async () => (await hook(page, (h) => h.simTime)) > 14, 120_000, 500);
+    await waitFor('some compare history', async () => (await hook(page, (h) => h.simTime)) > compareFrom + 14, 120_000, 500);
     await shot(page, '05-compare.png');
     if (process.env.UVMS_UPDATE_DOC_SCREENSHOT) {
       const out = join(FRONTEND, 'docs', 'dashboard.png');
