@@ -405,12 +405,18 @@ describe.skipIf(!HAVE_CHROMIUM)('dashboard against a real backend', () => {
     const kept = ((await api(backend, 'GET', '/api/state')) as { setpoints: { depth: number } }).setpoints.depth;
     await input.fill('1000');
     await input.press('Enter');
-    await confirmDialog(page); // a jump that large asks first
+    // out of the server's range: refused in the page before any confirmation (issue 23.8)
     const err = page.locator('[data-error-for="setpoints"]');
-    await expect.poll(() => err.textContent(), { timeout: 30_000 }).toMatch(/less than or equal to 300/);
+    await expect.poll(() => err.textContent(), { timeout: 30_000 }).toMatch(/outside 0 … 300 m/);
+    expect(await page.getByTestId('confirm-dialog').count()).toBe(0);
     expect(await err.isVisible()).toBe(true);
-    // the field shows what the server keeps, not the rejected value
+    await input.press('Escape'); // the field shows what the server keeps again
     await expect.poll(async () => Number(await input.inputValue()), { timeout: 10_000 }).toBeCloseTo(kept, 6);
+    // the server refuses it too, with its own message (what the event log lists next)
+    const refused = await page.evaluate(() =>
+      (window as unknown as { __uvmsRequest: (m: string, p: string, b?: unknown) => Promise<unknown> }).__uvmsRequest('PUT', '/api/setpoints', { depth: 1000 }).then(() => 'applied', (e: Error) => e.message),
+    ); // prettier-ignore
+    expect(refused).toMatch(/less than or equal to 300/);
     await shot(page, '06-rejected-setpoint.png');
     // a valid command clears it
     await input.fill(String(kept + 0.5));
