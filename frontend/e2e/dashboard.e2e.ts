@@ -354,6 +354,7 @@ describe.skipIf(!HAVE_CHROMIUM)('dashboard against a real backend', () => {
     await confirmDialog(page);
     await waitFor('three plants', async () => (await hook(page, (h) => h.plants.length)) === 3, 60_000);
     await expect.poll(() => page.getByTestId('compare-state').textContent(), { timeout: 30_000 }).toBe('compare ×3');
+    const compareFrom = await hook(page, (h) => h.simTime); // compare goes on from the running state
     await waitFor('three depth series with data', async () => {
       const s = (await series(page, 'depth')).filter((x) => x.label.startsWith('depth '));
       return s.length === 3 && s.every((x) => x.points > 5 && Number.isFinite(x.last));
@@ -365,9 +366,9 @@ describe.skipIf(!HAVE_CHROMIUM)('dashboard against a real backend', () => {
       const colors = new Set((await series(page, id)).map((x) => x.color));
       for (const c of ['#3ddc84', '#ff9f1c', '#4da3ff']) expect(colors.has(c), `${id} has ${c}`).toBe(true);
     }
-    // every plant's value under each readout, the one furthest from its setpoint named
-    await expect.poll(() => page.locator('#hud-depth-plants').textContent(), { timeout: 10_000 }).toMatch(/^PID .+ ASMC .+ NDO-ASMC .+· worst (PID|ASMC|NDO-ASMC)$/);
-    await expect.poll(() => page.locator('#hud-heading-plants').textContent(), { timeout: 10_000 }).toMatch(/· worst (PID|ASMC|NDO-ASMC)$/);
+    // every plant's value under each readout (the score under the readouts: compare.e2e.ts)
+    await expect.poll(() => page.locator('#hud-depth-plants').textContent(), { timeout: 10_000 }).toMatch(/^PID .+ ASMC .+ NDO-ASMC \S+$/);
+    await expect.poll(() => page.locator('#hud-heading-plants').textContent(), { timeout: 10_000 }).toMatch(/^PID .+ ASMC .+ NDO-ASMC \S+$/);
     // the big readouts say which plant they show, and the operator picks it
     await expect.poll(() => page.getByTestId('hud-plant').textContent(), { timeout: 30_000 }).toBe('PID (plant 1 of 3)');
     await page.getByTestId('hud-plant-ndo-asmc').click();
@@ -381,7 +382,7 @@ describe.skipIf(!HAVE_CHROMIUM)('dashboard against a real backend', () => {
     // a disturbance in compare mode, for the screenshot
     await page.getByTestId('preset-paper-z').click();
     await waitFor('disturbance active', async () => (await hook(page, (h) => h.disturbances)).some((d) => d.active && d.kind === 'time_function'), 30_000);
-    await waitFor('some compare history', async () => (await hook(page, (h) => h.simTime)) > 14, 120_000, 500);
+    await waitFor('some compare history', async () => (await hook(page, (h) => h.simTime)) > compareFrom + 14, 120_000, 500);
     await shot(page, '05-compare.png');
     if (process.env.UVMS_UPDATE_DOC_SCREENSHOT) {
       const out = join(FRONTEND, 'docs', 'dashboard.png');
@@ -404,12 +405,18 @@ describe.skipIf(!HAVE_CHROMIUM)('dashboard against a real backend', () => {
     const kept = ((await api(backend, 'GET', '/api/state')) as { setpoints: { depth: number } }).setpoints.depth;
     await input.fill('1000');
     await input.press('Enter');
-    await confirmDialog(page); // a jump that large asks first
+    // out of the server's range: refused in the page before any confirmation (issue 23.8)
     const err = page.locator('[data-error-for="setpoints"]');
-    await expect.poll(() => err.textContent(), { timeout: 30_000 }).toMatch(/less than or equal to 300/);
+    await expect.poll(() => err.textContent(), { timeout: 30_000 }).toMatch(/outside 0 … 300 m/);
+    expect(await page.getByTestId('confirm-dialog').count()).toBe(0);
     expect(await err.isVisible()).toBe(true);
-    // the field shows what the server keeps, not the rejected value
+    await input.press('Escape'); // the field shows what the server keeps again
     await expect.poll(async () => Number(await input.inputValue()), { timeout: 10_000 }).toBeCloseTo(kept, 6);
+    // the server refuses it too, with its own message (what the event log lists next)
+    const refused = await page.evaluate(() =>
+      (window as unknown as { __uvmsRequest: (m: string, p: string, b?: unknown) => Promise<unknown> }).__uvmsRequest('PUT', '/api/setpoints', { depth: 1000 }).then(() => 'applied', (e: Error) => e.message),
+    ); // prettier-ignore
+    expect(refused).toMatch(/less than or equal to 300/);
     await shot(page, '06-rejected-setpoint.png');
     // a valid command clears it
     await input.fill(String(kept + 0.5));
