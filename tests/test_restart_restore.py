@@ -216,10 +216,10 @@ def test_the_loop_snapshots_every_second_soon_after_a_command_and_not_while_the_
     assert report(0.2) == 4
 
 
-def test_kill_9_with_a_pending_pole_disturbance_after_a_refused_compare():
-    """Issue 17.5 with kill -9: `1/(t-2)` pending from t = 3 s; compare at t = 1.5 s (it would
-    restart at t = 0 with the pole in the disturbance's window) is refused and changes nothing;
-    then SIGKILL of the physics process while the disturbance is still pending: the first
+def test_kill_9_with_a_pending_pole_disturbance_carried_into_compare():
+    """Issue 17.5 with kill -9: `1/(t-2)` pending from t = 3 s; compare at t = 1.5 s goes on
+    from the current state and carries the pending disturbance into every plant (issue 23.5;
+    it used to restart at t = 0 with the pole in the window, and half-applied a 422); then SIGKILL of the physics process while the disturbance is still pending: the first
     restart succeeds, continues within 1 s of sim time of where the process was, says in the
     event log what became of the disturbance by its id, and the session runs on past t = 3 s
     with it acting (no second restart)."""
@@ -236,9 +236,9 @@ def test_kill_9_with_a_pending_pole_disturbance_after_a_refused_compare():
             assert c.post("/api/step", json={"steps": steps}).status_code == 200
         before = c.get("/api/state").json()
         r = c.put("/api/compare", json={"enabled": True})
-        assert 400 <= r.status_code < 500, r.text
+        assert r.status_code == 200, r.text
         after = c.get("/api/state").json()
-        assert after["compare"] is False and len(after["plants"]) == 1
+        assert after["compare"] is True and len(after["plants"]) == 3
         assert after["sim_time"] == before["sim_time"] == pytest.approx(1.5)
         dist = {d["id"]: d for d in c.get("/api/disturbances").json()["disturbances"]}
         assert "pole" in dist and not dist["pole"]["active"]  # pending, as before
@@ -270,4 +270,4 @@ def test_kill_9_with_a_pending_pole_disturbance_after_a_refused_compare():
         dist = {d["id"]: d for d in c.get("/api/disturbances").json()["disturbances"]}
         assert dist["pole"]["active"]
         assert engine.restarts == 1 and engine.pid == pid
-        assert c.get("/api/state").json()["compare"] is False
+        assert c.get("/api/state").json()["compare"] is True
