@@ -133,7 +133,9 @@ describe('Control panel and its heartbeat', () => {
     await settle();
     expect(t.creds.lease).toBe('L1');
     expect(t.starts).toEqual([{ headers: { Authorization: 'Bearer pilot-token', 'X-Lease': 'L1' }, intervalMs: 1000 }]);
-    expect(t.calls.filter((c) => c.includes('heartbeat'))).toEqual([]); // the page itself never beats
+    // the page beats once itself at the take (the worker's first beat waits for its script), then
+    // only the worker beats
+    expect(t.calls.filter((c) => c.includes('heartbeat'))).toEqual(['POST /api/lease/heartbeat']);
     t.report({ kind: 'lost', message: 'lease expired' });
     expect(t.creds.lease).toBeNull();
     expect(t.stops()).toBe(1);

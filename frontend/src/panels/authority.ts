@@ -90,6 +90,10 @@ export function authorityPanel(
       alerts.clear('authority');
       failing = false;
       beat.start(authHeaders(creds), r.heartbeat_s * 1000);
+      // one beat from this thread at once as well: the worker's first beat waits for its
+      // script to load, which a cold, loaded page has taken seconds to do (a failure here
+      // is the worker's to report at its own first beat)
+      void api.heartbeat().catch(() => undefined);
       render();
     } catch (e) {
       if (e instanceof ApiError && e.status === 403) alerts.note('info', 'This token may watch, not command (viewer)');
