@@ -91,6 +91,9 @@ VIEW_PERIOD_S = 0.025  # 40 Hz for the 3D view and the reports (at 1x: 25 Hz, ev
 PARENT_CHECK_S = 0.5
 RECORD_SHIP_S = 0.1  # recorded rows go to the parent this often (with a report)
 RECORD_BACKLOG = 60_000  # recorded items kept while the output pipe is full (~10 min at 1x)
+WALL_CLOCK_REASON = "the pilot's heartbeat stopped (the web process's wall clock)"
+"""The failsafe's reason when the web process's wall-clock lease check fired first (the physics
+behind real time): the same timeout as the sim-time watchdog's "heartbeat stopped"."""
 SNAPSHOT_PERIOD_S = 1.0  # a restart snapshot at least this often (wall time)...
 SNAPSHOT_AFTER_COMMAND_S = 0.2  # ...and this soon after a command changed the session
 POLL_EVERY = 16  # steps in a batch between two looks at the command pipe
@@ -473,7 +476,7 @@ class Core:
                     self.lease_epoch = max(self.lease_epoch, epoch)
                     if engage:
                         if self.session.failsafe["epoch"] == epoch:
-                            self.session.engage_failsafe("the pilot's lease expired")
+                            self.session.engage_failsafe(WALL_CLOCK_REASON)
                     else:
                         self.session.arm_watchdog(epoch, timeout_s, action)
                     self._last_report = -math.inf

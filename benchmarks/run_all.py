@@ -46,6 +46,8 @@ BENCHES: tuple[Bench, ...] = (
           ("--batches", "1", "10", "--repeat", "3"), 1.5),
     Bench("bench_plant", ("--start", "10", "--window", "60", "--repeats", "5"),
           ("--start", "1", "--window", "1", "--repeats", "3", "--profile", ""), 3.0),
+    Bench("bench_batch", ("--start", "20", "--window", "5", "--sizes", "1,16,64", "--repeat", "3"),
+          ("--start", "0", "--window", "0.2", "--sizes", "1,4", "--repeat", "3"), 3.0),
     Bench("bench_realtime", ("--clients", "50", "--rate", "50", "--seconds", "60",
                              "--scale-seconds", "10", "--repeat", "3"),
           ("--clients", "5", "--rate", "50", "--seconds", "3", "--scale-seconds", "2",

@@ -13,6 +13,7 @@ from starlette.websockets import WebSocketDisconnect
 from waiting import wait_for
 
 from backend.app import create_app
+from backend.physics import WALL_CLOCK_REASON
 from backend.settings import Settings
 
 PILOT, VIEWER, ADMIN = "pilot-token-123", "viewer-token-123", "admin-token-123"
@@ -152,7 +153,12 @@ def test_failsafe_when_the_heartbeat_stops_mid_descent(action):
         )
         fs = state["failsafe"]
         assert fs["action"] == action and "heartbeat" in fs["reason"]
-        assert timeout - 1e-9 <= fs["at"] - fs["renewed_at"] <= timeout + 0.1  # sim time
+        # sim time: the watchdog in the physics fires at the timeout; when the physics runs
+        # behind real time (a loaded host) the web process's wall-clock check fires first,
+        # at less sim time, and says so
+        assert fs["at"] - fs["renewed_at"] <= timeout + 0.1
+        if fs["reason"] != WALL_CLOCK_REASON:
+            assert fs["at"] - fs["renewed_at"] >= timeout - 1e-9
         sp = state["setpoints"]
         assert sp["surge"] == 0.0
         if action == "surface":

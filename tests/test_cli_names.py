@@ -15,7 +15,9 @@ def test_sessions_and_export_take_recordings_dir_and_the_old_dir(tmp_path, capsy
     outs = []
     for flag in ("--recordings-dir", "--dir"):
         assert main(["sessions", flag, str(root)]) == 0
-        outs.append(capsys.readouterr().out)
+        # (a viser server of an earlier test in this process may say it stopped meanwhile)
+        out = capsys.readouterr().out
+        outs.append("".join(x for x in out.splitlines(True) if not x.startswith("(viser)")))
     assert "named-run" in outs[0] and outs[0] == outs[1]
     # export reads that directory under either name: it finds the session (without rows), not
     # "there are no recordings yet" as for a directory it did not get

@@ -14,6 +14,8 @@ import pytest
 from scipy.io import loadmat
 from test_client import start_server, stop_server
 
+from backend.physics import MAX_BEHIND_S
+
 
 def _free_port() -> int:
     with socket.socket() as s:
@@ -94,7 +96,10 @@ def test_mcap_log_times_are_the_wall_time_each_sample_was_taken(late_session):
     first_log, first_t = depth[0]
     assert first_t >= sim_on - 0.5  # the session starts late in sim time ...
     # ... and its first sample was taken when recording was switched on (not t_s later)
-    assert wall_on - 0.5 < first_log < wall_on + 1.5, (first_log - wall_on, first_t)
+    # (a sample is stamped when its step was due: a loop behind real time on a loaded host runs
+    # due steps late, up to MAX_BEHIND_S before it re-anchors its clock)
+    early = MAX_BEHIND_S + 0.5
+    assert wall_on - early < first_log < wall_on + 1.5, (first_log - wall_on, first_t)
     assert all(log <= wall_export for log, _ in depth)
     # at 1x a second of sim time takes a second of wall time between the stamps, or more
     # when the loop fell behind and re-anchored its clock (a loaded host): never less

@@ -23,19 +23,27 @@ def _ids(s: Session, sim) -> set[str]:
     return {d.id for d in sim.disturbances} - {d.id for d in s.scenario.disturbances}
 
 
+def _window(sim, id_: str) -> tuple[float, float]:
+    d = next(d for d in sim.disturbances if d.id == id_)
+    return d.t_on, d.t_off
+
+
 def test_compare_and_back_do_not_replay_an_ended_disturbance():
+    """Compare goes on from the current state (issue 23.5): sim time continues, so a
+    disturbance that has ended stays behind its window and a pending one keeps its start."""
     s = Session("kick")
     s.add_disturbance(_pulse(id="short"))
     s.add_disturbance(_pulse(id="later", t_on=5.0))
     _run(s, 1.5)  # "short" has ended, "later" is pending (3.5 s to go)
     s.set_compare(True)
-    assert s.t == 0.0
+    assert s.t == pytest.approx(1.5)
     for _, sim in s.plants:
-        assert _ids(s, sim) == {"later"}
-        later = next(d for d in sim.disturbances if d.id == "later")
-        assert later.t_on == pytest.approx(3.5, abs=2e-3)
+        assert sim.t == pytest.approx(1.5)
+        assert _window(sim, "short")[1] <= sim.t  # ended: it cannot act again
+        assert _window(sim, "later") == pytest.approx((5.0, 6.0))
     s.set_compare(False)
-    assert _ids(s, s.sim) == {"later"}
+    assert s.t == pytest.approx(1.5)
+    assert _window(s.sim, "short")[1] <= s.t and _window(s.sim, "later")[0] == 5.0
 
 
 def test_an_active_disturbance_goes_on_for_its_remaining_time_only():
@@ -43,11 +51,11 @@ def test_an_active_disturbance_goes_on_for_its_remaining_time_only():
     s.add_disturbance(PulseSpec(kind="pulse", axis="Z", magnitude=40.0, duration=2.0, id="p"))
     _run(s, 1.5)
     s.set_compare(True)
-    d = next(d for d in s.sim.disturbances if d.id == "p")
-    assert d.t_on == 0.0 and d.t_off == pytest.approx(0.5, abs=2e-3)
+    for _, sim in s.plants:  # the same window in every plant: 0.5 s of it left
+        assert _window(sim, "p") == pytest.approx((0.0, 2.0))
     _run(s, 0.6)
-    s.set_compare(False)  # ended in the compare run: gone
-    assert _ids(s, s.sim) == set()
+    s.set_compare(False)  # ended in the compare run: behind us
+    assert s.t == pytest.approx(2.1) and _window(s.sim, "p")[1] <= s.t
 
 
 def test_reset_replays_nothing_the_operator_added():
