@@ -11,6 +11,7 @@ import pytest
 from cli.main import main
 from sim.campaign.claims_table import (
     CLAIMS,
+    HOLDS,
     MIN_SEEDS,
     NOT_REPRODUCED,
     REFUTED,
@@ -77,6 +78,18 @@ def test_half_the_seeds_is_undecided_and_few_seeds_are_not_enough():
     few = evaluate_claim(CLAIM["ndo-unmoved"], _paper(MIN_SEEDS - 1))
     assert few.verdict == NOT_REPRODUCED and f"only {MIN_SEEDS - 1} seeds" in few.reason
     assert "it would hold" in few.reason
+
+
+def test_a_claim_that_holds_on_most_but_not_nearly_all_seeds_is_not_reproduced():
+    """The paper states each claim of its one run: 2 seeds of 3 is not "stays within"."""
+    rows = [
+        {**r, "max_abs_depth_error_window_m": 0.5 if r["seed"] % 3 == 0 else 0.01}
+        if r["controller"] == "ndo-asmc" else r
+        for r in _paper(300)
+    ]  # fmt: skip
+    res = evaluate_claim(CLAIM["ndo-unmoved"], rows)
+    assert res.ci[0] > 0.5 and res.ci[1] < HOLDS  # most, clearly, yet not nearly all
+    assert res.verdict == NOT_REPRODUCED and res.reason.startswith("undecided")
 
 
 def _pool(mean: dict[str, float], spread: float = 0.1, n: int = 60) -> list[dict]:

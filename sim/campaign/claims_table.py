@@ -8,9 +8,10 @@ Nothing in the table is typed by hand.
 
 Verdicts:
 - **reproduced**: the interval lies on the claim's side (a proportion's Wilson interval above
-  1/2: the claim holds on most realisations; a figure's bootstrap interval within a factor 2 of
+  `HOLDS`: the paper states each claim of its one run, so it must hold on nearly every
+  realisation, not merely on most; a figure's bootstrap interval within a factor 2 of
   the paper's; a ratio's above 1 and reaching the factor-2 band of the paper's ratio);
-- **refuted**: the interval lies on the other side (proportion below 1/2, ratio below 1, a
+- **refuted**: the interval lies on the other side (proportion below 1/2: it fails on most, ratio below 1, a
   figure's interval outside the factor-2 band), on a setup the project takes as comparable;
 - **not reproduced**: the interval straddles the line (undecided), fewer seeds than the table
   requires, no runs, or the claim fails for a difference of setup the claim names (`differs`):
@@ -36,6 +37,9 @@ DEPTH, HEADING = PAPER_POOL["pool-depth"], PAPER_POOL["pool-heading"]
 
 MIN_SEEDS = 50
 """Seeds a claim needs before it gets a verdict other than "not reproduced" (issue 24)."""
+
+HOLDS = 0.8
+"""A proportion claim is reproduced when its Wilson interval lies above this share of seeds."""
 
 FACTOR = 2.0
 """A figure or ratio agrees with the paper's when within this factor of it."""
@@ -407,7 +411,7 @@ def evaluate_claim(c: Claim, rows: Sequence[Row]) -> Result:
         lo, hi = wilson_ci(k, res.n)
         res.value, res.ci = k / res.n, (lo, hi)
         res.measured = f"holds on {k} of {res.n} seeds ({k / res.n:.2f}, Wilson {lo:.2f}-{hi:.2f})"
-        side = 1 if lo > 0.5 else -1 if hi < 0.5 else 0
+        side = 1 if lo > HOLDS else -1 if hi < 0.5 else 0
         _judge(c, res, side, f"holds on {k} of {res.n} seeds")
         return res
     assert c.value is not None and c.paper is not None
