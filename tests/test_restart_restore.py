@@ -219,10 +219,11 @@ def test_the_loop_snapshots_every_second_soon_after_a_command_and_not_while_the_
 def test_kill_9_with_a_pending_pole_disturbance_carried_into_compare():
     """Issue 17.5 with kill -9: `1/(t-2)` pending from t = 3 s; compare at t = 1.5 s goes on
     from the current state and carries the pending disturbance into every plant (issue 23.5;
-    it used to restart at t = 0 with the pole in the window, and half-applied a 422); then SIGKILL of the physics process while the disturbance is still pending: the first
-    restart succeeds, continues within 1 s of sim time of where the process was, says in the
-    event log what became of the disturbance by its id, and the session runs on past t = 3 s
-    with it acting (no second restart)."""
+    it used to restart at t = 0 with the pole in the window, and half-applied a 422); then
+    SIGKILL of the physics process while the disturbance is still pending: the first restart
+    succeeds, continues within 1 s of sim time of where the process was, says in the event
+    log what became of the disturbance by its id, and the session runs on past t = 3 s with
+    it acting (no second restart)."""
     app = create_app(Settings(viewer_port=0, start_paused=True, stall_s=1.0))
     with TestClient(app) as c:
         engine = app.state.engine
