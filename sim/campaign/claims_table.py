@@ -12,7 +12,8 @@ Verdicts:
   realisation, not merely on most; a figure's bootstrap interval within a factor 2 of
   the paper's; a ratio's above 1 and reaching the factor-2 band of the paper's ratio);
 - **refuted**: the interval lies on the other side (proportion below 1/2: it fails on most;
-  ratio below 1; a figure's interval outside the factor-2 band), on a setup the project takes as comparable;
+  ratio below 1; a figure's interval outside the factor-2 band),
+  on a setup the project takes as comparable;
 - **not reproduced**: the interval straddles the line (undecided), fewer seeds than the table
   requires, no runs, or the claim fails for a difference of setup the claim names (`differs`):
   then the failure says nothing about the paper's vehicle, only that this one does not show it.
