@@ -10,7 +10,8 @@ import { defineConfig } from 'vitest/config';
 // show it (`time npm run e2e` shows user+sys well under half the wall time), so two files
 // overlap their waits on 2 cores. Vitest starts the largest file first (on a fresh clone, by
 // size: dashboard, then recordings; later runs by their cached durations), which keeps the
-// two workers' shares even. UVMS_E2E_WORKERS=1 runs them one after another.
+// two workers' shares even. UVMS_E2E_WORKERS=1 runs them one after another. `npm run e2e` runs
+// e2e/loads.e2e.ts (its CPU hog starves whatever runs beside it) alone, after the others.
 const workers = Math.max(1, Number(process.env.UVMS_E2E_WORKERS ?? 2) || 1);
 
 export default defineConfig({

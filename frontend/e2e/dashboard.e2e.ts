@@ -411,7 +411,7 @@ describe.skipIf(!HAVE_CHROMIUM)('dashboard against a real backend', () => {
     expect(await page.getByTestId('confirm-dialog').count()).toBe(0);
     expect(await err.isVisible()).toBe(true);
     await input.press('Escape'); // the field shows what the server keeps again
-    await expect.poll(async () => Number(await input.inputValue()), { timeout: 10_000 }).toBeCloseTo(kept, 6);
+    await expect.poll(async () => Number(await input.inputValue()), { timeout: 10_000 }).toBeCloseTo(kept, 3); // as the field rounds it
     // the server refuses it too, with its own message (what the event log lists next)
     const refused = await page.evaluate(() =>
       (window as unknown as { __uvmsRequest: (m: string, p: string, b?: unknown) => Promise<unknown> }).__uvmsRequest('PUT', '/api/setpoints', { depth: 1000 }).then(() => 'applied', (e: Error) => e.message),
