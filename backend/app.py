@@ -45,6 +45,9 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         engine.start()
         app.state.viewer = _start_viewer(settings, engine, app.state.tokens)
         app.state.replay_views = _replay_views(settings, app.state.recording, app.state.tokens)
+        # the OpenAPI document, built once before serving: FastAPI builds it on the event loop at
+        # its first request, which stalled /healthz for seconds on a loaded host (issue 17)
+        app.openapi()
         supervisor = asyncio.create_task(engine.supervise(settings.auto_restart))
         reaper = asyncio.create_task(_reap(app.state.replay_views))
         try:

@@ -20,3 +20,17 @@ def test_uvms_openapi_writes_and_checks(tmp_path, capsys):
     out.write_text("{}\n", encoding="utf-8")
     assert main(["openapi", "--check", "--out", str(out)]) == 1
     assert "not current" in capsys.readouterr().err
+
+
+def test_the_document_is_built_before_the_server_answers():
+    """FastAPI builds it at the first request, on the event loop: seconds on a loaded host,
+    while /healthz waited (issue 17's hostile rerun). The server builds it at startup."""
+    from fastapi.testclient import TestClient
+
+    from backend.app import create_app
+    from backend.settings import Settings
+
+    app = create_app(Settings(viewer_port=0))
+    assert app.openapi_schema is None
+    with TestClient(app):
+        assert app.openapi_schema is not None
