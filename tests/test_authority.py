@@ -80,6 +80,10 @@ def test_no_token_no_command_and_roles_over_rest(client):
     # only an admin may hold a lease without a watchdog
     err(c.post("/api/lease", json={"name": "x", "watchdog": False, "force": True},
                headers=auth(PILOT)), 403, "forbidden")  # fmt: skip
+    # booleans are JSON booleans: 0 is not "no watchdog" (schemathesis found it coerced)
+    for body in ({"name": "x", "watchdog": 0}, {"name": "x", "force": 1}):
+        r = c.post("/api/lease", json=body, headers=auth(PILOT))
+        assert "valid boolean" in err(r, 422, "validation_error")
     c.delete("/api/lease", headers=auth(PILOT, lease))
 
 

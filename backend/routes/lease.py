@@ -6,7 +6,7 @@ from __future__ import annotations
 from typing import Annotated, Any
 
 from fastapi import APIRouter, Depends, Header, Request
-from pydantic import BaseModel, Field
+from pydantic import BaseModel, Field, StrictBool
 
 from backend.auth import LEASE_HEADER, Role, require
 from backend.commands import Args
@@ -20,8 +20,8 @@ LeaseHeader = Annotated[str | None, Header(alias=LEASE_HEADER, max_length=100)]
 
 class TakeBody(Args):
     name: str = Field(min_length=1, max_length=64, description="shown to every client")
-    force: bool = Field(False, description="take over from the holder (after confirmation)")
-    watchdog: bool = Field(
+    force: StrictBool = Field(False, description="take over from the holder (after confirmation)")
+    watchdog: StrictBool = Field(
         True, description="false (admin only): no heartbeat, no failsafe (scripted runs)"
     )
 
