@@ -60,7 +60,11 @@ class StartCampaignBody(Strict):
     """Start a shipped campaign; into DIR/`id` (default: the campaign's name, so starting it
     again resumes it, and more seeds add runs)."""
 
-    name: str = Field(description="a shipped campaign (GET /api/campaigns/shipped)")
+    name: str = Field(
+        description="a shipped campaign (GET /api/campaigns/shipped)",
+        # the choices in the OpenAPI document too (schemathesis sent "" as schema-valid)
+        json_schema_extra=lambda schema: schema.update(enum=shipped_names()),
+    )
     seeds: Annotated[int, Field(ge=1, le=MAX_SEEDS)] | None = Field(
         None, description="run seeds 0..N-1 instead of the file's"
     )

@@ -2744,8 +2744,9 @@ export interface components {
             /**
              * Name
              * @description a shipped campaign (GET /api/campaigns/shipped)
+             * @enum {string}
              */
-            name: string;
+            name: "paper-claims" | "paper-pool" | "paper-pool-rated" | "pool";
             /**
              * Seeds
              * @description run seeds 0..N-1 instead of the file's

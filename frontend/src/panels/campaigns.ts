@@ -6,6 +6,7 @@
 // layout underneath is untouched; it polls the server only while it is open.
 
 import type { Reply } from '../api';
+import type { components } from '../api/schema';
 import { errorSlot, h, setText } from '../dom';
 import { KeyedList } from '../keyed';
 import type { PanelContext } from './context';
@@ -240,7 +241,8 @@ export function campaignsView(ctx: Pick<PanelContext, 'api' | 'run'>, pollMs = 2
     e.preventDefault();
     const name = selName.value;
     if (!name) return;
-    const body: { name: string; seeds?: number; id?: string } = { name };
+    // the names come from GET /api/campaigns/shipped, the same list the schema's enum holds
+    const body: components['schemas']['StartCampaignBody'] = { name: name as components['schemas']['StartCampaignBody']['name'] };
     if (inSeeds.value.trim() !== '') body.seeds = Number(inSeeds.value); // the server checks the range
     if (inId.value.trim() !== '') body.id = inId.value.trim();
     const started = await run(slot, `start campaign ${name}`, () => api.call('post', '/api/campaigns', body), btnStart);
