@@ -247,6 +247,7 @@ class Engine:
         # every control tick's rows, segment starts and session events go to these (the
         # recorder, the Foxglove live server): objects with on_segment, on_rows, on_event
         self.sinks: list[Any] = []
+        self._rows_t = -math.inf  # sim time of the latest recorded tick (`_dispatch`), s
         self._record = False
         self.stall_s = float(stall_s)
         self.command_timeout_s = float(command_timeout_s)
@@ -314,7 +315,10 @@ class Engine:
         if proc is not None and proc.is_alive():
             proc.kill()
         self.stop(timeout=2.0)
-        last_t = self.status.sim_time  # the process's last report (all read now): where it was
+        # where it was (all read now): its last report, or its last recorded tick if later (the
+        # rows ship with the reports but a report may trail the rows it came with)
+        last_t = max(self.status.sim_time, self._rows_t)
+        self._rows_t = -math.inf  # the next process's rows count afresh
         self.last_exit = reason
         self.restarts += 1
         self.metrics.restarts.inc()
@@ -570,6 +574,10 @@ class Engine:
 
     def _dispatch(self, items: list[Any]) -> None:
         """Recorded items to every sink, in order; a failing sink is logged, never fatal."""
+        for item in reversed(items):  # the latest recorded tick: a restart's loss counts to it
+            if not isinstance(item, (SegmentStart, SessionEvent)):
+                self._rows_t = float(item[0][2][0])
+                break
         for sink in list(self.sinks):
             try:
                 for item in items:
