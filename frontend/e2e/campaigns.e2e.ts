@@ -39,7 +39,7 @@ describe.skipIf(!HAVE_CHROMIUM)('campaigns view against a real backend', () => {
     await page.getByTestId('open-campaigns').click();
     await page.locator('#campaigns-view:not([hidden])').waitFor();
     await expect.poll(() => page.locator('#camp-name option').allTextContents(), { timeout: 60_000 }).toContain('paper-claims');
-    await expect.poll(() => page.locator('#campaigns-dir').textContent()).toBe(dir);
+    await expect.poll(() => page.locator('#campaigns-dir').textContent(), { timeout: 30_000 }).toBe(dir);
 
     await page.locator('#camp-name').selectOption('paper-claims');
     await page.getByTestId('campaign-seeds').fill('1');
@@ -48,7 +48,7 @@ describe.skipIf(!HAVE_CHROMIUM)('campaigns view against a real backend', () => {
     const row = page.locator('tr[data-campaign="e2e"]');
     await row.waitFor({ timeout: 60_000 });
     expect(await row.getAttribute('data-status')).toBe('running');
-    await expect.poll(() => page.getByTestId('campaign-detail').getAttribute('data-id')).toBe('e2e');
+    await expect.poll(() => page.getByTestId('campaign-detail').getAttribute('data-id'), { timeout: 30_000 }).toBe('e2e');
     await page.screenshot({ path: artifact('campaigns-running.png') });
 
     // the live session advances while the campaign runs

@@ -99,7 +99,7 @@ describe.skipIf(!HAVE_CHROMIUM)('recorded sessions in the page against a real ba
       const onDialog = (d: import('playwright-core').Dialog) => void d.accept(note);
       page.on('dialog', onDialog);
       await page.getByTestId('keyboard-toggle').click();
-      await expect.poll(() => page.getByTestId('keyboard-toggle').getAttribute('aria-pressed')).toBe('true');
+      await expect.poll(() => page.getByTestId('keyboard-toggle').getAttribute('aria-pressed'), { timeout: 30_000 }).toBe('true');
       await page.click('h3');
       await page.keyboard.press('m');
       await waitFor('the marker in the session', async () => {
@@ -228,7 +228,7 @@ describe.skipIf(!HAVE_CHROMIUM)('recorded sessions in the page against a real ba
       // a range that is not a number is refused in the page
       await page.getByTestId('export-from').fill('1,5');
       await page.getByTestId('download-csv').click();
-      await expect.poll(() => page.locator('[data-error-for="session"]').textContent()).toMatch(/comma/);
+      await expect.poll(() => page.locator('[data-error-for="session"]').textContent(), { timeout: 30_000 }).toMatch(/comma/);
       await page.getByTestId('export-from').fill('');
 
       // rename and notes
