@@ -183,6 +183,16 @@ class Authority:
             self.last_event = why
             return h
 
+    def excuse(self, stalled_s: float) -> None:
+        """This process's own loop stood still for `stalled_s` (a stall of the web process,
+        not of the pilot): that time does not count against the held lease's heartbeat, since
+        the pilot's beats were waiting unread in the socket. The physics process's sim-time
+        watchdog still guards a web process that stays stalled."""
+        with self._lock:
+            h = self.holder
+            if h is not None and stalled_s > 0.0:
+                h.beat = min(time.monotonic(), h.beat + stalled_s)
+
     def expired(self) -> Lease | None:
         """The held lease if its heartbeat is older than the timeout (watched leases only)."""
         h = self.holder

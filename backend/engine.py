@@ -82,6 +82,9 @@ log = logging.getLogger("uvms.engine")
 SUBSCRIBER_QUEUE = 8
 START_TIMEOUT_S = float(os.environ.get("UVMS_ENGINE_START_TIMEOUT_S", "120"))
 RESTORE_GUARD_S = 30.0  # died this soon after restoring disturbances: the next restart drops them
+LOOP_STALL_S = 0.25
+"""The supervisor woke this much later than it asked: its loop stood still (a stall of this
+process), and the stall is excused from the pilot's heartbeat age (`Authority.excuse`)."""
 _CONTEXT: Any = None
 
 
@@ -801,7 +804,11 @@ class Engine:
         last = "ok"
         self.metrics.up.set(1 if self.alive else 0)
         while True:
+            slept = time.monotonic()
             await asyncio.sleep(every_s)
+            stalled = time.monotonic() - slept - every_s
+            if stalled > LOOP_STALL_S:  # the loop stood still: the pilot's beats wait unread
+                self.authority.excuse(stalled)
             self._check_lease()
             cond, reason = self.condition()
             self.metrics.up.set(1 if cond == "ok" else 0)

@@ -194,6 +194,31 @@ def test_heartbeats_keep_the_lease_and_no_failsafe_acts():
         assert c.get("/api/state", headers=auth(VIEWER)).json()["failsafe"]["state"] == "armed"
 
 
+def test_a_stall_of_the_web_process_itself_does_not_cost_the_pilot_the_lease():
+    """The web process's loop stands still for longer than the timeout right after a beat (a
+    loaded host: a clean-clone CI run's page lost control this way): the pilot's beats waited
+    unread, so the stall is excused and the lease stands; a real silence afterwards still
+    ends it within the timeout. Paused: only the web process's wall-clock check watches."""
+    import threading
+
+    timeout = 1.5
+    with TestClient(_app(lease_timeout_s=timeout)) as c:
+        _bare(c)
+        engine = c.app.state.engine
+        lease = take(c, "steady")
+        assert c.post("/api/lease/heartbeat", headers=auth(PILOT, lease)).status_code == 200
+        stalled = threading.Event()
+        engine._loop.call_soon_threadsafe(lambda: (time.sleep(2.5 * timeout), stalled.set()))
+        assert stalled.wait(30)
+        time.sleep(0.3)  # the supervisor has looked since (every 0.1 s)
+        assert c.get("/api/lease", headers=auth(VIEWER)).json()["holder"]["name"] == "steady"
+        # the pilot is silent from here: the lease goes on the timeout, as ever
+        wait_for(lambda: c.get("/api/lease", headers=auth(VIEWER)).json()["holder"] is None,
+                 timeout=10)  # fmt: skip
+        events = c.get("/api/events", headers=auth(VIEWER)).json()["events"]
+        assert any(e["command"] == "failsafe" and not e["ok"] for e in events)
+
+
 def test_the_script_client_takes_renews_and_loses_the_lease():
     import socket
     import threading
