@@ -158,6 +158,21 @@ export async function diagnose(b: Backend, page?: Page): Promise<string> {
   return ['--- diagnosis ---', await part('lease', () => api(b, 'GET', '/api/lease')), await part('events', events), await part('dialogs', dialogs)].join('\n');
 }
 
+/** Wait until `page` holds control (the pilot page takes it by itself at load when nobody
+ *  holds it). On a timeout the error says why: the page's authority panel and alerts, the
+ *  server's lease and last events, and the backend's last output lines. */
+export async function waitForControl(b: Backend, page: Page, timeoutMs = 60_000): Promise<void> {
+  const mine = async () => (await page.getByTestId('authority-holder').getAttribute('data-mine')) === 'true';
+  try {
+    await waitFor('control taken', mine, timeoutMs);
+  } catch (e) {
+    const panel = await page.locator('#panel-authority').textContent().catch((x: Error) => `(${x.message})`);
+    const alerts = await page.evaluate(() => (window as unknown as { __uvms?: { alerts?: () => unknown } }).__uvms?.alerts?.()).catch((x: Error) => `(${x.message})`);
+    const tail = b.log().split('\n').slice(-40).join('\n');
+    throw new Error(`${(e as Error).message}\npage's control panel: ${panel}\npage's alerts: ${JSON.stringify(alerts)}\n${await diagnose(b, page)}\n--- backend output (last lines) ---\n${tail}`);
+  }
+}
+
 export interface BrowserSession {
   browser: Browser;
   context: BrowserContext;

@@ -6,7 +6,7 @@ import { AlertManager } from '../src/alerts';
 import { ApiClient } from '../src/api';
 import type { Credentials } from '../src/auth';
 import { beatLoop, createHeartbeat, MIN_INTERVAL_MS, serveBeats, type BeatCommand, type BeatReport, type Heartbeat } from '../src/heartbeat';
-import { authorityPanel } from '../src/panels/authority';
+import { authorityPanel, START_TRIES } from '../src/panels/authority';
 import { settle } from './helpers';
 
 const json = (status: number, body: unknown) => new Response(JSON.stringify(body), { status, headers: { 'Content-Type': 'application/json' } });
@@ -104,12 +104,13 @@ describe('worker protocol', () => {
 });
 
 describe('Control panel and its heartbeat', () => {
-  function setup() {
+  /** `takes`: the answers to POST /api/lease in turn (then 200 with lease L1). */
+  function setup(takes: (() => Response | Promise<Response>)[] = []) {
     const calls: string[] = [];
     const fetchFn = vi.fn(async (url: string, init?: RequestInit) => {
       calls.push(`${init?.method} ${url}`);
       if (url === '/api/lease' && init?.method === 'GET') return json(200, { holder: null, timeout_s: 3, action: 'hold', last_event: null, failsafe: { state: 'armed' } });
-      if (url === '/api/lease' && init?.method === 'POST') return json(200, { ok: true, lease: 'L1', heartbeat_s: 1, timeout_s: 3 });
+      if (url === '/api/lease' && init?.method === 'POST') return (takes.shift() ?? (() => json(200, { ok: true, lease: 'L1', heartbeat_s: 1, timeout_s: 3 })))();
       return json(200, { ok: true });
     });
     const creds: Credentials = { token: 'pilot-token', lease: null };
@@ -164,5 +165,38 @@ describe('Control panel and its heartbeat', () => {
     await settle();
     expect(t.stops()).toBe(1);
     expect(t.creds.lease).toBeNull();
+  });
+
+  it('a take at load that failed for a transient reason (network, 503) is tried again until it holds', async () => {
+    vi.useFakeTimers();
+    const t = setup([
+      () => Promise.reject(new TypeError('Failed to fetch')),
+      () => json(503, { ok: false, error: 'unavailable', message: 'physics process starting' }),
+    ]);
+    const started = t.p.start();
+    await vi.runAllTimersAsync();
+    await started;
+    vi.useRealTimers();
+    expect(t.calls.filter((c) => c === 'POST /api/lease')).toHaveLength(3);
+    expect(t.creds.lease).toBe('L1');
+    expect(t.starts).toHaveLength(1);
+    expect(t.alerts.active.some((a) => a.key === 'authority')).toBe(false);
+  });
+
+  it('a take refused (409: someone took it first) is not retried, and the page takes at most START_TRIES times', async () => {
+    vi.useFakeTimers();
+    const refused = setup([() => json(409, { ok: false, error: 'conflict', message: "lease: held by 'other'" })]);
+    let started = refused.p.start();
+    await vi.runAllTimersAsync();
+    await started;
+    expect(refused.calls.filter((c) => c === 'POST /api/lease')).toHaveLength(1);
+    expect(refused.creds.lease).toBeNull();
+    const down = setup(Array.from({ length: 20 }, () => () => json(502, { ok: false, error: 'bad_gateway', message: 'down' })));
+    started = down.p.start();
+    await vi.runAllTimersAsync();
+    await started;
+    vi.useRealTimers();
+    expect(down.calls.filter((c) => c === 'POST /api/lease')).toHaveLength(START_TRIES);
+    expect(down.creds.lease).toBeNull();
   });
 });

@@ -20,6 +20,15 @@ export interface AuthorityMessage {
   failsafe: { state?: string; action?: string | null; reason?: string | null };
 }
 
+/** How often the page tries to take control at load when a try fails for a transient reason,
+ *  and the wait before the n-th retry (n × this). */
+export const START_TRIES = 5;
+export const START_RETRY_MS = 1_000;
+
+/** A failure worth another try: the network, rate limiting, the server's own trouble. */
+const transient = (e: unknown) => !(e instanceof ApiError) || e.status === 0 || e.status === 429 || e.status >= 500;
+const sleep = (ms: number) => new Promise((r) => setTimeout(r, ms));
+
 export interface AuthorityPanel {
   el: HTMLElement;
   /** an `authority` message (telemetry) or GET /api/lease */
@@ -83,7 +92,9 @@ export function authorityPanel(
     render();
   };
 
-  const take = async (force: boolean) => {
+  /** Take the lease; what came of it: `taken`, `refused` (403, 409: a viewer's token, or
+   *  someone holds it) or `transient` (network, 429, 5xx: worth another try). */
+  const take = async (force: boolean): Promise<'taken' | 'refused' | 'transient'> => {
     try {
       const r = await api.takeLease(name, force);
       creds.lease = r.lease;
@@ -95,9 +106,11 @@ export function authorityPanel(
       // is the worker's to report at its own first beat)
       void api.heartbeat().catch(() => undefined);
       render();
+      return 'taken';
     } catch (e) {
       if (e instanceof ApiError && e.status === 403) alerts.note('info', 'This token may watch, not command (viewer)');
       else alerts.note('warning', `Take control: ${(e as Error).message}`);
+      return transient(e) ? 'transient' : 'refused';
     }
   };
 
@@ -139,14 +152,23 @@ export function authorityPanel(
         render();
         return;
       }
-      try {
-        const v = (await api.lease()) as unknown as AuthorityMessage & { role?: string | null };
-        last = v;
-        viewer = v.role === 'viewer';
-        if (viewer) onViewer();
-        else if (!v.holder) await take(false);
-      } catch (e) {
-        alerts.raise('authority', 'warning', `Control: ${(e as Error).message}`);
+      // at load, nobody holding control: take it; a try that failed for a transient reason
+      // (the server busy starting, a loaded host) is tried again, a few times, while nobody
+      // holds it (a clean-clone CI run's page never held control after one such failure)
+      for (let attempt = 1; ; attempt++) {
+        let again = false;
+        try {
+          const v = (await api.lease()) as unknown as AuthorityMessage & { role?: string | null };
+          last = v;
+          viewer = v.role === 'viewer';
+          if (viewer) onViewer();
+          else if (!v.holder) again = (await take(false)) === 'transient';
+        } catch (e) {
+          alerts.raise('authority', 'warning', `Control: ${(e as Error).message}`);
+          again = transient(e);
+        }
+        if (!again || attempt >= START_TRIES) break;
+        await sleep(START_RETRY_MS * attempt);
       }
       render();
     },
