@@ -9,7 +9,7 @@ import { readFileSync } from 'node:fs';
 import type { Page } from 'playwright-core';
 import { afterAll, beforeAll, describe, expect, test } from 'vitest';
 import { viewerFrameUrl } from '../src/panels/viewer';
-import { api, artifact, diagnose, freePort, HAVE_CHROMIUM, launch, pageUrl, startBackend, TOKENS, waitFor, type Backend, type BrowserSession } from './harness';
+import { api, artifact, diagnose, freePort, HAVE_CHROMIUM, launch, pageUrl, startBackend, TOKENS, waitFor, waitForControl, type Backend, type BrowserSession } from './harness';
 
 interface ReplayView {
   session: string;
@@ -67,7 +67,7 @@ describe.skipIf(!HAVE_CHROMIUM)('recorded sessions in the page against a real ba
     page.on('pageerror', (e) => pageErrors.push(String(e)));
     await page.goto(pageUrl(backend));
     await waitFor('connected', () => hook(page, (h) => h.connected), 120_000);
-    await waitFor('control taken', async () => (await page.getByTestId('authority-holder').getAttribute('data-mine')) === 'true', 60_000);
+    await waitForControl(backend, page);
   }, 240_000);
 
   afterAll(async () => {
@@ -219,7 +219,13 @@ describe.skipIf(!HAVE_CHROMIUM)('recorded sessions in the page against a real ba
       await page.getByTestId('open-recordings').click();
       await page.locator(`tr[data-session="${sid}"] .camp-open`).click();
       await expect.poll(() => page.getByTestId('session-detail').getAttribute('data-id'), { timeout: 30_000 }).toBe(sid);
-      const [download] = await Promise.all([page.waitForEvent('download', { timeout: 120_000 }), page.getByTestId('download-csv').click()]);
+      // the page streams the export and saves it when the last byte came; a failure says what
+      // the page showed (its error line, the progress) and the server's last events
+      const [download] = await Promise.all([page.waitForEvent('download', { timeout: 120_000 }), page.getByTestId('download-csv').click()]).catch(async (e: Error) => {
+        const shown = await page.locator('[data-error-for="session"]').textContent().catch(() => '');
+        const progress = await page.getByTestId('export-progress').textContent().catch(() => '');
+        throw new Error(`${e.message}\nthe page's error line: ${shown}\nits export progress: ${progress}\n${await diagnose(backend, page)}`);
+      });
       const csv = readFileSync((await download.path())!, 'utf8');
       expect(csv.split('\n')[0]).toContain('depth_m');
       expect(csv).toContain(note);

@@ -8,6 +8,8 @@ import { h } from '../src/dom';
 import { KeyedList, patch } from '../src/keyed';
 import { campaignsView, type CampaignInfo } from '../src/panels/campaigns';
 import { eventLogPanel, type LoggedEvent } from '../src/panels/events';
+import { recordingsView } from '../src/panels/recordings';
+import type { ReplayPlayer } from '../src/replay';
 import { context, fakeApi, settle } from './helpers';
 
 interface Item {
@@ -143,5 +145,38 @@ describe("the page's lists update in place", () => {
     expect(items().map((e) => e.dataset.seq)).toEqual(['3', '2', '1']);
     expect(items()[1]).toBe(two);
     expect(items()[2]).toBe(one);
+  });
+});
+
+describe('the recordings view updates the opened session in place', () => {
+  it('a session being recorded: each poll updates its numbers, its buttons and fields stay the same nodes', async () => {
+    const seg = (rows: number) => ({ idx: 0, t_first: 0, t_last: rows / 100, rows, plants: ['ndo-asmc'], scenario: 'pool-depth' });
+    const row = (rows: number) => ({ id: 's1', name: 's1', started: 1, status: 'recording', duration_s: rows / 100, segments: 1, scenarios: ['pool-depth'], controllers: ['ndo-asmc'], markers: 0, bytes: rows * 100, rows });
+    let rows = 300;
+    const t = context(undefined, {
+      'GET /api/sessions': () => ({ body: { sessions: [row(rows)], bytes: rows * 100, dir: '/r' } }),
+      'GET /api/sessions/s1': () => ({ body: { ...row(rows), segment_list: [seg(rows)] } }),
+      'GET /api/lease': { body: { holder: null, role: 'pilot', timeout_s: 3, action: 'hold', last_event: null, failsafe: {} } },
+    });
+    const player = { sessionId: null, open: async () => undefined, close: () => undefined } as unknown as ReplayPlayer;
+    const v = recordingsView(t.store, t.ctx.api, t.ctx.run, player, 60_000);
+    document.body.append(v.el);
+    await v.refresh();
+    await v.select('s1');
+    const q = (id: string) => v.el.querySelector<HTMLElement>(`[data-testid="${id}"]`)!;
+    const csv = q('download-csv');
+    const name = q('session-name') as HTMLInputElement;
+    const del = q('session-delete');
+    expect(q('session-detail').textContent).toContain('0:03.0');
+    name.focus();
+    name.value = 'half typed';
+    rows = 900; // the recorder wrote 6 s more
+    await v.refresh();
+    expect(q('download-csv')).toBe(csv); // still under the pointer
+    expect(q('session-name')).toBe(name);
+    expect(q('session-delete')).toBe(del);
+    expect(name.value).toBe('half typed'); // an edit in progress is kept
+    expect(q('session-detail').textContent).toContain('0:09.0');
+    expect(del.hasAttribute('disabled')).toBe(true);
   });
 });

@@ -131,7 +131,14 @@ export function recordingsView(store: PageStore, api: ApiClient, run: Run, playe
     ov.close(); // the plots are underneath
   }
 
-  function renderDetail(d: SessionDetail): void {
+  /** The opened session's detail: built once per session, then updated in place on every
+   *  poll (a session being recorded changes every 3 s), so its buttons stay under the pointer
+   *  and an edit in progress is kept. */
+  let shown: { id: string; update: (d: SessionDetail) => void } | null = null;
+
+  function renderDetail(first: SessionDetail): void {
+    if (shown && shown.id === first.id && detail.dataset.id === first.id) return shown.update(first);
+    let d = first; // the newest detail: the buttons act on it
     detail.textContent = '';
     detail.dataset.id = d.id;
     const dslot = errorSlot('session');
@@ -150,18 +157,17 @@ export function recordingsView(store: PageStore, api: ApiClient, run: Run, playe
     });
     const btnReplay = h('button', { class: 'btn primary', type: 'button', 'data-testid': 'session-replay' }, 'Replay in the plots');
     btnReplay.addEventListener('click', () => startReplay(d.id));
-    const recording = d.status === 'recording';
-    const delWhy = recording ? 'being recorded: stop recording first' : view.noDelete;
-    const btnDel = h('button', { class: 'btn danger', type: 'button', 'data-testid': 'session-delete', disabled: !!delWhy, title: delWhy || 'delete its files (admin only; asks first)' }, 'Delete…');
+    const btnDel = h('button', { class: 'btn danger', type: 'button', 'data-testid': 'session-delete' }, 'Delete…');
+    const delWhyEl = h('span', { class: 'hint', 'data-testid': 'delete-why' });
     btnDel.addEventListener('click', () => void remove(d, btnDel, dslot));
     btnName.addEventListener('click', () => void patch(d.id, { name: inName.value.trim() }, btnName, dslot));
     btnNotes.addEventListener('click', () => void patch(d.id, { notes: inNotes.value }, btnNotes, dslot));
+    const title = h('h3', {});
+    const summary = h('div', { class: 'hint' });
     const segs = h('tbody');
-    for (const s of d.segment_list)
-      segs.append(h('tr', {}, h('td', { class: 'num' }, String(s.idx)), h('td', {}, s.scenario), h('td', {}, s.plants.join(', ')), h('td', { class: 'num' }, `${fmt(s.t_first, 2)}–${fmt(s.t_last, 2)} s`), h('td', { class: 'num' }, String(s.rows))));
     detail.append(
-      h('header', { class: 'row spread' }, h('h3', {}, d.name || d.id, h('span', { class: 'muted' }, ` ${d.id} · ${d.status}`)), btnReplay),
-      h('div', { class: 'hint' }, `started ${when(d.started)}${d.ended ? ` · ended ${when(d.ended)}` : ''} · ${clock(d.duration_s)} · ${formatBytes(d.bytes)} · ${d.markers} marker(s)`),
+      h('header', { class: 'row spread' }, title, btnReplay),
+      summary,
       h('div', { class: 'row' }, h('label', {}, 'name '), inName, btnName),
       h('div', { class: 'row rec-notes' }, inNotes),
       h('div', { class: 'row' }, btnNotes),
@@ -170,9 +176,25 @@ export function recordingsView(store: PageStore, api: ApiClient, run: Run, playe
       h('div', { class: 'row' }, ...dls, progress),
       h('h4', {}, 'Segments'),
       h('table', { class: 'camp-table' }, h('thead', {}, h('tr', {}, h('th', {}, '#'), h('th', {}, 'scenario'), h('th', {}, 'plants'), h('th', {}, 'sim time'), h('th', {}, 'rows'))), segs),
-      h('div', { class: 'row rec-danger' }, btnDel, h('span', { class: 'hint', 'data-testid': 'delete-why' }, delWhy)),
+      h('div', { class: 'row rec-danger' }, btnDel, delWhyEl),
       dslot,
     );
+    const update = (x: SessionDetail) => {
+      const was = d;
+      d = x;
+      title.replaceChildren(x.name || x.id, h('span', { class: 'muted' }, ` ${x.id} · ${x.status}`));
+      setText(summary, `started ${when(x.started)}${x.ended ? ` · ended ${when(x.ended)}` : ''} · ${clock(x.duration_s)} · ${formatBytes(x.bytes)} · ${x.markers} marker(s)`);
+      // a field the operator is editing keeps what they typed; one they are not follows the server
+      if (document.activeElement !== inName && (x.name ?? '') !== (was.name ?? '')) inName.value = x.name ?? '';
+      if (document.activeElement !== inNotes && (x.notes ?? '') !== (was.notes ?? '')) inNotes.value = x.notes ?? '';
+      segs.replaceChildren(...x.segment_list.map((s) => h('tr', {}, h('td', { class: 'num' }, String(s.idx)), h('td', {}, s.scenario), h('td', {}, s.plants.join(', ')), h('td', { class: 'num' }, `${fmt(s.t_first, 2)}–${fmt(s.t_last, 2)} s`), h('td', { class: 'num' }, String(s.rows)))));
+      const delWhy = x.status === 'recording' ? 'being recorded: stop recording first' : view.noDelete;
+      btnDel.toggleAttribute('disabled', !!delWhy);
+      btnDel.title = delWhy || 'delete its files (admin only; asks first)';
+      setText(delWhyEl, delWhy);
+    };
+    update(first);
+    shown = { id: first.id, update };
   }
 
   async function patch(id: string, body: { name?: string; notes?: string }, btn: HTMLElement, dslot: HTMLElement): Promise<void> {
@@ -252,6 +274,7 @@ export function recordingsView(store: PageStore, api: ApiClient, run: Run, playe
     if (!r) return;
     if (player.sessionId === d.id) player.close();
     view.selected = '';
+    shown = null;
     detail.textContent = '';
     detail.append(h('p', { class: 'muted' }, `Deleted ${d.id}.`));
     await refresh();
@@ -282,10 +305,9 @@ export function recordingsView(store: PageStore, api: ApiClient, run: Run, playe
     renderList(rows, typeof l.bytes === 'number' ? l.bytes : NaN);
     filterOptions();
     const r = rows.find((x) => x.id === view.selected);
-    // the opened session again when it changed (rows recorded, renamed, closed); an edit in
-    // progress is not overwritten
-    const editing = detail.contains(document.activeElement) && document.activeElement !== detail;
-    if (r && !editing && view.shownKey !== `${r.status}/${r.rows}/${r.name}/${r.notes}`) await loadDetail(r.id);
+    // the opened session again when it changed (rows recorded, renamed, closed), in place: a
+    // field being edited keeps what the operator typed (renderDetail)
+    if (r && view.shownKey !== `${r.status}/${r.rows}/${r.name}/${r.notes}`) await loadDetail(r.id);
   }
 
   for (const f of [fSince, fUntil, fScenario, fController]) f.addEventListener('change', () => void refresh());
