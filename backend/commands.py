@@ -20,6 +20,7 @@ from pydantic import ConfigDict, Field, StrictBool, create_model, field_validato
 from pydantic.fields import FieldInfo
 
 from backend.session import Session, uvms_scenarios
+from sim.envs.hover import ACTIONS
 from sim.schema import Strict
 from sim.uvms.alerts import AlertThresholds
 from sim.uvms.config import ChannelSection, Depth, HeadingDeg, Mode, Surge
@@ -163,6 +164,28 @@ class AlertsArgs(Args):
         return self.thresholds.model_dump(mode="json", exclude_none=True)
 
 
+class PolicyBody(Args):
+    """A policy to fly as compare's fourth plant (backend/policy.py): `source` a
+    ``module:callable`` of a module `UVMS_POLICY_MODULES` allows, or the file name of a
+    Stable-Baselines3 model (``.zip``) in `UVMS_POLICY_DIR`."""
+
+    source: str = Field(
+        min_length=1, max_length=200, pattern=r"^[A-Za-z0-9_.:-]+$",
+        description="module:callable (called with the env, returns observation → action) or "
+        "a model file name (.zip) in UVMS_POLICY_DIR",
+    )  # fmt: skip
+    algo: str = Field(
+        "PPO", pattern=r"^[A-Z][A-Za-z0-9]{1,15}$",
+        description="the model's Stable-Baselines3 class (PPO, SAC, TD3...)",
+    )  # fmt: skip
+    observer: StrictBool = Field(
+        False, description="the observation ends with the observers' K̂ (HoverEnv observer)"
+    )
+    action: Literal[ACTIONS] = Field(
+        "channels", description="the depth and heading channels' τ, or the four thrusters"
+    )
+
+
 class DisturbanceIdArgs(Args):
     id: str = Field(max_length=200)
 
@@ -201,6 +224,8 @@ COMMANDS: dict[str, CommandSpec] = {
         # scenarios and compare
         CommandSpec("load_scenario", Session.load, ScenarioLoadBody),
         CommandSpec("compare", Session.set_compare, CompareBody),
+        CommandSpec("policy", Session.load_policy, PolicyBody),
+        CommandSpec("unload_policy", Session.unload_policy),
         # queries
         CommandSpec("get_state", Session.state, query=True),
         CommandSpec("get_setpoints", Session.setpoints, query=True),

@@ -678,6 +678,7 @@ class Engine:
                 log.error("unexpected %s on the output pipe", type(msg).__name__)
                 continue
             health = msg.health
+            self._policy_events(health.get("policy"))
             self._last_report = time.monotonic()
             self._set_status(msg.status)
             self._view, self._health = msg.view, health
@@ -706,6 +707,24 @@ class Engine:
                 if value > c[key]:
                     counter.inc(value - c[key])
                     c[key] = value
+
+    def _policy_events(self, policy: dict[str, Any] | None) -> None:
+        """What the session's policy did by itself (backend/policy.py), in the event log: a
+        model that finished loading (or failed to), a flying policy that faulted to a hold."""
+        last = getattr(self, "_policy_seen", None) or {}
+        now = policy or {}
+        self._policy_seen = now
+        source = now.get("source")
+        if last.get("state") == "loading" and now.get("state") in ("ready", "failed"):
+            ok = now["state"] == "ready"
+            message = f"policy {source}: " + ("ready" if ok else f"failed: {now.get('reason')}")
+            self.events.record("policy_loaded", ok, self.status.sim_time, message=message)
+        fault = now.get("fault")
+        if fault and fault != last.get("fault"):
+            self.events.record(
+                "policy_fault", False, fault["at"],
+                message=f"policy {source} faulted, its plant holds: {fault['reason']}",
+            )  # fmt: skip
 
     # telemetry fan-out (asyncio loop thread) ----------------------------------------------
     def subscribe(self, rate_hz: float, encoding: str) -> Subscriber:

@@ -624,6 +624,7 @@ class Core:
         health = self.stats.health(wall, s.t, s.running)
         health["loop_errors"] = self.loop_errors
         health["faults"] = dict(s.faults)
+        health["policy"] = s.policy.public()  # the engine logs its load and fault events
         return health
 
 

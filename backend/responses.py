@@ -83,6 +83,32 @@ class CompareSet(BaseModel):
     plants: list[str]
 
 
+class PolicyFault(BaseModel):
+    reason: str = Field(description="what the policy did: raised, NaN or a wrong shape")
+    at: float = Field(description="sim time of the fault, s")
+
+
+class PolicyState(BaseModel):
+    """The loaded policy (backend/policy.py): compare's fourth plant, labelled `label`."""
+
+    label: str = Field(description="its plant's label in compare (a plant mode)")
+    source: str = Field(description="module:callable or the model file it was loaded from")
+    algo: str
+    observer: bool
+    action: str
+    state: Literal["loading", "ready", "failed"] = Field(
+        description="a model file loads in the background; compare flies it once ready"
+    )
+    reason: str | None = Field(description="why it failed to load")
+    fault: PolicyFault | None = Field(
+        description="the flying instance's fault: its plant holds on its own laws since"
+    )
+
+
+class PolicyUnloaded(BaseModel):
+    policy: None = None
+
+
 # queries --------------------------------------------------------------------------------------
 class DisturbanceSummary(BaseModel):
     id: str
@@ -155,6 +181,9 @@ class State(BaseModel):
     )
     comparison: Comparison | None = Field(
         None, description="compare mode: running RMS and peak error per plant; null otherwise"
+    )
+    policy: PolicyState | None = Field(
+        None, description="the policy loaded to fly in compare (PUT /api/policy); null: none"
     )
 
 

@@ -9,7 +9,7 @@ from collections.abc import Sequence
 from typing import TYPE_CHECKING
 
 from backend import redact
-from backend.settings import CampaignSettings, Settings
+from backend.settings import CampaignSettings, PolicySettings, Settings
 
 GRACEFUL_S = 5.0
 """On SIGTERM, responses still streaming (a replay, a download) get this long to end, then are
@@ -81,7 +81,7 @@ def serve(settings: Settings, log_level: str = "info") -> int:
 
 def settings_help() -> str:
     """The settings (environment variables) and their defaults, for `uvms serve --help`."""
-    rows = [*Settings.table(), *CampaignSettings.table()]
+    rows = [*Settings.table(), *CampaignSettings.table(), *PolicySettings.table()]
     width = max(len(var) for var, _, _ in rows)
     lines = [f"  {var:<{width}}  {d}" for var, d, _ in rows]
     return "settings (environment variables; an option above wins), with defaults:\n" + "\n".join(

@@ -23,9 +23,10 @@ import numpy as np
 from pydantic import ValidationError
 
 from backend.comparison import Comparison
+from backend.policy import PolicyError, PolicySlot, PolicySpec
 from backend.settings import DEFAULTS
 from backend.view import ViewState, plant_view
-from sim.control.channel import MODES
+from sim.control.channel import MODES, POLICY_MODE
 from sim.scenario import SCENARIO_DIR, load_scenario
 from sim.uvms.config import DEPTH_RANGE, UVMSScenario
 from sim.uvms.simulation import CHANNELS, DEG, RECORD_COLUMNS, SimState, UVMSSimulation
@@ -51,6 +52,7 @@ class SessionSnapshot:
     plants: tuple[tuple[str, SimState], ...]  # (label, state) per plant
     faults: dict[str, str]
     operator_disturbances: dict[str, Any]  # id → the operator's spec (for compare on/off)
+    policy: PolicySpec | None = None  # the loaded policy (backend/policy.py), loaded again
 
 
 class CommandError(Exception):
@@ -110,6 +112,7 @@ class Session:
         # scale: each step spends dt / max(1, scale), so a change of scale (or a reset of the
         # sim clock) between two heartbeats neither fires it early nor postpones it
         self._watch_left_s = math.inf
+        self.policy = PolicySlot()  # compare's fourth plant (backend/policy.py)
         self._load(scenario_name, "start")
 
     # construction ------------------------------------------------------------------------
@@ -127,6 +130,8 @@ class Session:
         sc = self.scenario
         if self.compare:
             plants = [(m, UVMSSimulation(sc, m, m, fast=self.fast)) for m in MODES]
+            if self.policy.ready:
+                plants.append((POLICY_MODE, self.policy.attach(UVMSSimulation(sc, fast=self.fast))))
         else:
             dm, hm = self._single_modes
             plants = [(_label(dm, hm), UVMSSimulation(sc, dm, hm, fast=self.fast))]
@@ -201,9 +206,15 @@ class Session:
                 continue
             if not (math.isfinite(sim.plant.q.sum()) and math.isfinite(sim.plant.v.sum())):
                 self._fault(label, "non-finite state (NaN or infinity: diverged)")
+        if self.policy.state == "loading" and self.policy.poll():
+            sim = self.policy_plant()  # restored before its model had loaded again
+            if sim is not None and sim.pilot is None and self.policy.ready:
+                self.policy.attach(sim)
+            self.version += 1
         if self.k % self._record_every == 0:
+            self._check_policy()
             if self.comparison is not None:  # the control rate: ~10 µs a plant
-                self.comparison.update(self.plants, faults)
+                self.comparison.update(self.plants, self.scored_out())
             if self.record_rows:
                 self.recorded.append(self.recorded_rows())  # the control rate: ~0.1 ms a plant
         if self._watch_left_s != math.inf:
@@ -282,6 +293,7 @@ class Session:
             running=self.running, time_scale=self.time_scale, t=self.t,
             plants=tuple((label, sim.snapshot(copies)) for label, sim in self.plants),
             faults=dict(self.faults), operator_disturbances=dict(self._operator_disturbances),
+            policy=self.policy.spec if self.policy.state in ("loading", "ready") else None,
         )  # fmt: skip
 
     def restore(self, snap: SessionSnapshot, drop_disturbances: bool = False) -> int:
@@ -300,6 +312,7 @@ class Session:
             sim.restore(state)
             plants.append((label, sim))
         self.plants = plants
+        self._restore_policy(snap)
         self._operator_disturbances = dict(snap.operator_disturbances)
         self._rows_key = ()
         self.faults = dict(snap.faults)
@@ -396,9 +409,13 @@ class Session:
         if enabled == self.compare:
             return {"compare": enabled, "plants": [label for label, _ in self.plants]}
         if enabled:
+            if self.policy.state == "loading":
+                raise CommandError(
+                    409, "conflict", "policy: still loading; compare once it is ready"
+                )
             modes = self.sim.modes()
             self._single_modes = modes["depth"], modes["heading"]
-            src, wanted = self.sim, MODES
+            src, wanted = self.sim, MODES + ((POLICY_MODE,) if self.policy.ready else ())
         else:
             src, wanted = dict(self.plants).get(self._single_modes[0], self.sim), (None,)
         if self.faults:  # a faulted state cannot go on: the scenario's start instead
@@ -425,7 +442,9 @@ class Session:
         for mode in modes:
             sim = UVMSSimulation(self.scenario, fast=self.fast)
             sim.restore(state)
-            if mode is not None:
+            if mode == POLICY_MODE:
+                self.policy.attach(sim)
+            elif mode is not None:
                 for channel in CHANNELS:
                     if sim.modes()[channel] != mode:
                         sim.set_mode(channel, mode)
@@ -568,6 +587,83 @@ class Session:
             self._watch_left_s = left
         return {"steps": done, "sim_time": self.t}
 
+    # the policy: compare's fourth plant (backend/policy.py) ------------------------------
+    def load_policy(self, source: str, algo: str, observer: bool, action: str) -> dict:
+        """Load a policy to fly from the next compare on (compare off: 409 otherwise); a bad
+        one is a 4xx and changes nothing (404: no such file or module)."""
+        if self.compare:
+            raise CommandError(
+                409, "conflict", "policy: load it while compare is off (turn compare off first)"
+            )
+        spec = PolicySpec(source, algo, observer, action)
+        try:
+            self.policy.load(spec, self.sim, self.scenario, self.fast)
+        except PolicyError as exc:
+            status, code = (404, "not_found") if exc.missing else (422, "validation_error")
+            raise CommandError(status, code, str(exc)) from None
+        self.version += 1
+        return self.policy.public() or {}
+
+    def unload_policy(self) -> dict:
+        """Compare flies the three controllers again (compare off: 409 otherwise)."""
+        if self.compare:
+            raise CommandError(
+                409, "conflict", "policy: unload it while compare is off (turn compare off first)"
+            )
+        self.policy.unload()
+        self.version += 1
+        return {"policy": None}
+
+    def policy_plant(self) -> UVMSSimulation | None:
+        return dict(self.plants).get(POLICY_MODE) if self.compare else None
+
+    def _check_policy(self) -> None:
+        """At each control tick: a fault of the flying policy, new since the last tick, turns
+        into its plant's hold, an entry in the state and in the recording."""
+        sim = self.policy_plant()
+        if sim is None or POLICY_MODE in self.faults:
+            return
+        fault = self.policy.check(sim)
+        if fault is None:
+            return
+        self.version += 1
+        if self.record_rows:
+            from backend.messages import SessionEvent
+
+            self.recorded.append(
+                SessionEvent("policy_fault", fault["at"], f"policy holds: {fault['reason']}",
+                             {"reason": fault["reason"], "source": self.policy.spec.source})
+            )  # fmt: skip
+
+    def scored_out(self) -> dict[str, str]:
+        """The plants the score leaves out: the faulted ones and a policy plant that no
+        longer flies its policy (a fault, or not attached again yet after a restart)."""
+        sim = self.policy_plant()
+        if sim is None or (sim.pilot is not None and self.policy.fault is None):
+            return self.faults
+        reason = self.policy.fault["reason"] if self.policy.fault else "policy not attached"
+        return {**self.faults, POLICY_MODE: f"policy: {reason}"}
+
+    def _restore_policy(self, snap: SessionSnapshot) -> None:
+        """The snapshot's policy loaded again and attached to its plant (a fresh instance);
+        one that no longer loads stays off (its plant then holds on its own laws)."""
+        spec = snap.policy
+        if spec is None:
+            self.policy.unload()
+            return
+        try:
+            self.policy.load(spec, self.sim, self.scenario, self.fast)
+        except PolicyError as exc:
+            log.error("restore: the policy %s no longer loads: %s", spec.source, exc)
+            self.policy.unload()
+        sim = dict(self.plants).get(POLICY_MODE)
+        if sim is not None:
+            sim.pilot = None
+            if self.policy.ready:
+                self.policy.attach(sim)
+            # else a model still loading (`step` attaches it when ready), or none: the
+            # plant's own laws fly it meanwhile, out of the score
+
     # queries -----------------------------------------------------------------------------
     def setpoints(self) -> dict:
         h = self.sim.hover
@@ -644,9 +740,8 @@ class Session:
             "faults": dict(self.faults),
             "failsafe": dict(self.failsafe),
             "alerts": {label: sim.monitor.active for label, sim in self.plants},
-            "comparison": (
-                None if self.comparison is None else self.comparison.as_dict(self.t, self.faults)
-            ),
+            "comparison": self.comparison and self.comparison.as_dict(self.t, self.scored_out()),
+            "policy": self.policy.public(),
             "telemetry_hz": self.telemetry_hz,
             "physics_hz": sc.simulation.rate_hz,
             "control_hz": sc.control.rate_hz,

@@ -243,6 +243,30 @@ class CampaignSettings(EnvSettings):
     )
 
 
+class PolicySettings(EnvSettings):
+    """Which policies the console may load (`PUT /api/policy`, backend/policy.py), from
+    `UVMS_POLICY*`: loading one runs its code (a module's, or a model file's pickles) in the
+    physics process, so only the modules named here and the model files of one directory."""
+
+    model_config = SettingsConfigDict(env_prefix="UVMS_POLICY_", populate_by_name=True)
+
+    dir: Path | None = Field(
+        None, description="the directory whose Stable-Baselines3 model files (.zip) may be "
+        "loaded by name; unset: none",
+    )  # fmt: skip
+    modules: Annotated[tuple[str, ...], NoDecode] = Field(
+        ("sim.envs.policies",), description="the modules (and their submodules) whose "
+        "callables may be loaded as module:callable (comma-separated)",
+    )  # fmt: skip
+
+    @field_validator("modules", mode="before")
+    @classmethod
+    def _comma_separated(cls, v: object) -> object:
+        if isinstance(v, str):
+            return tuple(x.strip() for x in v.split(",") if x.strip())
+        return v
+
+
 DEFAULTS = Settings.model_construct()
 """Every setting at its default (no environment read), for the classes that take one as an
 argument (`Engine`, `Core`, `Session`): `Settings` is its one source."""

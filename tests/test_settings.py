@@ -11,10 +11,16 @@ from pathlib import Path
 
 import pytest
 
-from backend.settings import CampaignSettings, EnvSettings, Settings, markdown_table
+from backend.settings import (
+    CampaignSettings,
+    EnvSettings,
+    PolicySettings,
+    Settings,
+    markdown_table,
+)
 
 ROOT = Path(__file__).resolve().parents[1]
-MODELS: tuple[type[EnvSettings], ...] = (Settings, CampaignSettings)
+MODELS: tuple[type[EnvSettings], ...] = (Settings, CampaignSettings, PolicySettings)
 ROWS = [row for model in MODELS for row in model.table()]
 
 

@@ -20,6 +20,11 @@ from sim.control.pid import PID, PIDGains
 from sim.control.smc import AdaptiveSlidingMode, SlidingModeGains
 
 MODES = ("pid", "asmc", "ndo-asmc")
+POLICY_MODE = "policy"
+"""A compare plant flown by a loaded policy (sim/envs/pilot.py, the console's fourth controller):
+a plant's mode, not a channel law (`ChannelController` refuses it)."""
+PLANT_MODES = (*MODES, POLICY_MODE)
+"""Every plant compare mode can fly: the channel laws, then the policy."""
 CHANNELS = ("depth", "heading")
 """The hover channels a controller runs on (the telemetry's signals are sim/uvms/signals.py)."""
 DEFAULT_MODE = "ndo-asmc"  # the paper's controller: what a scenario runs unless it says

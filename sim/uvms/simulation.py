@@ -18,7 +18,7 @@ from __future__ import annotations
 
 import copy
 import math
-from collections.abc import Iterable
+from collections.abc import Callable, Iterable
 from dataclasses import dataclass
 from typing import Any
 
@@ -97,7 +97,7 @@ class UVMSSimulation(Stateful):
 
     STRUCTURE = frozenset({
         "scenario", "params", "dt", "control_every", "control_dt", "rho", "plant", "presets",
-        "design", "arm", "arm_every", "_schedule", "fast", "plant_class",
+        "design", "arm", "arm_every", "_schedule", "fast", "plant_class", "pilot",
     })  # fmt: skip
 
     def __init__(
@@ -191,6 +191,10 @@ class UVMSSimulation(Stateful):
         """An external action in place of the built-in controllers' output at every control
         tick (the batched plant, sim/uvms/batch.py): (kind, values) as
         `HoverController.normalised` reads them; None: the built-in controllers."""
+        self.pilot: Callable[[UVMSSimulation], tuple[str, np.ndarray] | None] | None = None
+        """A policy flying this simulation (sim/envs/pilot.py): asked at every control tick,
+        after the sensing, for `action` (None: the built-in controllers this tick). Structure,
+        not state: a snapshot does not carry it (its owner attaches it again)."""
 
     def _seed_streams(self, seed: int) -> None:
         """The parts drawn from the scenario's seed, fresh: the disturbances (and their
@@ -311,6 +315,8 @@ class UVMSSimulation(Stateful):
     # stepping ----------------------------------------------------------------------------
     def _control(self) -> None:
         self._sense()
+        if self.pilot is not None:
+            self.action = self.pilot(self)
         if self.action is None:
             self._actuate(*self.hover.laws())
         else:

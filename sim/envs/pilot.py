@@ -1,0 +1,159 @@
+"""A policy flying a running simulation: the console's fourth controller mode in compare
+(backend/session.py), on the same observation and the same command path as `HoverEnv`.
+
+`Pilot` is `UVMSSimulation.pilot`: at every control tick, after the tick's sensing, the
+simulation asks it for its action; it takes `HoverEnv.observation_of` of that simulation (one
+implementation of the observation), calls the policy and returns ``(kind, clipped action)``,
+which the simulation sends through `HoverController.normalised` and `_external`, exactly the
+path of `HoverEnv.step` (`HoverEnv.apply`). A policy that raises, or returns NaN/inf or a
+wrong shape, faults the pilot: it returns None from then on (the simulation's own channel
+laws fly that tick and every later one) and `fault` says why; the simulation never sees the
+exception.
+
+A policy is given as a `PolicySpec`: ``module:callable`` (called with the env, it returns a
+callable observation → action, as `sim.envs.policies.NdoAsmc` does) or a Stable-Baselines3
+model file (``.zip``, the optional extra ``learn``). `check_model` validates a model file
+without importing Stable-Baselines3 or torch (seconds to import): the file, the package's
+presence and the saved observation and action shapes against the env's.
+"""
+
+from __future__ import annotations
+
+import importlib
+import importlib.util
+import json
+import zipfile
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from sim.envs.evaluate import Policy, PolicyFactory, load_policy
+from sim.envs.hover import ACTIONS, OBS_NAMES, OBSERVER_NAMES, HoverEnv
+
+SB3 = "stable_baselines3"
+
+
+@dataclass(frozen=True, slots=True)
+class PolicySpec:
+    """What to fly: `source` ``module:callable`` or a model file path (``.zip``); `algo` the
+    model's Stable-Baselines3 class; `observer` and `action` as `HoverEnv`'s arguments (the
+    observation with the observers' K̂, the channels' or the thrusters' commands)."""
+
+    source: str
+    algo: str = "PPO"
+    observer: bool = False
+    action: str = "channels"
+
+    @property
+    def is_model(self) -> bool:
+        return Path(self.source).suffix == ".zip"
+
+    @property
+    def shapes(self) -> tuple[tuple[int], tuple[int]]:
+        """(observation, action) shapes of the env this policy acts on."""
+        n_obs = len(OBS_NAMES) + (len(OBSERVER_NAMES) if self.observer else 0)
+        return (n_obs,), (2 if self.action == "channels" else 4,)
+
+
+class PolicyError(ValueError):
+    """A policy that cannot be flown; `missing`: a file or module that is not there."""
+
+    def __init__(self, message: str, missing: bool = False) -> None:
+        super().__init__(message)
+        self.missing = missing
+
+
+def check_model(spec: PolicySpec) -> None:
+    """PolicyError unless `spec` names a model file Stable-Baselines3 can load, saved for
+    this env's observation and action shapes (read from the archive's ``data`` JSON)."""
+    path = Path(spec.source)
+    if not path.is_file():
+        raise PolicyError(f"policy: no model file {spec.source!r}", missing=True)
+    if importlib.util.find_spec(SB3) is None:
+        raise PolicyError(
+            "policy: a saved Stable-Baselines3 model needs the optional extra "
+            "(pip install 'uvms-console[learn]'); stable_baselines3 is not installed"
+        )
+    try:
+        with zipfile.ZipFile(path) as z:
+            data = json.loads(z.read("data"))
+        saved = tuple(
+            tuple(json.loads(str(data[key]["_shape"])))
+            for key in ("observation_space", "action_space")
+        )
+    except (zipfile.BadZipFile, KeyError, TypeError, ValueError, OSError) as exc:
+        raise PolicyError(
+            f"policy: {path.name} is not a Stable-Baselines3 model ({type(exc).__name__})"
+        ) from None
+    for what, got, want in zip(("observation", "action"), saved, spec.shapes, strict=True):
+        if got != want:
+            raise PolicyError(
+                f"policy: {path.name} was saved for {what} shape {list(got)}, this env's is "
+                f"{list(want)} (observer={spec.observer}, action={spec.action!r})"
+            )
+
+
+def factory_of(spec: PolicySpec) -> PolicyFactory:
+    """The policy factory of `spec` (a model file: loaded here, seconds with torch's import;
+    its inference on one thread, the physics process shares two cores). PolicyError if it
+    cannot be had."""
+    if spec.action not in ACTIONS:
+        raise PolicyError(f"policy: action must be one of {', '.join(ACTIONS)}")
+    if spec.is_model:
+        check_model(spec)
+        import torch
+
+        torch.set_num_threads(1)
+    elif ":" not in spec.source:
+        raise PolicyError(f"policy {spec.source!r}: give module:callable or a model file (.zip)")
+    else:
+        module = spec.source.partition(":")[0]
+        try:
+            found = importlib.util.find_spec(module) is not None
+        except (ImportError, ValueError):
+            found = False
+        if not found:
+            raise PolicyError(f"policy {spec.source!r}: no module {module!r}", missing=True)
+    try:
+        return load_policy(spec.source, spec.algo)[1]
+    except ValueError as exc:
+        raise PolicyError(str(exc)) from None
+
+
+class Pilot:
+    """`UVMSSimulation.pilot`: the policy of `factory` flying `sim` (see the module's doc)."""
+
+    def __init__(self, sim: Any, factory: PolicyFactory, spec: PolicySpec) -> None:
+        self.spec = spec
+        self.env = HoverEnv(sim.scenario, action=spec.action, observer=spec.observer)
+        self.env.sim = sim  # the env's view of the running simulation (channel_controllers...)
+        self.policy: Policy = factory(self.env)
+        self.fault: str | None = None
+        self.fault_t: float | None = None
+
+    def action(self, sim: Any) -> np.ndarray:
+        """The policy's clipped action on `sim`'s observation now; raises what the policy
+        raises, ValueError for NaN/inf or a wrong shape (`HoverEnv.clip`)."""
+        return self.env.clip(self.policy(self.env.observation_of(sim)))
+
+    def __call__(self, sim: Any) -> tuple[str, np.ndarray] | None:
+        if self.fault is not None:
+            return None
+        try:
+            a = self.action(sim)
+        except Exception as exc:  # the policy's failure is the pilot's fault, never the loop's
+            self.fault = f"{type(exc).__name__}: {exc}"[:300]
+            self.fault_t = float(sim.t)
+            return None
+        return self.env.action_kind, a
+
+
+def probe(sim: Any, factory: PolicyFactory, spec: PolicySpec) -> None:
+    """PolicyError unless a fresh policy of `factory` answers `sim`'s observation now (`sim`
+    sensed: a throwaway copy) with a finite action of the env's shape."""
+    try:
+        Pilot(sim, factory, spec).action(sim)
+    except Exception as exc:
+        raise PolicyError(f"policy {spec.source!r}: {type(exc).__name__}: {exc}"[:300]) from None
