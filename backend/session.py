@@ -348,6 +348,7 @@ class Session:
         own = dict(self.__dict__)
         for key in ("_operator_disturbances", "faults", "failsafe"):
             own[key] = dict(own[key])
+        own["policy"] = copy.copy(self.policy)  # its slot changes in place (backend/policy.py)
         shared: dict[int, Any] = {}
         for _, sim in self.plants:
             for obj in (sim.plant, sim.plant.model, sim.plant.bmodel, sim.scenario, sim.params,

@@ -112,6 +112,8 @@ def _default_text(field: FieldInfo) -> str:
         return "1" if v else "0"
     if isinstance(v, float):
         return f"{v:g}"
+    if isinstance(v, tuple) and all(isinstance(x, str) for x in v):
+        return ",".join(v)
     return str(v)
 
 

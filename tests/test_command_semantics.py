@@ -30,6 +30,7 @@ from backend.commands import (
     ControllerModeArgs,
     DisturbanceIdArgs,
     GainsBody,
+    PolicyBody,
     ScenarioLoadBody,
     SetpointsBody,
     StepBody,
@@ -59,7 +60,7 @@ def operator_view(snap: dict[str, Any]) -> dict[str, Any]:
     st = snap["get_state"]
     return {
         "state": {k: st[k] for k in ("scenario", "compare", "plants", "modes", "setpoints",
-                                     "time_scale", "running")},
+                                     "time_scale", "running", "policy")},
         "disturbances": sorted(d["id"] for d in snap["get_disturbances"]),
         "alerts": snap["get_alerts"]["thresholds"],
         "gains": snap["get_controllers"]["channels"],
@@ -115,6 +116,16 @@ EXAMPLES: dict[str, tuple[Any, Shows]] = {
         lambda b, a: a["get_state"]["scenario"] == "pool-heading",
     ),
     "compare": (CompareBody(enabled=True), lambda b, a: len(a["get_state"]["plants"]) == 3),
+    "policy": (
+        PolicyBody(source="sim.envs.policies:NdoAsmc"),
+        lambda b, a: (
+            b["get_state"]["policy"] is None and a["get_state"]["policy"]["state"] == "ready"
+        ),
+    ),
+    "unload_policy": (
+        None,
+        lambda b, a: b["get_state"]["policy"] is not None and a["get_state"]["policy"] is None,
+    ),
 }
 MUTATING = sorted(n for n, c in COMMANDS.items() if not c.query)
 # (phase, action): what the answer must be; "either": the test only holds the rule
@@ -141,9 +152,12 @@ def baseline(engine: Engine, name: str) -> dict[str, Any]:
     a running session."""
     call(engine, "pause")
     call(engine, "compare", CompareBody(enabled=False))
+    call(engine, "unload_policy")
     call(engine, "load_scenario", ScenarioLoadBody(name="pool-depth"))
     call(engine, "add_disturbance", AddDisturbanceArgs(spec=PENDING))
     call(engine, "step", StepBody(steps=50))
+    if name == "unload_policy":
+        call(engine, "policy", PolicyBody(source="sim.envs.policies:NdoAsmc"))
     if name == "arm_preset":  # a preset other than where the arm is
         call(engine, "arm", ArmTargetBody(joints_deg=(30.0, 30.0, 30.0, 30.0)))
     snap = snapshot(engine)

@@ -22,9 +22,11 @@ COL = {c: i for i, c in enumerate(RECORD_COLUMNS)}
 NDO = "sim.envs.policies:NdoAsmc"
 
 
-def _load(s: Session, source: str, **kw) -> dict:
-    body = PolicyBody(source=source, **kw)
-    return s.load_policy(**body.kwargs())
+def _load(s: Session, source: str) -> dict:
+    """`Session.load_policy` as the command applies it with the body's defaults (a model file
+    by its resolved path, as the route passes it on)."""
+    defaults = PolicyBody(source="m:f").kwargs()
+    return s.load_policy(**{**defaults, "source": source})
 
 
 def _steps(core: Core, n: int) -> None:
@@ -195,3 +197,73 @@ def test_a_saved_sb3_model_loads_in_the_background_and_flies(tmp_path):
     _steps(core, 300)
     pol = dict(s.plants)["policy"]
     assert pol.pilot is not None and pol.pilot.fault is None and np.all(np.isfinite(pol.plant.q))
+
+
+# the REST boundary ------------------------------------------------------------------------
+
+
+@pytest.fixture(scope="module")
+def policy_client(tmp_path_factory):
+    from fastapi.testclient import TestClient
+
+    from backend.app import create_app
+    from backend.settings import PolicySettings, Settings
+
+    models = tmp_path_factory.mktemp("policies")
+    (models / "junk.zip").write_bytes(b"not a zip")
+    app = create_app(Settings(viewer_port=0, start_paused=True))
+    app.state.policy_settings = PolicySettings(
+        dir=models, modules=("sim.envs.policies", "policy_fixtures")
+    )
+    with TestClient(app) as c:
+        yield c
+
+
+@pytest.mark.parametrize(
+    ("source", "status", "says"),
+    [
+        ("os:system", 422, "not one UVMS_POLICY_MODULES allows"),
+        ("sim.envs.policiesx:NdoAsmc", 422, "not one UVMS_POLICY_MODULES allows"),
+        ("none-such.zip", 404, "no model file"),
+        ("../x.zip", 422, "String should match pattern"),
+        ("policy_fixtures:wrong_shape", 422, "shape (2,)"),
+        ("sim.envs.policies:Nope", 422, "Nope"),
+    ],
+)
+def test_bad_loads_over_rest_are_4xx_with_one_line_and_logged(policy_client, source, status, says):
+    c = policy_client
+    r = c.put("/api/policy", json={"source": source})
+    assert r.status_code == status, r.text
+    assert says in r.json()["message"] and "\n" not in r.json()["message"]
+    last = c.get("/api/events").json()["events"][-1]
+    assert last["command"] == "policy" and last["ok"] is False
+    assert c.get("/api/state").json()["policy"] is None
+
+
+def test_a_policy_over_rest_flies_in_compare_and_its_fault_is_an_event(policy_client):
+    from waiting import wait_for
+
+    c = policy_client
+    r = c.put("/api/policy", json={"source": "policy_fixtures:RaisesLater"})
+    assert r.status_code == 200, r.text
+    assert r.json()["result"]["state"] == "ready" and r.json()["result"]["label"] == "policy"
+    assert c.put("/api/compare", json={"enabled": True}).json()["result"]["plants"] == [
+        "pid", "asmc", "ndo-asmc", "policy",
+    ]  # fmt: skip
+    assert c.put("/api/policy", json={"source": NDO}).status_code == 409  # compare is on
+    for _ in range(2):
+        assert c.post("/api/step", json={"steps": 500}).status_code == 200
+    state = c.get("/api/state").json()
+    assert state["policy"]["fault"]["at"] == pytest.approx(0.5)
+    assert set(state["comparison"]["since_compare"]["plants"]) >= {"policy"}
+    events = wait_for(
+        lambda: [
+            e for e in c.get("/api/events").json()["events"] if e["command"] == "policy_fault"
+        ],
+        timeout=30,
+    )
+    assert "the policy broke" in events[0]["message"]
+    assert c.post("/api/step", json={"steps": 100}).status_code == 200  # the session goes on
+    assert c.put("/api/compare", json={"enabled": False}).status_code == 200
+    assert c.delete("/api/policy").status_code == 200
+    assert c.get("/api/state").json()["policy"] is None

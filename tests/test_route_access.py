@@ -67,6 +67,8 @@ EXPECTED = {
     ("POST", "/api/arm/preset"): (P, True, COMMANDS),
     ("POST", "/api/scenarios/load"): (P, True, COMMANDS),
     ("PUT", "/api/compare"): (P, True, COMMANDS),
+    ("PUT", "/api/policy"): (P, True, COMMANDS),
+    ("DELETE", "/api/policy"): (P, True, COMMANDS),
     ("PUT", "/api/recording"): (P, True, COMMANDS),
     ("POST", "/api/recording/markers"): (P, False, COMMANDS),
     ("PATCH", "/api/sessions/{sid}"): (P, False, COMMANDS),

@@ -437,6 +437,31 @@ export interface paths {
         patch?: never;
         trace?: never;
     };
+    "/api/policy": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        get?: never;
+        /**
+         * Policy
+         * @description Load a policy to fly beside PID, ASMC and NDO-ASMC from the next compare on (compare
+         *     off; 409 otherwise). A model file loads in the background: `state` says when it is ready.
+         */
+        put: operations["policy_api_policy_put"];
+        post?: never;
+        /**
+         * Unload Policy
+         * @description Unload the policy (compare off; 409 otherwise): compare flies the three controllers.
+         */
+        delete: operations["unload_policy_api_policy_delete"];
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
     "/api/recording": {
         parameters: {
             query?: never;
@@ -933,6 +958,38 @@ export interface components {
              */
             ok?: true;
             result: components["schemas"]["ModeSet"];
+            /** Seq */
+            seq: number;
+        };
+        /** Ack[PolicyState] */
+        Ack_PolicyState_: {
+            /** Applied At Sim Time */
+            applied_at_sim_time: number;
+            /** Command */
+            command: string;
+            /**
+             * Ok
+             * @default true
+             * @constant
+             */
+            ok?: true;
+            result: components["schemas"]["PolicyState"];
+            /** Seq */
+            seq: number;
+        };
+        /** Ack[PolicyUnloaded] */
+        Ack_PolicyUnloaded_: {
+            /** Applied At Sim Time */
+            applied_at_sim_time: number;
+            /** Command */
+            command: string;
+            /**
+             * Ok
+             * @default true
+             * @constant
+             */
+            ok?: true;
+            result: components["schemas"]["PolicyUnloaded"];
             /** Seq */
             seq: number;
         };
@@ -2100,6 +2157,91 @@ export interface components {
             mode: "pid" | "asmc" | "ndo-asmc";
         };
         /**
+         * PolicyBody
+         * @description A policy to fly as compare's fourth plant (backend/policy.py): `source` a
+         *     ``module:callable`` of a module `UVMS_POLICY_MODULES` allows, or the file name of a
+         *     Stable-Baselines3 model (``.zip``) in `UVMS_POLICY_DIR`.
+         */
+        PolicyBody: {
+            /**
+             * Action
+             * @description the depth and heading channels' τ, or the four thrusters
+             * @default channels
+             * @enum {string}
+             */
+            action?: "channels" | "thrusters";
+            /**
+             * Algo
+             * @description the model's Stable-Baselines3 class (PPO, SAC, TD3...)
+             * @default PPO
+             */
+            algo?: string;
+            /**
+             * Observer
+             * @description the observation ends with the observers' K̂ (HoverEnv observer)
+             * @default false
+             */
+            observer?: boolean;
+            /**
+             * Source
+             * @description module:callable (called with the env, returns observation → action) or a model file name (.zip) in UVMS_POLICY_DIR
+             */
+            source: string;
+        };
+        /** PolicyFault */
+        PolicyFault: {
+            /**
+             * At
+             * @description sim time of the fault, s
+             */
+            at: number;
+            /**
+             * Reason
+             * @description what the policy did: raised, NaN or a wrong shape
+             */
+            reason: string;
+        };
+        /**
+         * PolicyState
+         * @description The loaded policy (backend/policy.py): compare's fourth plant, labelled `label`.
+         */
+        PolicyState: {
+            /** Action */
+            action: string;
+            /** Algo */
+            algo: string;
+            /** @description the flying instance's fault: its plant holds on its own laws since */
+            fault: components["schemas"]["PolicyFault"] | null;
+            /**
+             * Label
+             * @description its plant's label in compare (a plant mode)
+             */
+            label: string;
+            /** Observer */
+            observer: boolean;
+            /**
+             * Reason
+             * @description why it failed to load
+             */
+            reason: string | null;
+            /**
+             * Source
+             * @description module:callable or the model file it was loaded from
+             */
+            source: string;
+            /**
+             * State
+             * @description a model file loads in the background; compare flies it once ready
+             * @enum {string}
+             */
+            state: "loading" | "ready" | "failed";
+        };
+        /** PolicyUnloaded */
+        PolicyUnloaded: {
+            /** Policy */
+            policy?: null;
+        };
+        /**
          * PulseSpec
          * @description A burst (water-cannon hit): smooth rise and fall, optionally repeating every `period`.
          */
@@ -2802,6 +2944,8 @@ export interface components {
             };
             /** Plants */
             plants: string[];
+            /** @description the policy loaded to fly in compare (PUT /api/policy); null: none */
+            policy?: components["schemas"]["PolicyState"] | null;
             /** Running */
             running: boolean;
             /** Scenario */
@@ -5046,6 +5190,194 @@ export interface operations {
                 };
                 content: {
                     "application/json": components["schemas"]["Ack_Running_"];
+                };
+            };
+            /** @description No valid token (Authorization: Bearer <token>) */
+            401: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorBody"];
+                };
+            };
+            /** @description The token's role may not do this, or the request's Origin is not allowed */
+            403: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorBody"];
+                };
+            };
+            /** @description Conflict with the session's state (e.g. stepping while running) */
+            409: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorBody"];
+                };
+            };
+            /** @description Too many commands from this client: retry after the Retry-After seconds */
+            429: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorBody"];
+                };
+            };
+            /** @description Internal error */
+            500: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorBody"];
+                };
+            };
+            /** @description The physics process is not running */
+            503: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorBody"];
+                };
+            };
+        };
+    };
+    policy_api_policy_put: {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        requestBody: {
+            content: {
+                "application/json": components["schemas"]["PolicyBody"];
+            };
+        };
+        responses: {
+            /** @description Successful Response */
+            200: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["Ack_PolicyState_"];
+                };
+            };
+            /** @description Malformed JSON body */
+            400: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorBody"];
+                };
+            };
+            /** @description No valid token (Authorization: Bearer <token>) */
+            401: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorBody"];
+                };
+            };
+            /** @description The token's role may not do this, or the request's Origin is not allowed */
+            403: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorBody"];
+                };
+            };
+            /** @description Not found (an unknown id or path) */
+            404: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorBody"];
+                };
+            };
+            /** @description Conflict with the session's state (e.g. stepping while running) */
+            409: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorBody"];
+                };
+            };
+            /** @description Request body larger than 65536 bytes */
+            413: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorBody"];
+                };
+            };
+            /** @description Validation error: the message names the field */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorBody"];
+                };
+            };
+            /** @description Too many commands from this client: retry after the Retry-After seconds */
+            429: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorBody"];
+                };
+            };
+            /** @description Internal error */
+            500: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorBody"];
+                };
+            };
+            /** @description The physics process is not running */
+            503: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorBody"];
+                };
+            };
+        };
+    };
+    unload_policy_api_policy_delete: {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        requestBody?: never;
+        responses: {
+            /** @description Successful Response */
+            200: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["Ack_PolicyUnloaded_"];
                 };
             };
             /** @description No valid token (Authorization: Bearer <token>) */

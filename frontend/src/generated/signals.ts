@@ -208,6 +208,6 @@ export const THRUSTERS = 4;
 export const JOINTS = 4;
 
 /** Colour per controller mode (the 3D view's too). */
-export const MODE_COLORS: Readonly<Record<string, string>> = {"pid": "#3ddc84", "asmc": "#ff9f1c", "ndo-asmc": "#4da3ff"};
+export const MODE_COLORS: Readonly<Record<string, string>> = {"pid": "#3ddc84", "asmc": "#ff9f1c", "ndo-asmc": "#4da3ff", "policy": "#d77bff"};
 /** Display label per controller mode. */
-export const MODE_LABELS: Readonly<Record<string, string>> = {"pid": "PID", "asmc": "ASMC", "ndo-asmc": "NDO-ASMC"};
+export const MODE_LABELS: Readonly<Record<string, string>> = {"pid": "PID", "asmc": "ASMC", "ndo-asmc": "NDO-ASMC", "policy": "Policy"};
