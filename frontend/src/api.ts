@@ -211,6 +211,13 @@ export class ApiClient {
   setCompare(enabled: boolean) {
     return this.call('put', '/api/compare', { enabled });
   }
+  /** compare's fourth plant (docs/api.md "A policy in compare"): `source` module:callable or a model file name */
+  loadPolicy(body: RequestBody<'/api/policy', 'put'>) {
+    return this.call('put', '/api/policy', body);
+  }
+  unloadPolicy() {
+    return this.call('delete', '/api/policy');
+  }
   // command authority (docs/api.md): who holds control, take it, renew it, give it back
   lease(): Promise<AuthorityView> {
     return this.call('get', '/api/lease');

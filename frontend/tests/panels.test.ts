@@ -75,6 +75,35 @@ describe('controllers panel', () => {
     expect($<HTMLInputElement>('#chk-compare').checked).toBe(false);
   });
 
+  it('loads a policy, shows its state and adds it to the compare legend once ready', async () => {
+    const t = context();
+    const p = controllersPanel(t.ctx);
+    document.body.append(p.el);
+    t.store.set({ caps: caps(), session: session({ policy: null }) });
+    t.store.flush();
+    expect($('[data-testid=policy-state]').textContent).toBe('no policy loaded: compare flies the three controllers');
+    expect($('[data-testid=policy-unload]').hasAttribute('disabled')).toBe(true);
+    $<HTMLInputElement>('[data-testid=policy-source]').value = ' sim.envs.policies:NdoAsmc ';
+    $('[data-testid=policy-load]').click();
+    await settle();
+    expect(t.calls).toContainEqual({ method: 'PUT', path: '/api/policy', body: { source: 'sim.envs.policies:NdoAsmc' } });
+    const policy = { label: 'policy', source: 'ppo.zip', algo: 'PPO', observer: false, action: 'channels', state: 'loading' as const, reason: null, fault: null };
+    t.store.set({ session: session({ policy }) });
+    t.store.flush();
+    expect($('[data-testid=policy-state]').textContent).toBe('ppo.zip: loading…');
+    expect($('#panel-controllers').textContent).toContain('compare mode: PID, ASMC and NDO-ASMC side by side');
+    t.store.set({ session: session({ policy: { ...policy, state: 'ready' } }) });
+    t.store.flush();
+    expect($('#panel-controllers').textContent).toContain('compare mode: PID, ASMC, NDO-ASMC and Policy side by side');
+    expect($$('.legend-item').map((e) => e.textContent)).toEqual(['PID', 'ASMC', 'NDO-ASMC', 'Policy']);
+    t.store.set({ session: session({ policy: { ...policy, state: 'ready', fault: { at: 0.5, reason: 'RuntimeError: broke' } } }) });
+    t.store.flush();
+    expect($('[data-testid=policy-state]').textContent).toBe('ppo.zip: faulted at sim 0.50 s, its plant holds (RuntimeError: broke)');
+    $('[data-testid=policy-unload]').click();
+    await settle();
+    expect(t.calls).toContainEqual({ method: 'DELETE', path: '/api/policy', body: undefined });
+  });
+
   it('sets every channel for a shortcut', async () => {
     const t = context();
     const p = controllersPanel(t.ctx);
