@@ -243,6 +243,10 @@ class CampaignSettings(EnvSettings):
     nice: Annotated[int, Field(ge=0, le=19)] = Field(
         10, description="how much a campaign's process lowers its CPU priority"
     )
+    tunings: Path = Field(
+        Path("out"), validation_alias="UVMS_TUNINGS_DIR",
+        description="where the Campaigns view finds `uvms tune` output directories",
+    )  # fmt: skip
 
 
 class PolicySettings(EnvSettings):

@@ -15,6 +15,7 @@ from backend.routes import (
     scenarios,
     session,
     telemetry,
+    tunings,
     viewer,
 )
 
@@ -33,6 +34,7 @@ ROUTERS = (
     lease.router,
     telemetry.ws_router,
     campaigns.router,
+    tunings.router,
     viewer.router,
     replayviews.router,
 )

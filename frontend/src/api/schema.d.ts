@@ -820,6 +820,87 @@ export interface paths {
         patch?: never;
         trace?: never;
     };
+    "/api/tunings": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        /**
+         * List Tunings
+         * @description The `uvms tune` output directories in `UVMS_TUNINGS_DIR`.
+         */
+        get: operations["list_tunings_api_tunings_get"];
+        put?: never;
+        post?: never;
+        delete?: never;
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
+    "/api/tunings/{id}": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        /**
+         * Get Tuning
+         * @description Each controller's Pareto front (error vs effort), its knee, the gains file per point.
+         */
+        get: operations["get_tuning_api_tunings__id__get"];
+        put?: never;
+        post?: never;
+        delete?: never;
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
+    "/api/tunings/{id}/figure": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        /**
+         * Get Tuning Figure
+         * @description fronts.png: the controllers' fronts on the same axes (open, as the campaigns' figures:
+         *     an image tag sends no token).
+         */
+        get: operations["get_tuning_figure_api_tunings__id__figure_get"];
+        put?: never;
+        post?: never;
+        delete?: never;
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
+    "/api/tunings/{id}/gains/{name}": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        /**
+         * Get Tuning Gains
+         * @description One point's gains file: apply it with `PUT /api/controllers/{channel}/gains`.
+         */
+        get: operations["get_tuning_gains_api_tunings__id__gains__name__get"];
+        put?: never;
+        post?: never;
+        delete?: never;
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
     "/healthz": {
         parameters: {
             query?: never;
@@ -1852,6 +1933,28 @@ export interface components {
             /** Unit */
             unit: string | null;
         };
+        /** FrontPoint */
+        FrontPoint: {
+            /**
+             * Effort
+             * @description the study's effort objective (its `objectives`[1])
+             */
+            effort: number;
+            /**
+             * Error
+             * @description the study's tracking-error objective (its `objectives`[0])
+             */
+            error: number;
+            /**
+             * Gains File
+             * @description gains/<file> of this point (null: not written)
+             */
+            gains_file: string | null;
+            /** Knee */
+            knee: boolean;
+            /** Trial */
+            trial: number;
+        };
         /**
          * GainsBody
          * @description Any subset of a hover channel's gains (`ChannelSection`); the rest are kept.
@@ -1896,6 +1999,33 @@ export interface components {
              * @description channel actuator share, N or N m
              */
             tau_max?: number | null;
+        };
+        /**
+         * GainsFile
+         * @description A gains file of `uvms tune` (sim/tune/report.py `gains_doc`): what the gains command
+         *     takes (`channel`, `gains`) and where the point came from.
+         */
+        GainsFile: {
+            /** Channel */
+            channel: string;
+            /** Controller */
+            controller: string;
+            /** Gains */
+            gains: {
+                [key: string]: number;
+            };
+            /** Kind */
+            kind: string;
+            /** Objectives */
+            objectives: {
+                [key: string]: number;
+            };
+            /** Role */
+            role: string;
+            /** Scenario */
+            scenario: string;
+            /** Trial */
+            trial: number;
         };
         /** GainsSet */
         GainsSet: {
@@ -3138,6 +3268,61 @@ export interface components {
              * @description real-time factor; null = as fast as possible
              */
             scale: number | null;
+        };
+        /** TunedController */
+        TunedController: {
+            /** Channel */
+            channel: string;
+            /** Controller */
+            controller: string;
+            /** Failed */
+            failed: number;
+            /** Feasible */
+            feasible: number;
+            /** Front */
+            front: components["schemas"]["FrontPoint"][];
+            /**
+             * Objectives
+             * @description (error, effort) metric names
+             */
+            objectives: [
+                string,
+                string
+            ];
+            /** Scenario */
+            scenario: string;
+            /** Seeds */
+            seeds: number[];
+            /** Trials */
+            trials: number;
+        };
+        /** TuningDetail */
+        TuningDetail: {
+            /** Controllers */
+            controllers: string[];
+            /**
+             * Figure
+             * @description fronts.png exists (GET .../figure)
+             */
+            figure: boolean;
+            /** Fronts */
+            fronts: components["schemas"]["TunedController"][];
+            /** Id */
+            id: string;
+        };
+        /** TuningInfo */
+        TuningInfo: {
+            /** Controllers */
+            controllers: string[];
+            /** Id */
+            id: string;
+        };
+        /** Tunings */
+        Tunings: {
+            /** Dir */
+            dir: string;
+            /** Tunings */
+            tunings: components["schemas"]["TuningInfo"][];
         };
         /**
          * WaterJetSpec
@@ -7358,6 +7543,214 @@ export interface operations {
             };
             /** @description The physics process is not running */
             503: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorBody"];
+                };
+            };
+        };
+    };
+    list_tunings_api_tunings_get: {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        requestBody?: never;
+        responses: {
+            /** @description Successful Response */
+            200: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["Tunings"];
+                };
+            };
+            /** @description No valid token (Authorization: Bearer <token>) */
+            401: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorBody"];
+                };
+            };
+            /** @description Internal error */
+            500: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorBody"];
+                };
+            };
+        };
+    };
+    get_tuning_api_tunings__id__get: {
+        parameters: {
+            query?: never;
+            header?: never;
+            path: {
+                /** @description a tuning run's directory */
+                id: string;
+            };
+            cookie?: never;
+        };
+        requestBody?: never;
+        responses: {
+            /** @description Successful Response */
+            200: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["TuningDetail"];
+                };
+            };
+            /** @description No valid token (Authorization: Bearer <token>) */
+            401: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorBody"];
+                };
+            };
+            /** @description Not found (an unknown id or path) */
+            404: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorBody"];
+                };
+            };
+            /** @description Validation error: the message names the field */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorBody"];
+                };
+            };
+            /** @description Internal error */
+            500: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorBody"];
+                };
+            };
+        };
+    };
+    get_tuning_figure_api_tunings__id__figure_get: {
+        parameters: {
+            query?: never;
+            header?: never;
+            path: {
+                /** @description a tuning run's directory */
+                id: string;
+            };
+            cookie?: never;
+        };
+        requestBody?: never;
+        responses: {
+            /** @description the PNG */
+            200: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "image/png": unknown;
+                };
+            };
+            /** @description Not found (an unknown id or path) */
+            404: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorBody"];
+                };
+            };
+            /** @description Validation error: the message names the field */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorBody"];
+                };
+            };
+            /** @description Internal error */
+            500: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorBody"];
+                };
+            };
+        };
+    };
+    get_tuning_gains_api_tunings__id__gains__name__get: {
+        parameters: {
+            query?: never;
+            header?: never;
+            path: {
+                /** @description a tuning run's directory */
+                id: string;
+                /** @description a gains file's name */
+                name: string;
+            };
+            cookie?: never;
+        };
+        requestBody?: never;
+        responses: {
+            /** @description Successful Response */
+            200: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["GainsFile"];
+                };
+            };
+            /** @description No valid token (Authorization: Bearer <token>) */
+            401: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorBody"];
+                };
+            };
+            /** @description Not found (an unknown id or path) */
+            404: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorBody"];
+                };
+            };
+            /** @description Validation error: the message names the field */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorBody"];
+                };
+            };
+            /** @description Internal error */
+            500: {
                 headers: {
                     [name: string]: unknown;
                 };
