@@ -3,7 +3,8 @@
 // bootstrap 95 % CI and median of every metric; the fraction of seeds on which each of the
 // paper's claims holds) and its figures; a form starts a shipped campaign, a button stops a
 // running one. An overlay over the dashboard, opened from a button in the top bar, so the live
-// layout underneath is untouched; it polls the server only while it is open.
+// layout underneath is untouched; it polls the server only while it is open. Below the
+// campaigns, the tuning runs (tunings.ts): their Pareto fronts, and a point's gains applied.
 
 import type { Reply } from '../api';
 import type { components } from '../api/schema';
@@ -11,6 +12,7 @@ import { errorSlot, h, setText } from '../dom';
 import { KeyedList } from '../keyed';
 import type { PanelContext } from './context';
 import { overlay } from '../overlay';
+import { tuningsPart } from './tunings';
 import './campaigns.css';
 
 type List = Reply<'/api/campaigns', 'get'>;
@@ -143,6 +145,11 @@ export function campaignsView(ctx: Pick<PanelContext, 'api' | 'run'>, pollMs = 2
     ),
   );
   const form = el.querySelector('form') as HTMLFormElement;
+  const tunings = tuningsPart(ctx, detail, slot, () => {
+    view.selected = ''; // the detail pane is the tuning run's now: no campaign reloads into it
+    for (const tr of list.querySelectorAll('tr')) tr.classList.remove('selected');
+  });
+  el.querySelector('.camp-side')!.append(tunings.el);
   // the view's own state (not the live page's): what the list and the opened campaign showed
   const view = { selected: '', shown: '', shipped: [] as Shipped['campaigns'], infos: [] as CampaignInfo[] };
 
@@ -211,6 +218,7 @@ export function campaignsView(ctx: Pick<PanelContext, 'api' | 'run'>, pollMs = 2
 
   async function refresh(): Promise<void> {
     const l = await run(slot, 'campaigns', () => api.call('get', '/api/campaigns'));
+    void tunings.refresh();
     if (!l) return;
     renderList(l);
     const c = l.campaigns.find((x) => x.id === view.selected);
