@@ -100,3 +100,39 @@ def test_reference_from_rest_at_target_stays_put():
         ref.advance()
     assert ref.outputs() == pytest.approx((5.0, 0.0, 0.0, 0.0))
     assert math.isfinite(ref.jerk)
+
+
+def test_pid_pole_placement_puts_the_poles_at_minus_omega_and_the_damped_pair():
+    """s³ + (d + b k_d)s² + b k_p s + b k_i has roots −ω and −ζω ± ω√(ζ² − 1) (issue 21: PID's
+    damping is tunable; ζ = 1 is the triple pole at −ω the console had)."""
+    import numpy as np
+
+    from sim.control.pid import pole_placement_gains
+
+    b, d, omega = 0.012, 0.4, 1.5
+    for zeta in (0.5, 1.0, 1.7):
+        g = pole_placement_gains(b, d, omega, zeta)
+        roots = np.sort_complex(np.roots([1.0, d + b * g.kd, b * g.kp, b * g.ki]))
+        pair = np.roots([1.0, 2 * zeta * omega, omega**2])
+        want = np.sort_complex(np.array([-omega, *pair], dtype=complex))
+        np.testing.assert_allclose(roots, want, atol=1e-4 * omega)
+    assert pole_placement_gains(b, d, omega) == pole_placement_gains(b, d, omega, 1.0)
+    g1 = pole_placement_gains(b, d, omega)
+    assert (g1.kp, g1.ki, g1.kd) == pytest.approx(
+        (3 * omega**2 / b, omega**3 / b, (3 * omega - d) / b)
+    )
+
+
+def test_pid_zeta_reaches_the_running_controller():
+    from sim.scenario import load_scenario
+    from sim.tune.space import space_of
+    from sim.uvms.simulation import UVMSSimulation
+
+    sc = load_scenario("pool-depth")
+    sim = UVMSSimulation(sc, "pid", "pid")
+    before = sim.hover.depth.pid.gains
+    section = sim.gains["depth"].model_copy(update={"pid_zeta": 0.5})
+    sim.set_gains("depth", section)
+    after = sim.hover.depth.pid.gains
+    assert after.ki == pytest.approx(before.ki) and after.kp == pytest.approx(before.kp * 2 / 3)
+    assert {"pid_omega", "pid_zeta"} <= {p.name for p in space_of("uvms", "pid")}

@@ -5,7 +5,10 @@ not a differentiated error, so a setpoint step gives no derivative kick), plus a
 conditional integration while the output is saturated.
 
 Tuning rule (`pole_placement_gains`): on the channel's linear model ẍ = −d ẋ + b τ the PID gives
-the characteristic polynomial s³ + (d + b k_d)s² + b k_p s + b k_i; all three poles go to s = −ω.
+the characteristic polynomial s³ + (d + b k_d)s² + b k_p s + b k_i, placed at
+(s + ω)(s² + 2ζωs + ω²): one real pole at −ω and a pair of damping ζ and natural frequency ω.
+ζ = 1 (the default) puts all three at −ω; the scenario keys `pid_omega` and `pid_zeta` set
+them (the tuner searches both, sim/tune/space.py).
 
 What "equal bandwidth" means here (issue 24.7): ω = k₁ by default, the sliding-mode loops'
 outer pole (on S₂ = 0 the error obeys ė = −k₁e). The sliding-mode loop has a second, inner loop
@@ -37,11 +40,14 @@ class PIDGains:
     kd: float
 
 
-def pole_placement_gains(b: float, d: float, omega: float) -> PIDGains:
-    """Gains putting the three closed-loop poles of ẍ = −dẋ + bτ at −ω (rad/s)."""
-    if b <= 0 or omega <= 0:
-        raise ValueError("b and omega must be positive")
-    return PIDGains(kp=3.0 * omega**2 / b, ki=omega**3 / b, kd=(3.0 * omega - d) / b)
+def pole_placement_gains(b: float, d: float, omega: float, zeta: float = 1.0) -> PIDGains:
+    """Gains putting the closed-loop poles of ẍ = −dẋ + bτ at −ω and at the roots of
+    s² + 2ζωs + ω² (ω rad/s, ζ dimensionless; ζ = 1: all three at −ω):
+    s³ + (1 + 2ζ)ω s² + (1 + 2ζ)ω² s + ω³."""
+    if b <= 0 or omega <= 0 or zeta <= 0:
+        raise ValueError("b, omega and zeta must be positive")
+    c = 1.0 + 2.0 * zeta
+    return PIDGains(kp=c * omega**2 / b, ki=omega**3 / b, kd=(c * omega - d) / b)
 
 
 class PID:

@@ -120,7 +120,7 @@ _NDO_REDUCED = (
 _K2 = Param("k2", 0.3, 10.0, True,
             "1/s, bandwidth of the inner (pitch) surface S2 of the reduced model: k1's range, "
             "up to 10 since the inner loop may run faster than the outer")  # fmt: skip
-# -- PID, pole placement (sim/control/pid.py): all three poles at -omega --------------------
+# -- PID, pole placement (sim/control/pid.py): -omega and s^2 + 2 zeta omega s + omega^2 ----
 _PID = (
     Param(
         "pid_omega",
@@ -129,6 +129,15 @@ _PID = (
         True,
         "rad/s, the closed-loop poles; below 0.2 the integral takes minutes, above 4 the "
         "derivative gain feeds the 100 Hz sensor noise to the thrusters",
+    ),
+    Param(
+        "pid_zeta",
+        0.4,
+        2.0,
+        False,
+        "damping of the pole pair; below 0.4 the pair alone overshoots a step by over 25 % "
+        "(exp(-pi zeta / sqrt(1 - zeta^2))), above 2 its slow pole is near -omega/(2 zeta), "
+        "a loop slower than at zeta = 1 with nothing left to gain in overshoot",
     ),
 )
 

@@ -69,6 +69,10 @@ class ChannelSection(SlidingModeSection):
     pid_omega: Positive | None = Field(
         None, description="PID pole-placement bandwidth, rad/s (default: k1, the SMC bandwidth)"
     )
+    pid_zeta: Positive = Field(
+        1.0, description="PID's damping: poles at -omega and of s^2 + 2 zeta omega s + omega^2 "
+        "(1: all three at -omega)",
+    )  # fmt: skip
 
 
 class RollSection(Strict):

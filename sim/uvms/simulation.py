@@ -61,7 +61,8 @@ def channel_gains(section: ChannelSection, b: float, d: float, angular: bool) ->
     """Gains of one hover channel; PID by pole placement at the SMC bandwidth (pid.py)."""
     smc = section.smc_gains()
     omega = section.pid_omega if section.pid_omega is not None else section.k1
-    gains = ChannelGains(section.k1, smc, section.f1, section.f2, pole_placement_gains(b, d, omega))
+    pid = pole_placement_gains(b, d, omega, section.pid_zeta)
+    gains = ChannelGains(section.k1, smc, section.f1, section.f2, pid)
     rate = section.ramp_rate * (DEG if angular else 1.0)
     return ChannelSetup(gains, section.tau_max, rate, section.prefilter_omega)
 

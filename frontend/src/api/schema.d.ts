@@ -1576,6 +1576,12 @@ export interface components {
              */
             pid_omega?: number | null;
             /**
+             * Pid Zeta
+             * @description PID's damping: poles at -omega and of s^2 + 2 zeta omega s + omega^2 (1: all three at -omega)
+             * @default 1
+             */
+            pid_zeta?: number;
+            /**
              * Prefilter Omega
              * @default 1.5
              */
@@ -1987,6 +1993,11 @@ export interface components {
              * @description PID pole-placement bandwidth, rad/s (default: k1, the SMC bandwidth)
              */
             pid_omega?: number | null;
+            /**
+             * Pid Zeta
+             * @description PID's damping: poles at -omega and of s^2 + 2 zeta omega s + omega^2 (1: all three at -omega)
+             */
+            pid_zeta?: number | null;
             /** Prefilter Omega */
             prefilter_omega?: number | null;
             /**
