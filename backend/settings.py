@@ -112,6 +112,8 @@ def _default_text(field: FieldInfo) -> str:
         return "1" if v else "0"
     if isinstance(v, float):
         return f"{v:g}"
+    if isinstance(v, tuple) and all(isinstance(x, str) for x in v):
+        return ",".join(v)
     return str(v)
 
 
@@ -241,6 +243,34 @@ class CampaignSettings(EnvSettings):
     nice: Annotated[int, Field(ge=0, le=19)] = Field(
         10, description="how much a campaign's process lowers its CPU priority"
     )
+    tunings: Path = Field(
+        Path("out"), validation_alias="UVMS_TUNINGS_DIR",
+        description="where the Campaigns view finds `uvms tune` output directories",
+    )  # fmt: skip
+
+
+class PolicySettings(EnvSettings):
+    """Which policies the console may load (`PUT /api/policy`, backend/policy.py), from
+    `UVMS_POLICY*`: loading one runs its code (a module's, or a model file's pickles) in the
+    physics process, so only the modules named here and the model files of one directory."""
+
+    model_config = SettingsConfigDict(env_prefix="UVMS_POLICY_", populate_by_name=True)
+
+    dir: Path | None = Field(
+        None, description="the directory whose Stable-Baselines3 model files (.zip) may be "
+        "loaded by name; unset: none",
+    )  # fmt: skip
+    modules: Annotated[tuple[str, ...], NoDecode] = Field(
+        ("sim.envs.policies",), description="the modules (and their submodules) whose "
+        "callables may be loaded as module:callable (comma-separated)",
+    )  # fmt: skip
+
+    @field_validator("modules", mode="before")
+    @classmethod
+    def _comma_separated(cls, v: object) -> object:
+        if isinstance(v, str):
+            return tuple(x.strip() for x in v.split(",") if x.strip())
+        return v
 
 
 DEFAULTS = Settings.model_construct()

@@ -9,11 +9,13 @@ from backend.routes import (
     engine,
     health,
     lease,
+    policy,
     recording,
     replayviews,
     scenarios,
     session,
     telemetry,
+    tunings,
     viewer,
 )
 
@@ -23,6 +25,7 @@ ROUTERS = (
     disturbances.router,
     arm.router,
     scenarios.router,
+    policy.router,
     capabilities.router,
     telemetry.router,
     health.router,
@@ -31,6 +34,7 @@ ROUTERS = (
     lease.router,
     telemetry.ws_router,
     campaigns.router,
+    tunings.router,
     viewer.router,
     replayviews.router,
 )

@@ -437,6 +437,31 @@ export interface paths {
         patch?: never;
         trace?: never;
     };
+    "/api/policy": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        get?: never;
+        /**
+         * Policy
+         * @description Load a policy to fly beside PID, ASMC and NDO-ASMC from the next compare on (compare
+         *     off; 409 otherwise). A model file loads in the background: `state` says when it is ready.
+         */
+        put: operations["policy_api_policy_put"];
+        post?: never;
+        /**
+         * Unload Policy
+         * @description Unload the policy (compare off; 409 otherwise): compare flies the three controllers.
+         */
+        delete: operations["unload_policy_api_policy_delete"];
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
     "/api/recording": {
         parameters: {
             query?: never;
@@ -795,6 +820,87 @@ export interface paths {
         patch?: never;
         trace?: never;
     };
+    "/api/tunings": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        /**
+         * List Tunings
+         * @description The `uvms tune` output directories in `UVMS_TUNINGS_DIR`.
+         */
+        get: operations["list_tunings_api_tunings_get"];
+        put?: never;
+        post?: never;
+        delete?: never;
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
+    "/api/tunings/{id}": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        /**
+         * Get Tuning
+         * @description Each controller's Pareto front (error vs effort), its knee, the gains file per point.
+         */
+        get: operations["get_tuning_api_tunings__id__get"];
+        put?: never;
+        post?: never;
+        delete?: never;
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
+    "/api/tunings/{id}/figure": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        /**
+         * Get Tuning Figure
+         * @description fronts.png: the controllers' fronts on the same axes (open, as the campaigns' figures:
+         *     an image tag sends no token).
+         */
+        get: operations["get_tuning_figure_api_tunings__id__figure_get"];
+        put?: never;
+        post?: never;
+        delete?: never;
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
+    "/api/tunings/{id}/gains/{name}": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        /**
+         * Get Tuning Gains
+         * @description One point's gains file: apply it with `PUT /api/controllers/{channel}/gains`.
+         */
+        get: operations["get_tuning_gains_api_tunings__id__gains__name__get"];
+        put?: never;
+        post?: never;
+        delete?: never;
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
     "/healthz": {
         parameters: {
             query?: never;
@@ -933,6 +1039,38 @@ export interface components {
              */
             ok?: true;
             result: components["schemas"]["ModeSet"];
+            /** Seq */
+            seq: number;
+        };
+        /** Ack[PolicyState] */
+        Ack_PolicyState_: {
+            /** Applied At Sim Time */
+            applied_at_sim_time: number;
+            /** Command */
+            command: string;
+            /**
+             * Ok
+             * @default true
+             * @constant
+             */
+            ok?: true;
+            result: components["schemas"]["PolicyState"];
+            /** Seq */
+            seq: number;
+        };
+        /** Ack[PolicyUnloaded] */
+        Ack_PolicyUnloaded_: {
+            /** Applied At Sim Time */
+            applied_at_sim_time: number;
+            /** Command */
+            command: string;
+            /**
+             * Ok
+             * @default true
+             * @constant
+             */
+            ok?: true;
+            result: components["schemas"]["PolicyUnloaded"];
             /** Seq */
             seq: number;
         };
@@ -1438,6 +1576,12 @@ export interface components {
              */
             pid_omega?: number | null;
             /**
+             * Pid Zeta
+             * @description PID's damping: poles at -omega and of s^2 + 2 zeta omega s + omega^2 (1: all three at -omega)
+             * @default 1
+             */
+            pid_zeta?: number;
+            /**
              * Prefilter Omega
              * @default 1.5
              */
@@ -1795,6 +1939,28 @@ export interface components {
             /** Unit */
             unit: string | null;
         };
+        /** FrontPoint */
+        FrontPoint: {
+            /**
+             * Effort
+             * @description the study's effort objective (its `objectives`[1])
+             */
+            effort: number;
+            /**
+             * Error
+             * @description the study's tracking-error objective (its `objectives`[0])
+             */
+            error: number;
+            /**
+             * Gains File
+             * @description gains/<file> of this point (null: not written)
+             */
+            gains_file: string | null;
+            /** Knee */
+            knee: boolean;
+            /** Trial */
+            trial: number;
+        };
         /**
          * GainsBody
          * @description Any subset of a hover channel's gains (`ChannelSection`); the rest are kept.
@@ -1827,6 +1993,11 @@ export interface components {
              * @description PID pole-placement bandwidth, rad/s (default: k1, the SMC bandwidth)
              */
             pid_omega?: number | null;
+            /**
+             * Pid Zeta
+             * @description PID's damping: poles at -omega and of s^2 + 2 zeta omega s + omega^2 (1: all three at -omega)
+             */
+            pid_zeta?: number | null;
             /** Prefilter Omega */
             prefilter_omega?: number | null;
             /**
@@ -1839,6 +2010,33 @@ export interface components {
              * @description channel actuator share, N or N m
              */
             tau_max?: number | null;
+        };
+        /**
+         * GainsFile
+         * @description A gains file of `uvms tune` (sim/tune/report.py `gains_doc`): what the gains command
+         *     takes (`channel`, `gains`) and where the point came from.
+         */
+        GainsFile: {
+            /** Channel */
+            channel: string;
+            /** Controller */
+            controller: string;
+            /** Gains */
+            gains: {
+                [key: string]: number;
+            };
+            /** Kind */
+            kind: string;
+            /** Objectives */
+            objectives: {
+                [key: string]: number;
+            };
+            /** Role */
+            role: string;
+            /** Scenario */
+            scenario: string;
+            /** Trial */
+            trial: number;
         };
         /** GainsSet */
         GainsSet: {
@@ -2098,6 +2296,91 @@ export interface components {
              * @enum {string}
              */
             mode: "pid" | "asmc" | "ndo-asmc";
+        };
+        /**
+         * PolicyBody
+         * @description A policy to fly as compare's fourth plant (backend/policy.py): `source` a
+         *     ``module:callable`` of a module `UVMS_POLICY_MODULES` allows, or the file name of a
+         *     Stable-Baselines3 model (``.zip``) in `UVMS_POLICY_DIR`.
+         */
+        PolicyBody: {
+            /**
+             * Action
+             * @description the depth and heading channels' τ, or the four thrusters
+             * @default channels
+             * @enum {string}
+             */
+            action?: "channels" | "thrusters";
+            /**
+             * Algo
+             * @description the model's Stable-Baselines3 class (PPO, SAC, TD3...)
+             * @default PPO
+             */
+            algo?: string;
+            /**
+             * Observer
+             * @description the observation ends with the observers' K̂ (HoverEnv observer)
+             * @default false
+             */
+            observer?: boolean;
+            /**
+             * Source
+             * @description module:callable (called with the env, returns observation → action) or a model file name (.zip) in UVMS_POLICY_DIR
+             */
+            source: string;
+        };
+        /** PolicyFault */
+        PolicyFault: {
+            /**
+             * At
+             * @description sim time of the fault, s
+             */
+            at: number;
+            /**
+             * Reason
+             * @description what the policy did: raised, NaN or a wrong shape
+             */
+            reason: string;
+        };
+        /**
+         * PolicyState
+         * @description The loaded policy (backend/policy.py): compare's fourth plant, labelled `label`.
+         */
+        PolicyState: {
+            /** Action */
+            action: string;
+            /** Algo */
+            algo: string;
+            /** @description the flying instance's fault: its plant holds on its own laws since */
+            fault: components["schemas"]["PolicyFault"] | null;
+            /**
+             * Label
+             * @description its plant's label in compare (a plant mode)
+             */
+            label: string;
+            /** Observer */
+            observer: boolean;
+            /**
+             * Reason
+             * @description why it failed to load
+             */
+            reason: string | null;
+            /**
+             * Source
+             * @description module:callable or the model file it was loaded from
+             */
+            source: string;
+            /**
+             * State
+             * @description a model file loads in the background; compare flies it once ready
+             * @enum {string}
+             */
+            state: "loading" | "ready" | "failed";
+        };
+        /** PolicyUnloaded */
+        PolicyUnloaded: {
+            /** Policy */
+            policy?: null;
         };
         /**
          * PulseSpec
@@ -2802,6 +3085,8 @@ export interface components {
             };
             /** Plants */
             plants: string[];
+            /** @description the policy loaded to fly in compare (PUT /api/policy); null: none */
+            policy?: components["schemas"]["PolicyState"] | null;
             /** Running */
             running: boolean;
             /** Scenario */
@@ -2994,6 +3279,61 @@ export interface components {
              * @description real-time factor; null = as fast as possible
              */
             scale: number | null;
+        };
+        /** TunedController */
+        TunedController: {
+            /** Channel */
+            channel: string;
+            /** Controller */
+            controller: string;
+            /** Failed */
+            failed: number;
+            /** Feasible */
+            feasible: number;
+            /** Front */
+            front: components["schemas"]["FrontPoint"][];
+            /**
+             * Objectives
+             * @description (error, effort) metric names
+             */
+            objectives: [
+                string,
+                string
+            ];
+            /** Scenario */
+            scenario: string;
+            /** Seeds */
+            seeds: number[];
+            /** Trials */
+            trials: number;
+        };
+        /** TuningDetail */
+        TuningDetail: {
+            /** Controllers */
+            controllers: string[];
+            /**
+             * Figure
+             * @description fronts.png exists (GET .../figure)
+             */
+            figure: boolean;
+            /** Fronts */
+            fronts: components["schemas"]["TunedController"][];
+            /** Id */
+            id: string;
+        };
+        /** TuningInfo */
+        TuningInfo: {
+            /** Controllers */
+            controllers: string[];
+            /** Id */
+            id: string;
+        };
+        /** Tunings */
+        Tunings: {
+            /** Dir */
+            dir: string;
+            /** Tunings */
+            tunings: components["schemas"]["TuningInfo"][];
         };
         /**
          * WaterJetSpec
@@ -5104,6 +5444,194 @@ export interface operations {
             };
         };
     };
+    policy_api_policy_put: {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        requestBody: {
+            content: {
+                "application/json": components["schemas"]["PolicyBody"];
+            };
+        };
+        responses: {
+            /** @description Successful Response */
+            200: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["Ack_PolicyState_"];
+                };
+            };
+            /** @description Malformed JSON body */
+            400: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorBody"];
+                };
+            };
+            /** @description No valid token (Authorization: Bearer <token>) */
+            401: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorBody"];
+                };
+            };
+            /** @description The token's role may not do this, or the request's Origin is not allowed */
+            403: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorBody"];
+                };
+            };
+            /** @description Not found (an unknown id or path) */
+            404: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorBody"];
+                };
+            };
+            /** @description Conflict with the session's state (e.g. stepping while running) */
+            409: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorBody"];
+                };
+            };
+            /** @description Request body larger than 65536 bytes */
+            413: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorBody"];
+                };
+            };
+            /** @description Validation error: the message names the field */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorBody"];
+                };
+            };
+            /** @description Too many commands from this client: retry after the Retry-After seconds */
+            429: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorBody"];
+                };
+            };
+            /** @description Internal error */
+            500: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorBody"];
+                };
+            };
+            /** @description The physics process is not running */
+            503: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorBody"];
+                };
+            };
+        };
+    };
+    unload_policy_api_policy_delete: {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        requestBody?: never;
+        responses: {
+            /** @description Successful Response */
+            200: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["Ack_PolicyUnloaded_"];
+                };
+            };
+            /** @description No valid token (Authorization: Bearer <token>) */
+            401: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorBody"];
+                };
+            };
+            /** @description The token's role may not do this, or the request's Origin is not allowed */
+            403: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorBody"];
+                };
+            };
+            /** @description Conflict with the session's state (e.g. stepping while running) */
+            409: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorBody"];
+                };
+            };
+            /** @description Too many commands from this client: retry after the Retry-After seconds */
+            429: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorBody"];
+                };
+            };
+            /** @description Internal error */
+            500: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorBody"];
+                };
+            };
+            /** @description The physics process is not running */
+            503: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorBody"];
+                };
+            };
+        };
+    };
     get_recording_status_api_recording_get: {
         parameters: {
             query?: never;
@@ -7026,6 +7554,214 @@ export interface operations {
             };
             /** @description The physics process is not running */
             503: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorBody"];
+                };
+            };
+        };
+    };
+    list_tunings_api_tunings_get: {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        requestBody?: never;
+        responses: {
+            /** @description Successful Response */
+            200: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["Tunings"];
+                };
+            };
+            /** @description No valid token (Authorization: Bearer <token>) */
+            401: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorBody"];
+                };
+            };
+            /** @description Internal error */
+            500: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorBody"];
+                };
+            };
+        };
+    };
+    get_tuning_api_tunings__id__get: {
+        parameters: {
+            query?: never;
+            header?: never;
+            path: {
+                /** @description a tuning run's directory */
+                id: string;
+            };
+            cookie?: never;
+        };
+        requestBody?: never;
+        responses: {
+            /** @description Successful Response */
+            200: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["TuningDetail"];
+                };
+            };
+            /** @description No valid token (Authorization: Bearer <token>) */
+            401: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorBody"];
+                };
+            };
+            /** @description Not found (an unknown id or path) */
+            404: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorBody"];
+                };
+            };
+            /** @description Validation error: the message names the field */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorBody"];
+                };
+            };
+            /** @description Internal error */
+            500: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorBody"];
+                };
+            };
+        };
+    };
+    get_tuning_figure_api_tunings__id__figure_get: {
+        parameters: {
+            query?: never;
+            header?: never;
+            path: {
+                /** @description a tuning run's directory */
+                id: string;
+            };
+            cookie?: never;
+        };
+        requestBody?: never;
+        responses: {
+            /** @description the PNG */
+            200: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "image/png": unknown;
+                };
+            };
+            /** @description Not found (an unknown id or path) */
+            404: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorBody"];
+                };
+            };
+            /** @description Validation error: the message names the field */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorBody"];
+                };
+            };
+            /** @description Internal error */
+            500: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorBody"];
+                };
+            };
+        };
+    };
+    get_tuning_gains_api_tunings__id__gains__name__get: {
+        parameters: {
+            query?: never;
+            header?: never;
+            path: {
+                /** @description a tuning run's directory */
+                id: string;
+                /** @description a gains file's name */
+                name: string;
+            };
+            cookie?: never;
+        };
+        requestBody?: never;
+        responses: {
+            /** @description Successful Response */
+            200: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["GainsFile"];
+                };
+            };
+            /** @description No valid token (Authorization: Bearer <token>) */
+            401: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorBody"];
+                };
+            };
+            /** @description Not found (an unknown id or path) */
+            404: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorBody"];
+                };
+            };
+            /** @description Validation error: the message names the field */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorBody"];
+                };
+            };
+            /** @description Internal error */
+            500: {
                 headers: {
                     [name: string]: unknown;
                 };
