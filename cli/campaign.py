@@ -14,8 +14,6 @@ import argparse
 import sys
 from pathlib import Path
 
-from sim.campaign.execute import run_campaign
-from sim.campaign.plan import build_plan
 from sim.campaign.spec import CAMPAIGN_DIR, CampaignError, load_campaign
 
 
@@ -34,6 +32,9 @@ def _non_negative(text: str) -> int:
 
 
 def cmd_campaign(args: argparse.Namespace) -> int:
+    from sim.campaign.execute import run_campaign  # scipy, pandas, matplotlib: not for `serve`
+    from sim.campaign.plan import build_plan
+
     try:
         campaign, path = load_campaign(args.campaign)
         plan = build_plan(campaign, path, seeds=args.seeds)

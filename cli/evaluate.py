@@ -14,7 +14,6 @@ from pathlib import Path
 
 from cli.campaign import _positive
 from sim.campaign.spec import CampaignError
-from sim.campaign.summary import summary_markdown, write_summary
 from sim.control.channel import MODES
 
 
@@ -23,6 +22,7 @@ def _names(text: str) -> list[str]:
 
 
 def cmd_evaluate(args: argparse.Namespace) -> int:
+    from sim.campaign.summary import summary_markdown, write_summary
     from sim.envs.evaluate import evaluate
 
     baselines = _names(args.baselines)

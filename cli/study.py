@@ -16,7 +16,6 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from sim.control.channel import MODES
-from sim.reduced.figures import write_figures
 from sim.reduced.metrics import paper_claims, reduced_metrics
 from sim.reduced.simulate import COLUMNS, CONTROLLERS, ReducedRun, run_reduced
 from sim.scenario import SCENARIO_DIR, ReducedScenario, ScenarioError, load_scenario, with_seed
@@ -28,6 +27,8 @@ def _run_reduced(sc: ReducedScenario, controllers: Sequence[str]) -> dict[str, R
 
 
 def _write_outputs(runs: dict[str, ReducedRun], out: Path) -> dict[str, dict]:
+    from sim.reduced.figures import write_figures  # matplotlib: only when writing them
+
     out.mkdir(parents=True, exist_ok=True)
     metrics = {name: reduced_metrics(run) for name, run in runs.items()}
     for name, run in runs.items():

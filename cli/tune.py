@@ -15,9 +15,8 @@ from pathlib import Path
 
 from cli.campaign import _non_negative, _positive
 from sim.campaign.spec import CampaignError
-from sim.tune.report import write_report
 from sim.tune.space import CONTROLLERS, TuneError
-from sim.tune.study import BATCH, StudySpec, run_study
+from sim.tune.study import BATCH, StudySpec
 
 
 def _assignment(text: str) -> tuple[str, object]:
@@ -32,6 +31,9 @@ def _assignment(text: str) -> tuple[str, object]:
 
 
 def cmd_tune(args: argparse.Namespace) -> int:
+    from sim.tune.report import write_report  # pyarrow, scipy: not at `uvms` start
+    from sim.tune.study import run_study
+
     out = Path(args.out or f"out/tune-{Path(args.scenario).stem}")
     spec = StudySpec(
         scenario=args.scenario, controller=args.controller, trials=args.trials,

@@ -34,7 +34,6 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, TextIO
 
-from sim.campaign.execute import dask_client
 from sim.campaign.plan import build_plan
 from sim.campaign.runs import run_task
 from sim.campaign.spec import Campaign, CampaignError
@@ -242,6 +241,8 @@ def run_study(
 ) -> StudyOutcome:
     """Run (or go on with) the study until it holds `spec.trials` finished trials."""
     from optuna.trial import Trial, TrialState
+
+    from sim.campaign.execute import dask_client  # scipy, matplotlib: not at `uvms` start
 
     t0 = time.perf_counter()
     r = resolve(spec)
