@@ -382,7 +382,10 @@ describe.skipIf(!HAVE_CHROMIUM)('dashboard against a real backend', () => {
     // a disturbance in compare mode, for the screenshot
     await page.getByTestId('preset-paper-z').click();
     await waitFor('disturbance active', async () => (await hook(page, (h) => h.disturbances)).some((d) => d.active && d.kind === 'time_function'), 30_000);
-    await waitFor('some compare history', async () => (await hook(page, (h) => h.simTime)) > compareFrom + 14, 120_000, 500);
+    // the disturbance acting on the three plants for the artifact's screenshot; the docs'
+    // screenshot (UVMS_UPDATE_DOC_SCREENSHOT) shows 14 s of it (no check reads either)
+    const history = process.env.UVMS_UPDATE_DOC_SCREENSHOT ? 14 : 4;
+    await waitFor('some compare history', async () => (await hook(page, (h) => h.simTime)) > compareFrom + history, 120_000, 500);
     await shot(page, '05-compare.png');
     if (process.env.UVMS_UPDATE_DOC_SCREENSHOT) {
       const out = join(FRONTEND, 'docs', 'dashboard.png');
@@ -557,12 +560,18 @@ describe.skipIf(!HAVE_CHROMIUM)('dashboard against a real backend', () => {
       await keyboardControl(page, true);
       await page.click('body');
       await page.keyboard.press('m');
-      await waitFor('the marker in the recording', async () => {
+      const marker = await waitFor('the marker in the recording', async () => {
         const r = await fetch(`${backend.url}/api/sessions/latest`, { headers: { authorization: `Bearer ${TOKENS.viewer}` } });
-        const body = (await r.json()) as { markers_list?: { summary: string }[] };
-        return body.markers_list?.some((m) => m.summary === note);
+        const body = (await r.json()) as { markers_list?: { summary: string; segment: number; sim_time: number }[] };
+        return body.markers_list?.find((m) => m.summary === note);
       });
-      const csv = await (await fetch(`${backend.url}/api/sessions/latest/export?format=csv`, { headers: { authorization: `Bearer ${TOKENS.viewer}` } })).text();
+      // the export of the marker's segment from a second before it to now (the whole session,
+      // minutes of rows by this test, took ~40 s in the export's low-priority process on a
+      // loaded machine; the marker's row is the same in either)
+      const range = `segment=${marker.segment}&from=${Math.max(0, marker.sim_time - 1)}`;
+      const res = await fetch(`${backend.url}/api/sessions/latest/export?format=csv&${range}`, { headers: { authorization: `Bearer ${TOKENS.viewer}` } });
+      expect(res.status).toBe(200);
+      const csv = await res.text();
       expect(csv).toContain(note);
     } finally {
       page.off('dialog', onDialog);
