@@ -276,9 +276,11 @@ def test_serial_campaign_writes_rows_summary_and_figures(serial):
 
 
 def test_local_cluster_gives_the_serial_rows_bit_for_bit(serial, cluster, files, tmp_path):
+    # the rows are compared; the figures drawn from them are the serial run's (checked above)
     for name in ("tiny", "pool"):
         out = tmp_path / name
-        outcome = run_campaign(_plan(files[name]), out, client=cluster, progress=None)
+        plan = _plan(files[name])
+        outcome = run_campaign(plan, out, client=cluster, progress=None, figures=False)
         assert outcome.done == outcome.planned and not outcome.lost
         assert _rows_without_time(read_runs(out)) == _rows_without_time(serial[name][1])
 
