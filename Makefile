@@ -49,11 +49,15 @@ test:
 	@$(MAKE) --no-print-directory -j2 $(COMPILED) $(FE_DIST)
 	@$(MAKE) --no-print-directory test-python test-frontend
 
-# the compiled plant's kernels (sim/uvms/fastplant.py, chain.py), compiled or loaded once
+# the compiled plant's kernels (sim/uvms/fastplant.py, chain.py), compiled or loaded once: the
+# single run's step, the batched step (BatchedUVMS: advance_many, ~4 s of compiling, else done
+# by each pytest worker and campaign worker that first uses it) and fast_accelerations
 $(COMPILED): $(STAMP) sim/uvms/fastplant.py sim/uvms/chain.py
 	$(BIN)/python -c "from sim.scenario import load_scenario; \
-	  from sim.uvms.simulation import UVMSSimulation; \
-	  UVMSSimulation(load_scenario('pool-depth'), fast=True).run_for(0.01)"
+	  from sim.uvms.simulation import UVMSSimulation; from sim.uvms.batch import BatchedUVMS; \
+	  sc = load_scenario('pool-depth'); sim = UVMSSimulation(sc, fast=True); sim.run_for(0.01); \
+	  sim.plant.fast_accelerations(sim.plant.q, sim.plant.v); \
+	  b = BatchedUVMS(sc, 2); b.reset([0, 1]); b.step(None, 10)"
 	@touch $(COMPILED)
 
 test-python: $(STAMP)
