@@ -50,7 +50,7 @@ from backend import physics
 from backend.auth import LEASE_EPOCH, Authority, Lease
 from backend.commands import COMMANDS
 from backend.events import EventLog
-from backend.failsafe import FailsafeAction
+from backend.failsafe import FailsafeAction, FailsafeState
 from backend.messages import (
     Command,
     Failed,
@@ -74,7 +74,7 @@ from backend.messages import (
 from backend.session import CommandError, uvms_scenarios
 from backend.settings import DEFAULTS
 from backend.telemetry import Frame, dumps
-from backend.timing import LATE_STEP_S, CpuMeter, LoopStats
+from backend.timing import LATE_STEP_S, CpuMeter, Health
 from backend.view import ViewState
 
 log = logging.getLogger("uvms.engine")
@@ -239,7 +239,7 @@ class Engine:
         self._probes: dict[int, concurrent.futures.Future] = {}
         self._status = Status(-1, 0.0, 0, not start_paused, 1.0, scenario)
         self._view: ViewState | None = None
-        self._health: dict[str, Any] = LoopStats().health(0.0, 0.0, False)  # until a report
+        self._health = Health()  # until a report
         self._counted = {
             "overruns": 0, "late_ticks": 0, "resyncs": 0, "late_frames": 0, "ipc_dropped": 0
         }  # fmt: skip
@@ -259,7 +259,7 @@ class Engine:
         self.restarts = 0
         self.last_exit: str | None = None
         self.authority = Authority(lease_timeout_s, failsafe_action)
-        self.failsafe: dict[str, Any] = {"state": "off"}  # the child's `Session.failsafe`
+        self._failsafe = FailsafeState()  # the child's `Session.failsafe`, as last reported
 
     # lifecycle ---------------------------------------------------------------------------
     @property
@@ -477,11 +477,13 @@ class Engine:
 
     def health_dict(self) -> dict[str, Any]:
         """The physics process's latest health numbers, with the web process's own."""
-        health = dict(self._health)
-        health["cpu_web_pct"] = round(self._cpu.percent(), 1)
-        health["clients"] = len(self.subscribers)
-        health["dropped_frames"] = self.dropped_frames
-        return health
+        return self._web_health(self._health).as_dict()
+
+    def _web_health(self, health: Health) -> Health:
+        """`health` with the web process's own numbers."""
+        return health.with_web(
+            round(self._cpu.percent(), 1), len(self.subscribers), self.dropped_frames
+        )
 
     # commands ----------------------------------------------------------------------------
     def submit(self, name: str, args: BaseModel | None = None) -> concurrent.futures.Future:
@@ -683,24 +685,23 @@ class Engine:
             self._view, self._health = msg.view, health
             if msg.snapshot is not None:
                 self._snapshot = msg.snapshot
-            if msg.failsafe:
-                moved = msg.failsafe.get("state") != self.failsafe.get("state")
-                self.failsafe = msg.failsafe
-                if moved:  # every client sees the failsafe arm, act or disarm, whoever acted
-                    self._announce_soon()
+            moved = msg.failsafe.state != self._failsafe.state
+            self._failsafe = msg.failsafe
+            if moved:  # every client sees the failsafe arm, act or disarm, whoever acted
+                self._announce_soon()
             for d in msg.tick_durations:
                 m.tick.observe(d)
             for d in msg.frame_intervals:
                 m.frame_interval.observe(d)
-            m.drift.set(health["drift_ms"] * 1e-3)
-            m.cpu.labels("physics").set(health["cpu_physics_pct"])
+            m.drift.set(health.drift_ms * 1e-3)
+            m.cpu.labels("physics").set(health.cpu_physics_pct)
             m.cpu.labels("web").set(self._cpu.percent())
             c = self._counted
             for key, counter, value in (
-                ("overruns", m.overruns, health["overruns"]),
-                ("late_ticks", m.late, health["late_ticks"]),
-                ("resyncs", m.resyncs, health["resyncs"]),
-                ("late_frames", m.late_frames, health["late_frames"]),
+                ("overruns", m.overruns, health.overruns),
+                ("late_ticks", m.late, health.late_ticks),
+                ("resyncs", m.resyncs, health.resyncs),
+                ("late_frames", m.late_frames, health.late_frames),
                 ("ipc_dropped", m.ipc_dropped, msg.ipc_dropped),
             ):
                 if value > c[key]:
@@ -738,8 +739,13 @@ class Engine:
     def unwatch(self, lease: Lease) -> None:
         self._send(Watchdog(lease.epoch, None))
 
+    @property
+    def failsafe(self) -> dict[str, Any]:
+        """The physics process's failsafe as last reported (`FailsafeState.as_dict`)."""
+        return self._failsafe.as_dict()
+
     def authority_message(self) -> dict[str, Any]:
-        return {**self.authority.public(), "failsafe": dict(self.failsafe)}
+        return {**self.authority.public(), "failsafe": self.failsafe}
 
     def announce(self, event: str, message: str, ok: bool = True) -> None:
         """Log an authority event and tell every client who holds control now."""
@@ -826,9 +832,7 @@ class Engine:
         self.metrics.dropped.inc()
 
     def _publish(self, frame: Frame) -> None:
-        frame.health["cpu_web_pct"] = round(self._cpu.percent(), 1)
-        frame.health["clients"] = len(self.subscribers)
-        frame.health["dropped_frames"] = self.dropped_frames
+        frame.health = self._web_health(frame.health)
         self.metrics.frames.inc()
         for sub in list(self.subscribers):
             sub.offer(frame)

@@ -19,13 +19,15 @@ windows opening or closing, in order).
 
 from __future__ import annotations
 
-import pickle
 from dataclasses import dataclass, field
 from typing import Any
 
 from pydantic import BaseModel
 
-from backend.failsafe import DEFAULT_FAILSAFE_ACTION, FailsafeAction
+from backend import snapshot
+from backend.failsafe import DEFAULT_FAILSAFE_ACTION, FailsafeAction, FailsafeState
+from backend.snapshot import SessionSnapshot
+from backend.timing import Health
 from backend.view import ViewState
 
 
@@ -122,7 +124,7 @@ class Ready:
 
     status: Status
     view: ViewState
-    health: dict[str, Any]
+    health: Health
 
 
 @dataclass(frozen=True, slots=True)
@@ -170,7 +172,7 @@ class Reply:
 # child → parent, output pipe ----------------------------------------------------------------
 @dataclass(frozen=True, slots=True)
 class Snapshot:
-    """A `backend.session.SessionSnapshot` in transit: pickled once by the physics process
+    """A `backend.snapshot.SessionSnapshot` in transit: pickled once by the physics process
     (`data`), kept as bytes by the engine and handed to the next process on a restart, with
     what the engine needs to say what a restart from it loses."""
 
@@ -180,9 +182,10 @@ class Snapshot:
     data: bytes
     disturbance_ids: tuple[str, ...] = ()  # their ids (the event log names them)
 
-    def load(self) -> Any:
-        """The `SessionSnapshot` (the physics process's side)."""
-        return pickle.loads(self.data)
+    def load(self) -> SessionSnapshot:
+        """The `SessionSnapshot` (the physics process's side); ValueError if it is not one
+        of this build (`backend.snapshot.loads`)."""
+        return snapshot.loads(self.data)
 
 
 @dataclass(frozen=True, slots=True)
@@ -193,12 +196,12 @@ class Report:
 
     status: Status
     view: ViewState
-    health: dict[str, Any]
+    health: Health
     tick_durations: list[float] = field(default_factory=list)
     frame_intervals: list[float] = field(default_factory=list)
     ipc_dropped: int = 0
     snapshot: Snapshot | None = None  # about every second and after commands
-    failsafe: dict[str, Any] = field(default_factory=dict)  # `Session.failsafe`
+    failsafe: FailsafeState = field(default_factory=FailsafeState)  # `Session.failsafe`
 
 
 @dataclass(frozen=True, slots=True)

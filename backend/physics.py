@@ -57,6 +57,7 @@ import struct
 import time
 from typing import Any
 
+from backend import snapshot as snapshots
 from backend.commands import COMMANDS
 from backend.messages import (
     Command,
@@ -81,7 +82,7 @@ from backend.messages import (
 from backend.session import CommandError, Session
 from backend.settings import DEFAULTS
 from backend.telemetry import Frame
-from backend.timing import LATE_STEP_S, LoopStats
+from backend.timing import LATE_STEP_S, Health, LoopStats
 
 log = logging.getLogger("uvms.physics")
 
@@ -281,8 +282,8 @@ class Core:
         fs = self.session.failsafe
         if cmd.epoch < self.lease_epoch:
             why = "a newer lease has been taken since"
-        elif fs["state"] == "engaged" and fs["epoch"] == cmd.epoch:
-            why = f"the failsafe engaged at sim time {fs['at']:.3f} s ({fs['reason']})"
+        elif fs.engaged_for(cmd.epoch):
+            why = f"the failsafe engaged at sim time {fs.at:.3f} s ({fs.reason})"
         else:
             return None
         return Rejection(
@@ -475,7 +476,7 @@ class Core:
                 case Watchdog(epoch=epoch, timeout_s=timeout_s, action=action, engage=engage):
                     self.lease_epoch = max(self.lease_epoch, epoch)
                     if engage:
-                        if self.session.failsafe["epoch"] == epoch:
+                        if self.session.failsafe.epoch == epoch:
                             self.session.engage_failsafe(WALL_CLOCK_REASON)
                     else:
                         self.session.arm_watchdog(epoch, timeout_s, action)
@@ -564,12 +565,12 @@ class Core:
             Report(
                 status=self.status(),
                 view=self.session.view(),
-                health=self.health_dict(time.time()),
+                health=self.health(time.time()),
                 tick_durations=ticks,
                 frame_intervals=intervals,
                 ipc_dropped=self.out.dropped,
                 snapshot=snapshot,
-                failsafe=dict(self.session.failsafe),
+                failsafe=self.session.failsafe,
             )
         )
         if snapshot is not None and sent:
@@ -587,7 +588,7 @@ class Core:
         if since < SNAPSHOT_PERIOD_S and not (changed and since >= SNAPSHOT_AFTER_COMMAND_S):
             return None
         snap = self.session.snapshot(copies=False)  # pickled at once: the pickle is the copy
-        data = pickle.dumps(snap, protocol=pickle.HIGHEST_PROTOCOL)
+        data = snapshots.dumps(snap)
         carried = tuple(i for i in snap.operator_disturbances if i in self.session.sim.disturbances)
         return Snapshot(snap.t, self._last_command, len(carried), data, carried)
 
@@ -608,7 +609,7 @@ class Core:
                 running=s.running,
                 time_scale=s.time_scale,
                 compare=s.compare,
-                health=self.health_dict(wall),
+                health=self.health(wall),
                 plants=s.packed_rows(),  # buffers of doubles: pickle ~40x faster than floats
                 disturbances=[
                     {k: d[k] for k in ("id", "kind", "remaining_s", "active")}
@@ -618,13 +619,10 @@ class Core:
             )
         )
 
-    def health_dict(self, wall: float) -> dict[str, Any]:
+    def health(self, wall: float) -> Health:
         """The health numbers (`backend.timing`); the parent fills in its own."""
         s = self.session
-        health = self.stats.health(wall, s.t, s.running)
-        health["loop_errors"] = self.loop_errors
-        health["faults"] = dict(s.faults)
-        return health
+        return self.stats.health(wall, s.t, s.running, self.loop_errors, s.faults)
 
 
 def child_main(
@@ -657,7 +655,7 @@ def child_main(
         conn.send(Failed(500, "internal", f"physics process: {exc!r}"))
         raise
     out = Outbox(out_conn.fileno())
-    conn.send(Ready(core.status(), core.session.view(), core.health_dict(time.time())))
+    conn.send(Ready(core.status(), core.session.view(), core.health(time.time())))
     try:
         core.run(conn, out, parent_pid)
     except ParentGone:

@@ -15,7 +15,6 @@ import math
 import time
 from array import array
 from collections.abc import Callable
-from dataclasses import dataclass
 from functools import cache
 from typing import Any
 
@@ -23,34 +22,19 @@ import numpy as np
 from pydantic import ValidationError
 
 from backend.comparison import Comparison
+from backend.failsafe import FailsafeAction, FailsafeState, PilotWatchdog
 from backend.settings import DEFAULTS
+from backend.snapshot import SessionSnapshot
 from backend.view import ViewState, plant_view
 from sim.control.channel import MODES
 from sim.scenario import SCENARIO_DIR, load_scenario
 from sim.uvms.config import DEPTH_RANGE, UVMSScenario
-from sim.uvms.simulation import CHANNELS, DEG, RECORD_COLUMNS, SimState, UVMSSimulation
+from sim.uvms.simulation import CHANNELS, DEG, RECORD_COLUMNS, UVMSSimulation
 
 log = logging.getLogger("uvms.session")
 MAX_DISTURBANCES = 64  # per plant: scenario ones included (each costs a share of the 1 kHz step)
 # what a command can change in a plant (the rest changes only by stepping): `checkpoint`
 _COMMANDED = ("hover", "arm", "monitor", "disturbances", "gains")
-
-
-@dataclass(frozen=True, slots=True)
-class SessionSnapshot:
-    """A session's whole state at sim time `t` (`Session.snapshot`): the physics process
-    takes one about every second and after commands, the engine keeps the newest, and a
-    restarted process continues from it (`Session.restore`)."""
-
-    scenario: str
-    compare: bool
-    single_modes: tuple[str, str]  # the single plant's (depth, heading) controllers
-    running: bool
-    time_scale: float | None
-    t: float  # sim time, s
-    plants: tuple[tuple[str, SimState], ...]  # (label, state) per plant
-    faults: dict[str, str]
-    operator_disturbances: dict[str, Any]  # id → the operator's spec (for compare on/off)
 
 
 class CommandError(Exception):
@@ -101,15 +85,7 @@ class Session:
         self.recorded: list[Any] = []
         self._rows_key: tuple = ()
         self._rows: list[tuple[str, dict[str, str], list[float]]] = []
-        # the pilot's watchdog (`arm_watchdog`): state off | armed | engaged
-        self.failsafe: dict[str, Any] = {
-            "state": "off", "action": None, "epoch": 0, "renewed_at": None, "at": None,
-            "reason": None,
-        }  # fmt: skip
-        # what is left of the pilot's timeout, in seconds of wall time at the current time
-        # scale: each step spends dt / max(1, scale), so a change of scale (or a reset of the
-        # sim clock) between two heartbeats neither fires it early nor postpones it
-        self._watch_left_s = math.inf
+        self.watchdog = PilotWatchdog()  # the pilot's heartbeat (`arm_watchdog`)
         self._load(scenario_name, "start")
 
     # construction ------------------------------------------------------------------------
@@ -206,31 +182,21 @@ class Session:
                 self.comparison.update(self.plants, faults)
             if self.record_rows:
                 self.recorded.append(self.recorded_rows())  # the control rate: ~0.1 ms a plant
-        if self._watch_left_s != math.inf:
-            scale = self.time_scale
-            if scale is not None:  # as fast as possible: only the wall-clock expiry acts
-                self._watch_left_s -= self.sim.dt / max(1.0, scale)
-            if self._watch_left_s <= 0.0:
-                self.engage_failsafe("the pilot's heartbeat stopped")
+        if self.watchdog.spend(self.sim.dt, self.time_scale):
+            self.engage_failsafe("the pilot's heartbeat stopped")
 
-    # the pilot's watchdog ---------------------------------------------------------------
-    def arm_watchdog(self, epoch: int, timeout_s: float | None, action: str) -> None:
+    # the pilot's watchdog (`backend.failsafe`) -------------------------------------------
+    @property
+    def failsafe(self) -> FailsafeState:
+        """The pilot's failsafe: off, armed or engaged."""
+        return self.watchdog.state
+
+    def arm_watchdog(self, epoch: int, timeout_s: float | None, action: FailsafeAction) -> None:
         """(Re)arm: the failsafe acts after `timeout_s` of sim time at real time (stretched
         by the time scale when faster: heartbeats come by the wall clock) unless renewed;
-        `timeout_s` None disarms it (the pilot released control). A failsafe that has engaged
-        for `epoch` stays engaged: a heartbeat already on its way does not undo it (the web
-        process drops that lease when it reads the state, and a new lease has a new epoch)."""
-        fs = self.failsafe
-        if fs["state"] == "engaged" and fs["epoch"] == epoch:
-            return
-        if timeout_s is None:
-            self._watch_left_s = math.inf
-            if fs["state"] == "armed":
-                self.failsafe = {**fs, "state": "off"}
-            return
-        self._watch_left_s = float(timeout_s)
-        self.failsafe = {"state": "armed", "action": action, "epoch": epoch,
-                         "renewed_at": self.t, "at": None, "reason": None}  # fmt: skip
+        `timeout_s` None disarms it (the pilot released control); see
+        `PilotWatchdog.arm`."""
+        self.watchdog.arm(epoch, timeout_s, action, self.t)
 
     def engage_failsafe(self, reason: str) -> None:
         """Act as configured, once: `warn` changes nothing, `hold` holds the depth and heading
@@ -238,10 +204,9 @@ class Session:
         heading, what its controllers act on, never the plant's true state (before the first
         measurement the heading setpoint is kept); `surface` sets depth 0 (surge 0). No
         command is replayed."""
-        self._watch_left_s = math.inf
-        if self.failsafe["state"] != "armed":
+        action = self.watchdog.engage(self.t, reason)
+        if action is None:
             return
-        action = self.failsafe["action"]
         sim = next((sim for label, sim in self.plants if label not in self.faults), self.sim)
         if action == "hold":
             lo, hi = DEPTH_RANGE
@@ -251,7 +216,6 @@ class Session:
             self.set_setpoints(depth, heading, 0.0)
         elif action == "surface":
             self.set_setpoints(0.0, None, 0.0)
-        self.failsafe = {**self.failsafe, "state": "engaged", "at": self.t, "reason": reason}
         self.version += 1
         log.warning("failsafe %s at t = %.3f s: %s", action, self.t, reason)
 
@@ -333,8 +297,8 @@ class Session:
         gains). The plants' physical state and models are shared, not copied: only stepping
         changes them. ~1 ms a plant."""
         own = dict(self.__dict__)
-        for key in ("_operator_disturbances", "faults", "failsafe"):
-            own[key] = dict(own[key])
+        for key in ("_operator_disturbances", "faults", "watchdog"):
+            own[key] = copy.copy(own[key])
         shared: dict[int, Any] = {}
         for _, sim in self.plants:
             for obj in (sim.plant, sim.plant.model, sim.plant.bmodel, sim.scenario, sim.params,
@@ -556,7 +520,8 @@ class Session:
         within a command's deadline. All plants faulted: it stops there, and says so."""
         if self.running:
             raise CommandError(409, "conflict", "steps: pause the session before stepping")
-        left, self._watch_left_s = self._watch_left_s, math.inf
+        wd = self.watchdog
+        left, wd.left_s = wd.left_s, math.inf
         done = 0
         try:
             for _ in range(steps):
@@ -565,7 +530,7 @@ class Session:
                 self.step()
                 done += 1
         finally:
-            self._watch_left_s = left
+            wd.left_s = left
         return {"steps": done, "sim_time": self.t}
 
     # queries -----------------------------------------------------------------------------
@@ -642,7 +607,7 @@ class Session:
             ],
             "arm": {"target_deg": (self.sim.arm.target / DEG).tolist()},
             "faults": dict(self.faults),
-            "failsafe": dict(self.failsafe),
+            "failsafe": self.failsafe.as_dict(),
             "alerts": {label: sim.monitor.active for label, sim in self.plants},
             "comparison": (
                 None if self.comparison is None else self.comparison.as_dict(self.t, self.faults)

@@ -12,6 +12,7 @@ from typing import Any
 
 import numpy as np
 
+from backend.timing import Health
 from sim.uvms.signals import NAMES as SIGNALS
 
 try:  # optional, faster; not a dependency
@@ -35,7 +36,7 @@ class Frame:
     running: bool
     time_scale: float | None
     compare: bool
-    health: dict[str, Any]
+    health: Health  # the web process sets its own numbers (`Health.with_web`) before fan-out
     plants: list[tuple[str, dict[str, str], Sequence[float]]]  # a row: list or array('d')
     disturbances: list[dict[str, Any]]
     state: dict[str, Any] | None = None
@@ -52,7 +53,7 @@ class Frame:
             "running": self.running,
             "time_scale": self.time_scale,
             "compare": self.compare,
-            "health": self.health,
+            "health": self.health.as_dict(),
             "plants": [
                 {
                     "label": label,

@@ -19,13 +19,53 @@ Definitions (wall seconds unless named otherwise):
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from collections import deque
+from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
 WINDOW = 2000  # samples in each sliding window (2 s of steps at 1 kHz, 40 s of frames)
 LATE_STEP_S = 0.05  # a step this far behind its due time is late (batches are ≤ 25 ms)
+
+
+@dataclass(frozen=True, slots=True)
+class Health:
+    """The real-time loop's health numbers as they cross the process boundary (in every
+    `messages.Report` and telemetry frame); the field order is the JSON object's
+    (`backend.responses.Health` documents each). The physics process fills in its own;
+    the web process its `cpu_web_pct`, `clients` and `dropped_frames` (`with_web`)."""
+
+    tick_p50_us: float = 0.0
+    tick_p99_us: float = 0.0
+    overruns: int = 0
+    late_ticks: int = 0
+    resyncs: int = 0
+    wakeups: int = 0
+    real_time_factor: float = 0.0
+    drift_ms: float = 0.0
+    max_drift_ms: float = 0.0
+    frame_interval_p50_ms: float = 0.0
+    frame_interval_p99_ms: float = 0.0
+    late_frames: int = 0
+    cpu_physics_pct: float = 0.0
+    cpu_web_pct: float = 0.0
+    clients: int = 0
+    dropped_frames: int = 0
+    loop_errors: int = 0
+    faults: dict[str, str] = field(default_factory=dict)  # plant label → why it stopped
+
+    def with_web(self, cpu_web_pct: float, clients: int, dropped_frames: int) -> Health:
+        """These numbers with the web process's own."""
+        return dataclasses.replace(
+            self, cpu_web_pct=cpu_web_pct, clients=clients, dropped_frames=dropped_frames
+        )
+
+    def as_dict(self) -> dict[str, Any]:
+        """The JSON object."""
+        return dataclasses.asdict(self)
 
 
 class Window:
@@ -140,26 +180,32 @@ class LoopStats:
             return 0.0
         return (sim_time - hist[0][1]) / (wall - hist[0][0])
 
-    def health(self, wall: float, sim_time: float, running: bool) -> dict[str, float | int]:
+    def health(
+        self,
+        wall: float,
+        sim_time: float,
+        running: bool,
+        loop_errors: int = 0,
+        faults: dict[str, str] | None = None,
+    ) -> Health:
         """The summary numbers (`clients`, `dropped_frames` and `cpu_web_pct` are the
-        parent's)."""
+        parent's: `Health.with_web`)."""
         t50, t99 = self.ticks.percentiles(wall)
         f50, f99 = self.frame_intervals.percentiles(wall)
-        return {
-            "tick_p50_us": round(t50 * 1e6, 1),
-            "tick_p99_us": round(t99 * 1e6, 1),
-            "overruns": self.overruns,
-            "late_ticks": self.late_ticks,
-            "resyncs": self.resyncs,
-            "wakeups": self.wakeups,
-            "real_time_factor": round(self.real_time_factor(wall, sim_time, running), 4),
-            "drift_ms": round(self.drift * 1e3, 3),
-            "max_drift_ms": round(self.max_drift * 1e3, 3),
-            "frame_interval_p50_ms": round(f50 * 1e3, 2),
-            "frame_interval_p99_ms": round(f99 * 1e3, 2),
-            "late_frames": self.late_frames,
-            "cpu_physics_pct": round(self.cpu.percent(), 1),
-            "cpu_web_pct": 0.0,
-            "clients": 0,
-            "dropped_frames": 0,
-        }
+        return Health(
+            tick_p50_us=round(t50 * 1e6, 1),
+            tick_p99_us=round(t99 * 1e6, 1),
+            overruns=self.overruns,
+            late_ticks=self.late_ticks,
+            resyncs=self.resyncs,
+            wakeups=self.wakeups,
+            real_time_factor=round(self.real_time_factor(wall, sim_time, running), 4),
+            drift_ms=round(self.drift * 1e3, 3),
+            max_drift_ms=round(self.max_drift * 1e3, 3),
+            frame_interval_p50_ms=round(f50 * 1e3, 2),
+            frame_interval_p99_ms=round(f99 * 1e3, 2),
+            late_frames=self.late_frames,
+            cpu_physics_pct=round(self.cpu.percent(), 1),
+            loop_errors=loop_errors,
+            faults=dict(faults or {}),
+        )  # fmt: skip

@@ -32,8 +32,21 @@ class Stateful:
         """Copies of the run-time state, independent of this object."""
         return copy.deepcopy(self.live_state())
 
+    def check_state(self, state: Mapping[str, Any]) -> None:
+        """ValueError unless `state` names exactly this object's state attributes: a state of
+        another build would otherwise restore silently, an attribute it lacks keeping this
+        object's fresh value and one it adds ignored by the code that runs."""
+        want, have = set(self.live_state()), set(state)
+        if have != want:
+            raise ValueError(
+                f"{type(self).__name__} state does not match: unknown {sorted(have - want)}, "
+                f"missing {sorted(want - have)}"
+            )
+
     def restore(self, state: Mapping[str, Any]) -> None:
         """Put (a copy of) `snapshot()`'s state into this object, built from the same
-        configuration; the state stays reusable."""
+        configuration; the state stays reusable. A state with an attribute unknown here or
+        without one of this object's is an error (`check_state`), never half restored."""
+        self.check_state(state)
         for name, value in copy.deepcopy(dict(state)).items():
             setattr(self, name, value)

@@ -180,7 +180,7 @@ def test_a_client_that_never_reads_loses_frames_not_time():
     np.testing.assert_allclose(spacing, 0.02, atol=1e-9)  # one frame per 20 ms of sim time
     assert stuck.dropped >= 30 - SUBSCRIBER_QUEUE - 1 and len(stuck.queue) == SUBSCRIBER_QUEUE
     assert engine.dropped_frames == stuck.dropped
-    assert frames[-1].health["dropped_frames"] > 0
+    assert frames[-1].health.dropped_frames > 0
 
 
 def test_the_loop_sleeps_between_batches_and_tracks_the_wall_clock(engine):

@@ -20,10 +20,10 @@ def test_a_faster_time_scale_stretches_what_is_left_of_the_timeout():
     _run(s, 1.0)  # 1 s of the 3 s spent at real time
     s.set_time_scale(4.0)
     _run(s, 7.6)  # 1.9 s of wall time at 4x: 2.9 s spent, not yet
-    assert s.failsafe["state"] == "armed"
+    assert s.failsafe.state == "armed"
     _run(s, 0.8)  # 0.2 s more: past 3 s of wall time
-    assert s.failsafe["state"] == "engaged"
-    assert math.isclose(s.failsafe["at"] - s.failsafe["renewed_at"], 1.0 + 4.0 * 2.0, abs_tol=0.05)
+    assert s.failsafe.state == "engaged"
+    assert math.isclose(s.failsafe.at - s.failsafe.renewed_at, 1.0 + 4.0 * 2.0, abs_tol=0.05)
 
 
 def test_a_slower_time_scale_does_not_stretch_it():
@@ -31,9 +31,9 @@ def test_a_slower_time_scale_does_not_stretch_it():
     s.set_time_scale(0.25)  # slower than real time: the timeout stays in sim seconds
     s.arm_watchdog(1, 0.5, "warn")
     _run(s, 0.45)
-    assert s.failsafe["state"] == "armed"
+    assert s.failsafe.state == "armed"
     _run(s, 0.1)
-    assert s.failsafe["state"] == "engaged"
+    assert s.failsafe.state == "engaged"
 
 
 def test_as_fast_as_possible_leaves_it_to_the_wall_clock():
@@ -41,7 +41,7 @@ def test_as_fast_as_possible_leaves_it_to_the_wall_clock():
     s.set_time_scale(None)
     s.arm_watchdog(1, 0.2, "hold")
     _run(s, 2.0)
-    assert s.failsafe["state"] == "armed"
+    assert s.failsafe.state == "armed"
 
 
 def test_an_engaged_failsafe_stays_engaged_when_a_late_heartbeat_rearms_it():
@@ -49,10 +49,10 @@ def test_an_engaged_failsafe_stays_engaged_when_a_late_heartbeat_rearms_it():
     s.set_setpoints(depth=4.0)
     s.arm_watchdog(7, 0.2, "hold")
     _run(s, 0.3)
-    assert s.failsafe["state"] == "engaged"
+    assert s.failsafe.state == "engaged"
     held = s.setpoints()["depth"]
     assert held < 4.0
     s.arm_watchdog(7, 0.2, "hold")  # the heartbeat that was in flight
-    assert s.failsafe["state"] == "engaged" and s.failsafe["epoch"] == 7
+    assert s.failsafe.state == "engaged" and s.failsafe.epoch == 7
     s.arm_watchdog(8, 0.2, "hold")  # a new lease: armed again
-    assert s.failsafe["state"] == "armed" and s.failsafe["epoch"] == 8
+    assert s.failsafe.state == "armed" and s.failsafe.epoch == 8

@@ -177,6 +177,7 @@ class UVMSSimulation(Stateful):
         self.k = 0
         self.t = 0.0
         self.meas: Measurements | None = None
+        self.thrust_command: np.ndarray | None = None  # the last control tick's, N (`_actuate`)
         self.joint_torque = np.zeros(4)
         self.current = np.zeros(3)
         self.current_accel = np.zeros(3)
@@ -302,7 +303,11 @@ class UVMSSimulation(Stateful):
 
     def restore(self, state: SimState) -> None:  # type: ignore[override]
         """Continue from `state` (of a simulation of the same scenario); `state` stays
-        reusable."""
+        reusable. A state whose parts name other attributes than this simulation's (another
+        build's) is a ValueError, and nothing of it is restored."""
+        self.plant.check_state(state.plant)
+        self.arm.check_state(state.arm)
+        self.check_state(state.loop)
         arm, loop = copy.deepcopy((state.arm, state.loop))
         self.plant.restore(state.plant)
         vars(self.arm).update(arm)
