@@ -15,14 +15,17 @@ In this (the parent) process:
   query's result, or a `CommandError`) and writes the event log (`backend.events`), which lives
   here, rejections at the HTTP boundary included.
 * Telemetry: a second receiver thread reads `telemetry.Frame`s from the output pipe and hands
-  each to the asyncio loop (`call_soon_threadsafe`), which fans it out to the subscribers, each
-  with a small queue that drops its oldest frames. The child builds frames only while someone
-  is subscribed.
+  each to the asyncio loop, which fans it out to the subscribers (`backend.fanout`). The child
+  builds frames only while someone is subscribed.
 * Health and metrics: every ~25 ms the child sends a `messages.Report` (3D-view snapshot,
-  health numbers, the tick durations since the last one); the parent observes the durations
-  into the Prometheus histogram and advances the counters by what the child reports. About
-  every second a report carries the restart snapshot (`messages.Snapshot`); the engine keeps
-  the newest, as bytes, and a restarted process continues from it (`restart`).
+  health numbers, the failsafe's state, the tick durations since the last one); the same
+  thread advances the Prometheus metrics by it (`backend.metrics`). About every second a
+  report carries the restart snapshot (`messages.Snapshot`, `backend.snapshot`); the engine
+  keeps the newest, as bytes, and a restarted process continues from it (`restart`).
+* Authority: the lease holder (`backend.auth`) and the physics process's failsafe meet here:
+  `watch`/`unwatch` arm and disarm the child's watchdog, the supervisor (`supervise`, a task on
+  the loop, every 0.1 s) drops a lease whose heartbeat stopped or whose failsafe engaged
+  (`_check_lease`) and restarts a dead process.
 
 Commands to an engine that is not running are 503 `unavailable`.
 """
@@ -40,10 +43,8 @@ import os
 import threading
 import time
 from collections import deque
-from collections.abc import Callable
 from typing import Any
 
-from prometheus_client import CollectorRegistry, Counter, Gauge, Histogram
 from pydantic import BaseModel
 
 from backend import physics
@@ -51,6 +52,7 @@ from backend.auth import LEASE_EPOCH, Authority, Lease
 from backend.commands import COMMANDS
 from backend.events import EventLog
 from backend.failsafe import FailsafeAction, FailsafeState
+from backend.fanout import Fanout, Subscriber
 from backend.messages import (
     Command,
     Failed,
@@ -71,15 +73,15 @@ from backend.messages import (
     Subscribe,
     Watchdog,
 )
+from backend.metrics import Metrics
 from backend.session import CommandError, uvms_scenarios
 from backend.settings import DEFAULTS
-from backend.telemetry import Frame, dumps
-from backend.timing import LATE_STEP_S, CpuMeter, Health
+from backend.telemetry import Frame
+from backend.timing import CpuMeter, Health
 from backend.view import ViewState
 
 log = logging.getLogger("uvms.engine")
 
-SUBSCRIBER_QUEUE = 8
 START_TIMEOUT_S = float(os.environ.get("UVMS_ENGINE_START_TIMEOUT_S", "120"))
 RESTORE_GUARD_S = 30.0  # died this soon after restoring disturbances: the next restart drops them
 _CONTEXT: Any = None
@@ -96,94 +98,6 @@ def _context() -> Any:
         else:  # pragma: no cover - not on Linux
             _CONTEXT = mp.get_context("spawn")
     return _CONTEXT
-
-
-class Metrics:
-    """Prometheus metrics in a per-app registry (several apps can live in one process)."""
-
-    def __init__(self) -> None:
-        self.registry = r = CollectorRegistry()
-        buckets = (2e-5, 4e-5, 6e-5, 8e-5, 1e-4, 1.5e-4, 2e-4, 3e-4, 5e-4, 1e-3, 2e-3, 5e-3, 1e-2)
-        self.tick = Histogram(
-            "uvms_tick_duration_seconds", "work per physics tick", buckets=buckets, registry=r
-        )
-        self.overruns = Counter("uvms_overruns", "ticks longer than their period", registry=r)
-        self.late = Counter(
-            "uvms_late_ticks",
-            f"physics steps started > {LATE_STEP_S * 1e3:g} ms of wall time after they fell due "
-            "(at a time scale; not counted at max speed)",
-            registry=r,
-        )
-        self.resyncs = Counter("uvms_resyncs", "clock re-anchored (> 1 s behind)", registry=r)
-        self.clients = Gauge("uvms_clients", "telemetry websocket clients", registry=r)
-        self.dropped = Counter("uvms_dropped_frames", "frames dropped for slow clients", registry=r)
-        self.sim_time = Gauge("uvms_sim_time_seconds", "session sim time", registry=r)
-        self.frames = Counter("uvms_telemetry_frames", "telemetry frames built", registry=r)
-        self.ipc_dropped = Counter(
-            "uvms_ipc_dropped_messages",
-            "frames or views the physics process dropped (the parent fell behind)",
-            registry=r,
-        )
-        self.frame_interval = Histogram(
-            "uvms_frame_interval_seconds",
-            "wall time between two sim-paced telemetry frames",
-            buckets=(0.005, 0.01, 0.015, 0.018, 0.019, 0.02, 0.021, 0.022, 0.025, 0.03, 0.04,
-                     0.05, 0.1),
-            registry=r,
-        )  # fmt: skip
-        self.late_frames = Counter(
-            "uvms_late_frames", "frames built > 1 frame period after due", registry=r
-        )
-        self.drift = Gauge(
-            "uvms_sim_drift_seconds", "sim time minus scaled wall time since the clock's anchor",
-            registry=r,
-        )  # fmt: skip
-        self.cpu = Gauge("uvms_cpu_percent", "CPU use, % of one core", ["process"], registry=r)
-        self.up = Gauge(
-            "uvms_physics_up", "1 while the physics process runs and reports, else 0", registry=r
-        )
-        self.restarts = Counter(
-            "uvms_physics_restarts", "physics process restarts by the supervisor", registry=r
-        )
-
-
-class Subscriber:
-    """One telemetry client: a bounded queue that drops its oldest frames (loop thread only)."""
-
-    def __init__(self, every: int, encoding: str, on_drop: Callable[[], None]) -> None:
-        self.every = max(1, every)
-        self.encoding = encoding
-        self.queue: deque[Frame] = deque(maxlen=SUBSCRIBER_QUEUE)
-        self.notices: deque[str] = deque(maxlen=SUBSCRIBER_QUEUE)  # status/authority messages
-        self.pending_state: dict[str, Any] | None = None
-        self.dropped = 0
-        self.sent = 0
-        self._ready = asyncio.Event()
-        self._on_drop = on_drop
-
-    def offer(self, frame: Frame) -> None:
-        if frame.state is not None:
-            self.pending_state = frame.state
-        if frame.seq % self.every:
-            return
-        if len(self.queue) == self.queue.maxlen:
-            self.dropped += 1
-            self._on_drop()
-        self.queue.append(frame)
-        self._ready.set()
-
-    def notify(self, text: str) -> None:
-        """Queue a text message (a status or authority frame) ahead of the next frame."""
-        self.notices.append(text)
-        self._ready.set()
-
-    async def next(self) -> Frame | str:
-        while not self.queue and not self.notices:
-            self._ready.clear()
-            await self._ready.wait()
-        if self.notices:
-            return self.notices.popleft()
-        return self.queue.popleft()
 
 
 def _log_params(args: Any) -> Any:
@@ -226,9 +140,6 @@ class Engine:
         self.fast = bool(fast)  # the compiled plant (False: the reference path)
         self.metrics = Metrics()
         self.events = EventLog()
-        self.subscribers: set[Subscriber] = set()
-        self.dropped_frames = 0
-        self._loop: asyncio.AbstractEventLoop | None = None
         self._proc: Any = None
         self._conn: Any = None
         self._out: Any = None
@@ -240,10 +151,8 @@ class Engine:
         self._status = Status(-1, 0.0, 0, not start_paused, 1.0, scenario)
         self._view: ViewState | None = None
         self._health = Health()  # until a report
-        self._counted = {
-            "overruns": 0, "late_ticks": 0, "resyncs": 0, "late_frames": 0, "ipc_dropped": 0
-        }  # fmt: skip
         self._cpu = CpuMeter()
+        self.fanout = Fanout(self.metrics, self._tell_subscribed, self._cpu.percent)
         # every control tick's rows, segment starts and session events go to these (the
         # recorder, the Foxglove live server): objects with on_segment, on_rows, on_event
         self.sinks: list[Any] = []
@@ -271,7 +180,7 @@ class Engine:
         return None if self._proc is None else self._proc.pid
 
     def attach_loop(self, loop: asyncio.AbstractEventLoop | None) -> None:
-        self._loop = loop
+        self.fanout.loop = loop
 
     def condition(self) -> tuple[str, str | None]:
         """("ok", None), ("down", why) or ("stalled", why): the supervisor's view. Stalled: the
@@ -411,7 +320,7 @@ class Engine:
         self._status = msg.status  # a new child counts its stamps from 0
         self._view, self._health = msg.view, msg.health
         self._last_report = time.monotonic()
-        self._counted = dict.fromkeys(self._counted, 0)
+        self.metrics.new_process()
         self._proc, self._conn, self._out = proc, conn, out_r
         self._threads = [
             threading.Thread(target=self._replies, name="uvms-engine-replies", daemon=True),
@@ -477,13 +386,7 @@ class Engine:
 
     def health_dict(self) -> dict[str, Any]:
         """The physics process's latest health numbers, with the web process's own."""
-        return self._web_health(self._health).as_dict()
-
-    def _web_health(self, health: Health) -> Health:
-        """`health` with the web process's own numbers."""
-        return health.with_web(
-            round(self._cpu.percent(), 1), len(self.subscribers), self.dropped_frames
-        )
+        return self.fanout.web_health(self._health).as_dict()
 
     # commands ----------------------------------------------------------------------------
     def submit(self, name: str, args: BaseModel | None = None) -> concurrent.futures.Future:
@@ -658,7 +561,6 @@ class Engine:
 
     def _outputs(self) -> None:
         fd = self._out.fileno()
-        m = self.metrics
         while True:
             try:
                 msg = physics.read_message(fd)
@@ -668,63 +570,37 @@ class Engine:
                 self._dispatch(msg.items)
                 continue
             if isinstance(msg, Frame):
-                loop = self._loop
-                if loop is None:
-                    continue
-                try:
-                    loop.call_soon_threadsafe(self._publish, msg)
-                except RuntimeError:  # loop closed during shutdown
-                    self._loop = None
+                self.fanout.call_soon(self.fanout.publish, msg)
                 continue
             if not isinstance(msg, Report):
                 log.error("unexpected %s on the output pipe", type(msg).__name__)
                 continue
-            health = msg.health
             self._last_report = time.monotonic()
             self._set_status(msg.status)
-            self._view, self._health = msg.view, health
+            self._view, self._health = msg.view, msg.health
             if msg.snapshot is not None:
                 self._snapshot = msg.snapshot
             moved = msg.failsafe.state != self._failsafe.state
             self._failsafe = msg.failsafe
             if moved:  # every client sees the failsafe arm, act or disarm, whoever acted
                 self._announce_soon()
-            for d in msg.tick_durations:
-                m.tick.observe(d)
-            for d in msg.frame_intervals:
-                m.frame_interval.observe(d)
-            m.drift.set(health.drift_ms * 1e-3)
-            m.cpu.labels("physics").set(health.cpu_physics_pct)
-            m.cpu.labels("web").set(self._cpu.percent())
-            c = self._counted
-            for key, counter, value in (
-                ("overruns", m.overruns, health.overruns),
-                ("late_ticks", m.late, health.late_ticks),
-                ("resyncs", m.resyncs, health.resyncs),
-                ("late_frames", m.late_frames, health.late_frames),
-                ("ipc_dropped", m.ipc_dropped, msg.ipc_dropped),
-            ):
-                if value > c[key]:
-                    counter.inc(value - c[key])
-                    c[key] = value
+            self.metrics.observe(msg, self._cpu.percent())
 
-    # telemetry fan-out (asyncio loop thread) ----------------------------------------------
+    # telemetry fan-out (`backend.fanout`) --------------------------------------------------
+    @property
+    def subscribers(self) -> set[Subscriber]:
+        return self.fanout.subscribers
+
+    @property
+    def dropped_frames(self) -> int:
+        return self.fanout.dropped_frames
+
     def subscribe(self, rate_hz: float, encoding: str) -> Subscriber:
-        every = max(1, round(self.telemetry_hz / rate_hz))
-        sub = Subscriber(every, encoding, self._count_drop)
-        self.subscribers.add(sub)
-        self.metrics.clients.set(len(self.subscribers))
-        if len(self.subscribers) == 1:
-            self._tell_subscribed(True)
-        return sub
+        """A telemetry client at `rate_hz` (every n-th of the engine's frames)."""
+        return self.fanout.subscribe(max(1, round(self.telemetry_hz / rate_hz)), encoding)
 
     def unsubscribe(self, sub: Subscriber) -> None:
-        if sub not in self.subscribers:
-            return
-        self.subscribers.discard(sub)
-        self.metrics.clients.set(len(self.subscribers))
-        if not self.subscribers:
-            self._tell_subscribed(False)
+        self.fanout.unsubscribe(sub)
 
     def _tell_subscribed(self, on: bool) -> None:
         self._send(Subscribe(on))
@@ -777,23 +653,15 @@ class Engine:
     def _announce_soon(self) -> None:
         """`authority_message` to every client, from the loop thread (a receiver thread's
         call)."""
-        loop = self._loop
-        if loop is not None:
-            with contextlib.suppress(RuntimeError):  # loop closed during shutdown
-                loop.call_soon_threadsafe(lambda: self.broadcast(self.authority_message()))
+        self.fanout.call_soon(lambda: self.broadcast(self.authority_message()))
 
     def broadcast_soon(self, message: dict[str, Any]) -> None:
         """`broadcast` from any thread (on the loop thread, soon)."""
-        loop = self._loop
-        if loop is not None:
-            with contextlib.suppress(RuntimeError):  # loop closed during shutdown
-                loop.call_soon_threadsafe(self.broadcast, message)
+        self.fanout.call_soon(self.broadcast, message)
 
     def broadcast(self, message: dict[str, Any]) -> None:
         """A text message to every telemetry client (loop thread)."""
-        text = dumps(message)
-        for sub in list(self.subscribers):
-            sub.notify(text)
+        self.fanout.broadcast(message)
 
     def physics_status(self) -> dict[str, Any]:
         cond, reason = self.condition()
@@ -826,13 +694,3 @@ class Engine:
                     log.error("physics process restart failed: %s", exc)
                     self.last_exit = f"restart failed: {exc}"
                     await asyncio.sleep(1.0)
-
-    def _count_drop(self) -> None:
-        self.dropped_frames += 1
-        self.metrics.dropped.inc()
-
-    def _publish(self, frame: Frame) -> None:
-        frame.health = self._web_health(frame.health)
-        self.metrics.frames.inc()
-        for sub in list(self.subscribers):
-            sub.offer(frame)

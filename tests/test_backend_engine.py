@@ -21,7 +21,8 @@ from backend.commands import (
     StepBody,
     TimeScaleBody,
 )
-from backend.engine import SUBSCRIBER_QUEUE, Engine, Subscriber
+from backend.engine import Engine
+from backend.fanout import SUBSCRIBER_QUEUE, Subscriber
 from backend.messages import Command, Stop
 from backend.physics import Core
 from backend.session import CommandError

@@ -12,9 +12,9 @@ from fastapi import APIRouter, Depends, WebSocket, WebSocketDisconnect
 
 from backend import telemetry
 from backend.auth import bearer, require
-from backend.engine import Subscriber
 from backend.errors import responses
 from backend.events import safe
+from backend.fanout import Subscriber
 from backend.responses import Client, Clients
 from backend.routes.deps import READ, EngineDep, WsEngineDep
 from backend.session import CommandError
