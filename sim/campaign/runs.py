@@ -16,7 +16,7 @@ import contextlib
 import json
 import time
 import warnings
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from typing import Any
 
 import numpy as np
@@ -80,29 +80,56 @@ def run_task(task: Task) -> list[dict[str, Any]]:
     return _uvms_task(task)
 
 
-def _reduced_task(task: Task) -> list[dict[str, Any]]:
-    from sim.reduced.metrics import reduced_metrics
-    from sim.reduced.simulate import BATCH_VARIES, run_reduced_batch
-
+def _groups(
+    task: Task, key: Callable[[RunSpec], str]
+) -> tuple[dict[str, dict[str, Any]], list[list[RunSpec]]]:
+    """The rows of the task's runs that could not be built (failed), and the others grouped
+    by `key` (a group runs as one batch)."""
     rows: dict[str, dict[str, Any]] = {}
     groups: dict[str, list[RunSpec]] = {}
     for r in task.runs:
         if r.error is not None:
             rows[r.run_id] = failed_row(r, r.error)
             continue
-        fixed = r.scenario.model_dump(mode="json", exclude={*BATCH_VARIES, "name"})
-        groups.setdefault(json.dumps(fixed, sort_keys=True), []).append(r)
-    for group in groups.values():
-        t0 = time.perf_counter()
-        try:
-            plants = [r.plant if r.plant is not None else r.scenario.model for r in group]
-            runs = run_reduced_batch([r.scenario for r in group], group[0].controller, plants)
-        except Exception as exc:  # a bad batch fails its runs, not the campaign
-            wall = (time.perf_counter() - t0) / len(group)
-            for r in group:
-                rows[r.run_id] = failed_row(r, f"{type(exc).__name__}: {exc}", wall)
-            continue
+        groups.setdefault(key(r), []).append(r)
+    return rows, list(groups.values())
+
+
+def _batch(
+    group: list[RunSpec], rows: dict[str, dict[str, Any]], run: Callable[[], list[Any]]
+) -> tuple[list[Any], float] | None:
+    """`run()`, the group's batch, timed: (its results, wall time per run), or None when it
+    raised: a bad batch fails its runs (their rows), not the campaign."""
+    t0 = time.perf_counter()
+    try:
+        out = run()
+    except Exception as exc:
         wall = (time.perf_counter() - t0) / len(group)
+        for r in group:
+            rows[r.run_id] = failed_row(r, f"{type(exc).__name__}: {exc}", wall)
+        return None
+    return out, (time.perf_counter() - t0) / len(group)
+
+
+def _reduced_task(task: Task) -> list[dict[str, Any]]:
+    from sim.reduced.metrics import reduced_metrics
+    from sim.reduced.simulate import BATCH_VARIES, run_reduced_batch
+
+    def fixed(r: RunSpec) -> str:
+        return json.dumps(
+            r.scenario.model_dump(mode="json", exclude={*BATCH_VARIES, "name"}), sort_keys=True
+        )
+
+    def batch(group: list[RunSpec]) -> list[Any]:
+        plants = [r.plant if r.plant is not None else r.scenario.model for r in group]
+        return run_reduced_batch([r.scenario for r in group], group[0].controller, plants)
+
+    rows, groups = _groups(task, fixed)
+    for group in groups:
+        done = _batch(group, rows, lambda g=group: batch(g))
+        if done is None:
+            continue
+        runs, wall = done
         for r, run in zip(group, runs, strict=True):
             why = _divergence(run["t_s"], run.data, STATE_COLUMNS["reduced"])
             if why is not None:
@@ -132,31 +159,26 @@ def _uvms_task(task: Task) -> list[dict[str, Any]]:
     `_uvms_run` each."""
     from sim.uvms.batch import simulate_batch
 
-    rows: dict[str, dict[str, Any]] = {}
-    groups: dict[str, list[RunSpec]] = {}
-    for r in task.runs:
-        if r.error is not None:
-            rows[r.run_id] = failed_row(r, r.error)
-            continue
-        fixed = r.scenario.model_dump(mode="json", exclude={"seed"})
-        groups.setdefault(json.dumps([fixed, r.controller], sort_keys=True), []).append(r)
-    for group in groups.values():
+    def fixed(r: RunSpec) -> str:
+        return json.dumps([r.scenario.model_dump(mode="json", exclude={"seed"}), r.controller],
+                          sort_keys=True)  # fmt: skip
+
+    def batch(group: list[RunSpec]) -> list[dict[str, np.ndarray] | None]:
+        with _quiet():
+            return simulate_batch(
+                group[0].scenario, [r.seed for r in group], group[0].controller,
+                group[0].controller, [r.plant for r in group],
+            )  # fmt: skip
+
+    rows, groups = _groups(task, fixed)
+    for group in groups:
         if len(group) == 1:
             rows[group[0].run_id] = _uvms_run(group[0], task.keep)
             continue
-        t0 = time.perf_counter()
-        try:
-            with _quiet():
-                runs = simulate_batch(
-                    group[0].scenario, [r.seed for r in group], group[0].controller,
-                    group[0].controller, [r.plant for r in group],
-                )  # fmt: skip
-        except Exception as exc:  # a bad batch fails its runs, not the campaign
-            wall = (time.perf_counter() - t0) / len(group)
-            for r in group:
-                rows[r.run_id] = failed_row(r, f"{type(exc).__name__}: {exc}", wall)
+        done = _batch(group, rows, lambda g=group: batch(g))
+        if done is None:
             continue
-        wall = (time.perf_counter() - t0) / len(group)
+        runs, wall = done
         for r, data in zip(group, runs, strict=True):
             if data is None:
                 rows[r.run_id] = failed_row(r, "the closed loop raised or diverged", wall)
