@@ -126,9 +126,9 @@ class HoverEnv(gym.Env):
         )
         self.sim: UVMSSimulation | None = None
         simu = sc.simulation
-        self._n_steps = round(simu.duration / (1.0 / simu.rate_hz))  # as simulate() counts
+        self._n_steps = simu.n_steps  # as simulate() counts
         """Physics steps of an episode (the scenario's duration)."""
-        self._record_every = max(1, round(simu.rate_hz / simu.record_rate_hz))
+        self._record_every = simu.record_every
         self._control_dt = (1.0 / simu.rate_hz) * control_every
         self.rows: list[list[float]] = []
         self._seeded = False

@@ -353,15 +353,10 @@ def simulate_batch(
     batch = BatchedUVMS(
         scenario, len(seeds), depth_mode, heading_mode, plant_params=plant_params, seeds=seeds
     )
-    n_steps = round(scenario.simulation.duration / batch.dt)
-    every = max(1, round(scenario.simulation.rate_hz / scenario.simulation.record_rate_hz))
     rows: list[list[list[float]]] = [[] for _ in seeds]
-    done = 0
-    while done < n_steps:
-        chunk = min(every, n_steps - done)
+    for chunk, record in scenario.simulation.record_chunks():
         batch.advance(chunk)
-        done += chunk
-        if chunk == every:
+        if record:
             for i, s in enumerate(batch.sims):
                 if not batch.failed[i]:
                     rows[i].append(s.record_row())

@@ -8,6 +8,7 @@ docs/choices.md.
 
 from __future__ import annotations
 
+from collections.abc import Iterator
 from typing import Annotated, Literal
 
 from pydantic import ConfigDict, Field, model_validator
@@ -152,6 +153,25 @@ class UVMSSimulationSection(Strict):
     rate_hz: Positive = 1000.0
     record_rate_hz: Positive = 100.0
     settle_time: NonNegative = Field(10.0, description="statistics start here, s")
+
+    @property
+    def n_steps(self) -> int:
+        """Physics steps of a run to its end (`duration`)."""
+        return round(self.duration / (1.0 / self.rate_hz))
+
+    @property
+    def record_every(self) -> int:
+        """Physics steps between two recorded rows (`record_rate_hz`)."""
+        return max(1, round(self.rate_hz / self.record_rate_hz))
+
+    def record_chunks(self) -> Iterator[tuple[int, bool]]:
+        """A run to its end in chunks of one record period: (steps to advance, whether a row
+        is recorded after them); a last, shorter chunk records none."""
+        every, n_steps, done = self.record_every, self.n_steps, 0
+        while done < n_steps:
+            chunk = min(every, n_steps - done)
+            done += chunk
+            yield chunk, chunk == every
 
 
 class UVMSScenario(Strict):

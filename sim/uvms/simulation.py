@@ -604,15 +604,10 @@ def simulate(
         true_plant = sim.plant_class(plant_params, rho=sim.rho)
         true_plant.q, true_plant.v = sim.plant.q.copy(), sim.plant.v.copy()
         sim.plant = true_plant
-    n_steps = round(scenario.simulation.duration / sim.dt)
-    every = max(1, round(scenario.simulation.rate_hz / scenario.simulation.record_rate_hz))
     rows = []
-    done = 0
-    while done < n_steps:
-        chunk = min(every, n_steps - done)
+    for chunk, record in scenario.simulation.record_chunks():
         sim.advance(chunk)
-        done += chunk
-        if chunk == every:
+        if record:
             rows.append(sim.record_row())
     table = np.array(rows, dtype=float)
     return {name: table[:, i] for i, name in enumerate(RECORD_COLUMNS)}
