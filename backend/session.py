@@ -115,14 +115,18 @@ class Session:
             self._operator_disturbances: dict[str, Any] = {}
         self.faults: dict[str, str] = {}  # plant label → the cause that stopped it
         self._rows_key = ()
-        self.comparison = (
-            Comparison(tuple(label for label, _ in plants), self.t, Comparison.last_onset(self.sim))
-            if self.compare else None
-        )  # fmt: skip
+        self.comparison = self._new_score()
         self.version += 1
         self._record_every = self.sim.control_every
         if self.record_rows:
             self.mark_segment(reason)
+
+    def _new_score(self) -> Comparison | None:
+        """In compare mode, a score of the plants from now on; else None."""
+        if not self.compare:
+            return None
+        labels = tuple(label for label, _ in self.plants)
+        return Comparison(labels, self.t, Comparison.last_onset(self.sim))
 
     def mark_segment(self, reason: str) -> None:
         """A segment start in the recording, then the rows of this instant."""
@@ -267,11 +271,7 @@ class Session:
         self._operator_disturbances = dict(snap.operator_disturbances)
         self._rows_key = ()
         self.faults = dict(snap.faults)
-        # the score is not in the snapshot: a restored compare scores from here
-        self.comparison = (
-            Comparison(tuple(label for label, _ in plants), self.t, Comparison.last_onset(self.sim))
-            if self.compare else None
-        )  # fmt: skip
+        self.comparison = self._new_score()  # the score is not in the snapshot
         dropped = 0
         if drop_disturbances:
             for id_ in list(self._operator_disturbances):
