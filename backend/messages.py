@@ -128,15 +128,6 @@ class Ready:
 
 
 @dataclass(frozen=True, slots=True)
-class Failed:
-    """The session could not be built (an HTTP-like status, an error code, one line)."""
-
-    status: int
-    error: str
-    message: str
-
-
-@dataclass(frozen=True, slots=True)
 class Probed:
     """The answer to `Probe` `n`."""
 
@@ -145,11 +136,16 @@ class Probed:
 
 @dataclass(frozen=True, slots=True)
 class Rejection:
-    """Why a command did not apply."""
+    """Why a command did not apply: an HTTP-like status, an error code, one line."""
 
     status: int
     error: str
     message: str
+
+
+@dataclass(frozen=True, slots=True)
+class Failed(Rejection):
+    """The session could not be built (as a `Rejection` says why)."""
 
 
 @dataclass(frozen=True, slots=True)
