@@ -16,6 +16,7 @@ from sim.axes import Axis, Frame
 from sim.expr import MAX_LENGTH, ExpressionError, compile_time_function
 from sim.schema import NonNegative, Positive, Strict, unit
 from sim.uvms.disturbances import (
+    RISE_TIME_S,
     Disturbance,
     GaussMarkovCurrent,
     Pulse,
@@ -101,7 +102,11 @@ class _Burst(_Spec):
         ge=MIN_BURST_S, le=600, description="one burst, s", json_schema_extra=unit("s")
     )
     rise_time: float = Field(
-        0.2, ge=0, le=60, description="raised-cosine rise and fall, s", json_schema_extra=unit("s")
+        RISE_TIME_S,
+        ge=0,
+        le=60,
+        description="raised-cosine rise and fall, s",
+        json_schema_extra=unit("s"),
     )
     period: float | None = Field(
         None, ge=MIN_BURST_S, le=3600, description="repeat every, s (none: one burst)",

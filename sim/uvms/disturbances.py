@@ -219,6 +219,7 @@ def _burst_shape(tau: float, duration: float, rise: float) -> float:
 
 
 MAX_BURSTS = 2**62  # the burst index saturates here (a period near the smallest float)
+RISE_TIME_S = 0.2  # a burst's raised-cosine rise and fall unless given, s
 
 
 class _BurstSchedule:
@@ -279,7 +280,7 @@ class Pulse(_AxisLoad):
         magnitude: float,
         duration: float,
         t_on: float = 0.0,
-        rise_time: float = 0.2,
+        rise_time: float = RISE_TIME_S,
         period: float | None = None,
         t_off: float = math.inf,
         frame: str = "body",
@@ -515,7 +516,7 @@ class WaterJet(_StochasticMixin, Disturbance):
         speed: float,
         duration: float,
         t_on: float = 0.0,
-        rise_time: float = 0.2,
+        rise_time: float = RISE_TIME_S,
         period: float | None = None,
         jitter: float = 0.0,
         t_off: float = math.inf,
