@@ -11,6 +11,17 @@ export interface Overlay {
   mount(bar: HTMLElement, root?: HTMLElement): void;
 }
 
+/** What an overlay view offers the page: the `Overlay`, its button and element, and its list
+ * (and the opened item, when it changed) refreshed from the server. */
+export interface OverlayView extends Overlay {
+  /** the top bar's button that opens the view */
+  button: HTMLElement;
+  /** the overlay */
+  el: HTMLElement;
+  refresh(): Promise<void>;
+  select(id: string): Promise<void>;
+}
+
 export function overlay(o: {
   button: HTMLElement;
   el: HTMLElement;

@@ -10,7 +10,7 @@ import type { components } from '../api/schema';
 import { errorSlot, h, setText } from '../dom';
 import { KeyedList } from '../keyed';
 import type { PanelContext } from './context';
-import { overlay } from '../overlay';
+import { overlay, type OverlayView } from '../overlay';
 import './campaigns.css';
 
 type List = Reply<'/api/campaigns', 'get'>;
@@ -19,19 +19,7 @@ export type CampaignDetail = Reply<'/api/campaigns/{id}', 'get'>;
 type Shipped = Reply<'/api/campaigns/shipped', 'get'>;
 type Summary = NonNullable<CampaignDetail['summary']>;
 
-export interface CampaignsView {
-  /** the top bar's button that opens the view */
-  button: HTMLElement;
-  /** the overlay */
-  el: HTMLElement;
-  open(): Promise<void>;
-  close(): void;
-  /** the list (and the opened campaign, when it changed) from the server */
-  refresh(): Promise<void>;
-  select(id: string): Promise<void>;
-  /** put the button at the end of `bar` and the overlay in `root` */
-  mount(bar: HTMLElement, root?: HTMLElement): void;
-}
+export type CampaignsView = OverlayView;
 
 /** A number with 3 significant digits ("—" when missing). */
 export function sig(v: number | null | undefined): string {

@@ -13,7 +13,7 @@ import { confirmAction } from '../dialog';
 import { errorSlot, fmt, h, setText } from '../dom';
 import { KeyedList } from '../keyed';
 import { parseNumber } from '../numbers';
-import { overlay } from '../overlay';
+import { overlay, type OverlayView } from '../overlay';
 import { clock, formatBytes, parseDetail, parseSession, sessionsQuery, type SessionDetail, type SessionRow } from '../recordings';
 import type { ReplayPlayer } from '../replay';
 import type { PageStore } from '../state';
@@ -22,15 +22,7 @@ import './recordings.css';
 export const FORMATS = ['csv', 'parquet', 'mcap', 'mat'] as const;
 export type Format = (typeof FORMATS)[number];
 
-export interface RecordingsView {
-  button: HTMLElement;
-  el: HTMLElement;
-  open(): Promise<void>;
-  close(): void;
-  refresh(): Promise<void>;
-  select(id: string): Promise<void>;
-  mount(bar: HTMLElement, root?: HTMLElement): void;
-}
+export type RecordingsView = OverlayView;
 
 /** The export's query for a format and an optional range (sim s within each segment). */
 export function exportPath(sid: string, format: Format, from: number | null, to: number | null): string {
