@@ -24,6 +24,7 @@ from sim.uvms.disturbances import (
     TimeFunctionLoad,
     WaterJet,
     WaveForce,
+    check_burst,
 )
 
 LOAD_LIMIT = 500.0  # N (X, Y, Z) or N·m (K, M, N): the largest load a request may ask for
@@ -115,12 +116,7 @@ class _Burst(_Spec):
 
     @model_validator(mode="after")
     def _schedule(self):
-        if 2.0 * self.rise_time > self.duration:
-            raise ValueError(
-                f"rise_time ({self.rise_time}) must be at most half the duration ({self.duration})"
-            )
-        if self.period is not None and self.period < self.duration:
-            raise ValueError(f"period ({self.period}) must be >= duration ({self.duration})")
+        check_burst(self.duration, self.rise_time, self.period)
         return self
 
 

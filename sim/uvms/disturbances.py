@@ -222,19 +222,25 @@ MAX_BURSTS = 2**62  # the burst index saturates here (a period near the smallest
 RISE_TIME_S = 0.2  # a burst's raised-cosine rise and fall unless given, s
 
 
+def check_burst(duration: float, rise_time: float, period: float | None) -> None:
+    """ValueError unless the rise and fall fit in the burst and a period is no shorter than
+    the burst (the rule of the schedule and of the API's spec, `disturbance_specs`)."""
+    if 2.0 * rise_time > duration:
+        raise ValueError(f"rise_time ({rise_time}) must be at most half the duration ({duration})")
+    if period is not None and period < duration:
+        raise ValueError(f"period ({period}) must be >= duration ({duration})")
+
+
 class _BurstSchedule:
     """Bursts of `duration` s starting at t_on, t_on + period, ... (one burst if period is None)."""
 
     def __init__(self, duration: float, rise_time: float, period: float | None) -> None:
         self.duration = positive("duration", duration)
         self.rise_time = nonnegative("rise_time", rise_time)
-        if 2.0 * self.rise_time > self.duration:
-            raise ValueError(f"rise_time {rise_time} must be at most half the duration {duration}")
         if period is not None:
             period = positive("period", period)
-            if period < self.duration:
-                raise ValueError(f"period {period} must be >= duration {duration}")
         self.period = period
+        check_burst(self.duration, self.rise_time, period)
 
     def end(self, t_on: float, t_off: float) -> float:
         """The window's end: `t_off`, or the end of the single burst when neither `t_off` nor
