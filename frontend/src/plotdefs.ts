@@ -37,31 +37,52 @@ export interface PlotDef {
   help?: string;
 }
 
-const JOINT_COLORS = ['#f25f5c', '#ffe066', '#4dd0e1', '#b388ff'];
-export const THRUST_COLORS = ['#f25f5c', '#ffe066', '#4dd0e1', '#b388ff'];
+/** One colour per thruster and per joint (the same four: T1 and q1 share the first). */
+const SERIES_COLORS = ['#f25f5c', '#ffe066', '#4dd0e1', '#b388ff'];
+const JOINT_COLORS = SERIES_COLORS;
+export const THRUST_COLORS = SERIES_COLORS;
+
+/** A channel's panel: the measured value in the controller's colour, its setpoint and the
+ * shaped reference it tracks (both dashed, once for all plants). */
+function tracking(channel: 'depth' | 'heading', title: string, y: string, unit: 'm' | 'deg'): PlotDef {
+  return {
+    id: channel,
+    title,
+    y,
+    signals: [
+      { key: signal(`${channel}_${unit}`), label: channel, modeChannel: channel, width: 2 },
+      { key: signal(`${channel}_setpoint_${unit}`), label: 'setpoint', color: SETPOINT, dash: [6, 4], perPlant: false },
+      { key: signal(`${channel}_ref_${unit}`), label: 'reference', color: '#8a94a3', dash: [2, 3], perPlant: false },
+    ],
+  };
+}
+
+/** The observer's estimate k̂ of a channel's lumped disturbance against the true k. */
+function observer(
+  id: string,
+  title: string,
+  help: string,
+  y: string,
+  keys: [SignalName, SignalName],
+  name: string,
+  color: string,
+): PlotDef {
+  return {
+    id,
+    title,
+    help,
+    y,
+    signals: [
+      { key: keys[0], label: `k̂ ${name}`, color, width: 2 },
+      { key: keys[1], label: `k ${name} (true)`, color: SETPOINT, dash: [6, 4], width: 1.5 },
+    ],
+  };
+}
 
 export function plotDefs(effort: () => number[], thrustLimits: () => [number, number] | null): PlotDef[] {
   return [
-    {
-      id: 'depth',
-      title: 'Depth',
-      y: 'depth m (down)',
-      signals: [
-        { key: 'depth_m', label: 'depth', modeChannel: 'depth', width: 2 },
-        { key: 'depth_setpoint_m', label: 'setpoint', color: SETPOINT, dash: [6, 4], perPlant: false },
-        { key: 'depth_ref_m', label: 'reference', color: '#8a94a3', dash: [2, 3], perPlant: false },
-      ],
-    },
-    {
-      id: 'heading',
-      title: 'Heading',
-      y: 'heading °',
-      signals: [
-        { key: 'heading_deg', label: 'heading', modeChannel: 'heading', width: 2 },
-        { key: 'heading_setpoint_deg', label: 'setpoint', color: SETPOINT, dash: [6, 4], perPlant: false },
-        { key: 'heading_ref_deg', label: 'reference', color: '#8a94a3', dash: [2, 3], perPlant: false },
-      ],
-    },
+    tracking('depth', 'Depth', 'depth m (down)', 'm'),
+    tracking('heading', 'Heading', 'heading °', 'deg'),
     {
       id: 'error',
       title: 'Tracking error e (depth left, heading right)',
@@ -82,26 +103,24 @@ export function plotDefs(effort: () => number[], thrustLimits: () => [number, nu
         { key: 'roll_deg', label: 'roll', color: '#ff80ab', dash: [5, 3], width: 1.5 },
       ],
     },
-    {
-      id: 'observer',
-      title: 'Observer, heave: estimate k̂ vs true k',
-      help: "k̂: the nonlinear disturbance observer's estimate of the heave disturbance K, N; k: the true injected one. NDO-ASMC feeds k̂ forward.",
-      y: 'heave force N',
-      signals: [
-        { key: 'k_hat_depth_N', label: 'k̂ heave', color: '#4da3ff', width: 2 },
-        { key: 'k_true_depth_N', label: 'k heave (true)', color: '#e6e6e6', dash: [6, 4], width: 1.5 },
-      ],
-    },
-    {
-      id: 'observer-yaw',
-      title: 'Observer, yaw: estimate k̂ vs true k',
-      help: "k̂: the observer's estimate of the yaw disturbance moment, N·m; k: the true injected one.",
-      y: 'yaw moment N·m',
-      signals: [
-        { key: 'k_hat_heading_Nm', label: 'k̂ yaw', color: '#ffe066', width: 2 },
-        { key: 'k_true_heading_Nm', label: 'k yaw (true)', color: '#e6e6e6', dash: [6, 4], width: 1.5 },
-      ],
-    },
+    observer(
+      'observer',
+      'Observer, heave: estimate k̂ vs true k',
+      "k̂: the nonlinear disturbance observer's estimate of the heave disturbance K, N; k: the true injected one. NDO-ASMC feeds k̂ forward.",
+      'heave force N',
+      ['k_hat_depth_N', 'k_true_depth_N'],
+      'heave',
+      '#4da3ff',
+    ),
+    observer(
+      'observer-yaw',
+      'Observer, yaw: estimate k̂ vs true k',
+      "k̂: the observer's estimate of the yaw disturbance moment, N·m; k: the true injected one.",
+      'yaw moment N·m',
+      ['k_hat_heading_Nm', 'k_true_heading_Nm'],
+      'yaw',
+      '#ffe066',
+    ),
     {
       id: 'thrusters',
       title: 'Thrusters: command (dashed) and thrust',
