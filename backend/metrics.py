@@ -14,7 +14,7 @@ from __future__ import annotations
 from prometheus_client import CollectorRegistry, Counter, Gauge, Histogram
 
 from backend.messages import Report
-from backend.timing import LATE_STEP_S
+from backend.timing import LATE_STEP_S, MAX_BEHIND_S
 
 _COUNTED = ("overruns", "late_ticks", "resyncs", "late_frames", "ipc_dropped")
 
@@ -35,7 +35,9 @@ class Metrics:
             "(at a time scale; not counted at max speed)",
             registry=r,
         )
-        self.resyncs = Counter("uvms_resyncs", "clock re-anchored (> 1 s behind)", registry=r)
+        self.resyncs = Counter(
+            "uvms_resyncs", f"clock re-anchored (> {MAX_BEHIND_S:g} s behind)", registry=r
+        )
         self.clients = Gauge("uvms_clients", "telemetry websocket clients", registry=r)
         self.dropped = Counter("uvms_dropped_frames", "frames dropped for slow clients", registry=r)
         self.sim_time = Gauge("uvms_sim_time_seconds", "session sim time", registry=r)

@@ -82,11 +82,10 @@ from backend.messages import (
 from backend.session import CommandError, Session
 from backend.settings import DEFAULTS
 from backend.telemetry import Frame
-from backend.timing import LATE_STEP_S, Health, LoopStats
+from backend.timing import LATE_STEP_S, MAX_BEHIND_S, Health, LoopStats
 
 log = logging.getLogger("uvms.physics")
 
-MAX_BEHIND_S = 1.0
 FAST_CHUNK_S = 0.005
 VIEW_PERIOD_S = 0.025  # 40 Hz for the 3D view and the reports (at 1x: 25 Hz, every other frame)
 PARENT_CHECK_S = 0.5

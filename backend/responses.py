@@ -8,6 +8,7 @@ from typing import Any, Generic, Literal, TypeVar
 from pydantic import BaseModel, Field
 
 from backend.commands import Channel
+from backend.timing import LATE_STEP_S, MAX_BEHIND_S, WINDOW
 from sim.uvms.alerts import AlertThresholds
 from sim.uvms.config import ChannelSection, Mode
 
@@ -237,11 +238,13 @@ class Events(BaseModel):
 class Health(BaseModel):
     """The real-time loop's health (also in every telemetry frame); see `backend.timing`."""
 
-    tick_p50_us: float = Field(description="step duration, median of the last 2000 steps")
+    tick_p50_us: float = Field(description=f"step duration, median of the last {WINDOW} steps")
     tick_p99_us: float
     overruns: int = Field(description="steps whose work took longer than their period")
-    late_ticks: int = Field(description="steps started > 50 ms after they fell due")
-    resyncs: int = Field(description="clock re-anchored after falling > 1 s behind")
+    late_ticks: int = Field(
+        description=f"steps started > {LATE_STEP_S * 1e3:g} ms after they fell due"
+    )
+    resyncs: int = Field(description=f"clock re-anchored after falling > {MAX_BEHIND_S:g} s behind")
     wakeups: int = Field(description="times the physics loop woke from its sleep")
     real_time_factor: float = Field(description="sim s per wall s over the last ~1 s")
     drift_ms: float = Field(description="sim time minus scaled wall time since the anchor, ms")

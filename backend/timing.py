@@ -29,6 +29,7 @@ import numpy as np
 
 WINDOW = 2000  # samples in each sliding window (2 s of steps at 1 kHz, 40 s of frames)
 LATE_STEP_S = 0.05  # a step this far behind its due time is late (batches are ≤ 25 ms)
+MAX_BEHIND_S = 1.0  # the physics loop this far behind re-anchors its clock (a resync), s
 
 
 @dataclass(frozen=True, slots=True)
