@@ -126,6 +126,25 @@ _EST_START = (0.0, 0.06, -0.3)
 _SURFACE_SIZE = 80.0
 _SEABED_SIZE = 120.0
 _SETPOINT_PLANE_SIZE = 6.0
+
+
+def _sheet(
+    scene: Any,
+    name: str,
+    color: tuple[int, int, int],
+    size: float,
+    thickness: float,
+    opacity: float,
+    **kw: Any,
+) -> Any:
+    """A translucent horizontal sheet of `size` × `size` m (the surface, the depth setpoint):
+    seen from both sides, no shadows."""
+    return scene.add_box(
+        name, color=color, dimensions=(size, size, thickness), opacity=opacity, side="double",
+        cast_shadow=False, receive_shadow=False, **kw,
+    )  # fmt: skip
+
+
 _SNAP = 10.0  # the surface and seabed follow the vehicles in steps of this, m
 
 
@@ -598,15 +617,7 @@ class Viewer:
         scene = server.scene
         scene.set_up_direction("+z")
         self.ned = scene.add_frame("/ned", show_axes=False, wxyz=NED_ROOT_WXYZ)
-        self.surface = scene.add_box(
-            "/ned/surface",
-            color=(60, 150, 220),
-            dimensions=(_SURFACE_SIZE, _SURFACE_SIZE, 0.02),
-            opacity=0.25,
-            side="double",
-            cast_shadow=False,
-            receive_shadow=False,
-        )
+        self.surface = _sheet(scene, "/ned/surface", (60, 150, 220), _SURFACE_SIZE, 0.02, 0.25)
         self.seabed = scene.add_grid(
             "/ned/seabed",
             width=_SEABED_SIZE,
@@ -619,16 +630,10 @@ class Viewer:
             plane_opacity=0.6,
             position=(0.0, 0.0, self._seabed_depth),
         )
-        self.depth_setpoint = scene.add_box(
-            "/ned/depth_setpoint",
-            color=(80, 220, 200),
-            dimensions=(_SETPOINT_PLANE_SIZE, _SETPOINT_PLANE_SIZE, 0.005),
-            opacity=0.2,
-            side="double",
-            cast_shadow=False,
-            receive_shadow=False,
+        self.depth_setpoint = _sheet(
+            scene, "/ned/depth_setpoint", (80, 220, 200), _SETPOINT_PLANE_SIZE, 0.005, 0.2,
             visible=False,
-        )
+        )  # fmt: skip
         server.gui.configure_theme(show_logo=False, show_share_button=False)
         self.time_panel = server.gui.add_markdown(f"{self._banner}**sim time** –")
         # camera and legend in a folder closed by default: in a small embedded frame viser may
