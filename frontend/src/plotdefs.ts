@@ -42,6 +42,26 @@ const SERIES_COLORS = ['#f25f5c', '#ffe066', '#4dd0e1', '#b388ff'];
 const JOINT_COLORS = SERIES_COLORS;
 export const THRUST_COLORS = SERIES_COLORS;
 
+/** The depth channel's and the heading channel's colours where a panel shows both. */
+const DEPTH_COLOR = '#4da3ff';
+const HEADING_COLOR = '#ffe066';
+
+/** One quantity of both channels: depth on the left axis (solid), heading on the right
+ * (dashed). `keys` and `labels`: (depth, heading). */
+function bothChannels(
+  def: Omit<PlotDef, 'signals' | 'y2'> & { y2: string },
+  keys: [SignalName, SignalName],
+  labels: [string, string],
+): PlotDef {
+  return {
+    ...def,
+    signals: [
+      { key: keys[0], label: labels[0], color: DEPTH_COLOR, width: 1.5 },
+      { key: keys[1], label: labels[1], scale: 'y2', color: HEADING_COLOR, dash: [5, 3], width: 1.5 },
+    ],
+  };
+}
+
 /** A channel's panel: the measured value in the controller's colour, its setpoint and the
  * shaped reference it tracks (both dashed, once for all plants). */
 function tracking(channel: 'depth' | 'heading', title: string, y: string, unit: 'm' | 'deg'): PlotDef {
@@ -83,17 +103,17 @@ export function plotDefs(effort: () => number[], thrustLimits: () => [number, nu
   return [
     tracking('depth', 'Depth', 'depth m (down)', 'm'),
     tracking('heading', 'Heading', 'heading °', 'deg'),
-    {
-      id: 'error',
-      title: 'Tracking error e (depth left, heading right)',
-      help: 'e: actual − reference (the shaped setpoint the controllers track). Depth error in m (left axis, solid), heading error in ° (right axis, dashed); one colour per plant in compare mode.',
-      y: 'depth error m',
-      y2: 'heading error °',
-      signals: [
-        { key: 'depth_error_m', label: 'e depth', color: '#4da3ff', width: 1.5 },
-        { key: 'heading_error_deg', label: 'e heading', scale: 'y2', color: '#ffe066', dash: [5, 3], width: 1.5 },
-      ],
-    },
+    bothChannels(
+      {
+        id: 'error',
+        title: 'Tracking error e (depth left, heading right)',
+        help: 'e: actual − reference (the shaped setpoint the controllers track). Depth error in m (left axis, solid), heading error in ° (right axis, dashed); one colour per plant in compare mode.',
+        y: 'depth error m',
+        y2: 'heading error °',
+      },
+      ['depth_error_m', 'heading_error_deg'],
+      ['e depth', 'e heading'],
+    ),
     {
       id: 'attitude',
       title: 'Pitch and roll',
@@ -110,7 +130,7 @@ export function plotDefs(effort: () => number[], thrustLimits: () => [number, nu
       'heave force N',
       ['k_hat_depth_N', 'k_true_depth_N'],
       'heave',
-      '#4da3ff',
+      DEPTH_COLOR,
     ),
     observer(
       'observer-yaw',
@@ -119,7 +139,7 @@ export function plotDefs(effort: () => number[], thrustLimits: () => [number, nu
       'yaw moment N·m',
       ['k_hat_heading_Nm', 'k_true_heading_Nm'],
       'yaw',
-      '#ffe066',
+      HEADING_COLOR,
     ),
     {
       id: 'thrusters',
@@ -164,32 +184,32 @@ export function plotDefs(effort: () => number[], thrustLimits: () => [number, nu
         return out;
       },
     },
-    {
-      id: 'sigma',
-      title: 'Sliding variable σ',
-      help: 'σ = S₂ + ∫(m₁|S₂|^a + m₂|S₂|^b) sat(S₂, Δ) dt, S₂ a velocity error: m/s for depth (left), rad/s for heading (right). ASMC drives it to zero.',
-      y: 'σ depth m/s',
-      y2: 'σ heading rad/s',
-      signals: [
-        { key: 'sigma_depth', label: 'σ depth', color: '#4da3ff', width: 1.5 },
-        { key: 'sigma_heading', label: 'σ heading', scale: 'y2', color: '#ffe066', dash: [5, 3], width: 1.5 },
-      ],
-    },
-    {
-      id: 'gain',
-      title: 'Adaptive term Ĵ',
-      help: 'Ĵ: the adaptive term of ASMC, dĴ/dt = λσ; N for depth (left), N·m for heading (right).',
-      y: 'Ĵ depth N',
-      y2: 'Ĵ heading N·m',
-      signals: [
-        { key: 'j_hat_depth_N', label: 'Ĵ depth', color: '#4da3ff', width: 1.5 },
-        { key: 'j_hat_heading_Nm', label: 'Ĵ heading', scale: 'y2', color: '#ffe066', dash: [5, 3], width: 1.5 },
-      ],
-    },
+    bothChannels(
+      {
+        id: 'sigma',
+        title: 'Sliding variable σ',
+        help: 'σ = S₂ + ∫(m₁|S₂|^a + m₂|S₂|^b) sat(S₂, Δ) dt, S₂ a velocity error: m/s for depth (left), rad/s for heading (right). ASMC drives it to zero.',
+        y: 'σ depth m/s',
+        y2: 'σ heading rad/s',
+      },
+      ['sigma_depth', 'sigma_heading'],
+      ['σ depth', 'σ heading'],
+    ),
+    bothChannels(
+      {
+        id: 'gain',
+        title: 'Adaptive term Ĵ',
+        help: 'Ĵ: the adaptive term of ASMC, dĴ/dt = λσ; N for depth (left), N·m for heading (right).',
+        y: 'Ĵ depth N',
+        y2: 'Ĵ heading N·m',
+      },
+      ['j_hat_depth_N', 'j_hat_heading_Nm'],
+      ['Ĵ depth', 'Ĵ heading'],
+    ),
   ];
 }
 
-const CUSTOM_COLORS = ['#4da3ff', '#ffe066', '#f25f5c', '#4dd0e1', '#b388ff', '#ff80ab'];
+const CUSTOM_COLORS = [DEPTH_COLOR, HEADING_COLOR, '#f25f5c', '#4dd0e1', '#b388ff', '#ff80ab'];
 
 /** The "custom" panel over channels the operator picked (plot chooser); units from the names. */
 export function customDef(channels: string[], unit: (ch: string) => string): PlotDef {
