@@ -19,13 +19,15 @@ windows opening or closing, in order).
 
 from __future__ import annotations
 
-import pickle
 from dataclasses import dataclass, field
 from typing import Any
 
 from pydantic import BaseModel
 
-from backend.failsafe import DEFAULT_FAILSAFE_ACTION, FailsafeAction
+from backend import snapshot
+from backend.failsafe import DEFAULT_FAILSAFE_ACTION, FailsafeAction, FailsafeState
+from backend.snapshot import SessionSnapshot
+from backend.timing import Health
 from backend.view import ViewState
 
 
@@ -122,16 +124,7 @@ class Ready:
 
     status: Status
     view: ViewState
-    health: dict[str, Any]
-
-
-@dataclass(frozen=True, slots=True)
-class Failed:
-    """The session could not be built (an HTTP-like status, an error code, one line)."""
-
-    status: int
-    error: str
-    message: str
+    health: Health
 
 
 @dataclass(frozen=True, slots=True)
@@ -143,11 +136,16 @@ class Probed:
 
 @dataclass(frozen=True, slots=True)
 class Rejection:
-    """Why a command did not apply."""
+    """Why a command did not apply: an HTTP-like status, an error code, one line."""
 
     status: int
     error: str
     message: str
+
+
+@dataclass(frozen=True, slots=True)
+class Failed(Rejection):
+    """The session could not be built (as a `Rejection` says why)."""
 
 
 @dataclass(frozen=True, slots=True)
@@ -170,7 +168,7 @@ class Reply:
 # child → parent, output pipe ----------------------------------------------------------------
 @dataclass(frozen=True, slots=True)
 class Snapshot:
-    """A `backend.session.SessionSnapshot` in transit: pickled once by the physics process
+    """A `backend.snapshot.SessionSnapshot` in transit: pickled once by the physics process
     (`data`), kept as bytes by the engine and handed to the next process on a restart, with
     what the engine needs to say what a restart from it loses."""
 
@@ -180,9 +178,10 @@ class Snapshot:
     data: bytes
     disturbance_ids: tuple[str, ...] = ()  # their ids (the event log names them)
 
-    def load(self) -> Any:
-        """The `SessionSnapshot` (the physics process's side)."""
-        return pickle.loads(self.data)
+    def load(self) -> SessionSnapshot:
+        """The `SessionSnapshot` (the physics process's side); ValueError if it is not one
+        of this build (`backend.snapshot.loads`)."""
+        return snapshot.loads(self.data)
 
 
 @dataclass(frozen=True, slots=True)
@@ -193,12 +192,13 @@ class Report:
 
     status: Status
     view: ViewState
-    health: dict[str, Any]
+    health: Health
     tick_durations: list[float] = field(default_factory=list)
     frame_intervals: list[float] = field(default_factory=list)
     ipc_dropped: int = 0
     snapshot: Snapshot | None = None  # about every second and after commands
-    failsafe: dict[str, Any] = field(default_factory=dict)  # `Session.failsafe`
+    failsafe: FailsafeState = field(default_factory=FailsafeState)  # `Session.failsafe`
+    policy: dict[str, Any] | None = None  # the loaded policy: `PolicySlot.public()`
 
 
 @dataclass(frozen=True, slots=True)

@@ -16,6 +16,7 @@ from sim.axes import Axis, Frame
 from sim.expr import MAX_LENGTH, ExpressionError, compile_time_function
 from sim.schema import NonNegative, Positive, Strict, unit
 from sim.uvms.disturbances import (
+    RISE_TIME_S,
     Disturbance,
     GaussMarkovCurrent,
     Pulse,
@@ -23,6 +24,7 @@ from sim.uvms.disturbances import (
     TimeFunctionLoad,
     WaterJet,
     WaveForce,
+    check_burst,
 )
 
 LOAD_LIMIT = 500.0  # N (X, Y, Z) or N·m (K, M, N): the largest load a request may ask for
@@ -101,7 +103,11 @@ class _Burst(_Spec):
         ge=MIN_BURST_S, le=600, description="one burst, s", json_schema_extra=unit("s")
     )
     rise_time: float = Field(
-        0.2, ge=0, le=60, description="raised-cosine rise and fall, s", json_schema_extra=unit("s")
+        RISE_TIME_S,
+        ge=0,
+        le=60,
+        description="raised-cosine rise and fall, s",
+        json_schema_extra=unit("s"),
     )
     period: float | None = Field(
         None, ge=MIN_BURST_S, le=3600, description="repeat every, s (none: one burst)",
@@ -110,12 +116,7 @@ class _Burst(_Spec):
 
     @model_validator(mode="after")
     def _schedule(self):
-        if 2.0 * self.rise_time > self.duration:
-            raise ValueError(
-                f"rise_time ({self.rise_time}) must be at most half the duration ({self.duration})"
-            )
-        if self.period is not None and self.period < self.duration:
-            raise ValueError(f"period ({self.period}) must be >= duration ({self.duration})")
+        check_burst(self.duration, self.rise_time, self.period)
         return self
 
 

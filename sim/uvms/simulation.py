@@ -178,6 +178,7 @@ class UVMSSimulation(Stateful):
         self.k = 0
         self.t = 0.0
         self.meas: Measurements | None = None
+        self.thrust_command: np.ndarray | None = None  # the last control tick's, N (`_actuate`)
         self.joint_torque = np.zeros(4)
         self.current = np.zeros(3)
         self.current_accel = np.zeros(3)
@@ -307,7 +308,11 @@ class UVMSSimulation(Stateful):
 
     def restore(self, state: SimState) -> None:  # type: ignore[override]
         """Continue from `state` (of a simulation of the same scenario); `state` stays
-        reusable."""
+        reusable. A state whose parts name other attributes than this simulation's (another
+        build's) is a ValueError, and nothing of it is restored."""
+        self.plant.check_state(state.plant)
+        self.arm.check_state(state.arm)
+        self.check_state(state.loop)
         arm, loop = copy.deepcopy((state.arm, state.loop))
         self.plant.restore(state.plant)
         vars(self.arm).update(arm)
@@ -606,15 +611,10 @@ def simulate(
         true_plant = sim.plant_class(plant_params, rho=sim.rho)
         true_plant.q, true_plant.v = sim.plant.q.copy(), sim.plant.v.copy()
         sim.plant = true_plant
-    n_steps = round(scenario.simulation.duration / sim.dt)
-    every = max(1, round(scenario.simulation.rate_hz / scenario.simulation.record_rate_hz))
     rows = []
-    done = 0
-    while done < n_steps:
-        chunk = min(every, n_steps - done)
+    for chunk, record in scenario.simulation.record_chunks():
         sim.advance(chunk)
-        done += chunk
-        if chunk == every:
+        if record:
             rows.append(sim.record_row())
     table = np.array(rows, dtype=float)
     return {name: table[:, i] for i, name in enumerate(RECORD_COLUMNS)}
