@@ -208,7 +208,7 @@ def test_a_stall_of_the_web_process_itself_does_not_cost_the_pilot_the_lease():
         lease = take(c, "steady")
         assert c.post("/api/lease/heartbeat", headers=auth(PILOT, lease)).status_code == 200
         stalled = threading.Event()
-        engine._loop.call_soon_threadsafe(lambda: (time.sleep(2.5 * timeout), stalled.set()))
+        engine.fanout.loop.call_soon_threadsafe(lambda: (time.sleep(2.5 * timeout), stalled.set()))
         assert stalled.wait(30)
         time.sleep(0.3)  # the supervisor has looked since (every 0.1 s)
         assert c.get("/api/lease", headers=auth(VIEWER)).json()["holder"]["name"] == "steady"
