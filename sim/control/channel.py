@@ -7,6 +7,10 @@ chain ẋ₁ = x₂, ẋ₂ = F(x) + bτ + K, with PID, ASMC or NDO-ASMC switcha
 The channel supplies F and b from the model it was designed on and sees only measured or
 estimated states. Switching is bumpless: the incoming controller is initialised from the state
 so that its first output equals the last applied τ.
+
+The states are floats, or numpy arrays with one element per run (``ops``, sim/control/ops.py:
+B runs of one scenario in lockstep, sim/uvms/lockstep.py); mode and start-up are per
+controller, the same for all its elements.
 """
 
 from __future__ import annotations
@@ -14,10 +18,12 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 
-from sim.angles import wrap_angle
 from sim.control.observer import DisturbanceObserver
+from sim.control.ops import FLOAT_OPS, Ops
 from sim.control.pid import PID, PIDGains
 from sim.control.smc import AdaptiveSlidingMode, SlidingModeGains
+
+wrap_angle = FLOAT_OPS.wrap  # re-exported: the hover controller and the simulation import it
 
 MODES = ("pid", "asmc", "ndo-asmc")
 CHANNELS = ("depth", "heading")
@@ -66,7 +72,12 @@ class ChannelController:
     """One hover channel with the three controllers; one ASMC core, one observer, one PID."""
 
     def __init__(
-        self, model: ChannelModel, gains: ChannelGains, tau_max: float, mode: str = "ndo-asmc"
+        self,
+        model: ChannelModel,
+        gains: ChannelGains,
+        tau_max: float,
+        mode: str = "ndo-asmc",
+        ops: Ops = FLOAT_OPS,
     ) -> None:
         if mode not in MODES:
             raise ValueError(f"unknown controller {mode!r}; choose one of {', '.join(MODES)}")
@@ -74,9 +85,10 @@ class ChannelController:
         self.gains = gains
         self.tau_max = tau_max
         self.mode = mode
-        self.core = AdaptiveSlidingMode(gains.smc, tau_max)
+        self.ops = ops
+        self.core = AdaptiveSlidingMode(gains.smc, tau_max, ops)
         self.observer = DisturbanceObserver((gains.f1, gains.f2))
-        self.pid = PID(gains.pid, tau_max)
+        self.pid = PID(gains.pid, tau_max, ops)
         self.tau_prev = 0.0
         self._x1_unwrapped: float | None = None
         self._x1_last = 0.0
@@ -93,14 +105,14 @@ class ChannelController:
         if self._x1_unwrapped is None:
             self._x1_unwrapped = x1
         else:
-            self._x1_unwrapped += wrap_angle(x1 - self._x1_last)
+            self._x1_unwrapped = self._x1_unwrapped + self.ops.wrap(x1 - self._x1_last)
         self._x1_last = x1
         return self._x1_unwrapped
 
     def _errors(self, x1: float, x2: float, rd: float, rd1: float) -> tuple[float, float]:
         e = x1 - rd
         if self.model.angular:
-            e = wrap_angle(e)
+            e = self.ops.wrap(e)
         return e, x2 - rd1
 
     def set_mode(
@@ -147,7 +159,7 @@ class ChannelController:
     def _unwrap_peek(self, x1: float) -> float:
         if not self.model.angular or self._x1_unwrapped is None:
             return x1
-        return self._x1_unwrapped + wrap_angle(x1 - self._x1_last)
+        return self._x1_unwrapped + self.ops.wrap(x1 - self._x1_last)
 
     def update(
         self,
@@ -197,7 +209,7 @@ class ChannelController:
         runs as in `update` (its K̂ stays what the channel would estimate), the laws do not;
         τ is clipped to ±τ_max and returned."""
         e, _, k_hat, _ = self._observe(x1, x2, ref, F, dt, tau_applied)
-        tau = min(max(float(tau), -self.tau_max), self.tau_max)
+        tau = self.ops.clip(self.ops.value(tau), -self.tau_max, self.tau_max)
         self.out.sigma = self.out.s2 = 0.0
         return self._output(tau, e, k_hat)
 
@@ -222,12 +234,12 @@ class ChannelController:
             x_prev = (self._xu_last, self._x2_last)
             self.observer.advance(x_prev, (self._x2_last,), self._F_last, self.model.b, applied, dt)
             # K̂ within the channel's authority K̄ = |b| τ_max (observer.py, "Bound")
-            self.observer.project((xu, x2), abs(self.model.b) * self.tau_max)
+            self.observer.project((xu, x2), abs(self.model.b) * self.tau_max, self.ops)
         self._xu_last, self._x2_last, self._F_last = xu, x2, F
         rd, rd1, _ = ref
         e, e_dot = self._errors(x1, x2, rd, rd1)
         # integrators held far off heading, where the error can wrap (smc.py, "Angles")
-        hold = self.model.angular and abs(e) > INTEGRATION_BAND
+        hold = abs(e) > INTEGRATION_BAND if self.model.angular else False
         return e, e_dot, self.observer.estimate((xu, x2)), hold
 
     def _output(self, tau: float, e: float, k_hat: float) -> float:

@@ -2,7 +2,11 @@
 
 The controllers are written once against an `Ops` namespace so the same code runs on plain
 Python floats (fastest for one run: numpy's per-call overhead dominates 3-state models) and on
-numpy arrays (one array element per scenario, for batches).
+numpy arrays (one array element per scenario, for batches: sim/uvms/lockstep.py runs the
+hover controllers, the heave filter, the sensors and the arm servo of B runs on (B,) arrays).
+On floats every function is the `math` one or a plain comparison, so the single run's numbers
+do not depend on this module; on arrays the numpy ufuncs (which may differ from `math` by an
+ulp: numpy's vectorised sin/cos).
 """
 
 from __future__ import annotations
@@ -13,6 +17,8 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
+
+from sim.angles import wrap_angle, wrap_angle_array
 
 
 def _clip_float(x: float, lo: float, hi: float) -> float:
@@ -29,6 +35,16 @@ class Ops:
     clip: Callable[[Any, float, float], Any]
     where: Callable[[Any, Any, Any], Any]
     """where(cond, a, b): a where cond holds, else b (elementwise)."""
+    value: Callable[[Any], Any]
+    """A number read from an array element: float() on floats (Python floats are faster than
+    numpy scalars), unchanged on arrays (a row of B values)."""
+    wrap: Callable[[Any], Any]
+    """An angle wrapped to (−π, π] (sim/angles.py)."""
+    maximum: Callable[[Any, Any], Any]
+    copysign: Callable[[Any, Any], Any]
+    expm1: Callable[[Any], Any]
+    not_: Callable[[Any], Any]
+    """Logical not (bool or bool array)."""
 
 
 def _clip_array(x: Any, lo: float, hi: float) -> Any:
@@ -40,5 +56,15 @@ def _where_float(cond: bool, a: float, b: float) -> float:
     return a if cond else b
 
 
-FLOAT_OPS = Ops("float", math.sin, math.cos, _clip_float, _where_float)
-ARRAY_OPS = Ops("array", np.sin, np.cos, _clip_array, np.where)
+def _not(x: bool) -> bool:
+    return not x
+
+
+FLOAT_OPS = Ops(
+    "float", math.sin, math.cos, _clip_float, _where_float, float, wrap_angle, max,
+    math.copysign, math.expm1, _not,
+)  # fmt: skip
+ARRAY_OPS = Ops(
+    "array", np.sin, np.cos, _clip_array, np.where, np.asarray, wrap_angle_array, np.maximum,
+    np.copysign, np.expm1, np.logical_not,
+)  # fmt: skip

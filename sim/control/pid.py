@@ -28,6 +28,9 @@ What PID does lack is the damping part of F, which its k_d replaces.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
+
+from sim.control.ops import FLOAT_OPS, Ops
 
 
 @dataclass(frozen=True)
@@ -45,29 +48,33 @@ def pole_placement_gains(b: float, d: float, omega: float) -> PIDGains:
 
 
 class PID:
-    """Saturated PID with conditional-integration anti-windup and bumpless start."""
+    """Saturated PID with conditional-integration anti-windup and bumpless start; floats or
+    numpy arrays (one element per run) by `ops`."""
 
-    def __init__(self, gains: PIDGains, tau_max: float) -> None:
+    def __init__(self, gains: PIDGains, tau_max: float, ops: Ops = FLOAT_OPS) -> None:
         self.gains = gains
         self.tau_max = tau_max
-        self.integral = 0.0
+        self.ops = ops
+        self.integral: Any = 0.0
 
-    def reset_bumpless(
-        self, e: float, e_dot: float, tau_prev: float, feedforward: float = 0.0
-    ) -> None:
+    def reset_bumpless(self, e: Any, e_dot: Any, tau_prev: Any, feedforward: Any = 0.0) -> None:
         """Choose the integral so the first output equals `tau_prev` (controller switches)."""
         g = self.gains
         if g.ki > 0:
             self.integral = (tau_prev - feedforward - g.kp * e - g.kd * e_dot) / g.ki
 
     def update(
-        self, e: float, e_dot: float, dt: float, feedforward: float = 0.0, hold: bool = False
-    ) -> float:
-        """Saturated τ; `hold`: no integration this step (an angular channel far off its
-        setpoint, smc.py "Angles")."""
-        g = self.gains
+        self, e: Any, e_dot: Any, dt: float, feedforward: Any = 0.0, hold: Any = False
+    ) -> Any:
+        """Saturated τ; `hold` (bool or array): no integration this step (an angular channel
+        far off its setpoint, smc.py "Angles")."""
+        g, ops = self.gains, self.ops
         tau = feedforward + g.kp * e + g.ki * self.integral + g.kd * e_dot
-        sat = max(-self.tau_max, min(self.tau_max, tau))
-        if not hold and (sat == tau or (tau > self.tau_max) != (e > 0)):
-            self.integral += e * dt
+        sat = ops.clip(tau, -self.tau_max, self.tau_max)
+        integrate = ops.not_(hold) & ((sat == tau) | ((tau > self.tau_max) != (e > 0)))
+        if ops is FLOAT_OPS:  # the single run: no addition of zero
+            if integrate:
+                self.integral += e * dt
+        else:
+            self.integral = self.integral + ops.where(integrate, e * dt, 0.0)
         return sat

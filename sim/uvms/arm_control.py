@@ -18,7 +18,8 @@ leaves out (off-diagonal inertia, the vehicle's acceleration, link drag and adde
 
 One float core and one float reference per joint (the `Ops` trick's float side): numpy's
 per-call overhead dominates 4-element arrays, and four float loops cost a quarter as much as
-one loop over arrays (~10 µs against ~40 µs a servo tick, 250 times a second).
+one loop over arrays (~10 µs against ~40 µs a servo tick, 250 times a second). B runs in
+lockstep (sim/uvms/lockstep.py) run the same `law` once on (4, B) arrays.
 
 Two rates: the model terms (h, g_B, M_jj: Pinocchio calls) are refreshed at the vehicle
 control rate, the sliding-mode loop runs at the servo rate (250 Hz by default). A joint of
@@ -29,6 +30,7 @@ servos run at a few hundred Hz to kHz for that reason.
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numpy as np
 import pinocchio as pin
@@ -94,7 +96,6 @@ class ArmController(Stateful):
 
     def update(self, q_joints: np.ndarray, v_joints: np.ndarray) -> np.ndarray:
         """Joint torques (N·m) for the measured joint angles (4,) and rates (4,)."""
-        k, dt = self.k, self.dt
         torque, S_all = self.torque, self.S
         for j, (q, v, bias, inertia, lim) in enumerate(
             zip(
@@ -102,14 +103,23 @@ class ArmController(Stateful):
                 self.inertia.tolist(), self._limits, strict=True,
             )
         ):  # fmt: skip
-            ref = self.refs[j]
-            qd, qd1, qd2, _ = ref.outputs()
-            e = q - qd
-            alpha_dot = qd2 - k * (v - qd1)
-            S = v - qd1 + k * e
-            a = self.cores[j].update(S, 0.0, 1.0, alpha_dot, 0.0, dt)
-            tau = bias + inertia * a
-            torque[j] = -lim if tau < -lim else lim if tau > lim else tau
-            S_all[j] = S
-            ref.advance()
+            torque[j], S_all[j] = self.law(self.refs[j], self.cores[j], q, v, bias, inertia, lim)
         return self.torque
+
+    def law(
+        self, ref: ShapedReference, core: AdaptiveSlidingMode, q: Any, v: Any, bias: Any,
+        inertia: Any, lim: Any,
+    ) -> tuple[Any, Any]:  # fmt: skip
+        """One servo tick of joints with angles q (rad), rates v (rad/s), model terms bias
+        (N·m) and inertia (kg·m²), effort limits lim (N·m), on their reference and core:
+        (torque N·m, S). Floats for one joint (`update`), or arrays of all joints of B runs in
+        lockstep, (4, B) (sim/uvms/lockstep.py), with the reference and core on arrays."""
+        k = self.k
+        qd, qd1, qd2, _ = ref.outputs()
+        e = q - qd
+        alpha_dot = qd2 - k * (v - qd1)
+        S = v - qd1 + k * e
+        a = core.update(S, 0.0, 1.0, alpha_dot, 0.0, self.dt)
+        tau = bias + inertia * a
+        ref.advance()
+        return core.ops.clip(tau, -lim, lim), S

@@ -44,13 +44,14 @@ Arrays returned (float64 unless said; B rows, one per member, in member order)
     The references are the scenario's (its schedule applies); `set_setpoints` changes them
     for all members.
 
-Why members are `UVMSSimulation` objects: the controllers, sensors, filter and disturbances
-run as the single run's Python code (one implementation, the same seeded draws); the plant and
-thruster lag of all B members advance in ONE compiled call between control and servo ticks
-(`fastplant.advance_batch`; members with different true plants, ``plant_params``, step one by
-one), which removes B − 1 of the per-call overheads of the 1 kHz path.
-What is not compiled yet: the 100 Hz controllers, sensors, filter, disturbances and the 250 Hz
-arm servo (per member, Python).
+Why members are `UVMSSimulation` objects: each is the single run of its seed, the state a
+record, a snapshot or an observation reads. `advance` runs them in lockstep
+(sim/uvms/lockstep.py): the controllers, heave filter, references, sensors and arm servo of
+all members as the single run's code on arrays over the members, each member's noise from its
+own generators, and the plant and thruster lag of all B members in ONE compiled call between
+control and servo ticks (`fastplant.advance_many`); members with different true plants
+(``plant_params``) step one by one. Still per member, in Python, at the 100 Hz ticks: the
+disturbances, the thrust allocation, the alert monitor and the arm's model terms.
 """
 
 from __future__ import annotations
@@ -64,7 +65,7 @@ import numpy as np
 from sim.angles import wrap_angle
 from sim.scenario import with_seed
 from sim.uvms.config import UVMSScenario
-from sim.uvms.fastplant import advance_batch
+from sim.uvms.lockstep import Lockstep
 from sim.uvms.params import UVMSParams, load_params
 from sim.uvms.simulation import UVMSSimulation
 
@@ -128,6 +129,8 @@ class BatchedUVMS:
         """Per member: the true plant's parameters (a model error, as `simulate` takes them;
         the controllers keep the nominal model), or None."""
         self.sims: list[UVMSSimulation] = []
+        self._loop: Lockstep | None = None
+        self._live: list[int] = []
         self.reset(seeds if seeds is not None else [scenario.seed + i for i in range(self.size)])
 
     # set-up ------------------------------------------------------------------------------
@@ -150,6 +153,7 @@ class BatchedUVMS:
                 sim._seed_streams(seed)
         self.seeds = seeds
         self.failed = np.zeros(self.size, dtype=bool)
+        self._loop = None
         return self.observe()
 
     def _build(self, i: int, seed: int) -> UVMSSimulation:
@@ -228,8 +232,10 @@ class BatchedUVMS:
         return BatchStep(ob.obs, ob.t, dsq, hsq, eff, de, he, loss, self.failed.copy())
 
     def advance(self, n: int) -> None:
-        """n physics steps of every live member: `UVMSSimulation.advance`'s loop, with the
-        plants of all members advanced by one compiled call between ticks."""
+        """n physics steps of every live member: `UVMSSimulation.advance`'s loop for all of
+        them at once (sim/uvms/lockstep.py: the control, sensor, filter and servo ticks on
+        arrays over the members, the plants in one compiled call); each member then is its
+        single run at the new step. Members with different true plants step one by one."""
         live = [i for i in range(self.size) if not self.failed[i]]
         if not live:
             return
@@ -237,32 +243,37 @@ class BatchedUVMS:
             for i in live:
                 self._guarded(i, lambda s=self.sims[i]: s.advance(n))
             return
-        lead = self.sims[live[0]]
-        end = lead.k + n
-        while lead.k < end:
-            for i in live:
-                self._guarded(i, self.sims[i]._tick)
-            live = [i for i in live if not self.failed[i]]
+        self._lockstep(n, keep=False)
+
+    def _lockstep(self, n: int, keep: bool) -> None:
+        """n steps of the live members in lockstep, synced into them at the end; a member
+        lost on the way (raised, non-finite) is frozen there and the rest go on. ``keep``:
+        the lockstep state is kept for the next call (the members were not changed from
+        outside since: `simulate_batch`), else gathered from the members afresh."""
+        loop = self._loop if keep else None
+        while n > 0:
+            live = [i for i in range(self.size) if not self.failed[i]]
             if not live:
-                return
-            lead = self.sims[live[0]]
-            m = lead._quiet_steps(end - lead.k)
-            sims = [self.sims[i] for i in live]
-            try:
-                advance_batch([s.plant for s in sims], m, lead.dt, sims)
-            except Exception:  # numerically lost: find the members and freeze them
-                for i in live:
-                    self.failed[i] = True
-                return
-            for i, s in zip(live, sims, strict=True):
-                s.k += m
-                s.t = s.k * s.dt
-                if not (np.isfinite(s.plant.q).all() and np.isfinite(s.plant.v).all()):
-                    self.failed[i] = True
-            live = [i for i in live if not self.failed[i]]
-            if not live:
-                return
-            lead = self.sims[live[0]]
+                break
+            if loop is None:
+                try:
+                    loop = Lockstep([self.sims[i] for i in live])
+                except ValueError:  # members not in lockstep (outside commands differ)
+                    for i in live:
+                        self._guarded(i, lambda s=self.sims[i], n=n: s.advance(n))
+                    return
+                self._live = live
+            n -= loop.advance(n)
+            loop.sync()
+            if loop.lost:
+                for j in loop.lost:
+                    self.failed[self._live[j]] = True
+                for i in self._live:  # a member that came back non-finite from the sync
+                    s = self.sims[i]
+                    if not (np.isfinite(s.plant.q).all() and np.isfinite(s.plant.v).all()):
+                        self.failed[i] = True
+                loop = None
+        self._loop = loop if keep else None
 
     def _guarded(self, i: int, fn) -> None:
         try:
@@ -359,7 +370,10 @@ def simulate_batch(
     done = 0
     while done < n_steps:
         chunk = min(every, n_steps - done)
-        batch.advance(chunk)
+        if batch._shared_plant:  # nothing changes the members from outside here
+            batch._lockstep(chunk, keep=True)
+        else:
+            batch.advance(chunk)
         done += chunk
         if chunk == every:
             for i, s in enumerate(batch.sims):

@@ -24,21 +24,22 @@ Approximations, stated:
   discretised to first order (Q ≈ G diag(q) Gᵀ dt), adequate at dt ≪ the filter time constants.
 
 The update is scalar (H = [1, 0, 0], R = σ_z²); everything is plain floats (cheaper than numpy
-at 3×3), a few microseconds per step.
+at 3×3), a few microseconds per step; or, with ``ops`` = ARRAY_OPS (sim/control/ops.py), numpy
+arrays with one element per run, the same code for B runs in lockstep (sim/uvms/lockstep.py).
 """
 
 from __future__ import annotations
 
-import math
 from collections.abc import Mapping
 from typing import Any
 
 from sim.checks import number as _finite
+from sim.control.ops import FLOAT_OPS, Ops
 
 
-def _depth_rate(w: float, roll: float, pitch: float, u: float, v: float) -> float:
-    cp = math.cos(pitch)
-    return -u * math.sin(pitch) + v * cp * math.sin(roll) + w * cp * math.cos(roll)
+def _depth_rate(w: Any, roll: Any, pitch: Any, u: Any, v: Any, ops: Ops = FLOAT_OPS) -> Any:
+    cp = ops.cos(pitch)
+    return -u * ops.sin(pitch) + v * cp * ops.sin(roll) + w * cp * ops.cos(roll)
 
 
 class HeaveKalmanFilter:
@@ -72,7 +73,9 @@ class HeaveKalmanFilter:
         z0_std: float = 0.05,
         w0_std: float = 0.5,
         d0_std: float = 0.5,
+        ops: Ops = FLOAT_OPS,
     ) -> None:
+        self.ops = ops
         m_eff = _finite("mass", mass, 0.0, strict=True) - _finite("Z_wdot", Z_wdot)
         if m_eff <= 0.0:
             raise ValueError(f"m − Z_ẇ must be > 0, got {m_eff}")
@@ -142,7 +145,7 @@ class HeaveKalmanFilter:
         self, roll: float = 0.0, pitch: float = 0.0, u: float = 0.0, v: float = 0.0
     ) -> float:
         """ż (m/s) of kinematics (a) at the current ŵ, for body speeds u, v (m/s)."""
-        return _depth_rate(self.w, roll, pitch, u, v)
+        return _depth_rate(self.w, roll, pitch, u, v, self.ops)
 
     def predict(
         self,
@@ -157,11 +160,12 @@ class HeaveKalmanFilter:
         (rad) and the known body speeds u, v (m/s) of kinematics (a)."""
         if not dt > 0.0:
             raise ValueError(f"dt must be > 0, got {dt!r}")
-        c = math.cos(pitch) * math.cos(roll)
+        ops = self.ops
+        c = ops.cos(pitch) * ops.cos(roll)
         z, w, d = self.z, self.w, self.d
         acc = self.heave_acceleration(w, tau_z, c) + d
         # w: explicit Euler; z: exact for an acceleration held over the step
-        self.z = z + dt * (_depth_rate(w, roll, pitch, u, v) + 0.5 * dt * c * acc)
+        self.z = z + dt * (_depth_rate(w, roll, pitch, u, v, ops) + 0.5 * dt * c * acc)
         self.w = w + dt * acc
         # F = ∂(z⁺, w⁺, d⁺)/∂(z, w, d), a = ∂ẇ/∂w, ∂ẇ/∂d = 1 with the bias state
         a = (self.Z_w + 2.0 * self.Z_ww * abs(w)) / self.m_eff
@@ -187,22 +191,22 @@ class HeaveKalmanFilter:
 
     def update(self, depth: float) -> float:
         """Correct with a depth sample z (m); return the innovation (m)."""
-        innovation = float(depth) - self.z
+        innovation = self.ops.value(depth) - self.z
         s = self.Pzz + self.R
         kz, kw, kd = self.Pzz / s, self.Pzw / s, self.Pzd / s
-        self.z += kz * innovation
-        self.w += kw * innovation
+        self.z = self.z + kz * innovation
+        self.w = self.w + kw * innovation
         if self.estimate_bias:
-            self.d += kd * innovation
+            self.d = self.d + kd * innovation
         # P ← (I − K H) P, H = [1, 0, 0]: P_ij −= K_i P_0j
         Pzz, Pzw, Pzd = self.Pzz, self.Pzw, self.Pzd
         self.Pzz = Pzz - kz * Pzz
         self.Pzw = Pzw - kz * Pzw
         self.Pzd = Pzd - kz * Pzd
-        self.Pww -= kw * Pzw
-        self.Pwd -= kw * Pzd
+        self.Pww = self.Pww - kw * Pzw
+        self.Pwd = self.Pwd - kw * Pzd
         if self.estimate_bias:
-            self.Pdd -= kd * Pzd
+            self.Pdd = self.Pdd - kd * Pzd
         return innovation
 
     def step(

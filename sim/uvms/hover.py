@@ -8,12 +8,17 @@ own copy of the thruster lag model: the wrench the thrusters delivered over the 
 (allocated, saturated, lagged) drives the observers and the heave filter, so saturation and lag
 are not mistaken for disturbances. It runs at its own rate (100 Hz by default);
 the wrench it returns is held until its next update.
+
+``ops`` (sim/control/ops.py): floats for one run, or numpy arrays with one element per run
+(vectors of shape (6, B), thrusts (n, B)) for B runs in lockstep (sim/uvms/lockstep.py); its
+``allocator`` then allocates each run's wrench (`Allocator.allocate_columns`).
 """
 
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -22,8 +27,8 @@ from sim.control.channel import (
     ChannelController,
     ChannelGains,
     ChannelModel,
-    wrap_angle,
 )
+from sim.control.ops import FLOAT_OPS, Ops
 from sim.control.reference import ShapedReference
 from sim.uvms.design import DesignModel
 from sim.uvms.estimator import HeaveKalmanFilter
@@ -31,18 +36,22 @@ from sim.uvms.sensors import Measurements
 from sim.uvms.thrusters import Allocator, ThrusterBank
 
 
-def depth_rates(R: np.ndarray, nu: np.ndarray, nu_dot: np.ndarray) -> tuple[float, float]:
+def depth_rates(
+    R: np.ndarray, nu: np.ndarray, nu_dot: np.ndarray, ops: Ops = FLOAT_OPS
+) -> tuple[Any, Any]:
     """(ż m/s, z̈ m/s²), NED down, of the body origin: the third rows of R v and of
     d/dt (R v) = R (v̇ + ω × v), for the body-to-NED rotation R, body velocity ν = [v, ω] and
-    its time derivative ν̇ (the plant's generalised velocity and acceleration, first six)."""
-    u, v, w, p, q, r = (float(x) for x in nu[:6])
+    its time derivative ν̇ (the plant's generalised velocity and acceleration, first six;
+    with array ops R (3, 3, B), ν and ν̇ (≥6, B))."""
+    val = ops.value
+    u, v, w, p, q, r = (val(x) for x in nu[:6])
     a = (
-        float(nu_dot[0]) + q * w - r * v,
-        float(nu_dot[1]) + r * u - p * w,
-        float(nu_dot[2]) + p * v - q * u,
+        val(nu_dot[0]) + q * w - r * v,
+        val(nu_dot[1]) + r * u - p * w,
+        val(nu_dot[2]) + p * v - q * u,
     )
-    z_dot = float(R[2, 0] * u + R[2, 1] * v + R[2, 2] * w)
-    return z_dot, float(R[2, 0] * a[0] + R[2, 1] * a[1] + R[2, 2] * a[2])
+    z_dot = val(R[2, 0] * u + R[2, 1] * v + R[2, 2] * w)
+    return z_dot, val(R[2, 0] * a[0] + R[2, 1] * a[1] + R[2, 2] * a[2])
 
 
 @dataclass(frozen=True)
@@ -66,29 +75,30 @@ class HeaveModel:
     def b(self) -> float:
         return 1.0 / self.m_eff
 
-    def drift(self, w: float, roll: float, pitch: float) -> float:
-        c = math.cos(pitch) * math.cos(roll)
+    def drift(self, w: Any, roll: Any, pitch: Any, ops: Ops = FLOAT_OPS) -> Any:
+        c = ops.cos(pitch) * ops.cos(roll)
         return (self.Z_w * w + self.Z_ww * w * abs(w) + self.net_weight * c) / self.m_eff
 
     @staticmethod
-    def heave_velocity(z_dot: float, roll: float, pitch: float, u: float) -> float:
+    def heave_velocity(z_dot: Any, roll: Any, pitch: Any, u: Any, ops: Ops = FLOAT_OPS) -> Any:
         """w (m/s) the depth chain assigns to a depth rate ż (m/s): the heave filter's
         kinematics ż = −u sin θ + w cos θ cos φ (estimator.py, v = 0) solved for w, with u the
         surge the channel assumes (its setpoint). |cos θ cos φ| is held ≥ 0.05 (beyond 87°)."""
-        c = math.cos(pitch) * math.cos(roll)
-        c = math.copysign(max(abs(c), 0.05), c)
-        return (z_dot + u * math.sin(pitch)) / c
+        c = ops.cos(pitch) * ops.cos(roll)
+        c = ops.copysign(ops.maximum(abs(c), 0.05), c)
+        return (z_dot + u * ops.sin(pitch)) / c
 
     def disturbance(
-        self, z_dot: float, z_ddot: float, roll: float, pitch: float, u: float, tau_z: float
-    ) -> float:
+        self, z_dot: Any, z_ddot: Any, roll: Any, pitch: Any, u: Any, tau_z: Any,
+        ops: Ops = FLOAT_OPS,
+    ) -> Any:  # fmt: skip
         """K = z̈ − F(w(ż), φ, θ) − b τ_Z (m/s²): the lumped disturbance on the depth chain's
         own model (x₂ = ż, F at the w its kinematics give for ż with surge u), for the depth
         rate ż (m/s) and acceleration z̈ (m/s²), attitude (rad), the surge the channel assumes
         u (m/s) and the applied heave force τ_Z (N). With the plant's true ż, z̈, φ, θ and τ_Z
         it is what the channel's observer estimates: the observer-error metric's truth."""
-        w = self.heave_velocity(z_dot, roll, pitch, u)
-        return z_ddot - self.drift(w, roll, pitch) - self.b * tau_z
+        w = self.heave_velocity(z_dot, roll, pitch, u, ops)
+        return z_ddot - self.drift(w, roll, pitch, ops) - self.b * tau_z
 
 
 @dataclass(frozen=True)
@@ -170,26 +180,33 @@ class HoverController:
         depth0: float = 0.0,
         heading0: float = 0.0,
         thruster_model: ThrusterBank | None = None,
+        ops: Ops = FLOAT_OPS,
     ) -> None:
+        self.ops = ops
         self.design = design
         self.setup = setup
         self.dt = dt
         self.heave = HeaveModel.from_design(design)
         self.yaw = YawModel.from_design(design)
         self.depth = ChannelController(
-            ChannelModel("depth", self.heave.b), setup.depth.gains, setup.depth.tau_max, depth_mode
+            ChannelModel("depth", self.heave.b),
+            setup.depth.gains,
+            setup.depth.tau_max,
+            depth_mode,
+            ops,
         )
         self.heading = ChannelController(
             ChannelModel("heading", self.yaw.b, angular=True),
             setup.heading.gains,
             setup.heading.tau_max,
             heading_mode,
+            ops,
         )
         self.depth_ref = ShapedReference(
-            depth0, setup.depth.ramp_rate, setup.depth.prefilter_omega, dt
+            depth0, setup.depth.ramp_rate, setup.depth.prefilter_omega, dt, ops
         )
         self.heading_ref = ShapedReference(
-            heading0, setup.heading.ramp_rate, setup.heading.prefilter_omega, dt
+            heading0, setup.heading.ramp_rate, setup.heading.prefilter_omega, dt, ops
         )
         self.allocator = allocator
         self.estimator = estimator
@@ -235,11 +252,11 @@ class HoverController:
     def set_heading(self, heading: float) -> None:
         """Heading setpoint in rad; the reference takes the short way round."""
         current = self.heading_ref.target
-        self.heading_ref.target = current + wrap_angle(float(heading) - current)
+        self.heading_ref.target = current + self.ops.wrap(float(heading) - current)
 
     @property
-    def heading_setpoint(self) -> float:
-        return wrap_angle(self.heading_ref.target)
+    def heading_setpoint(self) -> Any:
+        return self.ops.wrap(self.heading_ref.target)
 
     def set_mode(self, channel: str, mode: str, meas: Measurements) -> None:
         """Switch one channel's controller while running, without a thrust step."""
@@ -260,13 +277,14 @@ class HoverController:
         """The first half of a control step: the thrust delivered over the last period, the
         heave filter, the references; returns what the depth and heading laws see (also kept
         as `inputs`). `act` completes the step."""
-        dt = self.dt
-        roll, pitch, yaw = (float(a) for a in meas.rpy)
-        r = float(meas.omega[2])
+        dt, ops = self.dt, self.ops
+        val = ops.value
+        roll, pitch, yaw = (val(a) for a in meas.rpy)
+        r = val(meas.omega[2])
         applied = self._applied_last_period()
         est = self.estimator
         # the filter predicts over the period that ended with the heave force actually applied
-        est.predict(dt, float(applied[2]), roll, pitch, u=self.surge_setpoint)
+        est.predict(dt, val(applied[2]), roll, pitch, u=self.surge_setpoint)
         if meas.new_depth:
             est.update(meas.depth)
         z_hat, w_hat = est.state[0], est.state[1]
@@ -277,11 +295,11 @@ class HoverController:
         hr = self.heading_ref.outputs()
         self.inputs = (
             ChannelInputs(
-                z_hat, z_dot, (zr[0], zr[1], zr[2]), self.heave.drift(w_hat, roll, pitch),
-                float(applied[2]),
+                z_hat, z_dot, (zr[0], zr[1], zr[2]), self.heave.drift(w_hat, roll, pitch, ops),
+                val(applied[2]),
             ),
             ChannelInputs(
-                yaw, r, (wrap_angle(hr[0]), hr[1], hr[2]), self.yaw.drift(r), float(applied[5])
+                yaw, r, (ops.wrap(hr[0]), hr[1], hr[2]), self.yaw.drift(r), val(applied[5])
             ),
         )  # fmt: skip
         return self.inputs
@@ -290,8 +308,8 @@ class HoverController:
         """The second half of a control step: the depth force τ_z (N) and heading moment τ_n
         (N·m) with the roll hold and the surge feed-forward, allocated; the references
         advance. Returns the thruster commands (N)."""
-        roll = float(meas.rpy[0])
-        p_rate = float(meas.omega[0])
+        roll = self.ops.value(meas.rpy[0])
+        p_rate = self.ops.value(meas.omega[0])
         tau_k = -self.setup.roll_kp * roll - self.setup.roll_kd * p_rate
         tau_x = (
             surge_thrust(self.design, self.surge_setpoint) if self.setup.surge_feedforward else 0.0
@@ -301,7 +319,10 @@ class HoverController:
 
         w = self.wrench
         w[0], w[2], w[3], w[5] = tau_x, tau_z, tau_k, tau_n
-        self.thrust_command[:] = self.allocator.allocate(w)
+        if self.ops is FLOAT_OPS:
+            self.thrust_command[:] = self.allocator.allocate(w)
+        else:  # each run's wrench, one column each
+            self.allocator.allocate_columns(w, out=self.thrust_command)
         return self.thrust_command
 
     def laws(self) -> tuple[float, float]:
@@ -325,7 +346,8 @@ class HoverController:
         (positive) or reverse (negative) limit. Values beyond ±1 are clipped."""
         a = np.clip(np.asarray(action, dtype=float), -1.0, 1.0)
         if kind == "channels":
-            return float(a[0]) * self.depth.tau_max, float(a[1]) * self.heading.tau_max, None
+            val = self.ops.value
+            return val(a[0]) * self.depth.tau_max, val(a[1]) * self.heading.tau_max, None
         if kind == "thrusters":
             al = self.allocator
             return None, None, np.where(a >= 0.0, a * al.max_forward, a * al.max_reverse)

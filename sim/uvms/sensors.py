@@ -5,6 +5,9 @@ Each sensor samples at t_k = k/rate (k = 0, 1, ...) and holds the sample in betw
 and white between samples, from the sensor's own seeded `numpy.random.Generator`; it can be
 switched off. SI units; angles in radians (the uvms.toml attitude noise is in degrees and is
 converted in `from_params`). Heading ψ is wrapped to (−π, π] after noise is added.
+
+B runs in lockstep (sim/uvms/lockstep.py) read their sensors with the same code on arrays of
+shape (size, B) (`shape`, `ops`), each run's noise from its own generator (`normals`).
 """
 
 from __future__ import annotations
@@ -16,8 +19,8 @@ from typing import Any
 
 import numpy as np
 
-from sim.angles import wrap_angle
 from sim.checks import nonnegative, positive
+from sim.control.ops import FLOAT_OPS
 
 
 def _rng(seed: int | np.random.SeedSequence | np.random.Generator) -> np.random.Generator:
@@ -46,6 +49,12 @@ class _SampledSensor:
         self._next_k = 0
         self.value = np.zeros(self.size)
         self.sample_time = -math.inf
+        self.ops = FLOAT_OPS
+        self.shape: tuple[int, ...] = (self.size,)
+        """Shape of a reading: (size,), or (size, B) for B runs in lockstep."""
+        self.normals: Any = None
+        """None: the noise from `rng`; else a callable giving the (size, B) standard normals
+        of B runs, each run's drawn from its own generator in the single run's order."""
 
     def reset(self) -> None:
         """Forget the held sample; the next `read` samples."""
@@ -54,7 +63,8 @@ class _SampledSensor:
 
     def _measure(self, true: np.ndarray) -> np.ndarray:
         if self.noise and self.noise_std > 0.0:
-            return true + self.noise_std * self.rng.standard_normal(self.size)
+            n = self.rng.standard_normal(self.size) if self.normals is None else self.normals()
+            return true + self.noise_std * n
         return np.array(true, dtype=float)
 
     def read(self, t: float, true: Any) -> bool:
@@ -65,7 +75,7 @@ class _SampledSensor:
         """
         if t < self._next_k * self.period - 1e-9 * self.period:
             return False
-        self.value = self._measure(np.asarray(true, dtype=float).reshape(self.size))
+        self.value = self._measure(np.asarray(true, dtype=float).reshape(self.shape))
         self.sample_time = t
         self._next_k = math.floor(t / self.period + 1e-9) + 1
         return True
@@ -89,7 +99,7 @@ class AttitudeSensor(_SampledSensor):
 
     def _measure(self, true: np.ndarray) -> np.ndarray:
         m = super()._measure(true)
-        m[2] = wrap_angle(float(m[2]))
+        m[2] = self.ops.wrap(self.ops.value(m[2]))
         return m
 
     @classmethod
@@ -173,7 +183,7 @@ class SensorSuite:
         new_gyro = self.gyro.read(t, omega)
         return Measurements(
             t=t,
-            depth=float(self.depth.value[0]),
+            depth=self.depth.ops.value(self.depth.value[0]),
             rpy=self.attitude.value,
             omega=self.gyro.value,
             new_depth=new_depth,

@@ -57,6 +57,11 @@ _ZERO6 = np.zeros(6)
 RECORD_COLUMNS: tuple[str, ...] = signals.NAMES  # the row's names: sim/uvms/signals.py
 
 
+def _rotate(R: np.ndarray, x: np.ndarray) -> np.ndarray:
+    """R x for one rotation (3, 3), or per run for B runs in lockstep: R (3, 3, B), x (3, B)."""
+    return R @ x if R.ndim == 2 else np.einsum("ijb,jb->ib", R, x)
+
+
 def channel_gains(section: ChannelSection, b: float, d: float, angular: bool) -> ChannelSetup:
     """Gains of one hover channel; PID by pole placement at the SMC bandwidth (pid.py)."""
     smc = section.smc_gains()
@@ -328,9 +333,9 @@ class UVMSSimulation(Stateful):
         # depth rate; F at the w the channel's kinematics give for ż at the surge setpoint) and
         # yaw x₂ = r, and the thrust actually applied in the last step (lag is no disturbance)
         applied = self.bank.wrench
-        z_dot, z_ddot = depth_rates(plant.rotation, plant.v, plant.vdot)
+        z_dot, z_ddot = depth_rates(plant.rotation, plant.v, plant.vdot, hover.ops)
         self.k_true[0] = hover.heave.disturbance(
-            z_dot, z_ddot, rpy[0], rpy[1], hover.surge_setpoint, applied[2]
+            z_dot, z_ddot, rpy[0], rpy[1], hover.surge_setpoint, applied[2], hover.ops
         )
         self.k_true[1] = hover.yaw.disturbance(plant.vdot[5], plant.v[5], applied[5])
         hover.observe(meas)
@@ -338,25 +343,41 @@ class UVMSSimulation(Stateful):
     def _actuate(self, tau_z: float, tau_n: float, thrust: np.ndarray | None = None) -> None:
         """The second half: τ_z (N) and τ_n (N·m) allocated with roll and surge (or, with
         `thrust`, these thruster commands as they are), the alert monitor, the arm's model."""
-        plant, hover = self.plant, self.hover
-        meas = self.meas
-        self.thrust_command = hover.act(meas, tau_z, tau_n)
+        self.thrust_command = self.hover.act(self.meas, tau_z, tau_n)
         if thrust is not None:
             self.thrust_command[:] = thrust
-        roll_m, pitch_m, yaw_m = meas.rpy
-        self.monitor.update(
-            self.control_dt,
+        self._supervise()
+
+    def _monitor_inputs(self) -> tuple[Any, Any, Any, Any]:
+        """What the alert monitor sees (alerts.py): depth error of the estimate (m), heading
+        error of the measurement (deg), measured pitch and roll (deg)."""
+        hover = self.hover
+        roll_m, pitch_m, yaw_m = self.meas.rpy
+        return (
             hover.estimator.state[0] - hover.depth_ref.x0,
-            wrap_angle(yaw_m - hover.heading_ref.x0) / DEG,
+            hover.ops.wrap(yaw_m - hover.heading_ref.x0) / DEG,
             pitch_m / DEG,
             roll_m / DEG,
+        )
+
+    def _measured_velocity(self) -> np.ndarray:
+        """The generalised velocity the arm's model terms use: the joints' rates (encoders),
+        the vehicle's measured rotation rates and the heave filter's ŵ (u = v = 0)."""
+        v_meas = self.plant.v.copy()
+        v_meas[0] = v_meas[1] = 0.0
+        v_meas[2] = self.hover.w_hat
+        v_meas[3:6] = self.meas.omega
+        return v_meas
+
+    def _supervise(self) -> None:
+        """The end of a control tick: the alert monitor and the arm's model terms."""
+        plant = self.plant
+        self.monitor.update(
+            self.control_dt,
+            *self._monitor_inputs(),
             (1.0 - plant.submerged_fraction()) * plant.hull_height,
         )
-        # the arm's model terms: it knows the joints (encoders) and the measured rotation
-        v_meas = plant.v.copy()
-        v_meas[:3] = (0.0, 0.0, hover.w_hat)
-        v_meas[3:6] = meas.omega
-        self.arm.update_model(plant.q, v_meas)
+        self.arm.update_model(plant.q, self._measured_velocity())
 
     def _disturb(self) -> None:
         """Disturbances at the control rate, held in between: the slowest of them (waves,
@@ -369,7 +390,7 @@ class UVMSSimulation(Stateful):
             self.current = dist.current_ned(self.t)
             ambient = dist.ambient_current_ned()
             self.ext_wrench = dist.wrench_body(self.t, R)
-            self.ext_force_ned = R @ self.ext_wrench[:3]
+            self.ext_force_ned = _rotate(R, self.ext_wrench[:3])
         else:
             ambient = np.zeros(3)
             if self.current.any() or self.ext_wrench.any():
@@ -443,7 +464,7 @@ class UVMSSimulation(Stateful):
         dt = hover.dt
         if thrust is not None:
             wrench = hover.allocator.B @ thrust
-            tau_z, tau_n = float(wrench[2]), float(wrench[5])
+            tau_z, tau_n = hover.ops.value(wrench[2]), hover.ops.value(wrench[5])
         tz = (
             hover.depth.update(d.x1, d.x2, d.ref, d.F, dt, d.applied) if tau_z is None
             else hover.depth.external(d.x1, d.x2, d.ref, d.F, dt, d.applied, tau_z)

@@ -1,0 +1,493 @@
+"""B closed loops of one scenario in lockstep, their per-tick work on arrays over the runs.
+
+`Lockstep` is a `UVMSSimulation` whose controllers, heave filter, references, sensors and arm
+servo hold numpy arrays with one element per run (the last axis: a vector of shape (6, B), the
+arm's joints (4, B)) and run with `ARRAY_OPS` (sim/control/ops.py): the single run's own code
+(`_tick`, `_sense`, `_control`, `HoverController`, `ChannelController`, `HeaveKalmanFilter`,
+`ArmController.law`, the sensors' `read`), not a second copy of it. The plants and thruster
+lags of all B runs advance in one compiled call (`fastplant.advance_many`) on (B, n) arrays
+kept here between ticks.
+
+Per run, in Python, the parts with per-run objects: the disturbances (each run's own items,
+schedules and generators: `UVMSSimulation._disturb` of the member), the thrust allocation
+(`Allocator.allocate`, saturation is per run), the alert monitor, the arm's model terms
+(Pinocchio's RNEA/CRBA) and the rotation from the quaternion (Pinocchio).
+
+Seeded noise: each run keeps its own generators. A sensor's normals are drawn in blocks from
+the run's generator (`NormalBlocks`): drawing n normals at once gives the numbers n draws of
+one give, in the same order (tests/test_batch.py checks it), and `sync` puts every generator
+where the single run's would be.
+
+The members (`UVMSSimulation` of each seed) are the state outside a lockstep run: `gather`
+reads them, `sync` writes the lockstep state back into them (after which each member is what
+its single run would be at that step), so everything that reads a member (records, snapshots,
+the batch's observations) reads it as before.
+"""
+
+from __future__ import annotations
+
+import copy
+import math
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+
+from sim.control.channel import ChannelController, ChannelOutput
+from sim.control.observer import DisturbanceObserver
+from sim.control.ops import ARRAY_OPS
+from sim.control.pid import PID
+from sim.control.reference import ShapedReference
+from sim.control.smc import AdaptiveSlidingMode
+from sim.uvms.arm_control import ArmController
+from sim.uvms.estimator import HeaveKalmanFilter
+from sim.uvms.fastplant import advance_many
+from sim.uvms.hover import ChannelInputs, HoverController
+from sim.uvms.sensors import Measurements, SensorSuite, _SampledSensor
+from sim.uvms.simulation import UVMSSimulation
+from sim.uvms.thrusters import ThrusterBank
+
+_SCALARS = (float, int, bool, str, type(None), np.floating, np.integer, np.bool_)
+_ARRAYS: dict[type, frozenset[str]] = {
+    HoverController: frozenset({"wrench", "thrust_command", "applied"}),
+    ThrusterBank: frozenset({"thrust", "wrench", "_tmp"}),
+}
+"""Per class: its array state (one column per run); every other array is structure."""
+_NESTED = (
+    HoverController, ChannelController, AdaptiveSlidingMode, DisturbanceObserver, PID,
+    ChannelOutput, ShapedReference, HeaveKalmanFilter, ThrusterBank,
+)  # fmt: skip
+"""Objects gathered attribute by attribute (their numbers become arrays over the runs)."""
+_SKIP = frozenset({"ops", "inputs", "allocator"})
+
+
+def _stack_scalars(values: list) -> Any:
+    """One value if all runs have it (kept a plain number), else an array over the runs."""
+    v0 = values[0]
+    if all(type(v) is type(v0) and v == v0 for v in values):
+        return v0
+    return np.array(values)
+
+
+def _element(value: Any, i: int, n: int) -> Any:
+    """Run i's element of a gathered number (a plain number is every run's)."""
+    if isinstance(value, np.ndarray):
+        return np.broadcast_to(value, (n,))[i].item()
+    return value
+
+
+def gather(objs: Sequence[Any]) -> Any:
+    """The object of B runs from the runs' objects: a shallow copy of the first with its
+    numbers stacked over the runs, its array state stacked on a last axis, `ops` = ARRAY_OPS,
+    nested controllers gathered alike; the rest (gains, models) shared."""
+    o0 = objs[0]
+    vec = copy.copy(o0)
+    arrays = _ARRAYS.get(type(o0), frozenset())
+    for name, v0 in vars(o0).items():
+        if name == "ops":
+            vec.ops = ARRAY_OPS
+        elif name in _SKIP:
+            continue
+        elif name in arrays:
+            setattr(vec, name, np.stack([vars(o)[name] for o in objs], axis=-1))
+        elif isinstance(v0, _SCALARS):
+            setattr(vec, name, _stack_scalars([vars(o)[name] for o in objs]))
+        elif isinstance(v0, _NESTED):
+            setattr(vec, name, gather([vars(o)[name] for o in objs]))
+    return vec
+
+
+def scatter(vec: Any, objs: Sequence[Any]) -> None:
+    """`gather` backwards: each run's object gets its elements (arrays in place)."""
+    n = len(objs)
+    arrays = _ARRAYS.get(type(objs[0]), frozenset())
+    for name, v0 in vars(objs[0]).items():
+        if name in _SKIP:
+            continue
+        value = vars(vec)[name]
+        if name in arrays:
+            full = np.broadcast_to(value, (*v0.shape, n))
+            for i, o in enumerate(objs):
+                vars(o)[name][...] = full[..., i]
+        elif isinstance(v0, _SCALARS):
+            for i, o in enumerate(objs):
+                setattr(o, name, _element(value, i, n))
+        elif isinstance(v0, _NESTED):
+            scatter(value, [vars(o)[name] for o in objs])
+
+
+def gather_lanes(lanes: Sequence[Sequence[Any]]) -> Any:
+    """One object of J lanes (joints) × B runs from ``lanes[i][j]`` (run i, joint j): its
+    numbers (J, B) arrays (a plain number when all agree), `ops` = ARRAY_OPS."""
+    J = len(lanes[0])
+    vec = copy.copy(lanes[0][0])
+    for name, v0 in vars(lanes[0][0]).items():
+        if name == "ops":
+            vec.ops = ARRAY_OPS
+        elif isinstance(v0, _SCALARS) and not isinstance(v0, str | type(None)):
+            values = [[vars(run[j])[name] for run in lanes] for j in range(J)]
+            flat = [v for row in values for v in row]
+            stacked = _stack_scalars(flat)
+            setattr(vec, name, np.array(values) if isinstance(stacked, np.ndarray) else stacked)
+    return vec
+
+
+def scatter_lanes(vec: Any, lanes: Sequence[Sequence[Any]]) -> None:
+    n, J = len(lanes), len(lanes[0])
+    for name, v0 in vars(lanes[0][0]).items():
+        if name == "ops" or not isinstance(v0, _SCALARS) or isinstance(v0, str | type(None)):
+            continue
+        value = vars(vec)[name]
+        full = np.broadcast_to(value, (J, n)) if isinstance(value, np.ndarray) else None
+        for i, run in enumerate(lanes):
+            for j in range(J):
+                setattr(run[j], name, value if full is None else full[j, i].item())
+
+
+class NormalBlocks:
+    """Standard normals of B runs for one sensor of `size` channels, each run's from its own
+    generator, drawn `block` samples at a time: a call gives the (size, B) normals of one
+    sample, the numbers each run's sensor would draw from its generator in the single run.
+    `release` leaves each generator exactly where those draws leave it."""
+
+    def __init__(self, rngs: Sequence[np.random.Generator], size: int, block: int = 64) -> None:
+        self.rngs = list(rngs)
+        self.size = size
+        self.block = block
+        self._end = [r.bit_generator.state for r in self.rngs]
+        self._start = self._end
+        self._buf = np.empty((size, len(self.rngs), 0))
+        self._pos = 0
+
+    def __call__(self) -> np.ndarray:
+        if self._pos >= self._buf.shape[2]:
+            self._refill()
+        out = self._buf[:, :, self._pos]
+        self._pos += 1
+        return out
+
+    def _refill(self) -> None:
+        rows = []
+        self._start = self._end
+        for r, state in zip(self.rngs, self._end, strict=True):
+            r.bit_generator.state = state
+            rows.append(r.standard_normal(self.size * self.block))
+        self._end = [r.bit_generator.state for r in self.rngs]
+        # run i's draws in order: sample k, channel c is draw k·size + c
+        self._buf = np.stack(rows).reshape(len(self.rngs), self.block, self.size).transpose(2, 0, 1)
+        self._pos = 0
+
+    def release(self) -> None:
+        """Each generator where its run's draws so far leave it."""
+        if self._buf.shape[2] == 0:
+            return
+        for r, state in zip(self.rngs, self._start, strict=True):
+            r.bit_generator.state = state
+            if self._pos:
+                r.standard_normal(self.size * self._pos)
+
+
+def _sensor(members: Sequence[_SampledSensor]) -> _SampledSensor:
+    s0 = members[0]
+    vec = copy.copy(s0)
+    vec.ops = ARRAY_OPS
+    vec.shape = (s0.size, len(members))
+    vec.value = np.stack([m.value for m in members], axis=-1)
+    vec._next_k = _stack_scalars([m._next_k for m in members])
+    vec.sample_time = _stack_scalars([m.sample_time for m in members])
+    vec.normals = NormalBlocks([m.rng for m in members], s0.size)
+    return vec
+
+
+class ColumnAllocator:
+    """The runs' own allocators for `HoverController.act` on B runs: column i of a (6, B)
+    wrench is allocated by run i's (saturation is per run). A run whose allocation raises
+    (a non-finite demand) is recorded in `failed` and gets zero thrust."""
+
+    def __init__(self, allocators: Sequence[Any], failed: set[int]) -> None:
+        self.allocators = list(allocators)
+        a0 = self.allocators[0]
+        self.B, self.n = a0.B, a0.n
+        self.max_forward, self.max_reverse = a0.max_forward, a0.max_reverse
+        self.failed = failed
+
+    def allocate_columns(self, wrench: np.ndarray, out: np.ndarray) -> np.ndarray:
+        for i, al in enumerate(self.allocators):
+            try:
+                out[:, i] = al.allocate(wrench[:, i])
+            except Exception:  # that run is lost; the others go on
+                self.failed.add(i)
+                out[:, i] = 0.0
+        return out
+
+
+class _Bank:
+    """The thrusters of B runs as `_sense` reads them: `wrench` (6, B), `thrust` (n, B)."""
+
+    def __init__(self, thrust: np.ndarray, wrench: np.ndarray) -> None:
+        self.thrust, self.wrench = thrust.T, wrench.T
+
+
+class _Plant:
+    """The plants of B runs as the loop reads them: q, v, v̇ (n, B) views of the (B, n)
+    arrays the compiled call steps; rotation (3, 3, B) and rpy (3, B) from each run's
+    quaternion by Pinocchio, as `UVMSPlant.rotation`, refreshed by `refresh`."""
+
+    def __init__(self, lockstep: Lockstep, plant0: Any) -> None:
+        self._ls = lockstep
+        self.model, self.bmodel = plant0.model, plant0.bmodel
+        self.effort_limit = plant0.effort_limit
+        self.hull_height = plant0.hull_height
+
+    @property
+    def q(self) -> np.ndarray:
+        return self._ls.q.T
+
+    @property
+    def v(self) -> np.ndarray:
+        return self._ls.v.T
+
+    @property
+    def vdot(self) -> np.ndarray:
+        return self._ls.vdot.T
+
+    def refresh(self, members: Sequence[UVMSSimulation]) -> None:
+        """Each member's plant at the lockstep's q; rotation and rpy from them."""
+        R, rpy = [], []
+        for i, m in enumerate(members):
+            m.plant.q = self._ls.q[i].copy()
+            r = m.plant.rotation
+            R.append(r)
+            rpy.append(m.plant.rpy)
+        self.rotation = np.stack(R, axis=-1)
+        self.rpy = np.stack(rpy, axis=-1)
+
+
+class Lockstep(UVMSSimulation):
+    """The closed loops of `members` (one scenario, one parameter set, at one step k) advanced
+    together (module docstring). `advance(n)` stops early, after the step in which a run was
+    lost (raised or went non-finite): `lost` then names them (indices into `members`); `sync`
+    writes the state back into the members."""
+
+    def __init__(self, members: Sequence[UVMSSimulation]) -> None:
+        self.members = ms = list(members)
+        m0 = ms[0]
+        if len({m.k for m in ms}) != 1:
+            raise ValueError("lockstep members must be at the same step")
+        B = len(ms)
+        # structure shared by all runs (the same scenario and parameters)
+        for name in ("scenario", "params", "dt", "control_every", "control_dt", "rho",
+                     "presets", "design", "arm_every", "_schedule", "fast", "plant_class",
+                     "gains"):  # fmt: skip
+            setattr(self, name, getattr(m0, name))
+        self.k, self.t = m0.k, m0.t
+        self._next_event = m0._next_event
+        self._commanded = _stack_scalars([m._commanded for m in ms])
+        if isinstance(self._commanded, np.ndarray):
+            raise ValueError("lockstep members must all have had an outside command, or none")
+        self.lost: set[int] = set()
+        # plant and thruster state, (B, n) rows for the compiled call
+        p0 = m0.plant
+        self.flat = p0.flat
+        self.q = np.stack([m.plant.q for m in ms])
+        self.v = np.stack([m.plant.v for m in ms])
+        self.vdot = np.stack([m.plant.vdot for m in ms])
+        self.thrust = np.stack([m.bank.thrust for m in ms])
+        self.wrench = np.stack([m.bank.wrench for m in ms])
+        bank0 = m0.bank
+        if bank0._dt != self.dt:
+            bank0._dt, bank0._gain = self.dt, -math.expm1(-self.dt / bank0.time_constant)
+        self._B, self._gain = bank0.B, bank0._gain
+        self.cmd = np.empty_like(self.thrust)
+        self.jt = np.empty((B, 4))
+        self.v_c, self.a_c, self.ext = np.zeros((B, 3)), np.zeros((B, 3)), np.zeros((B, 6))
+        self._damping, self._added = np.zeros((B, 6)), np.zeros((B, 6))
+        self._tj, self._s_sub = np.zeros((B, 4)), np.ones(B)
+        self._plant_steps = 0
+        self._plant_t = p0.t  # as each plant sums it: n·dt per compiled call
+        self.plant = _Plant(self, p0)
+        self.bank = _Bank(self.thrust, self.wrench)
+        self.allocator = ColumnAllocator([m.allocator for m in ms], self.lost)
+        # the loop's own state, gathered over the runs
+        self.hover = gather([m.hover for m in ms])
+        self.hover.allocator = self.allocator
+        self.hover.inputs = None
+        self.estimator = self.hover.estimator
+        suite = copy.copy(m0.sensors)
+        suite.depth = _sensor([m.sensors.depth for m in ms])
+        suite.attitude = _sensor([m.sensors.attitude for m in ms])
+        suite.gyro = _sensor([m.sensors.gyro for m in ms])
+        self.sensors: SensorSuite = suite
+        arm = copy.copy(m0.arm)
+        arm.refs = [gather_lanes([m.arm.refs for m in ms])]
+        arm.cores = [gather_lanes([m.arm.cores for m in ms])]
+        for name in ("bias", "inertia", "torque", "S"):
+            setattr(arm, name, np.stack([getattr(m.arm, name) for m in ms], axis=-1))
+        self.arm: ArmController = arm
+        self._arm_limits = np.asarray(m0.arm._limits)[:, None]
+        self.joint_torque = np.stack([m.joint_torque for m in ms], axis=-1)
+        self.thrust_command = self.hover.thrust_command
+        self.meas = _gather_meas([m.meas for m in ms])
+        self.k_true = [np.array([m.k_true[c] for m in ms]) for c in (0, 1)]
+        self.action = _gather_action([m.action for m in ms])
+
+    # the parts per run ---------------------------------------------------------------------
+    def _guard(self, i: int, fn) -> None:
+        try:
+            fn()
+        except Exception:  # that run is lost; the batch goes on
+            self.lost.add(i)
+
+    def _disturb(self) -> None:
+        """Each run's own disturbances (`UVMSSimulation._disturb` of the member), at the
+        lockstep's state; their outputs gathered for the compiled call."""
+        self.plant.refresh(self.members)
+        for i, m in enumerate(self.members):
+            m.k, m.t = self.k, self.t
+            self._guard(i, m._disturb)
+            cur, ext, acc = m._plant_inputs
+            self.v_c[i] = 0.0 if cur is None else cur
+            self.ext[i] = 0.0 if ext is None else ext
+            self.a_c[i] = 0.0 if acc is None else acc
+
+    def _supervise(self) -> None:
+        """The alert monitor and the arm's model terms, per run (their objects)."""
+        dz, dpsi, pitch, roll = (np.broadcast_to(x, (len(self.members),)) for x in
+                                 self._monitor_inputs())  # fmt: skip
+        v_meas = self._measured_velocity()
+        for i, m in enumerate(self.members):
+            p = m.plant
+            self._guard(i, lambda m=m, p=p, i=i: (
+                m.monitor.update(
+                    self.control_dt, float(dz[i]), float(dpsi[i]), float(pitch[i]),
+                    float(roll[i]), (1.0 - p.submerged_fraction()) * p.hull_height,
+                ),
+                m.arm.update_model(p.q, np.ascontiguousarray(v_meas[:, i])),
+            ))  # fmt: skip
+        arm = self.arm
+        arm.bias = np.stack([m.arm.bias for m in self.members], axis=-1)
+        arm.inertia = np.stack([m.arm.inertia for m in self.members], axis=-1)
+
+    def _servo(self) -> None:
+        if self.k % self.arm_every == 0:
+            arm = self.arm
+            q, v = self.plant.q, self.plant.v
+            arm.torque, arm.S = arm.law(
+                arm.refs[0], arm.cores[0], q[7:], v[6:], arm.bias, arm.inertia,
+                self._arm_limits,
+            )  # fmt: skip
+            self.joint_torque = arm.torque
+
+    def set_arm_target(self, joints) -> None:
+        q = self._joints(joints)
+        lo = self.plant.model.lowerPositionLimit[7:]
+        hi = self.plant.model.upperPositionLimit[7:]
+        self.arm.refs[0].target = np.clip(q, lo, hi)[:, None]
+
+    # stepping ------------------------------------------------------------------------------
+    def advance(self, n: int) -> int:
+        """Up to ``n`` steps of every run; returns the steps taken (fewer once a run is
+        lost: `lost`)."""
+        end = self.k + n
+        start = self.k
+        while self.k < end and not self.lost:
+            self._tick()
+            m = self._quiet_steps(end - self.k)
+            self.cmd[:] = self.thrust_command.T
+            self.jt[:] = np.asarray(self.joint_torque).T
+            try:
+                advance_many(
+                    self.flat, m, self.dt, self.q, self.v, self.vdot, self.thrust, self.cmd,
+                    self._B, self._gain, self.wrench, self.jt, self.v_c, self.a_c, self.ext,
+                    self._damping, self._added, self._tj, self._s_sub,
+                )  # fmt: skip
+            except Exception:  # numerically lost: find the runs below
+                self.lost.update(range(len(self.members)))
+            self.k += m
+            self.t = self.k * self.dt
+            self._plant_steps += m
+            self._plant_t += m * self.dt
+            bad = ~(np.isfinite(self.q).all(axis=1) & np.isfinite(self.v).all(axis=1))
+            self.lost.update(np.flatnonzero(bad).tolist())
+        return self.k - start
+
+    def sync(self) -> None:
+        """Write the lockstep state into the members: each is then its single run at step k."""
+        ms, B = self.members, len(self.members)
+        scatter(self.hover, [m.hover for m in ms])
+        inputs = self.hover.inputs
+        for s in (self.sensors.depth, self.sensors.attitude, self.sensors.gyro):
+            s.normals.release()
+        for name in ("depth", "attitude", "gyro"):
+            vec = getattr(self.sensors, name)
+            for i, m in enumerate(ms):
+                sm = getattr(m.sensors, name)
+                sm.value = vec.value[:, i].copy()
+                sm._next_k = _element(vec._next_k, i, B)
+                sm.sample_time = _element(vec.sample_time, i, B)
+        scatter_lanes(self.arm.refs[0], [m.arm.refs for m in ms])
+        scatter_lanes(self.arm.cores[0], [m.arm.cores for m in ms])
+        jt = np.broadcast_to(self.joint_torque, (4, B))
+        for i, m in enumerate(ms):
+            for name in ("bias", "inertia", "torque", "S"):
+                getattr(m.arm, name)[...] = getattr(self.arm, name)[:, i]
+            # after a servo tick the member's joint torque is its arm's (as the single run's)
+            m.joint_torque = m.arm.torque if self.k > 0 else jt[:, i].copy()
+            m.k, m.t = self.k, self.t
+            m._next_event, m._commanded = self._next_event, self._commanded
+            m.thrust_command = m.hover.thrust_command
+            m.k_true = [float(np.broadcast_to(self.k_true[c], (B,))[i]) for c in (0, 1)]
+            if self.meas is not None:
+                m.meas = _meas_of(self.meas, i, B)
+            if inputs is not None:
+                m.hover.inputs = tuple(_inputs_of(x, i, B) for x in inputs)
+            p = m.plant
+            p.q = self.q[i].copy()
+            p.v[:] = self.v[i]
+            p.vdot[:] = self.vdot[i]
+            m.bank.thrust[:] = self.thrust[i]
+            m.bank.wrench[:] = self.wrench[i]
+            if self._plant_steps:
+                p._damping[:] = self._damping[i]
+                p._added[:] = self._added[i]
+                p._tj[:] = self._tj[i]
+                cur, _, acc = m._plant_inputs
+                p.finish(0, self.dt, float(self._s_sub[i]), cur, acc)
+                p.t = self._plant_t
+        self._plant_steps = 0
+
+
+def _gather_meas(meas: Sequence[Measurements | None]) -> Measurements | None:
+    if meas[0] is None:
+        return None
+    m0 = meas[0]
+    return Measurements(
+        m0.t, np.array([m.depth for m in meas]), np.stack([m.rpy for m in meas], axis=-1),
+        np.stack([m.omega for m in meas], axis=-1), m0.new_depth, m0.new_attitude, m0.new_gyro,
+    )  # fmt: skip
+
+
+def _meas_of(meas: Measurements, i: int, n: int) -> Measurements:
+    return Measurements(
+        meas.t, _element(meas.depth, i, n), np.broadcast_to(meas.rpy, (3, n))[:, i].copy(),
+        np.broadcast_to(meas.omega, (3, n))[:, i].copy(), meas.new_depth, meas.new_attitude,
+        meas.new_gyro,
+    )  # fmt: skip
+
+
+def _inputs_of(x: ChannelInputs, i: int, n: int) -> ChannelInputs:
+    return ChannelInputs(
+        _element(x.x1, i, n), _element(x.x2, i, n), tuple(_element(r, i, n) for r in x.ref),
+        _element(x.F, i, n), _element(x.applied, i, n),
+    )  # fmt: skip
+
+
+def _gather_action(actions: Sequence[tuple[str, np.ndarray] | None]):
+    if actions[0] is None:
+        if any(a is not None for a in actions):
+            raise ValueError("lockstep runs take actions all or none")
+        return None
+    kinds = {a[0] for a in actions}
+    if len(kinds) != 1:
+        raise ValueError(f"lockstep runs take one kind of action, got {sorted(kinds)}")
+    return actions[0][0], np.stack([a[1] for a in actions], axis=-1)
