@@ -135,3 +135,126 @@ def test_batched_campaign_gives_the_unbatched_rows_and_summary(tmp_path, draws) 
     s2 = build_summary(batched, plan, len(plan.runs))
     for key in ("runs", "groups", "comparisons", "claims"):
         assert json.dumps(s1[key], sort_keys=True) == json.dumps(s2[key], sort_keys=True), key
+
+
+def test_block_draws_are_the_single_draws() -> None:
+    """A sensor's normals drawn in blocks per run (lockstep.NormalBlocks) are the numbers the
+    single run draws one sample at a time, in its order, and `release` leaves each generator
+    where those draws leave it."""
+    from sim.uvms.lockstep import NormalBlocks
+
+    def rngs():
+        return [np.random.Generator(np.random.PCG64(np.random.SeedSequence(s))) for s in (3, 8)]
+
+    single, batched = rngs(), rngs()
+    blocks = NormalBlocks(batched, size=3, block=5)
+    for k in range(12):  # across two block boundaries
+        got = blocks()
+        assert got.shape == (3, 2)
+        for i, r in enumerate(single):
+            assert np.array_equal(got[:, i], r.standard_normal(3)), (k, i)
+    blocks.release()
+    for a, b in zip(single, batched, strict=True):
+        assert a.bit_generator.state == b.bit_generator.state
+        assert a.standard_normal() == b.standard_normal()
+
+
+# The equality of a batch member and its single run, every UVMS scenario and controller mode:
+# windows (sim s) shorter than the scenarios (40-300 s) to keep the suite quick, each holding a
+# disturbance: pool-depth's first jet (20 s), pool-heading's (15 s), kick's kick (10 s),
+# grasp's arm moves (10, 20 s), current and push (25 s), sea's waves and current (from 0 s);
+# metrics from the scenario's settle time, or from half the window (pool-depth 12.5 s, sea
+# 10 s).
+SPANS = {"pool-depth": 25.0, "pool-heading": 20.0, "kick": 20.0, "grasp": 27.0, "sea": 20.0}
+
+
+def test_the_spans_cover_every_shipped_uvms_scenario() -> None:
+    from pathlib import Path
+
+    from sim.uvms.config import UVMSScenario
+
+    here = Path(__file__).resolve().parents[1] / "sim" / "scenarios"
+    names = {p.stem for p in here.glob("*.toml")}
+    uvms = {n for n in names if isinstance(load_scenario(n), UVMSScenario)}
+    assert uvms == set(SPANS)
+
+
+def _span(name: str):
+    sc = _short(name, SPANS[name])
+    settle = min(sc.simulation.settle_time, SPANS[name] / 2)
+    return sc.model_copy(
+        update={"simulation": sc.simulation.model_copy(update={"settle_time": settle})}
+    )
+
+
+@pytest.mark.parametrize("mode", ["pid", "asmc", "ndo-asmc"])
+@pytest.mark.parametrize("name", sorted(SPANS))
+def test_every_scenario_and_mode_member_equals_single_run(name: str, mode: str) -> None:
+    """Two seeds in lockstep (the controllers, filter, sensors and servo on arrays over the
+    members, lockstep.py) against each seed's single run: max |Δz|, |Δψ| ≤ 1e-6 over the
+    span, every metric equal to 4 significant digits."""
+    from sim.scenario import load_scenario as _load
+    from sim.uvms.batch import simulate_batch
+    from sim.uvms.metrics import uvms_metrics
+    from sim.uvms.params import load_params
+    from sim.uvms.simulation import simulate
+
+    assert name in {n for n in SPANS}
+    sc = _span(name)
+    assert _load(name).simulation.duration >= SPANS[name]
+    seeds = [1, 4]
+    limits = list(load_params().arm.effort_limit)
+    runs = simulate_batch(sc, seeds, mode, mode)
+    for seed, got in zip(seeds, runs, strict=True):
+        assert got is not None
+        want = simulate(with_seed(sc, seed), mode, mode)
+        assert np.array_equal(got["t_s"], want["t_s"])
+        assert np.max(np.abs(got["depth_m"] - want["depth_m"])) <= 1e-6
+        dpsi = np.radians(got["heading_deg"] - want["heading_deg"])
+        assert np.max(np.abs((dpsi + np.pi) % (2 * np.pi) - np.pi)) <= 1e-6
+        mg, mw = (uvms_metrics(d, sc.simulation.settle_time, limits) for d in (got, want))
+        assert mg.keys() == mw.keys()
+        for key in mw:
+            a, b = np.atleast_1d(mg[key]), np.atleast_1d(mw[key])
+            assert np.allclose(a, b, rtol=5e-5, atol=1e-12, equal_nan=True), (key, a, b)
+    assert not np.array_equal(runs[0]["depth_m"], runs[1]["depth_m"])  # the seeds differ
+
+
+def test_a_lost_member_is_frozen_and_the_others_go_on() -> None:
+    """A member whose state turns non-finite in the lockstep is frozen (`failed`) at that
+    step; the other members go on as their single runs."""
+    sc = _short("pool-depth", 5.0)
+    batch = BatchedUVMS(sc, 3, seeds=[0, 1, 2])
+    batch.advance(500)
+    batch.sims[1].plant.v[0] = np.nan
+    batch.advance(1500)
+    assert batch.failed.tolist() == [False, True, False]
+    assert batch.sims[1].k <= 510
+    for i in (0, 2):
+        single = UVMSSimulation(with_seed(sc, i))
+        single.advance(2000)
+        assert batch.sims[i].k == 2000
+        assert np.max(np.abs(batch.sims[i].plant.q - single.plant.q)) <= 1e-9
+
+
+def test_gather_and_scatter_carry_every_state() -> None:
+    """The lockstep's state written back into fresh members makes them continue as the
+    originals (nothing of a run's state is left behind in the gathering)."""
+    from sim.uvms.lockstep import Lockstep
+
+    sc = _short("pool-heading", 5.0)
+    a = [UVMSSimulation(with_seed(sc, s)) for s in (2, 3)]
+    b = [UVMSSimulation(with_seed(sc, s)) for s in (2, 3)]
+    for s in a:
+        s.advance(1237)
+    loop = Lockstep(a)
+    loop.advance(1000)
+    loop.sync()
+    for s in b:
+        s.advance(2237)
+    for x, y in zip(a, b, strict=True):
+        x.advance(1000)
+        y.advance(1000)
+        assert np.max(np.abs(x.plant.q - y.plant.q)) <= 1e-9
+        assert x.sensors.gyro.rng.bit_generator.state == y.sensors.gyro.rng.bit_generator.state
+        assert x.hover.heading.core.j_hat == pytest.approx(y.hover.heading.core.j_hat, abs=1e-9)

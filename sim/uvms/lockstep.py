@@ -59,6 +59,8 @@ _NESTED = (
 )  # fmt: skip
 """Objects gathered attribute by attribute (their numbers become arrays over the runs)."""
 _SKIP = frozenset({"ops", "inputs", "allocator"})
+_HELD = ("current", "ext_wrench", "ext_force_ned", "current_accel", "_ambient_last")
+"""A simulation's disturbance inputs held between control ticks (one column per run)."""
 
 
 def _stack_scalars(values: list) -> Any:
@@ -221,6 +223,46 @@ class ColumnAllocator:
         return out
 
 
+class _Disturbances:
+    """The runs' own `DisturbanceSet`s as `UVMSSimulation._disturb` uses one: each run's
+    items, schedules and generators, the sums as (3, B) or (6, B) columns. A run whose set
+    raises is recorded in `failed` and gets zeros."""
+
+    def __init__(self, sets: Sequence[Any], failed: set[int]) -> None:
+        self.sets = list(sets)
+        self.failed = failed
+        B = len(self.sets)
+        self._current, self._wrench = np.zeros((3, B)), np.zeros((6, B))
+
+    def __len__(self) -> int:
+        return max(len(s) for s in self.sets)
+
+    def _each(self, out: np.ndarray | None, fn) -> np.ndarray | None:
+        for i, s in enumerate(self.sets):
+            try:
+                value = fn(i, s)
+                if out is not None:
+                    out[:, i] = value
+            except Exception:  # that run is lost; the others go on
+                self.failed.add(i)
+                if out is not None:
+                    out[:, i] = 0.0
+        return out
+
+    def advance(self, t: float, dt: float) -> None:
+        self._each(None, lambda i, s: s.advance(t, dt))
+
+    def current_ned(self, t: float) -> np.ndarray:
+        return self._each(self._current, lambda i, s: s.current_ned(t))
+
+    def ambient_current_ned(self) -> np.ndarray:
+        # a new array each call, as `DisturbanceSet.ambient_current_ned` (the caller keeps it)
+        return self._each(np.zeros((3, len(self.sets))), lambda i, s: s.ambient_current_ned())
+
+    def wrench_body(self, t: float, R: np.ndarray) -> np.ndarray:
+        return self._each(self._wrench, lambda i, s: s.wrench_body(t, R[:, :, i]))
+
+
 class _Bank:
     """The thrusters of B runs as `_sense` reads them: `wrench` (6, B), `thrust` (n, B)."""
 
@@ -330,6 +372,12 @@ class Lockstep(UVMSSimulation):
         self.meas = _gather_meas([m.meas for m in ms])
         self.k_true = [np.array([m.k_true[c] for m in ms]) for c in (0, 1)]
         self.action = _gather_action([m.action for m in ms])
+        self.disturbances = _Disturbances([m.disturbances for m in ms], self.lost)
+        for name in _HELD:
+            setattr(self, name, np.stack([getattr(m, name) for m in ms], axis=-1))
+        self._plant_inputs = tuple(
+            x if x.any() else None for x in (self.current, self.ext_wrench, self.current_accel)
+        )
 
     # the parts per run ---------------------------------------------------------------------
     def _guard(self, i: int, fn) -> None:
@@ -339,16 +387,12 @@ class Lockstep(UVMSSimulation):
             self.lost.add(i)
 
     def _disturb(self) -> None:
-        """Each run's own disturbances (`UVMSSimulation._disturb` of the member), at the
-        lockstep's state; their outputs gathered for the compiled call."""
+        """`UVMSSimulation._disturb` on the runs' own disturbance sets (`_Disturbances`), at
+        the lockstep's state; its held inputs into the compiled call's rows."""
         self.plant.refresh(self.members)
-        for i, m in enumerate(self.members):
-            m.k, m.t = self.k, self.t
-            self._guard(i, m._disturb)
-            cur, ext, acc = m._plant_inputs
-            self.v_c[i] = 0.0 if cur is None else cur
-            self.ext[i] = 0.0 if ext is None else ext
-            self.a_c[i] = 0.0 if acc is None else acc
+        super()._disturb()
+        for rows, x in zip((self.v_c, self.ext, self.a_c), self._plant_inputs, strict=True):
+            rows[:] = 0.0 if x is None else x.T
 
     def _supervise(self) -> None:
         """The alert monitor and the arm's model terms, per run (their objects)."""
@@ -436,6 +480,12 @@ class Lockstep(UVMSSimulation):
             m.k, m.t = self.k, self.t
             m._next_event, m._commanded = self._next_event, self._commanded
             m.thrust_command = m.hover.thrust_command
+            for name in _HELD:
+                v = getattr(self, name)
+                setattr(m, name, (v if v.ndim == 1 else v[:, i]).copy())
+            m._plant_inputs = tuple(
+                x if x.any() else None for x in (m.current, m.ext_wrench, m.current_accel)
+            )
             m.k_true = [float(np.broadcast_to(self.k_true[c], (B,))[i]) for c in (0, 1)]
             if self.meas is not None:
                 m.meas = _meas_of(self.meas, i, B)
