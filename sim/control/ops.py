@@ -46,6 +46,17 @@ class Ops:
     not_: Callable[[Any], Any]
     """Logical not (bool or bool array)."""
 
+    # one instance per kind: a copy, deep copy or pickle (snapshots) is the module's own, so
+    # `ops is FLOAT_OPS` holds after a restore
+    def __reduce__(self) -> tuple[Any, tuple[str]]:
+        return _by_name, (self.name,)
+
+    def __copy__(self) -> Ops:
+        return self
+
+    def __deepcopy__(self, memo: dict) -> Ops:
+        return self
+
 
 def _clip_array(x: Any, lo: float, hi: float) -> Any:
     # two ufunc calls: np.clip's Python-level wrapper costs more than the work on small arrays
@@ -68,3 +79,7 @@ ARRAY_OPS = Ops(
     "array", np.sin, np.cos, _clip_array, np.where, np.asarray, wrap_angle_array, np.maximum,
     np.copysign, np.expm1, np.logical_not,
 )  # fmt: skip
+
+
+def _by_name(name: str) -> Ops:
+    return {"float": FLOAT_OPS, "array": ARRAY_OPS}[name]
