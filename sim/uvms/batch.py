@@ -235,11 +235,12 @@ class BatchedUVMS:
         """n physics steps of every live member: `UVMSSimulation.advance`'s loop for all of
         them at once (sim/uvms/lockstep.py: the control, sensor, filter and servo ticks on
         arrays over the members, the plants in one compiled call); each member then is its
-        single run at the new step. Members with different true plants step one by one."""
+        single run at the new step. Members with different true plants step one by one, and
+        a batch of one runs its member's own loop (plain floats are faster for one run)."""
         live = [i for i in range(self.size) if not self.failed[i]]
         if not live:
             return
-        if not self._shared_plant:
+        if not self._shared_plant or len(live) == 1:  # one member: its own (float) loop
             for i in live:
                 self._guarded(i, lambda s=self.sims[i]: s.advance(n))
             return
@@ -370,7 +371,7 @@ def simulate_batch(
     done = 0
     while done < n_steps:
         chunk = min(every, n_steps - done)
-        if batch._shared_plant:  # nothing changes the members from outside here
+        if batch._shared_plant and batch.size > 1:  # nothing changes the members from outside
             batch._lockstep(chunk, keep=True)
         else:
             batch.advance(chunk)

@@ -32,6 +32,7 @@ from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
+import pinocchio as pin
 
 from sim.control.channel import ChannelController, ChannelOutput
 from sim.control.observer import DisturbanceObserver
@@ -297,10 +298,10 @@ class _Plant:
         """Each member's plant at the lockstep's q; rotation and rpy from them."""
         R, rpy = [], []
         for i, m in enumerate(members):
-            m.plant.q = self._ls.q[i].copy()
-            r = m.plant.rotation
+            m.plant.q = q = self._ls.q[i].copy()
+            r = pin.Quaternion(q[3:7]).toRotationMatrix()  # UVMSPlant.rotation, .rpy
             R.append(r)
-            rpy.append(m.plant.rpy)
+            rpy.append(pin.rpy.matrixToRpy(r))
         self.rotation = np.stack(R, axis=-1)
         self.rpy = np.stack(rpy, axis=-1)
 
