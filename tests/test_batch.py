@@ -239,10 +239,11 @@ def test_a_lost_member_is_frozen_and_the_others_go_on() -> None:
 
 def test_gather_and_scatter_carry_every_state() -> None:
     """The lockstep's state written back into fresh members makes them continue as the
-    originals (nothing of a run's state is left behind in the gathering)."""
+    originals (nothing of a run's state is left behind in the gathering), gathered between two
+    control ticks with disturbances acting (sea: waves and current from the start)."""
     from sim.uvms.lockstep import Lockstep
 
-    sc = _short("pool-heading", 5.0)
+    sc = _short("sea", 5.0)
     a = [UVMSSimulation(with_seed(sc, s)) for s in (2, 3)]
     b = [UVMSSimulation(with_seed(sc, s)) for s in (2, 3)]
     for s in a:
@@ -258,3 +259,29 @@ def test_gather_and_scatter_carry_every_state() -> None:
         assert np.max(np.abs(x.plant.q - y.plant.q)) <= 1e-9
         assert x.sensors.gyro.rng.bit_generator.state == y.sensors.gyro.rng.bit_generator.state
         assert x.hover.heading.core.j_hat == pytest.approx(y.hover.heading.core.j_hat, abs=1e-9)
+
+
+def test_a_restored_run_keeps_its_float_controllers() -> None:
+    """A snapshot's controllers come back on the float `Ops` (one instance per kind through
+    deepcopy and pickle): a restored run and a reset batch go on as the original."""
+    import pickle
+
+    from sim.control.ops import FLOAT_OPS
+
+    sc = _short("pool-depth", 2.0)
+    a = UVMSSimulation(sc, "pid", "pid")
+    a.advance(300)
+    b = UVMSSimulation(sc, "pid", "pid")
+    b.restore(pickle.loads(pickle.dumps(a.snapshot())))
+    assert b.hover.ops is FLOAT_OPS and b.hover.depth.pid.ops is FLOAT_OPS
+    a.advance(300)
+    b.advance(300)
+    assert np.array_equal(a.plant.q, b.plant.q)
+    assert isinstance(b.hover.depth.pid.integral, float)
+    batch = BatchedUVMS(sc, 2, "pid", "pid", seeds=[0, 1])
+    batch.advance(200)
+    batch.reset([0, 1])  # restores the members' t = 0 snapshots
+    batch.advance(200)
+    single = UVMSSimulation(with_seed(sc, 0), "pid", "pid")
+    single.advance(200)
+    assert np.max(np.abs(batch.sims[0].plant.q - single.plant.q)) <= 1e-9

@@ -379,6 +379,7 @@ class Lockstep(UVMSSimulation):
         self._plant_inputs = tuple(
             x if x.any() else None for x in (self.current, self.ext_wrench, self.current_accel)
         )
+        self._hold_inputs()
 
     # the parts per run ---------------------------------------------------------------------
     def _guard(self, i: int, fn) -> None:
@@ -392,6 +393,10 @@ class Lockstep(UVMSSimulation):
         the lockstep's state; its held inputs into the compiled call's rows."""
         self.plant.refresh(self.members)
         super()._disturb()
+        self._hold_inputs()
+
+    def _hold_inputs(self) -> None:
+        """The held disturbance inputs into the compiled call's (B, 3) and (B, 6) rows."""
         for rows, x in zip((self.v_c, self.ext, self.a_c), self._plant_inputs, strict=True):
             rows[:] = 0.0 if x is None else x.T
 
