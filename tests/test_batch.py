@@ -4,6 +4,7 @@ external actions act through the channel limits, the loss-of-control flag follow
 from __future__ import annotations
 
 import json
+import math
 
 import numpy as np
 import pytest
@@ -130,11 +131,32 @@ def test_batched_campaign_gives_the_unbatched_rows_and_summary(tmp_path, draws) 
     def strip(rows):
         return [{k: v for k, v in r.items() if k != "wall_s"} for r in rows]
 
-    assert strip(batched) == strip(single)
+    # equal to rounding: the lockstep's controllers run on numpy arrays, whose sin/cos may
+    # differ from math's by an ulp (docs/choices.md); far inside the 4 significant digits
+    _assert_close(strip(batched), strip(single))
     s1 = build_summary(single, plan1, len(plan1.runs))
     s2 = build_summary(batched, plan, len(plan.runs))
     for key in ("runs", "groups", "comparisons", "claims"):
-        assert json.dumps(s1[key], sort_keys=True) == json.dumps(s2[key], sort_keys=True), key
+        _assert_close(json.loads(json.dumps(s2[key])), json.loads(json.dumps(s1[key])), key)
+
+
+def _assert_close(a, b, where: str = "") -> None:
+    """Equal structures, numbers to 1e-9 relative (NaN equals NaN), everything else exactly."""
+    if isinstance(a, dict):
+        assert isinstance(b, dict) and a.keys() == b.keys(), where
+        for k in a:
+            _assert_close(a[k], b[k], f"{where}.{k}")
+    elif isinstance(a, list | tuple):
+        assert isinstance(b, list | tuple) and len(a) == len(b), where
+        for i, (x, y) in enumerate(zip(a, b, strict=True)):
+            _assert_close(x, y, f"{where}[{i}]")
+    elif isinstance(a, float) and not isinstance(a, bool):
+        assert isinstance(b, float | int), where
+        assert (math.isnan(a) and math.isnan(b)) or math.isclose(
+            a, b, rel_tol=1e-9, abs_tol=1e-12
+        ), (where, a, b)
+    else:
+        assert a == b, (where, a, b)
 
 
 def test_block_draws_are_the_single_draws() -> None:
