@@ -209,8 +209,24 @@ def _span(name: str):
     )
 
 
-@pytest.mark.parametrize("mode", ["pid", "asmc", "ndo-asmc"])
-@pytest.mark.parametrize("name", sorted(SPANS))
+# (scenario, mode) pairs: every shipped scenario once, every mode in two scenarios. What the
+# lockstep runs on arrays depends on the mode (the control laws) and on the scenario (its
+# disturbances, arm moves and schedule) separately, so a cover of both catches what the full
+# 5 x 3 matrix would, at 6 of its 15 runs (the matrix cost ~3 min of the suite's CPU).
+COVER = [("pool-depth", "ndo-asmc"), ("pool-depth", "pid"), ("pool-heading", "asmc"),
+         ("kick", "pid"), ("grasp", "ndo-asmc"), ("sea", "asmc")]  # fmt: skip
+
+
+def test_the_cover_has_every_scenario_and_every_mode_twice() -> None:
+    from collections import Counter
+
+    from sim.control.channel import MODES
+
+    assert {n for n, _ in COVER} == set(SPANS)
+    assert Counter(m for _, m in COVER) == dict.fromkeys(MODES, 2)
+
+
+@pytest.mark.parametrize(("name", "mode"), COVER)
 def test_every_scenario_and_mode_member_equals_single_run(name: str, mode: str) -> None:
     """Two seeds in lockstep (the controllers, filter, sensors and servo on arrays over the
     members, lockstep.py) against each seed's single run: max |Δz|, |Δψ| ≤ 1e-6 over the

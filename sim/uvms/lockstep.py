@@ -323,6 +323,9 @@ class Lockstep(UVMSSimulation):
                      "presets", "design", "arm_every", "_schedule", "fast", "plant_class",
                      "gains"):  # fmt: skip
             setattr(self, name, getattr(m0, name))
+        if any(m.pilot is not None for m in ms):  # a console's policy flies one run alone
+            raise ValueError("lockstep members must not have a pilot (sim/envs/pilot.py)")
+        self.pilot = None
         self.k, self.t = m0.k, m0.t
         self._next_event = m0._next_event
         self._commanded = _stack_scalars([m._commanded for m in ms])
