@@ -150,6 +150,9 @@ class State(BaseModel):
         "at (sim time it was last renewed, it acted), reason",
     )
     viewer_url: str | None = Field(None, description="the 3D view, or null when it is off")
+    viewer_legend: str | None = Field(
+        None, description="what the 3D view's arrows, colours and planes mean, one line"
+    )
     alerts: dict[str, list[str]] = Field(
         description="per plant label, the loss-of-control alerts raised now (GET /api/alerts)"
     )

@@ -112,7 +112,7 @@ ESTIMATE_COLOR = (200, 60, 220)
 TRAIL_FADE_TO = np.array([235.0, 238.0, 242.0])
 """Trail colours fade towards this (about viser's light background)."""
 
-CAMERA_POSITION = (-1.9, 1.9, 0.9)
+CAMERA_POSITION = (-1.4, 1.4, 0.7)
 CAMERA_LOOK_AT = (0.0, 0.0, 0.0)
 """Initial camera of a new client, viewer coordinates: the followed vehicles are at the origin."""
 
@@ -162,11 +162,25 @@ def _finite(values) -> bool:
 
 
 def _thruster_geometry() -> tuple[np.ndarray, np.ndarray]:
-    """(4, 3) positions and unit directions of the thrusters, body frame, from uvms.toml."""
+    """(4, 3) positions and unit directions of the thrusters, body frame: the allocator's
+    layout (`sim.uvms.thrusters.ThrusterLayout` from uvms.toml), where the URDF's ducts are."""
     from sim.uvms.params import load_params
 
-    th = load_params().thrusters
-    return th.positions.copy(), th.directions.copy()
+    layout = load_params().thrusters.layout
+    return layout.positions.copy(), layout.directions.copy()
+
+
+SOFTWARE_WEBGL_NOTICE = "webgl-software-rendering"
+"""The id of the notification viser's client shows, never closing by itself, when the browser
+renders WebGL in software (its BrowserWarning.tsx); in the page's frame it covers a third of
+the view, so each client is told to hide it when it connects (a test checks the id against
+the installed viser's client source)."""
+
+
+def _hide_software_webgl_notice(client: Any) -> None:
+    from viser._messages import RemoveNotificationMessage
+
+    client._websock_connection.queue_message(RemoveNotificationMessage(SOFTWARE_WEBGL_NOTICE))
 
 
 def _default_urdf_path() -> Path:
@@ -524,6 +538,9 @@ class Viewer:
         self._time_text = ""
         self._banner = banner
         self._legend_key: tuple[str, ...] | None = None
+        self.legend_text = ""
+        """The legend as one plain line (GET /api/state's ``viewer_legend``: the page shows it
+        under the view, where the folded viser panel would hide it)."""
         self._follow: tuple[float, float, float] | None = None
         self.follow_enabled = True
         """Move the shared /ned to keep the vehicles at the origin (each client may freeze its
@@ -648,8 +665,11 @@ class Viewer:
                                    lambda: tuple(self.ned.position), NED_ROOT_WXYZ)  # fmt: skip
         server.initial_camera.position = CAMERA_POSITION
         server.initial_camera.look_at = CAMERA_LOOK_AT
-        # the page embeds the view in a small frame: the panel starts minimised (one click opens it)
+        # the page embeds the view in a frame: the panel starts minimised (one click opens it;
+        # the legend is also in the page, under the frame) and the software-WebGL notice goes
         server.gui.main_panel.minimize()
+        server.on_client_connect(_hide_software_webgl_notice)
+        self._update_legend(())
 
     def render_once(self, frame: ViewState) -> None:
         """Update the scene to ``frame`` (adds/removes vehicles when the plant set changes)."""
@@ -726,6 +746,7 @@ class Viewer:
         )
         lines.append("grid: 1 m cells, 10 m sections; blue plane: the surface")
         self.legend.content = "  \n".join(lines)
+        self.legend_text = " · ".join(line.replace("**", "") for line in lines)
 
     def _update_environment(
         self, plants: tuple[PlantView, ...], drawn: list[tuple[float, float, float]]

@@ -141,7 +141,7 @@ def test_one_three_one_plants_add_and_remove_vehicles(viewer):
     viewer.render_once(ViewState(0.0, (plant("ndo-asmc"),)))
     (single,) = viewer.plant_nodes
     assert single.name == "/ned/plant0" and single.label == "ndo-asmc" and not single.tinted
-    assert scene.get_handle_by_name("/ned/plant0/track/body/visual/geometry_0") is not None
+    assert scene.get_handle_by_name("/ned/plant0/track/body/visual/buoyancy") is not None
     assert scene.get_handle_by_name("/ned/plant1") is None
 
     viewer.render_once(ViewState(0.1, tuple(plant(lb) for lb in COMPARE)))
@@ -168,7 +168,7 @@ def test_one_three_one_plants_add_and_remove_vehicles(viewer):
     viewer.render_once(ViewState(0.3, (plant("main"),)))
     (back,) = viewer.plant_nodes
     assert back.label == "main" and not back.tinted
-    for name in ("/ned/plant1", "/ned/plant2", "/ned/plant1/track/body/visual/geometry_0"):
+    for name in ("/ned/plant1", "/ned/plant2", "/ned/plant1/track/body/visual/buoyancy"):
         assert scene.get_handle_by_name(name) is None, name
     for n in nodes:
         with pytest.raises(RuntimeError):
@@ -418,3 +418,58 @@ def test_arrows_are_long_enough_to_read_and_the_legend_gives_the_scale(viewer):
     assert np.linalg.norm(pts[0, 1] - pts[0, 0]) > 0.5  # full thrust: most of a hull length
     assert np.linalg.norm(slot.forces.points[0, 1] - slot.forces.points[0, 0]) >= 0.4
     assert "1 m = 40 N" in viewer.legend.content and "1 m = 20 N" in viewer.legend.content
+
+
+def test_the_vehicle_is_an_rov_with_its_thrusters_where_the_allocation_puts_them(viewer):
+    """The drawn hull is not one box: frame, buoyancy, tube, dome, and a duct per thruster,
+    each duct centred on the allocator's rᵢ with its axis along dᵢ (the URDF the view draws)."""
+    import xml.etree.ElementTree as ET
+
+    from scipy.spatial.transform import Rotation
+
+    from sim.uvms.params import load_params
+    from sim.uvms.thrusters import ThrusterLayout
+
+    params = load_params()
+    layout = ThrusterLayout.from_params(params.thrusters.model_dump())  # what the plant uses
+    base = next(
+        link for link in ET.parse(viewer._urdf_path).getroot().iter("link")
+        if link.get("name") == "base_link"
+    )  # fmt: skip
+    visuals = {v.get("name"): v for v in base.iter("visual")}
+    assert {"buoyancy", "electronics", "camera_dome", "frame_port", "skid_port"} <= set(visuals)
+    for i in range(layout.n):
+        origin = visuals[f"thruster{i + 1}"].find("origin")
+        xyz = [float(c) for c in origin.get("xyz").split()]
+        rpy = [float(c) for c in origin.get("rpy").split()]
+        np.testing.assert_allclose(xyz, layout.positions[i], atol=1e-9)
+        axis = Rotation.from_euler("xyz", rpy).apply([0.0, 0.0, 1.0])  # URDF: fixed-axis rpy
+        np.testing.assert_allclose(axis, layout.directions[i], atol=1e-8)
+    # the viewer's thrust arrows start at the same points, along the same directions
+    viewer.render_once(ViewState(0.0, (plant(),)))
+    nodes = viewer.plant_nodes[0]
+    np.testing.assert_allclose(nodes._positions, layout.positions)
+    np.testing.assert_allclose(nodes._directions, layout.directions)
+    scene = viewer.server.scene
+    for name in (*(f"thruster{i + 1}" for i in range(layout.n)), "camera_dome", "buoyancy"):
+        assert scene.get_handle_by_name(f"/ned/plant0/track/body/visual/{name}") is not None
+
+
+def test_the_software_webgl_notice_id_is_the_installed_viser_clients():
+    """The viewer hides viser's never-closing software-WebGL notification by its id: the id
+    must be the one the installed viser client shows (a viser upgrade that renames it fails
+    here, not silently in the page)."""
+    from pathlib import Path
+
+    import viser
+
+    from backend.viewer import SOFTWARE_WEBGL_NOTICE
+
+    src = Path(viser.__file__).parent / "client" / "src" / "BrowserWarning.tsx"
+    assert f'id: "{SOFTWARE_WEBGL_NOTICE}"' in src.read_text(encoding="utf-8")
+
+
+def test_the_legend_line_for_the_page_gives_the_scales(viewer):
+    assert "1 m = 40 N" in viewer.legend_text and "**" not in viewer.legend_text
+    viewer.render_once(ViewState(0.0, tuple(plant(lb) for lb in COMPARE)))
+    assert "compare" in viewer.legend_text

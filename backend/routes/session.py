@@ -19,7 +19,11 @@ router = APIRouter(prefix="/api", tags=["session"], responses=responses())
 async def get_state(engine: EngineDep, request: Request) -> State:
     state = await engine.call("get_state")
     viewer = getattr(request.app.state, "viewer", None)
-    return State(**state, viewer_url=viewer.url if viewer is not None else None)
+    return State(
+        **state,
+        viewer_url=viewer.url if viewer is not None else None,
+        viewer_legend=viewer.legend_text if viewer is not None else None,
+    )
 
 
 @router.post(

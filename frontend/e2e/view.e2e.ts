@@ -56,10 +56,40 @@ describe.skipIf(!HAVE_CHROMIUM)('3D view', () => {
       expect(dist, 'camera distance to the vehicle, m').toBeLessThan(12);
       expect(offAxis(cam, v), 'vehicle inside the field of view').toBeLessThan(cam.fov_rad / 2);
     }
-    // the view is sized with the layout (not a fixed 200 px) and above the fold at 1280x720
+    // the view is sized with the layout (not a fixed 200 px) and above the fold at 1280x720:
+    // at least 560 px wide (it was 312 x 245 beside four readouts in a row; below 576 px viser
+    // lays its panel out as a bottom sheet over the view)
     const box = (await page.locator('#viewer-frame').boundingBox())!;
-    expect(box.height).toBeGreaterThanOrEqual(220);
+    expect(box.height).toBeGreaterThanOrEqual(240);
+    expect(box.width).toBeGreaterThanOrEqual(560);
     expect(box.y + box.height).toBeLessThanOrEqual(720);
+    // inside the frame: no software-WebGL notice over the view (headless chromium renders in
+    // software, so viser shows it here), and viser's panel folded to its title bar
+    const frame = (await (await page.locator('#viewer-frame').elementHandle())?.contentFrame())!;
+    const cover = await waitFor(
+      "viser's software-WebGL notice gone and its panel folded",
+      async () => {
+        const c = await frame.evaluate(() => {
+          const canvas = document.querySelector('canvas')!.getBoundingClientRect();
+          const notices = document.querySelectorAll('.mantine-Notification-root').length;
+          const papers = [...document.querySelectorAll('.mantine-Paper-root')].map((e) => e.getBoundingClientRect());
+          const panel = Math.max(0, ...papers.map((r) => r.width * r.height));
+          return { notices, fraction: panel / (canvas.width * canvas.height) };
+        });
+        return c.notices === 0 && c.fraction < 0.12 ? c : null;
+      },
+      30_000,
+    );
+    expect(cover.fraction, 'share of the view under viser panel').toBeLessThan(0.12);
+    // the arrows' legend is in the page, under the view, not in the folded panel
+    const legend = page.getByTestId('viewer-legend');
+    await expect.poll(() => legend.textContent(), { timeout: 30_000 }).toContain('1 m = 40 N');
+    expect(await legend.isVisible()).toBe(true);
+    const lb = (await legend.boundingBox())!;
+    expect(lb.y + lb.height, 'legend bottom').toBeLessThanOrEqual(720);
+    // no sideways scroll at 1280 px
+    const sideways = await page.evaluate(() => document.documentElement.scrollWidth - document.documentElement.clientWidth);
+    expect(sideways, 'px of sideways scroll').toBeLessThanOrEqual(0);
     await page.screenshot({ path: artifact('20-layout-1280x720.png') });
     // above the fold at 1280x720: the readouts, the setpoints, the depth and heading plots
     for (const sel of ['#hud', '#panel-setpoints', '[data-plot="depth"]', '[data-plot="heading"]']) {
@@ -70,7 +100,6 @@ describe.skipIf(!HAVE_CHROMIUM)('3D view', () => {
     const big = (await page.locator('#viewer-frame').boundingBox())!;
     expect(big.height).toBeGreaterThan(box.height * 1.5);
     await waitFor('the 3D view drawn at the enlarged size', async () => {
-      const frame = await (await page.locator('#viewer-frame').elementHandle())?.contentFrame();
       const h = await frame?.evaluate(() => document.querySelector('canvas')?.clientHeight ?? 0);
       return (h ?? 0) >= big.height - 4;
     }, 30_000); // prettier-ignore

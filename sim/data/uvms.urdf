@@ -5,16 +5,70 @@
   <material name="hull"><color rgba="0.95 0.65 0.1 1"/></material>
   <material name="arm"><color rgba="0.2 0.2 0.22 1"/></material>
   <material name="jaw"><color rgba="0.6 0.6 0.65 1"/></material>
+  <material name="frame"><color rgba="0.16 0.17 0.19 1"/></material>
+  <material name="tube"><color rgba="0.72 0.76 0.8 1"/></material>
+  <material name="dome"><color rgba="0.55 0.75 0.95 1"/></material>
+  <material name="thruster"><color rgba="0.08 0.08 0.1 1"/></material>
   <link name="base_link">
     <inertial>
       <origin xyz="-0.0272091031 0 0.0385030137" rpy="0 0 0"/>
       <mass value="17.29"/>
       <inertia ixx="1" ixy="0" ixz="0" iyy="2" iyz="0" izz="2.2"/>
     </inertial>
-    <visual>
-      <origin xyz="0 0 0" rpy="0 0 0"/>
-      <geometry><box size="0.45 0.34 0.25"/></geometry>
+    <visual name="frame_port">
+      <origin xyz="0 -0.164 0" rpy="0 0 0"/>
+      <geometry><box size="0.45 0.012 0.25"/></geometry>
+      <material name="frame"/>
+    </visual>
+    <visual name="frame_starboard">
+      <origin xyz="0 0.164 0" rpy="0 0 0"/>
+      <geometry><box size="0.45 0.012 0.25"/></geometry>
+      <material name="frame"/>
+    </visual>
+    <visual name="buoyancy">
+      <origin xyz="0 0 -0.09" rpy="0 0 0"/>
+      <geometry><box size="0.45 0.316 0.07"/></geometry>
       <material name="hull"/>
+    </visual>
+    <visual name="electronics">
+      <origin xyz="0 0 0.02" rpy="0 1.57079633 0"/>
+      <geometry><cylinder radius="0.055" length="0.34"/></geometry>
+      <material name="tube"/>
+    </visual>
+    <visual name="camera_dome">
+      <origin xyz="0.17 0 0.02" rpy="0 0 0"/>
+      <geometry><sphere radius="0.055"/></geometry>
+      <material name="dome"/>
+    </visual>
+    <visual name="skid_port">
+      <origin xyz="0 -0.11 0.115" rpy="0 0 0"/>
+      <geometry><box size="0.45 0.03 0.02"/></geometry>
+      <material name="frame"/>
+    </visual>
+    <visual name="skid_starboard">
+      <origin xyz="0 0.11 0.115" rpy="0 0 0"/>
+      <geometry><box size="0.45 0.03 0.02"/></geometry>
+      <material name="frame"/>
+    </visual>
+    <visual name="thruster1">
+      <origin xyz="-0.25 -0.15 0" rpy="0 1.57079633 -0.261799388"/>
+      <geometry><cylinder radius="0.045" length="0.07"/></geometry>
+      <material name="thruster"/>
+    </visual>
+    <visual name="thruster2">
+      <origin xyz="-0.25 0.15 0" rpy="0 1.57079633 0.261799388"/>
+      <geometry><cylinder radius="0.045" length="0.07"/></geometry>
+      <material name="thruster"/>
+    </visual>
+    <visual name="thruster3">
+      <origin xyz="-0.05 -0.15 -0.05" rpy="0 2.87979327 -1.57079633"/>
+      <geometry><cylinder radius="0.045" length="0.07"/></geometry>
+      <material name="thruster"/>
+    </visual>
+    <visual name="thruster4">
+      <origin xyz="-0.05 0.15 -0.05" rpy="0 2.87979327 1.57079633"/>
+      <geometry><cylinder radius="0.045" length="0.07"/></geometry>
+      <material name="thruster"/>
     </visual>
     <collision>
       <origin xyz="0 0 0" rpy="0 0 0"/>

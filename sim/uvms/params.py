@@ -11,7 +11,6 @@ negative numbers; the added-mass matrix is M_A = -diag(X_udot, ..., N_rdot).
 
 from __future__ import annotations
 
-import math
 from pathlib import Path
 from typing import Any
 
@@ -150,31 +149,30 @@ class Thrusters(_Strict):
     beta_deg: float = Field(description="vertical thrusters' angle to body z, deg")
 
     @property
+    def layout(self):
+        """The thruster layout the allocator uses (`sim.uvms.thrusters.ThrusterLayout`, built
+        from this section by its `from_params`: the one place the lever arms L1..L6 and the
+        angles become positions and directions)."""
+        from sim.uvms.thrusters import ThrusterLayout
+
+        return ThrusterLayout.from_params(self.model_dump())
+
+    @property
     def positions(self) -> np.ndarray:
         """(4, 3) thruster positions r_i in the body frame, m (order: stern port horizontal,
         stern starboard horizontal, stern port vertical, stern starboard vertical)."""
-        L1, L2, L3, L4, L5, L6 = self.L1, self.L2, self.L3, self.L4, self.L5, self.L6
-        return np.array(
-            [[-L1, -L2, L3], [-L1, L2, L3], [-L4, -L5, -L6], [-L4, L5, -L6]], dtype=float
-        )
+        return self.layout.positions.copy()
 
     @property
     def directions(self) -> np.ndarray:
         """(4, 3) unit thrust directions d_i in the body frame (positive thrust along d_i)."""
-        a = math.radians(self.alpha_deg)
-        b = math.radians(self.beta_deg)
-        ca, sa, cb, sb = math.cos(a), math.sin(a), math.cos(b), math.sin(b)
-        return np.array(
-            [[ca, -sa, 0.0], [ca, sa, 0.0], [0.0, -sb, -cb], [0.0, sb, -cb]], dtype=float
-        )
+        return self.layout.directions.copy()
 
     @property
     def allocation_matrix(self) -> np.ndarray:
         """(6, 4) thrust configuration matrix: column i is [d_i; r_i x d_i] (docs/errata.md 1);
         maps thrusts (N) to the body wrench [X, Y, Z, K, M, N] (N, N m) at the body origin."""
-        d = self.directions
-        r = self.positions
-        return np.vstack([d.T, np.cross(r, d).T])
+        return np.array(self.layout.matrix)
 
 
 class Arm(_Strict):

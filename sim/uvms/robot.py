@@ -8,7 +8,12 @@ Frames (all URDF frames are NED-like body frames): x forward, y starboard, z dow
 ``base_link`` is the vehicle's centre of buoyancy (CB).
 
 Vehicle body (``base_link``): a box of BODY_SIZE = 0.45 x 0.34 x 0.25 m centred on the CB, of
-mass ``vehicle.mass - vehicle.arm_mass`` with principal inertia ``inertia`` about its CG.
+mass ``vehicle.mass - vehicle.arm_mass`` with principal inertia ``inertia`` about its CG. The box
+is its collision geometry (and the plant's free-surface hull); what is drawn (:func:`hull_visuals`)
+is an open-frame ROV inside that box: two side plates, a buoyancy block on top, an electronics
+tube along x with a camera dome at the bow, two skids, and one duct per thruster placed and
+oriented as the thruster allocation has them (``sim.uvms.thrusters.ThrusterLayout``, via
+``params.thrusters.layout``).
 
 Trim: the paper's Table 2 gives CG and CB of the whole UVMS (r_G, r_B). The body is ballasted
 (:func:`trim`) so that with the arm in ``arm.trim_joint_angles_deg`` (stowed) the whole UVMS has
@@ -184,6 +189,68 @@ def _link(body: ArmBody, material: str) -> str:
 
 
 @dataclass(frozen=True)
+class HullVisual:
+    """One drawn part of the vehicle body (``base_link``): a URDF geometry element placed at
+    ``xyz`` (m, body frame) turned by ``rpy`` (rad, URDF fixed-axis roll-pitch-yaw)."""
+
+    name: str
+    geometry: str
+    xyz: tuple[float, float, float]
+    rpy: tuple[float, float, float]
+    material: str
+
+
+THRUSTER_DUCT = (0.045, 0.07)
+"""Drawn thruster duct (radius, length), m (about a T200's nozzle; a visual only)."""
+
+
+def rpy_z_onto(d) -> tuple[float, float, float]:
+    """URDF rpy that turns the local z axis (a URDF cylinder's) onto the unit vector ``d``.
+
+    With roll 0, R = Rz(yaw) Ry(pitch) gives R e_z = (cos yaw sin pitch, sin yaw sin pitch,
+    cos pitch): pitch = acos(d_z), yaw = atan2(d_y, d_x)."""
+    x, y, z = (float(c) for c in d)
+    n = math.sqrt(x * x + y * y + z * z)
+    x, y, z = x / n, y / n, z / n
+    pitch = math.acos(max(-1.0, min(1.0, z)))
+    yaw = math.atan2(y, x) if abs(x) + abs(y) > 1e-12 else 0.0
+    return (0.0, pitch, yaw)
+
+
+def hull_visuals(params: UVMSParams) -> list[HullVisual]:
+    """What the 3D view draws of the vehicle body: an open-frame ROV within BODY_SIZE, its
+    thruster ducts where the allocation's layout puts them (centred on rᵢ, axis along dᵢ)."""
+    sx, sy, sz = BODY_SIZE
+    plate = 0.012
+    foam_h = 0.07
+    tube_r = 0.055
+    parts = [
+        HullVisual(f"frame_{side}", f'<box size="{_v((sx, plate, sz))}"/>',
+                   (0.0, sgn * (sy - plate) / 2, 0.0), (0.0, 0.0, 0.0), "frame")
+        for side, sgn in (("port", -1.0), ("starboard", 1.0))
+    ]  # fmt: skip
+    parts.append(HullVisual("buoyancy", f'<box size="{_v((sx, sy - 2 * plate, foam_h))}"/>',
+                            (0.0, 0.0, -(sz - foam_h) / 2), (0.0, 0.0, 0.0), "hull"))  # fmt: skip
+    tube_len = sx - 2 * tube_r
+    tube = f'<cylinder radius="{_f(tube_r)}" length="{_f(tube_len)}"/>'
+    parts.append(HullVisual("electronics", tube, (0.0, 0.0, 0.02), _CYL_RPY["x"], "tube"))
+    parts.append(HullVisual("camera_dome", f'<sphere radius="{_f(tube_r)}"/>',
+                            (tube_len / 2, 0.0, 0.02), (0.0, 0.0, 0.0), "dome"))  # fmt: skip
+    parts += [
+        HullVisual(f"skid_{side}", f'<box size="{_v((sx, 0.03, 0.02))}"/>',
+                   (0.0, sgn * 0.11, (sz - 0.02) / 2), (0.0, 0.0, 0.0), "frame")
+        for side, sgn in (("port", -1.0), ("starboard", 1.0))
+    ]  # fmt: skip
+    layout = params.thrusters.layout
+    radius, length = THRUSTER_DUCT
+    for i, (r, d) in enumerate(zip(layout.positions, layout.directions, strict=True)):
+        parts.append(HullVisual(f"thruster{i + 1}",
+                                f'<cylinder radius="{_f(radius)}" length="{_f(length)}"/>',
+                                tuple(float(c) for c in r), rpy_z_onto(d), "thruster"))  # fmt: skip
+    return parts
+
+
+@dataclass(frozen=True)
 class Trim:
     """Where the vehicle body's own CG and CB sit (body frame, m) for the whole UVMS to have
     its CG at r_G and CB at r_B with the arm in the trim pose."""
@@ -238,15 +305,26 @@ def _build_urdf(p: UVMSParams, body_cg) -> str:
     out.append('  <material name="hull"><color rgba="0.95 0.65 0.1 1"/></material>\n')
     out.append('  <material name="arm"><color rgba="0.2 0.2 0.22 1"/></material>\n')
     out.append('  <material name="jaw"><color rgba="0.6 0.6 0.65 1"/></material>\n')
-    # vehicle body
+    out.append('  <material name="frame"><color rgba="0.16 0.17 0.19 1"/></material>\n')
+    out.append('  <material name="tube"><color rgba="0.72 0.76 0.8 1"/></material>\n')
+    out.append('  <material name="dome"><color rgba="0.55 0.75 0.95 1"/></material>\n')
+    out.append('  <material name="thruster"><color rgba="0.08 0.08 0.1 1"/></material>\n')
+    # vehicle body: drawn as an open-frame ROV (hull_visuals), colliding as its box
     box = (
         '      <origin xyz="0 0 0" rpy="0 0 0"/>\n'
         f'      <geometry><box size="{_v((sx, sy, sz))}"/></geometry>\n'
     )
+    visuals = "".join(
+        f'    <visual name="{v.name}">\n'
+        f'      <origin xyz="{_v(v.xyz)}" rpy="{_v(v.rpy)}"/>\n'
+        f"      <geometry>{v.geometry}</geometry>\n"
+        f'      <material name="{v.material}"/>\n    </visual>\n'
+        for v in hull_visuals(p)
+    )
     out.append(
         '  <link name="base_link">\n'
         + _inertial(veh.body_mass, body_cg, veh.inertia)
-        + f'    <visual>\n{box}      <material name="hull"/>\n    </visual>\n'
+        + visuals
         + f"    <collision>\n{box}    </collision>\n"
         + "  </link>\n"
     )

@@ -43,7 +43,10 @@ export function viewerPanel(store: PageStore, probe: Probe = noCors, token: () =
   const pop = h('a', { class: 'btn', id: 'viewer-pop', target: '_blank', rel: 'noopener', href: '#' }, 'Pop out ↗');
   const big = h('button', { class: 'btn small', id: 'viewer-enlarge', 'data-testid': 'viewer-enlarge', 'aria-pressed': 'false' }, 'Enlarge');
   const note = h('span', { class: 'viewer-mode-note', 'data-testid': 'viewer-mode-note', hidden: true });
-  const el = h('section', { class: 'panel', id: 'panel-viewer', 'data-mode': 'live' }, h('header', {}, h('h3', {}, '3D view'), note, h('span', { class: 'viewer-tools' }, big, pop)), body);
+  // what the arrows and colours mean (GET /api/state's viewer_legend, the viewer's own legend):
+  // under the frame, where the folded viser panel would hide it
+  const legend = h('div', { class: 'viewer-legend hint', 'data-testid': 'viewer-legend', hidden: true });
+  const el = h('section', { class: 'panel', id: 'panel-viewer', 'data-mode': 'live' }, h('header', {}, h('h3', {}, '3D view'), note, h('span', { class: 'viewer-tools' }, big, pop)), body, legend);
   const setBig = (on: boolean) => {
     el.classList.toggle('viewer-big', on);
     big.setAttribute('aria-pressed', String(on));
@@ -80,6 +83,14 @@ export function viewerPanel(store: PageStore, probe: Probe = noCors, token: () =
       },
     );
   };
+  store.subscribe(['session'], (s) => {
+    const text = s.session?.viewer_legend ?? '';
+    legend.hidden = !text;
+    if (legend.textContent !== text) {
+      legend.textContent = text;
+      legend.title = text; // one line in the panel; the whole legend on hover
+    }
+  });
   let shown: string | null | undefined = undefined;
   store.subscribe(['viewerUrl', 'replay', 'replayScene'], (s) => {
     const src = viewerSource(s);
