@@ -130,6 +130,10 @@ class MetricStats(BaseModel):
     p5: float | None = None
     p95: float | None = None
     ci95: list[float | None] = Field(default_factory=list, description="bootstrap 95 % CI")
+    holds: int | None = Field(None, description="a yes/no metric (0 or 1 per seed): seeds at 1")
+    wilson95: list[float | None] | None = Field(
+        None, description="a yes/no metric: Wilson 95 % interval of holds/n"
+    )
 
 
 class Group(BaseModel):
@@ -160,6 +164,43 @@ class Claim(BaseModel):
     ci95: list[float | None]
 
 
+class Comparison(BaseModel):
+    """controller a against b on one metric, paired by seed (sim/campaign/stats.paired)."""
+
+    model_config = ConfigDict(extra="allow")
+
+    scenario: str
+    grid: int
+    a: str
+    b: str
+    metric: str
+    n: int = Field(description="seeds both ran with a finite value (pairs)")
+    median_diff: float | None = Field(description="median of a − b over the pairs")
+    median_diff_ci95: list[float | None] | None = Field(
+        None, description="bootstrap 95 % CI of that median (null: a summary from before)"
+    )
+    a_lower: int | None = Field(None, description="pairs on which a was lower (a win count)")
+    b_lower: int | None = Field(None, description="pairs on which b was lower")
+    a_lower_ci95: list[float | None] | None = Field(
+        None, description="Wilson 95 % interval of a_lower / n"
+    )
+    fraction_a_lower: float | None = None
+    p_value: float | None = Field(None, description="Wilcoxon signed-rank, two-sided")
+
+
+class Design(BaseModel):
+    """What the run planned, from its own runs (sim/campaign/summary.run_design)."""
+
+    seeds: int
+    seed_min: int | None
+    seed_max: int | None
+    scenarios: list[str]
+    controllers: list[str]
+    grid_points: int
+    runs: int
+    text: str
+
+
 class Summary(BaseModel):
     """summary.json (sim/campaign/summary.py); non-finite numbers are null."""
 
@@ -168,10 +209,11 @@ class Summary(BaseModel):
     campaign: str
     campaign_id: str
     description: str
+    design: Design | None = Field(None, description="null: a summary from before designs")
     runs: dict[str, int]
     groups: list[Group]
     claims: list[Claim]
-    comparisons: list[dict[str, Any]]
+    comparisons: list[Comparison]
     failures: list[dict[str, Any]]
 
 

@@ -236,6 +236,51 @@ def test_claim_fractions_get_a_wilson_interval_not_a_bootstrap():
     assert all(map(math.isnan, [none["fraction"], *none["ci95"]]))
 
 
+def test_paired_comparisons_carry_the_median_difference_interval_and_win_counts():
+    """8 of 8 seeds lower: the count with its Wilson interval (not "1-1"), the median paired
+    difference with a bootstrap interval that holds it, and the Wilcoxon p of 8 pairs."""
+    x = np.random.default_rng(0).normal(1.0, 0.2, 8)
+    r = paired(list(x - 0.3), list(x + 0.01 * np.arange(8)), np.random.default_rng(1), 2000)
+    assert r["n"] == 8 and r["a_lower"] == 8 and r["b_lower"] == 0
+    assert r["a_lower_ci95"] == [pytest.approx(wilson_ci(8, 8)[0]), 1.0]
+    assert r["a_lower_ci95"][0] == pytest.approx(0.6756, abs=1e-3)
+    lo, hi = r["median_diff_ci95"]
+    assert lo <= r["median_diff"] <= hi < 0.0
+    assert r["p_value"] == pytest.approx(0.0078125)  # exact two-sided, 8 of 8 one way
+    # the same rng gives the same interval; no rng, no interval (and no crash)
+    again = paired(list(x - 0.3), list(x + 0.01 * np.arange(8)), np.random.default_rng(1), 2000)
+    assert again["median_diff_ci95"] == r["median_diff_ci95"]
+    assert all(map(math.isnan, paired([1.0, 2.0], [2.0, 3.0])["median_diff_ci95"]))
+
+
+def test_a_yes_no_metric_is_a_count_with_a_wilson_interval():
+    d = describe([1.0] * 8, np.random.default_rng(1), 500)
+    assert d["ci95"] == [1.0, 1.0]  # what the page used to show: "[1, 1]"
+    assert d["holds"] == 8 and d["wilson95"] == [pytest.approx(0.6756, abs=1e-3), 1.0]
+    assert "holds" not in describe([0.5, 1.0, 0.0], np.random.default_rng(1), 500)
+
+
+def test_the_summary_describes_the_seeds_it_ran_not_the_files(files):
+    """A run with --seeds 3 says 3 seeds in its description and design, whatever the file says;
+    no shipped campaign's prose names a seed count that a --seeds run would contradict."""
+    import re
+
+    from sim.campaign.summary import build_summary
+
+    plan = _plan(files["tiny"], seeds=3)
+    doc = build_summary([], plan, len(plan.runs))
+    assert doc["design"]["seeds"] == 3 and (
+        doc["design"]["seed_min"],
+        doc["design"]["seed_max"],
+    ) == (0, 2)
+    assert (
+        "3 seeds (0-2)" in doc["description"] and f"= {len(plan.runs)} runs" in doc["description"]
+    )
+    for path in sorted(CAMPAIGN_DIR.glob("*.toml")):
+        c, _ = load_campaign(path)
+        assert not re.search(r"\d+\s+seeds", c.description), (path.name, c.description)
+
+
 # -- execution ---------------------------------------------------------------------------
 
 

@@ -64,6 +64,15 @@ describe.skipIf(!HAVE_CHROMIUM)('campaigns view against a real backend', () => {
     expect(head.slice(2)).toEqual(['asmc: mean [95 % CI] · median', 'ndo-asmc: mean [95 % CI] · median']);
     const metrics = await summary.locator('tbody tr td:nth-child(2)').allTextContents();
     expect(metrics).toContain('max_abs_depth_error_window_m');
+    // the description is the run's own: 1 seed, not the file's default of 200 (issue 23.6)
+    const described = (await page.getByTestId('campaign-description').textContent()) ?? '';
+    expect(described).toContain('1 seed (0-0) × 1 scenario × 2 controllers = 2 runs');
+    expect(described).not.toMatch(/200 seeds/);
+    // paired comparisons: pairs, the median difference, win counts with their Wilson interval
+    const cmp = page.getByTestId('campaign-comparisons').locator('tr[data-metric="max_abs_depth_error_window_m"]');
+    const cells = await cmp.locator('td').allTextContents();
+    expect(cells.slice(2, 4)).toEqual(['asmc vs ndo-asmc', '1']);
+    expect(cells[5]).toMatch(/^[01] of 1 \(95 % Wilson 0(\.\d+)?–(0\.\d+|1)\)$/);
     const claims = await page.getByTestId('campaign-claims').locator('tbody tr td:nth-child(2)').allTextContents();
     expect(claims).toContain('ndo_window_error_at_most_third_of_asmc');
     const fig = page.locator('[data-testid="campaign-figures"] img[alt="paper-claims.png"]');

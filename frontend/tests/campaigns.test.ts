@@ -60,6 +60,38 @@ function setup(routes: Record<string, unknown> = {}) {
 }
 
 describe('campaigns view', () => {
+  it('says how confident it is: paired comparisons, win counts with Wilson intervals, the run’s own seed count', async () => {
+    const yesNo = { n: 8, missing: 0, mean: 1, median: 1, p5: 1, p95: 1, ci95: [1, 1], holds: 8, wilson95: [0.6756, 1] };
+    const summary = {
+      ...detail().summary!,
+      description: 'paper scenario — 8 seeds (0-7) × 1 scenario × 2 controllers = 16 runs',
+      design: { seeds: 8, seed_min: 0, seed_max: 7, scenarios: ['paper'], controllers: ['asmc', 'ndo-asmc'], grid_points: 1, runs: 16, text: '8 seeds (0-7) × 1 scenario × 2 controllers = 16 runs' },
+      groups: detail().summary!.groups.map((g) => ({ ...g, n: 8, metrics: { ...g.metrics, settled: yesNo } })),
+      comparisons: [{ scenario: 'paper', grid: 0, a: 'asmc', b: 'ndo-asmc', metric: 'max_abs_depth_error_window_m', n: 8, median_diff: 0.19, median_diff_ci95: [0.15, 0.22], a_lower: 0, b_lower: 8, a_lower_ci95: [0, 0.3244], fraction_a_lower: 0, p_value: 0.0078125 }],
+    }; // prettier-ignore
+    const { v } = setup({ 'GET /api/campaigns/paper-claims': { body: detail({ summary }) } });
+    await v.open();
+    $('.camp-open[data-id="paper-claims"]').click();
+    await settle();
+    expect($('[data-testid="campaign-description"]').textContent).toContain('8 seeds (0-7)');
+    const rows = $$('[data-testid="campaign-comparisons"] tbody tr').map((r) => [...r.children].map((c) => c.textContent));
+    expect(rows).toEqual([['paper', 'max_abs_depth_error_window_m', 'asmc vs ndo-asmc', '8', '0.19 [0.15, 0.22]', '0 of 8 (95 % Wilson 0–0.324)', '8', '0.00781']]);
+    expect($('[data-testid="campaign-comparisons"] tbody tr').classList.contains('significant')).toBe(true);
+    // a yes/no metric: 8/8 seeds with its Wilson interval, not a bootstrap "[1, 1]"
+    const settled = $$('[data-testid="campaign-summary"] tbody tr').find((r) => r.children[1].textContent === 'settled')!;
+    expect(settled.children[2].textContent).toBe('8/8 seeds · Wilson [0.676, 1]');
+    expect(settled.textContent).not.toContain('[1, 1]');
+  });
+
+  it('a summary from before designs says how many seeds its groups hold', async () => {
+    const old = { ...detail().summary!, description: 'paper scenario, 200 seeds of disturbance phase' };
+    const { v } = setup({ 'GET /api/campaigns/paper-claims': { body: detail({ summary: old }) } });
+    await v.open();
+    $('.camp-open[data-id="paper-claims"]').click();
+    await settle();
+    expect($('[data-testid="campaign-description"]').textContent).toContain('(2 seeds per controller in this summary)');
+  });
+
   it('formats numbers and progress', () => {
     expect(sig(0.23734539)).toBe('0.237');
     expect(sig(12345.6)).toBe('1.23e+4');

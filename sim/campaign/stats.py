@@ -4,9 +4,11 @@ The interval of a metric's mean is a percentile bootstrap (`n_boot` resamples) f
 seeded by (stats_seed, CRC-32 of what is being estimated): the same rows give the same summary,
 and one group's numbers do not depend on which other groups exist. The interval of a claim's
 fraction (k of n seeds) is a Wilson score interval (`wilson_ci`): a bootstrap of 0/1 outcomes
-cannot leave [k/n, k/n] when k is 0 or n, so 6 of 6 would read "1.000-1.000". Paired
-comparisons use only seeds on which both controllers ran and gave a finite value, with scipy's
-Wilcoxon signed-rank test.
+cannot leave [k/n, k/n] when k is 0 or n, so 6 of 6 would read "1.000-1.000"; for the same
+reason a metric whose every value is 0 or 1 (a yes/no per seed) also gets its count and Wilson
+interval. Paired comparisons use only seeds on which both controllers ran and gave a finite
+value: scipy's Wilcoxon signed-rank test, the median paired difference with its percentile
+bootstrap interval, and on how many seeds a was lower (a win count) with its Wilson interval.
 """
 
 from __future__ import annotations
@@ -25,15 +27,15 @@ def rng_for(stats_seed: int, label: str) -> np.random.Generator:
 
 
 def bootstrap_ci(
-    x: np.ndarray, rng: np.random.Generator, n_boot: int, level: float = 0.95
+    x: np.ndarray, rng: np.random.Generator, n_boot: int, level: float = 0.95, stat=np.mean
 ) -> tuple[float, float]:
-    """Percentile bootstrap interval of the mean of `x`."""
+    """Percentile bootstrap interval of `stat` (the mean, or e.g. np.median) of `x`."""
     if x.size == 0:
         return (math.nan, math.nan)
     if x.size == 1:
         return (float(x[0]), float(x[0]))
     idx = rng.integers(0, x.size, size=(n_boot, x.size))
-    means = x[idx].mean(axis=1)
+    means = stat(x[idx], axis=1)
     a = (1.0 - level) / 2.0
     lo, hi = np.quantile(means, [a, 1.0 - a])
     return (float(lo), float(hi))
@@ -61,24 +63,45 @@ def describe(values: Sequence[Any], rng: np.random.Generator, n_boot: int) -> di
         "p5": float(p5),
         "p95": float(p95),
         "ci95": list(bootstrap_ci(x, rng, n_boot)),
+        **_counted(x),
     }
 
 
-def paired(a: Sequence[Any], b: Sequence[Any]) -> dict[str, Any]:
-    """Paired comparison of a against b (same seeds, same order): Wilcoxon signed-rank."""
+def _counted(x: np.ndarray) -> dict[str, Any]:
+    """A yes/no metric (every value 0 or 1): how many 1s and their Wilson interval."""
+    if x.size == 0 or not np.all((x == 0.0) | (x == 1.0)):
+        return {}
+    k = int(np.sum(x))
+    return {"holds": k, "wilson95": list(wilson_ci(k, int(x.size)))}
+
+
+def paired(
+    a: Sequence[Any], b: Sequence[Any], rng: np.random.Generator | None = None, n_boot: int = 2000
+) -> dict[str, Any]:
+    """Paired comparison of a against b (same seeds, same order): n pairs, the median of
+    d = a − b and its bootstrap 95 % interval (with `rng`), on how many seeds a was lower
+    (``a_lower``, its Wilson 95 % interval; ties count for neither), Wilcoxon signed-rank."""
     pairs = [
         (float(x), float(y))
         for x, y in zip(a, b, strict=True)
         if x is not None and y is not None and math.isfinite(float(x)) and math.isfinite(float(y))
     ]
     n = len(pairs)
-    out: dict[str, Any] = {"n": n, "median_diff": math.nan, "fraction_a_lower": math.nan,
-                           "wilcoxon_statistic": None, "p_value": None}  # fmt: skip
+    nan = math.nan
+    out: dict[str, Any] = {"n": n, "median_diff": nan, "median_diff_ci95": [nan, nan],
+                           "a_lower": 0, "a_lower_ci95": [nan, nan], "b_lower": 0,
+                           "fraction_a_lower": nan, "wilcoxon_statistic": None,
+                           "p_value": None}  # fmt: skip
     if n == 0:
         return out
     xa, xb = np.array(pairs).T
     d = xa - xb
     out["median_diff"] = float(np.median(d))
+    if rng is not None:
+        out["median_diff_ci95"] = list(bootstrap_ci(d, rng, n_boot, stat=np.median))
+    k = int(np.sum(d < 0))
+    out["a_lower"], out["b_lower"] = k, int(np.sum(d > 0))
+    out["a_lower_ci95"] = list(wilson_ci(k, n))
     out["fraction_a_lower"] = float(np.mean(d < 0))
     if n >= 2 and np.any(d != 0):
         res = wilcoxon(xa, xb)

@@ -39,15 +39,45 @@ def grid_point(plan: Plan, gi: int) -> dict[str, Any]:
     return dict(zip(grid, points[gi], strict=True)) if grid else {}
 
 
+def run_design(plan: Plan) -> dict[str, Any]:
+    """What this run planned, from its own runs (not the campaign file's prose): seeds (count,
+    lowest, highest), scenarios, controllers, grid points, runs; ``text`` says it in one line
+    ("8 seeds (0-7) × 2 scenarios × 3 controllers = 48 runs")."""
+    seeds = sorted({r.seed for r in plan.runs})
+    scenarios = sorted({r.scenario_name for r in plan.runs})
+    controllers = list(dict.fromkeys(r.controller for r in plan.runs))
+    grid = len({r.grid for r in plan.runs})
+
+    def n(k: int, what: str) -> str:
+        return f"{k} {what}{'' if k == 1 else 's'}"
+
+    span = (
+        f" ({seeds[0]}-{seeds[-1]})"
+        if seeds and seeds == list(range(seeds[0], seeds[-1] + 1))
+        else ""
+    )
+    parts = [n(len(seeds), "seed") + span, n(len(scenarios), "scenario")]
+    if grid > 1:
+        parts.append(n(grid, "grid point"))
+    parts.append(n(len(controllers), "controller"))
+    text = " × ".join(parts) + f" = {n(len(plan.runs), 'run')}"
+    return {"seeds": len(seeds), "seed_min": seeds[0] if seeds else None,
+            "seed_max": seeds[-1] if seeds else None, "scenarios": scenarios,
+            "controllers": controllers, "grid_points": grid, "runs": len(plan.runs),
+            "text": text}  # fmt: skip
+
+
 def build_summary(rows: list[dict[str, Any]], plan: Plan, expected: int) -> dict[str, Any]:
     c = plan.campaign
     metrics = metric_names(rows, plan)
     ok = [r for r in rows if r.get("status") == "ok"]
     failed = [r for r in rows if r.get("status") != "ok"]
+    design = run_design(plan)
     doc: dict[str, Any] = {
         "campaign": c.name,
         "campaign_id": plan.campaign_id,
-        "description": c.description,
+        "description": f"{c.description} — {design['text']}",
+        "design": design,
         "runs": {"planned": expected, "done": len(rows), "ok": len(ok), "failed": len(failed)},
         "failures": [{"run_id": r["run_id"], "reason": r["reason"]} for r in failed[:50]],
         "metrics_requested_not_computed": [
@@ -77,7 +107,10 @@ def build_summary(rows: list[dict[str, Any]], plan: Plan, expected: int) -> dict
             seeds = sorted(set(by_ctl[a]) & set(by_ctl[b]))
             for m in metrics:
                 res = paired(
-                    [by_ctl[a][s].get(m) for s in seeds], [by_ctl[b][s].get(m) for s in seeds]
+                    [by_ctl[a][s].get(m) for s in seeds],
+                    [by_ctl[b][s].get(m) for s in seeds],
+                    rng_for(c.stats_seed, f"{label}/{a}-{b}/{m}"),
+                    c.bootstrap,
                 )
                 doc["comparisons"].append(
                     {"scenario": scen, "grid": gi, "a": a, "b": b, "metric": m, **res}

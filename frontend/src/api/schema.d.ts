@@ -1209,6 +1209,70 @@ export interface components {
              */
             type?: string;
         };
+        /**
+         * Comparison
+         * @description controller a against b on one metric, paired by seed (sim/campaign/stats.paired).
+         */
+        backend__campaigns__Comparison: {
+            /** A */
+            a: string;
+            /**
+             * A Lower
+             * @description pairs on which a was lower (a win count)
+             */
+            a_lower?: number | null;
+            /**
+             * A Lower Ci95
+             * @description Wilson 95 % interval of a_lower / n
+             */
+            a_lower_ci95?: (number | null)[] | null;
+            /** B */
+            b: string;
+            /**
+             * B Lower
+             * @description pairs on which b was lower
+             */
+            b_lower?: number | null;
+            /** Fraction A Lower */
+            fraction_a_lower?: number | null;
+            /** Grid */
+            grid: number;
+            /**
+             * Median Diff
+             * @description median of a − b over the pairs
+             */
+            median_diff: number | null;
+            /**
+             * Median Diff Ci95
+             * @description bootstrap 95 % CI of that median (null: a summary from before)
+             */
+            median_diff_ci95?: (number | null)[] | null;
+            /** Metric */
+            metric: string;
+            /**
+             * N
+             * @description seeds both ran with a finite value (pairs)
+             */
+            n: number;
+            /**
+             * P Value
+             * @description Wilcoxon signed-rank, two-sided
+             */
+            p_value?: number | null;
+            /** Scenario */
+            scenario: string;
+        } & {
+            [key: string]: unknown;
+        };
+        /**
+         * Comparison
+         * @description Compare mode's score (backend.comparison).
+         */
+        backend__responses__Comparison: {
+            since_compare: components["schemas"]["ScoreWindow"];
+            /** @description from the onset of the disturbance that began last (a disturbance already acting when compare began: from compare's start); null: none has */
+            since_disturbance: components["schemas"]["ScoreWindow"] | null;
+        };
         /** CampaignDetail */
         CampaignDetail: {
             /**
@@ -1513,15 +1577,6 @@ export interface components {
             /** Plants */
             plants: string[];
         };
-        /**
-         * Comparison
-         * @description Compare mode's score (backend.comparison).
-         */
-        Comparison: {
-            since_compare: components["schemas"]["ScoreWindow"];
-            /** @description from the onset of the disturbance that began last (a disturbance already acting when compare began: from compare's start); null: none has */
-            since_disturbance: components["schemas"]["ScoreWindow"] | null;
-        };
         /** Controllers */
         Controllers: {
             /** Channels */
@@ -1597,6 +1652,28 @@ export interface components {
              * @default 0
              */
             t_on?: number;
+        };
+        /**
+         * Design
+         * @description What the run planned, from its own runs (sim/campaign/summary.run_design).
+         */
+        Design: {
+            /** Controllers */
+            controllers: string[];
+            /** Grid Points */
+            grid_points: number;
+            /** Runs */
+            runs: number;
+            /** Scenarios */
+            scenarios: string[];
+            /** Seed Max */
+            seed_max: number | null;
+            /** Seed Min */
+            seed_min: number | null;
+            /** Seeds */
+            seeds: number;
+            /** Text */
+            text: string;
         };
         /** Disturbance */
         Disturbance: {
@@ -2065,6 +2142,11 @@ export interface components {
              * @description bootstrap 95 % CI
              */
             ci95?: (number | null)[];
+            /**
+             * Holds
+             * @description a yes/no metric (0 or 1 per seed): seeds at 1
+             */
+            holds?: number | null;
             /** Mean */
             mean?: number | null;
             /** Median */
@@ -2075,6 +2157,11 @@ export interface components {
             p5?: number | null;
             /** P95 */
             p95?: number | null;
+            /**
+             * Wilson95
+             * @description a yes/no metric: Wilson 95 % interval of holds/n
+             */
+            wilson95?: (number | null)[] | null;
         } & {
             [key: string]: unknown;
         };
@@ -2769,7 +2856,7 @@ export interface components {
             /** Compare */
             compare: boolean;
             /** @description compare mode: running RMS and peak error per plant; null otherwise */
-            comparison?: components["schemas"]["Comparison"] | null;
+            comparison?: components["schemas"]["backend__responses__Comparison"] | null;
             /** Control Hz */
             control_hz: number;
             /** Disturbances */
@@ -2813,6 +2900,11 @@ export interface components {
             telemetry_hz: number;
             /** Time Scale */
             time_scale: number | null;
+            /**
+             * Viewer Legend
+             * @description what the 3D view's arrows, colours and planes mean, one line
+             */
+            viewer_legend?: string | null;
             /**
              * Viewer Url
              * @description the 3D view, or null when it is off
@@ -2887,11 +2979,11 @@ export interface components {
             /** Claims */
             claims: components["schemas"]["Claim"][];
             /** Comparisons */
-            comparisons: {
-                [key: string]: unknown;
-            }[];
+            comparisons: components["schemas"]["backend__campaigns__Comparison"][];
             /** Description */
             description: string;
+            /** @description null: a summary from before designs */
+            design?: components["schemas"]["Design"] | null;
             /** Failures */
             failures: {
                 [key: string]: unknown;

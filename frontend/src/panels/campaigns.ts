@@ -75,6 +75,48 @@ function claimsTable(s: Summary): HTMLElement {
   );
 }
 
+type Metric = Summary['groups'][number]['metrics'][string];
+type Comparison = Summary['comparisons'][number];
+
+/** "k of n seeds (Wilson lo–hi)": a count with its interval, never a bare "1-1". */
+export function countText(k: number, n: number, ci: (number | null)[] | null | undefined): string {
+  const [lo, hi] = ci ?? [];
+  return `${k} of ${n} (95 % Wilson ${sig(lo)}–${sig(hi)})`;
+}
+
+/** A metric's cell: mean [bootstrap 95 % CI] · median; a yes/no metric (0 or 1 per seed): how
+ *  many seeds gave 1, with the Wilson interval (a bootstrap of 8 ones reads "[1, 1]"). */
+function metricCell(d: Metric): HTMLElement {
+  const title = `n = ${d.n}; 5–95 %: ${sig(d.p5)}–${sig(d.p95)}`;
+  if (typeof d.holds === 'number' && d.wilson95)
+    return h('td', { class: 'num', title, 'data-kind': 'count' }, h('strong', {}, `${d.holds}/${d.n}`), h('span', { class: 'muted' }, ` seeds · Wilson [${sig(d.wilson95[0])}, ${sig(d.wilson95[1])}]`));
+  return h('td', { class: 'num', title }, h('strong', {}, sig(d.mean)), h('span', { class: 'muted' }, ` [${sig(d.ci95?.[0])}, ${sig(d.ci95?.[1])}] · med ${sig(d.median)}`));
+}
+
+/** Paired comparisons (same seeds): pairs, median a − b with its bootstrap 95 % CI, on how many
+ *  seeds each was lower (Wilson interval), Wilcoxon p. */
+function comparisonsTable(s: Summary): HTMLElement {
+  const body = h('tbody');
+  for (const c of s.comparisons as Comparison[]) {
+    const ci = c.median_diff_ci95;
+    const p = c.p_value;
+    const wins = typeof c.a_lower === 'number' ? countText(c.a_lower, c.n, c.a_lower_ci95) : `${sig(c.fraction_a_lower)} of pairs`;
+    const winsB = typeof c.b_lower === 'number' ? `${c.b_lower}` : '—';
+    body.append(
+      h('tr', { 'data-a': c.a, 'data-b': c.b, 'data-metric': c.metric, class: typeof p === 'number' && p < 0.05 ? 'significant' : '' },
+        h('td', {}, c.scenario), h('td', {}, c.metric), h('td', {}, `${c.a} vs ${c.b}`), h('td', { class: 'num' }, String(c.n)),
+        h('td', { class: 'num' }, sig(c.median_diff), h('span', { class: 'muted' }, ci ? ` [${sig(ci[0])}, ${sig(ci[1])}]` : '')),
+        h('td', { class: 'num' }, wins), h('td', { class: 'num' }, winsB), h('td', { class: 'num' }, sig(p))),
+    ); // prettier-ignore
+  }
+  return h(
+    'table',
+    { class: 'camp-table', 'data-testid': 'campaign-comparisons' },
+    h('thead', {}, h('tr', {}, h('th', {}, 'scenario'), h('th', {}, 'metric'), h('th', {}, 'a vs b'), h('th', {}, 'pairs'), h('th', {}, 'median a − b [95 % CI]'), h('th', {}, 'a lower on'), h('th', {}, 'b lower on'), h('th', {}, 'Wilcoxon p'))),
+    body,
+  );
+}
+
 /** Per scenario (and grid point) × metric, one column per controller: mean, its 95 % CI, median. */
 function metricsTable(s: Summary): HTMLElement {
   const controllers = [...new Set(s.groups.map((g) => g.controller))];
@@ -91,12 +133,7 @@ function metricsTable(s: Summary): HTMLElement {
       const row = h('tr', {}, h('td', {}, groups[0].scenario + (point ? ` (${point})` : '')), h('td', {}, m));
       for (const ctl of controllers) {
         const d = groups.find((g) => g.controller === ctl)?.metrics[m];
-        row.append(
-          d
-            ? h('td', { class: 'num', title: `n = ${d.n}; 5–95 %: ${sig(d.p5)}–${sig(d.p95)}` },
-                h('strong', {}, sig(d.mean)), h('span', { class: 'muted' }, ` [${sig(d.ci95?.[0])}, ${sig(d.ci95?.[1])}] · med ${sig(d.median)}`))
-            : h('td', { class: 'num muted' }, '—'),
-        ); // prettier-ignore
+        row.append(d ? metricCell(d) : h('td', { class: 'num muted' }, '—'));
       }
       body.append(row);
     }
@@ -183,9 +220,13 @@ export function campaignsView(ctx: Pick<PanelContext, 'api' | 'run'>, pollMs = 2
       detail.append(h('p', { class: 'muted' }, d.status === 'running' ? 'Running: the summary and figures appear when it finishes.' : 'No summary: the campaign did not finish (start it again to resume).'));
       return;
     }
-    detail.append(h('p', {}, s.description, h('span', { class: 'muted' }, ` — ${s.runs.ok ?? 0} runs ok, ${s.runs.failed ?? 0} failed of ${s.runs.planned ?? '?'}`)));
+    // the run's own design (its seeds, scenarios, controllers) is in its description; a summary
+    // from before designs says how many seeds its groups hold instead
+    const seeds = s.design ? '' : ` (${Math.max(0, ...s.groups.map((g) => g.n))} seeds per controller in this summary)`;
+    detail.append(h('p', { 'data-testid': 'campaign-description' }, s.description + seeds, h('span', { class: 'muted' }, ` — ${s.runs.ok ?? 0} runs ok, ${s.runs.failed ?? 0} failed of ${s.runs.planned ?? '?'}`)));
     if (s.claims.length) detail.append(h('h4', {}, 'The paper’s claims: fraction of seeds on which each holds'), claimsTable(s));
     detail.append(h('h4', {}, 'Metrics per scenario and controller'), metricsTable(s));
+    if (s.comparisons.length) detail.append(h('h4', {}, 'Paired comparisons (same seeds; Wilcoxon signed-rank)'), comparisonsTable(s));
     if (d.figures.length) {
       const figs = h('div', { class: 'camp-figures', 'data-testid': 'campaign-figures' });
       for (const f of d.figures)
