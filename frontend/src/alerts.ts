@@ -52,20 +52,36 @@ export interface AlertLimits {
 }
 export const DEFAULT_LIMITS: AlertLimits = { heaveN: 60, yawNm: 15, satHoldS: 0.2 };
 
-/** The backend's loss-of-control alert channels (`alert_<name>`) and what they mean. */
-export const LOSS_OF_CONTROL: ReadonlyArray<readonly [string, string]> = [
-  ['depth', 'depth error'],
-  ['heading', 'heading error'],
-  ['pitch', 'pitch'],
-  ['roll', 'roll'],
+/** The backend's loss-of-control alert channels (`alert_<name>`), what they mean, and the
+ *  telemetry signal of the quantity, whose name is also its threshold's key in GET /api/alerts
+ *  (sim/uvms/alerts.py AlertThresholds) and ends in its unit (`_m`, `_deg`). */
+export const LOSS_OF_CONTROL: ReadonlyArray<readonly [string, string, string]> = [
+  ['depth', 'depth error', 'depth_error_m'],
+  ['heading', 'heading error', 'heading_error_deg'],
+  ['pitch', 'pitch', 'pitch_deg'],
+  ['roll', 'roll', 'roll_deg'],
 ];
+
+/** "depth error 0.73 m (limit 0.5 m)": the value now (telemetry) and the limit (GET /api/alerts). */
+export function lossText(what: string, signal: string, value: number, limit: number | undefined): string {
+  const unit = signal.endsWith('_deg') ? '°' : signal.endsWith('_m') ? ' m' : '';
+  const digits = unit === '°' ? 1 : 2;
+  const v = Number.isFinite(value) ? `${Math.abs(value).toFixed(digits)}${unit}` : '?';
+  return `${what} ${v}${limit !== undefined ? ` (limit ${limit}${unit})` : ''}`;
+}
 
 export class AlertManager {
   readonly history: Alert[] = [];
   private readonly activeMap = new Map<string, Alert>();
   private satSince: number[] = THRUSTER_NUMBERS.map(() => NaN);
   private lastResyncs = -1;
+  /** the loss-of-control limits (GET /api/alerts `thresholds`), for the alerts' numbers */
+  private lossLimits: Record<string, number> = {};
   version = 0;
+
+  setLossLimits(thresholds: Record<string, number>): void {
+    this.lossLimits = { ...thresholds };
+  }
 
   constructor(
     private readonly limits: AlertLimits = DEFAULT_LIMITS,
@@ -208,7 +224,11 @@ export class AlertManager {
         const i = channel.get(`alert_${name}`);
         return i !== undefined && p.values[i] > 0.5;
       });
-      if (lost.length) this.raise(`loc-${p.label}`, 'critical', `Loss of control${who}: ${lost.map(([, what]) => what).join(', ')} beyond limits`, t);
+      const what = lost.map(([, w, sig]) => {
+        const i = channel.get(sig);
+        return lossText(w, sig, i !== undefined ? p.values[i] : NaN, this.lossLimits[sig]);
+      });
+      if (lost.length) this.raise(`loc-${p.label}`, 'critical', `Loss of control${who}: ${what.join(', ')}`, t);
       else this.clear(`loc-${p.label}`);
       const si = channel.get('alert_surfaced');
       if (si !== undefined && p.values[si] > 0.5) {

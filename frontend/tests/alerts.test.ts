@@ -2,7 +2,7 @@ import { describe, expect, it } from 'vitest';
 import { AlertManager, alertCategory } from '../src/alerts';
 import type { Frame } from '../src/telemetry';
 
-const CH = ['t_s', 'depth_m', 'sat_1', 'sat_2', 'sat_3', 'sat_4', 'k_hat_depth_N', 'k_hat_heading_Nm', 'alert_depth', 'alert_heading', 'alert_pitch', 'alert_roll', 'alert_surfaced', 'submerged_fraction'];
+const CH = ['t_s', 'depth_m', 'depth_error_m', 'heading_error_deg', 'pitch_deg', 'roll_deg', 'sat_1', 'sat_2', 'sat_3', 'sat_4', 'k_hat_depth_N', 'k_hat_heading_Nm', 'alert_depth', 'alert_heading', 'alert_pitch', 'alert_roll', 'alert_surfaced', 'submerged_fraction'];
 const IDX = new Map(CH.map((c, i) => [c, i]));
 function frame(t: number, vals: Partial<Record<string, number>>, health?: Frame['health'], labels = ['ndo-asmc']): Frame {
   return {
@@ -100,17 +100,19 @@ describe('AlertManager', () => {
 
   it('mirrors the backend loss-of-control alerts per plant, and drops plants that are gone', () => {
     const a = new AlertManager();
+    a.setLossLimits({ depth_error_m: 0.5, heading_error_deg: 15, pitch_deg: 30, roll_deg: 20 });
     const three = ['pid', 'asmc', 'ndo-asmc'];
-    a.evaluate(frame(0, { alert_depth: 1, alert_pitch: 1 }, undefined, three), IDX);
+    a.evaluate(frame(0, { alert_depth: 1, alert_pitch: 1, depth_error_m: -0.734, pitch_deg: 34.06 }, undefined, three), IDX);
     expect(a.active.map((x) => x.key).sort()).toEqual(['loc-asmc', 'loc-ndo-asmc', 'loc-pid']);
-    expect(a.active.find((x) => x.key === 'loc-asmc')).toMatchObject({ severity: 'critical', message: 'Loss of control [asmc]: depth error, pitch beyond limits' });
+    // which limits, the values now and the limits (issue 23.12)
+    expect(a.active.find((x) => x.key === 'loc-asmc')).toMatchObject({ severity: 'critical', message: 'Loss of control [asmc]: depth error 0.73 m (limit 0.5 m), pitch 34.1° (limit 30°)' });
     a.evaluate(frame(0.1, {}, undefined, three), IDX);
     expect(a.active).toEqual([]);
     a.evaluate(frame(0.2, { alert_surfaced: 1, depth_m: 0.1, submerged_fraction: 0.42 }, undefined, three), IDX);
     expect(a.active.find((x) => x.key === 'surfaced-pid')?.message).toBe('Breaking the surface [pid]: 58 % of the hull out, depth 0.10 m');
-    a.evaluate(frame(0.3, { alert_heading: 1 }), IDX); // compare off: one plant left
+    a.evaluate(frame(0.3, { alert_heading: 1, heading_error_deg: -21.4 }), IDX); // compare off: one plant left
     expect(a.active.map((x) => x.key)).toEqual(['loc-ndo-asmc']);
-    expect(a.active[0].message).toBe('Loss of control: heading error beyond limits');
+    expect(a.active[0].message).toBe('Loss of control: heading error 21.4° (limit 15°)');
   });
 });
 

@@ -14,7 +14,8 @@ const UNITS: Record<string, string> = {
   raise_after_s: 's', clear_after_s: 's', clear_fraction: '',
 }; // prettier-ignore
 
-export function thresholdsPanel(api: ApiClient, run: Run): { el: HTMLElement; load(): Promise<void> } {
+/** `onThresholds`: the server's thresholds each time they are loaded (the alerts quote them). */
+export function thresholdsPanel(api: ApiClient, run: Run, onThresholds: (t: Record<string, number>) => void = () => undefined): { el: HTMLElement; load(): Promise<void> } {
   const slot = errorSlot('thresholds');
   const grid = h('div', { class: 'gains-grid', id: 'thresholds-grid' });
   const apply = h('button', { class: 'btn primary small', 'data-testid': 'thresholds-apply' }, 'Apply');
@@ -53,6 +54,7 @@ export function thresholdsPanel(api: ApiClient, run: Run): { el: HTMLElement; lo
     try {
       const r = (await api.call('get', '/api/alerts')) as { thresholds: Record<string, number> };
       server = { ...r.thresholds };
+      onThresholds(server);
       render();
     } catch (e) {
       showError(slot, `thresholds unavailable: ${(e as Error).message}`);
