@@ -7,6 +7,7 @@ import { ApiClient } from './api';
 import { authHeaders, readToken, type Credentials } from './auth';
 import type { ConnectionEvents } from './connection';
 import { authorityPanel, type AuthorityMessage, type AuthorityPanel } from './panels/authority';
+import { pilotName, pilotNameField } from './pilotname';
 import { readOnlyPage } from './readonly';
 
 export interface PageAuthority {
@@ -25,7 +26,9 @@ export function pageAuthority(alerts: AlertManager): PageAuthority {
     if (!panels.length) return void setTimeout(viewerPage, 50);
     readOnlyPage(document, panels, [...document.querySelectorAll<HTMLElement>('#keyboard-toggle, [data-testid=rec-toggle]')]);
   };
-  const authority = authorityPanel(api, creds, alerts, `dashboard-${Math.random().toString(36).slice(2, 6)}`, () => location.reload(), undefined, viewerPage);
+  const name = pilotName(localStorage); // the lease's name: the pilot's own (pilotname.ts)
+  const authority = authorityPanel(api, creds, alerts, name, () => location.reload(), undefined, viewerPage);
+  authority.el.append(pilotNameField(localStorage, name, () => creds.lease !== null, () => location.reload()));
   Object.defineProperty(window, '__uvmsRequest', { value: (m: string, p: string, b?: unknown) => api.request(m, p, b) }); // browser tests
   void authority.start();
   return {
