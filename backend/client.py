@@ -9,6 +9,9 @@ docs/api.md, typed, with errors that carry what the server said.
                       t_on=2, t_off=22)
     c.set_time_scale(None); c.start()
     tel = c.telemetry(until_sim_time=25.0)        # numpy arrays, one row per frame
+    with c.stream() as live:                      # telemetry in the background while commanding
+        c.set_setpoints(depth=2.0); c.run_for(3.0)
+        print(live.value("depth_m")); tel2 = live.snapshot()
     c.run_for(5.0)                               # 5 s of sim time, then paused
     # waiting for a sim time while paused raises ConsoleError 409 "paused" at once
     err = tel["depth_error_m"][:, 0]             # plant 0
@@ -356,17 +359,14 @@ class Console:
             else:
                 if until_sim_time is not None and seconds is None:
                     raise TimeoutError(f"no frame at sim time {until_sim_time} s in {timeout} s")
-        n_plants = max((f["values"].shape[0] for f in frames), default=len(plants) or 1)
-        keep = [f for f in frames if f["values"].shape[0] == n_plants]  # compare toggled: drop
-        values = np.stack([f["values"] for f in keep]) if keep else np.empty((0, n_plants, 0))
-        return Telemetry(
-            channels,
-            plants if len(plants) == n_plants else [f"plant{i}" for i in range(n_plants)],
-            np.array([f["seq"] for f in keep], dtype=np.int64),
-            np.array([f["sim_time"] for f in keep]),
-            np.array([f["wall_time"] for f in keep]),
-            values,
-        )
+        return _assemble(channels, plants, frames)
+
+    def stream(self, rate: float | None = None, max_frames: int | None = None) -> TelemetryStream:
+        """Telemetry in the background: a thread reads the websocket (binary encoding) into a
+        buffer while the script goes on commanding; `latest()`, `snapshot()` and `stop()` (or
+        leaving the ``with`` block) give what arrived. `max_frames`: keep only the newest that
+        many (None: all)."""
+        return TelemetryStream(self, rate, max_frames)
 
     # recordings (docs/recording.md) -------------------------------------------------------
     def recording(self) -> dict:
@@ -434,3 +434,118 @@ class Console:
         finally:
             tmp.unlink(missing_ok=True)
         return path
+
+
+def _assemble(channels: list[str], plants: list[str], frames: list[dict[str, Any]]) -> Telemetry:
+    """Decoded frames as a `Telemetry` (frames of another plant count, compare toggled, are
+    dropped)."""
+    n_plants = max((f["values"].shape[0] for f in frames), default=len(plants) or 1)
+    keep = [f for f in frames if f["values"].shape[0] == n_plants]
+    values = np.stack([f["values"] for f in keep]) if keep else np.empty((0, n_plants, 0))
+    return Telemetry(
+        channels,
+        plants if len(plants) == n_plants else [f"plant{i}" for i in range(n_plants)],
+        np.array([f["seq"] for f in keep], dtype=np.int64),
+        np.array([f["sim_time"] for f in keep]),
+        np.array([f["wall_time"] for f in keep]),
+        values,
+    )
+
+
+class TelemetryStream:
+    """Telemetry read by a daemon thread while the script commands (`Console.stream`).
+
+    The thread connects at construction (the hello is awaited, so channels are known and a bad
+    token fails here), then appends each decoded frame to a buffer under a lock. `latest()` is
+    the newest frame (or None), `snapshot()` everything so far as `Telemetry`, `stop()` closes
+    the socket, joins the thread and returns the snapshot. An error in the thread (the server
+    went away) is raised by the next `latest`/`snapshot`/`stop`.
+    """
+
+    def __init__(self, console: Console, rate: float | None, max_frames: int | None) -> None:
+        import threading
+        from collections import deque
+
+        from websockets.sync.client import connect
+
+        if max_frames is not None and max_frames < 1:
+            raise ValueError(f"max_frames must be >= 1, got {max_frames!r}")
+        ws_url = "ws" + console.url.removeprefix("http") + "/ws/telemetry?encoding=binary"
+        if rate is not None:
+            ws_url += f"&rate={rate:g}"
+        auth = {"Authorization": f"Bearer {console.token}"} if console.token else {}
+        self._ws = connect(
+            ws_url, open_timeout=console.timeout, max_size=None, additional_headers=auth
+        )
+        hello = json.loads(self._ws.recv(timeout=console.timeout))
+        if hello.get("type") != "hello":
+            self._ws.close()
+            raise ConsoleError("GET", "/ws/telemetry", 0, "error", hello.get("message", ""))
+        self.channels: list[str] = list(hello["channels"])
+        self.plants: list[str] = []
+        self._frames: deque[dict[str, Any]] = deque(maxlen=max_frames)
+        self._lock = threading.Lock()
+        self._error: BaseException | None = None
+        self._stopping = threading.Event()
+        self._thread = threading.Thread(target=self._read, name="uvms-telemetry", daemon=True)
+        self._thread.start()
+
+    def _read(self) -> None:
+        try:
+            for msg in self._ws:
+                if isinstance(msg, str):
+                    body = json.loads(msg)
+                    if body.get("type") == "state":
+                        with self._lock:
+                            self.plants = list(body["plants"])
+                    continue
+                frame = decode_binary(msg)
+                with self._lock:
+                    self._frames.append(frame)
+        except Exception as e:  # the socket closed or a frame did not decode: the script's
+            if not self._stopping.is_set():  # next call raises it (not a stop())
+                self._error = e
+
+    def _check(self) -> None:
+        if self._error is not None:
+            raise ConsoleError(
+                "GET", "/ws/telemetry", 0, "error", f"telemetry stream ended: {self._error}"
+            )
+
+    def __len__(self) -> int:
+        with self._lock:
+            return len(self._frames)
+
+    def latest(self) -> dict[str, Any] | None:
+        """The newest frame (seq, sim_time, wall_time, running, values (plants x channels)),
+        or None before the first."""
+        self._check()
+        with self._lock:
+            return self._frames[-1] if self._frames else None
+
+    def value(self, channel: str, plant: int = 0) -> float:
+        """The newest frame's value of one channel (NaN before the first frame)."""
+        f = self.latest()
+        return math.nan if f is None else float(f["values"][plant, self.channels.index(channel)])
+
+    def snapshot(self) -> Telemetry:
+        """Every frame received so far (or the newest `max_frames`)."""
+        self._check()
+        with self._lock:
+            frames, plants = list(self._frames), list(self.plants)
+        return _assemble(self.channels, plants, frames)
+
+    def stop(self) -> Telemetry:
+        """Close the socket, end the thread; what arrived."""
+        self._stopping.set()
+        self._ws.close()
+        self._thread.join(timeout=10.0)
+        with self._lock:
+            frames, plants = list(self._frames), list(self.plants)
+        return _assemble(self.channels, plants, frames)
+
+    def __enter__(self) -> TelemetryStream:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.stop()

@@ -102,6 +102,31 @@ def test_client_commands_telemetry_and_errors(live):
     assert any(e["command"] == "setpoints" and not e["ok"] for e in ev["events"])
 
 
+def test_background_telemetry_while_the_script_commands(live):
+    """Console.stream reads frames in a thread while the script commands: a setpoint sent
+    meanwhile shows in the stream's frames, and stop() returns everything that arrived."""
+    c = live
+    c.pause()
+    c.set_time_scale(2.0)
+    with c.stream() as bg:
+        assert "depth_setpoint_m" in bg.channels
+        t0 = c.run_for(0.5)  # commands go on while the thread reads
+        c.set_setpoints(depth=2.5)
+        t1 = c.run_for(1.0)
+        last = bg.latest()
+        assert last is not None and last["sim_time"] >= t0
+        mid = bg.snapshot()
+        assert len(mid) >= 3 and np.all(np.diff(mid.seq) > 0)
+    tel = bg.stop()  # idempotent after the with block
+    assert len(tel) >= len(mid) and tel.sim_time[-1] >= t1 - 0.1
+    assert tel["depth_setpoint_m"][-1, 0] == pytest.approx(2.5)
+    assert tel["depth_setpoint_m"][0, 0] != pytest.approx(2.5)  # the change arrived meanwhile
+    # a bounded buffer keeps the newest frames
+    with c.stream(max_frames=2) as small:
+        c.run_for(0.3)
+        assert len(small) <= 2
+
+
 def test_commands_need_the_lease_and_a_second_pilot_sees_who_holds_it(live):
     other = Console(live.url, timeout=20, token=PILOT_TOKEN, name="second")
     with pytest.raises(ConsoleError, match="409"):
