@@ -32,9 +32,13 @@ Camera: ``/ned`` is moved so that the vehicles' centre (north, east *and* depth)
 viewer's origin, where the camera looks: a vehicle at 10 m is as much in view as one at 1 m.
 Each client's own "follow vehicle" checkbox (on by default) freezes its view at that offset for
 a free orbit, without changing anyone else's (``backend.viewer_follow``).
-viser's control panel starts minimised (the page embeds the view in a small frame); the legend
-in it gives the arrows' colours and scales. :meth:`Viewer.scene_state` reports where the
-vehicles are drawn and where each connected client's camera is (GET /api/viewer/scene).
+viser's control panel starts minimised (the page embeds the view in a frame) and viser's
+software-WebGL notification is hidden on each client's connect; the legend (the arrows' colours
+and scales) is in the panel and, as one line (`legend_text`, GET /api/state's viewer_legend),
+in the page under the view. The vehicle is the URDF: an open-frame ROV whose thruster ducts sit
+where the allocator's layout puts them (sim/uvms/robot.py hull_visuals), the arm's links on it.
+:meth:`Viewer.scene_state` reports where the vehicles are drawn and where each connected
+client's camera is (GET /api/viewer/scene).
 
 Everything under ``/ned`` is in NED coordinates. Scene nodes are created once per plant slot
 and then only moved (``.position``/``.wxyz``/``.points``/``.visible``); values are quantised
