@@ -549,14 +549,18 @@ describe.skipIf(!HAVE_CHROMIUM)('dashboard against a real backend', () => {
     expect(await latest(page, 'joint_target_2_deg')).toBeCloseTo(-30, 3);
   });
 
-  test('key M drops a marker with a note into the recorded session; it is in the CSV export', async () => {
+  test('key M puts the cursor in the marker field; Enter drops a marker with that note into the recorded session; it is in the CSV export', async () => {
     const note = `e2e marker ${Date.now()}`;
-    const onDialog = (d: import('playwright-core').Dialog) => void d.accept(note);
+    const dialogs: string[] = [];
+    const onDialog = (d: import('playwright-core').Dialog) => void (dialogs.push(d.message()), d.dismiss());
     page.on('dialog', onDialog);
     try {
       await keyboardControl(page, true);
       await page.click('body');
       await page.keyboard.press('m');
+      await expect.poll(() => page.evaluate(() => document.activeElement?.getAttribute('data-testid')), { timeout: 30_000 }).toBe('marker-note');
+      await page.keyboard.type(note);
+      await page.keyboard.press('Enter');
       await waitFor('the marker in the recording', async () => {
         const r = await fetch(`${backend.url}/api/sessions/latest`, { headers: { authorization: `Bearer ${TOKENS.viewer}` } });
         const body = (await r.json()) as { markers_list?: { summary: string }[] };
@@ -564,6 +568,7 @@ describe.skipIf(!HAVE_CHROMIUM)('dashboard against a real backend', () => {
       });
       const csv = await (await fetch(`${backend.url}/api/sessions/latest/export?format=csv`, { headers: { authorization: `Bearer ${TOKENS.viewer}` } })).text();
       expect(csv).toContain(note);
+      expect(dialogs, 'no window.prompt').toEqual([]);
     } finally {
       page.off('dialog', onDialog);
       await keyboardControl(page, false);

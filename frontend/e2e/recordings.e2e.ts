@@ -92,16 +92,20 @@ describe.skipIf(!HAVE_CHROMIUM)('recorded sessions in the page against a real ba
       expect(sid).not.toBe(first);
       await expect.poll(() => toggle.textContent(), { timeout: 60_000 }).toMatch(/B$/); // its size
 
-      // a marker with a note (key M asks for it)
+      // a marker with a note: key M puts the cursor in the page's note field, Enter drops it
+      // (no window.prompt: a dialog would fail this test)
       const t0 = await hook(page, (h) => h.simTime);
       await waitFor('a second of sim time recorded', async () => (await hook(page, (h) => h.simTime)) > t0 + 1, 120_000);
       const note = `e2e replay marker ${Date.now()}`;
-      const onDialog = (d: import('playwright-core').Dialog) => void d.accept(note);
+      const onDialog = (d: import('playwright-core').Dialog) => void d.dismiss().then(() => { throw new Error(`unexpected dialog: ${d.message()}`); });
       page.on('dialog', onDialog);
       await page.getByTestId('keyboard-toggle').click();
       await expect.poll(() => page.getByTestId('keyboard-toggle').getAttribute('aria-pressed'), { timeout: 30_000 }).toBe('true');
       await page.click('h3');
       await page.keyboard.press('m');
+      await expect.poll(() => page.evaluate(() => document.activeElement?.getAttribute('data-testid')), { timeout: 30_000 }).toBe('marker-note');
+      await page.keyboard.type(note);
+      await page.keyboard.press('Enter');
       await waitFor('the marker in the session', async () => {
         const d = (await api(backend, 'GET', `/api/sessions/${sid}`)) as { markers_list?: { summary: string }[] };
         return d.markers_list?.some((m) => m.summary === note);
@@ -219,6 +223,9 @@ describe.skipIf(!HAVE_CHROMIUM)('recorded sessions in the page against a real ba
       await page.getByTestId('open-recordings').click();
       await page.locator(`tr[data-session="${sid}"] .camp-open`).click();
       await expect.poll(() => page.getByTestId('session-detail').getAttribute('data-id'), { timeout: 30_000 }).toBe(sid);
+      // the session detail lists its markers: time and note
+      await expect.poll(() => page.getByTestId('session-markers').textContent(), { timeout: 30_000 }).toContain(note);
+      expect(await page.getByTestId('session-markers').locator('tbody tr td:nth-child(2)').first().textContent()).toMatch(/^\d+\.\d{2} s$/);
       const [download] = await Promise.all([page.waitForEvent('download', { timeout: 120_000 }), page.getByTestId('download-csv').click()]);
       const csv = readFileSync((await download.path())!, 'utf8');
       expect(csv.split('\n')[0]).toContain('depth_m');

@@ -47,6 +47,8 @@ export interface SessionEvent {
 
 export interface SessionDetail extends SessionRow {
   segment_list: SegmentInfo[];
+  /** the session's markers: segment, sim time (s), note */
+  markers_list: SessionEvent[];
 }
 
 const num = (v: unknown, d = NaN): number => (typeof v === 'number' && Number.isFinite(v) ? v : d);
@@ -106,16 +108,19 @@ export function parseDetail(v: unknown): SessionDetail {
         t_last: typeof g.t_last === 'number' ? g.t_last : null,
       };
     }),
+    markers_list: (Array.isArray(o.markers_list) ? o.markers_list : []).map(parseEvent),
   };
+}
+
+function parseEvent(e: unknown): SessionEvent {
+  const o = obj(e, 'event');
+  return { segment: num(o.segment, 0), sim_time: num(o.sim_time, 0), kind: str(o.kind) ?? '?', summary: str(o.summary) ?? '' };
 }
 
 export function parseEvents(v: unknown): SessionEvent[] {
   const list = obj(v, 'events').events;
   if (!Array.isArray(list)) throw new Error('events: no list');
-  return list.map((e) => {
-    const o = obj(e, 'event');
-    return { segment: num(o.segment, 0), sim_time: num(o.sim_time, 0), kind: str(o.kind) ?? '?', summary: str(o.summary) ?? '' };
-  });
+  return list.map(parseEvent);
 }
 
 /** A place on the replay timeline: a segment and a sim time in it. */

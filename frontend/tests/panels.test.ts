@@ -1,7 +1,7 @@
 // @vitest-environment happy-dom
 // The panels against a fake server: what they build from the capabilities, what they send, and
 // how they follow the store.
-import { beforeEach, describe, expect, it } from 'vitest';
+import { beforeEach, describe, expect, it, vi } from 'vitest';
 import { armPanel } from '../src/panels/arm';
 import { controllersPanel } from '../src/panels/controllers';
 import { disturbancesPanel } from '../src/panels/disturbances';
@@ -275,6 +275,27 @@ describe('session panel and status bar', () => {
     expect($('#btn-run').textContent).toBe('Resume');
     await p.toggleRun();
     expect(t.calls.map((c) => c.path)).toEqual(['/api/pause', '/api/start']);
+  });
+
+  it('drops a marker from its note field and button, no window.prompt; key M only puts the cursor there', async () => {
+    const t = context(undefined, { 'POST /api/recording/markers': { body: { ok: true, sim_time: 12.5 } } });
+    const prompt = vi.fn(() => 'never');
+    window.prompt = prompt;
+    const p = sessionPanel(t.ctx, () => {});
+    document.body.append(p.el);
+    await p.dropMarker(); // key M
+    expect(document.activeElement).toBe($('[data-testid="marker-note"]'));
+    expect(t.calls).toEqual([]);
+    $<HTMLInputElement>('[data-testid="marker-note"]').value = '  thruster 3 noise  ';
+    $<HTMLFormElement>('[data-testid="marker-form"]').requestSubmit();
+    await settle();
+    expect(t.calls.map((c) => [c.path, c.body])).toEqual([['/api/recording/markers', { note: 'thruster 3 noise' }]]);
+    expect(t.markers).toEqual([{ t: 12.5, text: 'thruster 3 noise' }]);
+    expect($<HTMLInputElement>('[data-testid="marker-note"]').value).toBe('');
+    $('[data-testid="marker-drop"]').click(); // the button alone: a marker without a note
+    await settle();
+    expect(t.calls.at(-1)?.body).toEqual({ note: '' });
+    expect(prompt).not.toHaveBeenCalled();
   });
 
   it('reset asks first and then restarts the setpoints', async () => {

@@ -154,6 +154,9 @@ describe('replies read with checks', () => {
     expect(parseStatus({}).enabled).toBe(false);
     const d = parseDetail({ id: 's1', started: 1, status: 'closed', segment_list: [{ idx: 0, t_first: 0, t_last: 2, rows: 3, plants: ['p'], scenario: 'x' }] });
     expect(d.segment_list[0]).toEqual({ idx: 0, scenario: 'x', plants: ['p'], rows: 3, t_first: 0, t_last: 2 });
+    expect(d.markers_list).toEqual([]);
+    const m = parseDetail({ id: 's1', started: 1, status: 'closed', segment_list: [], markers_list: [{ id: 3, segment: 0, sim_time: 4.25, wall_time: 1, kind: 'marker', summary: 'jet on', data: {} }] });
+    expect(m.markers_list).toEqual([{ segment: 0, sim_time: 4.25, kind: 'marker', summary: 'jet on' }]);
     expect(() => parseDetail({ name: 'no id' })).toThrow(/id/);
     expect(() => parseStatus(null)).toThrow();
   });

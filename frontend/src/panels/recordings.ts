@@ -168,6 +168,11 @@ export function recordingsView(store: PageStore, api: ApiClient, run: Run, playe
       h('h4', {}, 'Download'),
       h('div', { class: 'row' }, h('label', {}, 'sim time from '), inFrom, h('label', {}, ' to '), inTo, h('span', { class: 'hint' }, ' s, within each segment (empty: all)')),
       h('div', { class: 'row' }, ...dls, progress),
+      h('h4', {}, `Markers (${d.markers_list.length})`),
+      d.markers_list.length
+        ? h('table', { class: 'camp-table', 'data-testid': 'session-markers' }, h('thead', {}, h('tr', {}, h('th', {}, 'segment'), h('th', {}, 'sim time'), h('th', {}, 'note'))),
+            h('tbody', {}, ...d.markers_list.map((m) => h('tr', {}, h('td', { class: 'num' }, String(m.segment)), h('td', { class: 'num' }, `${fmt(m.sim_time, 2)} s`), h('td', {}, m.summary || '—')))))
+        : h('p', { class: 'muted', 'data-testid': 'session-markers' }, 'No markers (drop one with the Marker button or key M while recording).'),
       h('h4', {}, 'Segments'),
       h('table', { class: 'camp-table' }, h('thead', {}, h('tr', {}, h('th', {}, '#'), h('th', {}, 'scenario'), h('th', {}, 'plants'), h('th', {}, 'sim time'), h('th', {}, 'rows'))), segs),
       h('div', { class: 'row rec-danger' }, btnDel, h('span', { class: 'hint', 'data-testid': 'delete-why' }, delWhy)),

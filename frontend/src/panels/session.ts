@@ -1,4 +1,5 @@
-// Simulation panel: run/pause, step, reset, time scale, scenario picker; markers (key M).
+// Simulation panel: run/pause, step, reset, time scale, scenario picker; markers: a note field
+// and a Marker button (key M puts the cursor in the field; Enter drops it, Escape leaves).
 
 import { showError } from '../commands';
 import { confirmAction } from '../dialog';
@@ -10,7 +11,7 @@ const SCALES: [string, string][] = [['0.5', '0.5×'], ['1', '1×'], ['2', '2×']
 export interface SessionPanel {
   el: HTMLElement;
   toggleRun(): Promise<unknown>;
-  /** key M: a marker with a note (asked in a prompt) in the recorded session, drawn on the plots */
+  /** key M: the cursor into the marker's note field (Enter then drops the marker) */
   dropMarker(): Promise<void>;
 }
 
@@ -27,6 +28,9 @@ export function sessionPanel(ctx: PanelContext, onRestart: () => void): SessionP
   const btnLoad = h('button', { class: 'btn', id: 'btn-load-scenario' }, 'Load');
   const desc = h('div', { class: 'hint', id: 'scenario-desc' });
   const slot = errorSlot('sim');
+  const inMarker = h('input', { type: 'text', id: 'marker-note', 'data-testid': 'marker-note', maxlength: 500, autocomplete: 'off', placeholder: 'marker note (optional)', 'aria-label': 'marker note' });
+  const btnMarker = h('button', { class: 'btn', type: 'submit', 'data-testid': 'marker-drop', title: 'a marker at the current sim time in the recorded session (key M)' }, 'Marker');
+  const markerForm = h('form', { class: 'row marker-row', 'data-testid': 'marker-form' }, inMarker, btnMarker);
   const el = panel(
     'Simulation',
     'panel-sim',
@@ -34,6 +38,7 @@ export function sessionPanel(ctx: PanelContext, onRestart: () => void): SessionP
     h('div', { class: 'row' }, h('label', { for: 'sel-time-scale' }, 'time scale'), selScale),
     h('div', { class: 'row' }, h('label', { for: 'sel-scenario' }, 'scenario'), selScenario, btnLoad),
     desc,
+    markerForm,
     slot,
   );
   let scenarioShown = '';
@@ -87,14 +92,27 @@ export function sessionPanel(ctx: PanelContext, onRestart: () => void): SessionP
     scenarioShown = name;
     setText($('#scenario-desc', el), selScenario.selectedOptions[0]?.title ?? '');
   });
-  const dropMarker = async () => {
-    const note = window.prompt('Marker note (may be empty)', '');
-    if (note === null) return;
-    const r = await run(slot, 'marker', () => api.call('post', '/api/recording/markers', { note }));
+  const submitMarker = async () => {
+    const note = inMarker.value.trim();
+    const r = await run(slot, 'marker', () => api.call('post', '/api/recording/markers', { note }), btnMarker);
     if (!r) return;
+    inMarker.value = '';
+    inMarker.blur(); // back to the keys
+
     const t = Number((r as Record<string, unknown>).sim_time);
     ctx.marker(t, note || 'marker', '#d9a400');
     ctx.alerts.note('info', `marker at ${t.toFixed(2)} s${note ? `: ${note}` : ''}`);
+  };
+  markerForm.addEventListener('submit', (e) => {
+    e.preventDefault();
+    void submitMarker();
+  });
+  inMarker.addEventListener('keydown', (e) => {
+    if (e.key === 'Escape') inMarker.blur();
+  });
+  const dropMarker = async () => {
+    inMarker.focus();
+    inMarker.select();
   };
   return { el, toggleRun, dropMarker };
 }
