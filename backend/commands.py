@@ -85,7 +85,9 @@ def _optional(info: FieldInfo) -> tuple[Any, Any]:
     """A model's field as an optional one, with its constraints, alias and docs (the bodies
     that change any subset of `ChannelSection` or `AlertThresholds`)."""
     annotation = Annotated[info.annotation, *info.metadata] if info.metadata else info.annotation
-    return annotation | None, Field(None, alias=info.alias, description=info.description)
+    return annotation | None, Field(
+        None, alias=info.alias, title=info.title, description=info.description
+    )
 
 
 GainsBody = create_model(

@@ -45,4 +45,13 @@ describe('alert thresholds ranges', () => {
     expect(outOfRange(2000, r.depth_error_m)).not.toBe('');
     expect(outOfRange(0.5, r.depth_error_m)).toBe('');
   });
+
+  it('are labelled with readable names and units, not raw API keys (the schema titles; the units the keys end in)', async () => {
+    const { schemaRanges } = await import('../src/panels/gains');
+    const { thresholdLabel } = await import('../src/panels/thresholds');
+    const r = schemaRanges(openapi, 'AlertsBody');
+    const labels = Object.keys(r).map((k) => thresholdLabel(k, r[k]));
+    expect(labels).toEqual(['depth error (m)', 'heading error (°)', 'pitch (°)', 'roll (°)', 'hull out of the water (m)', 'raise after (s)', 'clear after (s)', 'clear level']);
+    expect(thresholdLabel('depth_error_m', undefined)).toBe('depth_error_m (m)'); // before the schema arrives
+  });
 });

@@ -31,19 +31,26 @@ class AlertThresholds(Strict):
     """Limits (m, deg) and hysteresis timing (s) of the loss-of-control alerts; the scenario's
     `[alerts]` section and the REST body `PUT /api/alerts` use these fields."""
 
-    depth_error_m: Limit = 0.5
-    heading_error_deg: Limit = 15.0
-    pitch_deg: Limit = 30.0
-    roll_deg: Limit = 20.0
+    depth_error_m: Limit = Field(0.5, title="depth error", description="|depth error| limit, m")
+    heading_error_deg: Limit = Field(
+        15.0, title="heading error", description="|heading error| limit, deg"
+    )
+    pitch_deg: Limit = Field(30.0, title="pitch", description="|pitch| limit, deg")
+    roll_deg: Limit = Field(20.0, title="roll", description="|roll| limit, deg")
     surfaced_m: Annotated[float, Field(ge=0, le=10)] = Field(
         0.0,
+        title="hull out of the water",
         description="raised while more than this height of the hull is above the surface "
-        "(0: any of it)",
+        "(0: any of it), m",
     )
-    raise_after_s: Annotated[NonNegative, Field(le=60)] = 0.5
-    clear_after_s: Annotated[NonNegative, Field(le=600)] = 2.0
+    raise_after_s: Annotated[NonNegative, Field(le=60)] = Field(
+        0.5, title="raise after", description="beyond a limit this long raises its alert, s"
+    )
+    clear_after_s: Annotated[NonNegative, Field(le=600)] = Field(
+        2.0, title="clear after", description="back under the clear level this long clears it, s"
+    )
     clear_fraction: Annotated[float, Field(gt=0, le=1)] = Field(
-        0.8, description="cleared below this fraction of the limit"
+        0.8, title="clear level", description="cleared below this fraction of the limit"
     )
 
 

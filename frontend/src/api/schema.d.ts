@@ -1065,26 +1065,44 @@ export interface components {
          * @description Any subset of the loss-of-control thresholds (`AlertThresholds`); the rest are kept.
          */
         AlertsBody: {
-            /** Clear After S */
+            /**
+             * clear after
+             * @description back under the clear level this long clears it, s
+             */
             clear_after_s?: number | null;
             /**
-             * Clear Fraction
+             * clear level
              * @description cleared below this fraction of the limit
              */
             clear_fraction?: number | null;
-            /** Depth Error M */
+            /**
+             * depth error
+             * @description |depth error| limit, m
+             */
             depth_error_m?: number | null;
-            /** Heading Error Deg */
+            /**
+             * heading error
+             * @description |heading error| limit, deg
+             */
             heading_error_deg?: number | null;
-            /** Pitch Deg */
+            /**
+             * pitch
+             * @description |pitch| limit, deg
+             */
             pitch_deg?: number | null;
-            /** Raise After S */
+            /**
+             * raise after
+             * @description beyond a limit this long raises its alert, s
+             */
             raise_after_s?: number | null;
-            /** Roll Deg */
+            /**
+             * roll
+             * @description |roll| limit, deg
+             */
             roll_deg?: number | null;
             /**
-             * Surfaced M
-             * @description raised while more than this height of the hull is above the surface (0: any of it)
+             * hull out of the water
+             * @description raised while more than this height of the hull is above the surface (0: any of it), m
              */
             surfaced_m?: number | null;
         };
@@ -1095,44 +1113,50 @@ export interface components {
          */
         AlertThresholds: {
             /**
-             * Clear After S
+             * clear after
+             * @description back under the clear level this long clears it, s
              * @default 2
              */
             clear_after_s?: number;
             /**
-             * Clear Fraction
+             * clear level
              * @description cleared below this fraction of the limit
              * @default 0.8
              */
             clear_fraction?: number;
             /**
-             * Depth Error M
+             * depth error
+             * @description |depth error| limit, m
              * @default 0.5
              */
             depth_error_m?: number;
             /**
-             * Heading Error Deg
+             * heading error
+             * @description |heading error| limit, deg
              * @default 15
              */
             heading_error_deg?: number;
             /**
-             * Pitch Deg
+             * pitch
+             * @description |pitch| limit, deg
              * @default 30
              */
             pitch_deg?: number;
             /**
-             * Raise After S
+             * raise after
+             * @description beyond a limit this long raises its alert, s
              * @default 0.5
              */
             raise_after_s?: number;
             /**
-             * Roll Deg
+             * roll
+             * @description |roll| limit, deg
              * @default 20
              */
             roll_deg?: number;
             /**
-             * Surfaced M
-             * @description raised while more than this height of the hull is above the surface (0: any of it)
+             * hull out of the water
+             * @description raised while more than this height of the hull is above the surface (0: any of it), m
              * @default 0
              */
             surfaced_m?: number;

@@ -16,6 +16,8 @@ export interface GainRange {
   max?: number;
   exclusiveMax?: number;
   description?: string;
+  /** the schema's title (sim's Field title, e.g. "depth error"; pydantic's default otherwise) */
+  title?: string;
 }
 
 /** Ranges of every gain from the OpenAPI document's GainsBody (anyOf [number, null]). */
@@ -29,10 +31,10 @@ export function schemaRanges(openapi: unknown, schema: string): Record<string, G
   const props = schemas?.[schema]?.properties ?? {};
   const out: Record<string, GainRange> = {};
   for (const [k, raw] of Object.entries(props)) {
-    const p = raw as { anyOf?: Record<string, unknown>[]; description?: string } & Record<string, unknown>;
+    const p = raw as { anyOf?: Record<string, unknown>[]; description?: string; title?: string } & Record<string, unknown>;
     const num = (p.anyOf ?? [p]).find((x) => x.type === 'number' || x.type === 'integer') ?? {};
     const n = (v: unknown) => (typeof v === 'number' ? v : undefined);
-    out[k] = { min: n(num.minimum), exclusiveMin: n(num.exclusiveMinimum), max: n(num.maximum), exclusiveMax: n(num.exclusiveMaximum), description: p.description };
+    out[k] = { min: n(num.minimum), exclusiveMin: n(num.exclusiveMinimum), max: n(num.maximum), exclusiveMax: n(num.exclusiveMaximum), description: p.description, title: p.title };
   }
   return out;
 }

@@ -9,10 +9,18 @@ import { errorSlot, h, setText } from '../dom';
 import { parseNumber } from '../numbers';
 import { outOfRange, rangeLabel, schemaRanges, type GainRange } from './gains';
 
-const UNITS: Record<string, string> = {
-  depth_error_m: 'm', heading_error_deg: '°', pitch_deg: '°', roll_deg: '°', surfaced_m: 'm',
-  raise_after_s: 's', clear_after_s: 's', clear_fraction: '',
-}; // prettier-ignore
+/** A threshold's unit, from its key's suffix (sim/uvms/alerts.py AlertThresholds names its
+ *  fields with their units, like the telemetry signals): `_m` m, `_deg` °, `_s` s. */
+export function unitOf(key: string): string {
+  return key.endsWith('_deg') ? '°' : key.endsWith('_m') ? 'm' : key.endsWith('_s') ? 's' : '';
+}
+
+/** "depth error (m)": the schema's title (AlertsBody, from AlertThresholds) and the unit; the
+ *  key itself until the schema has arrived. */
+export function thresholdLabel(key: string, r: GainRange | undefined): string {
+  const unit = unitOf(key);
+  return `${r?.title ?? key}${unit ? ` (${unit})` : ''}`;
+}
 
 /** `onThresholds`: the server's thresholds each time they are loaded (the alerts quote them). */
 export function thresholdsPanel(api: ApiClient, run: Run, onThresholds: (t: Record<string, number>) => void = () => undefined): { el: HTMLElement; load(): Promise<void> } {
@@ -31,24 +39,32 @@ export function thresholdsPanel(api: ApiClient, run: Run, onThresholds: (t: Reco
   let server: Record<string, number> = {};
   const inputs = new Map<string, HTMLInputElement>();
   const rangeEls = new Map<string, HTMLElement>();
+  const labelEls = new Map<string, HTMLElement>();
   /** typed since the last Apply: a reload of the server's values never wipes it */
   const edited = new Map<string, string>();
   const render = () => {
     grid.textContent = '';
     inputs.clear();
     rangeEls.clear();
+    labelEls.clear();
     for (const [k, v] of Object.entries(server)) {
       const inp = h('input', { type: 'text', inputmode: 'decimal', autocomplete: 'off', 'data-testid': `threshold-${k}`, 'aria-label': k, value: edited.get(k) ?? String(v) });
       inp.addEventListener('input', () => edited.set(k, inp.value));
       inputs.set(k, inp);
       const range = h('span', { class: 'range gain-range' }, rangeLabel(ranges[k]));
       rangeEls.set(k, range);
-      grid.append(h('label', { class: 'gain-name' }, `${k}${UNITS[k] ? ` (${UNITS[k]})` : ''}`), inp, range);
+      const label = h('label', { class: 'gain-name threshold-name', 'data-key': k, title: `${k}: ${ranges[k]?.description ?? ''}` }, thresholdLabel(k, ranges[k]));
+      labelEls.set(k, label);
+      grid.append(label, inp, range);
     }
   };
   /** ranges only: arriving late, they never wipe a value being typed */
   const showRanges = () => {
     for (const [k, range] of rangeEls) setText(range, rangeLabel(ranges[k]));
+    for (const [k, label] of labelEls) {
+      setText(label, thresholdLabel(k, ranges[k]));
+      label.title = `${k}: ${ranges[k]?.description ?? ''}`;
+    }
   };
   const load = async () => {
     try {
