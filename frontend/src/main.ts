@@ -86,9 +86,7 @@ function start(): void {
   });
   const controllers = controllersPanel(ctx);
   const alertsBox = alertsPanel(alerts);
-  const thresholds = thresholdsPanel(api, ctx.run, (t) => alerts.setLossLimits(t));
-  alertsBox.el.append(thresholds.el);
-  void thresholds.load(); // the loss-of-control alerts quote the limits
+  alertsBox.el.append(thresholdsPanel(api, ctx.run, (t) => alerts.setLossLimits(t)).el); // the alerts quote its limits
   const help = helpOverlay(store);
   const status = statusBar(store, alertsBox.count, help.toggle);
   const bar = plotsBar(live);

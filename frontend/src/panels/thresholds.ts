@@ -93,6 +93,7 @@ export function thresholdsPanel(api: ApiClient, run: Run, onThresholds: (t: Reco
   el.addEventListener('toggle', () => {
     if ((el as HTMLDetailsElement).open) void load();
   });
+  void load(); // at once as well: the loss-of-control alerts quote the limits (onThresholds)
   void fetch('/api/openapi.json')
     .then((r) => (r.ok ? r.json() : null))
     .then((doc) => {
