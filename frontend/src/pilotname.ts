@@ -22,7 +22,8 @@ export function pilotName(storage: Pick<Storage, 'getItem'>, random: () => numbe
 export function pilotNameField(storage: Pick<Storage, 'getItem' | 'setItem'>, current: string, holding: () => boolean, reload: () => void): HTMLElement {
   const input = h('input', { type: 'text', 'data-testid': 'pilot-name', 'aria-label': 'your name', maxlength: PILOT_NAME_MAX, autocomplete: 'nickname', value: current, placeholder: 'your name' });
   const save = h('button', { class: 'btn small', 'data-testid': 'pilot-name-save', type: 'submit' }, 'Save name');
-  const note = h('div', { class: 'hint', 'data-testid': 'pilot-name-note' }, 'Shown to everyone while you hold control; kept in this browser.');
+  const note = h('div', { class: 'hint', 'data-testid': 'pilot-name-note' }); // empty until a save says something
+  input.title = 'your name: shown to everyone while you hold control; kept in this browser';
   const form = h('form', { class: 'row', 'data-testid': 'pilot-name-form' }, h('label', { for: 'pilot-name' }, 'name'), input, save);
   input.id = 'pilot-name';
   form.addEventListener('submit', (e) => {
