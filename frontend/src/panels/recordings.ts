@@ -49,6 +49,9 @@ export function fileName(disposition: string | null, fallback: string): string {
 
 const when = (unix: number) => (unix ? new Date(unix * 1000).toLocaleString() : '—');
 
+/** What a rebuilt session detail shows beyond its summary line. */
+const detailKey = (r: SessionRow) => `${r.status}/${r.markers}/${r.name}/${r.notes}`;
+
 export function recordingsView(store: PageStore, api: ApiClient, run: Run, player: ReplayPlayer, pollMs = 3000): RecordingsView {
   const button = h('button', { class: 'btn small', id: 'btn-recordings', 'data-testid': 'open-recordings', title: 'recorded sessions: replay, download, notes' }, 'Recordings');
   const list = h('tbody', { 'data-testid': 'session-list' });
@@ -131,9 +134,14 @@ export function recordingsView(store: PageStore, api: ApiClient, run: Run, playe
     ov.close(); // the plots are underneath
   }
 
+  /** started · length · size · markers: the line a poll updates in place while recording */
+  const summaryText = (d: SessionRow) => `started ${when(d.started)}${d.ended ? ` · ended ${when(d.ended)}` : ''} · ${clock(d.duration_s)} · ${formatBytes(d.bytes)} · ${d.markers} marker(s)`;
+  let summaryLine = h('div', { class: 'hint', 'data-testid': 'session-summary' });
+
   function renderDetail(d: SessionDetail): void {
     detail.textContent = '';
     detail.dataset.id = d.id;
+    summaryLine = h('div', { class: 'hint', 'data-testid': 'session-summary' }, summaryText(d));
     const dslot = errorSlot('session');
     const inName = h('input', { type: 'text', value: d.name ?? '', maxlength: 120, 'data-testid': 'session-name', 'aria-label': 'name', placeholder: d.id });
     const btnName = h('button', { class: 'btn', type: 'button', 'data-testid': 'session-rename' }, 'Rename');
@@ -161,7 +169,7 @@ export function recordingsView(store: PageStore, api: ApiClient, run: Run, playe
       segs.append(h('tr', {}, h('td', { class: 'num' }, String(s.idx)), h('td', {}, s.scenario), h('td', {}, s.plants.join(', ')), h('td', { class: 'num' }, `${fmt(s.t_first, 2)}–${fmt(s.t_last, 2)} s`), h('td', { class: 'num' }, String(s.rows))));
     detail.append(
       h('header', { class: 'row spread' }, h('h3', {}, d.name || d.id, h('span', { class: 'muted' }, ` ${d.id} · ${d.status}`)), btnReplay),
-      h('div', { class: 'hint' }, `started ${when(d.started)}${d.ended ? ` · ended ${when(d.ended)}` : ''} · ${clock(d.duration_s)} · ${formatBytes(d.bytes)} · ${d.markers} marker(s)`),
+      summaryLine,
       h('div', { class: 'row' }, h('label', {}, 'name '), inName, btnName),
       h('div', { class: 'row rec-notes' }, inNotes),
       h('div', { class: 'row' }, btnNotes),
@@ -267,7 +275,7 @@ export function recordingsView(store: PageStore, api: ApiClient, run: Run, playe
     if (!d || view.selected !== id) return;
     const detailOk = parseDetail(d);
     renderDetail(detailOk);
-    view.shownKey = `${detailOk.status}/${detailOk.rows}/${detailOk.name}/${detailOk.notes}`;
+    view.shownKey = detailKey(detailOk);
   }
 
   async function select(id: string): Promise<void> {
@@ -290,7 +298,10 @@ export function recordingsView(store: PageStore, api: ApiClient, run: Run, playe
     // the opened session again when it changed (rows recorded, renamed, closed); an edit in
     // progress is not overwritten
     const editing = detail.contains(document.activeElement) && document.activeElement !== detail;
-    if (r && !editing && view.shownKey !== `${r.status}/${r.rows}/${r.name}/${r.notes}`) await loadDetail(r.id);
+    // rows that grew while recording only move the summary line: the detail is not rebuilt
+    // (its buttons stay under the pointer); a new marker, status, name or notes rebuild it
+    if (r && view.shownKey === detailKey(r)) setText(summaryLine, summaryText(r));
+    else if (r && !editing) await loadDetail(r.id);
   }
 
   for (const f of [fSince, fUntil, fScenario, fController]) f.addEventListener('change', () => void refresh());
