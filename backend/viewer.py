@@ -32,9 +32,13 @@ Camera: ``/ned`` is moved so that the vehicles' centre (north, east *and* depth)
 viewer's origin, where the camera looks: a vehicle at 10 m is as much in view as one at 1 m.
 Each client's own "follow vehicle" checkbox (on by default) freezes its view at that offset for
 a free orbit, without changing anyone else's (``backend.viewer_follow``).
-viser's control panel starts minimised (the page embeds the view in a small frame); the legend
-in it gives the arrows' colours and scales. :meth:`Viewer.scene_state` reports where the
-vehicles are drawn and where each connected client's camera is (GET /api/viewer/scene).
+viser's control panel starts minimised (the page embeds the view in a frame) and viser's
+software-WebGL notification is hidden on each client's connect; the legend (the arrows' colours
+and scales) is in the panel and, as one line (`legend_text`, GET /api/state's viewer_legend),
+in the page under the view. The vehicle is the URDF: an open-frame ROV whose thruster ducts sit
+where the allocator's layout puts them (sim/uvms/robot.py hull_visuals), the arm's links on it.
+:meth:`Viewer.scene_state` reports where the vehicles are drawn and where each connected
+client's camera is (GET /api/viewer/scene).
 
 Everything under ``/ned`` is in NED coordinates. Scene nodes are created once per plant slot
 and then only moved (``.position``/``.wxyz``/``.points``/``.visible``); values are quantised
@@ -112,7 +116,7 @@ ESTIMATE_COLOR = (200, 60, 220)
 TRAIL_FADE_TO = np.array([235.0, 238.0, 242.0])
 """Trail colours fade towards this (about viser's light background)."""
 
-CAMERA_POSITION = (-1.9, 1.9, 0.9)
+CAMERA_POSITION = (-1.4, 1.4, 0.7)
 CAMERA_LOOK_AT = (0.0, 0.0, 0.0)
 """Initial camera of a new client, viewer coordinates: the followed vehicles are at the origin."""
 
@@ -181,11 +185,25 @@ def _finite(values) -> bool:
 
 
 def _thruster_geometry() -> tuple[np.ndarray, np.ndarray]:
-    """(4, 3) positions and unit directions of the thrusters, body frame, from uvms.toml."""
+    """(4, 3) positions and unit directions of the thrusters, body frame: the allocator's
+    layout (`sim.uvms.thrusters.ThrusterLayout` from uvms.toml), where the URDF's ducts are."""
     from sim.uvms.params import load_params
 
-    th = load_params().thrusters
-    return th.positions.copy(), th.directions.copy()
+    layout = load_params().thrusters.layout
+    return layout.positions.copy(), layout.directions.copy()
+
+
+SOFTWARE_WEBGL_NOTICE = "webgl-software-rendering"
+"""The id of the notification viser's client shows, never closing by itself, when the browser
+renders WebGL in software (its BrowserWarning.tsx); in the page's frame it covers a third of
+the view, so each client is told to hide it when it connects (a test checks the id against
+the installed viser's client source)."""
+
+
+def _hide_software_webgl_notice(client: Any) -> None:
+    from viser._messages import RemoveNotificationMessage
+
+    client._websock_connection.queue_message(RemoveNotificationMessage(SOFTWARE_WEBGL_NOTICE))
 
 
 def _default_urdf_path() -> Path:
@@ -543,6 +561,9 @@ class Viewer:
         self._time_text = ""
         self._banner = banner
         self._legend_key: tuple[str, ...] | None = None
+        self.legend_text = ""
+        """The legend as one plain line (GET /api/state's ``viewer_legend``: the page shows it
+        under the view, where the folded viser panel would hide it)."""
         self._follow: tuple[float, float, float] | None = None
         self.follow_enabled = True
         """Move the shared /ned to keep the vehicles at the origin (each client may freeze its
@@ -653,8 +674,11 @@ class Viewer:
                                    lambda: tuple(self.ned.position), NED_ROOT_WXYZ)  # fmt: skip
         server.initial_camera.position = CAMERA_POSITION
         server.initial_camera.look_at = CAMERA_LOOK_AT
-        # the page embeds the view in a small frame: the panel starts minimised (one click opens it)
+        # the page embeds the view in a frame: the panel starts minimised (one click opens it;
+        # the legend is also in the page, under the frame) and the software-WebGL notice goes
         server.gui.main_panel.minimize()
+        server.on_client_connect(_hide_software_webgl_notice)
+        self._update_legend(())
 
     def render_once(self, frame: ViewState) -> None:
         """Update the scene to ``frame`` (adds/removes vehicles when the plant set changes)."""
@@ -731,6 +755,7 @@ class Viewer:
         )
         lines.append("grid: 1 m cells, 10 m sections; blue plane: the surface")
         self.legend.content = "  \n".join(lines)
+        self.legend_text = " · ".join(line.replace("**", "") for line in lines)
 
     def _update_environment(
         self, plants: tuple[PlantView, ...], drawn: list[tuple[float, float, float]]

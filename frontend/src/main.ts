@@ -86,7 +86,7 @@ function start(): void {
   });
   const controllers = controllersPanel(ctx);
   const alertsBox = alertsPanel(alerts);
-  alertsBox.el.append(thresholdsPanel(api, ctx.run).el);
+  alertsBox.el.append(thresholdsPanel(api, ctx.run, (t) => alerts.setLossLimits(t)).el); // the alerts quote its limits
   const help = helpOverlay(store);
   const status = statusBar(store, alertsBox.count, help.toggle);
   const bar = plotsBar(live);

@@ -41,6 +41,9 @@ export function fileName(disposition: string | null, fallback: string): string {
 
 const when = (unix: number) => (unix ? new Date(unix * 1000).toLocaleString() : '—');
 
+/** What the opened session's detail shows of a list row: when it changes, the detail is fetched again (and updated in place). */
+const detailKey = (r: SessionRow) => `${r.status}/${r.rows}/${r.markers}/${r.name}/${r.notes}`;
+
 export function recordingsView(store: PageStore, api: ApiClient, run: Run, player: ReplayPlayer, pollMs = 3000): RecordingsView {
   const button = h('button', { class: 'btn small', id: 'btn-recordings', 'data-testid': 'open-recordings', title: 'recorded sessions: replay, download, notes' }, 'Recordings');
   const list = h('tbody', { 'data-testid': 'session-list' });
@@ -155,7 +158,9 @@ export function recordingsView(store: PageStore, api: ApiClient, run: Run, playe
     btnName.addEventListener('click', () => void patch(d.id, { name: inName.value.trim() }, btnName, dslot));
     btnNotes.addEventListener('click', () => void patch(d.id, { notes: inNotes.value }, btnNotes, dslot));
     const title = h('h3', {});
-    const summary = h('div', { class: 'hint' });
+    const summary = h('div', { class: 'hint', 'data-testid': 'session-summary' });
+    const markersHead = h('h4', {});
+    const markersBox = h('div', {});
     const segs = h('tbody');
     detail.append(
       h('header', { class: 'row spread' }, title, btnReplay),
@@ -166,6 +171,8 @@ export function recordingsView(store: PageStore, api: ApiClient, run: Run, playe
       h('h4', {}, 'Download'),
       h('div', { class: 'row' }, h('label', {}, 'sim time from '), inFrom, h('label', {}, ' to '), inTo, h('span', { class: 'hint' }, ' s, within each segment (empty: all)')),
       h('div', { class: 'row' }, ...dls, progress),
+      markersHead,
+      markersBox,
       h('h4', {}, 'Segments'),
       h('table', { class: 'camp-table' }, h('thead', {}, h('tr', {}, h('th', {}, '#'), h('th', {}, 'scenario'), h('th', {}, 'plants'), h('th', {}, 'sim time'), h('th', {}, 'rows'))), segs),
       h('div', { class: 'row rec-danger' }, btnDel, delWhyEl),
@@ -179,6 +186,13 @@ export function recordingsView(store: PageStore, api: ApiClient, run: Run, playe
       // a field the operator is editing keeps what they typed; one they are not follows the server
       if (document.activeElement !== inName && (x.name ?? '') !== (was.name ?? '')) inName.value = x.name ?? '';
       if (document.activeElement !== inNotes && (x.notes ?? '') !== (was.notes ?? '')) inNotes.value = x.notes ?? '';
+      setText(markersHead, `Markers (${x.markers_list.length})`);
+      markersBox.replaceChildren(
+        x.markers_list.length
+          ? h('table', { class: 'camp-table', 'data-testid': 'session-markers' }, h('thead', {}, h('tr', {}, h('th', {}, 'segment'), h('th', {}, 'sim time'), h('th', {}, 'note'))),
+              h('tbody', {}, ...x.markers_list.map((m) => h('tr', {}, h('td', { class: 'num' }, String(m.segment)), h('td', { class: 'num' }, `${fmt(m.sim_time, 2)} s`), h('td', {}, m.summary || '—')))))
+          : h('p', { class: 'muted', 'data-testid': 'session-markers' }, 'No markers (drop one with the Marker button or key M while recording).'),
+      ); // prettier-ignore
       segs.replaceChildren(...x.segment_list.map((s) => h('tr', {}, h('td', { class: 'num' }, String(s.idx)), h('td', {}, s.scenario), h('td', {}, s.plants.join(', ')), h('td', { class: 'num' }, `${fmt(s.t_first, 2)}–${fmt(s.t_last, 2)} s`), h('td', { class: 'num' }, String(s.rows)))));
       const delWhy = x.status === 'recording' ? 'being recorded: stop recording first' : view.noDelete;
       btnDel.toggleAttribute('disabled', !!delWhy);
@@ -277,7 +291,7 @@ export function recordingsView(store: PageStore, api: ApiClient, run: Run, playe
     if (!d || view.selected !== id) return;
     const detailOk = parseDetail(d);
     renderDetail(detailOk);
-    view.shownKey = `${detailOk.status}/${detailOk.rows}/${detailOk.name}/${detailOk.notes}`;
+    view.shownKey = detailKey(detailOk);
   }
 
   async function select(id: string): Promise<void> {
@@ -299,7 +313,7 @@ export function recordingsView(store: PageStore, api: ApiClient, run: Run, playe
     const r = rows.find((x) => x.id === view.selected);
     // the opened session again when it changed (rows recorded, renamed, closed), in place: a
     // field being edited keeps what the operator typed (renderDetail)
-    if (r && view.shownKey !== `${r.status}/${r.rows}/${r.name}/${r.notes}`) await loadDetail(r.id);
+    if (r && view.shownKey !== detailKey(r)) await loadDetail(r.id);
   }
 
   for (const f of [fSince, fUntil, fScenario, fController]) f.addEventListener('change', () => void refresh());
