@@ -71,7 +71,7 @@ function setpointRequests(page: Page): { inflight: () => number; stop: () => voi
 async function keyboardControl(page: Page, on: boolean) {
   const toggle = page.getByTestId('keyboard-toggle');
   if ((await toggle.getAttribute('aria-pressed')) !== String(on)) await toggle.click();
-  await expect.poll(() => toggle.getAttribute('aria-pressed'), { timeout: 5_000 }).toBe(String(on));
+  await expect.poll(() => toggle.getAttribute('aria-pressed'), { timeout: 30_000 }).toBe(String(on));
 }
 async function confirmDialog(page: Page) {
   await page.getByTestId('confirm-ok').click();
@@ -143,10 +143,10 @@ describe.skipIf(!HAVE_CHROMIUM)('dashboard against a real backend', () => {
     const before = await server();
     await input.fill('3,5');
     await input.press('Enter');
-    await expect.poll(() => err.textContent(), { timeout: 10_000 }).toMatch(/comma/);
+    await expect.poll(() => err.textContent(), { timeout: 30_000 }).toMatch(/comma/);
     expect(await server()).toBe(before); // nothing was sent: not 35, not 3.5
     await input.press('Escape');
-    await expect.poll(() => err.textContent(), { timeout: 10_000 }).toBe('');
+    await expect.poll(() => err.textContent(), { timeout: 30_000 }).toBe('');
     // a jump beyond the threshold (2 m) asks; Cancel leaves the server's value in the field
     await input.fill(String(before + 5));
     await input.press('Enter');
@@ -165,12 +165,12 @@ describe.skipIf(!HAVE_CHROMIUM)('dashboard against a real backend', () => {
     await page.waitForTimeout(500);
     expect(await server()).toBe(before);
     await toggle.click();
-    await expect.poll(() => toggle.getAttribute('aria-pressed'), { timeout: 5_000 }).toBe('true'); // drawn on the next frame
+    await expect.poll(() => toggle.getAttribute('aria-pressed'), { timeout: 30_000 }).toBe('true'); // drawn on the next frame
     await page.evaluate(() => (document.activeElement as HTMLElement | null)?.blur());
     await page.keyboard.press('s');
     await waitFor('S nudged the depth setpoint', async () => Math.abs((await server()) - (before + 0.1)) < 1e-9, 10_000);
     await toggle.click();
-    await expect.poll(() => toggle.textContent(), { timeout: 5_000 }).toBe('keyboard control: off');
+    await expect.poll(() => toggle.textContent(), { timeout: 30_000 }).toBe('keyboard control: off');
     // ? opens the help with the units and the API docs link
     await page.evaluate(() => (document.activeElement as HTMLElement | null)?.blur());
     await page.keyboard.press('?');
@@ -202,16 +202,16 @@ describe.skipIf(!HAVE_CHROMIUM)('dashboard against a real backend', () => {
     const sent = setpointRequests(page);
     onTestFinished(() => sent.stop());
     await keyboardControl(page, false);
-    await expect.poll(() => state.getAttribute('data-state'), { timeout: 10_000 }).toBe('disabled');
+    await expect.poll(() => state.getAttribute('data-state'), { timeout: 30_000 }).toBe('disabled');
     const before = await depthSp();
     await setPad(true); // deadman held, stick pulled back: but keyboard control is off
     await page.waitForTimeout(700);
     expect(await depthSp()).toBe(before);
     await keyboardControl(page, true);
-    await expect.poll(() => state.getAttribute('data-state'), { timeout: 10_000 }).toBe('piloting');
+    await expect.poll(() => state.getAttribute('data-state'), { timeout: 30_000 }).toBe('piloting');
     await waitFor('depth setpoint going deeper', async () => (await depthSp()) > before + 0.15, 10_000);
     await setPad(false); // deadman released: it stops
-    await expect.poll(() => state.getAttribute('data-state'), { timeout: 10_000 }).toBe('connected');
+    await expect.poll(() => state.getAttribute('data-state'), { timeout: 30_000 }).toBe('connected');
     await waitFor("the pad's last setpoints answered", () => sent.inflight() === 0, 10_000);
     const held = await depthSp();
     await page.waitForTimeout(800);
@@ -219,7 +219,7 @@ describe.skipIf(!HAVE_CHROMIUM)('dashboard against a real backend', () => {
     await setPad(true);
     await waitFor('piloting again', async () => (await depthSp()) > held + 0.05, 10_000);
     await setPad(true, false); // the pad goes away while held
-    await expect.poll(() => state.getAttribute('data-state'), { timeout: 10_000 }).toBe('none');
+    await expect.poll(() => state.getAttribute('data-state'), { timeout: 30_000 }).toBe('none');
     await waitFor("the pad's last setpoints answered", () => sent.inflight() === 0, 10_000);
     const gone = await depthSp();
     await page.waitForTimeout(800);
@@ -273,7 +273,7 @@ describe.skipIf(!HAVE_CHROMIUM)('dashboard against a real backend', () => {
     const depth = page.locator('[data-plot="depth"]');
     await depth.scrollIntoViewIfNeeded();
     // the legend shows numbers without hovering
-    await expect.poll(async () => (await depth.locator('.u-legend .u-value').allTextContents()).slice(1, 2).join(), { timeout: 10_000 }).toMatch(/^-?\d+\.\d+$/);
+    await expect.poll(async () => (await depth.locator('.u-legend .u-value').allTextContents()).slice(1, 2).join(), { timeout: 30_000 }).toMatch(/^-?\d+\.\d+$/);
     expect(await page.locator('[data-plot="error"]').count()).toBe(1); // the error has its own panel
     expect(await depth.locator('.u-legend').textContent()).not.toMatch(/error/);
     const before = await hook(page, (h) => (h as unknown as { xRange: [number, number] }).xRange);
@@ -367,8 +367,8 @@ describe.skipIf(!HAVE_CHROMIUM)('dashboard against a real backend', () => {
       for (const c of ['#3ddc84', '#ff9f1c', '#4da3ff']) expect(colors.has(c), `${id} has ${c}`).toBe(true);
     }
     // every plant's value under each readout (the score under the readouts: compare.e2e.ts)
-    await expect.poll(() => page.locator('#hud-depth-plants').textContent(), { timeout: 10_000 }).toMatch(/^PID .+ ASMC .+ NDO-ASMC \S+$/);
-    await expect.poll(() => page.locator('#hud-heading-plants').textContent(), { timeout: 10_000 }).toMatch(/^PID .+ ASMC .+ NDO-ASMC \S+$/);
+    await expect.poll(() => page.locator('#hud-depth-plants').textContent(), { timeout: 30_000 }).toMatch(/^PID .+ ASMC .+ NDO-ASMC \S+$/);
+    await expect.poll(() => page.locator('#hud-heading-plants').textContent(), { timeout: 30_000 }).toMatch(/^PID .+ ASMC .+ NDO-ASMC \S+$/);
     // the big readouts say which plant they show, and the operator picks it
     await expect.poll(() => page.getByTestId('hud-plant').textContent(), { timeout: 30_000 }).toBe('PID (plant 1 of 3)');
     await page.getByTestId('hud-plant-ndo-asmc').click();
@@ -414,7 +414,7 @@ describe.skipIf(!HAVE_CHROMIUM)('dashboard against a real backend', () => {
     expect(await page.getByTestId('confirm-dialog').count()).toBe(0);
     expect(await err.isVisible()).toBe(true);
     await input.press('Escape'); // the field shows what the server keeps again
-    await expect.poll(async () => Number(await input.inputValue()), { timeout: 10_000 }).toBeCloseTo(kept, 3); // as the field rounds it
+    await expect.poll(async () => Number(await input.inputValue()), { timeout: 30_000 }).toBeCloseTo(kept, 3); // as the field rounds it
     // the server refuses it too, with its own message (what the event log lists next)
     const refused = await page.evaluate(() =>
       (window as unknown as { __uvmsRequest: (m: string, p: string, b?: unknown) => Promise<unknown> }).__uvmsRequest('PUT', '/api/setpoints', { depth: 1000 }).then(() => 'applied', (e: Error) => e.message),
@@ -430,11 +430,11 @@ describe.skipIf(!HAVE_CHROMIUM)('dashboard against a real backend', () => {
   test('the event log lists that rejection and filters; the gains panel round-trips', async () => {
     await page.locator('#panel-events').scrollIntoViewIfNeeded();
     await page.getByTestId('events-outcome').selectOption('rejected');
-    await expect.poll(() => page.getByTestId('event-list').textContent(), { timeout: 10_000 }).toMatch(/setpoints.*1000.*less than or equal to 300/);
+    await expect.poll(() => page.getByTestId('event-list').textContent(), { timeout: 30_000 }).toMatch(/setpoints.*1000.*less than or equal to 300/);
     expect(await page.locator('#event-list li.ev-ok').count()).toBe(0);
     await page.getByTestId('events-outcome').selectOption('all');
     await page.getByTestId('events-filter').fill('compare');
-    await expect.poll(async () => (await page.locator('#event-list li').allTextContents()).every((t) => /compare/.test(t)), { timeout: 10_000 }).toBe(true);
+    await expect.poll(async () => (await page.locator('#event-list li').allTextContents()).every((t) => /compare/.test(t)), { timeout: 30_000 }).toBe(true);
     expect(await page.locator('#event-list li').count()).toBeGreaterThan(0);
     await page.getByTestId('events-filter').fill('');
     expect(await page.locator('#clients-rows tr').count()).toBeGreaterThan(0);
@@ -446,20 +446,20 @@ describe.skipIf(!HAVE_CHROMIUM)('dashboard against a real backend', () => {
     await page.getByTestId('gains-open').click();
     await page.getByTestId('gains-channel').selectOption('depth');
     const field = page.getByTestId('gain-k1');
-    await expect.poll(() => field.inputValue(), { timeout: 10_000 }).toBe(String(base));
+    await expect.poll(() => field.inputValue(), { timeout: 30_000 }).toBe(String(base));
     expect(await page.locator('#gains-grid').textContent()).toMatch(/> 0/);
     await field.fill(String(base + 0.5));
     await page.getByTestId('gains-apply').click();
-    await expect.poll(k1, { timeout: 10_000 }).toBeCloseTo(base + 0.5, 9);
+    await expect.poll(k1, { timeout: 30_000 }).toBeCloseTo(base + 0.5, 9);
     // the panel reloads the server's gains after a command: edit only once it shows them
-    await expect.poll(() => field.inputValue(), { timeout: 10_000 }).toBe(String(base + 0.5));
+    await expect.poll(() => field.inputValue(), { timeout: 30_000 }).toBe(String(base + 0.5));
     await field.fill('0');
     await page.getByTestId('gains-apply').click();
-    await expect.poll(() => page.locator('[data-error-for="gains"]').textContent(), { timeout: 10_000 }).toBe('k1 must be > 0');
+    await expect.poll(() => page.locator('[data-error-for="gains"]').textContent(), { timeout: 30_000 }).toBe('k1 must be > 0');
     expect(await k1()).toBeCloseTo(base + 0.5, 9);
     await page.getByTestId('gains-revert').click();
-    await expect.poll(k1, { timeout: 10_000 }).toBeCloseTo(base, 9);
-    await expect.poll(() => field.inputValue(), { timeout: 10_000 }).toBe(String(base));
+    await expect.poll(k1, { timeout: 30_000 }).toBeCloseTo(base, 9);
+    await expect.poll(() => field.inputValue(), { timeout: 30_000 }).toBe(String(base));
     await page.getByTestId('gains-open').click();
   });
 
@@ -468,20 +468,20 @@ describe.skipIf(!HAVE_CHROMIUM)('dashboard against a real backend', () => {
     const orig = ((await api(backend, 'GET', '/api/alerts')) as Th).thresholds;
     await page.getByTestId('thresholds-open').click();
     const field = page.getByTestId('threshold-depth_error_m');
-    await expect.poll(() => field.inputValue(), { timeout: 10_000 }).toBe(String(orig.depth_error_m));
+    await expect.poll(() => field.inputValue(), { timeout: 30_000 }).toBe(String(orig.depth_error_m));
     await field.fill('0,05');
     await page.getByTestId('thresholds-apply').click();
-    await expect.poll(() => page.locator('[data-error-for="thresholds"]').textContent(), { timeout: 10_000 }).toMatch(/comma/);
+    await expect.poll(() => page.locator('[data-error-for="thresholds"]').textContent(), { timeout: 30_000 }).toMatch(/comma/);
     await field.fill('0.02');
     await page.getByTestId('thresholds-apply').click();
-    await expect.poll(async () => ((await api(backend, 'GET', '/api/alerts')) as Th).thresholds.depth_error_m, { timeout: 10_000 }).toBe(0.02);
+    await expect.poll(async () => ((await api(backend, 'GET', '/api/alerts')) as Th).thresholds.depth_error_m, { timeout: 30_000 }).toBe(0.02);
     // a heave push far beyond the vertical thrusters: the depth error leaves 2 cm for certain, a
     // loss-of-control alert is raised and listed first
     await api(backend, 'DELETE', '/api/disturbances');
     await api(backend, 'POST', '/api/start');
     await api(backend, 'POST', '/api/disturbances', { kind: 'step', id: 'loc-push', axis: 'Z', magnitude: 400, t_off: 6 });
     await waitFor('loss-of-control alert', async () => (await hook(page, (h) => h.alerts())).some((a) => a.key.startsWith('loc-')), 60_000);
-    await expect.poll(() => page.locator('#alerts-active li').first().getAttribute('data-category'), { timeout: 10_000 }).toBe('control');
+    await expect.poll(() => page.locator('#alerts-active li').first().getAttribute('data-category'), { timeout: 30_000 }).toBe('control');
     await shot(page, '07b-loss-of-control.png');
     await api(backend, 'PUT', '/api/alerts', { depth_error_m: orig.depth_error_m });
     await api(backend, 'DELETE', '/api/disturbances');
@@ -620,8 +620,8 @@ describe.skipIf(!HAVE_CHROMIUM)('dashboard against a real backend', () => {
     await expect.poll(() => page.locator('#link-state').textContent(), { timeout: 30_000 }).toMatch(/reconnecting \(attempt \d+/);
     await waitFor('lost-connection alert', async () => (await hook(page, (h) => h.alerts())).some((a) => a.key === 'link' && a.severity === 'critical'));
     // the numbers grey out and say how old they are; the run state is no longer a green "running"
-    await page.locator('#hud-box.stale').waitFor({ timeout: 10_000 });
-    await expect.poll(() => page.getByTestId('hud-stale').textContent(), { timeout: 10_000 }).toMatch(/^data \d+(\.\d)? s old · link lost/);
+    await page.locator('#hud-box.stale').waitFor({ timeout: 30_000 });
+    await expect.poll(() => page.getByTestId('hud-stale').textContent(), { timeout: 30_000 }).toMatch(/^data \d+(\.\d)? s old · link lost/);
     expect(await page.getByTestId('run-state').textContent()).toMatch(/^unknown \(was (running|paused)\)$/);
     await shot(page, '09-reconnecting.png');
     backend = await startBackend({}, port);

@@ -195,6 +195,9 @@ export async function launch(width = 1280, height = 800): Promise<BrowserSession
   });
   const page = context.pages()[0] ?? (await context.newPage());
   console.log(`[e2e] chromium up in ${((Date.now() - began) / 1000).toFixed(1)} s`);
+  // every page of the context (a test's second page too) waits up to 60 s for an action: on a
+  // loaded CI host a page with the 3D view in software WebGL has held a click for over 30 s
+  context.setDefaultTimeout(60_000);
   page.setDefaultTimeout(60_000);
   pilotPage = page; // the first page of a session is the pilot (api() commands through it)
   return {

@@ -105,6 +105,6 @@ describe.skipIf(!HAVE_CHROMIUM)('3D view', () => {
     }, 30_000); // prettier-ignore
     await page.screenshot({ path: artifact('20-view-enlarged.png') });
     await page.keyboard.press('Escape');
-    await expect.poll(async () => (await page.locator('#viewer-frame').boundingBox())!.height, { timeout: 5000 }).toBeLessThan(big.height);
+    await expect.poll(async () => (await page.locator('#viewer-frame').boundingBox())!.height, { timeout: 30_000 }).toBeLessThan(big.height);
   });
 });
