@@ -14,10 +14,14 @@ What "equal bandwidth" means here (issue 24.7): ω = k₁ by default, the slidin
 outer pole (on S₂ = 0 the error obeys ė = −k₁e). The sliding-mode loop has a second, inner loop
 on S₂ whose gain depends on |S₂|: linearised, (η+γ)/Δσ = 1.5 rad/s at S₂ → 0 (φ(S)/S → 0 there)
 up to φ(Δ)/Δ + (η+γ)/Δσ ≈ 5.5 + 1.5 rad/s at the boundary layer's edge (Δ = Δσ = 0.2, the
-paper's m₁ = m₂ = 2.1, a = 0.6, b = 1.2). So PID matches the sliding-mode loops' slowest pole,
-which sets their small-error convergence; for errors near the boundary layer the sliding-mode
-loops respond faster than PID. The scenario key `pid_omega` moves PID's poles (the tuning study
-compares both choices).
+paper's m₁ = m₂ = 2.1, a = 0.6, b = 1.2). So PID's poles match the sliding-mode loops'
+slowest linearised pole. That is a design match, not a measured one: on the linear depth channel
+(a 1 cm start error, fixed reference) PID's error decays at a rate approaching ω (1.0, 1.25,
+1.4 /s over 2-5, 4-8, 6-10 s), while ASMC and NDO-ASMC decay at about 0.8 /s over 2-5 s and then
+hold 1-2 mm without an exponential tail (the adaptive terms inside the boundary layer), so their
+small-error rate is not that pole's (issue 24.7, open). For errors near the boundary layer the
+sliding-mode loops respond faster than PID. The scenario keys `pid_omega` and `pid_zeta` move
+PID's poles (the tuning study compares the choices).
 
 No buoyancy feed-forward, deliberately: the "traditional method" has no plant model. The only
 constant term of the channel's F, the net weight (W − B) cos θ cos φ (−6.6 N in sea water), is
