@@ -248,7 +248,8 @@ def _finite(v: Any) -> Any:
     return v
 
 
-def _read_json(path: Path) -> dict[str, Any] | None:
+def read_json(path: Path) -> dict[str, Any] | None:
+    """The JSON object in `path`, or None (missing, unreadable, not an object)."""
     try:
         doc = json.loads(path.read_text(encoding="utf-8"))
     except (OSError, ValueError):
@@ -335,7 +336,7 @@ class CampaignService:
     def detail(self, cid: str) -> CampaignDetail:
         info = self.info(cid)
         path = self.dir / cid
-        raw = _read_json(path / "summary.json")
+        raw = read_json(path / "summary.json")
         summary = None
         if raw is not None and info.status != "running":
             try:
@@ -360,8 +361,8 @@ class CampaignService:
         cid = path.name
         run = self._runs.get(cid)
         prog = read_progress(path) or {}
-        meta = _read_json(path / "campaign.json") or {}
-        summary = _read_json(path / "summary.json")
+        meta = read_json(path / "campaign.json") or {}
+        summary = read_json(path / "summary.json")
         state = prog.get("state")
         reason = prog.get("reason")
         if run is not None and run.alive():
@@ -431,7 +432,7 @@ class CampaignService:
             if len(busy) >= MAX_RUNNING:
                 raise CommandError(409, "conflict", f"campaign {busy[0]!r} is running; at most "
                                    f"{MAX_RUNNING} at a time (stop it first)")  # fmt: skip
-            meta = _read_json(path / "campaign.json")
+            meta = read_json(path / "campaign.json")
             if meta is not None and (meta.get("campaign"), meta.get("campaign_id")) != (
                 campaign.name, campaign_id,
             ):  # fmt: skip

@@ -9,14 +9,13 @@ so nothing here changes the session.
 
 from __future__ import annotations
 
-import json
 import re
 from pathlib import Path
 from typing import Any
 
 from pydantic import BaseModel, Field
 
-from backend.campaigns import ID_PATTERN
+from backend.campaigns import ID_PATTERN, read_json
 from backend.session import CommandError
 from sim.control.channel import MODES
 
@@ -72,14 +71,6 @@ class GainsFile(BaseModel):
     gains: dict[str, float]
 
 
-def _read(path: Path) -> dict[str, Any] | None:
-    try:
-        doc = json.loads(path.read_text(encoding="utf-8"))
-    except (OSError, ValueError):
-        return None
-    return doc if isinstance(doc, dict) else None
-
-
 class TuningService:
     """The `uvms tune` directories directly under `root`."""
 
@@ -87,7 +78,7 @@ class TuningService:
         self.dir = Path(root).resolve()
 
     def _summary(self, path: Path) -> dict[str, Any] | None:
-        doc = _read(path / "summary.json") if path.is_dir() else None
+        doc = read_json(path / "summary.json") if path.is_dir() else None
         if doc is None or not isinstance(doc.get("controllers"), dict):
             return None
         if not any((path / f"{c}.json").is_file() for c in doc["controllers"]):
@@ -138,7 +129,9 @@ class TuningService:
         path, _ = self._path(tid)
         gains_dir = (path / "gains").resolve()
         file = (gains_dir / name).resolve()
-        doc = _read(file) if re.match(GAINS_PATTERN, name) and file.parent == gains_dir else None
+        doc = (
+            read_json(file) if re.match(GAINS_PATTERN, name) and file.parent == gains_dir else None
+        )
         if doc is None:
             raise CommandError(404, "not_found", f"tuning run {tid!r} has no gains file {name!r}")
         return GainsFile.model_validate(doc)
