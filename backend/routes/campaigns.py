@@ -26,7 +26,7 @@ from backend.campaigns import (
     shipped,
 )
 from backend.errors import ErrorBody, responses
-from backend.routes.deps import COMMANDS, OPEN, READ, access
+from backend.routes.deps import COMMANDS, OPEN, READ, access, app_state
 
 router = APIRouter(prefix="/api", tags=["campaigns"], responses=responses())
 
@@ -34,11 +34,7 @@ router = APIRouter(prefix="/api", tags=["campaigns"], responses=responses())
 def get_campaigns(request: Request) -> CampaignService:
     """The app's campaign service, made on first use from `UVMS_CAMPAIGN*` (a test may set
     `app.state.campaigns` first)."""
-    state = request.app.state
-    service = getattr(state, "campaigns", None)
-    if service is None:
-        service = state.campaigns = CampaignService(CampaignSettings.from_env())
-    return service
+    return app_state(request, "campaigns", lambda: CampaignService(CampaignSettings.from_env()))
 
 
 CampaignsDep = Annotated[CampaignService, Depends(get_campaigns)]

@@ -9,10 +9,11 @@ route of the app against a table and calls it with each kind of token."""
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 from enum import StrEnum
 from functools import cache
-from typing import Annotated
+from typing import Annotated, Any, TypeVar
 
 from fastapi import APIRouter, Depends, Request, WebSocket
 from fastapi.routing import APIRoute
@@ -136,3 +137,17 @@ def document_access(router: APIRouter) -> None:
         )
         for code, body in responses(*codes).items():
             route.responses.setdefault(code, body)
+
+
+T = TypeVar("T")
+
+
+def app_state(request: Request, name: str, make: Callable[[], T]) -> T:
+    """`request.app.state.<name>`, made by `make()` on first use (a service or settings read
+    from the environment once; a test may set the attribute first)."""
+    state: Any = request.app.state
+    found = getattr(state, name, None)
+    if found is None:
+        found = make()
+        setattr(state, name, found)
+    return found

@@ -18,7 +18,7 @@ from backend.auth import Role
 from backend.commands import PolicyBody
 from backend.errors import responses
 from backend.responses import Ack, PolicyState, PolicyUnloaded
-from backend.routes.deps import COMMANDS, EngineDep, access
+from backend.routes.deps import COMMANDS, EngineDep, access, app_state
 from backend.session import CommandError
 from backend.settings import PolicySettings
 
@@ -28,11 +28,7 @@ router = APIRouter(prefix="/api", tags=["policy"], responses=responses())
 def get_policy_settings(request: Request) -> PolicySettings:
     """The app's policy settings, read from `UVMS_POLICY_*` on first use (a test may set
     `app.state.policy_settings` first)."""
-    state = request.app.state
-    found = getattr(state, "policy_settings", None)
-    if found is None:
-        found = state.policy_settings = PolicySettings.from_env()
-    return found
+    return app_state(request, "policy_settings", PolicySettings.from_env)
 
 
 PolicySettingsDep = Annotated[PolicySettings, Depends(get_policy_settings)]

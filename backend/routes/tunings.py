@@ -11,7 +11,7 @@ from fastapi.responses import FileResponse
 from backend.campaigns import ID_PATTERN
 from backend.errors import responses
 from backend.routes.campaigns import get_campaigns
-from backend.routes.deps import OPEN, READ
+from backend.routes.deps import OPEN, READ, app_state
 from backend.tunings import GAINS_PATTERN, GainsFile, TuningDetail, Tunings, TuningService
 
 router = APIRouter(prefix="/api", tags=["campaigns"], responses=responses())
@@ -19,11 +19,8 @@ router = APIRouter(prefix="/api", tags=["campaigns"], responses=responses())
 
 def get_tunings(request: Request) -> TuningService:
     """The app's tuning runs, in the campaign settings' `tunings` directory."""
-    state = request.app.state
-    service = getattr(state, "tunings", None)
-    if service is None:
-        service = state.tunings = TuningService(get_campaigns(request).settings.tunings)
-    return service
+    tunings = get_campaigns(request).settings.tunings
+    return app_state(request, "tunings", lambda: TuningService(tunings))
 
 
 TuningsDep = Annotated[TuningService, Depends(get_tunings)]
