@@ -139,11 +139,21 @@ def test_every_command_has_an_example():
 
 
 @pytest.fixture(scope="module")
-def engine():
+def module_engine():
     e = Engine("pool-depth", start_paused=True, command_timeout_s=TIMEOUT_S, stall_s=3.0)
     e.start()
     yield e
     e.stop()
+
+
+@pytest.fixture
+def engine(module_engine):
+    """The module's engine, alive: a test that failed between a fault that killed the physics
+    process and its restart leaves it dead, and the next test starts it again instead of
+    failing with "engine stopped"."""
+    if not module_engine.alive:
+        module_engine.restart("test: the previous test left it dead")
+    return module_engine
 
 
 def baseline(engine: Engine, name: str) -> dict[str, Any]:
@@ -209,6 +219,9 @@ def test_a_physics_process_that_dies_while_applying_changes_nothing(engine, name
     if name == "pause":
         before = operator_view(snapshot(engine))
     engine.inject_fault(name, "during", "die")
+    # the process dies after applying, which can take seconds on a loaded machine (load_scenario
+    # builds the plants): wait for the death, which is what the test is about, not a stall
+    monkeypatch.setattr(engine, "stall_s", 60.0)
     with pytest.raises(CommandError) as exc:
         call(engine, name, args)
     assert exc.value.status == 503 and "not applied" in exc.value.message

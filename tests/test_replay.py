@@ -96,8 +96,12 @@ def test_the_client_reads_a_replay_from_a_live_server(tmp_path):
         c.set_time_scale(4.0)
         c.start()
         c.wait_sim_time(1.0)
-        c.marker("mark")
-        c.wait_sim_time(2.0)
+        c.pause()  # the marker's sim time is the session's when it arrives: pinned, not raced
+        mark = c.marker("mark")
+        assert mark["sim_time"] >= 1.0, mark
+        t_to = round(mark["sim_time"] + 0.9, 2)
+        c.start()
+        c.wait_sim_time(t_to + 0.1)
         c.pause()
         sid = c.recording()["session"]
 
@@ -105,11 +109,11 @@ def test_the_client_reads_a_replay_from_a_live_server(tmp_path):
             d = c.request("GET", f"/api/sessions/{sid}")
             return max((g["t_last"] or 0.0 for g in d["segment_list"]), default=0.0)
 
-        wait_for(lambda: stored_until() >= 1.9)  # rows reach disk within a flush
-        msgs = list(c.replay(sid, speed=10.0, rate=20.0, t_to=1.9))
+        wait_for(lambda: stored_until() >= t_to)  # rows reach disk within a flush
+        msgs = list(c.replay(sid, speed=10.0, rate=20.0, t_to=t_to))
         assert msgs[0]["type"] == "hello" and msgs[-1]["type"] == "end"
         t = [m["sim_time"] for m in msgs if m["type"] == "telemetry"]
-        assert t[0] == 0.0 and t == sorted(t) and 1.85 <= t[-1] <= 1.9
+        assert t[0] == 0.0 and t == sorted(t) and t_to - 0.05 <= t[-1] <= t_to
         events = [m for m in msgs if m["type"] == "event"]
         assert any(m["summary"] == "mark" for m in events), (events, c.recording())
     finally:
