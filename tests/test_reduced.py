@@ -124,3 +124,78 @@ def test_depth_error_bounded_and_hold_reached_without_disturbance(paper_scenario
     err = run["z_m"] - run["z_ref_m"]
     assert np.max(np.abs(err)) < 0.02
     assert abs(run["z_m"][-1] - 30.0) < 1e-3
+
+
+def _copies(sc, seconds: float):
+    """Three copies that differ in every key a batch may vary, and their plants."""
+    short = sc.model_copy(
+        update={"simulation": sc.simulation.model_copy(update={"duration": seconds})}
+    )
+    copies, plants = [], []
+    for j, (dz, dw, amp) in enumerate(((0.0, 0.0, 1.0), (0.3, 40.0, 0.7), (-0.2, -25.0, 1.3))):
+        d = short.disturbance
+        copies.append(
+            short.model_copy(
+                update={
+                    "initial": short.initial.model_copy(update={"z": short.initial.z + dz}),
+                    "model": short.model.model_copy(update={"W": short.model.W + dw}),
+                    "disturbance": d.model_copy(update={"expression": f"{amp}*({d.expression})"}),
+                }
+            )
+        )
+        plants.append(short.model.model_copy(update={"z_G": short.model.z_G * (1.0 + 0.1 * j)}))
+    return copies, plants
+
+
+@pytest.mark.parametrize("controller", ["asmc", "ndo-asmc"])
+def test_a_copy_alone_gives_its_numbers_in_a_batch_bit_for_bit(paper_scenario, controller):
+    """A one-copy batch runs on floats, a bigger one on arrays: a campaign's rows must not
+    depend on how its seeds were chunked, so the two give the same bits, on copies that differ
+    in model, plant, initial state and disturbance (the disturbance acts from 10 s)."""
+    from sim.reduced.simulate import run_reduced_batch
+
+    copies, plants = _copies(paper_scenario, 14.0)
+    batch = run_reduced_batch(copies, controller, plants)
+    for j, (sc, plant) in enumerate(zip(copies, plants, strict=True)):
+        alone = run_reduced_batch([sc], controller, [plant])[0]
+        for key, col in batch[j].data.items():
+            assert np.array_equal(col, alone[key]), (j, key)
+        assert np.array_equal(batch[j].sigma, alone.sigma) and np.array_equal(batch[j].s3, alone.s3)
+    assert not np.array_equal(batch[0]["z_m"], batch[1]["z_m"])
+
+
+def test_a_diverging_copy_alone_ends_non_finite_like_in_a_batch(paper_scenario):
+    """Floats raise where arrays overflow to inf/NaN: a one-copy batch that diverges gives the
+    non-finite states a batch gives (what the campaign reads as "diverged"), not an error."""
+    from sim.reduced.simulate import run_reduced_batch
+
+    sc = paper_scenario.model_copy(
+        update={
+            "simulation": paper_scenario.simulation.model_copy(update={"duration": 2.0}),
+            "gains": paper_scenario.gains.model_copy(update={"f3": 1e6}),
+        }
+    )
+    run = run_reduced_batch([sc], "ndo-asmc")[0]
+    assert not np.isfinite(run["z_m"][-1]) or not np.isfinite(run["k_hat_Nm"][-1])
+
+
+def test_a_copy_whose_float_run_raises_is_run_on_arrays(paper_scenario, monkeypatch):
+    """math raises on some overflows (`math.sin(inf)`, `x**a`) where numpy gives inf/NaN: the
+    one-copy batch then runs the copy on arrays, so it ends as any batch's copy would."""
+    from sim.reduced import simulate
+
+    sc = paper_scenario.model_copy(
+        update={"simulation": paper_scenario.simulation.model_copy(update={"duration": 1.0})}
+    )
+    expected = simulate.run_reduced_batch([sc, sc], "asmc")[0]
+    real = simulate._closed_loop
+
+    def floats_overflow(*args):
+        if args[-1] is None:  # the float path
+            raise OverflowError("math range error")
+        return real(*args)
+
+    monkeypatch.setattr(simulate, "_closed_loop", floats_overflow)
+    got = simulate.run_reduced_batch([sc], "asmc")[0]
+    for key, col in expected.data.items():
+        assert np.array_equal(col, got[key]), key

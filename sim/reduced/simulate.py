@@ -164,7 +164,6 @@ def run_reduced_batch(
     b = len(scenarios)
     ctrl_model = _stack([sc.model for sc in scenarios], ReducedModel)
     plant_model = _stack(list(plants), ReducedModel) if plants is not None else ctrl_model
-    ctrl = controller_of(sc0, controller, ARRAY_OPS, model=ctrl_model)
 
     dt = sc0.simulation.dt
     n = round(sc0.simulation.duration * sc0.simulation.rate_hz)
@@ -181,13 +180,30 @@ def run_reduced_batch(
             tabulated[key] = np.where(inside, f(grid), 0.0)
         table[:, j] = tabulated[key]
     inv_half = 1.0 / half
-
-    def k_of_t(t: float) -> np.ndarray:
-        return table[round(t * inv_half)]
-
-    x0 = tuple(np.array([getattr(sc.initial, k) for sc in scenarios]) for k in ("z", "theta", "q"))
-    with np.errstate(all="ignore"):
-        cols, sigma, s3 = _closed_loop(sc0, plant_model, ctrl, k_of_t, x0, b)
+    cols: dict[str, np.ndarray] | None = None
+    if b == 1:
+        # One copy runs on floats: numpy's call overhead makes a 1-element array ~15x dearer
+        # per step, and every operation here gives the array path's numbers bit for bit
+        # (tests/test_reduced.py), so a copy's numbers still do not depend on its batch.
+        column = table[:, 0].tolist()
+        ctrl = controller_of(sc0, controller, FLOAT_OPS, model=ctrl_model)
+        x0: tuple[Any, ...] = tuple(getattr(sc0.initial, k) for k in STATES)
+        try:
+            cols, sigma, s3 = _closed_loop(
+                sc0, plant_model, ctrl, lambda t: column[round(t * inv_half)], x0, None
+            )
+        except (ArithmeticError, ValueError):
+            cols = None  # diverging: floats raise where arrays go non-finite; arrays below
+        else:
+            cols = {c: v[None, :] for c, v in cols.items()}
+            sigma, s3 = sigma[None, :], s3[None, :]
+    if cols is None:
+        ctrl = controller_of(sc0, controller, ARRAY_OPS, model=ctrl_model)
+        x0 = tuple(np.array([getattr(sc.initial, k) for sc in scenarios]) for k in STATES)
+        with np.errstate(all="ignore"):
+            cols, sigma, s3 = _closed_loop(
+                sc0, plant_model, ctrl, lambda t: table[round(t * inv_half)], x0, b
+            )
     t_col = np.arange(n) * dt
     return [
         ReducedRun(
@@ -197,6 +213,7 @@ def run_reduced_batch(
     ]
 
 
+STATES = ("z", "theta", "q")  # the initial-state keys, in the loop's order
 RECORD_BLOCK = 256  # steps recorded into a reused buffer before they are copied out
 
 
