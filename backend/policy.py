@@ -18,6 +18,15 @@ the failsafe's hold); its score stops there; the state says ``fault`` with the r
 time, the event log gets a ``policy`` event and the recording a ``policy_fault`` one. The
 session goes on. A reset or the next compare on flies the policy again from a fresh instance.
 
+Deadlines (backend/policy_calls.py): every call into the policy's code, importing and probing
+a module policy at load, building an instance at attach, each control tick's action, runs on a
+worker thread with a wall-clock deadline (`BUILD_DEADLINE_S`, `ACT_DEADLINE_S`). A late one is
+a 4xx at load and a fault to the hold in flight (reason "the policy did not answer within
+..."), so a policy that hangs stalls the loop of the other plants at most once, for one
+deadline. Its thread is abandoned (stopped if it spins in Python, left if it blocks); with
+`MAX_ABANDONED` such threads alive the process refuses to load (503) or fly (a fault at once)
+a policy until it restarts.
+
 The restart snapshot carries the `PolicySpec` (`Session.snapshot`); a restarted process
 loads it again and attaches a fresh instance to the restored policy plant (a policy's own
 internal state, e.g. a recurrent one's memory, is not carried).
@@ -30,12 +39,26 @@ import math
 import threading
 from typing import Any
 
+from backend import policy_calls
+from backend.policy_calls import DeadlineRunner
 from sim.control.channel import CHANNELS, DEFAULT_MODE, POLICY_MODE
-from sim.envs.pilot import Pilot, PolicyError, PolicySpec, check_model, factory_of, probe
+from sim.envs.pilot import (
+    Pilot,
+    PolicyError,
+    PolicySpec,
+    check_model,
+    factory_of,
+    one_line,
+    probe,
+)
 from sim.uvms.config import DEPTH_RANGE
 from sim.uvms.simulation import UVMSSimulation
 
 log = logging.getLogger("uvms.policy")
+
+
+class PolicyUnavailable(PolicyError):
+    """No policy can be loaded now: too many earlier policy calls are stuck (a 503)."""
 
 
 class PolicySlot:
@@ -53,14 +76,26 @@ class PolicySlot:
     # loading ---------------------------------------------------------------------------
     def load(self, spec: PolicySpec, sim: UVMSSimulation, scenario: Any, fast: bool) -> None:
         """Load `spec` to fly `scenario`'s plants (PolicyError: not loaded, nothing changed);
-        a callable is probed on a copy of `sim` in its state now."""
+        a callable is imported and probed on a copy of `sim` in its state now, each within
+        `BUILD_DEADLINE_S`; `PolicyUnavailable` when too many policy threads are stuck."""
+        busy = policy_calls.at_limit()
+        if busy is not None:
+            raise PolicyUnavailable(busy)
         if spec.is_model:
             check_model(spec)
             scratch = sensed_copy(sim, scenario, fast)
             self._start(spec, scratch)
             return
-        factory = factory_of(spec)
-        probe(sensed_copy(sim, scenario, fast), factory, spec)
+        scratch = sensed_copy(sim, scenario, fast)
+        try:
+            factory = DeadlineRunner()(lambda _: factory_of(spec), None, "build")
+        except PolicyError:
+            raise
+        except Exception as exc:  # its import raised, or hung: the load's fault, one line
+            raise PolicyError(
+                one_line(f"policy {spec.source!r}: {type(exc).__name__}: {exc}")
+            ) from None
+        probe(scratch, factory, spec, DeadlineRunner(act_s=policy_calls.BUILD_DEADLINE_S))
         self._set(spec, factory, "ready", None)
 
     def _start(self, spec: PolicySpec, scratch: UVMSSimulation) -> None:
@@ -70,10 +105,10 @@ class PolicySlot:
         def work() -> None:
             try:
                 factory = factory_of(spec)
-                probe(scratch, factory, spec)
+                probe(scratch, factory, spec, DeadlineRunner(act_s=policy_calls.BUILD_DEADLINE_S))
                 box["done"] = (factory, None)
             except Exception as exc:  # reported as the slot's state, never raised
-                box["done"] = (None, str(exc)[:300])
+                box["done"] = (None, one_line(str(exc)))
 
         thread = threading.Thread(target=work, name="policy-load", daemon=True)
         self._thread, self._box = thread, box
@@ -114,11 +149,16 @@ class PolicySlot:
             if sim.modes()[channel] != DEFAULT_MODE:
                 sim.set_mode(channel, DEFAULT_MODE)
         self.fault = None
+        busy = policy_calls.at_limit()
+        if busy is not None:
+            sim.pilot = None
+            self._faulted(sim, busy)
+            return sim
         try:
-            sim.pilot = Pilot(sim, self.factory, self.spec)
+            sim.pilot = Pilot(sim, self.factory, self.spec, DeadlineRunner())
         except Exception as exc:
             sim.pilot = None
-            self._faulted(sim, f"{type(exc).__name__}: {exc}"[:300])
+            self._faulted(sim, one_line(f"{type(exc).__name__}: {exc}"))
         return sim
 
     def check(self, sim: UVMSSimulation) -> dict[str, Any] | None:
@@ -168,4 +208,4 @@ def sensed_copy(sim: UVMSSimulation, scenario: Any, fast: bool) -> UVMSSimulatio
     return scratch
 
 
-__all__ = ["PolicyError", "PolicySlot", "PolicySpec", "hold"]
+__all__ = ["PolicyError", "PolicySlot", "PolicySpec", "PolicyUnavailable", "hold"]

@@ -23,7 +23,7 @@ from pydantic import ValidationError
 
 from backend.comparison import Comparison
 from backend.failsafe import FailsafeAction, FailsafeState, PilotWatchdog
-from backend.policy import PolicyError, PolicySlot, PolicySpec
+from backend.policy import PolicyError, PolicySlot, PolicySpec, PolicyUnavailable
 from backend.settings import DEFAULTS
 from backend.snapshot import SessionSnapshot
 from backend.view import ViewState, plant_view
@@ -563,6 +563,8 @@ class Session:
         spec = PolicySpec(source, algo, observer, action)
         try:
             self.policy.load(spec, self.sim, self.scenario, self.fast)
+        except PolicyUnavailable as exc:
+            raise CommandError(503, "unavailable", str(exc)) from None
         except PolicyError as exc:
             status, code = (404, "not_found") if exc.missing else (422, "validation_error")
             raise CommandError(status, code, str(exc)) from None

@@ -3,6 +3,7 @@
 
 from __future__ import annotations
 
+import threading
 from typing import Any
 
 import numpy as np
@@ -40,3 +41,36 @@ def wrong_shape(env: Any):
 
 
 not_callable = 3
+
+
+RELEASE = threading.Event()
+"""Set by tests/test_policy_hang.py to let the hanging policies' abandoned threads end."""
+
+
+class SleepsLater(_Failing):
+    """Blocks in C (no GIL) from `after_s` on, until `RELEASE`: a policy that sleeps forever."""
+
+    def fail(self) -> Any:
+        RELEASE.wait()
+        return np.zeros(2)
+
+
+class SpinsLater(_Failing):
+    """A pure-Python infinite loop from `after_s` on (holds the GIL in slices)."""
+
+    def fail(self) -> Any:
+        while True:
+            pass
+
+
+class ExitsLater(_Failing):
+    """Raises SystemExit (no Exception: it would end a loop that catches Exception)."""
+
+    def fail(self) -> Any:
+        raise SystemExit(3)
+
+
+def builds_slowly(env: Any):
+    """A factory that blocks until `RELEASE` before it returns a policy."""
+    RELEASE.wait()
+    return NdoAsmc(env)

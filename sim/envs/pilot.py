@@ -8,7 +8,10 @@ which the simulation sends through `HoverController.normalised` and `_external`,
 path of `HoverEnv.step` (`HoverEnv.apply`). A policy that raises, or returns NaN/inf or a
 wrong shape, faults the pilot: it returns None from then on (the simulation's own channel
 laws fly that tick and every later one) and `fault` says why; the simulation never sees the
-exception.
+exception. The policy's code (building the instance, each action) runs through `run`
+(``run(fn, arg, what)``, what "build" or "act"): a direct call by default; the console passes
+one with a wall-clock deadline (backend/policy_calls.py), so a policy that never answers raises
+there and faults the pilot like one that raises, instead of stalling the loop.
 
 A policy is given as a `PolicySpec`: ``module:callable`` (called with the env, it returns a
 callable observation → action, as `sim.envs.policies.NdoAsmc` does) or a Stable-Baselines3
@@ -23,6 +26,7 @@ import importlib
 import importlib.util
 import json
 import zipfile
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -33,6 +37,21 @@ from sim.envs.evaluate import Policy, PolicyFactory, load_policy
 from sim.envs.hover import ACTIONS, OBS_NAMES, OBSERVER_NAMES, HoverEnv
 
 SB3 = "stable_baselines3"
+
+
+def one_line(text: str, limit: int = 300) -> str:
+    """`text` as one line of at most `limit` characters (an exception's message may hold
+    newlines; the API's messages and the fault reasons are one line)."""
+    return " ".join(text.split())[:limit]
+
+
+Runner = Callable[[Callable[[Any], Any], Any, str], Any]
+"""``run(fn, arg, what)`` → fn(arg): how a pilot calls the policy's code (module doc)."""
+
+
+def direct(fn: Callable[[Any], Any], arg: Any, what: str = "act") -> Any:
+    """The `Runner` that just calls."""
+    return fn(arg)
 
 
 @dataclass(frozen=True, slots=True)
@@ -125,18 +144,22 @@ def factory_of(spec: PolicySpec) -> PolicyFactory:
 class Pilot:
     """`UVMSSimulation.pilot`: the policy of `factory` flying `sim` (see the module's doc)."""
 
-    def __init__(self, sim: Any, factory: PolicyFactory, spec: PolicySpec) -> None:
+    def __init__(
+        self, sim: Any, factory: PolicyFactory, spec: PolicySpec, run: Runner = direct
+    ) -> None:
         self.spec = spec
+        self.run = run
         self.env = HoverEnv(sim.scenario, action=spec.action, observer=spec.observer)
         self.env.sim = sim  # the env's view of the running simulation (channel_controllers...)
-        self.policy: Policy = factory(self.env)
+        self.policy: Policy = run(factory, self.env, "build")
         self.fault: str | None = None
         self.fault_t: float | None = None
 
     def action(self, sim: Any) -> np.ndarray:
-        """The policy's clipped action on `sim`'s observation now; raises what the policy
-        raises, ValueError for NaN/inf or a wrong shape (`HoverEnv.clip`)."""
-        return self.env.clip(self.policy(self.env.observation_of(sim)))
+        """The policy's clipped action on `sim`'s observation now (the observation taken
+        here, the policy called through `run`); raises what the policy raises (or `run`:
+        a late answer), ValueError for NaN/inf or a wrong shape (`HoverEnv.clip`)."""
+        return self.env.clip(self.run(self.policy, self.env.observation_of(sim), "act"))
 
     def __call__(self, sim: Any) -> tuple[str, np.ndarray] | None:
         if self.fault is not None:
@@ -144,16 +167,18 @@ class Pilot:
         try:
             a = self.action(sim)
         except Exception as exc:  # the policy's failure is the pilot's fault, never the loop's
-            self.fault = f"{type(exc).__name__}: {exc}"[:300]
+            self.fault = one_line(f"{type(exc).__name__}: {exc}")
             self.fault_t = float(sim.t)
             return None
         return self.env.action_kind, a
 
 
-def probe(sim: Any, factory: PolicyFactory, spec: PolicySpec) -> None:
+def probe(sim: Any, factory: PolicyFactory, spec: PolicySpec, run: Runner = direct) -> None:
     """PolicyError unless a fresh policy of `factory` answers `sim`'s observation now (`sim`
     sensed: a throwaway copy) with a finite action of the env's shape."""
     try:
-        Pilot(sim, factory, spec).action(sim)
+        Pilot(sim, factory, spec, run).action(sim)
     except Exception as exc:
-        raise PolicyError(f"policy {spec.source!r}: {type(exc).__name__}: {exc}"[:300]) from None
+        raise PolicyError(
+            one_line(f"policy {spec.source!r}: {type(exc).__name__}: {exc}")
+        ) from None
