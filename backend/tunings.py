@@ -20,6 +20,8 @@ from backend.session import CommandError
 from sim.control.channel import MODES
 
 GAINS_PATTERN = r"^[A-Za-z0-9][A-Za-z0-9_.-]{0,100}\.json$"
+CONTROLLER_PATTERN = r"[a-z0-9][a-z0-9_-]{0,31}"
+"""A controller's name in a summary (its <name>.json beside it): others are not looked up."""
 
 
 class FrontPoint(BaseModel):
@@ -78,10 +80,15 @@ class TuningService:
         self.dir = Path(root).resolve()
 
     def _summary(self, path: Path) -> dict[str, Any] | None:
-        doc = read_json(path / "summary.json") if path.is_dir() else None
+        """The run's summary.json, or None: not a tuning run directly in the tunings
+        directory (a link out of it counts as none), or no readable summary."""
+        if not (path.is_dir() and path.resolve().parent == self.dir):
+            return None
+        doc = read_json(path / "summary.json")
         if doc is None or not isinstance(doc.get("controllers"), dict):
             return None
-        if not any((path / f"{c}.json").is_file() for c in doc["controllers"]):
+        names = [c for c in doc["controllers"] if re.fullmatch(CONTROLLER_PATTERN, str(c))]
+        if not any((path / f"{c}.json").is_file() for c in names):
             return None  # a campaign's summary.json, not a tuning's
         return doc
 
@@ -102,7 +109,17 @@ class TuningService:
         return Tunings(dir=str(self.dir), tunings=out)
 
     def detail(self, tid: str) -> TuningDetail:
+        """The run's fronts; 422 (one line) when its summary.json is not what `uvms tune`
+        writes (a key missing, a wrong type)."""
         path, doc = self._path(tid)
+        try:
+            return self._detail(tid, path, doc)
+        except (KeyError, TypeError, ValueError, AttributeError) as exc:  # ValidationError too
+            raise CommandError(
+                422, "validation_error", _corrupt(tid, "summary.json", exc)
+            ) from None
+
+    def _detail(self, tid: str, path: Path, doc: dict[str, Any]) -> TuningDetail:
         fronts = []
         for ctl in _ordered(doc["controllers"]):
             c = doc["controllers"][ctl]
@@ -122,7 +139,7 @@ class TuningService:
             ))  # fmt: skip
         return TuningDetail(
             id=tid, controllers=[x.controller for x in fronts], fronts=fronts,
-            figure=(path / "fronts.png").is_file(),
+            figure=_figure(path) is not None,
         )  # fmt: skip
 
     def gains(self, tid: str, name: str) -> GainsFile:
@@ -134,14 +151,32 @@ class TuningService:
         )
         if doc is None:
             raise CommandError(404, "not_found", f"tuning run {tid!r} has no gains file {name!r}")
-        return GainsFile.model_validate(doc)
+        try:
+            return GainsFile.model_validate(doc)
+        except ValueError as exc:  # pydantic's ValidationError
+            raise CommandError(422, "validation_error", _corrupt(tid, name, exc)) from None
 
     def figure(self, tid: str) -> Path:
         path, _ = self._path(tid)
-        fig = path / "fronts.png"
-        if not fig.is_file():
+        fig = _figure(path)
+        if fig is None:
             raise CommandError(404, "not_found", f"tuning run {tid!r} has no fronts figure")
         return fig
+
+
+def _figure(run: Path) -> Path | None:
+    """The run's fronts.png, or None (none, or a link out of the run)."""
+    fig = (run / "fronts.png").resolve()
+    return fig if fig.is_file() and fig.parent == run.resolve() else None
+
+
+def _corrupt(tid: str, file: str, exc: Exception) -> str:
+    """One line: which file of which run is not what `uvms tune` writes, and the first error."""
+    first = str(exc).splitlines()[0] if str(exc) else ""
+    text = (
+        f"tuning run {tid!r}: {file} is not what uvms tune writes ({type(exc).__name__}: {first})"
+    )
+    return " ".join(text.split())[:300]
 
 
 def _ordered(controllers: dict[str, Any]) -> list[str]:

@@ -44,10 +44,16 @@ def allowed(body: PolicyBody, settings: PolicySettings) -> PolicyBody:
                 422, "validation_error",
                 "source: model files are off on this server (set UVMS_POLICY_DIR)",
             )  # fmt: skip
-        path = Path(settings.dir) / source
+        root = Path(settings.dir).resolve()
+        path = (root / source).resolve()  # `source` has no "/" (its pattern): a link may
+        if not path.is_relative_to(root):
+            raise CommandError(
+                422, "validation_error",
+                f"source: {source!r} links out of UVMS_POLICY_DIR; only its own files load",
+            )  # fmt: skip
         if not path.is_file():
             raise CommandError(404, "not_found", f"source: no model file {source!r}")
-        return body.model_copy(update={"source": str(path.resolve())})
+        return body.model_copy(update={"source": str(path)})
     module, sep, name = source.partition(":")
     if not sep or not module or not name:
         raise CommandError(

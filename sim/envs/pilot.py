@@ -38,6 +38,11 @@ from sim.envs.hover import ACTIONS, OBS_NAMES, OBSERVER_NAMES, HoverEnv
 
 SB3 = "stable_baselines3"
 
+MODEL_MAX_UNPACKED = 512_000_000
+"""Bytes a model file (.zip) may unpack to in all (a small MLP's is ~1 MB): beyond, refused."""
+MODEL_MAX_DATA = 8_000_000
+"""Bytes of a model file's ``data`` JSON (the saved spaces and settings, some kB)."""
+
 
 def one_line(text: str, limit: int = 300) -> str:
     """`text` as one line of at most `limit` characters (an exception's message may hold
@@ -97,12 +102,27 @@ def check_model(spec: PolicySpec) -> None:
         )
     try:
         with zipfile.ZipFile(path) as z:
+            # the sizes the archive declares bound what zipfile will unpack (it stops there and
+            # checks the CRC), so a bomb is refused before anything is decompressed
+            unpacked = sum(i.file_size for i in z.infolist())
+            if unpacked > MODEL_MAX_UNPACKED:
+                raise PolicyError(
+                    f"policy: {path.name} unpacks to {unpacked / 1e6:.0f} MB, more than the "
+                    f"{MODEL_MAX_UNPACKED / 1e6:.0f} MB a model file may"
+                )
+            if z.getinfo("data").file_size > MODEL_MAX_DATA:
+                raise PolicyError(
+                    f"policy: {path.name}'s data is {z.getinfo('data').file_size / 1e6:.0f} MB, "
+                    f"more than the {MODEL_MAX_DATA / 1e6:.0f} MB a model's description may"
+                )
             data = json.loads(z.read("data"))
         saved = tuple(
             tuple(json.loads(str(data[key]["_shape"])))
             for key in ("observation_space", "action_space")
         )
-    except (zipfile.BadZipFile, KeyError, TypeError, ValueError, OSError) as exc:
+    except PolicyError:
+        raise
+    except (zipfile.BadZipFile, KeyError, TypeError, ValueError, OSError, RecursionError) as exc:
         raise PolicyError(
             f"policy: {path.name} is not a Stable-Baselines3 model ({type(exc).__name__})"
         ) from None
