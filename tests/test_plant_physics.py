@@ -82,6 +82,22 @@ def test_added_mass_coriolis_does_no_work(params):
         assert nu @ d < 0.0
 
 
+def test_added_mass_coriolis_is_fossens_matrix_form(params):
+    """The spatial cross product (chain.force_cross) against Fossen's C_A(ν) (2011, eq 6.43)
+    built as a matrix: C_A = [[0, −S(A₁₁ν₁)], [−S(A₁₁ν₁), −S(A₂₂ν₂)]] for a diagonal M_A."""
+
+    def skew(a):
+        return np.array([[0.0, -a[2], a[1]], [a[2], 0.0, -a[0]], [-a[1], a[0], 0.0]])
+
+    rng = np.random.default_rng(3)
+    m = -params.vehicle.added_mass.as_array()
+    for _ in range(10):
+        nu = rng.normal(size=6)
+        h1, h2 = m[:3] * nu[:3], m[3:] * nu[3:]
+        c_a = np.block([[np.zeros((3, 3)), -skew(h1)], [-skew(h1), -skew(h2)]])
+        np.testing.assert_allclose(hydro.added_mass_coriolis(m, nu), c_a @ nu, atol=1e-12)
+
+
 def test_plant_vehicle_terms_match_hydro_functions(params):
     plant = UVMSPlant(params)
     nu = np.array([0.3, -0.2, 0.1, 0.05, -0.1, 0.2])

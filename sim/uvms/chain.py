@@ -213,16 +213,21 @@ def motion_cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
 
 @nb.njit(cache=True)
 def force_cross(v: np.ndarray, f: np.ndarray) -> np.ndarray:
-    """v ×* f for a motion v = [v; ω] and a force f = [f; n]: [ω × f; ω × n + v × f]."""
+    """v ×* f for a motion v = [v; ω] and a force f = [f; n]: [ω × f; v × f + ω × n].
+
+    The one implementation of this product: the RNEA's bias forces below, and the vehicle's
+    added-mass Coriolis C_A(ν_r) ν_r = ν_r ×* (M_A ν_r) in ``hydro.added_mass_coriolis`` (the
+    reference plant) and ``fastplant`` (the compiled one). The terms are summed in the order
+    both plants always used (v × f first), so the two vehicles' forces stay bit-identical."""
     out = np.empty(6)
     v0, v1, v2, w0, w1, w2 = v[0], v[1], v[2], v[3], v[4], v[5]
     f0, f1, f2, n0, n1, n2 = f[0], f[1], f[2], f[3], f[4], f[5]
     out[0] = w1 * f2 - w2 * f1
     out[1] = w2 * f0 - w0 * f2
     out[2] = w0 * f1 - w1 * f0
-    out[3] = w1 * n2 - w2 * n1 + v1 * f2 - v2 * f1
-    out[4] = w2 * n0 - w0 * n2 + v2 * f0 - v0 * f2
-    out[5] = w0 * n1 - w1 * n0 + v0 * f1 - v1 * f0
+    out[3] = v1 * f2 - v2 * f1 - w2 * n1 + w1 * n2
+    out[4] = v2 * f0 - v0 * f2 - w0 * n2 + w2 * n0
+    out[5] = v0 * f1 - v1 * f0 - w1 * n0 + w0 * n1
     return out
 
 

@@ -170,13 +170,10 @@ def accelerations(
             for i in range(6):
                 M[i, i] += ma[i]
             m0, m1, m2, m3, m4, m5 = ma[0], ma[1], ma[2], ma[3], ma[4], ma[5]
-        h0, h1, h2, h3, h4, h5 = m0 * u, m1 * vv, m2 * w, m3 * p, m4 * qq, m5 * r
-        tv[0] = r * h1 - qq * h2
-        tv[1] = p * h2 - r * h0
-        tv[2] = qq * h0 - p * h1
-        tv[3] = w * h1 - vv * h2 + r * h4 - qq * h5
-        tv[4] = u * h2 - w * h0 + p * h5 - r * h3
-        tv[5] = vv * h0 - u * h1 + qq * h3 - p * h4
+        # −C_A(ν_r) ν_r = −ν_r ×* h, h = M_A ν_r (hydro.added_mass_coriolis)
+        nu_r = np.array([u, vv, w, p, qq, r])
+        h = np.array([m0 * u, m1 * vv, m2 * w, m3 * p, m4 * qq, m5 * r])
+        tv = -C.force_cross(nu_r, h)
         if has_vc or has_ac:  # the reference takes v_c = 0 when only a_c is given
             a0 = -(qq * c2 - r * c1)
             a1 = -(r * c0 - p * c2)

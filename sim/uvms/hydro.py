@@ -36,6 +36,7 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 
+from sim.uvms.chain import force_cross
 from sim.uvms.robot import ArmBody
 
 # --------------------------------------------------------------------------------------------
@@ -54,26 +55,23 @@ def current_in_body(R: np.ndarray, v_c_ned: np.ndarray) -> np.ndarray:
     return R.T @ v_c_ned
 
 
-def added_mass_coriolis(m_a_diag: np.ndarray, nu_r: np.ndarray) -> np.ndarray:
-    """C_A(ν_r) ν_r (N, N m) for a diagonal M_A = diag(m_a_diag).
+def added_mass_coriolis(m_a_diag, nu_r) -> np.ndarray:
+    """C_A(ν_r) ν_r (N, N m) for a diagonal M_A = diag(m_a_diag); ``m_a_diag`` and ``nu_r``
+    are six numbers each (arrays, lists or tuples).
 
     With h = M_A ν_r = [h₁; h₂]: C_A(ν_r) ν_r = [ω × h₁; v × h₁ + ω × h₂] (Fossen 2011, eq 6.43
     written as a spatial cross product). It is a lagged force on the left-hand side; the
-    plant subtracts it. νᵀ C_A(ν) ν = 0, so it does no work.
+    plant subtracts it. νᵀ C_A(ν) ν = 0, so it does no work. This is the spatial force cross
+    product ν_r ×* h, computed by ``chain.force_cross`` (the one implementation: the RNEA and
+    the compiled plant call it inside their kernels).
     """
-    h = m_a_diag * nu_r
-    v = nu_r[:3]
-    w = nu_r[3:]
-    h1 = h[:3]
-    h2 = h[3:]
-    out = np.empty(6)
-    out[0] = w[1] * h1[2] - w[2] * h1[1]
-    out[1] = w[2] * h1[0] - w[0] * h1[2]
-    out[2] = w[0] * h1[1] - w[1] * h1[0]
-    out[3] = v[1] * h1[2] - v[2] * h1[1] + w[1] * h2[2] - w[2] * h2[1]
-    out[4] = v[2] * h1[0] - v[0] * h1[2] + w[2] * h2[0] - w[0] * h2[2]
-    out[5] = v[0] * h1[1] - v[1] * h1[0] + w[0] * h2[1] - w[1] * h2[0]
-    return out
+    h = [m * x for m, x in zip(m_a_diag, nu_r, strict=True)]
+    return _force_cross(nu_r, h)
+
+
+# chain.force_cross interpreted, not compiled: called once per reference-plant step from
+# Python, numba's dispatch (argument typing, boxing) costs more than its 18 multiplications
+_force_cross = force_cross.py_func
 
 
 def damping_wrench(d_lin: np.ndarray, d_quad: np.ndarray, nu_r: np.ndarray) -> np.ndarray:

@@ -391,20 +391,12 @@ class UVMSPlant(Stateful):
         if self._veh_added_mass:
             if s_sub < 1.0:
                 self._M6 += s_sub * self.M_A
-                m0, m1, m2, m3, m4, m5 = (s_sub * m for m in self._ma)
+                m_a = [s_sub * m for m in self._ma]
             else:
                 np.add(self._M6, self.M_A, out=self._M6)
-                m0, m1, m2, m3, m4, m5 = self._ma
-            # −C_A(ν_r) ν_r, h = M_A ν_r
-            h0, h1, h2, h3, h4, h5 = m0 * u, m1 * vv, m2 * w, m3 * p, m4 * qq, m5 * r
-            tau_v = [
-                r * h1 - qq * h2,
-                p * h2 - r * h0,
-                qq * h0 - p * h1,
-                w * h1 - vv * h2 + r * h4 - qq * h5,
-                u * h2 - w * h0 + p * h5 - r * h3,
-                vv * h0 - u * h1 + qq * h3 - p * h4,
-            ]
+                m_a = self._ma
+            # −C_A(ν_r) ν_r
+            tau_v = [-x for x in hydro.added_mass_coriolis(m_a, (u, vv, w, p, qq, r)).tolist()]
             if v_c is not None:
                 # + M_A ν̇_c, ν̇_c = −ω × ν_c + Rᵀ v̇_c (hydro.current_acceleration_term)
                 c0, c1, c2 = nuc
@@ -414,6 +406,7 @@ class UVMSPlant(Stateful):
                 if a_c is not None:
                     b0, b1, b2 = (self._R.T @ a_c).tolist()
                     a0, a1, a2 = a0 + b0, a1 + b1, a2 + b2
+                m0, m1, m2 = m_a[:3]
                 tau_v[0] += m0 * a0
                 tau_v[1] += m1 * a1
                 tau_v[2] += m2 * a2
