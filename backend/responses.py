@@ -8,7 +8,7 @@ from typing import Any, Generic, Literal, TypeVar
 from pydantic import BaseModel, Field
 
 from backend.commands import Channel
-from backend.timing import LATE_STEP_S, MAX_BEHIND_S, WINDOW
+from backend.timing import Health  # the dataclass crossing the process boundary documents itself
 from sim.uvms.alerts import AlertThresholds
 from sim.uvms.config import ChannelSection, Mode
 
@@ -265,33 +265,6 @@ class Event(BaseModel):
 class Events(BaseModel):
     last_seq: int
     events: list[Event]
-
-
-class Health(BaseModel):
-    """The real-time loop's health (also in every telemetry frame); see `backend.timing`."""
-
-    tick_p50_us: float = Field(description=f"step duration, median of the last {WINDOW} steps")
-    tick_p99_us: float
-    overruns: int = Field(description="steps whose work took longer than their period")
-    late_ticks: int = Field(
-        description=f"steps started > {LATE_STEP_S * 1e3:g} ms after they fell due"
-    )
-    resyncs: int = Field(description=f"clock re-anchored after falling > {MAX_BEHIND_S:g} s behind")
-    wakeups: int = Field(description="times the physics loop woke from its sleep")
-    real_time_factor: float = Field(description="sim s per wall s over the last ~1 s")
-    drift_ms: float = Field(description="sim time minus scaled wall time since the anchor, ms")
-    max_drift_ms: float = Field(description="largest |drift| since the anchor, ms")
-    frame_interval_p50_ms: float = Field(description="wall time between sim-paced frames")
-    frame_interval_p99_ms: float
-    late_frames: int = Field(description="frames built > 1 frame period after due")
-    cpu_physics_pct: float = Field(description="physics process, % of one core, last ~1 s")
-    cpu_web_pct: float = Field(description="web process, % of one core, last ~1 s")
-    clients: int
-    dropped_frames: int = Field(description="frames dropped for slow clients")
-    loop_errors: int = Field(0, description="physics loop iterations that raised (logged)")
-    faults: dict[str, str] = Field(
-        default_factory=dict, description="plant label → why it stopped (reset restores it)"
-    )
 
 
 class Client(BaseModel):

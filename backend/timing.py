@@ -23,40 +23,66 @@ import dataclasses
 import time
 from collections import deque
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Annotated, Any
 
 import numpy as np
+from pydantic import ConfigDict, Field
 
 WINDOW = 2000  # samples in each sliding window (2 s of steps at 1 kHz, 40 s of frames)
 LATE_STEP_S = 0.05  # a step this far behind its due time is late (batches are ≤ 25 ms)
 MAX_BEHIND_S = 1.0  # the physics loop this far behind re-anchors its clock (a resync), s
 
 
+# One definition for both sides: the frozen numbers crossing the process boundary (in every
+# `messages.Report` and telemetry frame; the field order is the JSON object's) are also the
+# API's schema (`responses.Clients`; pydantic reads the dataclass and each field's description).
 @dataclass(frozen=True, slots=True)
 class Health:
-    """The real-time loop's health numbers as they cross the process boundary (in every
-    `messages.Report` and telemetry frame); the field order is the JSON object's
-    (`backend.responses.Health` documents each). The physics process fills in its own;
-    the web process its `cpu_web_pct`, `clients` and `dropped_frames` (`with_web`)."""
+    """The real-time loop's health (also in every telemetry frame); see `backend.timing`. The
+    physics process fills in its own numbers; the web process its `cpu_web_pct`, `clients`
+    and `dropped_frames` (`with_web`)."""
 
-    tick_p50_us: float = 0.0
+    # every field is in every response: the API's output schema lists them all as required
+    __pydantic_config__ = ConfigDict(json_schema_serialization_defaults_required=True)
+
+    tick_p50_us: Annotated[
+        float, Field(description=f"step duration, median of the last {WINDOW} steps")
+    ] = 0.0
     tick_p99_us: float = 0.0
-    overruns: int = 0
-    late_ticks: int = 0
-    resyncs: int = 0
-    wakeups: int = 0
-    real_time_factor: float = 0.0
-    drift_ms: float = 0.0
-    max_drift_ms: float = 0.0
-    frame_interval_p50_ms: float = 0.0
+    overruns: Annotated[
+        int, Field(description="steps whose work took longer than their period")
+    ] = 0
+    late_ticks: Annotated[
+        int, Field(description=f"steps started > {LATE_STEP_S * 1e3:g} ms after they fell due")
+    ] = 0
+    resyncs: Annotated[
+        int, Field(description=f"clock re-anchored after falling > {MAX_BEHIND_S:g} s behind")
+    ] = 0
+    wakeups: Annotated[int, Field(description="times the physics loop woke from its sleep")] = 0
+    real_time_factor: Annotated[float, Field(description="sim s per wall s over the last ~1 s")] = (
+        0.0
+    )
+    drift_ms: Annotated[
+        float, Field(description="sim time minus scaled wall time since the anchor, ms")
+    ] = 0.0
+    max_drift_ms: Annotated[float, Field(description="largest |drift| since the anchor, ms")] = 0.0
+    frame_interval_p50_ms: Annotated[
+        float, Field(description="wall time between sim-paced frames")
+    ] = 0.0
     frame_interval_p99_ms: float = 0.0
-    late_frames: int = 0
-    cpu_physics_pct: float = 0.0
-    cpu_web_pct: float = 0.0
+    late_frames: Annotated[int, Field(description="frames built > 1 frame period after due")] = 0
+    cpu_physics_pct: Annotated[
+        float, Field(description="physics process, % of one core, last ~1 s")
+    ] = 0.0
+    cpu_web_pct: Annotated[float, Field(description="web process, % of one core, last ~1 s")] = 0.0
     clients: int = 0
-    dropped_frames: int = 0
-    loop_errors: int = 0
-    faults: dict[str, str] = field(default_factory=dict)  # plant label → why it stopped
+    dropped_frames: Annotated[int, Field(description="frames dropped for slow clients")] = 0
+    loop_errors: Annotated[
+        int, Field(description="physics loop iterations that raised (logged)")
+    ] = 0
+    faults: Annotated[
+        dict[str, str], Field(description="plant label → why it stopped (reset restores it)")
+    ] = field(default_factory=dict)
 
     def with_web(self, cpu_web_pct: float, clients: int, dropped_frames: int) -> Health:
         """These numbers with the web process's own."""

@@ -13,6 +13,7 @@ from typing import Any
 
 import numpy as np
 import pytest
+from pydantic import TypeAdapter
 from test_command_semantics import EXAMPLES
 
 from backend import snapshot as snapshots
@@ -20,7 +21,7 @@ from backend.commands import COMMANDS
 from backend.failsafe import FailsafeState
 from backend.messages import Snapshot
 from backend.physics import Core
-from backend.responses import Health as HealthDoc
+from backend.responses import Clients
 from backend.snapshot import SessionSnapshot
 from backend.timing import Health, LoopStats
 
@@ -132,12 +133,16 @@ def test_a_plant_state_naming_other_attributes_is_an_error_and_restores_nothing(
 
 
 def test_the_health_numbers_are_the_documented_object_field_for_field():
-    """The wire is unchanged: the JSON of the typed health numbers has the documented fields,
-    in the documented order, and validates against the API's model."""
+    """The wire is unchanged and one: the telemetry frame's JSON of the typed health numbers
+    (``as_dict``) is what the API serialises for the same dataclass, and the API's output
+    schema lists every field, in order, as required."""
     h = LoopStats().health(0.0, 0.0, False, 2, {"asmc": "diverged"}).with_web(1.5, 3, 4)
     out = h.as_dict()
-    assert list(out) == list(HealthDoc.model_fields)
-    assert HealthDoc.model_validate(out).model_dump() == out
+    schema = Clients.model_json_schema(mode="serialization")["$defs"]["Health"]
+    assert list(schema["properties"]) == list(out) == schema["required"]
+    adapter = TypeAdapter(Health)
+    assert adapter.dump_python(h, mode="json") == out
+    assert adapter.validate_python(out) == h
     assert (out["loop_errors"], out["faults"], out["clients"]) == (2, {"asmc": "diverged"}, 3)
     assert Health().as_dict() == {**out, **dict.fromkeys(out, 0)} | {"faults": {}}
 

@@ -2174,53 +2174,68 @@ export interface components {
         };
         /**
          * Health
-         * @description The real-time loop's health (also in every telemetry frame); see `backend.timing`.
+         * @description The real-time loop's health (also in every telemetry frame); see `backend.timing`. The
+         *     physics process fills in its own numbers; the web process its `cpu_web_pct`, `clients`
+         *     and `dropped_frames` (`with_web`).
          */
         Health: {
-            /** Clients */
+            /**
+             * Clients
+             * @default 0
+             */
             clients: number;
             /**
              * Cpu Physics Pct
              * @description physics process, % of one core, last ~1 s
+             * @default 0
              */
             cpu_physics_pct: number;
             /**
              * Cpu Web Pct
              * @description web process, % of one core, last ~1 s
+             * @default 0
              */
             cpu_web_pct: number;
             /**
              * Drift Ms
              * @description sim time minus scaled wall time since the anchor, ms
+             * @default 0
              */
             drift_ms: number;
             /**
              * Dropped Frames
              * @description frames dropped for slow clients
+             * @default 0
              */
             dropped_frames: number;
             /**
              * Faults
              * @description plant label → why it stopped (reset restores it)
              */
-            faults?: {
+            faults: {
                 [key: string]: string;
             };
             /**
              * Frame Interval P50 Ms
              * @description wall time between sim-paced frames
+             * @default 0
              */
             frame_interval_p50_ms: number;
-            /** Frame Interval P99 Ms */
+            /**
+             * Frame Interval P99 Ms
+             * @default 0
+             */
             frame_interval_p99_ms: number;
             /**
              * Late Frames
              * @description frames built > 1 frame period after due
+             * @default 0
              */
             late_frames: number;
             /**
              * Late Ticks
              * @description steps started > 50 ms after they fell due
+             * @default 0
              */
             late_ticks: number;
             /**
@@ -2228,37 +2243,46 @@ export interface components {
              * @description physics loop iterations that raised (logged)
              * @default 0
              */
-            loop_errors?: number;
+            loop_errors: number;
             /**
              * Max Drift Ms
              * @description largest |drift| since the anchor, ms
+             * @default 0
              */
             max_drift_ms: number;
             /**
              * Overruns
              * @description steps whose work took longer than their period
+             * @default 0
              */
             overruns: number;
             /**
              * Real Time Factor
              * @description sim s per wall s over the last ~1 s
+             * @default 0
              */
             real_time_factor: number;
             /**
              * Resyncs
              * @description clock re-anchored after falling > 1 s behind
+             * @default 0
              */
             resyncs: number;
             /**
              * Tick P50 Us
              * @description step duration, median of the last 2000 steps
+             * @default 0
              */
             tick_p50_us: number;
-            /** Tick P99 Us */
+            /**
+             * Tick P99 Us
+             * @default 0
+             */
             tick_p99_us: number;
             /**
              * Wakeups
              * @description times the physics loop woke from its sleep
+             * @default 0
              */
             wakeups: number;
         };
