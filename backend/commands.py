@@ -87,8 +87,9 @@ def _optional(info: FieldInfo) -> tuple[Any, Any]:
     that change any subset of `ChannelSection` or `AlertThresholds`)."""
     annotation = Annotated[info.annotation, *info.metadata] if info.metadata else info.annotation
     return annotation | None, Field(
-        None, alias=info.alias, title=info.title, description=info.description
-    )
+        None, alias=info.alias, title=info.title, description=info.description,
+        json_schema_extra=info.json_schema_extra,
+    )  # fmt: skip
 
 
 GainsBody = create_model(

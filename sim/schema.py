@@ -13,10 +13,12 @@ NonNegative = Annotated[float, Field(ge=0)]
 NonPositive = Annotated[float, Field(le=0)]
 
 
-def unit(u: str) -> dict[str, str]:
+def unit(u: str | dict[str, str]) -> dict[str, Any]:
     """A field's unit, as `Field(json_schema_extra=unit("m/s"))`: it shows in the JSON schema
-    and in the backend's `GET /api/capabilities`."""
-    return {"unit": u}
+    (the page labels fields with it) and in the backend's `GET /api/capabilities`. A field
+    whose unit depends on the hover channel gives one per channel:
+    `unit({"depth": "m/s", "heading": "rad/s"})`."""
+    return {"unit": dict(u) if isinstance(u, dict) else u}
 
 
 class Strict(BaseModel):

@@ -24,6 +24,8 @@ export const perThruster = (name: (i: number) => string): SignalName[] => THRUST
 export const perJoint = (name: (i: number) => string): SignalName[] => JOINT_NUMBERS.map((i) => signal(name(i)));
 
 const DISPLAY: Record<string, string> = { deg: '°', 'deg/s': '°/s', 'N*m': 'N·m', '1': '' };
-const UNITS = new Map<string, string>(SIGNALS.map((s) => [s.name, DISPLAY[s.unit] ?? s.unit]));
+/** A unit as the page shows it ('' for dimensionless). */
+export const displayUnit = (u: string): string => DISPLAY[u] ?? u;
+const UNITS = new Map<string, string>(SIGNALS.map((s) => [s.name, displayUnit(s.unit)]));
 /** The display unit of a signal (the catalogue's), '' for dimensionless ones and unknown names. */
 export const signalUnit = (name: string): string => UNITS.get(name) ?? '';

@@ -8,7 +8,7 @@ describe('gain ranges from the OpenAPI document', () => {
   it('finds every gain of GainsBody with its bound', () => {
     for (const k of ['k1', 'm1', 'm2', 'a', 'b', 'lambda', 'eta_plus_gamma', 'Delta', 'tau_max']) expect(r[k], k).toBeDefined();
     expect(rangeLabel(r.k1)).toBe('> 0');
-    expect(r.tau_max.description).toMatch(/N/);
+    expect(r.tau_max.unit).toEqual({ depth: 'N', heading: 'N*m' });
   });
   it('refuses what the server would', () => {
     expect(outOfRange(0, r.k1)).toBe('must be > 0');
@@ -46,12 +46,12 @@ describe('alert thresholds ranges', () => {
     expect(outOfRange(0.5, r.depth_error_m)).toBe('');
   });
 
-  it('are labelled with readable names and units, not raw API keys (the schema titles; the units the keys end in)', async () => {
+  it('are labelled with readable names and units, not raw API keys (the schema titles and units)', async () => {
     const { schemaRanges } = await import('../src/panels/gains');
     const { thresholdLabel } = await import('../src/panels/thresholds');
     const r = schemaRanges(openapi, 'AlertsBody');
     const labels = Object.keys(r).map((k) => thresholdLabel(k, r[k]));
     expect(labels).toEqual(['depth error (m)', 'heading error (°)', 'pitch (°)', 'roll (°)', 'hull out of the water (m)', 'raise after (s)', 'clear after (s)', 'clear level']);
-    expect(thresholdLabel('depth_error_m', undefined)).toBe('depth_error_m (m)'); // before the schema arrives
+    expect(thresholdLabel('depth_error_m', undefined)).toBe('depth_error_m'); // before the schema arrives: the key
   });
 });

@@ -19,7 +19,7 @@ from typing import Annotated
 
 from pydantic import Field
 
-from sim.schema import NonNegative, Strict
+from sim.schema import NonNegative, Strict, unit
 
 ALERTS: tuple[str, ...] = ("depth", "heading", "pitch", "roll", "surfaced")
 """Alert names, in the order of the telemetry channels `alert_<name>`."""
@@ -31,26 +31,48 @@ class AlertThresholds(Strict):
     """Limits (m, deg) and hysteresis timing (s) of the loss-of-control alerts; the scenario's
     `[alerts]` section and the REST body `PUT /api/alerts` use these fields."""
 
-    depth_error_m: Limit = Field(0.5, title="depth error", description="|depth error| limit, m")
-    heading_error_deg: Limit = Field(
-        15.0, title="heading error", description="|heading error| limit, deg"
+    depth_error_m: Limit = Field(
+        0.5,
+        title="depth error",
+        description="|depth error| limit, m",
+        json_schema_extra=unit("m"),
     )
-    pitch_deg: Limit = Field(30.0, title="pitch", description="|pitch| limit, deg")
-    roll_deg: Limit = Field(20.0, title="roll", description="|roll| limit, deg")
+    heading_error_deg: Limit = Field(
+        15.0,
+        title="heading error",
+        description="|heading error| limit, deg",
+        json_schema_extra=unit("deg"),
+    )
+    pitch_deg: Limit = Field(
+        30.0, title="pitch", description="|pitch| limit, deg", json_schema_extra=unit("deg")
+    )
+    roll_deg: Limit = Field(
+        20.0, title="roll", description="|roll| limit, deg", json_schema_extra=unit("deg")
+    )
     surfaced_m: Annotated[float, Field(ge=0, le=10)] = Field(
         0.0,
         title="hull out of the water",
         description="raised while more than this height of the hull is above the surface "
         "(0: any of it), m",
+        json_schema_extra=unit("m"),
     )
     raise_after_s: Annotated[NonNegative, Field(le=60)] = Field(
-        0.5, title="raise after", description="beyond a limit this long raises its alert, s"
+        0.5,
+        title="raise after",
+        description="beyond a limit this long raises its alert, s",
+        json_schema_extra=unit("s"),
     )
     clear_after_s: Annotated[NonNegative, Field(le=600)] = Field(
-        2.0, title="clear after", description="back under the clear level this long clears it, s"
+        2.0,
+        title="clear after",
+        description="back under the clear level this long clears it, s",
+        json_schema_extra=unit("s"),
     )
     clear_fraction: Annotated[float, Field(gt=0, le=1)] = Field(
-        0.8, title="clear level", description="cleared below this fraction of the limit"
+        0.8,
+        title="clear level",
+        description="cleared below this fraction of the limit",
+        json_schema_extra=unit("1"),
     )
 
 

@@ -9,7 +9,7 @@ docs/choices.md.
 from __future__ import annotations
 
 from collections.abc import Iterator
-from typing import Annotated, Literal
+from typing import Annotated, Any, Literal
 
 from pydantic import ConfigDict, Field, model_validator
 
@@ -58,21 +58,81 @@ class SlidingModeSection(Strict):
         )  # fmt: skip
 
 
-class ChannelSection(SlidingModeSection):
-    """One hover channel: backstepping k₁, the ASMC core, the NDO, PID and reference shaping."""
+# Units of the hover channels' gains, derived from the laws as sim/control states them: the chain
+# ẋ₁ = x₂, ẋ₂ = F + bτ + K with x₁ in m (depth) or rad (heading, ramp_rate aside), S₂ = ė + k₁e
+# in m/s or rad/s, and the ASMC law (44) τ = −(1/b)[F + Ĵ + K̂ − α̇ + φ(S) + (η+γ) sat(σ, Δσ)]
+# summing accelerations (m/s² or rad/s²); dĴ/dt = λσ, K̂ = m + f₁x₁ + f₂x₂ (observer.py).
+_S = {"depth": "m/s", "heading": "rad/s"}  # S₂, σ and their boundary layers
+_ACC = {"depth": "m/s²", "heading": "rad/s²"}  # the terms of (44), Ĵ and K̂
 
-    k1: Positive = 1.5
-    f1: Positive = 1.0
-    f2: Positive = 1.0
-    tau_max: Positive = Field(description="channel actuator share, N or N m")
-    ramp_rate: Positive = Field(description="reference rate limit, m/s or deg/s")
-    prefilter_omega: Positive = 1.5
-    pid_omega: Positive | None = Field(
-        None, description="PID pole-placement bandwidth, rad/s (default: k1, the SMC bandwidth)"
+
+def _gain(name: str, title: str, description: str, u: str | dict[str, str]) -> Any:
+    """A `SlidingModeSection` field again (its default and alias), with the hover channels'
+    title, description and unit."""
+    base = SlidingModeSection.model_fields[name]
+    return Field(base.default, alias=base.alias, title=title, description=description,
+                 json_schema_extra=unit(u))  # fmt: skip
+
+
+class ChannelSection(SlidingModeSection):
+    """One hover channel: backstepping k₁, the ASMC core, the NDO, PID and reference shaping.
+    Each field has a title and a unit (per channel where depth's and heading's differ)."""
+
+    m1: Positive = _gain(
+        "m1", "reaching gain m₁", "φ(S) = (m₁|S|^a + m₂|S|^b) sat(S, Δ), an acceleration",
+        {"depth": "m/s² per (m/s)^a", "heading": "rad/s² per (rad/s)^a"},
+    )  # fmt: skip
+    m2: Positive = _gain(
+        "m2", "reaching gain m₂", "φ(S) = (m₁|S|^a + m₂|S|^b) sat(S, Δ), an acceleration",
+        {"depth": "m/s² per (m/s)^b", "heading": "rad/s² per (rad/s)^b"},
+    )  # fmt: skip
+    a: Positive = _gain("a", "reaching exponent a", "exponent of |S| in m₁|S|^a", "1")
+    b: Positive = _gain("b", "reaching exponent b", "exponent of |S| in m₂|S|^b", "1")
+    lam: Positive = _gain(
+        "lam", "adaptation gain λ", "dĴ/dt = λσ: the adaptive term Ĵ (an acceleration) "
+        "integrates the sliding variable σ", "1/s²",
+    )  # fmt: skip
+    eta_plus_gamma: Positive = _gain(
+        "eta_plus_gamma", "switching gain η+γ",
+        "(η+γ) sat(σ, Δσ) in the control law (44), an acceleration", _ACC,
+    )  # fmt: skip
+    Delta: Positive = _gain("Delta", "boundary layer Δ", "width of sat(S, Δ) in φ(S)", _S)
+    Delta_sigma: Positive = _gain(
+        "Delta_sigma", "boundary layer Δσ", "width of sat(σ, Δσ) in (44)", _S
     )
+    k1: Positive = Field(
+        1.5, title="surface slope k₁", description="S₂ = ė + k₁e: the error's decay rate on the "
+        "sliding surface", json_schema_extra=unit("1/s"),
+    )  # fmt: skip
+    f1: Positive = Field(
+        1.0, title="observer gain f₁", description="K̂ = m + f₁x₁ + f₂x₂ (the NDO)",
+        json_schema_extra=unit("1/s²"),
+    )  # fmt: skip
+    f2: Positive = Field(
+        1.0, title="observer gain f₂", description="K̂ = m + f₁x₁ + f₂x₂: K̂ converges with "
+        "time constant 1/f₂", json_schema_extra=unit("1/s"),
+    )  # fmt: skip
+    tau_max: Positive = Field(
+        title="actuator share τ_max",
+        description="the channel's share of the thrusters",
+        json_schema_extra=unit({"depth": "N", "heading": "N*m"}),
+    )
+    ramp_rate: Positive = Field(
+        title="reference rate limit",
+        description="the shaped setpoint's largest rate",
+        json_schema_extra=unit({"depth": "m/s", "heading": "deg/s"}),
+    )
+    prefilter_omega: Positive = Field(
+        1.5, title="reference filter ω", description="bandwidth of the setpoint prefilter",
+        json_schema_extra=unit("rad/s"),
+    )  # fmt: skip
+    pid_omega: Positive | None = Field(
+        None, title="PID ω", description="PID pole-placement bandwidth (default: k1, the SMC "
+        "bandwidth)", json_schema_extra=unit("rad/s"),
+    )  # fmt: skip
     pid_zeta: Positive = Field(
-        1.0, description="PID's damping: poles at -omega and of s^2 + 2 zeta omega s + omega^2 "
-        "(1: all three at -omega)",
+        1.0, title="PID ζ", description="PID's damping: poles at -omega and of s^2 + 2 zeta "
+        "omega s + omega^2 (1: all three at -omega)", json_schema_extra=unit("1"),
     )  # fmt: skip
 
 

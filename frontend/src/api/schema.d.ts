@@ -1601,87 +1601,100 @@ export interface components {
         /**
          * ChannelSection
          * @description One hover channel: backstepping k₁, the ASMC core, the NDO, PID and reference shaping.
+         *     Each field has a title and a unit (per channel where depth's and heading's differ).
          */
         ChannelSection: {
             /**
-             * A
+             * reaching exponent a
+             * @description exponent of |S| in m₁|S|^a
              * @default 0.6
              */
             a?: number;
             /**
-             * B
+             * reaching exponent b
+             * @description exponent of |S| in m₂|S|^b
              * @default 1.2
              */
             b?: number;
             /**
-             * Delta
+             * boundary layer Δ
+             * @description width of sat(S, Δ) in φ(S)
              * @default 0.2
              */
             Delta?: number;
             /**
-             * Delta Sigma
+             * boundary layer Δσ
+             * @description width of sat(σ, Δσ) in (44)
              * @default 0.2
              */
             Delta_sigma?: number;
             /**
-             * Eta Plus Gamma
+             * switching gain η+γ
+             * @description (η+γ) sat(σ, Δσ) in the control law (44), an acceleration
              * @default 0.3
              */
             eta_plus_gamma?: number;
             /**
-             * F1
+             * observer gain f₁
+             * @description K̂ = m + f₁x₁ + f₂x₂ (the NDO)
              * @default 1
              */
             f1?: number;
             /**
-             * F2
+             * observer gain f₂
+             * @description K̂ = m + f₁x₁ + f₂x₂: K̂ converges with time constant 1/f₂
              * @default 1
              */
             f2?: number;
             /**
-             * K1
+             * surface slope k₁
+             * @description S₂ = ė + k₁e: the error's decay rate on the sliding surface
              * @default 1.5
              */
             k1?: number;
             /**
-             * Lambda
+             * adaptation gain λ
+             * @description dĴ/dt = λσ: the adaptive term Ĵ (an acceleration) integrates the sliding variable σ
              * @default 0.1
              */
             lambda?: number;
             /**
-             * M1
+             * reaching gain m₁
+             * @description φ(S) = (m₁|S|^a + m₂|S|^b) sat(S, Δ), an acceleration
              * @default 2.1
              */
             m1?: number;
             /**
-             * M2
+             * reaching gain m₂
+             * @description φ(S) = (m₁|S|^a + m₂|S|^b) sat(S, Δ), an acceleration
              * @default 2.1
              */
             m2?: number;
             /**
-             * Pid Omega
-             * @description PID pole-placement bandwidth, rad/s (default: k1, the SMC bandwidth)
+             * PID ω
+             * @description PID pole-placement bandwidth (default: k1, the SMC bandwidth)
              */
             pid_omega?: number | null;
             /**
-             * Pid Zeta
+             * PID ζ
              * @description PID's damping: poles at -omega and of s^2 + 2 zeta omega s + omega^2 (1: all three at -omega)
              * @default 1
              */
             pid_zeta?: number;
             /**
-             * Prefilter Omega
+             * reference filter ω
+             * @description bandwidth of the setpoint prefilter
              * @default 1.5
              */
             prefilter_omega?: number;
             /**
-             * Ramp Rate
-             * @description reference rate limit, m/s or deg/s
+             * reference rate limit
+             * @description the shaped setpoint's largest rate
              */
             ramp_rate: number;
             /**
-             * Tau Max
-             * @description channel actuator share, N or N m
+             * actuator share τ_max
+             * @description the channel's share of the thrusters
              */
             tau_max: number;
         };
@@ -2067,48 +2080,84 @@ export interface components {
          * @description Any subset of a hover channel's gains (`ChannelSection`); the rest are kept.
          */
         GainsBody: {
-            /** A */
+            /**
+             * reaching exponent a
+             * @description exponent of |S| in m₁|S|^a
+             */
             a?: number | null;
-            /** B */
+            /**
+             * reaching exponent b
+             * @description exponent of |S| in m₂|S|^b
+             */
             b?: number | null;
-            /** Delta */
+            /**
+             * boundary layer Δ
+             * @description width of sat(S, Δ) in φ(S)
+             */
             Delta?: number | null;
-            /** Delta Sigma */
+            /**
+             * boundary layer Δσ
+             * @description width of sat(σ, Δσ) in (44)
+             */
             Delta_sigma?: number | null;
-            /** Eta Plus Gamma */
+            /**
+             * switching gain η+γ
+             * @description (η+γ) sat(σ, Δσ) in the control law (44), an acceleration
+             */
             eta_plus_gamma?: number | null;
-            /** F1 */
+            /**
+             * observer gain f₁
+             * @description K̂ = m + f₁x₁ + f₂x₂ (the NDO)
+             */
             f1?: number | null;
-            /** F2 */
+            /**
+             * observer gain f₂
+             * @description K̂ = m + f₁x₁ + f₂x₂: K̂ converges with time constant 1/f₂
+             */
             f2?: number | null;
-            /** K1 */
+            /**
+             * surface slope k₁
+             * @description S₂ = ė + k₁e: the error's decay rate on the sliding surface
+             */
             k1?: number | null;
-            /** Lambda */
+            /**
+             * adaptation gain λ
+             * @description dĴ/dt = λσ: the adaptive term Ĵ (an acceleration) integrates the sliding variable σ
+             */
             lambda?: number | null;
-            /** M1 */
+            /**
+             * reaching gain m₁
+             * @description φ(S) = (m₁|S|^a + m₂|S|^b) sat(S, Δ), an acceleration
+             */
             m1?: number | null;
-            /** M2 */
+            /**
+             * reaching gain m₂
+             * @description φ(S) = (m₁|S|^a + m₂|S|^b) sat(S, Δ), an acceleration
+             */
             m2?: number | null;
             /**
-             * Pid Omega
-             * @description PID pole-placement bandwidth, rad/s (default: k1, the SMC bandwidth)
+             * PID ω
+             * @description PID pole-placement bandwidth (default: k1, the SMC bandwidth)
              */
             pid_omega?: number | null;
             /**
-             * Pid Zeta
+             * PID ζ
              * @description PID's damping: poles at -omega and of s^2 + 2 zeta omega s + omega^2 (1: all three at -omega)
              */
             pid_zeta?: number | null;
-            /** Prefilter Omega */
+            /**
+             * reference filter ω
+             * @description bandwidth of the setpoint prefilter
+             */
             prefilter_omega?: number | null;
             /**
-             * Ramp Rate
-             * @description reference rate limit, m/s or deg/s
+             * reference rate limit
+             * @description the shaped setpoint's largest rate
              */
             ramp_rate?: number | null;
             /**
-             * Tau Max
-             * @description channel actuator share, N or N m
+             * actuator share τ_max
+             * @description the channel's share of the thrusters
              */
             tau_max?: number | null;
         };

@@ -8,6 +8,7 @@ import type { Channel } from '../api';
 import { showError } from '../commands';
 import { errorSlot, h, setText } from '../dom';
 import { parseNumber } from '../numbers';
+import { displayUnit } from '../signals';
 import type { PanelContext } from './context';
 
 export interface GainRange {
@@ -18,6 +19,21 @@ export interface GainRange {
   description?: string;
   /** the schema's title (sim's Field title, e.g. "depth error"; pydantic's default otherwise) */
   title?: string;
+  /** the schema's unit (sim.schema.unit): one, or one per hover channel where they differ */
+  unit?: string | Record<string, string>;
+}
+
+/** A field's display unit ('' for none or dimensionless), for `channel` when it has one each. */
+export function unitOf(r: GainRange | undefined, channel?: string): string {
+  const u = typeof r?.unit === 'string' ? r.unit : channel !== undefined ? r?.unit?.[channel] : undefined;
+  return u === undefined ? '' : displayUnit(u);
+}
+
+/** "surface slope k₁ (1/s)": the schema's title and unit; the API key until the schema has
+ *  arrived. The one label of the gains and the thresholds fields. */
+export function fieldLabel(key: string, r: GainRange | undefined, channel?: string): string {
+  const unit = unitOf(r, channel);
+  return `${r?.title ?? key}${unit ? ` (${unit})` : ''}`;
 }
 
 /** Ranges of every gain from the OpenAPI document's GainsBody (anyOf [number, null]). */
@@ -31,10 +47,10 @@ export function schemaRanges(openapi: unknown, schema: string): Record<string, G
   const props = schemas?.[schema]?.properties ?? {};
   const out: Record<string, GainRange> = {};
   for (const [k, raw] of Object.entries(props)) {
-    const p = raw as { anyOf?: Record<string, unknown>[]; description?: string; title?: string } & Record<string, unknown>;
+    const p = raw as { anyOf?: Record<string, unknown>[]; description?: string; title?: string; unit?: GainRange['unit'] } & Record<string, unknown>;
     const num = (p.anyOf ?? [p]).find((x) => x.type === 'number' || x.type === 'integer') ?? {};
     const n = (v: unknown) => (typeof v === 'number' ? v : undefined);
-    out[k] = { min: n(num.minimum), exclusiveMin: n(num.exclusiveMinimum), max: n(num.maximum), exclusiveMax: n(num.exclusiveMaximum), description: p.description, title: p.title };
+    out[k] = { min: n(num.minimum), exclusiveMin: n(num.exclusiveMinimum), max: n(num.maximum), exclusiveMax: n(num.exclusiveMaximum), description: p.description, title: p.title, unit: p.unit };
   }
   return out;
 }
@@ -127,7 +143,7 @@ export function gainsPanel(ctx: PanelContext): GainsPanel {
       inp.addEventListener('input', () => edited.set(k, inp.value));
       inp.placeholder = v === null ? 'default' : '';
       inputs.set(k, inp);
-      const name = h('label', { class: 'gain-name' }, k);
+      const name = h('label', { class: 'gain-name', 'data-key': k }, k);
       const range = h('span', { class: 'range gain-range' });
       labels.set(k, { name, range });
       table.append(name, inp, range);
@@ -137,7 +153,8 @@ export function gainsPanel(ctx: PanelContext): GainsPanel {
   /** ranges and descriptions only: arriving late, they never wipe a value being typed */
   const showRanges = () => {
     for (const [k, { name, range }] of labels) {
-      name.title = ranges[k]?.description ?? '';
+      name.title = `${k}: ${ranges[k]?.description ?? ''}`;
+      setText(name, fieldLabel(k, ranges[k], chSel.value));
       setText(range, rangeLabel(ranges[k]));
     }
   };

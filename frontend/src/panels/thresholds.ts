@@ -7,19 +7,12 @@ import type { Run } from '../commands';
 import { showError } from '../commands';
 import { errorSlot, h, setText } from '../dom';
 import { parseNumber } from '../numbers';
-import { outOfRange, rangeLabel, schemaRanges, type GainRange } from './gains';
+import { fieldLabel, outOfRange, rangeLabel, schemaRanges, type GainRange } from './gains';
 
-/** A threshold's unit, from its key's suffix (sim/uvms/alerts.py AlertThresholds names its
- *  fields with their units, like the telemetry signals): `_m` m, `_deg` °, `_s` s. */
-export function unitOf(key: string): string {
-  return key.endsWith('_deg') ? '°' : key.endsWith('_m') ? 'm' : key.endsWith('_s') ? 's' : '';
-}
-
-/** "depth error (m)": the schema's title (AlertsBody, from AlertThresholds) and the unit; the
- *  key itself until the schema has arrived. */
+/** "depth error (m)": the schema's title and unit (AlertsBody, from AlertThresholds), the
+ *  gains' mechanism (`fieldLabel`); the key itself until the schema has arrived. */
 export function thresholdLabel(key: string, r: GainRange | undefined): string {
-  const unit = unitOf(key);
-  return `${r?.title ?? key}${unit ? ` (${unit})` : ''}`;
+  return fieldLabel(key, r);
 }
 
 /** `onThresholds`: the server's thresholds each time they are loaded (the alerts quote them). */
