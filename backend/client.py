@@ -43,7 +43,7 @@ from backend.telemetry import decode_binary
 
 Channel = Literal["depth", "heading"]
 Mode = Literal["pid", "asmc", "ndo-asmc"]
-ExportFormat = Literal["csv", "parquet", "mcap", "mat"]
+ExportFormat = Literal["csv", "events", "parquet", "mcap", "mat"]
 
 
 class ConsoleError(Exception):

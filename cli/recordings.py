@@ -1,6 +1,6 @@
 """`uvms sessions` (the recordings, filtered, with their disk use) and `uvms export SESSION
---format csv|parquet|mcap|mat [--from S --to S] [--segment N] [--out PATH]` (SESSION: an id, a
-unique id prefix, or `latest`). Recordings live in `UVMS_RECORDINGS_DIR` (default
+--format csv|events|parquet|mcap|mat [--from S --to S] [--segment N] [--out PATH]` (SESSION: an
+id, a unique id prefix, or `latest`). Recordings live in `UVMS_RECORDINGS_DIR` (default
 `~/.local/share/uvms-console/recordings`); `--recordings-dir` (the name `serve` uses; `--dir`
 is its old alias) overrides it."""
 

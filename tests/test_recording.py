@@ -94,11 +94,47 @@ def test_csv_round_trips_through_pandas(recorded, tmp_path):
     root, _, fed = recorded
     with Store(root) as st:
         path = export(st, "csv", Selection("latest"), tmp_path / "s.csv")
+        events = export(st, "events", Selection("latest"), tmp_path)
+    assert events.name.endswith(".events.csv")
     df = pd.read_csv(path)
-    assert list(df.columns[:4]) == ["segment", "plant", "depth_mode", "heading_mode"]
+    assert list(df.columns) == ["segment", "plant", "depth_mode", "heading_mode", *SIGNALS]
     np.testing.assert_array_equal(df[list(SIGNALS)].to_numpy(), expected_table(fed))
     assert df["plant"].tolist() == plant_labels(fed)
-    _check_markers_in_table(df, fed)
+    ev = pd.read_csv(events)
+    assert list(ev.columns) == ["segment", "t_s", "wall_time", "kind", "summary", "data"]
+    marks = ev[ev["kind"] == "marker"]
+    assert sorted(marks["summary"]) == sorted(n for _, n in MARKERS_0 + MARKERS_1)
+    for seg, markers in ((0, MARKERS_0), (1, MARKERS_1)):
+        for t, note in markers:
+            row = marks[marks["summary"] == note].iloc[0]
+            assert row["segment"] == seg and t <= row["t_s"] < t + 0.011
+    rejected = ev[ev["kind"] == "rejected"]
+    assert len(rejected) == 2 and rejected["summary"].str.contains("setpoints").all()
+    assert json.loads(rejected["data"].iloc[0]) == {"status": 422}
+
+
+def test_csv_of_a_long_session_with_sparse_markers_reads_in_pandas_without_warning(tmp_path):
+    """pandas reads a CSV in chunks of rows (low_memory): a text column empty on all rows but
+    a few was typed float in its empty chunks and text in the others (DtypeWarning, issue
+    23.12). The data CSV has no such column; its markers and events are the `events` CSV."""
+    import warnings
+
+    import pandas as pd
+
+    rec = Recorder(tmp_path / "rec")
+    sid = rec.start_session(name="long", version="test")
+    write_segment(rec, 250.0, markers=[(1.0, "early"), (240.0, "late")], nonfinite=False)
+    rec.close()
+    assert rec.error is None
+    with Store(tmp_path / "rec") as st:
+        paths = [export(st, fmt, Selection(sid), tmp_path) for fmt in ("csv", "events")]
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        df, ev = (pd.read_csv(p) for p in paths)
+        np.genfromtxt(paths[0], delimiter=",", names=True, dtype=None, encoding="utf-8",
+                      max_rows=10)  # fmt: skip
+    assert len(df) == 25_000 and df.notna().all().all()
+    assert ev[ev["kind"] == "marker"]["summary"].tolist() == ["early", "late"]
 
 
 def _check_markers_in_table(df, fed) -> None:
@@ -446,7 +482,7 @@ def test_service_switches_recording_marks_and_deletes_in_two_steps(tmp_path):
     svc.on_event("rejected", 0.3, "setpoints: depth out of range", {"status": 422})
     with pytest.raises(RecordingError, match="being recorded"):
         svc.delete(first)
-    path = svc.export_file(first, "csv", tmp_path)  # the live session, flushed first
+    path = svc.export_file(first, "events", tmp_path)  # the live session, flushed first
     assert "here" in path.read_text()
     svc.stop()
     assert svc.status()["enabled"] is False

@@ -46,8 +46,9 @@ def test_a_live_session_is_recorded_with_its_events_markers_and_segments(recorde
     # rows reach disk within a flush (0.5 s of wall time): read until the 0.7 s row is there
     for _ in range(50):
         df = pd.read_csv(c.export("latest", "csv", tmp / "live.csv"))
+        ev = pd.read_csv(c.export("latest", "events", tmp / "live.events.csv"))
         seg1 = df[df["segment"] == 1]
-        if len(seg1) and seg1["t_s"].iloc[-1] >= 0.7 and df["marker"].notna().sum() >= 2:
+        if len(seg1) and seg1["t_s"].iloc[-1] >= 0.7 and (ev["kind"] == "marker").sum() >= 2:
             break
         time.sleep(0.2)
     assert set(df["segment"]) == {0, 1}
@@ -56,11 +57,12 @@ def test_a_live_session_is_recorded_with_its_events_markers_and_segments(recorde
         np.testing.assert_allclose(np.diff(t), 0.01, atol=1e-9)  # every control tick
     seg1 = df[df["segment"] == 1]
     assert seg1["t_s"].iloc[0] == 0.0 and seg1["t_s"].iloc[-1] >= 0.7
-    notes = df["marker"].dropna().tolist()
+    notes = ev[ev["kind"] == "marker"]["summary"].tolist()
     assert notes == ["before the reset", "after the reset"]
-    seg0_events = " ".join(df[df["segment"] == 0]["event"].dropna())
-    assert "command: reset" in seg0_events  # at the end of the segment it ended
-    events = " ".join(df["event"].dropna())
+    text = ev["kind"] + ": " + ev["summary"]
+    seg0_events = " ".join(text[ev["segment"] == 0])
+    assert "command: reset" in seg0_events  # in the segment it ended
+    events = " ".join(text)
     assert "rejected: setpoints" in events and "controller" in events
     assert set(df[df["segment"] == 0]["depth_mode"]) == {"ndo-asmc", "asmc"}
     info = c.request("GET", f"/api/sessions/{sid}")

@@ -43,8 +43,8 @@ def test_applied_gains_reach_the_controller_and_the_recording(knee_file, tmp_pat
         assert logged and logged[-1]["ok"] and logged[-1]["params"]["channel"] == "depth"
         assert logged[-1]["params"]["k1"] == pytest.approx(doc["gains"]["k1"])
         for _ in range(50):  # rows and events reach disk within a flush
-            df = pd.read_csv(c.export("latest", "csv", tmp_path / "live.csv"))
-            events = " ".join(df["event"].dropna())
+            ev = pd.read_csv(c.export("latest", "events", tmp_path / "live.events.csv"))
+            events = " ".join(ev["kind"] + ": " + ev["summary"])
             if "gains" in events:
                 break
             time.sleep(0.2)

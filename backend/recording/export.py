@@ -4,9 +4,11 @@ sim-time range `[t_from, t_to]` (seconds of `t_s`, applied within each segment).
 
 Tables (CSV, Parquet, .mat) have one row per plant per control tick and one column per signal
 (`segment`, `plant`, `depth_mode`, `heading_mode`, then `sim.uvms.simulation.RECORD_COLUMNS`,
-whose names carry their units: `_m`, `_deg`, `_N`, ...). CSV and Parquet add two text columns,
+whose names carry their units: `_m`, `_deg`, `_N`, ...). Parquet adds two text columns,
 `marker` (the notes of the operator markers) and `event` (`kind: summary` of every other event),
-filled on the first plant's row at or just after each one's time (the last row if later).
+filled on the first plant's row at or just after each one's time (the last row if later). The
+CSV's markers and events are a CSV of their own, `events` (`<id>.events.csv`, one row each), so
+that every column of the data CSV is filled on every row (see export_csv).
 Parquet also carries the session, segments (scenario, parameters, gains, seeds, version) and the
 full event list as JSON in its key-value metadata (`uvms.session`, `uvms.segments`,
 `uvms.events`, `uvms.units`: each signal's unit from the catalogue).
@@ -46,8 +48,9 @@ import pyarrow.parquet as pq
 from backend.recording.schema import GROUPS, MODE_BY_CODE, SIGNALS, UNITS, WALL_COLUMN
 from backend.recording.store import RecordingError, Segment, Store
 
-FORMATS = ("csv", "parquet", "mcap", "mat")
-SUFFIX = {"csv": ".csv", "parquet": ".parquet", "mcap": ".mcap", "mat": ".mat"}
+FORMATS = ("csv", "events", "parquet", "mcap", "mat")
+SUFFIX = {"csv": ".csv", "events": ".events.csv", "parquet": ".parquet", "mcap": ".mcap",
+          "mat": ".mat"}  # fmt: skip
 MAT_BUDGET_BYTES = 64 * 1024 * 1024
 PARQUET_ROW_GROUP = 50_000
 BLOCK_ROWS = 16_384
@@ -138,11 +141,11 @@ class _Annotator:
         return pa.array(marker, pa.string()), pa.array(other, pa.string())
 
 
-def _table(seg: Segment, batch: pa.RecordBatch, ann: _Annotator, last: bool) -> pa.Table:
-    """A stored batch as the export table: codes to names, events as text columns."""
+def _table(seg: Segment, batch: pa.RecordBatch, ann: _Annotator | None, last: bool) -> pa.Table:
+    """A stored batch as the export table: codes to names, events as text columns (none
+    without an annotator: the CSV's, whose events are the `events` export)."""
     n = batch.num_rows
     plants = pa.array(seg.plants)
-    marker, event = ann.columns(seg.idx, batch, last)
     cols = {
         "segment": pa.array(np.full(n, seg.idx, dtype=np.int16)),
         "plant": plants.take(batch.column("plant")),
@@ -150,7 +153,8 @@ def _table(seg: Segment, batch: pa.RecordBatch, ann: _Annotator, last: bool) -> 
         "heading_mode": _MODES.take(batch.column("heading_mode")),
     }
     cols.update({c: batch.column(c) for c in SIGNALS})
-    cols["marker"], cols["event"] = marker, event
+    if ann is not None:
+        cols["marker"], cols["event"] = ann.columns(seg.idx, batch, last)
     return pa.table(cols)
 
 
@@ -171,13 +175,16 @@ def _events(store: Store, sel: Selection) -> list[dict[str, Any]]:
 
 
 # CSV -----------------------------------------------------------------------------------------
+# The data CSV has no text columns beside the plant and mode names, which every row fills: a
+# column of notes empty on all rows but a few makes pandas' chunked reader (low_memory, chunks
+# of 2^k rows) type the empty chunks float and the others text, and warn (DtypeWarning); a
+# quoted empty cell reads as empty too. Markers and events are their own CSV (`events`).
 def export_csv(store: Store, sel: Selection, out: Path) -> int:
-    ann = _Annotator(_events(store, sel))
     rows = 0
     writer: pacsv.CSVWriter | None = None
     with open(out, "wb") as f:
         for seg, batch, last in _batches(store, sel):
-            table = _table(seg, batch, ann, last)
+            table = _table(seg, batch, None, last)
             if writer is None:
                 writer = pacsv.CSVWriter(f, table.schema)
             writer.write_table(table)
@@ -186,6 +193,23 @@ def export_csv(store: Store, sel: Selection, out: Path) -> int:
             raise RecordingError(404, "range: no recorded rows in the selection")
         writer.close()
     return rows
+
+
+def export_events(store: Store, sel: Selection, out: Path) -> int:
+    """The CSV's companion: one row per marker or event in the selection, in time order,
+    `segment, t_s, wall_time, kind, summary, data` (summary: a marker's note; data: the
+    event's parameters as JSON). Joins the data CSV on `segment` and `t_s`."""
+    events = _events(store, sel)
+    table = pa.table({
+        "segment": pa.array([e["segment"] for e in events], pa.int16()),
+        "t_s": pa.array([e["sim_time"] for e in events], pa.float64()),
+        "wall_time": pa.array([e["wall_time"] for e in events], pa.float64()),
+        "kind": pa.array([e["kind"] for e in events], pa.string()),
+        "summary": pa.array([e["summary"] for e in events], pa.string()),
+        "data": pa.array([json.dumps(e["data"]) for e in events], pa.string()),
+    })  # fmt: skip
+    pacsv.write_csv(table, out)
+    return len(events)
 
 
 # Parquet -------------------------------------------------------------------------------------
@@ -367,6 +391,7 @@ def _mat_struct(events: list[dict[str, Any]], text: dict[str, str]) -> dict[str,
 
 EXPORTERS: dict[str, Callable[[Store, Selection, Path], int]] = {
     "csv": export_csv,
+    "events": export_events,
     "parquet": export_parquet,
     "mcap": export_mcap,
     "mat": export_mat,

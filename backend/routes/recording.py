@@ -39,9 +39,9 @@ from backend.session import CommandError
 from backend.workslots import WorkSlots
 
 router = APIRouter(prefix="/api", tags=["recordings"], responses=responses())
-Format = Literal["csv", "parquet", "mcap", "mat"]
+Format = Literal["csv", "events", "parquet", "mcap", "mat"]
 assert set(FORMATS) == set(Format.__args__)  # one list of formats
-MEDIA = {"csv": "text/csv", "parquet": "application/vnd.apache.parquet",
+MEDIA = {"csv": "text/csv", "events": "text/csv", "parquet": "application/vnd.apache.parquet",
          "mcap": "application/octet-stream", "mat": "application/x-matlab-data"}  # fmt: skip
 
 

@@ -7091,7 +7091,7 @@ export interface operations {
     export_session_api_sessions__sid__export_get: {
         parameters: {
             query: {
-                format: "csv" | "parquet" | "mcap" | "mat";
+                format: "csv" | "events" | "parquet" | "mcap" | "mat";
                 from?: number | null;
                 segment?: number | null;
                 to?: number | null;

@@ -19,7 +19,7 @@ import type { ReplayPlayer } from '../replay';
 import type { PageStore } from '../state';
 import './recordings.css';
 
-export const FORMATS = ['csv', 'parquet', 'mcap', 'mat'] as const;
+export const FORMATS = ['csv', 'events', 'parquet', 'mcap', 'mat'] as const;
 export type Format = (typeof FORMATS)[number];
 
 export type RecordingsView = OverlayView;
