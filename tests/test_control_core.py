@@ -12,12 +12,13 @@ from sim.control import (
     AdaptiveSlidingMode,
     DisturbanceObserver,
     ShapedReference,
-    SlidingModeGains,
     sat,
     signed_power,
 )
+from sim.reduced.simulate import sliding_mode_gains
+from sim.scenario import load_scenario
 
-G = SlidingModeGains()
+G = sliding_mode_gains(load_scenario("paper"))  # the paper's gains
 
 
 def test_sat_at_zero_boundary_and_outside():

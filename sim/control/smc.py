@@ -57,16 +57,18 @@ from sim.control.ops import FLOAT_OPS, Ops
 
 @dataclass(frozen=True)
 class SlidingModeGains:
-    """Gains of (41)-(44). Units follow the channel: S in the channel's rate unit."""
+    """Gains of (41)-(44). Units follow the channel: S in the channel's rate unit. No
+    defaults: the numbers are the scenario's (the paper's in sim/scenarios/*.toml; the hover
+    channels' defaults in sim/uvms/config.py's SlidingModeSection)."""
 
-    m1: float = 2.1
-    m2: float = 2.1
-    a: float = 0.6
-    b: float = 1.2
-    lam: float = 0.1
-    eta_plus_gamma: float = 0.3
-    Delta: float = 0.05
-    Delta_sigma: float = 0.05
+    m1: float
+    m2: float
+    a: float
+    b: float
+    lam: float
+    eta_plus_gamma: float
+    Delta: float
+    Delta_sigma: float
 
 
 def sat(s: Any, width: float, ops: Ops = FLOAT_OPS) -> Any:

@@ -66,6 +66,12 @@ def disturbance_of(sc: ReducedScenario) -> Callable[[float], float]:
     return k
 
 
+def sliding_mode_gains(sc: ReducedScenario) -> SlidingModeGains:
+    """The ASMC core's gains of a reduced scenario."""
+    g = sc.gains
+    return SlidingModeGains(g.m1, g.m2, g.a, g.b, g.lam, g.eta_plus_gamma, g.Delta, g.Delta_sigma)
+
+
 def controller_of(
     sc: ReducedScenario,
     controller: str,
@@ -78,7 +84,7 @@ def controller_of(
             f"unknown controller {controller!r}; choose one of {', '.join(CONTROLLERS)}"
         )
     g = sc.gains
-    smc = SlidingModeGains(g.m1, g.m2, g.a, g.b, g.lam, g.eta_plus_gamma, g.Delta, g.Delta_sigma)
+    smc = sliding_mode_gains(sc)
     observer = (g.f1, g.f2, g.f3) if controller == "ndo-asmc" else None
     return ReducedDepthController(
         model if model is not None else model_of(sc),
