@@ -5,6 +5,7 @@ water density, the loss-of-control alerts, and the kick scenarios that pull it a
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -14,9 +15,11 @@ from sim.control.channel import ChannelController, ChannelGains, ChannelModel
 from sim.control.observer import DisturbanceObserver
 from sim.control.ops import ARRAY_OPS
 from sim.control.pid import pole_placement_gains
-from sim.control.smc import AdaptiveSlidingMode, SlidingModeGains
+from sim.control.smc import AdaptiveSlidingMode
+from sim.reduced.simulate import sliding_mode_gains
 from sim.scenario import load_scenario, with_seed
 from sim.uvms.alerts import AlertThresholds, LossOfControlMonitor
+from sim.uvms.config import SlidingModeSection
 from sim.uvms.design import DesignModel, ModelError
 from sim.uvms.disturbance_specs import PulseSpec
 from sim.uvms.estimator import HeaveKalmanFilter
@@ -26,7 +29,8 @@ from sim.uvms.plant import PlantOptions, UVMSPlant
 from sim.uvms.simulation import UVMSSimulation, simulate
 
 LIMITS = [9.0, 9.0, 9.0, 5.0]
-GAINS = SlidingModeGains(lam=0.1, eta_plus_gamma=0.3, Delta=0.2, Delta_sigma=0.2)
+GAINS = SlidingModeSection().smc_gains()  # the hover channels' defaults
+PAPER_GAINS = sliding_mode_gains(load_scenario("paper"))
 
 
 def _double_integrator(core_factory, push, t_end=40.0, dt=0.01, b=1 / 34.0, tau_max=55.0):
@@ -88,11 +92,11 @@ def test_j_hat_stays_in_its_interval():
     (actuator ample, so no anti-windup freeze), and the default J̄ = |b| τ_max holds under a
     push twice the actuator's authority for 60 s."""
     b = 1 / 34.0
-    core = AdaptiveSlidingMode(SlidingModeGains(lam=5.0), 1000.0, j_max=0.5)
+    core = AdaptiveSlidingMode(dataclasses.replace(PAPER_GAINS, lam=5.0), 1000.0, j_max=0.5)
     _, x, j, _ = _double_integrator(lambda m, c=core: c, lambda t: 1.0, t_end=60.0, tau_max=1000)
     assert np.abs(j).max() == pytest.approx(0.5)  # reached and held at the bound
     assert np.abs(x).max() < 1.0  # the rest of (44) still holds the loop
-    core = AdaptiveSlidingMode(SlidingModeGains(lam=5.0), 55.0)
+    core = AdaptiveSlidingMode(dataclasses.replace(PAPER_GAINS, lam=5.0), 55.0)
     _, _, j, _ = _double_integrator(lambda m, c=core: c, lambda t: 2 * b * 55.0, t_end=60.0)
     assert np.abs(j).max() <= b * 55.0 + 1e-12
 
