@@ -45,14 +45,9 @@ run: $(STAMP) $(FE_DIST)
 # (numba, ~35 s of one core on a fresh clone, cached in sim/uvms/__pycache__), and the npm
 # install and the dashboard's build. Without this step pytest's two workers would each compile
 # the same kernels at once in their first test, and the installs would run one after the other.
-# Then, also side by side, the Python suite and the dashboard's tests: pytest is CPU-bound, the
-# browser tests mostly wait for sim time to pass and pages to show it (their user+sys is well
-# under half their wall time), so the two overlap on 2 cores instead of queueing (~8 min
-# after ~10 one after the other). Each one's output is printed whole when it ends (make -O).
 test:
 	@$(MAKE) --no-print-directory -j2 $(COMPILED) $(FE_DIST)
-	@echo "pytest and the dashboard's tests run side by side; each prints when it ends"
-	@$(MAKE) --no-print-directory -j2 -O test-python test-frontend
+	@$(MAKE) --no-print-directory test-python test-frontend
 
 # the compiled plant's kernels (sim/uvms/fastplant.py, chain.py), compiled or loaded once: the
 # single run's step, the batched step (BatchedUVMS: advance_many, ~4 s of compiling, else done
