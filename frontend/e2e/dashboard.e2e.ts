@@ -552,7 +552,7 @@ describe.skipIf(!HAVE_CHROMIUM)('dashboard against a real backend', () => {
     expect(await latest(page, 'joint_target_2_deg')).toBeCloseTo(-30, 3);
   });
 
-  test('key M puts the cursor in the marker field; Enter drops a marker with that note into the recorded session; it is in the CSV export', async () => {
+  test('key M puts the cursor in the marker field; Enter drops a marker with that note into the recorded session; it is in the events CSV export', async () => {
     const note = `e2e marker ${Date.now()}`;
     const dialogs: string[] = [];
     const onDialog = (d: import('playwright-core').Dialog) => void (dialogs.push(d.message()), d.dismiss());
@@ -573,9 +573,11 @@ describe.skipIf(!HAVE_CHROMIUM)('dashboard against a real backend', () => {
       // minutes of rows by this test, took ~40 s in the export's low-priority process on a
       // loaded machine; the marker's row is the same in either)
       const range = `segment=${marker.segment}&from=${Math.max(0, marker.sim_time - 1)}`;
-      const res = await fetch(`${backend.url}/api/sessions/latest/export?format=csv&${range}`, { headers: { authorization: `Bearer ${TOKENS.viewer}` } });
+      // markers and events are exported in their own CSV beside the data's (docs/recording.md)
+      const res = await fetch(`${backend.url}/api/sessions/latest/export?format=events&${range}`, { headers: { authorization: `Bearer ${TOKENS.viewer}` } });
       expect(res.status).toBe(200);
       const csv = await res.text();
+      expect(csv.split('\n')[0]).toContain('kind');
       expect(csv).toContain(note);
       expect(dialogs, 'no window.prompt').toEqual([]);
     } finally {

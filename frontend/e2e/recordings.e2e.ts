@@ -235,8 +235,13 @@ describe.skipIf(!HAVE_CHROMIUM)('recorded sessions in the page against a real ba
       });
       const csv = readFileSync((await download.path())!, 'utf8');
       expect(csv.split('\n')[0]).toContain('depth_m');
-      expect(csv).toContain(note);
       expect(download.suggestedFilename()).toMatch(/\.csv$/);
+      // the marker is in the events CSV beside it (markers and events, one row each)
+      const [events] = await Promise.all([page.waitForEvent('download', { timeout: 120_000 }), page.getByTestId('download-events').click()]);
+      const eventsCsv = readFileSync((await events.path())!, 'utf8');
+      expect(eventsCsv.split('\n')[0]).toContain('kind');
+      expect(eventsCsv).toContain(note);
+      expect(events.suggestedFilename()).toMatch(/\.events\.csv$/);
 
       // a range that is not a number is refused in the page
       await page.getByTestId('export-from').fill('1,5');
