@@ -1,6 +1,6 @@
 """Issue 24.5: the modelled vehicle's pitch at speed, as sim/scenarios/pool-heading.toml names it.
 
-The paper's vehicle shows no trim motion at its rated 1.5 m/s; this one (NOTES.md's z_G = 5 cm
+The paper's vehicle shows no trim motion at its rated 1.5 m/s; this one (docs/model.md's z_G = 5 cm
 below the CB, so a passive pitch stiffness z_G W of about 9 N m/rad) trims nose down at speed,
 holds at 1.0 m/s and diverges at 1.5 m/s (past 50° within 3 s). The scenario file states those
 figures as the reason it runs at 1.0 m/s; this test holds the statement true, for every
@@ -33,7 +33,7 @@ def _pitch_trace(surge: float, mode: str, seconds: float) -> np.ndarray:
 
 
 def test_the_passive_pitch_stiffness_is_the_files_9_2_n_m_per_rad():
-    """z_G W: the CG 5 cm under the CB (NOTES.md), W the whole UVMS's weight."""
+    """z_G W: the CG 5 cm under the CB (docs/model.md), W the whole UVMS's weight."""
     p = load_params()
     stiffness = p.vehicle.r_G[2] * p.vehicle.mass * p.environment.g
     assert stiffness == pytest.approx(9.2, abs=0.05)

@@ -15,7 +15,7 @@ from sim.reduced.simulate import controller_of, model_of, run_reduced
 def test_paper_claims_hold(paper_runs):
     metrics = {name: reduced_metrics(run) for name, run in paper_runs.items()}
     claims = paper_claims(metrics)
-    # ASMC does not overshoot the shaped reference (NOTES §2.10) and the trim rate exceeds
+    # ASMC does not overshoot the shaped reference (docs/specification.md) and the trim rate exceeds
     # 5°/s at the disturbance's jump (10.7-11.7°/s): "not reproduced" in docs/claims.md; every
     # other section-4 claim holds on the shipped realisation
     assert claims.pop("asmc_overshoots") is False
