@@ -262,3 +262,37 @@ def test_the_tuning_service_never_raises_but_command_errors(hostile):
                 call(*args)
             except CommandError as exc:
                 assert 400 <= exc.status < 500 and "\n" not in exc.message
+
+
+@pytest.mark.parametrize("installed", [True, False])
+def test_a_model_file_is_checked_whether_or_not_the_extra_is_installed(
+    tmp_path, monkeypatch, installed
+):
+    """The archive's checks need only zipfile and json: a bad file says what is wrong with it
+    on a machine without the optional extra too (a fresh clone's), and a good one then says
+    the extra is missing."""
+    real = pilot.importlib.util.find_spec
+    if not installed:
+        monkeypatch.setattr(
+            pilot.importlib.util,
+            "find_spec",
+            lambda name, *a: None if name == pilot.SB3 else real(name, *a),
+        )
+    junk = tmp_path / "junk.zip"
+    junk.write_bytes(b"not a zip at all")
+    with pytest.raises(PolicyError, match="not a Stable-Baselines3 model"):
+        check_model(PolicySpec(str(junk)))
+    spec = PolicySpec(str(tmp_path / "good.zip"))
+    obs, act = spec.shapes
+    shape = {"_shape": json.dumps(list(obs))}
+    _model_zip(
+        tmp_path / "good.zip",
+        json.dumps(
+            {"observation_space": shape, "action_space": {"_shape": json.dumps(list(act))}}
+        ).encode(),
+    )
+    if installed and real(pilot.SB3) is not None:
+        check_model(spec)  # nothing to refuse
+    elif not installed:
+        with pytest.raises(PolicyError, match="needs the optional extra"):
+            check_model(spec)

@@ -104,15 +104,11 @@ class PolicyError(ValueError):
 
 def check_model(spec: PolicySpec) -> None:
     """PolicyError unless `spec` names a model file Stable-Baselines3 can load, saved for
-    this env's observation and action shapes (read from the archive's ``data`` JSON)."""
+    this env's observation and action shapes (read from the archive's ``data`` JSON), and
+    the library is installed (checked last: the file's checks need only zipfile and json)."""
     path = Path(spec.source)
     if not path.is_file():
         raise PolicyError(f"policy: no model file {spec.source!r}", missing=True)
-    if importlib.util.find_spec(SB3) is None:
-        raise PolicyError(
-            "policy: a saved Stable-Baselines3 model needs the optional extra "
-            "(pip install 'uvms-console[learn]'); stable_baselines3 is not installed"
-        )
     try:
         with zipfile.ZipFile(path) as z:
             # the sizes the archive declares bound what zipfile will unpack (it stops there and
@@ -152,6 +148,12 @@ def check_model(spec: PolicySpec) -> None:
                 f"policy: {path.name} was saved for {what} shape {list(got)}, this env's is "
                 f"{list(want)} (observer={spec.observer}, action={spec.action!r})"
             )
+    # last: the file is checked without the library (a bad file says so, installed or not)
+    if importlib.util.find_spec(SB3) is None:
+        raise PolicyError(
+            "policy: a saved Stable-Baselines3 model needs the optional extra "
+            "(pip install 'uvms-console[learn]'); stable_baselines3 is not installed"
+        )
 
 
 def factory_of(spec: PolicySpec) -> PolicyFactory:
