@@ -25,7 +25,6 @@ from __future__ import annotations
 import importlib
 import importlib.util
 import json
-import re
 import zipfile
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -43,18 +42,6 @@ MODEL_MAX_UNPACKED = 512_000_000
 """Bytes a model file (.zip) may unpack to in all (a small MLP's is ~1 MB): beyond, refused."""
 MODEL_MAX_DATA = 8_000_000
 """Bytes of a model file's ``data`` JSON (the saved spaces and settings, some kB)."""
-# the deepest nesting a model's description may have (SB3 writes ~3 levels): json.loads recurses
-# once a level, and a RecursionError raised in its C scanner leaves CPython 3.11's AST depth
-# counter off, so the next ast.parse in that thread fails with a SystemError
-MODEL_MAX_DEPTH = 64
-_JSON_STRING = re.compile(rb'"(?:[^"\\]|\\.)*"')
-
-
-def json_depth(raw: bytes) -> int:
-    """The deepest [ / { nesting of a JSON text, what is inside strings aside (no recursion)."""
-    a = np.frombuffer(_JSON_STRING.sub(b'""', raw), dtype=np.uint8)
-    step = (a == 91).astype(np.int64) + (a == 123) - (a == 93) - (a == 125)  # [ { ] }
-    return int(np.cumsum(step).max(initial=0))
 
 
 def one_line(text: str, limit: int = 300) -> str:
@@ -124,21 +111,14 @@ def check_model(spec: PolicySpec) -> None:
                     f"policy: {path.name}'s data is {z.getinfo('data').file_size / 1e6:.0f} MB, "
                     f"more than the {MODEL_MAX_DATA / 1e6:.0f} MB a model's description may"
                 )
-            raw = z.read("data")
-            depth = json_depth(raw)
-            if depth > MODEL_MAX_DEPTH:
-                raise PolicyError(
-                    f"policy: {path.name} is not a Stable-Baselines3 model (its data nests "
-                    f"{depth} levels deep, more than {MODEL_MAX_DEPTH})"
-                )
-            data = json.loads(raw)
+            data = json.loads(z.read("data"))
         saved = tuple(
             tuple(json.loads(str(data[key]["_shape"])))
             for key in ("observation_space", "action_space")
         )
     except PolicyError:
         raise
-    except (zipfile.BadZipFile, KeyError, TypeError, ValueError, OSError) as exc:
+    except (zipfile.BadZipFile, KeyError, TypeError, ValueError, OSError, RecursionError) as exc:
         raise PolicyError(
             f"policy: {path.name} is not a Stable-Baselines3 model ({type(exc).__name__})"
         ) from None
