@@ -65,11 +65,13 @@ describe.skipIf(!HAVE_CHROMIUM)('3D view', () => {
     expect(box.y + box.height).toBeLessThanOrEqual(720);
     // inside the frame: no software-WebGL notice over the view (headless chromium renders in
     // software, so viser shows it here), and viser's panel folded to its title bar
-    const frame = (await (await page.locator('#viewer-frame').elementHandle())?.contentFrame())!;
+    // the frame is looked up afresh on every try: the page rebuilds the iframe when its telemetry
+    // link comes back after a loss (a loaded host can drop it), which detaches an older handle
+    const frame = async () => (await (await page.locator('#viewer-frame').elementHandle())?.contentFrame())!;
     const cover = await waitFor(
       "viser's software-WebGL notice gone and its panel folded",
       async () => {
-        const c = await frame.evaluate(() => {
+        const c = await (await frame()).evaluate(() => {
           const canvas = document.querySelector('canvas')!.getBoundingClientRect();
           const notices = document.querySelectorAll('.mantine-Notification-root').length;
           const papers = [...document.querySelectorAll('.mantine-Paper-root')].map((e) => e.getBoundingClientRect());
@@ -100,7 +102,7 @@ describe.skipIf(!HAVE_CHROMIUM)('3D view', () => {
     const big = (await page.locator('#viewer-frame').boundingBox())!;
     expect(big.height).toBeGreaterThan(box.height * 1.5);
     await waitFor('the 3D view drawn at the enlarged size', async () => {
-      const h = await frame?.evaluate(() => document.querySelector('canvas')?.clientHeight ?? 0);
+      const h = await (await frame()).evaluate(() => document.querySelector('canvas')?.clientHeight ?? 0);
       return (h ?? 0) >= big.height - 4;
     }, 30_000); // prettier-ignore
     await page.screenshot({ path: artifact('20-view-enlarged.png') });
