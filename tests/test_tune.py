@@ -77,6 +77,16 @@ def test_a_bad_key_stops_the_cli_before_anything_runs(tmp_path, capsys):
     assert not (tmp_path / "o" / "pid.journal").exists()
 
 
+def test_a_run_too_short_for_its_statistics_window_is_refused(tmp_path, capsys):
+    # pool-depth scores from 20 s: a 20 s run would score on one row (RMS ~0, no effort)
+    rc = main(["tune", "pool-depth", "--controller", "pid", "--trials", "1", "--workers", "0",
+               "--out", str(tmp_path / "o"), "--set", "simulation.duration=20"])  # fmt: skip
+    assert rc == 2
+    err = capsys.readouterr().err
+    assert "--set" in err and "settle_time 20 s must be below duration 20 s" in err
+    assert not (tmp_path / "o" / "pid.journal").exists()
+
+
 def test_the_same_seed_gives_the_same_trials(reference, tmp_path):
     _, trials = reference
     run_study(_spec(), tmp_path, workers=0, progress=None)
@@ -164,6 +174,13 @@ def test_the_report_holds_trials_fronts_gains_and_the_fresh_comparison(reference
     md = (out / "summary.md").read_text()
     assert "Equal budgets: every controller 4 trials on the same 1 seeds" in md
     assert "fresh seeds" in md and "Wilcoxon" in md
+    for ctl in ("asmc", "ndo-asmc"):  # the wall time the budget took, from the trials' stamps
+        c = doc["controllers"][ctl]
+        assert 0 < c["tuning_wall_s"] < 600 and 0 < c["fresh_wall_s"] < 600
+        assert f"{ctl} {c['tuning_wall_s'] / 60:.1f} min tuning" in md
+    again = write_report(out, fresh=2, workers=0)  # cached fresh runs keep their first timing
+    walls = {k: v["fresh_wall_s"] for k, v in doc["controllers"].items()}
+    assert {k: v["fresh_wall_s"] for k, v in again["controllers"].items()} == walls
     pair = doc["comparison"]["pairs"][0]
     assert pair["n"] == 2 and {pair["a"], pair["b"]} == {"asmc", "ndo-asmc"}
 
@@ -207,7 +224,7 @@ def test_the_summary_says_whether_the_budgets_are_equal_and_comparable():
     def entry(trials, overrides):
         return {"scenario": "pool-depth", "channel": "depth", "trials": trials, "failed": 0,
                 "feasible": trials, "front": [], "seeds": [0, 1], "seed": 0,
-                "overrides": overrides, "scenario_sha": "abc",
+                "overrides": overrides, "scenario_sha": "abc", "tuning_wall_s": 60.0,
                 "objectives": ["depth_error_rms_m", "thrust_variation_N"]}  # fmt: skip
 
     def md(a, b):

@@ -194,6 +194,15 @@ def check_space(
             raise TuneError(f"search space: key {p.name!r}: low {p.low} is not below high {p.high}")
         if p.log and p.low <= 0:
             raise TuneError(f"search space: key {p.name!r}: log scale needs low > 0")
+    if extra:  # the --set overrides alone first, so that their error is not taken for the bounds'
+        try:
+            type(scenario).model_validate(set_paths(scenario.model_dump(by_alias=True), extra))
+        except (OverrideError, ValueError, ScenarioError) as exc:
+            msg = str(exc).splitlines()
+            why = next((m.strip() for m in msg[1:] if m.startswith("  ")), msg[0])
+            raise TuneError(
+                f"--set: the overrides do not validate in scenario {scenario.name}: {why}"
+            ) from None
     others = [s for s in shipped_scenarios(scenario.kind) if s.name != scenario.name]
     for sc in [scenario, *others]:
         doc = sc.model_dump(by_alias=True)

@@ -218,6 +218,17 @@ class UVMSSimulationSection(Strict):
     record_rate_hz: Positive = 100.0
     settle_time: NonNegative = Field(10.0, description="statistics start here, s")
 
+    @model_validator(mode="after")
+    def _window(self) -> UVMSSimulationSection:
+        """The statistics window [settle_time, duration] must hold samples: a run that ends at
+        or before its settle time would score on one row or none (an RMS of ~0, no effort)."""
+        if self.settle_time >= self.duration:
+            raise ValueError(
+                f"settle_time {self.settle_time:g} s must be below duration {self.duration:g} s "
+                "(statistics are taken from settle_time to the end)"
+            )
+        return self
+
     @property
     def n_steps(self) -> int:
         """Physics steps of a run to its end (`duration`)."""
