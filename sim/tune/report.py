@@ -18,6 +18,7 @@ import contextlib
 import hashlib
 import json
 import math
+import time
 from itertools import combinations
 from pathlib import Path
 from typing import Any
@@ -112,16 +113,37 @@ def gains_doc(r: Resolved, row: dict[str, Any], role: str) -> dict[str, Any]:
     }
 
 
-def _fresh(out: Path, r: Resolved, gains: dict[str, float], n: int, client: Any) -> list[dict]:
+def study_wall_s(study: Any, batch: int) -> float:
+    """Wall time the study's trials took, s: trials are evaluated `batch` at a time (asked
+    together, told together), so the sum over batches of first start to last completion
+    (Optuna's own trial timestamps, which survive a resumption)."""
+    spans: dict[int, list[Any]] = {}
+    for t in study.get_trials(deepcopy=False):
+        if t.datetime_start is None or t.datetime_complete is None:
+            continue
+        span = spans.setdefault(t.number // batch, [t.datetime_start, t.datetime_complete])
+        span[0], span[1] = min(span[0], t.datetime_start), max(span[1], t.datetime_complete)
+    return sum((b - a).total_seconds() for a, b in spans.values())
+
+
+def _fresh(
+    out: Path, r: Resolved, gains: dict[str, float], n: int, client: Any
+) -> tuple[list[dict], float]:
+    """The knee gains on n fresh seeds: (rows, wall time of their evaluation, s)."""
     digest = hashlib.sha256(json.dumps([gains, n], sort_keys=True).encode()).hexdigest()[:12]
     path = out / "fresh" / f"{r.spec.controller}-{digest}.parquet"
+    timing = path.with_suffix(".json")
     if path.exists():
-        return pq.read_table(path).to_pylist()
+        wall = json.loads(timing.read_text("utf-8"))["wall_s"] if timing.exists() else math.nan
+        return pq.read_table(path).to_pylist(), wall
     seeds = [FRESH_BASE + i for i in range(n)]
+    t0 = time.perf_counter()
     rows = evaluate_many(r, [gains], seeds, client)[0]
+    wall = time.perf_counter() - t0
     path.parent.mkdir(parents=True, exist_ok=True)
     pq.write_table(pa.Table.from_pylist(rows), path)
-    return rows
+    timing.write_text(json.dumps({"wall_s": wall}) + "\n", "utf-8")
+    return rows, wall
 
 
 def write_report(
@@ -141,11 +163,13 @@ def write_report(
 
 
 def _write_report(out: Path, fresh: int, client: Any) -> dict[str, Any]:
-    studies = {}
+    studies, walls = {}, {}
     for ctl in CONTROLLERS:
         if (out / f"{ctl}.json").exists():
             r = resolve(load_spec(out, ctl))
-            studies[ctl] = (r, trial_rows(open_study(r, out), r))
+            study = open_study(r, out)
+            studies[ctl] = (r, trial_rows(study, r))
+            walls[ctl] = study_wall_s(study, r.spec.batch)
     if not studies:
         raise FileNotFoundError(f"{out} holds no tuning study")
     all_rows = [row for _, rows in studies.values() for row in rows]
@@ -167,6 +191,7 @@ def _write_report(out: Path, fresh: int, client: Any) -> dict[str, Any]:
             "feasible": len(ok), "seeds": r.spec.tuning_seeds(), "seed": r.spec.seed,
             "overrides": r.spec.overrides, "scenario_sha": identity(r)["scenario_sha"],
             "front": [{"trial": x["trial"], e: x[e], f: x[f]} for x in front],
+            "tuning_wall_s": walls[ctl],
         }  # fmt: skip
         for x in front:
             path = out / "gains" / f"{ctl}-t{x['trial']}.json"
@@ -178,7 +203,8 @@ def _write_report(out: Path, fresh: int, client: Any) -> dict[str, Any]:
                                                            "utf-8")  # fmt: skip
             entry["knee"] = {"trial": k["trial"], e: k[e], f: k[f], "gains": kdoc["gains"]}
             if fresh > 0:
-                fresh_rows[ctl] = _fresh(out, r, kdoc["gains"], fresh, client)
+                fresh_rows[ctl], entry["fresh_wall_s"] = _fresh(out, r, kdoc["gains"], fresh,
+                                                                client)  # fmt: skip
         doc["controllers"][ctl] = entry
     doc["comparison"] = _compare(studies, fresh_rows)
     doc["figure"] = _figure(out, studies, doc) if len(studies) > 1 else None
@@ -270,6 +296,13 @@ def _markdown(doc: dict[str, Any]) -> str:
         lines.append(f"| {c} | {v['trials']} | {v['failed']} | {v['feasible']} | "
                      f"{len(v['front'])} | {kn.get('trial', '-')} | {_fmt(kn.get(e))} | "
                      f"{_fmt(kn.get(f))} |")  # fmt: skip
+    walls = []
+    for c, v in ctls.items():
+        fw = v.get("fresh_wall_s")
+        extra = f" + {fw / 60:.1f} min on the fresh seeds" if fw is not None else ""
+        walls.append(f"{c} {v['tuning_wall_s'] / 60:.1f} min tuning{extra}")
+    lines += ["", "Wall time (trials' own timestamps; the fresh runs timed when first run): "
+              + "; ".join(walls) + "."]  # fmt: skip
     for c, v in ctls.items():
         if "knee" in v:
             g = ", ".join(f"{k} = {x:.4g}" for k, x in v["knee"]["gains"].items())
