@@ -28,6 +28,7 @@ import subprocess
 import sys
 import threading
 import weakref
+from datetime import UTC, datetime
 from pathlib import Path
 from typing import Annotated, Any, Literal
 
@@ -36,7 +37,7 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_valida
 from backend.session import CommandError
 from backend.settings import CampaignSettings
 from sim.campaign.plan import check_campaign, plan_size
-from sim.campaign.progress import read_progress
+from sim.campaign.progress import mark_forced, read_progress
 from sim.campaign.spec import CAMPAIGN_DIR, CampaignError, load_campaign
 from sim.schema import Strict
 
@@ -286,13 +287,21 @@ def _log_tail(path: Path) -> str:
 class _Run:
     """A campaign process this server started."""
 
-    def __init__(self, proc: subprocess.Popen, planned: int, campaign: str, cid: str) -> None:
+    def __init__(
+        self, proc: subprocess.Popen, planned: int, campaign: str, cid: str, out: Path
+    ) -> None:
         self.proc, self.planned, self.campaign, self.campaign_id = proc, planned, campaign, cid
+        self.out = out
         self.stopping = False
         self.timer: threading.Timer | None = None
+        self.ended: str | None = None  # when this server first saw the process ended (ISO UTC)
 
     def alive(self) -> bool:
-        return self.proc.poll() is None  # poll() also reaps an ended process
+        if self.proc.poll() is None:  # poll() also reaps an ended process
+            return True
+        if self.ended is None:
+            self.ended = datetime.now(UTC).isoformat(timespec="seconds")
+        return False
 
 
 class CampaignService:
@@ -399,7 +408,8 @@ class CampaignService:
             failed=int(prog.get("failed", runs.get("failed", 0))),
             lost=int(prog.get("lost", len((summary or {}).get("lost_tasks", [])))),
             started=prog.get("started"),
-            finished=prog.get("finished") if status != "running" else None,
+            # a process ended from outside wrote no last state: when it was seen ended
+            finished=(prog.get("finished") or (run and run.ended)) if status != "running" else None,
             reason=reason if status == "failed" else None,
         )  # fmt: skip
 
@@ -458,7 +468,7 @@ class CampaignService:
                     cmd, stdin=subprocess.DEVNULL, stdout=log, stderr=subprocess.STDOUT,
                     env=env, start_new_session=True, close_fds=True,
                 )  # fmt: skip
-            self._runs[cid] = _Run(proc, size, campaign.name, campaign_id)
+            self._runs[cid] = _Run(proc, size, campaign.name, campaign_id, path)
             return self._info(path)
 
     def stop(self, cid: str) -> CampaignInfo:
@@ -508,18 +518,21 @@ def _signal(pid: int, sig: int) -> None:
 
 
 def _force(run: _Run) -> None:
-    """SIGTERM then SIGKILL to the campaign's process group (its Dask workers included)."""
+    """SIGTERM then SIGKILL to the campaign's process group (its Dask workers included); then
+    its progress.json says so if the process could not (stopped, finished, the reason)."""
     for sig in (signal.SIGTERM, signal.SIGKILL):
         if not run.alive():
-            return
+            break
         try:
             os.killpg(run.proc.pid, sig)
         except OSError:
-            return
+            break
         try:
             run.proc.wait(10.0)
         except subprocess.TimeoutExpired:
             continue
+    if not run.alive():
+        mark_forced(run.out, f"forced: it had not stopped {STOP_GRACE_S:g} s after SIGINT")
 
 
 def _stop_all(ref: weakref.ref) -> None:

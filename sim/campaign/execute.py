@@ -268,15 +268,20 @@ def _execute(
                     dask_client(scheduler, workers))  # fmt: skip
                 futures = cl.map(run_task, tasks, pure=False, retries=1)
                 by_key = {f.key: t for f, t in zip(futures, tasks, strict=True)}
-                for fut in as_completed(futures):
-                    task = by_key[fut.key]
-                    try:
-                        rows = fut.result()
-                    except Exception as exc:  # Dask gave up on the task (e.g. KilledWorker)
-                        outcome.lost.append(f"{task.task_id}: {type(exc).__name__}: {exc}")
-                        continue
-                    store(task, rows)
-                    fut.release()
+                try:
+                    for fut in as_completed(futures):
+                        task = by_key[fut.key]
+                        try:
+                            rows = fut.result()
+                        except Exception as exc:  # Dask gave up on the task (KilledWorker)
+                            outcome.lost.append(f"{task.task_id}: {type(exc).__name__}: {exc}")
+                            continue
+                        store(task, rows)
+                        fut.release()
+                except KeyboardInterrupt:  # cancel before the cluster closes, not after
+                    outcome.interrupted = True
+                    with contextlib.suppress(Exception):
+                        cl.cancel(futures, force=True)
     except KeyboardInterrupt:
         outcome.interrupted = True
         for f in futures:

@@ -71,3 +71,18 @@ def read_progress(out: Path) -> dict[str, Any] | None:
     except (OSError, ValueError):
         return None
     return doc if isinstance(doc, dict) else None
+
+
+def mark_forced(out: Path, reason: str) -> None:
+    """Record in `out`'s progress.json that its process was ended from outside (it could not
+    write its own last state): a `running` state becomes `stopped`, with `finished` and the
+    `reason`. A state the process wrote itself is left as it is."""
+    doc = read_progress(out)
+    if doc is None or doc.get("state") != "running":
+        return
+    now = _now()
+    doc.update(state="stopped", updated=now, finished=now, reason=reason)
+    path = Path(out) / FILE
+    tmp = path.with_name(f".{FILE}.forced.tmp")
+    tmp.write_text(json.dumps(doc, indent=2) + "\n", encoding="utf-8")
+    os.replace(tmp, path)
