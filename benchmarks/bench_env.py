@@ -7,9 +7,9 @@ seconds after ``--start`` untimed ones (past start-up, the pool-depth jets act f
 with a fixed policy: zero action (the env's own cost) and the NdoAsmc policy (the env plus the
 paper's controller acting on the observation, as `uvms evaluate` runs it). Printed: median and
 range over ``--repeat`` runs (report.py, with the conditions header), env steps/s and the
-physics steps/s they mean. Then, when the batched plant is there (sim/uvms/batch.py), the
-vector env (`HoverVectorEnv`, ``--batch`` members, zero action): env steps/s summed over the
-members.
+physics steps/s they mean. Then the vector env on the batched plant (sim/uvms/batch.py):
+the vector env (`HoverVectorEnv`, ``--batch`` members, zero action): env steps/s summed over the
+members. The three are interleaved, one of each per round.
 
 Run: .venv/bin/python benchmarks/bench_env.py [--scenario pool-depth] [--window 20] [--repeat 3]
 """
@@ -70,27 +70,25 @@ def main() -> None:
     print(conditions(
         "bench_env: uvms/Hover-v0 env steps/s, one env", scenario=args.scenario,
         sim_s=f"{args.start:g}-{args.start + args.window:g}", physics_per_env_step=per_step,
-        repeat=args.repeat,
+        batch=args.batch, repeat=args.repeat,
     ))  # fmt: skip
+    runs: dict[str, list[float]] = {"zero": [], "ndo-asmc": [], "vector": []}
+    for _ in range(args.repeat):  # interleaved: one of each per round
+        for policy in ("zero", "ndo-asmc"):
+            runs[policy].append(once(args.scenario, policy, args.start, args.window))
+        runs["vector"].append(once_vector(args.scenario, args.batch, args.start, args.window))
     for policy in ("zero", "ndo-asmc"):
-        xs = [once(args.scenario, policy, args.start, args.window) for _ in range(args.repeat)]
+        xs = runs[policy]
         print(
-            f"{policy:10s} env steps/s {spread(xs, '{:.0f}')}; "
+            f"{policy:10s} env steps/s {spread(xs, '{:.0f}', name=f'one env, {policy}')}; "
             f"physics steps/s {median(xs) * per_step:.0f}"
         )
-    try:
-        import sim.uvms.batch  # noqa: F401
-    except ImportError:
-        print("vector     (sim/uvms/batch.py not present: no vector env)")
-    else:
-        xs = [
-            once_vector(args.scenario, args.batch, args.start, args.window)
-            for _ in range(args.repeat)
-        ]
-        print(
-            f"vector B={args.batch} env steps/s {spread(xs, '{:.0f}')}; "
-            f"physics steps/s {median(xs) * per_step:.0f}"
-        )
+    xs = runs["vector"]
+    name = f"vector env B={args.batch}, zero, summed over members"
+    print(
+        f"vector B={args.batch} env steps/s {spread(xs, '{:.0f}', name=name)}; "
+        f"physics steps/s {median(xs) * per_step:.0f} (goal 500 k env steps/s: docs/gym.md)"
+    )
     print(footer())
 
 

@@ -59,6 +59,8 @@ BENCHES: tuple[Bench, ...] = (
            "--physics-seconds", "3"), 3.0),
     Bench("bench_campaign", ("--runs", "8", "--duration", "20", "--repeat", "3"),
           ("--quick", "--repeat", "3"), 2.5),
+    Bench("bench_env", ("--window", "10", "--batch", "16", "--repeat", "3"),
+          ("--start", "0.5", "--window", "0.2", "--batch", "2", "--repeat", "3"), 2.5),
 )  # fmt: skip
 
 
