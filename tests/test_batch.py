@@ -124,7 +124,7 @@ def test_batched_campaign_gives_the_unbatched_rows_and_summary(tmp_path, draws) 
         return plan, tasks, rows
 
     plan1, tasks1, single = run("chunk = 1")
-    plan, tasks, batched = run("")
+    plan, tasks, batched = run("chunk = 3")  # below UVMS_MIN_BATCH only when asked
     assert len(tasks1) == 3 and len(tasks) == 1 and len(tasks[0].runs) == 3  # batched: one task
     assert all(r["status"] == "ok" for r in batched)
 

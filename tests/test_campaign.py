@@ -202,6 +202,20 @@ def test_full_plant_run_is_simulate_and_plant_params_change_it():
 # -- statistics --------------------------------------------------------------------------
 
 
+@pytest.mark.parametrize(
+    ("seeds", "chunk", "sizes"),
+    [(2, "", [1, 1]), (20, "", [1] * 20), (3, "chunk = 3", [3]), (5, "chunk = 2", [2, 2, 1])],
+)
+def test_full_plant_tasks_are_single_runs_unless_a_chunk_is_asked(tmp_path, seeds, chunk, sizes):
+    # at a campaign's 100 Hz recording the lockstep costs more than separate runs (UVMS_CHUNK):
+    # runs are their own tasks (spread over the workers) unless the campaign sets its chunk
+    text = POOL.replace('controllers = ["pid", "ndo-asmc"]', 'controllers = ["pid"]')
+    text = text.replace("seeds = 2", f"seeds = {seeds}\n{chunk}")
+    tasks = _plan(_write(tmp_path, "tasks", text)).tasks()
+    assert [len(t.runs) for t in tasks] == sizes
+    assert sorted(r.seed for t in tasks for r in t.runs) == list(range(seeds))
+
+
 def test_statistics_are_seeded_and_paired():
     x = np.random.default_rng(0).normal(1.0, 0.2, 40)
     lo, hi = bootstrap_ci(x, np.random.default_rng(1), 2000)

@@ -8,8 +8,9 @@ comparisons) and do not change when other keys are added. For full-plant scenari
 seed also replaces the scenario's `seed` (disturbance and sensor-noise streams).
 
 Tasks are what Dask schedules: a batch of up to `chunk` seeds (same scenario, grid point and
-controller): the full plant's stepped in lockstep (sim/uvms/batch.py, `UVMS_CHUNK` by default),
-the reduced model's vectorised. A batch's cost
+controller): the reduced model's vectorised; the full plant's one run per task unless the
+campaign sets `chunk` (then stepped in lockstep, sim/uvms/batch.py: slower than single runs
+at a campaign's 100 Hz recording, `UVMS_CHUNK`). A reduced batch's cost
 per step is mostly a fixed number of numpy calls, so seeds per second grow with the batch up
 to ~1000 seeds (benchmarks/bench_campaign.py); without `chunk`, a batch takes as many seeds as
 keep its recording within `TASK_MEMORY_BYTES` (one task per worker at a time), at most
@@ -41,8 +42,10 @@ from sim.scenario import (
 
 PLANT = "plant."
 VAR = "var."
-UVMS_CHUNK = 16  # seeds per full-plant task by default (sim/uvms/batch.py): enough to share
-# the compiled plant call, few enough that two workers get ~20 tasks of a 300-run campaign
+UVMS_CHUNK = 1  # seeds per full-plant task by default: one run each. A campaign records each
+# run at 100 Hz, and the lockstep (sim/uvms/batch.py) gathers and scatters its members at every
+# record, which costs more than it saves: benchmarks/bench_chunk.py, docs/choices.md
+# ("Campaigns do not batch the full plant by default"). `chunk` still batches.
 MAX_CHUNK = 1024  # seeds per reduced task by default: beyond ~1000 the batch gains nothing
 TASK_MEMORY_BYTES = 1_500_000_000  # a default reduced task's recording (60 s at 1 kHz: 260)
 
