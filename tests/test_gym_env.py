@@ -78,7 +78,12 @@ def test_loss_of_control_terminates():
     _, rewards, term, trunc = _episode(env, lambda o: np.array([1.0, 0.0]), 1)
     assert term and not trunc
     assert env.sim.monitor.active
-    assert rewards[-1] <= -env.weights.loss
+    # the steps left cost what the alert limits would (0.5 m, 15 deg, full actions): 34.02 a
+    # step; so ending early never pays (a negative reward per step would otherwise reward it)
+    left = 2000 - len(rewards)  # 20 s at 100 Hz
+    assert 0 < left < 2000
+    assert env.loss_penalty(env.sim.k) == pytest.approx(100.0 + left * 34.02)
+    assert rewards[-1] <= -(100.0 + left * 34.02)
 
 
 def test_bad_actions_clipped_or_refused_and_env_goes_on():

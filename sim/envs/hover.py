@@ -60,16 +60,22 @@ ACTIONS = ("channels", "thrusters")
 
 @dataclass(frozen=True)
 class RewardWeights:
-    """r = −(depth e_z² + heading e_ψ² + effort Σ aᵢ²) − loss (on termination), per env step.
+    """r = −(depth e_z² + heading e_ψ² + effort Σ aᵢ²) per env step; on termination also
+    −(loss + n_left · r_limit).
 
     e_z: true depth − shaped reference (m), e_ψ: wrapped true heading − reference (deg), the
     `depth_error_m` / `heading_error_deg` the metrics are computed from; aᵢ the clipped,
-    normalised action (the effort, in units of the channel or thruster limits)."""
+    normalised action (the effort, in units of the channel or thruster limits). n_left: the
+    env steps the episode had left; r_limit: one step's cost at the scenario's alert limits
+    (depth and heading error at their `[alerts]` limits, every action at full scale). So losing
+    control never costs less than holding at the limits to the end: without it, a reward that
+    is negative at every step pays a policy to end its episode early (PPO learned exactly that,
+    examples/train_sb3.py, 2026-12-21)."""
 
     depth: float = 100.0  # 1/m²: 0.1 m of error costs 1 per step
     heading: float = 0.04  # 1/deg²: 5° costs 1
     effort: float = 0.01  # per (unit action)²
-    loss: float = 100.0  # once, when control is lost (an alert raised)
+    loss: float = 100.0  # once, when control is lost (an alert raised), beside the steps left
 
 
 class HoverEnv(gym.Env):
@@ -205,6 +211,15 @@ class HoverEnv(gym.Env):
         """The clipped action `a` as the second half of `sim`'s control tick."""
         sim.command(*sim.hover.normalised(self.action_kind, a))
 
+    def loss_penalty(self, k: int) -> float:
+        """What terminating at physics step k costs (RewardWeights): `loss` plus the env steps
+        left, each at the cost of the scenario's alert limits with full-scale actions."""
+        w, th = self.weights, self.scenario.alerts
+        r_limit = (w.depth * th.depth_error_m**2 + w.heading * th.heading_error_deg**2
+                   + w.effort * self.action_space.shape[0])  # fmt: skip
+        n_left = max(0, -(-(self._n_steps - k) // self.action_every))
+        return w.loss + n_left * r_limit
+
     def outcome(
         self, sim: UVMSSimulation, a: np.ndarray
     ) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
@@ -219,9 +234,9 @@ class HoverEnv(gym.Env):
         e_psi = wrap_angle(float(sim.plant.rpy[2]) - sim.hover.heading_ref.x0) / DEG
         reward = -(w.depth * e_z**2 + w.heading * e_psi**2 + w.effort * float(a @ a))
         if terminated:
-            reward -= w.loss
+            reward -= self.loss_penalty(sim.k)
         if not math.isfinite(reward):
-            reward = -w.loss
+            reward = -self.loss_penalty(sim.k)
         info: dict[str, Any] = {"alerts": sim.monitor.active, "diverged": diverged, "t_s": sim.t}
         return np.nan_to_num(obs), float(reward), terminated, truncated, info
 

@@ -115,7 +115,7 @@ class HoverVectorEnv(VectorEnv):
             s = sims[i]
             if self.batch.failed[i]:
                 term[i] = True
-                rewards[i] = -env.weights.loss
+                rewards[i] = -env.loss_penalty(s.k)
                 continue
             if s.k < env._n_steps:
                 s.sense()
