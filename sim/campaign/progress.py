@@ -59,9 +59,14 @@ class ProgressFile:
         self.doc["updated"] = _now()
         if self.doc["state"] != "running" and self.doc["finished"] is None:
             self.doc["finished"] = self.doc["updated"]
-        tmp = self.path.with_name(f".{FILE}.tmp")
-        tmp.write_text(json.dumps(self.doc, indent=2) + "\n", encoding="utf-8")
-        os.replace(tmp, self.path)
+        _write(self.path, self.doc)
+
+
+def _write(path: Path, doc: dict[str, Any], tag: str = "") -> None:
+    """`doc` to `path` atomically: a temporary file (`tag` keeps two writers' apart) renamed."""
+    tmp = path.with_name(f".{FILE}{tag}.tmp")
+    tmp.write_text(json.dumps(doc, indent=2) + "\n", encoding="utf-8")
+    os.replace(tmp, path)
 
 
 def read_progress(out: Path) -> dict[str, Any] | None:
@@ -82,7 +87,4 @@ def mark_forced(out: Path, reason: str) -> None:
         return
     now = _now()
     doc.update(state="stopped", updated=now, finished=now, reason=reason)
-    path = Path(out) / FILE
-    tmp = path.with_name(f".{FILE}.forced.tmp")
-    tmp.write_text(json.dumps(doc, indent=2) + "\n", encoding="utf-8")
-    os.replace(tmp, path)
+    _write(Path(out) / FILE, doc, ".forced")
