@@ -418,7 +418,7 @@ class CampaignService:
 
     # starting and stopping ----------------------------------------------------------------------
     def start(self, body: StartCampaignBody, role: str = "pilot") -> CampaignInfo:
-        """Check the campaign and count its runs (at most `MAX_RUNS[role]`, else 422), then
+        """Check the campaign and count its runs (at most `MAX_RUNS[role]`, else 403), then
         start its process, which makes the plan: the web process never holds it."""
         cid = body.id or body.name
         path = self._path(cid)
@@ -427,8 +427,8 @@ class CampaignService:
             size = plan_size(campaign, body.seeds)
             cap = MAX_RUNS.get(role, MAX_RUNS["pilot"])
             if size > cap:
-                raise CommandError(
-                    422, "validation_error",
+                raise CommandError(  # a limit of the role's authority: 403, not a bad body
+                    403, "forbidden",
                     f"seeds: {body.name} would plan {size} runs; {_a(role)} may start at most "
                     f"{cap} (fewer seeds)",
                 )  # fmt: skip

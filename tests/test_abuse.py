@@ -91,7 +91,7 @@ def test_a_huge_campaign_is_refused_at_once_and_the_server_stays_live(server):
     _, base, _, pilot = server
     probe, got = ab.run_abuse(base, pilot, "campaign", "", 3.0, 0)
     assert_live(probe, pilot)
-    assert set(got["status"]) == {422} and got["slowest_answer_s"] < 30.0, got
+    assert set(got["status"]) == {403} and got["slowest_answer_s"] < 30.0, got
 
 
 def test_sigterm_stops_a_server_that_streams_a_replay(server):

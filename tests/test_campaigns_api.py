@@ -161,9 +161,9 @@ def test_a_campaign_too_large_for_the_role_is_refused_without_planning_it(
     assert plan.plan_size(*campaigns.load_campaign("pool")[:1], seeds=100_000) == 600_000
     pilot = {"Authorization": f"Bearer {live.app.state.tokens.by_role['pilot']}"}
     body = {"name": "pool", "seeds": 100_000, "id": "too-big"}
-    error_of(live.post("/api/campaigns", json=body, headers=pilot), 422, "validation_error",
+    error_of(live.post("/api/campaigns", json=body, headers=pilot), 403, "forbidden",
              "600000 runs", "a pilot may start at most 20000")  # fmt: skip
-    error_of(live.post("/api/campaigns", json=body), 422, "validation_error",
+    error_of(live.post("/api/campaigns", json=body), 403, "forbidden",
              "600000 runs", "an admin may start at most 200000")  # fmt: skip
     assert not (camp_dir / "too-big").exists()
 

@@ -80,7 +80,7 @@ def get_campaign_figure(
 @router.post(
     "/campaigns",
     name="start_campaign",
-    responses={**responses(400, 413, 422), **_conflict(
+    responses={**responses(400, 403, 413, 422), **_conflict(
         "That id is running, another campaign is (at most one at a time), or the id holds "
         "another campaign")},
 )  # fmt: skip
@@ -91,7 +91,8 @@ def start_campaign(
 ) -> CampaignInfo:
     """Start a shipped campaign in a process of its own (Dask workers: `UVMS_CAMPAIGN_WORKERS`,
     default 1), which plans its runs (at most `backend.campaigns.MAX_RUNS` per role: 20,000
-    for a pilot, 200,000 for an admin; 422 beyond); an id that holds it already resumes it."""
+    for a pilot, 200,000 for an admin; 403 beyond: a valid body the role may not start); an
+    id that holds it already resumes it."""
     return service.start(body, role)
 
 

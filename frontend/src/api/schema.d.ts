@@ -81,7 +81,8 @@ export interface paths {
          * Start Campaign
          * @description Start a shipped campaign in a process of its own (Dask workers: `UVMS_CAMPAIGN_WORKERS`,
          *     default 1), which plans its runs (at most `backend.campaigns.MAX_RUNS` per role: 20,000
-         *     for a pilot, 200,000 for an admin; 422 beyond); an id that holds it already resumes it.
+         *     for a pilot, 200,000 for an admin; 403 beyond: a valid body the role may not start); an
+         *     id that holds it already resumes it.
          */
         post: operations["start_campaign_api_campaigns_post"];
         delete?: never;
