@@ -15,7 +15,9 @@ FE_DIST  := $(FE)/dist/index.html
 FE_SRC   := $(shell find $(FE)/src $(FE)/index.html $(FE)/vite.config.ts $(FE)/tsconfig.json -type f 2>/dev/null)
 CHROMIUM ?= /usr/bin/chromium
 # the Python suite runs on this many pytest-xdist workers (2: the machine the suite is sized for);
-# a test file stays on one worker (its module fixtures start a physics process once)
+# a test file stays on one worker (its module fixtures start a physics process once), and the
+# files go out longest first (tests/conftest.py LONGEST_FILES; --no-loadscope-reorder keeps that
+# order instead of xdist's by number of tests, which started 30-40 s files last)
 PYTEST_WORKERS ?= 2
 
 .PHONY: run test test-python test-frontend lint paper bench bench-quick chromium clean api-types
@@ -63,7 +65,8 @@ $(COMPILED): $(STAMP) sim/uvms/fastplant.py sim/uvms/chain.py
 test-python: $(STAMP)
 	$(BIN)/ruff check .
 	$(BIN)/ruff format --check .
-	$(BIN)/python -m pytest -q -n $(PYTEST_WORKERS) --dist loadfile --durations=15
+	$(BIN)/python -m pytest -q -n $(PYTEST_WORKERS) --dist loadfile --no-loadscope-reorder \
+	  --durations=15
 
 test-frontend: $(STAMP) $(FE_DIST) chromium
 	cd $(FE) && $(NPM) test

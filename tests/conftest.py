@@ -108,3 +108,36 @@ def pytest_terminal_summary(terminalreporter, exitstatus, config) -> None:
     terminalreporter.write_sep("-", f"longest files ({total:.0f} s of tests in all)")
     for path, seconds in longest:
         terminalreporter.write_line(f"{seconds:8.1f} s  {path}")
+
+
+# The order pytest-xdist hands files to its workers in (`make test`: `--dist loadfile
+# --no-loadscope-reorder`): the longest files first, so no long file starts last and leaves the
+# other workers idle at the end (xdist's own order, by number of tests, started the 3-test,
+# 37 s test_recording_server.py among the last). Seconds on an idle 2-core machine, from the
+# list above (a clean-clone run of main, before the spans of test_batch and test_fast_closed_loop
+# were cut); the other files follow in their usual order. Only when each file starts changes:
+# every test still runs, a file's tests in their own order.
+LONGEST_FILES = {
+    "tests/test_batch.py": 116.9,
+    "tests/test_fast_closed_loop.py": 113.3,
+    "tests/test_command_semantics.py": 97.6,
+    "tests/test_hard_push.py": 72.8,
+    "tests/test_closed_loop.py": 64.3,
+    "tests/test_backend_engine.py": 43.4,
+    "tests/test_campaign.py": 39.3,
+    "tests/test_recording_server.py": 36.8,
+    "tests/test_authority.py": 32.6,
+    "tests/test_plant_physics.py": 31.9,
+    "tests/test_restart_restore.py": 31.6,
+    "tests/test_abuse.py": 28.9,
+    "tests/test_client.py": 23.4,
+    "tests/test_campaigns_api.py": 22.1,
+    "tests/test_reduced.py": 20.3,
+}
+
+
+def pytest_collection_modifyitems(session, config, items) -> None:
+    def seconds(item: pytest.Item) -> float:
+        return LONGEST_FILES.get(item.nodeid.split("::", 1)[0], 0.0)
+
+    items.sort(key=lambda item: -seconds(item))  # stable: the rest keep their order
