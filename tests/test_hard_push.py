@@ -268,8 +268,13 @@ def test_closed_loop_passes_the_current_acceleration():
             now = sim.disturbances.ambient_current_ned()
             seen.append(np.allclose(sim.current_accel, (now - before) / sim.control_dt))
     assert all(seen) and np.abs(sim.current_accel).max() > 0.0
-    jets = UVMSSimulation(load_scenario("pool-depth"))
-    jets.run_for(21.0)  # the horizontal jet is rising
+    # pool-depth with its horizontal jet on at 1 s, not 20 s (no need to hover 20 s first):
+    # at 1.25 s the jet is half way up its 0.5 s rise, its speed changing fastest
+    pool = load_scenario("pool-depth")
+    early = [d.model_copy(update={"t_on": 1.0}) if d.id == "jet-horizontal" else d
+             for d in pool.disturbances]  # fmt: skip
+    jets = UVMSSimulation(pool.model_copy(update={"disturbances": early}))
+    jets.run_for(1.25)  # the horizontal jet is rising
     assert np.abs(jets.current).max() > 0.05 and not jets.current_accel.any()
 
 
