@@ -49,16 +49,28 @@ def _thrust_cmd_trace(sim: UVMSSimulation, seconds: float) -> np.ndarray:
     return np.array(rows)
 
 
-@pytest.mark.parametrize(
-    ("channel", "sequence"),
-    [("depth", ("pid", "asmc", "ndo-asmc")), ("heading", ("asmc", "pid", "ndo-asmc"))],
-)
-def test_controller_switch_is_bumpless(channel, sequence):
-    """A switch causes no thrust step above one control step's normal change."""
+@pytest.fixture(scope="module")
+def steady_hover():
+    """pool-depth without disturbances under NDO-ASMC, 20 s in, and its largest thrust change
+    per control step over the last 5 s. Both switch sequences start from this same run: each
+    continues a fresh simulation restored from its snapshot (exact, test_sim_snapshot.py)."""
     sc = _short("pool-depth", 60.0, disturbances=[])
     sim = UVMSSimulation(sc, "ndo-asmc", "ndo-asmc")
     sim.run_for(15.0)
     normal = np.abs(np.diff(_thrust_cmd_trace(sim, 5.0), axis=0)).max()
+    return sc, sim.snapshot(), normal
+
+
+@pytest.mark.parametrize(
+    ("channel", "sequence"),
+    [("depth", ("pid", "asmc", "ndo-asmc")), ("heading", ("asmc", "pid", "ndo-asmc"))],
+)
+def test_controller_switch_is_bumpless(steady_hover, channel, sequence):
+    """A switch causes no thrust step above one control step's normal change."""
+    sc, state, normal = steady_hover
+    sim = UVMSSimulation(sc, "ndo-asmc", "ndo-asmc")
+    sim.restore(state)
+    assert sim.t == pytest.approx(20.0)
     for mode in sequence:
         before = sim.hover.thrust_command.copy()
         sim.set_mode(channel, mode)
