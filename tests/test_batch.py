@@ -183,11 +183,14 @@ def test_block_draws_are_the_single_draws() -> None:
 
 # The equality of a batch member and its single run, every UVMS scenario and controller mode:
 # windows (sim s) shorter than the scenarios (40-300 s) to keep the suite quick, each holding a
-# disturbance: pool-depth's first jet (20 s), pool-heading's (15 s), kick's kick (10 s),
-# grasp's arm moves (10, 20 s), current and push (25 s), sea's waves and current (from 0 s);
-# metrics from the scenario's settle time, or from half the window (pool-depth 12.5 s, sea
-# 10 s).
-SPANS = {"pool-depth": 25.0, "pool-heading": 20.0, "kick": 20.0, "grasp": 27.0, "sea": 20.0}
+# disturbance acting at full strength for seconds: pool-depth's first jet (on at 20 s, full
+# from 20.5 s), pool-heading's (15 s, full from 16 s), kick's whole kick (10-12 s) and 2 s of
+# its recovery, grasp's arm moves (10, 20 s), tide (from 0 s) and push (25 s, full from 25.3 s),
+# sea's waves (period 7.9 s) and current (from 0 s); metrics from the scenario's settle time,
+# or from half the window (pool-depth 11.5 s, pool-heading 9 s, sea 5 s). Each sim second here
+# is two lockstep members (1.3-2.2x a single run's cost each, commit abd2d2c) and two single
+# runs.
+SPANS = {"pool-depth": 23.0, "pool-heading": 18.0, "kick": 14.0, "grasp": 26.0, "sea": 10.0}
 
 
 def test_the_spans_cover_every_shipped_uvms_scenario() -> None:
