@@ -15,8 +15,13 @@ from sim.uvms.params import load_params
 from sim.uvms.simulation import UVMSSimulation, simulate
 
 # closed loop: each scenario over a span past its first disturbances (and scheduled events),
-# the three controllers; one run over 60 s (the waves and current of "sea" act throughout)
-SPANS = {"kick": 15.0, "pool-heading": 20.0, "pool-depth": 28.0, "grasp": 33.0, "sea": 10.0}
+# each acting at full strength for a second or more, the three controllers: kick's whole kick
+# (10-12 s) and 1.5 s of its recovery; pool-heading's lateral jet (on at 15 s, full from 16 s);
+# pool-depth's horizontal jet (20 s, full from 20.5 s) and vertical one (25 s, full from
+# 25.5 s); grasp's arm moves (10, 20 s), tide (from 0 s), push (25 s) and cross-flow (on at
+# 30 s, full from 30.5 s); sea's waves and current (from 0 s). One run over 60 s (the waves
+# and current of "sea" act throughout). The reference path costs ~1.5-2x the compiled one.
+SPANS = {"kick": 13.5, "pool-heading": 18.0, "pool-depth": 26.5, "grasp": 31.5, "sea": 10.0}
 CONTROLLERS = ("pid", "asmc", "ndo-asmc")
 
 
