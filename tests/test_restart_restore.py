@@ -54,6 +54,16 @@ class Capture:
             return reason, list(rows)
 
 
+def _last_reported(message: str) -> float:
+    """Where the killed process was, from the restart's event: the newest sim time it reported
+    (its status or rows). A snapshot rides on a status report, the rows go every
+    `RECORD_SHIP_S`, so the restored instant may be past the last row received. The message
+    gives it to the millisecond (the physics step): compare with half a step's slack."""
+    m = re.search(r"the process last reported t = ([\d.]+) s", message)
+    assert m, message
+    return float(m.group(1))
+
+
 def _t(rows: list[dict[str, np.ndarray]]) -> float:
     return float(next(iter(rows[-1].values()))[0]) if rows else -1.0
 
@@ -99,12 +109,16 @@ def test_kill_9_mid_run_continues_from_the_last_snapshot(compare):
         ]
         before = cap.segments[-2][1]
         t_before = _t(before)
+        event = [e for e in c.get("/api/events").json()["events"]
+                 if e["command"] == "physics_restart"][-1]  # fmt: skip
+        t_last = _last_reported(event["message"])
+        assert t_before <= t_last + 5e-4
         # sim time goes on: the new segment starts at the snapshot's time, within 1 s of
         # where the killed process was, never at 0
-        wait_for(lambda: _t(cap.last()[1]) > t_before + 0.5, timeout=30)
+        wait_for(lambda: _t(cap.last()[1]) > t_last + 0.5, timeout=30)
         reason, rows = cap.last()
         t0 = float(next(iter(rows[0].values()))[0])
-        assert t0 > 3.0 and t_before - 1.0 < t0 <= t_before
+        assert t0 > 3.0 and t_last - 1.0 < t0 <= t_last + 5e-4
         assert reason == "restore" and len(cap.segments) == (3 if compare else 2)
         # and it continues the same run: the rows both processes recorded are the same numbers
         old, new = _by_time(before), _by_time(rows)
@@ -124,8 +138,6 @@ def test_kill_9_mid_run_continues_from_the_last_snapshot(compare):
         assert dist[added]["active"]
         assert c.get("/api/state").json()["compare"] is compare
         # the event log says what was lost: the sim time between the snapshot and the kill
-        event = [e for e in c.get("/api/events").json()["events"]
-                 if e["command"] == "physics_restart"][-1]  # fmt: skip
         m = re.search(r"at sim time ([\d.]+) s; ([\d.]+) s of sim time lost", event["message"])
         assert m, event["message"]
         assert float(m.group(1)) == pytest.approx(t0, abs=1e-3)
@@ -255,15 +267,16 @@ def test_kill_9_with_a_pending_pole_disturbance_carried_into_compare():
         assert snap.disturbance_ids == ("pole",)
         wait_for(lambda: _t(cap.last()[1]) > snap.sim_time + 0.1, timeout=30)
         os.kill(engine.pid, signal.SIGKILL)
-        t_before = _t(cap.last()[1])
-        assert t_before < 3.0  # the disturbance was pending when the process died
         wait_for(lambda: engine.restarts == 1 and c.get("/healthz").status_code == 200, 60)
         wait_for(lambda: cap.segments[-1][0] == "restore" and cap.last()[1], timeout=30)
         rows = cap.last()[1]
         t0 = float(next(iter(rows[0].values()))[0])
-        assert t_before - 1.0 < t0 <= t_before + 1e-9
         event = [e for e in c.get("/api/events").json()["events"]
                  if e["command"] == "physics_restart"][-1]  # fmt: skip
+        t_last = _last_reported(event["message"])
+        assert t_last < 3.0  # the disturbance was pending when the process died
+        assert t_last - 1.0 < t0 <= t_last + 5e-4
+        assert _t(cap.segments[-2][1]) <= t_last + 5e-4
         assert "1 disturbance(s) restored (pole)" in event["message"], event["message"]
         # and it goes on past the disturbance's start with it acting, in the same process
         pid = engine.pid
