@@ -4,7 +4,7 @@
 // the timeout keeps control (its heartbeat runs in a Web Worker).
 import { afterAll, beforeAll, describe, expect, test } from 'vitest';
 import type { Page } from 'playwright-core';
-import { api, HAVE_CHROMIUM, launch, pageUrl, startBackend, waitFor, type Backend, type BrowserSession } from './harness';
+import { api, HAVE_CHROMIUM, pageUrl, startBoth, waitFor, type Backend, type BrowserSession } from './harness';
 
 const holder = (p: Page) => p.getByTestId('authority-holder');
 
@@ -13,8 +13,7 @@ describe.skipIf(!HAVE_CHROMIUM)('command authority in the dashboard', () => {
   let browser: BrowserSession;
 
   beforeAll(async () => {
-    backend = await startBackend({ UVMS_LEASE_TIMEOUT_S: '1.5', UVMS_FAILSAFE_ACTION: 'hold' });
-    browser = await launch(1280, 800);
+    ({ backend, browser } = await startBoth({ UVMS_LEASE_TIMEOUT_S: '1.5', UVMS_FAILSAFE_ACTION: 'hold' }, 1280, 800));
     await browser.page.goto(pageUrl(backend));
   });
   afterAll(async () => {

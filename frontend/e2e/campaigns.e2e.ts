@@ -7,7 +7,7 @@ import { tmpdir } from 'node:os';
 import { join } from 'node:path';
 import type { Page } from 'playwright-core';
 import { afterAll, beforeAll, describe, expect, test } from 'vitest';
-import { artifact, HAVE_CHROMIUM, launch, pageUrl, startBackend, waitFor, type Backend, type BrowserSession } from './harness';
+import { artifact, HAVE_CHROMIUM, pageUrl, startBoth, waitFor, type Backend, type BrowserSession } from './harness';
 
 declare const window: { __uvms: { simTime: number; connected: boolean } };
 const simTime = (page: Page) => page.evaluate(() => window.__uvms.simTime);
@@ -20,8 +20,7 @@ describe.skipIf(!HAVE_CHROMIUM)('campaigns view against a real backend', () => {
   const pageErrors: string[] = [];
 
   beforeAll(async () => {
-    backend = await startBackend({ UVMS_CAMPAIGNS_DIR: dir, UVMS_CAMPAIGN_WORKERS: '1' });
-    browser = await launch(1400, 900);
+    ({ backend, browser } = await startBoth({ UVMS_CAMPAIGNS_DIR: dir, UVMS_CAMPAIGN_WORKERS: '1' }, 1400, 900));
     page = browser.page;
     page.on('pageerror', (e) => pageErrors.push(String(e)));
     await page.goto(pageUrl(backend));

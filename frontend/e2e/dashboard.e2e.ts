@@ -6,7 +6,7 @@ import { join } from 'node:path';
 import type { Page, Request } from 'playwright-core';
 import { afterAll, beforeAll, beforeEach, describe, expect, onTestFailed, onTestFinished, test } from 'vitest';
 import capsFixture from '../tests/capabilities.fixture.json';
-import { api, artifact, diagnose, FRONTEND, HAVE_CHROMIUM, launch, pageUrl, startBackend, TOKENS, waitFor, type Backend, type BrowserSession } from './harness';
+import { api, artifact, diagnose, FRONTEND, HAVE_CHROMIUM, pageUrl, startBackend, startBoth, TOKENS, waitFor, type Backend, type BrowserSession } from './harness';
 
 type Hook = {
   connected: boolean;
@@ -85,8 +85,7 @@ describe.skipIf(!HAVE_CHROMIUM)('dashboard against a real backend', () => {
   const pageErrors: string[] = [];
 
   beforeAll(async () => {
-    backend = await startBackend();
-    browser = await launch(1280, 800);
+    ({ backend, browser } = await startBoth({}, 1280, 800));
     page = browser.page;
     page.on('pageerror', (e) => pageErrors.push(String(e)));
     await page.goto(pageUrl(backend));

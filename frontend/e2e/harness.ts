@@ -215,3 +215,25 @@ export function artifact(name: string): string {
   mkdirSync(ARTIFACTS, { recursive: true });
   return join(ARTIFACTS, name);
 }
+
+/** A test's phases on the log: `lap('what')` prints how long the phase that ends there took and
+ *  the time since the start (where a slow run spends its time). */
+export function laps(name: string): (what: string) => void {
+  const began = Date.now();
+  let last = began;
+  return (what) => {
+    const now = Date.now();
+    console.log(`[e2e] ${name}: ${what} took ${((now - last) / 1000).toFixed(1)} s (at ${((now - began) / 1000).toFixed(1)} s)`);
+    last = now;
+  };
+}
+
+/** A file's backend and browser, started side by side (chromium's start-up overlaps the
+ *  backend's); if either fails, the other is stopped and the first failure thrown. */
+export async function startBoth(env: Record<string, string>, width: number, height: number): Promise<{ backend: Backend; browser: BrowserSession }> {
+  const [b, s] = await Promise.allSettled([startBackend(env), launch(width, height)]);
+  if (b.status === 'fulfilled' && s.status === 'fulfilled') return { backend: b.value, browser: s.value };
+  if (b.status === 'fulfilled') await b.value.stop();
+  if (s.status === 'fulfilled') await s.value.close();
+  throw (b.status === 'rejected' ? b.reason : (s as PromiseRejectedResult).reason) as Error;
+}

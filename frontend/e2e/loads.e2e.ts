@@ -6,7 +6,7 @@
 import { spawn, type ChildProcess } from 'node:child_process';
 import type { Page } from 'playwright-core';
 import { afterAll, beforeAll, describe, expect, test } from 'vitest';
-import { api, HAVE_CHROMIUM, launch, pageUrl, startBackend, waitFor, type Backend, type BrowserSession } from './harness';
+import { api, HAVE_CHROMIUM, pageUrl, startBoth, waitFor, type Backend, type BrowserSession } from './harness';
 
 const LOADS = Math.max(1, Number(process.env.UVMS_E2E_LOADS ?? 5));
 const HOLD_MS = 5_000;
@@ -22,8 +22,7 @@ describe.skipIf(!HAVE_CHROMIUM)(`${LOADS} page loads in a row with a CPU hog bes
   let hog: ChildProcess | undefined;
 
   beforeAll(async () => {
-    backend = await startBackend({ UVMS_FAILSAFE_ACTION: 'hold' });
-    browser = await launch(1280, 800);
+    ({ backend, browser } = await startBoth({ UVMS_FAILSAFE_ACTION: 'hold' }, 1280, 800));
     hog = spawn(process.execPath, ['-e', 'for (;;) {}'], { stdio: 'ignore' }); // one core busy
   });
   afterAll(async () => {

@@ -7,7 +7,7 @@
 // the best named, the numbers GET /api/state has.
 import type { Page } from 'playwright-core';
 import { afterAll, beforeAll, describe, expect, test } from 'vitest';
-import { api, HAVE_CHROMIUM, launch, pageUrl, startBackend, TOKENS, waitFor, type Backend, type BrowserSession } from './harness';
+import { api, HAVE_CHROMIUM, pageUrl, startBoth, TOKENS, waitFor, type Backend, type BrowserSession } from './harness';
 
 type Score = { depth_rms_m: number | null };
 type Win = { t0_s: number; disturbance: string | null; plants: Record<string, Score>; best: { depth: string | null; heading: string | null } };
@@ -22,8 +22,7 @@ describe.skipIf(!HAVE_CHROMIUM)('the pilot page shows what applies', () => {
   let browser: BrowserSession;
 
   beforeAll(async () => {
-    backend = await startBackend();
-    browser = await launch(1280, 800);
+    ({ backend, browser } = await startBoth({}, 1280, 800));
     await browser.page.goto(pageUrl(backend));
   });
   afterAll(async () => {

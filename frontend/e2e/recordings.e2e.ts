@@ -9,7 +9,7 @@ import { readFileSync } from 'node:fs';
 import type { Page } from 'playwright-core';
 import { afterAll, beforeAll, describe, expect, test } from 'vitest';
 import { viewerFrameUrl } from '../src/panels/viewer';
-import { api, artifact, diagnose, freePort, HAVE_CHROMIUM, launch, pageUrl, startBackend, TOKENS, waitFor, waitForControl, type Backend, type BrowserSession } from './harness';
+import { api, artifact, diagnose, freePort, HAVE_CHROMIUM, laps, pageUrl, startBoth, TOKENS, waitFor, waitForControl, type Backend, type BrowserSession } from './harness';
 
 interface ReplayView {
   session: string;
@@ -61,8 +61,7 @@ describe.skipIf(!HAVE_CHROMIUM)('recorded sessions in the page against a real ba
   const pageErrors: string[] = [];
 
   beforeAll(async () => {
-    backend = await startBackend({ UVMS_VIEWER_PORT: String(await freePort()) }); // the 3D view on: the replay gets its own
-    browser = await launch(1400, 900);
+    ({ backend, browser } = await startBoth({ UVMS_VIEWER_PORT: String(await freePort()) }, 1400, 900)); // the 3D view on: the replay gets its own
     page = browser.page;
     page.on('pageerror', (e) => pageErrors.push(String(e)));
     await page.goto(pageUrl(backend));
@@ -79,6 +78,7 @@ describe.skipIf(!HAVE_CHROMIUM)('recorded sessions in the page against a real ba
   test('record, mark, replay while recording, seek, change speed, back to live, download the CSV', async () => {
     try {
       const toggle = page.getByTestId('rec-toggle');
+      const lap = laps('recordings');
       // recording is on at the server's start: switch it off (asks first), then on (a new session)
       await expect.poll(() => toggle.getAttribute('data-state'), { timeout: 60_000 }).toBe('on');
       const first = await toggle.getAttribute('data-session');
@@ -92,6 +92,7 @@ describe.skipIf(!HAVE_CHROMIUM)('recorded sessions in the page against a real ba
       expect(sid).not.toBe(first);
       await expect.poll(() => toggle.textContent(), { timeout: 60_000 }).toMatch(/B$/); // its size
 
+      lap('recording switched off and on');
       // a marker with a note: key M puts the cursor in the page's note field, Enter drops it
       // (no window.prompt: a dialog would fail this test)
       const t0 = await hook(page, (h) => h.simTime);
@@ -115,6 +116,7 @@ describe.skipIf(!HAVE_CHROMIUM)('recorded sessions in the page against a real ba
       const t1 = await hook(page, (h) => h.simTime);
       await waitFor('two more seconds recorded', async () => (await hook(page, (h) => h.simTime)) > t1 + 2, 120_000);
 
+      lap('marker dropped, 2 s more recorded');
       // the Recordings view lists the session being recorded; replay it
       await page.getByTestId('open-recordings').click();
       const row = page.locator(`tr[data-session="${sid}"]`);
@@ -126,6 +128,7 @@ describe.skipIf(!HAVE_CHROMIUM)('recorded sessions in the page against a real ba
       const bar = page.getByTestId('replay-bar');
       await bar.waitFor();
       expect(await page.getByTestId('replay-title').textContent()).toContain(sid);
+      lap('recordings view, replay opened');
       // the 3D panel shows this page's replay view of the session, not the live view
       const liveUrl = (await hook(page, (h) => h.viewerUrl)) ?? '';
       expect(liveUrl).toMatch(/^http:\/\/127\.0\.0\.1:\d+$/);
@@ -157,6 +160,7 @@ describe.skipIf(!HAVE_CHROMIUM)('recorded sessions in the page against a real ba
       await expect.poll(() => page.getByTestId('replay-tip').textContent(), { timeout: 30_000 }).toContain(note);
       await page.screenshot({ path: artifact('replay-playing.png') });
 
+      lap('replay view and frames, marker shown');
       // pause, then seek by a click on the track: the frame there is shown, paused
       await page.getByTestId('replay-play').click();
       await expect.poll(async () => (await replay(page))?.playing, { timeout: 30_000 }).toBe(false);
@@ -170,6 +174,7 @@ describe.skipIf(!HAVE_CHROMIUM)('recorded sessions in the page against a real ba
       }, 60_000);
       const [x0] = await hook(page, (h) => h.xRange);
       expect(x0).toBeLessThan(0.25 * len + 1);
+      lap('paused, seeked');
       // the replay scene is where the player is: the same sim time, the recorded path up to it
       // (the paused seek's preview frames may still be coming: compared with the player's state)
       let last = '';
@@ -186,6 +191,7 @@ describe.skipIf(!HAVE_CHROMIUM)('recorded sessions in the page against a real ba
       expect(rec.playing).toBe(false);
       expect(Math.abs(rec.position - atSeek.position)).toBeLessThan(0.05);
 
+      lap('replay scene at the seek');
       // the fastest speed, play: the position moves on from the seek
       await page.getByTestId('replay-speed').selectOption('10');
       await expect.poll(async () => (await replay(page))?.speed, { timeout: 30_000 }).toBe(10);
@@ -199,10 +205,12 @@ describe.skipIf(!HAVE_CHROMIUM)('recorded sessions in the page against a real ba
         const s = await scene();
         return s.sim_time !== null && s.sim_time > seen.sim_time! + 0.5;
       }, 60_000);
+      lap('10x playing');
       // at the end of what is stored the player follows the session being recorded
       await waitFor('at the live edge', async () => ['waiting', 'playing'].includes((await replay(page))?.status ?? '') && (await replay(page))!.position > len * 0.9, 120_000);
       await page.screenshot({ path: artifact('replay-fast.png') });
 
+      lap('live edge reached');
       // back to live: the live plots again, the live session ran on meanwhile
       const liveBefore = await hook(page, (h) => h.simTime);
       await page.getByTestId('replay-back-live').click();
@@ -210,6 +218,7 @@ describe.skipIf(!HAVE_CHROMIUM)('recorded sessions in the page against a real ba
       await bar.waitFor({ state: 'hidden' });
       expect(await page.locator('#plots').isVisible()).toBe(true);
       expect(await page.locator('#plots-replay').count()).toBe(0);
+      lap('back to live plots');
       // the 3D panel is live again and the replay view is closed on the server
       await expect.poll(() => frameSrc(page), { timeout: 60_000 }).toBe(viewerFrameUrl(liveUrl, TOKENS.pilot));
       expect(await page.locator('#panel-viewer').getAttribute('data-mode')).toBe('live');
@@ -219,6 +228,7 @@ describe.skipIf(!HAVE_CHROMIUM)('recorded sessions in the page against a real ba
       await waitFor('live sim time advancing', async () => (await hook(page, (h) => h.simTime)) > liveBefore + 0.5, 60_000);
       expect(liveBefore).toBeGreaterThan(t1);
 
+      lap('3D live again, live time on');
       // the CSV downloaded from the page (with the page's token) holds the marker's note
       await page.getByTestId('open-recordings').click();
       await page.locator(`tr[data-session="${sid}"] .camp-open`).click();
@@ -226,6 +236,7 @@ describe.skipIf(!HAVE_CHROMIUM)('recorded sessions in the page against a real ba
       // the session detail lists its markers: time and note
       await expect.poll(() => page.getByTestId('session-markers').textContent(), { timeout: 30_000 }).toContain(note);
       expect(await page.getByTestId('session-markers').locator('tbody tr td:nth-child(2)').first().textContent()).toMatch(/^\d+\.\d{2} s$/);
+      lap('session detail');
       // the page streams the export and saves it when the last byte came; a failure says what
       // the page showed (its error line, the progress) and the server's last events
       const [download] = await Promise.all([page.waitForEvent('download', { timeout: 120_000 }), page.getByTestId('download-csv').click()]).catch(async (e: Error) => {
@@ -236,6 +247,7 @@ describe.skipIf(!HAVE_CHROMIUM)('recorded sessions in the page against a real ba
       const csv = readFileSync((await download.path())!, 'utf8');
       expect(csv.split('\n')[0]).toContain('depth_m');
       expect(download.suggestedFilename()).toMatch(/\.csv$/);
+      lap('data CSV downloaded');
       // the marker is in the events CSV beside it (markers and events, one row each)
       const [events] = await Promise.all([page.waitForEvent('download', { timeout: 120_000 }), page.getByTestId('download-events').click()]);
       const eventsCsv = readFileSync((await events.path())!, 'utf8');
@@ -243,12 +255,14 @@ describe.skipIf(!HAVE_CHROMIUM)('recorded sessions in the page against a real ba
       expect(eventsCsv).toContain(note);
       expect(events.suggestedFilename()).toMatch(/\.events\.csv$/);
 
+      lap('events CSV downloaded');
       // a range that is not a number is refused in the page
       await page.getByTestId('export-from').fill('1,5');
       await page.getByTestId('download-csv').click();
       await expect.poll(() => page.locator('[data-error-for="session"]').textContent(), { timeout: 30_000 }).toMatch(/comma/);
       await page.getByTestId('export-from').fill('');
 
+      lap('bad range refused');
       // rename and notes
       await page.getByTestId('session-name').fill('e2e dive');
       await page.getByTestId('session-rename').click();
@@ -257,6 +271,7 @@ describe.skipIf(!HAVE_CHROMIUM)('recorded sessions in the page against a real ba
       await page.getByTestId('session-save-notes').click();
       await expect.poll(() => row.locator('.camp-open').getAttribute('title'), { timeout: 30_000 }).toBe('jets on at the marker');
 
+      lap('renamed, notes');
       // deleting needs the admin token: the pilot's page says so before any click (the session
       // being recorded is not deletable at all: use the first, closed one)
       await page.locator(`tr[data-session="${first}"] .camp-open`).click();
@@ -265,6 +280,7 @@ describe.skipIf(!HAVE_CHROMIUM)('recorded sessions in the page against a real ba
       expect(await page.getByTestId('session-delete').isDisabled()).toBe(true);
       await page.getByTestId('close-recordings').click();
 
+      lap('delete refused to pilot');
       // an admin's page deletes the session it is replaying: asked first (saying the replay
       // stops), then gone from the list, and the page is back to live
       const admin = await browser.context.newPage();
@@ -289,6 +305,7 @@ describe.skipIf(!HAVE_CHROMIUM)('recorded sessions in the page against a real ba
       } finally {
         await admin.close();
       }
+      lap('admin deleted the replayed session');
       expect(pageErrors).toEqual([]);
     } catch (e) {
       console.error(await diagnose(backend, page));

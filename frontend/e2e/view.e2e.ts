@@ -4,7 +4,7 @@
 // viser client has its camera).
 import type { Page } from 'playwright-core';
 import { afterAll, beforeAll, describe, expect, test } from 'vitest';
-import { api, artifact, freePort, HAVE_CHROMIUM, launch, pageUrl, startBackend, waitFor, type Backend, type BrowserSession } from './harness';
+import { api, artifact, freePort, HAVE_CHROMIUM, pageUrl, startBoth, waitFor, type Backend, type BrowserSession } from './harness';
 
 type Vec = [number, number, number];
 interface Scene {
@@ -28,8 +28,7 @@ describe.skipIf(!HAVE_CHROMIUM)('3D view', () => {
   let page: Page;
 
   beforeAll(async () => {
-    backend = await startBackend({ UVMS_SCENARIO: 'sea', UVMS_VIEWER_PORT: String(await freePort()) });
-    browser = await launch(1280, 720);
+    ({ backend, browser } = await startBoth({ UVMS_SCENARIO: 'sea', UVMS_VIEWER_PORT: String(await freePort()) }, 1280, 720));
     page = browser.page;
     await page.goto(pageUrl(backend));
   });
