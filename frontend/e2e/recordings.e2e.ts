@@ -107,9 +107,9 @@ describe.skipIf(!HAVE_CHROMIUM)('recorded sessions in the page against a real ba
       await expect.poll(() => page.evaluate(() => document.activeElement?.getAttribute('data-testid')), { timeout: 30_000 }).toBe('marker-note');
       await page.keyboard.type(note);
       await page.keyboard.press('Enter');
-      await waitFor('the marker in the session', async () => {
-        const d = (await api(backend, 'GET', `/api/sessions/${sid}`)) as { markers_list?: { summary: string }[] };
-        return d.markers_list?.some((m) => m.summary === note);
+      const mark = await waitFor('the marker in the session', async () => {
+        const d = (await api(backend, 'GET', `/api/sessions/${sid}`)) as { markers_list?: { summary: string; sim_time: number }[] };
+        return d.markers_list?.find((m) => m.summary === note);
       }, 60_000);
       page.off('dialog', onDialog);
       await page.getByTestId('keyboard-toggle').click();
@@ -238,7 +238,12 @@ describe.skipIf(!HAVE_CHROMIUM)('recorded sessions in the page against a real ba
       expect(await page.getByTestId('session-markers').locator('tbody tr td:nth-child(2)').first().textContent()).toMatch(/^\d+\.\d{2} s$/);
       lap('session detail');
       // the page streams the export and saves it when the last byte came; a failure says what
-      // the page showed (its error line, the progress) and the server's last events
+      // the page showed (its error line, the progress) and the server's last events. The range
+      // typed in the page is the two seconds around the marker: the whole session (minutes of
+      // rows by now on a loaded host, in the export's low-priority process) once took over the
+      // 120 s the download may take; the marker's row and the CSV's columns are the same in either
+      await page.getByTestId('export-from').fill(Math.max(0, mark.sim_time - 1).toFixed(3));
+      await page.getByTestId('export-to').fill((mark.sim_time + 1).toFixed(3));
       const [download] = await Promise.all([page.waitForEvent('download', { timeout: 120_000 }), page.getByTestId('download-csv').click()]).catch(async (e: Error) => {
         const shown = await page.locator('[data-error-for="session"]').textContent().catch(() => '');
         const progress = await page.getByTestId('export-progress').textContent().catch(() => '');
@@ -246,6 +251,7 @@ describe.skipIf(!HAVE_CHROMIUM)('recorded sessions in the page against a real ba
       });
       const csv = readFileSync((await download.path())!, 'utf8');
       expect(csv.split('\n')[0]).toContain('depth_m');
+      expect(csv.trim().split('\n').length, 'rows of the two seconds besides the header').toBeGreaterThan(1);
       expect(download.suggestedFilename()).toMatch(/\.csv$/);
       lap('data CSV downloaded');
       // the marker is in the events CSV beside it (markers and events, one row each)
@@ -261,6 +267,7 @@ describe.skipIf(!HAVE_CHROMIUM)('recorded sessions in the page against a real ba
       await page.getByTestId('download-csv').click();
       await expect.poll(() => page.locator('[data-error-for="session"]').textContent(), { timeout: 30_000 }).toMatch(/comma/);
       await page.getByTestId('export-from').fill('');
+      await page.getByTestId('export-to').fill('');
 
       lap('bad range refused');
       // rename and notes
