@@ -2,7 +2,8 @@
 
 `running(env, port)` starts `backend.server` with the given `UVMS_*` settings on top of this
 environment, waits until it answers `probe` (a URL path), yields the process and its base URL,
-and stops it (SIGTERM, then SIGKILL after 10 s) however the benchmark ends. The process helpers
+and stops it (SIGTERM, then SIGKILL after `STOP_S`; then whatever it had started and left
+running) however the benchmark ends. The process helpers
 read /proc: CPU seconds and RSS of a process and its descendants (the physics process).
 """
 
@@ -10,6 +11,7 @@ from __future__ import annotations
 
 import contextlib
 import os
+import signal
 import socket
 import subprocess
 import sys
@@ -27,6 +29,7 @@ def free_port() -> int:
         return s.getsockname()[1]
 
 
+STOP_S = 40.0  # how long a stopping server may take (its campaigns' grace, then their forcing)
 CLK_TCK = os.sysconf("SC_CLK_TCK") if hasattr(os, "sysconf") else 100
 
 
@@ -89,8 +92,16 @@ def running(
             time.sleep(0.1)
         yield proc, base
     finally:
+        # its processes now: a campaign runs in a session of its own (with its Dask workers) and
+        # outlives a server that is killed, so what is left of them afterwards is killed too (a
+        # hostile run's schemathesis starts campaigns: two of them ran on for over an hour)
+        kids = descendants(proc.pid)
         proc.terminate()
-        try:
-            proc.wait(10)
+        try:  # the server stops its campaigns on the way out (10 s each, then forced)
+            proc.wait(STOP_S)
         except subprocess.TimeoutExpired:
             proc.kill()
+            proc.wait()
+        for pid in kids:
+            with contextlib.suppress(OSError):
+                os.kill(pid, signal.SIGKILL)
