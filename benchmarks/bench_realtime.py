@@ -210,7 +210,8 @@ class ViewerClient:
         import viser
         from websockets.sync.client import connect
 
-        url = f"ws://127.0.0.1:{self.port}"
+        # with a token, as the page opens it (backend/viewer_guard.py: a view needs one)
+        url = f"ws://127.0.0.1:{self.port}/?token={ADMIN_TOKEN}"
         origin = f"http://127.0.0.1:{self.port}"
         protocol = f"viser-v{viser.__version__}"  # viser refuses another version's client
         try:
