@@ -56,8 +56,10 @@ REDUCED = {
 
 
 def _plan(doc: dict, seeds: int, duration: float, chunk: int | None = 32):
-    c = parse_campaign({**doc, "seeds": seeds, "chunk": chunk,
-                        "set": {**doc["set"], "simulation.duration": duration}})  # fmt: skip
+    over = {**doc["set"], "simulation.duration": duration}
+    if "simulation.settle_time" in over:  # statistics from settle_time, which must come first
+        over["simulation.settle_time"] = min(over["simulation.settle_time"], duration / 2)
+    c = parse_campaign({**doc, "seeds": seeds, "chunk": chunk, "set": over})
     return build_plan(c, Path("bench.toml"))
 
 
