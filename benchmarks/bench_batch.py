@@ -80,7 +80,8 @@ def main() -> None:
         for c in configs:
             values = [f[k] for f in figures[c]]
             ratio = median(values) / base
-            print(f"  {c:8s} {spread(values, '{:.0f}', ' steps/s'):>44s}  {ratio:5.2f}x single")
+            text = spread(values, "{:.0f}", " steps/s", name=f"{c}, {clock}" if k == 0 else "")
+            print(f"  {c:8s} {text:>44s}  {ratio:5.2f}x single")
     print(footer())
 
 
