@@ -100,8 +100,8 @@ lint: $(STAMP)
 paper: $(STAMP)
 	$(BIN)/uvms paper --out out/paper
 
-## bench: run what the README's performance table reports and write that table (about 28 min
-## on an idle 2-core machine, +5 min the first time: bench_export records its one-hour session)
+## bench: run what the README's performance table reports and write that table (about 35 min
+## on an idle 2-core machine, +9 min when bench_export must record its one-hour session again)
 # benchmarks/run_all.py runs one benchmark per row of README.md "Performance", in its order, with
 # the settings its "conditions" column states (its BENCHES list maps each to its row); every
 # figure is the median and range of 3 runs (bench_plant: 5; bench_soak: one 10-minute soak, its
