@@ -19,7 +19,6 @@ from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
-from scipy.stats import binomtest, wilcoxon
 
 
 def rng_for(stats_seed: int, label: str) -> np.random.Generator:
@@ -104,6 +103,8 @@ def paired(
     out["a_lower_ci95"] = list(wilson_ci(k, n))
     out["fraction_a_lower"] = float(np.mean(d < 0))
     if n >= 2 and np.any(d != 0):
+        from scipy.stats import wilcoxon  # here: scipy.stats costs ~0.5-1 s to import
+
         res = wilcoxon(xa, xb)
         out["wilcoxon_statistic"] = float(res.statistic)
         out["p_value"] = float(res.pvalue)
@@ -124,6 +125,8 @@ def wilson_ci(holds: int, n: int, level: float = 0.95) -> tuple[float, float]:
     """
     if n <= 0:
         return (math.nan, math.nan)
+    from scipy.stats import binomtest  # here: see `paired`
+
     ci = binomtest(holds, n).proportion_ci(confidence_level=level, method="wilson")
     return (float(ci.low), float(ci.high))
 
