@@ -9,9 +9,12 @@ Timing: absolute deadlines. Step k + 1 is due when the scaled wall clock reaches
 at `anchor_wall + (k + 1 - anchor_k) * dt / scale`, so sim time cannot drift from the wall
 clock however long the run. The loop sleeps (in `conn.poll`, so a command wakes it at once)
 until the next telemetry frame or report is due, then runs every step now due back to back in
-one batch and builds the frame at the sim-time boundary it belongs to: at time scales up to 1
-frames are paced by sim time (one per `1/telemetry_hz` of sim time), faster than that, paused
-or as fast as possible (`scale = None`, steps back to back in ~5 ms chunks) by the wall clock.
+one batch and builds the frame at the sim-time boundary it belongs to. Within a batch the steps
+up to the next control-rate boundary run as one call (`Session.advance`: the compiled plant's
+steps between two ticks at once, the numbers of single steps), each counted with the call's
+mean duration. At time scales up to 1 frames are paced by sim time (one per `1/telemetry_hz`
+of sim time), faster than that, paused or as fast as possible (`scale = None`, steps back to
+back in ~5 ms chunks) by the wall clock.
 Commands apply at the step boundary where the loop is when they arrive (it looks at the pipe
 every `POLL_EVERY` steps of a batch), and their acknowledgement carries that sim time. At 1x
 the loop wakes ~90 times a second (50 frames, 40 reports) instead of spinning through 1000
@@ -82,7 +85,7 @@ from backend.messages import (
 from backend.session import CommandError, Session
 from backend.settings import DEFAULTS
 from backend.telemetry import Frame
-from backend.timing import LATE_STEP_S, MAX_BEHIND_S, Health, LoopStats
+from backend.timing import MAX_BEHIND_S, Health, LoopStats
 
 log = logging.getLogger("uvms.physics")
 
@@ -421,19 +424,26 @@ class Core:
         fe = self._frame_every
         frame_period = fe * period
         limit = now + BATCH_LIMIT_S
-        n = 0
+        n, next_poll = 0, POLL_EVERY
         while s.k < target and not s.halted:
-            due = self._anchor_wall + (s.k + 1 - self._anchor_k) * period
+            k = s.k
+            m = min(target - k, s.quiet_steps(scale))
+            if paced:
+                m = min(m, fe - k % fe)
+            due = self._anchor_wall + (k + 1 - self._anchor_k) * period
             start = clock()
-            s.step()
+            s.advance(m)
             end = clock()
-            stats.tick(end - start, start - due > LATE_STEP_S, end - start > period)
+            m = max(1, s.k - k)  # fewer if a plant faulted on its way
+            stats.run(m, end - start, start - due, period)
             if paced and s.k % fe == 0:
-                stats.frame(end, end - due > frame_period)
+                stats.frame(end, end - (due + (m - 1) * period) > frame_period)
                 self._frame(time.time())
-            n += 1
-            if n % POLL_EVERY == 0 and (conn.poll() or end > limit):
-                break
+            n += m
+            if n >= next_poll:
+                next_poll = n + POLL_EVERY
+                if conn.poll() or end > limit:
+                    break
         self._anchor_key = (s.k, s.running, s.time_scale)
         elapsed_sim = (s.k - self._anchor_k) * self.dt
         stats.measure_drift(elapsed_sim - (clock() - self._anchor_wall) * scale)
@@ -443,14 +453,18 @@ class Core:
         s = self.session
         clock = time.perf_counter
         end = clock() + FAST_CHUNK_S
-        n = 0
+        n, next_poll = 0, POLL_EVERY
         while clock() < end and not s.halted:
+            k = s.k
             start = clock()
-            s.step()
-            self.stats.tick(clock() - start, False, False)
-            n += 1
-            if n % POLL_EVERY == 0 and conn.poll():
-                break
+            s.advance(s.quiet_steps(None))
+            m = max(1, s.k - k)
+            self.stats.run(m, clock() - start, 0.0, None)
+            n += m
+            if n >= next_poll:
+                next_poll = n + POLL_EVERY
+                if conn.poll():
+                    break
         self._anchor_key = (s.k, s.running, s.time_scale)
 
     def _drain(self, conn: Any) -> None:

@@ -170,8 +170,27 @@ class Session:
         return self.plants[0][1].k
 
     def step(self) -> None:
-        """One physics step of every plant that has not faulted. A plant whose step raises
-        (a disturbance, the allocator, the observer...) or whose state stops being finite is
+        """One physics step of every plant that has not faulted (`advance`)."""
+        self.advance(1)
+
+    def quiet_steps(self, scale: float | None) -> int:
+        """How many steps from k (at least 1) `advance` may run as one: up to the next
+        control-rate boundary (where rows are recorded, the comparison scored and the policy
+        checked) and, with the pilot's watchdog armed, to the step at which it runs out
+        (`scale`: the time scale the watchdog is spent at)."""
+        every = self._record_every
+        m = every - self.k % every
+        left = self.watchdog.left_s
+        if left != math.inf and scale is not None:
+            m = min(m, max(1, math.ceil(left * max(1.0, scale) / self.sim.dt)))
+        return m
+
+    def advance(self, n: int = 1) -> None:
+        """`n` physics steps of every plant that has not faulted, each plant's in one call
+        (`UVMSSimulation.advance`: the compiled plant runs the steps between two ticks at
+        once; the numbers are those of `n` single steps). `n` must not cross the boundary
+        `quiet_steps` gives (the caller keeps it within). A plant whose steps raise (a
+        disturbance, the allocator, the observer...) or whose state stops being finite is
         stopped where it is, with the cause in `faults`; the others go on; `reset` (or
         loading a scenario, or compare on/off) builds it again."""
         faults = self.faults
@@ -179,7 +198,7 @@ class Session:
             if label in faults:
                 continue
             try:
-                sim.step()
+                sim.advance(n)
             except Exception as exc:
                 self._fault(label, f"{type(exc).__name__}: {exc}"[:300])
                 continue
@@ -196,7 +215,7 @@ class Session:
                 self.comparison.update(self.plants, self.scored_out())
             if self.record_rows:
                 self.recorded.append(self.recorded_rows())  # the control rate: ~0.1 ms a plant
-        if self.watchdog.spend(self.sim.dt, self.time_scale):
+        if self.watchdog.spend(n * self.sim.dt, self.time_scale):
             self.engage_failsafe("the pilot's heartbeat stopped")
 
     # the pilot's watchdog (`backend.failsafe`) -------------------------------------------
@@ -543,11 +562,10 @@ class Session:
         left, wd.left_s = wd.left_s, math.inf
         done = 0
         try:
-            for _ in range(steps):
-                if self.halted:
-                    break
-                self.step()
-                done += 1
+            while done < steps and not self.halted:
+                k = self.k
+                self.advance(min(steps - done, self.quiet_steps(None)))
+                done += max(1, self.k - k)
         finally:
             wd.left_s = left
         return {"steps": done, "sim_time": self.t}

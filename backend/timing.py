@@ -167,6 +167,20 @@ class LoopStats:
         self.late_ticks += late
         self.overruns += overrun
 
+    def run(self, n: int, total: float, late_by: float, period: float | None) -> None:
+        """`n` steps run as one call (the loop runs the steps up to the next control tick at
+        once) in `total` s, the first started `late_by` s after it fell due, steps due every
+        `period` s (None: as fast as possible, never late nor overrun). Each step is counted
+        with the mean duration, as if started one after the other: step j late by
+        `late_by + j * (total / n - period)`."""
+        d = total / n
+        if period is None:
+            for _ in range(n):
+                self.tick(d, False, False)
+            return
+        for j in range(n):
+            self.tick(d, late_by + j * (d - period) > LATE_STEP_S, d > period)
+
     def frame(self, wall: float, late: bool) -> None:
         """A sim-paced frame built at `wall` (perf_counter); `late`: > one period past due."""
         if self._last_frame_wall is not None:

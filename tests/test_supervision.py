@@ -23,10 +23,10 @@ def test_a_fault_in_one_plant_stops_only_that_plant_and_reset_restores_it():
     labels = [label for label, _ in s.plants]
     bad = dict(s.plants)["asmc"]
 
-    def boom() -> None:
+    def boom(n: int = 1) -> None:
         raise FloatingPointError("allocator: singular matrix")
 
-    bad.step = boom
+    bad.advance = bad.step = boom
     for _ in range(50):
         s.step()
     assert s.faults == {"asmc": "FloatingPointError: allocator: singular matrix"}
