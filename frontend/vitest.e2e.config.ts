@@ -11,10 +11,10 @@ import { defineConfig } from 'vitest/config';
 // overlap their waits on 2 cores. Vitest starts the largest file first (on a fresh clone, by
 // size: dashboard, then recordings; later runs by their cached durations), which keeps the
 // two workers' shares even. UVMS_E2E_WORKERS=1 runs them one after another. `npm run e2e` runs
-// e2e/view.e2e.ts and then e2e/loads.e2e.ts alone, after the others: loads' CPU hog starves
-// whatever runs beside it, and the two 3D-view files side by side (view and recordings: chromium's
-// software WebGL, its GPU process at nice -8 as root) failed both on a slow day's clean clone
-// (view timed out at 180 s; alone it took 65 s).
+// e2e/loads.e2e.ts alone, after the others: its CPU hog starves whatever runs beside it. The two
+// 3D-view files (view, recordings) run side by side since the harness caps the 3D view's frame
+// rate (e2e/harness.ts `throttleFramesInFrames`): uncapped, chromium's software WebGL (its GPU
+// process at nice -8 as root) failed both on a slow day's clean clone.
 const workers = Math.max(1, Number(process.env.UVMS_E2E_WORKERS ?? 2) || 1);
 
 export default defineConfig({

@@ -180,6 +180,39 @@ export interface BrowserSession {
   close: () => Promise<void>;
 }
 
+/** Run in every frame of every page before its scripts: in an iframe (the 3D view: viser, drawn
+ *  by chromium's software WebGL here) animation frames come at most every `FRAME_MS`. viser
+ *  draws on demand, but the scene moves with every 3D-view update, so it drew ~60 frames a
+ *  second, and its GPU process (nice -8 as root) took 35-49 % of a core while a page showed
+ *  it, starving everything else on 2 cores. The page itself (the top frame) is left alone. */
+function throttleFramesInFrames(): void {
+  if (window.top === window) return;
+  const FRAME_MS = 100;
+  const raf = window.requestAnimationFrame.bind(window);
+  const caf = window.cancelAnimationFrame.bind(window);
+  const pending = new Map<number, { timer?: ReturnType<typeof setTimeout>; frame?: number }>();
+  let next = 1;
+  window.requestAnimationFrame = (cb: FrameRequestCallback): number => {
+    const id = next++;
+    const entry: { timer?: ReturnType<typeof setTimeout>; frame?: number } = {};
+    entry.timer = setTimeout(() => {
+      entry.frame = raf((t) => {
+        pending.delete(id);
+        cb(t);
+      });
+    }, FRAME_MS);
+    pending.set(id, entry);
+    return id;
+  };
+  window.cancelAnimationFrame = (id: number): void => {
+    const entry = pending.get(id);
+    if (!entry) return;
+    pending.delete(id);
+    clearTimeout(entry.timer);
+    if (entry.frame !== undefined) caf(entry.frame);
+  };
+}
+
 export async function launch(width = 1280, height = 800): Promise<BrowserSession> {
   const userDataDir = mkdtempSync(join(tmpdir(), 'uvms-e2e-chromium-'));
   const began = Date.now();
@@ -193,6 +226,7 @@ export async function launch(width = 1280, height = 800): Promise<BrowserSession
     viewport: { width, height },
     timeout: 120_000,
   });
+  await context.addInitScript(throttleFramesInFrames);
   const page = context.pages()[0] ?? (await context.newPage());
   console.log(`[e2e] chromium up in ${((Date.now() - began) / 1000).toFixed(1)} s`);
   // every page of the context (a test's second page too) waits up to 60 s for an action: on a

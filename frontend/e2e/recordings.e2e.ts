@@ -82,9 +82,11 @@ describe.skipIf(!HAVE_CHROMIUM)('recorded sessions in the page against a real ba
       // recording is on at the server's start: switch it off (asks first), then on (a new session)
       await expect.poll(() => toggle.getAttribute('data-state'), { timeout: 60_000 }).toBe('on');
       const first = await toggle.getAttribute('data-session');
+      lap('recording on at the start');
       await toggle.click();
       await page.getByTestId('confirm-ok').click();
       await expect.poll(() => toggle.getAttribute('data-state'), { timeout: 60_000 }).toBe('off');
+      lap('recording switched off');
       await toggle.click();
       await expect.poll(() => toggle.getAttribute('data-state'), { timeout: 60_000 }).toBe('on');
       const sid = (await toggle.getAttribute('data-session')) ?? '';
@@ -295,13 +297,16 @@ describe.skipIf(!HAVE_CHROMIUM)('recorded sessions in the page against a real ba
       try {
         await admin.goto(`${backend.url}/?token=${TOKENS.admin}`);
         await waitFor('admin connected', () => hook(admin, (h) => h.connected), 120_000);
+        lap('admin page connected');
         await admin.getByTestId('open-recordings').click();
         await admin.getByTestId(`replay-${first}`).click();
         await waitFor('admin replay frames', async () => ((await replay(admin))?.frames ?? 0) > 0, 120_000);
+        lap('admin replaying');
         await admin.getByTestId('open-recordings').click();
         await admin.locator(`tr[data-session="${first}"] .camp-open`).click();
         await expect.poll(() => admin.getByTestId('session-detail').getAttribute('data-id'), { timeout: 30_000 }).toBe(first);
         expect(await admin.getByTestId('session-delete').isDisabled()).toBe(false);
+        lap('admin session detail');
         await admin.getByTestId('session-delete').click();
         await admin.getByTestId('confirm-dialog').waitFor();
         expect(await admin.getByTestId('confirm-dialog').textContent()).toMatch(/being replayed/);
