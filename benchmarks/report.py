@@ -47,6 +47,49 @@ def load_average() -> str:
         return "?"
 
 
+def _proc_cpu() -> dict[int, tuple[int, float]]:
+    """pid -> (parent pid, CPU seconds so far) of every process (Linux /proc; {} elsewhere)."""
+    tick = os.sysconf("SC_CLK_TCK") if hasattr(os, "sysconf") else 100
+    out: dict[int, tuple[int, float]] = {}
+    for entry in Path("/proc").iterdir() if Path("/proc/self/stat").exists() else ():
+        if not entry.name.isdigit():
+            continue
+        try:
+            fields = (entry / "stat").read_text().rsplit(")", 1)[1].split()
+        except (OSError, IndexError):
+            continue  # gone meanwhile
+        out[int(entry.name)] = (int(fields[1]), (int(fields[11]) + int(fields[12])) / tick)
+    return out
+
+
+def others_cpu(window_s: float = 1.0) -> float | None:
+    """Cores used by other processes over the next `window_s`: every process's CPU time but
+    this one's, its ancestors' (`make bench`, `run_all.py`) and its descendants'. The load
+    average would count the benchmark's own work and the previous benchmark's for a minute
+    after (`make bench` runs them back to back), and flagged idle runs as busy. None where
+    /proc is not."""
+    before = _proc_cpu()
+    if not before:
+        return None
+    time.sleep(window_s)
+    after = _proc_cpu()
+    mine = {os.getpid()}
+    pid = os.getppid()
+    while pid > 1 and pid not in mine:  # ancestors
+        mine.add(pid)
+        pid = after.get(pid, before.get(pid, (1, 0.0)))[0]
+    grew = True
+    while grew:  # descendants
+        grew = False
+        for p, (ppid, _) in after.items():
+            if ppid in mine and p not in mine and ppid != 1:
+                mine.add(p)
+                grew = True
+    # a process new in the window: all of its time is in it
+    used = sum(cpu - before.get(p, (0, 0.0))[1] for p, (_, cpu) in after.items() if p not in mine)
+    return max(0.0, used / window_s)
+
+
 def _cpu_model() -> str:
     try:
         for line in Path("/proc/cpuinfo").read_text().splitlines():
@@ -72,13 +115,14 @@ def conditions(title: str, **settings: object) -> str:
     if settings:
         lines.append("settings: " + ", ".join(f"{k.replace('_', '-')}={v}" for k, v in
                                                settings.items()))  # fmt: skip
-    try:
-        busy = float(load_average().split()[0]) > 0.5 * cpus
-    except ValueError:
-        busy = False
-    if busy:
-        lines.append("note: the machine is busy (1 min load > half the CPUs): these figures "
-                     "are not comparable with an idle machine's")  # fmt: skip
+    others = others_cpu()
+    if others is not None:
+        lines.append(f"other processes: {others:.2f} cores over 1 s before the start")
+    if others is not None and others > 0.25 * cpus:
+        lines.append(
+            "note: the machine is busy (other processes used more than a quarter of the "
+            "CPUs): these figures are not comparable with an idle machine's"
+        )
     _RECORD["conditions"].append(lines)  # type: ignore[union-attr]
     return "\n".join(lines)
 

@@ -97,3 +97,22 @@ def test_the_bench_table_has_one_row_per_benchmark_with_its_conditions_and_figur
     assert lines[0].startswith("| benchmark | conditions")
     assert lines[2].startswith("| `benchmarks/bench_x.py` | runs=3; 2 CPUs (x); started now")
     assert lines[2].endswith("| speed: 2.0 x (1.0-3.0, 3 runs) |")
+
+
+def test_the_busy_note_counts_other_processes_not_the_benchmarks_own(monkeypatch):
+    """`others_cpu`: CPU time of every process but the benchmark's, its ancestors' (make,
+    run_all.py) and its descendants' (its servers, workers), over the window."""
+    me, parent, child, grandchild, stranger = 500, 400, 600, 700, 800
+    tree = {1: 0, 300: 1, parent: 300, me: parent, child: me, grandchild: child, stranger: 1}
+    before = {p: (pp, 0.0) for p, pp in tree.items()}
+    after = {p: (pp, 0.0) for p, pp in tree.items()}
+    for p, used in {parent: 0.2, me: 0.9, child: 0.8, grandchild: 0.5, stranger: 0.3}.items():
+        after[p] = (tree[p], used)
+    after[900] = (1, 0.4)  # a process started during the window: all of its time counts
+    snaps = iter([before, after])
+    monkeypatch.setattr(report, "_proc_cpu", lambda: next(snaps))
+    monkeypatch.setattr(report.time, "sleep", lambda s: None)
+    monkeypatch.setattr(report.os, "getpid", lambda: me)
+    monkeypatch.setattr(report.os, "getppid", lambda: parent)
+    # 300 is an ancestor too (it used nothing): the stranger and the newcomer remain
+    assert report.others_cpu(0.5) == pytest.approx((0.3 + 0.4) / 0.5)
