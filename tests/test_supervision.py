@@ -8,6 +8,7 @@ from __future__ import annotations
 import os
 import signal
 
+import numpy as np
 import pytest
 from fastapi.testclient import TestClient
 from waiting import wait_for
@@ -195,3 +196,34 @@ def test_an_exception_from_a_disturbance_stops_that_plant_with_the_cause():
         s.step()
     assert list(s.faults) == ["pid"] and "math domain error" in s.faults["pid"]
     assert s.t == pytest.approx(0.1) and not s.halted
+
+
+@pytest.mark.parametrize("compare", [False, True])
+def test_the_loops_calls_of_several_steps_are_the_single_steps(compare):
+    """The physics loop advances the session up to the next control-rate boundary in one call
+    (`quiet_steps`, `advance`): the same states, rows and failsafe as single steps, the pilot's
+    watchdog running out at the same step (its timeout mid-way between two boundaries)."""
+    one, many = Session("pool-depth"), Session("pool-depth")
+    for s in (one, many):
+        s.set_compare(compare)
+        s.record_rows = True
+        s.arm_watchdog(1, 0.2345, "hold")
+    n = 600
+    for _ in range(n):
+        one.step()
+    sizes = []
+    while many.k < n:
+        m = min(n - many.k, many.quiet_steps(many.time_scale))
+        sizes.append(m)
+        many.advance(m)
+    assert max(sizes) == many.sim.control_every and len(sizes) < n / 5  # calls of many steps
+    assert one.k == many.k == n
+    for (_, a), (_, b) in zip(one.plants, many.plants, strict=True):
+        assert np.array_equal(a.plant.q, b.plant.q) and np.array_equal(a.plant.v, b.plant.v)
+    assert one.failsafe.state == many.failsafe.state == "engaged"
+    assert one.failsafe.at == many.failsafe.at == pytest.approx(0.235)
+
+    def rows(s: Session) -> list[list[bytes]]:  # every plant's, without wall_s (the clock's)
+        return [[bytes(r[:-1]) for _, _, r in rec] for rec in s.recorded if isinstance(rec, list)]
+
+    assert rows(one) == rows(many) and len(rows(one)) == n // many.sim.control_every
