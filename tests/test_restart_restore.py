@@ -181,9 +181,13 @@ def test_a_snapshot_that_does_not_restore_is_dropped_and_the_scenario_starts_aga
         engine._snapshot = dataclasses.replace(engine._snapshot, data=b"not a pickle")
         os.kill(engine.pid, signal.SIGKILL)
         wait_for(lambda: engine.restarts == 1 and c.get("/healthz").status_code == 200)
-        event = [e for e in c.get("/api/events").json()["events"]
-                 if e["command"] == "physics_restart"][-1]  # fmt: skip
-        assert "could not be restored" in event["message"]
+
+        def restart_events() -> list[dict]:  # logged once the new process runs, after the count
+            return [e for e in c.get("/api/events").json()["events"]
+                    if e["command"] == "physics_restart"]  # fmt: skip
+
+        wait_for(restart_events)
+        assert "could not be restored" in restart_events()[-1]["message"]
         assert c.get("/api/state").json()["sim_time"] == 0.0
         # and the next snapshot is good again
         wait_for(lambda: engine._snapshot is not None and engine._snapshot.data[:1] == b"\x80")
