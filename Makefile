@@ -51,10 +51,14 @@ test:
 	@$(MAKE) --no-print-directory -j2 $(COMPILED) $(FE_DIST)
 	@$(MAKE) --no-print-directory test-python test-frontend
 
-# the compiled plant's kernels (sim/uvms/fastplant.py, chain.py), compiled or loaded once: the
-# single run's step, the batched step (BatchedUVMS: advance_many, ~4 s of compiling, else done
-# by each pytest worker and campaign worker that first uses it) and fast_accelerations
-$(COMPILED): $(STAMP) sim/uvms/fastplant.py sim/uvms/chain.py
+# the compiled plant's kernels (sim/uvms/fastplant.py, chain.py, arm_kernel.py), compiled or
+# loaded once: the single run's step, the batched step (BatchedUVMS: advance_many, ~4 s of
+# compiling, else done by each pytest worker and campaign worker that first uses it) and
+# fast_accelerations. numba's cache checks only the file of the function it caches, not the
+# files of the functions it calls: when any of the three changes, all their caches go first.
+KERNELS := sim/uvms/fastplant.py sim/uvms/chain.py sim/uvms/arm_kernel.py
+$(COMPILED): $(STAMP) $(KERNELS)
+	rm -f $(foreach k,$(KERNELS),$(dir $(k))__pycache__/$(basename $(notdir $(k)))*.nb[ic])
 	$(BIN)/python -c "from sim.scenario import load_scenario; \
 	  from sim.uvms.simulation import UVMSSimulation; from sim.uvms.batch import BatchedUVMS; \
 	  sc = load_scenario('pool-depth'); sim = UVMSSimulation(sc, fast=True); sim.run_for(0.01); \

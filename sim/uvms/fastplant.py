@@ -8,7 +8,8 @@ hydrostatic point masses), the fluid terms mirror ``UVMSPlant._assemble`` term b
 order of operations where it matters), and the integration is the same semi-implicit Euler
 with Pinocchio's exponential map. Everything else (diagnostics, energy, momentum, the coupling
 wrench, the models the controllers use) is inherited and stays on Pinocchio. ``advance`` runs
-n steps of thruster lag + plant in one call, for the closed loop between its control ticks.
+n steps of thruster lag + plant in one call, for the closed loop between its control ticks;
+``advance_arm`` the same with the arm servo's ticks inside (arm_kernel.py).
 
 Mirrors (keep in step when they change): ``UVMSPlant._assemble``, ``UVMSPlant.accelerations``,
 ``UVMSPlant.step``, ``hydro.LinkDrag.compute`` (with v_c None), ``hydro.buoyancy_wrench_body``,
@@ -25,6 +26,7 @@ import numba as nb
 import numpy as np
 
 from sim.uvms import chain as C
+from sim.uvms.arm_kernel import servo_tick
 from sim.uvms.params import UVMSParams
 from sim.uvms.plant import PlantOptions, UVMSPlant
 
@@ -302,6 +304,30 @@ def advance_many(
         )  # fmt: skip
 
 
+@nb.njit(cache=True)
+def advance_arm(
+    flat: tuple, n_steps: int, dt: float, q, v, vdot, thrust, command, B, lag_gain: float,
+    wrench, joint_torque, v_c, a_c, ext, damping_out, added_out, tj_out,
+    k0: int, first: int, arm_every: int, arm_state, arm_par, bias, inertia, torque, S_out,
+) -> float:  # fmt: skip
+    """``advance`` with the arm servo inside (arm_kernel.py): at each step k0 + i, i ≥
+    ``first``, that is a multiple of ``arm_every`` the servo ticks first (``torque``,
+    ``S_out`` and ``arm_state`` updated, ``joint_torque`` set to ``torque``), then the step
+    runs with it, as the closed loop's ``_servo`` before each plant step does (``first`` = 1:
+    step k0's tick was run already)."""
+    pa = unpack(flat)
+    s_sub = 1.0
+    for i in range(n_steps):
+        if i >= first and (k0 + i) % arm_every == 0:
+            servo_tick(arm_state, arm_par, q, v, bias, inertia, torque, S_out)
+            joint_torque[:] = torque
+        s_sub = _advance(
+            pa, 1, dt, q, v, vdot, thrust, command, B, lag_gain, wrench, joint_torque, v_c,
+            a_c, ext, damping_out, added_out, tj_out,
+        )  # fmt: skip
+    return s_sub
+
+
 _Z3 = np.zeros(3)
 _Z6 = np.zeros(6)
 _Z4 = np.zeros(4)
@@ -410,10 +436,13 @@ class FastUVMSPlant(UVMSPlant):
         current_accel_ned: np.ndarray,
         bank=None,
         command: np.ndarray | None = None,
+        servo: tuple | None = None,
     ) -> None:
         """``n_steps`` compiled steps with the inputs held; with a ``ThrusterBank`` and its
         ``command`` the thrusters lag toward it first in each step (``bank.step``), and
-        ``wrench`` is ignored (the bank's own is used and updated)."""
+        ``wrench`` is ignored (the bank's own is used and updated). ``servo``: the arm servo
+        inside the call, ``advance_arm``'s (k0, first, arm_every, arm_state, arm_par, bias,
+        inertia, torque, S_out), ``joint_torque`` then updated in place at its ticks."""
         if bank is not None:
             if dt != bank._dt:  # the bank's cached gain, as ThrusterBank.step keeps it
                 bank._dt = dt
@@ -434,11 +463,12 @@ class FastUVMSPlant(UVMSPlant):
                 np.array(wrench, float),
             )
         q = self.q.copy()  # the reference replaces q each step: keep views others hold intact
-        s_sub = advance(
+        args = (
             self.flat, n_steps, dt, q, self.v, self.vdot, thrust, cmd, B, gain, wr,
             joint_torque, current_ned, current_accel_ned, external_wrench_body,
             self._damping, self._added, self._tj,
         )  # fmt: skip
+        s_sub = advance(*args) if servo is None else advance_arm(*args, *servo)
         self.q = q
         v_c = np.asarray(current_ned, float) if np.any(current_ned) else None
         a_c = np.asarray(current_accel_ned, float) if np.any(current_accel_ned) else None

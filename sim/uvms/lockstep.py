@@ -312,6 +312,8 @@ class Lockstep(UVMSSimulation):
     lost (raised or went non-finite): `lost` then names them (indices into `members`); `sync`
     writes the state back into the members."""
 
+    KERNEL_SERVO = False  # the servo of B runs on (4, B) arrays (`_servo`)
+
     def __init__(self, members: Sequence[UVMSSimulation]) -> None:
         self.members = ms = list(members)
         m0 = ms[0]

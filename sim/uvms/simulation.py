@@ -20,7 +20,7 @@ import copy
 import math
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, ClassVar
 
 import numpy as np
 from pydantic import TypeAdapter
@@ -28,7 +28,7 @@ from pydantic import TypeAdapter
 from sim.control.channel import CHANNELS, ChannelGains, wrap_angle
 from sim.control.pid import pole_placement_gains
 from sim.state import Stateful
-from sim.uvms import signals
+from sim.uvms import arm_kernel, signals
 from sim.uvms.alerts import AlertThresholds, LossOfControlMonitor
 from sim.uvms.arm_control import ArmController
 from sim.uvms.config import ChannelSection, ScheduledEvent, UVMSScenario
@@ -96,15 +96,22 @@ class UVMSSimulation(Stateful):
     and kept.
 
     ``fast`` (default): the plant and the thruster lag run compiled (fastplant.py), several
-    physics steps per call between the control and servo ticks (:meth:`advance`); False: the
+    physics steps per call between the control ticks (:meth:`advance`); False: the
     reference path, Pinocchio's calls and numpy, one step at a time. The controllers, sensors,
     estimator and disturbances are the same Python objects on both paths, so the seeded draws
-    are the same draw for draw."""
+    are the same draw for draw. On the compiled path the arm servo's ticks run inside the
+    plant's call too (arm_kernel.py: the same law; its state stays in the arm's objects), so a
+    call spans a whole control period."""
 
     STRUCTURE = frozenset({
         "scenario", "params", "dt", "control_every", "control_dt", "rho", "plant", "presets",
         "design", "arm", "arm_every", "_schedule", "fast", "plant_class", "pilot",
+        "_arm_par", "_arm_work",
     })  # fmt: skip
+    KERNEL_SERVO: ClassVar[bool] = True
+    """On the compiled path the arm servo runs inside the plant's multi-step call
+    (arm_kernel.py), so only control ticks and events end a call; False (sim/uvms/lockstep.py):
+    `_servo` runs it in Python at each servo tick."""
 
     def __init__(
         self,
@@ -169,6 +176,8 @@ class UVMSSimulation(Stateful):
             sc.arm, 1.0 / sc.arm.rate_hz, q_arm0,
         )  # fmt: skip
         self.arm_every = round(sc.simulation.rate_hz / sc.arm.rate_hz)
+        self._arm_par = arm_kernel.parameters(self.arm)
+        self._arm_work = (np.zeros((len(self.arm.cores), arm_kernel.N_STATE)), np.zeros(4))
         # start the thrusters at their hover trim so a run does not begin with a lag transient
         trim = self.allocator.allocate([surge_thrust(d, sc.initial.surge), 0, 0, 0, 0, 0]).copy()
         self.bank.reset(trim)
@@ -434,7 +443,8 @@ class UVMSSimulation(Stateful):
         if self.k % self.control_every == 0:
             self._disturb()
             self._control()
-        self._servo()
+        if not (self.fast and self.KERNEL_SERVO):
+            self._servo()
 
     def _events(self) -> None:
         sched = self._schedule
@@ -443,6 +453,9 @@ class UVMSSimulation(Stateful):
             self._next_event += 1
 
     def _servo(self) -> None:
+        """The arm servo's tick if one is due at k, in Python (`_tick` leaves it to the
+        compiled call when `KERNEL_SERVO`; `command` runs it here, so a `Lockstep` built
+        after it finds it done, as it expects)."""
         if self.k % self.arm_every == 0:
             self.joint_torque = self.arm.update(self.plant.q[7:], self.plant.v[6:])
 
@@ -489,8 +502,10 @@ class UVMSSimulation(Stateful):
 
     def _quiet_steps(self, limit: int) -> int:
         """How many steps from k (at least 1, at most ``limit``) run with the inputs held:
-        up to the next control or servo tick or scheduled event."""
-        k, ce, ae = self.k, self.control_every, self.arm_every
+        up to the next control tick or scheduled event, and the next servo tick unless the
+        servo runs inside the compiled call (`KERNEL_SERVO`)."""
+        k, ce = self.k, self.control_every
+        ae = 1 << 62 if self.fast and self.KERNEL_SERVO else self.arm_every
         sched, i = self._schedule, self._next_event
         t_next = sched[i].t if i < len(sched) else math.inf
         m = 1
@@ -514,13 +529,24 @@ class UVMSSimulation(Stateful):
             current, ext_wrench, current_accel = self._plant_inputs
             if self.fast:
                 m = self._quiet_steps(end - self.k)
+                jt, servo = self.joint_torque, None
+                if self.KERNEL_SERVO:
+                    arm, (state, jt) = self.arm, self._arm_work
+                    jt[:] = self.joint_torque
+                    first = int(self._commanded == self.k)  # `command` ran k's servo tick
+                    servo = (self.k, first, self.arm_every, arm_kernel.pack(arm, state),
+                             self._arm_par, arm.bias, arm.inertia, arm.torque, arm.S)  # fmt: skip
                 plant.advance(
-                    m, self.dt, None, self.joint_torque,
+                    m, self.dt, None, jt,
                     _ZERO3 if current is None else current,
                     _ZERO6 if ext_wrench is None else ext_wrench,
                     _ZERO3 if current_accel is None else current_accel,
-                    self.bank, self.thrust_command,
+                    self.bank, self.thrust_command, servo,
                 )  # fmt: skip
+                if servo is not None:
+                    arm_kernel.unpack(arm, state)
+                    if -(-(self.k + first) // self.arm_every) * self.arm_every < self.k + m:
+                        self.joint_torque = arm.torque  # a servo tick ran, as `_servo` sets it
             else:
                 m = 1
                 wrench = self.bank.step(self.thrust_command, self.dt)
