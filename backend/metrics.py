@@ -26,7 +26,10 @@ class Metrics:
         self.registry = r = CollectorRegistry()
         buckets = (2e-5, 4e-5, 6e-5, 8e-5, 1e-4, 1.5e-4, 2e-4, 3e-4, 5e-4, 1e-3, 2e-3, 5e-3, 1e-2)
         self.tick = Histogram(
-            "uvms_tick_duration_seconds", "work per physics tick", buckets=buckets, registry=r
+            "uvms_tick_duration_seconds",
+            "work per physics step (a multi-step call's mean)",
+            buckets=buckets,
+            registry=r,
         )
         self.overruns = Counter("uvms_overruns", "ticks longer than their period", registry=r)
         self.late = Counter(

@@ -432,9 +432,8 @@ class Core:
                 m = min(m, fe - k % fe)
             due = self._anchor_wall + (k + 1 - self._anchor_k) * period
             start = clock()
-            s.advance(m)
+            m = s.advance(m)  # fewer if the plants faulted on the way
             end = clock()
-            m = max(1, s.k - k)  # fewer if a plant faulted on its way
             stats.run(m, end - start, start - due, period)
             if paced and s.k % fe == 0:
                 stats.frame(end, end - (due + (m - 1) * period) > frame_period)
@@ -455,10 +454,8 @@ class Core:
         end = clock() + FAST_CHUNK_S
         n, next_poll = 0, POLL_EVERY
         while clock() < end and not s.halted:
-            k = s.k
             start = clock()
-            s.advance(s.quiet_steps(None))
-            m = max(1, s.k - k)
+            m = s.advance(s.quiet_steps(None))
             self.stats.run(m, clock() - start, 0.0, None)
             n += m
             if n >= next_poll:

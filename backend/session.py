@@ -185,14 +185,16 @@ class Session:
             m = min(m, max(1, math.ceil(left * max(1.0, scale) / self.sim.dt)))
         return m
 
-    def advance(self, n: int = 1) -> None:
+    def advance(self, n: int = 1) -> int:
         """`n` physics steps of every plant that has not faulted, each plant's in one call
         (`UVMSSimulation.advance`: the compiled plant runs the steps between two ticks at
         once; the numbers are those of `n` single steps). `n` must not cross the boundary
         `quiet_steps` gives (the caller keeps it within). A plant whose steps raise (a
         disturbance, the allocator, the observer...) or whose state stops being finite is
         stopped where it is, with the cause in `faults`; the others go on; `reset` (or
-        loading a scenario, or compare on/off) builds it again."""
+        loading a scenario, or compare on/off) builds it again. Returns the steps run (at
+        least 1; fewer than `n` when the plants faulted on the way)."""
+        k0 = self.k
         faults = self.faults
         for label, sim in self.plants:
             if label in faults:
@@ -217,6 +219,7 @@ class Session:
                 self.recorded.append(self.recorded_rows())  # the control rate: ~0.1 ms a plant
         if self.watchdog.spend(n * self.sim.dt, self.time_scale):
             self.engage_failsafe("the pilot's heartbeat stopped")
+        return max(1, self.k - k0)
 
     # the pilot's watchdog (`backend.failsafe`) -------------------------------------------
     @property
@@ -563,9 +566,7 @@ class Session:
         done = 0
         try:
             while done < steps and not self.halted:
-                k = self.k
-                self.advance(min(steps - done, self.quiet_steps(None)))
-                done += max(1, self.k - k)
+                done += self.advance(min(steps - done, self.quiet_steps(None)))
         finally:
             wd.left_s = left
         return {"steps": done, "sim_time": self.t}
