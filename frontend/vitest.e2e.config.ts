@@ -9,12 +9,16 @@ import { defineConfig } from 'vitest/config';
 // dashboard. Most of a file's time is spent waiting for sim time to pass and for pages to
 // show it (`time npm run e2e` shows user+sys well under half the wall time), so two files
 // overlap their waits on 2 cores. Vitest starts the largest file first (on a fresh clone, by
-// size: dashboard, then recordings; later runs by their cached durations), which keeps the
-// two workers' shares even. UVMS_E2E_WORKERS=1 runs them one after another. `npm run e2e` runs
-// e2e/loads.e2e.ts alone, after the others: its CPU hog starves whatever runs beside it. The two
-// 3D-view files (view, recordings) run side by side since the harness caps the 3D view's frame
-// rate (e2e/harness.ts `throttleFramesInFrames`): uncapped, chromium's software WebGL (its GPU
-// process at nice -8 as root) failed both on a slow day's clean clone.
+// size: dashboard, then replay; later runs by their cached durations), which keeps the two
+// workers' shares even. The recorded sessions' tests are two files for that reason: replay
+// (the replay and its 3D view, an admin deleting the session it replays; the longest after
+// dashboard) and recordings (the recording switch, markers, downloads; no 3D view), which
+// run on the two workers side by side rather than one after the other in one file.
+// UVMS_E2E_WORKERS=1 runs them one after another. `npm run e2e` runs e2e/loads.e2e.ts alone,
+// after the others: its CPU hog starves whatever runs beside it. The 3D-view files (view,
+// replay) run side by side since the harness caps the 3D view's frame rate (e2e/harness.ts
+// `throttleFramesInFrames`): uncapped, chromium's software WebGL (its GPU process at nice -8
+// as root) failed both on a slow day's clean clone.
 const workers = Math.max(1, Number(process.env.UVMS_E2E_WORKERS ?? 2) || 1);
 
 export default defineConfig({

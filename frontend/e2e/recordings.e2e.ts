@@ -1,58 +1,16 @@
 // End-to-end: recorded sessions in the built dashboard against a real `uvms serve` (recordings
 // in a temporary folder): the recording switch (off, on: a new session), a marker with a note
-// (key M), the Recordings view, a replay of the session while it is still recorded (frames in
-// the plots, the marker on the timeline, seek, speed, back to live while the live session ran
-// on; the 3D panel shows the page's own replay view of the session — its frame switches to it,
-// seeking and playing move its scene — and the live view again after), a CSV downloaded from the page holding the marker's note, rename and notes, the delete
-// refused to a pilot's page (it says why), and an admin's page deleting the session it replays. Generous limits, polls only: CI is a loaded 2-core machine.
+// (key M), the Recordings view listing the session being recorded, a CSV downloaded from the
+// page holding the marker's note (and the events CSV), a range that is not a number refused,
+// rename and notes, and the delete refused to a pilot's page (it says why). The replay of a
+// session (and an admin's page deleting the session it replays) is replay.e2e.ts: the two
+// files run side by side, each with its own backend. Generous limits, polls only: CI is a
+// loaded 2-core machine.
 import { readFileSync } from 'node:fs';
 import type { Page } from 'playwright-core';
 import { afterAll, beforeAll, describe, expect, test } from 'vitest';
-import { viewerFrameUrl } from '../src/panels/viewer';
-import { api, artifact, diagnose, freePort, HAVE_CHROMIUM, laps, pageUrl, startBoth, TOKENS, waitFor, waitForControl, type Backend, type BrowserSession } from './harness';
-
-interface ReplayView {
-  session: string;
-  length: number;
-  position: number;
-  speed: number;
-  playing: boolean;
-  status: string;
-  frames: number;
-  marks: { kind: string; summary: string; pos: number }[];
-  segment: number;
-  simTime: number;
-}
-interface ReplayScene {
-  session: string;
-  id: string | null;
-  url: string | null;
-  error: string | null;
-}
-/** GET /api/replay/views/{id}/scene: the replay view's Viewer.scene_state() */
-interface Scene {
-  sim_time: number | null;
-  vehicles: { label: string; ned: [number, number, number]; trail_points: number }[];
-  clients: unknown[];
-}
-declare const window: {
-  __uvms: {
-    simTime: number;
-    connected: boolean;
-    replay: ReplayView | null;
-    replayScene: ReplayScene | null;
-    viewerUrl: string | null | undefined;
-    replaying: boolean;
-    recording: { enabled: boolean; session: string | null; bytes: number | null } | null;
-    bufferedSamples: number;
-    xRange: [number, number];
-    plots(): { id: string; series: { points: number }[] }[];
-  };
-};
-const hook = <T>(page: Page, f: (h: typeof window.__uvms) => T) => page.evaluate(`(${f.toString()})(window.__uvms)`) as Promise<T>;
-const replay = (page: Page) => page.evaluate(() => window.__uvms.replay);
-const replayScene = (page: Page) => page.evaluate(() => window.__uvms.replayScene);
-const frameSrc = (page: Page) => page.locator('#viewer-frame').getAttribute('src');
+import { api, artifact, diagnose, HAVE_CHROMIUM, laps, pageUrl, startBoth, waitFor, waitForControl, type Backend, type BrowserSession } from './harness';
+import { hook } from './recorded';
 
 describe.skipIf(!HAVE_CHROMIUM)('recorded sessions in the page against a real backend', () => {
   let backend: Backend;
@@ -61,7 +19,7 @@ describe.skipIf(!HAVE_CHROMIUM)('recorded sessions in the page against a real ba
   const pageErrors: string[] = [];
 
   beforeAll(async () => {
-    ({ backend, browser } = await startBoth({ UVMS_VIEWER_PORT: String(await freePort()) }, 1400, 900)); // the 3D view on: the replay gets its own
+    ({ backend, browser } = await startBoth({}, 1400, 900)); // no 3D view: nothing here replays
     page = browser.page;
     page.on('pageerror', (e) => pageErrors.push(String(e)));
     await page.goto(pageUrl(backend));
@@ -75,7 +33,7 @@ describe.skipIf(!HAVE_CHROMIUM)('recorded sessions in the page against a real ba
     await backend?.stop();
   });
 
-  test('record, mark, replay while recording, seek, change speed, back to live, download the CSV', async () => {
+  test('record, mark, download the CSVs, rename, delete refused to a pilot', async () => {
     try {
       const toggle = page.getByTestId('rec-toggle');
       const lap = laps('recordings');
@@ -99,7 +57,7 @@ describe.skipIf(!HAVE_CHROMIUM)('recorded sessions in the page against a real ba
       // (no window.prompt: a dialog would fail this test)
       const t0 = await hook(page, (h) => h.simTime);
       await waitFor('a second of sim time recorded', async () => (await hook(page, (h) => h.simTime)) > t0 + 1, 120_000);
-      const note = `e2e replay marker ${Date.now()}`;
+      const note = `e2e marker ${Date.now()}`;
       const onDialog = (d: import('playwright-core').Dialog) => void d.dismiss().then(() => { throw new Error(`unexpected dialog: ${d.message()}`); });
       page.on('dialog', onDialog);
       await page.getByTestId('keyboard-toggle').click();
@@ -119,121 +77,15 @@ describe.skipIf(!HAVE_CHROMIUM)('recorded sessions in the page against a real ba
       await waitFor('two more seconds recorded', async () => (await hook(page, (h) => h.simTime)) > t1 + 2, 120_000);
 
       lap('marker dropped, 2 s more recorded');
-      // the Recordings view lists the session being recorded; replay it
+      // the Recordings view lists the session being recorded
       await page.getByTestId('open-recordings').click();
       const row = page.locator(`tr[data-session="${sid}"]`);
       await row.waitFor({ timeout: 60_000 });
       expect(await row.getAttribute('data-status')).toBe('recording');
       expect(await page.getByTestId('recordings-bytes').textContent()).toMatch(/on disk/);
-      await page.getByTestId(`replay-${sid}`).click();
-      await page.locator('#recordings-view[hidden]').waitFor({ state: 'attached' });
-      const bar = page.getByTestId('replay-bar');
-      await bar.waitFor();
-      expect(await page.getByTestId('replay-title').textContent()).toContain(sid);
-      lap('recordings view, replay opened');
-      // the 3D panel shows this page's replay view of the session, not the live view
-      const liveUrl = (await hook(page, (h) => h.viewerUrl)) ?? '';
-      expect(liveUrl).toMatch(/^http:\/\/127\.0\.0\.1:\d+$/);
-      const rs = await waitFor('the replay view opened', async () => {
-        const s = await replayScene(page);
-        return s?.url ? s : null;
-      }, 60_000);
-      expect(rs.session).toBe(sid);
-      expect(rs.url).not.toBe(liveUrl);
-      await expect.poll(() => frameSrc(page), { timeout: 60_000 }).toBe(viewerFrameUrl(rs.url, TOKENS.pilot));
-      expect(await page.locator('#panel-viewer').getAttribute('data-mode')).toBe('replay');
-      expect(await page.getByTestId('viewer-mode-note').textContent()).toBe(`REPLAY ${sid}`);
-      const scene = (): Promise<Scene> => api(backend, 'GET', `/api/replay/views/${rs.id}/scene`) as Promise<Scene>;
-      await waitFor('the page\'s viser client on the replay view, a vehicle drawn', async () => {
-        const s = await scene();
-        return s.clients.length > 0 && s.vehicles.length === 1;
-      }, 120_000);
-      await waitFor('replay frames in the plots', async () => {
-        const v = await replay(page);
-        return v && v.frames > 20 && (await hook(page, (h) => h.replaying)) && (await hook(page, (h) => h.bufferedSamples)) > 20;
-      }, 120_000);
-      expect(await page.locator('#plots-replay').isVisible()).toBe(true); // the replay's plots in place of the live ones
-      expect(await page.locator('#plots').isVisible()).toBe(false);
-      const depthPoints = await hook(page, (h) => h.plots().find((p) => p.id === 'depth')?.series[0]?.points ?? 0);
-      expect(depthPoints).toBeGreaterThan(0);
-      const marker = page.locator(`[data-testid="replay-marker"][data-note="${note}"]`);
-      await marker.waitFor({ state: 'attached', timeout: 60_000 });
-      await marker.hover();
-      await expect.poll(() => page.getByTestId('replay-tip').textContent(), { timeout: 30_000 }).toContain(note);
-      await page.screenshot({ path: artifact('replay-playing.png') });
-
-      lap('replay view and frames, marker shown');
-      // pause, then seek by a click on the track: the frame there is shown, paused
-      await page.getByTestId('replay-play').click();
-      await expect.poll(async () => (await replay(page))?.playing, { timeout: 30_000 }).toBe(false);
-      const len = (await replay(page))!.length;
-      expect(len).toBeGreaterThan(2);
-      const box = (await page.getByTestId('replay-track').boundingBox())!;
-      await page.mouse.click(box.x + box.width * 0.25, box.y + box.height / 2);
-      await waitFor('the seek shown', async () => {
-        const v = await replay(page);
-        return v && !v.playing && Math.abs(v.position - 0.25 * len) < Math.max(0.5, 0.05 * len) && (await hook(page, (h) => h.bufferedSamples)) > 0;
-      }, 60_000);
-      const [x0] = await hook(page, (h) => h.xRange);
-      expect(x0).toBeLessThan(0.25 * len + 1);
-      lap('paused, seeked');
-      // the replay scene is where the player is: the same sim time, the recorded path up to it
-      // (the paused seek's preview frames may still be coming: compared with the player's state)
-      let last = '';
-      const { s: seen, v: atSeek } = await waitFor('the replay scene at the seek', async () => {
-        const v = (await replay(page))!;
-        const s = await scene();
-        last = JSON.stringify({ page: { position: v.position, simTime: v.simTime, status: v.status }, scene: s.sim_time, view: await api(backend, 'GET', `/api/replay/views/${rs.id}`) });
-        return !v.playing && s.sim_time !== null && Math.abs(s.sim_time - v.simTime) < 0.05 ? { s, v } : null;
-      }, 60_000).catch((e: Error) => {
-        throw new Error(`${e.message}; last seen ${last}`);
-      });
-      expect(seen.vehicles[0].trail_points).toBeGreaterThan(1);
-      const rec = (await api(backend, 'GET', `/api/replay/views/${rs.id}`)) as { position: number; playing: boolean };
-      expect(rec.playing).toBe(false);
-      expect(Math.abs(rec.position - atSeek.position)).toBeLessThan(0.05);
-
-      lap('replay scene at the seek');
-      // the fastest speed, play: the position moves on from the seek
-      await page.getByTestId('replay-speed').selectOption('10');
-      await expect.poll(async () => (await replay(page))?.speed, { timeout: 30_000 }).toBe(10);
-      await page.getByTestId('replay-play').click();
-      const from = (await replay(page))!.position;
-      await waitFor('playing at 10x', async () => {
-        const v = await replay(page);
-        return v && v.playing && v.position > from + 0.5;
-      }, 60_000);
-      await waitFor('the replay scene playing on', async () => {
-        const s = await scene();
-        return s.sim_time !== null && s.sim_time > seen.sim_time! + 0.5;
-      }, 60_000);
-      lap('10x playing');
-      // at the end of what is stored the player follows the session being recorded
-      await waitFor('at the live edge', async () => ['waiting', 'playing'].includes((await replay(page))?.status ?? '') && (await replay(page))!.position > len * 0.9, 120_000);
-      await page.screenshot({ path: artifact('replay-fast.png') });
-
-      lap('live edge reached');
-      // back to live: the live plots again, the live session ran on meanwhile
-      const liveBefore = await hook(page, (h) => h.simTime);
-      await page.getByTestId('replay-back-live').click();
-      await waitFor('live again', async () => (await replay(page)) === null && !(await hook(page, (h) => h.replaying)), 30_000);
-      await bar.waitFor({ state: 'hidden' });
-      expect(await page.locator('#plots').isVisible()).toBe(true);
-      expect(await page.locator('#plots-replay').count()).toBe(0);
-      lap('back to live plots');
-      // the 3D panel is live again and the replay view is closed on the server
-      await expect.poll(() => frameSrc(page), { timeout: 60_000 }).toBe(viewerFrameUrl(liveUrl, TOKENS.pilot));
-      expect(await page.locator('#panel-viewer').getAttribute('data-mode')).toBe('live');
-      expect(await page.getByTestId('viewer-mode-note').isVisible()).toBe(false);
-      await waitFor('the replay view closed', async () => ((await api(backend, 'GET', '/api/replay/views')) as { open: number }).open === 0, 30_000);
-      await expect(api(backend, 'GET', `/api/replay/views/${rs.id}`)).rejects.toThrow(/404/);
-      await waitFor('live sim time advancing', async () => (await hook(page, (h) => h.simTime)) > liveBefore + 0.5, 60_000);
-      expect(liveBefore).toBeGreaterThan(t1);
-
-      lap('3D live again, live time on');
+      lap('recordings view');
       // the CSV downloaded from the page (with the page's token) holds the marker's note
-      await page.getByTestId('open-recordings').click();
-      await page.locator(`tr[data-session="${sid}"] .camp-open`).click();
+      await row.locator('.camp-open').click();
       await expect.poll(() => page.getByTestId('session-detail').getAttribute('data-id'), { timeout: 30_000 }).toBe(sid);
       // the session detail lists its markers: time and note
       await expect.poll(() => page.getByTestId('session-markers').textContent(), { timeout: 30_000 }).toContain(note);
@@ -288,36 +140,7 @@ describe.skipIf(!HAVE_CHROMIUM)('recorded sessions in the page against a real ba
       await expect.poll(() => page.getByTestId('delete-why').textContent(), { timeout: 30_000 }).toMatch(/needs the admin token .*pilot/);
       expect(await page.getByTestId('session-delete').isDisabled()).toBe(true);
       await page.getByTestId('close-recordings').click();
-
       lap('delete refused to pilot');
-      // an admin's page deletes the session it is replaying: asked first (saying the replay
-      // stops), then gone from the list, and the page is back to live
-      const admin = await browser.context.newPage();
-      admin.on('pageerror', (e) => pageErrors.push(String(e)));
-      try {
-        await admin.goto(`${backend.url}/?token=${TOKENS.admin}`);
-        await waitFor('admin connected', () => hook(admin, (h) => h.connected), 120_000);
-        lap('admin page connected');
-        await admin.getByTestId('open-recordings').click();
-        await admin.getByTestId(`replay-${first}`).click();
-        await waitFor('admin replay frames', async () => ((await replay(admin))?.frames ?? 0) > 0, 120_000);
-        lap('admin replaying');
-        await admin.getByTestId('open-recordings').click();
-        await admin.locator(`tr[data-session="${first}"] .camp-open`).click();
-        await expect.poll(() => admin.getByTestId('session-detail').getAttribute('data-id'), { timeout: 30_000 }).toBe(first);
-        expect(await admin.getByTestId('session-delete').isDisabled()).toBe(false);
-        lap('admin session detail');
-        await admin.getByTestId('session-delete').click();
-        await admin.getByTestId('confirm-dialog').waitFor();
-        expect(await admin.getByTestId('confirm-dialog').textContent()).toMatch(/being replayed/);
-        await admin.getByTestId('confirm-ok').click();
-        await admin.locator(`tr[data-session="${first}"]`).waitFor({ state: 'detached', timeout: 60_000 });
-        await waitFor('admin back to live', async () => (await replay(admin)) === null, 30_000);
-        expect(((await api(backend, 'GET', '/api/sessions')) as { sessions: { id: string }[] }).sessions.map((x) => x.id)).not.toContain(first);
-      } finally {
-        await admin.close();
-      }
-      lap('admin deleted the replayed session');
       expect(pageErrors).toEqual([]);
     } catch (e) {
       console.error(await diagnose(backend, page));
