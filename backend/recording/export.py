@@ -37,6 +37,7 @@ import json
 import math
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass
+from functools import cache
 from pathlib import Path
 from typing import Any
 
@@ -57,7 +58,13 @@ BLOCK_ROWS = 16_384
 MCAP_CHUNK_BYTES = 4 * 1024 * 1024  # uncompressed bytes per MCAP chunk
 MCAP_BLOCK_ROWS = 8_192  # rows turned into messages at once (bounds the peak)
 SEGMENT_MAX = 2**31 - 1  # a segment index SQLite and Arrow hold (one past: a 422, not a 500)
-_MODES = pa.array(MODE_BY_CODE)
+
+
+@cache
+def _modes() -> pa.Array:
+    """The mode names by code as an Arrow array, built at the first export: `pa.array` imports
+    pandas (pyarrow's pandas check), most of a second the server need not spend to start."""
+    return pa.array(MODE_BY_CODE)
 
 
 @dataclass(frozen=True, slots=True)
@@ -149,8 +156,8 @@ def _table(seg: Segment, batch: pa.RecordBatch, ann: _Annotator | None, last: bo
     cols = {
         "segment": pa.array(np.full(n, seg.idx, dtype=np.int16)),
         "plant": plants.take(batch.column("plant")),
-        "depth_mode": _MODES.take(batch.column("depth_mode")),
-        "heading_mode": _MODES.take(batch.column("heading_mode")),
+        "depth_mode": _modes().take(batch.column("depth_mode")),
+        "heading_mode": _modes().take(batch.column("heading_mode")),
     }
     cols.update({c: batch.column(c) for c in SIGNALS})
     if ann is not None:
@@ -301,8 +308,8 @@ def export_mcap(store: Store, sel: Selection, out: Path) -> int:
                         seg.base_ns + np.round(t * 1e9).astype(np.int64),
                     )
                     msgs = ch.group_parts(
-                        seg.idx, plant, ns, _MODES.take(part.column("depth_mode")),
-                        _MODES.take(part.column("heading_mode")),
+                        seg.idx, plant, ns, _modes().take(part.column("depth_mode")),
+                        _modes().take(part.column("heading_mode")),
                         {c: part.column(c) for c in SIGNALS},
                     )  # fmt: skip
                     for group, parts in msgs.items():

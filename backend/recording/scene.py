@@ -39,7 +39,6 @@ import threading
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.spatial.transform import Rotation
 
 from backend.recording.schema import MODE_BY_CODE
 from backend.recording.store import RecordingError, Segment, Store
@@ -66,7 +65,9 @@ _COL = {c: i for i, c in enumerate(COLUMNS)}
 
 def quat_xyzw_from_rpy(roll: float, pitch: float, yaw: float) -> tuple[float, float, float, float]:
     """Body-to-NED quaternion (x, y, z, w) of ZYX Euler angles in rad (R = Rz(ψ) Ry(θ) Rx(φ),
-    SciPy's intrinsic "ZYX")."""
+    SciPy's intrinsic "ZYX"). SciPy is imported at the first call, not with the server."""
+    from scipy.spatial.transform import Rotation
+
     x, y, z, w = Rotation.from_euler("ZYX", (yaw, pitch, roll)).as_quat()
     return (float(x), float(y), float(z), float(w))
 
