@@ -38,7 +38,6 @@ import contextlib
 import itertools
 import logging
 import math
-import multiprocessing as mp
 import os
 import threading
 import time
@@ -47,7 +46,7 @@ from typing import Any
 
 from pydantic import BaseModel
 
-from backend import physics
+from backend import physics, subprocs
 from backend.auth import LEASE_EPOCH, Authority, Lease
 from backend.commands import COMMANDS
 from backend.events import EventLog
@@ -87,20 +86,6 @@ RESTORE_GUARD_S = 30.0  # died this soon after restoring disturbances: the next 
 LOOP_STALL_S = 0.25
 """The supervisor woke this much later than it asked: its loop stood still (a stall of this
 process), and the stall is excused from the pilot's heartbeat age (`Authority.excuse`)."""
-_CONTEXT: Any = None
-
-
-def _context() -> Any:
-    """The multiprocessing context: forkserver (the physics module preloaded, so each child
-    starts in milliseconds) where available, else spawn."""
-    global _CONTEXT
-    if _CONTEXT is None:
-        if "forkserver" in mp.get_all_start_methods():
-            _CONTEXT = mp.get_context("forkserver")
-            _CONTEXT.set_forkserver_preload(["backend.physics"])
-        else:  # pragma: no cover - not on Linux
-            _CONTEXT = mp.get_context("spawn")
-    return _CONTEXT
 
 
 def _log_params(args: Any) -> Any:
@@ -289,7 +274,7 @@ class Engine:
         a snapshot of a previous process, when given)."""
         if self.alive:
             return
-        ctx = _context()
+        ctx = subprocs.context()
         conn, child_conn = ctx.Pipe(duplex=True)
         out_r, out_w = ctx.Pipe(duplex=False)
         proc = ctx.Process(

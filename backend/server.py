@@ -48,6 +48,9 @@ def token_lines(dashboard: str, tokens: Tokens) -> list[str]:
 
 def serve(settings: Settings, log_level: str = "info") -> int:
     """Print the URLs and serve until interrupted."""
+    from backend import subprocs
+
+    subprocs.start_early()  # the physics process's fork server imports beside the app's imports
     import uvicorn
 
     from backend.app import create_app

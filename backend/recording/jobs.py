@@ -60,9 +60,9 @@ async def export_job(
 ) -> Path:
     """Export `sel` into `out_dir` in a child process; the file's path. `RecordingError` as the
     export raised it; `ClientGone` (the child killed) when `gone()` turns true first."""
-    from backend.engine import _context  # one multiprocessing context for the web process
+    from backend.subprocs import context  # one multiprocessing context for the web process
 
-    ctx = _context()
+    ctx = context()
     recv, send = ctx.Pipe(duplex=False)
     args = (send, str(root), fmt, (sel.session, sel.segment, sel.t_from, sel.t_to),
             str(out_dir), nice)  # fmt: skip
