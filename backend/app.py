@@ -40,14 +40,22 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     @asynccontextmanager
     async def lifespan(app: FastAPI):
         engine: Engine = app.state.engine
-        engine.attach_loop(asyncio.get_running_loop())
-        _start_recording(app, settings, engine)
-        engine.start()
-        app.state.viewer = _start_viewer(settings, engine, app.state.tokens)
-        app.state.replay_views = _replay_views(settings, app.state.recording, app.state.tokens)
+        loop = asyncio.get_running_loop()
+        engine.attach_loop(loop)
         # the OpenAPI document, built once before serving: FastAPI builds it on the event loop at
-        # its first request, which stalled /healthz for seconds on a loaded host (issue 17)
-        app.openapi()
+        # its first request, which stalled /healthz for seconds on a loaded host (issue 17). It
+        # is built in a thread while the physics process starts (its imports and its session
+        # are another process's work: the two overlap on two cores), and awaited before serving
+        document = loop.run_in_executor(None, app.openapi)
+        try:
+            _start_recording(app, settings, engine)
+            engine.start()
+            app.state.viewer = _start_viewer(settings, engine, app.state.tokens)
+            app.state.replay_views = _replay_views(settings, app.state.recording, app.state.tokens)
+        except BaseException:
+            await asyncio.wait([document])  # the thread done before the failure goes on
+            raise
+        await document
         supervisor = asyncio.create_task(engine.supervise(settings.auto_restart))
         reaper = asyncio.create_task(_reap(app.state.replay_views))
         try:
