@@ -61,6 +61,7 @@ BENCHES: tuple[Bench, ...] = (
           ("--quick", "--repeat", "3"), 2.5),
     Bench("bench_env", ("--window", "10", "--batch", "16", "--repeat", "3"),
           ("--start", "0.5", "--window", "0.2", "--batch", "2", "--repeat", "3"), 2.5),
+    Bench("bench_startup", ("--repeat", "5"), ("--repeat", "3"), 1.0),
 )  # fmt: skip
 
 
