@@ -51,3 +51,40 @@ describe('gains panel units', () => {
     }
   });
 });
+
+describe('gains panel reloads', () => {
+  it('a reload keeps the fields: a field being typed into keeps its node, focus and text', async () => {
+    const { ctx } = context(undefined, routes);
+    const p = gainsPanel(ctx);
+    document.body.append(p.el);
+    await p.load();
+    await settle();
+    const k1 = () => document.querySelector<HTMLInputElement>('[data-testid="gain-k1"]')!;
+    const field = k1();
+    const tau = document.querySelector<HTMLInputElement>('[data-testid="gain-tau_max"]')!;
+    field.focus();
+    field.select(); // a select-all, the typed text not there yet: no input event so far
+    await p.load(); // the server's gains arrive meanwhile (the answer to an earlier request)
+    await settle();
+    expect(k1()).toBe(field); // the same node, still focused, its selection intact
+    expect(document.activeElement).toBe(field);
+    expect([field.selectionStart, field.selectionEnd]).toEqual([0, field.value.length]);
+    expect(document.querySelector('[data-testid="gain-tau_max"]')).toBe(tau);
+    field.value = '2';
+    field.dispatchEvent(new Event('input'));
+    await p.load();
+    await settle();
+    expect(k1().value).toBe('2'); // typed, not yet applied: kept
+    // a field not being edited shows the server's value on a reload; another channel's too
+    tau.value = '9';
+    field.blur();
+    await p.load();
+    await settle();
+    expect(tau.value).toBe('55');
+    const sel = document.querySelector<HTMLSelectElement>('[data-testid="gains-channel"]')!;
+    sel.value = 'heading';
+    sel.dispatchEvent(new Event('change'));
+    expect(tau.value).toBe('5');
+    expect(k1().value).toBe('1.5'); // the channel change drops what was typed
+  });
+});

@@ -134,6 +134,20 @@ export function gainsPanel(ctx: PanelContext): GainsPanel {
 
   const render = () => {
     const g = server[chSel.value] ?? {};
+    const keys = Object.keys(g);
+    if (keys.length && keys.length === inputs.size && keys.every((k) => inputs.has(k))) {
+      // the same fields: values in place, so a field being typed into keeps its node, its
+      // focus and its selection (a reload landing between a select-all and the typed text
+      // lost the text); a focused field is the operator's until Apply or Revert
+      for (const [k, v] of Object.entries(g)) {
+        const inp = inputs.get(k)!;
+        const value = edited.get(k) ?? (v === null ? '' : String(v));
+        if (inp.value !== value && document.activeElement !== inp) inp.value = value;
+        inp.placeholder = v === null ? 'default' : '';
+      }
+      showRanges();
+      return;
+    }
     table.textContent = '';
     inputs.clear();
     labels.clear();
