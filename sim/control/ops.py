@@ -5,8 +5,10 @@ Python floats (fastest for one run: numpy's per-call overhead dominates 3-state 
 numpy arrays (one array element per scenario, for batches: sim/uvms/lockstep.py runs the
 hover controllers, the heave filter, the sensors and the arm servo of B runs on (B,) arrays).
 On floats every function is the `math` one or a plain comparison, so the single run's numbers
-do not depend on this module; on arrays the numpy ufuncs (which may differ from `math` by an
-ulp: numpy's vectorised sin/cos).
+do not depend on this module. On arrays the transcendental functions are libm's too,
+elementwise (sim/control/libm.py says why not numpy's), so a run's numbers do not depend on
+the size of the batch it runs in (tests/test_reduced.py, tests/test_gym_vector.py hold the two
+equal bit for bit).
 """
 
 from __future__ import annotations
@@ -19,6 +21,26 @@ from typing import Any
 import numpy as np
 
 from sim.angles import wrap_angle, wrap_angle_array
+
+
+class _Libm:
+    """A libm function elementwise over float64 arrays (sim/control/libm.py), loaded at its
+    first call: numba's import and its cache's load cost ~1 s, which a process that never
+    runs a batch (the web process, a CLI command) should not pay."""
+
+    __slots__ = ("_f", "name")
+
+    def __init__(self, name: str) -> None:
+        self.name = name
+        self._f: Callable[..., Any] | None = None
+
+    def __call__(self, *args: Any) -> Any:
+        f = self._f
+        if f is None:
+            from sim.control import libm
+
+            f = self._f = getattr(libm, self.name)
+        return f(*args)
 
 
 def _clip_float(x: float, lo: float, hi: float) -> float:
@@ -45,6 +67,8 @@ class Ops:
     expm1: Callable[[Any], Any]
     not_: Callable[[Any], Any]
     """Logical not (bool or bool array)."""
+    pow: Callable[[Any, Any], Any]
+    """x**y (C's pow: Python's float ** float; never numpy's `power`, module docstring)."""
 
     # one instance per kind: a copy, deep copy or pickle (snapshots) is the module's own, so
     # `ops is FLOAT_OPS` holds after a restore
@@ -73,11 +97,11 @@ def _not(x: bool) -> bool:
 
 FLOAT_OPS = Ops(
     "float", math.sin, math.cos, _clip_float, _where_float, float, wrap_angle, max,
-    math.copysign, math.expm1, _not,
+    math.copysign, math.expm1, _not, math.pow,
 )  # fmt: skip
 ARRAY_OPS = Ops(
-    "array", np.sin, np.cos, _clip_array, np.where, np.asarray, wrap_angle_array, np.maximum,
-    np.copysign, np.expm1, np.logical_not,
+    "array", _Libm("sin"), _Libm("cos"), _clip_array, np.where, np.asarray, wrap_angle_array,
+    np.maximum, np.copysign, _Libm("expm1"), np.logical_not, _Libm("pow"),
 )  # fmt: skip
 
 

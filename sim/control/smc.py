@@ -79,7 +79,9 @@ def sat(s: Any, width: float, ops: Ops = FLOAT_OPS) -> Any:
 def signed_power(s: Any, gains: SlidingModeGains, ops: Ops = FLOAT_OPS) -> Any:
     """Reaching term φ(S) = (m₁|S|^a + m₂|S|^b) sat(S, Δ); zero at S = 0, continuous."""
     mag = abs(s)
-    return (gains.m1 * mag**gains.a + gains.m2 * mag**gains.b) * sat(s, gains.Delta, ops)
+    return (gains.m1 * ops.pow(mag, gains.a) + gains.m2 * ops.pow(mag, gains.b)) * sat(
+        s, gains.Delta, ops
+    )
 
 
 class AdaptiveSlidingMode:
