@@ -62,14 +62,8 @@ SEGMENT_MAX = 2**31 - 1  # a segment index SQLite and Arrow hold (one past: a 42
 
 @cache
 def _modes() -> pa.Array:
-    """The mode names by code as an Arrow array. The first `pa.array` of a process imports
-    pandas (pyarrow's pandas check, ~0.5 s): built here at import, so that it happens while the
-    server starts, not in the recorder's thread at the session's first write, where it held
-    the web process's event loop back long enough for a live client to lose frames."""
+    """The mode names by code as an Arrow array."""
     return pa.array(MODE_BY_CODE)
-
-
-_modes()
 
 
 @dataclass(frozen=True, slots=True)

@@ -54,6 +54,12 @@ FLUSH_S = 0.5
 EVENT_KINDS = ("command", "rejected", "disturbance", "controller", "alert", "marker")
 _MODE_CODE = {m: i for i, m in enumerate(MODE_BY_CODE)}
 _IPC = pa.ipc.IpcWriteOptions(compression="zstd")
+# A process's first `pa.array` imports pandas (pyarrow's pandas check, ~0.5 s, seconds on a
+# loaded machine): done here, at import, so that it never lands in a recorder thread's first
+# flush. There it held the server's event loop back long enough for a live client to lose
+# frames (a clean-clone run of tests/test_backend_ws.py), and a writer killed in its first
+# seconds lost them unwritten (tests/test_recording.py, SIGKILL).
+pa.array([0.0])
 # rows per record batch of a chunk: a flush that found more queued (the writer behind, or a
 # generated session fed faster than real time) writes several, so readers decode a bounded
 # batch at a time (at 1x a flush holds ~50 rows per plant)
