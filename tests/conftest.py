@@ -114,25 +114,25 @@ def pytest_terminal_summary(terminalreporter, exitstatus, config) -> None:
 # --no-loadscope-reorder`): the longest files first, so no long file starts last and leaves the
 # other workers idle at the end (xdist's own order, by number of tests, started the 3-test,
 # 37 s test_recording_server.py among the last). Seconds on an idle 2-core machine, from the
-# list above (a clean-clone run of main, before the spans of test_batch and test_fast_closed_loop
-# were cut); the other files follow in their usual order. Only when each file starts changes:
-# every test still runs, a file's tests in their own order.
+# list above (`make test` on main at 233eac0, 2026-12-21: the compiled arm servo cut
+# test_hard_push from 73 s to 15 s); the other files follow in their usual order. Only when
+# each file starts changes: every test still runs, a file's tests in their own order.
 LONGEST_FILES = {
-    "tests/test_batch.py": 116.9,
-    "tests/test_fast_closed_loop.py": 113.3,
-    "tests/test_command_semantics.py": 97.6,
-    "tests/test_hard_push.py": 72.8,
-    "tests/test_closed_loop.py": 64.3,
-    "tests/test_backend_engine.py": 43.4,
-    "tests/test_campaign.py": 39.3,
-    "tests/test_recording_server.py": 36.8,
-    "tests/test_authority.py": 32.6,
-    "tests/test_plant_physics.py": 31.9,
-    "tests/test_restart_restore.py": 31.6,
-    "tests/test_abuse.py": 28.9,
-    "tests/test_client.py": 23.4,
-    "tests/test_campaigns_api.py": 22.1,
-    "tests/test_reduced.py": 20.3,
+    "tests/test_batch.py": 77.5,
+    "tests/test_command_semantics.py": 72.4,
+    "tests/test_fast_closed_loop.py": 62.5,
+    "tests/test_campaign.py": 37.3,
+    "tests/test_closed_loop.py": 30.2,
+    "tests/test_authority.py": 28.1,
+    "tests/test_recording_server.py": 27.6,
+    "tests/test_restart_restore.py": 25.4,
+    "tests/test_abuse.py": 22.1,
+    "tests/test_replay_views.py": 20.6,
+    "tests/test_session_meta.py": 20.2,
+    "tests/test_backend_engine.py": 18.9,
+    "tests/test_campaigns_api.py": 17.2,
+    "tests/test_supervision.py": 16.4,
+    "tests/test_client.py": 15.7,
 }
 
 

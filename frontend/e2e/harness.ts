@@ -1,7 +1,7 @@
 // Shared setup for the browser tests: a real backend (`uvms serve`) on a free port and
 // headless Debian chromium driven by playwright-core. No browser is ever downloaded.
 import { spawn, type ChildProcess } from 'node:child_process';
-import { existsSync, mkdirSync, mkdtempSync, rmSync } from 'node:fs';
+import { existsSync, mkdirSync, mkdtempSync, readdirSync, readFileSync, rmSync } from 'node:fs';
 import { createServer } from 'node:net';
 import { tmpdir } from 'node:os';
 import { dirname, join, resolve } from 'node:path';
@@ -155,7 +155,35 @@ export async function diagnose(b: Backend, page?: Page): Promise<string> {
   };
   const events = async () => ((await api(b, 'GET', '/api/events')) as { events?: unknown[] }).events?.slice(-12);
   const dialogs = async () => page?.locator('.dialog-backdrop').allTextContents();
-  return ['--- diagnosis ---', await part('lease', () => api(b, 'GET', '/api/lease')), await part('events', events), await part('dialogs', dialogs)].join('\n');
+  return ['--- diagnosis ---', await part('lease', () => api(b, 'GET', '/api/lease')), await part('events', events), await part('dialogs', dialogs), await part('cpu over 1 s', busiest)].join('\n');
+}
+
+/** Jiffies (user + system) of every process now, by pid, with its command name (/proc). */
+function cpuTimes(): Map<number, [string, number]> {
+  const out = new Map<number, [string, number]>();
+  for (const d of readdirSync('/proc')) {
+    if (!/^\d+$/.test(d)) continue;
+    try {
+      const st = readFileSync(`/proc/${d}/stat`, 'utf8');
+      const close = st.lastIndexOf(')'); // the name may hold spaces and parentheses
+      const f = st.slice(close + 2).split(' '); // f[0] is field 3 (state): utime is field 14
+      out.set(Number(d), [st.slice(st.indexOf('(') + 1, close), Number(f[11]) + Number(f[12])]);
+    } catch {
+      // the process ended between the listing and the read
+    }
+  }
+  return out;
+}
+
+/** The ten processes that used the most CPU over the next second (% of one core; 100 jiffies a
+ *  second, Linux's USER_HZ) and the load average: whether a timed-out wait was a starved machine. */
+async function busiest(): Promise<{ load: string; top: string[] }> {
+  const a = cpuTimes();
+  await new Promise((r) => setTimeout(r, 1000));
+  const rows: [number, string][] = [];
+  for (const [pid, [name, t]] of cpuTimes()) rows.push([t - (a.get(pid)?.[1] ?? t), `${name}[${pid}]`]);
+  rows.sort((x, y) => y[0] - x[0]);
+  return { load: readFileSync('/proc/loadavg', 'utf8').trim(), top: rows.slice(0, 10).map(([j, n]) => `${n} ${j}%`) };
 }
 
 /** Wait until `page` holds control (the pilot page takes it by itself at load when nobody

@@ -7,33 +7,15 @@
 // files run side by side, each with its own backend. Generous limits, polls only: CI is a
 // loaded 2-core machine.
 import { readFileSync } from 'node:fs';
-import type { Page } from 'playwright-core';
-import { afterAll, beforeAll, describe, expect, test } from 'vitest';
-import { api, artifact, diagnose, HAVE_CHROMIUM, laps, pageUrl, startBoth, waitFor, waitForControl, type Backend, type BrowserSession } from './harness';
-import { hook } from './recorded';
+import { describe, expect, test } from 'vitest';
+import { api, diagnose, HAVE_CHROMIUM, laps, waitFor } from './harness';
+import { hook, recordedPage } from './recorded';
 
 describe.skipIf(!HAVE_CHROMIUM)('recorded sessions in the page against a real backend', () => {
-  let backend: Backend;
-  let browser: BrowserSession;
-  let page: Page;
-  const pageErrors: string[] = [];
-
-  beforeAll(async () => {
-    ({ backend, browser } = await startBoth({}, 1400, 900)); // no 3D view: nothing here replays
-    page = browser.page;
-    page.on('pageerror', (e) => pageErrors.push(String(e)));
-    await page.goto(pageUrl(backend));
-    await waitFor('connected', () => hook(page, (h) => h.connected), 120_000);
-    await waitForControl(backend, page);
-  }, 240_000);
-
-  afterAll(async () => {
-    if (page) await page.screenshot({ path: artifact('recordings-final.png') }).catch(() => undefined);
-    await browser?.close();
-    await backend?.stop();
-  });
+  const f = recordedPage('recordings', async () => ({})); // no 3D view: nothing here replays
 
   test('record, mark, download the CSVs, rename, delete refused to a pilot', async () => {
+    const { backend, page, pageErrors } = f;
     try {
       const toggle = page.getByTestId('rec-toggle');
       const lap = laps('recordings');

@@ -7,11 +7,10 @@
 // made through the REST API: the page's recording switch and marker key are recordings.e2e.ts's
 // (the two files run side by side, each with its own backend). Generous limits, polls only: CI
 // is a loaded 2-core machine.
-import type { Page } from 'playwright-core';
-import { afterAll, beforeAll, describe, expect, test } from 'vitest';
+import { describe, expect, test } from 'vitest';
 import { viewerFrameUrl } from '../src/panels/viewer';
-import { api, artifact, diagnose, freePort, HAVE_CHROMIUM, laps, pageUrl, startBoth, TOKENS, waitFor, waitForControl, type Backend, type BrowserSession } from './harness';
-import { frameSrc, hook, replay, replayScene, type Scene } from './recorded';
+import { api, artifact, diagnose, freePort, HAVE_CHROMIUM, laps, TOKENS, waitFor } from './harness';
+import { frameSrc, hook, recordedPage, replay, replayScene, type Scene } from './recorded';
 
 interface RecordingStatus {
   enabled: boolean;
@@ -19,27 +18,10 @@ interface RecordingStatus {
 }
 
 describe.skipIf(!HAVE_CHROMIUM)('the replay of a recorded session in the page against a real backend', () => {
-  let backend: Backend;
-  let browser: BrowserSession;
-  let page: Page;
-  const pageErrors: string[] = [];
-
-  beforeAll(async () => {
-    ({ backend, browser } = await startBoth({ UVMS_VIEWER_PORT: String(await freePort()) }, 1400, 900)); // the 3D view on: the replay gets its own
-    page = browser.page;
-    page.on('pageerror', (e) => pageErrors.push(String(e)));
-    await page.goto(pageUrl(backend));
-    await waitFor('connected', () => hook(page, (h) => h.connected), 120_000);
-    await waitForControl(backend, page);
-  }, 240_000);
-
-  afterAll(async () => {
-    if (page) await page.screenshot({ path: artifact('replay-final.png') }).catch(() => undefined);
-    await browser?.close();
-    await backend?.stop();
-  });
+  const f = recordedPage('replay', async () => ({ UVMS_VIEWER_PORT: String(await freePort()) })); // the 3D view on: the replay gets its own
 
   test('replay while recording, seek, change speed, back to live; an admin deletes the session it replays', async () => {
+    const { backend, browser, page, pageErrors } = f;
     try {
       const lap = laps('replay');
       // recording is on at the server's start: switched off (the first session closed) and on
