@@ -637,6 +637,15 @@ class Viewer:
     def _build_static_scene(self, server: viser.ViserServer) -> None:
         scene = server.scene
         scene.set_up_direction("+z")
+        # the default lights without their shadows and no environment map (image-based
+        # lighting from an HDR photo of a city, which viser's client shows unless told not to):
+        # in a browser without a GPU (software WebGL, as in the browser tests) preparing that
+        # map took most of a viser client's first seconds at 1.5 cores and starved the page
+        # beside it (its frames 3.4 s late); without it replay.e2e alone took 35 s, not 70 s,
+        # and view.e2e 12 s, not 34 s. Underwater, the photo's reflections were wrong anyway;
+        # the surfaces are lit by the default lights alone, a little darker
+        scene.configure_default_lights(enabled=True, cast_shadow=False)
+        scene.configure_environment_map(hdri=None)
         self.ned = scene.add_frame("/ned", show_axes=False, wxyz=NED_ROOT_WXYZ)
         self.surface = _sheet(scene, "/ned/surface", (60, 150, 220), _SURFACE_SIZE, 0.02, 0.25)
         self.seabed = scene.add_grid(

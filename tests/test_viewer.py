@@ -473,3 +473,17 @@ def test_the_legend_line_for_the_page_gives_the_scales(viewer):
     assert "1 m = 40 N" in viewer.legend_text and "**" not in viewer.legend_text
     viewer.render_once(ViewState(0.0, tuple(plant(lb) for lb in COMPARE)))
     assert "compare" in viewer.legend_text
+
+
+def test_the_scene_asks_for_no_environment_map_and_no_shadows(viewer):
+    """What a client is sent once: the default lights without shadows and the environment map
+    off (backend/viewer.py says why: in software WebGL viser's default map starved the page).
+    A viser that renames either message fails here rather than silently bringing the cost
+    back."""
+    from viser import _messages
+
+    sent = list(viewer._server._websock_server._broadcast_buffer.message_from_id.values())
+    env = [m for m in sent if isinstance(m, _messages.EnvironmentMapMessage)]
+    lights = [m for m in sent if isinstance(m, _messages.EnableLightsMessage)]
+    assert len(env) == 1 and env[0].hdri_data is None
+    assert len(lights) == 1 and lights[0].enabled and not lights[0].cast_shadow
