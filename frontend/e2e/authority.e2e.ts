@@ -2,9 +2,9 @@
 // and takes over only after confirming; the first is told it lost control; when the pilot's
 // page closes, every other page sees the failsafe act; a page whose main thread is blocked past
 // the timeout keeps control (its heartbeat runs in a Web Worker).
-import { afterAll, beforeAll, describe, expect, test } from 'vitest';
+import { afterAll, beforeAll, describe, expect, onTestFinished, test } from 'vitest';
 import type { Page } from 'playwright-core';
-import { api, HAVE_CHROMIUM, pageUrl, startBoth, waitFor, type Backend, type BrowserSession } from './harness';
+import { api, HAVE_CHROMIUM, pageUrl, startBackend, startBoth, waitFor, type Backend, type BrowserSession } from './harness';
 
 const holder = (p: Page) => p.getByTestId('authority-holder');
 
@@ -14,7 +14,6 @@ describe.skipIf(!HAVE_CHROMIUM)('command authority in the dashboard', () => {
 
   beforeAll(async () => {
     ({ backend, browser } = await startBoth({ UVMS_LEASE_TIMEOUT_S: '1.5', UVMS_FAILSAFE_ACTION: 'hold' }, 1280, 800));
-    await browser.page.goto(pageUrl(backend));
   });
   afterAll(async () => {
     await browser?.close();
@@ -22,7 +21,13 @@ describe.skipIf(!HAVE_CHROMIUM)('command authority in the dashboard', () => {
   });
 
   test('one pilot; a second page takes over only after confirming; the failsafe when it closes', async () => {
+    // a backend of its own with a 6 s lease: with the file's 1.5 s one, page 1's lease ran out
+    // on a loaded clean clone between "page 2 sees the holder" and page 2's click (nobody held
+    // control, so no confirmation was asked, and the next test found page 2 holding it)
+    const backend = await startBackend({ UVMS_LEASE_TIMEOUT_S: '6', UVMS_FAILSAFE_ACTION: 'hold' });
+    onTestFinished(() => backend.stop());
     const p1 = browser.page;
+    await p1.goto(pageUrl(backend));
     await waitFor('page 1 holds control', async () => (await holder(p1).getAttribute('data-mine')) === 'true');
     expect(new URL(p1.url()).searchParams.get('token')).toBeNull(); // not left in the address bar
     const p2 = await browser.context.newPage();
@@ -48,8 +53,13 @@ describe.skipIf(!HAVE_CHROMIUM)('command authority in the dashboard', () => {
 
   test('a page busy past the failsafe timeout keeps control: the heartbeat beats from a worker', async () => {
     const p1 = browser.page;
-    await p1.getByTestId('btn-take-control').click();
-    await waitFor('page 1 holds control again', async () => (await holder(p1).getAttribute('data-mine')) === 'true');
+    await p1.goto(pageUrl(backend)); // the file's backend, its lease 1.5 s: nobody holds it
+    await waitFor('page 1 holds control', async () => {
+      if ((await holder(p1).getAttribute('data-mine')) === 'true') return true; // taken at load
+      const take = p1.getByTestId('btn-take-control');
+      if (await take.isVisible()) await take.click({ timeout: 5_000 }).catch(() => undefined);
+      return false;
+    });
     const name = ((await api(backend, 'GET', '/api/lease')) as { holder: { name: string } }).holder.name;
     // 4 s of a blocked main thread (the 3D view in software WebGL on a loaded machine did this),
     // against a 1.5 s timeout
