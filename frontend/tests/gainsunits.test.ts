@@ -18,13 +18,19 @@ afterEach(() => vi.unstubAllGlobals());
 
 const labels = () => Object.fromEntries([...document.querySelectorAll<HTMLElement>('#gains-grid .gain-name')].map((l) => [l.dataset.key, l.textContent]));
 
+/** The gains panel in the page, its first load done. */
+async function mounted(): Promise<ReturnType<typeof gainsPanel>> {
+  const { ctx } = context(undefined, routes);
+  const p = gainsPanel(ctx);
+  document.body.append(p.el);
+  await p.load();
+  await settle();
+  return p;
+}
+
 describe('gains panel units', () => {
   it('shows each gain with its title and unit, per channel', async () => {
-    const { ctx } = context(undefined, routes);
-    const p = gainsPanel(ctx);
-    document.body.append(p.el);
-    await p.load();
-    await settle();
+    await mounted();
     const depth = labels();
     expect(depth.k1).toBe('surface slope k₁ (1/s)');
     expect(depth.lambda).toBe('adaptation gain λ (1/s²)');
@@ -54,11 +60,7 @@ describe('gains panel units', () => {
 
 describe('gains panel reloads', () => {
   it('a reload keeps the fields: a field being typed into keeps its node, focus and text', async () => {
-    const { ctx } = context(undefined, routes);
-    const p = gainsPanel(ctx);
-    document.body.append(p.el);
-    await p.load();
-    await settle();
+    const p = await mounted();
     const k1 = () => document.querySelector<HTMLInputElement>('[data-testid="gain-k1"]')!;
     const field = k1();
     const tau = document.querySelector<HTMLInputElement>('[data-testid="gain-tau_max"]')!;
