@@ -43,7 +43,7 @@ def test_a_live_session_is_recorded_with_its_events_markers_and_segments(recorde
     c.reset()
     c.wait_sim_time(0.8)
     c.marker("after the reset")
-    # rows reach disk within a flush (0.5 s of wall time): read until the 0.7 s row is there
+    # rows reach disk within a flush (0.25 s of wall time): read until the 0.7 s row is there
     for _ in range(50):
         df = pd.read_csv(c.export("latest", "csv", tmp / "live.csv"))
         ev = pd.read_csv(c.export("latest", "events", tmp / "live.events.csv"))

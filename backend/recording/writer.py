@@ -3,11 +3,11 @@ to the store from its own thread, never from the physics loop.
 
 Callers (the web process, fed by the physics process) only enqueue: `rows()`, `event()`,
 `marker()`, `begin_segment()` cost a `SimpleQueue.put` each. The writer thread buffers rows and
-flushes every `flush_s` (default 0.5 s, so a SIGKILL loses at most ~0.5 s plus what was still
-in the queue): zstd-compressed Arrow record batches (at most `BATCH_ROWS` rows each) appended to
-the segment's file as one chunk, then the chunk's index row, the interval's events and the
-segment's totals in one SQLite transaction (see `backend.recording.store` for the write order
-and the recovery rules).
+flushes every `flush_s` (default 0.25 s, so a SIGKILL loses at most ~0.25 s plus what was
+still in the queue): zstd-compressed Arrow record batches (at most `BATCH_ROWS` rows each)
+appended to the segment's file as one chunk, then the chunk's index row, the interval's events
+and the segment's totals in one SQLite transaction (see `backend.recording.store` for the write
+order and the recovery rules).
 
 Segments: a reset, a scenario load or compare on/off restarts sim time at 0 and starts a new
 segment of the same session (`begin_segment`, with its own scenario, plants and metadata); a
@@ -50,7 +50,11 @@ from backend.recording.store import (
 
 log = logging.getLogger("uvms.recording")
 
-FLUSH_S = 0.5
+# 0.25 s, not 0.5: a server SIGKILLed on a loaded 2-core machine lost 1.31 s with 0.5 (the
+# flush plus the rows in flight, each late when 4 processes share 2 cores); the price is each
+# flush's Arrow batch metadata (~7 kB for 95 columns), measured +21 % bytes per row (689 -> 834
+# on pool-depth at 1x)
+FLUSH_S = 0.25
 EVENT_KINDS = ("command", "rejected", "disturbance", "controller", "alert", "marker")
 _MODE_CODE = {m: i for i, m in enumerate(MODE_BY_CODE)}
 _IPC = pa.ipc.IpcWriteOptions(compression="zstd")
