@@ -57,54 +57,130 @@ def chain_from_model(model) -> Chain:
 
 
 # --------------------------------------------------------------------------------------------
-# small vector helpers (3-vectors and 6-vectors [linear; angular])
+# the workspace: every array the step needs, allocated once per compiled call
+# --------------------------------------------------------------------------------------------
+
+
+class Work(NamedTuple):
+    """Scratch arrays for one evaluation of the dynamics (``make_work``): the compiled step
+    writes into these instead of allocating (numba's allocations were about half of a step).
+    One workspace serves one plant at a time; the ``*_into`` functions below fill them."""
+
+    liR: np.ndarray  # (nb, 3, 3) placements in the parent
+    lip: np.ndarray  # (nb, 3)
+    oR: np.ndarray  # (nb, 3, 3) placements in the world
+    op: np.ndarray  # (nb, 3)
+    Yc: np.ndarray  # (nb, 6, 6) composite inertias
+    X6: np.ndarray  # (6, 6) a force transform
+    T6: np.ndarray  # (6, 6)
+    M: np.ndarray  # (nv, nv) the mass matrix
+    L: np.ndarray  # (nv, nv) its Cholesky factor
+    vel: np.ndarray  # (nb, 6) body twists
+    acc: np.ndarray  # (nb, 6) body accelerations
+    f: np.ndarray  # (nb, 6) body forces
+    fext: np.ndarray  # (nb, 6) external forces on the bodies
+    vb: np.ndarray  # (nb, 6) body twists (drag)
+    vn: np.ndarray  # (2 nP,) normal velocities (drag)
+    tau: np.ndarray  # (nv,) RNEA
+    g1: np.ndarray  # (nv,) generalised gravity
+    g2: np.ndarray  # (nv,)
+    rhs: np.ndarray  # (nv,)
+    y: np.ndarray  # (nv,)
+    a: np.ndarray  # (nv,) the accelerations
+    zv: np.ndarray  # (nv,) zeros
+    vr: np.ndarray  # (nv,) relative velocity
+    dv: np.ndarray  # (nv,) an integration step
+    qn: np.ndarray  # (nq,) the integrated configuration
+    m3: np.ndarray  # (6, 3, 3) 3x3 scratch
+    s6: np.ndarray  # (4, 6) 6-vector scratch
+    s3: np.ndarray  # (4, 3) 3-vector scratch
+    quat: np.ndarray  # (4,)
+
+
+@nb.njit(cache=True)
+def make_work(n: int, n_points: int) -> Work:
+    """A ``Work`` for a chain of ``n`` bodies and ``n_points`` drag points."""
+    nv = 5 + n
+    return Work(
+        np.empty((n, 3, 3)), np.empty((n, 3)), np.empty((n, 3, 3)), np.empty((n, 3)),
+        np.empty((n, 6, 6)), np.zeros((6, 6)), np.empty((6, 6)), np.empty((nv, nv)),
+        np.zeros((nv, nv)), np.empty((n, 6)), np.empty((n, 6)), np.empty((n, 6)),
+        np.zeros((n, 6)), np.empty((n, 6)), np.empty(2 * n_points), np.empty(nv),
+        np.empty(nv), np.empty(nv), np.empty(nv), np.empty(nv), np.empty(nv), np.zeros(nv),
+        np.empty(nv), np.empty(nv), np.empty(nv + 1), np.empty((6, 3, 3)), np.empty((4, 6)),
+        np.empty((4, 3)), np.empty(4),
+    )  # fmt: skip
+
+
+# --------------------------------------------------------------------------------------------
+# small vector helpers (3-vectors and 6-vectors [linear; angular]); the sums run in one order
+# (from 0.0, term by term) so that every result is the same bit for bit however it is called
 # --------------------------------------------------------------------------------------------
 
 
 @nb.njit(cache=True)
-def mm(A: np.ndarray, B: np.ndarray) -> np.ndarray:
-    """A B by loops (numba's ``@`` calls BLAS, whose call costs more than these small sizes)."""
+def mm_into(A: np.ndarray, B: np.ndarray, out: np.ndarray) -> None:
+    """out = A B by loops (numba's ``@`` calls BLAS, whose call costs more than these small
+    sizes); ``out`` must not be A or B."""
     n, m = A.shape
     k = B.shape[1]
-    out = np.zeros((n, k))
     for i in range(n):
         for j in range(k):
             s = 0.0
             for r in range(m):
                 s += A[i, r] * B[r, j]
             out[i, j] = s
+
+
+@nb.njit(cache=True)
+def mm(A: np.ndarray, B: np.ndarray) -> np.ndarray:
+    """A B, a new array."""
+    out = np.empty((A.shape[0], B.shape[1]))
+    mm_into(A, B, out)
     return out
 
 
 @nb.njit(cache=True)
-def mv(A: np.ndarray, x: np.ndarray) -> np.ndarray:
-    """A x by loops."""
+def mv_into(A: np.ndarray, x: np.ndarray, out: np.ndarray) -> None:
+    """out = A x by loops; ``out`` must not be x."""
     n, m = A.shape
-    out = np.zeros(n)
     for i in range(n):
         s = 0.0
         for r in range(m):
             s += A[i, r] * x[r]
         out[i] = s
+
+
+@nb.njit(cache=True)
+def mv(A: np.ndarray, x: np.ndarray) -> np.ndarray:
+    """A x, a new array."""
+    out = np.empty(A.shape[0])
+    mv_into(A, x, out)
     return out
 
 
 @nb.njit(cache=True)
-def mtv(A: np.ndarray, x: np.ndarray) -> np.ndarray:
-    """Aᵀ x by loops."""
+def mtv_into(A: np.ndarray, x: np.ndarray, out: np.ndarray) -> None:
+    """out = Aᵀ x by loops."""
     n, m = A.shape
-    out = np.zeros(m)
+    out[:] = 0.0
     for r in range(n):
         xr = x[r]
         for i in range(m):
             out[i] += A[r, i] * xr
+
+
+@nb.njit(cache=True)
+def mtv(A: np.ndarray, x: np.ndarray) -> np.ndarray:
+    """Aᵀ x, a new array."""
+    out = np.empty(A.shape[1])
+    mtv_into(A, x, out)
     return out
 
 
 @nb.njit(cache=True)
-def quat_to_matrix(x: float, y: float, z: float, w: float) -> np.ndarray:
-    """Rotation matrix of the unit quaternion [x, y, z, w] (Eigen's formula)."""
-    R = np.empty((3, 3))
+def quat_to_matrix_into(x: float, y: float, z: float, w: float, R: np.ndarray) -> None:
+    """R = the rotation matrix of the unit quaternion [x, y, z, w] (Eigen's formula)."""
     tx, ty, tz = 2.0 * x, 2.0 * y, 2.0 * z
     twx, twy, twz = tx * w, ty * w, tz * w
     txx, txy, txz = tx * x, ty * x, tz * x
@@ -118,6 +194,13 @@ def quat_to_matrix(x: float, y: float, z: float, w: float) -> np.ndarray:
     R[2, 0] = txz - twy
     R[2, 1] = tyz + twx
     R[2, 2] = 1.0 - (txx + tyy)
+
+
+@nb.njit(cache=True)
+def quat_to_matrix(x: float, y: float, z: float, w: float) -> np.ndarray:
+    """The rotation matrix of the unit quaternion [x, y, z, w], a new array."""
+    R = np.empty((3, 3))
+    quat_to_matrix_into(x, y, z, w, R)
     return R
 
 
@@ -149,10 +232,10 @@ def matrix_to_quat(R: np.ndarray, out: np.ndarray) -> None:
 
 
 @nb.njit(cache=True)
-def axis_rotation(axis: int, angle: float) -> np.ndarray:
-    """Rotation by ``angle`` (rad) about the frame axis ``axis`` (0 x, 1 y, 2 z)."""
+def axis_rotation_into(axis: int, angle: float, R: np.ndarray) -> None:
+    """R = the rotation by ``angle`` (rad) about the frame axis ``axis`` (0 x, 1 y, 2 z)."""
     c, s = math.cos(angle), math.sin(angle)
-    R = np.zeros((3, 3))
+    R[:] = 0.0
     i = axis
     j = (i + 1) % 3
     k = (j + 1) % 3
@@ -161,14 +244,20 @@ def axis_rotation(axis: int, angle: float) -> np.ndarray:
     R[j, k] = -s
     R[k, j] = s
     R[k, k] = c
+
+
+@nb.njit(cache=True)
+def axis_rotation(axis: int, angle: float) -> np.ndarray:
+    """The rotation by ``angle`` about the frame axis ``axis``, a new array."""
+    R = np.empty((3, 3))
+    axis_rotation_into(axis, angle, R)
     return R
 
 
 @nb.njit(cache=True)
-def motion_inv(R: np.ndarray, p: np.ndarray, m: np.ndarray) -> np.ndarray:
-    """X⁻¹ m: a motion [v; ω] given in the parent frame, expressed in the child frame placed
-    at (R, p): ω' = Rᵀω, v' = Rᵀ(v − p × ω)."""
-    out = np.empty(6)
+def motion_inv_into(R: np.ndarray, p: np.ndarray, m: np.ndarray, out: np.ndarray) -> None:
+    """out = X⁻¹ m: a motion [v; ω] given in the parent frame, expressed in the child frame
+    placed at (R, p): ω' = Rᵀω, v' = Rᵀ(v − p × ω). ``out`` may be ``m``."""
     w0, w1, w2 = m[3], m[4], m[5]
     a0 = m[0] - (p[1] * w2 - p[2] * w1)
     a1 = m[1] - (p[2] * w0 - p[0] * w2)
@@ -176,6 +265,13 @@ def motion_inv(R: np.ndarray, p: np.ndarray, m: np.ndarray) -> np.ndarray:
     for i in range(3):
         out[i] = R[0, i] * a0 + R[1, i] * a1 + R[2, i] * a2
         out[3 + i] = R[0, i] * w0 + R[1, i] * w1 + R[2, i] * w2
+
+
+@nb.njit(cache=True)
+def motion_inv(R: np.ndarray, p: np.ndarray, m: np.ndarray) -> np.ndarray:
+    """X⁻¹ m, a new array."""
+    out = np.empty(6)
+    motion_inv_into(R, p, m, out)
     return out
 
 
@@ -197,9 +293,8 @@ def force_act(R: np.ndarray, p: np.ndarray, f: np.ndarray, out: np.ndarray) -> N
 
 
 @nb.njit(cache=True)
-def motion_cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """a × b for motions [v; ω]: [ω_a × v_b + v_a × ω_b; ω_a × ω_b]."""
-    out = np.empty(6)
+def motion_cross_into(a: np.ndarray, b: np.ndarray, out: np.ndarray) -> None:
+    """out = a × b for motions [v; ω]: [ω_a × v_b + v_a × ω_b; ω_a × ω_b]."""
     va0, va1, va2, wa0, wa1, wa2 = a[0], a[1], a[2], a[3], a[4], a[5]
     vb0, vb1, vb2, wb0, wb1, wb2 = b[0], b[1], b[2], b[3], b[4], b[5]
     out[0] = wa1 * vb2 - wa2 * vb1 + va1 * wb2 - va2 * wb1
@@ -208,18 +303,24 @@ def motion_cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     out[3] = wa1 * wb2 - wa2 * wb1
     out[4] = wa2 * wb0 - wa0 * wb2
     out[5] = wa0 * wb1 - wa1 * wb0
+
+
+@nb.njit(cache=True)
+def motion_cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """a × b for motions, a new array."""
+    out = np.empty(6)
+    motion_cross_into(a, b, out)
     return out
 
 
 @nb.njit(cache=True)
-def force_cross(v: np.ndarray, f: np.ndarray) -> np.ndarray:
-    """v ×* f for a motion v = [v; ω] and a force f = [f; n]: [ω × f; v × f + ω × n].
+def force_cross_into(v: np.ndarray, f: np.ndarray, out: np.ndarray) -> None:
+    """out = v ×* f for a motion v = [v; ω] and a force f = [f; n]: [ω × f; v × f + ω × n].
 
     The one implementation of this product: the RNEA's bias forces below, and the vehicle's
     added-mass Coriolis C_A(ν_r) ν_r = ν_r ×* (M_A ν_r) in ``hydro.added_mass_coriolis`` (the
     reference plant) and ``fastplant`` (the compiled one). The terms are summed in the order
     both plants always used (v × f first), so the two vehicles' forces stay bit-identical."""
-    out = np.empty(6)
     v0, v1, v2, w0, w1, w2 = v[0], v[1], v[2], v[3], v[4], v[5]
     f0, f1, f2, n0, n1, n2 = f[0], f[1], f[2], f[3], f[4], f[5]
     out[0] = w1 * f2 - w2 * f1
@@ -228,46 +329,121 @@ def force_cross(v: np.ndarray, f: np.ndarray) -> np.ndarray:
     out[3] = v1 * f2 - v2 * f1 - w2 * n1 + w1 * n2
     out[4] = v2 * f0 - v0 * f2 - w0 * n2 + w2 * n0
     out[5] = v0 * f1 - v1 * f0 - w1 * n0 + w0 * n1
+
+
+@nb.njit(cache=True)
+def force_cross(v: np.ndarray, f: np.ndarray) -> np.ndarray:
+    """v ×* f (``force_cross_into``), a new array."""
+    out = np.empty(6)
+    force_cross_into(v, f, out)
     return out
 
 
 # --------------------------------------------------------------------------------------------
-# kinematics and dynamics
+# kinematics and dynamics: each ``*_into`` writes into a ``Work`` (the compiled step), each
+# plain function allocates one and returns a new array (tests, the Python-callable entries)
 # --------------------------------------------------------------------------------------------
+
+
+@nb.njit(cache=True)
+def placements_into(ch: Chain, q: np.ndarray, w: Work) -> None:
+    """Each body's placement in its parent (``w.liR``, ``w.lip``) and in the world (``w.oR``,
+    ``w.op``). The base's parent is the world."""
+    n = ch.axis.shape[0]
+    liR, lip, oR, op = w.liR, w.lip, w.oR, w.op
+    rot = w.m3[0]
+    tmp = w.s3[0]
+    quat_to_matrix_into(q[3], q[4], q[5], q[6], rot)
+    mm_into(ch.R[0], rot, liR[0])
+    mv_into(ch.R[0], q[:3], tmp)
+    for i in range(3):
+        lip[0, i] = tmp[i] + ch.p[0, i]
+    oR[0] = liR[0]
+    op[0] = lip[0]
+    for k in range(1, n):
+        axis_rotation_into(ch.axis[k], q[6 + k], rot)
+        mm_into(ch.R[k], rot, liR[k])
+        lip[k] = ch.p[k]
+        mm_into(oR[k - 1], liR[k], oR[k])
+        mv_into(oR[k - 1], lip[k], tmp)
+        for i in range(3):
+            op[k, i] = op[k - 1, i] + tmp[i]
 
 
 @nb.njit(cache=True)
 def placements(ch: Chain, q: np.ndarray):
     """(liR, lip, oR, op): each body's placement in its parent (nb, 3, 3), (nb, 3) and in the
     world. The base's parent is the world."""
+    w = make_work(ch.axis.shape[0], 0)
+    placements_into(ch, q, w)
+    return w.liR, w.lip, w.oR, w.op
+
+
+@nb.njit(cache=True)
+def body_velocities_into(
+    ch: Chain, liR: np.ndarray, lip: np.ndarray, v: np.ndarray, out: np.ndarray
+) -> None:
+    """Each body's twist in its own frame into ``out`` (nb, 6), Pinocchio's ``data.v``."""
     n = ch.axis.shape[0]
-    liR = np.empty((n, 3, 3))
-    lip = np.empty((n, 3))
-    oR = np.empty((n, 3, 3))
-    op = np.empty((n, 3))
-    liR[0] = mm(ch.R[0], quat_to_matrix(q[3], q[4], q[5], q[6]))
-    lip[0] = mv(ch.R[0], q[:3]) + ch.p[0]
-    oR[0] = liR[0]
-    op[0] = lip[0]
+    out[0] = v[:6]
     for k in range(1, n):
-        liR[k] = mm(ch.R[k], axis_rotation(ch.axis[k], q[6 + k]))
-        lip[k] = ch.p[k]
-        oR[k] = mm(oR[k - 1], liR[k])
-        op[k] = op[k - 1] + mv(oR[k - 1], lip[k])
-    return liR, lip, oR, op
+        motion_inv_into(liR[k], lip[k], out[k - 1], out[k])
+        out[k, 3 + ch.axis[k]] += v[5 + k]
 
 
 @nb.njit(cache=True)
 def body_velocities(ch: Chain, liR: np.ndarray, lip: np.ndarray, v: np.ndarray) -> np.ndarray:
-    """Each body's twist in its own frame (nb, 6), Pinocchio's ``data.v``."""
-    n = ch.axis.shape[0]
-    out = np.empty((n, 6))
-    out[0] = v[:6]
-    for k in range(1, n):
-        vk = motion_inv(liR[k], lip[k], out[k - 1])
-        vk[3 + ch.axis[k]] += v[5 + k]
-        out[k] = vk
+    """Each body's twist in its own frame (nb, 6), a new array."""
+    out = np.empty((ch.axis.shape[0], 6))
+    body_velocities_into(ch, liR, lip, v, out)
     return out
+
+
+@nb.njit(cache=True)
+def rnea_into(
+    ch: Chain,
+    liR: np.ndarray,
+    lip: np.ndarray,
+    v: np.ndarray,
+    a: np.ndarray,
+    gravity: np.ndarray,
+    fext: np.ndarray,
+    w: Work,
+) -> None:
+    """Inverse dynamics τ = M(q) a + C(q, v) v + g(q) − Σ Jᵀ fext into ``w.tau`` (nv,),
+    Pinocchio's ``rnea`` (without the armature term, which the plant's a = 0 makes vanish).
+    ``gravity`` (3,) in the world frame; ``fext`` (nb, 6) in the body frames."""
+    n = ch.axis.shape[0]
+    vel, acc, f, tau = w.vel, w.acc, w.f, w.tau
+    s, mc, t1, t2 = w.s6[0], w.s6[1], w.s6[2], w.s6[3]
+    vel[0] = v[:6]
+    # the base's "acceleration" carries −gravity in its frame (Pinocchio's trick)
+    acc[0] = a[:6]
+    R0 = liR[0]
+    for i in range(3):
+        acc[0, i] -= R0[0, i] * gravity[0] + R0[1, i] * gravity[1] + R0[2, i] * gravity[2]
+    for k in range(1, n):
+        ax = ch.axis[k]
+        motion_inv_into(liR[k], lip[k], vel[k - 1], vel[k])
+        vel[k, 3 + ax] += v[5 + k]
+        motion_inv_into(liR[k], lip[k], acc[k - 1], acc[k])
+        acc[k, 3 + ax] += a[5 + k]
+        s[:] = 0.0
+        s[3 + ax] = v[5 + k]
+        motion_cross_into(vel[k], s, mc)
+        for i in range(6):
+            acc[k, i] += mc[i]
+    for k in range(n):
+        Ik = ch.inertia[k]
+        mv_into(Ik, acc[k], t1)
+        mv_into(Ik, vel[k], t2)
+        force_cross_into(vel[k], t2, mc)
+        for i in range(6):
+            f[k, i] = t1[i] + mc[i] - fext[k, i]
+    for k in range(n - 1, 0, -1):
+        tau[5 + k] = f[k, 3 + ch.axis[k]]
+        force_act(liR[k], lip[k], f[k], f[k - 1])
+    tau[:6] = f[0]
 
 
 @nb.njit(cache=True)
@@ -280,52 +456,23 @@ def rnea(
     gravity: np.ndarray,
     fext: np.ndarray,
 ) -> np.ndarray:
-    """Inverse dynamics τ = M(q) a + C(q, v) v + g(q) − Σ Jᵀ fext (nv,), Pinocchio's ``rnea``
-    (without the armature term, which the plant's a = 0 makes vanish). ``gravity`` (3,) in the
-    world frame; ``fext`` (nb, 6) in the body frames."""
-    n = ch.axis.shape[0]
-    nv = 5 + n
-    vel = np.empty((n, 6))
-    acc = np.empty((n, 6))
-    f = np.empty((n, 6))
-    vel[0] = v[:6]
-    # the base's "acceleration" carries −gravity in its frame (Pinocchio's trick)
-    a0 = a[:6].copy()
-    R0 = liR[0]
-    for i in range(3):
-        a0[i] -= R0[0, i] * gravity[0] + R0[1, i] * gravity[1] + R0[2, i] * gravity[2]
-    acc[0] = a0
-    for k in range(1, n):
-        ax = ch.axis[k]
-        vk = motion_inv(liR[k], lip[k], vel[k - 1])
-        vk[3 + ax] += v[5 + k]
-        vel[k] = vk
-        ak = motion_inv(liR[k], lip[k], acc[k - 1])
-        ak[3 + ax] += a[5 + k]
-        s = np.zeros(6)
-        s[3 + ax] = v[5 + k]
-        ak += motion_cross(vk, s)
-        acc[k] = ak
-    for k in range(n):
-        Ik = ch.inertia[k]
-        f[k] = mv(Ik, acc[k]) + force_cross(vel[k], mv(Ik, vel[k])) - fext[k]
-    tau = np.empty(nv)
-    for k in range(n - 1, 0, -1):
-        tau[5 + k] = f[k, 3 + ch.axis[k]]
-        force_act(liR[k], lip[k], f[k], f[k - 1])
-    tau[:6] = f[0]
-    return tau
+    """``rnea_into``, a new array (nv,)."""
+    w = make_work(ch.axis.shape[0], 0)
+    rnea_into(ch, liR, lip, v, a, gravity, fext, w)
+    return w.tau
 
 
 @nb.njit(cache=True)
-def crba(ch: Chain, liR: np.ndarray, lip: np.ndarray) -> np.ndarray:
-    """Joint-space inertia M(q) (nv, nv), full and symmetric, with the armature on the
-    diagonal (Pinocchio's ``crba``)."""
+def crba_into(ch: Chain, liR: np.ndarray, lip: np.ndarray, w: Work) -> None:
+    """Joint-space inertia M(q) (nv, nv) into ``w.M``, full and symmetric, with the armature
+    on the diagonal (Pinocchio's ``crba``)."""
     n = ch.axis.shape[0]
     nv = 5 + n
-    Yc = ch.inertia.copy()
-    Xf = np.zeros((6, 6))  # force transform child -> parent [[R, 0], [[p]x R, R]]
-    T = np.empty((6, 6))
+    Yc = w.Yc
+    Yc[:] = ch.inertia
+    Xf = w.X6  # force transform child -> parent [[R, 0], [[p]x R, R]]
+    Xf[:] = 0.0
+    T = w.T6
     # composite inertias, leaf to root: Y_parent += Xf Y Xfᵀ (Xfᵀ = X⁻¹ for motions)
     for k in range(n - 1, 0, -1):
         R, p = liR[k], lip[k]
@@ -351,10 +498,11 @@ def crba(ch: Chain, liR: np.ndarray, lip: np.ndarray) -> np.ndarray:
                 for r in range(6):
                     acc += T[i, r] * Xf[j, r]
                 Yp[i, j] += acc
-    M = np.zeros((nv, nv))
+    M = w.M
+    M[:] = 0.0
     M[:6, :6] = Yc[0]
-    F = np.empty(6)
-    Fp = np.empty(6)
+    F = w.s6[0]
+    Fp = w.s6[1]
     for k in range(1, n):
         col = 5 + k
         for r in range(6):
@@ -374,7 +522,50 @@ def crba(ch: Chain, liR: np.ndarray, lip: np.ndarray) -> np.ndarray:
                 M[col, 5 + j] = val
     for i in range(nv):
         M[i, i] += ch.armature[i]
-    return M
+
+
+@nb.njit(cache=True)
+def crba(ch: Chain, liR: np.ndarray, lip: np.ndarray) -> np.ndarray:
+    """``crba_into``, a new array (nv, nv)."""
+    w = make_work(ch.axis.shape[0], 0)
+    crba_into(ch, liR, lip, w)
+    return w.M
+
+
+@nb.njit(cache=True)
+def point_mass_gravity_into(
+    liR: np.ndarray, lip: np.ndarray, axis: np.ndarray, mass: np.ndarray, moment: np.ndarray,
+    gravity: np.ndarray, w: Work, tau: np.ndarray,
+) -> None:  # fmt: skip
+    """Generalised gravity g(q) (nv,) of point masses into ``tau``: ``mass`` (nb,) kg with
+    first moments ``moment`` (nb, 3) kg m in the body frames, under ``gravity`` (3,) world,
+    m/s²: what Pinocchio's ``computeGeneralizedGravity`` returns for a model with those
+    inertias (the rotational inertias do not enter). Masses may be negative (buoyancy)."""
+    n = axis.shape[0]
+    f = w.f
+    f[:] = 0.0
+    Rk, Rn = w.m3[1], w.m3[2]
+    Rk[:] = 0.0
+    for i in range(3):
+        Rk[i, i] = 1.0
+    gl = w.s3[1]
+    for k in range(n):
+        mm_into(Rk, liR[k], Rn)
+        Rk[:] = Rn
+        # Pinocchio's I (−Rᵀ g): minus the weight in the body frame, at the centroid
+        mtv_into(Rk, gravity, gl)
+        for i in range(3):
+            gl[i] = -gl[i]
+        for i in range(3):
+            f[k, i] = mass[k] * gl[i]
+        c = moment[k]
+        f[k, 3] = c[1] * gl[2] - c[2] * gl[1]
+        f[k, 4] = c[2] * gl[0] - c[0] * gl[2]
+        f[k, 5] = c[0] * gl[1] - c[1] * gl[0]
+    for k in range(n - 1, 0, -1):
+        tau[5 + k] = f[k, 3 + axis[k]]
+        force_act(liR[k], lip[k], f[k], f[k - 1])
+    tau[:6] = f[0]
 
 
 @nb.njit(cache=True)
@@ -382,37 +573,20 @@ def point_mass_gravity(
     liR: np.ndarray, lip: np.ndarray, axis: np.ndarray, mass: np.ndarray, moment: np.ndarray,
     gravity: np.ndarray,
 ) -> np.ndarray:  # fmt: skip
-    """Generalised gravity g(q) (nv,) of point masses: ``mass`` (nb,) kg with first moments
-    ``moment`` (nb, 3) kg m in the body frames, under ``gravity`` (3,) world, m/s²: what
-    Pinocchio's ``computeGeneralizedGravity`` returns for a model with those inertias (the
-    rotational inertias do not enter). Masses may be negative (buoyancy)."""
-    n = axis.shape[0]
-    nv = 5 + n
-    f = np.zeros((n, 6))
-    Rk = np.eye(3)
-    for k in range(n):
-        Rk = mm(Rk, liR[k])
-        # Pinocchio's I (−Rᵀ g): minus the weight in the body frame, at the centroid
-        gl = -mtv(Rk, gravity)
-        for i in range(3):
-            f[k, i] = mass[k] * gl[i]
-        c = moment[k]
-        f[k, 3] = c[1] * gl[2] - c[2] * gl[1]
-        f[k, 4] = c[2] * gl[0] - c[0] * gl[2]
-        f[k, 5] = c[0] * gl[1] - c[1] * gl[0]
-    tau = np.empty(nv)
-    for k in range(n - 1, 0, -1):
-        tau[5 + k] = f[k, 3 + axis[k]]
-        force_act(liR[k], lip[k], f[k], f[k - 1])
-    tau[:6] = f[0]
+    """``point_mass_gravity_into``, a new array (nv,)."""
+    w = make_work(axis.shape[0], 0)
+    tau = np.empty(5 + axis.shape[0])
+    point_mass_gravity_into(liR, lip, axis, mass, moment, gravity, w, tau)
     return tau
 
 
 @nb.njit(cache=True)
-def cholesky_solve(M: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """x = M⁻¹ b for a symmetric positive definite M (dense Cholesky, M = L Lᵀ)."""
+def cholesky_solve_into(
+    M: np.ndarray, b: np.ndarray, L: np.ndarray, y: np.ndarray, x: np.ndarray
+) -> None:
+    """x = M⁻¹ b for a symmetric positive definite M (dense Cholesky, M = L Lᵀ into ``L``,
+    whose upper triangle stays as it was; ``y`` scratch)."""
     n = b.shape[0]
-    L = np.zeros((n, n))
     for j in range(n):
         s = M[j, j]
         for k in range(j):
@@ -424,27 +598,32 @@ def cholesky_solve(M: np.ndarray, b: np.ndarray) -> np.ndarray:
             for k in range(j):
                 s -= L[i, k] * L[j, k]
             L[i, j] = s / d
-    y = np.empty(n)
     for i in range(n):
         s = b[i]
         for k in range(i):
             s -= L[i, k] * y[k]
         y[i] = s / L[i, i]
-    x = np.empty(n)
     for i in range(n - 1, -1, -1):
         s = y[i]
         for k in range(i + 1, n):
             s -= L[k, i] * x[k]
         x[i] = s / L[i, i]
+
+
+@nb.njit(cache=True)
+def cholesky_solve(M: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """x = M⁻¹ b, a new array."""
+    n = b.shape[0]
+    x = np.empty(n)
+    cholesky_solve_into(M, b, np.zeros((n, n)), np.empty(n), x)
     return x
 
 
 @nb.njit(cache=True)
-def integrate(q: np.ndarray, dv: np.ndarray) -> np.ndarray:
-    """q ⊕ dv, Pinocchio's ``integrate`` for this tree: the base moves by the SE(3)
+def integrate_into(q: np.ndarray, dv: np.ndarray, out: np.ndarray, w: Work) -> None:
+    """out = q ⊕ dv, Pinocchio's ``integrate`` for this tree: the base moves by the SE(3)
     exponential of the body twist dv[:6] (the quaternion kept unit and on the side of the old
-    one), the joints add dv[6:]."""
-    out = np.empty(q.shape[0])
+    one), the joints add dv[6:]. ``out`` must not be q."""
     v0, v1, v2, w0, w1, w2 = dv[0], dv[1], dv[2], dv[3], dv[4], dv[5]
     t2 = w0 * w0 + w1 * w1 + w2 * w2
     t = math.sqrt(t2)
@@ -456,18 +635,40 @@ def integrate(q: np.ndarray, dv: np.ndarray) -> np.ndarray:
         a = math.sin(t) / t
         b = (1.0 - math.cos(t)) / t2
         c = (t - math.sin(t)) / (t2 * t)
-    W = np.array([[0.0, -w2, w1], [w2, 0.0, -w0], [-w1, w0, 0.0]])
-    W2 = mm(W, W)
-    E = np.eye(3) + a * W + b * W2  # exp3(ω)
-    V = np.eye(3) + b * W + c * W2  # left Jacobian of SO(3)
-    R0 = quat_to_matrix(q[3], q[4], q[5], q[6])
-    dp = mv(V, np.array([v0, v1, v2]))
-    out[:3] = q[:3] + mv(R0, dp)
-    quat = np.empty(4)
-    matrix_to_quat(mm(R0, E), quat)
+    W, W2, E, V, R0, RE = w.m3[0], w.m3[1], w.m3[2], w.m3[3], w.m3[4], w.m3[5]
+    W[0, 0], W[0, 1], W[0, 2] = 0.0, -w2, w1
+    W[1, 0], W[1, 1], W[1, 2] = w2, 0.0, -w0
+    W[2, 0], W[2, 1], W[2, 2] = -w1, w0, 0.0
+    mm_into(W, W, W2)
+    for i in range(3):
+        for j in range(3):
+            eye = 1.0 if i == j else 0.0
+            E[i, j] = eye + a * W[i, j] + b * W2[i, j]  # exp3(ω)
+            V[i, j] = eye + b * W[i, j] + c * W2[i, j]  # left Jacobian of SO(3)
+    quat_to_matrix_into(q[3], q[4], q[5], q[6], R0)
+    lin, dp, tmp = w.s3[0], w.s3[1], w.s3[2]
+    lin[0], lin[1], lin[2] = v0, v1, v2
+    mv_into(V, lin, dp)
+    mv_into(R0, dp, tmp)
+    for i in range(3):
+        out[i] = q[i] + tmp[i]
+    quat = w.quat
+    mm_into(R0, E, RE)
+    matrix_to_quat(RE, quat)
     if quat[0] * q[3] + quat[1] * q[4] + quat[2] * q[5] + quat[3] * q[6] < 0.0:
-        quat = -quat
+        for i in range(4):
+            quat[i] = -quat[i]
     n2 = quat[0] * quat[0] + quat[1] * quat[1] + quat[2] * quat[2] + quat[3] * quat[3]
-    out[3:7] = quat * ((3.0 - n2) / 2.0)  # first-order normalisation, as Pinocchio
-    out[7:] = q[7:] + dv[6:]
+    k = (3.0 - n2) / 2.0
+    for i in range(4):
+        out[3 + i] = quat[i] * k  # first-order normalisation, as Pinocchio
+    for i in range(7, q.shape[0]):
+        out[i] = q[i] + dv[i - 1]
+
+
+@nb.njit(cache=True)
+def integrate(q: np.ndarray, dv: np.ndarray) -> np.ndarray:
+    """q ⊕ dv (``integrate_into``), a new array."""
+    out = np.empty(q.shape[0])
+    integrate_into(q, dv, out, make_work(q.shape[0] - 7, 0))
     return out

@@ -78,8 +78,15 @@ ARM_DRAG, ARM_ADDED, VEH_ADDED, VEH_DAMP, BUOY, CLIP, HYDROSTATIC = range(7)
 
 
 @nb.njit(cache=True)
-def accelerations(
+def work_for(pa: PlantArrays) -> C.Work:
+    """A workspace (chain.py ``Work``) for this plant's dynamics."""
+    return C.make_work(pa.chain.axis.shape[0], pa.drag_kappa.shape[0])
+
+
+@nb.njit(cache=True)
+def accelerations_into(
     pa: PlantArrays,
+    w: C.Work,
     q: np.ndarray,
     v: np.ndarray,
     wrench: np.ndarray,
@@ -90,39 +97,52 @@ def accelerations(
     damping_out: np.ndarray,
     added_out: np.ndarray,
     tj_out: np.ndarray,
-) -> tuple[np.ndarray, float]:
-    """(v̇, submerged fraction) at (q, v) for the thrust wrench, joint torques, current v_c and
-    its acceleration a_c (NED; zeros for none) and the external wrench: ``UVMSPlant``'s
-    ``accelerations``. Writes the vehicle's damping and added-mass wrenches and the applied
-    (clipped) joint torques into the ``*_out`` arrays (zeros when those terms are off)."""
+) -> float:
+    """v̇ into ``w.a`` at (q, v) for the thrust wrench, joint torques, current v_c and its
+    acceleration a_c (NED; zeros for none) and the external wrench: ``UVMSPlant``'s
+    ``accelerations``; returns the submerged fraction. Writes the vehicle's damping and
+    added-mass wrenches and the applied (clipped) joint torques into the ``*_out`` arrays
+    (zeros when those terms are off). Allocates nothing: every array is ``w``'s."""
     ch = pa.chain
     fl = pa.flags
-    n = ch.axis.shape[0]
+    nv = v.shape[0]
     has_vc = v_c[0] != 0.0 or v_c[1] != 0.0 or v_c[2] != 0.0
     has_ac = a_c[0] != 0.0 or a_c[1] != 0.0 or a_c[2] != 0.0
-    liR, lip, oR, _ = C.placements(ch, q)
-    R = oR[0]
-    M = C.crba(ch, liR, lip)
-    fext = np.zeros((n, 6))
+    C.placements_into(ch, q, w)
+    liR, lip = w.liR, w.lip
+    R = w.oR[0]
+    C.crba_into(ch, liR, lip, w)
+    M = w.M
+    fext = w.fext
     if fl[ARM_DRAG]:
-        v_rel = v.copy()
+        v_rel = w.vr
+        v_rel[:] = v
         if has_vc:
             for i in range(3):
                 v_rel[i] -= R[0, i] * v_c[0] + R[1, i] * v_c[1] + R[2, i] * v_c[2]
-        vb = C.body_velocities(ch, liR, lip, v_rel)
-        vn = C.mv(pa.drag_T, vb.ravel())
+        C.body_velocities_into(ch, liR, lip, v_rel, w.vb)
+        vn = w.vn
+        C.mv_into(pa.drag_T, w.vb.reshape(w.vb.size), vn)
         nP = pa.drag_kappa.shape[0]
         for k in range(nP):
             gk = math.hypot(vn[k], vn[nP + k]) * pa.drag_kappa[k]
             vn[k] *= gk
             vn[nP + k] *= gk
-        fext = C.mv(pa.drag_Tf, vn).reshape(n, 6)
-    zero = np.zeros(v.shape[0])
-    tau_b = C.rnea(ch, liR, lip, v, zero, np.zeros(3), fext)
-    gvec = np.array([0.0, 0.0, pa.g])
-    rhs = -(tau_b + C.point_mass_gravity(liR, lip, ch.axis, pa.h_mass, pa.h_moment, gvec))
+        C.mv_into(pa.drag_Tf, vn, fext.reshape(fext.size))
+    else:
+        fext[:] = 0.0
+    s3 = w.s3[3]
+    s3[:] = 0.0
+    C.rnea_into(ch, liR, lip, v, w.zv, s3, fext, w)
+    s3[2] = pa.g
+    C.point_mass_gravity_into(liR, lip, ch.axis, pa.h_mass, pa.h_moment, s3, w, w.g1)
+    rhs, tau_b, g1 = w.rhs, w.tau, w.g1
+    for i in range(nv):
+        rhs[i] = -(tau_b[i] + g1[i])
     if has_ac and fl[ARM_ADDED]:
-        rhs -= C.point_mass_gravity(liR, lip, ch.axis, pa.a_mass, pa.a_moment, a_c)
+        C.point_mass_gravity_into(liR, lip, ch.axis, pa.a_mass, pa.a_moment, a_c, w, w.g2)
+        for i in range(nv):
+            rhs[i] -= w.g2[i]
     h = pa.hull_height
     s_sub = min(1.0, max(0.0, (q[2] + 0.5 * h) / h))
     if s_sub < 1.0 and fl[BUOY]:
@@ -149,7 +169,7 @@ def accelerations(
             rhs[0] += dmass * b0
             rhs[1] += dmass * b1
             rhs[2] += dmass * b2
-    u, vv, w, p, qq, r = v[0], v[1], v[2], v[3], v[4], v[5]
+    u, vv, ww, p, qq, r = v[0], v[1], v[2], v[3], v[4], v[5]
     c0 = c1 = c2 = 0.0
     if has_vc:
         c0 = R[0, 0] * v_c[0] + R[1, 0] * v_c[1] + R[2, 0] * v_c[2]
@@ -157,8 +177,9 @@ def accelerations(
         c2 = R[0, 2] * v_c[0] + R[1, 2] * v_c[1] + R[2, 2] * v_c[2]
         u -= c0
         vv -= c1
-        w -= c2
-    tv = np.zeros(6)
+        ww -= c2
+    tv = added_out
+    tv[:] = 0.0
     if fl[VEH_ADDED]:
         ma = pa.ma
         if s_sub < 1.0:
@@ -173,9 +194,13 @@ def accelerations(
                 M[i, i] += ma[i]
             m0, m1, m2, m3, m4, m5 = ma[0], ma[1], ma[2], ma[3], ma[4], ma[5]
         # −C_A(ν_r) ν_r = −ν_r ×* h, h = M_A ν_r (hydro.added_mass_coriolis)
-        nu_r = np.array([u, vv, w, p, qq, r])
-        h = np.array([m0 * u, m1 * vv, m2 * w, m3 * p, m4 * qq, m5 * r])
-        tv = -C.force_cross(nu_r, h)
+        nu_r, hm = w.s6[0], w.s6[1]
+        nu_r[0], nu_r[1], nu_r[2], nu_r[3], nu_r[4], nu_r[5] = u, vv, ww, p, qq, r
+        hm[0], hm[1], hm[2] = m0 * u, m1 * vv, m2 * ww
+        hm[3], hm[4], hm[5] = m3 * p, m4 * qq, m5 * r
+        C.force_cross_into(nu_r, hm, tv)
+        for i in range(6):
+            tv[i] = -tv[i]
         if has_vc or has_ac:  # the reference takes v_c = 0 when only a_c is given
             a0 = -(qq * c2 - r * c1)
             a1 = -(r * c0 - p * c2)
@@ -185,24 +210,25 @@ def accelerations(
             tv[0] += m0 * a0
             tv[1] += m1 * a1
             tv[2] += m2 * a2
-    added_out[:] = tv
-    damping_out[:] = 0.0
+    td = damping_out
+    td[:] = 0.0
     if fl[VEH_DAMP]:
         dl, dq = pa.dl, pa.dq
-        td = np.empty(6)
         td[0] = (dl[0] + dq[0] * abs(u)) * u
         td[1] = (dl[1] + dq[1] * abs(vv)) * vv
-        td[2] = (dl[2] + dq[2] * abs(w)) * w
+        td[2] = (dl[2] + dq[2] * abs(ww)) * ww
         td[3] = (dl[3] + dq[3] * abs(p)) * p
         td[4] = (dl[4] + dq[4] * abs(qq)) * qq
         td[5] = (dl[5] + dq[5] * abs(r)) * r
-        td[4] += pa.lift_M_uw * u * w
+        td[4] += pa.lift_M_uw * u * ww
         td[5] += pa.lift_N_uv * u * vv
         if s_sub < 1.0:
-            td *= s_sub
-        damping_out[:] = td
-        tv = tv + td
-    if fl[VEH_ADDED] or fl[VEH_DAMP]:
+            for i in range(6):
+                td[i] *= s_sub
+    if fl[VEH_DAMP]:
+        for i in range(6):
+            rhs[i] += tv[i] + td[i]
+    elif fl[VEH_ADDED]:
         for i in range(6):
             rhs[i] += tv[i]
     for i in range(6):
@@ -216,7 +242,20 @@ def accelerations(
             t = min(max(t, -lim[i]), lim[i])
         tj_out[i] = t
         rhs[6 + i] += t
-    return C.cholesky_solve(M, rhs), s_sub
+    C.cholesky_solve_into(M, rhs, w.L, w.y, w.a)
+    return s_sub
+
+
+@nb.njit(cache=True)
+def accelerations(
+    pa: PlantArrays, q, v, wrench, joint_torque, v_c, a_c, ext, damping_out, added_out, tj_out
+) -> tuple[np.ndarray, float]:
+    """(v̇, submerged fraction): ``accelerations_into`` on a workspace of its own."""
+    w = work_for(pa)
+    s_sub = accelerations_into(
+        pa, w, q, v, wrench, joint_torque, v_c, a_c, ext, damping_out, added_out, tj_out
+    )
+    return w.a, s_sub
 
 
 @nb.njit(cache=True)
@@ -232,6 +271,7 @@ def accelerations_flat(
 @nb.njit(cache=True)
 def _advance(
     pa: PlantArrays,
+    w: C.Work,
     n_steps: int,
     dt: float,
     q: np.ndarray,
@@ -251,11 +291,12 @@ def _advance(
     tj_out: np.ndarray,
 ) -> float:
     """``n_steps`` of thruster lag (``ThrusterBank.step``: thrust, wrench = B thrust) and the
-    plant's semi-implicit Euler step, inputs held; q, v, v̇, thrust, wrench updated in place.
-    Returns the submerged fraction of the last dynamics evaluation. ``lag_gain`` ≤ 0: no
-    thruster step (``wrench`` is applied as given)."""
+    plant's semi-implicit Euler step, inputs held; q, v, v̇, thrust, wrench updated in place
+    (``w`` the workspace). Returns the submerged fraction of the last dynamics evaluation.
+    ``lag_gain`` ≤ 0: no thruster step (``wrench`` is applied as given)."""
     s_sub = 1.0
     nt = thrust.shape[0]
+    dv = w.dv
     for _ in range(n_steps):
         if lag_gain > 0.0:
             for i in range(nt):
@@ -265,13 +306,17 @@ def _advance(
                 for i in range(nt):
                     acc += B[r, i] * thrust[i]
                 wrench[r] = acc
-        a, s_sub = accelerations(
-            pa, q, v, wrench, joint_torque, v_c, a_c, ext, damping_out, added_out, tj_out
+        s_sub = accelerations_into(
+            pa, w, q, v, wrench, joint_torque, v_c, a_c, ext, damping_out, added_out, tj_out
         )
+        a = w.a
         vdot[:] = a
         for i in range(v.shape[0]):
             v[i] += dt * a[i]
-        q[:] = C.integrate(q, dt * v)
+        for i in range(v.shape[0]):
+            dv[i] = dt * v[i]
+        C.integrate_into(q, dv, w.qn, w)
+        q[:] = w.qn
     return s_sub
 
 
@@ -281,8 +326,9 @@ def advance(
     wrench, joint_torque, v_c, a_c, ext, damping_out, added_out, tj_out,
 ) -> float:  # fmt: skip
     """``_advance`` on the flat tuple (the Python-callable entry for one plant)."""
+    pa = unpack(flat)
     return _advance(
-        unpack(flat), n_steps, dt, q, v, vdot, thrust, command, B, lag_gain, wrench,
+        pa, work_for(pa), n_steps, dt, q, v, vdot, thrust, command, B, lag_gain, wrench,
         joint_torque, v_c, a_c, ext, damping_out, added_out, tj_out,
     )  # fmt: skip
 
@@ -296,9 +342,10 @@ def advance_many(
     row updated in place as ``advance`` updates one plant; ``s_sub_out`` (P,) their submerged
     fractions."""
     pa = unpack(flat)
+    w = work_for(pa)
     for b in range(q.shape[0]):
         s_sub_out[b] = _advance(
-            pa, n_steps, dt, q[b], v[b], vdot[b], thrust[b], command[b], B, lag_gain,
+            pa, w, n_steps, dt, q[b], v[b], vdot[b], thrust[b], command[b], B, lag_gain,
             wrench[b], joint_torque[b], v_c[b], a_c[b], ext[b], damping_out[b], added_out[b],
             tj_out[b],
         )  # fmt: skip
@@ -316,13 +363,14 @@ def advance_arm(
     runs with it, as the closed loop's ``_servo`` before each plant step does (``first`` = 1:
     step k0's tick was run already)."""
     pa = unpack(flat)
+    w = work_for(pa)
     s_sub = 1.0
     for i in range(n_steps):
         if i >= first and (k0 + i) % arm_every == 0:
             servo_tick(arm_state, arm_par, q, v, bias, inertia, torque, S_out)
             joint_torque[:] = torque
         s_sub = _advance(
-            pa, 1, dt, q, v, vdot, thrust, command, B, lag_gain, wrench, joint_torque, v_c,
+            pa, w, 1, dt, q, v, vdot, thrust, command, B, lag_gain, wrench, joint_torque, v_c,
             a_c, ext, damping_out, added_out, tj_out,
         )  # fmt: skip
     return s_sub
