@@ -7,6 +7,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+import pinocchio as pin
 import pytest
 
 from sim.scenario import load_scenario
@@ -102,3 +103,33 @@ def test_an_outside_command_runs_the_servo_once_at_its_step() -> None:
             s.command(None if tick % 3 else 40.0, None)
             s.advance(s.control_every)
     assert fused.record_row() == ref.record_row()
+
+
+def test_compiled_model_terms_match_pinocchios() -> None:
+    """`ArmController.update_model` compiled (arm_kernel.model_terms, the fast path's) and on
+    Pinocchio (the reference path's): h(q, v) − g_B(q) and M_jj at random states, to 1e-12
+    N·m and kg·m²; the batched call gives each run the single call's numbers bit for bit."""
+    sim = UVMSSimulation(load_scenario("pool-depth"), fast=False)
+    arm = sim.arm
+    arrays = arm_kernel.model_arrays(arm)
+    rng = np.random.default_rng(3)
+    model = arm.model
+    Q, V, B = [], [], []
+    for _ in range(8):
+        q = pin.randomConfiguration(model, -2.0 * np.ones(model.nq), 2.0 * np.ones(model.nq))
+        v = rng.normal(size=model.nv)
+        arm.compiled = None
+        arm.update_model(q, v)
+        ref = (arm.bias.copy(), arm.inertia.copy())
+        arm.compiled = arrays
+        arm.update_model(q, v)
+        assert np.allclose(arm.bias, ref[0], atol=1e-12, rtol=0)
+        assert np.allclose(arm.inertia, ref[1], atol=1e-12, rtol=0)
+        assert np.abs(ref[0]).max() > 0.01  # a state with real coupling and gravity (N·m)
+        Q.append(q)
+        V.append(v)
+        B.append((arm.bias.copy(), arm.inertia.copy()))
+    bias, inertia = np.empty((4, 8)), np.empty((4, 8))
+    arm_kernel.model_terms_many(*arrays, np.array(Q), np.array(V), bias, inertia)
+    for i, (b, m) in enumerate(B):
+        assert np.array_equal(bias[:, i], b) and np.array_equal(inertia[:, i], m)

@@ -38,6 +38,7 @@ import pinocchio as pin
 from sim.control.reference import ShapedReference
 from sim.control.smc import AdaptiveSlidingMode
 from sim.state import Stateful
+from sim.uvms import arm_kernel
 from sim.uvms.config import ArmSection
 
 
@@ -45,7 +46,7 @@ class ArmController(Stateful):
     """Tracks joint targets (rad) within velocity and effort limits; outputs joint torques.
     Its state (`snapshot()`/`restore()`): all but the Pinocchio models and their data."""
 
-    STRUCTURE = frozenset({"model", "data", "bmodel", "bdata"})
+    STRUCTURE = frozenset({"model", "data", "bmodel", "bdata", "compiled"})
 
     def __init__(
         self,
@@ -76,6 +77,8 @@ class ArmController(Stateful):
         self.inertia = np.ones(4)
         self.torque = np.zeros(4)
         self.S = np.zeros(4)
+        self.compiled: tuple | None = None
+        """arm_kernel.model_arrays(self) for the compiled model terms, or None (Pinocchio)."""
 
     @property
     def target(self) -> np.ndarray:
@@ -87,7 +90,14 @@ class ArmController(Stateful):
             r.target = q
 
     def update_model(self, q: np.ndarray, v: np.ndarray) -> None:
-        """Refresh h(q, v) − g_B(q) and the joints' inertia (at the vehicle control rate)."""
+        """Refresh h(q, v) − g_B(q) and the joints' inertia (at the vehicle control rate): with
+        `compiled` set (the fast path), arm_kernel.py's `model_terms` (the same quantities on
+        chain.py, ~1e-15 from Pinocchio's), else Pinocchio's calls."""
+        if self.compiled is not None:
+            bias, inertia = np.empty(4), np.empty(4)
+            arm_kernel.model_terms(*self.compiled, q, v, bias, inertia)
+            self.bias, self.inertia = bias, inertia
+            return
         h = pin.rnea(self.model, self.data, q, v, self._zero_a)[6:]
         g_b = pin.computeGeneralizedGravity(self.bmodel, self.bdata, q)[6:]
         self.bias = h - g_b

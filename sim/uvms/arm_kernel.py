@@ -28,6 +28,8 @@ from typing import TYPE_CHECKING
 import numba as nb
 import numpy as np
 
+from sim.uvms import chain as C
+
 if TYPE_CHECKING:
     from sim.uvms.arm_control import ArmController
 
@@ -127,3 +129,63 @@ def servo_tick(
         state[j, X0] = ad[0] * x0 + ad[1] * x1 + ad[2] * x2 + p[BD] * ramp
         state[j, X1] = ad[3] * x0 + ad[4] * x1 + ad[5] * x2 + p[BD + 1] * ramp
         state[j, X2] = ad[6] * x0 + ad[7] * x1 + ad[8] * x2 + p[BD + 2] * ramp
+
+
+# the model terms (`ArmController.update_model`) compiled on chain.py ------------------------
+
+
+def model_arrays(arm: ArmController) -> tuple:
+    """The fixed arrays `model_terms` reads, from the controller's Pinocchio models: the rigid
+    model's chain (R, p, axis, inertia, armature) and gravity (3,), the buoyancy model's point
+    masses (nb,), first moments (nb, 3) and its gravity (3,). Built once per controller."""
+    ch = C.chain_from_model(arm.model)
+    bm = arm.bmodel
+    n = bm.njoints
+    b_mass = np.array([bm.inertias[j].mass for j in range(1, n)])
+    b_moment = np.ascontiguousarray(
+        [bm.inertias[j].mass * bm.inertias[j].lever for j in range(1, n)]
+    )
+    return (*ch, np.asarray(arm.model.gravity.linear, dtype=float).copy(), b_mass, b_moment,
+            np.asarray(bm.gravity.linear, dtype=float).copy())  # fmt: skip
+
+
+@nb.njit(cache=True)
+def _terms(ch, gravity, b_mass, b_moment, b_gravity, q, v, bias, inertia, w) -> None:
+    n = ch.axis.shape[0]
+    C.placements_into(ch, q, w)
+    w.fext[:] = 0.0
+    C.rnea_into(ch, w.liR, w.lip, v, w.zv, gravity, w.fext, w)
+    C.point_mass_gravity_into(w.liR, w.lip, ch.axis, b_mass, b_moment, b_gravity, w, w.g1)
+    C.crba_into(ch, w.liR, w.lip, w)
+    for j in range(n - 1):
+        bias[j] = w.tau[6 + j] - w.g1[6 + j]
+        inertia[j] = w.M[6 + j, 6 + j]
+
+
+@nb.njit(cache=True)
+def model_terms(
+    R, p, axis, inertia6, armature, gravity, b_mass, b_moment, b_gravity, q, v, bias, inertia
+) -> None:
+    """`ArmController.update_model` compiled: the joints' h(q, v) − g_B(q) into `bias` (4,)
+    N·m and their own inertia M_jj(q) into `inertia` (4,) kg·m², with h = RNEA(q, v, 0) of the
+    rigid model (gravity included) and g_B the buoyancy model's generalised gravity (chain.py,
+    held against Pinocchio by tests/test_fast_plant.py). q (nq,), v (nv,)."""
+    ch = C.Chain(R, p, axis, inertia6, armature)
+    w = C.make_work(axis.shape[0], 0)
+    _terms(ch, gravity, b_mass, b_moment, b_gravity, q, v, bias, inertia, w)
+
+
+@nb.njit(cache=True)
+def model_terms_many(
+    R, p, axis, inertia6, armature, gravity, b_mass, b_moment, b_gravity, Q, V, bias, inertia
+) -> None:
+    """`model_terms` of B runs: Q (B, nq), V (B, nv) each run's row; `bias` and `inertia`
+    (4, B) its column (the lockstep's layout, sim/uvms/lockstep.py)."""
+    ch = C.Chain(R, p, axis, inertia6, armature)
+    w = C.make_work(axis.shape[0], 0)
+    b = np.empty(bias.shape[0])
+    m = np.empty(bias.shape[0])
+    for i in range(Q.shape[0]):
+        _terms(ch, gravity, b_mass, b_moment, b_gravity, Q[i], V[i], b, m, w)
+        bias[:, i] = b
+        inertia[:, i] = m

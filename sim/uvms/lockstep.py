@@ -40,6 +40,7 @@ from sim.control.ops import ARRAY_OPS
 from sim.control.pid import PID
 from sim.control.reference import ShapedReference
 from sim.control.smc import AdaptiveSlidingMode
+from sim.uvms import arm_kernel
 from sim.uvms.arm_control import ArmController
 from sim.uvms.estimator import HeaveKalmanFilter
 from sim.uvms.fastplant import advance_many
@@ -410,6 +411,8 @@ class Lockstep(UVMSSimulation):
         dz, dpsi, pitch, roll = (np.broadcast_to(x, (len(self.members),)) for x in
                                  self._monitor_inputs())  # fmt: skip
         v_meas = self._measured_velocity()
+        arm = self.arm
+        compiled = arm.compiled is not None
         for i, m in enumerate(self.members):
             p = m.plant
             self._guard(i, lambda m=m, p=p, i=i: (
@@ -417,11 +420,18 @@ class Lockstep(UVMSSimulation):
                     self.control_dt, float(dz[i]), float(dpsi[i]), float(pitch[i]),
                     float(roll[i]), (1.0 - p.submerged_fraction()) * p.hull_height,
                 ),
-                m.arm.update_model(p.q, np.ascontiguousarray(v_meas[:, i])),
+                None if compiled else m.arm.update_model(
+                    p.q, np.ascontiguousarray(v_meas[:, i])),
             ))  # fmt: skip
-        arm = self.arm
-        arm.bias = np.stack([m.arm.bias for m in self.members], axis=-1)
-        arm.inertia = np.stack([m.arm.inertia for m in self.members], axis=-1)
+        if compiled:  # every run's model terms in one compiled call (the runs' own numbers)
+            B = len(self.members)
+            arm.bias, arm.inertia = np.empty((4, B)), np.empty((4, B))
+            arm_kernel.model_terms_many(
+                *arm.compiled, self.q, np.ascontiguousarray(v_meas.T), arm.bias, arm.inertia
+            )
+        else:
+            arm.bias = np.stack([m.arm.bias for m in self.members], axis=-1)
+            arm.inertia = np.stack([m.arm.inertia for m in self.members], axis=-1)
 
     def _servo(self) -> None:
         if self.k % self.arm_every == 0:

@@ -175,6 +175,8 @@ class UVMSSimulation(Stateful):
             self.plant.model, self.plant.bmodel, self.plant.effort_limit, p.arm.velocity_limit,
             sc.arm, 1.0 / sc.arm.rate_hz, q_arm0,
         )  # fmt: skip
+        if self.fast:  # the arm's model terms on chain.py, compiled, not Pinocchio's calls
+            self.arm.compiled = arm_kernel.model_arrays(self.arm)
         self.arm_every = round(sc.simulation.rate_hz / sc.arm.rate_hz)
         self._arm_par = arm_kernel.parameters(self.arm)
         self._arm_work = (np.zeros((len(self.arm.cores), arm_kernel.N_STATE)), np.zeros(4))
