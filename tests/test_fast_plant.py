@@ -121,3 +121,24 @@ def test_step_matches_reference(plant: FastUVMSPlant) -> None:
     assert np.allclose(plant.q, ref.q, atol=1e-12, rtol=0)
     assert np.allclose(plant.v, ref.v, atol=1e-10, rtol=0)
     assert plant.t == pytest.approx(ref.t)
+
+
+@pytest.mark.parametrize("scenario", ["pool-depth", "sea"])
+def test_compiled_coupling_wrench_matches_the_reference(scenario: str) -> None:
+    """`FastUVMSPlant.coupling_wrench_on_vehicle` (compiled) and `UVMSPlant`'s (Pinocchio) on
+    a closed loop's states, the links' drag in its current and the arm moving: equal to 1e-9
+    N, N·m, and not trivially (the arm pushes on the vehicle with newtons)."""
+    from sim.scenario import load_scenario
+    from sim.uvms.simulation import UVMSSimulation
+
+    sim = UVMSSimulation(load_scenario(scenario), "ndo-asmc", "ndo-asmc")
+    sim.set_arm_target("reach")
+    assert isinstance(sim.plant, FastUVMSPlant)
+    largest = 0.0
+    for _ in range(6):
+        sim.run_for(4.3)
+        fast = sim.plant.coupling_wrench_on_vehicle()
+        ref = UVMSPlant.coupling_wrench_on_vehicle(sim.plant)
+        np.testing.assert_allclose(fast, ref, atol=TOL, rtol=0)
+        largest = max(largest, float(np.abs(ref[:3]).max()))
+    assert largest > 0.5

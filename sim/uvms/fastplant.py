@@ -84,6 +84,71 @@ def work_for(pa: PlantArrays) -> C.Work:
 
 
 @nb.njit(cache=True)
+def link_drag_into(pa: PlantArrays, w: C.Work, v: np.ndarray, v_c: np.ndarray, has_vc: bool):
+    """The links' drag (``hydro.LinkDrag.compute``) as forces on the bodies, in their frames,
+    into ``w.fext`` (nb, 6), at the placements in ``w`` (``C.placements_into`` first): the
+    normal velocities at the drag points of the body twists relative to the current v_c
+    (NED), each point's quadratic drag, summed back onto its body."""
+    ch = pa.chain
+    R = w.oR[0]
+    v_rel = w.vr
+    v_rel[:] = v
+    if has_vc:
+        for i in range(3):
+            v_rel[i] -= R[0, i] * v_c[0] + R[1, i] * v_c[1] + R[2, i] * v_c[2]
+    C.body_velocities_into(ch, w.liR, w.lip, v_rel, w.vb)
+    vn = w.vn
+    C.mv_into(pa.drag_T, w.vb.reshape(w.vb.size), vn)
+    nP = pa.drag_kappa.shape[0]
+    for k in range(nP):
+        gk = math.hypot(vn[k], vn[nP + k]) * pa.drag_kappa[k]
+        vn[k] *= gk
+        vn[nP + k] *= gk
+    fext = w.fext
+    C.mv_into(pa.drag_Tf, vn, fext.reshape(fext.size))
+
+
+@nb.njit(cache=True)
+def coupling_flat(
+    flat: tuple, q: np.ndarray, v: np.ndarray, a: np.ndarray, v_c: np.ndarray,
+    fz: np.ndarray, centroid: np.ndarray, out: np.ndarray,
+) -> None:  # fmt: skip
+    """``UVMSPlant.coupling_wrench_on_vehicle`` compiled, into ``out`` (6,): the RNEA of the
+    dynamics model at (q, v, a = the last v̇) with the arm links' drag (in the current v_c,
+    NED; zeros for none) and their weight − buoyancy ``fz`` (N along NED z, per arm body, at
+    ``centroid`` (nb − 1, 3) in the body frames) as external forces; the vehicle feels minus
+    the force that body 1 (base_yaw) receives from it, in the vehicle's frame."""
+    pa = unpack(flat)
+    w = work_for(pa)
+    ch = pa.chain
+    n = ch.axis.shape[0]
+    C.placements_into(ch, q, w)
+    fext = w.fext
+    if pa.flags[ARM_DRAG]:
+        link_drag_into(pa, w, v, v_c, v_c[0] != 0.0 or v_c[1] != 0.0 or v_c[2] != 0.0)
+    else:
+        fext[:] = 0.0
+    fext[0, :] = 0.0  # the arm's forces only
+    for k in range(1, n):
+        Rk = w.oR[k]
+        f0, f1, f2 = fz[k - 1] * Rk[2, 0], fz[k - 1] * Rk[2, 1], fz[k - 1] * Rk[2, 2]
+        c = centroid[k - 1]
+        fext[k, 0] += f0
+        fext[k, 1] += f1
+        fext[k, 2] += f2
+        fext[k, 3] += c[1] * f2 - c[2] * f1
+        fext[k, 4] += c[2] * f0 - c[0] * f2
+        fext[k, 5] += c[0] * f1 - c[1] * f0
+    g0 = w.s3[3]
+    g0[:] = 0.0
+    C.rnea_into(ch, w.liR, w.lip, v, a, g0, fext, w)
+    out[:] = 0.0
+    C.force_act(w.liR[1], w.lip[1], w.f[1], out)
+    for i in range(6):
+        out[i] = -out[i]
+
+
+@nb.njit(cache=True)
 def accelerations_into(
     pa: PlantArrays,
     w: C.Work,
@@ -115,20 +180,7 @@ def accelerations_into(
     M = w.M
     fext = w.fext
     if fl[ARM_DRAG]:
-        v_rel = w.vr
-        v_rel[:] = v
-        if has_vc:
-            for i in range(3):
-                v_rel[i] -= R[0, i] * v_c[0] + R[1, i] * v_c[1] + R[2, i] * v_c[2]
-        C.body_velocities_into(ch, liR, lip, v_rel, w.vb)
-        vn = w.vn
-        C.mv_into(pa.drag_T, w.vb.reshape(w.vb.size), vn)
-        nP = pa.drag_kappa.shape[0]
-        for k in range(nP):
-            gk = math.hypot(vn[k], vn[nP + k]) * pa.drag_kappa[k]
-            vn[k] *= gk
-            vn[nP + k] *= gk
-        C.mv_into(pa.drag_Tf, vn, fext.reshape(fext.size))
+        link_drag_into(pa, w, v, v_c, has_vc)
     else:
         fext[:] = 0.0
     s3 = w.s3[3]
@@ -455,6 +507,7 @@ class FastUVMSPlant(UVMSPlant):
         self._damping = np.zeros(6)
         self._added = np.zeros(6)
         self._tj = np.zeros(4)
+        self._coupling_arrays: tuple | None = None  # coupling_wrench_on_vehicle's constants
         self._dummy_thrust = np.zeros(0)
         self._dummy_B = np.zeros((6, 0))
         # compile (first use) or load the cached machine code now, at construction, not in the
@@ -533,6 +586,28 @@ class FastUVMSPlant(UVMSPlant):
         rep = self.hydro_last
         rep.vehicle_damping = self._damping.tolist()
         rep.vehicle_added_mass = self._added.tolist()
+
+    def coupling_wrench_on_vehicle(self) -> np.ndarray:
+        """``UVMSPlant.coupling_wrench_on_vehicle`` (same definition), compiled: one call
+        instead of Pinocchio's kinematics, the links' drag in numpy and an RNEA (~70 µs, at
+        every recorded tick)."""
+        if self._coupling_arrays is None:
+            super().coupling_wrench_on_vehicle()  # builds the constant geometry it reads
+            _, _, joints, fz, centroids = self._coupling_cache
+            nb_ = self.dmodel.njoints - 1
+            if sorted(joints) != list(range(2, nb_ + 1)):
+                raise ValueError("coupling_wrench_on_vehicle: one body per arm joint expected")
+            fz_b, c_b = np.zeros(nb_ - 1), np.zeros((nb_ - 1, 3))
+            for i, j in enumerate(joints):
+                fz_b[j - 2], c_b[j - 2] = fz[i], centroids[i]
+            self._coupling_arrays = (fz_b, c_b)
+        v_c, _ = self._last_current
+        out = np.empty(6)
+        coupling_flat(
+            self.flat, self.q, self.v, self.vdot, _Z3 if v_c is None else np.asarray(v_c, float),
+            *self._coupling_arrays, out,
+        )  # fmt: skip
+        return out
 
     def step(
         self,
