@@ -125,7 +125,13 @@ class Window:
 
 
 class CpuMeter:
-    """This process's CPU use (all its threads), % of one core, over the last ≥ 1 s."""
+    """This process's CPU use (all its threads), % of one core, over the last ≥ 1 s.
+
+    The process's CPU clock is read once a window, not at each call: `time.process_time`
+    (clock_gettime(CLOCK_PROCESS_CPUTIME_ID)) is a real system call that sums the times of
+    all the process's threads, and on this project's 2-core VMs it was the physics process's
+    costliest line (~19 % of its samples under py-spy at 1x with 50 clients: it ran with every
+    frame and report, 75 times a second)."""
 
     def __init__(self, window_s: float = 1.0) -> None:
         self.window_s = window_s
@@ -134,9 +140,10 @@ class CpuMeter:
         self._pct = 0.0
 
     def percent(self) -> float:
-        wall, cpu = time.perf_counter(), time.process_time()
+        wall = time.perf_counter()
         w0, c0 = self._mark
         if wall - w0 >= self.window_s:
+            cpu = time.process_time()
             self._pct = 100.0 * (cpu - c0) / (wall - w0)
             self._mark = (wall, cpu)
         return self._pct
