@@ -53,8 +53,9 @@ test:
 
 # the compiled plant's kernels (sim/uvms/fastplant.py, chain.py, arm_kernel.py), compiled or
 # loaded once: the single run's step, the batched step (BatchedUVMS: advance_many, ~4 s of
-# compiling, else done by each pytest worker and campaign worker that first uses it) and
-# fast_accelerations; and the batches' libm functions (sim/control/libm.py). numba's cache
+# compiling, else done by each pytest worker and campaign worker that first uses it),
+# fast_accelerations and a recorded tick's coupling wrench (fastplant.coupling_flat); and
+# the batches' libm functions (sim/control/libm.py). numba's cache
 # checks only the file of the function it caches, not the files of the functions it calls:
 # when any of the three kernels changes, all their caches go first.
 KERNELS := sim/uvms/fastplant.py sim/uvms/chain.py sim/uvms/arm_kernel.py
@@ -63,7 +64,7 @@ $(COMPILED): $(STAMP) $(KERNELS)
 	$(BIN)/python -c "from sim.scenario import load_scenario; \
 	  from sim.uvms.simulation import UVMSSimulation; from sim.uvms.batch import BatchedUVMS; \
 	  sc = load_scenario('pool-depth'); sim = UVMSSimulation(sc, fast=True); sim.run_for(0.01); \
-	  sim.plant.fast_accelerations(sim.plant.q, sim.plant.v); \
+	  sim.plant.fast_accelerations(sim.plant.q, sim.plant.v); sim.record_row(); \
 	  b = BatchedUVMS(sc, 2); b.reset([0, 1]); b.step(None, 10); import sim.control.libm"
 	@touch $(COMPILED)
 
