@@ -168,8 +168,8 @@ def model_terms(
 ) -> None:
     """`ArmController.update_model` compiled: the joints' h(q, v) − g_B(q) into `bias` (4,)
     N·m and their own inertia M_jj(q) into `inertia` (4,) kg·m², with h = RNEA(q, v, 0) of the
-    rigid model (gravity included) and g_B the buoyancy model's generalised gravity (chain.py,
-    held against Pinocchio by tests/test_fast_plant.py). q (nq,), v (nv,)."""
+    rigid model (gravity included) and g_B the buoyancy model's generalised gravity (chain.py;
+    held to `update_model`'s Pinocchio calls by tests/test_arm_kernel.py). q (nq,), v (nv,)."""
     ch = C.Chain(R, p, axis, inertia6, armature)
     w = C.make_work(axis.shape[0], 0)
     _terms(ch, gravity, b_mass, b_moment, b_gravity, q, v, bias, inertia, w)
