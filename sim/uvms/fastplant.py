@@ -571,8 +571,8 @@ class FastUVMSPlant(UVMSPlant):
         )  # fmt: skip
         s_sub = advance(*args) if servo is None else advance_arm(*args, *servo)
         self.q = q
-        v_c = np.asarray(current_ned, float) if np.any(current_ned) else None
-        a_c = np.asarray(current_accel_ned, float) if np.any(current_accel_ned) else None
+        v_c = np.asarray(current_ned, float) if np.count_nonzero(current_ned) else None
+        a_c = np.asarray(current_accel_ned, float) if np.count_nonzero(current_accel_ned) else None
         self.finish(n_steps, dt, s_sub, v_c, a_c)
 
     def finish(self, n_steps: int, dt: float, s_sub: float, v_c, a_c) -> None:

@@ -230,6 +230,9 @@ class UVMSPlant(Stateful):
         self.effort_limit = np.array(p.arm.effort_limit, dtype=float)
 
         self._R = self.ddata.oMi[1].rotation  # view, body -> NED
+        self._orientation_key: bytes | None = None  # `rotation`'s and `rpy`'s, for this q
+        self._rotation = np.eye(3)
+        self._rpy: np.ndarray | None = None
         self._v_rel = np.zeros(self.nv)
         self._coupling_cache = None
         self._M6 = self.ddata.M[:6, :6]  # view on the base block of the mass matrix
@@ -296,13 +299,25 @@ class UVMSPlant(Stateful):
 
     @property
     def rotation(self) -> np.ndarray:
-        """Body-to-NED rotation matrix."""
-        return pin.Quaternion(self.q[3:7]).toRotationMatrix()
+        """Body-to-NED rotation matrix (a new array). Pinocchio's, kept for the quaternion it
+        was computed from: a control tick and its record read it four or five times a state
+        (~2.6 µs a computation, ~0.5 µs to check the key), and `q` is public (assigned or
+        changed in place by a restore, a test), so the key is the quaternion's bytes."""
+        quat = self.q[3:7]
+        key = quat.tobytes()
+        if key != self._orientation_key:
+            self._orientation_key = key
+            self._rotation = pin.Quaternion(quat).toRotationMatrix()
+            self._rpy = None
+        return self._rotation.copy()
 
     @property
     def rpy(self) -> np.ndarray:
-        """[roll φ, pitch θ, yaw ψ] (rad), ZYX convention (R = Rz(ψ) Ry(θ) Rx(φ))."""
-        return pin.rpy.matrixToRpy(self.rotation)
+        """[roll φ, pitch θ, yaw ψ] (rad), ZYX convention (R = Rz(ψ) Ry(θ) Rx(φ)); a new
+        array, kept for its quaternion as `rotation`."""
+        if self.q[3:7].tobytes() != self._orientation_key or self._rpy is None:
+            self._rpy = pin.rpy.matrixToRpy(self.rotation)
+        return self._rpy.copy()
 
     @property
     def nu(self) -> np.ndarray:
@@ -448,12 +463,12 @@ class UVMSPlant(Stateful):
         v_c = None
         if current_ned is not None:
             v_c = np.asarray(current_ned, dtype=float)
-            if not v_c.any():
+            if not np.count_nonzero(v_c):
                 v_c = None
         a_c = None
         if current_accel_ned is not None:
             a_c = np.asarray(current_accel_ned, dtype=float)
-            if not a_c.any():
+            if not np.count_nonzero(a_c):
                 a_c = None
         if a_c is not None and v_c is None:
             v_c = self._zero3

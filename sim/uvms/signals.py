@@ -29,6 +29,8 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any, Literal, get_args
 
+import numpy as np
+
 from sim.axes import AXES
 from sim.uvms.alerts import ALERTS
 
@@ -169,15 +171,18 @@ assert {s.group for s in CATALOGUE} <= set(GROUPS) and len(SOURCES) == len(LAYOU
 
 def row(values: Mapping[str, Any]) -> list[float]:
     """The row (NAMES order) of a mapping source -> scalar or vector (`SOURCES`); KeyError
-    naming a missing source, ValueError if a vector has the wrong length. ~µs: it runs once
-    per recorded tick or frame, not per physics step."""
+    naming a missing source, ValueError if a vector has the wrong length. Every value a
+    Python float (exactly the value given): numpy scalars in a row would cost ~20× more to
+    pickle or pack, as the live process and the recorder do with every row. ~8 µs: it runs
+    once per recorded tick or frame, not per physics step."""
     out: list[float] = []
     append, extend = out.append, out.extend
     for source, n in LAYOUT:
+        v = values[source]
         if n:
-            extend(values[source])
+            extend(v.tolist() if type(v) is np.ndarray else [float(x) for x in v])
         else:
-            append(values[source])
+            append(float(v))
     if len(out) != len(NAMES):
         raise ValueError(f"signals: a row of {len(out)} values, the catalogue has {len(NAMES)}")
     return out

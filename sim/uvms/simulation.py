@@ -416,7 +416,7 @@ class UVMSSimulation(Stateful):
             self.ext_force_ned = _rotate(R, self.ext_wrench[:3])
         else:
             ambient = np.zeros(3)
-            if self.current.any() or self.ext_wrench.any():
+            if np.count_nonzero(self.current) or np.count_nonzero(self.ext_wrench):
                 self.current = np.zeros(3)
                 self.ext_wrench = np.zeros(6)
                 self.ext_force_ned = np.zeros(3)
@@ -432,7 +432,8 @@ class UVMSSimulation(Stateful):
         # what the plant steps with until the next control tick: None for a zero input, so the
         # 1 kHz path does not test the same zeros ten times
         self._plant_inputs = tuple(
-            x if x.any() else None for x in (self.current, self.ext_wrench, self.current_accel)
+            x if np.count_nonzero(x) else None
+            for x in (self.current, self.ext_wrench, self.current_accel)
         )
 
     def _tick(self) -> None:
@@ -565,7 +566,7 @@ class UVMSSimulation(Stateful):
         frame [X, Y, Z], N, from the last dynamics evaluation. With `ext_wrench[:3]` it is the
         true disturbance force the 3D view draws (recorded as `current_drag_{X,Y,Z}_N`)."""
         plant = self.plant
-        if not self.current.any():
+        if not np.count_nonzero(self.current):
             return np.zeros(3)
         v = plant.v[:3]
         still = (plant.D_lin[:3] + plant.D_quad[:3] * np.abs(v)) * v
