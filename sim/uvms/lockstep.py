@@ -80,6 +80,14 @@ def _element(value: Any, i: int, n: int) -> Any:
     return value
 
 
+def _elements(value: Any, n: int) -> list:
+    """Every run's element of a gathered number (`_element` of each i, in one conversion:
+    `sync` scatters hundreds of numbers to each run at every record)."""
+    if isinstance(value, np.ndarray):
+        return np.broadcast_to(value, (n,)).tolist()
+    return [value] * n
+
+
 def gather(objs: Sequence[Any]) -> Any:
     """The object of B runs from the runs' objects: a shallow copy of the first with its
     numbers stacked over the runs, its array state stacked on a last axis, `ops` = ARRAY_OPS,
@@ -114,8 +122,8 @@ def scatter(vec: Any, objs: Sequence[Any]) -> None:
             for i, o in enumerate(objs):
                 vars(o)[name][...] = full[..., i]
         elif isinstance(v0, _SCALARS):
-            for i, o in enumerate(objs):
-                setattr(o, name, _element(value, i, n))
+            for o, x in zip(objs, _elements(value, n), strict=True):
+                setattr(o, name, x)
         elif isinstance(v0, _NESTED):
             scatter(value, [vars(o)[name] for o in objs])
 
@@ -142,10 +150,10 @@ def scatter_lanes(vec: Any, lanes: Sequence[Sequence[Any]]) -> None:
         if name == "ops" or not isinstance(v0, _SCALARS) or isinstance(v0, str | type(None)):
             continue
         value = vars(vec)[name]
-        full = np.broadcast_to(value, (J, n)) if isinstance(value, np.ndarray) else None
+        full = np.broadcast_to(value, (J, n)).tolist() if isinstance(value, np.ndarray) else None
         for i, run in enumerate(lanes):
             for j in range(J):
-                setattr(run[j], name, value if full is None else full[j, i].item())
+                setattr(run[j], name, value if full is None else full[j][i])
 
 
 class NormalBlocks:
@@ -493,6 +501,9 @@ class Lockstep(UVMSSimulation):
         scatter_lanes(self.arm.refs[0], [m.arm.refs for m in ms])
         scatter_lanes(self.arm.cores[0], [m.arm.cores for m in ms])
         jt = np.broadcast_to(self.joint_torque, (4, B))
+        k_true = [_elements(self.k_true[c], B) for c in (0, 1)]
+        meas = None if self.meas is None else _meas_each(self.meas, B)
+        each = None if inputs is None else [_inputs_each(x, B) for x in inputs]
         for i, m in enumerate(ms):
             for name in ("bias", "inertia", "torque", "S"):
                 getattr(m.arm, name)[...] = getattr(self.arm, name)[:, i]
@@ -505,13 +516,14 @@ class Lockstep(UVMSSimulation):
                 v = getattr(self, name)
                 setattr(m, name, (v if v.ndim == 1 else v[:, i]).copy())
             m._plant_inputs = tuple(
-                x if x.any() else None for x in (m.current, m.ext_wrench, m.current_accel)
+                x if np.count_nonzero(x) else None
+                for x in (m.current, m.ext_wrench, m.current_accel)
             )
-            m.k_true = [float(np.broadcast_to(self.k_true[c], (B,))[i]) for c in (0, 1)]
-            if self.meas is not None:
-                m.meas = _meas_of(self.meas, i, B)
-            if inputs is not None:
-                m.hover.inputs = tuple(_inputs_of(x, i, B) for x in inputs)
+            m.k_true = [float(k_true[0][i]), float(k_true[1][i])]
+            if meas is not None:
+                m.meas = meas[i]
+            if each is not None:
+                m.hover.inputs = tuple(x[i] for x in each)
             p = m.plant
             p.q = self.q[i].copy()
             p.v[:] = self.v[i]
@@ -538,19 +550,26 @@ def _gather_meas(meas: Sequence[Measurements | None]) -> Measurements | None:
     )  # fmt: skip
 
 
-def _meas_of(meas: Measurements, i: int, n: int) -> Measurements:
-    return Measurements(
-        meas.t, _element(meas.depth, i, n), np.broadcast_to(meas.rpy, (3, n))[:, i].copy(),
-        np.broadcast_to(meas.omega, (3, n))[:, i].copy(), meas.new_depth, meas.new_attitude,
-        meas.new_gyro,
-    )  # fmt: skip
+def _meas_each(meas: Measurements, n: int) -> list[Measurements]:
+    """Each run's measurements of the gathered ones."""
+    rpy = np.broadcast_to(meas.rpy, (3, n)).T.copy()
+    omega = np.broadcast_to(meas.omega, (3, n)).T.copy()
+    flags = (meas.new_depth, meas.new_attitude, meas.new_gyro)
+    return [
+        Measurements(meas.t, d, rpy[i].copy(), omega[i].copy(), *flags)
+        for i, d in enumerate(_elements(meas.depth, n))
+    ]
 
 
-def _inputs_of(x: ChannelInputs, i: int, n: int) -> ChannelInputs:
-    return ChannelInputs(
-        _element(x.x1, i, n), _element(x.x2, i, n), tuple(_element(r, i, n) for r in x.ref),
-        _element(x.F, i, n), _element(x.applied, i, n),
-    )  # fmt: skip
+def _inputs_each(x: ChannelInputs, n: int) -> list[ChannelInputs]:
+    """Each run's channel inputs of the gathered ones."""
+    refs = [_elements(r, n) for r in x.ref]
+    return [
+        ChannelInputs(x1, x2, tuple(r[i] for r in refs), F, applied)
+        for i, (x1, x2, F, applied) in enumerate(
+            zip(*(_elements(v, n) for v in (x.x1, x.x2, x.F, x.applied)), strict=True)
+        )
+    ]
 
 
 def _gather_action(actions: Sequence[tuple[str, np.ndarray] | None]):
