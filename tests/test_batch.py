@@ -23,8 +23,9 @@ def _short(name: str, seconds: float):
 
 def test_members_equal_their_single_runs() -> None:
     """pool-depth past its first water-jet bursts (t ≈ 20-28 s), sensor noise on: each member's
-    state and measurements equal the single `UVMSSimulation` of its seed (1e-9: the same
-    compiled arithmetic and the same draws, so in practice bit for bit)."""
+    state, measurements and record are the single `UVMSSimulation` of its seed's, bit for
+    bit (the same compiled arithmetic, each run's products as its single run computes them,
+    the same draws)."""
     sc = load_scenario("pool-depth")
     assert sc.disturbances and sc.sensors.noise
     seeds = [0, 5, 9]
@@ -39,10 +40,11 @@ def test_members_equal_their_single_runs() -> None:
         single = UVMSSimulation(with_seed(sc, seed), "ndo-asmc", "ndo-asmc")
         single.advance(n)
         assert member.k == single.k == n
-        assert np.max(np.abs(member.plant.q - single.plant.q)) <= 1e-9
-        assert np.max(np.abs(member.plant.v - single.plant.v)) <= 1e-9
-        assert member.meas.depth == pytest.approx(single.meas.depth, abs=1e-9)
-        assert np.allclose(member.hover.thrust_command, single.hover.thrust_command, atol=1e-9)
+        assert np.array_equal(member.plant.q, single.plant.q)
+        assert np.array_equal(member.plant.v, single.plant.v)
+        assert member.meas.depth == single.meas.depth
+        assert np.array_equal(member.hover.thrust_command, single.hover.thrust_command)
+        assert member.record_row() == single.record_row()
         depths.append(single.plant.q[2])
     assert len(set(depths)) == len(seeds)  # the seeds give different runs (jets, noise)
     row = dict(zip(OBS_NAMES, out.obs[0], strict=True))
@@ -124,36 +126,40 @@ def test_batched_campaign_gives_the_unbatched_rows_and_summary(tmp_path, draws) 
         return plan, tasks, rows
 
     plan1, tasks1, single = run("chunk = 1")
-    plan, tasks, batched = run("chunk = 3")  # below UVMS_MIN_BATCH only when asked
+    plan, tasks, batched = run("chunk = 3")  # fewer seeds than UVMS_BATCH_FROM: when asked
     assert len(tasks1) == 3 and len(tasks) == 1 and len(tasks[0].runs) == 3  # batched: one task
     assert all(r["status"] == "ok" for r in batched)
 
     def strip(rows):
         return [{k: v for k, v in r.items() if k != "wall_s"} for r in rows]
 
-    # equal to rounding: the lockstep's controllers run on numpy arrays, whose sin/cos may
-    # differ from math's by an ulp (docs/choices.md); far inside the 4 significant digits
-    _assert_close(strip(batched), strip(single))
+    # equal: every run's numbers are its single run's, bit for bit (chunks cannot change a
+    # number); _assert_close holds the structure and the summary
+    _assert_close(strip(batched), strip(single), exact=True)
     s1 = build_summary(single, plan1, len(plan1.runs))
     s2 = build_summary(batched, plan, len(plan.runs))
     for key in ("runs", "groups", "comparisons", "claims"):
-        _assert_close(json.loads(json.dumps(s2[key])), json.loads(json.dumps(s1[key])), key)
+        _assert_close(
+            json.loads(json.dumps(s2[key])), json.loads(json.dumps(s1[key])), key, exact=True
+        )
 
 
-def _assert_close(a, b, where: str = "") -> None:
-    """Equal structures, numbers to 1e-9 relative (NaN equals NaN), everything else exactly."""
+def _assert_close(a, b, where: str = "", exact: bool = False) -> None:
+    """Equal structures, numbers to 1e-9 relative or with `exact` equal (NaN equals NaN),
+    everything else exactly."""
     if isinstance(a, dict):
         assert isinstance(b, dict) and a.keys() == b.keys(), where
         for k in a:
-            _assert_close(a[k], b[k], f"{where}.{k}")
+            _assert_close(a[k], b[k], f"{where}.{k}", exact)
     elif isinstance(a, list | tuple):
         assert isinstance(b, list | tuple) and len(a) == len(b), where
         for i, (x, y) in enumerate(zip(a, b, strict=True)):
-            _assert_close(x, y, f"{where}[{i}]")
+            _assert_close(x, y, f"{where}[{i}]", exact)
     elif isinstance(a, float) and not isinstance(a, bool):
         assert isinstance(b, float | int), where
+        tol = 0.0 if exact else 1e-9
         assert (math.isnan(a) and math.isnan(b)) or math.isclose(
-            a, b, rel_tol=1e-9, abs_tol=1e-12
+            a, b, rel_tol=tol, abs_tol=0.0 if exact else 1e-12
         ), (where, a, b)
     else:
         assert a == b, (where, a, b)
@@ -232,8 +238,9 @@ def test_the_cover_has_every_scenario_and_every_mode_twice() -> None:
 @pytest.mark.parametrize(("name", "mode"), COVER)
 def test_every_scenario_and_mode_member_equals_single_run(name: str, mode: str) -> None:
     """Two seeds in lockstep (the controllers, filter, sensors and servo on arrays over the
-    members, lockstep.py) against each seed's single run: max |Δz|, |Δψ| ≤ 1e-6 over the
-    span, every metric equal to 4 significant digits."""
+    members, lockstep.py; the rows from `Lockstep.record_rows`, the members never synced)
+    against each seed's single run: every recorded column bit for bit, so max |Δz|, |Δψ|
+    ≤ 1e-6 over the span and every metric equal to 4 significant digits."""
     from sim.scenario import load_scenario as _load
     from sim.uvms.batch import simulate_batch
     from sim.uvms.metrics import uvms_metrics
@@ -250,6 +257,8 @@ def test_every_scenario_and_mode_member_equals_single_run(name: str, mode: str) 
         assert got is not None
         want = simulate(with_seed(sc, seed), mode, mode)
         assert np.array_equal(got["t_s"], want["t_s"])
+        differ = [c for c in want if not np.array_equal(got[c], want[c], equal_nan=True)]
+        assert not differ, (seed, differ)
         assert np.max(np.abs(got["depth_m"] - want["depth_m"])) <= 1e-6
         dpsi = np.radians(got["heading_deg"] - want["heading_deg"])
         assert np.max(np.abs((dpsi + np.pi) % (2 * np.pi) - np.pi)) <= 1e-6

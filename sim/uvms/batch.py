@@ -58,7 +58,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from typing import NamedTuple
+from typing import Any, NamedTuple
 
 import numpy as np
 
@@ -246,11 +246,13 @@ class BatchedUVMS:
             return
         self._lockstep(n, keep=False)
 
-    def _lockstep(self, n: int, keep: bool) -> None:
+    def _lockstep(self, n: int, keep: bool, sync: bool = True) -> None:
         """n steps of the live members in lockstep, synced into them at the end; a member
         lost on the way (raised, non-finite) is frozen there and the rest go on. ``keep``:
         the lockstep state is kept for the next call (the members were not changed from
-        outside since: `simulate_batch`), else gathered from the members afresh."""
+        outside since: `simulate_batch`), else gathered from the members afresh. With
+        ``keep`` and not ``sync`` the members are left behind (synced only when one is
+        lost): the caller reads the lockstep (`Lockstep.record_rows`), never the members."""
         loop = self._loop if keep else None
         while n > 0:
             live = [i for i in range(self.size) if not self.failed[i]]
@@ -265,7 +267,8 @@ class BatchedUVMS:
                     return
                 self._live = live
             n -= loop.advance(n)
-            loop.sync()
+            if sync or not keep or loop.lost:
+                loop.sync()
             if loop.lost:
                 for j in loop.lost:
                     self.failed[self._live[j]] = True
@@ -365,13 +368,20 @@ def simulate_batch(
     batch = BatchedUVMS(
         scenario, len(seeds), depth_mode, heading_mode, plant_params=plant_params, seeds=seeds
     )
-    rows: list[list[list[float]]] = [[] for _ in seeds]
+    rows: list[list[Any]] = [[] for _ in seeds]
     for chunk, record in scenario.simulation.record_chunks():
+        loop = None
         if batch._shared_plant and batch.size > 1:  # nothing changes the members from outside
-            batch._lockstep(chunk, keep=True)
+            batch._lockstep(chunk, keep=True, sync=False)
+            loop = batch._loop
         else:
             batch.advance(chunk)
-        if record:
+        if not record:
+            continue
+        if loop is not None and loop._stepped:  # the rows from the lockstep, members unsynced
+            for i, row in zip(batch._live, loop.record_rows(), strict=True):
+                rows[i].append(row)
+        else:
             for i, s in enumerate(batch.sims):
                 if not batch.failed[i]:
                     rows[i].append(s.record_row())

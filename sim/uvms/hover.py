@@ -33,7 +33,7 @@ from sim.control.reference import ShapedReference
 from sim.uvms.design import DesignModel
 from sim.uvms.estimator import HeaveKalmanFilter
 from sim.uvms.sensors import Measurements
-from sim.uvms.thrusters import Allocator, ThrusterBank
+from sim.uvms.thrusters import Allocator, ThrusterBank, wrench_of
 
 
 def depth_rates(
@@ -236,13 +236,13 @@ class HoverController:
         thruster T̄ = T_cmd − (T_cmd − T₀) (τ_T/dt)(1 − e^(−dt/τ_T)) for the first-order lag."""
         lag = self.thruster_model
         if lag is None:
-            np.dot(self.allocator.B, self.thrust_command, out=self.applied)
+            wrench_of(self.allocator.B, self.thrust_command, self.applied)
             return self.applied
         t0 = lag.thrust.copy()
         lag.step(self.thrust_command, self.dt)
         k = lag.time_constant / self.dt * -math.expm1(-self.dt / lag.time_constant)
         mean = self.thrust_command - (self.thrust_command - t0) * k
-        np.dot(lag.B, mean, out=self.applied)
+        wrench_of(lag.B, mean, self.applied)
         return self.applied
 
     # setpoints ---------------------------------------------------------------------------

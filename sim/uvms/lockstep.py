@@ -40,13 +40,13 @@ from sim.control.ops import ARRAY_OPS
 from sim.control.pid import PID
 from sim.control.reference import ShapedReference
 from sim.control.smc import AdaptiveSlidingMode
-from sim.uvms import arm_kernel
+from sim.uvms import arm_kernel, signals
 from sim.uvms.arm_control import ArmController
 from sim.uvms.estimator import HeaveKalmanFilter
-from sim.uvms.fastplant import advance_many
+from sim.uvms.fastplant import advance_many, coupling_flat
 from sim.uvms.hover import ChannelInputs, HoverController
 from sim.uvms.sensors import Measurements, SensorSuite, _SampledSensor
-from sim.uvms.simulation import UVMSSimulation
+from sim.uvms.simulation import DEG, UVMSSimulation
 from sim.uvms.thrusters import ThrusterBank
 
 _SCALARS = (float, int, bool, str, type(None), np.floating, np.integer, np.bool_)
@@ -223,6 +223,11 @@ class ColumnAllocator:
         self.max_forward, self.max_reverse = a0.max_forward, a0.max_reverse
         self.failed = failed
 
+    @property
+    def saturated(self) -> np.ndarray:
+        """(n, B) each run's `Allocator.saturated` of its last allocation, 1.0/0.0."""
+        return np.array([al.saturated for al in self.allocators], dtype=float).T
+
     def allocate_columns(self, wrench: np.ndarray, out: np.ndarray) -> np.ndarray:
         for i, al in enumerate(self.allocators):
             try:
@@ -231,6 +236,16 @@ class ColumnAllocator:
                 self.failed.add(i)
                 out[:, i] = 0.0
         return out
+
+
+class _Monitors:
+    """The runs' alert monitors (sim/uvms/alerts.py) as one: `flags` (n_alerts, B)."""
+
+    def __init__(self, monitors: Sequence[Any]) -> None:
+        self.monitors = list(monitors)
+
+    def flags(self) -> np.ndarray:
+        return np.array([m.flags() for m in self.monitors]).T
 
 
 class _Disturbances:
@@ -270,7 +285,11 @@ class _Disturbances:
         return self._each(np.zeros((3, len(self.sets))), lambda i, s: s.ambient_current_ned())
 
     def wrench_body(self, t: float, R: np.ndarray) -> np.ndarray:
-        return self._each(self._wrench, lambda i, s: s.wrench_body(t, R[:, :, i]))
+        # each run's rotation contiguous, as its single run's: products with a strided
+        # matrix take another BLAS path and differ in the last bit
+        return self._each(
+            self._wrench, lambda i, s: s.wrench_body(t, np.ascontiguousarray(R[:, :, i]))
+        )
 
 
 class _Bank:
@@ -287,9 +306,30 @@ class _Plant:
 
     def __init__(self, lockstep: Lockstep, plant0: Any) -> None:
         self._ls = lockstep
+        self._plant0 = plant0
         self.model, self.bmodel = plant0.model, plant0.bmodel
         self.effort_limit = plant0.effort_limit
         self.hull_height = plant0.hull_height
+        self.D_lin, self.D_quad = plant0.D_lin, plant0.D_quad
+
+    def submerged_fraction(self) -> np.ndarray:
+        """(B,) each run's `UVMSPlant.submerged_fraction` at the lockstep's q."""
+        p0 = self._plant0
+        return np.array([p0.submerged_fraction(q) for q in self._ls.q])
+
+    def coupling_wrench_on_vehicle(self) -> np.ndarray:
+        """(6, B) each run's `FastUVMSPlant.coupling_wrench_on_vehicle` after the last compiled
+        call: its q, v, v̇ and held current (the rows the call stepped with)."""
+        ls, p0 = self._ls, self._plant0
+        if p0._coupling_arrays is None:
+            p0.coupling_wrench_on_vehicle()  # builds the constant arrays
+        out = np.empty((6, len(ls.q)))
+        w = np.empty(6)
+        for i in range(len(ls.q)):
+            coupling_flat(ls.flat, ls.q[i], ls.v[i], ls.vdot[i], ls.v_c[i],
+                          *p0._coupling_arrays, w)  # fmt: skip
+            out[:, i] = w
+        return out
 
     @property
     def q(self) -> np.ndarray:
@@ -361,6 +401,7 @@ class Lockstep(UVMSSimulation):
         self._damping, self._added = np.zeros((B, 6)), np.zeros((B, 6))
         self._tj, self._s_sub = np.zeros((B, 4)), np.ones(B)
         self._plant_steps = 0
+        self._stepped = False  # the damping rows `record_rows` reads are the last call's
         self._plant_t = p0.t  # as each plant sums it: n·dt per compiled call
         self.plant = _Plant(self, p0)
         self.bank = _Bank(self.thrust, self.wrench)
@@ -394,6 +435,38 @@ class Lockstep(UVMSSimulation):
             x if x.any() else None for x in (self.current, self.ext_wrench, self.current_accel)
         )
         self._hold_inputs()
+
+    # records -------------------------------------------------------------------------------
+    @property
+    def monitor(self) -> _Monitors:
+        """The runs' own alert monitors, as `record_values` reads one."""
+        return _Monitors([m.monitor for m in self.members])
+
+    def current_drag_body(self) -> np.ndarray:
+        """(3, B) `UVMSSimulation.current_drag_body` of each run (zeros for a run in still
+        water) from the last compiled call's damping rows."""
+        current = np.broadcast_to(self.current, (3, len(self.members)))
+        v = self.plant.v[:3]
+        still = (self.plant.D_lin[:3, None] + self.plant.D_quad[:3, None] * np.abs(v)) * v
+        return np.where(np.count_nonzero(current, axis=0) > 0, self._damping.T[:3] - still, 0.0)
+
+    def record_values(self) -> dict[str, Any]:
+        """`UVMSSimulation.record_values` of the B runs: numbers (B,) and vectors (k, B), or
+        one value for all (the rows `signals.rows` lays out)."""
+        values = super().record_values()
+        target = np.broadcast_to(self.arm.refs[0].target, (4, len(self.members)))  # (4, 1) set
+        values["joint_target_deg"] = target / DEG
+        return values
+
+    def record_rows(self) -> np.ndarray:
+        """(B, n) each run's `record_row` at the lockstep's state, without a `sync`: what a
+        campaign records at every control tick (sync writes hundreds of numbers into each
+        run). Row i equals run i's `record_row` after a sync, number for number
+        (tests/test_batch.py); call it after `advance`, not before the first."""
+        if not self._stepped:
+            raise ValueError("record_rows: the lockstep has not stepped since it was built")
+        self.plant.refresh(self.members)
+        return signals.rows(self.record_values(), len(self.members))
 
     # the parts per run ---------------------------------------------------------------------
     def _guard(self, i: int, fn) -> None:
@@ -479,6 +552,7 @@ class Lockstep(UVMSSimulation):
             self.k += m
             self.t = self.k * self.dt
             self._plant_steps += m
+            self._stepped = True
             self._plant_t += m * self.dt
             bad = ~(np.isfinite(self.q).all(axis=1) & np.isfinite(self.v).all(axis=1))
             self.lost.update(np.flatnonzero(bad).tolist())

@@ -188,6 +188,27 @@ def row(values: Mapping[str, Any]) -> list[float]:
     return out
 
 
+def rows(values: Mapping[str, Any], n: int) -> np.ndarray:
+    """`row` of n runs at once (sim/uvms/lockstep.py): a scalar source's value is a number
+    (every run's) or (n,) array, a vector source's (k,) (every run's) or (k, n); the
+    (n, len(NAMES)) table, run i's row `row` of its own values, number for number."""
+    out = np.empty((n, len(NAMES)))
+    j = 0
+    for source, k in LAYOUT:
+        v = np.asarray(values[source], dtype=float)
+        if k:
+            if v.shape not in ((k,), (k, n)):
+                raise ValueError(f"signals: {source} has shape {v.shape}, not ({k},) or ({k}, {n})")
+            out[:, j : j + k] = (v[:, None] if v.ndim == 1 else v).T
+            j += k
+        else:
+            if v.shape not in ((), (n,)):
+                raise ValueError(f"signals: {source} has shape {v.shape}, not () or ({n},)")
+            out[:, j] = v
+            j += 1
+    return out
+
+
 def group_signals(group: str) -> tuple[str, ...]:
     """The names of one group's signals, in row order."""
     return tuple(s.name for s in CATALOGUE if s.group == group)

@@ -25,7 +25,7 @@ from typing import Any, ClassVar
 import numpy as np
 from pydantic import TypeAdapter
 
-from sim.control.channel import CHANNELS, ChannelGains, wrap_angle
+from sim.control.channel import CHANNELS, ChannelGains
 from sim.control.pid import pole_placement_gains
 from sim.state import Stateful
 from sim.uvms import arm_kernel, signals
@@ -58,8 +58,15 @@ RECORD_COLUMNS: tuple[str, ...] = signals.NAMES  # the row's names: sim/uvms/sig
 
 
 def _rotate(R: np.ndarray, x: np.ndarray) -> np.ndarray:
-    """R x for one rotation (3, 3), or per run for B runs in lockstep: R (3, 3, B), x (3, B)."""
-    return R @ x if R.ndim == 2 else np.einsum("ijb,jb->ib", R, x)
+    """R x for one rotation (3, 3), or per run for B runs in lockstep: R (3, 3, B), x (3, B),
+    each run's product as its single run computes it (an einsum sums in another order and
+    differs in the last bit: thrusters.wrench_of)."""
+    if R.ndim == 2:
+        return R @ x
+    out = np.empty((3, R.shape[2]))
+    for i in range(R.shape[2]):
+        out[:, i] = np.ascontiguousarray(R[:, :, i]) @ np.ascontiguousarray(x[:, i])
+    return out
 
 
 def channel_gains(section: ChannelSection, b: float, d: float, angular: bool) -> ChannelSetup:
@@ -585,7 +592,8 @@ class UVMSSimulation(Stateful):
         rpy = plant.rpy
         q, v = plant.q, plant.v
         dref = hover.depth_ref.x0
-        href = wrap_angle(hover.heading_ref.x0)
+        wrap, value = hover.ops.wrap, hover.ops.value  # floats; arrays over the runs in lockstep
+        href = wrap(hover.heading_ref.x0)
         heading = rpy[2]
         d, h = hover.depth.out, hover.heading.out
         m_eff, i_eff = hover.heave.m_eff, hover.yaw.i_eff
@@ -612,7 +620,7 @@ class UVMSSimulation(Stateful):
             "v_mps": v[1],
             "surge_setpoint_mps": hover.surge_setpoint,
             "depth_error_m": q[2] - dref,
-            "heading_error_deg": wrap_angle(heading - href) / DEG,
+            "heading_error_deg": wrap(heading - href) / DEG,
             "tau_x_N": wr[0],
             "tau_z_N": wr[2],
             "tau_k_Nm": wr[3],
@@ -627,7 +635,7 @@ class UVMSSimulation(Stateful):
             "k_true_heading_Nm": self.k_true[1] * i_eff,
             "thrust_cmd_N": hover.thrust_command,
             "thrust_N": self.bank.thrust,
-            "sat": [float(s) for s in hover.allocator.saturated],
+            "sat": np.asarray(hover.allocator.saturated, dtype=float),
             "joint_deg": q[7:] / DEG,
             "joint_rate_dps": v[6:] / DEG,
             "joint_target_deg": self.arm.target / DEG,
@@ -637,8 +645,8 @@ class UVMSSimulation(Stateful):
             "dist_ned_N": self.ext_force_ned,
             "current_mps": self.current,
             "current_drag_N": self.current_drag_body(),
-            "chan_sat_depth": float(d.saturated),
-            "chan_sat_heading": float(h.saturated),
+            "chan_sat_depth": value(d.saturated),
+            "chan_sat_heading": value(h.saturated),
             "submerged_fraction": plant.submerged_fraction(),
             "alert": self.monitor.flags(),
         }

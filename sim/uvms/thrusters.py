@@ -29,6 +29,18 @@ from sim.axes import AXES, AXIS_INDEX
 from sim.checks import positive
 
 
+def wrench_of(B: np.ndarray, thrust: np.ndarray, out: np.ndarray) -> np.ndarray:
+    """out = B · thrust (6,) for one run's thrusts (n,), or (6, R) column by column for R
+    runs in lockstep (sim/uvms/lockstep.py): each column gets the single run's numbers. One
+    matrix-matrix product would sum in another order (BLAS gemm against gemv) and differ
+    in the last bit, so a batched run would drift from its single run."""
+    if thrust.ndim == 1:
+        return np.dot(B, thrust, out=out)
+    for i in range(thrust.shape[1]):
+        out[:, i] = np.dot(B, np.ascontiguousarray(thrust[:, i]))
+    return out
+
+
 class ThrusterLayout:
     """Positions rᵢ (m) and unit directions dᵢ of n thrusters in the NED body frame."""
 
@@ -260,5 +272,5 @@ class ThrusterBank:
         np.subtract(command, thrust, out=tmp)
         np.multiply(tmp, self._gain, out=tmp)
         np.add(thrust, tmp, out=thrust)
-        np.dot(self.B, thrust, out=self.wrench)
+        wrench_of(self.B, thrust, self.wrench)
         return self.wrench
