@@ -5,7 +5,8 @@ its 100 Hz recording and the run's metrics), in this process, one after another.
 Conditions: pool-depth (the jets from 20 s), NDO-ASMC on both channels, ``--duration`` s runs,
 B in ``--sizes``; each round runs every configuration, batched then single (interleaved);
 printed: the wall time of each, median and range over ``--repeat`` rounds, and the ratio.
-This is why `UVMS_CHUNK` is 1 (sim/campaign/plan.py, docs/choices.md).
+Why a campaign batches a full-plant group of `UVMS_BATCH_FROM` seeds or more, in batches of
+at most `UVMS_CHUNK` (sim/campaign/plan.py, docs/choices.md).
 
 Run: .venv/bin/python benchmarks/bench_chunk.py [--duration 40] [--sizes 2,4,8,16] [--repeat 3]
 """
@@ -54,7 +55,8 @@ def main() -> None:
     walls: dict[tuple[int, str], list[float]] = {}
     with tempfile.TemporaryDirectory() as tmp:
         folder = Path(tmp)
-        run_task(tasks(folder, 1, 1, args.duration)[0])  # warm: compiled code loaded
+        run_task(tasks(folder, 1, 1, args.duration)[0])  # warm: compiled code loaded,
+        run_task(tasks(folder, 2, 2, args.duration)[0])  # the batch's kernels too
         for _ in range(args.repeat):
             for b in sizes:
                 for how, chunk in (("batched", b), ("single", 1)):

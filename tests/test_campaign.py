@@ -65,6 +65,9 @@ seeds = 2
 """
 
 
+PLANT_DRAW = '"plant.vehicle.added_mass.Z_wdot" = { scale = [0.8, 1.2] }\n'
+
+
 def _write(tmp: Path, name: str, text: str) -> Path:
     path = tmp / f"{name}.toml"
     path.write_text(text, encoding="utf-8")
@@ -203,14 +206,22 @@ def test_full_plant_run_is_simulate_and_plant_params_change_it():
 
 
 @pytest.mark.parametrize(
-    ("seeds", "chunk", "sizes"),
-    [(2, "", [1, 1]), (20, "", [1] * 20), (3, "chunk = 3", [3]), (5, "chunk = 2", [2, 2, 1])],
-)
-def test_full_plant_tasks_are_single_runs_unless_a_chunk_is_asked(tmp_path, seeds, chunk, sizes):
-    # at a campaign's 100 Hz recording the lockstep costs more than separate runs (UVMS_CHUNK):
-    # runs are their own tasks (spread over the workers) unless the campaign sets its chunk
+    ("seeds", "chunk", "draws", "sizes"),
+    [
+        (2, "", "", [1, 1]), (31, "", "", [1] * 31), (32, "", "", [16, 16]),
+        (50, "", "", [25, 25]), (100, "", "", [25] * 4), (70, "", "", [24, 24, 22]),
+        (40, "", PLANT_DRAW, [1] * 40),
+        (3, "chunk = 3", "", [3]), (5, "chunk = 2", "", [2, 2, 1]),
+    ],
+)  # fmt: skip
+def test_full_plant_tasks_batch_a_large_group_unless_a_chunk_is_asked(
+    tmp_path, seeds, chunk, draws, sizes
+):
+    # a lockstep batch pays from ~8 seeds; a group under UVMS_BATCH_FROM runs one run a task
+    # (spread over the workers), a larger one in even batches of at most UVMS_CHUNK, at least
+    # two; runs with their own plants one a task; `chunk` as asked
     text = POOL.replace('controllers = ["pid", "ndo-asmc"]', 'controllers = ["pid"]')
-    text = text.replace("seeds = 2", f"seeds = {seeds}\n{chunk}")
+    text = text.replace("seeds = 2", f"seeds = {seeds}\n{chunk}").replace(PLANT_DRAW, draws)
     tasks = _plan(_write(tmp_path, "tasks", text)).tasks()
     assert [len(t.runs) for t in tasks] == sizes
     assert sorted(r.seed for t in tasks for r in t.runs) == list(range(seeds))

@@ -8,9 +8,10 @@ comparisons) and do not change when other keys are added. For full-plant scenari
 seed also replaces the scenario's `seed` (disturbance and sensor-noise streams).
 
 Tasks are what Dask schedules: a batch of up to `chunk` seeds (same scenario, grid point and
-controller): the reduced model's vectorised; the full plant's one run per task unless the
-campaign sets `chunk` (then stepped in lockstep, sim/uvms/batch.py: slower than single runs
-at a campaign's 100 Hz recording, `UVMS_CHUNK`). A reduced batch's cost
+controller): the reduced model's vectorised; the full plant's stepped in lockstep
+(sim/uvms/batch.py), by default for a group of `UVMS_BATCH_FROM` seeds or more (below, one
+run per task spreads them over the workers; `default_uvms_chunk`). A batch cannot change a
+number: each run's rows are its single run's, bit for bit. A reduced batch's cost
 per step is mostly a fixed number of numpy calls, so seeds per second grow with the batch up
 to ~1000 seeds (benchmarks/bench_campaign.py); without `chunk`, a batch takes as many seeds as
 keep its recording within `TASK_MEMORY_BYTES` (one task per worker at a time), at most
@@ -22,6 +23,7 @@ from __future__ import annotations
 import hashlib
 import itertools
 import json
+import math
 import zlib
 from dataclasses import dataclass, field
 from functools import cache
@@ -42,10 +44,11 @@ from sim.scenario import (
 
 PLANT = "plant."
 VAR = "var."
-UVMS_CHUNK = 1  # seeds per full-plant task by default: one run each. A campaign records each
-# run at 100 Hz, and the lockstep (sim/uvms/batch.py) gathers and scatters its members at every
-# record, which costs more than it saves: benchmarks/bench_chunk.py, docs/choices.md
-# ("Campaigns do not batch the full plant by default"). `chunk` still batches.
+UVMS_CHUNK = 32  # most seeds per full-plant task by default (a lockstep batch)
+UVMS_BATCH_FROM = 32  # a full-plant group of this many seeds or more is batched by default:
+# a batch of B seeds costs, against B single runs, 1.3x at B = 4, 1.0x at 8, 0.6-0.7x at 16-32
+# and 0.53x at 64 (benchmarks/bench_chunk.py, docs/choices.md "Campaigns batch the full
+# plant"), and a smaller group gains more from its runs spread over the workers
 MAX_CHUNK = 1024  # seeds per reduced task by default: beyond ~1000 the batch gains nothing
 TASK_MEMORY_BYTES = 1_500_000_000  # a default reduced task's recording (60 s at 1 kHz: 260)
 
@@ -293,13 +296,25 @@ def make_tasks(runs: list[RunSpec], campaign: Campaign) -> list[Task]:
         if group[0].kind == "reduced":
             chunk = campaign.chunk or default_chunk(group)
         else:
-            chunk = campaign.chunk or UVMS_CHUNK
+            chunk = campaign.chunk or default_uvms_chunk(group)
         for i in range(0, len(group), chunk):
             part = tuple(group[i : i + chunk])
             single = len(part) == 1 and part[0].kind != "reduced"  # a full-plant run's own id
             tid = part[0].run_id if single else f"{part[0].run_id}+{len(part) - 1}"
             tasks.append(Task(tid, part, keep))
     return tasks
+
+
+def default_uvms_chunk(group: list[RunSpec]) -> int:
+    """Seeds per full-plant task without `chunk`: one run a task for a group of fewer than
+    `UVMS_BATCH_FROM` seeds, or whose runs draw their own plant parameters (a lockstep steps
+    one plant; a batch of differing plants would run its members one by one, on one worker);
+    else even lockstep batches of at most `UVMS_CHUNK`, at least two (a group alone keeps
+    two workers busy)."""
+    if len(group) < UVMS_BATCH_FROM or any(r.plant is not None for r in group):
+        return 1
+    tasks = max(2, math.ceil(len(group) / UVMS_CHUNK))
+    return math.ceil(len(group) / tasks)
 
 
 def default_chunk(group: list[RunSpec]) -> int:

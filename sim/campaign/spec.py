@@ -82,7 +82,8 @@ class Campaign(Strict):
         None,
         description="seeds per task: the reduced model's vectorised batch (default: as many "
         "as fit the task memory budget, at most 1024), the full plant's lockstep batch "
-        "(default 16; plan.py)",
+        "(default: one run per task for fewer than 32 seeds, else even batches of at most 32; "
+        "plan.py)",
     )
     metrics: list[str] = Field(
         default_factory=list, description="metrics to keep (default: every one)"
