@@ -169,7 +169,11 @@ def test_a_slow_client_loses_frames_not_the_engines_time(server):
     stuck = _stuck_client(port, token)
 
     async def reader() -> list[dict]:
-        url = f"ws://127.0.0.1:{port}/ws/telemetry?rate=50&token={token}"
+        # 10 Hz of the 200 Hz stream: its queue (fanout.SUBSCRIBER_QUEUE, 8 frames) covers a
+        # 0.8 s stall of this process (the server shares it, in a thread), so on a loaded CI
+        # host only the fan-out, not the reader, can lose a frame here (at 50 Hz a 0.3 s
+        # stall of a 2-core VM in a slow spell lost 8 frames once)
+        url = f"ws://127.0.0.1:{port}/ws/telemetry?rate=10&token={token}"
         async with websockets.connect(url) as ws:
             json.loads(await ws.recv())
             frames = []
@@ -180,7 +184,7 @@ def test_a_slow_client_loses_frames_not_the_engines_time(server):
                 if msg["type"] == "telemetry":
                     frames.append(msg)
                 dropped = msg["type"] == "telemetry" and msg["health"]["dropped_frames"] > 20
-                if dropped and len(frames) >= 40:
+                if dropped and len(frames) >= 20:
                     break
             return frames
 
@@ -189,10 +193,10 @@ def test_a_slow_client_loses_frames_not_the_engines_time(server):
     finally:
         stuck.close()
     assert frames[-1]["health"]["dropped_frames"] > 20
-    # the reading client got every 4th frame of the 200 Hz stream: none lost
+    # the reading client got every 20th frame of the 200 Hz stream: none lost
     seqs = np.array([f["seq"] for f in frames])
-    assert np.all(np.diff(seqs) == 4)
-    np.testing.assert_allclose(np.diff([f["sim_time"] for f in frames]), 0.02, atol=1e-9)
+    assert np.all(np.diff(seqs) == 20)
+    np.testing.assert_allclose(np.diff([f["sim_time"] for f in frames]), 0.1, atol=1e-9)
     assert frames[-1]["sim_time"] > frames[0]["sim_time"]
     metrics = {
         line.split(" ")[0]: float(line.split(" ")[1])
