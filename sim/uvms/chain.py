@@ -71,8 +71,6 @@ class Work(NamedTuple):
     oR: np.ndarray  # (nb, 3, 3) placements in the world
     op: np.ndarray  # (nb, 3)
     Yc: np.ndarray  # (nb, 6, 6) composite inertias
-    X6: np.ndarray  # (6, 6) a force transform
-    T6: np.ndarray  # (6, 6)
     M: np.ndarray  # (nv, nv) the mass matrix
     L: np.ndarray  # (nv, nv) its Cholesky factor
     vel: np.ndarray  # (nb, 6) body twists
@@ -103,7 +101,7 @@ def make_work(n: int, n_points: int) -> Work:
     nv = 5 + n
     return Work(
         np.empty((n, 3, 3)), np.empty((n, 3)), np.empty((n, 3, 3)), np.empty((n, 3)),
-        np.empty((n, 6, 6)), np.zeros((6, 6)), np.empty((6, 6)), np.empty((nv, nv)),
+        np.empty((n, 6, 6)), np.empty((nv, nv)),
         np.zeros((nv, nv)), np.empty((n, 6)), np.empty((n, 6)), np.empty((n, 6)),
         np.zeros((n, 6)), np.empty((n, 6)), np.empty(2 * n_points), np.empty(nv),
         np.empty(nv), np.empty(nv), np.empty(nv), np.empty(nv), np.empty(nv), np.zeros(nv),
@@ -157,6 +155,30 @@ def mv(A: np.ndarray, x: np.ndarray) -> np.ndarray:
     out = np.empty(A.shape[0])
     mv_into(A, x, out)
     return out
+
+
+def sparse_rows(A: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(ptr, idx, val): the nonzero entries of ``A`` row by row (compressed sparse rows), for
+    ``sparse_mv_into``: row i's are ``val[ptr[i]:ptr[i + 1]]`` at columns ``idx[...]``, in
+    column order."""
+    A = np.asarray(A, dtype=float)
+    rows, cols = np.nonzero(A)
+    ptr = np.zeros(A.shape[0] + 1, dtype=np.int64)
+    np.add.at(ptr, rows + 1, 1)
+    return np.cumsum(ptr), cols.astype(np.int64), np.ascontiguousarray(A[rows, cols])
+
+
+@nb.njit(cache=True)
+def sparse_mv_into(
+    ptr: np.ndarray, idx: np.ndarray, val: np.ndarray, x: np.ndarray, out: np.ndarray
+) -> None:
+    """out = A x for A in compressed rows (``sparse_rows``); the same sum as ``mv_into``'s in
+    the same order, the zero terms left out (x + 0 = x), so the same numbers."""
+    for i in range(out.shape[0]):
+        s = 0.0
+        for j in range(ptr[i], ptr[i + 1]):
+            s += val[j] * x[idx[j]]
+        out[i] = s
 
 
 @nb.njit(cache=True)
@@ -463,6 +485,25 @@ def rnea(
 
 
 @nb.njit(cache=True)
+def _rotate_block(
+    R: np.ndarray, Y: np.ndarray, r0: int, c0: int, tmp: np.ndarray, out: np.ndarray
+) -> None:
+    """out = R Y[r0:r0 + 3, c0:c0 + 3] Rᵀ (``tmp`` 3x3 scratch)."""
+    for i in range(3):
+        for j in range(3):
+            s = 0.0
+            for r in range(3):
+                s += R[i, r] * Y[r0 + r, c0 + j]
+            tmp[i, j] = s
+    for i in range(3):
+        for j in range(3):
+            s = 0.0
+            for r in range(3):
+                s += tmp[i, r] * R[j, r]
+            out[i, j] = s
+
+
+@nb.njit(cache=True)
 def crba_into(ch: Chain, liR: np.ndarray, lip: np.ndarray, w: Work) -> None:
     """Joint-space inertia M(q) (nv, nv) into ``w.M``, full and symmetric, with the armature
     on the diagonal (Pinocchio's ``crba``)."""
@@ -470,34 +511,40 @@ def crba_into(ch: Chain, liR: np.ndarray, lip: np.ndarray, w: Work) -> None:
     nv = 5 + n
     Yc = w.Yc
     Yc[:] = ch.inertia
-    Xf = w.X6  # force transform child -> parent [[R, 0], [[p]x R, R]]
-    Xf[:] = 0.0
-    T = w.T6
-    # composite inertias, leaf to root: Y_parent += Xf Y Xfᵀ (Xfᵀ = X⁻¹ for motions)
+    A, Bm, D, Cm, tmp = w.m3[0], w.m3[1], w.m3[2], w.m3[3], w.m3[4]
+    # composite inertias, leaf to root: Y_parent += X Y Xᵀ for the force transform child ->
+    # parent X = [[I, 0], [S, I]] diag(R, R), S = [p]×. With [[A, B], [Bᵀ, D]] = diag(R, R) Y
+    # diag(R, R)ᵀ and C = S A + Bᵀ: X Y Xᵀ = [[A, Cᵀ], [C, D + S B − C S]] (Y symmetric), the
+    # products with S as cross products with p
     for k in range(n - 1, 0, -1):
         R, p = liR[k], lip[k]
+        Y = Yc[k]
+        _rotate_block(R, Y, 0, 0, tmp, A)
+        _rotate_block(R, Y, 0, 3, tmp, Bm)
+        _rotate_block(R, Y, 3, 3, tmp, D)
+        p0, p1, p2 = p[0], p[1], p[2]
+        for j in range(3):  # C = S A + Bᵀ, column by column: p × A[:, j]
+            a0, a1, a2 = A[0, j], A[1, j], A[2, j]
+            Cm[0, j] = p1 * a2 - p2 * a1 + Bm[j, 0]
+            Cm[1, j] = p2 * a0 - p0 * a2 + Bm[j, 1]
+            Cm[2, j] = p0 * a1 - p1 * a0 + Bm[j, 2]
+        for j in range(3):  # D += S B: p × B[:, j]
+            b0, b1, b2 = Bm[0, j], Bm[1, j], Bm[2, j]
+            D[0, j] += p1 * b2 - p2 * b1
+            D[1, j] += p2 * b0 - p0 * b2
+            D[2, j] += p0 * b1 - p1 * b0
+        for i in range(3):  # D −= C S: row by row, C[i, :] × p
+            c0, c1, c2 = Cm[i, 0], Cm[i, 1], Cm[i, 2]
+            D[i, 0] -= c1 * p2 - c2 * p1
+            D[i, 1] -= c2 * p0 - c0 * p2
+            D[i, 2] -= c0 * p1 - c1 * p0
+        Yp = Yc[k - 1]
         for i in range(3):
             for j in range(3):
-                Xf[i, j] = R[i, j]
-                Xf[3 + i, 3 + j] = R[i, j]
-        for j in range(3):
-            Xf[3, j] = p[1] * R[2, j] - p[2] * R[1, j]
-            Xf[4, j] = p[2] * R[0, j] - p[0] * R[2, j]
-            Xf[5, j] = p[0] * R[1, j] - p[1] * R[0, j]
-        Y = Yc[k]
-        for i in range(6):
-            for j in range(6):
-                acc = 0.0
-                for r in range(6):
-                    acc += Xf[i, r] * Y[r, j]
-                T[i, j] = acc
-        Yp = Yc[k - 1]
-        for i in range(6):
-            for j in range(6):
-                acc = 0.0
-                for r in range(6):
-                    acc += T[i, r] * Xf[j, r]
-                Yp[i, j] += acc
+                Yp[i, j] += A[i, j]
+                Yp[i, 3 + j] += Cm[j, i]
+                Yp[3 + i, j] += Cm[i, j]
+                Yp[3 + i, 3 + j] += D[i, j]
     M = w.M
     M[:] = 0.0
     M[:6, :6] = Yc[0]

@@ -40,8 +40,14 @@ class PlantArrays(NamedTuple):
     a_mass: np.ndarray  # (nb,) the links' added masses, kg (accelerating current)
     a_moment: np.ndarray  # (nb, 3) kg m
     g: float  # m/s²
-    drag_T: np.ndarray  # (2 nP, 6 nb) body twists -> normal velocities at the points
-    drag_Tf: np.ndarray  # (6 nb, 2 nP) point forces -> body wrenches
+    # the links' drag maps (hydro.LinkDrag T, Tf) in compressed rows (``C.sparse_rows``):
+    # each point sees one body's twist, each body sums its own points' forces
+    drag_T_ptr: np.ndarray  # (2 nP + 1,) T (2 nP, 6 nb): body twists -> normal velocities
+    drag_T_idx: np.ndarray
+    drag_T_val: np.ndarray
+    drag_Tf_ptr: np.ndarray  # (6 nb + 1,) Tf (6 nb, 2 nP): point forces -> body wrenches
+    drag_Tf_idx: np.ndarray
+    drag_Tf_val: np.ndarray
     drag_kappa: np.ndarray  # (nP,) kg/m
     ma: np.ndarray  # (6,) M_A diagonal, kg, kg m²
     dl: np.ndarray  # (6,) linear damping (negative)
@@ -64,7 +70,7 @@ def unpack(flat: tuple) -> PlantArrays:
     return PlantArrays(
         ch, flat[5], flat[6], flat[7], flat[8], flat[9], flat[10], flat[11], flat[12],
         flat[13], flat[14], flat[15], flat[16], flat[17], flat[18], flat[19], flat[20],
-        flat[21], flat[22], flat[23],
+        flat[21], flat[22], flat[23], flat[24], flat[25], flat[26], flat[27],
     )  # fmt: skip
 
 
@@ -98,28 +104,22 @@ def link_drag_into(pa: PlantArrays, w: C.Work, v: np.ndarray, v_c: np.ndarray, h
             v_rel[i] -= R[0, i] * v_c[0] + R[1, i] * v_c[1] + R[2, i] * v_c[2]
     C.body_velocities_into(ch, w.liR, w.lip, v_rel, w.vb)
     vn = w.vn
-    C.mv_into(pa.drag_T, w.vb.reshape(w.vb.size), vn)
+    C.sparse_mv_into(pa.drag_T_ptr, pa.drag_T_idx, pa.drag_T_val, w.vb.reshape(w.vb.size), vn)
     nP = pa.drag_kappa.shape[0]
     for k in range(nP):
         gk = math.hypot(vn[k], vn[nP + k]) * pa.drag_kappa[k]
         vn[k] *= gk
         vn[nP + k] *= gk
     fext = w.fext
-    C.mv_into(pa.drag_Tf, vn, fext.reshape(fext.size))
+    C.sparse_mv_into(pa.drag_Tf_ptr, pa.drag_Tf_idx, pa.drag_Tf_val, vn, fext.reshape(fext.size))
 
 
 @nb.njit(cache=True)
-def coupling_flat(
-    flat: tuple, q: np.ndarray, v: np.ndarray, a: np.ndarray, v_c: np.ndarray,
+def _coupling(
+    pa: PlantArrays, w: C.Work, q: np.ndarray, v: np.ndarray, a: np.ndarray, v_c: np.ndarray,
     fz: np.ndarray, centroid: np.ndarray, out: np.ndarray,
 ) -> None:  # fmt: skip
-    """``UVMSPlant.coupling_wrench_on_vehicle`` compiled, into ``out`` (6,): the RNEA of the
-    dynamics model at (q, v, a = the last v̇) with the arm links' drag (in the current v_c,
-    NED; zeros for none) and their weight − buoyancy ``fz`` (N along NED z, per arm body, at
-    ``centroid`` (nb − 1, 3) in the body frames) as external forces; the vehicle feels minus
-    the force that body 1 (base_yaw) receives from it, in the vehicle's frame."""
-    pa = unpack(flat)
-    w = work_for(pa)
+    """``coupling_flat`` on a workspace ``w``."""
     ch = pa.chain
     n = ch.axis.shape[0]
     C.placements_into(ch, q, w)
@@ -146,6 +146,33 @@ def coupling_flat(
     C.force_act(w.liR[1], w.lip[1], w.f[1], out)
     for i in range(6):
         out[i] = -out[i]
+
+
+@nb.njit(cache=True)
+def coupling_flat(
+    flat: tuple, q: np.ndarray, v: np.ndarray, a: np.ndarray, v_c: np.ndarray,
+    fz: np.ndarray, centroid: np.ndarray, out: np.ndarray,
+) -> None:  # fmt: skip
+    """``UVMSPlant.coupling_wrench_on_vehicle`` compiled, into ``out`` (6,): the RNEA of the
+    dynamics model at (q, v, a = the last v̇) with the arm links' drag (in the current v_c,
+    NED; zeros for none) and their weight − buoyancy ``fz`` (N along NED z, per arm body, at
+    ``centroid`` (nb − 1, 3) in the body frames) as external forces; the vehicle feels minus
+    the force that body 1 (base_yaw) receives from it, in the vehicle's frame."""
+    pa = unpack(flat)
+    _coupling(pa, work_for(pa), q, v, a, v_c, fz, centroid, out)
+
+
+@nb.njit(cache=True)
+def coupling_many(
+    flat: tuple, q: np.ndarray, v: np.ndarray, a: np.ndarray, v_c: np.ndarray,
+    fz: np.ndarray, centroid: np.ndarray, out: np.ndarray,
+) -> None:  # fmt: skip
+    """``coupling_flat`` for each row of the (B, ...) arrays (B plants of one parameter set)
+    into ``out`` (B, 6): the same numbers as B calls of it."""
+    pa = unpack(flat)
+    w = work_for(pa)
+    for b in range(q.shape[0]):
+        _coupling(pa, w, q[b], v[b], a[b], v_c[b], fz, centroid, out[b])
 
 
 @nb.njit(cache=True)
@@ -481,6 +508,8 @@ class FastUVMSPlant(UVMSPlant):
         flags[BUOY] = opt.use_buoyancy
         flags[CLIP] = self._clip
         flags[HYDROSTATIC] = self._hydrostatics
+        T_ptr, T_idx, T_val = C.sparse_rows(drag.T)
+        Tf_ptr, Tf_idx, Tf_val = C.sparse_rows(drag.Tf)
         self.arrays = PlantArrays(
             chain=C.chain_from_model(self.dmodel),
             h_mass=h_mass,
@@ -488,8 +517,12 @@ class FastUVMSPlant(UVMSPlant):
             a_mass=a_mass,
             a_moment=np.ascontiguousarray(a_moment),
             g=float(self.g),
-            drag_T=np.ascontiguousarray(drag.T),
-            drag_Tf=np.ascontiguousarray(drag.Tf),
+            drag_T_ptr=T_ptr,
+            drag_T_idx=T_idx,
+            drag_T_val=T_val,
+            drag_Tf_ptr=Tf_ptr,
+            drag_Tf_idx=Tf_idx,
+            drag_Tf_val=Tf_val,
             drag_kappa=np.ascontiguousarray(drag.kappa, dtype=float),
             ma=np.asarray(self._ma, dtype=float),
             dl=np.asarray(self._dl, dtype=float),
