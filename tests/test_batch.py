@@ -11,7 +11,7 @@ import pytest
 
 from sim.scenario import load_scenario, with_seed
 from sim.uvms.batch import OBS_NAMES, BatchedUVMS
-from sim.uvms.simulation import UVMSSimulation
+from sim.uvms.simulation import RECORD_COLUMNS, UVMSSimulation
 
 
 def _short(name: str, seconds: float):
@@ -52,6 +52,87 @@ def test_members_equal_their_single_runs() -> None:
     assert out.depth_error[0] == pytest.approx(
         batch.sims[0].plant.q[2] - batch.sims[0].hover.depth_ref.x0
     )
+
+
+def test_members_that_saturate_and_members_that_do_not_equal_their_single_runs() -> None:
+    """Members given their own setpoints, one a surge and turn that saturate the thrusters
+    after ~2.4 s, one a turn that does not, one none: the lockstep solves the unsaturated
+    columns on arrays and sends the saturated ones to their runs' allocators
+    (lockstep.ColumnAllocator), and the alert monitors run on arrays; each member's rows,
+    allocator and alerts equal its single run's, bit for bit, synced and unsynced."""
+    sc = _short("pool-depth", 5.0)
+    seeds = [2, 3, 7]
+    setpoints = [{"surge": 1.7, "heading_deg": 120.0}, {"heading_deg": 120.0}, {}]
+    batch = BatchedUVMS(sc, len(seeds), "asmc", "asmc", seeds=seeds)
+    singles = [UVMSSimulation(with_seed(sc, s), "asmc", "asmc") for s in seeds]
+    for sims in (batch.sims, singles):
+        for sim, sp in zip(sims, setpoints, strict=True):
+            sim.set_setpoints(**sp)
+    rows: list[list] = [[] for _ in seeds]
+    for _ in range(400):  # 4 s at the record rate, the members never synced
+        batch._lockstep(10, keep=True, sync=False)
+        for i, row in enumerate(batch._loop.record_rows()):
+            rows[i].append(list(row))
+    sat_cols = [j for j, c in enumerate(RECORD_COLUMNS) if c.startswith("sat_")]
+    alert_cols = [j for j, c in enumerate(RECORD_COLUMNS) if c.startswith("alert_")]
+    for i, single in enumerate(singles):
+        want = []
+        for _ in range(400):
+            single.advance(10)
+            want.append(single.record_row())
+        assert rows[i] == want, seeds[i]
+    sat = [[any(r[j] for j in sat_cols) for r in rows[i]] for i in range(3)]
+    assert not any(sat[0][:200]) and all(sat[0][300:])  # within, then beyond the limits
+    assert not any(sat[1]) and not any(sat[2])
+    assert any(r[j] for r in rows[0] + rows[1] for j in alert_cols)  # the turns raise alerts
+    batch._loop.sync()
+    batch._loop = None
+    batch.advance(100)  # synced: the members' allocators and monitors are their runs'
+    for member, single in zip(batch.sims, singles, strict=True):
+        single.advance(100)
+        assert member.record_row() == single.record_row()
+        for name in ("scales", "saturated"):
+            assert getattr(member.allocator, name) == getattr(single.allocator, name)
+        assert np.array_equal(member.allocator.thrust, single.allocator.thrust)
+        assert member.monitor.active == single.monitor.active
+        assert member.monitor.flags() == single.monitor.flags()
+
+
+def test_the_lockstep_monitors_raise_and_clear_as_each_runs_own() -> None:
+    """`_Monitors` on arrays against B `LossOfControlMonitor`s fed the same random errors,
+    crossing their limits and back (raising and clearing, each alert's timer), thresholds per
+    run: the same flags at every update and the same states after `scatter`."""
+    from sim.uvms.alerts import AlertThresholds, LossOfControlMonitor
+    from sim.uvms.lockstep import _Monitors
+
+    rng = np.random.default_rng(3)
+    th = [AlertThresholds(), AlertThresholds(depth_error_m=0.2, raise_after_s=0.1)]
+    singles = [LossOfControlMonitor(th[i % 2]) for i in range(4)]
+    vec = _Monitors([LossOfControlMonitor(th[i % 2]) for i in range(4)])
+    limit = np.array(
+        [[t.depth_error_m, t.heading_error_deg, t.pitch_deg, t.roll_deg, t.surfaced_m]
+         for t in (th[i % 2] for i in range(4))]
+    ).T  # fmt: skip
+    period = rng.uniform(12.0, 20.0, (5, 4))  # s: beyond the limit, then under the clear
+    phase = rng.uniform(0.0, 2 * np.pi, (5, 4))  # level for longer than clear_after_s
+    raised = cleared = 0
+    for k in range(4000):
+        t = k * 0.01
+        x = limit * (1.5 * np.sin(2 * np.pi * t / period + phase) + rng.normal(0, 0.05, (5, 4)))
+        before = vec.flags()
+        vec.update(0.01, *x[:4], np.abs(x[4]))
+        for i, m in enumerate(singles):
+            m.update(0.01, *(float(v) for v in x[:, i][:4]), abs(float(x[4, i])))
+        flags = vec.flags()
+        assert flags.T.tolist() == [m.flags() for m in singles]
+        raised += int(((flags == 1) & (before == 0)).sum())
+        cleared += int(((flags == 0) & (before == 1)).sum())
+    assert raised > 10 and cleared > 10
+    vec.scatter()
+    for m, s in zip(vec.monitors, singles, strict=True):
+        assert [(st.active, st._timer) for st in m._states.values()] == [
+            (st.active, st._timer) for st in s._states.values()
+        ]
 
 
 def test_channel_actions_push_through_the_limits() -> None:

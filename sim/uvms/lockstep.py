@@ -41,9 +41,10 @@ from sim.control.pid import PID
 from sim.control.reference import ShapedReference
 from sim.control.smc import AdaptiveSlidingMode
 from sim.uvms import arm_kernel, signals
+from sim.uvms.alerts import ALERTS, LossOfControlMonitor
 from sim.uvms.arm_control import ArmController
 from sim.uvms.estimator import HeaveKalmanFilter
-from sim.uvms.fastplant import advance_many, coupling_flat
+from sim.uvms.fastplant import advance_many, coupling_many
 from sim.uvms.hover import ChannelInputs, HoverController
 from sim.uvms.sensors import Measurements, SensorSuite, _SampledSensor
 from sim.uvms.simulation import DEG, UVMSSimulation
@@ -61,6 +62,8 @@ _NESTED = (
 )  # fmt: skip
 """Objects gathered attribute by attribute (their numbers become arrays over the runs)."""
 _SKIP = frozenset({"ops", "inputs", "allocator"})
+_ALERT_LIMITS = ("depth_error_m", "heading_error_deg", "pitch_deg", "roll_deg")
+"""The thresholds of ALERTS' first four, in that order (`LossOfControlMonitor.update`)."""
 _HELD = ("current", "ext_wrench", "ext_force_ned", "current_accel", "_ambient_last")
 """A simulation's disturbance inputs held between control ticks (one column per run)."""
 
@@ -213,8 +216,12 @@ def _sensor(members: Sequence[_SampledSensor]) -> _SampledSensor:
 
 class ColumnAllocator:
     """The runs' own allocators for `HoverController.act` on B runs: column i of a (6, B)
-    wrench is allocated by run i's (saturation is per run). A run whose allocation raises
-    (a non-finite demand) is recorded in `failed` and gets zero thrust."""
+    wrench is allocated as run i's allocator would (saturation is per run). A run whose
+    allocation raises (a non-finite demand) is recorded in `failed` and gets zero thrust.
+
+    `Allocator.allocate`'s fast path (the minimum-norm thrusts within the limits) runs on
+    all columns at once, its sums in its order; only the columns beyond a limit go to their
+    run's allocator. `scatter` leaves each run's allocator as its own calls would have."""
 
     def __init__(self, allocators: Sequence[Any], failed: set[int]) -> None:
         self.allocators = list(allocators)
@@ -222,30 +229,99 @@ class ColumnAllocator:
         self.B, self.n = a0.B, a0.n
         self.max_forward, self.max_reverse = a0.max_forward, a0.max_reverse
         self.failed = failed
+        self._shared = all(
+            al._pinv_rows == a0._pinv_rows and al._rows == a0._rows
+            and (al._lo, al._hi) == (a0._lo, a0._hi) for al in self.allocators
+        )  # fmt: skip
+        self._pinv = np.array(a0._pinv_rows)  # (n, len(controlled))
+        B = len(self.allocators)
+        self._sat = np.array([al.saturated for al in self.allocators], dtype=float).T
+        self._fast = np.zeros(B, dtype=bool)  # the columns the last call solved here
+        self._thrust = np.zeros((self.n, B))
 
     @property
     def saturated(self) -> np.ndarray:
         """(n, B) each run's `Allocator.saturated` of its last allocation, 1.0/0.0."""
-        return np.array([al.saturated for al in self.allocators], dtype=float).T
+        return self._sat.copy()
 
     def allocate_columns(self, wrench: np.ndarray, out: np.ndarray) -> np.ndarray:
-        for i, al in enumerate(self.allocators):
+        B = len(self.allocators)
+        if self._shared:
+            tc = np.broadcast_to(wrench, (6, B))[list(self.allocators[0]._rows)]
+            full = np.zeros((self.n, B))
+            for j in range(tc.shape[0]):  # Allocator.allocate's sums, term by term from 0
+                full += self._pinv[:, j : j + 1] * tc[j]
+            a0 = self.allocators[0]
+            fast = (full.min(axis=0) >= a0._lo) & (full.max(axis=0) <= a0._hi)
+        else:
+            fast = np.zeros(B, dtype=bool)
+        self._fast = fast
+        if fast.any():
+            out[:, fast] = full[:, fast]
+            self._thrust[:, fast] = full[:, fast]
+            self._sat[:, fast] = 0.0
+        for i in np.flatnonzero(~fast).tolist():
+            al = self.allocators[i]
             try:
                 out[:, i] = al.allocate(wrench[:, i])
+                self._sat[:, i] = al.saturated
             except Exception:  # that run is lost; the others go on
                 self.failed.add(i)
                 out[:, i] = 0.0
         return out
 
+    def scatter(self) -> None:
+        """Each run's allocator as its last call left it (the columns solved here)."""
+        for i in np.flatnonzero(self._fast).tolist():
+            al = self.allocators[i]
+            al.thrust[:] = self._thrust[:, i]
+            al.scales = [1.0] * len(al._levels)
+            al.saturated = [False] * al.n
+
 
 class _Monitors:
-    """The runs' alert monitors (sim/uvms/alerts.py) as one: `flags` (n_alerts, B)."""
+    """The runs' alert monitors (sim/uvms/alerts.py) as one on (n_alerts, B) arrays: each
+    alert's `_Hysteresis` (raised, timer) per run, the thresholds per run; `update` is
+    `LossOfControlMonitor.update` on the columns (the same comparisons and sums), `scatter`
+    writes the states back into the runs' monitors."""
 
-    def __init__(self, monitors: Sequence[Any]) -> None:
+    def __init__(self, monitors: Sequence[LossOfControlMonitor]) -> None:
         self.monitors = list(monitors)
+        self.active = np.array([[m._states[a].active for m in monitors] for a in ALERTS])
+        self.timer = np.array([[m._states[a]._timer for m in monitors] for a in ALERTS])
+        th = [m.thresholds for m in monitors]
+        self._limit = np.array([[getattr(t, f) for t in th] for f in _ALERT_LIMITS])
+        self._surfaced = np.array([t.surfaced_m for t in th])
+        self._fraction = np.array([t.clear_fraction for t in th])
+        self._after = np.array([[t.raise_after_s for t in th], [t.clear_after_s for t in th]])
 
     def flags(self) -> np.ndarray:
-        return np.array([m.flags() for m in self.monitors]).T
+        """(n_alerts, B) 1.0/0.0, `LossOfControlMonitor.flags` of each run."""
+        return self.active.astype(float)
+
+    def update(self, dt: float, depth_error_m, heading_error_deg, pitch_deg, roll_deg,
+               hull_out_m) -> None:  # fmt: skip
+        """`LossOfControlMonitor.update` of every run, (B,) inputs."""
+        x = np.abs(np.array([depth_error_m, heading_error_deg, pitch_deg, roll_deg]))
+        h = np.asarray(hull_out_m, dtype=float)
+        excess = np.vstack([x > self._limit, h > self._surfaced])
+        recovered = np.vstack([x < self._fraction * self._limit, h <= self._surfaced])
+        # _Hysteresis.update: the timer runs while the alert's condition holds (beyond the
+        # limit while cleared, back under the clear level while raised) and flips it at its time
+        holds = np.where(self.active, recovered, excess)
+        self.timer = np.where(holds, self.timer + dt, 0.0)
+        after = np.where(self.active, self._after[1] - 1e-12, self._after[0] - 1e-12)
+        flip = holds & (self.timer >= after)
+        self.active = self.active ^ flip
+        self.timer = np.where(flip, 0.0, self.timer)
+
+    def scatter(self) -> None:
+        """Each run's monitor at these states."""
+        active, timer = self.active.tolist(), self.timer.tolist()
+        for j, a in enumerate(ALERTS):
+            for i, m in enumerate(self.monitors):
+                st = m._states[a]
+                st.active, st._timer = active[j][i], timer[j][i]
 
 
 class _Disturbances:
@@ -311,11 +387,13 @@ class _Plant:
         self.effort_limit = plant0.effort_limit
         self.hull_height = plant0.hull_height
         self.D_lin, self.D_quad = plant0.D_lin, plant0.D_quad
+        self._refreshed: np.ndarray | None = None  # the q of the last `refresh`
 
     def submerged_fraction(self) -> np.ndarray:
-        """(B,) each run's `UVMSPlant.submerged_fraction` at the lockstep's q."""
-        p0 = self._plant0
-        return np.array([p0.submerged_fraction(q) for q in self._ls.q])
+        """(B,) each run's `UVMSPlant.submerged_fraction` at the lockstep's q (its formula on
+        the column of depths)."""
+        h = self.hull_height
+        return np.minimum(1.0, np.maximum(0.0, (self._ls.q[:, 2] + 0.5 * h) / h))
 
     def coupling_wrench_on_vehicle(self) -> np.ndarray:
         """(6, B) each run's `FastUVMSPlant.coupling_wrench_on_vehicle` after the last compiled
@@ -323,13 +401,9 @@ class _Plant:
         ls, p0 = self._ls, self._plant0
         if p0._coupling_arrays is None:
             p0.coupling_wrench_on_vehicle()  # builds the constant arrays
-        out = np.empty((6, len(ls.q)))
-        w = np.empty(6)
-        for i in range(len(ls.q)):
-            coupling_flat(ls.flat, ls.q[i], ls.v[i], ls.vdot[i], ls.v_c[i],
-                          *p0._coupling_arrays, w)  # fmt: skip
-            out[:, i] = w
-        return out
+        out = np.empty((len(ls.q), 6))
+        coupling_many(ls.flat, ls.q, ls.v, ls.vdot, ls.v_c, *p0._coupling_arrays, out)
+        return out.T
 
     @property
     def q(self) -> np.ndarray:
@@ -344,7 +418,11 @@ class _Plant:
         return self._ls.vdot.T
 
     def refresh(self, members: Sequence[UVMSSimulation]) -> None:
-        """Each member's plant at the lockstep's q; rotation and rpy from them."""
+        """Each member's plant at the lockstep's q; rotation and rpy from them. Skipped at
+        the q of the last refresh (a record and the next tick's disturbances read one q)."""
+        if self._refreshed is not None and np.array_equal(self._refreshed, self._ls.q):
+            return
+        self._refreshed = self._ls.q.copy()
         R, rpy = [], []
         for i, m in enumerate(members):
             m.plant.q = q = self._ls.q[i].copy()
@@ -429,6 +507,7 @@ class Lockstep(UVMSSimulation):
         self.k_true = [np.array([m.k_true[c] for m in ms]) for c in (0, 1)]
         self.action = _gather_action([m.action for m in ms])
         self.disturbances = _Disturbances([m.disturbances for m in ms], self.lost)
+        self._monitors = _Monitors([m.monitor for m in ms])
         for name in _HELD:
             setattr(self, name, np.stack([getattr(m, name) for m in ms], axis=-1))
         self._plant_inputs = tuple(
@@ -439,8 +518,8 @@ class Lockstep(UVMSSimulation):
     # records -------------------------------------------------------------------------------
     @property
     def monitor(self) -> _Monitors:
-        """The runs' own alert monitors, as `record_values` reads one."""
-        return _Monitors([m.monitor for m in self.members])
+        """The runs' alert monitors as one (`_Monitors`), as `record_values` reads one."""
+        return self._monitors
 
     def current_drag_body(self) -> np.ndarray:
         """(3, B) `UVMSSimulation.current_drag_body` of each run (zeros for a run in still
@@ -489,23 +568,21 @@ class Lockstep(UVMSSimulation):
 
     def _supervise(self) -> None:
         """The alert monitor and the arm's model terms, per run (their objects)."""
-        dz, dpsi, pitch, roll = (np.broadcast_to(x, (len(self.members),)) for x in
-                                 self._monitor_inputs())  # fmt: skip
+        B = len(self.members)
+        plant = self.plant
+        self._monitors.update(
+            self.control_dt,
+            *(np.broadcast_to(x, (B,)) for x in self._monitor_inputs()),
+            (1.0 - plant.submerged_fraction()) * plant.hull_height,
+        )
         v_meas = self._measured_velocity()
         arm = self.arm
         compiled = arm.compiled is not None
-        for i, m in enumerate(self.members):
-            p = m.plant
-            self._guard(i, lambda m=m, p=p, i=i: (
-                m.monitor.update(
-                    self.control_dt, float(dz[i]), float(dpsi[i]), float(pitch[i]),
-                    float(roll[i]), (1.0 - p.submerged_fraction()) * p.hull_height,
-                ),
-                None if compiled else m.arm.update_model(
-                    p.q, np.ascontiguousarray(v_meas[:, i])),
-            ))  # fmt: skip
+        if not compiled:
+            for i, m in enumerate(self.members):
+                self._guard(i, lambda m=m, i=i: m.arm.update_model(
+                    m.plant.q, np.ascontiguousarray(v_meas[:, i])))  # fmt: skip
         if compiled:  # every run's model terms in one compiled call (the runs' own numbers)
-            B = len(self.members)
             arm.bias, arm.inertia = np.empty((4, B)), np.empty((4, B))
             arm_kernel.model_terms_many(
                 *arm.compiled, self.q, np.ascontiguousarray(v_meas.T), arm.bias, arm.inertia
@@ -562,6 +639,8 @@ class Lockstep(UVMSSimulation):
         """Write the lockstep state into the members: each is then its single run at step k."""
         ms, B = self.members, len(self.members)
         scatter(self.hover, [m.hover for m in ms])
+        self._monitors.scatter()
+        self.allocator.scatter()
         inputs = self.hover.inputs
         for s in (self.sensors.depth, self.sensors.attitude, self.sensors.gyro):
             s.normals.release()
