@@ -110,6 +110,10 @@ class CampaignInfo(BaseModel):
     stopping: bool = Field(description="asked to stop, still running")
     planned: int | None = Field(description="runs of the plan (null: not known yet)")
     done: int = Field(description="runs finished (failed ones included)")
+    in_progress: float = Field(
+        description="the unfinished tasks' runs done so far, fractions of a batch included "
+        "(a batch of 25 runs at 40 % counts 10); 0 unless running",
+    )  # fmt: skip
     failed: int
     lost: int = Field(description="tasks Dask gave up on (running it again retries them)")
     started: str | None = Field(description="ISO 8601 UTC")
@@ -405,6 +409,7 @@ class CampaignService:
                                               or cid in self._stop_asked),
             planned=planned,
             done=int(prog.get("done", runs.get("done", 0))),
+            in_progress=float(prog.get("in_progress") or 0.0) if status == "running" else 0.0,
             failed=int(prog.get("failed", runs.get("failed", 0))),
             lost=int(prog.get("lost", len((summary or {}).get("lost_tasks", [])))),
             started=prog.get("started"),

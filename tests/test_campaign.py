@@ -4,6 +4,7 @@ LocalCluster (2 worker processes) against the same campaign run serially."""
 from __future__ import annotations
 
 import contextlib
+import io
 import json
 import math
 import os
@@ -16,9 +17,9 @@ import numpy as np
 import pytest
 
 from cli.main import main
-from sim.campaign.execute import read_runs, run_campaign
+from sim.campaign.execute import Progress, read_runs, run_campaign
 from sim.campaign.plan import build_plan
-from sim.campaign.runs import simulate_uvms
+from sim.campaign.runs import run_task, simulate_uvms
 from sim.campaign.spec import CAMPAIGN_DIR, CampaignError, load_campaign
 from sim.campaign.stats import bootstrap_ci, describe, fraction, paired, wilson_ci
 from sim.scenario import load_scenario
@@ -355,6 +356,65 @@ def test_local_cluster_gives_the_serial_rows_bit_for_bit(serial, cluster, files,
         assert _rows_without_time(read_runs(out)) == _rows_without_time(serial[name][1])
 
 
+def _batched_pool(tmp_path: Path, seconds: float) -> Path:
+    """pool-depth, one controller, 2 seeds in one lockstep task (`chunk = 2`), no draws (a
+    run's own plant or jet speed would make it a group of its own)."""
+    text = POOL.replace('controllers = ["pid", "ndo-asmc"]', 'controllers = ["pid"]')
+    text = text.replace("seeds = 2", "seeds = 2\nchunk = 2").replace(PLANT_DRAW, "")
+    text = text.replace('"disturbances.jet-horizontal.speed" = { uniform = [0.3, 0.9] }', "")
+    text = text.replace('"simulation.duration" = 1.5', f'"simulation.duration" = {seconds}')
+    return _write(tmp_path, "batched", text)
+
+
+def test_a_batched_task_reports_its_runs_as_they_go(tmp_path):
+    """A lockstep task tells `report` its runs done each second of sim time (fractions of its
+    batch), rising to all of them; the rows are those of the task run without a report."""
+    (task,) = _plan(_batched_pool(tmp_path, 3.0)).tasks()
+    assert len(task.runs) == 2
+    told: list[float] = []
+    rows = run_task(task, told.append)
+    assert told == sorted(told) and told[-1] == 2.0
+    assert [x for x in told if 0.0 < x < 2.0] == pytest.approx([2 / 3, 4 / 3])
+    assert _rows_without_time(rows) == _rows_without_time(run_task(task))
+
+
+def test_the_bar_counts_running_tasks_by_how_far_they_are():
+    bar = Progress(total=50, already=0, stream=io.StringIO())
+    assert bar.partial("a", 10.0) and bar.partial("b", 2.5)
+    assert "0/50 runs (+12.5 running)" in bar.line()
+    bar.update([{"status": "ok"}] * 25, "a")
+    assert bar.in_progress == 2.5 and "25/50 runs (+2.5 running)" in bar.line()
+    assert not bar.partial("a", 24.0)  # a late report of a task that has ended
+    assert bar.in_progress == 2.5
+
+
+def test_a_cluster_campaign_sends_its_tasks_progress_to_the_bar(cluster, tmp_path, monkeypatch):
+    """On Dask the workers report a task's progress as events (PROGRESS_TOPIC) and the client
+    hands them to the bar; progress.json ends with nothing in progress."""
+    import sim.campaign.execute as ex
+
+    seen: list[tuple[str, float]] = []
+    real = ex.Progress.partial
+
+    def spy(self, task_id: str, runs: float) -> bool:
+        seen.append((task_id, runs))
+        return real(self, task_id, runs)
+
+    monkeypatch.setattr(ex.Progress, "partial", spy)
+    plan = _plan(_batched_pool(tmp_path, 3.0))
+    out = tmp_path / "out"
+    outcome = run_campaign(plan, out, client=cluster, progress=None, figures=False)
+    assert outcome.done == 2
+    deadline = time.monotonic() + 10.0  # events may come after the result
+    while not seen and time.monotonic() < deadline:
+        time.sleep(0.05)
+    (task,) = plan.tasks()
+    assert seen and {t for t, _ in seen} == {task.task_id}
+    assert all(0.0 < runs <= 2.0 for _, runs in seen)
+    doc = json.loads((out / "progress.json").read_text())
+    assert doc["state"] == "finished" and doc["in_progress"] == 0.0
+
+
 def test_resume_skips_finished_runs(files, tmp_path, monkeypatch):
     import sim.campaign.execute as ex
 
@@ -367,9 +427,9 @@ def test_resume_skips_finished_runs(files, tmp_path, monkeypatch):
     ran: list[str] = []
     real = ex.run_task
 
-    def counting(task):
+    def counting(task, report=None):
         ran.extend(r.run_id for r in task.runs)
-        return real(task)
+        return real(task, report)
 
     monkeypatch.setattr(ex, "run_task", counting)
     again = run("tiny", 2)

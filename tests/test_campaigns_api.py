@@ -300,7 +300,7 @@ def test_run_campaign_records_a_failure_and_a_stop_in_progress_json(tmp_path, mo
 
     plan = build_plan(*load_campaign("paper-claims"), seeds=1)
 
-    def boom(task):
+    def boom(task, report=None):
         raise RuntimeError("worker exploded")
 
     monkeypatch.setattr(execute, "run_task", boom)
@@ -310,7 +310,7 @@ def test_run_campaign_records_a_failure_and_a_stop_in_progress_json(tmp_path, mo
     assert prog["state"] == "failed" and "worker exploded" in prog["reason"]
     assert prog["planned"] == 2 and prog["done"] == 0 and prog["finished"]
 
-    def interrupt(task):
+    def interrupt(task, report=None):
         raise KeyboardInterrupt
 
     monkeypatch.setattr(execute, "run_task", interrupt)

@@ -11,7 +11,7 @@ const $$ = (sel: string) => [...document.querySelectorAll<HTMLElement>(sel)];
 
 const info = (over: Partial<CampaignInfo>): CampaignInfo => ({
   id: 'paper-claims', campaign: 'paper-claims', campaign_id: 'b4bafc38901a', status: 'finished', stopping: false,
-  planned: 4, done: 4, failed: 0, lost: 0, started: '2026-12-15T02:00:00+00:00', finished: '2026-12-15T02:01:00+00:00', reason: null, ...over,
+  planned: 4, done: 4, in_progress: 0, failed: 0, lost: 0, started: '2026-12-15T02:00:00+00:00', finished: '2026-12-15T02:01:00+00:00', reason: null, ...over,
 }); // prettier-ignore
 const stats = (mean: number) => ({ n: 2, missing: 0, mean, median: mean, p5: mean * 0.8, p95: mean * 1.2, ci95: [mean * 0.9, mean * 1.1] });
 const detail = (over: Partial<CampaignDetail> = {}): CampaignDetail => ({
@@ -98,6 +98,8 @@ describe('campaigns view', () => {
     expect(sig(null)).toBe('—');
     expect(sig(NaN)).toBe('—');
     expect(progressText(info({ planned: null, done: 3, failed: 1 }))).toBe('3/? runs, 1 failed');
+    expect(progressText(info({ status: 'running', planned: 300, done: 25, in_progress: 37.46, finished: null }))).toBe('25/300 runs (+37.5 running)');
+    expect(progressText(info({ status: 'finished', planned: 300, done: 300, in_progress: 12 }))).toBe('300/300 runs');
   });
 
   it('opens from the top bar as an overlay and lists the campaigns with status and progress', async () => {

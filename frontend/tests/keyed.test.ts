@@ -100,7 +100,7 @@ describe('keyed list', () => {
 describe("the page's lists update in place", () => {
   const info = (over: Partial<CampaignInfo>): CampaignInfo => ({
     id: 'paper-claims', campaign: 'paper-claims', campaign_id: 'b4bafc38901a', status: 'finished', stopping: false,
-    planned: 4, done: 4, failed: 0, lost: 0, started: '2026-12-15T02:00:00+00:00', finished: null, reason: null, ...over,
+    planned: 4, done: 4, in_progress: 0, failed: 0, lost: 0, started: '2026-12-15T02:00:00+00:00', finished: null, reason: null, ...over,
   }); // prettier-ignore
 
   it('campaigns: a poll with the same list keeps every row; a running one is updated', async () => {

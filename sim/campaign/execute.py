@@ -23,8 +23,10 @@ import contextlib
 import hashlib
 import json
 import logging
+import math
 import os
 import sys
+import threading
 import time
 from collections.abc import Iterator
 from dataclasses import dataclass, field
@@ -131,8 +133,11 @@ def read_runs(out: Path) -> list[dict[str, Any]]:
 
 
 class Progress:
-    """`[#####.....] 120/400 runs  3 failed  52 runs/min  ETA 5m23s` on a terminal; a line
-    every 10 s otherwise."""
+    """`[#####.....] 120/400 runs (+37.5 running)  3 failed  52 runs/min  ETA 5m23s` on a
+    terminal; a line every 10 s otherwise. The running part counts the unfinished tasks' runs
+    by how far they are (`partial`: a batch of 25 runs at 40 % is 10), so a campaign of a few
+    long tasks moves and has an ETA before its first task ends. `partial` may come from
+    another thread (the Dask client's): a lock keeps the counts and the lines whole."""
 
     def __init__(self, total: int, already: int, stream: TextIO | None) -> None:
         self.total, self.already, self.stream = total, already, stream
@@ -140,36 +145,86 @@ class Progress:
         self.t0 = time.perf_counter()
         self._last = 0.0
         self.tty = bool(stream is not None and getattr(stream, "isatty", lambda: False)())
+        self.running: dict[str, float] = {}  # task id -> its runs done so far
+        self._ended: set[str] = set()
+        self._lock = threading.RLock()
 
-    def update(self, rows: list[dict[str, Any]]) -> None:
-        self.done += len(rows)
-        self.failed += sum(r.get("status") != "ok" for r in rows)
-        self.show()
+    def update(self, rows: list[dict[str, Any]], task_id: str | None = None) -> None:
+        with self._lock:
+            self.done += len(rows)
+            self.failed += sum(r.get("status") != "ok" for r in rows)
+            if task_id is not None:
+                self._ended.add(task_id)
+                self.running.pop(task_id, None)
+            self.show()
+
+    def partial(self, task_id: str, runs: float) -> bool:
+        """Task `task_id` has `runs` of its runs done (fractions of a batch included); False
+        for a task that has ended already (a late report)."""
+        with self._lock:
+            if task_id in self._ended:
+                return False
+            self.running[task_id] = float(runs)
+            self.show()
+            return True
+
+    @property
+    def in_progress(self) -> float:
+        """The unfinished tasks' runs done so far (fractions included)."""
+        with self._lock:
+            return sum(self.running.values())
 
     def line(self) -> str:
-        n = self.already + self.done
+        with self._lock:
+            n = self.already + self.done
+            part = self.in_progress
         width = 30
-        fill = round(width * n / self.total) if self.total else width
+        fill = min(width, round(width * (n + part) / self.total)) if self.total else width
         elapsed = time.perf_counter() - self.t0
-        rate = self.done / elapsed * 60.0 if elapsed > 0 and self.done else 0.0
-        left = self.total - n
+        got = self.done + part
+        rate = got / elapsed * 60.0 if elapsed > 0 and got else 0.0
+        left = max(0.0, self.total - n - part)
         eta = f"{int(left / rate * 60) // 60}m{int(left / rate * 60) % 60:02d}s" if rate else "?"
         resumed = f" ({self.already} from before)" if self.already else ""
+        running = f" (+{part:.1f} running)" if part else ""
         return (
-            f"[{'#' * fill}{'.' * (width - fill)}] {n}/{self.total} runs{resumed}  "
+            f"[{'#' * fill}{'.' * (width - fill)}] {n}/{self.total} runs{resumed}{running}  "
             f"{self.failed} failed  {rate:.1f} runs/min  ETA {eta}"
         )
 
     def show(self, final: bool = False) -> None:
         if self.stream is None:
             return
-        now = time.perf_counter()
-        if self.tty:
-            self.stream.write("\r" + self.line() + ("\n" if final else ""))
-        elif final or now - self._last >= 10.0:
-            self.stream.write(self.line() + "\n")
-            self._last = now
-        self.stream.flush()
+        with self._lock:
+            now = time.perf_counter()
+            if self.tty:
+                self.stream.write("\r" + self.line() + ("\n" if final else ""))
+            elif final or now - self._last >= 10.0:
+                self.stream.write(self.line() + "\n")
+                self._last = now
+            self.stream.flush()
+
+
+PROGRESS_TOPIC = "uvms-campaign-progress"
+"""The Dask event topic a worker reports a task's progress on (`run_task_reporting`)."""
+
+
+def run_task_reporting(task: Task, campaign_id: str) -> list[dict[str, Any]]:
+    """`run_task` on a Dask worker, its progress sent to the client as events on
+    PROGRESS_TOPIC ({"campaign_id", "task", "runs"}), at most one a second."""
+    from distributed import get_worker
+
+    worker = get_worker()
+    last = [-math.inf]
+
+    def report(runs: float) -> None:
+        now = time.monotonic()
+        if now - last[0] >= 1.0:
+            last[0] = now
+            msg = {"campaign_id": campaign_id, "task": task.task_id, "runs": float(runs)}
+            worker.log_event(PROGRESS_TOPIC, msg)
+
+    return run_task(task, report)
 
 
 # -- execution ----------------------------------------------------------------------------
@@ -198,6 +253,11 @@ def dask_client(scheduler: str | None = None, workers: int | None = None) -> Ite
         Client(cluster) as client,
     ):
         yield client
+
+
+def _unsubscribe(client: Any) -> None:
+    with contextlib.suppress(Exception):
+        client.unsubscribe_topic(PROGRESS_TOPIC)
 
 
 def run_campaign(
@@ -251,22 +311,36 @@ def _execute(
 
     def store(task: Task, rows: list[dict[str, Any]]) -> None:
         write_part(out, task, _stamp(rows, plan))
-        bar.update(rows)
-        watch.update(done=bar.already + bar.done, failed=failed_before + bar.failed)
+        bar.update(rows, task.task_id)
+        watch.update(done=bar.already + bar.done, failed=failed_before + bar.failed,
+                     in_progress=round(bar.in_progress, 1))  # fmt: skip
+
+    def running(task_id: str, runs: float) -> None:
+        if bar.partial(task_id, runs):
+            watch.update(in_progress=round(bar.in_progress, 1))
+
+    def event(ev: tuple[float, dict[str, Any]]) -> None:  # on the Dask client's thread
+        msg = ev[1]
+        if isinstance(msg, dict) and msg.get("campaign_id") == plan.campaign_id:
+            running(str(msg["task"]), float(msg["runs"]))
 
     futures: list[Any] = []
     t_run = time.perf_counter()
     try:
         if serial or not tasks:
             for task in tasks:
-                store(task, run_task(task))
+                store(task, run_task(task, lambda runs, t=task.task_id: running(t, runs)))
         else:
             from dask.distributed import as_completed
 
             with contextlib.ExitStack() as stack:
                 cl = client if client is not None else stack.enter_context(
                     dask_client(scheduler, workers))  # fmt: skip
-                futures = cl.map(run_task, tasks, pure=False, retries=1)
+                cl.subscribe_topic(PROGRESS_TOPIC, event)
+                stack.callback(_unsubscribe, cl)
+                futures = cl.map(
+                    run_task_reporting, tasks, campaign_id=plan.campaign_id, pure=False, retries=1
+                )
                 by_key = {f.key: t for f, t in zip(futures, tasks, strict=True)}
                 try:
                     for fut in as_completed(futures):

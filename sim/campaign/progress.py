@@ -2,19 +2,22 @@
 from outside the process (the console lists campaigns from it; a terminal has the bar).
 
     {"campaign", "campaign_id", "state", "pid", "planned", "done", "failed", "resumed",
-     "lost", "started", "updated", "finished", "reason"}
+     "in_progress", "lost", "started", "updated", "finished", "reason"}
 
 `state` is `running` (process `pid` is working on it), `finished` (runs.parquet, the summary and
 the figures are written), `stopped` (interrupted; finished runs are kept, running it again
 resumes) or `failed` (the process raised; `reason` says what). `done` and `failed` count runs
-of the plan (resumed ones included); times are ISO 8601 UTC. Each write is atomic (a temporary
-file renamed), so a reader never sees half a file.
+of the plan (resumed ones included); `in_progress` the unfinished tasks' runs done so far,
+fractions of a batch included (a batch of 25 runs at 40 % counts 10); times are ISO 8601 UTC.
+Each write is atomic (a temporary file renamed), so a reader never sees half a file; one
+process writes it, from more than one thread (a lock keeps their writes apart).
 """
 
 from __future__ import annotations
 
 import json
 import os
+import threading
 from datetime import UTC, datetime
 from pathlib import Path
 from typing import Any
@@ -32,6 +35,7 @@ class ProgressFile:
 
     def __init__(self, out: Path, campaign: str, campaign_id: str, planned: int) -> None:
         self.path = Path(out) / FILE
+        self._lock = threading.Lock()
         self.doc: dict[str, Any] = {
             "campaign": campaign,
             "campaign_id": campaign_id,
@@ -41,6 +45,7 @@ class ProgressFile:
             "done": 0,
             "failed": 0,
             "resumed": 0,
+            "in_progress": 0.0,
             "lost": 0,
             "started": _now(),
             "updated": None,
@@ -55,11 +60,16 @@ class ProgressFile:
             raise KeyError(f"not a progress field: {sorted(unknown)}")
         if fields.get("state", self.doc["state"]) not in STATES:
             raise ValueError(f"state must be one of {STATES}")
-        self.doc.update(fields)
-        self.doc["updated"] = _now()
-        if self.doc["state"] != "running" and self.doc["finished"] is None:
-            self.doc["finished"] = self.doc["updated"]
-        _write(self.path, self.doc)
+        with self._lock:
+            if self.doc["state"] != "running" and "state" not in fields:
+                return  # a late report after the end changes nothing
+            self.doc.update(fields)
+            self.doc["updated"] = _now()
+            if self.doc["state"] != "running":
+                self.doc["in_progress"] = 0.0
+                if self.doc["finished"] is None:
+                    self.doc["finished"] = self.doc["updated"]
+            _write(self.path, self.doc)
 
 
 def _write(path: Path, doc: dict[str, Any], tag: str = "") -> None:

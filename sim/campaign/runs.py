@@ -73,11 +73,22 @@ def _quiet() -> Iterator[None]:
         yield
 
 
-def run_task(task: Task) -> list[dict[str, Any]]:
-    """Run every run of the task; one row each, in the task's order."""
+Report = Callable[[float], None]
+"""Told how many of a task's runs are done, fractions of a batch's runs included."""
+
+
+def run_task(task: Task, report: Report | None = None) -> list[dict[str, Any]]:
+    """Run every run of the task; one row each, in the task's order. ``report(runs)``, when
+    given, is told the runs done so far as they go (a full-plant batch's every second of sim
+    time), for a progress bar: the rows are the same either way."""
+    tell = report if report is not None else _silent
     if task.runs[0].kind == "reduced":
-        return _reduced_task(task)
-    return _uvms_task(task)
+        return _reduced_task(task, tell)
+    return _uvms_task(task, tell)
+
+
+def _silent(runs: float) -> None:
+    pass
 
 
 def _groups(
@@ -111,7 +122,7 @@ def _batch(
     return out, (time.perf_counter() - t0) / len(group)
 
 
-def _reduced_task(task: Task) -> list[dict[str, Any]]:
+def _reduced_task(task: Task, report: Report) -> list[dict[str, Any]]:
     from sim.reduced.metrics import reduced_metrics
     from sim.reduced.simulate import BATCH_VARIES, run_reduced_batch
 
@@ -127,6 +138,7 @@ def _reduced_task(task: Task) -> list[dict[str, Any]]:
     rows, groups = _groups(task, fixed)
     for group in groups:
         done = _batch(group, rows, lambda g=group: batch(g))
+        report(len(rows))
         if done is None:
             continue
         runs, wall = done
@@ -153,7 +165,7 @@ def simulate_uvms(sc: Any, controller: str, plant_params: Any = None) -> dict[st
     return simulate(sc, controller, controller, plant_params)
 
 
-def _uvms_task(task: Task) -> list[dict[str, Any]]:
+def _uvms_task(task: Task, report: Report) -> list[dict[str, Any]]:
     """The task's full-plant runs, batched (sim/uvms/batch.py) where they differ only in the
     seed and the true plant: one `simulate_batch` per such group, the same rows as one
     `_uvms_run` each."""
@@ -164,26 +176,29 @@ def _uvms_task(task: Task) -> list[dict[str, Any]]:
                           sort_keys=True)  # fmt: skip
 
     def batch(group: list[RunSpec]) -> list[dict[str, np.ndarray] | None]:
+        before = len(rows)  # the runs done when the batch starts
         with _quiet():
             return simulate_batch(
                 group[0].scenario, [r.seed for r in group], group[0].controller,
                 group[0].controller, [r.plant for r in group],
+                on_progress=lambda f: report(before + f * len(group)),
             )  # fmt: skip
 
     rows, groups = _groups(task, fixed)
     for group in groups:
         if len(group) == 1:
             rows[group[0].run_id] = _uvms_run(group[0], task.keep)
+            report(len(rows))
             continue
         done = _batch(group, rows, lambda g=group: batch(g))
-        if done is None:
-            continue
-        runs, wall = done
-        for r, data in zip(group, runs, strict=True):
-            if data is None:
-                rows[r.run_id] = failed_row(r, "the closed loop raised or diverged", wall)
-            else:
-                rows[r.run_id] = _uvms_row(r, data, task.keep, wall)
+        if done is not None:
+            runs, wall = done
+            for r, data in zip(group, runs, strict=True):
+                if data is None:
+                    rows[r.run_id] = failed_row(r, "the closed loop raised or diverged", wall)
+                else:
+                    rows[r.run_id] = _uvms_row(r, data, task.keep, wall)
+        report(len(rows))
     return [rows[r.run_id] for r in task.runs]
 
 

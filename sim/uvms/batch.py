@@ -57,7 +57,7 @@ disturbances, the thrust allocation, the alert monitor and the arm's model terms
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from typing import Any, NamedTuple
 
 import numpy as np
@@ -359,16 +359,19 @@ def simulate_batch(
     depth_mode: str | None = None,
     heading_mode: str | None = None,
     plant_params: Sequence[UVMSParams | None] | None = None,
+    on_progress: Callable[[float], None] | None = None,
 ) -> list[dict[str, np.ndarray] | None]:
     """`simulation.simulate` for each seed, the runs batched: per seed the recorded columns
     (the same numbers as ``simulate(with_seed(scenario, seed), ...)``), or None for a member
-    that raised or diverged."""
+    that raised or diverged. ``on_progress(fraction)``: told the fraction of the run's steps
+    done after each second of sim time (a campaign's bar between its tasks' ends)."""
     from sim.uvms.simulation import RECORD_COLUMNS
 
     batch = BatchedUVMS(
         scenario, len(seeds), depth_mode, heading_mode, plant_params=plant_params, seeds=seeds
     )
     rows: list[list[Any]] = [[] for _ in seeds]
+    total, done, told = scenario.simulation.n_steps, 0, 0
     for chunk, record in scenario.simulation.record_chunks():
         loop = None
         if batch._shared_plant and batch.size > 1:  # nothing changes the members from outside
@@ -376,6 +379,10 @@ def simulate_batch(
             loop = batch._loop
         else:
             batch.advance(chunk)
+        done += chunk
+        if on_progress is not None and done - told >= scenario.simulation.rate_hz:
+            told = done
+            on_progress(done / total)
         if not record:
             continue
         if loop is not None and loop._stepped:  # the rows from the lockstep, members unsynced

@@ -1468,6 +1468,11 @@ export interface components {
              */
             id: string;
             /**
+             * In Progress
+             * @description the unfinished tasks' runs done so far, fractions of a batch included (a batch of 25 runs at 40 % counts 10); 0 unless running
+             */
+            in_progress: number;
+            /**
              * Lost
              * @description tasks Dask gave up on (running it again retries them)
              */
@@ -1529,6 +1534,11 @@ export interface components {
              * @description the directory's name
              */
             id: string;
+            /**
+             * In Progress
+             * @description the unfinished tasks' runs done so far, fractions of a batch included (a batch of 25 runs at 40 % counts 10); 0 unless running
+             */
+            in_progress: number;
             /**
              * Lost
              * @description tasks Dask gave up on (running it again retries them)

@@ -35,7 +35,8 @@ export function progressText(c: CampaignInfo): string {
   const planned = c.planned ?? '?';
   const failed = c.failed ? `, ${c.failed} failed` : '';
   const lost = c.lost ? `, ${c.lost} tasks lost` : '';
-  return `${c.done}/${planned} runs${failed}${lost}`;
+  const part = c.status === 'running' && c.in_progress ? ` (+${c.in_progress.toFixed(1)} running)` : '';
+  return `${c.done}/${planned} runs${part}${failed}${lost}`;
 }
 
 function statusPill(c: CampaignInfo): HTMLElement {
@@ -188,7 +189,7 @@ export function campaignsView(ctx: Pick<PanelContext, 'api' | 'run'>, pollMs = 2
       open.addEventListener('click', () => void select(c.id));
       const stopBtn = h('button', { class: 'btn small danger', 'data-testid': `campaign-stop-${c.id}`, disabled: c.status !== 'running' || c.stopping }, 'Stop');
       stopBtn.addEventListener('click', () => void stop(c.id, stopBtn));
-      const bar = h('progress', { max: Math.max(1, c.planned ?? 1), value: c.done });
+      const bar = h('progress', { max: Math.max(1, c.planned ?? 1), value: c.done + (c.status === 'running' ? c.in_progress : 0) });
       return h('tr', { 'data-campaign': c.id, 'data-status': c.status, class: c.id === view.selected ? 'selected' : '' },
           h('td', {}, open), h('td', {}, statusPill(c)), h('td', {}, bar, ' ', h('span', { class: 'camp-progress' }, progressText(c))),
           h('td', {}, c.status === 'running' ? stopBtn : '')); // prettier-ignore
