@@ -616,6 +616,29 @@ def point_mass_gravity_into(
 
 
 @nb.njit(cache=True)
+def point_mass_forces_into(
+    oR: np.ndarray, mass: np.ndarray, moment: np.ndarray, gravity: np.ndarray, fext: np.ndarray
+) -> None:
+    """fext (nb, 6) −= the forces ``point_mass_gravity_into`` puts on the bodies (``oR`` their
+    world rotations, ``placements_into``): the RNEA with these external forces returns its
+    τ plus g(q) in one backward pass (the plant's step, fastplant.py)."""
+    g0, g1, g2 = gravity[0], gravity[1], gravity[2]
+    for k in range(mass.shape[0]):
+        R = oR[k]
+        # minus the weight in the body frame, −Rᵀ g, at the centroid
+        l0 = -(R[0, 0] * g0 + R[1, 0] * g1 + R[2, 0] * g2)
+        l1 = -(R[0, 1] * g0 + R[1, 1] * g1 + R[2, 1] * g2)
+        l2 = -(R[0, 2] * g0 + R[1, 2] * g1 + R[2, 2] * g2)
+        m, c = mass[k], moment[k]
+        fext[k, 0] -= m * l0
+        fext[k, 1] -= m * l1
+        fext[k, 2] -= m * l2
+        fext[k, 3] -= c[1] * l2 - c[2] * l1
+        fext[k, 4] -= c[2] * l0 - c[0] * l2
+        fext[k, 5] -= c[0] * l1 - c[1] * l0
+
+
+@nb.njit(cache=True)
 def point_mass_gravity(
     liR: np.ndarray, lip: np.ndarray, axis: np.ndarray, mass: np.ndarray, moment: np.ndarray,
     gravity: np.ndarray,

@@ -210,18 +210,20 @@ def accelerations_into(
         link_drag_into(pa, w, v, v_c, has_vc)
     else:
         fext[:] = 0.0
+    # the hydrostatic point masses' generalised gravity g(q) (and the links' added masses'
+    # under the current's acceleration) as forces on the bodies: the RNEA's one backward pass
+    # then gives C(q, v) v + g(q) − Jᵀ f_drag
     s3 = w.s3[3]
     s3[:] = 0.0
-    C.rnea_into(ch, liR, lip, v, w.zv, s3, fext, w)
     s3[2] = pa.g
-    C.point_mass_gravity_into(liR, lip, ch.axis, pa.h_mass, pa.h_moment, s3, w, w.g1)
-    rhs, tau_b, g1 = w.rhs, w.tau, w.g1
-    for i in range(nv):
-        rhs[i] = -(tau_b[i] + g1[i])
+    C.point_mass_forces_into(w.oR, pa.h_mass, pa.h_moment, s3, fext)
     if has_ac and fl[ARM_ADDED]:
-        C.point_mass_gravity_into(liR, lip, ch.axis, pa.a_mass, pa.a_moment, a_c, w, w.g2)
-        for i in range(nv):
-            rhs[i] -= w.g2[i]
+        C.point_mass_forces_into(w.oR, pa.a_mass, pa.a_moment, a_c, fext)
+    s3[2] = 0.0
+    C.rnea_into(ch, liR, lip, v, w.zv, s3, fext, w)
+    rhs, tau_b = w.rhs, w.tau
+    for i in range(nv):
+        rhs[i] = -tau_b[i]
     h = pa.hull_height
     s_sub = min(1.0, max(0.0, (q[2] + 0.5 * h) / h))
     if s_sub < 1.0 and fl[BUOY]:
