@@ -64,6 +64,36 @@ def test_chain_matches_pinocchio(plant: FastUVMSPlant) -> None:
         assert np.allclose(M @ C.cholesky_solve(M, b), b, atol=TOL, rtol=0)
 
 
+def test_orientation_is_pinocchios_bit_for_bit() -> None:
+    """chain.orientation and orientations_into (the compiled plant's and the lockstep's
+    rotation and rpy) give Pinocchio's toRotationMatrix and matrixToRpy numbers exactly: at
+    random quaternions, small tilts at any heading (the vehicle's), pitch at and near ±90°,
+    yaw at ±180°, and the identity; a single run and its batch then read the same angles."""
+    rng = np.random.default_rng(11)
+    quats = [rng.normal(size=4) for _ in range(3000)]
+    for _ in range(3000):
+        e = rng.normal(0.0, [0.05, 0.05, 2.0])
+        quats.append(pin.Quaternion(pin.rpy.rpyToMatrix(*e)).coeffs())
+    edges = [(0.0, 0.0, 0.0), (0.0, 0.0, np.pi), (0.0, 0.0, -np.pi), (0.3, np.pi / 2, 1.0),
+             (0.3, -np.pi / 2, -1.0), (0.1, np.pi / 2 - 1e-9, 2.0), (-0.2, 1.57, -3.1)]  # fmt: skip
+    quats += [pin.Quaternion(pin.rpy.rpyToMatrix(*e)).coeffs() for e in edges]
+    quats.append(np.array([0.0, 0.0, 0.0, 1.0]))
+    q = np.zeros((len(quats), 11))
+    for b, x in enumerate(quats):
+        q[b, 3:7] = x / np.linalg.norm(x)
+    R_all, rpy_all = np.empty((3, 3, len(q))), np.empty((3, len(q)))
+    C.orientations_into(q, R_all, rpy_all)
+    for b, row in enumerate(q):
+        R_pin = pin.Quaternion(row[3:7]).toRotationMatrix()
+        rpy_pin = pin.rpy.matrixToRpy(R_pin)
+        R, rpy = C.orientation(row[3:7].copy())
+        assert np.array_equal(R, R_pin) and np.array_equal(rpy, rpy_pin), row[3:7]
+        assert np.array_equal(R_all[:, :, b], R_pin) and np.array_equal(rpy_all[:, b], rpy_pin)
+    fast = FastUVMSPlant()
+    fast.q[3:7] = q[-3, 3:7]
+    assert np.array_equal(fast.rpy, pin.rpy.matrixToRpy(fast.rotation))
+
+
 def test_chain_refuses_other_trees() -> None:
     model = pin.buildSampleModelManipulator()
     with pytest.raises(ValueError, match="free flyer"):

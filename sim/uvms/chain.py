@@ -227,6 +227,53 @@ def quat_to_matrix(x: float, y: float, z: float, w: float) -> np.ndarray:
 
 
 @nb.njit(cache=True)
+def matrix_to_rpy(R: np.ndarray, out: np.ndarray) -> None:
+    """[roll, pitch, yaw] (rad, R = Rz(yaw) Ry(pitch) Rx(roll)) into ``out``: Pinocchio's
+    ``rpy.matrixToRpy``, Eigen's ``eulerAngles(2, 1, 0)`` reversed with pitch brought into
+    [−π/2, π/2], step by step as they compute it (the same numbers: tests/test_fast_plant.py)."""
+    yaw = math.atan2(R[1, 0], R[0, 0])
+    c2 = math.sqrt(R[2, 2] * R[2, 2] + R[2, 1] * R[2, 1])
+    if yaw < 0.0:  # Eigen keeps its first angle in [0, π]
+        yaw += math.pi
+        pitch = math.atan2(-R[2, 0], -c2)
+    else:
+        pitch = math.atan2(-R[2, 0], c2)
+    s1, c1 = math.sin(yaw), math.cos(yaw)
+    roll = math.atan2(s1 * R[0, 2] - c1 * R[1, 2], c1 * R[1, 1] - s1 * R[0, 1])
+    if pitch < -math.pi / 2:
+        pitch += 2 * math.pi
+    if pitch > math.pi / 2:
+        pitch = math.pi - pitch
+        roll = roll + math.pi if roll < 0.0 else roll - math.pi
+        yaw -= math.pi
+    out[0], out[1], out[2] = roll, pitch, yaw
+
+
+@nb.njit(cache=True)
+def orientation(quat: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(R, rpy) of the unit quaternion [x, y, z, w]: Pinocchio's
+    ``Quaternion(quat).toRotationMatrix()`` and ``rpy.matrixToRpy`` of it, new arrays."""
+    R = quat_to_matrix(quat[0], quat[1], quat[2], quat[3])
+    rpy = np.empty(3)
+    matrix_to_rpy(R, rpy)
+    return R, rpy
+
+
+@nb.njit(cache=True)
+def orientations_into(q: np.ndarray, R: np.ndarray, rpy: np.ndarray) -> None:
+    """``orientation`` of each row's quaternion q[b, 3:7] into R (3, 3, B) and rpy (3, B)."""
+    Rb = np.empty((3, 3))
+    out = np.empty(3)
+    for b in range(q.shape[0]):
+        quat_to_matrix_into(q[b, 3], q[b, 4], q[b, 5], q[b, 6], Rb)
+        matrix_to_rpy(Rb, out)
+        for i in range(3):
+            rpy[i, b] = out[i]
+            for j in range(3):
+                R[i, j, b] = Rb[i, j]
+
+
+@nb.njit(cache=True)
 def matrix_to_quat(R: np.ndarray, out: np.ndarray) -> None:
     """Unit quaternion [x, y, z, w] of a rotation matrix (Eigen's algorithm) into ``out``."""
     t = R[0, 0] + R[1, 1] + R[2, 2]

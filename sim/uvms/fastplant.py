@@ -549,6 +549,10 @@ class FastUVMSPlant(UVMSPlant):
         # middle of a real-time loop: zero steps change nothing
         self.advance(0, 1e-3, _Z6, _Z4, _Z3, _Z6, _Z3)
 
+    def _orientation(self, quat: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Both at once, compiled (chain.orientation: Pinocchio's numbers, ~1 µs, not ~5)."""
+        return C.orientation(np.ascontiguousarray(quat))
+
     def fast_accelerations(
         self, q, v, wrench_body=None, joint_torque=None, current_ned=None,
         external_wrench_body=None, current_accel_ned=None,

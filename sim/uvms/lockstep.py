@@ -9,9 +9,11 @@ lags of all B runs advance in one compiled call (`fastplant.advance_many`) on (B
 kept here between ticks.
 
 Per run, in Python, the parts with per-run objects: the disturbances (each run's own items,
-schedules and generators: `UVMSSimulation._disturb` of the member), the thrust allocation
-(`Allocator.allocate`, saturation is per run), the alert monitor, the arm's model terms
-(Pinocchio's RNEA/CRBA) and the rotation from the quaternion (Pinocchio).
+schedules and generators: `UVMSSimulation._disturb` of the member) and the thrust allocation
+of a run beyond a thruster's limit (`Allocator.allocate`; the within-limits solution of every
+run is one array expression, `ColumnAllocator`). On arrays or in one compiled call for all:
+the alert monitors (`_Monitors`), the arm's model terms, the rotations and rpy from the
+quaternions, the coupling wrench.
 
 Seeded noise: each run keeps its own generators. A sensor's normals are drawn in blocks from
 the run's generator (`NormalBlocks`): drawing n normals at once gives the numbers n draws of
@@ -32,7 +34,6 @@ from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
-import pinocchio as pin
 
 from sim.control.channel import ChannelController, ChannelOutput
 from sim.control.observer import DisturbanceObserver
@@ -43,11 +44,12 @@ from sim.control.smc import AdaptiveSlidingMode
 from sim.uvms import arm_kernel, signals
 from sim.uvms.alerts import ALERTS, LossOfControlMonitor
 from sim.uvms.arm_control import ArmController
+from sim.uvms.chain import orientations_into
 from sim.uvms.estimator import HeaveKalmanFilter
 from sim.uvms.fastplant import advance_many, coupling_many
 from sim.uvms.hover import ChannelInputs, HoverController
 from sim.uvms.sensors import Measurements, SensorSuite, _SampledSensor
-from sim.uvms.simulation import DEG, UVMSSimulation
+from sim.uvms.simulation import DEG, UVMSSimulation, still_water_drag
 from sim.uvms.thrusters import ThrusterBank
 
 _SCALARS = (float, int, bool, str, type(None), np.floating, np.integer, np.bool_)
@@ -378,7 +380,8 @@ class _Bank:
 class _Plant:
     """The plants of B runs as the loop reads them: q, v, v̇ (n, B) views of the (B, n)
     arrays the compiled call steps; rotation (3, 3, B) and rpy (3, B) from each run's
-    quaternion by Pinocchio, as `UVMSPlant.rotation`, refreshed by `refresh`."""
+    quaternion as `FastUVMSPlant.rotation` (chain.orientations_into), refreshed by
+    `refresh`."""
 
     def __init__(self, lockstep: Lockstep, plant0: Any) -> None:
         self._ls = lockstep
@@ -422,15 +425,12 @@ class _Plant:
         the q of the last refresh (a record and the next tick's disturbances read one q)."""
         if self._refreshed is not None and np.array_equal(self._refreshed, self._ls.q):
             return
-        self._refreshed = self._ls.q.copy()
-        R, rpy = [], []
+        q = self._refreshed = self._ls.q.copy()
         for i, m in enumerate(members):
-            m.plant.q = q = self._ls.q[i].copy()
-            r = pin.Quaternion(q[3:7]).toRotationMatrix()  # UVMSPlant.rotation, .rpy
-            R.append(r)
-            rpy.append(pin.rpy.matrixToRpy(r))
-        self.rotation = np.stack(R, axis=-1)
-        self.rpy = np.stack(rpy, axis=-1)
+            m.plant.q = q[i].copy()
+        B = len(members)
+        self.rotation, self.rpy = np.empty((3, 3, B)), np.empty((3, B))
+        orientations_into(q, self.rotation, self.rpy)  # FastUVMSPlant.rotation, .rpy
 
 
 class Lockstep(UVMSSimulation):
@@ -525,8 +525,7 @@ class Lockstep(UVMSSimulation):
         """(3, B) `UVMSSimulation.current_drag_body` of each run (zeros for a run in still
         water) from the last compiled call's damping rows."""
         current = np.broadcast_to(self.current, (3, len(self.members)))
-        v = self.plant.v[:3]
-        still = (self.plant.D_lin[:3, None] + self.plant.D_quad[:3, None] * np.abs(v)) * v
+        still = still_water_drag(self.plant.D_lin, self.plant.D_quad, self.plant.v[:3])
         return np.where(np.count_nonzero(current, axis=0) > 0, self._damping.T[:3] - still, 0.0)
 
     def record_values(self) -> dict[str, Any]:

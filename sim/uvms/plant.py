@@ -307,16 +307,20 @@ class UVMSPlant(Stateful):
         key = quat.tobytes()
         if key != self._orientation_key:
             self._orientation_key = key
-            self._rotation = pin.Quaternion(quat).toRotationMatrix()
-            self._rpy = None
+            self._rotation, self._rpy = self._orientation(quat)
         return self._rotation.copy()
+
+    def _orientation(self, quat: np.ndarray) -> tuple[np.ndarray, np.ndarray | None]:
+        """(R, rpy or None: `rpy` computes it when asked) of the quaternion [x, y, z, w]."""
+        return pin.Quaternion(quat).toRotationMatrix(), None
 
     @property
     def rpy(self) -> np.ndarray:
         """[roll φ, pitch θ, yaw ψ] (rad), ZYX convention (R = Rz(ψ) Ry(θ) Rx(φ)); a new
         array, kept for its quaternion as `rotation`."""
-        if self.q[3:7].tobytes() != self._orientation_key or self._rpy is None:
-            self._rpy = pin.rpy.matrixToRpy(self.rotation)
+        R = self.rotation  # refreshed for this q (and `_rpy` with it, when computed at once)
+        if self._rpy is None:
+            self._rpy = pin.rpy.matrixToRpy(R)
         return self._rpy.copy()
 
     @property

@@ -69,6 +69,16 @@ def _rotate(R: np.ndarray, x: np.ndarray) -> np.ndarray:
     return out
 
 
+def still_water_drag(D_lin: np.ndarray, D_quad: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """The vehicle's translational damping in still water, (D_lin + D_quad |v|) v (N, body
+    frame; D_lin, D_quad the (6,) diagonals, negative), at v (3,) m/s, or per run at (3, B):
+    what `current_drag_body` takes from the damping in the current."""
+    dl, dq = D_lin[:3], D_quad[:3]
+    if v.ndim == 2:
+        dl, dq = dl[:, None], dq[:, None]
+    return (dl + dq * np.abs(v)) * v
+
+
 def channel_gains(section: ChannelSection, b: float, d: float, angular: bool) -> ChannelSetup:
     """Gains of one hover channel; PID by pole placement at the SMC bandwidth (pid.py)."""
     smc = section.smc_gains()
@@ -575,8 +585,7 @@ class UVMSSimulation(Stateful):
         plant = self.plant
         if not np.count_nonzero(self.current):
             return np.zeros(3)
-        v = plant.v[:3]
-        still = (plant.D_lin[:3] + plant.D_quad[:3] * np.abs(v)) * v
+        still = still_water_drag(plant.D_lin, plant.D_quad, plant.v[:3])
         return np.asarray(plant.hydro_last.vehicle_damping[:3], float) - still
 
     def record_row(self) -> list[float]:
