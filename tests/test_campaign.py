@@ -210,9 +210,10 @@ def test_full_plant_run_is_simulate_and_plant_params_change_it():
     ("seeds", "chunk", "draws", "sizes"),
     [
         (2, "", "", [1, 1]), (31, "", "", [1] * 31), (32, "", "", [16, 16]),
-        (50, "", "", [25, 25]), (100, "", "", [25] * 4), (70, "", "", [24, 24, 22]),
+        (50, "", "", [25, 25]), (100, "", "", [50, 50]), (150, "", "", [50, 50, 50]),
         (40, "", PLANT_DRAW, [1] * 40),
         (3, "chunk = 3", "", [3]), (5, "chunk = 2", "", [2, 2, 1]),
+        (50, "two", "", [50, 50]), (130, "two", "", [44, 44, 42] * 2),
     ],
 )  # fmt: skip
 def test_full_plant_tasks_batch_a_large_group_unless_a_chunk_is_asked(
@@ -220,12 +221,18 @@ def test_full_plant_tasks_batch_a_large_group_unless_a_chunk_is_asked(
 ):
     # a lockstep batch pays from ~8 seeds; a group under UVMS_BATCH_FROM runs one run a task
     # (spread over the workers), a larger one in even batches of at most UVMS_CHUNK, at least
-    # two; runs with their own plants one a task; `chunk` as asked
-    text = POOL.replace('controllers = ["pid", "ndo-asmc"]', 'controllers = ["pid"]')
+    # two when it is the plan's only group; runs with their own plants one a task; `chunk` as
+    # asked ("two": two controllers, two groups)
+    controllers = '["pid", "asmc"]' if chunk == "two" else '["pid"]'
+    chunk = "" if chunk == "two" else chunk
+    text = POOL.replace('controllers = ["pid", "ndo-asmc"]', f"controllers = {controllers}")
     text = text.replace("seeds = 2", f"seeds = {seeds}\n{chunk}").replace(PLANT_DRAW, draws)
     tasks = _plan(_write(tmp_path, "tasks", text)).tasks()
     assert [len(t.runs) for t in tasks] == sizes
-    assert sorted(r.seed for t in tasks for r in t.runs) == list(range(seeds))
+    n_controllers = len({r.controller for t in tasks for r in t.runs})
+    assert sorted(r.seed for t in tasks for r in t.runs) == sorted(
+        list(range(seeds)) * n_controllers
+    )
 
 
 def test_statistics_are_seeded_and_paired():

@@ -44,11 +44,12 @@ from sim.scenario import (
 
 PLANT = "plant."
 VAR = "var."
-UVMS_CHUNK = 32  # most seeds per full-plant task by default (a lockstep batch)
+UVMS_CHUNK = 64  # most seeds per full-plant task by default (a lockstep batch)
 UVMS_BATCH_FROM = 32  # a full-plant group of this many seeds or more is batched by default:
 # a batch of B seeds costs, against B single runs, 1.3x at B = 4, 1.0x at 8, 0.6-0.7x at 16-32
 # and 0.53x at 64 (benchmarks/bench_chunk.py, docs/choices.md "Campaigns batch the full
-# plant"), and a smaller group gains more from its runs spread over the workers
+# plant"); a run in a batch of 50 costs ~0.8x one in a batch of 25. A smaller group gains more
+# from its runs spread over the workers
 MAX_CHUNK = 1024  # seeds per reduced task by default: beyond ~1000 the batch gains nothing
 TASK_MEMORY_BYTES = 1_500_000_000  # a default reduced task's recording (60 s at 1 kHz: 260)
 
@@ -296,7 +297,7 @@ def make_tasks(runs: list[RunSpec], campaign: Campaign) -> list[Task]:
         if group[0].kind == "reduced":
             chunk = campaign.chunk or default_chunk(group)
         else:
-            chunk = campaign.chunk or default_uvms_chunk(group)
+            chunk = campaign.chunk or default_uvms_chunk(group, alone=len(batches) == 1)
         for i in range(0, len(group), chunk):
             part = tuple(group[i : i + chunk])
             single = len(part) == 1 and part[0].kind != "reduced"  # a full-plant run's own id
@@ -305,15 +306,16 @@ def make_tasks(runs: list[RunSpec], campaign: Campaign) -> list[Task]:
     return tasks
 
 
-def default_uvms_chunk(group: list[RunSpec]) -> int:
+def default_uvms_chunk(group: list[RunSpec], alone: bool = False) -> int:
     """Seeds per full-plant task without `chunk`: one run a task for a group of fewer than
     `UVMS_BATCH_FROM` seeds, or whose runs draw their own plant parameters (a lockstep steps
     one plant; a batch of differing plants would run its members one by one, on one worker);
-    else even lockstep batches of at most `UVMS_CHUNK`, at least two (a group alone keeps
-    two workers busy)."""
+    else even lockstep batches of at most `UVMS_CHUNK`, at least two when the group is the
+    plan's only one (``alone``: so that it keeps two workers busy; with other groups beside it,
+    the larger batch is the cheaper run)."""
     if len(group) < UVMS_BATCH_FROM or any(r.plant is not None for r in group):
         return 1
-    tasks = max(2, math.ceil(len(group) / UVMS_CHUNK))
+    tasks = max(2 if alone else 1, math.ceil(len(group) / UVMS_CHUNK))
     return math.ceil(len(group) / tasks)
 
 

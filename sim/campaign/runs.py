@@ -202,17 +202,25 @@ def _uvms_task(task: Task, report: Report) -> list[dict[str, Any]]:
     return [rows[r.run_id] for r in task.runs]
 
 
-def _uvms_row(r: RunSpec, data: dict[str, np.ndarray], keep: tuple[str, ...], wall: float):
-    """A full-plant run's row from its recording: metrics, or why it failed."""
+def uvms_run_metrics(
+    r: RunSpec, data: dict[str, np.ndarray], keep: tuple[str, ...]
+) -> dict[str, Any]:
+    """A full-plant run's metrics from its recording, as its row holds them (flattened,
+    `keep` filtered)."""
     from sim.uvms.metrics import uvms_metrics
     from sim.uvms.params import load_params
 
+    limits = list(load_params().arm.effort_limit)
+    return flatten(uvms_metrics(data, r.scenario.simulation.settle_time, limits), keep)
+
+
+def _uvms_row(r: RunSpec, data: dict[str, np.ndarray], keep: tuple[str, ...], wall: float):
+    """A full-plant run's row from its recording: metrics, or why it failed."""
     try:
         with _quiet():
             why = _divergence(data["t_s"], data, UVMS_STATE_COLUMNS)
             if why is None:
-                limits = list(load_params().arm.effort_limit)
-                m = flatten(uvms_metrics(data, r.scenario.simulation.settle_time, limits), keep)
+                m = uvms_run_metrics(r, data, keep)
     except Exception as exc:  # the report cannot evaluate this run
         return failed_row(r, f"metrics: {type(exc).__name__}: {exc}", wall)
     if why is not None:
