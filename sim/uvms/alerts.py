@@ -19,6 +19,7 @@ from typing import Annotated
 
 from pydantic import Field
 
+from sim.control.ops import FLOAT_OPS, Ops
 from sim.schema import NonNegative, Strict, unit
 
 ALERTS: tuple[str, ...] = ("depth", "heading", "pitch", "roll", "surfaced")
@@ -78,32 +79,36 @@ class AlertThresholds(Strict):
 
 class _Hysteresis:
     """One alert: raised after `raise_after` s beyond the limit, cleared after `clear_after` s
-    below clear_fraction × limit."""
+    below clear_fraction × limit. With `ops` = ARRAY_OPS its state and inputs are arrays over
+    runs in lockstep (sim/uvms/lockstep.py), the same rule elementwise."""
 
     def __init__(self) -> None:
         self.active = False
         self._timer = 0.0
 
     def update(
-        self, excess: bool, recovered: bool, raise_after: float, clear_after: float, dt: float
-    ) -> bool:
-        if not self.active:
-            self._timer = self._timer + dt if excess else 0.0
-            if excess and self._timer >= raise_after - 1e-12:
-                self.active, self._timer = True, 0.0
-        else:
-            self._timer = self._timer + dt if recovered else 0.0
-            if recovered and self._timer >= clear_after - 1e-12:
-                self.active, self._timer = False, 0.0
+        self, excess: bool, recovered: bool, raise_after: float, clear_after: float, dt: float,
+        ops: Ops = FLOAT_OPS,
+    ) -> bool:  # fmt: skip
+        # the timer runs while the alert's condition holds (beyond the limit while cleared,
+        # back under the clear level while raised) and flips the alert at its time
+        holds = ops.where(self.active, recovered, excess)
+        self._timer = ops.where(holds, self._timer + dt, 0.0)
+        after = ops.where(self.active, clear_after - 1e-12, raise_after - 1e-12)
+        flip = holds & (self._timer >= after)
+        self.active = self.active ^ flip
+        self._timer = ops.where(flip, 0.0, self._timer)
         return self.active
 
 
 class LossOfControlMonitor:
-    """The alerts of one plant; `update` once per control step."""
+    """The alerts of one plant; `update` once per control step. `ops`: FLOAT_OPS; the lockstep
+    (sim/uvms/lockstep.py) runs one with ARRAY_OPS on the runs' states and thresholds."""
 
     def __init__(self, thresholds: AlertThresholds | None = None) -> None:
         self.thresholds = thresholds if thresholds is not None else AlertThresholds()
         self._states = {name: _Hysteresis() for name in ALERTS}
+        self.ops = FLOAT_OPS
 
     def set_thresholds(self, thresholds: AlertThresholds) -> None:
         """New limits; the raised/cleared states carry over (and move on at the next update)."""
@@ -129,7 +134,15 @@ class LossOfControlMonitor:
     ) -> list[str]:
         """Advance by dt (s) with the current errors and attitude and the height of hull above
         the surface (m, 0 when submerged); returns the raised alerts."""
-        th = self.thresholds
+        self.advance(dt, depth_error_m, heading_error_deg, pitch_deg, roll_deg, hull_out_m)
+        return self.active
+
+    def advance(
+        self, dt: float, depth_error_m: float, heading_error_deg: float, pitch_deg: float,
+        roll_deg: float, hull_out_m: float,
+    ) -> None:  # fmt: skip
+        """`update` without its answer (the states of runs in lockstep are arrays)."""
+        th, ops = self.thresholds, self.ops
         f = th.clear_fraction
         values = {
             "depth": (abs(depth_error_m), th.depth_error_m),
@@ -138,7 +151,9 @@ class LossOfControlMonitor:
             "roll": (abs(roll_deg), th.roll_deg),
         }
         for name, (x, lim) in values.items():
-            self._states[name].update(x > lim, x < f * lim, th.raise_after_s, th.clear_after_s, dt)
+            self._states[name].update(
+                x > lim, x < f * lim, th.raise_after_s, th.clear_after_s, dt, ops
+            )
         # surfaced: more than surfaced_m of hull out; recovered once no more than that is
         self._states["surfaced"].update(
             hull_out_m > th.surfaced_m,
@@ -146,5 +161,5 @@ class LossOfControlMonitor:
             th.raise_after_s,
             th.clear_after_s,
             dt,
+            ops,
         )
-        return self.active

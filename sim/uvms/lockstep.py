@@ -31,6 +31,7 @@ from __future__ import annotations
 import copy
 import math
 from collections.abc import Sequence
+from types import SimpleNamespace
 from typing import Any
 
 import numpy as np
@@ -64,8 +65,6 @@ _NESTED = (
 )  # fmt: skip
 """Objects gathered attribute by attribute (their numbers become arrays over the runs)."""
 _SKIP = frozenset({"ops", "inputs", "allocator"})
-_ALERT_LIMITS = ("depth_error_m", "heading_error_deg", "pitch_deg", "roll_deg")
-"""The thresholds of ALERTS' first four, in that order (`LossOfControlMonitor.update`)."""
 _HELD = ("current", "ext_wrench", "ext_force_ned", "current_accel", "_ambient_last")
 """A simulation's disturbance inputs held between control ticks (one column per run)."""
 
@@ -282,48 +281,43 @@ class ColumnAllocator:
 
 
 class _Monitors:
-    """The runs' alert monitors (sim/uvms/alerts.py) as one on (n_alerts, B) arrays: each
-    alert's `_Hysteresis` (raised, timer) per run, the thresholds per run; `update` is
-    `LossOfControlMonitor.update` on the columns (the same comparisons and sums), `scatter`
-    writes the states back into the runs' monitors."""
+    """The runs' alert monitors (sim/uvms/alerts.py) as one: a `LossOfControlMonitor` with
+    ARRAY_OPS whose alerts' states (raised, timer) and thresholds are arrays over the runs, so
+    `update` is its own rule on the columns; `scatter` writes the states back into the runs'
+    monitors."""
 
     def __init__(self, monitors: Sequence[LossOfControlMonitor]) -> None:
         self.monitors = list(monitors)
-        self.active = np.array([[m._states[a].active for m in monitors] for a in ALERTS])
-        self.timer = np.array([[m._states[a]._timer for m in monitors] for a in ALERTS])
-        th = [m.thresholds for m in monitors]
-        self._limit = np.array([[getattr(t, f) for t in th] for f in _ALERT_LIMITS])
-        self._surfaced = np.array([t.surfaced_m for t in th])
-        self._fraction = np.array([t.clear_fraction for t in th])
-        self._after = np.array([[t.raise_after_s for t in th], [t.clear_after_s for t in th]])
+        vec = self._vec = copy.copy(self.monitors[0])
+        vec.ops = ARRAY_OPS
+        th = [m.thresholds for m in self.monitors]
+        vec.thresholds = SimpleNamespace(
+            **{f: np.array([getattr(t, f) for t in th]) for f in type(th[0]).model_fields}
+        )
+        vec._states = {}
+        for a in ALERTS:
+            st = copy.copy(self.monitors[0]._states[a])
+            st.active = np.array([m._states[a].active for m in self.monitors])
+            st._timer = np.array([m._states[a]._timer for m in self.monitors])
+            vec._states[a] = st
 
     def flags(self) -> np.ndarray:
         """(n_alerts, B) 1.0/0.0, `LossOfControlMonitor.flags` of each run."""
-        return self.active.astype(float)
+        return np.array([self._vec._states[a].active for a in ALERTS], dtype=float)
 
     def update(self, dt: float, depth_error_m, heading_error_deg, pitch_deg, roll_deg,
                hull_out_m) -> None:  # fmt: skip
         """`LossOfControlMonitor.update` of every run, (B,) inputs."""
-        x = np.abs(np.array([depth_error_m, heading_error_deg, pitch_deg, roll_deg]))
-        h = np.asarray(hull_out_m, dtype=float)
-        excess = np.vstack([x > self._limit, h > self._surfaced])
-        recovered = np.vstack([x < self._fraction * self._limit, h <= self._surfaced])
-        # _Hysteresis.update: the timer runs while the alert's condition holds (beyond the
-        # limit while cleared, back under the clear level while raised) and flips it at its time
-        holds = np.where(self.active, recovered, excess)
-        self.timer = np.where(holds, self.timer + dt, 0.0)
-        after = np.where(self.active, self._after[1] - 1e-12, self._after[0] - 1e-12)
-        flip = holds & (self.timer >= after)
-        self.active = self.active ^ flip
-        self.timer = np.where(flip, 0.0, self.timer)
+        self._vec.advance(dt, depth_error_m, heading_error_deg, pitch_deg, roll_deg, hull_out_m)
 
     def scatter(self) -> None:
         """Each run's monitor at these states."""
-        active, timer = self.active.tolist(), self.timer.tolist()
-        for j, a in enumerate(ALERTS):
-            for i, m in enumerate(self.monitors):
-                st = m._states[a]
-                st.active, st._timer = active[j][i], timer[j][i]
+        for a in ALERTS:
+            st = self._vec._states[a]
+            for m, active, timer in zip(
+                self.monitors, st.active.tolist(), st._timer.tolist(), strict=True
+            ):
+                m._states[a].active, m._states[a]._timer = active, timer
 
 
 class _Disturbances:
