@@ -149,13 +149,13 @@ class Progress:
         self._ended: set[str] = set()
         self._lock = threading.RLock()
 
-    def update(self, rows: list[dict[str, Any]], task_id: str | None = None) -> None:
+    def update(self, rows: list[dict[str, Any]], task_id: str) -> None:
+        """Task `task_id` has ended with these rows."""
         with self._lock:
             self.done += len(rows)
             self.failed += sum(r.get("status") != "ok" for r in rows)
-            if task_id is not None:
-                self._ended.add(task_id)
-                self.running.pop(task_id, None)
+            self._ended.add(task_id)
+            self.running.pop(task_id, None)
             self.show()
 
     def partial(self, task_id: str, runs: float) -> bool:
