@@ -67,7 +67,10 @@ def test_every_example_runs_as_written_and_leaves_the_server_as_it_was(server, s
     c.start()
     c.release_control()
     env = {**os.environ, "UVMS_TOKEN": PILOT_TOKEN, "PYTHONPATH": str(REPO)}
-    args = {"paper_disturbance.py": ["--onset", "1", "--duration", "3", "--tail", "0.2"]}
+    # at 10x, not the fastest: frames come at the telemetry rate in wall time, so a 3 s window
+    # run as fast as the plant goes is a handful of frames on a fast machine (it gave 3 once)
+    args = {"paper_disturbance.py": ["--onset", "1", "--duration", "3", "--tail", "0.2",
+                                     "--scale", "10"]}  # fmt: skip
     out = subprocess.run(
         [sys.executable, str(REPO / "examples" / script), "--url", c.url, *args.get(script, [])],
         capture_output=True, text=True, env=env, timeout=600,
