@@ -14,13 +14,16 @@ FE_STAMP := $(FE)/node_modules/.installed
 FE_DIST  := $(FE)/dist/index.html
 FE_SRC   := $(shell find $(FE)/src $(FE)/index.html $(FE)/vite.config.ts $(FE)/tsconfig.json -type f 2>/dev/null)
 CHROMIUM ?= /usr/bin/chromium
-# the Python suite runs on this many pytest-xdist workers (2: the machine the suite is sized for);
+# the Python suite runs on this many pytest-xdist workers: 3 on the 2-core machine the suite is
+# sized for, since its tests wait for wall time (failsafe timeouts, command deadlines, killed
+# and restarted processes) for about a third of theirs, and a third worker fills those waits
+# (`/usr/bin/time -v`: 119 % of a core busy with 2 workers, 382 s; 138 %, 292 s with 3);
 # a test file stays on one worker (its module fixtures start a physics process once), and the
 # files go out longest first (tests/conftest.py LONGEST_FILES; --no-loadscope-reorder keeps that
 # order instead of xdist's by number of tests, which started 30-40 s files last)
-PYTEST_WORKERS ?= 2
+PYTEST_WORKERS ?= 3
 
-.PHONY: run test test-python test-frontend lint paper bench bench-quick chromium clean api-types
+.PHONY: run test test-python test-frontend test-frontend-unit test-e2e lint paper bench bench-quick chromium clean api-types
 
 $(BIN)/python:
 	@command -v $(PYTHON) >/dev/null 2>&1 || { echo "need $(PYTHON) on PATH (make PYTHON=...)"; exit 1; }
@@ -44,12 +47,13 @@ run: $(STAMP) $(FE_DIST)
 
 ## test: set up, lint, run the Python suite, the dashboard's unit and browser tests
 # First, side by side (make -j2): the Python install and then the compiled plant's machine code
-# (numba, ~35 s of one core on a fresh clone, cached in sim/uvms/__pycache__), and the npm
-# install and the dashboard's build. Without this step pytest's two workers would each compile
-# the same kernels at once in their first test, and the installs would run one after the other.
+# (numba, ~55 s of one core on a fresh clone, cached in sim/uvms/__pycache__), and the npm
+# install, the dashboard's build and its unit tests. Without this step pytest's workers would
+# each compile the same kernels at once in their first test, and the installs would run one
+# after the other. Then the Python suite, then the browser tests.
 test:
-	@$(MAKE) --no-print-directory -j2 $(COMPILED) $(FE_DIST)
-	@$(MAKE) --no-print-directory test-python test-frontend
+	@$(MAKE) --no-print-directory -j2 $(COMPILED) test-frontend-unit
+	@$(MAKE) --no-print-directory test-python test-e2e
 
 # the compiled plant's kernels (sim/uvms/fastplant.py, chain.py, arm_kernel.py), compiled or
 # loaded once: the single run's step, the batched step (BatchedUVMS: advance_many, ~4 s of
@@ -74,8 +78,13 @@ test-python: $(STAMP)
 	$(BIN)/python -m pytest -q -n $(PYTEST_WORKERS) --dist loadfile --no-loadscope-reorder \
 	  --durations=15
 
-test-frontend: $(STAMP) $(FE_DIST) chromium
+## test-frontend: the dashboard's unit tests, then its browser tests against a real backend
+test-frontend: test-frontend-unit test-e2e
+
+test-frontend-unit: $(FE_DIST)
 	cd $(FE) && $(NPM) test
+
+test-e2e: $(STAMP) $(FE_DIST) chromium
 	cd $(FE) && UVMS_E2E_REQUIRE_CHROMIUM=1 UVMS_CHROMIUM=$(CHROMIUM) $(NPM) run e2e
 
 ## chromium: Debian's chromium for the browser tests (installed when missing and root)
