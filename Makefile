@@ -28,10 +28,14 @@ PYTEST_WORKERS ?= 3
 $(BIN)/python:
 	@command -v $(PYTHON) >/dev/null 2>&1 || { echo "need $(PYTHON) on PATH (make PYTHON=...)"; exit 1; }
 	$(PYTHON) -m venv $(VENV)
-	$(BIN)/python -m pip install --quiet --upgrade pip
+	$(BIN)/python -m pip install --quiet uv || echo "no uv here: pip installs the project"
 
+# the project and its dependencies by uv (from PyPI, as pip would): it downloads and installs
+# in parallel, 7 s on a fresh machine where pip took 50-60 s of the suite's 10 minutes; pip
+# when uv cannot (no uv wheel for the platform)
 $(STAMP): pyproject.toml | $(BIN)/python
-	$(BIN)/python -m pip install --quiet -e '.[dev]'
+	$(BIN)/uv pip install --quiet --python $(BIN)/python -e '.[dev]' \
+	  || $(BIN)/python -m pip install --quiet -e '.[dev]'
 	@touch $(STAMP)
 
 $(FE_STAMP): $(FE)/package.json $(FE)/package-lock.json
@@ -55,21 +59,18 @@ test:
 	@$(MAKE) --no-print-directory -j2 $(COMPILED) test-frontend-unit
 	@$(MAKE) --no-print-directory test-python test-e2e
 
-# the compiled plant's kernels (sim/uvms/fastplant.py, chain.py, arm_kernel.py), compiled or
-# loaded once: the single run's step, the batched step (BatchedUVMS: advance_many, ~4 s of
-# compiling, else done by each pytest worker and campaign worker that first uses it),
-# fast_accelerations and a recorded tick's coupling wrench (fastplant.coupling_flat); and
-# the batches' libm functions (sim/control/libm.py). numba's cache
-# checks only the file of the function it caches, not the files of the functions it calls:
-# when any of the three kernels changes, all their caches go first.
+# the compiled plant's kernels (sim/uvms/fastplant.py, chain.py, arm_kernel.py) and the
+# batches' libm functions (sim/control/libm.py), compiled or loaded once by
+# sim/uvms/precompile.py: the single run's step, the batched step, fast_accelerations and a
+# recorded tick's coupling wrench (otherwise each pytest worker and campaign worker that first
+# uses one compiles it), the shared accelerations first and then the rest in two processes
+# (56 s on a fresh clone, 66 s in one). numba's cache checks only the file of the function it
+# caches, not the files of the functions it calls: when any of the three kernels changes,
+# all their caches go first.
 KERNELS := sim/uvms/fastplant.py sim/uvms/chain.py sim/uvms/arm_kernel.py
-$(COMPILED): $(STAMP) $(KERNELS)
+$(COMPILED): $(STAMP) $(KERNELS) sim/uvms/precompile.py
 	rm -f $(foreach k,$(KERNELS),$(dir $(k))__pycache__/$(basename $(notdir $(k)))*.nb[ic])
-	$(BIN)/python -c "from sim.scenario import load_scenario; \
-	  from sim.uvms.simulation import UVMSSimulation; from sim.uvms.batch import BatchedUVMS; \
-	  sc = load_scenario('pool-depth'); sim = UVMSSimulation(sc, fast=True); sim.run_for(0.01); \
-	  sim.plant.fast_accelerations(sim.plant.q, sim.plant.v); sim.record_row(); \
-	  b = BatchedUVMS(sc, 2); b.reset([0, 1]); b.step(None, 10); import sim.control.libm"
+	$(BIN)/python -m sim.uvms.precompile
 	@touch $(COMPILED)
 
 test-python: $(STAMP)

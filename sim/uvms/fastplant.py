@@ -450,9 +450,9 @@ def advance_arm(
         if i >= first and (k0 + i) % arm_every == 0:
             servo_tick(arm_state, arm_par, q, v, bias, inertia, torque, S_out)
             joint_torque[:] = torque
-        s_sub = _advance(
-            pa, w, 1, dt, q, v, vdot, thrust, command, B, lag_gain, wrench, joint_torque, v_c,
-            a_c, ext, damping_out, added_out, tj_out,
+        s_sub = _advance(  # np.int64(1), not 1: a literal 1 compiles a second _advance
+            pa, w, np.int64(1), dt, q, v, vdot, thrust, command, B, lag_gain, wrench,
+            joint_torque, v_c, a_c, ext, damping_out, added_out, tj_out,
         )  # fmt: skip
     return s_sub
 
