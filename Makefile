@@ -30,11 +30,12 @@ $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet uv || echo "no uv here: pip installs the project"
 
-# the project and its dependencies by uv (from PyPI, as pip would): it downloads and installs
-# in parallel, 7 s on a fresh machine where pip took 50-60 s of the suite's 10 minutes; pip
-# when uv cannot (no uv wheel for the platform)
+# the project and its dependencies by uv (from PyPI, as pip would): it downloads, installs
+# and byte-compiles in parallel, ~20 s on a fresh machine where pip took 50-60 s of the
+# suite's 10 minutes (without --compile-bytecode every process of the suite's first minute
+# compiles the same modules again); pip when uv cannot (no uv wheel for the platform)
 $(STAMP): pyproject.toml | $(BIN)/python
-	$(BIN)/uv pip install --quiet --python $(BIN)/python -e '.[dev]' \
+	$(BIN)/uv pip install --quiet --compile-bytecode --python $(BIN)/python -e '.[dev]' \
 	  || $(BIN)/python -m pip install --quiet -e '.[dev]'
 	@touch $(STAMP)
 
