@@ -189,9 +189,11 @@ def test_unknown_ids_and_figures_and_no_path_traversal(live, camp_dir):
 
 
 def test_stop_a_running_campaign_and_the_cap(live, camp_dir):
-    r = live.post("/api/campaigns", json={"name": "pool", "seeds": 1, "id": "long"})
+    # 48 runs of 120 s on one worker, minutes of work: it cannot finish before the stop below
+    # however fast the plant or slow the machine (6 runs once did, on a loaded CI machine)
+    r = live.post("/api/campaigns", json={"name": "pool", "seeds": 8, "id": "long"})
     assert r.status_code == 200, r.text
-    assert r.json()["planned"] == 6
+    assert r.json()["planned"] == 48
     wait_for(
         "it to run", lambda: (read_progress(camp_dir / "long") or {}).get("state") == "running"
     )
@@ -204,7 +206,7 @@ def test_stop_a_running_campaign_and_the_cap(live, camp_dir):
     assert r.status_code == 200 and r.json()["stopping"] is True
     info = wait_for("it to stop", lambda: (i := live.get("/api/campaigns/long").json())["status"]
                     != "running" and i)  # fmt: skip
-    assert info["status"] == "stopped" and info["planned"] == 6 and info["done"] < 6
+    assert info["status"] == "stopped" and info["planned"] == 48 and info["done"] < 48
     assert info["summary"] is None and info["finished"]
     assert (camp_dir / "long" / "runs.parquet").exists()  # what finished is kept
     error_of(live.post("/api/campaigns/long/stop"), 409, "conflict", "not running")
