@@ -11,6 +11,7 @@ uvms claims out/paper-claims out/paper-pool out/paper-pool-rated --out docs/clai
 from __future__ import annotations
 
 import argparse
+import signal
 import sys
 from pathlib import Path
 
@@ -32,9 +33,17 @@ def _non_negative(text: str) -> int:
 
 
 def cmd_campaign(args: argparse.Namespace) -> int:
-    from sim.campaign.execute import run_campaign  # scipy, pandas, matplotlib: not for `serve`
+    from sim.campaign.execute import (  # scipy, pandas, matplotlib: not for `serve`
+        request_stop,
+        run_campaign,
+    )
     from sim.campaign.plan import build_plan
 
+    # SIGINT is how a campaign is stopped (Ctrl-C, and the console's Stop: backend/campaigns.py),
+    # keeping what finished; without this a stop asked while the Dask cluster started could be
+    # lost (execute.request_stop), or ignored in a process started with SIGINT ignored, and the
+    # console's Stop would end it only when it is forced 30 s later, without runs.parquet
+    signal.signal(signal.SIGINT, request_stop)
     try:
         campaign, path = load_campaign(args.campaign)
         plan = build_plan(campaign, path, seeds=args.seeds)

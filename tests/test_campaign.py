@@ -454,6 +454,34 @@ def test_resume_skips_finished_runs(files, tmp_path, monkeypatch):
     assert len(read_runs(tmp_path)) == 12
 
 
+def test_a_stop_whose_interrupt_was_swallowed_still_stops_the_campaign(
+    files, tmp_path, monkeypatch
+):
+    """SIGINT's handler in `uvms campaign` (`request_stop`) raises KeyboardInterrupt and sets a
+    flag: a stop whose interrupt was swallowed where it landed (inside Dask's start-up, as on a
+    loaded CI machine: the console's Stop then waited 30 s for the force) still stops the run
+    loop at its next look, and what finished is kept."""
+    import sim.campaign.execute as ex
+
+    monkeypatch.setattr(ex, "_STOP", threading.Event())
+    real = ex.run_task
+
+    def swallowing(task, report=None):
+        rows = real(task, report)
+        with contextlib.suppress(KeyboardInterrupt):
+            ex.request_stop()  # asked while the first task ran; its interrupt lost
+        return rows
+
+    monkeypatch.setattr(ex, "run_task", swallowing)
+    plan = _plan(files["tiny"], 2)
+    first = len(plan.tasks()[0].runs)
+    assert first < len(plan.runs)
+    outcome = run_campaign(plan, tmp_path, serial=True, progress=None, figures=False)
+    assert outcome.interrupted and outcome.done == first
+    assert json.loads((tmp_path / "progress.json").read_text())["state"] == "stopped"
+    assert len(read_runs(tmp_path)) == first
+
+
 def test_a_diverging_run_is_recorded_failed_and_the_campaign_goes_on(tmp_path):
     text = TINY.format(chunk=4).replace('"gains.k1" = [1.5, 2.0]', '"gains.f3" = [1.0, 1e6]')
     plan = _plan(_write(tmp_path, "div", text), seeds=2)

@@ -230,6 +230,23 @@ def run_task_reporting(task: Task, campaign_id: str) -> list[dict[str, Any]]:
 # -- execution ----------------------------------------------------------------------------
 
 
+_STOP = threading.Event()
+
+
+def request_stop(signum: int | None = None, frame: Any = None) -> None:
+    """Ctrl-C and the console's Stop (SIGINT; the `uvms campaign` process's handler): stop
+    keeping what finished. It raises KeyboardInterrupt as Python's own handler does, and sets
+    a flag that the run loop also checks: an interrupt that lands inside Dask's start-up or
+    its event loop's thread can be swallowed there, and the stop would be lost."""
+    _STOP.set()
+    raise KeyboardInterrupt
+
+
+def _check_stop() -> None:
+    if _STOP.is_set():
+        raise KeyboardInterrupt
+
+
 @contextlib.contextmanager
 def dask_client(scheduler: str | None = None, workers: int | None = None) -> Iterator[Any]:
     """A client of `scheduler`, or of a new LocalCluster with one single-threaded worker
@@ -329,6 +346,7 @@ def _execute(
     try:
         if serial or not tasks:
             for task in tasks:
+                _check_stop()
                 store(task, run_task(task, lambda runs, t=task.task_id: running(t, runs)))
         else:
             from dask.distributed import as_completed
@@ -336,6 +354,7 @@ def _execute(
             with contextlib.ExitStack() as stack:
                 cl = client if client is not None else stack.enter_context(
                     dask_client(scheduler, workers))  # fmt: skip
+                _check_stop()  # asked while the cluster started
                 cl.subscribe_topic(PROGRESS_TOPIC, event)
                 stack.callback(_unsubscribe, cl)
                 futures = cl.map(
@@ -344,6 +363,7 @@ def _execute(
                 by_key = {f.key: t for f, t in zip(futures, tasks, strict=True)}
                 try:
                     for fut in as_completed(futures):
+                        _check_stop()
                         task = by_key[fut.key]
                         try:
                             rows = fut.result()
