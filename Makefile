@@ -31,7 +31,7 @@ $(BIN)/python:
 	$(BIN)/python -m pip install --quiet uv || echo "no uv here: pip installs the project"
 
 # the project and its dependencies by uv (from PyPI, as pip would): it downloads, installs
-# and byte-compiles in parallel, ~20 s on a fresh machine where pip took 50-60 s of the
+# and byte-compiles in parallel, ~10 s on a fresh clone where pip took 50-60 s of the
 # suite's 10 minutes (without --compile-bytecode every process of the suite's first minute
 # compiles the same modules again); pip when uv cannot (no uv wheel for the platform)
 $(STAMP): pyproject.toml | $(BIN)/python
@@ -52,7 +52,7 @@ run: $(STAMP) $(FE_DIST)
 
 ## test: set up, lint, run the Python suite, the dashboard's unit and browser tests
 # First, side by side (make -j2): the Python install and then the compiled plant's machine code
-# (numba, ~55 s of one core on a fresh clone, cached in sim/uvms/__pycache__), and the npm
+# (numba, 41-56 s on a fresh clone, cached in sim/uvms/__pycache__), and the npm
 # install, the dashboard's build and its unit tests. Without this step pytest's workers would
 # each compile the same kernels at once in their first test, and the installs would run one
 # after the other. Then the Python suite, then the browser tests.

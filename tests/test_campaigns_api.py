@@ -190,7 +190,8 @@ def test_unknown_ids_and_figures_and_no_path_traversal(live, camp_dir):
 
 def test_stop_a_running_campaign_and_the_cap(live, camp_dir):
     # 48 runs of 120 s on one worker, minutes of work: it cannot finish before the stop below
-    # however fast the plant or slow the machine (6 runs once did, on a loaded CI machine)
+    # however fast the plant (a stop lost on its way, the bug execute.request_stop mends, let
+    # a campaign of 6 finish in the 30 s before the force)
     r = live.post("/api/campaigns", json={"name": "pool", "seeds": 8, "id": "long"})
     assert r.status_code == 200, r.text
     assert r.json()["planned"] == 48

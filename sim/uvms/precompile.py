@@ -1,6 +1,6 @@
 """Compile (or load from numba's cache) every kernel of the compiled plant once, before the
 suite's workers, a campaign's workers or the console first run them: ``python -m
-sim.uvms.precompile`` (`make test` and `make run` do, the Makefile's ``.compiled`` step).
+sim.uvms.precompile`` (`make test` does, the Makefile's ``.compiled`` step).
 
 numba keeps each kernel's machine code in ``sim/uvms/__pycache__`` (``cache=True``). On a
 fresh clone compiling them all takes 55-75 s of one core, and about a third of that is the
